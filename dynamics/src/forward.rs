@@ -1,0 +1,132 @@
+//! Forward dynamics `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − G(q))`, two ways.
+
+use crate::crba::crba;
+use crate::kinematics::joint_transforms;
+use crate::model::{JointMatrix, JointVector, Model};
+use crate::rnea::bias;
+use crate::spatial::{Force, Motion};
+use crate::workspace::Workspace;
+use nalgebra::Matrix6;
+
+/// Forward dynamics by the method the benchmarks found faster on the shipped models
+/// (CRBA + Cholesky; see `benches/`).
+#[inline]
+pub fn forward_dynamics(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    tau: &JointVector,
+) -> JointVector {
+    forward_dynamics_cholesky(model, ws, q, qd, tau)
+}
+
+/// Articulated-body algorithm (Featherstone table 7.1), serial chain, 1-DOF joints:
+/// `U_i = Iᴬ_i S_i`, `D_i = S_iᵀ U_i`, `u_i = τ_i − S_iᵀ pᴬ_i`,
+/// `Iᴬ_λ += Xᵀ (Iᴬ_i − U_i U_iᵀ / D_i) X`, `pᴬ_λ += Xᵀ (pᴬ_i + Iᵃ c_i + U_i u_i / D_i)`, then
+/// `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) / D_i`, `a_i += S_i q̈_i` (`a_0 = −g`).
+pub fn forward_dynamics_aba(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    tau: &JointVector,
+) -> JointVector {
+    joint_transforms(model, ws, q);
+    let n = model.dof();
+    let mut v_parent = Motion::zero();
+    for i in 0..n {
+        let vj = ws.s[i] * qd[i];
+        let v = ws.x[i].apply_motion(&v_parent) + vj;
+        ws.v[i] = v;
+        ws.w[i] = v.cross_motion(&vj); // c_i
+        let inertia = model.body(i);
+        ws.m6[i] = inertia.to_matrix();
+        ws.f[i] = v.cross_force(&inertia.apply(&v)); // pᴬ_i
+        v_parent = v;
+    }
+    for i in (0..n).rev() {
+        let s6 = ws.s[i].to_vector6();
+        let u6 = ws.m6[i] * s6;
+        let d = s6.dot(&u6);
+        let u = tau[i] - ws.s[i].dot(&ws.f[i]);
+        ws.u[i] = Force::from_vector6(&u6);
+        ws.d[i] = d;
+        ws.uu[i] = u;
+        if i > 0 {
+            let ia: Matrix6<f64> = ws.m6[i] - u6 * u6.transpose() / d;
+            let pa = ws.f[i].to_vector6() + ia * ws.w[i].to_vector6() + u6 * (u / d);
+            let x = ws.x[i].to_matrix();
+            let add = x.transpose() * ia * x;
+            ws.m6[i - 1] += add;
+            let fp = ws.x[i].inverse_apply_force(&Force::from_vector6(&pa));
+            ws.f[i - 1] += fp;
+        }
+    }
+    let mut qdd = JointVector::zeros();
+    let mut a_parent = Motion { ang: Default::default(), lin: -model.gravity() };
+    for i in 0..n {
+        let a = ws.x[i].apply_motion(&a_parent) + ws.w[i];
+        let qi = (ws.uu[i] - a.dot(&ws.u[i])) / ws.d[i];
+        qdd[i] = qi;
+        a_parent = a + ws.s[i] * qi;
+    }
+    qdd
+}
+
+/// Forward dynamics by CRBA and an in-place Cholesky factorisation `M = L Lᵀ`:
+/// `q̈ = L⁻ᵀ L⁻¹ (τ − b)`, `b = C q̇ + G` from RNEA with `q̈ = 0`.
+pub fn forward_dynamics_cholesky(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    tau: &JointVector,
+) -> JointVector {
+    let mut m = ws.mm;
+    crba(model, ws, q, &mut m);
+    let b = bias(model, ws, q, qd);
+    let mut rhs = tau - b;
+    cholesky_solve_in_place(&mut m, model.dof(), &mut rhs);
+    ws.mm = m;
+    rhs
+}
+
+/// Solves `A x = b` for symmetric positive-definite `A` (top-left n×n block), overwriting the
+/// lower triangle of `a` with `L` (`A = L Lᵀ`) and `b` with `x`. Returns `false` (leaving
+/// garbage) if `A` is not positive definite.
+pub fn cholesky_solve_in_place(a: &mut JointMatrix, n: usize, b: &mut JointVector) -> bool {
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0) {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in (j + 1)..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= a[(i, k)] * b[k];
+        }
+        b[i] = s / a[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in (i + 1)..n {
+            s -= a[(k, i)] * b[k];
+        }
+        b[i] = s / a[(i, i)];
+    }
+    true
+}

@@ -1,0 +1,380 @@
+//! The immutable robot model: a serial chain of 1-DOF joints (revolute or prismatic) from a
+//! fixed base, each moving a rigid body whose inertia already includes every link rigidly
+//! attached to it (fixed joints are merged at load time).
+
+use crate::error::ModelError;
+use crate::spatial::{Inertia, Mat3, Motion, Transform, Vec3, axis_angle};
+use nalgebra::{SMatrix, SVector};
+
+/// Largest number of moving joints a model may have. Every fixed-capacity buffer in rmc is
+/// sized by it.
+pub const MAX_JOINTS: usize = 16;
+/// Number of standard inertial parameters per rigid body.
+pub const PARAMS_PER_BODY: usize = 10;
+
+/// A joint-space vector (entries past the model's joint count are zero and ignored).
+pub type JointVector = SVector<f64, MAX_JOINTS>;
+/// A joint-space matrix (only the top-left n×n block is meaningful).
+pub type JointMatrix = SMatrix<f64, MAX_JOINTS, MAX_JOINTS>;
+
+/// Builds a [`JointVector`] from the first `values.len()` entries (at most [`MAX_JOINTS`]).
+pub fn joint_vector(values: &[f64]) -> JointVector {
+    let mut v = JointVector::zeros();
+    for (dst, src) in v.iter_mut().zip(values) {
+        *dst = *src;
+    }
+    v
+}
+
+/// The kind of a moving joint.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the joint axis (rad).
+    Revolute,
+    /// Translation along the joint axis (m).
+    Prismatic,
+}
+
+/// Joint limits as far as they are known.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointLimits {
+    /// `(lower, upper)` position limits (rad or m).
+    pub position: Option<(f64, f64)>,
+    /// Velocity limit (rad/s or m/s), symmetric.
+    pub velocity: Option<f64>,
+    /// Effort limit (N·m or N), symmetric.
+    pub effort: Option<f64>,
+}
+
+/// One moving joint and the body it moves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Joint {
+    /// Joint name (from the model file).
+    pub name: String,
+    /// Name of the link this joint moves.
+    pub link: String,
+    /// Revolute or prismatic.
+    pub kind: JointKind,
+    /// Unit axis in the joint (child body) frame.
+    pub axis: Vec3,
+    /// `X_T`: from the parent body frame to the joint frame at `q = 0`.
+    pub origin: Transform,
+    /// Limits, where known.
+    pub limits: JointLimits,
+}
+
+impl Joint {
+    /// `ⁱX_λ(q) = X_J(q) X_T`: revolute `E = Rot(a, q)ᵀ E_T`, `r = r_T`; prismatic `E = E_T`,
+    /// `r = r_T + E_Tᵀ a q`.
+    #[inline]
+    pub fn transform(&self, q: f64) -> Transform {
+        match self.kind {
+            JointKind::Revolute => {
+                Transform { rot: axis_angle(&self.axis, -q) * self.origin.rot, trans: self.origin.trans }
+            }
+            JointKind::Prismatic => {
+                Transform { rot: self.origin.rot, trans: self.origin.trans + self.origin.rot.tr_mul(&self.axis) * q }
+            }
+        }
+    }
+    /// The motion subspace `S` in the child frame: `(a, 0)` revolute, `(0, a)` prismatic.
+    #[inline]
+    pub fn motion_subspace(&self) -> Motion {
+        match self.kind {
+            JointKind::Revolute => Motion { ang: self.axis, lin: Vec3::zeros() },
+            JointKind::Prismatic => Motion { ang: Vec3::zeros(), lin: self.axis },
+        }
+    }
+}
+
+/// What a segment's joint does.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum SegmentJoint {
+    /// Revolute about a (not necessarily normalised) axis.
+    Revolute(Vec3),
+    /// Prismatic along an axis.
+    Prismatic(Vec3),
+    /// Rigid: the link is merged into the body before it.
+    Fixed,
+}
+
+/// One joint-plus-link step of a chain description, the common currency of every loader.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Segment {
+    /// Joint name.
+    pub joint: String,
+    /// Joint type and axis.
+    pub kind: SegmentJoint,
+    /// Pose of the joint (child link) frame in the parent link frame at `q = 0`.
+    pub origin: Transform,
+    /// Child link name.
+    pub link: String,
+    /// The child link's inertia in its own frame (zero for a massless link).
+    pub inertia: Inertia,
+    /// Limits (ignored for fixed joints).
+    pub limits: JointLimits,
+}
+
+/// A rigid-body model of a serial chain. Immutable; the algorithms take a [`crate::Workspace`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    name: String,
+    base_link: String,
+    tip_link: String,
+    joints: Vec<Joint>,
+    links: Vec<Inertia>,
+    payload: Inertia,
+    bodies: Vec<Inertia>,
+    tip: Transform,
+    gravity: Vec3,
+}
+
+/// The default gravity: −9.81 m/s² along the base z axis.
+pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
+
+impl Model {
+    /// Builds a model from a base link and the chain of segments that follows it. Fixed
+    /// segments are merged into the body before them (or into the base, before the first
+    /// moving joint, where they carry no dynamics); the transforms of trailing fixed segments
+    /// become the tip transform.
+    pub fn from_segments(
+        name: &str,
+        base_link: &str,
+        segments: &[Segment],
+        gravity: Vec3,
+    ) -> Result<Model, ModelError> {
+        let mut joints: Vec<Joint> = Vec::new();
+        let mut links: Vec<Inertia> = Vec::new();
+        // Transform from the current body frame (base or last moving body) to the frame of
+        // the link most recently merged into it.
+        let mut pending = Transform::identity();
+        let mut tip_link = base_link.to_string();
+        for s in segments {
+            let element = format!("joint '{}'", s.joint);
+            s.inertia.check_physical(true).map_err(|m| ModelError::new(format!("link '{}'", s.link), m))?;
+            let origin_ok = s.origin.trans.iter().chain(s.origin.rot.iter()).all(|v| v.is_finite());
+            if !origin_ok {
+                return Err(ModelError::new(element, "origin must be finite numbers"));
+            }
+            let axis = match s.kind {
+                SegmentJoint::Revolute(a) | SegmentJoint::Prismatic(a) => {
+                    let n = a.norm();
+                    if !n.is_finite() || n < 1e-9 {
+                        return Err(ModelError::new(element, "axis must be a non-zero finite 3-vector"));
+                    }
+                    Some(a / n)
+                }
+                SegmentJoint::Fixed => None,
+            };
+            // The frame of this segment's link, relative to the current body frame.
+            let link_in_body = s.origin.compose(&pending);
+            match (s.kind, axis) {
+                (SegmentJoint::Fixed, _) | (_, None) => {
+                    if let Some(last) = links.last_mut() {
+                        *last += s.inertia.expressed_in_parent(&link_in_body);
+                    }
+                    pending = link_in_body;
+                }
+                (kind, Some(axis)) => {
+                    check_limits(&s.joint, &s.limits)?;
+                    joints.push(Joint {
+                        name: s.joint.clone(),
+                        link: s.link.clone(),
+                        kind: if matches!(kind, SegmentJoint::Prismatic(_)) {
+                            JointKind::Prismatic
+                        } else {
+                            JointKind::Revolute
+                        },
+                        axis,
+                        origin: link_in_body,
+                        limits: s.limits,
+                    });
+                    links.push(s.inertia);
+                    pending = Transform::identity();
+                }
+            }
+            tip_link = s.link.clone();
+        }
+        if joints.is_empty() {
+            return Err(ModelError::new("chain", "at least one moving (revolute or prismatic) joint"));
+        }
+        if joints.len() > MAX_JOINTS {
+            return Err(ModelError::new(
+                "chain",
+                format!("at most {MAX_JOINTS} moving joints, found {}", joints.len()),
+            ));
+        }
+        for (j, b) in joints.iter().zip(&links) {
+            b.check_physical(false)
+                .map_err(|m| ModelError::new(format!("link '{}' (moved by joint '{}')", j.link, j.name), m))?;
+        }
+        if !gravity.iter().all(|g| g.is_finite()) {
+            return Err(ModelError::new("gravity", "three finite numbers (m/s²)"));
+        }
+        let mut names: Vec<&str> = joints.iter().map(|j| j.name.as_str()).collect();
+        names.sort_unstable();
+        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(ModelError::new(format!("joint '{}'", w[0]), "joint names must be unique"));
+        }
+        let bodies = links.clone();
+        Ok(Model {
+            name: name.to_string(),
+            base_link: base_link.to_string(),
+            tip_link,
+            joints,
+            links,
+            payload: Inertia::zero(),
+            bodies,
+            tip: pending,
+            gravity,
+        })
+    }
+
+    /// Model name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+    /// The base link (fixed to the world).
+    pub fn base_link(&self) -> &str {
+        &self.base_link
+    }
+    /// The tip link (payloads attach to its frame).
+    pub fn tip_link(&self) -> &str {
+        &self.tip_link
+    }
+    /// Number of moving joints `n`.
+    #[inline]
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+    /// The moving joints in chain order.
+    pub fn joints(&self) -> &[Joint] {
+        &self.joints
+    }
+    /// Joint names in chain order.
+    pub fn joint_names(&self) -> Vec<&str> {
+        self.joints.iter().map(|j| j.name.as_str()).collect()
+    }
+    /// Gravity in the base frame (m/s²).
+    pub fn gravity(&self) -> Vec3 {
+        self.gravity
+    }
+    /// Transform from the last moving body's frame to the tip link's frame.
+    pub fn tip_transform(&self) -> &Transform {
+        &self.tip
+    }
+    /// Body `i`'s inertia in its frame, including any payload on the last body.
+    #[inline]
+    pub fn body(&self, i: usize) -> &Inertia {
+        &self.bodies[i]
+    }
+    /// The link inertias without the payload.
+    pub fn links(&self) -> &[Inertia] {
+        &self.links
+    }
+    /// The payload, expressed in the last moving body's frame.
+    pub fn payload(&self) -> &Inertia {
+        &self.payload
+    }
+
+    /// A copy with another gravity vector (base frame, m/s²).
+    pub fn with_gravity(&self, gravity: Vec3) -> Model {
+        let mut m = self.clone();
+        m.gravity = gravity;
+        m
+    }
+
+    /// A copy carrying a payload rigidly attached to the tip link: `mass`, centre of mass and
+    /// inertia about it given in the tip link frame.
+    pub fn with_payload(&self, mass: f64, com_in_tip: &Vec3, inertia_com: &Mat3) -> Result<Model, ModelError> {
+        let p = Inertia::from_com(mass, com_in_tip, inertia_com);
+        p.check_physical(true).map_err(|m| ModelError::new("payload", m))?;
+        let mut params = self.parameters();
+        let off = PARAMS_PER_BODY * self.dof();
+        params[off..].copy_from_slice(&p.expressed_in_parent(&self.tip).to_parameters());
+        self.with_parameters(&params)
+    }
+
+    /// Length of the inertial parameter vector Θ: `10 (n + 1)`.
+    pub fn parameter_count(&self) -> usize {
+        PARAMS_PER_BODY * (self.dof() + 1)
+    }
+
+    /// The inertial parameter vector Θ: for each body in chain order its 10 standard
+    /// parameters `[m, m cx, m cy, m cz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz]` (inertia about the body
+    /// frame origin, in the body frame), then the payload's, in the last body's frame.
+    pub fn parameters(&self) -> Vec<f64> {
+        let mut out = Vec::with_capacity(self.parameter_count());
+        for b in &self.links {
+            out.extend_from_slice(&b.to_parameters());
+        }
+        out.extend_from_slice(&self.payload.to_parameters());
+        out
+    }
+
+    /// A copy with another parameter vector Θ (same layout as [`Model::parameters`]). Each
+    /// body must stay physically consistent (positive mass, triangle inequality); the payload
+    /// may be massless.
+    pub fn with_parameters(&self, theta: &[f64]) -> Result<Model, ModelError> {
+        if theta.len() != self.parameter_count() {
+            return Err(ModelError::new(
+                "parameters",
+                format!("{} values (10 per body plus 10 for the payload), got {}", self.parameter_count(), theta.len()),
+            ));
+        }
+        let mut m = self.clone();
+        for (i, chunk) in theta.chunks_exact(PARAMS_PER_BODY).enumerate() {
+            let mut p = [0.0; PARAMS_PER_BODY];
+            p.copy_from_slice(chunk);
+            let inertia = Inertia::from_parameters(&p);
+            if i < self.dof() {
+                inertia
+                    .check_physical(false)
+                    .map_err(|msg| ModelError::new(format!("parameters of body '{}'", self.joints[i].link), msg))?;
+                m.links[i] = inertia;
+            } else {
+                inertia.check_physical(true).map_err(|msg| ModelError::new("payload parameters", msg))?;
+                m.payload = inertia;
+            }
+        }
+        m.bodies = m.links.clone();
+        if let Some(last) = m.bodies.last_mut() {
+            *last += m.payload;
+        }
+        Ok(m)
+    }
+
+    /// Checks that `v` has exactly `n` entries, naming `what` otherwise.
+    pub fn check_len(&self, what: &str, v: &[f64]) -> Result<JointVector, ModelError> {
+        if v.len() != self.dof() {
+            return Err(ModelError::new(
+                what,
+                format!("{} values (one per joint: {}), got {}", self.dof(), self.joint_names().join(", "), v.len()),
+            ));
+        }
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(ModelError::new(what, format!("finite numbers, entry {} is {}", i + 1, v[i])));
+        }
+        Ok(joint_vector(v))
+    }
+}
+
+fn check_limits(joint: &str, l: &JointLimits) -> Result<(), ModelError> {
+    let element = || format!("joint '{joint}' limit");
+    if let Some((lo, hi)) = l.position
+        && (!(lo <= hi) || lo.is_nan() || hi.is_nan())
+    {
+        return Err(ModelError::new(element(), format!("lower ≤ upper, got lower={lo} upper={hi}")));
+    }
+    if let Some(v) = l.velocity
+        && !(v > 0.0)
+    {
+        return Err(ModelError::new(element(), format!("velocity > 0, got {v}")));
+    }
+    if let Some(e) = l.effort
+        && !(e > 0.0)
+    {
+        return Err(ModelError::new(element(), format!("effort > 0, got {e}")));
+    }
+    Ok(())
+}
