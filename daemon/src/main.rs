@@ -1,1 +1,33 @@
-fn main() {}
+//! `rmcd`: the robust motion-control daemon and its tools.
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+mod cli;
+
+/// rmc — robust motion control of manipulators with nonadaptive model-based compensation.
+#[derive(Debug, Parser)]
+#[command(name = "rmcd", version, about, long_about = None, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Inspect a robot model: joints, M(q), C(q, q̇), G(q), inverse and forward dynamics.
+    Model(cli::model::ModelArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Model(args) => cli::model::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("rmcd: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

@@ -24,7 +24,7 @@ pub fn coriolis_matrix(model: &Model, ws: &mut Workspace, q: &JointVector, qd: &
     let n = model.dof();
     let mut v = Motion::zero();
     for i in 0..n {
-        let s = ws.x0[i].inverse_apply_motion(&ws.s[i]);
+        let s = model.joints()[i].subspace_in_base(&ws.x0[i]);
         v += s * qd[i];
         ws.w[i] = s; // S_i in the base frame
         ws.a[i] = v.cross_motion(&s); // Ṡ_i = v_i × S_i

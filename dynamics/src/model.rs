@@ -3,7 +3,7 @@
 //! attached to it (fixed joints are merged at load time).
 
 use crate::error::ModelError;
-use crate::spatial::{Inertia, Mat3, Motion, Transform, Vec3, axis_angle};
+use crate::spatial::{Inertia, Mat3, Motion, Transform, Vec3, axis_angle, cross, mul_mm, mul_mtv};
 use nalgebra::{SMatrix, SVector};
 
 /// Largest number of moving joints a model may have. Every fixed-capacity buffer in rmc is
@@ -70,11 +70,20 @@ impl Joint {
     pub fn transform(&self, q: f64) -> Transform {
         match self.kind {
             JointKind::Revolute => {
-                Transform { rot: axis_angle(&self.axis, -q) * self.origin.rot, trans: self.origin.trans }
+                Transform { rot: rotate_rows(&self.axis, q, &self.origin.rot), trans: self.origin.trans }
             }
             JointKind::Prismatic => {
-                Transform { rot: self.origin.rot, trans: self.origin.trans + self.origin.rot.tr_mul(&self.axis) * q }
+                Transform { rot: self.origin.rot, trans: self.origin.trans + mul_mtv(&self.origin.rot, &self.axis) * q }
             }
+        }
+    }
+    /// `⁰S = ⁰X_i S` given `x0 = ⁱX_0`: revolute `(Eᵀa, r × Eᵀa)`, prismatic `(0, Eᵀa)`.
+    #[inline]
+    pub fn subspace_in_base(&self, x0: &Transform) -> Motion {
+        let a = mul_mtv(&x0.rot, &self.axis);
+        match self.kind {
+            JointKind::Revolute => Motion { ang: a, lin: cross(&x0.trans, &a) },
+            JointKind::Prismatic => Motion { ang: Vec3::zeros(), lin: a },
         }
     }
     /// The motion subspace `S` in the child frame: `(a, 0)` revolute, `(0, a)` prismatic.
@@ -84,6 +93,32 @@ impl Joint {
             JointKind::Revolute => Motion { ang: self.axis, lin: Vec3::zeros() },
             JointKind::Prismatic => Motion { ang: Vec3::zeros(), lin: self.axis },
         }
+    }
+}
+
+/// `Rot(a, q)ᵀ E`, with the rows of `E` mixed directly for the coordinate axes (the common case
+/// in URDFs) and Rodrigues' formula otherwise.
+#[inline]
+fn rotate_rows(axis: &Vec3, q: f64, e: &Mat3) -> Mat3 {
+    let (s, c) = q.sin_cos();
+    // Rows a, b of E become (c·row_a + s·row_b, c·row_b − s·row_a); the third row is kept.
+    let mix = |a: usize, b: usize| {
+        let mut m = *e;
+        for k in 0..3 {
+            let (ra, rb) = (e[(a, k)], e[(b, k)]);
+            m[(a, k)] = c * ra + s * rb;
+            m[(b, k)] = c * rb - s * ra;
+        }
+        m
+    };
+    if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
+        mix(0, 1)
+    } else if axis.y == 0.0 && axis.z == 0.0 && axis.x == 1.0 {
+        mix(1, 2)
+    } else if axis.x == 0.0 && axis.z == 0.0 && axis.y == 1.0 {
+        mix(2, 0)
+    } else {
+        mul_mm(&axis_angle(axis, -q), e)
     }
 }
 

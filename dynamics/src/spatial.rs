@@ -43,6 +43,44 @@ pub fn rpy(roll: f64, pitch: f64, yaw: f64) -> Mat3 {
     axis_angle(&Vec3::z(), yaw) * axis_angle(&Vec3::y(), pitch) * axis_angle(&Vec3::x(), roll)
 }
 
+/// `E v`, written out (nalgebra's generic 3×3 products do not unroll as well).
+#[inline(always)]
+pub fn mul_mv(e: &Mat3, v: &Vec3) -> Vec3 {
+    Vec3::new(
+        e[(0, 0)] * v.x + e[(0, 1)] * v.y + e[(0, 2)] * v.z,
+        e[(1, 0)] * v.x + e[(1, 1)] * v.y + e[(1, 2)] * v.z,
+        e[(2, 0)] * v.x + e[(2, 1)] * v.y + e[(2, 2)] * v.z,
+    )
+}
+
+/// `Eᵀ v`, written out.
+#[inline(always)]
+pub fn mul_mtv(e: &Mat3, v: &Vec3) -> Vec3 {
+    Vec3::new(
+        e[(0, 0)] * v.x + e[(1, 0)] * v.y + e[(2, 0)] * v.z,
+        e[(0, 1)] * v.x + e[(1, 1)] * v.y + e[(2, 1)] * v.z,
+        e[(0, 2)] * v.x + e[(1, 2)] * v.y + e[(2, 2)] * v.z,
+    )
+}
+
+/// `A B`, written out.
+#[inline(always)]
+pub fn mul_mm(a: &Mat3, b: &Mat3) -> Mat3 {
+    let mut m = Mat3::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            m[(i, j)] = a[(i, 0)] * b[(0, j)] + a[(i, 1)] * b[(1, j)] + a[(i, 2)] * b[(2, j)];
+        }
+    }
+    m
+}
+
+/// `a × b`, written out.
+#[inline(always)]
+pub fn cross(a: &Vec3, b: &Vec3) -> Vec3 {
+    Vec3::new(a.y * b.z - a.z * b.y, a.z * b.x - a.x * b.z, a.x * b.y - a.y * b.x)
+}
+
 /// A spatial motion vector `(ω, v)`.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Motion {
@@ -129,12 +167,12 @@ impl Motion {
     /// Motion cross product `self × m = (ω×ω', ω×v' + v×ω')`.
     #[inline]
     pub fn cross_motion(&self, m: &Motion) -> Motion {
-        Motion { ang: self.ang.cross(&m.ang), lin: self.ang.cross(&m.lin) + self.lin.cross(&m.ang) }
+        Motion { ang: cross(&self.ang, &m.ang), lin: cross(&self.ang, &m.lin) + cross(&self.lin, &m.ang) }
     }
     /// Force cross product `self ×* f = (ω×n + v×f, ω×f)`.
     #[inline]
     pub fn cross_force(&self, f: &Force) -> Force {
-        Force { ang: self.ang.cross(&f.ang) + self.lin.cross(&f.lin), lin: self.ang.cross(&f.lin) }
+        Force { ang: cross(&self.ang, &f.ang) + cross(&self.lin, &f.lin), lin: cross(&self.ang, &f.lin) }
     }
     /// The power pairing `mᵀ f`.
     #[inline]
@@ -202,29 +240,29 @@ impl Transform {
     /// `ᴮX_A m`: `ω_B = E ω`, `v_B = E (v − r × ω)`.
     #[inline]
     pub fn apply_motion(&self, m: &Motion) -> Motion {
-        Motion { ang: self.rot * m.ang, lin: self.rot * (m.lin - self.trans.cross(&m.ang)) }
+        Motion { ang: mul_mv(&self.rot, &m.ang), lin: mul_mv(&self.rot, &(m.lin - cross(&self.trans, &m.ang))) }
     }
     /// `ᴬX_B m` (the inverse): `ω_A = Eᵀ ω`, `v_A = Eᵀ v + r × ω_A`.
     #[inline]
     pub fn inverse_apply_motion(&self, m: &Motion) -> Motion {
-        let ang = self.rot.tr_mul(&m.ang);
-        Motion { ang, lin: self.rot.tr_mul(&m.lin) + self.trans.cross(&ang) }
+        let ang = mul_mtv(&self.rot, &m.ang);
+        Motion { ang, lin: mul_mtv(&self.rot, &m.lin) + cross(&self.trans, &ang) }
     }
     /// `ᴮX*_A f`: `n_B = E (n − r × f)`, `f_B = E f`.
     #[inline]
     pub fn apply_force(&self, f: &Force) -> Force {
-        Force { ang: self.rot * (f.ang - self.trans.cross(&f.lin)), lin: self.rot * f.lin }
+        Force { ang: mul_mv(&self.rot, &(f.ang - cross(&self.trans, &f.lin))), lin: mul_mv(&self.rot, &f.lin) }
     }
     /// `ᴬX*_B f = (ᴮX_A)ᵀ f` (forces back to the parent): `f_A = Eᵀ f`, `n_A = Eᵀ n + r × f_A`.
     #[inline]
     pub fn inverse_apply_force(&self, f: &Force) -> Force {
-        let lin = self.rot.tr_mul(&f.lin);
-        Force { ang: self.rot.tr_mul(&f.ang) + self.trans.cross(&lin), lin }
+        let lin = mul_mtv(&self.rot, &f.lin);
+        Force { ang: mul_mtv(&self.rot, &f.ang) + cross(&self.trans, &lin), lin }
     }
     /// Composition `ᶜX_A = ᶜX_B ᴮX_A` (`self` is `ᶜX_B`, `a_to_b` is `ᴮX_A`).
     #[inline]
     pub fn compose(&self, a_to_b: &Transform) -> Transform {
-        Transform { rot: self.rot * a_to_b.rot, trans: a_to_b.trans + a_to_b.rot.tr_mul(&self.trans) }
+        Transform { rot: mul_mm(&self.rot, &a_to_b.rot), trans: a_to_b.trans + mul_mtv(&a_to_b.rot, &self.trans) }
     }
     /// The inverse transform `ᴬX_B`.
     #[inline]
@@ -283,16 +321,32 @@ impl Inertia {
     /// `I m`.
     #[inline]
     pub fn apply(&self, m: &Motion) -> Force {
-        Force { ang: self.ibar * m.ang + self.h.cross(&m.lin), lin: m.lin * self.mass - self.h.cross(&m.ang) }
+        Force { ang: mul_mv(&self.ibar, &m.ang) + cross(&self.h, &m.lin), lin: m.lin * self.mass - cross(&self.h, &m.ang) }
     }
     /// The inertia of a body given in frame B, expressed in frame A, where `x = ᴮX_A`:
     /// `h_A = Eᵀh + m r`, `Ī_A = EᵀĪE − [r]×[Eᵀh]× − [h_A]×[r]×`.
     #[inline]
     pub fn expressed_in_parent(&self, x: &Transform) -> Inertia {
-        let eh = x.rot.tr_mul(&self.h);
-        let h_a = eh + x.trans * self.mass;
-        let rx = skew(&x.trans);
-        let ibar = x.rot.tr_mul(&(self.ibar * x.rot)) - rx * skew(&eh) - skew(&h_a) * rx;
+        // With [a]×[b]× = b aᵀ − (a·b) 1:  −[r]×[y]× − [h_A]×[r]× = (r·y + h_A·r) 1 − y rᵀ − r h_Aᵀ.
+        let e = &x.rot;
+        let r = &x.trans;
+        let y = mul_mtv(e, &self.h);
+        let h_a = y + r * self.mass;
+        let t = mul_mm(&self.ibar, e);
+        let d = r.dot(&y) + h_a.dot(r);
+        let mut ibar = Mat3::zeros();
+        for i in 0..3 {
+            for j in i..3 {
+                let v = e[(0, i)] * t[(0, j)] + e[(1, i)] * t[(1, j)] + e[(2, i)] * t[(2, j)]
+                    - y[i] * r[j]
+                    - r[i] * h_a[j];
+                ibar[(i, j)] = v;
+                ibar[(j, i)] = v;
+            }
+        }
+        ibar[(0, 0)] += d;
+        ibar[(1, 1)] += d;
+        ibar[(2, 2)] += d;
         Inertia { mass: self.mass, h: h_a, ibar }
     }
     /// The 6×6 matrix `[[Ī, [h]×], [[h]×ᵀ, m 1]]`.

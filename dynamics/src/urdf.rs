@@ -214,21 +214,35 @@ pub fn from_str(text: &str, opts: &UrdfOptions) -> Result<Model, ModelError> {
                 match deepest {
                     Some(m) => robot.joints[m].child.link.clone(),
                     None => {
-                        let branches: Vec<String> = leaves
+                        let paths: Vec<(&str, Vec<&str>)> = leaves
                             .iter()
-                            .filter_map(|leaf| {
-                                let p: Vec<&str> = path_to(leaf)
+                            .map(|leaf| {
+                                let p = path_to(leaf)
                                     .into_iter()
                                     .filter(|&ji| is_moving(ji))
                                     .map(|ji| robot.joints[ji].name.as_str())
                                     .collect();
-                                (!p.is_empty()).then(|| format!("[{} → {leaf}]", p.join(", ")))
+                                (*leaf, p)
                             })
                             .collect();
+                        let common = (0..)
+                            .take_while(|&k| {
+                                let first = paths[0].1.get(k);
+                                first.is_some() && paths.iter().all(|(_, p)| p.get(k) == first)
+                            })
+                            .count();
+                        let branches: Vec<String> = paths
+                            .iter()
+                            .map(|(leaf, p)| {
+                                let rest = &p[common..];
+                                if rest.is_empty() { format!("[→ {leaf}]") } else { format!("[{} → {leaf}]", rest.join(", ")) }
+                            })
+                            .collect();
+                        let after = if common > 0 { format!(" after '{}'", paths[0].1[common - 1]) } else { String::new() };
                         return Err(ModelError::new(
                             format!("tree under '{base}'"),
                             format!(
-                                "moving joints on a single branch, found several: {}; choose one with --tip, or --lock the others",
+                                "moving joints on a single branch, but the chain splits{after} into {}; choose one with --tip, or --lock the others",
                                 branches.join(" ")
                             ),
                         ));
@@ -255,7 +269,7 @@ pub fn from_str(text: &str, opts: &UrdfOptions) -> Result<Model, ModelError> {
                 return Err(ModelError::new(
                     format!("joint '{}'", j.name),
                     format!(
-                        "a fixed or locked joint: it moves but is off the chain '{base}' → '{tip}'; --lock {}=VALUE or choose another --tip",
+                        "a fixed or locked joint off the chain '{base}' → '{tip}', but it moves: --lock {}=VALUE or choose another --tip",
                         j.name
                     ),
                 ));

@@ -1,0 +1,44 @@
+//! Criterion benchmarks of every dynamics algorithm on the 2-link, UR5 and Panda models.
+//! Reference (Pinocchio 4.1 C++ on a 2-vCPU guest, reference/dynamics.md), µs:
+//! Panda RNEA 0.79, CRBA 0.37, Coriolis 1.82, ABA 1.67, gravity 0.50.
+use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
+use dynamics::*;
+use rmc_benches::{BENCH_MODELS, bench_state};
+use std::hint::black_box;
+
+fn algorithms(c: &mut Criterion) {
+    for name in BENCH_MODELS {
+        let model = builtin(name).unwrap();
+        let (q, qd, qdd) = bench_state(&model);
+        let mut ws = Workspace::new();
+        let mut out = JointMatrix::zeros();
+        let mut g = c.benchmark_group(*name);
+        g.bench_function(BenchmarkId::new("rnea", name), |b| {
+            b.iter(|| rnea(&model, &mut ws, black_box(&q), black_box(&qd), black_box(&qdd)))
+        });
+        g.bench_function(BenchmarkId::new("modified_rnea", name), |b| {
+            b.iter(|| modified_rnea(&model, &mut ws, black_box(&q), black_box(&qd), &qd, &qdd, Gravity::On))
+        });
+        g.bench_function(BenchmarkId::new("crba", name), |b| {
+            b.iter(|| crba(&model, &mut ws, black_box(&q), &mut out))
+        });
+        g.bench_function(BenchmarkId::new("coriolis_matrix", name), |b| {
+            b.iter(|| coriolis_matrix(&model, &mut ws, black_box(&q), black_box(&qd), &mut out))
+        });
+        g.bench_function(BenchmarkId::new("gravity", name), |b| b.iter(|| gravity(&model, &mut ws, black_box(&q))));
+        g.bench_function(BenchmarkId::new("forward_aba", name), |b| {
+            b.iter(|| forward_dynamics_aba(&model, &mut ws, black_box(&q), black_box(&qd), black_box(&qdd)))
+        });
+        g.bench_function(BenchmarkId::new("forward_cholesky", name), |b| {
+            b.iter(|| forward_dynamics_cholesky(&model, &mut ws, black_box(&q), black_box(&qd), black_box(&qdd)))
+        });
+        g.finish();
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(std::time::Duration::from_millis(500)).measurement_time(std::time::Duration::from_secs(2));
+    targets = algorithms
+}
+criterion_main!(benches);

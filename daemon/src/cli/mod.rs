@@ -1,0 +1,3 @@
+//! Subcommands of `rmcd`, one module each.
+pub mod model;
+pub mod parse;

@@ -1,0 +1,183 @@
+//! `rmcd model`: load a model and print its joints, M, C, G and, on request, inverse or
+//! forward dynamics.
+use super::parse;
+use anyhow::{Result, bail};
+use clap::{ArgGroup, Args};
+use dynamics::{
+    JointKind, JointMatrix, JointVector, Model, ModelSource, UrdfOptions, Vec3, Workspace, coriolis_matrix, crba,
+    forward_dynamics, gravity, rnea, toml_model,
+};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Arguments of `rmcd model`.
+#[derive(Debug, Args)]
+#[command(group(ArgGroup::new("source").required(true).args(["builtin", "urdf", "model"])))]
+pub struct ModelArgs {
+    /// A built-in model: slotine-li-2link, kelly-2link, panda, ur5.
+    #[arg(long, value_name = "NAME")]
+    pub builtin: Option<String>,
+    /// A URDF file; the chain runs from --base to --tip.
+    #[arg(long, value_name = "FILE")]
+    pub urdf: Option<PathBuf>,
+    /// URDF base link (default: the root link).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub base: Option<String>,
+    /// URDF tip link (default: the single leaf, or the end of the only moving branch).
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    pub tip: Option<String>,
+    /// Hold a URDF joint at a value (rad or m); repeatable.
+    #[arg(long, value_name = "JOINT=VALUE", requires = "urdf", allow_hyphen_values = true)]
+    pub lock: Vec<String>,
+    /// A model in rmc's TOML format.
+    #[arg(long, value_name = "FILE.toml")]
+    pub model: Option<PathBuf>,
+    /// Gravity in the base frame, m/s² (default: the model's, −9.81 along z for URDF).
+    #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
+    pub gravity: Option<String>,
+    /// Joint positions (rad or m), one per joint in chain order.
+    #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true, required_unless_present = "export_toml")]
+    pub q: Option<String>,
+    /// Joint velocities (rad/s or m/s); default zeros.
+    #[arg(long, value_name = "QD1,...", allow_hyphen_values = true)]
+    pub qd: Option<String>,
+    /// Joint accelerations: also print the inverse-dynamics torque τ = M q̈ + C q̇ + G.
+    #[arg(long, value_name = "QDD1,...", allow_hyphen_values = true)]
+    pub qdd: Option<String>,
+    /// Joint torques: also print the forward-dynamics acceleration q̈ = M⁻¹ (τ − C q̇ − G).
+    #[arg(long, value_name = "TAU1,...", allow_hyphen_values = true)]
+    pub tau: Option<String>,
+    /// Print one JSON object with keys joints, M, C, G (and tau / qdd when asked).
+    #[arg(long)]
+    pub json: bool,
+    /// Print the loaded model in rmc's TOML format (fixed joints merged) and exit.
+    #[arg(long)]
+    pub export_toml: bool,
+}
+
+impl ModelArgs {
+    /// The model the arguments name.
+    pub fn source(&self) -> Result<ModelSource> {
+        Ok(if let Some(name) = &self.builtin {
+            ModelSource::Builtin(name.clone())
+        } else if let Some(path) = &self.urdf {
+            let lock = self.lock.iter().map(|l| parse::lock(l)).collect::<Result<Vec<_>>>()?;
+            let opts = UrdfOptions { base: self.base.clone(), tip: self.tip.clone(), lock, gravity: None };
+            ModelSource::Urdf(path.clone(), opts)
+        } else if let Some(path) = &self.model {
+            ModelSource::Toml(path.clone())
+        } else {
+            bail!("one of --builtin, --urdf or --model is required")
+        })
+    }
+}
+
+fn rows(m: &JointMatrix, n: usize) -> Vec<Vec<f64>> {
+    (0..n).map(|i| (0..n).map(|j| m[(i, j)]).collect()).collect()
+}
+
+fn entries(v: &JointVector, n: usize) -> Vec<f64> {
+    v.iter().take(n).copied().collect()
+}
+
+fn print_matrix(title: &str, m: &JointMatrix, n: usize) {
+    println!("{title}");
+    for i in 0..n {
+        let row: Vec<String> = (0..n).map(|j| format!("{:>12.6}", m[(i, j)])).collect();
+        println!("  [{}]", row.join(" "));
+    }
+}
+
+fn print_vector(title: &str, v: &JointVector, n: usize) {
+    let row: Vec<String> = (0..n).map(|i| format!("{:>12.6}", v[i])).collect();
+    println!("{title}\n  [{}]", row.join(" "));
+}
+
+/// Runs `rmcd model`.
+pub fn run(args: &ModelArgs) -> Result<()> {
+    let mut model: Model = args.source()?.load()?;
+    if let Some(g) = &args.gravity {
+        let g = parse::numbers("--gravity", g)?;
+        if g.len() != 3 {
+            bail!("--gravity: expected three numbers X,Y,Z (m/s²), got {}", g.len());
+        }
+        model = model.with_gravity(Vec3::new(g[0], g[1], g[2]));
+    }
+    if args.export_toml {
+        print!("{}", toml_model::to_toml(&model));
+        return Ok(());
+    }
+    let n = model.dof();
+    let vector = |option: &str, text: &Option<String>| -> Result<Option<JointVector>> {
+        match text {
+            None => Ok(None),
+            Some(t) => Ok(Some(model.check_len(option, &parse::numbers(option, t)?)?)),
+        }
+    };
+    let Some(q) = vector("--q", &args.q)? else { bail!("--q is required") };
+    let qd = vector("--qd", &args.qd)?.unwrap_or_else(JointVector::zeros);
+    let qdd = vector("--qdd", &args.qdd)?;
+    let tau_in = vector("--tau", &args.tau)?;
+
+    let mut ws = Workspace::new();
+    let mut m = JointMatrix::zeros();
+    let mut c = JointMatrix::zeros();
+    crba(&model, &mut ws, &q, &mut m);
+    coriolis_matrix(&model, &mut ws, &q, &qd, &mut c);
+    let g = gravity(&model, &mut ws, &q);
+    let tau = qdd.map(|a| rnea(&model, &mut ws, &q, &qd, &a));
+    let acc = tau_in.map(|t| forward_dynamics(&model, &mut ws, &q, &qd, &t));
+
+    if args.json {
+        let mut obj = json!({
+            "joints": model.joint_names(),
+            "M": rows(&m, n),
+            "C": rows(&c, n),
+            "G": entries(&g, n),
+        });
+        if let Some(t) = &tau {
+            obj["tau"] = json!(entries(t, n));
+        }
+        if let Some(a) = &acc {
+            obj["qdd"] = json!(entries(a, n));
+        }
+        println!("{obj}");
+        return Ok(());
+    }
+    let total_mass: f64 = (0..n).map(|i| model.body(i).mass).sum();
+    println!(
+        "model {} — {n} joints, base '{}', tip '{}', moving mass {total_mass:.4} kg, gravity [{}] m/s²",
+        model.name(),
+        model.base_link(),
+        model.tip_link(),
+        model.gravity().iter().map(|x| format!("{x}")).collect::<Vec<_>>().join(", ")
+    );
+    println!("joints (chain order):");
+    for (i, j) in model.joints().iter().enumerate() {
+        let (kind, unit) = match j.kind {
+            JointKind::Revolute => ("revolute", "rad"),
+            JointKind::Prismatic => ("prismatic", "m"),
+        };
+        let limits = j.limits.position.map_or("unlimited".to_string(), |(lo, hi)| format!("[{lo}, {hi}] {unit}"));
+        println!(
+            "  {i:>2} {:<24} {kind:<9} axis [{:.3}, {:.3}, {:.3}]  q = {:.6} {unit}  limits {limits}",
+            j.name, j.axis.x, j.axis.y, j.axis.z, q[i]
+        );
+    }
+    let revolute = model.joints().iter().all(|j| j.kind == JointKind::Revolute);
+    let [um, uc, ut, ua] = if revolute {
+        ["kg·m²", "kg·m²/s", "N·m", "rad/s²"]
+    } else {
+        ["kg·m², kg·m or kg by joint pair", "kg·m²/s, kg·m/s or kg/s", "N·m or N", "rad/s² or m/s²"]
+    };
+    print_matrix(&format!("M(q) ({um}):"), &m, n);
+    print_matrix(&format!("C(q, q̇), Christoffel ({uc}):"), &c, n);
+    print_vector(&format!("G(q) ({ut}):"), &g, n);
+    if let Some(t) = &tau {
+        print_vector(&format!("τ = M q̈ + C q̇ + G ({ut}):"), t, n);
+    }
+    if let Some(a) = &acc {
+        print_vector(&format!("q̈ = M⁻¹ (τ − C q̇ − G) ({ua}):"), a, n);
+    }
+    Ok(())
+}
