@@ -19,9 +19,7 @@ fn algorithms(c: &mut Criterion) {
         g.bench_function(BenchmarkId::new("modified_rnea", name), |b| {
             b.iter(|| modified_rnea(&model, &mut ws, black_box(&q), black_box(&qd), &qd, &qdd, Gravity::On))
         });
-        g.bench_function(BenchmarkId::new("crba", name), |b| {
-            b.iter(|| crba(&model, &mut ws, black_box(&q), &mut out))
-        });
+        g.bench_function(BenchmarkId::new("crba", name), |b| b.iter(|| crba(&model, &mut ws, black_box(&q), &mut out)));
         g.bench_function(BenchmarkId::new("coriolis_matrix", name), |b| {
             b.iter(|| coriolis_matrix(&model, &mut ws, black_box(&q), black_box(&qd), &mut out))
         });

@@ -14,7 +14,18 @@ fn fixture(name: &str) -> String {
 #[test]
 fn json_output_agrees_with_the_library() {
     let q = "0.2,-0.4,0.1,-1.9,0.3,1.4,-0.5";
-    let out = rmcd(&["model", "--builtin", "panda", "--q", q, "--qd", "0.1,0,0,0,0,0,0.2", "--qdd", "1,0,0,0,0,0,0", "--json"]);
+    let out = rmcd(&[
+        "model",
+        "--builtin",
+        "panda",
+        "--q",
+        q,
+        "--qd",
+        "0.1,0,0,0,0,0,0.2",
+        "--qdd",
+        "1,0,0,0,0,0,0",
+        "--json",
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["joints"].as_array().unwrap().len(), 7);
@@ -46,10 +57,22 @@ fn json_output_agrees_with_the_library() {
 
 #[test]
 fn forward_dynamics_inverts_inverse_dynamics_through_the_cli() {
-    let out = rmcd(&["model", "--builtin", "kelly-2link", "--q", "0.3,-0.5", "--qd", "1,2", "--qdd", "0.5,-1.5", "--json"]);
+    let out =
+        rmcd(&["model", "--builtin", "kelly-2link", "--q", "0.3,-0.5", "--qd", "1,2", "--qdd", "0.5,-1.5", "--json"]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     let tau: Vec<String> = v["tau"].as_array().unwrap().iter().map(|x| x.to_string()).collect();
-    let out = rmcd(&["model", "--builtin", "kelly-2link", "--q", "0.3,-0.5", "--qd", "1,2", "--tau", &tau.join(","), "--json"]);
+    let out = rmcd(&[
+        "model",
+        "--builtin",
+        "kelly-2link",
+        "--q",
+        "0.3,-0.5",
+        "--qd",
+        "1,2",
+        "--tau",
+        &tau.join(","),
+        "--json",
+    ]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!((v["qdd"][0].as_f64().unwrap() - 0.5).abs() < 1e-9);
     assert!((v["qdd"][1].as_f64().unwrap() + 1.5).abs() < 1e-9);
@@ -60,7 +83,8 @@ fn text_output_names_joints_and_units() {
     let out = rmcd(&["model", "--urdf", &fixture("ur5_robot.urdf"), "--q=-0.5,0,0,0,0,0", "--qdd", "0,0,0,0,0,1"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = String::from_utf8(out.stdout).unwrap();
-    for needle in ["shoulder_pan_joint", "wrist_3_joint", "M(q) (kg·m²)", "G(q) (N·m)", "τ = M q̈ + C q̇ + G (N·m)"] {
+    for needle in ["shoulder_pan_joint", "wrist_3_joint", "M(q) (kg·m²)", "G(q) (N·m)", "τ = M q̈ + C q̇ + G (N·m)"]
+    {
         assert!(s.contains(needle), "missing {needle} in\n{s}");
     }
 }
@@ -98,7 +122,8 @@ fn export_toml_round_trips() {
     std::fs::write(&path, &out.stdout).unwrap();
     let a = rmcd(&["model", "--model", path.to_str().unwrap(), "--q", "0.1,0.2,0.3,0.4,0.5,0.6", "--json"]);
     let b = rmcd(&["model", "--urdf", &fixture("ur5_robot.urdf"), "--q", "0.1,0.2,0.3,0.4,0.5,0.6", "--json"]);
-    let (a, b): (Value, Value) = (serde_json::from_slice(&a.stdout).unwrap(), serde_json::from_slice(&b.stdout).unwrap());
+    let (a, b): (Value, Value) =
+        (serde_json::from_slice(&a.stdout).unwrap(), serde_json::from_slice(&b.stdout).unwrap());
     for i in 0..6 {
         for j in 0..6 {
             assert!((a["M"][i][j].as_f64().unwrap() - b["M"][i][j].as_f64().unwrap()).abs() < 1e-12);
@@ -139,9 +164,14 @@ fn bad_input_is_a_one_line_error_with_exit_code_2() {
     std::fs::write(&bad, "<robot name='x'><link name='a'>").unwrap();
     assert_fails(&["model", "--urdf", bad.to_str().unwrap(), "--q", "0"], &["bad.urdf", "well-formed"]);
     let unphysical = dir.join("unphysical.urdf");
-    let text = std::fs::read_to_string(fixture("ur5_robot.urdf")).unwrap().replace("<mass value=\"8.393\"/>", "<mass value=\"-8.393\"/>");
+    let text = std::fs::read_to_string(fixture("ur5_robot.urdf"))
+        .unwrap()
+        .replace("<mass value=\"8.393\"/>", "<mass value=\"-8.393\"/>");
     std::fs::write(&unphysical, text).unwrap();
-    assert_fails(&["model", "--urdf", unphysical.to_str().unwrap(), "--q", "0"], &["unphysical.urdf", "upper_arm_link", "mass"]);
+    assert_fails(
+        &["model", "--urdf", unphysical.to_str().unwrap(), "--q", "0"],
+        &["unphysical.urdf", "upper_arm_link", "mass"],
+    );
     let _ = std::fs::remove_dir_all(dir);
     // clap's own errors: missing source.
     assert_fails(&["model", "--q", "0"], &["error:", "--builtin"]);

@@ -321,7 +321,10 @@ impl Inertia {
     /// `I m`.
     #[inline]
     pub fn apply(&self, m: &Motion) -> Force {
-        Force { ang: mul_mv(&self.ibar, &m.ang) + cross(&self.h, &m.lin), lin: m.lin * self.mass - cross(&self.h, &m.ang) }
+        Force {
+            ang: mul_mv(&self.ibar, &m.ang) + cross(&self.h, &m.lin),
+            lin: m.lin * self.mass - cross(&self.h, &m.ang),
+        }
     }
     /// The inertia of a body given in frame B, expressed in frame A, where `x = ᴮX_A`:
     /// `h_A = Eᵀh + m r`, `Ī_A = EᵀĪE − [r]×[Eᵀh]× − [h_A]×[r]×`.
@@ -337,9 +340,8 @@ impl Inertia {
         let mut ibar = Mat3::zeros();
         for i in 0..3 {
             for j in i..3 {
-                let v = e[(0, i)] * t[(0, j)] + e[(1, i)] * t[(1, j)] + e[(2, i)] * t[(2, j)]
-                    - y[i] * r[j]
-                    - r[i] * h_a[j];
+                let v =
+                    e[(0, i)] * t[(0, j)] + e[(1, i)] * t[(1, j)] + e[(2, i)] * t[(2, j)] - y[i] * r[j] - r[i] * h_a[j];
                 ibar[(i, j)] = v;
                 ibar[(j, i)] = v;
             }

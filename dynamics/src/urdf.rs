@@ -235,10 +235,15 @@ pub fn from_str(text: &str, opts: &UrdfOptions) -> Result<Model, ModelError> {
                             .iter()
                             .map(|(leaf, p)| {
                                 let rest = &p[common..];
-                                if rest.is_empty() { format!("[→ {leaf}]") } else { format!("[{} → {leaf}]", rest.join(", ")) }
+                                if rest.is_empty() {
+                                    format!("[→ {leaf}]")
+                                } else {
+                                    format!("[{} → {leaf}]", rest.join(", "))
+                                }
                             })
                             .collect();
-                        let after = if common > 0 { format!(" after '{}'", paths[0].1[common - 1]) } else { String::new() };
+                        let after =
+                            if common > 0 { format!(" after '{}'", paths[0].1[common - 1]) } else { String::new() };
                         return Err(ModelError::new(
                             format!("tree under '{base}'"),
                             format!(

@@ -1,8 +1,7 @@
 //! Bad models are rejected with an error naming the element and what was expected.
 use dynamics::*;
 
-const INERTIAL: &str =
-    r#"<inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
+const INERTIAL: &str = r#"<inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
 
 fn link(name: &str) -> String {
     format!(r#"<link name="{name}">{INERTIAL}</link>"#)
@@ -19,7 +18,16 @@ fn robot(body: &str) -> String {
 }
 
 fn two_link() -> String {
-    robot(&[link("base"), link("a"), link("b"), joint("j1", "revolute", "base", "a", ""), joint("j2", "revolute", "a", "b", "")].concat())
+    robot(
+        &[
+            link("base"),
+            link("a"),
+            link("b"),
+            joint("j1", "revolute", "base", "a", ""),
+            joint("j2", "revolute", "a", "b", ""),
+        ]
+        .concat(),
+    )
 }
 
 fn err(text: &str, opts: &UrdfOptions) -> String {
@@ -49,7 +57,8 @@ fn undefined_link() {
 
 #[test]
 fn missing_inertial_on_a_moving_link() {
-    let text = robot(&[link("base"), r#"<link name="a"/>"#.to_string(), joint("j1", "revolute", "base", "a", "")].concat());
+    let text =
+        robot(&[link("base"), r#"<link name="a"/>"#.to_string(), joint("j1", "revolute", "base", "a", "")].concat());
     let e = err(&text, &UrdfOptions::default());
     assert!(e.contains("link 'a'") && e.contains("mass must be > 0"), "{e}");
 }
@@ -72,8 +81,14 @@ fn kinematic_loop_and_several_roots() {
     let e = err(&looped, &UrdfOptions::default());
     assert!(e.contains("loop") || e.contains("root"), "{e}");
     let two_parents = robot(
-        &[link("a"), link("b"), link("c"), joint("j1", "revolute", "a", "c", ""), joint("j2", "revolute", "b", "c", "")]
-            .concat(),
+        &[
+            link("a"),
+            link("b"),
+            link("c"),
+            joint("j1", "revolute", "a", "c", ""),
+            joint("j2", "revolute", "b", "c", ""),
+        ]
+        .concat(),
     );
     let e = err(&two_parents, &UrdfOptions::default());
     assert!(e.contains("link 'c'") && e.contains("'j1' and 'j2'"), "{e}");
@@ -203,7 +218,9 @@ fn toml_model_errors_name_file_line_and_key() {
     assert!(e.contains("joint[0].type") && e.contains("revolute"), "{e}");
     let e = toml_err("name = \"t\"\njoint = []\n");
     assert!(e.contains("at least one moving"), "{e}");
-    let e = toml_err(&TOML_OK.replace("link = \"a\"", "link = \"a\"\nrpy = [0, 0, 0]\nrotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]"));
+    let e = toml_err(
+        &TOML_OK.replace("link = \"a\"", "link = \"a\"\nrpy = [0, 0, 0]\nrotation = [[1, 0, 0], [0, 1, 0], [0, 0, 1]]"),
+    );
     assert!(e.contains("either rpy or rotation"), "{e}");
     let e = toml_err(&TOML_OK.replace("mass = 1.0", "mass = nan"));
     assert!(e.contains("finite"), "{e}");

@@ -9,7 +9,8 @@ pub fn numbers(option: &str, text: &str) -> Result<Vec<f64>> {
     text.split(',')
         .map(|s| {
             let s = s.trim();
-            let v: f64 = s.parse().map_err(|_| anyhow!("{option}: expected comma-separated numbers, '{s}' is not a number"))?;
+            let v: f64 =
+                s.parse().map_err(|_| anyhow!("{option}: expected comma-separated numbers, '{s}' is not a number"))?;
             if !v.is_finite() {
                 return Err(anyhow!("{option}: expected finite numbers, got '{s}'"));
             }
