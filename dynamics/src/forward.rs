@@ -8,8 +8,9 @@ use crate::spatial::{Force, Motion};
 use crate::workspace::Workspace;
 use nalgebra::Matrix6;
 
-/// Forward dynamics by the method the benchmarks found faster on the shipped models
-/// (CRBA + Cholesky; see `benches/`).
+/// Forward dynamics by the method the benchmarks found faster on every shipped model: the
+/// articulated-body algorithm (ABA 204/773/919 ns against CRBA + Cholesky 299/870/1024 ns for
+/// the 2-link arm, the UR5 and the Panda; `cargo bench -p rmc-benches --bench dynamics`).
 #[inline]
 pub fn forward_dynamics(
     model: &Model,
@@ -18,7 +19,7 @@ pub fn forward_dynamics(
     qd: &JointVector,
     tau: &JointVector,
 ) -> JointVector {
-    forward_dynamics_cholesky(model, ws, q, qd, tau)
+    forward_dynamics_aba(model, ws, q, qd, tau)
 }
 
 /// Articulated-body algorithm (Featherstone table 7.1), serial chain, 1-DOF joints:
