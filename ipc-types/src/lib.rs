@@ -1,0 +1,219 @@
+//! rmc's wire format: the `#[repr(C)]` messages that `rmc-sim` (or a hardware driver) and
+//! `rmcd` exchange over iceoryx2 shared memory, and the service names they use.
+//!
+//! ```text
+//! rmc/<robot>/state    JointState     plant → controller   (pub/sub + event of the same name)
+//! rmc/<robot>/command  TorqueCommand  controller → plant   (pub/sub + event; one publisher only)
+//! ```
+//!
+//! All times are `CLOCK_MONOTONIC` nanoseconds, shared by every process on the host, so one-way
+//! latencies are exact. Vectors are sized for [`MAX_JOINTS`]; `joint_count` says how many entries
+//! are meaningful, the rest are zero. The layout is fixed by tests (`tests/layout.rs`): changing a
+//! field is a wire-format break and needs a new `type_name` version.
+#![no_std]
+
+use iceoryx2::prelude::ZeroCopySend;
+
+/// The largest number of joints a message carries.
+pub const MAX_JOINTS: usize = 16;
+
+/// Bits of [`JointState::flags`].
+pub mod state_flags {
+    /// The state comes from a simulator, not hardware.
+    pub const SIMULATED: u32 = 1 << 0;
+    /// A fault was injected into this state on purpose (tests).
+    pub const FAULT_INJECTED: u32 = 1 << 1;
+    /// The same seq is sent again because no answer came (lockstep mode).
+    pub const RESEND: u32 = 1 << 2;
+    /// The plant applied its miss policy in the previous period.
+    pub const PREVIOUS_MISSED: u32 = 1 << 3;
+}
+
+/// Bits of [`TorqueCommand::status`].
+pub mod command_status {
+    /// The control law is active.
+    pub const ACTIVE: u32 = 1 << 0;
+    /// A safe torque (inactive or fault), not the control law.
+    pub const SAFE: u32 = 1 << 1;
+    /// The controller is in fault.
+    pub const FAULT: u32 = 1 << 2;
+    /// At least one joint was saturated or rate-limited.
+    pub const SATURATED: u32 = 1 << 3;
+}
+
+/// Joint state sample k, published by the plant at `t_k`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rmc::JointState.v1")]
+#[repr(C)]
+pub struct JointState {
+    /// Sample number k, starting at 0, +1 per period.
+    pub seq: u64,
+    /// The plant's own time of this sample (simulated time, or the driver's clock), ns.
+    pub plant_time_ns: u64,
+    /// `CLOCK_MONOTONIC` when the sample was published, ns.
+    pub stamp_ns: u64,
+    /// Number of meaningful joints.
+    pub joint_count: u32,
+    /// [`state_flags`] bits.
+    pub flags: u32,
+    /// Joint positions, rad or m.
+    pub q: [f64; MAX_JOINTS],
+    /// Joint velocities, rad/s or m/s.
+    pub qd: [f64; MAX_JOINTS],
+}
+
+/// The torque that answers [`JointState`] `seq`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rmc::TorqueCommand.v1")]
+#[repr(C)]
+pub struct TorqueCommand {
+    /// The seq of the state this torque answers.
+    pub seq: u64,
+    /// That state's `stamp_ns`, echoed, so the plant can measure the round trip.
+    pub state_stamp_ns: u64,
+    /// `CLOCK_MONOTONIC` when this command was published, ns.
+    pub stamp_ns: u64,
+    /// Number of meaningful joints.
+    pub joint_count: u32,
+    /// [`command_status`] bits.
+    pub status: u32,
+    /// Joint torques (N·m) or forces (N).
+    pub tau: [f64; MAX_JOINTS],
+}
+
+impl Default for JointState {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            plant_time_ns: 0,
+            stamp_ns: 0,
+            joint_count: 0,
+            flags: 0,
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+        }
+    }
+}
+
+impl Default for TorqueCommand {
+    fn default() -> Self {
+        Self { seq: 0, state_stamp_ns: 0, stamp_ns: 0, joint_count: 0, status: 0, tau: [0.0; MAX_JOINTS] }
+    }
+}
+
+/// What is wrong with a received message.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MessageError {
+    /// `joint_count` differs from the receiver's model.
+    JointCount {
+        /// Joints the receiver expects.
+        expected: u32,
+        /// Joints the message says it has.
+        got: u32,
+    },
+    /// A value is NaN or infinite.
+    NonFinite {
+        /// Which vector (`q`, `qd`, `tau`).
+        field: &'static str,
+        /// Joint index.
+        joint: usize,
+    },
+}
+
+impl core::fmt::Display for MessageError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            MessageError::JointCount { expected, got } => {
+                write!(f, "joint_count: expected {expected}, got {got}")
+            }
+            MessageError::NonFinite { field, joint } => write!(f, "{field}[{joint}]: expected a finite number"),
+        }
+    }
+}
+
+fn check_count(expected: usize, got: u32) -> Result<usize, MessageError> {
+    if got as usize != expected || expected > MAX_JOINTS {
+        return Err(MessageError::JointCount { expected: expected as u32, got });
+    }
+    Ok(expected)
+}
+
+fn check_finite(field: &'static str, v: &[f64]) -> Result<(), MessageError> {
+    match v.iter().position(|x| !x.is_finite()) {
+        Some(joint) => Err(MessageError::NonFinite { field, joint }),
+        None => Ok(()),
+    }
+}
+
+impl JointState {
+    /// Checks the joint count against the receiver's and that `q`, `q̇` are finite.
+    pub fn validate(&self, joints: usize) -> Result<(), MessageError> {
+        let n = check_count(joints, self.joint_count)?;
+        check_finite("q", &self.q[..n])?;
+        check_finite("qd", &self.qd[..n])
+    }
+}
+
+impl TorqueCommand {
+    /// Checks the joint count against the receiver's and that `τ` is finite.
+    pub fn validate(&self, joints: usize) -> Result<(), MessageError> {
+        let n = check_count(joints, self.joint_count)?;
+        check_finite("tau", &self.tau[..n])
+    }
+}
+
+/// Longest robot name (it becomes part of shared-memory file names).
+pub const MAX_ROBOT_NAME: usize = 48;
+
+/// Checks a robot name: 1 to [`MAX_ROBOT_NAME`] characters of `[A-Za-z0-9_-]`.
+pub fn validate_robot_name(name: &str) -> Result<(), &'static str> {
+    if name.is_empty() || name.len() > MAX_ROBOT_NAME {
+        return Err("1 to 48 characters");
+    }
+    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
+        return Err("only letters, digits, '_' and '-'");
+    }
+    Ok(())
+}
+
+/// The iceoryx2 service names of one robot (`rmc/<robot>/…`). Each pub/sub service has an
+/// event service of the same name that wakes its subscriber.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Channel {
+    /// `rmc/<robot>/state`: [`JointState`], plant → controller.
+    State,
+    /// `rmc/<robot>/command`: [`TorqueCommand`], controller → plant.
+    Command,
+    /// `rmc/<robot>/status`: the daemon's status, daemon → anyone.
+    Status,
+    /// `rmc/<robot>/control`: lifecycle requests, CLI → daemon.
+    Control,
+}
+
+impl Channel {
+    /// The last component of the service name.
+    pub fn suffix(self) -> &'static str {
+        match self {
+            Channel::State => "state",
+            Channel::Command => "command",
+            Channel::Status => "status",
+            Channel::Control => "control",
+        }
+    }
+}
+
+/// Writes `rmc/<robot>/<channel>` into `buf` and returns it (no allocation).
+pub fn service_name<'a>(buf: &'a mut [u8; 64], robot: &str, channel: Channel) -> &'a str {
+    let parts: [&[u8]; 4] = [b"rmc/", robot.as_bytes(), b"/", channel.suffix().as_bytes()];
+    let mut len = 0;
+    for p in parts {
+        let end = (len + p.len()).min(buf.len());
+        buf[len..end].copy_from_slice(&p[..end - len]);
+        len = end;
+    }
+    // Only ASCII was copied when the robot name is valid; fall back to the valid prefix.
+    match core::str::from_utf8(&buf[..len]) {
+        Ok(s) => s,
+        Err(e) => core::str::from_utf8(&buf[..e.valid_up_to()]).unwrap_or(""),
+    }
+}
