@@ -29,6 +29,7 @@ pub mod regressor;
 pub mod rnea;
 pub mod spatial;
 pub mod toml_model;
+pub mod uncertainty;
 pub mod urdf;
 pub mod workspace;
 
@@ -46,6 +47,7 @@ pub use model::{
 pub use regressor::regressor;
 pub use rnea::{Gravity, bias, gravity, modified_rnea, rnea};
 pub use spatial::{Force, Inertia, Mat3, Motion, Transform, Vec3};
+pub use uncertainty::{BodyBox, ParameterBox, PayloadBox};
 pub use urdf::UrdfOptions;
 pub use workspace::Workspace;
 

@@ -1,0 +1,353 @@
+//! The serde schema of the scenario file. Units are in the key names or the doc comments.
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+
+/// The whole file.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioFile {
+    /// `[robot]`: which robot, which model.
+    pub robot: RobotSection,
+    /// `[plant]`: the true plant that rmc-sim plays.
+    #[serde(default)]
+    pub plant: PlantSection,
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSection {
+    /// Robot name: the `<robot>` of the `rmc/<robot>/…` services.
+    #[serde(default = "default_robot_name")]
+    pub name: String,
+    /// A built-in model (`slotine-li-2link`, `kelly-2link`, `panda`, `ur5`).
+    #[serde(default)]
+    pub builtin: Option<String>,
+    /// A URDF file.
+    #[serde(default)]
+    pub urdf: Option<PathBuf>,
+    /// URDF base link.
+    #[serde(default)]
+    pub base: Option<String>,
+    /// URDF tip link.
+    #[serde(default)]
+    pub tip: Option<String>,
+    /// URDF joints locked at a value (rad or m).
+    #[serde(default)]
+    pub lock: BTreeMap<String, f64>,
+    /// A model in rmc's TOML format.
+    #[serde(default)]
+    pub model: Option<PathBuf>,
+    /// Gravity in the base frame (m/s²), overriding the model's.
+    #[serde(default)]
+    pub gravity: Option<[f64; 3]>,
+}
+
+fn default_robot_name() -> String {
+    "arm0".into()
+}
+
+/// How the plant treats a torque that did not arrive by the deadline.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum MissPolicy {
+    /// Keep applying the last torque received.
+    #[default]
+    Hold,
+    /// Apply zero torque.
+    Zero,
+    /// Apply `−miss_damping · q̇`.
+    Damp,
+}
+
+/// The integrator of the true dynamics.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Classical 4th-order Runge–Kutta with the torque held over the period.
+    #[default]
+    Rk4,
+}
+
+/// `[plant]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSection {
+    /// Control period P (s).
+    #[serde(default = "default_period")]
+    pub period_s: f64,
+    /// Deadline D ≤ P after each state's publication (s); default P.
+    #[serde(default)]
+    pub deadline_s: Option<f64>,
+    /// Integrator.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// Integrator substeps per period.
+    #[serde(default = "default_substeps")]
+    pub substeps: u32,
+    /// What a missed deadline does.
+    #[serde(default)]
+    pub miss_policy: MissPolicy,
+    /// Damping for `miss_policy = "damp"` (N·m·s/rad per joint, or one value for all).
+    #[serde(default)]
+    pub miss_damping: Option<Vec<f64>>,
+    /// Initial joint positions (rad or m); default zeros.
+    #[serde(default)]
+    pub initial_q: Option<Vec<f64>>,
+    /// Initial joint velocities; default zeros.
+    #[serde(default)]
+    pub initial_qd: Option<Vec<f64>>,
+    /// Actuator limits |τ_i| (N·m), enforced by the plant whatever it receives; default: the
+    /// model's effort limits, else none.
+    #[serde(default)]
+    pub torque_limit: Option<Vec<f64>>,
+    /// Seed of every random draw of the plant (parameters, noise).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
+    /// The box Ψ of the inertial parameters.
+    #[serde(default)]
+    pub uncertainty: UncertaintySection,
+    /// An unknown payload at the tip.
+    #[serde(default)]
+    pub payload: Option<PayloadSection>,
+    /// How the true parameters Θ are drawn from Ψ.
+    #[serde(default)]
+    pub draw: DrawSection,
+    /// Joint friction.
+    #[serde(default)]
+    pub friction: FrictionSection,
+    /// A bounded external disturbance torque.
+    #[serde(default)]
+    pub disturbance: DisturbanceSection,
+    /// Sensor noise and quantization.
+    #[serde(default)]
+    pub sensor: SensorSection,
+}
+
+fn default_period() -> f64 {
+    0.001
+}
+fn default_substeps() -> u32 {
+    4
+}
+fn default_seed() -> u64 {
+    1
+}
+
+impl Default for PlantSection {
+    fn default() -> Self {
+        Self {
+            period_s: default_period(),
+            deadline_s: None,
+            integrator: Integrator::Rk4,
+            substeps: default_substeps(),
+            miss_policy: MissPolicy::Hold,
+            miss_damping: None,
+            initial_q: None,
+            initial_qd: None,
+            torque_limit: None,
+            seed: default_seed(),
+            uncertainty: UncertaintySection::default(),
+            payload: None,
+            draw: DrawSection::default(),
+            friction: FrictionSection::default(),
+            disturbance: DisturbanceSection::default(),
+            sensor: SensorSection::default(),
+        }
+    }
+}
+
+/// `[plant.uncertainty]`: half-widths of Ψ around the model's parameters.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct UncertaintySection {
+    /// Relative half-width of every mass: m ∈ m₀ (1 ± mass).
+    #[serde(default)]
+    pub mass: f64,
+    /// Absolute half-width of every centre-of-mass coordinate (m).
+    #[serde(default)]
+    pub com: f64,
+    /// Relative half-width of every inertia about the centre of mass.
+    #[serde(default)]
+    pub inertia: f64,
+    /// Per-link overrides, `[[plant.uncertainty.link]]`.
+    #[serde(default)]
+    pub link: Vec<LinkUncertainty>,
+}
+
+/// `[[plant.uncertainty.link]]`: one link's own box.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct LinkUncertainty {
+    /// The link's name.
+    pub link: String,
+    /// Absolute mass range [lo, hi] (kg).
+    #[serde(default)]
+    pub mass_range: Option<[f64; 2]>,
+    /// Relative mass half-width.
+    #[serde(default)]
+    pub mass: Option<f64>,
+    /// Centre-of-mass half-width (m).
+    #[serde(default)]
+    pub com: Option<f64>,
+    /// Relative inertia half-width.
+    #[serde(default)]
+    pub inertia: Option<f64>,
+}
+
+/// `[plant.payload]`: a solid sphere rigidly held at the tip.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSection {
+    /// Mass range [lo, hi] (kg).
+    pub mass: [f64; 2],
+    /// Nominal centre of mass in the tip frame (m).
+    #[serde(default)]
+    pub com: [f64; 3],
+    /// Half-width of the centre-of-mass box (m).
+    #[serde(default)]
+    pub com_range: f64,
+    /// Sphere radius (m); 0 is a point mass.
+    #[serde(default)]
+    pub radius: f64,
+}
+
+/// How Θ is drawn.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum DrawMode {
+    /// Uniform in Ψ, seeded by `plant.seed`.
+    #[default]
+    Uniform,
+    /// The midpoint of Ψ (the controller's nominal Θ0).
+    Nominal,
+    /// A named corner of Ψ (`draw.corner`).
+    Corner,
+    /// Explicit unit coordinates (`draw.u`).
+    Explicit,
+}
+
+/// `[plant.draw]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DrawSection {
+    /// The mode.
+    #[serde(default)]
+    pub mode: DrawMode,
+    /// For `corner`: `lower` (every coordinate at its low end), `upper`, or a string of 0/1,
+    /// one per unit coordinate.
+    #[serde(default)]
+    pub corner: Option<String>,
+    /// For `explicit`: unit coordinates in [0, 1], 5 per body (mass, com x, y, z, inertia
+    /// scale) then 4 for the payload (mass, com x, y, z).
+    #[serde(default)]
+    pub u: Option<Vec<f64>>,
+}
+
+/// A per-joint coefficient with its uncertainty.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Coefficient {
+    /// Nominal value per joint (or one value for all).
+    pub value: Vec<f64>,
+    /// Relative half-width of the true value around the nominal.
+    #[serde(default)]
+    pub range: f64,
+}
+
+/// `[plant.friction.coulomb]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CoulombSection {
+    /// Nominal Coulomb level per joint (N·m).
+    pub value: Vec<f64>,
+    /// Relative half-width.
+    #[serde(default)]
+    pub range: f64,
+    /// Velocity scale of the smooth sign `tanh(q̇ / smoothing)` (rad/s).
+    #[serde(default = "default_smoothing")]
+    pub smoothing: f64,
+}
+
+fn default_smoothing() -> f64 {
+    0.01
+}
+
+/// `[plant.friction.gaz]`: `τ_f = φ1/(1+e^(−φ2(q̇+φ3))) − φ1/(1+e^(−φ2 φ3))` (Gaz et al. 2019).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GazSection {
+    /// φ1 per joint (N·m).
+    pub phi1: Vec<f64>,
+    /// φ2 per joint (s/rad).
+    pub phi2: Vec<f64>,
+    /// φ3 per joint (rad/s).
+    pub phi3: Vec<f64>,
+    /// Relative half-width applied to φ1.
+    #[serde(default)]
+    pub range: f64,
+}
+
+/// `[plant.friction]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct FrictionSection {
+    /// Viscous `b q̇` (N·m·s/rad).
+    #[serde(default)]
+    pub viscous: Option<Coefficient>,
+    /// Coulomb `f_c tanh(q̇/ε)`.
+    #[serde(default)]
+    pub coulomb: Option<CoulombSection>,
+    /// Gaz's sigmoid model.
+    #[serde(default)]
+    pub gaz: Option<GazSection>,
+}
+
+/// One sinusoid of the disturbance.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Sinusoid {
+    /// Amplitude per joint (N·m).
+    pub amplitude: Vec<f64>,
+    /// Frequency (Hz).
+    pub frequency_hz: f64,
+    /// Phase (rad).
+    #[serde(default)]
+    pub phase_rad: f64,
+}
+
+/// `[plant.disturbance]`: `T_d(t) = constant + Σ a sin(2πft + φ) + noise`, noise uniform in
+/// ±`noise` per joint (seeded).
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct DisturbanceSection {
+    /// Constant part per joint (N·m).
+    #[serde(default)]
+    pub constant: Option<Vec<f64>>,
+    /// Sinusoids, `[[plant.disturbance.sinusoid]]`.
+    #[serde(default)]
+    pub sinusoid: Vec<Sinusoid>,
+    /// Noise amplitude per joint (N·m).
+    #[serde(default)]
+    pub noise: Option<Vec<f64>>,
+    /// The declared bound on ‖T_d‖ (N·m); must cover the worst case of the terms above.
+    /// Default: that worst case.
+    #[serde(default)]
+    pub bound: Option<f64>,
+}
+
+/// `[plant.sensor]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSection {
+    /// Uniform position noise half-width (rad or m).
+    #[serde(default)]
+    pub position_noise: f64,
+    /// Uniform velocity noise half-width (rad/s or m/s).
+    #[serde(default)]
+    pub velocity_noise: f64,
+    /// Encoder quantization step (rad or m); 0 = none.
+    #[serde(default)]
+    pub encoder_step: f64,
+}

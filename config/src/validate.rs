@@ -1,0 +1,456 @@
+//! Loading and validating a scenario against its robot model.
+use crate::schema::*;
+use dynamics::toml_model::parse_toml;
+use dynamics::{Model, ModelSource, ParameterBox, PayloadBox, UrdfOptions, Vec3};
+use std::fmt;
+use std::path::{Path, PathBuf};
+
+/// A scenario that cannot be used: `file:line:column: key: what was expected`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ConfigError {
+    /// The scenario file (or `<default>`).
+    pub origin: String,
+    /// 1-based line and column, where known.
+    pub position: Option<(usize, usize)>,
+    /// Dotted key path, e.g. `plant.friction.viscous.value`.
+    pub key: String,
+    /// What was expected, and what was found.
+    pub message: String,
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}", self.origin)?;
+        if let Some((l, c)) = self.position {
+            write!(f, ":{l}:{c}")?;
+        }
+        if !self.key.is_empty() {
+            write!(f, ": {}", self.key)?;
+        }
+        write!(f, ": {}", self.message)
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+/// A parsed, validated scenario with its model loaded and every per-joint vector expanded.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// Where it came from.
+    pub origin: String,
+    /// The file as parsed.
+    pub file: ScenarioFile,
+    /// The robot model with the parameters of the model file.
+    pub model: Model,
+    /// The uncertainty box Ψ around them.
+    pub psi: ParameterBox,
+    /// Deadline after each state (s).
+    pub deadline_s: f64,
+    /// Miss damping per joint (N·m·s/rad).
+    pub miss_damping: Vec<f64>,
+    /// Initial positions.
+    pub initial_q: Vec<f64>,
+    /// Initial velocities.
+    pub initial_qd: Vec<f64>,
+    /// Actuator limits per joint (N·m), `f64::INFINITY` where none.
+    pub torque_limit: Vec<f64>,
+    /// Disturbance: constant part per joint.
+    pub disturbance_constant: Vec<f64>,
+    /// Disturbance: (amplitude per joint, frequency Hz, phase rad).
+    pub disturbance_sinusoids: Vec<(Vec<f64>, f64, f64)>,
+    /// Disturbance: noise amplitude per joint.
+    pub disturbance_noise: Vec<f64>,
+    /// The declared bound on ‖T_d‖ (N·m).
+    pub disturbance_bound: f64,
+    /// Viscous friction (nominal per joint, relative range).
+    pub viscous: Option<(Vec<f64>, f64)>,
+    /// Coulomb friction (nominal per joint, relative range, smoothing rad/s).
+    pub coulomb: Option<(Vec<f64>, f64, f64)>,
+    /// Gaz friction (φ1, φ2, φ3 per joint, relative range of φ1).
+    pub gaz: Option<([Vec<f64>; 3], f64)>,
+}
+
+struct Ctx<'a> {
+    origin: &'a str,
+    text: &'a str,
+}
+
+impl Ctx<'_> {
+    fn err(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError {
+            origin: self.origin.to_string(),
+            position: locate(self.text, key),
+            key: key.to_string(),
+            message: message.into(),
+        }
+    }
+    fn finite(&self, key: &str, v: f64) -> Result<f64, ConfigError> {
+        if v.is_finite() { Ok(v) } else { Err(self.err(key, format!("a finite number, got {v}"))) }
+    }
+    fn in_range(&self, key: &str, v: f64, lo: f64, hi: f64, unit: &str) -> Result<f64, ConfigError> {
+        if v >= lo && v <= hi { Ok(v) } else { Err(self.err(key, format!("a value in [{lo}, {hi}]{unit}, got {v}"))) }
+    }
+    /// One value per joint, or one value for all.
+    fn per_joint(&self, key: &str, v: &[f64], n: usize) -> Result<Vec<f64>, ConfigError> {
+        let out = match v.len() {
+            1 => vec![v[0]; n],
+            k if k == n => v.to_vec(),
+            k => return Err(self.err(key, format!("{n} values (one per joint) or one value for all, got {k}"))),
+        };
+        for (i, x) in out.iter().enumerate() {
+            if !x.is_finite() {
+                return Err(self.err(key, format!("finite numbers, entry {} is {x}", i + 1)));
+            }
+        }
+        Ok(out)
+    }
+    fn non_negative(&self, key: &str, v: &[f64]) -> Result<(), ConfigError> {
+        match v.iter().find(|x| !(**x >= 0.0)) {
+            Some(x) => Err(self.err(key, format!("values ≥ 0, got {x}"))),
+            None => Ok(()),
+        }
+    }
+}
+
+/// The (line, column) of `key = …` in the table its path names, found by scanning the text
+/// (toml reports positions only for syntax and type errors).
+fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
+    let (table, leaf) = match key.rsplit_once('.') {
+        Some((t, l)) => (t, l),
+        None => ("", key),
+    };
+    // Drop array indices: `plant.disturbance.sinusoid[1]` → `plant.disturbance.sinusoid`.
+    let table: String = table.split('.').map(|p| p.split('[').next().unwrap_or(p)).collect::<Vec<_>>().join(".");
+    let leaf = leaf.split('[').next().unwrap_or(leaf);
+    let mut current = String::new();
+    let mut header_line = None;
+    for (i, line) in text.lines().enumerate() {
+        let t = line.trim_start();
+        if let Some(h) = t
+            .strip_prefix("[[")
+            .and_then(|s| s.split("]]").next())
+            .or_else(|| t.strip_prefix('[').and_then(|s| s.split(']').next()))
+        {
+            current = h.trim().to_string();
+            if current == format!("{table}.{leaf}") {
+                header_line = Some((i + 1, 1));
+            }
+            continue;
+        }
+        if current == table
+            && let Some(rest) = t.strip_prefix(leaf)
+            && rest.trim_start().starts_with('=')
+        {
+            return Some((i + 1, line.len() - t.len() + 1));
+        }
+    }
+    header_line
+}
+
+fn relative(base: &Path, p: &Path) -> PathBuf {
+    if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
+}
+
+impl Scenario {
+    /// Loads and validates a scenario file.
+    pub fn load(path: &Path) -> Result<Scenario, ConfigError> {
+        let origin = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|e| ConfigError {
+            origin: origin.clone(),
+            position: None,
+            key: String::new(),
+            message: format!("a readable scenario file: {e}"),
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| ConfigError {
+            origin: origin.clone(),
+            position: None,
+            key: String::new(),
+            message: format!("UTF-8 text: {e}"),
+        })?;
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        Self::from_str(&text, &origin, &dir)
+    }
+
+    /// The built-in default scenario.
+    pub fn default_scenario() -> Scenario {
+        Self::from_str(crate::DEFAULT_SCENARIO, "<default scenario>", Path::new("."))
+            .unwrap_or_else(|e| panic!("the built-in default scenario is invalid: {e}"))
+    }
+
+    /// Parses and validates scenario text; `dir` resolves relative paths.
+    pub fn from_str(text: &str, origin: &str, dir: &Path) -> Result<Scenario, ConfigError> {
+        let file: ScenarioFile = parse_toml(text, origin).map_err(|e| ConfigError {
+            origin: origin.to_string(),
+            position: e.position,
+            key: if e.path == "." { String::new() } else { e.path },
+            message: e.message,
+        })?;
+        let cx = Ctx { origin, text };
+        let r = &file.robot;
+        if let Err(m) = ipc_name_rule(&r.name) {
+            return Err(cx.err("robot.name", format!("a robot name of {m}, got '{}'", r.name)));
+        }
+        let source = match (&r.builtin, &r.urdf, &r.model) {
+            (Some(b), None, None) => ModelSource::Builtin(b.clone()),
+            (None, Some(u), None) => ModelSource::Urdf(
+                relative(dir, u),
+                UrdfOptions {
+                    base: r.base.clone(),
+                    tip: r.tip.clone(),
+                    lock: r.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+                    gravity: None,
+                },
+            ),
+            (None, None, Some(m)) => ModelSource::Toml(relative(dir, m)),
+            _ => return Err(cx.err("robot", "exactly one of builtin, urdf or model")),
+        };
+        if !matches!(source, ModelSource::Urdf(..)) && (r.base.is_some() || r.tip.is_some() || !r.lock.is_empty()) {
+            return Err(cx.err("robot", "base, tip and lock apply to urdf models only"));
+        }
+        let mut model = source.load().map_err(|e| cx.err("robot", e.to_string()))?;
+        if let Some(g) = r.gravity {
+            for x in g {
+                cx.finite("robot.gravity", x)?;
+            }
+            model = model.with_gravity(Vec3::new(g[0], g[1], g[2]));
+        }
+        let n = model.dof();
+        let p = &file.plant;
+        cx.in_range("plant.period_s", p.period_s, 1e-5, 1.0, " s")?;
+        let deadline_s = p.deadline_s.unwrap_or(p.period_s);
+        if !(deadline_s > 0.0 && deadline_s <= p.period_s) {
+            return Err(
+                cx.err("plant.deadline_s", format!("0 < deadline ≤ period_s = {} s, got {deadline_s} s", p.period_s))
+            );
+        }
+        if !(1..=1000).contains(&p.substeps) {
+            return Err(cx.err("plant.substeps", format!("1 to 1000 substeps per period, got {}", p.substeps)));
+        }
+        let miss_damping = cx.per_joint("plant.miss_damping", p.miss_damping.as_deref().unwrap_or(&[1.0]), n)?;
+        cx.non_negative("plant.miss_damping", &miss_damping)?;
+        let initial_q = cx.per_joint("plant.initial_q", p.initial_q.as_deref().unwrap_or(&[0.0]), n)?;
+        let initial_qd = cx.per_joint("plant.initial_qd", p.initial_qd.as_deref().unwrap_or(&[0.0]), n)?;
+        for (i, j) in model.joints().iter().enumerate() {
+            if let Some((lo, hi)) = j.limits.position
+                && !(lo..=hi).contains(&initial_q[i])
+            {
+                return Err(cx.err(
+                    "plant.initial_q",
+                    format!("joint '{}' inside its limits [{lo}, {hi}], got {}", j.name, initial_q[i]),
+                ));
+            }
+        }
+        let torque_limit = match &p.torque_limit {
+            Some(v) => {
+                let v = cx.per_joint("plant.torque_limit", v, n)?;
+                if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
+                    return Err(cx.err("plant.torque_limit", format!("limits > 0 N·m, got {x}")));
+                }
+                v
+            }
+            None => model.joints().iter().map(|j| j.limits.effort.unwrap_or(f64::INFINITY)).collect(),
+        };
+
+        // Ψ
+        let u = &p.uncertainty;
+        cx.in_range("plant.uncertainty.mass", u.mass, 0.0, 0.99, "")?;
+        cx.in_range("plant.uncertainty.inertia", u.inertia, 0.0, 0.99, "")?;
+        cx.in_range("plant.uncertainty.com", u.com, 0.0, 1.0, " m")?;
+        let mut psi = ParameterBox::around(&model, u.mass, u.com, u.inertia)
+            .map_err(|e| cx.err("plant.uncertainty", e.message))?;
+        for (k, l) in u.link.iter().enumerate() {
+            let key = |leaf: &str| format!("plant.uncertainty.link[{k}].{leaf}");
+            let Some(i) = model.joints().iter().position(|j| j.link == l.link) else {
+                let links: Vec<&str> = model.joints().iter().map(|j| j.link.as_str()).collect();
+                return Err(
+                    cx.err(&key("link"), format!("one of the moving links {}, got '{}'", links.join(", "), l.link))
+                );
+            };
+            let m0 = model.links()[i].mass;
+            let b = &mut psi.bodies[i];
+            if let Some(rel) = l.mass {
+                cx.in_range(&key("mass"), rel, 0.0, 0.99, "")?;
+                b.mass = (m0 * (1.0 - rel), m0 * (1.0 + rel));
+            }
+            if let Some([lo, hi]) = l.mass_range {
+                if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+                    return Err(cx.err(&key("mass_range"), format!("0 < lo ≤ hi (kg), got [{lo}, {hi}]")));
+                }
+                b.mass = (lo, hi);
+            }
+            if let Some(c) = l.com {
+                b.com_half = cx.in_range(&key("com"), c, 0.0, 1.0, " m")?;
+            }
+            if let Some(rel) = l.inertia {
+                cx.in_range(&key("inertia"), rel, 0.0, 0.99, "")?;
+                b.inertia_scale = (1.0 - rel, 1.0 + rel);
+            }
+        }
+        if let Some(pl) = &p.payload {
+            let [lo, hi] = pl.mass;
+            if !(lo >= 0.0 && hi >= lo && hi.is_finite()) {
+                return Err(cx.err("plant.payload.mass", format!("a range 0 ≤ lo ≤ hi (kg), got [{lo}, {hi}]")));
+            }
+            for c in pl.com {
+                cx.finite("plant.payload.com", c)?;
+            }
+            cx.in_range("plant.payload.com_range", pl.com_range, 0.0, 1.0, " m")?;
+            cx.in_range("plant.payload.radius", pl.radius, 0.0, 1.0, " m")?;
+            psi.payload = Some(PayloadBox {
+                mass: (lo, hi),
+                com_center: Vec3::new(pl.com[0], pl.com[1], pl.com[2]),
+                com_half: pl.com_range,
+                radius: pl.radius,
+            });
+        }
+        psi.validate(&model).map_err(|e| cx.err("plant.uncertainty", e.to_string()))?;
+        let d = &p.draw;
+        match d.mode {
+            DrawMode::Corner => {
+                let c = d.corner.as_deref().unwrap_or("");
+                if corner_coordinates(c, psi.dimension()).is_none() {
+                    return Err(cx.err(
+                        "plant.draw.corner",
+                        format!("lower, upper or {} digits 0/1 (one per unit coordinate), got '{c}'", psi.dimension()),
+                    ));
+                }
+            }
+            DrawMode::Explicit => {
+                let uv = d.u.as_deref().unwrap_or(&[]);
+                if uv.len() != psi.dimension() || uv.iter().any(|x| !(0.0..=1.0).contains(x)) {
+                    return Err(cx.err(
+                        "plant.draw.u",
+                        format!(
+                            "{} unit coordinates in [0, 1] (5 per body, 4 for the payload), got {}",
+                            psi.dimension(),
+                            uv.len()
+                        ),
+                    ));
+                }
+            }
+            DrawMode::Uniform | DrawMode::Nominal => {}
+        }
+
+        // Friction
+        let f = &p.friction;
+        let viscous = match &f.viscous {
+            Some(c) => {
+                let v = cx.per_joint("plant.friction.viscous.value", &c.value, n)?;
+                cx.non_negative("plant.friction.viscous.value", &v)?;
+                cx.in_range("plant.friction.viscous.range", c.range, 0.0, 0.99, "")?;
+                Some((v, c.range))
+            }
+            None => None,
+        };
+        let coulomb = match &f.coulomb {
+            Some(c) => {
+                let v = cx.per_joint("plant.friction.coulomb.value", &c.value, n)?;
+                cx.non_negative("plant.friction.coulomb.value", &v)?;
+                cx.in_range("plant.friction.coulomb.range", c.range, 0.0, 0.99, "")?;
+                if !(c.smoothing > 0.0 && c.smoothing.is_finite()) {
+                    return Err(cx.err(
+                        "plant.friction.coulomb.smoothing",
+                        format!("a velocity > 0 rad/s, got {}", c.smoothing),
+                    ));
+                }
+                Some((v, c.range, c.smoothing))
+            }
+            None => None,
+        };
+        let gaz = match &f.gaz {
+            Some(g) => {
+                let p1 = cx.per_joint("plant.friction.gaz.phi1", &g.phi1, n)?;
+                let p2 = cx.per_joint("plant.friction.gaz.phi2", &g.phi2, n)?;
+                let p3 = cx.per_joint("plant.friction.gaz.phi3", &g.phi3, n)?;
+                cx.non_negative("plant.friction.gaz.phi1", &p1)?;
+                cx.non_negative("plant.friction.gaz.phi2", &p2)?;
+                cx.in_range("plant.friction.gaz.range", g.range, 0.0, 0.99, "")?;
+                Some(([p1, p2, p3], g.range))
+            }
+            None => None,
+        };
+
+        // Disturbance and its declared bound
+        let dist = &p.disturbance;
+        let disturbance_constant =
+            cx.per_joint("plant.disturbance.constant", dist.constant.as_deref().unwrap_or(&[0.0]), n)?;
+        let disturbance_noise = cx.per_joint("plant.disturbance.noise", dist.noise.as_deref().unwrap_or(&[0.0]), n)?;
+        cx.non_negative("plant.disturbance.noise", &disturbance_noise)?;
+        let mut disturbance_sinusoids = Vec::new();
+        for (k, s) in dist.sinusoid.iter().enumerate() {
+            let key = |leaf: &str| format!("plant.disturbance.sinusoid[{k}].{leaf}");
+            let a = cx.per_joint(&key("amplitude"), &s.amplitude, n)?;
+            cx.in_range(&key("frequency_hz"), s.frequency_hz, 0.0, 1e4, " Hz")?;
+            cx.finite(&key("phase_rad"), s.phase_rad)?;
+            disturbance_sinusoids.push((a, s.frequency_hz, s.phase_rad));
+        }
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let worst = norm(&disturbance_constant)
+            + disturbance_sinusoids.iter().map(|(a, _, _)| norm(a)).sum::<f64>()
+            + norm(&disturbance_noise);
+        let disturbance_bound = match dist.bound {
+            Some(b) if b.is_finite() && b >= worst - 1e-12 => b,
+            Some(b) => {
+                return Err(cx.err(
+                    "plant.disturbance.bound",
+                    format!("a bound ≥ the worst case of the terms, {worst:.6} N·m, got {b}"),
+                ));
+            }
+            None => worst,
+        };
+        let s = &p.sensor;
+        cx.in_range("plant.sensor.position_noise", s.position_noise, 0.0, 1.0, " rad")?;
+        cx.in_range("plant.sensor.velocity_noise", s.velocity_noise, 0.0, 100.0, " rad/s")?;
+        cx.in_range("plant.sensor.encoder_step", s.encoder_step, 0.0, 1.0, " rad")?;
+
+        Ok(Scenario {
+            origin: origin.to_string(),
+            file,
+            model,
+            psi,
+            deadline_s,
+            miss_damping,
+            initial_q,
+            initial_qd,
+            torque_limit,
+            disturbance_constant,
+            disturbance_sinusoids,
+            disturbance_noise,
+            disturbance_bound,
+            viscous,
+            coulomb,
+            gaz,
+        })
+    }
+
+    /// The robot name.
+    pub fn robot(&self) -> &str {
+        &self.file.robot.name
+    }
+    /// The plant section.
+    pub fn plant(&self) -> &PlantSection {
+        &self.file.plant
+    }
+}
+
+/// Unit coordinates of a named corner of a box of dimension `k`.
+pub fn corner_coordinates(name: &str, k: usize) -> Option<Vec<f64>> {
+    match name {
+        "lower" => Some(vec![0.0; k]),
+        "upper" => Some(vec![1.0; k]),
+        bits if bits.len() == k && bits.bytes().all(|b| b == b'0' || b == b'1') => {
+            Some(bits.bytes().map(|b| if b == b'1' { 1.0 } else { 0.0 }).collect())
+        }
+        _ => None,
+    }
+}
+
+fn ipc_name_rule(name: &str) -> Result<(), &'static str> {
+    if name.is_empty() || name.len() > 48 {
+        return Err("1 to 48 characters");
+    }
+    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
+        return Err("letters, digits, '_' and '-'");
+    }
+    Ok(())
+}

@@ -1,0 +1,157 @@
+//! The uncertainty box Ψ of the inertial parameters: for every body an interval of mass, a box
+//! of centre-of-mass positions and an interval of scale of its inertia about the centre of
+//! mass; optionally a tip payload (solid sphere) with its own mass interval and centre box.
+//!
+//! A point of Ψ is addressed by unit coordinates `u ∈ [0, 1]^k` (5 per body, 4 for the
+//! payload), so that callers bring their own random numbers and corners are `u ∈ {0, 1}^k`.
+//! Every point of Ψ is physically consistent by construction (masses and scales positive).
+
+use crate::error::ModelError;
+use crate::model::Model;
+use crate::spatial::{Inertia, Mat3, Vec3};
+
+/// The range of one body's parameters.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BodyBox {
+    /// Mass interval (kg).
+    pub mass: (f64, f64),
+    /// Centre of the centre-of-mass box, body frame (m).
+    pub com_center: Vec3,
+    /// Half-width of the centre-of-mass box along each axis (m).
+    pub com_half: f64,
+    /// Nominal inertia about the centre of mass (kg·m²).
+    pub inertia_com: Mat3,
+    /// Interval of the factor applied to `inertia_com`.
+    pub inertia_scale: (f64, f64),
+}
+
+/// An unknown payload at the tip: a solid sphere of radius `radius` (0: a point mass).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PayloadBox {
+    /// Mass interval (kg).
+    pub mass: (f64, f64),
+    /// Centre of the centre-of-mass box, tip-link frame (m).
+    pub com_center: Vec3,
+    /// Half-width of the centre-of-mass box (m).
+    pub com_half: f64,
+    /// Radius of the sphere (m); inertia about the centre `2/5 m r²`.
+    pub radius: f64,
+}
+
+/// The box Ψ.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ParameterBox {
+    /// One entry per moving body, in chain order.
+    pub bodies: Vec<BodyBox>,
+    /// The payload, if any.
+    pub payload: Option<PayloadBox>,
+}
+
+/// Unit coordinates per body: mass, com x, y, z, inertia scale.
+pub const COORDS_PER_BODY: usize = 5;
+/// Unit coordinates of the payload: mass, com x, y, z.
+pub const COORDS_PAYLOAD: usize = 4;
+
+fn lerp((lo, hi): (f64, f64), u: f64) -> f64 {
+    lo + (hi - lo) * u.clamp(0.0, 1.0)
+}
+
+impl ParameterBox {
+    /// The box around a model's own parameters: relative mass half-width `mass_rel`, absolute
+    /// centre-of-mass half-width `com_abs` (m) and relative inertia half-width `inertia_rel`.
+    pub fn around(model: &Model, mass_rel: f64, com_abs: f64, inertia_rel: f64) -> Result<ParameterBox, ModelError> {
+        for (what, v) in [("mass", mass_rel), ("inertia", inertia_rel)] {
+            if !(0.0..1.0).contains(&v) {
+                return Err(ModelError::new(
+                    format!("uncertainty.{what}"),
+                    format!("a relative half-width in [0, 1), got {v}"),
+                ));
+            }
+        }
+        if !(com_abs >= 0.0 && com_abs.is_finite()) {
+            return Err(ModelError::new("uncertainty.com", format!("a half-width ≥ 0 m, got {com_abs}")));
+        }
+        let bodies = model
+            .links()
+            .iter()
+            .map(|l| BodyBox {
+                mass: (l.mass * (1.0 - mass_rel), l.mass * (1.0 + mass_rel)),
+                com_center: l.com(),
+                com_half: com_abs,
+                inertia_com: l.inertia_about_com(),
+                inertia_scale: (1.0 - inertia_rel, 1.0 + inertia_rel),
+            })
+            .collect();
+        Ok(ParameterBox { bodies, payload: None })
+    }
+
+    /// Number of unit coordinates `k`.
+    pub fn dimension(&self) -> usize {
+        COORDS_PER_BODY * self.bodies.len() + if self.payload.is_some() { COORDS_PAYLOAD } else { 0 }
+    }
+
+    /// Checks the box: positive masses and scales, finite numbers, one entry per body.
+    pub fn validate(&self, model: &Model) -> Result<(), ModelError> {
+        if self.bodies.len() != model.dof() {
+            return Err(ModelError::new("uncertainty", format!("{} bodies, got {}", model.dof(), self.bodies.len())));
+        }
+        for (b, j) in self.bodies.iter().zip(model.joints()) {
+            let e = || format!("uncertainty of link '{}'", j.link);
+            if !(b.mass.0 > 0.0 && b.mass.1 >= b.mass.0 && b.mass.1.is_finite()) {
+                return Err(ModelError::new(
+                    e(),
+                    format!("a mass range 0 < lo ≤ hi, got [{}, {}] kg", b.mass.0, b.mass.1),
+                ));
+            }
+            if !(b.inertia_scale.0 > 0.0 && b.inertia_scale.1 >= b.inertia_scale.0 && b.inertia_scale.1.is_finite()) {
+                return Err(ModelError::new(e(), "an inertia scale range 0 < lo ≤ hi"));
+            }
+            if !(b.com_half >= 0.0 && b.com_half.is_finite()) {
+                return Err(ModelError::new(e(), "a centre-of-mass half-width ≥ 0 m"));
+            }
+        }
+        if let Some(p) = &self.payload
+            && !(p.mass.0 >= 0.0
+                && p.mass.1 >= p.mass.0
+                && p.mass.1.is_finite()
+                && p.radius >= 0.0
+                && p.com_half >= 0.0)
+        {
+            return Err(ModelError::new("payload", "a mass range 0 ≤ lo ≤ hi (kg), radius ≥ 0 m and com_range ≥ 0 m"));
+        }
+        Ok(())
+    }
+
+    /// The model at unit coordinates `u` (entries clamped to [0, 1]).
+    pub fn at(&self, model: &Model, u: &[f64]) -> Result<Model, ModelError> {
+        if u.len() != self.dimension() {
+            return Err(ModelError::new(
+                "uncertainty",
+                format!("{} unit coordinates, got {}", self.dimension(), u.len()),
+            ));
+        }
+        let mut theta = model.parameters();
+        for (i, b) in self.bodies.iter().enumerate() {
+            let c = &u[COORDS_PER_BODY * i..COORDS_PER_BODY * (i + 1)];
+            let m = lerp(b.mass, c[0]);
+            let d = |k: usize| b.com_half * (2.0 * c[k].clamp(0.0, 1.0) - 1.0);
+            let com = b.com_center + Vec3::new(d(1), d(2), d(3));
+            let inertia = Inertia::from_com(m, &com, &(b.inertia_com * lerp(b.inertia_scale, c[4])));
+            theta[10 * i..10 * (i + 1)].copy_from_slice(&inertia.to_parameters());
+        }
+        let mut out = model.with_parameters(&theta)?;
+        if let Some(p) = &self.payload {
+            let c = &u[COORDS_PER_BODY * self.bodies.len()..];
+            let m = lerp(p.mass, c[0]);
+            let d = |k: usize| p.com_half * (2.0 * c[k].clamp(0.0, 1.0) - 1.0);
+            let com = p.com_center + Vec3::new(d(1), d(2), d(3));
+            out = out.with_payload(m, &com, &(Mat3::identity() * (0.4 * m * p.radius * p.radius)))?;
+        }
+        Ok(out)
+    }
+
+    /// The midpoint of Ψ (the default nominal Θ0).
+    pub fn midpoint(&self, model: &Model) -> Result<Model, ModelError> {
+        self.at(model, &vec![0.5; self.dimension()])
+    }
+}
