@@ -10,7 +10,7 @@ mod schema;
 mod validate;
 
 pub use schema::*;
-pub use validate::{ConfigError, Scenario};
+pub use validate::{ConfigError, Scenario, corner_coordinates};
 
 /// The default scenario, commented: what `rmc-sim --print-default-config` writes.
 pub const DEFAULT_SCENARIO: &str = include_str!("../default-scenario.toml");

@@ -10,7 +10,6 @@
 //! latencies are exact. Vectors are sized for [`MAX_JOINTS`]; `joint_count` says how many entries
 //! are meaningful, the rest are zero. The layout is fixed by tests (`tests/layout.rs`): changing a
 //! field is a wire-format break and needs a new `type_name` version.
-#![no_std]
 
 use iceoryx2::prelude::ZeroCopySend;
 
@@ -162,6 +161,25 @@ impl TorqueCommand {
     }
 }
 
+/// Quality of service of the services, part of the wire contract: whoever creates a service
+/// fixes these, and an opener with other values is refused by iceoryx2.
+pub mod qos {
+    /// State: one plant (or driver) per robot.
+    pub const STATE_MAX_PUBLISHERS: usize = 1;
+    /// State: the controller plus monitors.
+    pub const STATE_MAX_SUBSCRIBERS: usize = 8;
+    /// State: samples a subscriber holds before the oldest is overwritten (safe overflow).
+    pub const STATE_BUFFER: usize = 4;
+    /// Command: exactly one controller may drive a robot.
+    pub const COMMAND_MAX_PUBLISHERS: usize = 1;
+    /// Command: the plant plus monitors.
+    pub const COMMAND_MAX_SUBSCRIBERS: usize = 4;
+    /// Command: deep enough that late answers are seen and counted rather than overwritten.
+    pub const COMMAND_BUFFER: usize = 16;
+    /// Nodes that may open one service.
+    pub const MAX_NODES: usize = 16;
+}
+
 /// Longest robot name (it becomes part of shared-memory file names).
 pub const MAX_ROBOT_NAME: usize = 48;
 
@@ -217,3 +235,5 @@ pub fn service_name<'a>(buf: &'a mut [u8; 64], robot: &str, channel: Channel) ->
         Err(e) => core::str::from_utf8(&buf[..e.valid_up_to()]).unwrap_or(""),
     }
 }
+
+pub mod ports;

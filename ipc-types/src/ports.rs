@@ -1,0 +1,249 @@
+//! Opening a robot's services with the contract's QoS, the one place both sides share.
+//!
+//! Every port is created before the real-time loop starts; `send`, `receive`, `notify` and
+//! `Listener::try_wait` do not allocate (measured in the daemon's tests).
+use crate::{Channel, JointState, TorqueCommand, qos, service_name};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use iceoryx2::service::port_factory::{event, publish_subscribe};
+use std::fmt;
+use std::time::{Duration, Instant};
+
+/// The iceoryx2 service type rmc uses (inter-process).
+pub type Ipc = ipc::Service;
+/// State publisher.
+pub type StatePublisher = Publisher<Ipc, JointState, ()>;
+/// State subscriber.
+pub type StateSubscriber = Subscriber<Ipc, JointState, ()>;
+/// Command publisher.
+pub type CommandPublisher = Publisher<Ipc, TorqueCommand, ()>;
+/// Command subscriber.
+pub type CommandSubscriber = Subscriber<Ipc, TorqueCommand, ()>;
+
+/// A port could not be opened; the text says which and why.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PortError {
+    /// The service, e.g. `rmc/arm0/command`.
+    pub service: String,
+    /// What went wrong.
+    pub message: String,
+    /// Another process already holds the single publisher slot of this service.
+    pub already_driven: bool,
+}
+
+impl fmt::Display for PortError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.service, self.message)
+    }
+}
+impl std::error::Error for PortError {}
+
+fn err(service: &str, e: impl fmt::Debug) -> PortError {
+    PortError { service: service.to_string(), message: format!("{e:?}"), already_driven: false }
+}
+
+/// A node and the four services of one robot.
+#[derive(Debug)]
+pub struct RobotServices {
+    /// The node (one per process).
+    pub node: Node<Ipc>,
+    /// `rmc/<robot>/state`, pub/sub.
+    pub state: publish_subscribe::PortFactory<Ipc, JointState, ()>,
+    /// `rmc/<robot>/state`, event.
+    pub state_event: event::PortFactory<Ipc>,
+    /// `rmc/<robot>/command`, pub/sub.
+    pub command: publish_subscribe::PortFactory<Ipc, TorqueCommand, ()>,
+    /// `rmc/<robot>/command`, event.
+    pub command_event: event::PortFactory<Ipc>,
+    robot: String,
+}
+
+/// Removes the resources of nodes whose processes died (after `kill -9`); returns how many.
+pub fn cleanup_dead_nodes() -> usize {
+    let mut removed = 0;
+    let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+        if let NodeState::Dead(view) = state
+            && view.try_remove_stale_resources().is_ok()
+        {
+            removed += 1;
+        }
+        CallbackProgression::Continue
+    });
+    removed
+}
+
+/// Quiets iceoryx2's own logging to errors unless `IOX2_LOG_LEVEL` says otherwise (it warns
+/// on every start without a config file).
+pub fn quiet_iceoryx_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
+impl RobotServices {
+    /// Creates a node named `node_name` and opens (or creates) the robot's services.
+    pub fn open(node_name: &str, robot: &str) -> Result<RobotServices, PortError> {
+        crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+        cleanup_dead_nodes();
+        let name: NodeName = node_name.try_into().map_err(|e| err(node_name, e))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(|e| err(node_name, e))?;
+        let mut buf = [0u8; 64];
+        let state_name = service_name(&mut buf, robot, Channel::State).to_string();
+        let command_name = service_name(&mut buf, robot, Channel::Command).to_string();
+        let sn: ServiceName = state_name.as_str().try_into().map_err(|e| err(&state_name, e))?;
+        let cn: ServiceName = command_name.as_str().try_into().map_err(|e| err(&command_name, e))?;
+        let state = node
+            .service_builder(&sn)
+            .publish_subscribe::<JointState>()
+            .max_publishers(qos::STATE_MAX_PUBLISHERS)
+            .max_subscribers(qos::STATE_MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::STATE_BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(&state_name, e))?;
+        let state_event = node
+            .service_builder(&sn)
+            .event()
+            .max_nodes(qos::MAX_NODES)
+            .open_or_create()
+            .map_err(|e| err(&state_name, e))?;
+        let command = node
+            .service_builder(&cn)
+            .publish_subscribe::<TorqueCommand>()
+            .max_publishers(qos::COMMAND_MAX_PUBLISHERS)
+            .max_subscribers(qos::COMMAND_MAX_SUBSCRIBERS)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(qos::COMMAND_BUFFER)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(&command_name, e))?;
+        let command_event = node
+            .service_builder(&cn)
+            .event()
+            .max_nodes(qos::MAX_NODES)
+            .open_or_create()
+            .map_err(|e| err(&command_name, e))?;
+        Ok(RobotServices { node, state, state_event, command, command_event, robot: robot.to_string() })
+    }
+
+    /// The robot name.
+    pub fn robot(&self) -> &str {
+        &self.robot
+    }
+
+    fn single_publisher<T: fmt::Debug>(
+        &self,
+        service: Channel,
+        timeout: Duration,
+        mut create: impl FnMut() -> Result<T, iceoryx2::port::publisher::PublisherCreateError>,
+    ) -> Result<T, PortError> {
+        let mut buf = [0u8; 64];
+        let name = service_name(&mut buf, &self.robot, service).to_string();
+        let start = Instant::now();
+        loop {
+            match create() {
+                Ok(p) => return Ok(p),
+                Err(iceoryx2::port::publisher::PublisherCreateError::ExceedsMaxSupportedPublishers) => {
+                    // A crashed holder is only detected once its node is cleaned up.
+                    cleanup_dead_nodes();
+                    if start.elapsed() >= timeout {
+                        return Err(PortError {
+                            service: name,
+                            message: "another process already publishes here (only one may)".into(),
+                            already_driven: true,
+                        });
+                    }
+                    std::thread::sleep(Duration::from_millis(20));
+                }
+                Err(e) => return Err(err(&name, e)),
+            }
+        }
+    }
+
+    /// The state publisher (the plant's side); waits up to `timeout` for a crashed previous
+    /// holder to be cleaned up.
+    pub fn state_publisher(&self, timeout: Duration) -> Result<StatePublisher, PortError> {
+        self.single_publisher(Channel::State, timeout, || self.state.publisher_builder().create())
+    }
+    /// The command publisher (the controller's side). A second controller of the same robot
+    /// gets `PortError { already_driven: true, .. }`.
+    pub fn command_publisher(&self, timeout: Duration) -> Result<CommandPublisher, PortError> {
+        self.single_publisher(Channel::Command, timeout, || self.command.publisher_builder().create())
+    }
+    /// A state subscriber.
+    pub fn state_subscriber(&self) -> Result<StateSubscriber, PortError> {
+        self.state.subscriber_builder().create().map_err(|e| err("state subscriber", e))
+    }
+    /// A command subscriber.
+    pub fn command_subscriber(&self) -> Result<CommandSubscriber, PortError> {
+        self.command.subscriber_builder().create().map_err(|e| err("command subscriber", e))
+    }
+    /// Notifier of the state event.
+    pub fn state_notifier(&self) -> Result<Notifier<Ipc>, PortError> {
+        self.state_event.notifier_builder().create().map_err(|e| err("state notifier", e))
+    }
+    /// Listener of the state event.
+    pub fn state_listener(&self) -> Result<Listener<Ipc>, PortError> {
+        self.state_event.listener_builder().create().map_err(|e| err("state listener", e))
+    }
+    /// Notifier of the command event.
+    pub fn command_notifier(&self) -> Result<Notifier<Ipc>, PortError> {
+        self.command_event.notifier_builder().create().map_err(|e| err("command notifier", e))
+    }
+    /// Listener of the command event.
+    pub fn command_listener(&self) -> Result<Listener<Ipc>, PortError> {
+        self.command_event.listener_builder().create().map_err(|e| err("command listener", e))
+    }
+    /// Subscribers currently connected to the state service.
+    pub fn state_subscribers(&self) -> usize {
+        self.state.dynamic_config().number_of_subscribers()
+    }
+    /// Publishers currently connected to the command service.
+    pub fn command_publishers(&self) -> usize {
+        self.command.dynamic_config().number_of_publishers()
+    }
+}
+
+/// Blocks until `listener` has an event or `CLOCK_MONOTONIC` reaches `deadline_ns`, then drains
+/// the listener. Returns whether an event came.
+///
+/// This polls the listener's socket with `ppoll` (nanosecond timeout, an hrtimer), because
+/// `Listener::timed_wait` sets `SO_RCVTIMEO`, which the kernel rounds up to scheduler ticks:
+/// a 0.8 ms wait became 4 ms on a HZ=250 guest. No allocation.
+pub fn wait_event_until(listener: &Listener<Ipc>, deadline_ns: u64) -> bool {
+    use iceoryx2::prelude::FileDescriptorBased;
+    // SAFETY: the descriptor stays owned by the listener, which outlives this call.
+    let fd = unsafe { listener.file_descriptor().native_handle() };
+    loop {
+        let now = rt::now_ns();
+        if now >= deadline_ns {
+            return false;
+        }
+        let left = deadline_ns - now;
+        let ts = libc::timespec {
+            tv_sec: (left / 1_000_000_000) as libc::time_t,
+            tv_nsec: (left % 1_000_000_000) as libc::c_long,
+        };
+        let mut pfd = libc::pollfd { fd, events: libc::POLLIN, revents: 0 };
+        // SAFETY: one valid pollfd, a valid timespec, no signal mask.
+        let rc = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        if rc > 0 {
+            let _ = listener.try_wait(|_| {});
+            return true;
+        }
+        if rc == 0 {
+            return false;
+        }
+        if std::io::Error::last_os_error().raw_os_error() != Some(libc::EINTR) {
+            return false;
+        }
+    }
+}

@@ -1,0 +1,65 @@
+//! Drawing the true plant from the declared box: Θ ∈ Ψ and the friction coefficients.
+use crate::friction::Friction;
+use config::{DrawMode, Scenario, corner_coordinates};
+use dynamics::{Model, ModelError};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// The true parameters of one plant.
+#[derive(Clone, Debug)]
+pub struct TrueParameters {
+    /// The model with the true Θ (payload included).
+    pub model: Model,
+    /// The unit coordinates of Θ in Ψ.
+    pub u: Vec<f64>,
+    /// The true friction.
+    pub friction: Friction,
+}
+
+/// Draws Θ and the friction per `[plant.draw]`, seeded by `seed` (uniform mode).
+pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, ModelError> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let k = s.psi.dimension();
+    let d = &s.plant().draw;
+    // `f` ∈ [−1, 1]: where each friction coefficient sits in its relative range.
+    let (u, f): (Vec<f64>, Option<f64>) = match d.mode {
+        DrawMode::Uniform => ((0..k).map(|_| rng.random::<f64>()).collect(), None),
+        DrawMode::Nominal => (vec![0.5; k], Some(0.0)),
+        DrawMode::Corner => {
+            let c = d.corner.as_deref().unwrap_or("upper");
+            let u = corner_coordinates(c, k).ok_or_else(|| ModelError::new("plant.draw.corner", "a valid corner"))?;
+            (
+                u,
+                Some(if c == "lower" {
+                    -1.0
+                } else if c == "upper" {
+                    1.0
+                } else {
+                    0.0
+                }),
+            )
+        }
+        DrawMode::Explicit => (d.u.clone().unwrap_or_default(), Some(0.0)),
+    };
+    let model = s.psi.at(&s.model, &u)?;
+    let n = s.model.dof();
+    let mut factor = |range: f64| -> f64 {
+        let x = match f {
+            Some(x) => x,
+            None => rng.random_range(-1.0..=1.0),
+        };
+        1.0 + range * x
+    };
+    let mut friction = Friction::none(n);
+    if let Some((b, r)) = &s.viscous {
+        friction.viscous = b.iter().map(|x| x * factor(*r)).collect();
+    }
+    if let Some((c, r, eps)) = &s.coulomb {
+        friction.coulomb = c.iter().map(|x| x * factor(*r)).collect();
+        friction.smoothing = *eps;
+    }
+    if let Some(([p1, p2, p3], r)) = &s.gaz {
+        friction.gaz = Some([p1.iter().map(|x| x * factor(*r)).collect(), p2.clone(), p3.clone()]);
+    }
+    Ok(TrueParameters { model, u, friction })
+}

@@ -1,0 +1,248 @@
+//! `rmc-sim`: plays an uncertain manipulator over iceoryx2 shared memory, as a hardware
+//! driver would, so that `rmcd` cannot tell it from a real arm.
+use anyhow::{Context, Result, anyhow};
+use clap::Parser;
+use config::Scenario;
+use plant_sim::Plant;
+use serde_json::json;
+use sim::faults::{Faults, seq_value};
+use sim::record::Recorder;
+use sim::runner::{Mode, Sim};
+use sim::stats::Stats;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+use std::time::Duration;
+
+mod sim;
+
+/// rmc-sim — the uncertain robot, played over iceoryx2 for rmcd (hardware-in-the-loop stand-in).
+///
+/// Publishes JointState on rmc/<robot>/state and applies the TorqueCommand answering each state
+/// from rmc/<robot>/command. Nothing is sent until a controller is connected. On exit (end of
+/// --duration, SIGINT or SIGTERM) it prints a summary; SIGUSR1 prints one on request.
+#[derive(Debug, Parser)]
+#[command(name = "rmc-sim", version, about, long_about)]
+struct Args {
+    /// Scenario file (TOML); default: the built-in scenario (--print-default-config shows it).
+    #[arg(long, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// lockstep: wait for every answer, no wall clock (same seed ⇒ bit-identical run);
+    /// realtime: absolute-time periods with the scenario's deadline.
+    #[arg(long, value_enum, default_value = "realtime")]
+    mode: Mode,
+    /// Seed of every random draw (overrides plant.seed).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Plant time to run (s).
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    duration: f64,
+    /// Write ground truth (truth.csv: t, q, q̇, applied τ per period; theta.json: the true Θ)
+    /// to this folder.
+    #[arg(long, value_name = "DIR")]
+    record: Option<PathBuf>,
+    /// Print the summary as one JSON object on stdout.
+    #[arg(long)]
+    json: bool,
+    /// Robot name (overrides robot.name): the services are rmc/<robot>/….
+    #[arg(long)]
+    robot: Option<String>,
+    /// Give up (exit 4) if no controller connects within this many seconds; default: wait.
+    #[arg(long, value_name = "S")]
+    connect_timeout: Option<f64>,
+    /// Busy-poll for the torque this long after publishing before blocking (µs); default 50
+    /// in lockstep (it sets the pace), 0 in real time.
+    #[arg(long, value_name = "US")]
+    spin_us: Option<u64>,
+    /// Lockstep mode: send the state again after this long without an answer (ms).
+    #[arg(long, default_value_t = 200, value_name = "MS")]
+    resend_ms: u64,
+    /// Run the loop under SCHED_FIFO at this priority (a refusal is a warning).
+    #[arg(long, value_name = "PRIO")]
+    fifo: Option<u8>,
+    /// Pin the loop to this CPU.
+    #[arg(long, value_name = "CPU")]
+    cpu: Option<usize>,
+    /// Fault injection: do not publish state SEQ (repeatable).
+    #[arg(long, value_name = "SEQ")]
+    drop_state: Vec<u64>,
+    /// Fault injection: publish state SEQ with q[0] = NaN (repeatable).
+    #[arg(long, value_name = "SEQ")]
+    nan_state: Vec<u64>,
+    /// Fault injection: see the torques answering SEQ only US µs after publishing it.
+    #[arg(long, value_name = "SEQ:US")]
+    delay_torque: Vec<String>,
+    /// Fault injection: freeze (publish nothing) for MS ms from state SEQ.
+    #[arg(long, value_name = "SEQ:MS")]
+    freeze: Vec<String>,
+    /// No progress lines on stderr.
+    #[arg(long)]
+    quiet: bool,
+    /// Print the default scenario, every key commented, and exit.
+    #[arg(long)]
+    print_default_config: bool,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    match run(args) {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("rmc-sim: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}
+
+fn run(args: Args) -> Result<ExitCode> {
+    if args.print_default_config {
+        print!("{}", config::DEFAULT_SCENARIO);
+        return Ok(ExitCode::SUCCESS);
+    }
+    if !(args.duration > 0.0 && args.duration.is_finite()) {
+        return Err(anyhow!("--duration: expected a positive number of seconds, got {}", args.duration));
+    }
+    let mut scenario = match &args.config {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default_scenario(),
+    };
+    if let Some(r) = &args.robot {
+        ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
+        scenario.file.robot.name = r.clone();
+    }
+    let seed = args.seed.unwrap_or(scenario.plant().seed);
+    let plant = Plant::from_scenario(&scenario, seed).map_err(|e| anyhow!("{}: {e}", scenario.origin))?;
+    let mut faults = Faults { drop: args.drop_state.clone(), nan: args.nan_state.clone(), ..Default::default() };
+    for d in &args.delay_torque {
+        let (s, v) = seq_value("--delay-torque", d)?;
+        faults.delay_us.insert(s, v);
+    }
+    for f in &args.freeze {
+        let (s, v) = seq_value("--freeze", f)?;
+        faults.freeze_ms.insert(s, v);
+    }
+
+    ipc_types::ports::quiet_iceoryx_logs();
+    let robot = scenario.robot().to_string();
+    let services = ipc_types::ports::RobotServices::open(&format!("rmc-sim-{robot}"), &robot)?;
+    let state_pub = match services.state_publisher(Duration::from_secs(2)) {
+        Ok(p) => p,
+        Err(e) if e.already_driven => {
+            eprintln!("rmc-sim: another plant already publishes rmc/{robot}/state; stop it or use --robot");
+            return Ok(ExitCode::from(3));
+        }
+        Err(e) => return Err(e.into()),
+    };
+    let state_notifier = services.state_notifier()?;
+    let cmd_sub = services.command_subscriber()?;
+    let cmd_listener = services.command_listener()?;
+
+    let stop = Arc::new(AtomicBool::new(false));
+    let report = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone()).context("installing the signal handlers")?;
+    }
+    signal_hook::flag::register(signal_hook::consts::SIGUSR1, report.clone())?;
+
+    let n = plant.dof();
+    let recorder = match &args.record {
+        Some(dir) => {
+            let t = plant.truth();
+            let theta = json!({
+                "robot": robot,
+                "seed": seed,
+                "joints": t.model.joint_names(),
+                "theta": t.model.parameters(),
+                "theta_layout": "per body [m, m cx, m cy, m cz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz] about the body origin, then the payload in the last body's frame",
+                "unit_coordinates": t.u,
+                "link_masses_kg": t.model.links().iter().map(|l| l.mass).collect::<Vec<_>>(),
+                "payload_mass_kg": t.model.payload().mass,
+                "friction": {"viscous": t.friction.viscous, "coulomb": t.friction.coulomb, "smoothing": t.friction.smoothing},
+            });
+            std::fs::create_dir_all(dir).with_context(|| format!("--record {}", dir.display()))?;
+            std::fs::write(dir.join("theta.json"), serde_json::to_string_pretty(&theta)?)?;
+            Some(Recorder::start(dir, n)?)
+        }
+        None => None,
+    };
+
+    let req = rt::RealtimeRequest { fifo_priority: args.fifo, cpu: args.cpu, lock_memory: args.fifo.is_some() };
+    let grant = rt::request_realtime(&req);
+    for r in &grant.refusals {
+        eprintln!("rmc-sim: warning: {r}");
+    }
+    let p = scenario.plant();
+    let mut sim = Sim {
+        plant,
+        services,
+        state_pub,
+        state_notifier,
+        cmd_sub,
+        cmd_listener,
+        stats: Stats::default(),
+        recorder,
+        faults,
+        stop: stop.clone(),
+        report,
+        duration_s: args.duration,
+        deadline_ns: (scenario.deadline_s * 1e9).round() as u64,
+        spin_ns: args.spin_us.unwrap_or(if args.mode == Mode::Lockstep { 50 } else { 0 }) * 1000,
+        resend_ns: args.resend_ms * 1_000_000,
+        quiet: args.quiet,
+    };
+    if !args.quiet {
+        eprintln!(
+            "rmc-sim: robot '{robot}' ({}, {n} joints), {:?} mode, period {} µs, deadline {} µs, seed {seed}; {grant}",
+            sim.plant.true_model().name(),
+            args.mode,
+            p.period_s * 1e6,
+            scenario.deadline_s * 1e6,
+        );
+    }
+    if !sim.wait_for_controller(args.connect_timeout.map(Duration::from_secs_f64)) {
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            eprintln!("rmc-sim: stopped before a controller connected");
+            return Ok(ExitCode::SUCCESS);
+        }
+        eprintln!("rmc-sim: no controller connected to rmc/{robot}/command within --connect-timeout");
+        return Ok(ExitCode::from(4));
+    }
+    let wall = std::time::Instant::now();
+    match args.mode {
+        Mode::Lockstep => sim.run_lockstep(),
+        Mode::Realtime => sim.run_realtime(),
+    }
+    let wall_s = wall.elapsed().as_secs_f64();
+    let rows = match sim.recorder.take() {
+        Some(r) => Some(r.finish()?),
+        None => None,
+    };
+    let mut summary = sim.stats.to_json();
+    summary["robot"] = json!(robot);
+    summary["mode"] = json!(format!("{:?}", args.mode).to_lowercase());
+    summary["seed"] = json!(seed);
+    summary["joints"] = json!(n);
+    summary["period_us"] = json!(p.period_s * 1e6);
+    summary["deadline_us"] = json!(scenario.deadline_s * 1e6);
+    summary["plant_time_s"] = json!(sim.plant.time());
+    summary["wall_s"] = json!(wall_s);
+    summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / wall_s.max(1e-9));
+    summary["saturated_periods"] = json!(sim.plant.saturations());
+    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals});
+    if let Some(rows) = rows {
+        summary["recorded_rows"] = json!(rows);
+    }
+    if args.json {
+        println!("{summary}");
+    } else {
+        print!("{}", sim.stats.to_text());
+        println!(
+            "plant time {:.3} s in {:.3} s wall ({:.0} cycles/s)",
+            sim.plant.time(),
+            wall_s,
+            sim.stats.cycles as f64 / wall_s.max(1e-9)
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,196 @@
+//! The plant: true dynamics stepped by RK4 over one period with the torque held.
+use crate::disturbance::Disturbance;
+use crate::draw::{TrueParameters, draw_true_parameters};
+use crate::friction::Friction;
+use config::{MissPolicy, Scenario};
+use dynamics::{JointVector, Model, ModelError, Workspace, forward_dynamics, joint_vector};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// Why a plant could not be made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlantError(pub String);
+
+impl std::fmt::Display for PlantError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for PlantError {}
+impl From<ModelError> for PlantError {
+    fn from(e: ModelError) -> Self {
+        PlantError(e.to_string())
+    }
+}
+
+/// The true, uncertain manipulator.
+#[derive(Debug)]
+pub struct Plant {
+    truth: TrueParameters,
+    ws: Workspace,
+    n: usize,
+    q: JointVector,
+    qd: JointVector,
+    t: f64,
+    steps: u64,
+    period: f64,
+    substeps: u32,
+    disturbance: Disturbance,
+    torque_limit: JointVector,
+    miss_damping: JointVector,
+    miss_policy: MissPolicy,
+    position_noise: f64,
+    velocity_noise: f64,
+    encoder_step: f64,
+    sensor_rng: ChaCha8Rng,
+    last_applied: JointVector,
+    saturations: u64,
+}
+
+impl Plant {
+    /// The plant of a scenario, every random draw seeded by `seed`.
+    pub fn from_scenario(s: &Scenario, seed: u64) -> Result<Plant, PlantError> {
+        let truth = draw_true_parameters(s, seed)?;
+        let n = truth.model.dof();
+        let p = s.plant();
+        Ok(Plant {
+            n,
+            q: joint_vector(&s.initial_q),
+            qd: joint_vector(&s.initial_qd),
+            t: 0.0,
+            steps: 0,
+            period: p.period_s,
+            substeps: p.substeps,
+            disturbance: Disturbance::from_scenario(s, seed),
+            torque_limit: joint_vector(&s.torque_limit),
+            miss_damping: joint_vector(&s.miss_damping),
+            miss_policy: p.miss_policy,
+            position_noise: p.sensor.position_noise,
+            velocity_noise: p.sensor.velocity_noise,
+            encoder_step: p.sensor.encoder_step,
+            sensor_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5E75_0000_0000_0002),
+            last_applied: JointVector::zeros(),
+            saturations: 0,
+            truth,
+            ws: Workspace::new(),
+        })
+    }
+
+    /// The true model (Θ drawn from Ψ).
+    pub fn true_model(&self) -> &Model {
+        &self.truth.model
+    }
+    /// The true parameters, with their unit coordinates in Ψ and the friction.
+    pub fn truth(&self) -> &TrueParameters {
+        &self.truth
+    }
+    /// True friction.
+    pub fn friction(&self) -> &Friction {
+        &self.truth.friction
+    }
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        self.n
+    }
+    /// Plant time (s).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Periods stepped so far.
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Control period (s).
+    pub fn period(&self) -> f64 {
+        self.period
+    }
+    /// True joint positions and velocities.
+    pub fn state(&self) -> (JointVector, JointVector) {
+        (self.q, self.qd)
+    }
+    /// The torque applied during the last period (after the actuator limits).
+    pub fn last_applied(&self) -> &JointVector {
+        &self.last_applied
+    }
+    /// Periods in which at least one joint hit its actuator limit.
+    pub fn saturations(&self) -> u64 {
+        self.saturations
+    }
+    /// `T_u(t, q̇)` = friction + disturbance (N·m), what the controller does not model.
+    pub fn unmodelled_torque(&self, t: f64, qd: &JointVector) -> JointVector {
+        self.truth.friction.torque(qd) + self.disturbance.at(t)
+    }
+
+    /// What the sensors report: positions quantized by the encoder step, then uniform noise on
+    /// both (seeded).
+    pub fn measure(&mut self) -> (JointVector, JointVector) {
+        let (mut q, mut qd) = (self.q, self.qd);
+        for i in 0..self.n {
+            if self.encoder_step > 0.0 {
+                q[i] = (q[i] / self.encoder_step).round() * self.encoder_step;
+            }
+            if self.position_noise > 0.0 {
+                q[i] += self.sensor_rng.random_range(-self.position_noise..=self.position_noise);
+            }
+            if self.velocity_noise > 0.0 {
+                qd[i] += self.sensor_rng.random_range(-self.velocity_noise..=self.velocity_noise);
+            }
+        }
+        (q, qd)
+    }
+
+    /// The torque of the miss policy (hold the last, zero, or damping `−K_d q̇`).
+    pub fn miss_torque(&self) -> JointVector {
+        match self.miss_policy {
+            MissPolicy::Hold => self.last_applied,
+            MissPolicy::Zero => JointVector::zeros(),
+            MissPolicy::Damp => -self.miss_damping.component_mul(&self.qd),
+        }
+    }
+
+    /// Steps `M q̈ + C q̇ + G + T_u = T` over one period with `T` held (RK4, `substeps`
+    /// substeps). `T` is clipped to the actuator limits whatever it is (NaN becomes 0), like
+    /// robot firmware. Returns the torque actually applied.
+    pub fn step(&mut self, tau: &JointVector) -> JointVector {
+        let mut applied = JointVector::zeros();
+        let mut saturated = false;
+        for i in 0..self.n {
+            let lim = self.torque_limit[i];
+            let t = if tau[i].is_finite() { tau[i] } else { 0.0 };
+            applied[i] = t.clamp(-lim, lim);
+            saturated |= applied[i] != tau[i];
+        }
+        if saturated {
+            self.saturations += 1;
+        }
+        self.disturbance.next_period();
+        let h = self.period / self.substeps as f64;
+        for _ in 0..self.substeps {
+            self.rk4(&applied, h);
+        }
+        self.steps += 1;
+        // Re-derive t from the step count so that long runs do not accumulate rounding.
+        self.t = self.steps as f64 * self.period;
+        self.last_applied = applied;
+        applied
+    }
+
+    fn accel(&mut self, t: f64, q: &JointVector, qd: &JointVector, tau: &JointVector) -> JointVector {
+        let tu = self.truth.friction.torque(qd) + self.disturbance.at(t);
+        forward_dynamics(&self.truth.model, &mut self.ws, q, qd, &(tau - tu))
+    }
+
+    fn rk4(&mut self, tau: &JointVector, h: f64) {
+        let (q0, v0, t0) = (self.q, self.qd, self.t);
+        let a1 = self.accel(t0, &q0, &v0, tau);
+        let (q2, v2) = (q0 + v0 * (h / 2.0), v0 + a1 * (h / 2.0));
+        let a2 = self.accel(t0 + h / 2.0, &q2, &v2, tau);
+        let (q3, v3) = (q0 + v2 * (h / 2.0), v0 + a2 * (h / 2.0));
+        let a3 = self.accel(t0 + h / 2.0, &q3, &v3, tau);
+        let (q4, v4) = (q0 + v3 * h, v0 + a3 * h);
+        let a4 = self.accel(t0 + h, &q4, &v4, tau);
+        self.q = q0 + (v0 + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
+        self.qd = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+        self.t = t0 + h;
+    }
+}

@@ -1,0 +1,305 @@
+//! The two loops: lockstep (the plant waits for every answer) and real time (absolute-time
+//! periods with a deadline).
+use super::faults::Faults;
+use super::record::{Recorder, Row};
+use super::stats::Stats;
+use crate::Plant;
+use dynamics::JointVector;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use ipc_types::ports::{CommandSubscriber, Ipc, RobotServices, StatePublisher};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
+use rt::now_ns;
+use std::io::IsTerminal;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// How the plant keeps time.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Mode {
+    /// No wall clock: publish state k, wait for its torque, step. Bit-identical per seed.
+    Lockstep,
+    /// Absolute-time periods; a torque must arrive within the deadline.
+    Realtime,
+}
+
+/// Everything a run needs.
+pub struct Sim {
+    pub plant: Plant,
+    pub services: RobotServices,
+    pub state_pub: StatePublisher,
+    pub state_notifier: Notifier<Ipc>,
+    pub cmd_sub: CommandSubscriber,
+    pub cmd_listener: Listener<Ipc>,
+    pub stats: Stats,
+    pub recorder: Option<Recorder>,
+    pub faults: Faults,
+    pub stop: Arc<AtomicBool>,
+    pub report: Arc<AtomicBool>,
+    pub duration_s: f64,
+    pub deadline_ns: u64,
+    pub spin_ns: u64,
+    pub resend_ns: u64,
+    pub quiet: bool,
+}
+
+impl std::fmt::Debug for Sim {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Sim").field("robot", &self.services.robot()).finish()
+    }
+}
+
+/// The outcome of draining the command queue for state `k`.
+#[derive(Debug, Default, Clone, Copy)]
+struct Answer {
+    tau: Option<JointVector>,
+}
+
+impl Sim {
+    fn publish(&mut self, k: u64, flags: u32) -> u64 {
+        let (q, qd) = self.plant.measure();
+        let n = self.plant.dof();
+        let mut msg = JointState {
+            seq: k,
+            plant_time_ns: (self.plant.time() * 1e9).round() as u64,
+            stamp_ns: 0,
+            joint_count: n as u32,
+            flags: flags | state_flags::SIMULATED,
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+        };
+        msg.q[..n].copy_from_slice(&q.as_slice()[..n]);
+        msg.qd[..n].copy_from_slice(&qd.as_slice()[..n]);
+        if self.faults.nan.contains(&k) {
+            msg.q[0] = f64::NAN;
+            msg.flags |= state_flags::FAULT_INJECTED;
+        }
+        msg.stamp_ns = now_ns();
+        let _ = self.state_pub.send_copy(msg);
+        let _ = self.state_notifier.notify();
+        msg.stamp_ns
+    }
+
+    /// Takes every queued command; an answer to `k` is kept, the others counted.
+    fn drain(&mut self, k: u64, answer: &mut Answer) {
+        let n = self.plant.dof();
+        while let Ok(Some(sample)) = self.cmd_sub.receive() {
+            let c: TorqueCommand = *sample;
+            let recv = now_ns();
+            if c.validate(n).is_err() {
+                self.stats.invalid += 1;
+                continue;
+            }
+            if c.seq == k {
+                if answer.tau.is_some() {
+                    self.stats.out_of_order += 1;
+                } else {
+                    answer.tau = Some(dynamics::joint_vector(&c.tau[..n]));
+                    self.stats.answered += 1;
+                    self.stats.rtt.saturating_record(recv.saturating_sub(c.state_stamp_ns).max(1));
+                }
+            } else if c.seq < k {
+                self.stats.late += 1;
+            } else {
+                self.stats.out_of_order += 1;
+            }
+        }
+    }
+
+    fn step_and_record(&mut self, k: u64, answer: Answer, blocking_record: bool) {
+        let (q, qd) = self.plant.state();
+        let t = self.plant.time();
+        let tau = match answer.tau {
+            Some(t) => t,
+            None => {
+                self.stats.misses += 1;
+                self.plant.miss_torque()
+            }
+        };
+        let applied = self.plant.step(&tau);
+        if let Some(r) = &self.recorder {
+            let mut row =
+                Row { t, seq: k, q: [0.0; 16], qd: [0.0; 16], tau: [0.0; 16], answered: answer.tau.is_some() };
+            row.q.copy_from_slice(q.as_slice());
+            row.qd.copy_from_slice(qd.as_slice());
+            row.tau.copy_from_slice(applied.as_slice());
+            if !r.push(row, blocking_record) {
+                self.stats.record_dropped += 1;
+            }
+        }
+    }
+
+    fn done(&self) -> bool {
+        self.stop.load(Ordering::Relaxed) || self.plant.time() >= self.duration_s - 1e-12
+    }
+
+    fn progress(&mut self, last: &mut Instant, tty: bool) {
+        if self.report.swap(false, Ordering::Relaxed) {
+            eprint!("{}", self.stats.to_text());
+        }
+        if self.quiet || last.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        *last = Instant::now();
+        let line = format!(
+            "rmc-sim: t = {:.1}/{:.1} s, {} cycles, {} misses, {} late",
+            self.plant.time(),
+            self.duration_s,
+            self.stats.cycles,
+            self.stats.misses,
+            self.stats.late
+        );
+        if tty {
+            eprint!("\r{line}   ");
+        } else {
+            eprintln!("{line}");
+        }
+    }
+
+    /// Waits until a controller has subscribed to the state and can publish commands.
+    pub fn wait_for_controller(&self, timeout: Option<Duration>) -> bool {
+        let start = Instant::now();
+        let mut told = false;
+        while !self.stop.load(Ordering::Relaxed) {
+            if self.services.state_subscribers() > 0 && self.services.command_publishers() > 0 {
+                return true;
+            }
+            if timeout.is_some_and(|t| start.elapsed() >= t) {
+                return false;
+            }
+            if !told && !self.quiet && start.elapsed() > Duration::from_secs(1) {
+                eprintln!("rmc-sim: waiting for a controller on rmc/{}/command ...", self.services.robot());
+                told = true;
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+        false
+    }
+
+    /// Lockstep: publish k, wait (without a clock) for its answer, step. A silent controller
+    /// gets the state again every `resend` (each counted as a miss of that attempt).
+    pub fn run_lockstep(&mut self) {
+        let tty = std::io::stderr().is_terminal();
+        let mut last = Instant::now();
+        let mut k = 0u64;
+        while !self.done() {
+            if let Some(ms) = self.faults.freeze_ms.get(&k) {
+                std::thread::sleep(Duration::from_millis(*ms));
+            }
+            let mut answer = Answer::default();
+            let mut flags = 0;
+            if self.faults.drop.contains(&k) {
+                self.stats.dropped += 1;
+            } else {
+                self.publish(k, flags);
+            }
+            self.stats.cycles += 1;
+            let mut sent_at = Instant::now();
+            let spin_end = now_ns() + self.spin_ns;
+            while answer.tau.is_none() && now_ns() < spin_end {
+                self.drain(k, &mut answer);
+                std::hint::spin_loop();
+            }
+            while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
+                ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
+                self.drain(k, &mut answer);
+                if answer.tau.is_none() && sent_at.elapsed() >= Duration::from_nanos(self.resend_ns) {
+                    self.stats.resends += 1;
+                    flags = state_flags::RESEND;
+                    self.publish(k, flags);
+                    sent_at = Instant::now();
+                }
+                self.progress(&mut last, tty);
+            }
+            if answer.tau.is_none() {
+                break; // stopped while waiting
+            }
+            self.step_and_record(k, answer, true);
+            k += 1;
+            self.progress(&mut last, tty);
+        }
+        if tty && !self.quiet {
+            eprintln!();
+        }
+    }
+
+    /// Real time: state k at `t0 + kP`, its torque accepted until `+ D`; a miss applies the
+    /// policy; a late torque is discarded and counted.
+    pub fn run_realtime(&mut self) {
+        let tty = std::io::stderr().is_terminal();
+        let mut last = Instant::now();
+        let period_ns = (self.plant.period() * 1e9).round() as u64;
+        let t0 = now_ns() + 1_000_000;
+        let mut k = 0u64;
+        let mut frozen_until = 0u64;
+        while !self.done() {
+            let t_k = t0 + k * period_ns;
+            rt::sleep_until_ns(t_k);
+            let woke = now_ns();
+            self.stats.wake.saturating_record(woke.saturating_sub(t_k).max(1));
+            // The plant itself woke a whole period late (a host stall): the robot kept moving
+            // on the miss torque through the lost periods, which are counted as the plant's
+            // overruns (not the controller's misses), and the schedule goes on from now.
+            if woke >= t_k + period_ns && !self.done() {
+                let lost = (woke - t_k) / period_ns;
+                for _ in 0..lost {
+                    let hold = self.plant.miss_torque();
+                    self.plant.step(&hold);
+                    self.stats.overruns += 1;
+                    k += 1;
+                }
+                self.drain(k, &mut Answer::default());
+                continue;
+            }
+            if let Some(ms) = self.faults.freeze_ms.get(&k) {
+                frozen_until = t_k + ms * 1_000_000;
+            }
+            if t_k < frozen_until {
+                self.stats.frozen += 1;
+                let mut a = Answer::default();
+                self.drain(k, &mut a);
+                let hold = self.plant.miss_torque();
+                self.plant.step(&hold);
+                k += 1;
+                continue;
+            }
+            let mut answer = Answer::default();
+            self.stats.cycles += 1;
+            if self.faults.drop.contains(&k) {
+                self.stats.dropped += 1;
+                rt::sleep_until_ns(t_k + self.deadline_ns);
+                self.drain(k, &mut Answer::default());
+            } else {
+                let stamp = self.publish(k, 0);
+                let deadline = t_k + self.deadline_ns;
+                let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
+                let spin_end = stamp + self.spin_ns;
+                loop {
+                    let now = now_ns();
+                    if now >= visible {
+                        self.drain(k, &mut answer);
+                        if answer.tau.is_some() {
+                            break;
+                        }
+                    }
+                    if now >= deadline {
+                        break;
+                    }
+                    if now < spin_end && now >= visible {
+                        std::hint::spin_loop();
+                        continue;
+                    }
+                    let until = if now < visible { visible.min(deadline) } else { deadline };
+                    ipc_types::ports::wait_event_until(&self.cmd_listener, until);
+                }
+            }
+            self.step_and_record(k, answer, false);
+            k += 1;
+            self.progress(&mut last, tty);
+        }
+        if tty && !self.quiet {
+            eprintln!();
+        }
+    }
+}

@@ -1,0 +1,137 @@
+//! What the plant measures, as a robot would: round trips, misses, late and odd answers.
+use hdrhistogram::Histogram;
+use serde_json::{Value, json};
+
+/// Counters and histograms of one run.
+#[derive(Debug)]
+pub struct Stats {
+    /// States published (resends not included).
+    pub cycles: u64,
+    /// States answered in time by a valid torque.
+    pub answered: u64,
+    /// States with no valid answer by the deadline (the miss policy was applied).
+    pub misses: u64,
+    /// Answers that came after their deadline (discarded).
+    pub late: u64,
+    /// Answers to a seq not yet published, or a second answer to one already answered.
+    pub out_of_order: u64,
+    /// Answers with the wrong joint count or non-finite torques (discarded).
+    pub invalid: u64,
+    /// Lockstep re-publications after a silent controller.
+    pub resends: u64,
+    /// States dropped on purpose (fault injection).
+    pub dropped: u64,
+    /// Periods the plant was frozen on purpose.
+    pub frozen: u64,
+    /// Periods lost because the plant's own wake-up came a whole period late (host stalls).
+    pub overruns: u64,
+    /// Records the writer could not take (real-time mode only; lockstep never drops).
+    pub record_dropped: u64,
+    /// Round trip: state publish → torque receipt (ns).
+    pub rtt: Histogram<u64>,
+    /// Lateness of the plant's own periodic wake-ups (ns), real-time mode.
+    pub wake: Histogram<u64>,
+}
+
+fn hist() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 60_000_000_000, 3).unwrap_or_else(|_| Histogram::new(3).expect("histogram"))
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Self {
+            cycles: 0,
+            answered: 0,
+            misses: 0,
+            late: 0,
+            out_of_order: 0,
+            invalid: 0,
+            resends: 0,
+            dropped: 0,
+            frozen: 0,
+            overruns: 0,
+            record_dropped: 0,
+            rtt: hist(),
+            wake: hist(),
+        }
+    }
+}
+
+/// Percentiles of a histogram in µs.
+pub fn percentiles_us(h: &Histogram<u64>) -> Value {
+    if h.is_empty() {
+        return json!({"count": 0});
+    }
+    let us = |v: u64| v as f64 / 1000.0;
+    json!({
+        "count": h.len(),
+        "min": us(h.min()),
+        "p50": us(h.value_at_quantile(0.5)),
+        "p90": us(h.value_at_quantile(0.9)),
+        "p99": us(h.value_at_quantile(0.99)),
+        "p999": us(h.value_at_quantile(0.999)),
+        "p9999": us(h.value_at_quantile(0.9999)),
+        "max": us(h.max()),
+        "mean": h.mean() / 1000.0,
+    })
+}
+
+impl Stats {
+    /// The counters as JSON.
+    pub fn to_json(&self) -> Value {
+        json!({
+            "cycles": self.cycles,
+            "answered": self.answered,
+            "misses": self.misses,
+            "late": self.late,
+            "out_of_order": self.out_of_order,
+            "invalid": self.invalid,
+            "resends": self.resends,
+            "dropped_states": self.dropped,
+            "frozen_periods": self.frozen,
+            "plant_overruns": self.overruns,
+            "record_dropped": self.record_dropped,
+            "rtt_us": percentiles_us(&self.rtt),
+            "wake_lateness_us": percentiles_us(&self.wake),
+        })
+    }
+
+    /// A few lines for a person.
+    pub fn to_text(&self) -> String {
+        let p = |h: &Histogram<u64>, q: f64| h.value_at_quantile(q) as f64 / 1000.0;
+        let mut s = format!(
+            "cycles {} | answered {} | misses {} | late {} | out of order {} | invalid {} | resends {} | dropped {} | frozen {} | plant overruns {}\n",
+            self.cycles,
+            self.answered,
+            self.misses,
+            self.late,
+            self.out_of_order,
+            self.invalid,
+            self.resends,
+            self.dropped,
+            self.frozen,
+            self.overruns
+        );
+        if !self.rtt.is_empty() {
+            s += &format!(
+                "round trip (state publish → torque receipt): p50 {:.1} µs, p99 {:.1} µs, p99.9 {:.1} µs, max {:.1} µs\n",
+                p(&self.rtt, 0.5),
+                p(&self.rtt, 0.99),
+                p(&self.rtt, 0.999),
+                self.rtt.max() as f64 / 1000.0
+            );
+        }
+        if !self.wake.is_empty() {
+            s += &format!(
+                "plant wake-up lateness: p50 {:.1} µs, p99 {:.1} µs, max {:.1} µs\n",
+                p(&self.wake, 0.5),
+                p(&self.wake, 0.99),
+                self.wake.max() as f64 / 1000.0
+            );
+        }
+        if self.record_dropped > 0 {
+            s += &format!("WARNING: {} records could not be written\n", self.record_dropped);
+        }
+        s
+    }
+}
