@@ -12,6 +12,191 @@ pub struct ScenarioFile {
     /// `[plant]`: the true plant that rmc-sim plays.
     #[serde(default)]
     pub plant: PlantSection,
+    /// `[controller]`: the law and its gains.
+    #[serde(default)]
+    pub controller: ControllerSection,
+    /// `[trajectory]`: the desired motion.
+    #[serde(default)]
+    pub trajectory: TrajectorySection,
+}
+
+/// A control law of `control/`.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LawName {
+    /// The paper's law: nominal feedforward on the desired trajectory, PD on e_s, −k_c‖e‖² e_s.
+    #[default]
+    Paper,
+    /// PD on e_s plus nominal gravity G0(q).
+    PdGravity,
+    /// The paper's law with k_c = 0.
+    PdFeedforward,
+    /// Computed torque with the nominal model: M0(q)(q̈_d − K_v ė − K_p e) + C0 q̇ + G0.
+    ComputedTorque,
+    /// Slotine–Li passivity-based law with fixed nominal parameters.
+    SlotineLi,
+    /// Sliding mode with a boundary layer.
+    SlidingMode,
+    /// Adaptive Slotine–Li (regressor, projection onto Ψ).
+    Adaptive,
+}
+
+/// Where the paper's feedforward is evaluated.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum FeedforwardMode {
+    /// M0, C0, G0 tabulated along the known trajectory before activation.
+    #[default]
+    Precomputed,
+    /// One modified-RNEA pass per cycle.
+    Online,
+}
+
+/// `[controller]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControllerSection {
+    /// The law.
+    #[serde(default)]
+    pub law: LawName,
+    /// Feedforward mode of the paper's law.
+    #[serde(default)]
+    pub feedforward: FeedforwardMode,
+    /// k_a: PD gain on the sliding vector e_s (N·m·s/rad).
+    #[serde(default = "default_k_a")]
+    pub k_a: f64,
+    /// k_c: gain of the robust term −k_c‖e‖² e_s (N·m·s/rad³).
+    #[serde(default = "default_k_c")]
+    pub k_c: f64,
+    /// μ: Λ = μ I (1/s).
+    #[serde(default = "default_mu")]
+    pub mu: f64,
+    /// Sliding mode: switching gain (N·m).
+    #[serde(default = "default_k_s")]
+    pub k_s: f64,
+    /// Sliding mode: boundary-layer width φ (rad/s).
+    #[serde(default = "default_phi")]
+    pub boundary_layer: f64,
+    /// Adaptive law: adaptation gain Γ = γ I.
+    #[serde(default = "default_gamma")]
+    pub adaptation_gain: f64,
+    /// Gain design for `rmcd bound`.
+    #[serde(default)]
+    pub design: DesignSection,
+}
+
+fn default_k_a() -> f64 {
+    200.0
+}
+fn default_k_c() -> f64 {
+    1000.0
+}
+fn default_mu() -> f64 {
+    2.0
+}
+fn default_k_s() -> f64 {
+    5.0
+}
+fn default_phi() -> f64 {
+    0.05
+}
+fn default_gamma() -> f64 {
+    0.01
+}
+
+impl Default for ControllerSection {
+    fn default() -> Self {
+        Self {
+            law: LawName::Paper,
+            feedforward: FeedforwardMode::Precomputed,
+            k_a: default_k_a(),
+            k_c: default_k_c(),
+            mu: default_mu(),
+            k_s: default_k_s(),
+            boundary_layer: default_phi(),
+            adaptation_gain: default_gamma(),
+            design: DesignSection::default(),
+        }
+    }
+}
+
+/// `[controller.design]`: what `rmcd bound` should look for.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct DesignSection {
+    /// The requested ultimate bound on ‖e‖ (rad); none: only report.
+    #[serde(default)]
+    pub e_bound: Option<f64>,
+    /// Largest k_a allowed.
+    #[serde(default = "default_k_a_max")]
+    pub k_a_max: f64,
+    /// Largest k_c allowed.
+    #[serde(default = "default_k_c_max")]
+    pub k_c_max: f64,
+    /// Largest μ allowed.
+    #[serde(default = "default_mu_max")]
+    pub mu_max: f64,
+}
+
+fn default_k_a_max() -> f64 {
+    5000.0
+}
+fn default_k_c_max() -> f64 {
+    1e6
+}
+fn default_mu_max() -> f64 {
+    50.0
+}
+
+impl Default for DesignSection {
+    fn default() -> Self {
+        Self { e_bound: None, k_a_max: default_k_a_max(), k_c_max: default_k_c_max(), mu_max: default_mu_max() }
+    }
+}
+
+/// The kind of desired trajectory.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum TrajectoryKind {
+    /// q_d,i = offset_i + amplitude_i sin(2π f_i t + phase_i).
+    #[default]
+    Sinusoid,
+    /// Quintic (minimum-jerk, rest-to-rest) segments through waypoints.
+    Quintic,
+    /// Slotine–Li's benchmark: q_d1 = 30°(1 − cos 2πt), q_d2 = 45°(1 − cos 2πt).
+    SlotineLi,
+    /// Samples from a CSV file (time, q_d…[, q̇_d…, q̈_d…]); a C² cubic spline when only q_d.
+    Csv,
+}
+
+/// `[trajectory]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct TrajectorySection {
+    /// The kind.
+    #[serde(default)]
+    pub kind: TrajectoryKind,
+    /// Sinusoid: amplitude per joint (rad), or one for all.
+    #[serde(default)]
+    pub amplitude: Option<Vec<f64>>,
+    /// Sinusoid: frequency per joint (Hz).
+    #[serde(default)]
+    pub frequency_hz: Option<Vec<f64>>,
+    /// Sinusoid: phase per joint (rad).
+    #[serde(default)]
+    pub phase_rad: Option<Vec<f64>>,
+    /// Sinusoid: offset per joint (rad); default `plant.initial_q`.
+    #[serde(default)]
+    pub offset: Option<Vec<f64>>,
+    /// Quintic: waypoints (rad), the first is the start.
+    #[serde(default)]
+    pub waypoints: Option<Vec<Vec<f64>>>,
+    /// Quintic: duration of each segment (s).
+    #[serde(default)]
+    pub durations_s: Option<Vec<f64>>,
+    /// CSV: the file.
+    #[serde(default)]
+    pub file: Option<PathBuf>,
 }
 
 /// `[robot]`.

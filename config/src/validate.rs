@@ -68,6 +68,8 @@ pub struct Scenario {
     pub coulomb: Option<(Vec<f64>, f64, f64)>,
     /// Gaz friction (φ1, φ2, φ3 per joint, relative range of φ1).
     pub gaz: Option<([Vec<f64>; 3], f64)>,
+    /// `trajectory.file` resolved against the scenario's folder.
+    pub trajectory_file: Option<PathBuf>,
 }
 
 struct Ctx<'a> {
@@ -403,7 +405,54 @@ impl Scenario {
         cx.in_range("plant.sensor.velocity_noise", s.velocity_noise, 0.0, 100.0, " rad/s")?;
         cx.in_range("plant.sensor.encoder_step", s.encoder_step, 0.0, 1.0, " rad")?;
 
+        // Controller gains
+        let c = &file.controller;
+        for (key, v) in [
+            ("controller.k_a", c.k_a),
+            ("controller.k_c", c.k_c),
+            ("controller.mu", c.mu),
+            ("controller.k_s", c.k_s),
+            ("controller.boundary_layer", c.boundary_layer),
+            ("controller.adaptation_gain", c.adaptation_gain),
+            ("controller.design.k_a_max", c.design.k_a_max),
+            ("controller.design.k_c_max", c.design.k_c_max),
+            ("controller.design.mu_max", c.design.mu_max),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(cx.err(key, format!("a finite gain ≥ 0, got {v}")));
+            }
+        }
+        if !(c.mu > 0.0) {
+            return Err(cx.err("controller.mu", "μ > 0 (Λ = μ I must be positive definite)"));
+        }
+        if let Some(e) = c.design.e_bound
+            && !(e > 0.0 && e.is_finite())
+        {
+            return Err(cx.err("controller.design.e_bound", format!("a bound > 0 rad, got {e}")));
+        }
+        // Trajectory shapes (the trajectory itself is built and checked by control/)
+        let t = &file.trajectory;
+        for (key, v) in [
+            ("trajectory.amplitude", &t.amplitude),
+            ("trajectory.frequency_hz", &t.frequency_hz),
+            ("trajectory.phase_rad", &t.phase_rad),
+            ("trajectory.offset", &t.offset),
+        ] {
+            if let Some(v) = v {
+                cx.per_joint(key, v, n)?;
+            }
+        }
+        if let Some(w) = &t.waypoints {
+            for (i, p) in w.iter().enumerate() {
+                if p.len() != n {
+                    return Err(cx.err("trajectory.waypoints", format!("{n} values per waypoint, waypoint {} has {}", i + 1, p.len())));
+                }
+            }
+        }
+        let trajectory_file = t.file.as_ref().map(|f| relative(dir, f));
+
         Ok(Scenario {
+            trajectory_file,
             origin: origin.to_string(),
             file,
             model,
@@ -430,6 +479,23 @@ impl Scenario {
     /// The plant section.
     pub fn plant(&self) -> &PlantSection {
         &self.file.plant
+    }
+    /// The controller section.
+    pub fn controller(&self) -> &ControllerSection {
+        &self.file.controller
+    }
+    /// The trajectory section.
+    pub fn trajectory(&self) -> &TrajectorySection {
+        &self.file.trajectory
+    }
+    /// Expands a per-joint list (one value, or one per joint) for `key`.
+    pub fn per_joint(&self, key: &str, v: &[f64]) -> Result<Vec<f64>, ConfigError> {
+        let cx = Ctx { origin: &self.origin, text: "" };
+        cx.per_joint(key, v, self.model.dof())
+    }
+    /// An error about `key` of this scenario.
+    pub fn error(&self, key: &str, message: impl Into<String>) -> ConfigError {
+        ConfigError { origin: self.origin.clone(), position: None, key: key.to_string(), message: message.into() }
     }
 }
 

@@ -16,12 +16,25 @@ struct Cli {
 enum Command {
     /// Inspect a robot model: joints, M(q), C(q, q̇), G(q), inverse and forward dynamics.
     Model(cli::model::ModelArgs),
+    /// The certificate of Theorem 1: ρ, c, d, γ, ε, the ultimate bounds, verdict, gain suggestion.
+    Bound(cli::bound::BoundArgs),
+    /// Monte Carlo check of the certificate: many plants from Ψ, in-process, a table per law.
+    Campaign(cli::campaign::CampaignArgs),
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Model(args) => cli::model::run(&args),
+        Command::Bound(args) => cli::bound::run(&args),
+        Command::Campaign(args) => match cli::campaign::run(&args) {
+            Ok(true) => Ok(()),
+            Ok(false) => {
+                eprintln!("rmcd: the tracking error left the certified envelope");
+                return ExitCode::from(1);
+            }
+            Err(e) => Err(e),
+        },
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -155,3 +155,79 @@ impl ParameterBox {
         self.at(model, &vec![0.5; self.dimension()])
     }
 }
+
+/// A closed interval `[lo, hi]` with the arithmetic interval bounds need.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Iv(f64, f64);
+
+impl Iv {
+    fn point(x: f64) -> Iv {
+        Iv(x, x)
+    }
+    fn add(self, o: Iv) -> Iv {
+        Iv(self.0 + o.0, self.1 + o.1)
+    }
+    fn mul(self, o: Iv) -> Iv {
+        let p = [self.0 * o.0, self.0 * o.1, self.1 * o.0, self.1 * o.1];
+        Iv(p.iter().copied().fold(f64::INFINITY, f64::min), p.iter().copied().fold(f64::NEG_INFINITY, f64::max))
+    }
+    fn neg(self) -> Iv {
+        Iv(-self.1, -self.0)
+    }
+}
+
+/// Interval hull of one body's standard parameters `[m, h, Ī]` over its box (frame of `c`).
+fn body_interval(mass: (f64, f64), c0: &Vec3, half: f64, ic: &Mat3, scale: (f64, f64)) -> [Iv; 10] {
+    let m = Iv(mass.0, mass.1);
+    let c = [Iv(c0.x - half, c0.x + half), Iv(c0.y - half, c0.y + half), Iv(c0.z - half, c0.z + half)];
+    let s = Iv(scale.0, scale.1);
+    let h = [m.mul(c[0]), m.mul(c[1]), m.mul(c[2])];
+    // Ī = s I_c + m (|c|² 1 − c cᵀ); entries (0,0) (0,1) (0,2) (1,1) (1,2) (2,2)
+    let sq = |v: Iv| {
+        let lo = if v.0 <= 0.0 && v.1 >= 0.0 { 0.0 } else { v.0.abs().min(v.1.abs()).powi(2) };
+        Iv(lo, v.0.abs().max(v.1.abs()).powi(2))
+    };
+    let diag = |a: usize, b: usize, d: usize| s.mul(Iv::point(ic[(d, d)])).add(m.mul(sq(c[a]).add(sq(c[b]))));
+    let off = |a: usize, b: usize| s.mul(Iv::point(ic[(a, b)])).add(m.mul(c[a].mul(c[b])).neg());
+    [m, h[0], h[1], h[2], diag(1, 2, 0), off(0, 1), off(0, 2), diag(0, 2, 1), off(1, 2), diag(0, 1, 2)]
+}
+
+impl ParameterBox {
+    /// An interval box `[lo, hi]` in the standard parameters Θ (layout of
+    /// [`Model::parameters`]) that contains every point of Ψ (interval arithmetic on
+    /// `h = m c`, `Ī = s I_c + m(|c|² 1 − c cᵀ)`; the payload carried into the last body's frame
+    /// by the linear map of [`Inertia::expressed_in_parent`]).
+    pub fn theta_interval(&self, model: &Model) -> (Vec<f64>, Vec<f64>) {
+        let n = self.bodies.len();
+        let mut lo = vec![0.0; 10 * (n + 1)];
+        let mut hi = vec![0.0; 10 * (n + 1)];
+        for (i, b) in self.bodies.iter().enumerate() {
+            for (p, iv) in body_interval(b.mass, &b.com_center, b.com_half, &b.inertia_com, b.inertia_scale).iter().enumerate() {
+                lo[10 * i + p] = iv.0;
+                hi[10 * i + p] = iv.1;
+            }
+        }
+        if let Some(p) = &self.payload {
+            let r2 = 0.4 * p.radius * p.radius;
+            // Sphere: I_c = 2/5 m r² 1, so s·I_c with s = m: use scale = mass range, I = 2/5 r² 1.
+            let ic = Mat3::identity() * r2;
+            let tip = body_interval(p.mass, &p.com_center, p.com_half, &ic, p.mass);
+            // Linear map tip frame → last body frame: columns from unit parameter vectors.
+            let x = model.tip_transform();
+            for out in 0..10 {
+                let (mut l, mut h) = (0.0, 0.0);
+                for (k, iv) in tip.iter().enumerate() {
+                    let mut e = [0.0; 10];
+                    e[k] = 1.0;
+                    let a = Inertia::from_parameters(&e).expressed_in_parent(x).to_parameters()[out];
+                    let (u, v) = (a * iv.0, a * iv.1);
+                    l += u.min(v);
+                    h += u.max(v);
+                }
+                lo[10 * n + out] = l;
+                hi[10 * n + out] = h;
+            }
+        }
+        (lo, hi)
+    }
+}

@@ -1,3 +1,5 @@
 //! Subcommands of `rmcd`, one module each.
+pub mod bound;
+pub mod campaign;
 pub mod model;
 pub mod parse;

@@ -1,0 +1,598 @@
+//! The certificate of Theorem 1 (DESIGN.md, with the paper's typos repaired): from the model,
+//! Θ0, the box Ψ, the friction and disturbance bounds, the trajectory and the gains, the chain
+//! `ρ → c, d → A → γ → V_f` and the ultimate bounds on ‖e‖ and ‖e_s‖, plus the envelope
+//! `‖e(t)‖ ≤ √(2V(t)/ε)` that holds at every instant.
+//!
+//! How the suprema over Θ ∈ Ψ and all configurations are obtained:
+//!
+//! * **Θ**: M, C and G are linear in the standard parameters, `M(q;Θ) = Σ_p Θ_p A_p(q)`, and Ψ
+//!   lies in an interval box `Θ_c ± ΔΘ` (interval arithmetic, `ParameterBox::theta_interval`),
+//!   so `‖M(q;Θ) − M(q;Θ_c)‖ ≤ Σ_p ΔΘ_p ‖A_p(q)‖` — rigorous, no sampling.
+//! * **q, all-revolute chains of ≤ 2 joints — guaranteed**: every entry of M and C_k is a
+//!   trigonometric polynomial of degree ≤ 2 in each q_i, of G of degree ≤ 1; by Bernstein's
+//!   inequality `‖∂F/∂q_i‖ ≤ D sup‖F‖`, so the maximum over a grid of spacing h on the torus
+//!   `[−π, π)ⁿ` is short of the supremum by at most `n (h/2) D sup‖F‖`, which is added.
+//! * **q, otherwise — estimate**: 4000 random configurations within the joint limits, local
+//!   refinement of the worst ones, then a 10 % margin.
+//! * **q_d**: every control sample of the trajectory, with the same Bernstein correction for the
+//!   motion between samples (`≤ b1·P/2`).
+use crate::trajectory::{Trajectory, TrajectoryBounds};
+use dynamics::{JointVector, Model, ParameterBox, Workspace, coriolis_matrix, crba, gravity, regressor};
+use nalgebra::DMatrix;
+
+/// The model-mismatch bounds and the range of M over Ψ and all configurations.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ModelBounds {
+    /// ρ11 = sup‖M(q;Θ) − M0(q_d;Θ0)‖ (kg·m²).
+    pub rho11: f64,
+    /// ρ12 = sup Σ_k ‖C_k(q;Θ)‖ (kg·m²).
+    pub rho12: f64,
+    /// ρ13 = sup Σ_k ‖C0_k(q_d;Θ0)‖ (kg·m²).
+    pub rho13: f64,
+    /// ρ14 = sup‖G(q;Θ) − G0(q_d;Θ0)‖ (N·m).
+    pub rho14: f64,
+    /// σmax(M) over Ψ and q (kg·m²).
+    pub sigma_max: f64,
+    /// σmin(M) over Ψ and q (kg·m²).
+    pub sigma_min: f64,
+    /// Whether these are guaranteed bounds (else estimates).
+    pub guaranteed: bool,
+    /// How they were obtained.
+    pub method: String,
+}
+
+/// Gains of the paper's law.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Gains {
+    /// k_a (N·m·s/rad).
+    pub k_a: f64,
+    /// k_c (N·m·s/rad³).
+    pub k_c: f64,
+    /// μ (1/s).
+    pub mu: f64,
+}
+
+/// The whole chain of constants and the verdict.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Certificate {
+    /// [ρ11, ρ12, ρ13, ρ14].
+    pub rho: [f64; 4],
+    /// [c0, c1, c2, c3].
+    pub c: [f64; 4],
+    /// [d0, d1, d2, d3]: ‖T_u‖ ≤ d0 + d1‖e‖ + d2‖ė‖ + d3‖e‖‖ė‖.
+    pub d: [f64; 4],
+    /// [A0..A3] = c + d.
+    pub a: [f64; 4],
+    /// [γ0, γ1, γ2, γ3] at the chosen ε.
+    pub gamma: [f64; 4],
+    /// ε (chosen to minimise the bound).
+    pub epsilon: f64,
+    /// The admissible interval of ε (γ1, γ2 > 0), empty when infeasible.
+    pub epsilon_range: (f64, f64),
+    /// V_f = γ3/γ0.
+    pub v_f: f64,
+    /// V(0) bound from the initial error.
+    pub v0: f64,
+    /// Ultimate bound on ‖e‖: √(2V_f/ε) (rad).
+    pub e_bound: f64,
+    /// Ultimate bound on ‖e_s‖: √(2V_f/σmin(M)) (rad/s).
+    pub es_bound: f64,
+    /// γ1, γ2 > 0 for some ε.
+    pub feasible: bool,
+    /// The bounds on the model are guaranteed, not estimated.
+    pub guaranteed: bool,
+    /// σmin, σmax of M.
+    pub sigma: (f64, f64),
+    /// The gains it was computed for.
+    pub gains: Gains,
+    /// Trajectory bounds used.
+    pub b: [f64; 3],
+    /// What the user should know: infeasibility causes and fixes, sampling-rate limits.
+    pub warnings: Vec<String>,
+}
+
+/// Spectral norm of a small dense matrix.
+fn spectral_norm(a: &DMatrix<f64>) -> f64 {
+    if a.nrows() == 2 && a.ncols() == 2 {
+        let f2 = a.iter().map(|x| x * x).sum::<f64>();
+        let det = a[(0, 0)] * a[(1, 1)] - a[(0, 1)] * a[(1, 0)];
+        let disc = (f2 * f2 - 4.0 * det * det).max(0.0);
+        return ((f2 + disc.sqrt()) / 2.0).max(0.0).sqrt();
+    }
+    let ata = a.transpose() * a;
+    ata.symmetric_eigenvalues().max().max(0.0).sqrt()
+}
+
+fn sym_eig_range(a: &DMatrix<f64>) -> (f64, f64) {
+    let ev = a.clone().symmetric_eigenvalues();
+    (ev.min(), ev.max())
+}
+
+/// Per-configuration quantities, with `Θ ∈ Θ_c ± ΔΘ` folded in, and the deviations from the
+/// reference configuration that Bernstein's correction needs.
+#[derive(Clone, Debug, Default)]
+struct AtQ {
+    lmax: f64,
+    lmin: f64,
+    lmin_rot: f64,
+    c_sum: f64,
+    g_sup: f64,
+    /// ‖M_c − M_c(ref)‖, ‖M_rot − M_rot(ref)‖, Σ_k‖C_k,c − ref‖, ‖G_c − ref‖.
+    dev: [f64; 4],
+    /// Per parameter p: ‖A_p^M − ref‖, Σ_k ‖A_p^{C_k} − ref‖, ‖A_p^G − ref‖.
+    dev_p: Vec<[f64; 3]>,
+}
+
+struct Evaluator {
+    n: usize,
+    ws: Workspace,
+    y0: DMatrix<f64>,
+    yj: DMatrix<f64>,
+    ym: Vec<DMatrix<f64>>,
+    yc: Vec<Vec<DMatrix<f64>>>,
+    theta_c: Vec<f64>,
+    dtheta: Vec<f64>,
+    theta_rot: Vec<f64>,
+    /// The matrices at the reference configuration: [M_c, M_rot, C_k,c…, G_c], and per p
+    /// [A_p^M, A_p^{C_k}…, A_p^G].
+    reference: Option<(Vec<DMatrix<f64>>, Vec<Vec<DMatrix<f64>>>)>,
+}
+
+impl Evaluator {
+    fn new(model: &Model, lo: &[f64], hi: &[f64], theta_rot: Vec<f64>) -> Self {
+        let n = model.dof();
+        let p = model.parameter_count();
+        let z = || DMatrix::zeros(n, p);
+        Evaluator {
+            n,
+            ws: Workspace::new(),
+            y0: z(),
+            yj: z(),
+            ym: (0..n).map(|_| z()).collect(),
+            yc: (0..n).map(|_| (0..n).map(|_| z()).collect()).collect(),
+            theta_c: lo.iter().zip(hi).map(|(a, b)| 0.5 * (a + b)).collect(),
+            dtheta: lo.iter().zip(hi).map(|(a, b)| 0.5 * (b - a)).collect(),
+            theta_rot,
+            reference: None,
+        }
+    }
+
+    fn eval(&mut self, model: &Model, q: &JointVector) -> AtQ {
+        let n = self.n;
+        let zero = JointVector::zeros();
+        let unit = |k: usize| {
+            let mut e = JointVector::zeros();
+            e[k] = 1.0;
+            e
+        };
+        let _ = regressor(model, &mut self.ws, q, &zero, &zero, &zero, &mut self.y0);
+        for j in 0..n {
+            let _ = regressor(model, &mut self.ws, q, &zero, &zero, &unit(j), &mut self.yj);
+            self.ym[j] = &self.yj - &self.y0;
+            for k in 0..n {
+                let _ = regressor(model, &mut self.ws, q, &unit(k), &unit(j), &zero, &mut self.yj);
+                self.yc[k][j] = &self.yj - &self.y0;
+            }
+        }
+        let pcount = self.theta_c.len();
+        let mat_of = |cols: &[DMatrix<f64>], w: &dyn Fn(usize) -> f64| {
+            let mut m = DMatrix::zeros(n, n);
+            for (j, y) in cols.iter().enumerate() {
+                for i in 0..n {
+                    m[(i, j)] = (0..pcount).map(|p| y[(i, p)] * w(p)).sum();
+                }
+            }
+            m
+        };
+        let vec_of = |w: &dyn Fn(usize) -> f64| DMatrix::from_fn(n, 1, |i, _| (0..pcount).map(|p| self.y0[(i, p)] * w(p)).sum());
+        let (tc, tr) = (&self.theta_c, &self.theta_rot);
+        let mut whole = vec![mat_of(&self.ym, &|p| tc[p]), mat_of(&self.ym, &|p| tr[p])];
+        for k in 0..n {
+            whole.push(mat_of(&self.yc[k], &|p| tc[p]));
+        }
+        whole.push(vec_of(&|p| tc[p]));
+        let mut per_p = Vec::with_capacity(pcount);
+        for p in 0..pcount {
+            let sel = |pp: usize| if pp == p { 1.0 } else { 0.0 };
+            let mut v = vec![mat_of(&self.ym, &sel)];
+            for k in 0..n {
+                v.push(mat_of(&self.yc[k], &sel));
+            }
+            v.push(vec_of(&sel));
+            per_p.push(v);
+        }
+        let sym = |m: &DMatrix<f64>| (m + m.transpose()).scale(0.5);
+        let (lmin, lmax) = sym_eig_range(&sym(&whole[0]));
+        let (lmin_rot, _) = sym_eig_range(&sym(&whole[1]));
+        let (mut r_m, mut r_c, mut r_g) = (0.0, 0.0, 0.0);
+        for (p, v) in per_p.iter().enumerate() {
+            let dp = self.dtheta[p];
+            if dp == 0.0 {
+                continue;
+            }
+            r_m += dp * spectral_norm(&v[0]);
+            r_c += dp * (1..=n).map(|k| spectral_norm(&v[k])).sum::<f64>();
+            r_g += dp * v[n + 1].norm();
+        }
+        let c_center: f64 = (0..n).map(|k| spectral_norm(&whole[2 + k])).sum();
+        let g_c = whole[n + 2].norm();
+        if self.reference.is_none() {
+            self.reference = Some((whole.clone(), per_p.clone()));
+        }
+        let (rw, rp) = self.reference.as_ref().expect("reference");
+        let d = |a: &DMatrix<f64>, b: &DMatrix<f64>| spectral_norm(&(a - b));
+        let dev = [
+            d(&whole[0], &rw[0]),
+            d(&whole[1], &rw[1]),
+            (0..n).map(|k| d(&whole[2 + k], &rw[2 + k])).sum(),
+            (&whole[n + 2] - &rw[n + 2]).norm(),
+        ];
+        let dev_p = per_p
+            .iter()
+            .zip(rp)
+            .map(|(v, r)| [d(&v[0], &r[0]), (1..=n).map(|k| d(&v[k], &r[k])).sum(), (&v[n + 1] - &r[n + 1]).norm()])
+            .collect();
+        AtQ { lmax: lmax + r_m, lmin: lmin - r_m, lmin_rot, c_sum: c_center + r_c, g_sup: g_c + r_g, dev, dev_p }
+    }
+}
+
+/// A tiny deterministic generator for the sampling (no dependency, reproducible).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Computes ρ11…ρ14 and the range of M (see the module doc for the method).
+/// `base` is the model whose parameters Ψ is built around; `nominal` carries Θ0.
+pub fn model_bounds(
+    base: &Model,
+    nominal: &Model,
+    psi: &ParameterBox,
+    traj: &Trajectory,
+    dt: f64,
+    horizon: f64,
+) -> ModelBounds {
+    let n = base.dof();
+    let (lo, hi) = psi.theta_interval(base);
+    // M(q;Θ) = Σ_i J_iᵀ I_i J_i ⪰ the same with each I_i cut down to its smallest rotational
+    // inertia s_lo I_c (mass and first moment dropped, which only removes PSD terms): a lower
+    // bound of σmin(M) that does not depend on the unknown masses and centres of mass.
+    let mut theta_rot = vec![0.0; base.parameter_count()];
+    for (i, b) in psi.bodies.iter().enumerate() {
+        let ic = b.inertia_com * b.inertia_scale.0;
+        let p = dynamics::Inertia { mass: 0.0, h: dynamics::Vec3::zeros(), ibar: ic }.to_parameters();
+        theta_rot[10 * i..10 * i + 10].copy_from_slice(&p);
+    }
+    let mut ev = Evaluator::new(base, &lo, &hi, theta_rot);
+    let all_revolute = base.joints().iter().all(|j| j.kind == dynamics::JointKind::Revolute);
+    let guaranteed = all_revolute && n <= 2;
+    let pcount = base.parameter_count();
+    let (mut lmax, mut lmin, mut c_sum, mut g_sup) = (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64);
+    let mut lmin_rot = f64::INFINITY;
+    let mut dev = [0.0f64; 4];
+    let mut dev_p = vec![[0.0f64; 3]; pcount];
+    let mut take = |a: &AtQ| {
+        lmax = lmax.max(a.lmax);
+        lmin = lmin.min(a.lmin);
+        c_sum = c_sum.max(a.c_sum);
+        g_sup = g_sup.max(a.g_sup);
+        for i in 0..4 {
+            dev[i] = dev[i].max(a.dev[i]);
+        }
+        for (acc, v) in dev_p.iter_mut().zip(&a.dev_p) {
+            for i in 0..3 {
+                acc[i] = acc[i].max(v[i]);
+            }
+        }
+        lmin_rot = lmin_rot.min(a.lmin_rot);
+    };
+    let method;
+    if guaranteed {
+        let m = 256usize;
+        let h = 2.0 * std::f64::consts::PI / m as f64;
+        let total = m.pow(n as u32);
+        for idx in 0..total {
+            let mut q = JointVector::zeros();
+            let mut r = idx;
+            for i in 0..n {
+                q[i] = -std::f64::consts::PI + h * (r % m) as f64;
+                r /= m;
+            }
+            take(&ev.eval(base, &q));
+        }
+        // Bernstein: for a trig polynomial F of degree D, ‖∂_i F‖ ≤ D sup‖F − F(ref)‖, so within a
+        // grid cell F moves by at most κ sup‖F − F(ref)‖, κ = n (h/2) D, and the sup of the
+        // deviation itself exceeds its grid maximum by at most the factor 1/(1 − κ).
+        let corr = |d: f64, grid_dev: f64| {
+            let k = n as f64 * h / 2.0 * d;
+            k / (1.0 - k) * grid_dev
+        };
+        let dth = &ev.dtheta;
+        let spread = |i: usize| dev_p.iter().zip(dth).map(|(v, dp)| dp * v[i]).sum::<f64>();
+        let var_m = corr(2.0, dev[0]) + corr(2.0, spread(0));
+        lmax += var_m;
+        lmin = (lmin - var_m).max(lmin_rot - corr(2.0, dev[1]));
+        c_sum += corr(2.0, dev[2]) + corr(2.0, spread(1));
+        g_sup += corr(1.0, dev[3]) + corr(1.0, spread(2));
+        method = format!(
+            "guaranteed: interval hull of Ψ in Θ with the triangle inequality; a {m}^{n} grid on the torus with Bernstein's correction (degree 2 for M and C, 1 for G)"
+        );
+    } else {
+        let mut rng = Lcg(0x5eed);
+        let limits: Vec<(f64, f64)> = base
+            .joints()
+            .iter()
+            .map(|j| j.limits.position.unwrap_or((-std::f64::consts::PI, std::f64::consts::PI)))
+            .collect();
+        let draw = |rng: &mut Lcg| {
+            let mut q = JointVector::zeros();
+            for (i, (a, b)) in limits.iter().enumerate() {
+                q[i] = a + (b - a) * rng.next();
+            }
+            q
+        };
+        let mut samples: Vec<(JointVector, AtQ)> = (0..4000).map(|_| {
+            let q = draw(&mut rng);
+            let a = ev.eval(base, &q);
+            (q, a)
+        }).collect();
+        for (_, a) in &samples {
+            take(a);
+        }
+        // Local refinement: hill-climb from the worst configuration of each quantity.
+        let score: [fn(&AtQ) -> f64; 4] = [|a| a.lmax, |a| -a.lmin.max(a.lmin_rot), |a| a.c_sum, |a| a.g_sup];
+        for f in score {
+            samples.sort_by(|x, y| f(&y.1).partial_cmp(&f(&x.1)).unwrap_or(std::cmp::Ordering::Equal));
+            for start in samples.iter().take(3).cloned().collect::<Vec<_>>() {
+                let (mut q, mut best) = start;
+                let mut step = 0.2;
+                for _ in 0..60 {
+                    let mut cand = q;
+                    for (i, (a, b)) in limits.iter().enumerate() {
+                        cand[i] = (cand[i] + step * (2.0 * rng.next() - 1.0)).clamp(*a, *b);
+                    }
+                    let v = ev.eval(base, &cand);
+                    if f(&v) > f(&best) {
+                        q = cand;
+                        take(&v);
+                        best = v;
+                    } else {
+                        step *= 0.93;
+                    }
+                }
+            }
+        }
+        lmax *= 1.1;
+        lmin = lmin.max(lmin_rot) * 0.9;
+        c_sum *= 1.1;
+        g_sup *= 1.1;
+        method = "estimate: interval hull of Ψ in Θ with the triangle inequality; 4000 random configurations within the joint limits, local refinement, then a 10 % margin".into();
+    }
+
+    // The nominal model along the trajectory.
+    let bounds = traj.bounds();
+    let samples = ((horizon / dt).ceil() as usize).clamp(1, 200_000);
+    let mut ws = Workspace::new();
+    let (mut mm, mut cc) = (dynamics::JointMatrix::zeros(), dynamics::JointMatrix::zeros());
+    let (mut l0max, mut l0min, mut m0mag, mut c0sum, mut g0sup) = (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
+    for k in 0..samples {
+        let d = traj.sample(k as f64 * dt);
+        crba(nominal, &mut ws, &d.q, &mut mm);
+        let m = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]);
+        let (a, b) = sym_eig_range(&m);
+        l0min = l0min.min(a);
+        l0max = l0max.max(b);
+        m0mag = m0mag.max(m.norm());
+        let mut s = 0.0;
+        for kk in 0..n {
+            let mut e = JointVector::zeros();
+            e[kk] = 1.0;
+            coriolis_matrix(nominal, &mut ws, &d.q, &e, &mut cc);
+            s += spectral_norm(&DMatrix::from_fn(n, n, |i, j| cc[(i, j)]));
+        }
+        c0sum = c0sum.max(s);
+        let g = gravity(nominal, &mut ws, &d.q);
+        g0sup = g0sup.max((0..n).map(|i| g[i] * g[i]).sum::<f64>().sqrt());
+    }
+    // Motion between samples: |Δq| ≤ b1 dt / 2 per step, Bernstein degree 2 (M, C) and 1 (G).
+    let kt = bounds.b1 * dt / 2.0 * n as f64;
+    l0max += 2.0 * kt * m0mag;
+    l0min -= 2.0 * kt * m0mag;
+    c0sum *= 1.0 + 2.0 * kt;
+    g0sup *= 1.0 + kt;
+
+    ModelBounds {
+        rho11: (lmax - l0min).max(l0max - lmin).max(0.0),
+        rho12: c_sum,
+        rho13: c0sum,
+        rho14: g_sup + g0sup,
+        sigma_max: lmax,
+        sigma_min: lmin,
+        guaranteed,
+        method,
+    }
+}
+
+/// The d's from the plant's declared friction and disturbance bounds:
+/// `‖τ_f‖ ≤ f0 + f1‖q̇‖ ≤ f0 + f1 (b1 + ‖ė‖)` and `‖T_d‖ ≤ δ` give
+/// `d0 = f0 + f1 b1 + δ`, `d1 = 0`, `d2 = f1`, `d3 = 0`.
+pub fn disturbance_constants(f0: f64, f1: f64, disturbance_bound: f64, b1: f64) -> [f64; 4] {
+    [f0 + f1 * b1 + disturbance_bound, 0.0, f1, 0.0]
+}
+
+fn gammas(a: &[f64; 4], g: &Gains, eps: f64, sigma_max: f64) -> [f64; 4] {
+    let Gains { k_a, k_c, mu } = *g;
+    let g1 = k_a / 2.0 - a[2] - a[3] * a[3] / (2.0 * k_c) - (a[1] + a[2] * mu + eps).powi(2);
+    let g2 = eps * mu - a[3] * a[3] * mu * mu / (2.0 * k_c) - 0.25;
+    let g3 = a[0] * a[0] / (2.0 * k_a);
+    let g0 = (2.0 * g1 / sigma_max).min(2.0 * g2 / eps);
+    [g0, g1, g2, g3]
+}
+
+/// Certifies gains: the chain of constants, ε chosen to minimise √(2V_f/ε), the verdict and
+/// what to change when infeasible. `e0`, `es0` are the initial ‖e(0)‖ and ‖e_s(0)‖.
+pub fn certify(mb: &ModelBounds, tb: &TrajectoryBounds, d: [f64; 4], gains: Gains, e0: f64, es0: f64, dt: f64) -> Certificate {
+    let Gains { k_a, k_c, mu } = gains;
+    let [r11, r12, r13, r14] = [mb.rho11, mb.rho12, mb.rho13, mb.rho14];
+    let (b1, b2) = (tb.b1, tb.b2);
+    let c = [r11 * b2 + (r12 + r13) * b1 * b1 + r14, (r12 + r13) * mu * b1, r11 * mu + r12 * b1, mu * r12];
+    let a = [c[0] + d[0], c[1] + d[1], c[2] + d[2], c[3] + d[3]];
+    let mut warnings = Vec::new();
+    let kc_term = if k_c > 0.0 { a[3] * a[3] / (2.0 * k_c) } else { f64::INFINITY };
+    let eps_lo = (0.25 + if k_c > 0.0 { a[3] * a[3] * mu * mu / (2.0 * k_c) } else { f64::INFINITY }) / mu;
+    let room = k_a / 2.0 - a[2] - kc_term;
+    let eps_hi = if room > 0.0 { room.sqrt() - a[1] - a[2] * mu } else { f64::NEG_INFINITY };
+    let feasible = eps_hi > eps_lo && eps_lo.is_finite();
+    let (eps, gamma) = if feasible {
+        // Minimise √(2 V_f / ε) = √(A0² / (k_a γ0 ε)), i.e. maximise γ0 ε, over (ε_lo, ε_hi).
+        let f = |e: f64| {
+            let g = gammas(&a, &gains, e, mb.sigma_max);
+            g[0] * e
+        };
+        let (mut best, mut best_v) = (eps_lo, f64::NEG_INFINITY);
+        for i in 1..400 {
+            let e = eps_lo + (eps_hi - eps_lo) * i as f64 / 400.0;
+            let v = f(e);
+            if v > best_v {
+                best = e;
+                best_v = v;
+            }
+        }
+        (best, gammas(&a, &gains, best, mb.sigma_max))
+    } else {
+        let e = if eps_lo.is_finite() { eps_lo * 1.01 } else { 1.0 };
+        (e, gammas(&a, &gains, e, mb.sigma_max))
+    };
+    if !feasible {
+        if k_c <= 0.0 {
+            warnings.push("k_c = 0: the certificate needs the robust term (k_c > 0)".into());
+        } else {
+            let need = 2.0 * (a[2] + kc_term + (a[1] + a[2] * mu + eps_lo * 1.05).powi(2));
+            if gamma[2] <= 0.0 {
+                warnings.push(format!("γ2 = {:.4} ≤ 0 at the smallest admissible ε; ε must exceed {:.4}", gamma[2], eps_lo));
+            }
+            warnings.push(format!(
+                "γ1 = {:.4} ≤ 0 for every ε > {eps_lo:.4} that makes γ2 > 0: raise k_a from {k_a} to at least {need:.1} N·m·s/rad (or lower μ, which shrinks A2 μ = {:.3})",
+                gamma[1],
+                a[2] * mu
+            ));
+        }
+    }
+    let v_f = if feasible { gamma[3] / gamma[0] } else { f64::INFINITY };
+    let v0 = 0.5 * mb.sigma_max * es0 * es0 + 0.5 * eps * e0 * e0;
+    let e_bound = (2.0 * v_f / eps).sqrt();
+    let es_bound = if mb.sigma_min > 0.0 { (2.0 * v_f / mb.sigma_min).sqrt() } else { f64::INFINITY };
+    if mb.sigma_min <= 0.0 {
+        warnings.push("no positive lower bound of σmin(M) over Ψ was found: ‖e_s‖ is not bounded by the certificate".into());
+    }
+    if !mb.guaranteed {
+        warnings.push("the model bounds are estimates (sampling with refinement and a margin), not guaranteed".into());
+    }
+    // The theorem is continuous-time: the fastest closed-loop mode must be slow against the rate.
+    if feasible && mb.sigma_min > 0.0 {
+        let omega = (k_a + k_c * e_bound.min(1.0).powi(2)) / mb.sigma_min;
+        let ratio = omega * dt;
+        if ratio > 1.0 {
+            warnings.push(format!(
+                "the fastest closed-loop mode (≈ {omega:.0} rad/s = (k_a + k_c‖e‖²)/σmin) times the period {dt} s is {ratio:.2} > 1: these gains cannot be realised at {:.0} Hz",
+                1.0 / dt
+            ));
+        } else if ratio > 0.2 {
+            warnings.push(format!(
+                "the fastest closed-loop mode (≈ {omega:.0} rad/s) times the period is {ratio:.2} > 0.2: the sampled loop departs from the continuous-time theorem"
+            ));
+        }
+    }
+    Certificate {
+        rho: [r11, r12, r13, r14],
+        c,
+        d,
+        a,
+        gamma,
+        epsilon: eps,
+        epsilon_range: if feasible { (eps_lo, eps_hi) } else { (f64::NAN, f64::NAN) },
+        v_f,
+        v0,
+        e_bound,
+        es_bound,
+        feasible,
+        guaranteed: mb.guaranteed && feasible,
+        sigma: (mb.sigma_min, mb.sigma_max),
+        gains,
+        b: [tb.b0, tb.b1, tb.b2],
+        warnings,
+    }
+}
+
+impl Certificate {
+    /// `V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f`.
+    pub fn v_bound(&self, t: f64) -> f64 {
+        (-self.gamma[0] * t).exp() * (self.v0 - self.v_f) + self.v_f
+    }
+    /// The envelope `‖e(t)‖ ≤ √(2V(t)/ε)` (rad).
+    pub fn envelope(&self, t: f64) -> f64 {
+        (2.0 * self.v_bound(t).max(0.0) / self.epsilon).sqrt()
+    }
+}
+
+/// Gain design: the gains within the limits that reach `e_target` with the smallest feedback
+/// torque at the bound, `(k_a + k_c e²) ‖e_s‖`. Searches μ and k_c on log grids and, for each,
+/// the smallest k_a by bisection.
+pub fn design(
+    mb: &ModelBounds,
+    tb: &TrajectoryBounds,
+    d: [f64; 4],
+    e_target: f64,
+    limits: Gains,
+    e0: f64,
+    es0: f64,
+    dt: f64,
+) -> Option<Certificate> {
+    let logspace = |lo: f64, hi: f64, k: usize| -> Vec<f64> {
+        (0..k).map(|i| lo * (hi / lo).powf(i as f64 / (k - 1).max(1) as f64)).collect()
+    };
+    let realisable = |c: &Certificate| !c.warnings.iter().any(|w| w.contains("cannot be realised"));
+    // Beyond k_a = σmin/P the fastest mode cannot be realised at the rate.
+    let ka_hi = limits.k_a.min(if mb.sigma_min > 0.0 { mb.sigma_min / dt } else { limits.k_a });
+    let mut best: Option<(f64, Certificate)> = None;
+    for mu in logspace(0.05, limits.mu.max(0.06), 24) {
+        for k_c in logspace(1.0, limits.k_c.max(1.1), 12) {
+            let ok = |k_a: f64| {
+                let c = certify(mb, tb, d, Gains { k_a, k_c, mu }, e0, es0, dt);
+                (c.feasible && c.e_bound <= e_target && realisable(&c), c)
+            };
+            let (score, c) = if e_target.is_finite() {
+                if !ok(ka_hi).0 {
+                    continue;
+                }
+                let (mut lo, mut hi) = (1e-3f64, ka_hi);
+                for _ in 0..50 {
+                    let mid = (lo * hi).sqrt();
+                    if ok(mid).0 { hi = mid } else { lo = mid }
+                }
+                let (_, c) = ok(hi);
+                ((hi + k_c * e_target * e_target) * c.es_bound, c)
+            } else {
+                // No target: the smallest bound among realisable gains.
+                let mut found: Option<Certificate> = None;
+                for k_a in logspace(1.0, ka_hi.max(1.1), 24) {
+                    let (good, c) = ok(k_a);
+                    if good && found.as_ref().is_none_or(|f| c.e_bound < f.e_bound) {
+                        found = Some(c);
+                    }
+                }
+                match found {
+                    Some(c) => (c.e_bound, c),
+                    None => continue,
+                }
+            };
+            if best.as_ref().is_none_or(|(s, _)| score < *s) {
+                best = Some((score, c));
+            }
+        }
+    }
+    best.map(|(_, c)| c)
+}

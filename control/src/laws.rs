@@ -1,0 +1,295 @@
+//! The control laws, all behind [`Controller`]: the paper's and the baselines a user would
+//! otherwise pick. Gains with the same name mean the same thing in every law:
+//! `e = q − q_d`, `Λ = μ I`, `e_s = ė + μ e` (the sliding vector), `k_a` the gain on `e_s`.
+use crate::feedforward::{FeedforwardTable, online};
+use crate::trajectory::{Desired, Trajectory};
+use dynamics::{Gravity, JointVector, Model, Workspace, gravity, modified_rnea, regressor};
+use nalgebra::DMatrix;
+
+/// State in, torque out, at control sample `k` (time `k·P`). No allocation, no panic.
+pub trait Controller: Send {
+    /// A short name (`paper`, `pd-gravity`, …).
+    fn name(&self) -> &'static str;
+    /// The torque for the measured `(q, q̇)` at sample `k`.
+    fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector;
+    /// The desired state at sample `k`.
+    fn desired(&mut self, k: u64) -> Desired;
+    /// Forgets any internal state (adaptive estimates).
+    fn reset(&mut self) {}
+}
+
+/// Where the reference comes from.
+#[derive(Debug)]
+pub enum Reference {
+    /// Tabulated with the feedforward (precomputed mode).
+    Table(FeedforwardTable),
+    /// Sampled from the trajectory each cycle (online mode).
+    Online(Trajectory),
+}
+
+/// The error signals of the paper (eq. 2, 5): `e = q − q_d`, `ė = q̇ − q̇_d`,
+/// `ė_r = q̇_d − μ e`, `ë_r = q̈_d − μ ė`, `e_s = ė + μ e`.
+#[derive(Clone, Copy, Debug)]
+pub struct Errors {
+    /// e.
+    pub e: JointVector,
+    /// ė.
+    pub ed: JointVector,
+    /// ė_r (reference velocity).
+    pub er_d: JointVector,
+    /// ë_r (reference acceleration).
+    pub er_dd: JointVector,
+    /// e_s (sliding vector).
+    pub es: JointVector,
+}
+
+impl Errors {
+    /// From the desired state, the measurement and μ.
+    #[inline]
+    pub fn new(d: &Desired, q: &JointVector, qd: &JointVector, mu: f64) -> Errors {
+        let e = q - d.q;
+        let ed = qd - d.qd;
+        Errors { e, ed, er_d: d.qd - e * mu, er_dd: d.qdd - ed * mu, es: ed + e * mu }
+    }
+}
+
+fn zero_tail(mut v: JointVector, n: usize) -> JointVector {
+    for x in v.iter_mut().skip(n) {
+        *x = 0.0;
+    }
+    v
+}
+
+/// The paper's law (eq. 6): `T = M0(q_d) ë_r + C0(q_d, q̇_d) ė_r + G0(q_d) − k_a e_s − k_c ‖e‖² e_s`.
+#[derive(Debug)]
+pub struct PaperLaw {
+    model: Model,
+    ws: Workspace,
+    reference: Reference,
+    dt: f64,
+    /// k_a (N·m·s/rad).
+    pub k_a: f64,
+    /// k_c (N·m·s/rad³).
+    pub k_c: f64,
+    /// μ (1/s).
+    pub mu: f64,
+}
+
+impl PaperLaw {
+    /// With a precomputed table or an online trajectory; `model` carries Θ0.
+    pub fn new(model: Model, reference: Reference, dt: f64, k_a: f64, k_c: f64, mu: f64) -> PaperLaw {
+        PaperLaw { model, ws: Workspace::new(), reference, dt, k_a, k_c, mu }
+    }
+}
+
+impl Controller for PaperLaw {
+    fn name(&self) -> &'static str {
+        if self.k_c == 0.0 { "pd-feedforward" } else { "paper" }
+    }
+    fn desired(&mut self, k: u64) -> Desired {
+        match &self.reference {
+            Reference::Table(t) => t.desired(k),
+            Reference::Online(t) => t.sample(k as f64 * self.dt),
+        }
+    }
+    #[inline]
+    fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
+        let d = self.desired(k);
+        let er = Errors::new(&d, q, qd, self.mu);
+        let ff = match &self.reference {
+            Reference::Table(t) => t.apply(k, &er.er_d, &er.er_dd),
+            Reference::Online(_) => online(&self.model, &mut self.ws, &d, &er.er_d, &er.er_dd),
+        };
+        let n = self.model.dof();
+        let e2 = zero_tail(er.e, n).norm_squared();
+        zero_tail(ff - er.es * (self.k_a + self.k_c * e2), n)
+    }
+}
+
+/// PD on the sliding vector plus nominal gravity at the measured position:
+/// `T = G0(q) − k_a e_s`.
+#[derive(Debug)]
+pub struct PdGravity {
+    model: Model,
+    ws: Workspace,
+    traj: Trajectory,
+    dt: f64,
+    /// k_a.
+    pub k_a: f64,
+    /// μ.
+    pub mu: f64,
+}
+
+impl PdGravity {
+    /// The law.
+    pub fn new(model: Model, traj: Trajectory, dt: f64, k_a: f64, mu: f64) -> Self {
+        Self { model, ws: Workspace::new(), traj, dt, k_a, mu }
+    }
+}
+
+impl Controller for PdGravity {
+    fn name(&self) -> &'static str {
+        "pd-gravity"
+    }
+    fn desired(&mut self, k: u64) -> Desired {
+        self.traj.sample(k as f64 * self.dt)
+    }
+    fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
+        let d = self.desired(k);
+        let er = Errors::new(&d, q, qd, self.mu);
+        let n = self.model.dof();
+        zero_tail(gravity(&self.model, &mut self.ws, q) - er.es * self.k_a, n)
+    }
+}
+
+/// Computed torque with the nominal model, critically damped at μ:
+/// `T = M0(q)(q̈_d − 2μ ė − μ² e) + C0(q, q̇) q̇ + G0(q)` (one modified-RNEA pass).
+#[derive(Debug)]
+pub struct ComputedTorque {
+    model: Model,
+    ws: Workspace,
+    traj: Trajectory,
+    dt: f64,
+    /// μ.
+    pub mu: f64,
+}
+
+impl ComputedTorque {
+    /// The law.
+    pub fn new(model: Model, traj: Trajectory, dt: f64, mu: f64) -> Self {
+        Self { model, ws: Workspace::new(), traj, dt, mu }
+    }
+}
+
+impl Controller for ComputedTorque {
+    fn name(&self) -> &'static str {
+        "computed-torque"
+    }
+    fn desired(&mut self, k: u64) -> Desired {
+        self.traj.sample(k as f64 * self.dt)
+    }
+    fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
+        let d = self.desired(k);
+        let e = q - d.q;
+        let ed = qd - d.qd;
+        let v = d.qdd - ed * (2.0 * self.mu) - e * (self.mu * self.mu);
+        let n = self.model.dof();
+        zero_tail(modified_rnea(&self.model, &mut self.ws, q, qd, qd, &v, Gravity::On), n)
+    }
+}
+
+/// Slotine–Li with fixed nominal parameters, optionally with a boundary-layer switching term
+/// (sliding mode): `T = M0(q) q̈_r + C0(q, q̇) q̇_r + G0(q) − k_a e_s − k_s sat(e_s/φ)`,
+/// `q̇_r = q̇_d − μ e`, `q̈_r = q̈_d − μ ė`.
+#[derive(Debug)]
+pub struct SlotineLi {
+    model: Model,
+    ws: Workspace,
+    traj: Trajectory,
+    dt: f64,
+    /// k_a.
+    pub k_a: f64,
+    /// μ.
+    pub mu: f64,
+    /// Switching gain k_s (0: plain Slotine–Li).
+    pub k_s: f64,
+    /// Boundary layer φ (rad/s).
+    pub phi: f64,
+}
+
+impl SlotineLi {
+    /// Plain Slotine–Li (`k_s = 0`) or sliding mode.
+    pub fn new(model: Model, traj: Trajectory, dt: f64, k_a: f64, mu: f64, k_s: f64, phi: f64) -> Self {
+        Self { model, ws: Workspace::new(), traj, dt, k_a, mu, k_s, phi }
+    }
+}
+
+impl Controller for SlotineLi {
+    fn name(&self) -> &'static str {
+        if self.k_s > 0.0 { "sliding-mode" } else { "slotine-li" }
+    }
+    fn desired(&mut self, k: u64) -> Desired {
+        self.traj.sample(k as f64 * self.dt)
+    }
+    fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
+        let d = self.desired(k);
+        let er = Errors::new(&d, q, qd, self.mu);
+        let mut t = modified_rnea(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, Gravity::On) - er.es * self.k_a;
+        if self.k_s > 0.0 {
+            for i in 0..self.model.dof() {
+                t[i] -= self.k_s * (er.es[i] / self.phi).clamp(-1.0, 1.0);
+            }
+        }
+        zero_tail(t, self.model.dof())
+    }
+}
+
+/// Adaptive Slotine–Li: `T = Y(q, q̇, q̇_r, q̈_r) Θ̂ − k_a e_s`, `Θ̂̇ = −Γ Yᵀ e_s` (explicit
+/// Euler at the control period), Θ̂ projected onto the interval hull of Ψ.
+#[derive(Debug)]
+pub struct Adaptive {
+    model: Model,
+    ws: Workspace,
+    traj: Trajectory,
+    dt: f64,
+    y: DMatrix<f64>,
+    theta: Vec<f64>,
+    theta0: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// k_a.
+    pub k_a: f64,
+    /// μ.
+    pub mu: f64,
+    /// Γ = γ I.
+    pub gamma: f64,
+}
+
+impl Adaptive {
+    /// Starting from Θ0 = the model's parameters, projected onto `[lo, hi]`.
+    pub fn new(model: Model, traj: Trajectory, dt: f64, k_a: f64, mu: f64, gamma: f64, lo: Vec<f64>, hi: Vec<f64>) -> Self {
+        let theta = model.parameters();
+        let y = DMatrix::zeros(model.dof(), model.parameter_count());
+        Self { theta0: theta.clone(), model, ws: Workspace::new(), traj, dt, y, theta, lo, hi, k_a, mu, gamma }
+    }
+    /// The current estimate Θ̂.
+    pub fn estimate(&self) -> &[f64] {
+        &self.theta
+    }
+}
+
+impl Controller for Adaptive {
+    fn name(&self) -> &'static str {
+        "adaptive"
+    }
+    fn desired(&mut self, k: u64) -> Desired {
+        self.traj.sample(k as f64 * self.dt)
+    }
+    fn reset(&mut self) {
+        self.theta.copy_from_slice(&self.theta0);
+    }
+    fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
+        let d = self.desired(k);
+        let er = Errors::new(&d, q, qd, self.mu);
+        let n = self.model.dof();
+        if regressor(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, &mut self.y).is_err() {
+            return JointVector::zeros();
+        }
+        let mut t = JointVector::zeros();
+        for i in 0..n {
+            let mut acc = 0.0;
+            for (p, th) in self.theta.iter().enumerate() {
+                acc += self.y[(i, p)] * th;
+            }
+            t[i] = acc - self.k_a * er.es[i];
+        }
+        for p in 0..self.theta.len() {
+            let mut g = 0.0;
+            for i in 0..n {
+                g += self.y[(i, p)] * er.es[i];
+            }
+            self.theta[p] = (self.theta[p] - self.gamma * g * self.dt).clamp(self.lo[p], self.hi[p]);
+        }
+        t
+    }
+}

@@ -1,0 +1,428 @@
+//! Desired trajectories (C², assumption A5) and their bounds `b0, b1, b2 = sup ‖q_d‖, ‖q̇_d‖, ‖q̈_d‖`.
+use dynamics::{JointVector, Model, joint_vector};
+
+/// `(q_d, q̇_d, q̈_d)` at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Desired {
+    /// Position (rad).
+    pub q: JointVector,
+    /// Velocity (rad/s).
+    pub qd: JointVector,
+    /// Acceleration (rad/s²).
+    pub qdd: JointVector,
+}
+
+/// The suprema of the trajectory's norms, and whether they are guaranteed (closed form or exact
+/// per-segment extrema) rather than sampled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectoryBounds {
+    /// sup ‖q_d‖ (rad).
+    pub b0: f64,
+    /// sup ‖q̇_d‖ (rad/s).
+    pub b1: f64,
+    /// sup ‖q̈_d‖ (rad/s²).
+    pub b2: f64,
+}
+
+/// A trajectory error, naming the `trajectory.*` key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrajectoryError {
+    /// Key, e.g. `trajectory.waypoints`.
+    pub key: String,
+    /// What was expected.
+    pub message: String,
+}
+
+impl std::fmt::Display for TrajectoryError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{}: {}", self.key, self.message)
+    }
+}
+impl std::error::Error for TrajectoryError {}
+
+fn terr(key: &str, message: impl Into<String>) -> TrajectoryError {
+    TrajectoryError { key: key.into(), message: message.into() }
+}
+
+/// One cubic per joint on `[t_i, t_{i+1}]`: `q = a + b τ + c τ² + d τ³`, `τ = t − t_i`.
+#[derive(Clone, Debug, PartialEq)]
+struct CubicSegment {
+    t0: f64,
+    coef: Vec<[f64; 4]>,
+}
+
+/// A C² desired trajectory.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Trajectory {
+    /// `q_d,i = o_i + a_i sin(ω_i t + φ_i)`.
+    Sinusoid {
+        /// Offsets.
+        offset: Vec<f64>,
+        /// Amplitudes.
+        amplitude: Vec<f64>,
+        /// ω = 2π f.
+        omega: Vec<f64>,
+        /// Phases.
+        phase: Vec<f64>,
+    },
+    /// Rest-to-rest quintic (minimum-jerk) segments `p_k + (p_{k+1} − p_k) s(τ/T_k)`,
+    /// `s(x) = 10x³ − 15x⁴ + 6x⁵`; holds the last waypoint afterwards.
+    Quintic {
+        /// Waypoints.
+        waypoints: Vec<Vec<f64>>,
+        /// Segment durations (s).
+        durations: Vec<f64>,
+    },
+    /// Natural cubic spline through samples (C²); holds the last sample afterwards.
+    Spline {
+        /// Knot times.
+        times: Vec<f64>,
+        /// Segments.
+        segments: Vec<CubicSegmentPublic>,
+    },
+}
+
+/// A spline segment (public form of the cubic coefficients).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CubicSegmentPublic {
+    /// Start time.
+    pub t0: f64,
+    /// Per joint `[a, b, c, d]` of `a + bτ + cτ² + dτ³`.
+    pub coef: Vec<[f64; 4]>,
+}
+
+impl From<CubicSegment> for CubicSegmentPublic {
+    fn from(s: CubicSegment) -> Self {
+        CubicSegmentPublic { t0: s.t0, coef: s.coef }
+    }
+}
+
+impl Trajectory {
+    /// Slotine–Li's benchmark: `q_d1 = 30°(1 − cos 2πt)`, `q_d2 = 45°(1 − cos 2πt)`, i.e. a
+    /// sinusoid of offset = amplitude and phase −π/2.
+    pub fn slotine_li() -> Trajectory {
+        let a = [30f64.to_radians(), 45f64.to_radians()];
+        Trajectory::Sinusoid {
+            offset: a.to_vec(),
+            amplitude: a.to_vec(),
+            omega: vec![2.0 * std::f64::consts::PI; 2],
+            phase: vec![-std::f64::consts::FRAC_PI_2; 2],
+        }
+    }
+
+    /// Quintic segments, checked.
+    pub fn quintic(waypoints: Vec<Vec<f64>>, durations: Vec<f64>) -> Result<Trajectory, TrajectoryError> {
+        if waypoints.len() < 2 {
+            return Err(terr("trajectory.waypoints", "at least two waypoints"));
+        }
+        if durations.len() != waypoints.len() - 1 {
+            return Err(terr(
+                "trajectory.durations_s",
+                format!("{} durations (one per segment), got {}", waypoints.len() - 1, durations.len()),
+            ));
+        }
+        if let Some(d) = durations.iter().find(|d| !(**d > 0.0 && d.is_finite())) {
+            return Err(terr("trajectory.durations_s", format!("durations > 0 s, got {d}")));
+        }
+        Ok(Trajectory::Quintic { waypoints, durations })
+    }
+
+    /// A natural cubic spline through `(t_k, q_k)` (times strictly increasing).
+    pub fn spline(times: Vec<f64>, q: Vec<Vec<f64>>) -> Result<Trajectory, TrajectoryError> {
+        let m = times.len();
+        if m < 2 || q.len() != m {
+            return Err(terr("trajectory.file", "at least two samples, one position row per time"));
+        }
+        if let Some(k) = (1..m).find(|&k| !(times[k] > times[k - 1])) {
+            return Err(terr("trajectory.file", format!("strictly increasing times, row {} is not", k + 1)));
+        }
+        let n = q[0].len();
+        let mut segs: Vec<CubicSegment> =
+            (0..m - 1).map(|k| CubicSegment { t0: times[k], coef: vec![[0.0; 4]; n] }).collect();
+        for j in 0..n {
+            // Natural spline: second derivatives M_k from a tridiagonal system (Thomas algorithm).
+            let h: Vec<f64> = (0..m - 1).map(|k| times[k + 1] - times[k]).collect();
+            let y: Vec<f64> = q.iter().map(|r| r[j]).collect();
+            let mut mm = vec![0.0; m];
+            if m > 2 {
+                let k = m - 2;
+                let mut a = vec![0.0; k];
+                let mut b = vec![0.0; k];
+                let mut c = vec![0.0; k];
+                let mut d = vec![0.0; k];
+                for i in 0..k {
+                    a[i] = h[i];
+                    b[i] = 2.0 * (h[i] + h[i + 1]);
+                    c[i] = h[i + 1];
+                    d[i] = 6.0 * ((y[i + 2] - y[i + 1]) / h[i + 1] - (y[i + 1] - y[i]) / h[i]);
+                }
+                for i in 1..k {
+                    let w = a[i] / b[i - 1];
+                    b[i] -= w * c[i - 1];
+                    d[i] -= w * d[i - 1];
+                }
+                let mut x = vec![0.0; k];
+                x[k - 1] = d[k - 1] / b[k - 1];
+                for i in (0..k - 1).rev() {
+                    x[i] = (d[i] - c[i] * x[i + 1]) / b[i];
+                }
+                mm[1..m - 1].copy_from_slice(&x);
+            }
+            for s in 0..m - 1 {
+                let hs = h[s];
+                segs[s].coef[j] = [
+                    y[s],
+                    (y[s + 1] - y[s]) / hs - hs * (2.0 * mm[s] + mm[s + 1]) / 6.0,
+                    mm[s] / 2.0,
+                    (mm[s + 1] - mm[s]) / (6.0 * hs),
+                ];
+            }
+        }
+        Ok(Trajectory::Spline { times, segments: segs.into_iter().map(Into::into).collect() })
+    }
+
+    /// Number of joints.
+    pub fn dof(&self) -> usize {
+        match self {
+            Trajectory::Sinusoid { offset, .. } => offset.len(),
+            Trajectory::Quintic { waypoints, .. } => waypoints[0].len(),
+            Trajectory::Spline { segments, .. } => segments[0].coef.len(),
+        }
+    }
+
+    /// The time after which the trajectory is at rest (None: it never ends).
+    pub fn duration(&self) -> Option<f64> {
+        match self {
+            Trajectory::Sinusoid { .. } => None,
+            Trajectory::Quintic { durations, .. } => Some(durations.iter().sum()),
+            Trajectory::Spline { times, .. } => times.last().copied(),
+        }
+    }
+
+    /// The common period if every joint's motion repeats with it (sinusoids with
+    /// commensurate frequencies, checked against `max_period`).
+    pub fn period(&self, max_period: f64) -> Option<f64> {
+        let Trajectory::Sinusoid { omega, amplitude, .. } = self else { return None };
+        let periods: Vec<f64> =
+            omega.iter().zip(amplitude).filter(|(w, a)| **w > 0.0 && **a != 0.0).map(|(w, _)| 2.0 * std::f64::consts::PI / w).collect();
+        if periods.is_empty() {
+            return Some(0.0);
+        }
+        let base = periods.iter().copied().fold(0.0, f64::max);
+        (1..=64).map(|k| base * k as f64).take_while(|t| *t <= max_period).find(|t| {
+            periods.iter().all(|p| {
+                let r = t / p;
+                (r - r.round()).abs() < 1e-9 * r.max(1.0)
+            })
+        })
+    }
+
+    /// `(q_d, q̇_d, q̈_d)` at time `t` (s). No allocation.
+    pub fn sample(&self, t: f64) -> Desired {
+        let mut d = Desired::default();
+        match self {
+            Trajectory::Sinusoid { offset, amplitude, omega, phase } => {
+                for i in 0..offset.len() {
+                    let (s, c) = (omega[i] * t + phase[i]).sin_cos();
+                    d.q[i] = offset[i] + amplitude[i] * s;
+                    d.qd[i] = amplitude[i] * omega[i] * c;
+                    d.qdd[i] = -amplitude[i] * omega[i] * omega[i] * s;
+                }
+            }
+            Trajectory::Quintic { waypoints, durations } => {
+                let mut t0 = 0.0;
+                let last = waypoints.len() - 1;
+                let mut seg = last;
+                for (k, dur) in durations.iter().enumerate() {
+                    if t < t0 + dur {
+                        seg = k;
+                        break;
+                    }
+                    t0 += dur;
+                }
+                if seg == last {
+                    d.q = joint_vector(&waypoints[last]);
+                } else {
+                    let tt = durations[seg];
+                    let x = ((t - t0) / tt).clamp(0.0, 1.0);
+                    let s = x * x * x * (10.0 - 15.0 * x + 6.0 * x * x);
+                    let sd = 30.0 * x * x * (1.0 - x) * (1.0 - x) / tt;
+                    let sdd = 60.0 * x * (1.0 - 3.0 * x + 2.0 * x * x) / (tt * tt);
+                    for i in 0..waypoints[0].len() {
+                        let (a, b) = (waypoints[seg][i], waypoints[seg + 1][i]);
+                        d.q[i] = a + (b - a) * s;
+                        d.qd[i] = (b - a) * sd;
+                        d.qdd[i] = (b - a) * sdd;
+                    }
+                }
+            }
+            Trajectory::Spline { times, segments } => {
+                let tl = *times.last().unwrap_or(&0.0);
+                let (s, tau, hold) = if t >= tl {
+                    let s = segments.len() - 1;
+                    (s, times[s + 1] - times[s], true)
+                } else {
+                    let s = match times.binary_search_by(|x| x.partial_cmp(&t).unwrap_or(std::cmp::Ordering::Less)) {
+                        Ok(i) => i.min(segments.len() - 1),
+                        Err(i) => i.saturating_sub(1).min(segments.len() - 1),
+                    };
+                    (s, (t - segments[s].t0).max(0.0), false)
+                };
+                for (i, [a, b, c, dd]) in segments[s].coef.iter().enumerate() {
+                    d.q[i] = a + tau * (b + tau * (c + tau * dd));
+                    if !hold {
+                        d.qd[i] = b + tau * (2.0 * c + 3.0 * dd * tau);
+                        d.qdd[i] = 2.0 * c + 6.0 * dd * tau;
+                    }
+                }
+            }
+        }
+        d
+    }
+
+    /// Per-joint suprema of |q_d,i|, |q̇_d,i|, |q̈_d,i| and the extremes (min, max) of q_d,i,
+    /// exact: closed forms for sinusoids and quintics, per-segment critical points for splines.
+    pub fn joint_extrema(&self) -> Vec<[f64; 5]> {
+        let n = self.dof();
+        let mut out = vec![[0.0, 0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY]; n];
+        match self {
+            Trajectory::Sinusoid { offset, amplitude, omega, .. } => {
+                for i in 0..n {
+                    let a = amplitude[i].abs();
+                    out[i] = [offset[i].abs() + a, a * omega[i], a * omega[i] * omega[i], offset[i] - a, offset[i] + a];
+                }
+            }
+            Trajectory::Quintic { waypoints, durations } => {
+                for (k, tt) in durations.iter().enumerate() {
+                    for i in 0..n {
+                        let (a, b) = (waypoints[k][i], waypoints[k + 1][i]);
+                        let o = &mut out[i];
+                        o[0] = o[0].max(a.abs()).max(b.abs());
+                        o[1] = o[1].max((b - a).abs() * 15.0 / 8.0 / tt);
+                        o[2] = o[2].max((b - a).abs() * 10.0 / 3f64.sqrt() / (tt * tt));
+                        o[3] = o[3].min(a).min(b);
+                        o[4] = o[4].max(a).max(b);
+                    }
+                }
+            }
+            Trajectory::Spline { times, segments } => {
+                for (s, seg) in segments.iter().enumerate() {
+                    let h = times[s + 1] - times[s];
+                    for (i, [a, b, c, d]) in seg.coef.iter().enumerate() {
+                        let q = |x: f64| a + x * (b + x * (c + x * d));
+                        let v = |x: f64| b + x * (2.0 * c + 3.0 * d * x);
+                        let acc = |x: f64| 2.0 * c + 6.0 * d * x;
+                        let mut xs = vec![0.0, h];
+                        // Roots of q' (quadratic): critical points of q.
+                        let (qa, qb, qc) = (3.0 * d, 2.0 * c, *b);
+                        if qa.abs() > 1e-300 {
+                            let disc = qb * qb - 4.0 * qa * qc;
+                            if disc >= 0.0 {
+                                xs.push((-qb + disc.sqrt()) / (2.0 * qa));
+                                xs.push((-qb - disc.sqrt()) / (2.0 * qa));
+                            }
+                        } else if qb.abs() > 1e-300 {
+                            xs.push(-qc / qb);
+                        }
+                        if d.abs() > 1e-300 {
+                            xs.push(-c / (3.0 * d)); // vertex of q'
+                        }
+                        let o = &mut out[i];
+                        for x in xs.into_iter().filter(|x| (0.0..=h).contains(x)) {
+                            o[0] = o[0].max(q(x).abs());
+                            o[1] = o[1].max(v(x).abs());
+                            o[3] = o[3].min(q(x));
+                            o[4] = o[4].max(q(x));
+                        }
+                        o[2] = o[2].max(acc(0.0).abs()).max(acc(h).abs());
+                    }
+                }
+            }
+        }
+        out
+    }
+
+    /// `b0, b1, b2`, each `sqrt(Σ_i sup|·_i|²)` ≥ the sup of the norm: guaranteed upper bounds.
+    pub fn bounds(&self) -> TrajectoryBounds {
+        let e = self.joint_extrema();
+        let norm = |k: usize| e.iter().map(|x| x[k] * x[k]).sum::<f64>().sqrt();
+        TrajectoryBounds { b0: norm(0), b1: norm(1), b2: norm(2) }
+    }
+
+    /// Checks the joint count and the model's position and velocity limits.
+    pub fn check_against(&self, model: &Model) -> Result<(), TrajectoryError> {
+        if self.dof() != model.dof() {
+            return Err(terr("trajectory", format!("{} joints (the model's), got {}", model.dof(), self.dof())));
+        }
+        for (i, (x, j)) in self.joint_extrema().iter().zip(model.joints()).enumerate() {
+            if let Some((lo, hi)) = j.limits.position
+                && (x[3] < lo - 1e-12 || x[4] > hi + 1e-12)
+            {
+                return Err(terr(
+                    "trajectory",
+                    format!(
+                        "joint {} ('{}') within its limits [{lo}, {hi}] rad, but q_d spans [{:.4}, {:.4}] rad",
+                        i + 1,
+                        j.name,
+                        x[3],
+                        x[4]
+                    ),
+                ));
+            }
+            if let Some(v) = j.limits.velocity
+                && x[1] > v
+            {
+                return Err(terr(
+                    "trajectory",
+                    format!("joint {} ('{}') within its velocity limit {v} rad/s, but |q̇_d| reaches {:.4}", i + 1, j.name, x[1]),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Parses a trajectory CSV: a header, then `t, q_1..q_n` (a natural cubic spline is fitted) or
+/// `t, q_1..q_n, qd_1..qd_n, qdd_1..qdd_n` (checked for consistency, then splined on q).
+pub fn from_csv(text: &str, n: usize) -> Result<Trajectory, TrajectoryError> {
+    let key = "trajectory.file";
+    let mut times = Vec::new();
+    let mut rows = Vec::new();
+    let mut derivs = Vec::new();
+    for (ln, line) in text.lines().enumerate() {
+        let line = line.trim();
+        if line.is_empty() || line.starts_with('#') || (ln == 0 && line.chars().any(|c| c.is_alphabetic())) {
+            continue;
+        }
+        let vals: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
+        let vals = vals.map_err(|_| terr(key, format!("line {}: comma-separated numbers", ln + 1)))?;
+        if vals.len() != 1 + n && vals.len() != 1 + 3 * n {
+            return Err(terr(key, format!("line {}: {} or {} columns (t, q[, q̇, q̈]), got {}", ln + 1, 1 + n, 1 + 3 * n, vals.len())));
+        }
+        if vals.iter().any(|v| !v.is_finite()) {
+            return Err(terr(key, format!("line {}: finite numbers", ln + 1)));
+        }
+        times.push(vals[0]);
+        rows.push(vals[1..1 + n].to_vec());
+        if vals.len() == 1 + 3 * n {
+            derivs.push(vals[1 + n..].to_vec());
+        }
+    }
+    let traj = Trajectory::spline(times.clone(), rows)?;
+    if !derivs.is_empty() {
+        // The given derivatives must be those of a C² motion through the positions.
+        for (k, d) in derivs.iter().enumerate() {
+            let s = traj.sample(times[k]);
+            for i in 0..n {
+                let tol = 1e-2 * (1.0 + d[i].abs());
+                if (s.qd[i] - d[i]).abs() > tol * 10.0 {
+                    return Err(terr(
+                        key,
+                        format!("row {}: q̇_{} = {} disagrees with the positions (their spline gives {:.4}); not C²", k + 1, i + 1, d[i], s.qd[i]),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(traj)
+}
