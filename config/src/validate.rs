@@ -445,7 +445,10 @@ impl Scenario {
         if let Some(w) = &t.waypoints {
             for (i, p) in w.iter().enumerate() {
                 if p.len() != n {
-                    return Err(cx.err("trajectory.waypoints", format!("{n} values per waypoint, waypoint {} has {}", i + 1, p.len())));
+                    return Err(cx.err(
+                        "trajectory.waypoints",
+                        format!("{n} values per waypoint, waypoint {} has {}", i + 1, p.len()),
+                    ));
                 }
             }
         }

@@ -123,6 +123,9 @@ struct AtQ {
     dev_p: Vec<[f64; 3]>,
 }
 
+/// The matrices at the reference configuration (whole, then per parameter).
+type ReferenceMatrices = (Vec<DMatrix<f64>>, Vec<Vec<DMatrix<f64>>>);
+
 struct Evaluator {
     n: usize,
     ws: Workspace,
@@ -135,7 +138,7 @@ struct Evaluator {
     theta_rot: Vec<f64>,
     /// The matrices at the reference configuration: [M_c, M_rot, C_k,c…, G_c], and per p
     /// [A_p^M, A_p^{C_k}…, A_p^G].
-    reference: Option<(Vec<DMatrix<f64>>, Vec<Vec<DMatrix<f64>>>)>,
+    reference: Option<ReferenceMatrices>,
 }
 
 impl Evaluator {
@@ -184,7 +187,8 @@ impl Evaluator {
             }
             m
         };
-        let vec_of = |w: &dyn Fn(usize) -> f64| DMatrix::from_fn(n, 1, |i, _| (0..pcount).map(|p| self.y0[(i, p)] * w(p)).sum());
+        let vec_of =
+            |w: &dyn Fn(usize) -> f64| DMatrix::from_fn(n, 1, |i, _| (0..pcount).map(|p| self.y0[(i, p)] * w(p)).sum());
         let (tc, tr) = (&self.theta_c, &self.theta_rot);
         let mut whole = vec![mat_of(&self.ym, &|p| tc[p]), mat_of(&self.ym, &|p| tr[p])];
         for k in 0..n {
@@ -334,11 +338,13 @@ pub fn model_bounds(
             }
             q
         };
-        let mut samples: Vec<(JointVector, AtQ)> = (0..4000).map(|_| {
-            let q = draw(&mut rng);
-            let a = ev.eval(base, &q);
-            (q, a)
-        }).collect();
+        let mut samples: Vec<(JointVector, AtQ)> = (0..4000)
+            .map(|_| {
+                let q = draw(&mut rng);
+                let a = ev.eval(base, &q);
+                (q, a)
+            })
+            .collect();
         for (_, a) in &samples {
             take(a);
         }
@@ -377,7 +383,8 @@ pub fn model_bounds(
     let samples = ((horizon / dt).ceil() as usize).clamp(1, 200_000);
     let mut ws = Workspace::new();
     let (mut mm, mut cc) = (dynamics::JointMatrix::zeros(), dynamics::JointMatrix::zeros());
-    let (mut l0max, mut l0min, mut m0mag, mut c0sum, mut g0sup) = (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
+    let (mut l0max, mut l0min, mut m0mag, mut c0sum, mut g0sup) =
+        (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
     for k in 0..samples {
         let d = traj.sample(k as f64 * dt);
         crba(nominal, &mut ws, &d.q, &mut mm);
@@ -434,7 +441,15 @@ fn gammas(a: &[f64; 4], g: &Gains, eps: f64, sigma_max: f64) -> [f64; 4] {
 
 /// Certifies gains: the chain of constants, ε chosen to minimise √(2V_f/ε), the verdict and
 /// what to change when infeasible. `e0`, `es0` are the initial ‖e(0)‖ and ‖e_s(0)‖.
-pub fn certify(mb: &ModelBounds, tb: &TrajectoryBounds, d: [f64; 4], gains: Gains, e0: f64, es0: f64, dt: f64) -> Certificate {
+pub fn certify(
+    mb: &ModelBounds,
+    tb: &TrajectoryBounds,
+    d: [f64; 4],
+    gains: Gains,
+    e0: f64,
+    es0: f64,
+    dt: f64,
+) -> Certificate {
     let Gains { k_a, k_c, mu } = gains;
     let [r11, r12, r13, r14] = [mb.rho11, mb.rho12, mb.rho13, mb.rho14];
     let (b1, b2) = (tb.b1, tb.b2);
@@ -472,7 +487,10 @@ pub fn certify(mb: &ModelBounds, tb: &TrajectoryBounds, d: [f64; 4], gains: Gain
         } else {
             let need = 2.0 * (a[2] + kc_term + (a[1] + a[2] * mu + eps_lo * 1.05).powi(2));
             if gamma[2] <= 0.0 {
-                warnings.push(format!("γ2 = {:.4} ≤ 0 at the smallest admissible ε; ε must exceed {:.4}", gamma[2], eps_lo));
+                warnings.push(format!(
+                    "γ2 = {:.4} ≤ 0 at the smallest admissible ε; ε must exceed {:.4}",
+                    gamma[2], eps_lo
+                ));
             }
             warnings.push(format!(
                 "γ1 = {:.4} ≤ 0 for every ε > {eps_lo:.4} that makes γ2 > 0: raise k_a from {k_a} to at least {need:.1} N·m·s/rad (or lower μ, which shrinks A2 μ = {:.3})",
@@ -486,7 +504,9 @@ pub fn certify(mb: &ModelBounds, tb: &TrajectoryBounds, d: [f64; 4], gains: Gain
     let e_bound = (2.0 * v_f / eps).sqrt();
     let es_bound = if mb.sigma_min > 0.0 { (2.0 * v_f / mb.sigma_min).sqrt() } else { f64::INFINITY };
     if mb.sigma_min <= 0.0 {
-        warnings.push("no positive lower bound of σmin(M) over Ψ was found: ‖e_s‖ is not bounded by the certificate".into());
+        warnings.push(
+            "no positive lower bound of σmin(M) over Ψ was found: ‖e_s‖ is not bounded by the certificate".into(),
+        );
     }
     if !mb.guaranteed {
         warnings.push("the model bounds are estimates (sampling with refinement and a margin), not guaranteed".into());
@@ -556,7 +576,7 @@ pub fn design(
     };
     let realisable = |c: &Certificate| !c.warnings.iter().any(|w| w.contains("cannot be realised"));
     // Beyond k_a = σmin/P the fastest mode cannot be realised at the rate.
-    let ka_hi = limits.k_a.min(if mb.sigma_min > 0.0 { mb.sigma_min / dt } else { limits.k_a });
+    let ka_hi = limits.k_a.min(if mb.sigma_min > 0.0 { 0.9 * mb.sigma_min / dt } else { limits.k_a });
     let mut best: Option<(f64, Certificate)> = None;
     for mu in logspace(0.05, limits.mu.max(0.06), 24) {
         for k_c in logspace(1.0, limits.k_c.max(1.1), 12) {

@@ -86,6 +86,38 @@ impl FeedforwardTable {
         d
     }
 
+    /// The paper's law fused with the table lookup (one pass for the errors, one for the two
+    /// mat-vecs): `T = M0 ë_r + C0 ė_r + G0 − (k_a + k_c‖e‖²) e_s` at sample `k`.
+    #[inline]
+    pub fn paper_torque(&self, k: u64, q: &JointVector, qd: &JointVector, k_a: f64, k_c: f64, mu: f64) -> JointVector {
+        let r = self.row(k);
+        let n = self.n;
+        let hold = !self.periodic && k as usize >= self.len;
+        let (mut er_d, mut er_dd, mut es) = ([0.0f64; 16], [0.0f64; 16], [0.0f64; 16]);
+        let mut e2 = 0.0;
+        for i in 0..n.min(16) {
+            let (qdi, qddi) = if hold { (0.0, 0.0) } else { (r[n + i], r[2 * n + i]) };
+            let e = q[i] - r[i];
+            let ed = qd[i] - qdi;
+            e2 += e * e;
+            er_d[i] = qdi - mu * e;
+            er_dd[i] = qddi - mu * ed;
+            es[i] = ed + mu * e;
+        }
+        let gain = k_a + k_c * e2;
+        let (m, c) = (&r[4 * n..4 * n + n * n], &r[4 * n + n * n..4 * n + 2 * n * n]);
+        let mut out = JointVector::zeros();
+        for i in 0..n.min(16) {
+            let (mr, cr) = (&m[i * n..(i + 1) * n], &c[i * n..(i + 1) * n]);
+            let mut acc = r[3 * n + i] - gain * es[i];
+            for j in 0..n {
+                acc += mr[j] * er_dd[j] + cr[j] * er_d[j];
+            }
+            out[i] = acc;
+        }
+        out
+    }
+
     /// `M0 y + C0 x + G0` at sample `k`: two n×n mat-vecs and a vector add.
     #[inline]
     pub fn apply(&self, k: u64, x: &JointVector, y: &JointVector) -> JointVector {

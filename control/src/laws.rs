@@ -94,12 +94,12 @@ impl Controller for PaperLaw {
     }
     #[inline]
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
+        if let Reference::Table(t) = &self.reference {
+            return t.paper_torque(k, q, qd, self.k_a, self.k_c, self.mu);
+        }
         let d = self.desired(k);
         let er = Errors::new(&d, q, qd, self.mu);
-        let ff = match &self.reference {
-            Reference::Table(t) => t.apply(k, &er.er_d, &er.er_dd),
-            Reference::Online(_) => online(&self.model, &mut self.ws, &d, &er.er_d, &er.er_dd),
-        };
+        let ff = online(&self.model, &mut self.ws, &d, &er.er_d, &er.er_dd);
         let n = self.model.dof();
         let e2 = zero_tail(er.e, n).norm_squared();
         zero_tail(ff - er.es * (self.k_a + self.k_c * e2), n)
@@ -214,7 +214,8 @@ impl Controller for SlotineLi {
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
         let er = Errors::new(&d, q, qd, self.mu);
-        let mut t = modified_rnea(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, Gravity::On) - er.es * self.k_a;
+        let mut t =
+            modified_rnea(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, Gravity::On) - er.es * self.k_a;
         if self.k_s > 0.0 {
             for i in 0..self.model.dof() {
                 t[i] -= self.k_s * (er.es[i] / self.phi).clamp(-1.0, 1.0);
@@ -247,7 +248,16 @@ pub struct Adaptive {
 
 impl Adaptive {
     /// Starting from Θ0 = the model's parameters, projected onto `[lo, hi]`.
-    pub fn new(model: Model, traj: Trajectory, dt: f64, k_a: f64, mu: f64, gamma: f64, lo: Vec<f64>, hi: Vec<f64>) -> Self {
+    pub fn new(
+        model: Model,
+        traj: Trajectory,
+        dt: f64,
+        k_a: f64,
+        mu: f64,
+        gamma: f64,
+        lo: Vec<f64>,
+        hi: Vec<f64>,
+    ) -> Self {
         let theta = model.parameters();
         let y = DMatrix::zeros(model.dof(), model.parameter_count());
         Self { theta0: theta.clone(), model, ws: Workspace::new(), traj, dt, y, theta, lo, hi, k_a, mu, gamma }

@@ -203,8 +203,12 @@ impl Trajectory {
     /// commensurate frequencies, checked against `max_period`).
     pub fn period(&self, max_period: f64) -> Option<f64> {
         let Trajectory::Sinusoid { omega, amplitude, .. } = self else { return None };
-        let periods: Vec<f64> =
-            omega.iter().zip(amplitude).filter(|(w, a)| **w > 0.0 && **a != 0.0).map(|(w, _)| 2.0 * std::f64::consts::PI / w).collect();
+        let periods: Vec<f64> = omega
+            .iter()
+            .zip(amplitude)
+            .filter(|(w, a)| **w > 0.0 && **a != 0.0)
+            .map(|(w, _)| 2.0 * std::f64::consts::PI / w)
+            .collect();
         if periods.is_empty() {
             return Some(0.0);
         }
@@ -374,7 +378,12 @@ impl Trajectory {
             {
                 return Err(terr(
                     "trajectory",
-                    format!("joint {} ('{}') within its velocity limit {v} rad/s, but |q̇_d| reaches {:.4}", i + 1, j.name, x[1]),
+                    format!(
+                        "joint {} ('{}') within its velocity limit {v} rad/s, but |q̇_d| reaches {:.4}",
+                        i + 1,
+                        j.name,
+                        x[1]
+                    ),
                 ));
             }
         }
@@ -397,7 +406,10 @@ pub fn from_csv(text: &str, n: usize) -> Result<Trajectory, TrajectoryError> {
         let vals: Result<Vec<f64>, _> = line.split(',').map(|s| s.trim().parse::<f64>()).collect();
         let vals = vals.map_err(|_| terr(key, format!("line {}: comma-separated numbers", ln + 1)))?;
         if vals.len() != 1 + n && vals.len() != 1 + 3 * n {
-            return Err(terr(key, format!("line {}: {} or {} columns (t, q[, q̇, q̈]), got {}", ln + 1, 1 + n, 1 + 3 * n, vals.len())));
+            return Err(terr(
+                key,
+                format!("line {}: {} or {} columns (t, q[, q̇, q̈]), got {}", ln + 1, 1 + n, 1 + 3 * n, vals.len()),
+            ));
         }
         if vals.iter().any(|v| !v.is_finite()) {
             return Err(terr(key, format!("line {}: finite numbers", ln + 1)));
@@ -418,7 +430,13 @@ pub fn from_csv(text: &str, n: usize) -> Result<Trajectory, TrajectoryError> {
                 if (s.qd[i] - d[i]).abs() > tol * 10.0 {
                     return Err(terr(
                         key,
-                        format!("row {}: q̇_{} = {} disagrees with the positions (their spline gives {:.4}); not C²", k + 1, i + 1, d[i], s.qd[i]),
+                        format!(
+                            "row {}: q̇_{} = {} disagrees with the positions (their spline gives {:.4}); not C²",
+                            k + 1,
+                            i + 1,
+                            d[i],
+                            s.qd[i]
+                        ),
                     ));
                 }
             }

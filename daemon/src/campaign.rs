@@ -63,7 +63,14 @@ impl LawSummary {
 }
 
 /// Runs one plant under one law for `duration_s`.
-pub fn run_one(s: &Scenario, plant: &mut Plant, law: LawName, cert: &Certificate, duration_s: f64, settle_s: f64) -> Result<RunResult> {
+pub fn run_one(
+    s: &Scenario,
+    plant: &mut Plant,
+    law: LawName,
+    cert: &Certificate,
+    duration_s: f64,
+    settle_s: f64,
+) -> Result<RunResult> {
     let mut ctl = setup::controller(s, law, duration_s)?;
     let dt = s.plant().period_s;
     let n = plant.dof();
@@ -90,7 +97,14 @@ pub fn run_one(s: &Scenario, plant: &mut Plant, law: LawName, cert: &Certificate
         }
     }
     let m = steps.max(1) as f64;
-    Ok(RunResult { rms_error: (se / m).sqrt(), max_error_settled: maxs, peak_torque: peak, rms_torque: (st / m).sqrt(), violations: viol, worst_ratio: worst })
+    Ok(RunResult {
+        rms_error: (se / m).sqrt(),
+        max_error_settled: maxs,
+        peak_torque: peak,
+        rms_torque: (st / m).sqrt(),
+        violations: viol,
+        worst_ratio: worst,
+    })
 }
 
 /// The plants of a campaign: the lower and upper corners of Ψ, then `n` uniform draws (seeds
@@ -117,14 +131,23 @@ pub fn make_plant(s: &Scenario, label: &str) -> Result<Plant> {
 
 /// Runs every law on every plant (two worker threads), with a progress line on stderr when
 /// `progress`.
-pub fn run(s: &Scenario, laws: &[LawName], n: usize, duration_s: f64, settle_s: f64, cert: &Certificate, progress: bool) -> Result<Vec<LawSummary>> {
+pub fn run(
+    s: &Scenario,
+    laws: &[LawName],
+    n: usize,
+    duration_s: f64,
+    settle_s: f64,
+    cert: &Certificate,
+    progress: bool,
+) -> Result<Vec<LawSummary>> {
     let labels = plant_labels(n);
     let count = labels.len();
     let total = count * laws.len();
     let done = AtomicUsize::new(0);
     let mut summaries = Vec::new();
     for &law in laws {
-        let chunks: [Vec<&String>; 2] = [labels.iter().step_by(2).collect(), labels.iter().skip(1).step_by(2).collect()];
+        let chunks: [Vec<&String>; 2] =
+            [labels.iter().step_by(2).collect(), labels.iter().skip(1).step_by(2).collect()];
         let results: Vec<Result<Vec<RunResult>>> = std::thread::scope(|scope| {
             let handles: Vec<_> = chunks
                 .into_iter()
@@ -136,7 +159,7 @@ pub fn run(s: &Scenario, laws: &[LawName], n: usize, duration_s: f64, settle_s: 
                             let mut p = make_plant(s, label)?;
                             out.push(run_one(s, &mut p, law, cert, duration_s, settle_s)?);
                             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                            if progress {
+                            if progress && (k * 50 / total != (k - 1) * 50 / total || k == total) {
                                 eprint!("\rcampaign: {k}/{total} runs ({count} plants × {} laws)   ", laws.len());
                                 let _ = std::io::stderr().flush();
                             }
@@ -145,13 +168,17 @@ pub fn run(s: &Scenario, laws: &[LawName], n: usize, duration_s: f64, settle_s: 
                     })
                 })
                 .collect();
-            handles.into_iter().map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a campaign worker panicked")))).collect()
+            handles
+                .into_iter()
+                .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a campaign worker panicked"))))
+                .collect()
         });
         let mut runs = Vec::new();
         for r in results {
             runs.extend(r?);
         }
-        summaries.push(LawSummary { law: format!("{law:?}"), runs });
+        let name = serde_json::to_value(law).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
+        summaries.push(LawSummary { law: name, runs });
     }
     if progress {
         eprintln!();

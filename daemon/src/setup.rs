@@ -3,7 +3,9 @@
 use anyhow::{Context, Result, anyhow};
 use config::{FeedforwardMode, LawName, Scenario, TrajectoryKind};
 use control::certificate::{self, Certificate, Gains, ModelBounds};
-use control::{Adaptive, ComputedTorque, Controller, FeedforwardTable, PaperLaw, PdGravity, Reference, SlotineLi, Trajectory};
+use control::{
+    Adaptive, ComputedTorque, Controller, FeedforwardTable, PaperLaw, PdGravity, Reference, SlotineLi, Trajectory,
+};
 use dynamics::Model;
 
 /// The desired trajectory of the scenario, checked against the model (C², limits).
@@ -26,22 +28,40 @@ pub fn trajectory(s: &Scenario) -> Result<Trajectory> {
             let amplitude = pj("trajectory.amplitude", &t.amplitude, 0.2)?;
             let freq = pj("trajectory.frequency_hz", &t.frequency_hz, 0.5)?;
             let phase = pj("trajectory.phase_rad", &t.phase_rad, 0.0)?;
-            Trajectory::Sinusoid { offset, amplitude, omega: freq.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect(), phase }
+            Trajectory::Sinusoid {
+                offset,
+                amplitude,
+                omega: freq.iter().map(|f| 2.0 * std::f64::consts::PI * f).collect(),
+                phase,
+            }
         }
         TrajectoryKind::SlotineLi => {
             if n != 2 {
-                return Err(anyhow!("{}: trajectory.kind: slotine-li is for 2-joint arms, the model has {n}", s.origin));
+                return Err(anyhow!(
+                    "{}: trajectory.kind: slotine-li is for 2-joint arms, the model has {n}",
+                    s.origin
+                ));
             }
             Trajectory::slotine_li()
         }
         TrajectoryKind::Quintic => {
-            let w = t.waypoints.clone().ok_or_else(|| anyhow!("{}: trajectory.waypoints: required for kind = \"quintic\"", s.origin))?;
-            let d = t.durations_s.clone().ok_or_else(|| anyhow!("{}: trajectory.durations_s: required for kind = \"quintic\"", s.origin))?;
+            let w = t
+                .waypoints
+                .clone()
+                .ok_or_else(|| anyhow!("{}: trajectory.waypoints: required for kind = \"quintic\"", s.origin))?;
+            let d = t
+                .durations_s
+                .clone()
+                .ok_or_else(|| anyhow!("{}: trajectory.durations_s: required for kind = \"quintic\"", s.origin))?;
             Trajectory::quintic(w, d).map_err(err)?
         }
         TrajectoryKind::Csv => {
-            let path = s.trajectory_file.as_ref().ok_or_else(|| anyhow!("{}: trajectory.file: required for kind = \"csv\"", s.origin))?;
-            let text = std::fs::read_to_string(path).with_context(|| format!("{}: trajectory.file {}", s.origin, path.display()))?;
+            let path = s
+                .trajectory_file
+                .as_ref()
+                .ok_or_else(|| anyhow!("{}: trajectory.file: required for kind = \"csv\"", s.origin))?;
+            let text = std::fs::read_to_string(path)
+                .with_context(|| format!("{}: trajectory.file {}", s.origin, path.display()))?;
             control::trajectory::from_csv(&text, n).map_err(|e| anyhow!("{}: {e}", path.display()))?
         }
     };

@@ -202,7 +202,9 @@ impl ParameterBox {
         let mut lo = vec![0.0; 10 * (n + 1)];
         let mut hi = vec![0.0; 10 * (n + 1)];
         for (i, b) in self.bodies.iter().enumerate() {
-            for (p, iv) in body_interval(b.mass, &b.com_center, b.com_half, &b.inertia_com, b.inertia_scale).iter().enumerate() {
+            for (p, iv) in
+                body_interval(b.mass, &b.com_center, b.com_half, &b.inertia_com, b.inertia_scale).iter().enumerate()
+            {
                 lo[10 * i + p] = iv.0;
                 hi[10 * i + p] = iv.1;
             }

@@ -71,10 +71,28 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     println!("    ρ13 = {} kg·m²   sup Σ‖C0_k(q_d;Θ0)‖", f(cert.rho[2]));
     println!("    ρ14 = {} N·m     sup‖G(q;Θ) − G0(q_d;Θ0)‖", f(cert.rho[3]));
     println!("    σ(M) ∈ [{}, {}] kg·m²", f(cert.sigma.0), f(cert.sigma.1));
-    println!("  c0 = {} N·m, c1 = {} N·m/rad, c2 = {} N·m·s/rad, c3 = {} N·m·s/rad²", f(cert.c[0]), f(cert.c[1]), f(cert.c[2]), f(cert.c[3]));
-    println!("  d0 = {} N·m, d1 = {} N·m/rad, d2 = {} N·m·s/rad, d3 = {} N·m·s/rad²  (friction + disturbance)", f(cert.d[0]), f(cert.d[1]), f(cert.d[2]), f(cert.d[3]));
+    println!(
+        "  c0 = {} N·m, c1 = {} N·m/rad, c2 = {} N·m·s/rad, c3 = {} N·m·s/rad²",
+        f(cert.c[0]),
+        f(cert.c[1]),
+        f(cert.c[2]),
+        f(cert.c[3])
+    );
+    println!(
+        "  d0 = {} N·m, d1 = {} N·m/rad, d2 = {} N·m·s/rad, d3 = {} N·m·s/rad²  (friction + disturbance)",
+        f(cert.d[0]),
+        f(cert.d[1]),
+        f(cert.d[2]),
+        f(cert.d[3])
+    );
     println!("  ε = {} N·m (admissible ({}, {}))", f(cert.epsilon), f(cert.epsilon_range.0), f(cert.epsilon_range.1));
-    println!("  γ0 = {} 1/s, γ1 = {} N·m·s, γ2 = {} N·m/s, γ3 = {} W", f(cert.gamma[0]), f(cert.gamma[1]), f(cert.gamma[2]), f(cert.gamma[3]));
+    println!(
+        "  γ0 = {} 1/s, γ1 = {} N·m·s, γ2 = {} N·m/s, γ3 = {} W",
+        f(cert.gamma[0]),
+        f(cert.gamma[1]),
+        f(cert.gamma[2]),
+        f(cert.gamma[3])
+    );
     println!("  V_f = {} J, V(0) ≤ {} J", f(cert.v_f), f(cert.v0));
     let verdict = match (cert.feasible, cert.guaranteed) {
         (true, true) => "FEASIBLE, GUARANTEED",
@@ -84,7 +102,10 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     println!("verdict: {verdict}");
     if cert.feasible {
         println!("  ultimate bounds  ‖e‖ ≤ {} rad, ‖e_s‖ ≤ {} rad/s", f(cert.e_bound), f(cert.es_bound));
-        println!("  envelope         ‖e(t)‖ ≤ √(2V(t)/ε), V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f; ‖e(0)‖ ≤ {} rad", f(cert.envelope(0.0)));
+        println!(
+            "  envelope         ‖e(t)‖ ≤ √(2V(t)/ε), V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f; ‖e(0)‖ ≤ {} rad",
+            f(cert.envelope(0.0))
+        );
     }
     for w in &cert.warnings {
         println!("warning: {w}");
@@ -92,10 +113,17 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     match (&suggestion, target) {
         (Some(g), _) => println!(
             "suggested gains: k_a = {:.2}, k_c = {:.2}, μ = {:.3} give ‖e‖ ≤ {} rad, ‖e_s‖ ≤ {} rad/s",
-            g.gains.k_a, g.gains.k_c, g.gains.mu, f(g.e_bound), f(g.es_bound)
+            g.gains.k_a,
+            g.gains.k_c,
+            g.gains.mu,
+            f(g.e_bound),
+            f(g.es_bound)
         ),
         (None, Some(t)) if t.is_finite() => println!("no gains within the design limits reach ‖e‖ ≤ {t} rad"),
-        (None, Some(_)) => println!("no feasible gains within the design limits (k_a ≤ {}, k_c ≤ {}, μ ≤ {})", c.design.k_a_max, c.design.k_c_max, c.design.mu_max),
+        (None, Some(_)) => println!(
+            "no feasible gains within the design limits (k_a ≤ {}, k_c ≤ {}, μ ≤ {})",
+            c.design.k_a_max, c.design.k_c_max, c.design.mu_max
+        ),
         _ => {}
     }
     Ok(())

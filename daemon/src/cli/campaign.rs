@@ -46,7 +46,11 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default_scenario(),
     };
-    let laws: Vec<LawName> = if a.laws.is_empty() { vec![s.controller().law] } else { a.laws.iter().map(|l| law(l)).collect::<Result<_>>()? };
+    let laws: Vec<LawName> = if a.laws.is_empty() {
+        vec![s.controller().law]
+    } else {
+        a.laws.iter().map(|l| law(l)).collect::<Result<_>>()?
+    };
     let (_, cert, _) = rmcd::setup::certificate(&s)?;
     eprintln!(
         "campaign: {} + 2 corner plants × {} laws, {} s each at {} Hz; certificate {} (‖e‖ ≤ {:.4} rad)",
@@ -65,7 +69,17 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
             .collect();
         println!("{}", json!({"e_bound": cert.e_bound, "feasible": cert.feasible, "laws": v}));
     } else {
-        println!("{:<16} {:>7} {:>14} {:>18} {:>14} {:>14} {:>11} {:>12}", "law", "plants", "RMS ‖e‖ (rad)", "max ‖e‖ settled", "peak τ (N·m)", "RMS τ (N·m)", "violations", "max e/env");
+        println!(
+            "{:<16} {:>7} {:>14} {:>18} {:>14} {:>14} {:>11} {:>12}",
+            "law",
+            "plants",
+            "RMS ‖e‖ (rad)",
+            "max ‖e‖ settled",
+            "peak τ (N·m)",
+            "RMS τ (N·m)",
+            "violations",
+            "max e/env"
+        );
         for r in &res {
             println!(
                 "{:<16} {:>7} {:>14.6} {:>18.6} {:>14.3} {:>14.3} {:>11} {:>12.2e}",

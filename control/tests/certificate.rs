@@ -1,0 +1,130 @@
+//! The certificate: the constants against a hand derivation, and the model bounds against
+//! random plants of the box.
+use control::certificate::*;
+use control::*;
+use dynamics::*;
+
+fn spectral(m: &nalgebra::DMatrix<f64>) -> f64 {
+    (m.transpose() * m).symmetric_eigenvalues().max().sqrt()
+}
+
+#[test]
+fn constants_match_a_hand_derivation() {
+    // Numbers for a 2-link arm, then DESIGN.md's formulas written out by hand.
+    let mb = ModelBounds {
+        rho11: 2.0,
+        rho12: 0.5,
+        rho13: 0.3,
+        rho14: 10.0,
+        sigma_max: 3.0,
+        sigma_min: 0.2,
+        guaranteed: true,
+        method: "test".into(),
+    };
+    let tb = TrajectoryBounds { b0: 1.0, b1: 0.8, b2: 1.5 };
+    let d = disturbance_constants(1.0, 0.5, 0.25, tb.b1);
+    assert_eq!(d, [1.0 + 0.5 * 0.8 + 0.25, 0.0, 0.5, 0.0]);
+    let g = Gains { k_a: 800.0, k_c: 400.0, mu: 1.5 };
+    let c = certify(&mb, &tb, d, g, 0.1, 0.2, 1e-4);
+    let (r11, r12, r13, r14) = (2.0, 0.5, 0.3, 10.0);
+    let c0 = r11 * 1.5 + (r12 + r13) * 0.64 + r14;
+    let c1 = (r12 + r13) * 1.5 * 0.8;
+    let c2 = r11 * 1.5 + r12 * 0.8;
+    let c3 = 1.5 * r12;
+    assert!(
+        (c.c[0] - c0).abs() < 1e-12
+            && (c.c[1] - c1).abs() < 1e-12
+            && (c.c[2] - c2).abs() < 1e-12
+            && (c.c[3] - c3).abs() < 1e-12
+    );
+    let a = [c0 + d[0], c1, c2 + d[2], c3];
+    let e = c.epsilon;
+    let g1 = 800.0 / 2.0 - a[2] - a[3] * a[3] / 800.0 - (a[1] + a[2] * 1.5 + e).powi(2);
+    let g2 = e * 1.5 - a[3] * a[3] * 2.25 / 800.0 - 0.25;
+    let g3 = a[0] * a[0] / 1600.0;
+    let g0 = (2.0 * g1 / 3.0).min(2.0 * g2 / e);
+    for (x, y) in c.gamma.iter().zip([g0, g1, g2, g3]) {
+        assert!((x - y).abs() < 1e-9 * (1.0 + y.abs()), "{:?} vs {:?}", c.gamma, [g0, g1, g2, g3]);
+    }
+    assert!(c.feasible && c.guaranteed);
+    let vf = g3 / g0;
+    assert!((c.v_f - vf).abs() < 1e-12 * vf);
+    assert!((c.e_bound - (2.0 * vf / e).sqrt()).abs() < 1e-12);
+    assert!((c.es_bound - (2.0 * vf / 0.2).sqrt()).abs() < 1e-12);
+    // ε minimises the bound: nudging it either way does not help.
+    for de in [-0.01, 0.01] {
+        let ee = e * (1.0 + de);
+        let g1 = 400.0 - a[2] - a[3] * a[3] / 800.0 - (a[1] + a[2] * 1.5 + ee).powi(2);
+        let g2 = ee * 1.5 - a[3] * a[3] * 2.25 / 800.0 - 0.25;
+        let g0 = (2.0 * g1 / 3.0).min(2.0 * g2 / ee);
+        if g1 > 0.0 && g2 > 0.0 {
+            assert!((2.0 * g3 / g0 / ee).sqrt() >= c.e_bound * (1.0 - 1e-3));
+        }
+    }
+    // The envelope starts at V(0) and tends to the ultimate bound.
+    assert!((c.envelope(0.0) - (2.0 * c.v0 / e).sqrt()).abs() < 1e-12);
+    assert!((c.envelope(1e6) - c.e_bound).abs() < 1e-9);
+    // Too small a k_a: infeasible, and the message says what k_a would do.
+    let bad = certify(&mb, &tb, d, Gains { k_a: 20.0, ..g }, 0.1, 0.2, 1e-4);
+    assert!(!bad.feasible && !bad.guaranteed);
+    assert!(bad.warnings.iter().any(|w| w.contains("raise k_a")), "{:?}", bad.warnings);
+}
+
+#[test]
+fn guaranteed_model_bounds_hold_for_random_plants_of_the_box() {
+    let base = builtin("kelly-2link").unwrap();
+    let mut psi = ParameterBox::around(&base, 0.1, 0.005, 0.1).unwrap();
+    psi.payload =
+        Some(PayloadBox { mass: (0.0, 1.0), com_center: Vec3::new(0.0, 0.0, -0.45), com_half: 0.01, radius: 0.03 });
+    let nominal = psi.midpoint(&base).unwrap();
+    let traj = Trajectory::Sinusoid {
+        offset: vec![0.0; 2],
+        amplitude: vec![0.8, 1.0],
+        omega: vec![1.5, 3.1],
+        phase: vec![0.0; 2],
+    };
+    let mb = model_bounds(&base, &nominal, &psi, &traj, 0.001, 4.0);
+    assert!(mb.guaranteed && mb.sigma_min > 0.0);
+    let mut ws = Workspace::new();
+    let mut seed = 12345u64;
+    let mut rnd = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (mut worst11, mut worst14, mut worst12) = (0.0f64, 0.0f64, 0.0f64);
+    for _ in 0..3000 {
+        let u: Vec<f64> =
+            (0..psi.dimension()).map(|_| if rnd() < 0.3 { (rnd() > 0.5) as u8 as f64 } else { rnd() }).collect();
+        let plant = psi.at(&base, &u).unwrap();
+        let q = joint_vector(&[std::f64::consts::PI * (2.0 * rnd() - 1.0), std::f64::consts::PI * (2.0 * rnd() - 1.0)]);
+        let d = traj.sample(4.0 * rnd());
+        let (mut m, mut m0, mut c) = (JointMatrix::zeros(), JointMatrix::zeros(), JointMatrix::zeros());
+        crba(&plant, &mut ws, &q, &mut m);
+        crba(&nominal, &mut ws, &d.q, &mut m0);
+        let dm = nalgebra::DMatrix::from_fn(2, 2, |i, j| m[(i, j)] - m0[(i, j)]);
+        worst11 = worst11.max(spectral(&dm));
+        let ev = nalgebra::DMatrix::from_fn(2, 2, |i, j| m[(i, j)]).symmetric_eigenvalues();
+        assert!(ev.min() >= mb.sigma_min - 1e-12 && ev.max() <= mb.sigma_max + 1e-12);
+        let g = gravity(&plant, &mut ws, &q) - gravity(&nominal, &mut ws, &d.q);
+        worst14 = worst14.max((g[0] * g[0] + g[1] * g[1]).sqrt());
+        let mut s = 0.0;
+        for k in 0..2 {
+            coriolis_matrix(
+                &plant,
+                &mut ws,
+                &q,
+                &joint_vector(&[(k == 0) as u8 as f64, (k == 1) as u8 as f64]),
+                &mut c,
+            );
+            s += spectral(&nalgebra::DMatrix::from_fn(2, 2, |i, j| c[(i, j)]));
+        }
+        worst12 = worst12.max(s);
+    }
+    assert!(
+        worst11 <= mb.rho11 && worst12 <= mb.rho12 && worst14 <= mb.rho14,
+        "{worst11} {worst12} {worst14} vs {mb:?}"
+    );
+    // And not absurdly loose. ρ14 is within 2× of what random plants reach; ρ11, bounded through
+    // the eigenvalue ranges of M and M0 separately, is within 4× (known looseness).
+    assert!(mb.rho14 < 2.0 * worst14 && mb.rho11 < 4.0 * worst11, "{worst11} {worst14} vs {mb:?}");
+}

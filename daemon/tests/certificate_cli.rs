@@ -1,0 +1,77 @@
+//! `rmcd bound` and the Monte Carlo campaign: the certified example stays in its envelope.
+use config::{LawName, Scenario};
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn example(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples").join(name)
+}
+
+#[test]
+fn bound_json_has_the_documented_keys_and_certifies_the_example() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rmcd"))
+        .args(["bound", "--json", "--config"])
+        .arg(example("slotine-li.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in ["rho", "c", "d", "gamma"] {
+        assert_eq!(v[k].as_array().unwrap().len(), 4, "{k}");
+    }
+    for k in ["epsilon", "e_bound", "es_bound"] {
+        assert!(v[k].as_f64().unwrap() > 0.0, "{k}");
+    }
+    assert_eq!(v["feasible"], true);
+    assert_eq!(v["guaranteed"], true);
+    assert!(v["warnings"].is_array());
+    assert!(v["suggestion"]["e_bound"].as_f64().unwrap() <= 0.1 + 1e-9, "the design meets [controller.design] e_bound");
+    // Text output carries units and the verdict.
+    let out = Command::new(env!("CARGO_BIN_EXE_rmcd"))
+        .args(["bound", "--config"])
+        .arg(example("kelly.toml"))
+        .output()
+        .unwrap();
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("ρ14") && s.contains("N·m") && s.contains("verdict: INFEASIBLE") && s.contains("raise k_a"),
+        "{s}"
+    );
+    // A bad file is a clear error.
+    let out = Command::new(env!("CARGO_BIN_EXE_rmcd")).args(["bound", "--config", "/no/such.toml"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such.toml"));
+}
+
+#[test]
+fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
+    let s = Scenario::load(&example("slotine-li.toml")).unwrap();
+    let (_, cert, _) = rmcd::setup::certificate(&s).unwrap();
+    assert!(cert.feasible && cert.guaranteed);
+    // Small N in the test; `rmcd campaign --plants 200` for the full campaign.
+    let res = rmcd::campaign::run(&s, &[LawName::Paper], 4, 1.0, 0.5, &cert, false).unwrap();
+    let r = &res[0];
+    assert_eq!(r.runs.len(), 6, "4 draws + 2 corners");
+    assert_eq!(r.violations(), 0, "worst ratio {}", r.worst_ratio());
+    assert!(r.worst_ratio() < 1.0);
+    assert!(r.worst_settled() < cert.e_bound);
+    assert!(r.mean_rms_error() > 0.0 && r.peak_torque() > 0.0);
+}
+
+#[test]
+fn campaign_cli_prints_a_table_per_law() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rmcd"))
+        .args(["campaign", "--plants", "1", "--duration", "0.3", "--laws", "paper,pd-gravity,adaptive", "--config"])
+        .arg(example("slotine-li.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = String::from_utf8_lossy(&out.stdout);
+    for l in ["paper", "pd-gravity", "adaptive", "RMS ‖e‖ (rad)", "violations"] {
+        assert!(s.contains(l), "{s}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_rmcd")).args(["campaign", "--laws", "magic"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown law 'magic'"));
+}
