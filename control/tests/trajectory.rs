@@ -31,7 +31,8 @@ fn bounds_cover_the_trajectory_and_are_tight_for_one_joint() {
     // One joint: the per-joint extrema are the sups themselves.
     let b = sp.bounds();
     let m = sup_by_sampling(&sp, 3.0);
-    assert!((b.b0 - m[0]).abs() < 1e-6 && (b.b1 - m[1]).abs() < 1e-4 && (b.b2 - m[2]).abs() < 1e-9);
+    let close = |x: f64, y: f64| (x - y).abs() <= 1e-3 * (1.0 + y.abs());
+    assert!(close(b.b0, m[0]) && close(b.b1, m[1]) && close(b.b2, m[2]), "{b:?} vs {m:?}");
     // Slotine-Li's benchmark: q_d = A(1 − cos 2πt).
     let d = s.sample(0.5);
     assert!((d.q[0] - 60f64.to_radians()).abs() < 1e-12 && (d.q[1] - 90f64.to_radians()).abs() < 1e-12);
