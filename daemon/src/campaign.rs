@@ -107,10 +107,23 @@ pub fn run_one(
     })
 }
 
-/// The plants of a campaign: the lower and upper corners of Ψ, then `n` uniform draws (seeds
-/// 1..=n), by label.
-pub fn plant_labels(n: usize) -> Vec<String> {
+/// The plants of a campaign: the corners of Ψ that matter — every coordinate at its low end,
+/// every one at its high end, and for each body (and the payload) that body high with the rest
+/// low and the reverse — then `n` uniform draws (seeds 1..=n), by label.
+pub fn plant_labels(s: &Scenario, n: usize) -> Vec<String> {
+    let k = s.psi.dimension();
     let mut v = vec!["corner lower".to_string(), "corner upper".to_string()];
+    let mut groups: Vec<(usize, usize)> = (0..s.psi.bodies.len()).map(|b| (5 * b, 5 * b + 5)).collect();
+    if s.psi.payload.is_some() {
+        groups.push((5 * s.psi.bodies.len(), k));
+    }
+    for (lo, hi) in groups {
+        let bits = |inside: char, outside: char| -> String {
+            (0..k).map(|i| if (lo..hi).contains(&i) { inside } else { outside }).collect()
+        };
+        v.push(format!("corner {}", bits('1', '0')));
+        v.push(format!("corner {}", bits('0', '1')));
+    }
     v.extend((1..=n).map(|i| format!("seed {i}")));
     v
 }
@@ -140,7 +153,7 @@ pub fn run(
     cert: &Certificate,
     progress: bool,
 ) -> Result<Vec<LawSummary>> {
-    let labels = plant_labels(n);
+    let labels = plant_labels(s, n);
     let count = labels.len();
     let total = count * laws.len();
     let done = AtomicUsize::new(0);

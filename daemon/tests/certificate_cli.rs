@@ -52,7 +52,7 @@ fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
     // Small N in the test; `rmcd campaign --plants 200` for the full campaign.
     let res = rmcd::campaign::run(&s, &[LawName::Paper], 4, 1.0, 0.5, &cert, false).unwrap();
     let r = &res[0];
-    assert_eq!(r.runs.len(), 6, "4 draws + 2 corners");
+    assert_eq!(r.runs.len(), 4 + 2 + 2 * 3, "4 draws + lower, upper + each of 2 bodies and the payload high/low");
     assert_eq!(r.violations(), 0, "worst ratio {}", r.worst_ratio());
     assert!(r.worst_ratio() < 1.0);
     assert!(r.worst_settled() < cert.e_bound);

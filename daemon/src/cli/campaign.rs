@@ -11,7 +11,8 @@ pub struct CampaignArgs {
     /// Scenario file; default: the built-in scenario.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Plants drawn uniformly from Ψ (the lower and upper corners are added).
+    /// Plants drawn uniformly from Ψ (the corners that matter are added: all low, all high, and
+    /// each body and the payload high against the rest low, and the reverse).
     #[arg(long, default_value_t = 200)]
     pub plants: usize,
     /// Simulated time per run (s).
@@ -53,7 +54,8 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     };
     let (_, cert, _) = rmcd::setup::certificate(&s)?;
     eprintln!(
-        "campaign: {} + 2 corner plants × {} laws, {} s each at {} Hz; certificate {} (‖e‖ ≤ {:.4} rad)",
+        "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz; certificate {} (‖e‖ ≤ {:.4} rad)",
+        rmcd::campaign::plant_labels(&s, a.plants).len(),
         a.plants,
         laws.len(),
         a.duration,
