@@ -18,6 +18,158 @@ pub struct ScenarioFile {
     /// `[trajectory]`: the desired motion.
     #[serde(default)]
     pub trajectory: TrajectorySection,
+    /// `[timing]`: how the daemon keeps time.
+    #[serde(default)]
+    pub timing: TimingSection,
+    /// `[safety]`: lifecycle, faults and output shaping of the daemon.
+    #[serde(default)]
+    pub safety: SafetySection,
+}
+
+/// What starts a control cycle.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Trigger {
+    /// The plant is the clock: wait for state k, answer with torque k.
+    #[default]
+    Event,
+    /// The daemon's own absolute-time clock; each cycle reads the newest state.
+    Periodic,
+}
+
+/// How the control thread waits.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum WaitStrategy {
+    /// Block on the iceoryx2 listener (or the clock).
+    Block,
+    /// Busy-poll, in windows bounded by one period.
+    Spin,
+    /// Sleep until just before the expected arrival, spin a bounded window, then block.
+    #[default]
+    Hybrid,
+}
+
+/// `[timing]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TimingSection {
+    /// Cycle trigger.
+    #[serde(default)]
+    pub trigger: Trigger,
+    /// Wait strategy.
+    #[serde(default)]
+    pub wait: WaitStrategy,
+    /// Spin window after the expected arrival (µs), hybrid and spin.
+    #[serde(default = "default_spin_us")]
+    pub spin_us: u64,
+    /// Hybrid: wake this long before the expected arrival (µs).
+    #[serde(default = "default_early_us")]
+    pub wake_early_us: u64,
+    /// CPU of the control thread (default: the last CPU).
+    #[serde(default)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority of the control thread (0: do not ask).
+    #[serde(default = "default_priority")]
+    pub priority: u8,
+    /// Refuse to run when SCHED_FIFO, affinity or mlockall is refused.
+    #[serde(default)]
+    pub require_realtime: bool,
+}
+
+fn default_spin_us() -> u64 {
+    50
+}
+fn default_early_us() -> u64 {
+    100
+}
+fn default_priority() -> u8 {
+    80
+}
+
+impl Default for TimingSection {
+    fn default() -> Self {
+        Self {
+            trigger: Trigger::Event,
+            wait: WaitStrategy::Hybrid,
+            spin_us: default_spin_us(),
+            wake_early_us: default_early_us(),
+            cpu: None,
+            priority: default_priority(),
+            require_realtime: false,
+        }
+    }
+}
+
+/// The torque applied while inactive or in fault.
+#[derive(Debug, Clone, Copy, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SafeTorque {
+    /// τ = 0.
+    Zero,
+    /// τ = −K_d q̇.
+    #[default]
+    Damping,
+    /// τ = G0(q) − K_d q̇.
+    GravityDamping,
+}
+
+/// `[safety]`.
+#[derive(Debug, Clone, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct SafetySection {
+    /// Activate the law as soon as states flow.
+    #[serde(default = "default_true")]
+    pub autostart: bool,
+    /// Torque while inactive or in fault.
+    #[serde(default)]
+    pub safe_torque: SafeTorque,
+    /// K_d of the safe torque (N·m·s/rad, per joint or one for all).
+    #[serde(default)]
+    pub damping: Option<Vec<f64>>,
+    /// A state older than this many periods is stale: fault (plant gone).
+    #[serde(default = "default_stale")]
+    pub stale_periods: u32,
+    /// This many consecutive deadline misses: fault.
+    #[serde(default = "default_misses")]
+    pub max_consecutive_misses: u32,
+    /// Fault when ‖e(t)‖ exceeds (1 + margin) × the certified envelope (certified scenarios).
+    #[serde(default = "default_margin")]
+    pub envelope_margin: f64,
+    /// Per-joint output saturation (N·m); default: plant.torque_limit.
+    #[serde(default)]
+    pub torque_limit: Option<Vec<f64>>,
+    /// Per-joint torque-rate limit (N·m/s); none by default.
+    #[serde(default)]
+    pub torque_rate_limit: Option<Vec<f64>>,
+}
+
+fn default_true() -> bool {
+    true
+}
+fn default_stale() -> u32 {
+    50
+}
+fn default_misses() -> u32 {
+    20
+}
+fn default_margin() -> f64 {
+    0.5
+}
+
+impl Default for SafetySection {
+    fn default() -> Self {
+        Self {
+            autostart: true,
+            safe_torque: SafeTorque::Damping,
+            damping: None,
+            stale_periods: default_stale(),
+            max_consecutive_misses: default_misses(),
+            envelope_margin: default_margin(),
+            torque_limit: None,
+            torque_rate_limit: None,
+        }
+    }
 }
 
 /// A control law of `control/`.

@@ -454,6 +454,45 @@ impl Scenario {
         }
         let trajectory_file = t.file.as_ref().map(|f| relative(dir, f));
 
+        let tm = &file.timing;
+        if !(1..=99).contains(&tm.priority) && tm.priority != 0 {
+            return Err(
+                cx.err("timing.priority", format!("a SCHED_FIFO priority 1..=99 (0: none), got {}", tm.priority))
+            );
+        }
+        let cpus = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
+        if let Some(c) = tm.cpu
+            && c >= cpus
+        {
+            return Err(cx.err("timing.cpu", format!("a CPU of this machine, 0..={}, got {c}", cpus - 1)));
+        }
+        if tm.spin_us as f64 > p.period_s * 1e6 {
+            return Err(cx.err(
+                "timing.spin_us",
+                format!("a spin window ≤ the period ({} µs), got {}", p.period_s * 1e6, tm.spin_us),
+            ));
+        }
+        let sf = &file.safety;
+        if let Some(d) = &sf.damping {
+            cx.non_negative("safety.damping", &cx.per_joint("safety.damping", d, n)?)?;
+        }
+        if let Some(d) = &sf.torque_limit {
+            let v = cx.per_joint("safety.torque_limit", d, n)?;
+            if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
+                return Err(cx.err("safety.torque_limit", format!("limits > 0 N·m, got {x}")));
+            }
+        }
+        if let Some(d) = &sf.torque_rate_limit {
+            let v = cx.per_joint("safety.torque_rate_limit", d, n)?;
+            if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
+                return Err(cx.err("safety.torque_rate_limit", format!("limits > 0 N·m/s, got {x}")));
+            }
+        }
+        cx.in_range("safety.envelope_margin", sf.envelope_margin, 0.0, 1e6, "")?;
+        if sf.stale_periods == 0 || sf.max_consecutive_misses == 0 {
+            return Err(cx.err("safety", "stale_periods and max_consecutive_misses ≥ 1"));
+        }
+
         Ok(Scenario {
             trajectory_file,
             origin: origin.to_string(),

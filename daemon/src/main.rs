@@ -18,6 +18,8 @@ enum Command {
     Model(cli::model::ModelArgs),
     /// The certificate of Theorem 1: ρ, c, d, γ, ε, the ultimate bounds, verdict, gain suggestion.
     Bound(cli::bound::BoundArgs),
+    /// Run the real-time control daemon for one robot.
+    Serve(cli::serve::ServeArgs),
     /// Monte Carlo check of the certificate: many plants from Ψ, in-process, a table per law.
     Campaign(cli::campaign::CampaignArgs),
 }
@@ -27,6 +29,11 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model(args) => cli::model::run(&args),
         Command::Bound(args) => cli::bound::run(&args),
+        Command::Serve(args) => match cli::serve::run(&args) {
+            Ok(0) => Ok(()),
+            Ok(code) => return ExitCode::from(code),
+            Err(e) => Err(e),
+        },
         Command::Campaign(args) => match cli::campaign::run(&args) {
             Ok(true) => Ok(()),
             Ok(false) => {

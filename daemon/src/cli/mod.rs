@@ -3,3 +3,4 @@ pub mod bound;
 pub mod campaign;
 pub mod model;
 pub mod parse;
+pub mod serve;

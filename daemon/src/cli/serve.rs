@@ -1,0 +1,97 @@
+//! `rmcd serve`: run the daemon.
+use anyhow::Result;
+use clap::Args;
+use config::{Trigger, WaitStrategy};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// Arguments of `rmcd serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// Scenario file; default: the built-in scenario.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// event: answer each state as it arrives; periodic: own absolute-time clock.
+    #[arg(long, value_parser = ["event", "periodic"])]
+    pub trigger: Option<String>,
+    /// block | spin | hybrid.
+    #[arg(long, value_parser = ["block", "spin", "hybrid"])]
+    pub wait: Option<String>,
+    /// Control law (overrides [controller] law).
+    #[arg(long)]
+    pub law: Option<String>,
+    /// Robot name (overrides robot.name).
+    #[arg(long)]
+    pub robot: Option<String>,
+    /// Stop after this many seconds (default: run until SIGTERM/SIGINT).
+    #[arg(long, value_name = "S")]
+    pub duration: Option<f64>,
+    /// Write serve-summary.json, the .hgrm percentile files and interval.csv here.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// CPU of the control thread.
+    #[arg(long)]
+    pub cpu: Option<usize>,
+    /// SCHED_FIFO priority (0: none).
+    #[arg(long)]
+    pub priority: Option<u8>,
+    /// Print the summary as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress lines.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs `rmcd serve`; returns the exit code.
+pub fn run(a: &ServeArgs) -> Result<u8> {
+    if let Some(d) = a.duration
+        && !(d > 0.0 && d.is_finite())
+    {
+        anyhow::bail!("--duration: expected a positive number of seconds, got {d}");
+    }
+    let opts = rmcd::serve::ServeOptions {
+        config: a.config.clone(),
+        trigger: a.trigger.as_deref().map(|t| if t == "periodic" { Trigger::Periodic } else { Trigger::Event }),
+        wait: a.wait.as_deref().map(|w| match w {
+            "block" => WaitStrategy::Block,
+            "spin" => WaitStrategy::Spin,
+            _ => WaitStrategy::Hybrid,
+        }),
+        law: a.law.as_deref().map(super::campaign::law).transpose()?,
+        robot: a.robot.clone(),
+        duration: a.duration,
+        out: a.out.clone(),
+        cpu: a.cpu,
+        priority: a.priority,
+        quiet: a.quiet,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone())?;
+    }
+    let report = rmcd::serve::serve(&opts, stop)?;
+    if report.code != 0 {
+        return Ok(report.code);
+    }
+    if a.json {
+        println!("{}", report.summary);
+    } else {
+        let s = &report.summary;
+        let r = &s["metrics"]["response_us"];
+        println!(
+            "rmcd: {} cycles, {} deadline misses, {} faults (state {}, cause: {}); response p50 {} µs, p99 {} µs, max {} µs; real time granted: {}",
+            s["cycles"],
+            s["deadline_misses"],
+            s["faults"],
+            s["state"],
+            s["fault_cause"],
+            r["p50"],
+            r["p99"],
+            r["max"],
+            s["realtime_granted"]
+        );
+    }
+    Ok(0)
+}

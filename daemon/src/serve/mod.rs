@@ -1,0 +1,308 @@
+//! `rmcd serve`: the real-time control daemon.
+//!
+//! The main thread loads the scenario, builds the law (and its certificate), locks memory and
+//! spawns the control thread, which pins itself, asks for SCHED_FIFO, opens the iceoryx2 ports
+//! and runs [`rt_loop::ControlLoop`]. The main thread then only handles signals and the
+//! metrics the control thread hands over once a second.
+pub mod metrics;
+pub mod rt_loop;
+pub mod safety;
+
+use anyhow::{Context, Result, anyhow};
+use config::{LawName, Scenario, Trigger, WaitStrategy};
+use metrics::{Metrics, NAMES, hgrm, percentiles_us};
+use rt_loop::{ControlLoop, Counters, LoopConfig, Shared};
+use serde_json::{Value, json};
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::sync_channel;
+use std::time::Duration;
+
+/// Options of `rmcd serve` beyond the scenario.
+#[derive(Debug, Clone, Default)]
+pub struct ServeOptions {
+    /// Scenario file (default: the built-in one).
+    pub config: Option<PathBuf>,
+    /// Override `[timing] trigger`.
+    pub trigger: Option<Trigger>,
+    /// Override `[timing] wait`.
+    pub wait: Option<WaitStrategy>,
+    /// Override `[controller] law`.
+    pub law: Option<LawName>,
+    /// Override the robot name.
+    pub robot: Option<String>,
+    /// Stop after this long (s); default: until SIGTERM/SIGINT.
+    pub duration: Option<f64>,
+    /// Write `summary.json` and `*.hgrm` here.
+    pub out: Option<PathBuf>,
+    /// Override `[timing] cpu`.
+    pub cpu: Option<usize>,
+    /// Override `[timing] priority` (0: no SCHED_FIFO).
+    pub priority: Option<u8>,
+    /// Quiet: no progress lines.
+    pub quiet: bool,
+}
+
+/// What a run produced.
+#[derive(Debug)]
+pub struct ServeReport {
+    /// The summary as JSON.
+    pub summary: Value,
+    /// Exit code: 0 fine, 3 another controller drives the robot.
+    pub code: u8,
+}
+
+fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> Result<dynamics::JointVector> {
+    Ok(dynamics::joint_vector(&match v {
+        Some(v) => s.per_joint(key, v)?,
+        None => default.to_vec(),
+    }))
+}
+
+/// Runs the daemon until stopped; `stop` may be set by the caller (signal handlers).
+pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<ServeReport> {
+    let mut s = match &opts.config {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default_scenario(),
+    };
+    if let Some(r) = &opts.robot {
+        ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
+        s.file.robot.name = r.clone();
+    }
+    let timing = {
+        let mut t = s.file.timing.clone();
+        if let Some(x) = opts.trigger {
+            t.trigger = x;
+        }
+        if let Some(x) = opts.wait {
+            t.wait = x;
+        }
+        if let Some(c) = opts.cpu {
+            t.cpu = Some(c);
+        }
+        if let Some(p) = opts.priority {
+            t.priority = p;
+        }
+        t
+    };
+    let law_name = opts.law.unwrap_or(s.controller().law);
+    let p = s.plant().clone();
+    let safety = s.file.safety.clone();
+
+    // Memory first: everything allocated from here on is locked (MCL_FUTURE).
+    let want_fifo = timing.priority > 0;
+    let lock = rt::request_realtime(&rt::RealtimeRequest { fifo_priority: None, cpu: None, lock_memory: true });
+
+    let horizon = opts.duration.unwrap_or(600.0) + 1.0;
+    let law = crate::setup::controller(&s, law_name, horizon)?;
+    let nominal = crate::setup::nominal_model(&s)?;
+    let envelope = if matches!(law_name, LawName::Paper) {
+        let (_, cert, _) = crate::setup::certificate(&s)?;
+        cert.feasible.then_some((cert, safety.envelope_margin))
+    } else {
+        None
+    };
+    let kd = per_joint(&s, "safety.damping", &safety.damping, &s.miss_damping)?;
+    let tau_limit = per_joint(&s, "safety.torque_limit", &safety.torque_limit, &s.torque_limit)?;
+    let rate = match &safety.torque_rate_limit {
+        Some(v) => Some(dynamics::joint_vector(&s.per_joint("safety.torque_rate_limit", v)?)),
+        None => None,
+    };
+    let period_ns = (p.period_s * 1e9).round() as u64;
+    let cfg = LoopConfig {
+        trigger: timing.trigger,
+        wait: timing.wait,
+        period_ns,
+        deadline_ns: (s.deadline_s * 1e9).round() as u64,
+        spin_ns: timing.spin_us * 1000,
+        early_ns: timing.wake_early_us * 1000,
+        stale_ns: period_ns * safety.stale_periods as u64,
+        max_misses: safety.max_consecutive_misses,
+        autostart: safety.autostart,
+        safe: safety.safe_torque,
+        kd,
+        tau_limit,
+        rate,
+        envelope,
+        duration_ns: opts.duration.map(|d| (d * 1e9) as u64),
+    };
+    let robot = s.robot().to_string();
+    let cpu = timing.cpu.unwrap_or_else(|| std::thread::available_parallelism().map(|c| c.get() - 1).unwrap_or(0));
+    let req =
+        rt::RealtimeRequest { fifo_priority: want_fifo.then_some(timing.priority), cpu: Some(cpu), lock_memory: true };
+
+    let shared = Arc::new(Shared::default());
+    let (full_tx, full_rx) = sync_channel::<Box<Metrics>>(1);
+    let (spare_tx, spare_rx) = sync_channel::<Box<Metrics>>(1);
+    let _ = spare_tx.send(Box::default());
+    let (ready_tx, ready_rx) = sync_channel::<Result<rt::RealtimeGrant, (u8, String)>>(1);
+    let sh = shared.clone();
+    let robot_rt = robot.clone();
+    let handle = std::thread::Builder::new()
+        .name("rmcd-control".into())
+        .stack_size(4 << 20)
+        .spawn(move || -> Option<(Counters, Box<Metrics>)> {
+            let mut grant = rt::request_realtime(&rt::RealtimeRequest { lock_memory: false, ..req });
+            grant.memory_locked = lock.memory_locked;
+            grant.refusals.extend(lock.refusals.iter().cloned());
+            ipc_types::ports::quiet_iceoryx_logs();
+            let services = match ipc_types::ports::RobotServices::open(&format!("rmcd-{robot_rt}"), &robot_rt) {
+                Ok(s) => s,
+                Err(e) => {
+                    let _ = ready_tx.send(Err((2, e.to_string())));
+                    return None;
+                }
+            };
+            let cmd_pub = match services.command_publisher(Duration::from_secs(2)) {
+                Ok(p) => p,
+                Err(e) if e.already_driven => {
+                    let _ = ready_tx.send(Err((3, format!("another controller already drives robot '{robot_rt}' (rmc/{robot_rt}/command has its one publisher); stop it first"))));
+                    return None;
+                }
+                Err(e) => {
+                    let _ = ready_tx.send(Err((2, e.to_string())));
+                    return None;
+                }
+            };
+            let ports = (|| Ok::<_, ipc_types::ports::PortError>((services.state_subscriber()?, services.state_listener()?, cmd_pub, services.command_notifier()?)))();
+            let ports = match ports {
+                Ok(p) => p,
+                Err(e) => {
+                    let _ = ready_tx.send(Err((2, e.to_string())));
+                    return None;
+                }
+            };
+            let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
+            rt::prefault_stack(512 * 1024);
+            lp.warm_up();
+            let _ = ready_tx.send(Ok(grant));
+            let counters = lp.run();
+            let m = lp.take_metrics();
+            drop(services);
+            Some((counters, m))
+        })
+        .context("spawning the control thread")?;
+
+    let grant = match ready_rx.recv() {
+        Ok(Ok(g)) => g,
+        Ok(Err((code, msg))) => {
+            let _ = handle.join();
+            if code == 3 {
+                eprintln!("rmcd: {msg}");
+                return Ok(ServeReport { summary: json!({"error": msg}), code: 3 });
+            }
+            return Err(anyhow!(msg));
+        }
+        Err(_) => return Err(anyhow!("the control thread died while starting")),
+    };
+    let granted = grant.complete(&req);
+    if !opts.quiet {
+        eprintln!(
+            "rmcd: serving robot '{robot}' with the {} law, {:?} trigger, {:?} wait, period {} µs, deadline {} µs; control thread: {grant}",
+            serde_json::to_value(law_name)?.as_str().unwrap_or("?"),
+            timing.trigger,
+            timing.wait,
+            p.period_s * 1e6,
+            s.deadline_s * 1e6
+        );
+    }
+    for r in &grant.refusals {
+        eprintln!("rmcd: warning: {r}");
+    }
+    if timing.require_realtime && !granted {
+        shared.stop.store(true, Ordering::Relaxed);
+        let _ = handle.join();
+        return Err(anyhow!("timing.require_realtime = true and the OS refused: {}", grant.refusals.join("; ")));
+    }
+
+    // Supervisor: metrics hand-over, progress, stop.
+    let mut total = Metrics::default();
+    let mut interval_lines = Vec::new();
+    let started = std::time::Instant::now();
+    let mut last_beat = 0;
+    loop {
+        if stop.load(Ordering::Relaxed) {
+            shared.stop.store(true, Ordering::Relaxed);
+        }
+        if handle.is_finished() {
+            break;
+        }
+        if let Ok(mut m) = full_rx.recv_timeout(Duration::from_millis(200)) {
+            let r = &m.h[3];
+            interval_lines.push(format!(
+                "{:.3},{},{:.3},{:.3},{:.3}",
+                started.elapsed().as_secs_f64(),
+                r.len(),
+                r.value_at_quantile(0.5) as f64 / 1000.0,
+                r.value_at_quantile(0.99) as f64 / 1000.0,
+                r.max() as f64 / 1000.0
+            ));
+            total.add(&m);
+            m.reset();
+            let _ = spare_tx.try_send(m);
+            let beat = shared.heartbeat.load(Ordering::Acquire);
+            if !opts.quiet {
+                eprintln!(
+                    "rmcd: {:.0} s, {} cycles (+{}), {} misses, state {}",
+                    started.elapsed().as_secs_f64(),
+                    shared.cycles.load(Ordering::Relaxed),
+                    beat - last_beat,
+                    shared.misses.load(Ordering::Relaxed),
+                    ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize]
+                );
+            }
+            last_beat = beat;
+        }
+    }
+    let (counters, rest) = handle
+        .join()
+        .map_err(|_| anyhow!("the control thread panicked"))?
+        .ok_or_else(|| anyhow!("the control thread stopped early"))?;
+    total.add(&rest);
+    while let Ok(m) = full_rx.try_recv() {
+        total.add(&m);
+    }
+    let lifecycle = ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize];
+    let cause = safety::FaultCause::from_u32(shared.cause.load(Ordering::Relaxed));
+    let mut metrics_json = serde_json::Map::new();
+    for (i, name) in NAMES.iter().enumerate() {
+        metrics_json.insert(format!("{name}_us"), percentiles_us(&total.h[i]));
+    }
+    let cycles = counters.cycles.max(1) as f64;
+    let summary = json!({
+        "robot": robot,
+        "law": serde_json::to_value(law_name)?,
+        "trigger": format!("{:?}", timing.trigger).to_lowercase(),
+        "wait": format!("{:?}", timing.wait).to_lowercase(),
+        "period_us": p.period_s * 1e6,
+        "deadline_us": s.deadline_s * 1e6,
+        "cycles": counters.cycles,
+        "active_cycles": counters.active_cycles,
+        "deadline_misses": counters.misses,
+        "faults": counters.faults,
+        "state": lifecycle,
+        "fault_cause": cause.text(),
+        "skipped_states": counters.skipped,
+        "invalid_states": counters.invalid,
+        "shaped_cycles": counters.shaped,
+        "envelope_checks": counters.envelope_checks,
+        "page_faults_per_cycle": (counters.minor_faults + counters.major_faults) as f64 / cycles,
+        "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
+        "metrics": Value::Object(metrics_json),
+        "realtime_granted": granted,
+        "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals},
+    });
+    if let Some(dir) = &opts.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+        for (i, name) in NAMES.iter().enumerate() {
+            std::fs::write(dir.join(format!("{name}.hgrm")), hgrm(&total.h[i]))?;
+        }
+        std::fs::write(
+            dir.join("interval.csv"),
+            format!("t_s,count,response_p50_us,response_p99_us,response_max_us\n{}\n", interval_lines.join("\n")),
+        )?;
+        std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    }
+    Ok(ServeReport { summary, code: 0 })
+}

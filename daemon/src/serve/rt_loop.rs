@@ -1,0 +1,467 @@
+//! The control thread: wait for (or clock) a state, compute, shape, publish, measure.
+//!
+//! Real-time rules (DESIGN.md): every buffer exists before the first cycle; a cycle makes no
+//! heap allocation, takes no lock shared with other threads, logs nothing and does no syscall
+//! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
+//! swap; requests arrive through an atomic mailbox.
+use super::metrics::Metrics;
+use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
+use config::{SafeTorque, Trigger, WaitStrategy};
+use control::Controller;
+use control::certificate::Certificate;
+use dynamics::{JointVector, Model, Workspace, joint_vector};
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
+use rt::now_ns;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
+use std::sync::mpsc::{Receiver, SyncSender};
+
+/// Requests from other threads (`rmcd ctl`, signals), one at a time.
+pub mod request {
+    /// Nothing pending.
+    pub const NONE: u32 = 0;
+    /// Start the law.
+    pub const ACTIVATE: u32 = 1;
+    /// Back to the safe torque.
+    pub const DEACTIVATE: u32 = 2;
+    /// Leave fault.
+    pub const RESET: u32 = 3;
+}
+
+/// What the control thread shares, all atomics.
+#[derive(Debug, Default)]
+pub struct Shared {
+    /// +1 per cycle.
+    pub heartbeat: AtomicU64,
+    /// Stop after the current cycle.
+    pub stop: AtomicBool,
+    /// A pending [`request`].
+    pub request: AtomicU32,
+    /// [`Lifecycle`] as u32.
+    pub lifecycle: AtomicU32,
+    /// [`FaultCause`] as u32.
+    pub cause: AtomicU32,
+    /// Cycles answered.
+    pub cycles: AtomicU64,
+    /// Deadline misses by the daemon's clock.
+    pub misses: AtomicU64,
+    /// Faults entered.
+    pub faults: AtomicU64,
+    /// Last state seq answered.
+    pub last_seq: AtomicU64,
+    /// ‖e‖ of the last active cycle, f64 bits.
+    pub e_norm: AtomicU64,
+    /// Envelope at the last active cycle, f64 bits.
+    pub envelope: AtomicU64,
+}
+
+/// Counters the loop keeps for the summary.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct Counters {
+    /// States answered.
+    pub cycles: u64,
+    /// Responses later than the deadline.
+    pub misses: u64,
+    /// Faults entered.
+    pub faults: u64,
+    /// States that were overwritten before being read (newer one answered).
+    pub skipped: u64,
+    /// Cycles with saturation or rate limiting.
+    pub shaped: u64,
+    /// Invalid states.
+    pub invalid: u64,
+    /// Cycles with the law active.
+    pub active_cycles: u64,
+    /// Envelope checks that passed.
+    pub envelope_checks: u64,
+    /// Minor page faults of the control thread during the loop.
+    pub minor_faults: u64,
+    /// Major page faults.
+    pub major_faults: u64,
+}
+
+/// The loop's fixed configuration.
+#[derive(Debug)]
+pub struct LoopConfig {
+    pub trigger: Trigger,
+    pub wait: WaitStrategy,
+    pub period_ns: u64,
+    pub deadline_ns: u64,
+    pub spin_ns: u64,
+    pub early_ns: u64,
+    pub stale_ns: u64,
+    pub max_misses: u32,
+    pub autostart: bool,
+    pub safe: SafeTorque,
+    pub kd: JointVector,
+    pub tau_limit: JointVector,
+    pub rate: Option<JointVector>,
+    pub envelope: Option<(Certificate, f64)>,
+    pub duration_ns: Option<u64>,
+}
+
+/// The control thread's state.
+pub struct ControlLoop {
+    pub cfg: LoopConfig,
+    pub law: Box<dyn Controller>,
+    pub nominal: Model,
+    pub ws: Workspace,
+    pub limits: Limits,
+    pub n: usize,
+    pub state_sub: StateSubscriber,
+    pub state_listener: Listener<Ipc>,
+    pub cmd_pub: CommandPublisher,
+    pub cmd_notifier: Notifier<Ipc>,
+    pub shared: Arc<Shared>,
+    pub metrics: Box<Metrics>,
+    pub full_tx: SyncSender<Box<Metrics>>,
+    pub spare_rx: Receiver<Box<Metrics>>,
+    pub counters: Counters,
+    lifecycle: Lifecycle,
+    ever_active: bool,
+    seq0: u64,
+    last_tau: JointVector,
+    consecutive: u32,
+    last_stamp: u64,
+    last_seq: Option<u64>,
+    last_wake: u64,
+    last_swap: u64,
+}
+
+impl std::fmt::Debug for ControlLoop {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ControlLoop")
+            .field("law", &self.law.name())
+            .field("lifecycle", &self.lifecycle)
+            .field("counters", &self.counters)
+            .finish()
+    }
+}
+
+impl ControlLoop {
+    /// Assembles the loop; nothing is allocated after this.
+    pub fn new(
+        cfg: LoopConfig,
+        law: Box<dyn Controller>,
+        nominal: Model,
+        ports: (StateSubscriber, Listener<Ipc>, CommandPublisher, Notifier<Ipc>),
+        shared: Arc<Shared>,
+        full_tx: SyncSender<Box<Metrics>>,
+        spare_rx: Receiver<Box<Metrics>>,
+    ) -> ControlLoop {
+        let n = nominal.dof();
+        ControlLoop {
+            limits: Limits::of(&nominal, 0.05),
+            n,
+            law,
+            nominal,
+            ws: Workspace::new(),
+            state_sub: ports.0,
+            state_listener: ports.1,
+            cmd_pub: ports.2,
+            cmd_notifier: ports.3,
+            shared,
+            metrics: Box::default(),
+            full_tx,
+            spare_rx,
+            counters: Counters::default(),
+            lifecycle: Lifecycle::Inactive,
+            ever_active: false,
+            seq0: 0,
+            last_tau: JointVector::zeros(),
+            consecutive: 0,
+            last_stamp: 0,
+            last_seq: None,
+            last_wake: 0,
+            last_swap: 0,
+            cfg,
+        }
+    }
+
+    fn enter(&mut self, l: Lifecycle, cause: FaultCause) {
+        if l == Lifecycle::Fault && self.lifecycle != Lifecycle::Fault {
+            self.counters.faults += 1;
+            self.shared.faults.fetch_add(1, Ordering::Relaxed);
+            self.shared.cause.store(cause as u32, Ordering::Relaxed);
+        }
+        if l == Lifecycle::Inactive {
+            self.shared.cause.store(FaultCause::None as u32, Ordering::Relaxed);
+        }
+        self.lifecycle = l;
+        self.shared.lifecycle.store(l as u32, Ordering::Relaxed);
+    }
+
+    /// Takes the newest state; counts the ones it overtook.
+    #[inline]
+    fn newest(&mut self) -> Option<JointState> {
+        let mut got: Option<JointState> = None;
+        while let Ok(Some(s)) = self.state_sub.receive() {
+            if got.is_some() {
+                self.counters.skipped += 1;
+            }
+            got = Some(*s);
+        }
+        got
+    }
+
+    /// Event trigger: the next state, by the configured wait strategy. `None` when none came
+    /// before the stale deadline.
+    fn wait_state(&mut self) -> Option<JointState> {
+        let now = now_ns();
+        let stale_at = now + self.cfg.stale_ns;
+        if let Some(s) = self.newest() {
+            return Some(s);
+        }
+        match self.cfg.wait {
+            WaitStrategy::Block => {}
+            WaitStrategy::Spin | WaitStrategy::Hybrid => {
+                let expected = if self.last_stamp > 0 { self.last_stamp + self.cfg.period_ns } else { now };
+                if self.cfg.wait == WaitStrategy::Hybrid && expected > now + self.cfg.early_ns {
+                    rt::sleep_until_ns(expected - self.cfg.early_ns);
+                }
+                // Bounded spin: at most one period, so that SCHED_FIFO is never throttled.
+                let spin_end = now_ns().max(expected) + self.cfg.spin_ns.min(self.cfg.period_ns);
+                while now_ns() < spin_end {
+                    if let Some(s) = self.newest() {
+                        return Some(s);
+                    }
+                    std::hint::spin_loop();
+                }
+            }
+        }
+        while now_ns() < stale_at {
+            wait_event_until(&self.state_listener, stale_at.min(now_ns() + 100_000_000));
+            if let Some(s) = self.newest() {
+                return Some(s);
+            }
+            if self.shared.stop.load(Ordering::Relaxed) {
+                return None;
+            }
+        }
+        None
+    }
+
+    fn handle_requests(&mut self, seq: u64) {
+        match self.shared.request.swap(request::NONE, Ordering::AcqRel) {
+            request::ACTIVATE if self.lifecycle == Lifecycle::Inactive => {
+                self.seq0 = seq;
+                self.law.reset();
+                self.ever_active = true;
+                self.enter(Lifecycle::Active, FaultCause::None);
+            }
+            request::DEACTIVATE if self.lifecycle == Lifecycle::Active => {
+                self.enter(Lifecycle::Inactive, FaultCause::None)
+            }
+            request::RESET if self.lifecycle == Lifecycle::Fault => {
+                self.consecutive = 0;
+                self.enter(Lifecycle::Inactive, FaultCause::None);
+            }
+            _ => {}
+        }
+        if self.cfg.autostart && !self.ever_active && self.lifecycle == Lifecycle::Inactive {
+            self.seq0 = seq;
+            self.ever_active = true;
+            self.enter(Lifecycle::Active, FaultCause::None);
+        }
+    }
+
+    /// One cycle for state `s` woken at `t_wake`.
+    #[inline]
+    fn answer(&mut self, s: &JointState, t_wake: u64) {
+        let n = self.n;
+        self.metrics.record(0, t_wake.saturating_sub(s.stamp_ns));
+        let valid = s.validate(n).is_ok();
+        let (q, qd) = if valid {
+            (joint_vector(&s.q[..n]), joint_vector(&s.qd[..n]))
+        } else {
+            self.counters.invalid += 1;
+            (JointVector::zeros(), JointVector::zeros())
+        };
+        self.handle_requests(s.seq);
+        if !valid {
+            self.enter(Lifecycle::Fault, FaultCause::InvalidState);
+        } else if let Some(c) = self.limits.check(&q, &qd) {
+            self.enter(Lifecycle::Fault, c);
+        }
+        let mut tau = if self.lifecycle == Lifecycle::Active {
+            let k = s.seq.saturating_sub(self.seq0);
+            let t = self.law.torque(k, &q, &qd);
+            if let Some((cert, margin)) = &self.cfg.envelope {
+                let d = self.law.desired(k);
+                let e = (0..n).map(|i| (q[i] - d.q[i]).powi(2)).sum::<f64>().sqrt();
+                let env = cert.envelope(k as f64 * self.cfg.period_ns as f64 * 1e-9);
+                self.shared.e_norm.store(e.to_bits(), Ordering::Relaxed);
+                self.shared.envelope.store(env.to_bits(), Ordering::Relaxed);
+                self.counters.envelope_checks += 1;
+                if e > env * (1.0 + margin) {
+                    self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
+                }
+            }
+            t
+        } else {
+            JointVector::zeros()
+        };
+        if self.lifecycle != Lifecycle::Active {
+            tau = safe_torque(self.cfg.safe, &self.nominal, &mut self.ws, &self.cfg.kd, &q, &qd);
+        } else {
+            self.counters.active_cycles += 1;
+        }
+        let dt = self.cfg.period_ns as f64 * 1e-9;
+        let shaped = shape(&mut tau, &self.last_tau, &self.cfg.tau_limit, self.cfg.rate.as_ref(), dt, n);
+        if shaped {
+            self.counters.shaped += 1;
+        }
+        self.last_tau = tau;
+        let status = match self.lifecycle {
+            Lifecycle::Active => command_status::ACTIVE,
+            Lifecycle::Inactive => command_status::SAFE,
+            Lifecycle::Fault => command_status::SAFE | command_status::FAULT,
+        } | if shaped { command_status::SATURATED } else { 0 };
+        let mut cmd = TorqueCommand {
+            seq: s.seq,
+            state_stamp_ns: s.stamp_ns,
+            stamp_ns: 0,
+            joint_count: n as u32,
+            status,
+            tau: [0.0; MAX_JOINTS],
+        };
+        cmd.tau[..n].copy_from_slice(&tau.as_slice()[..n]);
+        let t_c = now_ns();
+        cmd.stamp_ns = t_c;
+        let _ = self.cmd_pub.send_copy(cmd);
+        let _ = self.cmd_notifier.notify();
+        let t_p = now_ns();
+        self.metrics.record(1, t_c - t_wake);
+        self.metrics.record(2, t_p - t_c);
+        let response = t_p.saturating_sub(s.stamp_ns);
+        self.metrics.record(3, response);
+        if response > self.cfg.deadline_ns {
+            self.counters.misses += 1;
+            self.shared.misses.fetch_add(1, Ordering::Relaxed);
+            self.consecutive += 1;
+            if self.consecutive >= self.cfg.max_misses && self.lifecycle == Lifecycle::Active {
+                self.enter(Lifecycle::Fault, FaultCause::DeadlineMisses);
+            }
+        } else {
+            self.consecutive = 0;
+        }
+        self.counters.cycles += 1;
+        self.last_stamp = s.stamp_ns;
+        self.last_seq = Some(s.seq);
+        self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
+        self.shared.last_seq.store(s.seq, Ordering::Relaxed);
+        self.shared.heartbeat.fetch_add(1, Ordering::Release);
+        if t_p > self.last_swap + 1_000_000_000 {
+            self.swap_metrics(t_p);
+        }
+    }
+
+    /// Hands the full histograms over and takes the spare set, if the writer gave it back.
+    fn swap_metrics(&mut self, now: u64) {
+        if let Ok(spare) = self.spare_rx.try_recv() {
+            let full = std::mem::replace(&mut self.metrics, spare);
+            if let Err(e) = self.full_tx.try_send(full) {
+                // The writer is gone or busy: keep recording into the set we had.
+                let back = match e {
+                    std::sync::mpsc::TrySendError::Full(m) | std::sync::mpsc::TrySendError::Disconnected(m) => m,
+                };
+                let spare = std::mem::replace(&mut self.metrics, back);
+                drop(spare);
+            }
+        }
+        self.last_swap = now;
+    }
+
+    /// Warms the caches and the law before the first real cycle.
+    pub fn warm_up(&mut self) {
+        let z = JointVector::zeros();
+        for k in 0..200 {
+            std::hint::black_box(self.law.torque(k, &z, &z));
+            std::hint::black_box(self.law.desired(k));
+        }
+        self.law.reset();
+    }
+
+    /// Runs until stopped (or `duration`); returns the counters.
+    pub fn run(&mut self) -> Counters {
+        let (min0, maj0) = rt::thread_page_faults();
+        let start = now_ns();
+        self.last_swap = start;
+        let mut had_state = false;
+        let mut k: u64 = 0;
+        let t0 = start + self.cfg.period_ns;
+        while !self.shared.stop.load(Ordering::Relaxed) {
+            if let Some(d) = self.cfg.duration_ns
+                && now_ns() > start + d
+            {
+                break;
+            }
+            match self.cfg.trigger {
+                Trigger::Event => match self.wait_state() {
+                    Some(s) => {
+                        had_state = true;
+                        let t_wake = now_ns();
+                        self.answer(&s, t_wake);
+                    }
+                    None => {
+                        if had_state && self.lifecycle != Lifecycle::Fault && !self.shared.stop.load(Ordering::Relaxed)
+                        {
+                            self.enter(Lifecycle::Fault, FaultCause::StaleState);
+                        }
+                    }
+                },
+                Trigger::Periodic => {
+                    let t_k = t0 + k * self.cfg.period_ns;
+                    k += 1;
+                    match self.cfg.wait {
+                        WaitStrategy::Block => rt::sleep_until_ns(t_k),
+                        WaitStrategy::Spin | WaitStrategy::Hybrid => {
+                            let early = if self.cfg.wait == WaitStrategy::Hybrid {
+                                self.cfg.early_ns
+                            } else {
+                                self.cfg.spin_ns
+                            };
+                            rt::sleep_until_ns(t_k.saturating_sub(early));
+                            while now_ns() < t_k {
+                                std::hint::spin_loop();
+                            }
+                        }
+                    }
+                    let woke = now_ns();
+                    self.metrics.record(4, woke.saturating_sub(t_k));
+                    if self.last_wake > 0 {
+                        let p = woke - self.last_wake;
+                        self.metrics.record(5, p.abs_diff(self.cfg.period_ns));
+                    }
+                    self.last_wake = woke;
+                    match self.newest() {
+                        Some(s) if self.last_seq != Some(s.seq) => {
+                            had_state = true;
+                            self.answer(&s, woke);
+                        }
+                        _ => {
+                            if had_state
+                                && self.lifecycle != Lifecycle::Fault
+                                && woke.saturating_sub(self.last_stamp) > self.cfg.stale_ns
+                            {
+                                self.enter(Lifecycle::Fault, FaultCause::StaleState);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let (min1, maj1) = rt::thread_page_faults();
+        self.counters.minor_faults = min1 - min0;
+        self.counters.major_faults = maj1 - maj0;
+        self.counters
+    }
+
+    /// The current (unsent) metrics.
+    pub fn take_metrics(&mut self) -> Box<Metrics> {
+        std::mem::take(&mut self.metrics)
+    }
+}
