@@ -6,7 +6,8 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
 /// The path of a workspace binary in the same target folder as the running test. The test
-/// command (`cargo test --workspace`) builds every package's binaries before running tests.
+/// command (`cargo test --workspace`) builds every package's binaries before running tests
+/// (`rmc-sim` and `rmcd` have integration tests of their own, which makes cargo build them).
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("current exe");
     let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
@@ -16,41 +17,7 @@ pub fn bin(name: &str) -> PathBuf {
         "{} is missing: build the workspace binaries first (cargo build --workspace)",
         path.display()
     );
-    let built = std::fs::metadata(&path).and_then(|m| m.modified()).expect("binary mtime");
-    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    if let Some(newer) = newest_source(&root).filter(|(t, _)| *t > built) {
-        panic!(
-            "{} is older than {}: run the tests with `cargo test --workspace` (which builds every binary) or `cargo build --workspace` first",
-            path.display(),
-            newer.1.display()
-        );
-    }
     path
-}
-
-/// The newest `.rs` or `Cargo.toml` of the workspace's crates (outside `target/` and `tests/`).
-fn newest_source(root: &std::path::Path) -> Option<(std::time::SystemTime, PathBuf)> {
-    let mut best: Option<(std::time::SystemTime, PathBuf)> = None;
-    let mut stack = vec![root.to_path_buf()];
-    while let Some(dir) = stack.pop() {
-        let Ok(entries) = std::fs::read_dir(&dir) else { continue };
-        for e in entries.flatten() {
-            let p = e.path();
-            let name = e.file_name();
-            let name = name.to_string_lossy();
-            if p.is_dir() {
-                if !matches!(name.as_ref(), "target" | "tests" | ".git" | "benches" | "out") && !name.starts_with('.') {
-                    stack.push(p);
-                }
-            } else if (name.ends_with(".rs") || name == "Cargo.toml")
-                && let Ok(t) = e.metadata().and_then(|m| m.modified())
-                && best.as_ref().is_none_or(|(b, _)| t > *b)
-            {
-                best = Some((t, p));
-            }
-        }
-    }
-    best
 }
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
@@ -120,4 +87,58 @@ pub fn json_of(out: &Output) -> serde_json::Value {
         text.lines().last().unwrap_or_else(|| panic!("no stdout; stderr: {}", String::from_utf8_lossy(&out.stderr)));
     serde_json::from_str(line)
         .unwrap_or_else(|e| panic!("{e}: {line}\nstderr: {}", String::from_utf8_lossy(&out.stderr)))
+}
+
+/// Plays systemd's side of `sd_notify`: a datagram socket whose path goes into `NOTIFY_SOCKET`.
+#[derive(Debug)]
+pub struct NotifySocket {
+    sock: std::os::unix::net::UnixDatagram,
+    /// The socket path.
+    pub path: PathBuf,
+}
+
+impl NotifySocket {
+    /// A fresh socket under the temp folder.
+    pub fn new(tag: &str) -> NotifySocket {
+        let path = std::env::temp_dir().join(format!(
+            "rmc-notify-{}-{tag}-{}",
+            std::process::id(),
+            COUNTER.fetch_add(1, Ordering::Relaxed)
+        ));
+        let _ = std::fs::remove_file(&path);
+        let sock = std::os::unix::net::UnixDatagram::bind(&path).expect("bind notify socket");
+        sock.set_read_timeout(Some(Duration::from_millis(100))).expect("timeout");
+        NotifySocket { sock, path }
+    }
+    /// Every message that arrives within `limit`, with its arrival time since the call.
+    pub fn collect(&self, limit: Duration) -> Vec<(Duration, String)> {
+        let start = Instant::now();
+        let mut out = Vec::new();
+        let mut buf = [0u8; 4096];
+        while start.elapsed() < limit {
+            if let Ok(n) = self.sock.recv(&mut buf) {
+                out.push((start.elapsed(), String::from_utf8_lossy(&buf[..n]).to_string()));
+            }
+        }
+        out
+    }
+    /// Waits until a message contains `needle`; false after `limit`.
+    pub fn wait_for(&self, needle: &str, limit: Duration) -> bool {
+        let start = Instant::now();
+        let mut buf = [0u8; 4096];
+        while start.elapsed() < limit {
+            if let Ok(n) = self.sock.recv(&mut buf)
+                && String::from_utf8_lossy(&buf[..n]).contains(needle)
+            {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+impl Drop for NotifySocket {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_file(&self.path);
+    }
 }

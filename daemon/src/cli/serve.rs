@@ -42,6 +42,9 @@ pub struct ServeArgs {
     /// No progress lines.
     #[arg(long)]
     pub quiet: bool,
+    /// Fault injection for tests: hang the control loop after S seconds (the watchdog stops).
+    #[arg(long, value_name = "S")]
+    pub inject_stall: Option<f64>,
 }
 
 /// Runs `rmcd serve`; returns the exit code.
@@ -66,6 +69,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         cpu: a.cpu,
         priority: a.priority,
         quiet: a.quiet,
+        stall_after: a.inject_stall,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

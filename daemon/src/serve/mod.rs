@@ -42,6 +42,8 @@ pub struct ServeOptions {
     pub priority: Option<u8>,
     /// Quiet: no progress lines.
     pub quiet: bool,
+    /// Fault injection: hang the control loop after this many seconds.
+    pub stall_after: Option<f64>,
 }
 
 /// What a run produced.
@@ -126,6 +128,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         rate,
         envelope,
         duration_ns: opts.duration.map(|d| (d * 1e9) as u64),
+        stall_after_ns: opts.stall_after.map(|d| (d * 1e9) as u64),
     };
     let robot = s.robot().to_string();
     let cpu = timing.cpu.unwrap_or_else(|| std::thread::available_parallelism().map(|c| c.get() - 1).unwrap_or(0));
@@ -216,6 +219,22 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         return Err(anyhow!("timing.require_realtime = true and the OS refused: {}", grant.refusals.join("; ")));
     }
 
+    // systemd: READY once the ports are up and the control thread runs; WATCHDOG only while
+    // the loop is alive and deadlines hold.
+    let _ = sd_notify::notify(
+        false,
+        &[sd_notify::NotifyState::Ready, sd_notify::NotifyState::Status(&format!("serving robot {robot}"))],
+    );
+    // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
+    let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+    let pid_ok =
+        std::env::var("WATCHDOG_PID").ok().and_then(|v| v.parse::<u32>().ok()).is_none_or(|p| p == std::process::id());
+    let watchdog = wd_usec > 0 && pid_ok;
+    let ping_every = Duration::from_micros((wd_usec / 2).max(1000));
+    let mut last_ping = std::time::Instant::now();
+    let mut last_alive = shared.alive.load(Ordering::Acquire);
+    let mut last_status = std::time::Instant::now();
+
     // Supervisor: metrics hand-over, progress, stop.
     let mut total = Metrics::default();
     let mut interval_lines = Vec::new();
@@ -228,7 +247,28 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         if handle.is_finished() {
             break;
         }
-        if let Ok(mut m) = full_rx.recv_timeout(Duration::from_millis(200)) {
+        if watchdog && last_ping.elapsed() >= ping_every {
+            let alive = shared.alive.load(Ordering::Acquire);
+            let deadlines_hold = shared.cause.load(Ordering::Relaxed) != safety::FaultCause::DeadlineMisses as u32;
+            if alive != last_alive && deadlines_hold {
+                let _ = sd_notify::notify(false, &[sd_notify::NotifyState::Watchdog]);
+            }
+            last_alive = alive;
+            last_ping = std::time::Instant::now();
+        }
+        if last_status.elapsed() >= Duration::from_secs(1) {
+            let st = format!(
+                "state {}, {} cycles, {} deadline misses, {} faults",
+                ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize],
+                shared.cycles.load(Ordering::Relaxed),
+                shared.misses.load(Ordering::Relaxed),
+                shared.faults.load(Ordering::Relaxed)
+            );
+            let _ = sd_notify::notify(false, &[sd_notify::NotifyState::Status(&st)]);
+            last_status = std::time::Instant::now();
+        }
+        let wait = if watchdog { ping_every.min(Duration::from_millis(200)) } else { Duration::from_millis(200) };
+        if let Ok(mut m) = full_rx.recv_timeout(wait) {
             let r = &m.h[3];
             interval_lines.push(format!(
                 "{:.3},{},{:.3},{:.3},{:.3}",

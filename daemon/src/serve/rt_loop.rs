@@ -36,6 +36,8 @@ pub mod request {
 pub struct Shared {
     /// +1 per cycle.
     pub heartbeat: AtomicU64,
+    /// +1 per loop iteration, with or without a state (the loop is not hung).
+    pub alive: AtomicU64,
     /// Stop after the current cycle.
     pub stop: AtomicBool,
     /// A pending [`request`].
@@ -101,6 +103,8 @@ pub struct LoopConfig {
     pub rate: Option<JointVector>,
     pub envelope: Option<(Certificate, f64)>,
     pub duration_ns: Option<u64>,
+    /// Fault injection: the loop hangs (sleeps) from this many ns after start.
+    pub stall_after_ns: Option<u64>,
 }
 
 /// The control thread's state.
@@ -392,8 +396,37 @@ impl ControlLoop {
         self.last_swap = start;
         let mut had_state = false;
         let mut k: u64 = 0;
-        let t0 = start + self.cfg.period_ns;
+        let mut t0 = start + self.cfg.period_ns;
+        if self.cfg.trigger == Trigger::Periodic {
+            // Phase: wake 50 µs after the plant publishes (same CLOCK_MONOTONIC, same period),
+            // taken from the first state; without a plant the clock just runs.
+            let until = start + 100 * self.cfg.period_ns.max(1_000_000);
+            while now_ns() < until && !self.shared.stop.load(Ordering::Relaxed) {
+                wait_event_until(&self.state_listener, (now_ns() + 10_000_000).min(until));
+                if let Some(s) = self.newest() {
+                    had_state = true;
+                    let woke = now_ns();
+                    self.answer(&s, woke);
+                    let p = self.cfg.period_ns;
+                    t0 = s.stamp_ns + 50_000;
+                    while t0 <= now_ns() {
+                        t0 += p;
+                    }
+                    break;
+                }
+            }
+        }
         while !self.shared.stop.load(Ordering::Relaxed) {
+            self.shared.alive.fetch_add(1, Ordering::Release);
+            if let Some(st) = self.cfg.stall_after_ns
+                && now_ns() > start + st
+            {
+                // Injected hang: no cycles, no heartbeat, until stopped.
+                while !self.shared.stop.load(Ordering::Relaxed) {
+                    std::thread::sleep(std::time::Duration::from_millis(10));
+                }
+                break;
+            }
             if let Some(d) = self.cfg.duration_ns
                 && now_ns() > start + d
             {

@@ -1,0 +1,159 @@
+//! `rmc-sim` and `rmcd serve` as two processes over real shared memory.
+use rmc_tests::{Guard, NotifySocket, bin, json_of, unique_robot};
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::Duration;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+fn serial() -> std::sync::MutexGuard<'static, ()> {
+    SERIAL.lock().unwrap_or_else(|e| e.into_inner())
+}
+
+/// Starts `rmcd serve` and waits for its READY=1 (sd_notify), as systemd would.
+fn daemon(robot: &str, extra: &[&str]) -> Guard {
+    let sock = NotifySocket::new(robot);
+    let mut c = Command::new(bin("rmcd"));
+    c.args(["serve", "--robot", robot, "--json", "--quiet", "--priority", "0"])
+        .args(extra)
+        .env("NOTIFY_SOCKET", &sock.path);
+    let g = Guard::spawn(&mut c);
+    assert!(sock.wait_for("READY=1", Duration::from_secs(60)), "rmcd serve never became ready");
+    g
+}
+
+fn sim(robot: &str, extra: &[&str]) -> Guard {
+    let mut c = Command::new(bin("rmc-sim"));
+    c.args(["--robot", robot, "--json", "--quiet", "--connect-timeout", "20"]).args(extra);
+    Guard::spawn(&mut c)
+}
+
+fn full_run(trigger: &str, wait: &str) {
+    let robot = unique_robot(&format!("{trigger}-{wait}"));
+    let d = daemon(&robot, &["--trigger", trigger, "--wait", wait, "--duration", "4"]);
+    let p = sim(&robot, &["--mode", "realtime", "--duration", "2"]).wait(Duration::from_secs(60));
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    let ps = json_of(&p);
+    let dout = d.wait(Duration::from_secs(60));
+    assert!(dout.status.success(), "{}", String::from_utf8_lossy(&dout.stderr));
+    let ds = json_of(&dout);
+    let n = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap();
+    // Every state the plant published was answered, in time or late; the daemon saw them all.
+    assert_eq!(n(&ps, "answered") + n(&ps, "misses"), n(&ps, "cycles"));
+    // Event mode answers (nearly) every state in time; periodic mode runs on its own clock,
+    // whose phase against the plant's decides how many answers beat the plant's deadline.
+    let share = if trigger == "event" { 0.9 } else { 0.5 };
+    assert!(n(&ps, "answered") as f64 >= share * n(&ps, "cycles") as f64, "{trigger}/{wait}: {ps}");
+    assert!(n(&ds, "cycles") + 20 >= n(&ps, "answered"), "{ds} vs {ps}");
+    assert!(ds["metrics"]["response_us"]["count"].as_u64().unwrap() > 0);
+    assert_eq!(ds["page_faults"]["major"], 0);
+    // The plant's end makes the state stale: the daemon goes to its safe fault.
+    assert_eq!(ds["fault_cause"], "stale state (plant gone)", "{ds}");
+}
+
+#[test]
+fn event_trigger_answers_every_state_in_each_wait_strategy() {
+    let _s = serial();
+    for wait in ["block", "spin", "hybrid"] {
+        full_run("event", wait);
+    }
+}
+
+#[test]
+fn periodic_trigger_answers_the_newest_state() {
+    let _s = serial();
+    full_run("periodic", "hybrid");
+}
+
+#[test]
+fn a_second_daemon_for_the_same_robot_is_refused() {
+    let _s = serial();
+    let robot = unique_robot("dup");
+    let _first = daemon(&robot, &["--duration", "10"]);
+    let mut c = Command::new(bin("rmcd"));
+    c.args(["serve", "--robot", &robot, "--quiet", "--priority", "0", "--duration", "1"]);
+    let second = Guard::spawn(&mut c).wait(Duration::from_secs(30));
+    assert_eq!(second.status.code(), Some(3), "{}", String::from_utf8_lossy(&second.stderr));
+    assert!(String::from_utf8_lossy(&second.stderr).contains("another controller already drives"));
+}
+
+#[test]
+fn a_nan_state_faults_within_one_cycle() {
+    let _s = serial();
+    let robot = unique_robot("nan");
+    let d = daemon(&robot, &["--duration", "2.5"]);
+    let p = sim(&robot, &["--mode", "lockstep", "--duration", "1", "--nan-state", "300"]).wait(Duration::from_secs(60));
+    assert!(p.status.success());
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert_eq!(ds["fault_cause"], "invalid state (non-finite or wrong joint count)", "{ds}");
+    assert_eq!(ds["invalid_states"], 1);
+    assert_eq!(ds["faults"], 1);
+    assert_eq!(ds["active_cycles"], 300, "active for seqs 0..299, safe from the NaN on: {ds}");
+}
+
+#[test]
+fn plant_killed_and_restarted_daemon_recovers() {
+    let _s = serial();
+    let robot = unique_robot("kill");
+    let d = daemon(&robot, &["--duration", "5"]);
+    let first = sim(&robot, &["--mode", "realtime", "--duration", "30"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    drop(first); // kill -9
+    std::thread::sleep(Duration::from_millis(500));
+    let again = sim(&robot, &["--mode", "realtime", "--duration", "1"]).wait(Duration::from_secs(60));
+    assert!(again.status.success(), "no stale-resource error: {}", String::from_utf8_lossy(&again.stderr));
+    let s = json_of(&again);
+    assert!(s["answered"].as_u64().unwrap() >= 900, "the daemon answered the new plant: {s}");
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert!(ds["cycles"].as_u64().unwrap() >= 2000);
+}
+
+#[test]
+fn daemon_killed_and_restarted_plant_recovers() {
+    let _s = serial();
+    let robot = unique_robot("dkill");
+    let first = daemon(&robot, &["--duration", "30"]);
+    let p = sim(&robot, &["--mode", "realtime", "--duration", "4"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    drop(first); // kill -9 of the controller
+    std::thread::sleep(Duration::from_millis(300));
+    let second = daemon(&robot, &["--duration", "4"]);
+    let out = p.wait(Duration::from_secs(60));
+    let s = json_of(&out);
+    let n = |k: &str| s[k].as_u64().unwrap();
+    assert_eq!(n("answered") + n("misses"), n("cycles"));
+    assert!(n("misses") >= 100, "the gap is counted: {s}");
+    assert!(n("answered") >= 1000, "the restarted daemon took over: {s}");
+    drop(second);
+}
+
+#[test]
+fn a_bad_scenario_is_rejected_with_a_clear_error() {
+    let dir = std::env::temp_dir().join(format!("rmc-serve-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let f = dir.join("bad.toml");
+    std::fs::write(&f, "[robot]\nbuiltin = \"kelly-2link\"\n[timing]\ntrigger = \"sometimes\"\n").unwrap();
+    let out = Command::new(bin("rmcd")).args(["serve", "--config", f.to_str().unwrap()]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("bad.toml:4:") && e.contains("timing.trigger"), "{e}");
+}
+
+#[test]
+fn watchdog_pings_stop_when_the_loop_stalls() {
+    let _s = serial();
+    let robot = unique_robot("wd");
+    let sock = NotifySocket::new("wd");
+    let mut c = Command::new(bin("rmcd"));
+    c.args(["serve", "--robot", &robot, "--quiet", "--priority", "0", "--duration", "6", "--inject-stall", "2.5"])
+        .env("NOTIFY_SOCKET", &sock.path)
+        .env("WATCHDOG_USEC", "200000");
+    let d = Guard::spawn(&mut c);
+    assert!(sock.wait_for("READY=1", Duration::from_secs(60)));
+    let _plant = sim(&robot, &["--mode", "realtime", "--duration", "10"]);
+    let msgs = sock.collect(Duration::from_millis(4500));
+    let pings: Vec<Duration> = msgs.iter().filter(|(_, m)| m.contains("WATCHDOG=1")).map(|(t, _)| *t).collect();
+    assert!(msgs.iter().any(|(_, m)| m.contains("STATUS=state")), "STATUS lines: {msgs:?}");
+    assert!(pings.iter().filter(|t| t.as_secs_f64() < 2.0).count() >= 5, "pings while healthy: {pings:?}");
+    assert!(pings.iter().all(|t| t.as_secs_f64() < 3.2), "pings after the stall: {pings:?}");
+    drop(d);
+}
