@@ -20,6 +20,10 @@ enum Command {
     Bound(cli::bound::BoundArgs),
     /// Run the real-time control daemon for one robot.
     Serve(cli::serve::ServeArgs),
+    /// Print the status of a running daemon.
+    Status(cli::status::StatusArgs),
+    /// Change a running daemon's state: activate, deactivate, reset.
+    Ctl(cli::status::CtlArgs),
     /// Monte Carlo check of the certificate: many plants from Ψ, in-process, a table per law.
     Campaign(cli::campaign::CampaignArgs),
 }
@@ -29,6 +33,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model(args) => cli::model::run(&args),
         Command::Bound(args) => cli::bound::run(&args),
+        Command::Status(args) => cli::status::run_status(&args),
+        Command::Ctl(args) => cli::status::run_ctl(&args),
         Command::Serve(args) => match cli::serve::run(&args) {
             Ok(0) => Ok(()),
             Ok(code) => return ExitCode::from(code),

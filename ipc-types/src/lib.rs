@@ -100,6 +100,54 @@ impl Default for TorqueCommand {
     }
 }
 
+/// The daemon's status, published at 10 Hz on `rmc/<robot>/status`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rmc::DaemonStatus.v1")]
+#[repr(C)]
+pub struct DaemonStatus {
+    /// `CLOCK_MONOTONIC` at publication, ns.
+    pub stamp_ns: u64,
+    /// Cycles answered.
+    pub cycles: u64,
+    /// Deadline misses (the daemon's own clock).
+    pub deadline_misses: u64,
+    /// Faults entered.
+    pub faults: u64,
+    /// Last state seq answered.
+    pub last_seq: u64,
+    /// Response-time percentiles so far: p50, p99, p99.9, max (ns).
+    pub response_ns: [u64; 4],
+    /// ‖e‖ at the last active cycle (rad), NaN when unknown.
+    pub e_norm: f64,
+    /// The certified envelope at that cycle (rad), NaN when not certified.
+    pub envelope: f64,
+    /// 0 inactive, 1 active, 2 fault.
+    pub state: u32,
+    /// Fault cause code (0: none).
+    pub fault_cause: u32,
+    /// SCHED_FIFO priority granted (0: none).
+    pub fifo_priority: u32,
+    /// CPU the control thread is pinned to (−1: none).
+    pub cpu: i32,
+    /// 1 when everything asked for (FIFO, affinity, mlockall) was granted.
+    pub realtime_granted: u32,
+    /// Joints.
+    pub joint_count: u32,
+}
+
+/// A lifecycle request, published on `rmc/<robot>/control` by `rmcd ctl`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("rmc::ControlRequest.v1")]
+#[repr(C)]
+pub struct ControlRequest {
+    /// `CLOCK_MONOTONIC` at publication, ns.
+    pub stamp_ns: u64,
+    /// 1 activate, 2 deactivate, 3 reset.
+    pub command: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+}
+
 /// What is wrong with a received message.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum MessageError {

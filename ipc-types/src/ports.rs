@@ -247,3 +247,55 @@ pub fn wait_event_until(listener: &Listener<Ipc>, deadline_ns: u64) -> bool {
         }
     }
 }
+
+/// The status and control services of one robot (the daemon's supervisor side and the CLI).
+#[derive(Debug)]
+pub struct SupervisorServices {
+    /// The node.
+    pub node: Node<Ipc>,
+    /// `rmc/<robot>/status`.
+    pub status: publish_subscribe::PortFactory<Ipc, crate::DaemonStatus, ()>,
+    /// `rmc/<robot>/control`.
+    pub control: publish_subscribe::PortFactory<Ipc, crate::ControlRequest, ()>,
+}
+
+impl SupervisorServices {
+    /// Opens (or creates) both services.
+    pub fn open(node_name: &str, robot: &str) -> Result<SupervisorServices, PortError> {
+        crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+        let name: NodeName = node_name.try_into().map_err(|e| err(node_name, e))?;
+        let node = NodeBuilder::new()
+            .name(&name)
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Ipc>()
+            .map_err(|e| err(node_name, e))?;
+        let mut buf = [0u8; 64];
+        let sname = service_name(&mut buf, robot, Channel::Status).to_string();
+        let cname = service_name(&mut buf, robot, Channel::Control).to_string();
+        let sn: ServiceName = sname.as_str().try_into().map_err(|e| err(&sname, e))?;
+        let cn: ServiceName = cname.as_str().try_into().map_err(|e| err(&cname, e))?;
+        let status = node
+            .service_builder(&sn)
+            .publish_subscribe::<crate::DaemonStatus>()
+            .max_publishers(1)
+            .max_subscribers(8)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(1)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(&sname, e))?;
+        let control = node
+            .service_builder(&cn)
+            .publish_subscribe::<crate::ControlRequest>()
+            .max_publishers(8)
+            .max_subscribers(2)
+            .max_nodes(qos::MAX_NODES)
+            .history_size(0)
+            .subscriber_max_buffer_size(8)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .map_err(|e| err(&cname, e))?;
+        Ok(SupervisorServices { node, status, control })
+    }
+}

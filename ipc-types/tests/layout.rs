@@ -63,3 +63,13 @@ fn service_names() {
     let long = "y".repeat(60);
     assert_eq!(service_name(&mut buf, &long, Channel::Control).len(), 64);
 }
+
+#[test]
+fn status_and_control_layout() {
+    assert_eq!(size_of::<DaemonStatus>(), 112);
+    assert_eq!(offset_of!(DaemonStatus, response_ns), 40);
+    assert_eq!(offset_of!(DaemonStatus, state), 88);
+    assert_eq!(size_of::<ControlRequest>(), 16);
+    assert_eq!(unsafe { DaemonStatus::type_name() }, "rmc::DaemonStatus.v1");
+    assert_eq!(unsafe { ControlRequest::type_name() }, "rmc::ControlRequest.v1");
+}

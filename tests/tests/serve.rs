@@ -157,3 +157,32 @@ fn watchdog_pings_stop_when_the_loop_stalls() {
     assert!(pings.iter().all(|t| t.as_secs_f64() < 3.2), "pings after the stall: {pings:?}");
     drop(d);
 }
+
+#[test]
+fn status_and_ctl_drive_the_lifecycle_through_iceoryx2() {
+    let _s = serial();
+    let robot = unique_robot("ctl");
+    let d = daemon(&robot, &["--duration", "8"]);
+    let _p = sim(&robot, &["--mode", "realtime", "--duration", "7"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    let rmcd = |args: &[&str]| Command::new(bin("rmcd")).args(args).args(["--robot", &robot]).output().unwrap();
+    let st = rmcd(&["status", "--json"]);
+    assert!(st.status.success(), "{}", String::from_utf8_lossy(&st.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["state"], "active");
+    assert!(v["cycles"].as_u64().unwrap() > 100);
+    assert!(v["response_us"]["p50"].as_f64().unwrap() > 0.0);
+    let off = rmcd(&["ctl", "deactivate"]);
+    assert!(
+        off.status.success() && String::from_utf8_lossy(&off.stdout).contains("inactive"),
+        "{}",
+        String::from_utf8_lossy(&off.stderr)
+    );
+    let on = rmcd(&["ctl", "activate"]);
+    assert!(on.status.success() && String::from_utf8_lossy(&on.stdout).contains("active"));
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert!(ds["active_cycles"].as_u64().unwrap() < ds["cycles"].as_u64().unwrap(), "some cycles were safe: {ds}");
+    let none =
+        Command::new(bin("rmcd")).args(["status", "--robot", "nobody-here", "--timeout", "0.3"]).output().unwrap();
+    assert_eq!(none.status.code(), Some(2));
+}

@@ -4,3 +4,4 @@ pub mod campaign;
 pub mod model;
 pub mod parse;
 pub mod serve;
+pub mod status;

@@ -136,6 +136,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         rt::RealtimeRequest { fifo_priority: want_fifo.then_some(timing.priority), cpu: Some(cpu), lock_memory: true };
 
     let shared = Arc::new(Shared::default());
+    shared.e_norm.store(f64::NAN.to_bits(), Ordering::Relaxed);
+    shared.envelope.store(f64::NAN.to_bits(), Ordering::Relaxed);
     let (full_tx, full_rx) = sync_channel::<Box<Metrics>>(1);
     let (spare_tx, spare_rx) = sync_channel::<Box<Metrics>>(1);
     let _ = spare_tx.send(Box::default());
@@ -235,6 +237,13 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let mut last_alive = shared.alive.load(Ordering::Acquire);
     let mut last_status = std::time::Instant::now();
 
+    // Status (10 Hz) and lifecycle requests go through iceoryx2 services of their own, handled
+    // here, never in the control thread's memory except through the atomic mailbox.
+    let sup = ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
+    let status_pub = sup.status.publisher_builder().create().map_err(|e| anyhow!("rmc/{robot}/status: {e:?}"))?;
+    let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
+    let mut last_status_pub = std::time::Instant::now();
+
     // Supervisor: metrics hand-over, progress, stop.
     let mut total = Metrics::default();
     let mut interval_lines = Vec::new();
@@ -267,7 +276,32 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             let _ = sd_notify::notify(false, &[sd_notify::NotifyState::Status(&st)]);
             last_status = std::time::Instant::now();
         }
-        let wait = if watchdog { ping_every.min(Duration::from_millis(200)) } else { Duration::from_millis(200) };
+        while let Ok(Some(r)) = control_sub.receive() {
+            shared.request.store(r.command, Ordering::Release);
+        }
+        if last_status_pub.elapsed() >= Duration::from_millis(100) {
+            let r = &total.h[3];
+            let q = |x: f64| if r.is_empty() { 0 } else { r.value_at_quantile(x) };
+            let msg = ipc_types::DaemonStatus {
+                stamp_ns: rt::now_ns(),
+                cycles: shared.cycles.load(Ordering::Relaxed),
+                deadline_misses: shared.misses.load(Ordering::Relaxed),
+                faults: shared.faults.load(Ordering::Relaxed),
+                last_seq: shared.last_seq.load(Ordering::Relaxed),
+                response_ns: [q(0.5), q(0.99), q(0.999), r.max()],
+                e_norm: f64::from_bits(shared.e_norm.load(Ordering::Relaxed)),
+                envelope: f64::from_bits(shared.envelope.load(Ordering::Relaxed)),
+                state: shared.lifecycle.load(Ordering::Relaxed),
+                fault_cause: shared.cause.load(Ordering::Relaxed),
+                fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
+                cpu: grant.cpu.map_or(-1, |c| c as i32),
+                realtime_granted: granted as u32,
+                joint_count: s.model.dof() as u32,
+            };
+            let _ = status_pub.send_copy(msg);
+            last_status_pub = std::time::Instant::now();
+        }
+        let wait = if watchdog { ping_every.min(Duration::from_millis(100)) } else { Duration::from_millis(100) };
         if let Ok(mut m) = full_rx.recv_timeout(wait) {
             let r = &m.h[3];
             interval_lines.push(format!(
