@@ -1,0 +1,153 @@
+//! The control cycle allocates nothing: a counting allocator (per thread) around the control
+//! loop's `run`, with real iceoryx2 ports, states from a plant side in this process.
+use config::{LawName, Scenario};
+use ipc_types::ports::RobotServices;
+use ipc_types::{JointState, MAX_JOINTS};
+use rmcd::serve::rt_loop::{ControlLoop, LoopConfig, Shared};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+use std::sync::Arc;
+use std::sync::atomic::Ordering;
+use std::sync::mpsc::sync_channel;
+use std::time::Duration;
+
+struct Counting;
+thread_local! {
+    static ALLOCS: Cell<u64> = const { Cell::new(0) };
+}
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+#[global_allocator]
+static A: Counting = Counting;
+
+#[test]
+fn the_control_cycle_does_not_allocate() {
+    let robot = format!("alloc{}", std::process::id());
+    let s = Scenario::default_scenario();
+    let n = s.model.dof();
+    let shared = Arc::new(Shared::default());
+    let (full_tx, full_rx) = sync_channel(1);
+    let (spare_tx, spare_rx) = sync_channel(1);
+    spare_tx.send(Box::default()).unwrap();
+    let sh = shared.clone();
+    let r2 = robot.clone();
+    let s2 = s.clone();
+    let (ready_tx, ready_rx) = sync_channel(1);
+    let h = std::thread::spawn(move || {
+        let svc = RobotServices::open(&format!("rmcd-{r2}"), &r2).unwrap();
+        let ports = (
+            svc.state_subscriber().unwrap(),
+            svc.state_listener().unwrap(),
+            svc.command_publisher(Duration::from_secs(1)).unwrap(),
+            svc.command_notifier().unwrap(),
+        );
+        let law = rmcd::setup::controller(&s2, LawName::Paper, 10.0).unwrap();
+        let nominal = rmcd::setup::nominal_model(&s2).unwrap();
+        let cfg = LoopConfig {
+            trigger: config::Trigger::Event,
+            wait: config::WaitStrategy::Block,
+            period_ns: 1_000_000,
+            deadline_ns: 800_000,
+            spin_ns: 0,
+            early_ns: 0,
+            stale_ns: 2_000_000_000,
+            max_misses: 1_000_000,
+            autostart: true,
+            safe: config::SafeTorque::Damping,
+            kd: dynamics::joint_vector(&[1.0; 2]),
+            tau_limit: dynamics::joint_vector(&[150.0, 15.0]),
+            rate: Some(dynamics::joint_vector(&[1e5; 2])),
+            envelope: None,
+            duration_ns: None,
+            stall_after_ns: None,
+        };
+        let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
+        lp.warm_up();
+        ready_tx.send(()).unwrap();
+        let before = ALLOCS.with(|c| c.get());
+        let counters = lp.run();
+        let after = ALLOCS.with(|c| c.get());
+        (counters, after - before)
+    });
+    ready_rx.recv().unwrap();
+    let plant = RobotServices::open(&format!("plant-{robot}"), &robot).unwrap();
+    let publisher = plant.state_publisher(Duration::from_secs(1)).unwrap();
+    let notifier = plant.state_notifier().unwrap();
+    let sub = plant.command_subscriber().unwrap();
+    let cycles = 3000u64;
+    for k in 0..cycles {
+        let mut st = JointState {
+            seq: k,
+            joint_count: n as u32,
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+            ..Default::default()
+        };
+        st.q[0] = 0.1 * (k as f64 * 0.01).sin();
+        st.stamp_ns = rt::now_ns();
+        publisher.send_copy(st).unwrap();
+        notifier.notify().unwrap();
+        // Wait for the answer (lockstep), so every state is a cycle.
+        let t0 = std::time::Instant::now();
+        loop {
+            if let Ok(Some(c)) = sub.receive()
+                && c.seq == k
+            {
+                break;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(5), "no answer to {k}");
+            std::hint::spin_loop();
+        }
+        // Hand the metrics back as the supervisor would.
+        if let Ok(mut m) = full_rx.try_recv() {
+            m.reset();
+            let _ = spare_tx.try_send(m);
+        }
+    }
+    shared.stop.store(true, Ordering::Relaxed);
+    notifier.notify().unwrap();
+    let (counters, allocs) = h.join().unwrap();
+    assert_eq!(counters.cycles, cycles);
+    assert_eq!(counters.active_cycles, cycles);
+    // iceoryx2's own share: `send_copy` loans a sample, and a loan allocates (an Rc, see
+    // ../shared/reference/iceoryx2-0.10.md); `receive`, `notify` and the listener do not.
+    let cmd_pub_side = RobotServices::open(&format!("probe-{robot}"), &format!("{robot}p")).unwrap();
+    let probe = cmd_pub_side.state_publisher(Duration::from_secs(1)).unwrap();
+    let _probe_sub = cmd_pub_side.state_subscriber().unwrap();
+    let probe_notifier = cmd_pub_side.state_notifier().unwrap();
+    let st = JointState::default();
+    probe.send_copy(st).unwrap();
+    let b = ALLOCS.with(|c| c.get());
+    for _ in 0..1000 {
+        probe.send_copy(st).unwrap();
+    }
+    let per_send = (ALLOCS.with(|c| c.get()) - b) as f64 / 1000.0;
+    let b = ALLOCS.with(|c| c.get());
+    for _ in 0..1000 {
+        probe_notifier.notify().unwrap();
+        let _ = sub.receive();
+    }
+    let per_notify_receive = (ALLOCS.with(|c| c.get()) - b) as f64 / 1000.0;
+    let per_cycle = allocs as f64 / cycles as f64;
+    eprintln!(
+        "allocations per control cycle: {per_cycle:.3} (iceoryx2 send_copy: {per_send:.3} per call; notify + receive: {per_notify_receive:.3})"
+    );
+    assert_eq!(per_notify_receive, 0.0);
+    // Everything beyond iceoryx2's loan is ours, and ours is zero (a few one-time allocations
+    // of the first cycles are allowed: < 1 per 30 cycles).
+    assert!(
+        per_cycle - per_send < 1.0 / 30.0,
+        "{per_cycle} allocations per cycle, iceoryx2's send accounts for {per_send}"
+    );
+}
