@@ -80,10 +80,24 @@ fn a_second_daemon_for_the_same_robot_is_refused() {
 fn a_nan_state_faults_within_one_cycle() {
     let _s = serial();
     let robot = unique_robot("nan");
-    let d = daemon(&robot, &["--duration", "2.5"]);
+    let out = std::env::temp_dir().join(format!("rmc-serve-nan-{}", std::process::id()));
+    let d = daemon(&robot, &["--duration", "2.5", "--out", out.to_str().unwrap()]);
     let p = sim(&robot, &["--mode", "lockstep", "--duration", "1", "--nan-state", "300"]).wait(Duration::from_secs(60));
     assert!(p.status.success());
     let ds = json_of(&d.wait(Duration::from_secs(60)));
+    // The fault report carries the last states, the NaN one last.
+    let last = ds["fault_last_states"].as_array().unwrap();
+    assert!(last.len() >= 10 && last.last().unwrap()["seq"] == 300, "{ds}");
+    // Every cycle is in the per-cycle recording, nothing dropped.
+    assert_eq!(ds["records_dropped"], 0);
+    let csv = std::fs::read_to_string(out.join("cycles.csv")).unwrap();
+    assert_eq!(csv.lines().count() as u64 - 1, ds["cycles"].as_u64().unwrap());
+    assert_eq!(ds["recorded_cycles"], ds["cycles"]);
+    assert!(csv.starts_with("seq,stamp_ns,state,q1,q2,qd1,qd2,q_des1,q_des2,tau1,tau2,state_age_ns"));
+    for f in ["response.hgrm", "compute.hgrm", "serve-summary.json", "interval.csv"] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
     assert_eq!(ds["fault_cause"], "invalid state (non-finite or wrong joint count)", "{ds}");
     assert_eq!(ds["invalid_states"], 1);
     assert_eq!(ds["faults"], 1);

@@ -131,6 +131,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         stall_after_ns: opts.stall_after.map(|d| (d * 1e9) as u64),
     };
     let robot = s.robot().to_string();
+    let n_joints = s.model.dof();
     let cpu = timing.cpu.unwrap_or_else(|| std::thread::available_parallelism().map(|c| c.get() - 1).unwrap_or(0));
     let req =
         rt::RealtimeRequest { fifo_priority: want_fifo.then_some(timing.priority), cpu: Some(cpu), lock_memory: true };
@@ -142,12 +143,27 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let (spare_tx, spare_rx) = sync_channel::<Box<Metrics>>(1);
     let _ = spare_tx.send(Box::default());
     let (ready_tx, ready_rx) = sync_channel::<Result<rt::RealtimeGrant, (u8, String)>>(1);
+    // Per-cycle recording: a bounded ring (64 Ki records, preallocated) drained by a writer
+    // thread that never blocks on it (it polls), so the control thread never meets a lock.
+    let (records_tx, writer) = match &opts.out {
+        Some(dir) => {
+            std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+            let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
+            let path = dir.join("cycles.csv");
+            let stop_w = shared.clone();
+            let w = std::thread::Builder::new()
+                .name("rmcd-record".into())
+                .spawn(move || write_records(&path, n_joints, rx, stop_w))?;
+            (Some(tx), Some(w))
+        }
+        None => (None, None),
+    };
     let sh = shared.clone();
     let robot_rt = robot.clone();
     let handle = std::thread::Builder::new()
         .name("rmcd-control".into())
         .stack_size(4 << 20)
-        .spawn(move || -> Option<(Counters, Box<Metrics>)> {
+        .spawn(move || -> Option<(Counters, Box<Metrics>, Option<Box<[rt_loop::CycleRecord; 16]>>)> {
             let mut grant = rt::request_realtime(&rt::RealtimeRequest { lock_memory: false, ..req });
             grant.memory_locked = lock.memory_locked;
             grant.refusals.extend(lock.refusals.iter().cloned());
@@ -179,13 +195,16 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                 }
             };
             let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
+            lp.records = records_tx;
             rt::prefault_stack(512 * 1024);
             lp.warm_up();
             let _ = ready_tx.send(Ok(grant));
             let counters = lp.run();
             let m = lp.take_metrics();
+            let fault = (counters.faults > 0).then(|| lp.fault_history.take()).flatten();
+            drop(lp);
             drop(services);
-            Some((counters, m))
+            Some((counters, m, fault))
         })
         .context("spawning the control thread")?;
 
@@ -329,7 +348,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             last_beat = beat;
         }
     }
-    let (counters, rest) = handle
+    let (counters, rest, fault_history) = handle
         .join()
         .map_err(|_| anyhow!("the control thread panicked"))?
         .ok_or_else(|| anyhow!("the control thread stopped early"))?;
@@ -361,12 +380,24 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "invalid_states": counters.invalid,
         "shaped_cycles": counters.shaped,
         "envelope_checks": counters.envelope_checks,
+        "records_dropped": counters.records_dropped,
         "page_faults_per_cycle": (counters.minor_faults + counters.major_faults) as f64 / cycles,
         "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
         "metrics": Value::Object(metrics_json),
         "realtime_granted": granted,
         "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals},
     });
+    let rows = match writer {
+        Some(w) => Some(w.join().map_err(|_| anyhow!("the record writer panicked"))??),
+        None => None,
+    };
+    let mut summary = summary;
+    if let Some(r) = rows {
+        summary["recorded_cycles"] = json!(r);
+    }
+    if let Some(h) = &fault_history {
+        summary["fault_last_states"] = json!(h.iter().filter(|r| r.stamp_ns > 0).map(|r| json!({"seq": r.seq, "state": r.state, "q": &r.q[..n_joints], "qd": &r.qd[..n_joints], "tau": &r.tau[..n_joints]})).collect::<Vec<_>>());
+    }
     if let Some(dir) = &opts.out {
         std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
         for (i, name) in NAMES.iter().enumerate() {
@@ -379,4 +410,52 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     Ok(ServeReport { summary, code: 0 })
+}
+
+/// The writer of `cycles.csv`: polls the ring (never blocks on it), flushes every 64 Ki bytes,
+/// and drains what is left once the control thread has stopped. Returns the rows written.
+fn write_records(
+    path: &std::path::Path,
+    n: usize,
+    rx: std::sync::mpsc::Receiver<rt_loop::CycleRecord>,
+    shared: Arc<Shared>,
+) -> Result<u64> {
+    use std::io::Write;
+    let mut w = std::io::BufWriter::with_capacity(
+        1 << 16,
+        std::fs::File::create(path).with_context(|| format!("{}", path.display()))?,
+    );
+    let mut header = String::from("seq,stamp_ns,state");
+    for name in ["q", "qd", "q_des", "tau"] {
+        for i in 1..=n {
+            header += &format!(",{name}{i}");
+        }
+    }
+    header += ",state_age_ns,compute_ns,publish_ns,response_ns";
+    writeln!(w, "{header}")?;
+    let mut rows = 0u64;
+    loop {
+        let mut got = false;
+        while let Ok(r) = rx.try_recv() {
+            got = true;
+            write!(w, "{},{},{}", r.seq, r.stamp_ns, r.state)?;
+            for v in [&r.q, &r.qd, &r.q_des, &r.tau] {
+                for x in &v[..n] {
+                    write!(w, ",{x:?}")?;
+                }
+            }
+            writeln!(w, ",{},{},{},{}", r.timing_ns[0], r.timing_ns[1], r.timing_ns[2], r.timing_ns[3])?;
+            rows += 1;
+        }
+        if !got {
+            if shared.stop.load(Ordering::Relaxed)
+                || matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Disconnected))
+            {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    w.flush()?;
+    Ok(rows)
 }

@@ -79,10 +79,48 @@ pub struct Counters {
     pub active_cycles: u64,
     /// Envelope checks that passed.
     pub envelope_checks: u64,
+    /// Records the writer's ring could not take.
+    pub records_dropped: u64,
     /// Minor page faults of the control thread during the loop.
     pub minor_faults: u64,
     /// Major page faults.
     pub major_faults: u64,
+}
+
+/// One cycle, for the per-cycle recording (fixed size, copied into a preallocated ring).
+#[derive(Debug, Clone, Copy)]
+pub struct CycleRecord {
+    /// State seq.
+    pub seq: u64,
+    /// State publish stamp (ns).
+    pub stamp_ns: u64,
+    /// Lifecycle (0 inactive, 1 active, 2 fault).
+    pub state: u32,
+    /// Measured q, q̇; desired q_d; torque sent.
+    pub q: [f64; MAX_JOINTS],
+    /// q̇.
+    pub qd: [f64; MAX_JOINTS],
+    /// q_d (zero when not active).
+    pub q_des: [f64; MAX_JOINTS],
+    /// τ sent.
+    pub tau: [f64; MAX_JOINTS],
+    /// State age, compute, publish, response (ns).
+    pub timing_ns: [u64; 4],
+}
+
+impl Default for CycleRecord {
+    fn default() -> Self {
+        Self {
+            seq: 0,
+            stamp_ns: 0,
+            state: 0,
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+            q_des: [0.0; MAX_JOINTS],
+            tau: [0.0; MAX_JOINTS],
+            timing_ns: [0; 4],
+        }
+    }
 }
 
 /// The loop's fixed configuration.
@@ -123,6 +161,13 @@ pub struct ControlLoop {
     pub metrics: Box<Metrics>,
     pub full_tx: SyncSender<Box<Metrics>>,
     pub spare_rx: Receiver<Box<Metrics>>,
+    /// Per-cycle records to the writer thread (bounded, preallocated; a full ring is counted).
+    pub records: Option<SyncSender<CycleRecord>>,
+    /// The last 16 cycles, for the fault report.
+    pub history: [CycleRecord; 16],
+    /// The history at the first fault (seq order oldest first), taken once.
+    pub fault_history: Option<Box<[CycleRecord; 16]>>,
+    pending_fault_snapshot: bool,
     pub counters: Counters,
     lifecycle: Lifecycle,
     ever_active: bool,
@@ -171,6 +216,10 @@ impl ControlLoop {
             metrics: Box::default(),
             full_tx,
             spare_rx,
+            records: None,
+            history: [CycleRecord::default(); 16],
+            fault_history: Some(Box::new([CycleRecord::default(); 16])),
+            pending_fault_snapshot: false,
             counters: Counters::default(),
             lifecycle: Lifecycle::Inactive,
             ever_active: false,
@@ -187,6 +236,7 @@ impl ControlLoop {
 
     fn enter(&mut self, l: Lifecycle, cause: FaultCause) {
         if l == Lifecycle::Fault && self.lifecycle != Lifecycle::Fault {
+            self.pending_fault_snapshot = self.counters.faults == 0;
             self.counters.faults += 1;
             self.shared.faults.fetch_add(1, Ordering::Relaxed);
             self.shared.cause.store(cause as u32, Ordering::Relaxed);
@@ -342,6 +392,35 @@ impl ControlLoop {
         self.metrics.record(2, t_p - t_c);
         let response = t_p.saturating_sub(s.stamp_ns);
         self.metrics.record(3, response);
+        let mut rec = CycleRecord {
+            seq: s.seq,
+            stamp_ns: s.stamp_ns,
+            state: self.lifecycle as u32,
+            q: s.q,
+            qd: s.qd,
+            q_des: [0.0; MAX_JOINTS],
+            tau: cmd.tau,
+            timing_ns: [t_wake.saturating_sub(s.stamp_ns), t_c - t_wake, t_p - t_c, response],
+        };
+        if self.lifecycle == Lifecycle::Active {
+            let d = self.law.desired(s.seq.saturating_sub(self.seq0));
+            rec.q_des[..n].copy_from_slice(&d.q.as_slice()[..n]);
+        }
+        self.history[(s.seq % 16) as usize] = rec;
+        if self.pending_fault_snapshot {
+            // The buffer was allocated before the loop; this copies into it.
+            if let Some(h) = self.fault_history.as_mut() {
+                for (i, slot) in h.iter_mut().enumerate() {
+                    *slot = self.history[((s.seq + 1 + i as u64) % 16) as usize];
+                }
+            }
+            self.pending_fault_snapshot = false;
+        }
+        if let Some(tx) = &self.records
+            && tx.try_send(rec).is_err()
+        {
+            self.counters.records_dropped += 1;
+        }
         if response > self.cfg.deadline_ns {
             self.counters.misses += 1;
             self.shared.misses.fetch_add(1, Ordering::Relaxed);
