@@ -19,6 +19,9 @@ use std::sync::atomic::Ordering;
 use std::sync::mpsc::sync_channel;
 use std::time::Duration;
 
+/// What the control thread returns: its counters, the last metrics, the fault history.
+type ControlOutcome = (Counters, Box<Metrics>, Option<Box<[rt_loop::CycleRecord; 16]>>);
+
 /// Options of `rmcd serve` beyond the scenario.
 #[derive(Debug, Clone, Default)]
 pub struct ServeOptions {
@@ -163,7 +166,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let handle = std::thread::Builder::new()
         .name("rmcd-control".into())
         .stack_size(4 << 20)
-        .spawn(move || -> Option<(Counters, Box<Metrics>, Option<Box<[rt_loop::CycleRecord; 16]>>)> {
+        .spawn(move || -> Option<ControlOutcome> {
             let mut grant = rt::request_realtime(&rt::RealtimeRequest { lock_memory: false, ..req });
             grant.memory_locked = lock.memory_locked;
             grant.refusals.extend(lock.refusals.iter().cloned());
