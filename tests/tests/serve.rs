@@ -94,9 +94,11 @@ fn a_nan_state_faults_within_one_cycle() {
     assert_eq!(csv.lines().count() as u64 - 1, ds["cycles"].as_u64().unwrap());
     assert_eq!(ds["recorded_cycles"], ds["cycles"]);
     assert!(csv.starts_with("seq,stamp_ns,state,q1,q2,qd1,qd2,q_des1,q_des2,tau1,tau2,state_age_ns"));
-    for f in ["response.hgrm", "compute.hgrm", "serve-summary.json", "interval.csv"] {
+    for f in ["response.hgrm", "compute.hgrm", "serve-summary.json", "intervals.hlog"] {
         assert!(out.join(f).exists(), "{f}");
     }
+    let hlog = std::fs::read_to_string(out.join("intervals.hlog")).unwrap();
+    assert!(hlog.contains("#[StartTime:") && hlog.lines().any(|l| l.starts_with("Tag=response,")), "{hlog}");
     let _ = std::fs::remove_dir_all(&out);
     assert_eq!(ds["fault_cause"], "invalid state (non-finite or wrong joint count)", "{ds}");
     assert_eq!(ds["invalid_states"], 1);
@@ -199,4 +201,20 @@ fn status_and_ctl_drive_the_lifecycle_through_iceoryx2() {
     let none =
         Command::new(bin("rmcd")).args(["status", "--robot", "nobody-here", "--timeout", "0.3"]).output().unwrap();
     assert_eq!(none.status.code(), Some(2));
+}
+
+#[test]
+fn sigterm_ends_with_safe_torques_and_a_clean_exit() {
+    let _s = serial();
+    let robot = unique_robot("term");
+    let d = daemon(&robot, &[]);
+    let p = sim(&robot, &["--mode", "lockstep", "--duration", "60", "--resend-ms", "100"]);
+    std::thread::sleep(Duration::from_millis(1500));
+    d.signal(15);
+    let out = d.wait(Duration::from_secs(30));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let ds = json_of(&out);
+    assert_eq!(ds["state"], "inactive", "left in the safe state: {ds}");
+    assert!(ds["cycles"].as_u64().unwrap() > ds["active_cycles"].as_u64().unwrap(), "safe answers after SIGTERM: {ds}");
+    drop(p);
 }

@@ -266,9 +266,32 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
     let mut last_status_pub = std::time::Instant::now();
 
+    // The interval log: every second, each metric's histogram of that second, tagged, in
+    // HdrHistogram's interval-log format (V2, deflate, base64), written as it comes.
+    let mut hlog_file = match &opts.out {
+        Some(dir) => Some(
+            std::fs::File::create(dir.join("intervals.hlog")).with_context(|| format!("--out {}", dir.display()))?,
+        ),
+        None => None,
+    };
+    let mut serializer = hdrhistogram::serialization::V2DeflateSerializer::new();
+    let epoch = std::time::SystemTime::now();
+    let mut hlog = match hlog_file.as_mut() {
+        Some(f) => Some(
+            hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder::new()
+                .add_comment(&format!("rmcd serve, robot {robot}: per-second histograms of {} (ns)", NAMES.join(", ")))
+                .with_start_time(epoch)
+                .with_base_time(epoch)
+                .begin_log_with(f, &mut serializer)?,
+        ),
+        None => None,
+    };
+    let tags: Vec<hdrhistogram::serialization::interval_log::Tag> =
+        NAMES.iter().filter_map(|n| hdrhistogram::serialization::interval_log::Tag::new(n)).collect();
+    let mut last_interval = std::time::Instant::now();
+
     // Supervisor: metrics hand-over, progress, stop.
     let mut total = Metrics::default();
-    let mut interval_lines = Vec::new();
     let started = std::time::Instant::now();
     let mut last_beat = 0;
     loop {
@@ -325,15 +348,17 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         }
         let wait = if watchdog { ping_every.min(Duration::from_millis(100)) } else { Duration::from_millis(100) };
         if let Ok(mut m) = full_rx.recv_timeout(wait) {
-            let r = &m.h[3];
-            interval_lines.push(format!(
-                "{:.3},{},{:.3},{:.3},{:.3}",
-                started.elapsed().as_secs_f64(),
-                r.len(),
-                r.value_at_quantile(0.5) as f64 / 1000.0,
-                r.value_at_quantile(0.99) as f64 / 1000.0,
-                r.max() as f64 / 1000.0
-            ));
+            let now = std::time::Instant::now();
+            if let Some(log) = hlog.as_mut() {
+                let start = last_interval.duration_since(started);
+                let dur = now.duration_since(last_interval);
+                for (h, tag) in m.h.iter().zip(&tags) {
+                    if !h.is_empty() {
+                        let _ = log.write_histogram(h, start, dur, Some(*tag));
+                    }
+                }
+            }
+            last_interval = now;
             total.add(&m);
             m.reset();
             let _ = spare_tx.try_send(m);
@@ -355,6 +380,20 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         .join()
         .map_err(|_| anyhow!("the control thread panicked"))?
         .ok_or_else(|| anyhow!("the control thread stopped early"))?;
+    if let Some(log) = hlog.as_mut() {
+        let now = std::time::Instant::now();
+        for (h, tag) in rest.h.iter().zip(&tags) {
+            if !h.is_empty() {
+                let _ = log.write_histogram(
+                    h,
+                    last_interval.duration_since(started),
+                    now.duration_since(last_interval),
+                    Some(*tag),
+                );
+            }
+        }
+    }
+    drop(hlog);
     total.add(&rest);
     while let Ok(m) = full_rx.try_recv() {
         total.add(&m);
@@ -406,10 +445,6 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         for (i, name) in NAMES.iter().enumerate() {
             std::fs::write(dir.join(format!("{name}.hgrm")), hgrm(&total.h[i]))?;
         }
-        std::fs::write(
-            dir.join("interval.csv"),
-            format!("t_s,count,response_p50_us,response_p99_us,response_max_us\n{}\n", interval_lines.join("\n")),
-        )?;
         std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     Ok(ServeReport { summary, code: 0 })

@@ -265,7 +265,11 @@ impl ControlLoop {
     /// before the stale deadline.
     fn wait_state(&mut self) -> Option<JointState> {
         let now = now_ns();
-        let stale_at = now + self.cfg.stale_ns;
+        let stale_at = if self.shared.stop.load(Ordering::Relaxed) {
+            now + 2 * self.cfg.period_ns
+        } else {
+            now + self.cfg.stale_ns
+        };
         if let Some(s) = self.newest() {
             return Some(s);
         }
@@ -290,9 +294,6 @@ impl ControlLoop {
             wait_event_until(&self.state_listener, stale_at.min(now_ns() + 100_000_000));
             if let Some(s) = self.newest() {
                 return Some(s);
-            }
-            if self.shared.stop.load(Ordering::Relaxed) {
-                return None;
             }
         }
         None
@@ -495,7 +496,24 @@ impl ControlLoop {
                 }
             }
         }
-        while !self.shared.stop.load(Ordering::Relaxed) {
+        let mut stop_by: Option<u64> = None;
+        loop {
+            // SIGTERM/SIGINT: go to the safe torque and keep answering for a few periods, so
+            // that the robot's last commands are safe ones, then leave.
+            if self.shared.stop.load(Ordering::Relaxed) {
+                let now = now_ns();
+                match stop_by {
+                    None => {
+                        if self.lifecycle == Lifecycle::Active {
+                            self.enter(Lifecycle::Inactive, FaultCause::None);
+                        }
+                        self.cfg.autostart = false;
+                        stop_by = Some(now + (5 * self.cfg.period_ns).max(5_000_000));
+                    }
+                    Some(t) if now >= t => break,
+                    Some(_) => {}
+                }
+            }
             self.shared.alive.fetch_add(1, Ordering::Release);
             if let Some(st) = self.cfg.stall_after_ns
                 && now_ns() > start + st
