@@ -218,3 +218,39 @@ fn sigterm_ends_with_safe_torques_and_a_clean_exit() {
     assert!(ds["cycles"].as_u64().unwrap() > ds["active_cycles"].as_u64().unwrap(), "safe answers after SIGTERM: {ds}");
     drop(p);
 }
+
+#[test]
+fn a_plant_outside_the_certified_box_trips_the_envelope_fault() {
+    let _s = serial();
+    let robot = unique_robot("env");
+    let example = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/slotine-li.toml");
+    // The same arm, but the true plant carries a large disturbance the certificate never allowed.
+    let dir = std::env::temp_dir().join(format!("rmc-env-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let plant_cfg = dir.join("outside.toml");
+    let text = std::fs::read_to_string(example).unwrap().replace(
+        "noise = [0.02, 0.02] # N·m\nbound = 0.05",
+        "constant = [40.0, -40.0]\nnoise = [0.02, 0.02]\nbound = 60.0",
+    );
+    assert!(text.contains("constant = [40.0, -40.0]"));
+    std::fs::write(&plant_cfg, text).unwrap();
+    let d = daemon(&robot, &["--config", example, "--duration", "20"]);
+    let p = sim(&robot, &["--config", plant_cfg.to_str().unwrap(), "--mode", "lockstep", "--duration", "4"])
+        .wait(Duration::from_secs(120));
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    d.signal(15);
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert_eq!(ds["fault_cause"], "tracking error left the certified envelope (plant outside Ψ?)", "{ds}");
+    assert!(ds["envelope_checks"].as_u64().unwrap() > 0);
+    // And the certified plant itself does not trip it.
+    let robot = unique_robot("env-ok");
+    let d = daemon(&robot, &["--config", example, "--duration", "20"]);
+    let p = sim(&robot, &["--config", example, "--mode", "lockstep", "--duration", "2"]).wait(Duration::from_secs(120));
+    assert!(p.status.success());
+    d.signal(15);
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert_eq!(ds["faults"], 1, "{ds}");
+    assert_eq!(ds["fault_cause"], "stale state (plant gone)", "only the plant's end, never the envelope: {ds}");
+    assert!(ds["envelope_checks"].as_u64().unwrap() >= 19_000, "{ds}");
+    let _ = std::fs::remove_dir_all(dir);
+}

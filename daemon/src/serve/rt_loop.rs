@@ -236,7 +236,12 @@ impl ControlLoop {
 
     fn enter(&mut self, l: Lifecycle, cause: FaultCause) {
         if l == Lifecycle::Fault && self.lifecycle != Lifecycle::Fault {
-            self.pending_fault_snapshot = self.counters.faults == 0;
+            if self.counters.faults == 0 {
+                // Snapshot now (covers faults without a further cycle, e.g. stale) and again
+                // after this cycle's record (so that the faulting state is the last one).
+                self.snapshot_history(self.last_seq);
+                self.pending_fault_snapshot = true;
+            }
             self.counters.faults += 1;
             self.shared.faults.fetch_add(1, Ordering::Relaxed);
             self.shared.cause.store(cause as u32, Ordering::Relaxed);
@@ -409,12 +414,7 @@ impl ControlLoop {
         }
         self.history[(s.seq % 16) as usize] = rec;
         if self.pending_fault_snapshot {
-            // The buffer was allocated before the loop; this copies into it.
-            if let Some(h) = self.fault_history.as_mut() {
-                for (i, slot) in h.iter_mut().enumerate() {
-                    *slot = self.history[((s.seq + 1 + i as u64) % 16) as usize];
-                }
-            }
+            self.snapshot_history(Some(s.seq));
             self.pending_fault_snapshot = false;
         }
         if let Some(tx) = &self.records
@@ -457,6 +457,16 @@ impl ControlLoop {
             }
         }
         self.last_swap = now;
+    }
+
+    /// Copies the last 16 cycles, oldest first, into the preallocated fault report.
+    fn snapshot_history(&mut self, newest: Option<u64>) {
+        let next = newest.map_or(0, |q| q + 1);
+        if let Some(h) = self.fault_history.as_mut() {
+            for (i, slot) in h.iter_mut().enumerate() {
+                *slot = self.history[((next + i as u64) % 16) as usize];
+            }
+        }
     }
 
     /// Warms the caches and the law before the first real cycle.
