@@ -189,7 +189,7 @@ impl Scenario {
         })?;
         let cx = Ctx { origin, text };
         let r = &file.robot;
-        if let Err(m) = ipc_name_rule(&r.name) {
+        if let Err(m) = ipc_types::validate_robot_name(&r.name) {
             return Err(cx.err("robot.name", format!("a robot name of {m}, got '{}'", r.name)));
         }
         let source = match (&r.builtin, &r.urdf, &r.model) {
@@ -551,14 +551,4 @@ pub fn corner_coordinates(name: &str, k: usize) -> Option<Vec<f64>> {
         }
         _ => None,
     }
-}
-
-fn ipc_name_rule(name: &str) -> Result<(), &'static str> {
-    if name.is_empty() || name.len() > 48 {
-        return Err("1 to 48 characters");
-    }
-    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
-        return Err("letters, digits, '_' and '-'");
-    }
-    Ok(())
 }

@@ -34,10 +34,7 @@ fn errors_name_file_line_and_key() {
     let e = load(&format!("{base}substeps = \"four\"\n")).unwrap_err();
     assert!(e.starts_with("s.toml:5:") && e.contains("plant.substeps"), "{e}");
     let e = load(&base.replace("0.001", "-1")).unwrap_err();
-    assert!(
-        e.starts_with("s.toml:4:1: plant.period_s:") && e.contains("[0.00001, 1] s") || e.contains("plant.period_s"),
-        "{e}"
-    );
+    assert!(e.starts_with("s.toml:4:1: plant.period_s:") && e.contains("got -1"), "{e}");
     let e = load(&format!("{base}deadline_s = 0.002\n")).unwrap_err();
     assert!(e.contains("s.toml:5:1: plant.deadline_s") && e.contains("≤ period_s"), "{e}");
     let e = load(&format!("{base}initial_q = [0.1, 0.2, 0.3]\n")).unwrap_err();

@@ -117,24 +117,6 @@ impl FeedforwardTable {
         }
         out
     }
-
-    /// `M0 y + C0 x + G0` at sample `k`: two n×n mat-vecs and a vector add.
-    #[inline]
-    pub fn apply(&self, k: u64, x: &JointVector, y: &JointVector) -> JointVector {
-        let r = self.row(k);
-        let n = self.n;
-        let mut out = JointVector::zeros();
-        let (m, c) = (&r[4 * n..4 * n + n * n], &r[4 * n + n * n..4 * n + 2 * n * n]);
-        for i in 0..n {
-            let mut acc = r[3 * n + i];
-            let (mr, cr) = (&m[i * n..(i + 1) * n], &c[i * n..(i + 1) * n]);
-            for j in 0..n {
-                acc += mr[j] * y[j] + cr[j] * x[j];
-            }
-            out[i] = acc;
-        }
-        out
-    }
 }
 
 /// Online feedforward: one modified-RNEA pass `M0(q_d) y + C0(q_d, q̇_d) x + G0(q_d)`.

@@ -44,13 +44,6 @@ fn terr(key: &str, message: impl Into<String>) -> TrajectoryError {
     TrajectoryError { key: key.into(), message: message.into() }
 }
 
-/// One cubic per joint on `[t_i, t_{i+1}]`: `q = a + b τ + c τ² + d τ³`, `τ = t − t_i`.
-#[derive(Clone, Debug, PartialEq)]
-struct CubicSegment {
-    t0: f64,
-    coef: Vec<[f64; 4]>,
-}
-
 /// A C² desired trajectory.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Trajectory {
@@ -78,23 +71,17 @@ pub enum Trajectory {
         /// Knot times.
         times: Vec<f64>,
         /// Segments.
-        segments: Vec<CubicSegmentPublic>,
+        segments: Vec<CubicSegment>,
     },
 }
 
-/// A spline segment (public form of the cubic coefficients).
+/// One cubic per joint on `[t_i, t_{i+1}]`: `q = a + b τ + c τ² + d τ³`, `τ = t − t_i`.
 #[derive(Clone, Debug, PartialEq)]
-pub struct CubicSegmentPublic {
+pub struct CubicSegment {
     /// Start time.
     pub t0: f64,
     /// Per joint `[a, b, c, d]` of `a + bτ + cτ² + dτ³`.
     pub coef: Vec<[f64; 4]>,
-}
-
-impl From<CubicSegment> for CubicSegmentPublic {
-    fn from(s: CubicSegment) -> Self {
-        CubicSegmentPublic { t0: s.t0, coef: s.coef }
-    }
 }
 
 impl Trajectory {
@@ -178,7 +165,7 @@ impl Trajectory {
                 ];
             }
         }
-        Ok(Trajectory::Spline { times, segments: segs.into_iter().map(Into::into).collect() })
+        Ok(Trajectory::Spline { times, segments: segs })
     }
 
     /// Number of joints.

@@ -346,12 +346,17 @@ impl ControlLoop {
         } else if let Some(c) = self.limits.check(&q, &qd) {
             self.enter(Lifecycle::Fault, c);
         }
+        // The desired state of this cycle, evaluated once, when the envelope check or the
+        // recording needs it.
+        let mut q_des: Option<JointVector> = None;
         let mut tau = if self.lifecycle == Lifecycle::Active {
             let k = s.seq.saturating_sub(self.seq0);
             let t = self.law.torque(k, &q, &qd);
-            if let Some((cert, margin)) = &self.cfg.envelope {
-                let d = self.law.desired(k);
-                let e = (0..n).map(|i| (q[i] - d.q[i]).powi(2)).sum::<f64>().sqrt();
+            if self.cfg.envelope.is_some() || self.records.is_some() {
+                q_des = Some(self.law.desired(k).q);
+            }
+            if let (Some((cert, margin)), Some(d)) = (&self.cfg.envelope, &q_des) {
+                let e = (0..n).map(|i| (q[i] - d[i]).powi(2)).sum::<f64>().sqrt();
                 let env = cert.envelope(k as f64 * self.cfg.period_ns as f64 * 1e-9);
                 self.shared.e_norm.store(e.to_bits(), Ordering::Relaxed);
                 self.shared.envelope.store(env.to_bits(), Ordering::Relaxed);
@@ -408,9 +413,8 @@ impl ControlLoop {
             tau: cmd.tau,
             timing_ns: [t_wake.saturating_sub(s.stamp_ns), t_c - t_wake, t_p - t_c, response],
         };
-        if self.lifecycle == Lifecycle::Active {
-            let d = self.law.desired(s.seq.saturating_sub(self.seq0));
-            rec.q_des[..n].copy_from_slice(&d.q.as_slice()[..n]);
+        if let Some(d) = &q_des {
+            rec.q_des[..n].copy_from_slice(&d.as_slice()[..n]);
         }
         self.history[(s.seq % 16) as usize] = rec;
         if self.pending_fault_snapshot {
