@@ -38,8 +38,9 @@ struct Args {
     /// Plant time to run (s).
     #[arg(long, default_value_t = 10.0, value_name = "S")]
     duration: f64,
-    /// Write ground truth (truth.csv: t, q, q̇, applied τ per period; theta.json: the true Θ)
-    /// to this folder.
+    /// Write ground truth (truth.csv: t, q, q̇, applied τ per period; theta.json: the true Θ),
+    /// the round-trip and wake-up distributions (rtt.hgrm, wake_lateness.hgrm, µs) and the
+    /// summary (sim-summary.json) to this folder.
     #[arg(long, value_name = "DIR")]
     record: Option<PathBuf>,
     /// Print the summary as one JSON object on stdout.
@@ -232,6 +233,11 @@ fn run(args: Args) -> Result<ExitCode> {
     summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals});
     if let Some(rows) = rows {
         summary["recorded_rows"] = json!(rows);
+    }
+    if let Some(dir) = &args.record {
+        std::fs::write(dir.join("rtt.hgrm"), latency::hgrm(&sim.stats.rtt))?;
+        std::fs::write(dir.join("wake_lateness.hgrm"), latency::hgrm(&sim.stats.wake))?;
+        std::fs::write(dir.join("sim-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     if args.json {
         println!("{summary}");

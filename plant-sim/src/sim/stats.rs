@@ -33,10 +33,6 @@ pub struct Stats {
     pub wake: Histogram<u64>,
 }
 
-fn hist() -> Histogram<u64> {
-    Histogram::new_with_bounds(1, 60_000_000_000, 3).unwrap_or_else(|_| Histogram::new(3).expect("histogram"))
-}
-
 impl Default for Stats {
     fn default() -> Self {
         Self {
@@ -51,29 +47,10 @@ impl Default for Stats {
             frozen: 0,
             overruns: 0,
             record_dropped: 0,
-            rtt: hist(),
-            wake: hist(),
+            rtt: latency::histogram(),
+            wake: latency::histogram(),
         }
     }
-}
-
-/// Percentiles of a histogram in µs.
-pub fn percentiles_us(h: &Histogram<u64>) -> Value {
-    if h.is_empty() {
-        return json!({"count": 0});
-    }
-    let us = |v: u64| v as f64 / 1000.0;
-    json!({
-        "count": h.len(),
-        "min": us(h.min()),
-        "p50": us(h.value_at_quantile(0.5)),
-        "p90": us(h.value_at_quantile(0.9)),
-        "p99": us(h.value_at_quantile(0.99)),
-        "p999": us(h.value_at_quantile(0.999)),
-        "p9999": us(h.value_at_quantile(0.9999)),
-        "max": us(h.max()),
-        "mean": h.mean() / 1000.0,
-    })
 }
 
 impl Stats {
@@ -91,8 +68,8 @@ impl Stats {
             "frozen_periods": self.frozen,
             "plant_overruns": self.overruns,
             "record_dropped": self.record_dropped,
-            "rtt_us": percentiles_us(&self.rtt),
-            "wake_lateness_us": percentiles_us(&self.wake),
+            "rtt_us": latency::percentiles_us(&self.rtt),
+            "wake_lateness_us": latency::percentiles_us(&self.wake),
         })
     }
 
