@@ -14,6 +14,8 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
+    /// Plant and daemon as two processes over shared memory, in real time; a report with pictures.
+    Demo(cli::demo::DemoArgs),
     /// Inspect a robot model: joints, M(q), C(q, q̇), G(q), inverse and forward dynamics.
     Model(cli::model::ModelArgs),
     /// The certificate of Theorem 1: ρ, c, d, γ, ε, the ultimate bounds, verdict, gain suggestion.
@@ -38,6 +40,14 @@ fn main() -> ExitCode {
         Command::Serve(args) => match cli::serve::run(&args) {
             Ok(0) => Ok(()),
             Ok(code) => return ExitCode::from(code),
+            Err(e) => Err(e),
+        },
+        Command::Demo(args) => match cli::demo::run(&args) {
+            Ok(true) => Ok(()),
+            Ok(false) => {
+                eprintln!("rmcd: a run left the certified envelope or faulted (see the report)");
+                return ExitCode::from(1);
+            }
             Err(e) => Err(e),
         },
         Command::Campaign(args) => match cli::campaign::run(&args) {

@@ -26,6 +26,9 @@ pub mod state_flags {
     pub const RESEND: u32 = 1 << 2;
     /// The plant applied its miss policy in the previous period.
     pub const PREVIOUS_MISSED: u32 = 1 << 3;
+    /// The plant is stopping: its last state, which wants no answer; the silence after it is
+    /// not a fault (the controller goes inactive and waits for the next run).
+    pub const END_OF_RUN: u32 = 1 << 4;
 }
 
 /// Bits of [`TorqueCommand::status`].

@@ -46,8 +46,10 @@ fn full_run(trigger: &str, wait: &str) {
     assert!(n(&ds, "cycles") + 20 >= n(&ps, "answered"), "{ds} vs {ps}");
     assert!(ds["metrics"]["response_us"]["count"].as_u64().unwrap() > 0);
     assert_eq!(ds["page_faults"]["major"], 0);
-    // The plant's end makes the state stale: the daemon goes to its safe fault.
-    assert_eq!(ds["fault_cause"], "stale state (plant gone)", "{ds}");
+    // The plant's end was announced (END_OF_RUN): the daemon went inactive, not to a fault.
+    assert_eq!(ds["plant_runs_ended"], 1, "{ds}");
+    assert_eq!(ds["faults"], 0, "{ds}");
+    assert_eq!(ds["state"], "inactive", "{ds}");
 }
 
 #[test]
@@ -249,8 +251,8 @@ fn a_plant_outside_the_certified_box_trips_the_envelope_fault() {
     assert!(p.status.success());
     d.signal(15);
     let ds = json_of(&d.wait(Duration::from_secs(60)));
-    assert_eq!(ds["faults"], 1, "{ds}");
-    assert_eq!(ds["fault_cause"], "stale state (plant gone)", "only the plant's end, never the envelope: {ds}");
+    assert_eq!(ds["faults"], 0, "never the envelope: {ds}");
+    assert_eq!(ds["plant_runs_ended"], 1, "{ds}");
     assert!(ds["envelope_checks"].as_u64().unwrap() >= 19_000, "{ds}");
     let _ = std::fs::remove_dir_all(dir);
 }

@@ -1,6 +1,7 @@
 //! Subcommands of `rmcd`, one module each.
 pub mod bound;
 pub mod campaign;
+pub mod demo;
 pub mod model;
 pub mod parse;
 pub mod serve;

@@ -419,6 +419,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "state": lifecycle,
         "fault_cause": cause.text(),
         "skipped_states": counters.skipped,
+        "plant_runs_ended": counters.plant_runs_ended,
         "invalid_states": counters.invalid,
         "shaped_cycles": counters.shaped,
         "envelope_checks": counters.envelope_checks,

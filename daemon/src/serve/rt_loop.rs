@@ -13,7 +13,7 @@ use dynamics::{JointVector, Model, Workspace, joint_vector};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
 use rt::now_ns;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
@@ -85,6 +85,8 @@ pub struct Counters {
     pub minor_faults: u64,
     /// Major page faults.
     pub major_faults: u64,
+    /// Plant runs that ended on purpose (a state flagged END_OF_RUN).
+    pub plant_runs_ended: u64,
 }
 
 /// One cycle, for the per-cycle recording (fixed size, copied into a preallocated ring).
@@ -251,6 +253,17 @@ impl ControlLoop {
         }
         self.lifecycle = l;
         self.shared.lifecycle.store(l as u32, Ordering::Relaxed);
+    }
+
+    /// The plant said its run is over ([`state_flags::END_OF_RUN`]): no answer, the law goes
+    /// inactive (a fault stays a fault), and autostart is re-armed for the plant's next run.
+    fn end_of_run(&mut self) {
+        self.counters.plant_runs_ended += 1;
+        if self.lifecycle == Lifecycle::Active {
+            self.enter(Lifecycle::Inactive, FaultCause::None);
+        }
+        self.ever_active = false;
+        self.last_stamp = 0;
     }
 
     /// Takes the newest state; counts the ones it overtook.
@@ -498,6 +511,10 @@ impl ControlLoop {
             while now_ns() < until && !self.shared.stop.load(Ordering::Relaxed) {
                 wait_event_until(&self.state_listener, (now_ns() + 10_000_000).min(until));
                 if let Some(s) = self.newest() {
+                    if s.flags & state_flags::END_OF_RUN != 0 {
+                        self.end_of_run();
+                        continue;
+                    }
                     had_state = true;
                     let woke = now_ns();
                     self.answer(&s, woke);
@@ -545,6 +562,10 @@ impl ControlLoop {
             }
             match self.cfg.trigger {
                 Trigger::Event => match self.wait_state() {
+                    Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
+                        had_state = false;
+                        self.end_of_run();
+                    }
                     Some(s) => {
                         had_state = true;
                         let t_wake = now_ns();
@@ -582,6 +603,10 @@ impl ControlLoop {
                     }
                     self.last_wake = woke;
                     match self.newest() {
+                        Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
+                            had_state = false;
+                            self.end_of_run();
+                        }
                         Some(s) if self.last_seq != Some(s.seq) => {
                             had_state = true;
                             self.answer(&s, woke);

@@ -81,6 +81,13 @@ impl Sim {
         msg.stamp_ns
     }
 
+    /// Says goodbye as a driver that shuts down would: one last state, seq `k`, flagged
+    /// [`state_flags::END_OF_RUN`], which wants no answer (and is not counted as a cycle), so that
+    /// the controller knows the silence that follows is not a fault.
+    fn end_of_run(&mut self, k: u64) {
+        self.publish(k, state_flags::END_OF_RUN);
+    }
+
     /// Takes every queued command; an answer to `k` is kept, the others counted.
     fn drain(&mut self, k: u64, answer: &mut Answer) {
         let n = self.plant.dof();
@@ -222,6 +229,7 @@ impl Sim {
         if tty && !self.quiet {
             eprintln!();
         }
+        self.end_of_run(k);
     }
 
     /// Real time: state k at `t0 + kP`, its torque accepted until `+ D`; a miss applies the
@@ -301,5 +309,6 @@ impl Sim {
         if tty && !self.quiet {
             eprintln!();
         }
+        self.end_of_run(k);
     }
 }

@@ -1,0 +1,77 @@
+//! `rmcd demo`: plant and daemon as two processes, a report at the end.
+use anyhow::{Result, anyhow};
+use clap::Args;
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// Arguments of `rmcd demo`.
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Scenario file; default: the built-in scenario (`rmc-sim --print-default-config`).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Plant time per run (s).
+    #[arg(long, default_value_t = 20.0, value_name = "S", allow_hyphen_values = true)]
+    pub duration: f64,
+    /// Output folder (report.md, summary.json, PNGs, the processes' records).
+    #[arg(long, default_value = "out/demo", value_name = "DIR")]
+    pub out: PathBuf,
+    /// Run once per law and compare: e.g. paper,pd-gravity,computed-torque,sliding-mode.
+    #[arg(long, value_name = "LAW,LAW,…", value_delimiter = ',')]
+    pub compare: Vec<String>,
+    /// Seed of the plant's draw from Ψ (default: the scenario's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Wait strategy of the daemon (default: the scenario's).
+    #[arg(long, value_parser = ["block", "spin", "hybrid"])]
+    pub wait: Option<String>,
+    /// Trigger of the daemon (default: the scenario's).
+    #[arg(long, value_parser = ["event", "periodic"])]
+    pub trigger: Option<String>,
+    /// Print summary.json instead of the report.
+    #[arg(long)]
+    pub json: bool,
+    /// No progress line.
+    #[arg(long)]
+    pub quiet: bool,
+    /// No pictures.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+/// Runs `rmcd demo`; Ok(false) when a run left the envelope or faulted.
+pub fn run(a: &DemoArgs) -> Result<bool> {
+    let compare = a.compare.iter().map(|l| super::campaign::law(l)).collect::<Result<Vec<_>>>()?;
+    if !a.compare.is_empty() && compare.is_empty() {
+        return Err(anyhow!("--compare: expected a comma-separated list of laws"));
+    }
+    let mut serve_args = Vec::new();
+    if let Some(w) = &a.wait {
+        serve_args.extend(["--wait".to_string(), w.clone()]);
+    }
+    if let Some(t) = &a.trigger {
+        serve_args.extend(["--trigger".to_string(), t.clone()]);
+    }
+    let opts = rmcd::demo::DemoOptions {
+        config: a.config.clone(),
+        duration_s: a.duration,
+        out: a.out.clone(),
+        compare,
+        seed: a.seed,
+        serve_args,
+        quiet: a.quiet || a.json,
+        no_plots: a.no_plots,
+    };
+    let stop = Arc::new(AtomicBool::new(false));
+    for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
+        signal_hook::flag::register(sig, stop.clone())?;
+    }
+    let out = rmcd::demo::run_demo(&opts, stop)?;
+    if a.json {
+        println!("{}", out.summary);
+    } else {
+        println!("{}", out.report);
+    }
+    Ok(out.ok)
+}

@@ -1,0 +1,217 @@
+//! `rmcd demo`: the plant (`rmc-sim`) and the daemon (`rmcd serve`) as two processes over
+//! iceoryx2, run in real time on a scenario, then a report with pictures.
+//!
+//! `pair` runs the two processes; `analysis` turns the daemon's per-cycle record into
+//! tracking figures; `report` writes `summary.json`, `report.md` and the PNGs.
+pub mod analysis;
+pub mod pair;
+pub mod report;
+
+use anyhow::{Context, Result, anyhow};
+use config::{LawName, Scenario};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+/// Options of `rmcd demo`.
+#[derive(Debug, Clone)]
+pub struct DemoOptions {
+    /// Scenario file (none: the built-in default).
+    pub config: Option<PathBuf>,
+    /// Plant time per run (s).
+    pub duration_s: f64,
+    /// Output folder.
+    pub out: PathBuf,
+    /// Laws to run one after the other (empty: the scenario's law only).
+    pub compare: Vec<LawName>,
+    /// Seed of the plant (none: the scenario's).
+    pub seed: Option<u64>,
+    /// Extra arguments for `rmcd serve` (`--wait`, `--trigger`).
+    pub serve_args: Vec<String>,
+    /// No progress line, no report on the terminal.
+    pub quiet: bool,
+    /// Skip the pictures.
+    pub no_plots: bool,
+}
+
+/// What `rmcd demo` produced.
+#[derive(Debug)]
+pub struct DemoOutcome {
+    /// `summary.json` of the top folder.
+    pub summary: Value,
+    /// The report, as printed.
+    pub report: String,
+    /// No run left the certified envelope, and none failed to keep up (faults).
+    pub ok: bool,
+}
+
+/// The name `rmcd serve --law` takes.
+pub fn law_arg(l: LawName) -> String {
+    serde_json::to_value(l).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_else(|| "paper".into())
+}
+
+fn one_run(
+    o: &DemoOptions,
+    s: &Scenario,
+    cert: &control::certificate::Certificate,
+    law: LawName,
+    dir: &Path,
+    label: &str,
+    stop: &Arc<AtomicBool>,
+) -> Result<(Value, String, analysis::Tracking)> {
+    let period = s.plant().period_s;
+    let pair_opts = pair::PairOptions {
+        config: o.config.clone(),
+        law: law_arg(law),
+        duration_s: o.duration_s,
+        dir: dir.to_path_buf(),
+        robot: format!("demo-{}", std::process::id()),
+        period_s: period,
+        serve_args: o.serve_args.clone(),
+        seed: o.seed,
+        quiet: o.quiet,
+    };
+    let outcome = pair::run_pair(&pair_opts, label, stop)?;
+    let csv_path = dir.join("serve/cycles.csv");
+    let text = std::fs::read_to_string(&csv_path).with_context(|| format!("reading {}", csv_path.display()))?;
+    let (cycles, torn) = analysis::Cycles::parse(&text, &csv_path.display().to_string())?;
+    let certified = law == LawName::Paper && cert.feasible;
+    let env_fn = |t: f64| cert.envelope(t);
+    let envelope: Option<&dyn Fn(f64) -> f64> = if certified { Some(&env_fn) } else { None };
+    let settle = analysis::settling_time(if cert.feasible { Some(&env_fn) } else { None }, cert.e_bound, o.duration_s);
+    let tracking = analysis::track(&cycles, period, envelope, settle);
+    let run = report::Run {
+        law: &pair_opts.law,
+        scenario: s,
+        cert,
+        certified,
+        cycles: &cycles,
+        torn,
+        tracking: &tracking,
+        pair: &outcome,
+        duration_s: o.duration_s,
+    };
+    let (sum, md) = report::write_run(&run, dir, !o.no_plots)?;
+    Ok((sum, md, tracking))
+}
+
+/// Runs the demo: one run of the scenario's law, or one per law of `compare` (each in its own
+/// sub-folder, plus a comparison). `stop` ends it early (SIGINT/SIGTERM), still with a report.
+pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
+    if !(o.duration_s > 0.0 && o.duration_s.is_finite()) {
+        return Err(anyhow!("--duration: expected a positive number of seconds, got {}", o.duration_s));
+    }
+    let s = match &o.config {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default_scenario(),
+    };
+    pair::find_binary("rmc-sim")?;
+    std::fs::create_dir_all(&o.out).with_context(|| format!("--out {}", o.out.display()))?;
+    if !o.quiet {
+        eprintln!(
+            "rmcd demo: {} on {} — {} s of plant time at {:.0} Hz per run; output in {}",
+            s.origin,
+            s.model.name(),
+            o.duration_s,
+            1.0 / s.plant().period_s,
+            o.out.display()
+        );
+    }
+    let (_, cert, _) = crate::setup::certificate(&s)?;
+    let laws: Vec<LawName> = if o.compare.is_empty() { vec![s.controller().law] } else { o.compare.clone() };
+    let mut runs = Vec::new();
+    for (i, &law) in laws.iter().enumerate() {
+        let name = law_arg(law);
+        let dir = if o.compare.is_empty() { o.out.clone() } else { o.out.join(&name) };
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+        let label = if laws.len() > 1 { format!("[{}/{} {name}]", i + 1, laws.len()) } else { format!("[{name}]") };
+        let (sum, md, tracking) = one_run(o, &s, &cert, law, &dir, &label, &stop)?;
+        runs.push((name, sum, md, tracking));
+        if stop.load(std::sync::atomic::Ordering::Relaxed) {
+            break;
+        }
+    }
+    let ok = runs
+        .iter()
+        .all(|(_, sum, _, _)| sum["envelope_violations"].as_u64() == Some(0) && sum["faults"].as_u64() == Some(0));
+    if runs.len() == 1 && o.compare.is_empty() {
+        let (_, sum, md, _) = runs.pop().expect("one run");
+        return Ok(DemoOutcome { summary: sum, report: md, ok });
+    }
+    // The comparison: a table, an overlaid error plot, and every run's summary.
+    let mut md = format!("# rmc demo — {} laws compared on {}\n\n", runs.len(), s.model.name());
+    md += &report::scenario_paragraph(&s, "each of the laws below", o.duration_s, None);
+    md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|\n";
+    let max_of =
+        |v: &Value| v.as_array().map(|a| a.iter().filter_map(Value::as_f64).fold(0.0, f64::max)).unwrap_or(f64::NAN);
+    for (name, sum, _, _) in &runs {
+        let _ = writeln!(
+            md,
+            "| {name} | {:.3e} | {:.3e} | {:.2} | {:.2} | {} | {} | {:.1} | {:.1} |",
+            sum["rms_error"].as_f64().unwrap_or(f64::NAN),
+            sum["max_error_settled"].as_f64().unwrap_or(f64::NAN),
+            max_of(&sum["torque_peak"]),
+            max_of(&sum["torque_rms"]),
+            if sum["envelope_checks"].as_u64().unwrap_or(0) > 0 {
+                sum["envelope_violations"].to_string()
+            } else {
+                "not certified".into()
+            },
+            sum["deadline_misses"],
+            sum["response_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+            sum["rtt_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    if cert.feasible {
+        let _ = writeln!(
+            md,
+            "\nCertified for the paper's law: ‖e‖ ≤ {:.4} rad ultimately ({}).",
+            cert.e_bound,
+            if cert.guaranteed { "guaranteed" } else { "estimated" }
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nOverlaid errors: `{}/compare_error.png`; each law's full report: `{}/<law>/report.md`.",
+        o.out.display(),
+        o.out.display()
+    );
+    if !o.no_plots {
+        let mut series: Vec<plots::Series> = runs
+            .iter()
+            .enumerate()
+            .map(|(i, (name, _, _, t))| {
+                plots::Series::new(name.clone(), t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), i)
+            })
+            .collect();
+        if let Some((_, _, _, t)) = runs.iter().find(|r| !r.3.envelope.is_empty()) {
+            series.push(
+                plots::Series::new(
+                    "certified envelope (paper)",
+                    t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
+                    runs.len(),
+                )
+                .bold(),
+            );
+        }
+        plots::chart(
+            &o.out.join("compare_error.png"),
+            &plots::Chart {
+                title: format!("tracking error by law — {}", s.model.name()),
+                x_label: "t since activation (s)".into(),
+                y_label: "‖e‖ (rad)".into(),
+                y_scale: plots::Scale::Log,
+                series,
+            },
+        )?;
+    }
+    let summary = json!({
+        "laws": runs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(),
+        "runs": runs.iter().map(|r| (r.0.clone(), r.1.clone())).collect::<serde_json::Map<_, _>>(),
+    });
+    std::fs::write(o.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(o.out.join("report.md"), &md)?;
+    Ok(DemoOutcome { summary, report: md, ok })
+}

@@ -1,0 +1,288 @@
+//! One demo run: `rmc-sim` and `rmcd serve` as two processes over iceoryx2, a progress line
+//! fed by the daemon's 10 Hz status, and a clean stop (SIGTERM to the daemon as soon as the
+//! plant has played its duration).
+use anyhow::{Context, Result, anyhow, bail};
+use ipc_types::DaemonStatus;
+use ipc_types::ports::SupervisorServices;
+use serde_json::Value;
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// What to run.
+#[derive(Debug, Clone)]
+pub struct PairOptions {
+    /// Scenario file (none: the built-in default).
+    pub config: Option<PathBuf>,
+    /// `--law` of `rmcd serve`.
+    pub law: String,
+    /// Plant time to play (s).
+    pub duration_s: f64,
+    /// Output folder of this run; `serve/` and `plant/` go below it.
+    pub dir: PathBuf,
+    /// Robot name (unique per run, so that a running service is never disturbed).
+    pub robot: String,
+    /// Control period (s), for the progress line.
+    pub period_s: f64,
+    /// Extra arguments for `rmcd serve` (wait strategy, trigger…).
+    pub serve_args: Vec<String>,
+    /// Seed of the plant (none: the scenario's).
+    pub seed: Option<u64>,
+    /// No progress line.
+    pub quiet: bool,
+}
+
+/// What the two processes reported.
+#[derive(Debug, Clone)]
+pub struct PairOutcome {
+    /// `serve-summary.json` of the daemon.
+    pub serve: Value,
+    /// `sim-summary.json` of the plant.
+    pub sim: Value,
+    /// The run was cut short by SIGINT/SIGTERM of the demo.
+    pub interrupted: bool,
+    /// Wall time of the run (s).
+    pub wall_s: f64,
+}
+
+/// Finds a sibling binary of the running `rmcd` (same target folder), else on `PATH`.
+pub fn find_binary(name: &str) -> Result<PathBuf> {
+    if let Ok(me) = std::env::current_exe()
+        && let Some(dir) = me.parent()
+    {
+        let p = dir.join(name);
+        if p.is_file() {
+            return Ok(p);
+        }
+    }
+    if let Some(path) = std::env::var_os("PATH") {
+        for d in std::env::split_paths(&path) {
+            let p = d.join(name);
+            if p.is_file() {
+                return Ok(p);
+            }
+        }
+    }
+    bail!(
+        "{name} not found next to rmcd nor on PATH; build both binaries: `cargo build --release -p rmcd -p rmc-plant-sim` (then run ./target/release/rmcd demo)"
+    )
+}
+
+/// Kills (SIGKILL) the children still running when dropped: an error in the demo never leaves
+/// a daemon or a plant behind.
+struct Children(Vec<(&'static str, Child)>);
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.0 {
+            if let Ok(None) = c.try_wait() {
+                let _ = c.kill();
+                let _ = c.wait();
+            }
+        }
+    }
+}
+
+fn signal(c: &Child, sig: i32) {
+    // SAFETY: kill(2) on the pid of a child we have not reaped yet.
+    unsafe {
+        libc::kill(c.id() as i32, sig);
+    }
+}
+
+fn log_tail(path: &Path) -> String {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    let lines: Vec<&str> = text.lines().collect();
+    let tail = lines[lines.len().saturating_sub(8)..].join("\n  ");
+    if tail.is_empty() { String::new() } else { format!("; its log ({}):\n  {tail}", path.display()) }
+}
+
+fn read_json(path: &Path) -> Result<Value> {
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("{}: not the JSON summary expected", path.display()))
+}
+
+/// The progress line: a bar over plant time and the daemon's live figures.
+fn progress_line(label: &str, done_s: f64, total_s: f64, st: Option<&DaemonStatus>) -> String {
+    let frac = (done_s / total_s).clamp(0.0, 1.0);
+    let width = 24;
+    let full = (frac * width as f64).round() as usize;
+    let bar: String = "█".repeat(full) + &"░".repeat(width - full);
+    let mut s = format!("{label} ▕{bar}▏ {done_s:5.1}/{total_s:.1} s");
+    match st {
+        None => s += "  waiting for the daemon (certificate, ports)…",
+        Some(st) => {
+            let state = ["inactive", "active", "fault"].get(st.state as usize).copied().unwrap_or("?");
+            s += &format!("  cycles {}  misses {}  {state}", st.cycles, st.deadline_misses);
+            if st.e_norm.is_finite() {
+                s += &format!("  ‖e‖ {:.2e} rad", st.e_norm);
+            }
+            if st.envelope.is_finite() {
+                s += &format!(" (envelope {:.2e} rad)", st.envelope);
+            }
+            s += &format!("  response p99 {:.0} µs", st.response_ns[1] as f64 / 1000.0);
+        }
+    }
+    s
+}
+
+/// Runs the pair once and returns both summaries. `stop` (SIGINT/SIGTERM of the demo) ends the
+/// run early, still cleanly.
+pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<PairOutcome> {
+    let rmcd = std::env::current_exe().context("locating rmcd itself")?;
+    let sim_bin = find_binary("rmc-sim")?;
+    let serve_dir = o.dir.join("serve");
+    let plant_dir = o.dir.join("plant");
+    for d in [&serve_dir, &plant_dir] {
+        if d.exists() {
+            std::fs::remove_dir_all(d).with_context(|| format!("clearing {}", d.display()))?;
+        }
+        std::fs::create_dir_all(d).with_context(|| format!("creating {}", d.display()))?;
+    }
+    let serve_log = serve_dir.join("rmcd.log");
+    let sim_log = plant_dir.join("rmc-sim.log");
+    let file = |p: &Path| std::fs::File::create(p).with_context(|| format!("creating {}", p.display()));
+
+    let mut serve = Command::new(&rmcd);
+    serve.arg("serve").args(["--robot", &o.robot, "--law", &o.law, "--quiet"]).arg("--out").arg(&serve_dir);
+    serve.args(&o.serve_args);
+    let mut sim = Command::new(&sim_bin);
+    sim.args(["--robot", &o.robot, "--mode", "realtime", "--quiet", "--connect-timeout", "60"])
+        .args(["--duration", &o.duration_s.to_string()])
+        .arg("--record")
+        .arg(&plant_dir);
+    if let Some(c) = &o.config {
+        serve.arg("--config").arg(c);
+        sim.arg("--config").arg(c);
+    }
+    if let Some(seed) = o.seed {
+        sim.args(["--seed", &seed.to_string()]);
+    }
+    // The plant on the first CPU under SCHED_FIFO 70, the daemon's control thread (by default)
+    // on the last one at 80: as a driver and a controller would share a two-core box.
+    let cpus = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    sim.args(["--fifo", "70"]);
+    if cpus >= 2 {
+        sim.args(["--cpu", "0"]);
+    }
+
+    let mut children = Children(Vec::new());
+    let start = Instant::now();
+    let daemon = serve
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(file(&serve_log)?)
+        .spawn()
+        .with_context(|| format!("starting {}", rmcd.display()))?;
+    children.0.push(("rmcd serve", daemon));
+    let plant = sim
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(file(&sim_log)?)
+        .spawn()
+        .with_context(|| format!("starting {}", sim_bin.display()))?;
+    children.0.push(("rmc-sim", plant));
+
+    ipc_types::ports::quiet_iceoryx_logs();
+    let sup = SupervisorServices::open(&format!("rmcd-demo-{}", std::process::id()), &o.robot)?;
+    let status_sub = sup.status.subscriber_builder().create().map_err(|e| anyhow!("rmc/{}/status: {e:?}", o.robot))?;
+    let tty = std::io::stderr().is_terminal() && !o.quiet;
+    let mut last_status: Option<DaemonStatus> = None;
+    let mut next_line = 0.0;
+    let mut interrupted = false;
+    let mut sim_code = None;
+    while sim_code.is_none() {
+        if stop.load(Ordering::Relaxed) && !interrupted {
+            interrupted = true;
+            signal(&children.0[1].1, libc::SIGTERM);
+        }
+        if let Some(status) = children.0[1].1.try_wait()? {
+            sim_code = Some(status);
+            break;
+        }
+        if let Some(status) = children.0[0].1.try_wait()? {
+            bail!("rmcd serve ended before the plant (exit status {status}){}", log_tail(&serve_log));
+        }
+        while let Ok(Some(s)) = status_sub.receive() {
+            last_status = Some(*s);
+        }
+        let done = last_status.as_ref().map(|s| (s.last_seq + 1) as f64 * o.period_s).unwrap_or(0.0);
+        if !o.quiet {
+            let line = progress_line(label, done.min(o.duration_s), o.duration_s, last_status.as_ref());
+            if tty {
+                eprint!("\r\x1b[2K{line}");
+                let _ = std::io::stderr().flush();
+            } else if done >= next_line {
+                eprintln!("{line}");
+                next_line += (o.duration_s / 10.0).max(1.0);
+            }
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    // The plant is done: stop the daemon now (before it calls the silence a stale-state fault).
+    signal(&children.0[0].1, libc::SIGTERM);
+    let deadline = Instant::now() + Duration::from_secs(15);
+    let serve_code = loop {
+        if let Some(s) = children.0[0].1.try_wait()? {
+            break s;
+        }
+        if Instant::now() > deadline {
+            bail!("rmcd serve did not stop within 15 s of SIGTERM{}", log_tail(&serve_log));
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    };
+    if tty {
+        eprintln!();
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    let sim_code = sim_code.expect("loop ends with the plant's status");
+    if !sim_code.success() && !interrupted {
+        let why = match sim_code.code() {
+            Some(4) => " — no controller connected within 60 s".to_string(),
+            Some(3) => format!(" — another plant already publishes rmc/{}/state", o.robot),
+            _ => String::new(),
+        };
+        bail!("rmc-sim failed (exit status {sim_code}){why}{}", log_tail(&sim_log));
+    }
+    if !serve_code.success() {
+        bail!("rmcd serve failed (exit status {serve_code}){}", log_tail(&serve_log));
+    }
+    let serve_summary = read_json(&serve_dir.join("serve-summary.json"))?;
+    let sim_summary = read_json(&plant_dir.join("sim-summary.json"))?;
+    Ok(PairOutcome { serve: serve_summary, sim: sim_summary, interrupted, wall_s })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn progress_line_says_units_and_state() {
+        let l = progress_line("[demo]", 5.0, 20.0, None);
+        assert!(l.contains(" 5.0/20.0 s") && l.contains("waiting"), "{l}");
+        let st = DaemonStatus {
+            stamp_ns: 0,
+            cycles: 5000,
+            deadline_misses: 2,
+            faults: 0,
+            last_seq: 4999,
+            response_ns: [10_000, 80_000, 200_000, 900_000],
+            e_norm: 1.5e-3,
+            envelope: 0.1,
+            state: 1,
+            fault_cause: 0,
+            fifo_priority: 80,
+            cpu: 1,
+            realtime_granted: 1,
+            joint_count: 2,
+        };
+        let l = progress_line("[demo]", 5.0, 20.0, Some(&st));
+        for want in ["cycles 5000", "misses 2", "active", "1.50e-3 rad", "envelope 1.00e-1 rad", "p99 80 µs", "██████"]
+        {
+            assert!(l.contains(want), "{want} in {l}");
+        }
+    }
+}

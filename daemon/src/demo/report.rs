@@ -1,0 +1,402 @@
+//! The demo's report: `summary.json`, `report.md` (also printed) and the pictures.
+use super::analysis::{Cycles, Tracking};
+use super::pair::PairOutcome;
+use anyhow::{Context, Result};
+use config::Scenario;
+use control::certificate::Certificate;
+use dynamics::JointKind;
+use plots::{Bin, Chart, Distribution, Scale, Series};
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Everything known about one run.
+#[derive(Debug)]
+pub struct Run<'a> {
+    /// Law name as given to `rmcd serve`.
+    pub law: &'a str,
+    /// The scenario.
+    pub scenario: &'a Scenario,
+    /// The certificate of the scenario's paper-law gains.
+    pub cert: &'a Certificate,
+    /// Whether this run's law is the one certified (the paper's law).
+    pub certified: bool,
+    /// The per-cycle record.
+    pub cycles: &'a Cycles,
+    /// Torn records dropped while reading it.
+    pub torn: usize,
+    /// Tracking figures.
+    pub tracking: &'a Tracking,
+    /// The two processes' summaries.
+    pub pair: &'a PairOutcome,
+    /// Plant time asked for (s).
+    pub duration_s: f64,
+}
+
+fn units(s: &Scenario) -> Vec<(&'static str, &'static str)> {
+    s.model
+        .joints()
+        .iter()
+        .map(|j| match j.kind {
+            JointKind::Revolute => ("rad", "N·m"),
+            JointKind::Prismatic => ("m", "N"),
+        })
+        .collect()
+}
+
+fn pick(v: &Value) -> Value {
+    json!({
+        "p50": v["p50"], "p99": v["p99"], "p999": v["p999"], "p9999": v["p9999"], "max": v["max"],
+        "count": v["count"],
+    })
+}
+
+/// Whether a process got all it asked for: rmc-sim says so in `realtime.granted`, rmcd in its
+/// top-level `realtime_granted`.
+fn granted(v: &Value) -> bool {
+    v["realtime"]["granted"].as_bool().or_else(|| v["realtime_granted"].as_bool()).unwrap_or(false)
+}
+
+/// `summary.json` of one run.
+pub fn summary(r: &Run, dir: &Path) -> Value {
+    let t = r.tracking;
+    let (serve, sim) = (&r.pair.serve, &r.pair.sim);
+    let cert_ok = r.cert.feasible;
+    json!({
+        "law": r.law,
+        "scenario": r.scenario.origin,
+        "robot_model": r.scenario.model.name(),
+        "joints": r.scenario.model.joint_names(),
+        "duration_s": r.duration_s,
+        "wall_s": r.pair.wall_s,
+        "interrupted": r.pair.interrupted,
+        "period_us": r.scenario.plant().period_s * 1e6,
+        "deadline_us": r.scenario.deadline_s * 1e6,
+        "certificate": {
+            "feasible": cert_ok,
+            "guaranteed": r.cert.guaranteed,
+            "applies_to_this_law": r.certified,
+            "e_bound_rad": if cert_ok { json!(r.cert.e_bound) } else { Value::Null },
+            "es_bound_rad_per_s": if cert_ok { json!(r.cert.es_bound) } else { Value::Null },
+            "gains": {"k_a": r.cert.gains.k_a, "k_c": r.cert.gains.k_c, "mu": r.cert.gains.mu},
+            "warnings": r.cert.warnings,
+        },
+        "e_bound": if cert_ok && r.certified { json!(r.cert.e_bound) } else { Value::Null },
+        "rms_error": t.rms,
+        "rms_error_per_joint": t.rms_per_joint,
+        "max_error_settled": t.max_settled,
+        "max_error_settled_per_joint": t.max_settled_per_joint,
+        "max_error": t.max,
+        "settle_s": t.settle_s,
+        "envelope_violations": t.envelope_violations,
+        "envelope_checks": t.envelope.len(),
+        "worst_envelope_ratio": if t.envelope.is_empty() { Value::Null } else { json!(t.worst_envelope_ratio) },
+        "torque_peak": t.torque_peak,
+        "torque_rms": t.torque_rms,
+        "cycles": serve["cycles"],
+        "active_cycles": t.active_cycles,
+        "recorded_cycles": r.cycles.len(),
+        "torn_records": r.torn,
+        "plant_cycles": sim["cycles"],
+        "deadline_misses": sim["misses"],
+        "late_answers": sim["late"],
+        "daemon_deadline_misses": serve["deadline_misses"],
+        "plant_overruns": sim["plant_overruns"],
+        "faults": serve["faults"],
+        "fault_cause": serve["fault_cause"],
+        "rtt_us": pick(&sim["rtt_us"]),
+        "response_us": pick(&serve["metrics"]["response_us"]),
+        "realtime_granted": granted(serve) && granted(sim),
+        "realtime": {"rmcd": serve["realtime"], "rmc_sim": sim["realtime"]},
+        "page_faults_per_cycle": serve["page_faults_per_cycle"],
+        "units": {"error": "rad (m for prismatic joints)", "torque": "N·m (N)", "latency": "µs", "time": "s"},
+        "out": dir.display().to_string(),
+    })
+}
+
+fn list(v: &[f64], digits: usize) -> String {
+    let parts: Vec<String> = v.iter().map(|x| format!("{x:.digits$}")).collect();
+    format!("[{}]", parts.join(", "))
+}
+
+/// The scenario in one paragraph.
+pub fn scenario_paragraph(s: &Scenario, law: &str, duration_s: f64, theta: Option<&Value>) -> String {
+    let f = &s.file;
+    let p = s.plant();
+    let names = s.model.joint_names().join(", ");
+    let g = s.model.gravity();
+    let mut out = format!(
+        "**{}** ({} joints: {names}; gravity [{:.2}, {:.2}, {:.2}] m/s²), {duration_s} s of plant time at {:.0} Hz \
+         (deadline {:.0} µs). ",
+        s.model.name(),
+        s.model.dof(),
+        g[0],
+        g[1],
+        g[2],
+        1.0 / p.period_s,
+        s.deadline_s * 1e6
+    );
+    let u = &p.uncertainty;
+    out += &format!(
+        "Unknown to the controller, within the box Ψ: link masses ±{:.0} %, centres of mass ±{:.1} mm, inertias ±{:.0} %",
+        u.mass * 100.0,
+        u.com * 1000.0,
+        u.inertia * 100.0
+    );
+    if let Some(pl) = &p.payload {
+        out += &format!("; a payload of {}–{} kg", pl.mass[0], pl.mass[1]);
+    }
+    if let Some((v, r)) = &s.viscous {
+        out += &format!("; viscous friction {} N·m·s/rad ±{:.0} %", list(v, 3), r * 100.0);
+    }
+    if let Some((c, r, _)) = &s.coulomb {
+        out += &format!("; Coulomb friction {} N·m ±{:.0} %", list(c, 3), r * 100.0);
+    }
+    if s.gaz.is_some() {
+        out += "; Gaz friction";
+    }
+    out += &format!("; a disturbance with ‖T_d‖ ≤ {} N·m. ", s.disturbance_bound);
+    if let Some(th) = theta {
+        let masses: Vec<f64> =
+            th["link_masses_kg"].as_array().map(|a| a.iter().filter_map(Value::as_f64).collect()).unwrap_or_default();
+        out += &format!(
+            "The true plant was drawn from Ψ (seed {}): link masses {} kg, payload {:.3} kg. ",
+            th["seed"],
+            list(&masses, 3),
+            th["payload_mass_kg"].as_f64().unwrap_or(0.0)
+        );
+    }
+    let tr = &f.trajectory;
+    let lower = |d: String| d.to_lowercase();
+    out += &format!("Trajectory: {}", lower(format!("{:?}", tr.kind)));
+    if let (Some(a), Some(fr)) = (&tr.amplitude, &tr.frequency_hz) {
+        out += &format!(", amplitude {} rad at {} Hz", list(a, 2), list(fr, 2));
+    }
+    let c = s.controller();
+    out += &format!(
+        ". Law: **{law}** (k_a = {} N·m·s/rad, k_c = {} N·m·s/rad³, μ = {} 1/s; feedforward {}), trigger {}, wait {}.",
+        c.k_a,
+        c.k_c,
+        c.mu,
+        lower(format!("{:?}", c.feedforward)),
+        lower(format!("{:?}", f.timing.trigger)),
+        lower(format!("{:?}", f.timing.wait))
+    );
+    out
+}
+
+fn fmt_us(v: &Value) -> String {
+    v.as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into())
+}
+
+/// `report.md` of one run.
+pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
+    let t = r.tracking;
+    let s = r.scenario;
+    let u = units(s);
+    let mut m = format!("# rmc demo — law `{}` on {}\n\n", r.law, s.model.name());
+    m += &scenario_paragraph(s, r.law, r.duration_s, theta);
+    m += "\n\n## Certificate (Theorem 1)\n\n";
+    if r.cert.feasible {
+        let _ = writeln!(
+            m,
+            "FEASIBLE, {} for the paper's law with these gains: ultimately ‖e‖ ≤ {:.4} rad and ‖e_s‖ ≤ {:.4} rad/s \
+             for every plant in Ψ; before that, ‖e(t)‖ ≤ √(2V(t)/ε) (the envelope in `error.png`).",
+            if r.cert.guaranteed { "GUARANTEED" } else { "ESTIMATED (sampled model bounds, +10 %)" },
+            r.cert.e_bound,
+            r.cert.es_bound
+        );
+    } else {
+        m += "INFEASIBLE for these gains: no envelope is certified (see `rmcd bound` for what to change).\n";
+    }
+    if !r.certified {
+        m += "\nThe certificate is the paper law's; this run's law is a baseline it does not cover.\n";
+    }
+    for w in &r.cert.warnings {
+        let _ = writeln!(m, "\nNote: {w}.");
+    }
+    let _ = writeln!(m, "\n## Tracking ({} active cycles; \"settled\" = t ≥ {:.2} s)\n", t.active_cycles, t.settle_s);
+    m += "| joint | RMS e | max \\|e\\| settled | peak τ | RMS τ |\n|---|---|---|---|---|\n";
+    for (i, name) in s.model.joint_names().iter().enumerate() {
+        let (eu, tu) = u[i];
+        let _ = writeln!(
+            m,
+            "| {name} | {:.3e} {eu} | {:.3e} {eu} | {:.2} {tu} | {:.2} {tu} |",
+            t.rms_per_joint[i], t.max_settled_per_joint[i], t.torque_peak[i], t.torque_rms[i]
+        );
+    }
+    let _ = writeln!(m, "| ‖e‖ | {:.3e} rad | {:.3e} rad | | |", t.rms, t.max_settled);
+    if t.envelope.is_empty() {
+        m += "\nEnvelope: not checked (no certificate for this law).\n";
+    } else {
+        let _ = writeln!(
+            m,
+            "\nEnvelope: **{} violations** in {} checks; the largest ‖e‖ / envelope was {:.4}.",
+            t.envelope_violations,
+            t.envelope.len(),
+            t.worst_envelope_ratio
+        );
+    }
+    m += "\n## Timing\n\n";
+    let _ = writeln!(
+        m,
+        "Cycles: {} answered by rmcd of {} states published by the plant; deadline misses {} (plant side: no valid torque \
+         within {:.0} µs), late answers {}, daemon-side misses {}, plant overruns (host stalls) {}; faults {}{}.\n",
+        sum["cycles"],
+        sum["plant_cycles"],
+        sum["deadline_misses"],
+        s.deadline_s * 1e6,
+        sum["late_answers"],
+        sum["daemon_deadline_misses"],
+        sum["plant_overruns"],
+        sum["faults"],
+        sum["fault_cause"].as_str().map(|c| format!(" ({c})")).unwrap_or_default()
+    );
+    m += "| µs | p50 | p99 | p99.9 | p99.99 | max |\n|---|---|---|---|---|---|\n";
+    for (name, key) in [
+        ("response (rmcd: state publish → torque publish)", "response_us"),
+        ("round trip (rmc-sim: state publish → torque receipt)", "rtt_us"),
+    ] {
+        let v = &sum[key];
+        let _ = writeln!(
+            m,
+            "| {name} | {} | {} | {} | {} | {} |",
+            fmt_us(&v["p50"]),
+            fmt_us(&v["p99"]),
+            fmt_us(&v["p999"]),
+            fmt_us(&v["p9999"]),
+            fmt_us(&v["max"])
+        );
+    }
+    let rt = |summary: &Value| {
+        let v = &summary["realtime"];
+        let g = if granted(summary) { "granted" } else { "NOT fully granted" };
+        let refusals: Vec<String> = v["refusals"]
+            .as_array()
+            .map(|a| a.iter().filter_map(|x| x.as_str().map(String::from)).collect())
+            .unwrap_or_default();
+        format!(
+            "SCHED_FIFO {}, CPU {}, memory locked {} — {g}{}",
+            v["fifo_priority"],
+            v["cpu"],
+            v["memory_locked"],
+            if refusals.is_empty() { String::new() } else { format!(" ({})", refusals.join("; ")) }
+        )
+    };
+    let _ = writeln!(m, "\nReal-time scheduling: rmcd {}; rmc-sim {}.", rt(&r.pair.serve), rt(&r.pair.sim));
+    m += "\n## Files\n\n";
+    for (f, what) in [
+        ("error.png", "‖e(t)‖ against the certified envelope (log scale)"),
+        ("joints.png", "q and q_d per joint"),
+        ("torques.png", "τ per joint"),
+        ("latency.png", "response-time and round-trip percentile distributions"),
+        ("response_histogram.png", "histogram of response times"),
+        ("summary.json", "every figure above"),
+        ("serve/cycles.csv", "every cycle as the daemon saw it"),
+        ("serve/*.hgrm, serve/intervals.hlog", "the daemon's HdrHistogram distributions and interval log"),
+        ("serve/serve-summary.json, serve/rmcd.log", "the daemon's summary and log"),
+        ("plant/truth.csv, plant/theta.json", "ground truth: the true state and the true Θ"),
+        ("plant/rtt.hgrm, plant/sim-summary.json, plant/rmc-sim.log", "the plant's round trips, summary and log"),
+    ] {
+        let _ = writeln!(m, "- `{}/{f}` — {what}", sum["out"].as_str().unwrap_or("."));
+    }
+    m
+}
+
+fn read_dist(path: &Path, label: &str) -> Option<Distribution> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let rows = latency::parse_hgrm(&text).ok()?;
+    Some(Distribution { label: label.into(), points: rows.iter().map(|r| (r.quantile, r.value)).collect() })
+}
+
+/// The pictures of one run, in `dir`.
+pub fn pictures(r: &Run, dir: &Path) -> Result<()> {
+    let t = r.tracking;
+    let s = r.scenario;
+    let period = s.plant().period_s;
+    let mut err =
+        vec![Series::new("‖e(t)‖ (measured q − q_d)", t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), 0)];
+    if !t.envelope.is_empty() {
+        err.push(
+            Series::new(
+                "certified envelope √(2V(t)/ε)",
+                t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
+                1,
+            )
+            .bold(),
+        );
+        if let (Some(&a), Some(&b)) = (t.t.first(), t.t.last()) {
+            err.push(Series::new("ultimate bound", vec![(a, r.cert.e_bound), (b, r.cert.e_bound)], 3));
+        }
+    }
+    plots::chart(
+        &dir.join("error.png"),
+        &Chart {
+            title: format!("tracking error, law {} — {}", r.law, s.model.name()),
+            x_label: "t since activation (s)".into(),
+            y_label: "‖e‖ (rad)".into(),
+            y_scale: Scale::Log,
+            series: err,
+        },
+    )?;
+    let u = units(s);
+    let c = r.cycles;
+    let s0 = c.seq.first().copied().unwrap_or(0);
+    let time: Vec<f64> = c.seq.iter().map(|&k| (k - s0) as f64 * period).collect();
+    let names = s.model.joint_names();
+    let joint_chart = |i: usize| Chart {
+        title: format!("joint {} ({})", i + 1, names[i]),
+        x_label: "t (s)".into(),
+        y_label: format!("q ({})", u[i].0),
+        y_scale: Scale::Linear,
+        series: vec![
+            Series::new("q_d (desired)", time.iter().zip(&c.q_des).map(|(&t, d)| (t, d[i])).collect(), 1).bold(),
+            Series::new("q (measured)", time.iter().zip(&c.q).map(|(&t, q)| (t, q[i])).collect(), 0),
+        ],
+    };
+    plots::panels(&dir.join("joints.png"), &(0..c.n).map(joint_chart).collect::<Vec<_>>())?;
+    let torque_chart = |i: usize| Chart {
+        title: format!("torque, joint {} ({})", i + 1, names[i]),
+        x_label: "t (s)".into(),
+        y_label: format!("τ ({})", u[i].1),
+        y_scale: Scale::Linear,
+        series: vec![Series::new("τ sent", time.iter().zip(&c.tau).map(|(&t, x)| (t, x[i])).collect(), 2)],
+    };
+    plots::panels(&dir.join("torques.png"), &(0..c.n).map(torque_chart).collect::<Vec<_>>())?;
+    let mut dists = Vec::new();
+    dists.extend(read_dist(&dir.join("serve/response.hgrm"), "rmcd response (state publish → torque publish)"));
+    dists.extend(read_dist(&dir.join("plant/rtt.hgrm"), "rmc-sim round trip (state publish → torque receipt)"));
+    plots::percentiles(&dir.join("latency.png"), "latency percentile distribution", "µs", &dists)?;
+    let mut h = latency::histogram();
+    for &v in &c.response_ns {
+        h.saturating_record(v.max(1));
+    }
+    let lo = (h.min().max(1) as f64 / 1000.0).max(0.1);
+    let hi = (h.max() as f64 / 1000.0).max(lo * 10.0);
+    let edges = plots::log_edges(lo, hi * 1.01, 20);
+    let counts = latency::bin_counts_us(&h, &edges);
+    let bins: Vec<Bin> = edges.windows(2).zip(counts).map(|(w, count)| Bin { lo: w[0], hi: w[1], count }).collect();
+    plots::histogram(
+        &dir.join("response_histogram.png"),
+        &format!("rmcd response time, {} cycles", h.len()),
+        "state publish → torque publish (µs)",
+        &bins,
+    )?;
+    Ok(())
+}
+
+/// Writes `summary.json`, `report.md` and the pictures of one run; returns (summary, markdown).
+pub fn write_run(r: &Run, dir: &Path, plots_too: bool) -> Result<(Value, String)> {
+    let theta: Option<Value> =
+        std::fs::read_to_string(dir.join("plant/theta.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
+    let sum = summary(r, dir);
+    let md = markdown(r, &sum, theta.as_ref());
+    std::fs::write(dir.join("summary.json"), serde_json::to_string_pretty(&sum)?)
+        .with_context(|| format!("writing {}", dir.join("summary.json").display()))?;
+    std::fs::write(dir.join("report.md"), &md)
+        .with_context(|| format!("writing {}", dir.join("report.md").display()))?;
+    if plots_too {
+        pictures(r, dir)?;
+    }
+    Ok((sum, md))
+}

@@ -1,0 +1,168 @@
+//! `rmcd demo` end to end: two real processes, the report, the pictures, and files that agree
+//! with each other.
+use rmc_tests::{Guard, bin};
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+use std::sync::Mutex;
+use std::time::Duration;
+
+static SERIAL: Mutex<()> = Mutex::new(());
+
+fn tmp(tag: &str) -> std::path::PathBuf {
+    let d = std::env::temp_dir().join(format!("rmc-demo-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn is_png(path: &Path) -> bool {
+    std::fs::read(path).map(|b| b.len() > 5000 && &b[1..4] == b"PNG").unwrap_or(false)
+}
+
+/// ‖e‖ RMS over the active cycles of `cycles.csv`, recomputed here independently.
+fn rms_from_csv(path: &Path) -> (f64, usize) {
+    let text = std::fs::read_to_string(path).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| header.iter().position(|c| *c == n).unwrap();
+    let (st, q1, q2, d1, d2) = (col("state"), col("q1"), col("q2"), col("q_des1"), col("q_des2"));
+    let (mut sum, mut m, mut rows) = (0.0, 0usize, 0usize);
+    for l in lines {
+        let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        rows += 1;
+        if f[st] == 1.0 {
+            sum += (f[q1] - f[d1]).powi(2) + (f[q2] - f[d2]).powi(2);
+            m += 1;
+        }
+    }
+    ((sum / m as f64).sqrt(), rows)
+}
+
+#[test]
+fn the_default_demo_writes_a_report_whose_files_agree() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = tmp("default");
+    let run = Guard::spawn(Command::new(bin("rmcd")).args(["demo", "--duration", "4", "--json", "--out"]).arg(&out))
+        .wait(Duration::from_secs(120));
+    let stderr = String::from_utf8_lossy(&run.stderr);
+    assert!(run.status.success(), "exit {:?}\n{stderr}", run.status);
+    let printed: Value = serde_json::from_slice(&run.stdout).expect("--json prints summary.json");
+    let sum = json(&out.join("summary.json"));
+    assert_eq!(printed, sum);
+
+    // The keys a user scripts against.
+    for k in [
+        "rms_error",
+        "max_error_settled",
+        "e_bound",
+        "envelope_violations",
+        "cycles",
+        "deadline_misses",
+        "realtime_granted",
+    ] {
+        assert!(!sum[k].is_null(), "summary.json lacks {k}: {sum}");
+    }
+    for k in ["p50", "p99", "p999", "p9999", "max"] {
+        assert!(sum["rtt_us"][k].as_f64().is_some_and(|v| v > 0.0), "rtt_us.{k}: {}", sum["rtt_us"]);
+    }
+    // The default scenario is certified, and the run stays inside its envelope.
+    assert!(sum["certificate"]["feasible"].as_bool().unwrap() && sum["certificate"]["guaranteed"].as_bool().unwrap());
+    assert_eq!(sum["envelope_violations"], 0, "{sum}");
+    assert!(sum["max_error_settled"].as_f64().unwrap() <= sum["e_bound"].as_f64().unwrap());
+
+    // Every file is there.
+    for f in ["report.md", "error.png", "joints.png", "torques.png", "latency.png", "response_histogram.png"] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+    for f in ["error.png", "joints.png", "torques.png", "latency.png", "response_histogram.png"] {
+        assert!(is_png(&out.join(f)), "{f} is not a PNG with content");
+    }
+    for f in [
+        "serve/cycles.csv",
+        "serve/response.hgrm",
+        "serve/intervals.hlog",
+        "serve/serve-summary.json",
+        "plant/rtt.hgrm",
+        "plant/truth.csv",
+        "plant/theta.json",
+    ] {
+        assert!(out.join(f).exists(), "{f} missing");
+    }
+
+    // The files agree with each other.
+    let serve = json(&out.join("serve/serve-summary.json"));
+    let sim = json(&out.join("plant/sim-summary.json"));
+    assert_eq!(sum["cycles"], serve["cycles"]);
+    assert_eq!(sum["deadline_misses"], sim["misses"]);
+    assert_eq!(sum["rtt_us"]["p99"], sim["rtt_us"]["p99"]);
+    let (rms, rows) = rms_from_csv(&out.join("serve/cycles.csv"));
+    assert_eq!(sum["recorded_cycles"].as_u64().unwrap() as usize, rows);
+    assert_eq!(serve["recorded_cycles"].as_u64().unwrap() as usize, rows);
+    let rms_sum = sum["rms_error"].as_f64().unwrap();
+    assert!((rms - rms_sum).abs() <= 1e-12 * rms.max(1.0), "{rms} vs {rms_sum}");
+    // Nearly every state answered: the plant played 4 s at 1 kHz.
+    let plant_cycles = sum["plant_cycles"].as_u64().unwrap();
+    assert!((3900..=4100).contains(&plant_cycles), "{plant_cycles}");
+    assert!(sum["cycles"].as_u64().unwrap() + 50 >= plant_cycles);
+
+    // The report says the same, with units.
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for want in [
+        format!("{rms_sum:.3e} rad"),
+        format!("**{} violations**", sum["envelope_violations"]),
+        "GUARANTEED".to_string(),
+        "| µs | p50 | p99 | p99.9 | p99.99 | max |".to_string(),
+        format!("{:.1}", sum["rtt_us"]["p50"].as_f64().unwrap()),
+        "Real-time scheduling: rmcd".to_string(),
+        "N·m".to_string(),
+    ] {
+        assert!(md.contains(&want), "report.md lacks {want:?}:\n{md}");
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn compare_runs_each_law_and_overlays_the_errors() {
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let out = tmp("compare");
+    let run = Guard::spawn(
+        Command::new(bin("rmcd"))
+            .args(["demo", "--duration", "2", "--quiet", "--compare", "paper,pd-gravity", "--out"])
+            .arg(&out),
+    )
+    .wait(Duration::from_secs(120));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    assert!(run.status.success(), "exit {:?}\n{stdout}\n{}", run.status, String::from_utf8_lossy(&run.stderr));
+    assert!(is_png(&out.join("compare_error.png")));
+    let sum = json(&out.join("summary.json"));
+    assert_eq!(sum["laws"], serde_json::json!(["paper", "pd-gravity"]));
+    for law in ["paper", "pd-gravity"] {
+        let s = json(&out.join(law).join("summary.json"));
+        assert_eq!(s["law"], law);
+        assert_eq!(sum["runs"][law], s, "the top summary carries each run's");
+        assert!(out.join(law).join("report.md").exists() && is_png(&out.join(law).join("error.png")));
+        let row = format!("| {law} | {:.3e} |", s["rms_error"].as_f64().unwrap());
+        assert!(stdout.contains(&row), "{row} in\n{stdout}");
+    }
+    // The baseline is not covered by the certificate: no envelope checks, said as such.
+    assert!(stdout.contains("not certified"));
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn bad_arguments_are_clear_errors() {
+    let o = Command::new(bin("rmcd")).args(["demo", "--compare", "paper,warp-drive"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown law 'warp-drive'"));
+    let o = Command::new(bin("rmcd")).args(["demo", "--duration", "-1"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("--duration"));
+    let o = Command::new(bin("rmcd")).args(["demo", "--config", "/no/such.toml"]).output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/no/such.toml"));
+}
