@@ -1,32 +1,13 @@
 //! The laws: no allocation, the paper's law's structure, precomputed = online feedforward.
 use control::*;
 use dynamics::*;
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 
 /// Allocations of the current thread only (tests run in parallel threads).
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<usize> = const { Cell::new(0) };
-}
-fn allocs() -> usize {
-    ALLOCS.with(|c| c.get())
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 #[global_allocator]
-static A: Counting = Counting;
+static A: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+fn allocs() -> usize {
+    rt::alloc::thread_allocations() as usize
+}
 
 fn sinusoid(n: usize) -> Trajectory {
     Trajectory::Sinusoid {

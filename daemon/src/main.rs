@@ -4,6 +4,11 @@ use std::process::ExitCode;
 
 mod cli;
 
+/// Counts allocations per thread (one add each), so that `serve` can report the control
+/// thread's allocations per cycle.
+#[global_allocator]
+static ALLOC: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+
 /// rmc — robust motion control of manipulators with nonadaptive model-based compensation.
 #[derive(Debug, Parser)]
 #[command(name = "rmcd", version, about, long_about = None, propagate_version = true)]

@@ -4,32 +4,13 @@ use config::{LawName, Scenario};
 use ipc_types::ports::RobotServices;
 use ipc_types::{JointState, MAX_JOINTS};
 use rmcd::serve::rt_loop::{ControlLoop, LoopConfig, Shared};
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::sync_channel;
 use std::time::Duration;
 
-struct Counting;
-thread_local! {
-    static ALLOCS: Cell<u64> = const { Cell::new(0) };
-}
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.alloc(l) }
-    }
-    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
-        unsafe { System.dealloc(p, l) }
-    }
-    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
-        ALLOCS.with(|c| c.set(c.get() + 1));
-        unsafe { System.realloc(p, l, n) }
-    }
-}
 #[global_allocator]
-static A: Counting = Counting;
+static A: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
 
 #[test]
 fn the_control_cycle_does_not_allocate() {
@@ -75,9 +56,9 @@ fn the_control_cycle_does_not_allocate() {
         let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
         lp.warm_up();
         ready_tx.send(()).unwrap();
-        let before = ALLOCS.with(|c| c.get());
+        let before = rt::alloc::thread_allocations();
         let counters = lp.run();
-        let after = ALLOCS.with(|c| c.get());
+        let after = rt::alloc::thread_allocations();
         (counters, after - before)
     });
     ready_rx.recv().unwrap();
@@ -128,17 +109,17 @@ fn the_control_cycle_does_not_allocate() {
     let probe_notifier = cmd_pub_side.state_notifier().unwrap();
     let st = JointState::default();
     probe.send_copy(st).unwrap();
-    let b = ALLOCS.with(|c| c.get());
+    let b = rt::alloc::thread_allocations();
     for _ in 0..1000 {
         probe.send_copy(st).unwrap();
     }
-    let per_send = (ALLOCS.with(|c| c.get()) - b) as f64 / 1000.0;
-    let b = ALLOCS.with(|c| c.get());
+    let per_send = (rt::alloc::thread_allocations() - b) as f64 / 1000.0;
+    let b = rt::alloc::thread_allocations();
     for _ in 0..1000 {
         probe_notifier.notify().unwrap();
         let _ = sub.receive();
     }
-    let per_notify_receive = (ALLOCS.with(|c| c.get()) - b) as f64 / 1000.0;
+    let per_notify_receive = (rt::alloc::thread_allocations() - b) as f64 / 1000.0;
     let per_cycle = allocs as f64 / cycles as f64;
     eprintln!(
         "allocations per control cycle: {per_cycle:.3} (iceoryx2 send_copy: {per_send:.3} per call; notify + receive: {per_notify_receive:.3})"

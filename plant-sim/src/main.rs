@@ -17,6 +17,10 @@ use std::time::Duration;
 
 mod sim;
 
+/// Counts allocations per thread, so that the summary can say what the plant loop allocates.
+#[global_allocator]
+static ALLOC: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+
 /// rmc-sim — the uncertain robot, played over iceoryx2 for rmcd (hardware-in-the-loop stand-in).
 ///
 /// Publishes JointState on rmc/<robot>/state and applies the TorqueCommand answering each state
@@ -210,11 +214,13 @@ fn run(args: Args) -> Result<ExitCode> {
         return Ok(ExitCode::from(4));
     }
     let wall = std::time::Instant::now();
+    let alloc0 = rt::alloc::thread_allocations();
     match args.mode {
         Mode::Lockstep => sim.run_lockstep(),
         Mode::Realtime => sim.run_realtime(),
     }
     let wall_s = wall.elapsed().as_secs_f64();
+    let loop_allocations = rt::alloc::thread_allocations() - alloc0;
     let rows = match sim.recorder.take() {
         Some(r) => Some(r.finish()?),
         None => None,
@@ -230,6 +236,7 @@ fn run(args: Args) -> Result<ExitCode> {
     summary["wall_s"] = json!(wall_s);
     summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / wall_s.max(1e-9));
     summary["saturated_periods"] = json!(sim.plant.saturations());
+    summary["allocations_per_cycle"] = json!(loop_allocations as f64 / sim.stats.cycles.max(1) as f64);
     summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals});
     if let Some(rows) = rows {
         summary["recorded_rows"] = json!(rows);

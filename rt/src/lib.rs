@@ -4,6 +4,8 @@
 //! processes of the host. Requests for real-time treatment ([`request_realtime`]) never fail
 //! hard: they report what was actually granted, so that the caller can warn or refuse.
 
+pub mod alloc;
+
 use std::fmt;
 
 /// `CLOCK_MONOTONIC` now, ns.

@@ -420,6 +420,12 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "fault_cause": cause.text(),
         "skipped_states": counters.skipped,
         "plant_runs_ended": counters.plant_runs_ended,
+        "allocations": {
+            "control_thread_total": counters.allocations,
+            "steady_state_cycles": counters.steady_cycles,
+            "steady_state_per_cycle": if counters.steady_cycles > 0 { json!(counters.steady_allocations as f64 / counters.steady_cycles as f64) } else { Value::Null },
+            "note": "counted by rmcd's allocator on the control thread from the 100th cycle on; iceoryx2 0.10's publisher allocates once per sample sent (its loan), the law and the loop nothing",
+        },
         "invalid_states": counters.invalid,
         "shaped_cycles": counters.shaped,
         "envelope_checks": counters.envelope_checks,

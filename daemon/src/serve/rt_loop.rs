@@ -87,6 +87,12 @@ pub struct Counters {
     pub major_faults: u64,
     /// Plant runs that ended on purpose (a state flagged END_OF_RUN).
     pub plant_runs_ended: u64,
+    /// Allocations of the control thread during the loop (with rmcd's counting allocator).
+    pub allocations: u64,
+    /// Allocations and cycles in steady state (from the 100th cycle on).
+    pub steady_allocations: u64,
+    /// Cycles counted for [`Counters::steady_allocations`].
+    pub steady_cycles: u64,
 }
 
 /// One cycle, for the per-cycle recording (fixed size, copied into a preallocated ring).
@@ -499,6 +505,8 @@ impl ControlLoop {
     /// Runs until stopped (or `duration`); returns the counters.
     pub fn run(&mut self) -> Counters {
         let (min0, maj0) = rt::thread_page_faults();
+        let alloc0 = rt::alloc::thread_allocations();
+        let mut steady_mark: Option<(u64, u64)> = None;
         let start = now_ns();
         self.last_swap = start;
         let mut had_state = false;
@@ -546,6 +554,9 @@ impl ControlLoop {
                 }
             }
             self.shared.alive.fetch_add(1, Ordering::Release);
+            if steady_mark.is_none() && self.counters.cycles >= 100 {
+                steady_mark = Some((rt::alloc::thread_allocations(), self.counters.cycles));
+            }
             if let Some(st) = self.cfg.stall_after_ns
                 && now_ns() > start + st
             {
@@ -622,6 +633,12 @@ impl ControlLoop {
                     }
                 }
             }
+        }
+        let alloc1 = rt::alloc::thread_allocations();
+        self.counters.allocations = alloc1 - alloc0;
+        if let Some((a, c)) = steady_mark {
+            self.counters.steady_allocations = alloc1 - a;
+            self.counters.steady_cycles = self.counters.cycles - c;
         }
         let (min1, maj1) = rt::thread_page_faults();
         self.counters.minor_faults = min1 - min0;
