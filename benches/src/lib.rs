@@ -1,4 +1,8 @@
-//! Shared fixtures of rmc's benchmarks.
+//! rmc's benchmarks: shared fixtures of the criterion benches, and the parts of `rmc-bench`
+//! (the machine's floors, cyclictest, the scaling measurements).
+pub mod cyclictest;
+pub mod floors;
+pub mod scaling;
 
 use dynamics::{JointVector, Model, joint_vector};
 

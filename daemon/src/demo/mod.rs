@@ -64,14 +64,10 @@ fn one_run(
     let period = s.plant().period_s;
     let pair_opts = pair::PairOptions {
         config: o.config.clone(),
-        law: law_arg(law),
-        duration_s: o.duration_s,
-        dir: dir.to_path_buf(),
-        robot: format!("demo-{}", std::process::id()),
-        period_s: period,
         serve_args: o.serve_args.clone(),
         seed: o.seed,
         quiet: o.quiet,
+        ..pair::PairOptions::new(&format!("demo-{}", std::process::id()), &law_arg(law), o.duration_s, dir, period)
     };
     let outcome = pair::run_pair(&pair_opts, label, stop)?;
     let csv_path = dir.join("serve/cycles.csv");

@@ -33,6 +33,47 @@ pub struct PairOptions {
     pub seed: Option<u64>,
     /// No progress line.
     pub quiet: bool,
+    /// `--mode` of rmc-sim: `realtime` (the demo) or `lockstep`.
+    pub mode: String,
+    /// Extra arguments for rmc-sim.
+    pub sim_args: Vec<String>,
+    /// The rmcd binary (none: the running executable, which is rmcd when the demo runs).
+    pub rmcd: Option<PathBuf>,
+    /// CPU for the plant (none: CPU 0 when there are two or more).
+    pub sim_cpu: Option<usize>,
+}
+
+impl PairOptions {
+    /// A real-time run of `law` for `duration_s` into `dir`, everything else by default.
+    pub fn new(robot: &str, law: &str, duration_s: f64, dir: &Path, period_s: f64) -> Self {
+        Self {
+            config: None,
+            law: law.into(),
+            duration_s,
+            dir: dir.to_path_buf(),
+            robot: robot.into(),
+            period_s,
+            serve_args: Vec::new(),
+            seed: None,
+            quiet: true,
+            mode: "realtime".into(),
+            sim_args: Vec::new(),
+            rmcd: None,
+            sim_cpu: None,
+        }
+    }
+}
+
+/// Resident and peak resident memory of a process (kB), from `/proc/<pid>/status`.
+pub fn memory_kb(pid: u32) -> Option<(u64, u64)> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?;
+    let field = |name: &str| {
+        text.lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse().ok())
+    };
+    Some((field("VmRSS:")?, field("VmHWM:")?))
 }
 
 /// What the two processes reported.
@@ -46,6 +87,11 @@ pub struct PairOutcome {
     pub interrupted: bool,
     /// Wall time of the run (s).
     pub wall_s: f64,
+    /// Resident memory (kB) of rmcd at its first sample after READY and at the end, and its
+    /// peak.
+    pub serve_rss_kb: (u64, u64, u64),
+    /// The same for rmc-sim.
+    pub sim_rss_kb: (u64, u64, u64),
 }
 
 /// Finds a sibling binary of the running `rmcd` (same target folder), else on `PATH`.
@@ -132,7 +178,10 @@ fn progress_line(label: &str, done_s: f64, total_s: f64, st: Option<&DaemonStatu
 /// Runs the pair once and returns both summaries. `stop` (SIGINT/SIGTERM of the demo) ends the
 /// run early, still cleanly.
 pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<PairOutcome> {
-    let rmcd = std::env::current_exe().context("locating rmcd itself")?;
+    let rmcd = match &o.rmcd {
+        Some(p) => p.clone(),
+        None => std::env::current_exe().context("locating rmcd itself")?,
+    };
     let sim_bin = find_binary("rmc-sim")?;
     let serve_dir = o.dir.join("serve");
     let plant_dir = o.dir.join("plant");
@@ -150,7 +199,7 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
     serve.arg("serve").args(["--robot", &o.robot, "--law", &o.law, "--quiet"]).arg("--out").arg(&serve_dir);
     serve.args(&o.serve_args);
     let mut sim = Command::new(&sim_bin);
-    sim.args(["--robot", &o.robot, "--mode", "realtime", "--quiet", "--connect-timeout", "60"])
+    sim.args(["--robot", &o.robot, "--mode", &o.mode, "--quiet", "--connect-timeout", "60"])
         .args(["--duration", &o.duration_s.to_string()])
         .arg("--record")
         .arg(&plant_dir);
@@ -165,9 +214,16 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
     // on the last one at 80: as a driver and a controller would share a two-core box.
     let cpus = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     sim.args(["--fifo", "70"]);
-    if cpus >= 2 {
-        sim.args(["--cpu", "0"]);
+    match o.sim_cpu {
+        Some(c) => {
+            sim.args(["--cpu", &c.to_string()]);
+        }
+        None if cpus >= 2 => {
+            sim.args(["--cpu", "0"]);
+        }
+        None => {}
     }
+    sim.args(&o.sim_args);
 
     let mut children = Children(Vec::new());
     let start = Instant::now();
@@ -194,6 +250,16 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
     let mut next_line = 0.0;
     let mut interrupted = false;
     let mut sim_code = None;
+    let (mut serve_mem, mut sim_mem) = ((0, 0, 0), (0, 0, 0));
+    let sample = |pid: u32, m: &mut (u64, u64, u64)| {
+        if let Some((rss, hwm)) = memory_kb(pid) {
+            if m.0 == 0 {
+                m.0 = rss;
+            }
+            m.1 = rss;
+            m.2 = m.2.max(hwm);
+        }
+    };
     while sim_code.is_none() {
         if stop.load(Ordering::Relaxed) && !interrupted {
             interrupted = true;
@@ -208,6 +274,10 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
         }
         while let Ok(Some(s)) = status_sub.receive() {
             last_status = Some(*s);
+        }
+        if last_status.is_some() {
+            sample(children.0[0].1.id(), &mut serve_mem);
+            sample(children.0[1].1.id(), &mut sim_mem);
         }
         let done = last_status.as_ref().map(|s| (s.last_seq + 1) as f64 * o.period_s).unwrap_or(0.0);
         if !o.quiet {
@@ -252,7 +322,14 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
     }
     let serve_summary = read_json(&serve_dir.join("serve-summary.json"))?;
     let sim_summary = read_json(&plant_dir.join("sim-summary.json"))?;
-    Ok(PairOutcome { serve: serve_summary, sim: sim_summary, interrupted, wall_s })
+    Ok(PairOutcome {
+        serve: serve_summary,
+        sim: sim_summary,
+        interrupted,
+        wall_s,
+        serve_rss_kb: serve_mem,
+        sim_rss_kb: sim_mem,
+    })
 }
 
 #[cfg(test)]

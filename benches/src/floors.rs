@@ -1,0 +1,278 @@
+//! The machine's floors, measured the way rmc is measured: a minimal two-process iceoryx2
+//! ping-pong with rmc's own message types and QoS (`JointState` out, `TorqueCommand` back) in
+//! each wait strategy, and a unix-datagram ping-pong (the floor of a blocking wake-up).
+//!
+//! The "ping" side runs in the calling process and plays the plant: a state every period at an
+//! absolute time, the answer awaited by blocking on the listener until the deadline, exactly as
+//! `rmc-sim --mode realtime` does. The "pong" side is a second process (`rmc-bench __pong`)
+//! that answers each state at once with a fixed torque: rmc minus the control law, the
+//! lifecycle, the metrics and the recording.
+use anyhow::{Context, Result, anyhow};
+use hdrhistogram::Histogram;
+use ipc_types::ports::{RobotServices, wait_event_until};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
+use rt::now_ns;
+use std::os::unix::net::UnixDatagram;
+use std::path::Path;
+use std::time::Duration;
+
+/// How the answering side waits (as `[timing] wait`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wait {
+    /// Block on the listener.
+    Block,
+    /// Busy-poll, bounded by a period.
+    Spin,
+    /// Sleep until just before the expected arrival, spin a bounded window, then block.
+    Hybrid,
+}
+
+impl Wait {
+    /// Parses `block`, `spin`, `hybrid`.
+    pub fn parse(s: &str) -> Result<Wait> {
+        match s {
+            "block" => Ok(Wait::Block),
+            "spin" => Ok(Wait::Spin),
+            "hybrid" => Ok(Wait::Hybrid),
+            _ => Err(anyhow!("wait: expected block, spin or hybrid, got {s:?}")),
+        }
+    }
+    /// The name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Wait::Block => "block",
+            Wait::Spin => "spin",
+            Wait::Hybrid => "hybrid",
+        }
+    }
+}
+
+/// One floor measurement.
+#[derive(Debug)]
+pub struct FloorRun {
+    /// Round trips (ns).
+    pub rtt: Histogram<u64>,
+    /// Pings with no answer by the deadline.
+    pub misses: u64,
+    /// Pings sent.
+    pub sent: u64,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+/// The pong side of the iceoryx2 ping-pong: answers every state of `robot` until a state
+/// flagged END_OF_RUN, or 10 s of silence.
+pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
+    ipc_types::ports::quiet_iceoryx_logs();
+    let services = RobotServices::open(&format!("bench-pong-{}", std::process::id()), robot)?;
+    let sub = services.state_subscriber()?;
+    let listener = services.state_listener()?;
+    let publisher = services.command_publisher(Duration::from_secs(2)).map_err(|e| anyhow!("{e}"))?;
+    let notifier = services.command_notifier()?;
+    let mut last_stamp = 0u64;
+    let mut last_seen = now_ns();
+    let (early, spin) = (100_000u64, 50_000u64);
+    loop {
+        let now = now_ns();
+        if now > last_seen + 10_000_000_000 {
+            return Ok(());
+        }
+        let mut got: Option<JointState> = None;
+        let take = |got: &mut Option<JointState>| {
+            while let Ok(Some(s)) = sub.receive() {
+                *got = Some(*s);
+            }
+            got.is_some()
+        };
+        if !take(&mut got) {
+            if wait != Wait::Block {
+                let expected = if last_stamp > 0 { last_stamp + period_ns } else { now };
+                if wait == Wait::Hybrid && expected > now + early {
+                    rt::sleep_until_ns(expected - early);
+                }
+                // Lockstep (no period): spin a window after each answer, as rmcd does.
+                let window = if period_ns == 0 { spin } else { spin.min(period_ns) };
+                let end = now_ns().max(expected) + window;
+                while now_ns() < end && !take(&mut got) {
+                    std::hint::spin_loop();
+                }
+            }
+            while got.is_none() && now_ns() < last_seen + 10_000_000_000 {
+                wait_event_until(&listener, now_ns() + 100_000_000);
+                take(&mut got);
+            }
+        }
+        let Some(s) = got else { continue };
+        last_seen = now_ns();
+        if s.flags & state_flags::END_OF_RUN != 0 {
+            return Ok(());
+        }
+        last_stamp = s.stamp_ns;
+        let cmd = TorqueCommand {
+            seq: s.seq,
+            state_stamp_ns: s.stamp_ns,
+            stamp_ns: now_ns(),
+            joint_count: s.joint_count,
+            status: 0,
+            tau: [0.0; MAX_JOINTS],
+        };
+        let _ = publisher.send_copy(cmd);
+        let _ = notifier.notify();
+    }
+}
+
+fn state(seq: u64, joints: u32, flags: u32) -> JointState {
+    JointState {
+        seq,
+        plant_time_ns: 0,
+        stamp_ns: now_ns(),
+        joint_count: joints,
+        flags,
+        q: [0.1; MAX_JOINTS],
+        qd: [0.0; MAX_JOINTS],
+    }
+}
+
+/// The ping side: `duration_s` of states every `period_ns` (0: lockstep, as fast as answers
+/// come, spinning), each answer awaited until `deadline_ns`.
+pub fn ping(robot: &str, period_ns: u64, deadline_ns: u64, duration_s: f64, joints: u32) -> Result<FloorRun> {
+    ipc_types::ports::quiet_iceoryx_logs();
+    let services = RobotServices::open(&format!("bench-ping-{}", std::process::id()), robot)?;
+    let publisher = services.state_publisher(Duration::from_secs(2)).map_err(|e| anyhow!("{e}"))?;
+    let notifier = services.state_notifier()?;
+    let sub = services.command_subscriber()?;
+    let listener = services.command_listener()?;
+    // Wait for the pong side.
+    let t_connect = now_ns() + 20_000_000_000;
+    while services.command_publishers() == 0 || services.state_subscribers() == 0 {
+        if now_ns() > t_connect {
+            return Err(anyhow!("the pong process did not connect within 20 s"));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(Duration::from_millis(50));
+    let mut h = latency::histogram();
+    let (mut misses, mut sent) = (0u64, 0u64);
+    let start = now_ns();
+    let end = start + (duration_s * 1e9) as u64;
+    let mut k = 0u64;
+    let t0 = start + 1_000_000;
+    loop {
+        let t_k = if period_ns > 0 { t0 + k * period_ns } else { now_ns() };
+        if t_k >= end {
+            break;
+        }
+        if period_ns > 0 {
+            rt::sleep_until_ns(t_k);
+            // A wake-up a whole period late (host stall): skip the lost periods, as rmc-sim does.
+            let now = now_ns();
+            if now >= t_k + period_ns {
+                k += (now - t_k) / period_ns;
+                continue;
+            }
+        }
+        let s = state(k, joints, 0);
+        let stamp = s.stamp_ns;
+        let _ = publisher.send_copy(s);
+        let _ = notifier.notify();
+        sent += 1;
+        let deadline = stamp + deadline_ns;
+        let mut answered = false;
+        while !answered {
+            while let Ok(Some(c)) = sub.receive() {
+                if c.seq == k {
+                    h.saturating_record((now_ns() - stamp).max(1));
+                    answered = true;
+                }
+            }
+            if answered || now_ns() >= deadline {
+                break;
+            }
+            if period_ns == 0 {
+                std::hint::spin_loop();
+            } else {
+                wait_event_until(&listener, deadline);
+            }
+        }
+        if !answered {
+            misses += 1;
+        }
+        k += 1;
+    }
+    let wall_s = (now_ns() - start) as f64 * 1e-9;
+    let _ = publisher.send_copy(state(k, joints, state_flags::END_OF_RUN));
+    let _ = notifier.notify();
+    Ok(FloorRun { rtt: h, misses, sent, wall_s })
+}
+
+/// The pong side of the unix-datagram ping-pong: echoes a 160-byte answer to every 288-byte
+/// datagram on `path`, until an empty datagram.
+pub fn uds_pong(path: &Path) -> Result<()> {
+    let _ = std::fs::remove_file(path);
+    let sock = UnixDatagram::bind(path).with_context(|| format!("binding {}", path.display()))?;
+    sock.set_read_timeout(Some(Duration::from_secs(20)))?;
+    let mut buf = [0u8; 512];
+    loop {
+        let (n, from) = sock.recv_from(&mut buf)?;
+        if n == 0 {
+            break;
+        }
+        if let Some(p) = from.as_pathname() {
+            let _ = sock.send_to(&buf[..std::mem::size_of::<TorqueCommand>()], p);
+        }
+    }
+    let _ = std::fs::remove_file(path);
+    Ok(())
+}
+
+/// The ping side of the unix-datagram ping-pong (blocking receive with the deadline as timeout).
+pub fn uds_ping(own: &Path, peer: &Path, period_ns: u64, deadline_ns: u64, duration_s: f64) -> Result<FloorRun> {
+    let _ = std::fs::remove_file(own);
+    let sock = UnixDatagram::bind(own).with_context(|| format!("binding {}", own.display()))?;
+    let t_connect = now_ns() + 20_000_000_000;
+    while !peer.exists() {
+        if now_ns() > t_connect {
+            return Err(anyhow!("the unix-socket pong did not bind {} within 20 s", peer.display()));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let msg = [7u8; std::mem::size_of::<JointState>()];
+    let mut buf = [0u8; 512];
+    let mut h = latency::histogram();
+    let (mut misses, mut sent) = (0u64, 0u64);
+    let start = now_ns();
+    let end = start + (duration_s * 1e9) as u64;
+    let t0 = start + 1_000_000;
+    let mut k = 0u64;
+    loop {
+        let t_k = t0 + k * period_ns;
+        if t_k >= end {
+            break;
+        }
+        rt::sleep_until_ns(t_k);
+        let now = now_ns();
+        if now >= t_k + period_ns {
+            k += (now - t_k) / period_ns;
+            continue;
+        }
+        let stamp = now_ns();
+        sock.send_to(&msg, peer)?;
+        sent += 1;
+        sock.set_read_timeout(Some(Duration::from_nanos(deadline_ns.max(1000))))?;
+        match sock.recv(&mut buf) {
+            Ok(_) => {
+                h.saturating_record((now_ns() - stamp).max(1));
+            }
+            Err(_) => misses += 1,
+        }
+        // Drain a late answer so that it is not taken for the next one.
+        sock.set_nonblocking(true)?;
+        while sock.recv(&mut buf).is_ok() {}
+        sock.set_nonblocking(false)?;
+        k += 1;
+    }
+    let wall_s = (now_ns() - start) as f64 * 1e-9;
+    let _ = sock.send_to(&[], peer);
+    let _ = std::fs::remove_file(own);
+    Ok(FloorRun { rtt: h, misses, sent, wall_s })
+}
