@@ -70,6 +70,9 @@ pub struct Scenario {
     pub gaz: Option<([Vec<f64>; 3], f64)>,
     /// `trajectory.file` resolved against the scenario's folder.
     pub trajectory_file: Option<PathBuf>,
+    /// Every file the scenario was read from: the scenario itself (when loaded from a file),
+    /// the URDF or TOML model, the trajectory CSV.
+    pub files: Vec<PathBuf>,
 }
 
 struct Ctx<'a> {
@@ -170,7 +173,35 @@ impl Scenario {
             message: format!("UTF-8 text: {e}"),
         })?;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        Self::from_str(&text, &origin, &dir)
+        let mut s = Self::from_str(&text, &origin, &dir)?;
+        s.files.insert(0, path.to_path_buf());
+        Ok(s)
+    }
+
+    /// The files of this scenario that a user other than `uid` could change: writable by group
+    /// or others, owned by someone else (neither `uid` nor root), or in a folder others can
+    /// write without the sticky bit. One line per problem, naming the file.
+    pub fn insecure_files(&self, uid: u32) -> Vec<String> {
+        use std::os::unix::fs::{MetadataExt, PermissionsExt};
+        let mut out = Vec::new();
+        for f in &self.files {
+            let Ok(m) = std::fs::metadata(f) else { continue };
+            let mode = m.permissions().mode() & 0o7777;
+            if mode & 0o022 != 0 {
+                out.push(format!("{}: writable by {} (mode {mode:04o})", f.display(), if mode & 0o002 != 0 { "everyone" } else { "its group" }));
+            }
+            if m.uid() != uid && m.uid() != 0 {
+                out.push(format!("{}: owned by another user (uid {})", f.display(), m.uid()));
+            }
+            let dir = f.parent().filter(|d| !d.as_os_str().is_empty()).unwrap_or(Path::new("."));
+            if let Ok(d) = std::fs::metadata(dir) {
+                let dm = d.permissions().mode();
+                if dm & 0o002 != 0 && dm & 0o1000 == 0 {
+                    out.push(format!("{}: in {}, which everyone can write (mode {:04o}, no sticky bit)", f.display(), dir.display(), dm & 0o7777));
+                }
+            }
+        }
+        out
     }
 
     /// The built-in default scenario.
@@ -208,6 +239,10 @@ impl Scenario {
         };
         if !matches!(source, ModelSource::Urdf(..)) && (r.base.is_some() || r.tip.is_some() || !r.lock.is_empty()) {
             return Err(cx.err("robot", "base, tip and lock apply to urdf models only"));
+        }
+        let mut files = Vec::new();
+        if let ModelSource::Urdf(p, _) | ModelSource::Toml(p) = &source {
+            files.push(p.clone());
         }
         let mut model = source.load().map_err(|e| cx.err("robot", e.to_string()))?;
         if let Some(g) = r.gravity {
@@ -493,7 +528,9 @@ impl Scenario {
             return Err(cx.err("safety", "stale_periods and max_consecutive_misses ≥ 1"));
         }
 
+        files.extend(trajectory_file.clone());
         Ok(Scenario {
+            files,
             trajectory_file,
             origin: origin.to_string(),
             file,

@@ -8,3 +8,4 @@ pub mod campaign;
 pub mod demo;
 pub mod serve;
 pub mod setup;
+pub mod soak;

@@ -21,6 +21,8 @@ struct Cli {
 enum Command {
     /// Plant and daemon as two processes over shared memory, in real time; a report with pictures.
     Demo(cli::demo::DemoArgs),
+    /// The pair for a long time at the scenario's rate: every cycle accounted, memory at start and end.
+    Soak(cli::soak::SoakArgs),
     /// Inspect a robot model: joints, M(q), C(q, q̇), G(q), inverse and forward dynamics.
     Model(cli::model::ModelArgs),
     /// The certificate of Theorem 1: ρ, c, d, γ, ε, the ultimate bounds, verdict, gain suggestion.
@@ -45,6 +47,14 @@ fn main() -> ExitCode {
         Command::Serve(args) => match cli::serve::run(&args) {
             Ok(0) => Ok(()),
             Ok(code) => return ExitCode::from(code),
+            Err(e) => Err(e),
+        },
+        Command::Soak(args) => match cli::soak::run(&args) {
+            Ok(true) => Ok(()),
+            Ok(false) => {
+                eprintln!("rmcd: the soak lost cycles, faulted or grew in memory (see its account)");
+                return ExitCode::from(1);
+            }
             Err(e) => Err(e),
         },
         Command::Demo(args) => match cli::demo::run(&args) {

@@ -40,7 +40,7 @@ struct Args {
     #[arg(long)]
     seed: Option<u64>,
     /// Plant time to run (s).
-    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    #[arg(long, default_value_t = 10.0, value_name = "S", allow_hyphen_values = true)]
     duration: f64,
     /// Write ground truth (truth.csv: t, q, q̇, applied τ per period; theta.json: the true Θ),
     /// the round-trip and wake-up distributions (rtt.hgrm, wake_lateness.hgrm, µs) and the

@@ -38,17 +38,24 @@ pub struct DemoArgs {
     /// No pictures.
     #[arg(long)]
     pub no_plots: bool,
+    /// Passed to `rmcd serve`: run as root although the scenario can be changed by others.
+    #[arg(long)]
+    pub allow_insecure_config: bool,
 }
 
 /// Runs `rmcd demo`; Ok(false) when a run left the envelope or faulted.
 pub fn run(a: &DemoArgs) -> Result<bool> {
-    let compare = a.compare.iter().map(|l| super::campaign::law(l)).collect::<Result<Vec<_>>>()?;
+    let compare =
+        a.compare.iter().map(|l| super::campaign::law(l).map_err(|e| anyhow!("--compare: {e}"))).collect::<Result<Vec<_>>>()?;
     if !a.compare.is_empty() && compare.is_empty() {
         return Err(anyhow!("--compare: expected a comma-separated list of laws"));
     }
     let mut serve_args = Vec::new();
     if let Some(w) = &a.wait {
         serve_args.extend(["--wait".to_string(), w.clone()]);
+    }
+    if a.allow_insecure_config {
+        serve_args.push("--allow-insecure-config".to_string());
     }
     if let Some(t) = &a.trigger {
         serve_args.extend(["--trigger".to_string(), t.clone()]);

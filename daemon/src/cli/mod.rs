@@ -5,4 +5,5 @@ pub mod demo;
 pub mod model;
 pub mod parse;
 pub mod serve;
+pub mod soak;
 pub mod status;

@@ -45,6 +45,9 @@ pub struct ServeArgs {
     /// Fault injection for tests: hang the control loop after S seconds (the watchdog stops).
     #[arg(long, value_name = "S")]
     pub inject_stall: Option<f64>,
+    /// Run as root although the scenario or model files can be changed by other users.
+    #[arg(long)]
+    pub allow_insecure_config: bool,
 }
 
 /// Runs `rmcd serve`; returns the exit code.
@@ -70,6 +73,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         priority: a.priority,
         quiet: a.quiet,
         stall_after: a.inject_stall,
+        allow_insecure_config: a.allow_insecure_config,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

@@ -104,6 +104,7 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         None => Scenario::default_scenario(),
     };
     pair::find_binary("rmc-sim")?;
+    crate::serve::check_config_ownership(&s, o.serve_args.iter().any(|a| a == "--allow-insecure-config"))?;
     std::fs::create_dir_all(&o.out).with_context(|| format!("--out {}", o.out.display()))?;
     if !o.quiet {
         eprintln!(

@@ -47,6 +47,8 @@ pub struct ServeOptions {
     pub quiet: bool,
     /// Fault injection: hang the control loop after this many seconds.
     pub stall_after: Option<f64>,
+    /// Run as root even with scenario or model files that others can change.
+    pub allow_insecure_config: bool,
 }
 
 /// What a run produced.
@@ -65,6 +67,30 @@ fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> 
     }))
 }
 
+/// As root, the scenario decides the torques sent to a robot: refuse files that another user
+/// could change, unless told otherwise (then warn).
+pub fn check_config_ownership(s: &Scenario, allow: bool) -> Result<()> {
+    // SAFETY: geteuid has no preconditions.
+    let euid = unsafe { libc::geteuid() };
+    if euid != 0 {
+        return Ok(());
+    }
+    let bad = s.insecure_files(euid);
+    if bad.is_empty() {
+        return Ok(());
+    }
+    if allow {
+        for b in &bad {
+            eprintln!("rmcd: warning (--allow-insecure-config): {b}");
+        }
+        return Ok(());
+    }
+    Err(anyhow!(
+        "refusing to run as root with configuration that other users can change (it decides the torques sent to the robot):\n  {}\nfix it (chmod go-w, chown root) or pass --allow-insecure-config",
+        bad.join("\n  ")
+    ))
+}
+
 /// Runs the daemon until stopped; `stop` may be set by the caller (signal handlers).
 pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<ServeReport> {
     let mut s = match &opts.config {
@@ -75,6 +101,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
         s.file.robot.name = r.clone();
     }
+    check_config_ownership(&s, opts.allow_insecure_config)?;
     let timing = {
         let mut t = s.file.timing.clone();
         if let Some(x) = opts.trigger {
@@ -420,6 +447,11 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "fault_cause": cause.text(),
         "skipped_states": counters.skipped,
         "plant_runs_ended": counters.plant_runs_ended,
+        "new_runs": counters.new_runs,
+        "duplicate_states": counters.duplicates,
+        "replayed_states": counters.replays,
+        "seq_gaps": counters.seq_gaps,
+        "stale_recoveries": counters.recoveries,
         "allocations": {
             "control_thread_total": counters.allocations,
             "steady_state_cycles": counters.steady_cycles,

@@ -87,6 +87,16 @@ pub struct Counters {
     pub major_faults: u64,
     /// Plant runs that ended on purpose (a state flagged END_OF_RUN).
     pub plant_runs_ended: u64,
+    /// New plant runs seen (seq back to 0).
+    pub new_runs: u64,
+    /// States with the seq just answered, not flagged as a resend (ignored).
+    pub duplicates: u64,
+    /// States with a seq older than the last answered, other than 0 (ignored).
+    pub replays: u64,
+    /// Seqs the plant skipped (jumps forward).
+    pub seq_gaps: u64,
+    /// Stale-state faults cleared by a new plant run.
+    pub recoveries: u64,
     /// Allocations of the control thread during the loop (with rmcd's counting allocator).
     pub allocations: u64,
     /// Allocations and cycles in steady state (from the 100th cycle on).
@@ -272,6 +282,26 @@ impl ControlLoop {
         self.last_stamp = 0;
     }
 
+    /// Seq 0 after a higher one is a new plant run (the plant restarted, e.g. after kill -9;
+    /// a run starts at seq 0): an active law restarts its trajectory with it; a stale-state fault (the
+    /// old run's silence) clears, and autostart engages again. Any other fault stays.
+    fn new_run_check(&mut self, seq: u64) {
+        let Some(prev) = self.last_seq else { return };
+        if seq >= prev {
+            return;
+        }
+        self.counters.new_runs += 1;
+        match self.lifecycle {
+            Lifecycle::Active => self.seq0 = seq,
+            Lifecycle::Fault if self.shared.cause.load(Ordering::Relaxed) == FaultCause::StaleState as u32 => {
+                self.counters.recoveries += 1;
+                self.enter(Lifecycle::Inactive, FaultCause::None);
+                self.ever_active = false;
+            }
+            _ => {}
+        }
+    }
+
     /// Takes the newest state; counts the ones it overtook.
     #[inline]
     fn newest(&mut self) -> Option<JointState> {
@@ -351,6 +381,21 @@ impl ControlLoop {
     #[inline]
     fn answer(&mut self, s: &JointState, t_wake: u64) {
         let n = self.n;
+        // Screen the seq: a duplicate of the state just answered (unless the plant says it is a
+        // resend) and a replay of an older one get no answer; a jump is counted.
+        if let Some(prev) = self.last_seq {
+            if s.seq == prev && s.flags & state_flags::RESEND == 0 {
+                self.counters.duplicates += 1;
+                return;
+            }
+            if s.seq < prev && s.seq != 0 {
+                self.counters.replays += 1;
+                return;
+            }
+            if s.seq > prev + 1 {
+                self.counters.seq_gaps += s.seq - prev - 1;
+            }
+        }
         self.metrics.record(0, t_wake.saturating_sub(s.stamp_ns));
         let valid = s.validate(n).is_ok();
         let (q, qd) = if valid {
@@ -359,6 +404,7 @@ impl ControlLoop {
             self.counters.invalid += 1;
             (JointVector::zeros(), JointVector::zeros())
         };
+        self.new_run_check(s.seq);
         self.handle_requests(s.seq);
         if !valid {
             self.enter(Lifecycle::Fault, FaultCause::InvalidState);
@@ -384,12 +430,19 @@ impl ControlLoop {
                     self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
                 }
             }
+            if t.as_slice()[..n].iter().any(|x| !x.is_finite()) {
+                self.enter(Lifecycle::Fault, FaultCause::NonFiniteTorque);
+            }
             t
         } else {
             JointVector::zeros()
         };
         if self.lifecycle != Lifecycle::Active {
             tau = safe_torque(self.cfg.safe, &self.nominal, &mut self.ws, &self.cfg.kd, &q, &qd);
+            // Last resort: a safe torque of absurd states that overflowed is no torque.
+            if tau.as_slice()[..n].iter().any(|x| !x.is_finite()) {
+                tau = JointVector::zeros();
+            }
         } else {
             self.counters.active_cycles += 1;
         }

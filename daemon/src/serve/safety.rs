@@ -32,6 +32,8 @@ pub enum FaultCause {
     DeadlineMisses = 5,
     /// ‖e‖ left the certified envelope by more than the margin: the plant is outside Ψ.
     EnvelopeExceeded = 6,
+    /// The law produced a non-finite torque (absurd but finite state values).
+    NonFiniteTorque = 7,
 }
 
 impl FaultCause {
@@ -45,6 +47,7 @@ impl FaultCause {
             FaultCause::StaleState => "stale state (plant gone)",
             FaultCause::DeadlineMisses => "consecutive deadline misses",
             FaultCause::EnvelopeExceeded => "tracking error left the certified envelope (plant outside Ψ?)",
+            FaultCause::NonFiniteTorque => "the law's torque was not finite (absurd state values)",
         }
     }
     /// From its number.
@@ -56,6 +59,7 @@ impl FaultCause {
             4 => FaultCause::StaleState,
             5 => FaultCause::DeadlineMisses,
             6 => FaultCause::EnvelopeExceeded,
+            7 => FaultCause::NonFiniteTorque,
             _ => FaultCause::None,
         }
     }
