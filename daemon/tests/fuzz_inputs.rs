@@ -100,7 +100,7 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
                 rejected += 1;
                 let m = e.to_string();
                 assert!(m.starts_with("fuzz.toml"), "case {case}: the error names the file: {m}");
-                assert!(m.len() > "fuzz.toml: ".len() + 5, "case {case}: says what was expected: {m}");
+                assert!(m.len() > "fuzz.toml: ".len() + 5 && !m.trim_end().ends_with(':'), "case {case}: says what was expected: {m}\n{text}");
             }
             Ok(s) => {
                 ok += 1;

@@ -153,12 +153,26 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, To
     serde_path_to_error::deserialize(de).map_err(|e| {
         let path = e.path().to_string();
         let inner = e.into_inner();
-        TomlError {
-            origin: origin.to_string(),
-            position: inner.span().map(|s| line_col(text, s.start)),
-            path,
-            message: inner.message().trim().to_string(),
+        // Some syntax errors (a control character in a comment) carry no message of their
+        // own: fall back to the last line of the full report, then to a plain statement.
+        let mut message = inner.message().trim().to_string();
+        if message.is_empty() {
+            let full = inner.to_string();
+            message = full
+                .lines()
+                .map(str::trim)
+                .filter(|l| {
+                    let excerpt = l.split_once('|').is_some_and(|(n, _)| n.trim().chars().all(|c| c.is_ascii_digit()));
+                    !l.is_empty() && !excerpt && !l.starts_with("TOML parse error") && !l.starts_with('^')
+                })
+                .next_back()
+                .unwrap_or("")
+                .to_string();
         }
+        if message.is_empty() {
+            message = "valid TOML (malformed syntax or a control character here)".into();
+        }
+        TomlError { origin: origin.to_string(), position: inner.span().map(|s| line_col(text, s.start)), path, message }
     })
 }
 

@@ -50,6 +50,9 @@ struct Args {
     /// Print the summary as one JSON object on stdout.
     #[arg(long)]
     json: bool,
+    /// Also write the JSON summary to this file.
+    #[arg(long, value_name = "FILE")]
+    summary: Option<PathBuf>,
     /// Robot name (overrides robot.name): the services are rmc/<robot>/….
     #[arg(long)]
     robot: Option<String>,
@@ -237,9 +240,12 @@ fn run(args: Args) -> Result<ExitCode> {
     summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / wall_s.max(1e-9));
     summary["saturated_periods"] = json!(sim.plant.saturations());
     summary["allocations_per_cycle"] = json!(loop_allocations as f64 / sim.stats.cycles.max(1) as f64);
-    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals});
+    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals});
     if let Some(rows) = rows {
         summary["recorded_rows"] = json!(rows);
+    }
+    if let Some(f) = &args.summary {
+        std::fs::write(f, serde_json::to_string_pretty(&summary)?).with_context(|| format!("--summary {}", f.display()))?;
     }
     if let Some(dir) = &args.record {
         std::fs::write(dir.join("rtt.hgrm"), latency::hgrm(&sim.stats.rtt))?;

@@ -57,6 +57,9 @@ pub struct RealtimeGrant {
     pub memory_locked: bool,
     /// One line per refusal, with the OS's reason.
     pub refusals: Vec<String>,
+    /// `/dev/cpu_dma_latency` is held at 0 µs (no deep C-states while the process runs), as
+    /// cyclictest does. Asked with SCHED_FIFO; not having it is not a refusal.
+    pub cpu_dma_latency_zero: bool,
 }
 
 impl RealtimeGrant {
@@ -76,7 +79,11 @@ impl fmt::Display for RealtimeGrant {
             Some(c) => write!(f, ", pinned to CPU {c}")?,
             None => write!(f, ", not pinned")?,
         }
-        write!(f, ", memory {}", if self.memory_locked { "locked" } else { "not locked" })
+        write!(f, ", memory {}", if self.memory_locked { "locked" } else { "not locked" })?;
+        if self.cpu_dma_latency_zero {
+            write!(f, ", cpu_dma_latency 0 µs")?;
+        }
+        Ok(())
     }
 }
 
@@ -108,9 +115,31 @@ pub fn request_realtime(req: &RealtimeRequest) -> RealtimeGrant {
             Err(e) => g.refusals.push(format!("SCHED_FIFO priority {p} refused: {e}")),
         }
     }
+    if req.fifo_priority.is_some() {
+        g.cpu_dma_latency_zero = hold_cpu_dma_latency_zero().is_ok();
+    }
     // Report what the thread really has, not what we believe we set.
     g.fifo_priority = current_fifo_priority();
     g
+}
+
+/// Asks the kernel's PM QoS for a CPU wake-up latency of 0 µs for as long as this process
+/// lives (writes 0 to `/dev/cpu_dma_latency` and keeps the file open), so that an idle CPU does
+/// not sink into a deep C-state between cycles. Idempotent.
+pub fn hold_cpu_dma_latency_zero() -> Result<(), String> {
+    use std::io::Write;
+    static HELD: std::sync::OnceLock<Result<std::fs::File, String>> = std::sync::OnceLock::new();
+    HELD.get_or_init(|| {
+        let mut f = std::fs::OpenOptions::new()
+            .write(true)
+            .open("/dev/cpu_dma_latency")
+            .map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
+        f.write_all(&0i32.to_ne_bytes()).map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
+        Ok(f)
+    })
+    .as_ref()
+    .map(|_| ())
+    .map_err(Clone::clone)
 }
 
 /// Pins the calling thread to one CPU.

@@ -271,6 +271,7 @@ impl Ctx {
         o.serve_args = serve_args.iter().map(|s| s.to_string()).collect();
         o.serve_args.extend(["--cpu".into(), self.cpu.to_string(), "--priority".into(), self.priority.to_string()]);
         if mode == "lockstep" {
+            o.record = false;
             // Plant time for about `duration` of wall time at the expected ~50–100 k cycles/s.
             o.duration_s = duration * 50.0 * s.plant().period_s * 1000.0;
             o.sim_args.extend(["--spin-us".into(), "100".into()]);

@@ -48,6 +48,9 @@ pub struct ServeArgs {
     /// Run as root although the scenario or model files can be changed by other users.
     #[arg(long)]
     pub allow_insecure_config: bool,
+    /// No per-cycle recording (cycles.csv) in --out; the summary and histograms stay.
+    #[arg(long)]
+    pub no_record: bool,
 }
 
 /// Runs `rmcd serve`; returns the exit code.
@@ -74,6 +77,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         quiet: a.quiet,
         stall_after: a.inject_stall,
         allow_insecure_config: a.allow_insecure_config,
+        no_record: a.no_record,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

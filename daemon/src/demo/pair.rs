@@ -41,6 +41,9 @@ pub struct PairOptions {
     pub rmcd: Option<PathBuf>,
     /// CPU for the plant (none: CPU 0 when there are two or more).
     pub sim_cpu: Option<usize>,
+    /// Record every cycle (rmcd's cycles.csv, rmc-sim's truth.csv); off for throughput runs,
+    /// where the writers would compete with two spinning loops for two CPUs.
+    pub record: bool,
 }
 
 impl PairOptions {
@@ -60,6 +63,7 @@ impl PairOptions {
             sim_args: Vec::new(),
             rmcd: None,
             sim_cpu: None,
+            record: true,
         }
     }
 }
@@ -201,8 +205,13 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
     let mut sim = Command::new(&sim_bin);
     sim.args(["--robot", &o.robot, "--mode", &o.mode, "--quiet", "--connect-timeout", "60"])
         .args(["--duration", &o.duration_s.to_string()])
-        .arg("--record")
-        .arg(&plant_dir);
+        .arg("--summary")
+        .arg(plant_dir.join("sim-summary.json"));
+    if o.record {
+        sim.arg("--record").arg(&plant_dir);
+    } else {
+        serve.arg("--no-record");
+    }
     if let Some(c) = &o.config {
         serve.arg("--config").arg(c);
         sim.arg("--config").arg(c);

@@ -49,6 +49,8 @@ pub struct ServeOptions {
     pub stall_after: Option<f64>,
     /// Run as root even with scenario or model files that others can change.
     pub allow_insecure_config: bool,
+    /// No per-cycle recording (`cycles.csv`), even with `out`.
+    pub no_record: bool,
 }
 
 /// What a run produced.
@@ -175,7 +177,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let (ready_tx, ready_rx) = sync_channel::<Result<rt::RealtimeGrant, (u8, String)>>(1);
     // Per-cycle recording: a bounded ring (64 Ki records, preallocated) drained by a writer
     // thread that never blocks on it (it polls), so the control thread never meets a lock.
-    let (records_tx, writer) = match &opts.out {
+    let (records_tx, writer) = match opts.out.as_ref().filter(|_| !opts.no_record) {
         Some(dir) => {
             std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
             let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
@@ -451,6 +453,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "duplicate_states": counters.duplicates,
         "replayed_states": counters.replays,
         "seq_gaps": counters.seq_gaps,
+        "periods_skipped": counters.periods_skipped,
         "stale_recoveries": counters.recoveries,
         "allocations": {
             "control_thread_total": counters.allocations,
@@ -466,7 +469,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
         "metrics": Value::Object(metrics_json),
         "realtime_granted": granted,
-        "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "refusals": grant.refusals},
+        "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals},
     });
     let rows = match writer {
         Some(w) => Some(w.join().map_err(|_| anyhow!("the record writer panicked"))??),

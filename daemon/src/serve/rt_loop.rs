@@ -95,6 +95,8 @@ pub struct Counters {
     pub replays: u64,
     /// Seqs the plant skipped (jumps forward).
     pub seq_gaps: u64,
+    /// Periodic trigger: periods skipped after a wake-up a whole period late.
+    pub periods_skipped: u64,
     /// Stale-state faults cleared by a new plant run.
     pub recoveries: u64,
     /// Allocations of the control thread during the loop (with rmcd's counting allocator).
@@ -661,6 +663,13 @@ impl ControlLoop {
                     }
                     let woke = now_ns();
                     self.metrics.record(4, woke.saturating_sub(t_k));
+                    // Woken a whole period late or more (a host stall): skip the lost periods
+                    // instead of running them back to back, late, and count them.
+                    if woke >= t_k + self.cfg.period_ns {
+                        let lost = (woke - t_k) / self.cfg.period_ns;
+                        k += lost;
+                        self.counters.periods_skipped += lost;
+                    }
                     if self.last_wake > 0 {
                         let p = woke - self.last_wake;
                         self.metrics.record(5, p.abs_diff(self.cfg.period_ns));
