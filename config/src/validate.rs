@@ -188,7 +188,11 @@ impl Scenario {
             let Ok(m) = std::fs::metadata(f) else { continue };
             let mode = m.permissions().mode() & 0o7777;
             if mode & 0o022 != 0 {
-                out.push(format!("{}: writable by {} (mode {mode:04o})", f.display(), if mode & 0o002 != 0 { "everyone" } else { "its group" }));
+                out.push(format!(
+                    "{}: writable by {} (mode {mode:04o})",
+                    f.display(),
+                    if mode & 0o002 != 0 { "everyone" } else { "its group" }
+                ));
             }
             if m.uid() != uid && m.uid() != 0 {
                 out.push(format!("{}: owned by another user (uid {})", f.display(), m.uid()));
@@ -197,7 +201,12 @@ impl Scenario {
             if let Ok(d) = std::fs::metadata(dir) {
                 let dm = d.permissions().mode();
                 if dm & 0o002 != 0 && dm & 0o1000 == 0 {
-                    out.push(format!("{}: in {}, which everyone can write (mode {:04o}, no sticky bit)", f.display(), dir.display(), dm & 0o7777));
+                    out.push(format!(
+                        "{}: in {}, which everyone can write (mode {:04o}, no sticky bit)",
+                        f.display(),
+                        dir.display(),
+                        dm & 0o7777
+                    ));
                 }
             }
         }

@@ -553,6 +553,14 @@ impl Certificate {
         (-self.gamma[0] * t).exp() * (self.v0 - self.v_f) + self.v_f
     }
     /// The envelope `‖e(t)‖ ≤ √(2V(t)/ε)` (rad).
+    /// Re-bases the envelope on the errors actually present when the law takes over (a daemon
+    /// that starts on a plant already in motion): V(0) = ½ σmax ‖e_s(0)‖² + ½ ε ‖e(0)‖², the
+    /// bound of Theorem 1 for any initial state. Allocates nothing.
+    pub fn set_initial_errors(&mut self, e0: f64, es0: f64) {
+        self.v0 = 0.5 * self.sigma.1 * es0 * es0 + 0.5 * self.epsilon * e0 * e0;
+    }
+
+    /// The certified bound on ‖e(t)‖ at `t` (s) after activation.
     pub fn envelope(&self, t: f64) -> f64 {
         (2.0 * self.v_bound(t).max(0.0) / self.epsilon).sqrt()
     }

@@ -21,9 +21,30 @@ impl Rng {
 }
 
 const VALUES: &[&str] = &[
-    "\"text\"", "-1", "0", "-0.0", "1e308", "1e-320", "nan", "inf", "-inf", "[]", "[1.0]", "[1.0, 2.0, 3.0]",
-    "[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]", "{ a = 1 }", "true", "99999999999999999999",
-    "[[1.0]]", "\"", "[\"a\", 1]", "1979-05-27T07:32:00Z", "-1e308", "0.0000001", "[nan, nan]", "[-1.0, -1.0]",
+    "\"text\"",
+    "-1",
+    "0",
+    "-0.0",
+    "1e308",
+    "1e-320",
+    "nan",
+    "inf",
+    "-inf",
+    "[]",
+    "[1.0]",
+    "[1.0, 2.0, 3.0]",
+    "[1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15, 16, 17]",
+    "{ a = 1 }",
+    "true",
+    "99999999999999999999",
+    "[[1.0]]",
+    "\"",
+    "[\"a\", 1]",
+    "1979-05-27T07:32:00Z",
+    "-1e308",
+    "0.0000001",
+    "[nan, nan]",
+    "[-1.0, -1.0]",
 ];
 
 /// One mutation of `text`.
@@ -34,7 +55,8 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
     match rng.below(9) {
         // A value replaced by something of the wrong type, size or range.
         0..=2 => {
-            let candidates: Vec<usize> = (0..out.len()).filter(|&k| out[k].contains('=') && !out[k].trim_start().starts_with('#')).collect();
+            let candidates: Vec<usize> =
+                (0..out.len()).filter(|&k| out[k].contains('=') && !out[k].trim_start().starts_with('#')).collect();
             if let Some(&k) = candidates.get(rng.below(candidates.len().max(1))) {
                 let key = out[k].split('=').next().unwrap_or("").to_string();
                 out[k] = format!("{key}= {}", VALUES[rng.below(VALUES.len())]);
@@ -100,7 +122,10 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
                 rejected += 1;
                 let m = e.to_string();
                 assert!(m.starts_with("fuzz.toml"), "case {case}: the error names the file: {m}");
-                assert!(m.len() > "fuzz.toml: ".len() + 5 && !m.trim_end().ends_with(':'), "case {case}: says what was expected: {m}\n{text}");
+                assert!(
+                    m.len() > "fuzz.toml: ".len() + 5 && !m.trim_end().ends_with(':'),
+                    "case {case}: says what was expected: {m}\n{text}"
+                );
             }
             Ok(s) => {
                 ok += 1;
@@ -116,7 +141,10 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
         assert!(t0.elapsed() < Duration::from_secs(10), "case {case} took {:?}", t0.elapsed());
     }
     assert!(ok > 100 && rejected > 1000, "both outcomes exercised: {ok} accepted, {rejected} rejected");
-    eprintln!("3000 mutated scenarios: {ok} accepted and built, {rejected} rejected with a message, {:?}", start.elapsed());
+    eprintln!(
+        "3000 mutated scenarios: {ok} accepted and built, {rejected} rejected with a message, {:?}",
+        start.elapsed()
+    );
 }
 
 #[test]

@@ -245,7 +245,8 @@ fn run(args: Args) -> Result<ExitCode> {
         summary["recorded_rows"] = json!(rows);
     }
     if let Some(f) = &args.summary {
-        std::fs::write(f, serde_json::to_string_pretty(&summary)?).with_context(|| format!("--summary {}", f.display()))?;
+        std::fs::write(f, serde_json::to_string_pretty(&summary)?)
+            .with_context(|| format!("--summary {}", f.display()))?;
     }
     if let Some(dir) = &args.record {
         std::fs::write(dir.join("rtt.hgrm"), latency::hgrm(&sim.stats.rtt))?;

@@ -16,7 +16,15 @@ struct Plant {
 
 impl Plant {
     fn send(&self, seq: u64, joints: u32, q: [f64; 2], qd: [f64; 2]) {
-        let mut s = JointState { seq, plant_time_ns: seq * 1_000_000, stamp_ns: rt::now_ns(), joint_count: joints, flags: 0, q: [0.0; MAX_JOINTS], qd: [0.0; MAX_JOINTS] };
+        let mut s = JointState {
+            seq,
+            plant_time_ns: seq * 1_000_000,
+            stamp_ns: rt::now_ns(),
+            joint_count: joints,
+            flags: 0,
+            q: [0.0; MAX_JOINTS],
+            qd: [0.0; MAX_JOINTS],
+        };
         s.q[..2].copy_from_slice(&q);
         s.qd[..2].copy_from_slice(&qd);
         self.publisher.send_copy(s).unwrap();
@@ -106,6 +114,10 @@ fn hostile_states_are_handled_and_counted() {
     // The certified envelope catches the absurd state first; without a certificate the
     // non-finite torque would. Either way: a fault, and a finite safe torque.
     let cause = ds["fault_cause"].as_str().unwrap();
-    assert!(cause.starts_with("tracking error left the certified envelope") || cause.starts_with("the law's torque was not finite"), "{ds}");
+    assert!(
+        cause.starts_with("tracking error left the certified envelope")
+            || cause.starts_with("the law's torque was not finite"),
+        "{ds}"
+    );
     assert_eq!(ds["cycles"], 55, "50 + the jump + the absurd + 3 invalid: {ds}");
 }

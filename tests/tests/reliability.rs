@@ -72,14 +72,22 @@ fn plant_killed_20_times_the_daemon_recovers_by_itself_each_time() {
     }
     // A last, complete run: no stale resource, every seq answered or counted as a miss.
     let last = sim(&robot, &["--duration", "2"]).wait(Duration::from_secs(60));
-    assert!(last.status.success(), "no stale-resource or second-publisher error: {}", String::from_utf8_lossy(&last.stderr));
+    assert!(
+        last.status.success(),
+        "no stale-resource or second-publisher error: {}",
+        String::from_utf8_lossy(&last.stderr)
+    );
     let s = json_of(&last);
     assert_eq!(n(&s, "answered") + n(&s, "misses"), n(&s, "cycles"), "{s}");
     assert!(n(&s, "answered") as f64 >= 0.95 * n(&s, "cycles") as f64, "{s}");
     d.signal(15);
     let ds = json_of(&d.wait(Duration::from_secs(60)));
     assert!(n(&ds, "new_runs") >= 20, "{ds}");
-    assert_eq!(n(&ds, "stale_recoveries"), n(&ds, "faults"), "every fault was a dead plant's silence, and cleared: {ds}");
+    assert_eq!(
+        n(&ds, "stale_recoveries"),
+        n(&ds, "faults"),
+        "every fault was a dead plant's silence, and cleared: {ds}"
+    );
     eprintln!("kill -9 of the plant ×20: back to active within {worst:?} of each restart (status polled at 50 Hz)");
 }
 
@@ -91,7 +99,15 @@ fn daemon_killed_20_times_the_plant_counts_every_seq_and_recovers() {
     let mut pts = Points(0x2545_f491_4f6c_dd1d);
     for i in 0..20 {
         let d = daemon(&robot, &[]);
-        until_active(&robot, Duration::from_secs(30)).unwrap_or_else(|| panic!("daemon {i}: never active"));
+        if until_active(&robot, Duration::from_secs(30)).is_none() {
+            d.signal(15);
+            let o = d.wait(Duration::from_secs(10));
+            panic!(
+                "daemon {i}: never active: {}\n{}",
+                String::from_utf8_lossy(&o.stdout),
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
         std::thread::sleep(Duration::from_millis(pts.ms(20, 500)));
         let out = {
             d.signal(9);
@@ -119,7 +135,9 @@ fn sigstop_of_either_side_is_counted_and_survived() {
     let robot = unique_robot("stop-daemon");
     let sock = NotifySocket::new("stop");
     let mut c = Command::new(bin("rmcd"));
-    c.args(["serve", "--robot", &robot, "--json", "--quiet"]).env("NOTIFY_SOCKET", &sock.path).env("WATCHDOG_USEC", "200000");
+    c.args(["serve", "--robot", &robot, "--json", "--quiet"])
+        .env("NOTIFY_SOCKET", &sock.path)
+        .env("WATCHDOG_USEC", "200000");
     let d = Guard::spawn(&mut c);
     assert!(sock.wait_for("READY=1", Duration::from_secs(60)));
     let p = sim(&robot, &["--duration", "8"]);
@@ -129,12 +147,15 @@ fn sigstop_of_either_side_is_counted_and_survived() {
     std::thread::sleep(Duration::from_millis(50));
     d.signal(libc_sig::SIGCONT);
     std::thread::sleep(Duration::from_millis(1000));
-    let t_stop = Instant::now();
+    let _backlog = sock.collect(Duration::from_millis(1));
     d.signal(libc_sig::SIGSTOP);
     let quiet = sock.collect(Duration::from_millis(2000));
     d.signal(libc_sig::SIGCONT);
-    let _ = t_stop;
-    assert!(!quiet.iter().any(|(_, m)| m.contains("WATCHDOG=1")), "no watchdog ping while stopped: {quiet:?}");
+    // (A ping already in flight when the signal landed may arrive in the first few ms.)
+    assert!(
+        !quiet.iter().any(|(t, m)| m.contains("WATCHDOG=1") && *t > Duration::from_millis(20)),
+        "no watchdog ping while stopped: {quiet:?}"
+    );
     let after = sock.collect(Duration::from_millis(1500));
     assert!(after.iter().any(|(_, m)| m.contains("WATCHDOG=1")), "pings resume after SIGCONT: {after:?}");
     let s = json_of(&p.wait(Duration::from_secs(60)));
@@ -234,7 +255,8 @@ fn a_short_soak_accounts_for_every_cycle() {
     let secs = std::env::var("RMC_SOAK_SECONDS").unwrap_or_else(|_| "60".into());
     let out = Guard::spawn(Command::new(bin("rmcd")).args(["soak", "--duration", &secs, "--json", "--out"]).arg(&dir))
         .wait(Duration::from_secs(secs.parse::<u64>().unwrap() + 120));
-    let acc: Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
+    let acc: Value =
+        serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
     assert!(out.status.success(), "{acc}");
     assert_eq!(acc["every_cycle_accounted"], true, "{acc}");
     assert_eq!(acc["no_memory_growth"], true, "{acc}");

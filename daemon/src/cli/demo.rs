@@ -45,8 +45,11 @@ pub struct DemoArgs {
 
 /// Runs `rmcd demo`; Ok(false) when a run left the envelope or faulted.
 pub fn run(a: &DemoArgs) -> Result<bool> {
-    let compare =
-        a.compare.iter().map(|l| super::campaign::law(l).map_err(|e| anyhow!("--compare: {e}"))).collect::<Result<Vec<_>>>()?;
+    let compare = a
+        .compare
+        .iter()
+        .map(|l| super::campaign::law(l).map_err(|e| anyhow!("--compare: {e}")))
+        .collect::<Result<Vec<_>>>()?;
     if !a.compare.is_empty() && compare.is_empty() {
         return Err(anyhow!("--compare: expected a comma-separated list of laws"));
     }

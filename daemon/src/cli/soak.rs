@@ -31,7 +31,12 @@ pub fn run(a: &SoakArgs) -> Result<bool> {
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone())?;
     }
-    let o = rmcd::soak::SoakOptions { config: a.config.clone(), duration_s: a.duration, out: a.out.clone(), quiet: a.quiet || a.json };
+    let o = rmcd::soak::SoakOptions {
+        config: a.config.clone(),
+        duration_s: a.duration,
+        out: a.out.clone(),
+        quiet: a.quiet || a.json,
+    };
     let (acc, ok) = rmcd::soak::soak(&o, stop)?;
     if a.json {
         println!("{acc}");
@@ -39,19 +44,35 @@ pub fn run(a: &SoakArgs) -> Result<bool> {
         let f = |v: &serde_json::Value| v.as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
         println!(
             "soak {} s: {} states published, {} answered in time, {} misses, {} late; every cycle accounted: {}; faults {}",
-            a.duration, acc["states_published"], acc["answered_in_time"], acc["misses"], acc["late_answers"], acc["every_cycle_accounted"], acc["faults"]
+            a.duration,
+            acc["states_published"],
+            acc["answered_in_time"],
+            acc["misses"],
+            acc["late_answers"],
+            acc["every_cycle_accounted"],
+            acc["faults"]
         );
         println!(
             "response p50 {} µs, p99 {} µs, p99.99 {} µs, max {} µs; round trip p99 {} µs, max {} µs",
-            f(&acc["response_us"]["p50"]), f(&acc["response_us"]["p99"]), f(&acc["response_us"]["p9999"]), f(&acc["response_us"]["max"]),
-            f(&acc["rtt_us"]["p99"]), f(&acc["rtt_us"]["max"])
+            f(&acc["response_us"]["p50"]),
+            f(&acc["response_us"]["p99"]),
+            f(&acc["response_us"]["p9999"]),
+            f(&acc["response_us"]["max"]),
+            f(&acc["rtt_us"]["p99"]),
+            f(&acc["rtt_us"]["max"])
         );
         let m = &acc["rss_kb"];
         println!(
             "resident memory: rmcd {} → {} kB ({:+} kB), rmc-sim {} → {} kB ({:+} kB); no growth: {}; page faults/cycle {}, allocations/cycle {}",
-            m["rmcd"]["start"], m["rmcd"]["end"], m["rmcd"]["growth"].as_i64().unwrap_or(0),
-            m["rmc_sim"]["start"], m["rmc_sim"]["end"], m["rmc_sim"]["growth"].as_i64().unwrap_or(0),
-            acc["no_memory_growth"], acc["page_faults_per_cycle"], acc["allocations_per_cycle"]
+            m["rmcd"]["start"],
+            m["rmcd"]["end"],
+            m["rmcd"]["growth"].as_i64().unwrap_or(0),
+            m["rmc_sim"]["start"],
+            m["rmc_sim"]["end"],
+            m["rmc_sim"]["growth"].as_i64().unwrap_or(0),
+            acc["no_memory_growth"],
+            acc["page_faults_per_cycle"],
+            acc["allocations_per_cycle"]
         );
         println!("files: {}/soak-summary.json, serve/, plant/", a.out.display());
     }

@@ -69,6 +69,29 @@ fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> 
     }))
 }
 
+/// Sends one sd_notify message to `$NOTIFY_SOCKET` without ever blocking: a supervisor that
+/// stops reading (its queue is full) loses messages, it never stalls the daemon (the
+/// `sd-notify` crate's send blocks: a test that stopped reading hung rmcd's SIGTERM). Returns
+/// whether it was sent.
+pub fn notify(msg: &str) -> bool {
+    use std::os::unix::net::UnixDatagram;
+    let Some(path) = std::env::var_os("NOTIFY_SOCKET") else { return false };
+    let Ok(sock) = UnixDatagram::unbound() else { return false };
+    if sock.set_nonblocking(true).is_err() {
+        return false;
+    }
+    let bytes = path.as_encoded_bytes();
+    if let Some(abstract_name) = bytes.strip_prefix(b"@") {
+        use std::os::linux::net::SocketAddrExt;
+        match std::os::unix::net::SocketAddr::from_abstract_name(abstract_name) {
+            Ok(addr) => sock.send_to_addr(msg.as_bytes(), &addr).is_ok(),
+            Err(_) => false,
+        }
+    } else {
+        sock.send_to(msg.as_bytes(), std::path::Path::new(&path)).is_ok()
+    }
+}
+
 /// As root, the scenario decides the torques sent to a robot: refuse files that another user
 /// could change, unless told otherwise (then warn).
 pub fn check_config_ownership(s: &Scenario, allow: bool) -> Result<()> {
@@ -274,10 +297,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
 
     // systemd: READY once the ports are up and the control thread runs; WATCHDOG only while
     // the loop is alive and deadlines hold.
-    let _ = sd_notify::notify(
-        false,
-        &[sd_notify::NotifyState::Ready, sd_notify::NotifyState::Status(&format!("serving robot {robot}"))],
-    );
+    let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
     // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
     let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
     let pid_ok =
@@ -334,7 +354,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             let alive = shared.alive.load(Ordering::Acquire);
             let deadlines_hold = shared.cause.load(Ordering::Relaxed) != safety::FaultCause::DeadlineMisses as u32;
             if alive != last_alive && deadlines_hold {
-                let _ = sd_notify::notify(false, &[sd_notify::NotifyState::Watchdog]);
+                let _ = notify("WATCHDOG=1\n");
             }
             last_alive = alive;
             last_ping = std::time::Instant::now();
@@ -347,7 +367,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                 shared.misses.load(Ordering::Relaxed),
                 shared.faults.load(Ordering::Relaxed)
             );
-            let _ = sd_notify::notify(false, &[sd_notify::NotifyState::Status(&st)]);
+            let _ = notify(&format!("STATUS={st}\n"));
             last_status = std::time::Instant::now();
         }
         while let Ok(Some(r)) = control_sub.receive() {

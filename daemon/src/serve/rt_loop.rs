@@ -407,7 +407,23 @@ impl ControlLoop {
             (JointVector::zeros(), JointVector::zeros())
         };
         self.new_run_check(s.seq);
+        let was_active = self.lifecycle == Lifecycle::Active;
         self.handle_requests(s.seq);
+        if !was_active && self.lifecycle == Lifecycle::Active && valid {
+            // The law takes over now, from whatever state the plant is in: the envelope starts
+            // from the errors actually present, not from the scenario's initial state.
+            let d = self.law.desired(0);
+            if let Some((cert, _)) = self.cfg.envelope.as_mut() {
+                let mu = cert.gains.mu;
+                let (mut e2, mut es2) = (0.0, 0.0);
+                for i in 0..n {
+                    let e = q[i] - d.q[i];
+                    e2 += e * e;
+                    es2 += (qd[i] - d.qd[i] + mu * e).powi(2);
+                }
+                cert.set_initial_errors(e2.sqrt(), es2.sqrt());
+            }
+        }
         if !valid {
             self.enter(Lifecycle::Fault, FaultCause::InvalidState);
         } else if let Some(c) = self.limits.check(&q, &qd) {
