@@ -161,11 +161,10 @@ pub fn parse_toml<T: DeserializeOwned>(text: &str, origin: &str) -> Result<T, To
             message = full
                 .lines()
                 .map(str::trim)
-                .filter(|l| {
+                .rfind(|l| {
                     let excerpt = l.split_once('|').is_some_and(|(n, _)| n.trim().chars().all(|c| c.is_ascii_digit()));
                     !l.is_empty() && !excerpt && !l.starts_with("TOML parse error") && !l.starts_with('^')
                 })
-                .next_back()
                 .unwrap_or("")
                 .to_string();
         }
