@@ -1,27 +1,17 @@
 //! One control step of the paper's law, precomputed (table) and online (modified RNEA)
 //! feedforward, on the 2-link arm, the UR5 and the Panda. Targets: precomputed ≤ 100 ns for the
 //! Panda, online ≤ 1.5 µs.
-use control::{Controller, FeedforwardTable, PaperLaw, Reference, Trajectory};
+use control::Controller;
 use criterion::{Criterion, criterion_group, criterion_main};
 use dynamics::builtin;
-use rmc_benches::{BENCH_MODELS, bench_state};
+use rmc_benches::{BENCH_MODELS, bench_state, paper_laws};
 use std::hint::black_box;
 
 fn steps(c: &mut Criterion) {
     for name in BENCH_MODELS {
         let model = builtin(name).unwrap();
-        let n = model.dof();
         let (q, qd, _) = bench_state(&model);
-        let traj = Trajectory::Sinusoid {
-            offset: q.as_slice()[..n].to_vec(),
-            amplitude: vec![0.2; n],
-            omega: vec![3.0; n],
-            phase: vec![0.0; n],
-        };
-        let dt = 0.001;
-        let table = FeedforwardTable::build(&model, &traj, dt, 2000, true);
-        let mut pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, 50.0, 200.0, 5.0);
-        let mut onl = PaperLaw::new(model.clone(), Reference::Online(traj), dt, 50.0, 200.0, 5.0);
+        let (mut pre, mut onl) = paper_laws(&model, &q);
         let mut g = c.benchmark_group(format!("control-{name}"));
         let mut k = 0u64;
         g.bench_function("precomputed", |b| {

@@ -4,6 +4,7 @@ pub mod cyclictest;
 pub mod floors;
 pub mod scaling;
 
+use control::{FeedforwardTable, PaperLaw, Reference, Trajectory};
 use dynamics::{JointVector, Model, joint_vector};
 
 /// A reproducible, non-trivial state `(q, q̇, q̈)` for a model (the same for every run).
@@ -17,3 +18,20 @@ pub fn bench_state(model: &Model) -> (JointVector, JointVector, JointVector) {
 
 /// The models the dynamics benchmarks run on.
 pub const BENCH_MODELS: &[&str] = &["slotine-li-2link", "ur5", "panda"];
+
+/// The paper's law on `model` tracking a sinusoid around `q` at 1 kHz, with precomputed and
+/// with online feedforward (the same gains in every benchmark): `(precomputed, online)`.
+pub fn paper_laws(model: &Model, q: &JointVector) -> (PaperLaw, PaperLaw) {
+    let n = model.dof();
+    let traj = Trajectory::Sinusoid {
+        offset: q.as_slice()[..n].to_vec(),
+        amplitude: vec![0.2; n],
+        omega: vec![3.0; n],
+        phase: vec![0.0; n],
+    };
+    let dt = 0.001;
+    let table = FeedforwardTable::build(model, &traj, dt, 2000, true);
+    let pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, 50.0, 200.0, 5.0);
+    let onl = PaperLaw::new(model.clone(), Reference::Online(traj), dt, 50.0, 200.0, 5.0);
+    (pre, onl)
+}

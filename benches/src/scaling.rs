@@ -1,7 +1,7 @@
 //! How the cost of one control step and of the dynamics grows with the number of joints:
 //! synthetic serial chains of 2 to 16 revolute joints and the real models, timed in process
 //! (median over batches of ns per call).
-use control::{Controller, FeedforwardTable, PaperLaw, Reference, Trajectory};
+use control::Controller;
 use dynamics::{JointMatrix, Model, Workspace};
 use std::hint::black_box;
 use std::time::Instant;
@@ -68,16 +68,7 @@ pub fn measure(model: &Model, per_batch: usize, batches: usize) -> Row {
     let n = model.dof();
     let q = dynamics::joint_vector(&(0..n).map(|i| 0.3 - 0.1 * i as f64).collect::<Vec<_>>());
     let qd = dynamics::joint_vector(&(0..n).map(|i| 0.5 - 0.07 * i as f64).collect::<Vec<_>>());
-    let traj = Trajectory::Sinusoid {
-        offset: q.as_slice()[..n].to_vec(),
-        amplitude: vec![0.2; n],
-        omega: vec![3.0; n],
-        phase: vec![0.0; n],
-    };
-    let dt = 0.001;
-    let table = FeedforwardTable::build(model, &traj, dt, 2000, true);
-    let mut pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, 50.0, 200.0, 5.0);
-    let mut onl = PaperLaw::new(model.clone(), Reference::Online(traj), dt, 50.0, 200.0, 5.0);
+    let (mut pre, mut onl) = crate::paper_laws(model, &q);
     let mut ws = Workspace::new();
     let mut m = JointMatrix::zeros();
     let mut c = JointMatrix::zeros();

@@ -37,6 +37,21 @@ enum Command {
     Campaign(cli::campaign::CampaignArgs),
 }
 
+/// A check that ran and failed exits 1 with `why`; an error goes on to the usual exit 2.
+fn verdict(r: anyhow::Result<bool>, why: &str) -> Option<ExitCode> {
+    match r {
+        Ok(true) => None,
+        Ok(false) => {
+            eprintln!("rmcd: {why}");
+            Some(ExitCode::from(1))
+        }
+        Err(e) => {
+            eprintln!("rmcd: {e:#}");
+            Some(ExitCode::from(2))
+        }
+    }
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
@@ -49,30 +64,24 @@ fn main() -> ExitCode {
             Ok(code) => return ExitCode::from(code),
             Err(e) => Err(e),
         },
-        Command::Soak(args) => match cli::soak::run(&args) {
-            Ok(true) => Ok(()),
-            Ok(false) => {
-                eprintln!("rmcd: the soak lost cycles, faulted or grew in memory (see its account)");
-                return ExitCode::from(1);
+        Command::Soak(args) => {
+            match verdict(cli::soak::run(&args), "the soak lost cycles, faulted or grew in memory (see its account)") {
+                Some(code) => return code,
+                None => Ok(()),
             }
-            Err(e) => Err(e),
-        },
-        Command::Demo(args) => match cli::demo::run(&args) {
-            Ok(true) => Ok(()),
-            Ok(false) => {
-                eprintln!("rmcd: a run left the certified envelope or faulted (see the report)");
-                return ExitCode::from(1);
+        }
+        Command::Demo(args) => {
+            match verdict(cli::demo::run(&args), "a run left the certified envelope or faulted (see the report)") {
+                Some(code) => return code,
+                None => Ok(()),
             }
-            Err(e) => Err(e),
-        },
-        Command::Campaign(args) => match cli::campaign::run(&args) {
-            Ok(true) => Ok(()),
-            Ok(false) => {
-                eprintln!("rmcd: the tracking error left the certified envelope");
-                return ExitCode::from(1);
+        }
+        Command::Campaign(args) => {
+            match verdict(cli::campaign::run(&args), "the tracking error left the certified envelope") {
+                Some(code) => return code,
+                None => Ok(()),
             }
-            Err(e) => Err(e),
-        },
+        }
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -142,7 +142,31 @@ pub fn hold_cpu_dma_latency_zero() -> Result<(), String> {
     .map_err(Clone::clone)
 }
 
-/// Pins the calling thread to one CPU.
+/// Keeps the calling thread (and the threads it spawns from now on) off `cpu`, so that a
+/// control thread pinned there has its CPU to itself. A no-op with fewer than two CPUs.
+pub fn avoid_cpu(cpu: usize) -> Result<(), String> {
+    let count = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+    if count < 2 {
+        return Ok(());
+    }
+    // SAFETY: cpu_set_t is plain data; the indexes stay below CPU_SETSIZE.
+    unsafe {
+        let mut set: libc::cpu_set_t = std::mem::zeroed();
+        if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Err(errno_text());
+        }
+        libc::CPU_CLR(cpu.min(libc::CPU_SETSIZE as usize - 1), &mut set);
+        if libc::CPU_COUNT(&set) == 0 {
+            return Ok(());
+        }
+        if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
+            return Err(errno_text());
+        }
+    }
+    Ok(())
+}
+
+/// Pins the calling thread to `cpu`.
 pub fn pin_to_cpu(cpu: usize) -> Result<(), String> {
     let count = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     if cpu >= libc::CPU_SETSIZE as usize {

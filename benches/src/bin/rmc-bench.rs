@@ -487,15 +487,11 @@ fn bench(a: &Args) -> Result<()> {
             let _ = writeln!(text, "{:<34} {}", format!("{} floor", w.name()), cells(f));
             let _ = writeln!(text, "{:<34} {}", format!("{} rmc", w.name()), cells(r));
             let _ = writeln!(text, "{:<34} {}", format!("{} rmc / floor", w.name()), ratio_cells(&q));
-            let ok = q["p50"].as_f64().is_some_and(|x| x <= 1.2) && q["p99"].as_f64().is_some_and(|x| x <= 1.2);
-            targets.push((
+            targets.push(target(
                 format!("{rate:.0} Hz {}: round trip p50 and p99 ≤ 1.2 × iceoryx2 floor", w.name()),
-                ok,
-                format!(
-                    "p50 ×{:.2}, p99 ×{:.2}",
-                    q["p50"].as_f64().unwrap_or(f64::NAN),
-                    q["p99"].as_f64().unwrap_or(f64::NAN)
-                ),
+                &q,
+                ["p50", "p99"],
+                1.2,
             ));
             rmc_event[w.name()]["ratio_to_floor"] = q;
         }
@@ -519,15 +515,11 @@ fn bench(a: &Args) -> Result<()> {
             if let Some(c) = &ct {
                 let q = ratio(l, &c["latency_us"]);
                 let _ = writeln!(text, "{:<34} {}", format!("{} / cyclictest", w.name()), ratio_cells(&q));
-                let ok = q["p99"].as_f64().is_some_and(|x| x <= 1.0) && q["p999"].as_f64().is_some_and(|x| x <= 1.0);
-                targets.push((
+                targets.push(target(
                     format!("{rate:.0} Hz periodic {}: wake-up p99 and p99.9 ≤ cyclictest's", w.name()),
-                    ok,
-                    format!(
-                        "p99 ×{:.2}, p99.9 ×{:.2}",
-                        q["p99"].as_f64().unwrap_or(f64::NAN),
-                        q["p999"].as_f64().unwrap_or(f64::NAN)
-                    ),
+                    &q,
+                    ["p99", "p999"],
+                    1.0,
                 ));
                 rmc_periodic[w.name()]["ratio_to_cyclictest"] = q;
             }
@@ -741,6 +733,14 @@ fn bench(a: &Args) -> Result<()> {
         if a.no_scaling { "" } else { ", scaling.png" }
     );
     Ok(())
+}
+
+/// A ratio target: both percentiles `keys` of the ratios `q` at most `limit`.
+fn target(what: String, q: &Value, keys: [&str; 2], limit: f64) -> (String, bool, String) {
+    let r = |k: &str| q[k].as_f64().unwrap_or(f64::NAN);
+    let ok = keys.iter().all(|k| r(k) <= limit);
+    let name = |k: &str| if k == "p999" { "p99.9".to_string() } else { k.to_string() };
+    (what, ok, format!("{} ×{:.2}, {} ×{:.2}", name(keys[0]), r(keys[0]), name(keys[1]), r(keys[1])))
 }
 
 /// Samples of cyclictest's histogram above `limit_us` (overflows included).

@@ -191,6 +191,13 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let req =
         rt::RealtimeRequest { fifo_priority: want_fifo.then_some(timing.priority), cpu: Some(cpu), lock_memory: true };
 
+    // The control thread gets its CPU to itself: this thread, the recording writer, the
+    // metrics and status work it spawns stay on the others (the control thread pins itself).
+    if let Err(e) = rt::avoid_cpu(cpu)
+        && !opts.quiet
+    {
+        eprintln!("rmcd: warning: could not keep the other threads off CPU {cpu}: {e}");
+    }
     let shared = Arc::new(Shared::default());
     shared.e_norm.store(f64::NAN.to_bits(), Ordering::Relaxed);
     shared.envelope.store(f64::NAN.to_bits(), Ordering::Relaxed);
