@@ -13,7 +13,8 @@ fn the_default_scenario_is_valid_and_complete() {
     assert_eq!(s.model.dof(), 2);
     assert_eq!(s.deadline_s, 0.0008);
     assert_eq!(s.psi.dimension(), 2 * 5 + 4);
-    assert!(s.disturbance_bound <= 2.0 && s.disturbance_bound > 1.0);
+    assert_eq!(s.disturbance_bound, 0.3);
+    assert_eq!(s.model.gravity().norm(), 0.0, "the default arm moves in the horizontal plane");
     assert!(s.viscous.is_some() && s.coulomb.is_some());
     // The minimal file gets the same defaults as the commented one where it is silent.
     let minimal = load("[robot]\nbuiltin = \"kelly-2link\"\n").unwrap();

@@ -481,6 +481,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "replayed_states": counters.replays,
         "seq_gaps": counters.seq_gaps,
         "periods_skipped": counters.periods_skipped,
+        "periodic_rephased": counters.rephased,
         "stale_recoveries": counters.recoveries,
         "allocations": {
             "control_thread_total": counters.allocations,

@@ -97,6 +97,8 @@ pub struct Counters {
     pub seq_gaps: u64,
     /// Periodic trigger: periods skipped after a wake-up a whole period late.
     pub periods_skipped: u64,
+    /// Periodic trigger: times the clock moved its phase behind a late plant.
+    pub rephased: u64,
     /// Stale-state faults cleared by a new plant run.
     pub recoveries: u64,
     /// Allocations of the control thread during the loop (with rmcd's counting allocator).
@@ -691,7 +693,22 @@ impl ControlLoop {
                         self.metrics.record(5, p.abs_diff(self.cfg.period_ns));
                     }
                     self.last_wake = woke;
-                    match self.newest() {
+                    let mut got = self.newest();
+                    if got.is_none() && had_state {
+                        // The plant's state is late against our clock: wait for it up to half a
+                        // period, and move our phase behind the plant's so that the next wake
+                        // finds it (the plant's own wake-ups jitter).
+                        let until = t_k + self.cfg.period_ns / 2;
+                        while got.is_none() && now_ns() < until {
+                            wait_event_until(&self.state_listener, until);
+                            got = self.newest();
+                        }
+                        if got.is_some() {
+                            t0 += now_ns().saturating_sub(woke) + 20_000;
+                            self.counters.rephased += 1;
+                        }
+                    }
+                    match got {
                         Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
                             had_state = false;
                             self.end_of_run();

@@ -3,7 +3,7 @@
 use anyhow::{Result, anyhow};
 use clap::Parser;
 use ipc_types::ports::{RobotServices, quiet_iceoryx_logs};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
 use std::io::Write;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -99,6 +99,9 @@ fn run() -> Result<ExitCode> {
         while let Ok(Some(sample)) = sub.receive() {
             let s: JointState = *sample;
             last_state = Some(Instant::now());
+            if s.flags & state_flags::END_OF_RUN != 0 {
+                continue; // the plant's goodbye wants no answer
+            }
             if let Some(l) = &mut log {
                 let _ = writeln!(l, "{} {} {:?}", s.seq, s.stamp_ns, s.q[0]);
             }
