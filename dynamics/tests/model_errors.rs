@@ -231,3 +231,32 @@ fn unknown_builtin_lists_the_names() {
     let e = builtin("puma").unwrap_err().to_string();
     assert!(e.contains("'puma'") && e.contains("panda") && e.contains("kelly-2link"), "{e}");
 }
+
+#[test]
+fn zero_mass_unknown_joint_types_and_mimic_chains() {
+    let zero = two_link().replacen(r#"<mass value="1"/>"#, r#"<mass value="0"/>"#, 2);
+    let e = err(&zero, &UrdfOptions::default());
+    assert!(e.contains("mass"), "zero mass: {e}");
+    for kind in ["planar", "teleport"] {
+        let text = robot(&[link("base"), link("a"), joint("j1", kind, "base", "a", "")].concat());
+        let r = std::panic::catch_unwind(|| urdf::from_str(&text, &UrdfOptions::default()));
+        let e = r.expect("no panic").expect_err("rejected").to_string();
+        assert!(e.contains("j1") || e.contains(kind), "joint type {kind}: {e}");
+    }
+    let chain = robot(
+        &[
+            link("base"),
+            link("a"),
+            link("b"),
+            link("c"),
+            joint("j1", "revolute", "base", "a", ""),
+            joint("j2", "revolute", "a", "b", r#"<mimic joint="j1" multiplier="1"/>"#),
+            joint("j3", "revolute", "b", "c", r#"<mimic joint="j2" multiplier="-1"/>"#),
+        ]
+        .concat(),
+    );
+    let e = err(&chain, &UrdfOptions::default());
+    assert!(e.contains("mimics"), "{e}");
+    let opts = UrdfOptions { lock: vec![("j2".into(), 0.0), ("j3".into(), 0.0)], ..Default::default() };
+    assert_eq!(urdf::from_str(&chain, &opts).unwrap().dof(), 1, "locked mimic chain loads");
+}
