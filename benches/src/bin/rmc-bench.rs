@@ -190,6 +190,22 @@ impl Ctx {
             .with_context(|| format!("writing {name}.hgrm"))
     }
 
+    /// Runs a ping side on its own thread, on the plant's CPU at the plant side's priority
+    /// (this thread stays as it is, so the processes it spawns later inherit nothing).
+    fn on_plant_side(&self, ping: impl FnOnce() -> Result<FloorRun> + Send + 'static) -> Result<FloorRun> {
+        let (cpu, prio) = (self.plant_cpu, self.priority.saturating_sub(10));
+        std::thread::spawn(move || {
+            rt::request_realtime(&rt::RealtimeRequest {
+                fifo_priority: Some(prio),
+                cpu: Some(cpu),
+                lock_memory: false,
+            });
+            ping()
+        })
+        .join()
+        .map_err(|_| anyhow!("the ping thread panicked"))?
+    }
+
     /// The iceoryx2 ping-pong floor: pong (a process) on the daemon's CPU and priority, ping on
     /// the plant's, at `period_ns` (0: lockstep).
     fn iox_floor(&self, wait: Wait, period_ns: u64, deadline_ns: u64) -> Result<FloorRun> {
@@ -200,17 +216,8 @@ impl Ctx {
             .stdout(Stdio::null())
             .spawn()
             .context("starting the pong process")?;
-        let (cpu, prio, dur) = (self.plant_cpu, self.priority.saturating_sub(10), self.duration);
-        let r = std::thread::spawn(move || {
-            rt::request_realtime(&rt::RealtimeRequest {
-                fifo_priority: Some(prio),
-                cpu: Some(cpu),
-                lock_memory: false,
-            });
-            floors::ping(&robot, period_ns, deadline_ns, dur, 2)
-        })
-        .join()
-        .map_err(|_| anyhow!("the ping thread panicked"))?;
+        let dur = self.duration;
+        let r = self.on_plant_side(move || floors::ping(&robot, period_ns, deadline_ns, dur, 2));
         let deadline = Instant::now() + std::time::Duration::from_secs(15);
         while pong.try_wait()?.is_none() && Instant::now() < deadline {
             std::thread::sleep(std::time::Duration::from_millis(10));
@@ -232,17 +239,8 @@ impl Ctx {
             .args(["--cpu", &self.cpu.to_string(), "--priority", &self.priority.to_string()])
             .spawn()
             .context("starting the unix-socket pong")?;
-        let (cpu, prio, dur) = (self.plant_cpu, self.priority.saturating_sub(10), self.duration);
-        let r = std::thread::spawn(move || {
-            rt::request_realtime(&rt::RealtimeRequest {
-                fifo_priority: Some(prio),
-                cpu: Some(cpu),
-                lock_memory: false,
-            });
-            floors::uds_ping(&own, &peer, period_ns, deadline_ns, dur)
-        })
-        .join()
-        .map_err(|_| anyhow!("the ping thread panicked"))?;
+        let dur = self.duration;
+        let r = self.on_plant_side(move || floors::uds_ping(&own, &peer, period_ns, deadline_ns, dur));
         let _ = pong.kill();
         let _ = pong.wait();
         r
