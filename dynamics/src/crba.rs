@@ -1,28 +1,37 @@
 //! Composite-rigid-body algorithm for the joint-space inertia matrix `M(q)`.
 
-use crate::kinematics::placements;
 use crate::model::{JointMatrix, JointVector, Model};
+use crate::spatial::Inertia;
 use crate::workspace::Workspace;
 
 /// Fills the top-left n×n block of `m` with `M(q)` (both triangles).
 ///
-/// Featherstone's CRBA (table 6.2) in base-frame coordinates, as Pinocchio does it: with
-/// `⁰S_i` the joint axes and `⁰Iᶜ_i = Σ_{k≥i} ⁰I_k` the composite inertias in the base frame,
-/// `M_ij = ⁰S_jᵀ (⁰Iᶜ_i ⁰S_i)` for `j ≤ i`. This avoids the n²/2 force transforms of the
+/// Featherstone's CRBA (table 6.2) with every quantity expressed in one frame, as Pinocchio
+/// does in the world frame — but the common frame here is body 1's, not the base's: `M` does
+/// not depend on `q₁` (moving the whole chain about its first joint changes no kinetic energy),
+/// so the first joint's transform is never formed. With `¹S_i` the joint axes and
+/// `¹Iᶜ_i = Σ_{k≥i} ¹I_k` the composite inertias in that frame,
+/// `M_ij = ¹S_jᵀ (¹Iᶜ_i ¹S_i)` for `j ≤ i`; this avoids the n²/2 force transforms of the
 /// body-frame version.
 pub fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMatrix) {
-    placements(model, ws, q);
     let n = model.dof();
-    for i in 0..n {
-        ws.w[i] = model.joints()[i].subspace_in_base(&ws.x0[i]);
-        ws.ic[i] = model.body(i).expressed_in_parent(&ws.x0[i]);
+    let joints = model.joints();
+    // Forward: ⁱX_1 = ⁱX_λ ᵏX_1, the joint axes ¹S_i and the body inertias ¹I_i.
+    ws.w[0] = joints[0].motion_subspace();
+    ws.ic[0] = *model.body(0);
+    for i in 1..n {
+        let x = joints[i].transform(q[i]);
+        let x1 = if i == 1 { x } else { x.compose(&ws.x0[i - 1]) };
+        ws.x0[i] = x1;
+        ws.w[i] = joints[i].subspace_in_base(&x1);
+        ws.ic[i] = model.body(i).expressed_in_parent(&x1);
     }
-    for i in (1..n).rev() {
-        let child = ws.ic[i];
-        ws.ic[i - 1] += child;
-    }
-    for i in 0..n {
-        let f = ws.ic[i].apply(&ws.w[i]);
+    // Backward: the composite inertia of the subtree at i, its column F_i = Iᶜ_i S_i and the
+    // row M_ij = S_j·F_i for j ≤ i.
+    let mut composite = Inertia::zero();
+    for i in (0..n).rev() {
+        composite += ws.ic[i];
+        let f = composite.apply(&ws.w[i]);
         for j in 0..=i {
             let mij = ws.w[j].dot(&f);
             m[(i, j)] = mij;

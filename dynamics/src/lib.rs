@@ -29,6 +29,7 @@ pub mod regressor;
 pub mod rnea;
 pub mod spatial;
 pub mod toml_model;
+pub mod trig;
 pub mod uncertainty;
 pub mod urdf;
 pub mod workspace;

@@ -100,7 +100,7 @@ impl Joint {
 /// in URDFs) and Rodrigues' formula otherwise.
 #[inline]
 fn rotate_rows(axis: &Vec3, q: f64, e: &Mat3) -> Mat3 {
-    let (s, c) = q.sin_cos();
+    let (s, c) = crate::trig::sin_cos(q);
     // Rows a, b of E become (c·row_a + s·row_b, c·row_b − s·row_a); the third row is kept.
     let mix = |a: usize, b: usize| {
         let mut m = *e;

@@ -22,7 +22,7 @@ pub fn skew(a: &Vec3) -> Mat3 {
 /// Rotation about the unit axis `a` by `θ` (Rodrigues): `R = I cosθ + sinθ [a]× + (1−cosθ) a aᵀ`.
 #[inline]
 pub fn axis_angle(a: &Vec3, theta: f64) -> Mat3 {
-    let (s, c) = theta.sin_cos();
+    let (s, c) = crate::trig::sin_cos(theta);
     let t = 1.0 - c;
     let (x, y, z) = (a.x, a.y, a.z);
     Mat3::new(
