@@ -20,6 +20,9 @@ fn algorithms(c: &mut Criterion) {
             b.iter(|| modified_rnea(&model, &mut ws, black_box(&q), black_box(&qd), &qd, &qdd, Gravity::On))
         });
         g.bench_function(BenchmarkId::new("crba", name), |b| b.iter(|| crba(&model, &mut ws, black_box(&q), &mut out)));
+        g.bench_function(BenchmarkId::new("crba_portable", name), |b| {
+            b.iter(|| crba_portable(&model, &mut ws, black_box(&q), &mut out))
+        });
         g.bench_function(BenchmarkId::new("coriolis_matrix", name), |b| {
             b.iter(|| coriolis_matrix(&model, &mut ws, black_box(&q), black_box(&qd), &mut out))
         });

@@ -25,6 +25,8 @@ pub struct Workspace {
     pub(crate) d: [f64; MAX_JOINTS],
     pub(crate) uu: [f64; MAX_JOINTS],
     pub(crate) mm: JointMatrix,
+    /// Bodies in body 1's frame, for the vector [`crate::crba`].
+    pub(crate) lane_bodies: [crate::crba::LaneBody; MAX_JOINTS],
 }
 
 impl Default for Workspace {
@@ -51,6 +53,7 @@ impl Workspace {
             d: [0.0; MAX_JOINTS],
             uu: [0.0; MAX_JOINTS],
             mm: JointMatrix::zeros(),
+            lane_bodies: [crate::crba::LaneBody::ZERO; MAX_JOINTS],
         }
     }
 }

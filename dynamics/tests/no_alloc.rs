@@ -30,6 +30,7 @@ fn no_algorithm_allocates() {
                 sink += gravity(&model, &mut ws, &q)[0];
                 sink += bias(&model, &mut ws, &q, &qd)[0];
                 crba(&model, &mut ws, &q, &mut m);
+                crba_portable(&model, &mut ws, &q, &mut m);
                 coriolis_matrix(&model, &mut ws, &q, &qd, &mut c);
                 sink += forward_dynamics_aba(&model, &mut ws, &q, &qd, &qdd)[0];
                 sink += forward_dynamics_cholesky(&model, &mut ws, &q, &qd, &qdd)[0];

@@ -7,9 +7,12 @@ use dynamics::*;
 use nalgebra::DMatrix;
 use proptest::prelude::*;
 
-fn random_chain() -> impl Strategy<Value = Model> {
+/// Random chains of 1 to `max_joints` joints; each axis is a coordinate axis or arbitrary (the
+/// algorithms have shortcuts for the coordinate axes).
+fn random_chain(max_joints: usize) -> impl Strategy<Value = Model> {
     let segment = (
         any::<bool>(),
+        0..5usize,
         prop::array::uniform3(-1.0f64..1.0),
         prop::array::uniform3(-0.5f64..0.5),
         prop::array::uniform3(-3.2f64..3.2),
@@ -18,12 +21,17 @@ fn random_chain() -> impl Strategy<Value = Model> {
         prop::array::uniform3(0.01f64..0.5),
         prop::array::uniform3(-1.0f64..1.0),
     );
-    prop::collection::vec(segment, 1..=7).prop_map(|segs| {
+    prop::collection::vec(segment, 1..=max_joints).prop_map(|segs| {
         let segments: Vec<Segment> = segs
             .iter()
             .enumerate()
-            .map(|(i, (prismatic, axis, xyz, ang, mass, com, moments, rot))| {
-                let mut a = Vec3::new(axis[0], axis[1], axis[2]);
+            .map(|(i, (prismatic, axis_kind, axis, xyz, ang, mass, com, moments, rot))| {
+                let mut a = match axis_kind {
+                    0 => Vec3::x(),
+                    1 => Vec3::y(),
+                    2 => Vec3::z(),
+                    _ => Vec3::new(axis[0], axis[1], axis[2]),
+                };
                 if a.norm() < 0.1 {
                     a = Vec3::z();
                 }
@@ -48,7 +56,7 @@ fn random_chain() -> impl Strategy<Value = Model> {
 fn any_model() -> impl Strategy<Value = Model> {
     prop_oneof![
         2 => prop::sample::select(BUILTIN_NAMES).prop_map(|n| builtin(n).unwrap()),
-        1 => random_chain(),
+        1 => random_chain(7),
     ]
 }
 
@@ -76,6 +84,20 @@ fn scale(m: &JointMatrix) -> f64 {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn crba_kernels_agree(model in prop_oneof![any_model(), random_chain(MAX_JOINTS)], seed in any::<u64>()) {
+        // The AVX2 kernel (where the CPU has it) and the portable one: the same algorithm,
+        // rounded differently by the fused multiply-adds.
+        let mut ws = Workspace::new();
+        let n = model.dof();
+        let q = joint_vector(&(0..n).map(|i| ((seed >> (i % 48)) % 6283) as f64 * 1e-3 - 3.1).collect::<Vec<_>>());
+        let (mut fast, mut portable) = (JointMatrix::zeros(), JointMatrix::zeros());
+        crba(&model, &mut ws, &q, &mut fast);
+        crba_portable(&model, &mut ws, &q, &mut portable);
+        prop_assert!(mat_diff(&fast, &portable, n) <= 1e-13 * scale(&portable), "{fast} vs {portable}");
+        prop_assert!(mat_diff(&fast, &fast.transpose(), MAX_JOINTS) == 0.0);
+    }
 
     #[test]
     fn mass_matrix_is_symmetric_positive_definite((model, s) in model_and_state()) {

@@ -1,5 +1,8 @@
 //! Composite-rigid-body algorithm for the joint-space inertia matrix `M(q)`.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
+
 use crate::model::{JointMatrix, JointVector, Model};
 use crate::spatial::Inertia;
 use crate::workspace::Workspace;
@@ -13,7 +16,21 @@ use crate::workspace::Workspace;
 /// `¹Iᶜ_i = Σ_{k≥i} ¹I_k` the composite inertias in that frame,
 /// `M_ij = ¹S_jᵀ (¹Iᶜ_i ¹S_i)` for `j ≤ i`; this avoids the n²/2 force transforms of the
 /// body-frame version.
+///
+/// On x86-64 CPUs with AVX2 and FMA the same algorithm runs on vector registers
+/// (`crba/avx2.rs`, picked at run time); elsewhere [`crba_portable`] runs.
 pub fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMatrix) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for AVX2 and FMA.
+        unsafe { avx2::crba(model, ws, q, m) };
+        return;
+    }
+    crba_portable(model, ws, q, m);
+}
+
+/// [`crba`] in scalar arithmetic, for every CPU (what [`crba`] runs without AVX2 and FMA).
+pub fn crba_portable(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMatrix) {
     let n = model.dof();
     let joints = model.joints();
     // Forward: ⁱX_1 = ⁱX_λ ᵏX_1, the joint axes ¹S_i and the body inertias ¹I_i.
@@ -38,4 +55,17 @@ pub fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMat
             m[(j, i)] = mij;
         }
     }
+}
+
+/// One body's axis `(ω, v)`, first moment `h` and rotational inertia columns `Ī` in body 1's
+/// frame, as four-lane rows for the vector kernel.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct LaneBody {
+    pub(crate) mass: f64,
+    /// ω, v, h, Ī₀, Ī₁, Ī₂, each `(x, y, z, 0)`.
+    pub(crate) lanes: [[f64; 4]; 6],
+}
+
+impl LaneBody {
+    pub(crate) const ZERO: LaneBody = LaneBody { mass: 0.0, lanes: [[0.0; 4]; 6] };
 }
