@@ -61,6 +61,8 @@ pub struct Row {
     pub coriolis_ns: f64,
     /// ABA forward dynamics.
     pub aba_ns: f64,
+    /// CRBA + Cholesky forward dynamics.
+    pub cholesky_ns: f64,
 }
 
 /// Times the step and the algorithms on one model.
@@ -89,6 +91,9 @@ pub fn measure(model: &Model, per_batch: usize, batches: usize) -> Row {
         }),
         aba_ns: time_ns(per_batch, batches, |_| {
             dynamics::forward_dynamics_aba(model, &mut ws, black_box(&q), &qd, &qd)[0]
+        }),
+        cholesky_ns: time_ns(per_batch, batches, |_| {
+            dynamics::forward_dynamics_cholesky(model, &mut ws, black_box(&q), &qd, &qd)[0]
         }),
     }
 }

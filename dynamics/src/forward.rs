@@ -8,9 +8,11 @@ use crate::spatial::{Force, Motion};
 use crate::workspace::Workspace;
 use nalgebra::Matrix6;
 
-/// Forward dynamics by the method the benchmarks found faster on every shipped model: the
-/// articulated-body algorithm (ABA 204/773/919 ns against CRBA + Cholesky 299/870/1024 ns for
-/// the 2-link arm, the UR5 and the Panda; `cargo bench -p rmc-benches --bench dynamics`).
+/// Forward dynamics by the method the benchmarks find faster: CRBA + Cholesky (ns per call,
+/// CRBA + Cholesky against ABA: 2-link 212/222, UR5 623/902, Panda 746/1057, and faster on
+/// every synthetic chain up to 16 joints, 2142/2565 there; `rmc-bench`'s scaling table and
+/// `cargo bench -p rmc-benches --bench dynamics`). Should the factorisation fail (`M` not
+/// positive definite, which no physically consistent model gives), the answer comes from ABA.
 #[inline]
 pub fn forward_dynamics(
     model: &Model,
@@ -19,7 +21,10 @@ pub fn forward_dynamics(
     qd: &JointVector,
     tau: &JointVector,
 ) -> JointVector {
-    forward_dynamics_aba(model, ws, q, qd, tau)
+    match try_forward_dynamics_cholesky(model, ws, q, qd, tau) {
+        Some(qdd) => qdd,
+        None => forward_dynamics_aba(model, ws, q, qd, tau),
+    }
 }
 
 /// Articulated-body algorithm (Featherstone table 7.1), serial chain, 1-DOF joints:
@@ -76,7 +81,8 @@ pub fn forward_dynamics_aba(
 }
 
 /// Forward dynamics by CRBA and an in-place Cholesky factorisation `M = L Lᵀ`:
-/// `q̈ = L⁻ᵀ L⁻¹ (τ − b)`, `b = C q̇ + G` from RNEA with `q̈ = 0`.
+/// `q̈ = L⁻ᵀ L⁻¹ (τ − b)`, `b = C q̇ + G` from RNEA with `q̈ = 0`. (Not a number where `M` is
+/// not positive definite; [`forward_dynamics`] falls back to ABA there.)
 pub fn forward_dynamics_cholesky(
     model: &Model,
     ws: &mut Workspace,
@@ -84,13 +90,24 @@ pub fn forward_dynamics_cholesky(
     qd: &JointVector,
     tau: &JointVector,
 ) -> JointVector {
+    try_forward_dynamics_cholesky(model, ws, q, qd, tau).unwrap_or_else(|| JointVector::repeat(f64::NAN))
+}
+
+/// [`forward_dynamics_cholesky`], `None` where `M` is not positive definite.
+fn try_forward_dynamics_cholesky(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    tau: &JointVector,
+) -> Option<JointVector> {
     let mut m = ws.mm;
     crba(model, ws, q, &mut m);
     let b = bias(model, ws, q, qd);
     let mut rhs = tau - b;
-    cholesky_solve_in_place(&mut m, model.dof(), &mut rhs);
+    let ok = cholesky_solve_in_place(&mut m, model.dof(), &mut rhs);
     ws.mm = m;
-    rhs
+    ok.then_some(rhs)
 }
 
 /// Solves `A x = b` for symmetric positive-definite `A` (top-left n×n block), overwriting the

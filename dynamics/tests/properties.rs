@@ -210,6 +210,7 @@ proptest! {
         let tol = 1e-12 * cond * (1.0 + qdd.abs().max());
         prop_assert!(vec_diff(&forward_dynamics_aba(&model, &mut ws, &q, &qd, &tau), &qdd, n) < tol);
         prop_assert!(vec_diff(&forward_dynamics_cholesky(&model, &mut ws, &q, &qd, &tau), &qdd, n) < tol);
+        prop_assert!(vec_diff(&forward_dynamics(&model, &mut ws, &q, &qd, &tau), &qdd, n) < tol);
     }
 
     #[test]
@@ -273,4 +274,24 @@ fn unforced_arm_conserves_energy_to_fourth_order() {
         // Halving the step divides the error by ~2⁴ for RK4 (allow for round-off floor).
         assert!(fine < coarse / 8.0 || fine < 1e-11, "{name}: drift {coarse} J → {fine} J is not 4th order");
     }
+}
+
+#[test]
+fn cholesky_forward_dynamics_is_nan_where_m_is_singular() {
+    // A point mass on the first joint's axis: M₁₁ = 0, so M is singular.
+    let segment = Segment {
+        joint: "j".into(),
+        kind: SegmentJoint::Revolute(Vec3::z()),
+        origin: Transform::identity(),
+        link: "l".into(),
+        inertia: Inertia::from_com(1.0, &Vec3::zeros(), &Mat3::zeros()),
+        limits: JointLimits::default(),
+    };
+    let model = Model::from_segments("point", "base", &[segment], Vec3::new(0.0, 0.0, -9.81)).unwrap();
+    let mut ws = Workspace::new();
+    let zero = joint_vector(&[0.0]);
+    let tau = joint_vector(&[1.0]);
+    assert!(forward_dynamics_cholesky(&model, &mut ws, &zero, &zero, &tau)[0].is_nan());
+    // The fallback (ABA) divides by the same zero: no finite answer exists.
+    assert!(!forward_dynamics(&model, &mut ws, &zero, &zero, &tau)[0].is_finite());
 }

@@ -646,13 +646,13 @@ fn bench(a: &Args) -> Result<()> {
         text += "\nQ7 cost against joint count (ns per call, median)\n";
         let _ = writeln!(
             text,
-            "{:<14} {:>6} {:>12} {:>12} {:>9} {:>9} {:>9} {:>9}",
-            "model", "joints", "step pre", "step online", "RNEA", "CRBA", "Coriolis", "ABA"
+            "{:<14} {:>6} {:>12} {:>12} {:>9} {:>9} {:>9} {:>9} {:>9}",
+            "model", "joints", "step pre", "step online", "RNEA", "CRBA", "Coriolis", "ABA", "CRBA+Chol"
         );
         for r in &rows {
             let _ = writeln!(
                 text,
-                "{:<14} {:>6} {:>12.0} {:>12.0} {:>9.0} {:>9.0} {:>9.0} {:>9.0}",
+                "{:<14} {:>6} {:>12.0} {:>12.0} {:>9.0} {:>9.0} {:>9.0} {:>9.0} {:>9.0}",
                 r.model,
                 r.joints,
                 r.step_precomputed_ns,
@@ -660,7 +660,8 @@ fn bench(a: &Args) -> Result<()> {
                 r.rnea_ns,
                 r.crba_ns,
                 r.coriolis_ns,
-                r.aba_ns
+                r.aba_ns,
+                r.cholesky_ns
             );
         }
         let synth: Vec<&scaling::Row> = rows.iter().filter(|r| r.model.starts_with("chain")).collect();
@@ -681,6 +682,7 @@ fn bench(a: &Args) -> Result<()> {
                     series("CRBA", |r| r.crba_ns, 3),
                     series("Coriolis matrix", |r| r.coriolis_ns, 4),
                     series("ABA", |r| r.aba_ns, 5),
+                    series("CRBA + Cholesky", |r| r.cholesky_ns, 6),
                 ],
             },
         )?;
