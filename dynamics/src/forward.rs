@@ -8,10 +8,10 @@ use crate::spatial::{Force, Motion};
 use crate::workspace::Workspace;
 use nalgebra::Matrix6;
 
-/// Forward dynamics by the method the benchmarks find faster: CRBA + Cholesky (ns per call,
-/// CRBA + Cholesky against ABA: 2-link 212/222, UR5 623/902, Panda 746/1057, and faster on
-/// every synthetic chain up to 16 joints, 2142/2565 there; `rmc-bench`'s scaling table and
-/// `cargo bench -p rmc-benches --bench dynamics`). Should the factorisation fail (`M` not
+/// Forward dynamics by the method the benchmarks find faster: CRBA + Cholesky (median ns per
+/// call, CRBA + Cholesky against ABA, `cargo bench -p rmc-benches --bench dynamics`: UR5
+/// 661/898, Panda 770/1064, the 2-link arm a tie at 236/234; `rmc-bench`'s scaling table has it
+/// faster on every synthetic chain up to 16 joints, 2142/2565 ns there). Should the factorisation fail (`M` not
 /// positive definite, which no physically consistent model gives), the answer comes from ABA.
 #[inline]
 pub fn forward_dynamics(
