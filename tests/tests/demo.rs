@@ -155,6 +155,42 @@ fn compare_runs_each_law_and_overlays_the_errors() {
 }
 
 #[test]
+fn periodic_trigger_at_10_khz_answers_nearly_every_state() {
+    // The periodic clock locks its phase a lead after the plant's publications. One that
+    // followed late states instead drifted through the period: at 10 kHz it missed about half
+    // of the states and faulted on consecutive misses.
+    let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+    let scenario = format!("{}/../examples/slotine-li.toml", env!("CARGO_MANIFEST_DIR"));
+    for wait in ["hybrid", "block"] {
+        let out = tmp(&format!("periodic-{wait}"));
+        let run = Guard::spawn(Command::new(bin("rmcd")).args([
+            "demo",
+            "--config",
+            &scenario,
+            "--trigger",
+            "periodic",
+            "--wait",
+            wait,
+            "--duration",
+            "3",
+            "--json",
+            "--quiet",
+            "--no-plots",
+            "--out",
+            out.to_str().unwrap(),
+        ]))
+        .wait(Duration::from_secs(120));
+        assert!(run.status.success(), "{wait}: exit {:?}\n{}", run.status, String::from_utf8_lossy(&run.stderr));
+        let s: Value = serde_json::from_slice(&run.stdout).unwrap();
+        let (published, misses) = (s["plant_cycles"].as_u64().unwrap(), s["deadline_misses"].as_u64().unwrap());
+        assert!(published >= 25_000, "{wait}: {s}");
+        assert!(misses * 10 <= published, "{wait}: {misses} misses of {published} states");
+        assert_eq!(s["faults"], 0, "{wait}: {s}");
+        let _ = std::fs::remove_dir_all(&out);
+    }
+}
+
+#[test]
 fn bad_arguments_are_clear_errors() {
     let o = Command::new(bin("rmcd")).args(["demo", "--compare", "paper,warp-drive"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));

@@ -39,10 +39,10 @@ fn full_run(trigger: &str, wait: &str) {
     let n = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap();
     // Every state the plant published was answered, in time or late; the daemon saw them all.
     assert_eq!(n(&ps, "answered") + n(&ps, "misses"), n(&ps, "cycles"));
-    // Event mode answers (nearly) every state in time; periodic mode runs on its own clock,
-    // whose phase against the plant's decides how many answers beat the plant's deadline.
-    let share = if trigger == "event" { 0.9 } else { 0.5 };
-    assert!(n(&ps, "answered") as f64 >= share * n(&ps, "cycles") as f64, "{trigger}/{wait}: {ps}");
+    // (Nearly) every state is answered in time, by either trigger: the periodic clock locks
+    // its phase a lead after the plant's publications (a clock that followed late states
+    // drifted past the deadline and missed about half of them at 10 kHz).
+    assert!(n(&ps, "answered") as f64 >= 0.9 * n(&ps, "cycles") as f64, "{trigger}/{wait}: {ps}");
     assert!(n(&ds, "cycles") + 20 >= n(&ps, "answered"), "{ds} vs {ps}");
     assert!(ds["metrics"]["response_us"]["count"].as_u64().unwrap() > 0);
     assert_eq!(ds["page_faults"]["major"], 0);

@@ -5,6 +5,7 @@
 //! and runs [`rt_loop::ControlLoop`]. The main thread then only handles signals and the
 //! metrics the control thread hands over once a second.
 pub mod metrics;
+pub mod phase;
 pub mod rt_loop;
 pub mod safety;
 
@@ -481,7 +482,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "replayed_states": counters.replays,
         "seq_gaps": counters.seq_gaps,
         "periods_skipped": counters.periods_skipped,
-        "periodic_rephased": counters.rephased,
+        "periodic_waited_for_state": counters.waited_for_state,
         "stale_recoveries": counters.recoveries,
         "allocations": {
             "control_thread_total": counters.allocations,

@@ -5,6 +5,7 @@
 //! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
 //! swap; requests arrive through an atomic mailbox.
 use super::metrics::Metrics;
+use super::phase::PhaseLock;
 use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
 use config::{SafeTorque, Trigger, WaitStrategy};
 use control::Controller;
@@ -97,8 +98,8 @@ pub struct Counters {
     pub seq_gaps: u64,
     /// Periodic trigger: periods skipped after a wake-up a whole period late.
     pub periods_skipped: u64,
-    /// Periodic trigger: times the clock moved its phase behind a late plant.
-    pub rephased: u64,
+    /// Periodic trigger: wake-ups that found no new state and waited for a late one.
+    pub waited_for_state: u64,
     /// Stale-state faults cleared by a new plant run.
     pub recoveries: u64,
     /// Allocations of the control thread during the loop (with rmcd's counting allocator).
@@ -200,6 +201,8 @@ pub struct ControlLoop {
     last_seq: Option<u64>,
     last_wake: u64,
     last_swap: u64,
+    /// Periodic trigger: the clock's phase against the plant's publications.
+    phase: PhaseLock,
 }
 
 impl std::fmt::Debug for ControlLoop {
@@ -252,6 +255,7 @@ impl ControlLoop {
             last_seq: None,
             last_wake: 0,
             last_swap: 0,
+            phase: PhaseLock::new(cfg.period_ns, PhaseLock::default_lead_ns(cfg.period_ns)),
             cfg,
         }
     }
@@ -583,11 +587,11 @@ impl ControlLoop {
         let start = now_ns();
         self.last_swap = start;
         let mut had_state = false;
-        let mut k: u64 = 0;
-        let mut t0 = start + self.cfg.period_ns;
+        let p = self.cfg.period_ns;
+        let mut next_wake = start + p;
         if self.cfg.trigger == Trigger::Periodic {
-            // Phase: wake 50 µs after the plant publishes (same CLOCK_MONOTONIC, same period),
-            // taken from the first state; without a plant the clock just runs.
+            // Phase: wake a lead after the plant publishes (same CLOCK_MONOTONIC, same period;
+            // `phase.rs`), locked from the first state on; without a plant the clock just runs.
             let until = start + 100 * self.cfg.period_ns.max(1_000_000);
             while now_ns() < until && !self.shared.stop.load(Ordering::Relaxed) {
                 wait_event_until(&self.state_listener, (now_ns() + 10_000_000).min(until));
@@ -598,11 +602,11 @@ impl ControlLoop {
                     }
                     had_state = true;
                     let woke = now_ns();
+                    self.phase.observe(s.seq, s.stamp_ns);
                     self.answer(&s, woke);
-                    let p = self.cfg.period_ns;
-                    t0 = s.stamp_ns + 50_000;
-                    while t0 <= now_ns() {
-                        t0 += p;
+                    next_wake = self.phase.align(now_ns() + p);
+                    while next_wake <= now_ns() {
+                        next_wake += p;
                     }
                     break;
                 }
@@ -663,8 +667,7 @@ impl ControlLoop {
                     }
                 },
                 Trigger::Periodic => {
-                    let t_k = t0 + k * self.cfg.period_ns;
-                    k += 1;
+                    let t_k = next_wake;
                     match self.cfg.wait {
                         WaitStrategy::Block => rt::sleep_until_ns(t_k),
                         WaitStrategy::Spin | WaitStrategy::Hybrid => {
@@ -683,9 +686,10 @@ impl ControlLoop {
                     self.metrics.record(4, woke.saturating_sub(t_k));
                     // Woken a whole period late or more (a host stall): skip the lost periods
                     // instead of running them back to back, late, and count them.
-                    if woke >= t_k + self.cfg.period_ns {
-                        let lost = (woke - t_k) / self.cfg.period_ns;
-                        k += lost;
+                    let mut nominal = t_k + p;
+                    if woke >= t_k + p {
+                        let lost = (woke - t_k) / p;
+                        nominal += lost * p;
                         self.counters.periods_skipped += lost;
                     }
                     if self.last_wake > 0 {
@@ -695,18 +699,27 @@ impl ControlLoop {
                     self.last_wake = woke;
                     let mut got = self.newest();
                     if got.is_none() && had_state {
-                        // The plant's state is late against our clock: wait for it up to half a
-                        // period, and move our phase behind the plant's so that the next wake
-                        // finds it (the plant's own wake-ups jitter).
-                        let until = t_k + self.cfg.period_ns / 2;
+                        // The plant's state is late against our clock (its own wake-ups jitter):
+                        // wait for it up to half a period. The phase stays where the lock has
+                        // it; following late states would drift the clock past the deadline.
+                        self.counters.waited_for_state += 1;
+                        let until = t_k + p / 2;
                         while got.is_none() && now_ns() < until {
                             wait_event_until(&self.state_listener, until);
                             got = self.newest();
                         }
-                        if got.is_some() {
-                            t0 += now_ns().saturating_sub(woke) + 20_000;
-                            self.counters.rephased += 1;
+                    }
+                    if let Some(s) = &got {
+                        if s.seq == 0 && self.last_seq.is_some_and(|last| last > 0) {
+                            self.phase.reset(); // a new plant run: its own phase
                         }
+                        self.phase.observe(s.seq, s.stamp_ns);
+                    }
+                    // The next wake-up: a period on, at the phase the lock has found, and never
+                    // at or before this one.
+                    next_wake = self.phase.align(nominal);
+                    if next_wake <= t_k {
+                        next_wake += p;
                     }
                     match got {
                         Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
