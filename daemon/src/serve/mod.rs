@@ -168,13 +168,14 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         None => None,
     };
     let period_ns = (p.period_s * 1e9).round() as u64;
+    let (spin_ns, early_ns) = hybrid_windows(&timing, period_ns, opts.quiet);
     let cfg = LoopConfig {
         trigger: timing.trigger,
         wait: timing.wait,
         period_ns,
         deadline_ns: (s.deadline_s * 1e9).round() as u64,
-        spin_ns: timing.spin_us * 1000,
-        early_ns: timing.wake_early_us * 1000,
+        spin_ns,
+        early_ns,
         stale_ns: period_ns * safety.stale_periods as u64,
         max_misses: safety.max_consecutive_misses,
         autostart: safety.autostart,
@@ -567,4 +568,44 @@ fn write_records(
     }
     w.flush()?;
     Ok(rows)
+}
+
+/// The hybrid wait's spin windows `(spin after, wake before)` the expected state, in ns: the
+/// scenario's, but each at most a quarter of the period. A SCHED_FIFO thread that spins most
+/// of every period is throttled by the kernel (`sched_rt_runtime_us`) and then stalls for
+/// milliseconds; the default 100 µs early wake-up is a whole period at 10 kHz. Says so when
+/// it cuts them. The spin strategy spins by definition and is left as asked.
+fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -> (u64, u64) {
+    let asked = (timing.spin_us * 1000, timing.wake_early_us * 1000);
+    if timing.wait != config::WaitStrategy::Hybrid {
+        return asked;
+    }
+    let quarter = period_ns / 4;
+    let cut = (asked.0.min(quarter), asked.1.min(quarter));
+    if cut != asked && !quiet {
+        eprintln!(
+            "rmcd: note: timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, a quarter of the {} µs period each (a SCHED_FIFO thread that spins most of a period is throttled)",
+            timing.spin_us,
+            timing.wake_early_us,
+            cut.0 as f64 / 1000.0,
+            cut.1 as f64 / 1000.0,
+            period_ns as f64 / 1000.0
+        );
+    }
+    cut
+}
+
+#[cfg(test)]
+mod tests {
+    use super::hybrid_windows;
+    use config::{TimingSection, WaitStrategy};
+
+    #[test]
+    fn hybrid_spin_windows_fit_the_period() {
+        let t = TimingSection::default(); // hybrid, spin 50 µs, wake 100 µs early
+        assert_eq!(hybrid_windows(&t, 1_000_000, true), (50_000, 100_000), "1 kHz: as asked");
+        assert_eq!(hybrid_windows(&t, 100_000, true), (25_000, 25_000), "10 kHz: a quarter each");
+        let spin = TimingSection { wait: WaitStrategy::Spin, ..TimingSection::default() };
+        assert_eq!(hybrid_windows(&spin, 100_000, true), (50_000, 100_000), "spin spins as asked");
+    }
 }
