@@ -571,8 +571,9 @@ fn write_records(
 }
 
 /// The hybrid wait's spin windows `(spin after, wake before)` the expected state, in ns: the
-/// scenario's, but each at most a quarter of the period. A SCHED_FIFO thread that spins most
-/// of every period is throttled by the kernel (`sched_rt_runtime_us`) and then stalls for
+/// scenario's, but at most half and a quarter of the period, so that the thread spins at most
+/// three quarters of it. A SCHED_FIFO thread that spins (nearly) all of every period is
+/// throttled by the kernel (`sched_rt_runtime_us`, 95 % by default) and then stalls for
 /// milliseconds; the default 100 µs early wake-up is a whole period at 10 kHz. Says so when
 /// it cuts them. The spin strategy spins by definition and is left as asked.
 fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -> (u64, u64) {
@@ -581,10 +582,10 @@ fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -
         return asked;
     }
     let quarter = period_ns / 4;
-    let cut = (asked.0.min(quarter), asked.1.min(quarter));
+    let cut = (asked.0.min(2 * quarter), asked.1.min(quarter));
     if cut != asked && !quiet {
         eprintln!(
-            "rmcd: note: timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, a quarter of the {} µs period each (a SCHED_FIFO thread that spins most of a period is throttled)",
+            "rmcd: note: timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",
             timing.spin_us,
             timing.wake_early_us,
             cut.0 as f64 / 1000.0,
@@ -604,7 +605,8 @@ mod tests {
     fn hybrid_spin_windows_fit_the_period() {
         let t = TimingSection::default(); // hybrid, spin 50 µs, wake 100 µs early
         assert_eq!(hybrid_windows(&t, 1_000_000, true), (50_000, 100_000), "1 kHz: as asked");
-        assert_eq!(hybrid_windows(&t, 100_000, true), (25_000, 25_000), "10 kHz: a quarter each");
+        assert_eq!(hybrid_windows(&t, 100_000, true), (50_000, 25_000), "10 kHz: early cut to a quarter");
+        assert_eq!(hybrid_windows(&t, 40_000, true), (20_000, 10_000), "25 kHz: half and a quarter");
         let spin = TimingSection { wait: WaitStrategy::Spin, ..TimingSection::default() };
         assert_eq!(hybrid_windows(&spin, 100_000, true), (50_000, 100_000), "spin spins as asked");
     }
