@@ -71,7 +71,12 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
     let notifier = services.command_notifier()?;
     let mut last_stamp = 0u64;
     let mut last_seen = now_ns();
-    let (early, spin) = (100_000u64, 50_000u64);
+    // rmcd's default windows, cut for the period as rmcd cuts them (the same wait, like for like).
+    let (spin, early) = if wait == Wait::Hybrid {
+        rt::hybrid_spin_windows(period_ns, 50_000, 100_000)
+    } else {
+        (50_000u64, 100_000u64)
+    };
     loop {
         let now = now_ns();
         if now > last_seen + 10_000_000_000 {

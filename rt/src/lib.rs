@@ -17,6 +17,20 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// The windows of a hybrid wait (sleep until `wake_early` before the expected arrival, spin
+/// until `spin_after` past it, then block), cut to at most a quarter and a half of the period
+/// so that the thread spins at most three quarters of it: `(spin_after, wake_early)` in ns.
+/// A SCHED_FIFO thread that spins (nearly) all of every period is throttled by the kernel
+/// (`sched_rt_runtime_us`, 95 % by default) and then stalls for milliseconds. A period of 0
+/// (lockstep) keeps them as asked.
+#[inline]
+pub fn hybrid_spin_windows(period_ns: u64, spin_after_ns: u64, wake_early_ns: u64) -> (u64, u64) {
+    if period_ns == 0 {
+        return (spin_after_ns, wake_early_ns);
+    }
+    (spin_after_ns.min(period_ns / 2), wake_early_ns.min(period_ns / 4))
+}
+
 /// Sleeps until `CLOCK_MONOTONIC` reaches `deadline_ns` (`clock_nanosleep`, `TIMER_ABSTIME`),
 /// retrying on signals. Returns at once if the deadline has passed.
 #[inline]

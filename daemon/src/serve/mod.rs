@@ -571,18 +571,15 @@ fn write_records(
 }
 
 /// The hybrid wait's spin windows `(spin after, wake before)` the expected state, in ns: the
-/// scenario's, but at most half and a quarter of the period, so that the thread spins at most
-/// three quarters of it. A SCHED_FIFO thread that spins (nearly) all of every period is
-/// throttled by the kernel (`sched_rt_runtime_us`, 95 % by default) and then stalls for
-/// milliseconds; the default 100 µs early wake-up is a whole period at 10 kHz. Says so when
-/// it cuts them. The spin strategy spins by definition and is left as asked.
+/// scenario's, cut by [`rt::hybrid_spin_windows`] (at most half and a quarter of the period;
+/// the default 100 µs early wake-up is a whole period at 10 kHz). Says so when it cuts them.
+/// The spin strategy spins by definition and is left as asked.
 fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -> (u64, u64) {
     let asked = (timing.spin_us * 1000, timing.wake_early_us * 1000);
     if timing.wait != config::WaitStrategy::Hybrid {
         return asked;
     }
-    let quarter = period_ns / 4;
-    let cut = (asked.0.min(2 * quarter), asked.1.min(quarter));
+    let cut = rt::hybrid_spin_windows(period_ns, asked.0, asked.1);
     if cut != asked && !quiet {
         eprintln!(
             "rmcd: note: timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",

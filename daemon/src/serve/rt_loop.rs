@@ -198,6 +198,8 @@ pub struct ControlLoop {
     last_tau: JointVector,
     consecutive: u32,
     last_stamp: u64,
+    /// Stamp difference of the last two states (ns; 0 unknown).
+    last_interval: u64,
     last_seq: Option<u64>,
     last_wake: u64,
     last_swap: u64,
@@ -252,6 +254,7 @@ impl ControlLoop {
             last_tau: JointVector::zeros(),
             consecutive: 0,
             last_stamp: 0,
+            last_interval: 0,
             last_seq: None,
             last_wake: 0,
             last_swap: 0,
@@ -288,6 +291,7 @@ impl ControlLoop {
         }
         self.ever_active = false;
         self.last_stamp = 0;
+        self.last_interval = 0;
     }
 
     /// Seq 0 after a higher one is a new plant run (the plant restarted, e.g. after kill -9;
@@ -338,7 +342,15 @@ impl ControlLoop {
         match self.cfg.wait {
             WaitStrategy::Block => {}
             WaitStrategy::Spin | WaitStrategy::Hybrid => {
-                let expected = if self.last_stamp > 0 { self.last_stamp + self.cfg.period_ns } else { now };
+                // The next state is expected a period after the last, or sooner where the plant
+                // publishes faster than its period (lockstep: as soon as it has the torque).
+                // Expecting a lockstep state a period on would put this thread to sleep while
+                // the state arrives.
+                let step = match self.last_interval {
+                    0 => self.cfg.period_ns,
+                    i => i.min(self.cfg.period_ns),
+                };
+                let expected = if self.last_stamp > 0 { self.last_stamp + step } else { now };
                 if self.cfg.wait == WaitStrategy::Hybrid && expected > now + self.cfg.early_ns {
                     rt::sleep_until_ns(expected - self.cfg.early_ns);
                 }
@@ -533,6 +545,7 @@ impl ControlLoop {
             self.consecutive = 0;
         }
         self.counters.cycles += 1;
+        self.last_interval = if self.last_stamp > 0 { s.stamp_ns.saturating_sub(self.last_stamp) } else { 0 };
         self.last_stamp = s.stamp_ns;
         self.last_seq = Some(s.seq);
         self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
