@@ -342,14 +342,14 @@ impl ControlLoop {
         match self.cfg.wait {
             WaitStrategy::Block => {}
             WaitStrategy::Spin | WaitStrategy::Hybrid => {
-                // The next state is expected a period after the last, or after the last
-                // inter-arrival where the plant publishes far faster than its period (lockstep:
-                // as soon as it has the torque). Expecting a lockstep state a period on would
-                // put this thread to sleep while the state arrives. A real-time plant's
-                // inter-arrival stays above half a period (unless a state came more than half a
-                // period late), so its expectation is the period, as before.
-                let p = self.cfg.period_ns;
-                let step = if self.last_interval > 0 && self.last_interval < p / 2 { self.last_interval } else { p };
+                // The next state is expected a period after the last, or sooner where the plant
+                // publishes faster than its period (lockstep: as soon as it has the torque).
+                // Expecting a lockstep state a period on would put this thread to sleep while
+                // the state arrives.
+                let step = match self.last_interval {
+                    0 => self.cfg.period_ns,
+                    i => i.min(self.cfg.period_ns),
+                };
                 let expected = if self.last_stamp > 0 { self.last_stamp + step } else { now };
                 if self.cfg.wait == WaitStrategy::Hybrid && expected > now + self.cfg.early_ns {
                     rt::sleep_until_ns(expected - self.cfg.early_ns);
