@@ -67,6 +67,23 @@ fn periodic_trigger_answers_the_newest_state() {
 }
 
 #[test]
+fn lockstep_runs_far_faster_than_real_time_with_the_default_hybrid_wait() {
+    // A lockstep plant publishes as soon as it has its torque. A hybrid wait that expected each
+    // state a period after the last slept through most of every period (about 1,000 to 2,400
+    // cycles/s at 1 kHz); it now expects the last inter-arrival.
+    let _s = serial();
+    let robot = unique_robot("lockstep-hybrid");
+    let d = daemon(&robot, &["--wait", "hybrid", "--duration", "30"]);
+    let p = sim(&robot, &["--mode", "lockstep", "--duration", "4"]).wait(Duration::from_secs(60));
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    let ps = json_of(&p);
+    assert!(ps["cycles_per_s"].as_f64().unwrap() >= 8000.0, "{ps}");
+    d.signal(15);
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert_eq!(ds["faults"], 0, "{ds}");
+}
+
+#[test]
 fn a_second_daemon_for_the_same_robot_is_refused() {
     let _s = serial();
     let robot = unique_robot("dup");
