@@ -227,7 +227,9 @@ fn sigterm_ends_with_safe_torques_and_a_clean_exit() {
     let _s = serial();
     let robot = unique_robot("term");
     let d = daemon(&robot, &[]);
-    let p = sim(&robot, &["--mode", "lockstep", "--duration", "60", "--resend-ms", "100"]);
+    // An hour of plant time: lockstep runs at tens of thousands of cycles per second, so the
+    // plant is still running when the daemon gets its SIGTERM.
+    let p = sim(&robot, &["--mode", "lockstep", "--duration", "3600", "--resend-ms", "100"]);
     std::thread::sleep(Duration::from_millis(1500));
     d.signal(15);
     let out = d.wait(Duration::from_secs(30));

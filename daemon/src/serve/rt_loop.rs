@@ -198,8 +198,11 @@ pub struct ControlLoop {
     last_tau: JointVector,
     consecutive: u32,
     last_stamp: u64,
-    /// Stamp difference of the last two states (ns; 0 unknown).
-    last_interval: u64,
+    /// When the last command was stamped, just before it went out (ns; 0 none yet).
+    last_sent: u64,
+    /// How soon after our last command the plant published the state that followed (ns;
+    /// `u64::MAX` unknown): a few µs for a lockstep plant, most of a period for a real-time one.
+    reaction: u64,
     last_seq: Option<u64>,
     last_wake: u64,
     last_swap: u64,
@@ -254,7 +257,8 @@ impl ControlLoop {
             last_tau: JointVector::zeros(),
             consecutive: 0,
             last_stamp: 0,
-            last_interval: 0,
+            last_sent: 0,
+            reaction: u64::MAX,
             last_seq: None,
             last_wake: 0,
             last_swap: 0,
@@ -291,7 +295,8 @@ impl ControlLoop {
         }
         self.ever_active = false;
         self.last_stamp = 0;
-        self.last_interval = 0;
+        self.last_sent = 0;
+        self.reaction = u64::MAX;
     }
 
     /// Seq 0 after a higher one is a new plant run (the plant restarted, e.g. after kill -9;
@@ -342,15 +347,20 @@ impl ControlLoop {
         match self.cfg.wait {
             WaitStrategy::Block => {}
             WaitStrategy::Spin | WaitStrategy::Hybrid => {
-                // The next state is expected a period after the last, or sooner where the plant
-                // publishes faster than its period (lockstep: as soon as it has the torque).
-                // Expecting a lockstep state a period on would put this thread to sleep while
-                // the state arrives.
-                let step = match self.last_interval {
-                    0 => self.cfg.period_ns,
-                    i => i.min(self.cfg.period_ns),
+                // The next state is expected a period after the last one, unless the plant
+                // answers our commands: a lockstep plant publishes a few µs after it has its
+                // torque (its reaction is under a quarter period; a real-time plant's is most of
+                // a period). Expecting a lockstep state a period on would put this thread to
+                // sleep while the state arrives. The reaction is the plant's own time, whatever
+                // this thread did, so the rule cannot feed on itself.
+                let p = self.cfg.period_ns;
+                let expected = if self.last_stamp == 0 {
+                    now
+                } else if self.reaction < p / 4 {
+                    self.last_sent + self.reaction
+                } else {
+                    self.last_stamp + p
                 };
-                let expected = if self.last_stamp > 0 { self.last_stamp + step } else { now };
                 if self.cfg.wait == WaitStrategy::Hybrid && expected > now + self.cfg.early_ns {
                     rt::sleep_until_ns(expected - self.cfg.early_ns);
                 }
@@ -545,7 +555,9 @@ impl ControlLoop {
             self.consecutive = 0;
         }
         self.counters.cycles += 1;
-        self.last_interval = if self.last_stamp > 0 { s.stamp_ns.saturating_sub(self.last_stamp) } else { 0 };
+        self.reaction =
+            if self.last_sent > 0 && s.stamp_ns >= self.last_sent { s.stamp_ns - self.last_sent } else { u64::MAX };
+        self.last_sent = t_c;
         self.last_stamp = s.stamp_ns;
         self.last_seq = Some(s.seq);
         self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
