@@ -10,9 +10,10 @@ use nalgebra::Matrix6;
 
 /// Forward dynamics by the method the benchmarks find faster: CRBA + Cholesky (median ns per
 /// call, CRBA + Cholesky against ABA, `cargo bench -p rmc-benches --bench dynamics`: UR5
-/// 661/898, Panda 770/1064, the 2-link arm a tie at 236/234; `rmc-bench`'s scaling table has it
-/// faster on every synthetic chain up to 16 joints, 2142/2565 ns there). Should the factorisation fail (`M` not
-/// positive definite, which no physically consistent model gives), the answer comes from ABA.
+/// 661/898, Panda 770/1064, the 2-link arm a tie at 236/234; `rmc-bench`'s scaling table has
+/// it faster on every synthetic chain up to 16 joints, 2215/2587 ns there). Should the
+/// factorisation fail (`M` not positive definite, which no physically consistent model gives),
+/// the answer comes from ABA.
 #[inline]
 pub fn forward_dynamics(
     model: &Model,

@@ -100,6 +100,10 @@ impl Joint {
 /// in URDFs) and Rodrigues' formula otherwise.
 #[inline]
 fn rotate_rows(axis: &Vec3, q: f64, e: &Mat3) -> Mat3 {
+    let plane = coordinate_plane(axis);
+    if plane.is_none() {
+        return mul_mm(&axis_angle(axis, -q), e);
+    }
     let (s, c) = crate::trig::sin_cos(q);
     // Rows a, b of E become (c·row_a + s·row_b, c·row_b − s·row_a); the third row is kept.
     let mix = |a: usize, b: usize| {
@@ -111,14 +115,25 @@ fn rotate_rows(axis: &Vec3, q: f64, e: &Mat3) -> Mat3 {
         }
         m
     };
-    if axis.x == 0.0 && axis.y == 0.0 && axis.z == 1.0 {
-        mix(0, 1)
-    } else if axis.y == 0.0 && axis.z == 0.0 && axis.x == 1.0 {
-        mix(1, 2)
-    } else if axis.x == 0.0 && axis.z == 0.0 && axis.y == 1.0 {
-        mix(2, 0)
-    } else {
-        mul_mm(&axis_angle(axis, -q), e)
+    // One arm per plane, so that each mix is compiled with constant rows (a shared
+    // `mix(a, b)` with run-time rows measured ~10 % slower in the portable CRBA).
+    match plane {
+        Some((0, 1)) => mix(0, 1),
+        Some((1, 2)) => mix(1, 2),
+        _ => mix(2, 0),
+    }
+}
+
+/// For a unit coordinate axis z, x or y, the coordinates `(a, b)` of the plane a rotation about
+/// it turns, ordered so that the rotation takes `e_a` towards `e_b`: `(0, 1)`, `(1, 2)`,
+/// `(2, 0)`. `None` for any other axis (including the negative ones).
+#[inline]
+pub(crate) fn coordinate_plane(axis: &Vec3) -> Option<(usize, usize)> {
+    match (axis.x, axis.y, axis.z) {
+        (0.0, 0.0, 1.0) => Some((0, 1)),
+        (1.0, 0.0, 0.0) => Some((1, 2)),
+        (0.0, 1.0, 0.0) => Some((2, 0)),
+        _ => None,
     }
 }
 

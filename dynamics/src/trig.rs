@@ -3,9 +3,10 @@
 //! Every transform of a revolute joint needs both. The C library computes them as two calls
 //! with a general argument reduction; joint angles are small, so this module reduces by
 //! `θ = k π/2 + r` (Cody–Waite, π/2 split in three 33-bit parts, exact for `|k| < 2²⁰`) and
-//! evaluates the fdlibm minimax kernels on `|r| ≤ π/4` once for both. Error ≤ 1 ulp of the
-//! result plus 1e-300 absolute over the fast range `|θ| ≤ 1e5` (property-tested against the
-//! C library); outside it, and for non-finite angles, it is the C library's `sin_cos`.
+//! evaluates the fdlibm minimax kernels on `|r| ≤ π/4` once for both. Over the fast range `|θ| ≤ 1e5`
+//! the results are within 2 ulp of the C library's (or 2e-16 absolute near the zeros of sin
+//! and cos; tested below); outside it, and for non-finite angles, it is the C library's
+//! `sin_cos`.
 //!
 //! The constants are fdlibm's, written with all the digits fdlibm prints (each rounds to the
 //! bit pattern fdlibm gives in hex, which a test checks), hence the `excessive_precision`

@@ -17,9 +17,9 @@ pub fn now_ns() -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
-/// The windows of a hybrid wait (sleep until `wake_early` before the expected arrival, spin
-/// until `spin_after` past it, then block), cut to at most a quarter and a half of the period
-/// so that the thread spins at most three quarters of it: `(spin_after, wake_early)` in ns.
+/// The windows `(spin_after, wake_early)` of a hybrid wait (sleep until `wake_early` before the
+/// expected arrival, spin until `spin_after` past it, then block), in ns, cut to at most half
+/// and a quarter of the period, so that the thread spins at most three quarters of it.
 /// A SCHED_FIFO thread that spins (nearly) all of every period is throttled by the kernel
 /// (`sched_rt_runtime_us`, 95 % by default) and then stalls for milliseconds. A period of 0
 /// (lockstep) keeps them as asked.

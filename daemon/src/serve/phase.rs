@@ -42,11 +42,6 @@ impl PhaseLock {
         self.next = 0;
     }
 
-    /// Whether any state has been seen since the last reset.
-    pub fn locked(&self) -> bool {
-        self.len > 0
-    }
-
     /// `x` folded into `[−P/2, P/2)`.
     #[inline]
     fn wrap(&self, x: i64) -> i64 {
@@ -123,8 +118,7 @@ mod tests {
         assert_eq!((lock.align(T0 + 300 * P) - T0) % P, 21_000);
         // It restarts 37 µs later in the period: followed once the window is through.
         lock.reset();
-        assert!(!lock.locked());
-        assert_eq!(lock.align(12_345), 12_345);
+        assert_eq!(lock.align(12_345), 12_345, "no state since the reset: the clock as it is");
         for seq in 0..WINDOW as u64 {
             lock.observe(seq, T0 + 900 * P + seq * P + 38_000);
         }

@@ -629,10 +629,8 @@ impl ControlLoop {
                     let woke = now_ns();
                     self.phase.observe(s.seq, s.stamp_ns);
                     self.answer(&s, woke);
+                    // Within half a period of `now + p`, so in the future.
                     next_wake = self.phase.align(now_ns() + p);
-                    while next_wake <= now_ns() {
-                        next_wake += p;
-                    }
                     break;
                 }
             }
@@ -740,12 +738,9 @@ impl ControlLoop {
                         }
                         self.phase.observe(s.seq, s.stamp_ns);
                     }
-                    // The next wake-up: a period on, at the phase the lock has found, and never
-                    // at or before this one.
+                    // The next wake-up: a period on, at the phase the lock has found (within half
+                    // a period of `nominal`, so after this one).
                     next_wake = self.phase.align(nominal);
-                    if next_wake <= t_k {
-                        next_wake += p;
-                    }
                     match got {
                         Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
                             had_state = false;

@@ -6,7 +6,7 @@
 //! differently, so the two agree to rounding, not bit for bit (tested).
 
 use super::LaneBody;
-use crate::model::{JointKind, JointMatrix, JointVector, MAX_JOINTS, Model};
+use crate::model::{JointKind, JointMatrix, JointVector, MAX_JOINTS, Model, coordinate_plane};
 use crate::spatial::{Vec3, axis_angle};
 use crate::workspace::Workspace;
 use core::arch::x86_64::*;
@@ -124,27 +124,15 @@ pub(super) fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut J
                 (u, zero, ua)
             }
             JointKind::Revolute => {
-                let (r, w) = if a.x == 0.0 && a.y == 0.0 && a.z == 1.0 {
+                let (r, w) = if let Some((ia, ib)) = coordinate_plane(a) {
+                    // About a coordinate axis: columns a, b of U become
+                    // (c·U_a + s·U_b, c·U_b − s·U_a); the axis column is kept and is U a.
                     let (s, c) = crate::trig::sin_cos(q[i]);
                     let (s, c) = (splat(s), splat(c));
-                    (
-                        [fma(u[1], s, _mm256_mul_pd(u[0], c)), _mm256_fmsub_pd(u[1], c, _mm256_mul_pd(u[0], s)), u[2]],
-                        u[2],
-                    )
-                } else if a.y == 0.0 && a.z == 0.0 && a.x == 1.0 {
-                    let (s, c) = crate::trig::sin_cos(q[i]);
-                    let (s, c) = (splat(s), splat(c));
-                    (
-                        [u[0], fma(u[2], s, _mm256_mul_pd(u[1], c)), _mm256_fmsub_pd(u[2], c, _mm256_mul_pd(u[1], s))],
-                        u[0],
-                    )
-                } else if a.x == 0.0 && a.z == 0.0 && a.y == 1.0 {
-                    let (s, c) = crate::trig::sin_cos(q[i]);
-                    let (s, c) = (splat(s), splat(c));
-                    (
-                        [_mm256_fmsub_pd(u[0], c, _mm256_mul_pd(u[2], s)), u[1], fma(u[0], s, _mm256_mul_pd(u[2], c))],
-                        u[1],
-                    )
+                    let mut r = u;
+                    r[ia] = fma(u[ib], s, _mm256_mul_pd(u[ia], c));
+                    r[ib] = _mm256_fmsub_pd(u[ib], c, _mm256_mul_pd(u[ia], s));
+                    (r, u[3 - ia - ib])
                 } else {
                     let k = axis_angle(a, q[i]);
                     let col = |j: usize| mat_vec(&u, k[(0, j)], k[(1, j)], k[(2, j)]);
