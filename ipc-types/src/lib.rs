@@ -29,6 +29,9 @@ pub mod state_flags {
     /// The plant is stopping: its last state, which wants no answer; the silence after it is
     /// not a fault (the controller goes inactive and waits for the next run).
     pub const END_OF_RUN: u32 = 1 << 4;
+    /// Every bit defined above; a state with any other bit set is from a newer (or broken)
+    /// protocol and is rejected, counted, unanswered.
+    pub const KNOWN: u32 = SIMULATED | FAULT_INJECTED | RESEND | PREVIOUS_MISSED | END_OF_RUN;
 }
 
 /// Bits of [`TorqueCommand::status`].

@@ -4,6 +4,8 @@
 //! spawns the control thread, which pins itself, asks for SCHED_FIFO, opens the iceoryx2 ports
 //! and runs [`rt_loop::ControlLoop`]. The main thread then only handles signals and the
 //! metrics the control thread hands over once a second.
+pub mod expect;
+pub mod intake;
 pub mod metrics;
 pub mod phase;
 pub mod rt_loop;
@@ -481,6 +483,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "new_runs": counters.new_runs,
         "duplicate_states": counters.duplicates,
         "replayed_states": counters.replays,
+        "unknown_flag_states": counters.unknown_flags,
+        "future_stamp_states": counters.future_stamps,
         "seq_gaps": counters.seq_gaps,
         "periods_skipped": counters.periods_skipped,
         "periodic_waited_for_state": counters.waited_for_state,

@@ -4,6 +4,8 @@
 //! heap allocation, takes no lock shared with other threads, logs nothing and does no syscall
 //! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
 //! swap; requests arrive through an atomic mailbox.
+use super::expect;
+use super::intake::{Intake, Verdict};
 use super::metrics::Metrics;
 use super::phase::PhaseLock;
 use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
@@ -14,7 +16,7 @@ use dynamics::{JointVector, Model, Workspace, joint_vector};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
 use rt::now_ns;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
@@ -30,6 +32,17 @@ pub mod request {
     pub const DEACTIVATE: u32 = 2;
     /// Leave fault.
     pub const RESET: u32 = 3;
+}
+
+/// What [`ControlLoop::take_in`] made of a received state.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Taken {
+    /// Answer it.
+    Answer,
+    /// The plant's run ended (handled).
+    EndOfRun,
+    /// Ignored and counted.
+    Ignored,
 }
 
 /// What the control thread shares, all atomics.
@@ -92,8 +105,12 @@ pub struct Counters {
     pub new_runs: u64,
     /// States with the seq just answered, not flagged as a resend (ignored).
     pub duplicates: u64,
-    /// States with a seq older than the last answered, other than 0 (ignored).
+    /// States with a seq older than the last answered, from the same run (ignored).
     pub replays: u64,
+    /// States with flag bits outside the protocol's (ignored).
+    pub unknown_flags: u64,
+    /// States stamped ahead of the daemon's clock (ignored).
+    pub future_stamps: u64,
     /// Seqs the plant skipped (jumps forward).
     pub seq_gaps: u64,
     /// Periodic trigger: periods skipped after a wake-up a whole period late.
@@ -201,9 +218,15 @@ pub struct ControlLoop {
     /// When the last command was stamped, just before it went out (ns; 0 none yet).
     last_sent: u64,
     /// How soon after our last command the plant published the state that followed (ns;
-    /// `u64::MAX` unknown): a few µs for a lockstep plant, most of a period for a real-time one.
-    reaction: u64,
+    /// unknown: None): a few µs for a lockstep plant, most of a period for a real-time one.
+    reaction: Option<u64>,
+    /// Screening of received states (runs, duplicates, replays, hostile fields).
+    intake: Intake,
+    /// The last seq answered.
     last_seq: Option<u64>,
+    /// When the last state was answered (ns), for the stale-state check while only ignored
+    /// states arrive.
+    last_answered_at: u64,
     last_wake: u64,
     last_swap: u64,
     /// Periodic trigger: the clock's phase against the plant's publications.
@@ -258,8 +281,10 @@ impl ControlLoop {
             consecutive: 0,
             last_stamp: 0,
             last_sent: 0,
-            reaction: u64::MAX,
+            reaction: None,
+            intake: Intake::new(),
             last_seq: None,
+            last_answered_at: 0,
             last_wake: 0,
             last_swap: 0,
             phase: PhaseLock::new(cfg.period_ns, PhaseLock::default_lead_ns(cfg.period_ns)),
@@ -296,17 +321,15 @@ impl ControlLoop {
         self.ever_active = false;
         self.last_stamp = 0;
         self.last_sent = 0;
-        self.reaction = u64::MAX;
+        self.reaction = None;
+        self.last_answered_at = 0;
     }
 
-    /// Seq 0 after a higher one is a new plant run (the plant restarted, e.g. after kill -9;
-    /// a run starts at seq 0): an active law restarts its trajectory with it; a stale-state fault (the
-    /// old run's silence) clears, and autostart engages again. Any other fault stays.
-    fn new_run_check(&mut self, seq: u64) {
-        let Some(prev) = self.last_seq else { return };
-        if seq >= prev {
-            return;
-        }
+    /// A new plant run (a restarted plant process, or a driver that restarted its count): an
+    /// active law restarts its trajectory with it; a stale-state fault (the old run's silence)
+    /// clears, and autostart engages again. Any other fault stays. The periodic clock locks to
+    /// the new run's phase; the event wait forgets the old run's timing.
+    fn on_new_run(&mut self, seq: u64) {
         self.counters.new_runs += 1;
         match self.lifecycle {
             Lifecycle::Active => self.seq0 = seq,
@@ -317,24 +340,70 @@ impl ControlLoop {
             }
             _ => {}
         }
+        self.phase.reset();
+        self.last_stamp = 0;
+        self.last_sent = 0;
+        self.reaction = None;
     }
 
-    /// Takes the newest state; counts the ones it overtook.
+    /// Screens a received state ([`Intake`]) and applies what it decided: a new run, the end
+    /// of one, or an ignored state counted by kind.
+    fn take_in(&mut self, s: &JointState, origin: u128, now: u64) -> Taken {
+        match self.intake.screen(s.seq, s.stamp_ns, s.flags, origin, now) {
+            Verdict::Answer { new_run, skipped } => {
+                if new_run {
+                    self.on_new_run(s.seq);
+                }
+                self.counters.seq_gaps = self.counters.seq_gaps.saturating_add(skipped);
+                Taken::Answer
+            }
+            Verdict::EndOfRun { new_run } => {
+                if new_run {
+                    self.on_new_run(s.seq);
+                }
+                self.end_of_run();
+                Taken::EndOfRun
+            }
+            Verdict::UnknownFlags => self.ignored(|c| &mut c.unknown_flags),
+            Verdict::FutureStamp => self.ignored(|c| &mut c.future_stamps),
+            Verdict::Duplicate => self.ignored(|c| &mut c.duplicates),
+            Verdict::Replay => self.ignored(|c| &mut c.replays),
+        }
+    }
+
+    fn ignored(&mut self, counter: fn(&mut Counters) -> &mut u64) -> Taken {
+        *counter(&mut self.counters) += 1;
+        Taken::Ignored
+    }
+
+    /// States keep coming but none is answered (all ignored) for longer than the stale limit:
+    /// as stale as silence.
+    fn stale_while_ignoring(&mut self, now: u64) {
+        if self.lifecycle != Lifecycle::Fault
+            && self.last_answered_at > 0
+            && now.saturating_sub(self.last_answered_at) > self.cfg.stale_ns
+            && !self.shared.stop.load(Ordering::Relaxed)
+        {
+            self.enter(Lifecycle::Fault, FaultCause::StaleState);
+        }
+    }
+
+    /// Takes the newest state and its publisher's unique id; counts the ones it overtook.
     #[inline]
-    fn newest(&mut self) -> Option<JointState> {
-        let mut got: Option<JointState> = None;
+    fn newest(&mut self) -> Option<(JointState, u128)> {
+        let mut got: Option<(JointState, u128)> = None;
         while let Ok(Some(s)) = self.state_sub.receive() {
             if got.is_some() {
                 self.counters.skipped += 1;
             }
-            got = Some(*s);
+            got = Some((*s, s.origin().value()));
         }
         got
     }
 
     /// Event trigger: the next state, by the configured wait strategy. `None` when none came
     /// before the stale deadline.
-    fn wait_state(&mut self) -> Option<JointState> {
+    fn wait_state(&mut self) -> Option<(JointState, u128)> {
         let now = now_ns();
         let stale_at = if self.shared.stop.load(Ordering::Relaxed) {
             now + 2 * self.cfg.period_ns
@@ -347,25 +416,18 @@ impl ControlLoop {
         match self.cfg.wait {
             WaitStrategy::Block => {}
             WaitStrategy::Spin | WaitStrategy::Hybrid => {
-                // The next state is expected a period after the last one, unless the plant
-                // answers our commands: a lockstep plant publishes a few µs after it has its
-                // torque (its reaction is under a quarter period; a real-time plant's is most of
-                // a period). Expecting a lockstep state a period on would put this thread to
-                // sleep while the state arrives. The reaction is the plant's own time, whatever
-                // this thread did, so the rule cannot feed on itself.
+                // When the next state is due: a period after the last, or, for a plant that
+                // answers our commands (lockstep), its reaction after our last command
+                // (`expect.rs`).
                 let p = self.cfg.period_ns;
-                let expected = if self.last_stamp == 0 {
-                    now
-                } else if self.reaction < p / 4 {
-                    self.last_sent + self.reaction
-                } else {
-                    self.last_stamp + p
-                };
-                if self.cfg.wait == WaitStrategy::Hybrid && expected > now + self.cfg.early_ns {
+                let expected = expect::next_state_at(now, self.last_stamp, self.last_sent, self.reaction, p);
+                if self.cfg.wait == WaitStrategy::Hybrid && expected > now.saturating_add(self.cfg.early_ns) {
                     rt::sleep_until_ns(expected - self.cfg.early_ns);
                 }
-                // Bounded spin: at most one period, so that SCHED_FIFO is never throttled.
-                let spin_end = now_ns().max(expected) + self.cfg.spin_ns.min(self.cfg.period_ns);
+                // Bounded spin: at most one period, so that SCHED_FIFO is never throttled; never
+                // past the stale deadline (a hostile stamp cannot make this spin forever).
+                let spin_end =
+                    now_ns().max(expected.min(stale_at)).saturating_add(self.cfg.spin_ns.min(self.cfg.period_ns));
                 while now_ns() < spin_end {
                     if let Some(s) = self.newest() {
                         return Some(s);
@@ -411,21 +473,6 @@ impl ControlLoop {
     #[inline]
     fn answer(&mut self, s: &JointState, t_wake: u64) {
         let n = self.n;
-        // Screen the seq: a duplicate of the state just answered (unless the plant says it is a
-        // resend) and a replay of an older one get no answer; a jump is counted.
-        if let Some(prev) = self.last_seq {
-            if s.seq == prev && s.flags & state_flags::RESEND == 0 {
-                self.counters.duplicates += 1;
-                return;
-            }
-            if s.seq < prev && s.seq != 0 {
-                self.counters.replays += 1;
-                return;
-            }
-            if s.seq > prev + 1 {
-                self.counters.seq_gaps += s.seq - prev - 1;
-            }
-        }
         self.metrics.record(0, t_wake.saturating_sub(s.stamp_ns));
         let valid = s.validate(n).is_ok();
         let (q, qd) = if valid {
@@ -434,7 +481,6 @@ impl ControlLoop {
             self.counters.invalid += 1;
             (JointVector::zeros(), JointVector::zeros())
         };
-        self.new_run_check(s.seq);
         let was_active = self.lifecycle == Lifecycle::Active;
         self.handle_requests(s.seq);
         if !was_active && self.lifecycle == Lifecycle::Active && valid {
@@ -555,9 +601,9 @@ impl ControlLoop {
             self.consecutive = 0;
         }
         self.counters.cycles += 1;
-        self.reaction =
-            if self.last_sent > 0 && s.stamp_ns >= self.last_sent { s.stamp_ns - self.last_sent } else { u64::MAX };
+        self.reaction = expect::reaction(s.stamp_ns, self.last_sent);
         self.last_sent = t_c;
+        self.last_answered_at = t_p;
         self.last_stamp = s.stamp_ns;
         self.last_seq = Some(s.seq);
         self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
@@ -620,13 +666,12 @@ impl ControlLoop {
             let until = start + 100 * self.cfg.period_ns.max(1_000_000);
             while now_ns() < until && !self.shared.stop.load(Ordering::Relaxed) {
                 wait_event_until(&self.state_listener, (now_ns() + 10_000_000).min(until));
-                if let Some(s) = self.newest() {
-                    if s.flags & state_flags::END_OF_RUN != 0 {
-                        self.end_of_run();
+                if let Some((s, origin)) = self.newest() {
+                    let woke = now_ns();
+                    if self.take_in(&s, origin, woke) != Taken::Answer {
                         continue;
                     }
                     had_state = true;
-                    let woke = now_ns();
                     self.phase.observe(s.seq, s.stamp_ns);
                     self.answer(&s, woke);
                     // Within half a period of `now + p`, so in the future.
@@ -673,14 +718,16 @@ impl ControlLoop {
             }
             match self.cfg.trigger {
                 Trigger::Event => match self.wait_state() {
-                    Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
-                        had_state = false;
-                        self.end_of_run();
-                    }
-                    Some(s) => {
-                        had_state = true;
+                    Some((s, origin)) => {
                         let t_wake = now_ns();
-                        self.answer(&s, t_wake);
+                        match self.take_in(&s, origin, t_wake) {
+                            Taken::Answer => {
+                                had_state = true;
+                                self.answer(&s, t_wake);
+                            }
+                            Taken::EndOfRun => had_state = false,
+                            Taken::Ignored => self.stale_while_ignoring(t_wake),
+                        }
                     }
                     None => {
                         if had_state && self.lifecycle != Lifecycle::Fault && !self.shared.stop.load(Ordering::Relaxed)
@@ -732,24 +779,19 @@ impl ControlLoop {
                             got = self.newest();
                         }
                     }
-                    if let Some(s) = &got {
-                        if s.seq == 0 && self.last_seq.is_some_and(|last| last > 0) {
-                            self.phase.reset(); // a new plant run: its own phase
-                        }
+                    let taken = got.map(|(s, origin)| (s, self.take_in(&s, origin, now_ns())));
+                    if let Some((s, Taken::Answer)) = &taken {
                         self.phase.observe(s.seq, s.stamp_ns);
                     }
                     // The next wake-up: a period on, at the phase the lock has found (within half
                     // a period of `nominal`, so after this one).
                     next_wake = self.phase.align(nominal);
-                    match got {
-                        Some(s) if s.flags & state_flags::END_OF_RUN != 0 => {
-                            had_state = false;
-                            self.end_of_run();
-                        }
-                        Some(s) if self.last_seq != Some(s.seq) => {
+                    match taken {
+                        Some((s, Taken::Answer)) => {
                             had_state = true;
                             self.answer(&s, woke);
                         }
+                        Some((_, Taken::EndOfRun)) => had_state = false,
                         _ => {
                             if had_state
                                 && self.lifecycle != Lifecycle::Fault
