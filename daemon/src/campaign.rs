@@ -62,6 +62,12 @@ impl LawSummary {
     }
 }
 
+/// Whether ‖e‖ = `e` leaves the envelope `env` (with a rounding margin of 1e-9 relative):
+/// a tracking error that is not a number (the plant blew up) is a violation too, never a pass.
+pub fn violates(e: f64, env: f64) -> bool {
+    !e.is_finite() || e > env * (1.0 + 1e-9) + 1e-12
+}
+
 /// Runs one plant under one law for `duration_s`.
 pub fn run_one(
     s: &Scenario,
@@ -85,7 +91,7 @@ pub fn run_one(
         let tau = ctl.torque(k, &q, &qd);
         let applied = plant.step(&tau);
         let env = cert.envelope(t);
-        if e > env * (1.0 + 1e-9) + 1e-12 {
+        if violates(e, env) {
             viol += 1;
         }
         worst = worst.max(e / env.max(1e-300));
@@ -197,4 +203,15 @@ pub fn run(
         eprintln!();
     }
     Ok(summaries)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn nan_errors_violate_the_envelope() {
+        assert!(super::violates(f64::NAN, 1.0));
+        assert!(super::violates(f64::INFINITY, 1.0));
+        assert!(super::violates(1.1, 1.0));
+        assert!(!super::violates(1.0, 1.0));
+    }
 }

@@ -1,6 +1,6 @@
 //! What a demo run achieved, computed from the daemon's per-cycle record (`cycles.csv`):
 //! tracking error against the certified envelope, torques. Pure: text in, figures out.
-use anyhow::{Result, anyhow, bail};
+use anyhow::Result;
 
 /// The per-cycle record of `rmcd serve` (`cycles.csv`), as columns.
 #[derive(Debug, Clone, Default)]
@@ -22,49 +22,22 @@ pub struct Cycles {
 }
 
 impl Cycles {
-    /// Parses `cycles.csv`; `origin` names the file in errors. A last line without its newline
-    /// (the writer was killed mid-record) is dropped and counted in the second value.
+    /// Parses `cycles.csv` ([`crate::record::parse_csv`]); `origin` names the file in errors. A
+    /// torn last line (the writer was killed mid-record: no newline, or a CRC that does not
+    /// match) is dropped and counted in the second value.
     pub fn parse(text: &str, origin: &str) -> Result<(Cycles, usize)> {
-        let mut lines = text.split_inclusive('\n');
-        let header = lines.next().ok_or_else(|| anyhow!("{origin}: empty, expected a header line"))?;
-        let cols: Vec<&str> = header.trim_end().split(',').collect();
-        let idx = |name: &str| cols.iter().position(|c| *c == name);
-        let n = (1..).take_while(|i| idx(&format!("q{i}")).is_some()).count();
-        if n == 0 {
-            bail!("{origin}: header has no q1 column: {}", header.trim_end());
-        }
-        let col = |name: String| idx(&name).ok_or_else(|| anyhow!("{origin}: header lacks column {name}"));
-        let (i_seq, i_state, i_resp) = (col("seq".into())?, col("state".into())?, col("response_ns".into())?);
-        let iq: Vec<usize> = (1..=n).map(|i| col(format!("q{i}"))).collect::<Result<_>>()?;
-        let id: Vec<usize> = (1..=n).map(|i| col(format!("q_des{i}"))).collect::<Result<_>>()?;
-        let it: Vec<usize> = (1..=n).map(|i| col(format!("tau{i}"))).collect::<Result<_>>()?;
+        let rec = crate::record::parse_csv(text, origin)?;
+        let n = rec.n;
         let mut c = Cycles { n, ..Default::default() };
-        let mut torn = 0;
-        for (k, line) in lines.enumerate() {
-            if !line.ends_with('\n') {
-                torn += 1;
-                continue;
-            }
-            let f: Vec<&str> = line.trim_end().split(',').collect();
-            if f.len() != cols.len() {
-                bail!("{origin}:{}: expected {} fields, got {}", k + 2, cols.len(), f.len());
-            }
-            let num = |i: usize| -> Result<f64> {
-                f[i].parse::<f64>()
-                    .map_err(|_| anyhow!("{origin}:{}: column {}: expected a number, got {:?}", k + 2, cols[i], f[i]))
-            };
-            let int = |i: usize| -> Result<u64> {
-                f[i].parse::<u64>()
-                    .map_err(|_| anyhow!("{origin}:{}: column {}: expected an integer, got {:?}", k + 2, cols[i], f[i]))
-            };
-            c.seq.push(int(i_seq)?);
-            c.state.push(int(i_state)? as u8);
-            c.response_ns.push(int(i_resp)?);
-            c.q.push(iq.iter().map(|&i| num(i)).collect::<Result<_>>()?);
-            c.q_des.push(id.iter().map(|&i| num(i)).collect::<Result<_>>()?);
-            c.tau.push(it.iter().map(|&i| num(i)).collect::<Result<_>>()?);
+        for r in &rec.rows {
+            c.seq.push(r.seq);
+            c.state.push(r.state.min(u8::MAX as u32) as u8);
+            c.response_ns.push(r.timing_ns[3]);
+            c.q.push(r.q[..n].to_vec());
+            c.q_des.push(r.q_des[..n].to_vec());
+            c.tau.push(r.tau[..n].to_vec());
         }
-        Ok((c, torn))
+        Ok((c, rec.torn))
     }
 
     /// Cycles recorded.
@@ -151,7 +124,8 @@ pub fn track(c: &Cycles, period_s: f64, envelope: Option<&dyn Fn(f64) -> f64>, s
         if let Some(f) = envelope {
             let b = f(tk);
             env.push(b);
-            if en > b {
+            // ‖e‖ that is not a number is a violation, never a pass.
+            if !en.is_finite() || en > b {
                 violations += 1;
             }
             worst = worst.max(en / b);
@@ -262,6 +236,14 @@ mod tests {
         let e = Cycles::parse(&bad, "x.csv").unwrap_err().to_string();
         assert!(e.contains("x.csv:2") && e.contains("q1"), "{e}");
         assert!(Cycles::parse("", "y.csv").unwrap_err().to_string().contains("y.csv"));
+    }
+
+    #[test]
+    fn a_tracking_error_that_is_not_a_number_violates_the_envelope() {
+        let rows = [(0, 1, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), (1, 1, [f64::NAN, 0.0], [0.0, 0.0], [0.0, 0.0])];
+        let (c, _) = Cycles::parse(&csv(&rows), "x.csv").unwrap();
+        let env = |_: f64| 1.0;
+        assert_eq!(track(&c, 0.001, Some(&env), 0.0).envelope_violations, 1);
     }
 
     #[test]

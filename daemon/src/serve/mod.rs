@@ -526,8 +526,9 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     Ok(ServeReport { summary, code: 0 })
 }
 
-/// The writer of `cycles.csv`: polls the ring (never blocks on it), flushes every 64 Ki bytes,
-/// and drains what is left once the control thread has stopped. Returns the rows written.
+/// The writer of `cycles.csv` ([`crate::record`]): polls the ring (never blocks on it), flushes
+/// every 64 KiB, and drains what is left once the control thread has stopped. Returns the rows
+/// written.
 fn write_records(
     path: &std::path::Path,
     n: usize,
@@ -539,26 +540,16 @@ fn write_records(
         1 << 16,
         std::fs::File::create(path).with_context(|| format!("{}", path.display()))?,
     );
-    let mut header = String::from("seq,stamp_ns,state");
-    for name in ["q", "qd", "q_des", "tau"] {
-        for i in 1..=n {
-            header += &format!(",{name}{i}");
-        }
-    }
-    header += ",state_age_ns,compute_ns,publish_ns,response_ns";
-    writeln!(w, "{header}")?;
+    writeln!(w, "{}", crate::record::csv_header(n))?;
     let mut rows = 0u64;
+    let mut line = String::with_capacity(64 * (4 * n + 8));
     loop {
         let mut got = false;
         while let Ok(r) = rx.try_recv() {
             got = true;
-            write!(w, "{},{},{}", r.seq, r.stamp_ns, r.state)?;
-            for v in [&r.q, &r.qd, &r.q_des, &r.tau] {
-                for x in &v[..n] {
-                    write!(w, ",{x:?}")?;
-                }
-            }
-            writeln!(w, ",{},{},{},{}", r.timing_ns[0], r.timing_ns[1], r.timing_ns[2], r.timing_ns[3])?;
+            line.clear();
+            crate::record::format_csv_line(&r, n, &mut line);
+            w.write_all(line.as_bytes())?;
             rows += 1;
         }
         if !got {

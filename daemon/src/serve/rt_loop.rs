@@ -9,6 +9,7 @@ use super::intake::{Intake, Verdict};
 use super::metrics::Metrics;
 use super::phase::PhaseLock;
 use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
+pub use crate::record::CycleRecord;
 use config::{SafeTorque, Trigger, WaitStrategy};
 use control::Controller;
 use control::certificate::Certificate;
@@ -125,42 +126,6 @@ pub struct Counters {
     pub steady_allocations: u64,
     /// Cycles counted for [`Counters::steady_allocations`].
     pub steady_cycles: u64,
-}
-
-/// One cycle, for the per-cycle recording (fixed size, copied into a preallocated ring).
-#[derive(Debug, Clone, Copy)]
-pub struct CycleRecord {
-    /// State seq.
-    pub seq: u64,
-    /// State publish stamp (ns).
-    pub stamp_ns: u64,
-    /// Lifecycle (0 inactive, 1 active, 2 fault).
-    pub state: u32,
-    /// Measured q, q̇; desired q_d; torque sent.
-    pub q: [f64; MAX_JOINTS],
-    /// q̇.
-    pub qd: [f64; MAX_JOINTS],
-    /// q_d (zero when not active).
-    pub q_des: [f64; MAX_JOINTS],
-    /// τ sent.
-    pub tau: [f64; MAX_JOINTS],
-    /// State age, compute, publish, response (ns).
-    pub timing_ns: [u64; 4],
-}
-
-impl Default for CycleRecord {
-    fn default() -> Self {
-        Self {
-            seq: 0,
-            stamp_ns: 0,
-            state: 0,
-            q: [0.0; MAX_JOINTS],
-            qd: [0.0; MAX_JOINTS],
-            q_des: [0.0; MAX_JOINTS],
-            tau: [0.0; MAX_JOINTS],
-            timing_ns: [0; 4],
-        }
-    }
 }
 
 /// The loop's fixed configuration.
@@ -573,7 +538,7 @@ impl ControlLoop {
             state: self.lifecycle as u32,
             q: s.q,
             qd: s.qd,
-            q_des: [0.0; MAX_JOINTS],
+            q_des: [f64::NAN; MAX_JOINTS],
             tau: cmd.tau,
             timing_ns: [t_wake.saturating_sub(s.stamp_ns), t_c - t_wake, t_p - t_c, response],
         };
