@@ -58,7 +58,10 @@ fn main() -> ExitCode {
         Command::Model(args) => cli::model::run(&args),
         Command::Bound(args) => cli::bound::run(&args),
         Command::Status(args) => cli::status::run_status(&args),
-        Command::Ctl(args) => cli::status::run_ctl(&args),
+        Command::Ctl(args) => match verdict(cli::status::run_ctl(&args), "the request does not apply") {
+            Some(code) => return code,
+            None => Ok(()),
+        },
         Command::Serve(args) => match cli::serve::run(&args) {
             Ok(0) => Ok(()),
             Ok(code) => return ExitCode::from(code),

@@ -106,6 +106,7 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples");
     let mut rng = Rng(0x5eed_1234_abcd_ef01);
     let (mut ok, mut rejected) = (0, 0);
+    let mut built_ok = [0usize; 2];
     let start = Instant::now();
     for case in 0..3000 {
         let bases = scenario_texts();
@@ -129,20 +130,43 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
             }
             Ok(s) => {
                 ok += 1;
-                // What passes validation builds: the plant, the law (short horizon), the model.
+                // What passes validation builds — the plant, the law (short horizon), the
+                // nominal model, the certificate — or says why, naming the file; never a panic.
                 let built = catch_unwind(AssertUnwindSafe(|| {
-                    let _ = plant_sim::Plant::from_scenario(&s, 1);
-                    let _ = rmcd::setup::controller(&s, LawName::Paper, 2.0);
-                    let _ = rmcd::setup::nominal_model(&s);
+                    [
+                        plant_sim::Plant::from_scenario(&s, 1).map(|_| ()).map_err(|e| e.to_string()),
+                        rmcd::setup::controller(&s, LawName::Paper, 2.0).map(|_| ()).map_err(|e| format!("{e:#}")),
+                        rmcd::setup::nominal_model(&s).map(|_| ()).map_err(|e| format!("{e:#}")),
+                        // A certificate takes up to seconds: every 15th accepted case, spread
+                        // over all the bases, gets one.
+                        if ok % 15 == 1 && s.model.dof() <= 2 {
+                            rmcd::setup::certificate(&s).map(|_| ()).map_err(|e| format!("{e:#}"))
+                        } else {
+                            Ok(())
+                        },
+                    ]
                 }));
-                assert!(built.is_ok(), "case {case} ({name}) validated but panicked when built:\n{text}");
+                let results =
+                    built.unwrap_or_else(|_| panic!("case {case} ({name}) validated but panicked when built:\n{text}"));
+                for (what, r) in ["plant", "law", "nominal model", "certificate"].iter().zip(results) {
+                    match r {
+                        Ok(()) => built_ok[usize::from(*what == "certificate")] += 1,
+                        Err(m) => assert!(
+                            m.starts_with("fuzz.toml"),
+                            "case {case} ({name}): the {what} failed without naming the file: {m}\n{text}"
+                        ),
+                    }
+                }
             }
         }
         assert!(t0.elapsed() < Duration::from_secs(10), "case {case} took {:?}", t0.elapsed());
     }
     assert!(ok > 100 && rejected > 1000, "both outcomes exercised: {ok} accepted, {rejected} rejected");
+    assert!(built_ok[1] >= 20, "certificates were computed: {built_ok:?}");
     eprintln!(
-        "3000 mutated scenarios: {ok} accepted and built, {rejected} rejected with a message, {:?}",
+        "3000 mutated scenarios: {ok} accepted and built ({} parts built, {} certificates), {rejected} rejected with a message, {:?}",
+        built_ok[0],
+        built_ok[1],
         start.elapsed()
     );
 }

@@ -108,7 +108,7 @@ impl Default for TorqueCommand {
 
 /// The daemon's status, published at 10 Hz on `rmc/<robot>/status`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rmc::DaemonStatus.v1")]
+#[type_name("rmc::DaemonStatus.v2")]
 #[repr(C)]
 pub struct DaemonStatus {
     /// `CLOCK_MONOTONIC` at publication, ns.
@@ -139,7 +139,17 @@ pub struct DaemonStatus {
     pub realtime_granted: u32,
     /// Joints.
     pub joint_count: u32,
+    /// The daemon's process id: a status from a daemon that died stays readable (history 1),
+    /// this and the stamp's age tell it apart from the running one's.
+    pub pid: u32,
+    /// Reserved, zero.
+    pub reserved: u32,
+    /// `CLOCK_MONOTONIC` when the daemon started serving, ns.
+    pub started_ns: u64,
 }
+
+/// A status older than this (ns) is not a running daemon's: it publishes at 10 Hz.
+pub const STATUS_STALE_NS: u64 = 1_000_000_000;
 
 /// A lifecycle request, published on `rmc/<robot>/control` by `rmcd ctl`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]

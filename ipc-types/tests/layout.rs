@@ -66,10 +66,12 @@ fn service_names() {
 
 #[test]
 fn status_and_control_layout() {
-    assert_eq!(size_of::<DaemonStatus>(), 112);
+    assert_eq!(size_of::<DaemonStatus>(), 128);
+    assert_eq!(offset_of!(DaemonStatus, pid), 112);
+    assert_eq!(offset_of!(DaemonStatus, started_ns), 120);
     assert_eq!(offset_of!(DaemonStatus, response_ns), 40);
     assert_eq!(offset_of!(DaemonStatus, state), 88);
     assert_eq!(size_of::<ControlRequest>(), 16);
-    assert_eq!(unsafe { DaemonStatus::type_name() }, "rmc::DaemonStatus.v1");
+    assert_eq!(unsafe { DaemonStatus::type_name() }, "rmc::DaemonStatus.v2");
     assert_eq!(unsafe { ControlRequest::type_name() }, "rmc::ControlRequest.v1");
 }

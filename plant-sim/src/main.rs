@@ -7,7 +7,7 @@ use plant_sim::Plant;
 use serde_json::json;
 use sim::faults::{Faults, seq_value};
 use sim::record::Recorder;
-use sim::runner::{Mode, Sim};
+use sim::runner::{LockstepEnd, Mode, Sim};
 use sim::stats::Stats;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -66,6 +66,10 @@ struct Args {
     /// Lockstep mode: send the state again after this long without an answer (ms).
     #[arg(long, default_value_t = 200, value_name = "MS")]
     resend_ms: u64,
+    /// Lockstep mode: end the run (exit 5) after this long without an answer, when the
+    /// controller died or hangs (s).
+    #[arg(long, default_value_t = 10.0, value_name = "S")]
+    give_up_s: f64,
     /// Run the loop under SCHED_FIFO at this priority (a refusal is a warning).
     #[arg(long, value_name = "PRIO")]
     fifo: Option<u8>,
@@ -104,6 +108,9 @@ fn main() -> ExitCode {
 }
 
 fn run(args: Args) -> Result<ExitCode> {
+    if !(args.give_up_s > 0.0 && args.give_up_s.is_finite()) {
+        return Err(anyhow!("--give-up-s: expected a positive number of seconds, got {}", args.give_up_s));
+    }
     if args.print_default_config {
         print!("{}", config::DEFAULT_SCENARIO);
         return Ok(ExitCode::SUCCESS);
@@ -197,6 +204,7 @@ fn run(args: Args) -> Result<ExitCode> {
         deadline_ns: (scenario.deadline_s * 1e9).round() as u64,
         spin_ns: args.spin_us.unwrap_or(if args.mode == Mode::Lockstep { 50 } else { 0 }) * 1000,
         resend_ns: args.resend_ms * 1_000_000,
+        give_up_ns: (args.give_up_s * 1e9) as u64,
         quiet: args.quiet,
     };
     if !args.quiet {
@@ -218,10 +226,13 @@ fn run(args: Args) -> Result<ExitCode> {
     }
     let wall = std::time::Instant::now();
     let alloc0 = rt::alloc::thread_allocations();
-    match args.mode {
+    let end = match args.mode {
         Mode::Lockstep => sim.run_lockstep(),
-        Mode::Realtime => sim.run_realtime(),
-    }
+        Mode::Realtime => {
+            sim.run_realtime();
+            LockstepEnd::Done
+        }
+    };
     let wall_s = wall.elapsed().as_secs_f64();
     let loop_allocations = rt::alloc::thread_allocations() - alloc0;
     let rows = match sim.recorder.take() {
@@ -244,6 +255,25 @@ fn run(args: Args) -> Result<ExitCode> {
     if let Some(rows) = rows {
         summary["recorded_rows"] = json!(rows);
     }
+    let code = match end {
+        LockstepEnd::Done => {
+            summary["ended"] = json!("done");
+            ExitCode::SUCCESS
+        }
+        LockstepEnd::ControllerLost { seq, connected } => {
+            let why = if connected {
+                "the controller is connected but does not answer"
+            } else {
+                "the controller disconnected"
+            };
+            eprintln!(
+                "rmc-sim: no answer to seq {seq} for {} s ({why}): giving up (--give-up-s), exit 5",
+                args.give_up_s
+            );
+            summary["ended"] = json!(if connected { "controller silent" } else { "controller gone" });
+            ExitCode::from(5)
+        }
+    };
     if let Some(f) = &args.summary {
         std::fs::write(f, serde_json::to_string_pretty(&summary)?)
             .with_context(|| format!("--summary {}", f.display()))?;
@@ -264,5 +294,5 @@ fn run(args: Args) -> Result<ExitCode> {
             sim.stats.cycles as f64 / wall_s.max(1e-9)
         );
     }
-    Ok(ExitCode::SUCCESS)
+    Ok(code)
 }

@@ -5,20 +5,83 @@ use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::time::{Duration, Instant};
 
-/// The path of a workspace binary in the same target folder as the running test. The test
-/// command (`cargo test --workspace`) builds every package's binaries before running tests
-/// (`rmc-sim` and `rmcd` have integration tests of their own, which makes cargo build them).
+/// The path of a workspace binary in the same target folder as the running test, built first.
+///
+/// `cargo test --workspace` builds every binary before running tests, but a run of a single test
+/// binary (`cargo test -p rmc-tests --test reliability`) builds only what that binary needs, so the
+/// `rmcd`, `rmc-sim` and helpers it starts could be stale. The first call in a test process
+/// therefore runs `cargo build` of the binaries (the same profile, a no-op when fresh), once, so
+/// a stale binary is never tested.
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("current exe");
-    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").to_path_buf();
+    build_binaries_once(&dir);
     let path = dir.join(name);
-    assert!(
-        path.exists(),
-        "{} is missing: build the workspace binaries first (cargo build --workspace)",
-        path.display()
-    );
+    assert!(path.exists(), "{} is missing after building the workspace binaries", path.display());
     path
 }
+
+fn build_binaries_once(profile_dir: &std::path::Path) {
+    static BUILT: std::sync::Once = std::sync::Once::new();
+    BUILT.call_once(|| {
+        let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
+        let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
+        let mut c = Command::new(cargo);
+        c.args([
+            "build",
+            "--quiet",
+            "--bins",
+            "-p",
+            "rmcd",
+            "-p",
+            "rmc-plant-sim",
+            "-p",
+            "rmc-tests",
+            "-p",
+            "rmc-benches",
+        ])
+        .args(["--manifest-path", manifest]);
+        if profile_dir.file_name().is_some_and(|p| p == "release") {
+            c.arg("--release");
+        }
+        if let Some(target) = profile_dir.parent() {
+            c.env("CARGO_TARGET_DIR", target);
+        }
+        let out = c.output().expect("run cargo build for the binaries under test");
+        assert!(
+            out.status.success(),
+            "building the binaries under test failed:\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    });
+}
+
+/// The built-in default scenario (`config/default-scenario.toml`) with each `(from, to)` edit
+/// applied, written to a file of its own for this test: tests on a loaded two-vCPU VM use it to
+/// relax limits that are not what they test (e.g. the consecutive-miss fault). Panics when an
+/// edit does not apply, so that a changed default cannot silently disable it.
+pub fn scenario_with(tag: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let base = include_str!("../../config/default-scenario.toml");
+    scenario_text_with(tag, base, edits)
+}
+
+/// Like [`scenario_with`] on any scenario text.
+pub fn scenario_text_with(tag: &str, base: &str, edits: &[(&str, &str)]) -> PathBuf {
+    let mut text = base.to_string();
+    for (from, to) in edits {
+        assert!(text.contains(from), "scenario edit for {tag}: {from:?} not found");
+        text = text.replacen(from, to, 1);
+    }
+    let dir = std::env::temp_dir().join(format!("rmc-scenarios-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("scenario folder");
+    let path = dir.join(format!("{tag}-{}.toml", COUNTER.fetch_add(1, Ordering::Relaxed)));
+    std::fs::write(&path, text).expect("write scenario");
+    path
+}
+
+/// The scenario edit that keeps a test about something else from tripping the
+/// consecutive-deadline-miss fault when a loaded VM stalls the pair for tens of ms.
+pub const NO_MISS_FAULT: (&str, &str) = ("max_consecutive_misses = 20", "max_consecutive_misses = 1000000");
 
 static COUNTER: AtomicUsize = AtomicUsize::new(0);
 
@@ -141,4 +204,47 @@ impl Drop for NotifySocket {
     fn drop(&mut self) {
         let _ = std::fs::remove_file(&self.path);
     }
+}
+
+fn count(v: &serde_json::Value, k: &str) -> u64 {
+    v[k].as_u64().unwrap_or_else(|| panic!("{k} missing in {v}"))
+}
+
+/// Checks the daemon's answers against what the plant received, each counted on its own side:
+/// every state `rmcd` answered (its `cycles`) reached `rmc-sim` in time (`answered`), late
+/// (`late`, discarded) or as a second answer to a resent state (`out_of_order`), except at most
+/// the answer to the last state, which may come after the plant has stopped listening. Returns
+/// the plant's `(answered, late, misses, cycles)` for the caller's report.
+pub fn assert_answers_agree(plant: &serde_json::Value, daemon: &serde_json::Value) -> (u64, u64, u64, u64) {
+    let (answered, late, ooo) = (count(plant, "answered"), count(plant, "late"), count(plant, "out_of_order"));
+    let (misses, published) = (count(plant, "misses"), count(plant, "cycles"));
+    let served = count(daemon, "cycles");
+    let received = answered + late + ooo;
+    assert!(
+        received <= served && served <= received + 1,
+        "the daemon answered {served} states; the plant received {answered} in time + {late} late + {ooo} repeated = {received}\nplant: {plant}\ndaemon: {daemon}"
+    );
+    assert!(answered <= published, "{plant}");
+    assert_eq!(count(plant, "invalid"), 0, "the plant never received a malformed command: {plant}");
+    (answered, late, misses, published)
+}
+
+/// The status of `robot` from `rmcd status --json`, if a fresh one comes within 1 s.
+pub fn status(robot: &str) -> Option<serde_json::Value> {
+    let o = Command::new(bin("rmcd")).args(["status", "--robot", robot, "--json", "--timeout", "1"]).output().ok()?;
+    serde_json::from_slice(&o.stdout).ok()
+}
+
+/// Polls the status of `robot` until the daemon with process id `pid` reports `state`
+/// (`inactive`, `active`, `fault`); the time it took, or None after `limit`. Naming the daemon
+/// matters: a daemon that was just killed leaves its last status readable for a while.
+pub fn until_state(robot: &str, pid: u32, state: &str, limit: Duration) -> Option<Duration> {
+    let t = Instant::now();
+    while t.elapsed() < limit {
+        if status(robot).is_some_and(|s| s["state"] == state && s["pid"] == pid) {
+            return Some(t.elapsed());
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    None
 }

@@ -170,3 +170,58 @@ fn config_text() -> String {
     std::fs::read_to_string(std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../config/default-scenario.toml"))
         .unwrap()
 }
+
+/// `rmcd serve --config FILE` for half a second; its output.
+fn serve_briefly(config: &std::path::Path, extra: &[&str]) -> std::process::Output {
+    let robot = unique_robot("owner");
+    Guard::spawn(
+        Command::new(bin("rmcd"))
+            .args(["serve", "--robot", &robot, "--duration", "0.5", "--quiet", "--priority", "0"])
+            .args(extra)
+            .arg("--config")
+            .arg(config),
+    )
+    .wait(Duration::from_secs(60))
+}
+
+#[test]
+fn rmcd_refuses_as_root_a_scenario_owned_by_another_user_or_in_an_open_folder() {
+    use std::os::unix::fs::PermissionsExt;
+    let base = std::env::temp_dir().join(format!("rmc-owner-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&base);
+    // Owned by nobody (uid 65534), mode 0644: another user could rewrite it.
+    let owned = base.join("owned");
+    std::fs::create_dir_all(&owned).unwrap();
+    let f = owned.join("scenario.toml");
+    std::fs::write(&f, config_text()).unwrap();
+    // A folder that everyone can write, without the sticky bit: anyone could replace the file.
+    let open = base.join("open");
+    std::fs::create_dir_all(&open).unwrap();
+    std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o777)).unwrap();
+    let g = open.join("scenario.toml");
+    std::fs::write(&g, config_text()).unwrap();
+    if !is_root() {
+        // Not root: nobody's files are a risk to the robot beyond the user's own; the check does
+        // not apply, and both run.
+        assert!(serve_briefly(&g, &[]).status.success());
+        return;
+    }
+    std::os::unix::fs::chown(&f, Some(65534), Some(65534)).unwrap();
+    let out = serve_briefly(&f, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("scenario.toml: owned by another user (uid 65534)"), "{err}");
+    let out = serve_briefly(&g, &[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("which everyone can write") && err.contains("no sticky bit"), "{err}");
+    // With the sticky bit (as /tmp has), only the owner may replace the file: accepted.
+    std::fs::set_permissions(&open, std::fs::Permissions::from_mode(0o1777)).unwrap();
+    let out = serve_briefly(&g, &[]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // And --allow-insecure-config runs the owned one with a warning.
+    let out = serve_briefly(&f, &["--allow-insecure-config"]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success() && err.contains("warning (--allow-insecure-config)"), "{err}");
+    let _ = std::fs::remove_dir_all(&base);
+}

@@ -23,6 +23,10 @@ pub struct SoakArgs {
     /// No progress line.
     #[arg(long)]
     pub quiet: bool,
+    /// The verdict fails when more than this fraction of the states published miss their
+    /// deadline (0.001: one in a thousand).
+    #[arg(long, default_value_t = rmcd::soak::DEFAULT_MAX_MISS_RATE, value_name = "FRACTION")]
+    pub max_miss_rate: f64,
 }
 
 /// Runs `rmcd soak`; Ok(false) when a cycle is unaccounted, a fault happened or memory grew.
@@ -36,6 +40,7 @@ pub fn run(a: &SoakArgs) -> Result<bool> {
         duration_s: a.duration,
         out: a.out.clone(),
         quiet: a.quiet || a.json,
+        max_miss_rate: a.max_miss_rate,
     };
     let (acc, ok) = rmcd::soak::soak(&o, stop)?;
     if a.json {
@@ -43,13 +48,17 @@ pub fn run(a: &SoakArgs) -> Result<bool> {
     } else {
         let f = |v: &serde_json::Value| v.as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
         println!(
-            "soak {} s: {} states published, {} answered in time, {} misses, {} late; every cycle accounted: {}; faults {}",
+            "soak {} s: {} states published, {} answered in time, {} misses ({:.3} %, limit {:.3} %), {} late; every cycle accounted: {}; the daemon's {} answers agree: {}; faults {}",
             a.duration,
             acc["states_published"],
             acc["answered_in_time"],
             acc["misses"],
+            acc["miss_rate"].as_f64().unwrap_or(f64::NAN) * 100.0,
+            a.max_miss_rate * 100.0,
             acc["late_answers"],
             acc["every_cycle_accounted"],
+            acc["daemon_cycles"],
+            acc["daemon_answers_agree"],
             acc["faults"]
         );
         println!(

@@ -130,6 +130,11 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         s.file.robot.name = r.clone();
     }
     check_config_ownership(&s, opts.allow_insecure_config)?;
+    // The output folder before anything runs: a folder that cannot be made is a start-up
+    // error, not an exit seconds into the run.
+    if let Some(dir) = &opts.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
+    }
     let timing = {
         let mut t = s.file.timing.clone();
         if let Some(x) = opts.trigger {
@@ -213,9 +218,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     // thread that never blocks on it (it polls), so the control thread never meets a lock.
     let (records_tx, writer) = match opts.out.as_ref().filter(|_| !opts.no_record) {
         Some(dir) => {
-            std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
             let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
-            let path = dir.join("cycles.csv");
+            let path = dir.join(crate::record::CSV_FILE);
             let stop_w = shared.clone();
             let w = std::thread::Builder::new()
                 .name("rmcd-record".into())
@@ -309,6 +313,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     // systemd: READY once the ports are up and the control thread runs; WATCHDOG only while
     // the loop is alive and deadlines hold.
     let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
+    let started_ns = rt::now_ns();
     // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
     let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
     let pid_ok =
@@ -402,6 +407,9 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                 cpu: grant.cpu.map_or(-1, |c| c as i32),
                 realtime_granted: granted as u32,
                 joint_count: s.model.dof() as u32,
+                pid: std::process::id(),
+                reserved: 0,
+                started_ns,
             };
             let _ = status_pub.send_copy(msg);
             last_status_pub = std::time::Instant::now();

@@ -41,7 +41,24 @@ pub struct Sim {
     pub deadline_ns: u64,
     pub spin_ns: u64,
     pub resend_ns: u64,
+    /// Lockstep: give up after this long without an answer (ns).
+    pub give_up_ns: u64,
     pub quiet: bool,
+}
+
+/// How a lockstep run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LockstepEnd {
+    /// The plant time ran out, or the run was stopped (signal).
+    Done,
+    /// No answer to `seq` within the give-up time; `connected`: a controller still held the
+    /// command publisher (silent), else it had gone.
+    ControllerLost {
+        /// The seq left unanswered.
+        seq: u64,
+        /// Whether a controller was still connected.
+        connected: bool,
+    },
 }
 
 impl std::fmt::Debug for Sim {
@@ -185,8 +202,10 @@ impl Sim {
     }
 
     /// Lockstep: publish k, wait (without a clock) for its answer, step. A silent controller
-    /// gets the state again every `resend` (each counted as a miss of that attempt).
-    pub fn run_lockstep(&mut self) {
+    /// gets the state again every `resend` (each counted as a miss of that attempt); after
+    /// `give_up` without an answer (the controller died, or hangs) the run ends.
+    pub fn run_lockstep(&mut self) -> LockstepEnd {
+        let mut end = LockstepEnd::Done;
         let tty = std::io::stderr().is_terminal();
         let mut last = Instant::now();
         let mut k = 0u64;
@@ -203,6 +222,7 @@ impl Sim {
             }
             self.stats.cycles += 1;
             let mut sent_at = Instant::now();
+            let first_sent = sent_at;
             let spin_end = now_ns() + self.spin_ns;
             while answer.tau.is_none() && now_ns() < spin_end {
                 self.drain(k, &mut answer);
@@ -211,6 +231,10 @@ impl Sim {
             while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
                 ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
                 self.drain(k, &mut answer);
+                if answer.tau.is_none() && first_sent.elapsed() >= Duration::from_nanos(self.give_up_ns) {
+                    end = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
+                    break;
+                }
                 if answer.tau.is_none() && sent_at.elapsed() >= Duration::from_nanos(self.resend_ns) {
                     self.stats.resends += 1;
                     flags = state_flags::RESEND;
@@ -220,7 +244,7 @@ impl Sim {
                 self.progress(&mut last, tty);
             }
             if answer.tau.is_none() {
-                break; // stopped while waiting
+                break; // stopped while waiting, or given up
             }
             self.step_and_record(k, answer, true);
             k += 1;
@@ -230,6 +254,7 @@ impl Sim {
             eprintln!();
         }
         self.end_of_run(k);
+        end
     }
 
     /// Real time: state k at `t0 + kP`, its torque accepted until `+ D`; a miss applies the
