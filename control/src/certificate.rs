@@ -16,6 +16,8 @@
 //!   refinement of the worst ones, then a 10 % margin.
 //! * **q_d**: every control sample of the trajectory, with the same Bernstein correction for the
 //!   motion between samples (`≤ b1·P/2`).
+pub mod tube;
+
 use crate::trajectory::{Trajectory, TrajectoryBounds};
 use dynamics::{JointVector, Model, ParameterBox, Workspace, coriolis_matrix, crba, gravity, regressor};
 use nalgebra::DMatrix;

@@ -33,10 +33,11 @@ fn rms_from_csv(path: &Path) -> (f64, usize) {
     let (st, q1, q2, d1, d2) = (col("state"), col("q1"), col("q2"), col("q_des1"), col("q_des2"));
     let (mut sum, mut m, mut rows) = (0.0, 0usize, 0usize);
     for l in lines {
-        let f: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+        let f: Vec<&str> = l.split(',').collect();
+        let x = |i: usize| f[i].parse::<f64>().unwrap();
         rows += 1;
-        if f[st] == 1.0 {
-            sum += (f[q1] - f[d1]).powi(2) + (f[q2] - f[d2]).powi(2);
+        if x(st) == 1.0 {
+            sum += (x(q1) - x(d1)).powi(2) + (x(q2) - x(d2)).powi(2);
             m += 1;
         }
     }

@@ -83,21 +83,28 @@ fn hostile_states_are_handled_and_counted() {
         all.iter().for_each(&mut check);
         assert!(a.is_some(), "seq {k} answered");
     }
-    // A duplicate of 49 and a replay of 40: no answer.
-    plant.send(49, 2, [0.0, 0.0], [0.0, 0.0]);
-    let (_, all) = plant.answer(u64::MAX, Duration::from_millis(100));
-    assert!(all.is_empty(), "a duplicate is not answered again: {:?}", all.iter().map(|c| c.seq).collect::<Vec<_>>());
-    plant.send(40, 2, [0.0, 0.0], [0.0, 0.0]);
-    let (_, all) = plant.answer(u64::MAX, Duration::from_millis(100));
-    assert!(all.is_empty(), "a replay is not answered");
-    // A stamp from the future (it would hide every miss and blind stale detection), and flag
-    // bits the protocol does not have: ignored, counted.
-    plant.send_raw(50, rt::now_ns() + 3_000_000_000, 0, 2, [0.0, 0.0], [0.0, 0.0]);
-    plant.send_raw(50, u64::MAX, 0, 2, [0.0, 0.0], [0.0, 0.0]);
-    plant.send_raw(50, rt::now_ns(), 1 << 20, 2, [0.0, 0.0], [0.0, 0.0]);
-    let (_, all) = plant.answer(u64::MAX, Duration::from_millis(100));
-    assert!(all.is_empty(), "future stamps and unknown flags are not answered");
-    // A jump of ten: answered, counted.
+    // Each kind of ignored state, then a valid one (a plant that sends nothing answerable for
+    // longer than the stale limit is as stale as a silent one): a duplicate of 49, a replay of
+    // 40, stamps from the future (they would hide every miss and blind stale detection), flag
+    // bits the protocol does not have. None is answered; each is counted.
+    let ignored: [(u64, u64, u32, &str); 5] = [
+        (49, 0, 0, "a duplicate"),
+        (40, 0, 0, "a replay"),
+        (50, 3_000_000_000, 0, "a stamp 3 s ahead"),
+        (50, u64::MAX, 0, "a stamp at u64::MAX"),
+        (50, 0, 1 << 20, "an unknown flag bit"),
+    ];
+    let mut next = 50;
+    for (seq, ahead, flags, what) in ignored {
+        let stamp = if ahead == u64::MAX { u64::MAX } else { rt::now_ns() + ahead };
+        plant.send_raw(seq, stamp, flags, 2, [0.0, 0.0], [0.0, 0.0]);
+        let (_, all) = plant.answer(u64::MAX, Duration::from_millis(100));
+        assert!(all.is_empty(), "{what} is not answered: {:?}", all.iter().map(|c| c.seq).collect::<Vec<_>>());
+        plant.send(next, 2, [0.0, 0.0], [0.0, 0.0]);
+        assert!(plant.answer(next, Duration::from_secs(2)).0.is_some(), "seq {next} after {what}");
+        next += 1;
+    }
+    // A jump of five (55 → 60): answered, counted.
     plant.send(60, 2, [0.0, 0.0], [0.0, 0.0]);
     let (a, all) = plant.answer(60, Duration::from_secs(2));
     all.iter().for_each(&mut check);
@@ -139,7 +146,7 @@ fn hostile_states_are_handled_and_counted() {
     assert_eq!(ds["replayed_states"], 1, "{ds}");
     assert_eq!(ds["future_stamp_states"], 2, "{ds}");
     assert_eq!(ds["unknown_flag_states"], 1, "{ds}");
-    assert_eq!(ds["seq_gaps"], 10 + (u64::MAX - 64 - 1), "{ds}");
+    assert_eq!(ds["seq_gaps"], 5 + (u64::MAX - 64 - 1), "{ds}");
     assert_eq!(ds["new_runs"], 1, "seq 0 after u64::MAX: {ds}");
     assert_eq!(ds["invalid_states"], 3, "{ds}");
     assert_eq!(ds["faults"], 1, "{ds}");
@@ -151,7 +158,10 @@ fn hostile_states_are_handled_and_counted() {
             || cause.starts_with("the law's torque was not finite"),
         "{ds}"
     );
-    assert_eq!(ds["cycles"], 58, "50 + the jump + the absurd + 3 invalid + u64::MAX twice + 0: {ds}");
+    assert_eq!(
+        ds["cycles"], 63,
+        "50 + 5 between the ignored + the jump + the absurd + 3 invalid + u64::MAX twice + 0: {ds}"
+    );
 }
 
 /// The Kelly arm with joint limits (±1 rad, 2 rad/s), as a model file of its own.

@@ -281,6 +281,7 @@ fn status_and_ctl_drive_the_lifecycle_through_iceoryx2() {
     // A NaN state at seq 8000 (8 s in): an invalid-state fault, which only `reset` clears.
     let _p = sim(&robot, &["--mode", "realtime", "--duration", "60", "--nan-state", "8000"]);
     until_state(&robot, d.id(), "active", Duration::from_secs(60)).expect("active");
+    std::thread::sleep(Duration::from_millis(1500)); // the status's percentiles fill once a second
     let rmcd = |args: &[&str]| Command::new(bin("rmcd")).args(args).args(["--robot", &robot]).output().unwrap();
     let said = |o: &std::process::Output, state: &str| {
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -236,6 +236,14 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
 
     let mut children = Children(Vec::new());
     let start = Instant::now();
+    // The daemon says READY=1 (sd_notify, as to systemd) once its law, certificate and ports are
+    // up; the plant starts then, so a slow start (a 7-joint certificate in a debug build) never
+    // races the plant's connect timeout.
+    let notify_path = serve_dir.join("notify.sock");
+    let notify = std::os::unix::net::UnixDatagram::bind(&notify_path)
+        .with_context(|| format!("creating {}", notify_path.display()))?;
+    notify.set_read_timeout(Some(Duration::from_millis(100)))?;
+    serve.env("NOTIFY_SOCKET", &notify_path).env_remove("WATCHDOG_USEC");
     let daemon = serve
         .stdin(Stdio::null())
         .stdout(Stdio::null())
@@ -243,6 +251,29 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
         .spawn()
         .with_context(|| format!("starting {}", rmcd.display()))?;
     children.0.push(("rmcd serve", daemon));
+    let mut buf = [0u8; 512];
+    let mut told = false;
+    loop {
+        if let Ok(n) = notify.recv(&mut buf)
+            && String::from_utf8_lossy(&buf[..n]).lines().any(|l| l == "READY=1")
+        {
+            break;
+        }
+        if let Some(status) = children.0[0].1.try_wait()? {
+            bail!("rmcd serve ended before it was ready (exit status {status}){}", log_tail(&serve_log));
+        }
+        if stop.load(Ordering::Relaxed) {
+            bail!("interrupted while rmcd serve was starting");
+        }
+        if !o.quiet && !told && start.elapsed() > Duration::from_secs(2) {
+            eprintln!(
+                "{label} waiting for rmcd serve to be ready (it computes the law's table and certificate first) …"
+            );
+            told = true;
+        }
+    }
+    drop(notify);
+    let _ = std::fs::remove_file(&notify_path);
     let plant = sim
         .stdin(Stdio::null())
         .stdout(Stdio::null())
