@@ -94,15 +94,13 @@ fn hostile_states_are_handled_and_counted() {
         (50, u64::MAX, 0, "a stamp at u64::MAX"),
         (50, 0, 1 << 20, "an unknown flag bit"),
     ];
-    let mut next = 50;
-    for (seq, ahead, flags, what) in ignored {
+    for (next, (seq, ahead, flags, what)) in (50u64..).zip(ignored) {
         let stamp = if ahead == u64::MAX { u64::MAX } else { rt::now_ns() + ahead };
         plant.send_raw(seq, stamp, flags, 2, [0.0, 0.0], [0.0, 0.0]);
         let (_, all) = plant.answer(u64::MAX, Duration::from_millis(100));
         assert!(all.is_empty(), "{what} is not answered: {:?}", all.iter().map(|c| c.seq).collect::<Vec<_>>());
         plant.send(next, 2, [0.0, 0.0], [0.0, 0.0]);
         assert!(plant.answer(next, Duration::from_secs(2)).0.is_some(), "seq {next} after {what}");
-        next += 1;
     }
     // A jump of five (55 → 60): answered, counted.
     plant.send(60, 2, [0.0, 0.0], [0.0, 0.0]);
