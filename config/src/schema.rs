@@ -358,19 +358,22 @@ pub struct RobotSection {
     /// Robot name: the `<robot>` of the `rmc/<robot>/…` services.
     #[serde(default = "default_robot_name")]
     pub name: String,
-    /// A built-in model (`slotine-li-2link`, `kelly-2link`, `panda`, `ur5`).
+    /// A built-in model (`slotine-li-2link`, `kelly-2link`, `panda`, `ur5`, `ur5e`).
     #[serde(default)]
     pub builtin: Option<String>,
     /// A URDF file.
     #[serde(default)]
     pub urdf: Option<PathBuf>,
-    /// URDF base link.
+    /// An MJCF (MuJoCo XML) file.
+    #[serde(default)]
+    pub mjcf: Option<PathBuf>,
+    /// URDF/MJCF base link (body).
     #[serde(default)]
     pub base: Option<String>,
-    /// URDF tip link.
+    /// URDF/MJCF tip link (body).
     #[serde(default)]
     pub tip: Option<String>,
-    /// URDF joints locked at a value (rad or m).
+    /// URDF/MJCF joints locked at a value (rad or m).
     #[serde(default)]
     pub lock: BTreeMap<String, f64>,
     /// A model in rmc's TOML format.
@@ -379,6 +382,10 @@ pub struct RobotSection {
     /// Gravity in the base frame (m/s²), overriding the model's.
     #[serde(default)]
     pub gravity: Option<[f64; 3]>,
+    /// Armature (reflected rotor inertia, kg·m² or kg) per joint, or one for all, overriding
+    /// the model's (URDF has none; MJCF and TOML models may carry their own).
+    #[serde(default)]
+    pub armature: Option<Vec<f64>>,
 }
 
 fn default_robot_name() -> String {
@@ -429,9 +436,13 @@ pub struct PlantSection {
     /// Damping for `miss_policy = "damp"` (N·m·s/rad per joint, or one value for all).
     #[serde(default)]
     pub miss_damping: Option<Vec<f64>>,
-    /// Initial joint positions (rad or m); default zeros.
+    /// Initial joint positions (rad or m); default zeros (or `initial_keyframe`).
     #[serde(default)]
     pub initial_q: Option<Vec<f64>>,
+    /// Initial joint positions from a named `<keyframe>` of an MJCF model (instead of
+    /// `initial_q`).
+    #[serde(default)]
+    pub initial_keyframe: Option<String>,
     /// Initial joint velocities; default zeros.
     #[serde(default)]
     pub initial_qd: Option<Vec<f64>>,
@@ -482,6 +493,7 @@ impl Default for PlantSection {
             miss_policy: MissPolicy::Hold,
             miss_damping: None,
             initial_q: None,
+            initial_keyframe: None,
             initial_qd: None,
             torque_limit: None,
             seed: default_seed(),
@@ -508,6 +520,15 @@ pub struct UncertaintySection {
     /// Relative half-width of every inertia about the centre of mass.
     #[serde(default)]
     pub inertia: f64,
+    /// Relative half-width of every joint's armature: a ∈ a₀ (1 ± armature). Default 0: known.
+    #[serde(default)]
+    pub armature: f64,
+    /// Relative half-width of every joint's viscous damping (the model's `damping`).
+    #[serde(default)]
+    pub damping: f64,
+    /// Relative half-width of every joint's dry friction (the model's `frictionloss`).
+    #[serde(default)]
+    pub frictionloss: f64,
     /// Per-link overrides, `[[plant.uncertainty.link]]`.
     #[serde(default)]
     pub link: Vec<LinkUncertainty>,
@@ -531,6 +552,15 @@ pub struct LinkUncertainty {
     /// Relative inertia half-width.
     #[serde(default)]
     pub inertia: Option<f64>,
+    /// Relative armature half-width of the joint that moves this link.
+    #[serde(default)]
+    pub armature: Option<f64>,
+    /// Relative damping half-width of the joint that moves this link.
+    #[serde(default)]
+    pub damping: Option<f64>,
+    /// Relative frictionloss half-width of the joint that moves this link.
+    #[serde(default)]
+    pub frictionloss: Option<f64>,
 }
 
 /// `[plant.payload]`: a solid sphere rigidly held at the tip.
@@ -577,7 +607,8 @@ pub struct DrawSection {
     #[serde(default)]
     pub corner: Option<String>,
     /// For `explicit`: unit coordinates in [0, 1], 5 per body (mass, com x, y, z, inertia
-    /// scale) then 4 for the payload (mass, com x, y, z).
+    /// scale), then 4 for the payload (mass, com x, y, z) if there is one, then 3 per joint
+    /// (armature, damping, frictionloss) if any of them is uncertain.
     #[serde(default)]
     pub u: Option<Vec<f64>>,
 }

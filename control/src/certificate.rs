@@ -261,14 +261,20 @@ pub fn model_bounds(
 ) -> ModelBounds {
     let n = base.dof();
     let (lo, hi) = psi.theta_interval(base);
-    // M(q;Θ) = Σ_i J_iᵀ I_i J_i ⪰ the same with each I_i cut down to its smallest rotational
-    // inertia s_lo I_c (mass and first moment dropped, which only removes PSD terms): a lower
-    // bound of σmin(M) that does not depend on the unknown masses and centres of mass.
+    // M(q;Θ) = Σ_i J_iᵀ I_i J_i + diag(a) ⪰ the same with each I_i cut down to its smallest
+    // rotational inertia s_lo I_c (mass and first moment dropped, which only removes PSD terms)
+    // and each armature at the low end of its interval: a lower bound of σmin(M) that does not
+    // depend on the unknown masses and centres of mass.
     let mut theta_rot = vec![0.0; base.parameter_count()];
     for (i, b) in psi.bodies.iter().enumerate() {
         let ic = b.inertia_com * b.inertia_scale.0;
         let p = dynamics::Inertia { mass: 0.0, h: dynamics::Vec3::zeros(), ibar: ic }.to_parameters();
         theta_rot[10 * i..10 * i + 10].copy_from_slice(&p);
+    }
+    // The armatures add diag(a) ⪰ diag(a_lo) to M.
+    let off = base.armature_offset();
+    for (i, j) in psi.joints.iter().enumerate() {
+        theta_rot[off + i] = j.armature.0;
     }
     let mut ev = Evaluator::new(base, &lo, &hi, theta_rot);
     let all_revolute = base.joints().iter().all(|j| j.kind == dynamics::JointKind::Revolute);

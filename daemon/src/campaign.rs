@@ -108,14 +108,18 @@ pub fn run_one(
 }
 
 /// The plants of a campaign: the corners of Ψ that matter — every coordinate at its low end,
-/// every one at its high end, and for each body (and the payload) that body high with the rest
-/// low and the reverse — then `n` uniform draws (seeds 1..=n), by label.
+/// every one at its high end, and for each body (and the payload, and the joints' block of
+/// armature, damping and frictionloss when Ψ has one) that block high with the rest low and the
+/// reverse — then `n` uniform draws (seeds 1..=n), by label.
 pub fn plant_labels(s: &Scenario, n: usize) -> Vec<String> {
     let k = s.psi.dimension();
     let mut v = vec!["corner lower".to_string(), "corner upper".to_string()];
     let mut groups: Vec<(usize, usize)> = (0..s.psi.bodies.len()).map(|b| (5 * b, 5 * b + 5)).collect();
     if s.psi.payload.is_some() {
-        groups.push((5 * s.psi.bodies.len(), k));
+        groups.push((5 * s.psi.bodies.len(), s.psi.joint_coordinates_offset()));
+    }
+    if s.psi.has_joint_coordinates() {
+        groups.push((s.psi.joint_coordinates_offset(), k));
     }
     for (lo, hi) in groups {
         let bits = |inside: char, outside: char| -> String {

@@ -29,7 +29,8 @@ pub fn forward_dynamics(
 }
 
 /// Articulated-body algorithm (Featherstone table 7.1), serial chain, 1-DOF joints:
-/// `U_i = Iᴬ_i S_i`, `D_i = S_iᵀ U_i`, `u_i = τ_i − S_iᵀ pᴬ_i`,
+/// `U_i = Iᴬ_i S_i`, `D_i = S_iᵀ U_i + a_i` (armature `a_i`, as Pinocchio's `aba`),
+/// `u_i = τ_i − S_iᵀ pᴬ_i`,
 /// `Iᴬ_λ += Xᵀ (Iᴬ_i − U_i U_iᵀ / D_i) X`, `pᴬ_λ += Xᵀ (pᴬ_i + Iᵃ c_i + U_i u_i / D_i)`, then
 /// `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) / D_i`, `a_i += S_i q̈_i` (`a_0 = −g`).
 pub fn forward_dynamics_aba(
@@ -55,7 +56,7 @@ pub fn forward_dynamics_aba(
     for i in (0..n).rev() {
         let s6 = ws.s[i].to_vector6();
         let u6 = ws.m6[i] * s6;
-        let d = s6.dot(&u6);
+        let d = s6.dot(&u6) + model.armature()[i];
         let u = tau[i] - ws.s[i].dot(&ws.f[i]);
         ws.u[i] = Force::from_vector6(&u6);
         ws.d[i] = d;

@@ -4,7 +4,8 @@
 //! *Rigid Body Dynamics Algorithms* (2008): [`rnea`], [`modified_rnea`] (the
 //! Christoffel-consistent `M y + C x + G` of Slotine–Li / Echeandia–Wensing), [`crba`],
 //! [`coriolis_matrix`], [`gravity`], [`forward_dynamics`] (ABA or Cholesky), energies and the
-//! [`regressor`]. A [`Model`] is immutable; a [`Workspace`] holds the scratch buffers, so the
+//! [`regressor`]; models from URDF ([`urdf`]), MJCF ([`mjcf`]), rmc's TOML ([`toml_model`]) or
+//! the built-ins, each joint with its armature (in `M`), damping and frictionloss ([`JointDynamics`]). A [`Model`] is immutable; a [`Workspace`] holds the scratch buffers, so the
 //! calls allocate nothing.
 //!
 //! ```
@@ -24,6 +25,7 @@ pub mod energy;
 pub mod error;
 pub mod forward;
 pub mod kinematics;
+pub mod mjcf;
 pub mod model;
 pub mod regressor;
 pub mod rnea;
@@ -42,13 +44,13 @@ pub use error::ModelError;
 pub use forward::{forward_dynamics, forward_dynamics_aba, forward_dynamics_cholesky};
 pub use kinematics::{body_poses, tip_pose};
 pub use model::{
-    DEFAULT_GRAVITY, Joint, JointKind, JointLimits, JointMatrix, JointVector, MAX_JOINTS, Model, PARAMS_PER_BODY,
-    Segment, SegmentJoint, joint_vector,
+    DEFAULT_GRAVITY, Joint, JointDynamics, JointKind, JointLimits, JointMatrix, JointVector, MAX_JOINTS, Model,
+    PARAMS_PER_BODY, Segment, SegmentJoint, joint_vector,
 };
 pub use regressor::regressor;
 pub use rnea::{Gravity, bias, gravity, modified_rnea, rnea};
 pub use spatial::{Force, Inertia, Mat3, Motion, Transform, Vec3};
-pub use uncertainty::{BodyBox, ParameterBox, PayloadBox};
+pub use uncertainty::{BodyBox, JointBox, ParameterBox, PayloadBox};
 pub use urdf::UrdfOptions;
 pub use workspace::Workspace;
 
@@ -61,6 +63,8 @@ pub enum ModelSource {
     Urdf(std::path::PathBuf, UrdfOptions),
     /// A model in rmc's TOML format.
     Toml(std::path::PathBuf),
+    /// An MJCF (MuJoCo XML) file and the chain to extract from it.
+    Mjcf(std::path::PathBuf, mjcf::MjcfOptions),
 }
 
 impl ModelSource {
@@ -70,6 +74,7 @@ impl ModelSource {
             ModelSource::Builtin(name) => builtin(name),
             ModelSource::Urdf(path, opts) => urdf::load_file(path, opts),
             ModelSource::Toml(path) => toml_model::load_file(path),
+            ModelSource::Mjcf(path, opts) => mjcf::load_file(path, opts),
         }
     }
 }

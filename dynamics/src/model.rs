@@ -1,6 +1,8 @@
 //! The immutable robot model: a serial chain of 1-DOF joints (revolute or prismatic) from a
 //! fixed base, each moving a rigid body whose inertia already includes every link rigidly
-//! attached to it (fixed joints are merged at load time).
+//! attached to it (fixed joints are merged at load time), with each joint's armature, damping
+//! and frictionloss ([`JointDynamics`]). Several consecutive joints may move the same link (an
+//! MJCF body with several joints): the bodies between them are massless frames.
 
 use crate::error::ModelError;
 use crate::spatial::{Inertia, Mat3, Motion, Transform, Vec3, axis_angle, cross, mul_mm, mul_mtv};
@@ -46,6 +48,50 @@ pub struct JointLimits {
     pub effort: Option<f64>,
 }
 
+/// The per-joint drive and friction parameters of a moving joint, as MuJoCo and Pinocchio
+/// model them.
+///
+/// * `armature` (kg·m² for a revolute joint, kg for a prismatic one): the rotor inertia of the
+///   drive reflected through its gear, `a = I_rotor · N²`. It adds to the diagonal of the
+///   joint-space inertia, `M_ii += a_i` (MuJoCo's `dof_armature`, Pinocchio's
+///   `model.armature`), so it is part of `M` and of the parameter vector Θ.
+/// * `damping` (N·m·s/rad or N·s/m): viscous friction `τ_i = −damping · q̇_i` (MuJoCo's
+///   `dof_damping`, applied in `qfrc_passive`, not in `qfrc_bias`).
+/// * `frictionloss` (N·m or N): dry (Coulomb) friction of magnitude `frictionloss` (MuJoCo's
+///   `dof_frictionloss`, solved there as a constraint; the plant applies it as the smooth
+///   `−frictionloss · tanh(q̇_i / ε)`).
+///
+/// Damping and frictionloss are not part of `M`, `C` or `G`: the dynamics algorithms ignore
+/// them, the plant applies them as friction, and the certificate bounds them.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct JointDynamics {
+    /// Reflected rotor inertia (kg·m² or kg), ≥ 0.
+    pub armature: f64,
+    /// Viscous damping coefficient (N·m·s/rad or N·s/m), ≥ 0.
+    pub damping: f64,
+    /// Dry-friction level (N·m or N), ≥ 0.
+    pub frictionloss: f64,
+}
+
+impl JointDynamics {
+    /// Checks that every coefficient is finite and ≥ 0, naming the joint otherwise.
+    pub fn check(&self, joint: &str) -> Result<(), ModelError> {
+        for (key, v, unit) in [
+            ("armature", self.armature, "kg·m² or kg"),
+            ("damping", self.damping, "N·m·s/rad or N·s/m"),
+            ("frictionloss", self.frictionloss, "N·m or N"),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(ModelError::new(
+                    format!("joint '{joint}' {key}"),
+                    format!("a finite value ≥ 0 {unit}, got {v}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// One moving joint and the body it moves.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Joint {
@@ -61,6 +107,8 @@ pub struct Joint {
     pub origin: Transform,
     /// Limits, where known.
     pub limits: JointLimits,
+    /// Armature, damping and frictionloss.
+    pub dynamics: JointDynamics,
 }
 
 impl Joint {
@@ -163,6 +211,8 @@ pub struct Segment {
     pub inertia: Inertia,
     /// Limits (ignored for fixed joints).
     pub limits: JointLimits,
+    /// Armature, damping and frictionloss (ignored for fixed joints).
+    pub dynamics: JointDynamics,
 }
 
 /// A rigid-body model of a serial chain. Immutable; the algorithms take a [`crate::Workspace`].
@@ -175,8 +225,12 @@ pub struct Model {
     links: Vec<Inertia>,
     payload: Inertia,
     bodies: Vec<Inertia>,
+    /// The joints' armatures `a_i` (entries past `n` are zero), kept beside `joints` for the
+    /// algorithms' inner loops.
+    armature: JointVector,
     tip: Transform,
     gravity: Vec3,
+    keyframes: Vec<(String, Vec<f64>)>,
 }
 
 /// The default gravity: −9.81 m/s² along the base z axis.
@@ -227,6 +281,7 @@ impl Model {
                 }
                 (kind, Some(axis)) => {
                     check_limits(&s.joint, &s.limits)?;
+                    s.dynamics.check(&s.joint)?;
                     joints.push(Joint {
                         name: s.joint.clone(),
                         link: s.link.clone(),
@@ -238,6 +293,7 @@ impl Model {
                         axis,
                         origin: link_in_body,
                         limits: s.limits,
+                        dynamics: s.dynamics,
                     });
                     links.push(s.inertia);
                     pending = Transform::identity();
@@ -254,8 +310,8 @@ impl Model {
                 format!("at most {MAX_JOINTS} moving joints, found {}", joints.len()),
             ));
         }
-        for (j, b) in joints.iter().zip(&links) {
-            b.check_physical(false)
+        for (i, (j, b)) in joints.iter().zip(&links).enumerate() {
+            b.check_physical(massless_allowed(&joints, i))
                 .map_err(|m| ModelError::new(format!("link '{}' (moved by joint '{}')", j.link, j.name), m))?;
         }
         if !gravity.iter().all(|g| g.is_finite()) {
@@ -267,6 +323,7 @@ impl Model {
             return Err(ModelError::new(format!("joint '{}'", w[0]), "joint names must be unique"));
         }
         let bodies = links.clone();
+        let armature = joint_vector(&joints.iter().map(|j| j.dynamics.armature).collect::<Vec<_>>());
         Ok(Model {
             name: name.to_string(),
             base_link: base_link.to_string(),
@@ -275,8 +332,10 @@ impl Model {
             links,
             payload: Inertia::zero(),
             bodies,
+            armature,
             tip: pending,
             gravity,
+            keyframes: Vec::new(),
         })
     }
 
@@ -326,6 +385,66 @@ impl Model {
     pub fn payload(&self) -> &Inertia {
         &self.payload
     }
+    /// The joints' armatures `a_i` (kg·m² or kg) as a joint vector: `M(q) = M_rigid(q) + diag(a)`.
+    #[inline]
+    pub fn armature(&self) -> &JointVector {
+        &self.armature
+    }
+    /// The joints' viscous damping coefficients (N·m·s/rad or N·s/m), in chain order.
+    pub fn damping(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.dynamics.damping).collect()
+    }
+    /// The joints' dry-friction levels (N·m or N), in chain order.
+    pub fn frictionloss(&self) -> Vec<f64> {
+        self.joints.iter().map(|j| j.dynamics.frictionloss).collect()
+    }
+
+    /// A copy with other joint dynamics (armature, damping, frictionloss), one per joint;
+    /// every coefficient must be finite and ≥ 0.
+    pub fn with_joint_dynamics(&self, dynamics: &[JointDynamics]) -> Result<Model, ModelError> {
+        if dynamics.len() != self.dof() {
+            return Err(ModelError::new(
+                "joint dynamics",
+                format!(
+                    "{} entries (one per joint: {}), got {}",
+                    self.dof(),
+                    self.joint_names().join(", "),
+                    dynamics.len()
+                ),
+            ));
+        }
+        let mut m = self.clone();
+        for (j, d) in m.joints.iter_mut().zip(dynamics) {
+            d.check(&j.name)?;
+            j.dynamics = *d;
+        }
+        m.armature = joint_vector(&dynamics.iter().map(|d| d.armature).collect::<Vec<_>>());
+        Ok(m)
+    }
+
+    /// A copy with other armatures (kg·m² or kg, one per joint, finite and ≥ 0), damping and
+    /// frictionloss unchanged.
+    pub fn with_armature(&self, armature: &[f64]) -> Result<Model, ModelError> {
+        self.check_len("armature", armature)?;
+        let d: Vec<JointDynamics> =
+            self.joints.iter().zip(armature).map(|(j, &a)| JointDynamics { armature: a, ..j.dynamics }).collect();
+        self.with_joint_dynamics(&d)
+    }
+
+    /// Named joint configurations (MJCF `<keyframe>`s), one value per joint in chain order.
+    pub fn keyframes(&self) -> &[(String, Vec<f64>)] {
+        &self.keyframes
+    }
+    /// The configuration of a named keyframe.
+    pub fn keyframe(&self, name: &str) -> Option<&[f64]> {
+        self.keyframes.iter().find(|(k, _)| k == name).map(|(_, q)| q.as_slice())
+    }
+    /// A copy carrying named configurations (each of `n` values; others are dropped).
+    pub fn with_keyframes(&self, keyframes: Vec<(String, Vec<f64>)>) -> Model {
+        let mut m = self.clone();
+        m.keyframes = keyframes.into_iter().filter(|(_, q)| q.len() == self.dof()).collect();
+        m
+    }
 
     /// A copy with another gravity vector (base frame, m/s²).
     pub fn with_gravity(&self, gravity: Vec3) -> Model {
@@ -341,45 +460,69 @@ impl Model {
         p.check_physical(true).map_err(|m| ModelError::new("payload", m))?;
         let mut params = self.parameters();
         let off = PARAMS_PER_BODY * self.dof();
-        params[off..].copy_from_slice(&p.expressed_in_parent(&self.tip).to_parameters());
+        params[off..off + PARAMS_PER_BODY].copy_from_slice(&p.expressed_in_parent(&self.tip).to_parameters());
         self.with_parameters(&params)
     }
 
-    /// Length of the inertial parameter vector Θ: `10 (n + 1)`.
+    /// Length of the parameter vector Θ: `10 (n + 1) + n` (10 per body, 10 for the payload,
+    /// one armature per joint).
     pub fn parameter_count(&self) -> usize {
+        PARAMS_PER_BODY * (self.dof() + 1) + self.dof()
+    }
+
+    /// Offset in Θ of the first armature entry, `10 (n + 1)`: entry `armature_offset() + i` is
+    /// joint i's armature.
+    pub fn armature_offset(&self) -> usize {
         PARAMS_PER_BODY * (self.dof() + 1)
     }
 
-    /// The inertial parameter vector Θ: for each body in chain order its 10 standard
-    /// parameters `[m, m cx, m cy, m cz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz]` (inertia about the body
-    /// frame origin, in the body frame), then the payload's, in the last body's frame.
+    /// The parameter vector Θ, on which `M`, `C` and `G` depend linearly: for each body in
+    /// chain order its 10 standard parameters `[m, m cx, m cy, m cz, Ixx, Ixy, Ixz, Iyy, Iyz,
+    /// Izz]` (inertia about the body frame origin, in the body frame), then the payload's, in
+    /// the last body's frame, then the n joint armatures `[a_1 … a_n]`.
     pub fn parameters(&self) -> Vec<f64> {
         let mut out = Vec::with_capacity(self.parameter_count());
         for b in &self.links {
             out.extend_from_slice(&b.to_parameters());
         }
         out.extend_from_slice(&self.payload.to_parameters());
+        out.extend(self.joints.iter().map(|j| j.dynamics.armature));
         out
     }
 
     /// A copy with another parameter vector Θ (same layout as [`Model::parameters`]). Each
     /// body must stay physically consistent (positive mass, triangle inequality); the payload
-    /// may be massless.
+    /// may be massless; each armature must be finite and ≥ 0.
     pub fn with_parameters(&self, theta: &[f64]) -> Result<Model, ModelError> {
         if theta.len() != self.parameter_count() {
             return Err(ModelError::new(
                 "parameters",
-                format!("{} values (10 per body plus 10 for the payload), got {}", self.parameter_count(), theta.len()),
+                format!(
+                    "{} values (10 per body, 10 for the payload, one armature per joint), got {}",
+                    self.parameter_count(),
+                    theta.len()
+                ),
             ));
         }
         let mut m = self.clone();
-        for (i, chunk) in theta.chunks_exact(PARAMS_PER_BODY).enumerate() {
+        let (inertial, armature) = theta.split_at(self.armature_offset());
+        for (j, &a) in m.joints.iter_mut().zip(armature) {
+            if !(a >= 0.0 && a.is_finite()) {
+                return Err(ModelError::new(
+                    format!("armature of joint '{}'", j.name),
+                    format!("a finite value ≥ 0 (kg·m² or kg), got {a}"),
+                ));
+            }
+            j.dynamics.armature = a;
+        }
+        m.armature = joint_vector(armature);
+        for (i, chunk) in inertial.chunks_exact(PARAMS_PER_BODY).enumerate() {
             let mut p = [0.0; PARAMS_PER_BODY];
             p.copy_from_slice(chunk);
             let inertia = Inertia::from_parameters(&p);
             if i < self.dof() {
                 inertia
-                    .check_physical(false)
+                    .check_physical(massless_allowed(&self.joints, i))
                     .map_err(|msg| ModelError::new(format!("parameters of body '{}'", self.joints[i].link), msg))?;
                 m.links[i] = inertia;
             } else {
@@ -407,6 +550,13 @@ impl Model {
         }
         Ok(joint_vector(v))
     }
+}
+
+/// Whether body `i` may be massless: when the next joint moves the same link, the body is the
+/// massless frame between two joints of one link (an MJCF body with several joints); the link's
+/// inertia rides on the last of them.
+fn massless_allowed(joints: &[Joint], i: usize) -> bool {
+    joints.get(i + 1).is_some_and(|next| next.link == joints[i].link)
 }
 
 fn check_limits(joint: &str, l: &JointLimits) -> Result<(), ModelError> {

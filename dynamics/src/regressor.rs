@@ -1,5 +1,6 @@
 //! The joint-torque regressor `Y(q, q̇, x, y)` with `Y Θ = M(q) y + C(q, q̇) x + G(q)`
-//! (property P2 of the paper: the dynamics are linear in the inertial parameters Θ).
+//! (property P2 of the paper: the dynamics are linear in the parameters Θ — the inertial
+//! parameters of every body and the payload, and the joint armatures).
 
 use crate::error::ModelError;
 use crate::kinematics::joint_transforms;
@@ -31,10 +32,12 @@ fn k_columns(u: &Motion) -> [Force; PARAMS_PER_BODY] {
     ]
 }
 
-/// Fills `out` (n × 10(n+1)) with `Y(q, q̇, x, y)`, so that `Y Θ = M y + C(q, q̇) x + G` for the
+/// Fills `out` (n × (10(n+1) + n)) with `Y(q, q̇, x, y)`, so that `Y Θ = M y + C(q, q̇) x + G` for the
 /// parameter vector Θ of [`Model::parameters`]. The body force of the modified RNEA is linear in
 /// `θ_i`: `f_i = [K(a_i) + ½((v_i×*) K(w_i) + (w_i×*) K(v_i) − K(v_i × w_i))] θ_i`, and
 /// `Y_{j,i} = S_jᵀ ʲX*_i f_i` for every body `i ≥ j`. The payload's columns equal the last body's.
+/// The armature columns (the last n) are `Y_{i, 10(n+1)+i} = y_i`, zero elsewhere: the rotor
+/// torque `a_i y_i` is linear in `a_i`.
 pub fn regressor(
     model: &Model,
     ws: &mut Workspace,
@@ -88,6 +91,7 @@ pub fn regressor(
         for p in 0..PARAMS_PER_BODY {
             out[(j, PARAMS_PER_BODY * n + p)] = out[(j, PARAMS_PER_BODY * (n - 1) + p)];
         }
+        out[(j, model.armature_offset() + j)] = y[j];
     }
     Ok(())
 }

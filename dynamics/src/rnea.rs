@@ -23,12 +23,18 @@ fn base_acceleration(model: &Model, gravity: Gravity) -> Motion {
     }
 }
 
-/// Backward pass shared by every RNEA variant: `τ_i = S_iᵀ f_i`, `f_λ += ᵢX*_λ f_i`.
+/// Backward pass shared by every RNEA variant: `τ_i = S_iᵀ f_i + a_i y_i`, `f_λ += ᵢX*_λ f_i`,
+/// with `a_i` the joint's armature and `y` the acceleration argument (none for gravity alone).
+/// The armature term is the rotor's own inertial torque: it adds `diag(a) y` to `M y`.
 #[inline]
-fn backward(model: &Model, ws: &mut Workspace) -> JointVector {
+fn backward(model: &Model, ws: &mut Workspace, acceleration: Option<&JointVector>) -> JointVector {
     let mut tau = JointVector::zeros();
+    let armature = model.armature();
     for i in (0..model.dof()).rev() {
         tau[i] = ws.s[i].dot(&ws.f[i]);
+        if let Some(y) = acceleration {
+            tau[i] += armature[i] * y[i];
+        }
         if i > 0 {
             let fp = ws.x[i].inverse_apply_force(&ws.f[i]);
             ws.f[i - 1] += fp;
@@ -39,7 +45,8 @@ fn backward(model: &Model, ws: &mut Workspace) -> JointVector {
 
 /// Inverse dynamics `τ = M(q) q̈ + C(q, q̇) q̇ + G(q)` (Featherstone, RNEA, table 5.1):
 /// `v_i = X_i v_λ + S_i q̇_i`, `a_i = X_i a_λ + S_i q̈_i + v_i × S_i q̇_i` (`a_0 = −g`),
-/// `f_i = I_i a_i + v_i ×* I_i v_i`, then `τ_i = S_iᵀ f_i`, `f_λ += X_iᵀ f_i`.
+/// `f_i = I_i a_i + v_i ×* I_i v_i`, then `τ_i = S_iᵀ f_i + a_i q̈_i` (armature `a_i`, as
+/// Pinocchio's `rnea` and MuJoCo's `M` have it), `f_λ += X_iᵀ f_i`.
 pub fn rnea(model: &Model, ws: &mut Workspace, q: &JointVector, qd: &JointVector, qdd: &JointVector) -> JointVector {
     joint_transforms(model, ws, q);
     let mut v_parent = Motion::zero();
@@ -54,7 +61,7 @@ pub fn rnea(model: &Model, ws: &mut Workspace, q: &JointVector, qd: &JointVector
         v_parent = v;
         a_parent = a;
     }
-    backward(model, ws)
+    backward(model, ws, Some(qdd))
 }
 
 /// The modified RNEA of Slotine–Li / Niemeyer–Slotine with the Christoffel-consistent body
@@ -62,8 +69,9 @@ pub fn rnea(model: &Model, ws: &mut Workspace, q: &JointVector, qd: &JointVector
 /// `gravity`), where `C` is the Christoffel Coriolis matrix.
 ///
 /// `v_i = X_i v_λ + S_i q̇_i`, `w_i = X_i w_λ + S_i x_i`, `a_i = X_i a_λ + S_i y_i + v_i × (S_i x_i)`,
-/// `f_i = I_i a_i + ½[v_i ×* (I_i w_i) + w_i ×* (I_i v_i) − I_i (v_i × w_i)]`.
-/// With `x = q̇` it is [`rnea`]; the paper's feedforward is `(q_d, q̇_d, ė_r, ë_r)`.
+/// `f_i = I_i a_i + ½[v_i ×* (I_i w_i) + w_i ×* (I_i v_i) − I_i (v_i × w_i)]`,
+/// `τ_i = S_iᵀ f_i + a_i y_i` (armature `a_i`: `M` includes `diag(a)`, `C` and `G` do not
+/// depend on it). With `x = q̇` it is [`rnea`]; the paper's feedforward is `(q_d, q̇_d, ė_r, ë_r)`.
 pub fn modified_rnea(
     model: &Model,
     ws: &mut Workspace,
@@ -93,7 +101,7 @@ pub fn modified_rnea(
         w_parent = w;
         a_parent = a;
     }
-    backward(model, ws)
+    backward(model, ws, Some(y))
 }
 
 /// Gravity torque `G(q)`: RNEA with `q̇ = q̈ = 0`, i.e. `a_i = X_i a_λ` (`a_0 = −g`),
@@ -106,7 +114,7 @@ pub fn gravity(model: &Model, ws: &mut Workspace, q: &JointVector) -> JointVecto
         ws.f[i] = model.body(i).apply(&a);
         a_parent = a;
     }
-    backward(model, ws)
+    backward(model, ws, None)
 }
 
 /// Bias torque `C(q, q̇) q̇ + G(q)` (RNEA with `q̈ = 0`).

@@ -14,13 +14,19 @@
 //! axis = [0.0, 0.0, 1.0]        # required for revolute and prismatic joints
 //! limits = { lower = -3.1, upper = 3.1, velocity = 2.0, effort = 50.0 }   # all optional
 //! inertial = { mass = 1.0, com = [0.5, 0.0, 0.0], inertia = { ixx = 0.01, iyy = 0.1, izz = 0.1 } }
+//! armature = 0.1                # reflected rotor inertia (kg·m², kg if prismatic), default 0
+//! damping = 1.0                 # viscous friction −damping·q̇ (N·m·s/rad), default 0
+//! frictionloss = 0.5            # dry friction level (N·m), default 0
 //! ```
 //!
 //! `inertia` is about the centre of mass in the link frame (`ixy`, `ixz`, `iyz` default to 0);
-//! a fixed joint's link is merged into the body before it. Unknown keys are errors.
+//! a fixed joint's link is merged into the body before it. `armature` adds to `M_ii` (as in
+//! MuJoCo and Pinocchio); `damping` and `frictionloss` are friction the plant applies (see
+//! [`crate::JointDynamics`]); all three must be ≥ 0 and are refused on a fixed joint.
+//! Unknown keys are errors.
 
 use crate::error::ModelError;
-use crate::model::{JointKind, JointLimits, Model, Segment, SegmentJoint};
+use crate::model::{JointDynamics, JointKind, JointLimits, Model, Segment, SegmentJoint};
 use crate::spatial::{Inertia, Mat3, Transform, Vec3, rpy};
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
@@ -70,6 +76,12 @@ struct JointEntry {
     limits: Option<LimitsEntry>,
     #[serde(default)]
     inertial: Option<InertialEntry>,
+    #[serde(default)]
+    armature: Option<f64>,
+    #[serde(default)]
+    damping: Option<f64>,
+    #[serde(default)]
+    frictionloss: Option<f64>,
 }
 
 #[derive(Debug, Deserialize, Serialize, Default)]
@@ -245,6 +257,25 @@ fn build(file: &ModelFile) -> Result<Model, ModelError> {
             (None, None) => None,
             _ => return Err(ModelError::new(element("limits"), "both lower and upper, or neither")),
         };
+        if j.kind == JointType::Fixed
+            && let Some((key, _)) = [("armature", j.armature), ("damping", j.damping), ("frictionloss", j.frictionloss)]
+                .into_iter()
+                .find(|(_, v)| v.is_some())
+        {
+            return Err(ModelError::new(element(key), "no armature, damping or frictionloss on a fixed joint"));
+        }
+        let dynamics = JointDynamics {
+            armature: j.armature.unwrap_or(0.0),
+            damping: j.damping.unwrap_or(0.0),
+            frictionloss: j.frictionloss.unwrap_or(0.0),
+        };
+        for (key, v) in
+            [("armature", dynamics.armature), ("damping", dynamics.damping), ("frictionloss", dynamics.frictionloss)]
+        {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(ModelError::new(element(key), format!("a finite value ≥ 0, got {v}")));
+            }
+        }
         segments.push(Segment {
             joint: j.name.clone(),
             kind,
@@ -252,6 +283,7 @@ fn build(file: &ModelFile) -> Result<Model, ModelError> {
             link: j.link.clone(),
             inertia,
             limits: JointLimits { position, velocity: l.and_then(|l| l.velocity), effort: l.and_then(|l| l.effort) },
+            dynamics,
         });
     }
     let g = file.gravity.unwrap_or(crate::model::DEFAULT_GRAVITY);
@@ -328,6 +360,12 @@ pub fn to_toml(model: &Model) -> String {
             i[(0, 2)],
             i[(1, 2)]
         );
+        let d = &j.dynamics;
+        for (key, v) in [("armature", d.armature), ("damping", d.damping), ("frictionloss", d.frictionloss)] {
+            if v != 0.0 {
+                let _ = writeln!(out, "{key} = {v:?}");
+            }
+        }
     }
     let tip = model.tip_transform();
     if *tip != Transform::identity() || model.tip_link() != model.joints().last().map_or("", |j| j.link.as_str()) {

@@ -1,10 +1,22 @@
-//! The uncertainty box Ψ of the inertial parameters: for every body an interval of mass, a box
+//! The uncertainty box Ψ of the model parameters: for every body an interval of mass, a box
 //! of centre-of-mass positions and an interval of scale of its inertia about the centre of
-//! mass; optionally a tip payload (solid sphere) with its own mass interval and centre box.
+//! mass; optionally a tip payload (solid sphere) with its own mass interval and centre box; for
+//! every joint an interval of armature, of viscous damping and of dry friction (frictionloss).
 //!
-//! A point of Ψ is addressed by unit coordinates `u ∈ [0, 1]^k` (5 per body, 4 for the
-//! payload), so that callers bring their own random numbers and corners are `u ∈ {0, 1}^k`.
-//! Every point of Ψ is physically consistent by construction (masses and scales positive).
+//! A point of Ψ is addressed by unit coordinates `u ∈ [0, 1]^k`, so that callers bring their
+//! own random numbers and corners are `u ∈ {0, 1}^k`. The layout of `u`:
+//!
+//! | block | coordinates | present |
+//! |---|---|---|
+//! | body i (chain order) | `5i..5i+5`: mass, com x, y, z, inertia scale | always |
+//! | payload | 4: mass, com x, y, z | when Ψ has a payload |
+//! | joint i (chain order) | 3: armature, damping, frictionloss | when any joint interval has a width ([`ParameterBox::has_joint_coordinates`]) |
+//!
+//! so a box without joint uncertainty keeps the dimension it had before joints had any
+//! (`5 n + 4`), and its explicit draws and corner strings stay valid. Where the joint block is
+//! absent, the joints take the midpoints of their (then degenerate) intervals.
+//! Every point of Ψ is physically consistent by construction (masses and scales positive,
+//! armature, damping and frictionloss ≥ 0).
 
 use crate::error::ModelError;
 use crate::model::Model;
@@ -38,6 +50,42 @@ pub struct PayloadBox {
     pub radius: f64,
 }
 
+/// The ranges of one joint's drive and friction parameters ([`crate::JointDynamics`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointBox {
+    /// Armature interval (kg·m² or kg), `0 ≤ lo ≤ hi`.
+    pub armature: (f64, f64),
+    /// Viscous damping interval (N·m·s/rad or N·s/m), `0 ≤ lo ≤ hi`.
+    pub damping: (f64, f64),
+    /// Dry-friction interval (N·m or N), `0 ≤ lo ≤ hi`.
+    pub frictionloss: (f64, f64),
+}
+
+impl JointBox {
+    /// The degenerate box at a joint's own values.
+    pub fn exact(d: &crate::JointDynamics) -> JointBox {
+        JointBox {
+            armature: (d.armature, d.armature),
+            damping: (d.damping, d.damping),
+            frictionloss: (d.frictionloss, d.frictionloss),
+        }
+    }
+    /// The box `x (1 ± r)` around a joint's values, one relative half-width per parameter.
+    pub fn around(d: &crate::JointDynamics, armature_rel: f64, damping_rel: f64, frictionloss_rel: f64) -> JointBox {
+        let iv = |x: f64, r: f64| (x * (1.0 - r), x * (1.0 + r));
+        JointBox {
+            armature: iv(d.armature, armature_rel),
+            damping: iv(d.damping, damping_rel),
+            frictionloss: iv(d.frictionloss, frictionloss_rel),
+        }
+    }
+    fn has_width(&self) -> bool {
+        self.armature.1 > self.armature.0
+            || self.damping.1 > self.damping.0
+            || self.frictionloss.1 > self.frictionloss.0
+    }
+}
+
 /// The box Ψ.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParameterBox {
@@ -45,12 +93,16 @@ pub struct ParameterBox {
     pub bodies: Vec<BodyBox>,
     /// The payload, if any.
     pub payload: Option<PayloadBox>,
+    /// One entry per joint, in chain order.
+    pub joints: Vec<JointBox>,
 }
 
 /// Unit coordinates per body: mass, com x, y, z, inertia scale.
 pub const COORDS_PER_BODY: usize = 5;
 /// Unit coordinates of the payload: mass, com x, y, z.
 pub const COORDS_PAYLOAD: usize = 4;
+/// Unit coordinates per joint, when present: armature, damping, frictionloss.
+pub const COORDS_PER_JOINT: usize = 3;
 
 fn lerp((lo, hi): (f64, f64), u: f64) -> f64 {
     lo + (hi - lo) * u.clamp(0.0, 1.0)
@@ -58,7 +110,9 @@ fn lerp((lo, hi): (f64, f64), u: f64) -> f64 {
 
 impl ParameterBox {
     /// The box around a model's own parameters: relative mass half-width `mass_rel`, absolute
-    /// centre-of-mass half-width `com_abs` (m) and relative inertia half-width `inertia_rel`.
+    /// centre-of-mass half-width `com_abs` (m) and relative inertia half-width `inertia_rel`;
+    /// the joints' armature, damping and frictionloss exactly known (degenerate intervals,
+    /// widen them with [`JointBox::around`]).
     pub fn around(model: &Model, mass_rel: f64, com_abs: f64, inertia_rel: f64) -> Result<ParameterBox, ModelError> {
         for (what, v) in [("mass", mass_rel), ("inertia", inertia_rel)] {
             if !(0.0..1.0).contains(&v) {
@@ -82,18 +136,56 @@ impl ParameterBox {
                 inertia_scale: (1.0 - inertia_rel, 1.0 + inertia_rel),
             })
             .collect();
-        Ok(ParameterBox { bodies, payload: None })
+        let joints = model.joints().iter().map(|j| JointBox::exact(&j.dynamics)).collect();
+        Ok(ParameterBox { bodies, payload: None, joints })
     }
 
-    /// Number of unit coordinates `k`.
-    pub fn dimension(&self) -> usize {
+    /// Whether `u` carries the joint block (3 per joint): some joint interval has a width.
+    pub fn has_joint_coordinates(&self) -> bool {
+        self.joints.iter().any(JointBox::has_width)
+    }
+
+    /// Offset of the joint block in `u` (when present): after the bodies and the payload.
+    pub fn joint_coordinates_offset(&self) -> usize {
         COORDS_PER_BODY * self.bodies.len() + if self.payload.is_some() { COORDS_PAYLOAD } else { 0 }
+    }
+
+    /// Number of unit coordinates `k` (see the module doc for the layout).
+    pub fn dimension(&self) -> usize {
+        self.joint_coordinates_offset()
+            + if self.has_joint_coordinates() { COORDS_PER_JOINT * self.joints.len() } else { 0 }
+    }
+
+    /// What each unit coordinate is, in one phrase (for error messages).
+    pub fn layout(&self) -> String {
+        let mut s = format!("{COORDS_PER_BODY} per body (mass, com x, y, z, inertia scale)");
+        if self.payload.is_some() {
+            s.push_str(&format!(", {COORDS_PAYLOAD} for the payload (mass, com x, y, z)"));
+        }
+        if self.has_joint_coordinates() {
+            s.push_str(&format!(", {COORDS_PER_JOINT} per joint (armature, damping, frictionloss)"));
+        }
+        s
     }
 
     /// Checks the box: positive masses and scales, finite numbers, one entry per body.
     pub fn validate(&self, model: &Model) -> Result<(), ModelError> {
         if self.bodies.len() != model.dof() {
             return Err(ModelError::new("uncertainty", format!("{} bodies, got {}", model.dof(), self.bodies.len())));
+        }
+        if self.joints.len() != model.dof() {
+            return Err(ModelError::new("uncertainty", format!("{} joints, got {}", model.dof(), self.joints.len())));
+        }
+        for (b, j) in self.joints.iter().zip(model.joints()) {
+            for (what, (lo, hi)) in [("armature", b.armature), ("damping", b.damping), ("frictionloss", b.frictionloss)]
+            {
+                if !(lo >= 0.0 && hi >= lo && hi.is_finite()) {
+                    return Err(ModelError::new(
+                        format!("uncertainty of joint '{}'", j.name),
+                        format!("a {what} range 0 ≤ lo ≤ hi, got [{lo}, {hi}]"),
+                    ));
+                }
+            }
         }
         for (b, j) in self.bodies.iter().zip(model.joints()) {
             let e = || format!("uncertainty of link '{}'", j.link);
@@ -139,7 +231,29 @@ impl ParameterBox {
             let inertia = Inertia::from_com(m, &com, &(b.inertia_com * lerp(b.inertia_scale, c[4])));
             theta[10 * i..10 * (i + 1)].copy_from_slice(&inertia.to_parameters());
         }
-        let mut out = model.with_parameters(&theta)?;
+        // Joints: their block of u, or the midpoints where it is absent.
+        let joint_u = |i: usize, k: usize| {
+            if self.has_joint_coordinates() {
+                u[self.joint_coordinates_offset() + COORDS_PER_JOINT * i + k]
+            } else {
+                0.5
+            }
+        };
+        let dynamics: Vec<crate::JointDynamics> = self
+            .joints
+            .iter()
+            .enumerate()
+            .map(|(i, b)| crate::JointDynamics {
+                armature: lerp(b.armature, joint_u(i, 0)),
+                damping: lerp(b.damping, joint_u(i, 1)),
+                frictionloss: lerp(b.frictionloss, joint_u(i, 2)),
+            })
+            .collect();
+        let off = model.armature_offset();
+        for (i, d) in dynamics.iter().enumerate() {
+            theta[off + i] = d.armature;
+        }
+        let mut out = model.with_parameters(&theta)?.with_joint_dynamics(&dynamics)?;
         if let Some(p) = &self.payload {
             let c = &u[COORDS_PER_BODY * self.bodies.len()..];
             let m = lerp(p.mass, c[0]);
@@ -193,14 +307,18 @@ fn body_interval(mass: (f64, f64), c0: &Vec3, half: f64, ic: &Mat3, scale: (f64,
 }
 
 impl ParameterBox {
-    /// An interval box `[lo, hi]` in the standard parameters Θ (layout of
-    /// [`Model::parameters`]) that contains every point of Ψ (interval arithmetic on
+    /// An interval box `[lo, hi]` in the parameters Θ (layout of [`Model::parameters`],
+    /// `10 (n + 1) + n` entries) that contains every point of Ψ (interval arithmetic on
     /// `h = m c`, `Ī = s I_c + m(|c|² 1 − c cᵀ)`; the payload carried into the last body's frame
-    /// by the linear map of [`Inertia::expressed_in_parent`]).
+    /// by the linear map of [`Inertia::expressed_in_parent`]; the armatures' own intervals last).
     pub fn theta_interval(&self, model: &Model) -> (Vec<f64>, Vec<f64>) {
         let n = self.bodies.len();
-        let mut lo = vec![0.0; 10 * (n + 1)];
-        let mut hi = vec![0.0; 10 * (n + 1)];
+        let mut lo = vec![0.0; 10 * (n + 1) + n];
+        let mut hi = vec![0.0; 10 * (n + 1) + n];
+        for (i, j) in self.joints.iter().enumerate().take(n) {
+            lo[10 * (n + 1) + i] = j.armature.0;
+            hi[10 * (n + 1) + i] = j.armature.1;
+        }
         for (i, b) in self.bodies.iter().enumerate() {
             for (p, iv) in
                 body_interval(b.mass, &b.com_center, b.com_half, &b.inertia_com, b.inertia_scale).iter().enumerate()

@@ -3,9 +3,12 @@
 //! Fixed joints, locked joints and rigidly attached side branches are merged into the body
 //! they ride on; meshes and other geometry are ignored. A moving joint off the chain, a mimic
 //! joint or a floating/planar joint is an error unless it is locked.
+//!
+//! `<dynamics damping="…" friction="…"/>` become the joint's viscous `damping` and dry
+//! `frictionloss`; URDF has no armature, which [`UrdfOptions::armature`] supplies.
 
 use crate::error::ModelError;
-use crate::model::{DEFAULT_GRAVITY, Joint, JointKind, JointLimits, Model, Segment, SegmentJoint};
+use crate::model::{DEFAULT_GRAVITY, Joint, JointDynamics, JointKind, JointLimits, Model, Segment, SegmentJoint};
 use crate::spatial::{Inertia, Mat3, Transform, Vec3, rpy};
 use std::collections::{HashMap, HashSet, VecDeque};
 use std::path::Path;
@@ -21,6 +24,9 @@ pub struct UrdfOptions {
     pub lock: Vec<(String, f64)>,
     /// Gravity in the base frame (m/s²); default `[0, 0, −9.81]`.
     pub gravity: Option<[f64; 3]>,
+    /// Armature (reflected rotor inertia, kg·m² or kg) per moving joint in chain order, which
+    /// URDF cannot say; default none (zero). MJCF files carry their own and ignore it.
+    pub armature: Option<Vec<f64>>,
 }
 
 /// Loads the chain from a URDF file. Every error names the file.
@@ -301,6 +307,11 @@ pub fn from_str(text: &str, opts: &UrdfOptions) -> Result<Model, ModelError> {
             velocity: (l.velocity > 0.0).then_some(l.velocity),
             effort: (l.effort > 0.0).then_some(l.effort),
         };
+        let dynamics = j.dynamics.as_ref().map_or(JointDynamics::default(), |d| JointDynamics {
+            armature: 0.0,
+            damping: d.damping,
+            frictionloss: d.friction,
+        });
         segments.push(Segment {
             joint: j.name.clone(),
             kind,
@@ -308,10 +319,15 @@ pub fn from_str(text: &str, opts: &UrdfOptions) -> Result<Model, ModelError> {
             link: j.child.link.clone(),
             inertia: rigid[j.child.link.as_str()],
             limits,
+            dynamics,
         });
     }
     let g = opts.gravity.unwrap_or(DEFAULT_GRAVITY);
-    Model::from_segments(&robot.name, base, &segments, Vec3::new(g[0], g[1], g[2]))
+    let model = Model::from_segments(&robot.name, base, &segments, Vec3::new(g[0], g[1], g[2]))?;
+    match &opts.armature {
+        Some(a) => model.with_armature(a),
+        None => Ok(model),
+    }
 }
 
 /// The transform from a joint's parent link to its child link frame, with a locked joint's
@@ -344,6 +360,7 @@ fn joint_frame(j: &urdf_rs::Joint, locks: &HashMap<&str, f64>) -> Result<(Transf
                 axis: axis / norm,
                 origin,
                 limits: JointLimits::default(),
+                dynamics: JointDynamics::default(),
             };
             Ok((tmp.transform(value), false))
         }

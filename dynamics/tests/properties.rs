@@ -8,7 +8,8 @@ use nalgebra::DMatrix;
 use proptest::prelude::*;
 
 /// Random chains of 1 to `max_joints` joints; each axis is a coordinate axis or arbitrary (the
-/// algorithms have shortcuts for the coordinate axes).
+/// algorithms have shortcuts for the coordinate axes); half the joints carry a random armature
+/// (reflected rotor inertia) of up to 0.5 kg·m².
 fn random_chain(max_joints: usize) -> impl Strategy<Value = Model> {
     let segment = (
         any::<bool>(),
@@ -20,12 +21,13 @@ fn random_chain(max_joints: usize) -> impl Strategy<Value = Model> {
         prop::array::uniform3(-0.3f64..0.3),
         prop::array::uniform3(0.01f64..0.5),
         prop::array::uniform3(-1.0f64..1.0),
+        prop_oneof![Just(0.0), 0.0f64..0.5],
     );
     prop::collection::vec(segment, 1..=max_joints).prop_map(|segs| {
         let segments: Vec<Segment> = segs
             .iter()
             .enumerate()
-            .map(|(i, (prismatic, axis_kind, axis, xyz, ang, mass, com, moments, rot))| {
+            .map(|(i, (prismatic, axis_kind, axis, xyz, ang, mass, com, moments, rot, armature))| {
                 let mut a = match axis_kind {
                     0 => Vec3::x(),
                     1 => Vec3::y(),
@@ -46,6 +48,7 @@ fn random_chain(max_joints: usize) -> impl Strategy<Value = Model> {
                     link: format!("l{i}"),
                     inertia: Inertia::from_com(*mass, &Vec3::new(com[0], com[1], com[2]), &(r * d * r.transpose())),
                     limits: JointLimits::default(),
+                    dynamics: JointDynamics { armature: *armature, ..Default::default() },
                 }
             })
             .collect();
@@ -84,6 +87,39 @@ fn scale(m: &JointMatrix) -> f64 {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn armature_adds_diag_a_to_m_and_nothing_to_c_or_g((model, s) in model_and_state(), seed in any::<u64>()) {
+        // The same chain with fresh random armatures against none at all: M gains diag(a), the
+        // inverse dynamics a∘q̈, the kinetic energy ½ Σ a q̇²; C and G do not change.
+        let n = model.dof();
+        let a: Vec<f64> = (0..n).map(|i| ((seed >> (4 * (i % 16))) & 0xF) as f64 * 0.05).collect();
+        let with = model.with_armature(&a).unwrap();
+        let without = model.with_armature(&vec![0.0; n]).unwrap();
+        prop_assert_eq!(&with.armature().as_slice()[..n], &a[..]);
+        let mut ws = Workspace::new();
+        let (q, qd, qdd) = (s[0], s[1], s[2]);
+        let diag = JointMatrix::from_diagonal(&joint_vector(&a));
+        let (m1, m0) = (mass_matrix(&with, &mut ws, &q), mass_matrix(&without, &mut ws, &q));
+        prop_assert!(mat_diff(&(m1 - m0), &diag, n) < 1e-12 * scale(&m1));
+        let (mut p1, mut p0) = (JointMatrix::zeros(), JointMatrix::zeros());
+        crba_portable(&with, &mut ws, &q, &mut p1);
+        crba_portable(&without, &mut ws, &q, &mut p0);
+        prop_assert!(mat_diff(&(p1 - p0), &diag, n) < 1e-12 * scale(&p1));
+        prop_assert!(mat_diff(&coriolis(&with, &mut ws, &q, &qd), &coriolis(&without, &mut ws, &q, &qd), n) == 0.0);
+        prop_assert!(vec_diff(&gravity(&with, &mut ws, &q), &gravity(&without, &mut ws, &q), n) == 0.0);
+        let dtau = rnea(&with, &mut ws, &q, &qd, &qdd) - rnea(&without, &mut ws, &q, &qd, &qdd);
+        prop_assert!(vec_diff(&dtau, &joint_vector(&a).component_mul(&qdd), n) < 1e-10 * (1.0 + dtau.abs().max()));
+        let dt = kinetic_energy(&with, &mut ws, &q, &qd) - kinetic_energy(&without, &mut ws, &q, &qd);
+        let expect: f64 = (0..n).map(|i| 0.5 * a[i] * qd[i] * qd[i]).sum();
+        prop_assert!((dt - expect).abs() < 1e-10 * (1.0 + expect));
+        // Θ carries the armature last, and with_parameters puts it back.
+        let theta = with.parameters();
+        prop_assert_eq!(theta.len(), 10 * (n + 1) + n);
+        prop_assert_eq!(&theta[10 * (n + 1)..], &a[..]);
+        let back = without.with_parameters(&theta).unwrap();
+        prop_assert_eq!(back.armature(), with.armature());
+    }
 
     #[test]
     fn crba_kernels_agree(model in prop_oneof![any_model(), random_chain(MAX_JOINTS)], seed in any::<u64>()) {
@@ -277,6 +313,36 @@ fn unforced_arm_conserves_energy_to_fourth_order() {
 }
 
 #[test]
+fn an_arm_with_armature_conserves_energy() {
+    // The rotors' kinetic energy ½ Σ a q̇² is part of the conserved total.
+    let kelly = builtin("kelly-2link").unwrap().with_armature(&[0.8, 0.3]).unwrap();
+    let slotine = builtin("slotine-li-2link").unwrap().with_armature(&[2.0, 0.01]).unwrap();
+    for model in [kelly, slotine] {
+        let coarse = energy_drift(&model, 2e-3, 0.5);
+        let fine = energy_drift(&model, 1e-3, 0.5);
+        assert!(fine < 1e-6, "{}: energy drift {fine} J", model.name());
+        assert!(fine < coarse / 8.0 || fine < 1e-11, "{}: drift {coarse} J → {fine} J is not 4th order", model.name());
+    }
+}
+
+#[test]
+fn armature_must_be_finite_and_non_negative() {
+    let model = builtin("kelly-2link").unwrap();
+    let e = model.with_armature(&[0.1, -0.2]).unwrap_err().to_string();
+    assert!(e.contains("joint 'elbow'"), "{e}");
+    assert!(e.contains("armature") && e.contains("≥ 0"), "{e}");
+    let e = model.with_armature(&[0.1]).unwrap_err().to_string();
+    assert!(e.contains("armature") && e.contains("2 values"), "{e}");
+    let mut theta = model.parameters();
+    let last = theta.len() - 1;
+    theta[last] = f64::NAN;
+    let e = model.with_parameters(&theta).unwrap_err().to_string();
+    assert!(e.contains("armature of joint") && e.contains("finite"), "{e}");
+    let e = model.with_parameters(&theta[..last]).unwrap_err().to_string();
+    assert!(e.contains("one armature per joint"), "{e}");
+}
+
+#[test]
 fn cholesky_forward_dynamics_is_nan_where_m_is_singular() {
     // A point mass on the first joint's axis: M₁₁ = 0, so M is singular.
     let segment = Segment {
@@ -286,6 +352,7 @@ fn cholesky_forward_dynamics_is_nan_where_m_is_singular() {
         link: "l".into(),
         inertia: Inertia::from_com(1.0, &Vec3::zeros(), &Mat3::zeros()),
         limits: JointLimits::default(),
+        dynamics: JointDynamics::default(),
     };
     let model = Model::from_segments("point", "base", &[segment], Vec3::new(0.0, 0.0, -9.81)).unwrap();
     let mut ws = Workspace::new();

@@ -164,7 +164,9 @@ pub(super) fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut J
         bodies[i] = LaneBody { mass: b.mass, lanes: [lanes(w), lanes(v), hl, lanes(i0), lanes(i1), lanes(i2)] };
     }
 
-    // Backward: composite inertia of the subtree, F_i = Iᶜ_i S_i, M_ij = S_j·F_i (j ≤ i).
+    // Backward: composite inertia of the subtree, F_i = Iᶜ_i S_i, M_ij = S_j·F_i (j ≤ i),
+    // M_ii += a_i (armature).
+    let armature = model.armature();
     let (mut cm, mut ch, mut ci) = (0.0, zero, [zero; 3]);
     for i in (0..n).rev() {
         let b = &bodies[i];
@@ -183,5 +185,6 @@ pub(super) fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut J
             m[(i, j)] = mij;
             m[(j, i)] = mij;
         }
+        m[(i, i)] += armature[i];
     }
 }

@@ -15,7 +15,8 @@ use crate::workspace::Workspace;
 /// so the first joint's transform is never formed. With `¹S_i` the joint axes and
 /// `¹Iᶜ_i = Σ_{k≥i} ¹I_k` the composite inertias in that frame,
 /// `M_ij = ¹S_jᵀ (¹Iᶜ_i ¹S_i)` for `j ≤ i`; this avoids the n²/2 force transforms of the
-/// body-frame version.
+/// body-frame version. Each joint's armature (reflected rotor inertia) adds to the diagonal,
+/// `M_ii = ¹S_iᵀ ¹Iᶜ_i ¹S_i + a_i`, as in MuJoCo (`mj_crb`) and Pinocchio (`crba`).
 ///
 /// On x86-64 CPUs with AVX2 and FMA the same algorithm runs on vector registers
 /// (`crba/avx2.rs`, picked at run time); elsewhere [`crba_portable`] runs.
@@ -44,16 +45,18 @@ pub fn crba_portable(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut
         ws.ic[i] = model.body(i).expressed_in_parent(&x1);
     }
     // Backward: the composite inertia of the subtree at i, its column F_i = Iᶜ_i S_i and the
-    // row M_ij = S_j·F_i for j ≤ i.
+    // row M_ij = S_j·F_i for j ≤ i; the armature a_i on the diagonal.
+    let armature = model.armature();
     let mut composite = Inertia::zero();
     for i in (0..n).rev() {
         composite += ws.ic[i];
         let f = composite.apply(&ws.w[i]);
-        for j in 0..=i {
+        for j in 0..i {
             let mij = ws.w[j].dot(&f);
             m[(i, j)] = mij;
             m[(j, i)] = mij;
         }
+        m[(i, i)] = ws.w[i].dot(&f) + armature[i];
     }
 }
 
