@@ -1,7 +1,7 @@
 //! Loading and validating a scenario against its robot model.
 use crate::schema::*;
 use dynamics::toml_model::parse_toml;
-use dynamics::{Model, ModelSource, ParameterBox, PayloadBox, UrdfOptions, Vec3};
+use dynamics::{JointBox, Model, ModelSource, ParameterBox, PayloadBox, UrdfOptions, Vec3};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -68,10 +68,14 @@ pub struct Scenario {
     pub coulomb: Option<(Vec<f64>, f64, f64)>,
     /// Gaz friction (φ1, φ2, φ3 per joint, relative range of φ1).
     pub gaz: Option<([Vec<f64>; 3], f64)>,
+    /// Velocity scale ε (rad/s) of every smooth dry-friction term `tanh(q̇/ε)`: the Coulomb
+    /// friction's and the model's `frictionloss`; `[plant.friction.coulomb] smoothing`,
+    /// default 0.01 rad/s.
+    pub friction_smoothing: f64,
     /// `trajectory.file` resolved against the scenario's folder.
     pub trajectory_file: Option<PathBuf>,
     /// Every file the scenario was read from: the scenario itself (when loaded from a file),
-    /// the URDF or TOML model, the trajectory CSV.
+    /// the URDF, MJCF or TOML model, the trajectory CSV.
     pub files: Vec<PathBuf>,
 }
 
@@ -232,25 +236,27 @@ impl Scenario {
         if let Err(m) = ipc_types::validate_robot_name(&r.name) {
             return Err(cx.err("robot.name", format!("a robot name of {m}, got '{}'", r.name)));
         }
-        let source = match (&r.builtin, &r.urdf, &r.model) {
-            (Some(b), None, None) => ModelSource::Builtin(b.clone()),
-            (None, Some(u), None) => ModelSource::Urdf(
-                relative(dir, u),
-                UrdfOptions {
-                    base: r.base.clone(),
-                    tip: r.tip.clone(),
-                    lock: r.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
-                    gravity: None,
-                },
-            ),
-            (None, None, Some(m)) => ModelSource::Toml(relative(dir, m)),
-            _ => return Err(cx.err("robot", "exactly one of builtin, urdf or model")),
+        let chain = || UrdfOptions {
+            base: r.base.clone(),
+            tip: r.tip.clone(),
+            lock: r.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            gravity: None,
+            armature: None,
         };
-        if !matches!(source, ModelSource::Urdf(..)) && (r.base.is_some() || r.tip.is_some() || !r.lock.is_empty()) {
-            return Err(cx.err("robot", "base, tip and lock apply to urdf models only"));
+        let source = match (&r.builtin, &r.urdf, &r.mjcf, &r.model) {
+            (Some(b), None, None, None) => ModelSource::Builtin(b.clone()),
+            (None, Some(u), None, None) => ModelSource::Urdf(relative(dir, u), chain()),
+            (None, None, Some(m), None) => ModelSource::Mjcf(relative(dir, m), chain()),
+            (None, None, None, Some(m)) => ModelSource::Toml(relative(dir, m)),
+            _ => return Err(cx.err("robot", "exactly one of builtin, urdf, mjcf or model")),
+        };
+        if !matches!(source, ModelSource::Urdf(..) | ModelSource::Mjcf(..))
+            && (r.base.is_some() || r.tip.is_some() || !r.lock.is_empty())
+        {
+            return Err(cx.err("robot", "base, tip and lock apply to urdf and mjcf models only"));
         }
         let mut files = Vec::new();
-        if let ModelSource::Urdf(p, _) | ModelSource::Toml(p) = &source {
+        if let ModelSource::Urdf(p, _) | ModelSource::Mjcf(p, _) | ModelSource::Toml(p) = &source {
             files.push(p.clone());
         }
         let mut model = source.load().map_err(|e| cx.err("robot", e.to_string()))?;
@@ -261,6 +267,11 @@ impl Scenario {
             model = model.with_gravity(Vec3::new(g[0], g[1], g[2]));
         }
         let n = model.dof();
+        if let Some(a) = &r.armature {
+            let a = cx.per_joint("robot.armature", a, n)?;
+            cx.non_negative("robot.armature", &a)?;
+            model = model.with_armature(&a).map_err(|e| cx.err("robot.armature", e.to_string()))?;
+        }
         let p = &file.plant;
         cx.in_range("plant.period_s", p.period_s, 1e-5, 1.0, " s")?;
         let deadline_s = p.deadline_s.unwrap_or(p.period_s);
@@ -274,7 +285,26 @@ impl Scenario {
         }
         let miss_damping = cx.per_joint("plant.miss_damping", p.miss_damping.as_deref().unwrap_or(&[1.0]), n)?;
         cx.non_negative("plant.miss_damping", &miss_damping)?;
-        let initial_q = cx.per_joint("plant.initial_q", p.initial_q.as_deref().unwrap_or(&[0.0]), n)?;
+        let initial_q = match (&p.initial_q, &p.initial_keyframe) {
+            (Some(_), Some(_)) => {
+                return Err(cx.err("plant.initial_keyframe", "either initial_q or initial_keyframe, not both"));
+            }
+            (None, Some(k)) => match model.keyframe(k) {
+                Some(q) => q.to_vec(),
+                None => {
+                    let names: Vec<&str> = model.keyframes().iter().map(|(n, _)| n.as_str()).collect();
+                    return Err(cx.err(
+                        "plant.initial_keyframe",
+                        if names.is_empty() {
+                            format!("a keyframe of the model, but it has none (MJCF <keyframe> only), got '{k}'")
+                        } else {
+                            format!("one of the model's keyframes {}, got '{k}'", names.join(", "))
+                        },
+                    ));
+                }
+            },
+            (q, None) => cx.per_joint("plant.initial_q", q.as_deref().unwrap_or(&[0.0]), n)?,
+        };
         let initial_qd = cx.per_joint("plant.initial_qd", p.initial_qd.as_deref().unwrap_or(&[0.0]), n)?;
         for (i, j) in model.joints().iter().enumerate() {
             if let Some((lo, hi)) = j.limits.position
@@ -302,11 +332,19 @@ impl Scenario {
         cx.in_range("plant.uncertainty.mass", u.mass, 0.0, 0.99, "")?;
         cx.in_range("plant.uncertainty.inertia", u.inertia, 0.0, 0.99, "")?;
         cx.in_range("plant.uncertainty.com", u.com, 0.0, 1.0, " m")?;
+        cx.in_range("plant.uncertainty.armature", u.armature, 0.0, 1.0, "")?;
+        cx.in_range("plant.uncertainty.damping", u.damping, 0.0, 1.0, "")?;
+        cx.in_range("plant.uncertainty.frictionloss", u.frictionloss, 0.0, 1.0, "")?;
         let mut psi = ParameterBox::around(&model, u.mass, u.com, u.inertia)
             .map_err(|e| cx.err("plant.uncertainty", e.message))?;
+        for (b, j) in psi.joints.iter_mut().zip(model.joints()) {
+            *b = JointBox::around(&j.dynamics, u.armature, u.damping, u.frictionloss);
+        }
         for (k, l) in u.link.iter().enumerate() {
             let key = |leaf: &str| format!("plant.uncertainty.link[{k}].{leaf}");
-            let Some(i) = model.joints().iter().position(|j| j.link == l.link) else {
+            // The last joint that moves the link carries its inertia (an MJCF body with several
+            // joints has massless frames before it).
+            let Some(i) = model.joints().iter().rposition(|j| j.link == l.link) else {
                 let links: Vec<&str> = model.joints().iter().map(|j| j.link.as_str()).collect();
                 return Err(
                     cx.err(&key("link"), format!("one of the moving links {}, got '{}'", links.join(", "), l.link))
@@ -330,6 +368,18 @@ impl Scenario {
             if let Some(rel) = l.inertia {
                 cx.in_range(&key("inertia"), rel, 0.0, 0.99, "")?;
                 b.inertia_scale = (1.0 - rel, 1.0 + rel);
+            }
+            let d = &model.joints()[i].dynamics;
+            let jb = &mut psi.joints[i];
+            let iv = |x: f64, r: f64| (x * (1.0 - r), x * (1.0 + r));
+            if let Some(rel) = l.armature {
+                jb.armature = iv(d.armature, cx.in_range(&key("armature"), rel, 0.0, 1.0, "")?);
+            }
+            if let Some(rel) = l.damping {
+                jb.damping = iv(d.damping, cx.in_range(&key("damping"), rel, 0.0, 1.0, "")?);
+            }
+            if let Some(rel) = l.frictionloss {
+                jb.frictionloss = iv(d.frictionloss, cx.in_range(&key("frictionloss"), rel, 0.0, 1.0, "")?);
             }
         }
         if let Some(pl) = &p.payload {
@@ -366,11 +416,7 @@ impl Scenario {
                 if uv.len() != psi.dimension() || uv.iter().any(|x| !(0.0..=1.0).contains(x)) {
                     return Err(cx.err(
                         "plant.draw.u",
-                        format!(
-                            "{} unit coordinates in [0, 1] (5 per body, 4 for the payload), got {}",
-                            psi.dimension(),
-                            uv.len()
-                        ),
+                        format!("{} unit coordinates in [0, 1] ({}), got {}", psi.dimension(), psi.layout(), uv.len()),
                     ));
                 }
             }
@@ -555,6 +601,7 @@ impl Scenario {
             disturbance_noise,
             disturbance_bound,
             viscous,
+            friction_smoothing: coulomb.as_ref().map_or(0.01, |c| c.2),
             coulomb,
             gaz,
         })

@@ -55,7 +55,7 @@ fn errors_name_file_line_and_key() {
     let e = load(&format!("{base}[plant.payload]\nmass = [2.0, 1.0]\n")).unwrap_err();
     assert!(e.contains("plant.payload.mass"), "{e}");
     let e = load("[robot]\nbuiltin = \"kelly-2link\"\nmodel = \"x.toml\"\n").unwrap_err();
-    assert!(e.contains("robot: exactly one of builtin, urdf or model"), "{e}");
+    assert!(e.contains("robot: exactly one of builtin, urdf, mjcf or model"), "{e}");
     let e = load("[robot]\nname = \"a/b\"\nbuiltin = \"kelly-2link\"\n").unwrap_err();
     assert!(e.contains("s.toml:2:1: robot.name"), "{e}");
     let e = load("[robot]\nurdf = \"missing.urdf\"\n").unwrap_err();

@@ -6,7 +6,7 @@ use crate::model::Model;
 use crate::toml_model;
 
 /// Names accepted by [`builtin`].
-pub const BUILTIN_NAMES: &[&str] = &["slotine-li-2link", "kelly-2link", "panda", "ur5"];
+pub const BUILTIN_NAMES: &[&str] = &["slotine-li-2link", "kelly-2link", "panda", "ur5", "ur5e"];
 
 /// The TOML text of a built-in model.
 pub fn builtin_toml(name: &str) -> Option<&'static str> {
@@ -15,6 +15,7 @@ pub fn builtin_toml(name: &str) -> Option<&'static str> {
         "kelly-2link" => include_str!("../models/kelly-2link.toml"),
         "panda" => include_str!("../models/panda.toml"),
         "ur5" => include_str!("../models/ur5.toml"),
+        "ur5e" => include_str!("../models/ur5e.toml"),
         _ => return None,
     })
 }

@@ -219,7 +219,7 @@ impl ParameterBox {
         if u.len() != self.dimension() {
             return Err(ModelError::new(
                 "uncertainty",
-                format!("{} unit coordinates, got {}", self.dimension(), u.len()),
+                format!("{} unit coordinates ({}), got {}", self.dimension(), self.layout(), u.len()),
             ));
         }
         let mut theta = model.parameters();

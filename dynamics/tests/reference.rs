@@ -1,5 +1,6 @@
 //! The Panda and UR5 URDFs (and the built-ins generated from them) against Pinocchio's values
-//! in `fixtures/*_pinocchio.json` (made by `fixtures/make_fixtures.py`), to 1e-9.
+//! in `fixtures/*_pinocchio.json` (made by `fixtures/make_fixtures.py`), to 1e-9, with the
+//! armature Pinocchio was given (`model.armature`): the URDFs load with it as `--armature`.
 mod common;
 use common::*;
 use dynamics::*;
@@ -20,9 +21,21 @@ fn mat_of(v: &Value) -> JointMatrix {
     m
 }
 
-fn check(model: &Model, fixture: &str) {
+fn doc(fixture: &str) -> Value {
     let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures").join(fixture);
-    let doc: Value = serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The armature Pinocchio was given.
+fn armature(fixture: &str) -> Vec<f64> {
+    vec_of(&doc(fixture)["armature"])
+}
+
+/// The largest relative error of any compared quantity.
+fn check(model: &Model, fixture: &str) -> f64 {
+    let doc = doc(fixture);
+    assert_eq!(model.armature().as_slice()[..model.dof()], vec_of(&doc["armature"])[..], "armature of {fixture}");
+    assert!(model.armature().iter().any(|a| *a > 0.0), "{fixture}: the fixtures carry armature");
     let names: Vec<String> =
         doc["joints"].as_array().unwrap().iter().map(|v| v.as_str().unwrap().to_string()).collect();
     assert_eq!(model.joint_names(), names);
@@ -30,15 +43,23 @@ fn check(model: &Model, fixture: &str) {
     let mut ws = Workspace::new();
     let states = doc["states"].as_array().unwrap();
     assert!(states.len() >= 8);
+    let mut worst: f64 = 0.0;
+    let mut rel = |d: f64, scale: f64| worst = worst.max(d / scale.max(1.0));
     for s in states {
         let q = joint_vector(&vec_of(&s["q"]));
         let qd = joint_vector(&vec_of(&s["qd"]));
         let qdd = joint_vector(&vec_of(&s["qdd"]));
         let tol = 1e-9;
         let tau = rnea(model, &mut ws, &q, &qd, &qdd);
-        assert!(vec_diff(&tau, &joint_vector(&vec_of(&s["tau"])), n) < tol, "rnea {fixture}");
+        let tau_ref = joint_vector(&vec_of(&s["tau"]));
+        assert!(vec_diff(&tau, &tau_ref, n) < tol, "rnea {fixture}");
+        rel(vec_diff(&tau, &tau_ref, n), tau_ref.abs().max());
         let m = mass_matrix(model, &mut ws, &q);
         assert!(mat_diff(&m, &mat_of(&s["M"]), n) < tol, "crba {fixture}");
+        rel(mat_diff(&m, &mat_of(&s["M"]), n), mat_of(&s["M"]).abs().max());
+        let mut mp = JointMatrix::zeros();
+        crba_portable(model, &mut ws, &q, &mut mp);
+        assert!(mat_diff(&mp, &mat_of(&s["M"]), n) < tol, "crba_portable {fixture}");
         let mut c = JointMatrix::zeros();
         coriolis_matrix(model, &mut ws, &q, &qd, &mut c);
         assert!(mat_diff(&c, &mat_of(&s["C"]), n) < tol, "coriolis {fixture}");
@@ -50,9 +71,15 @@ fn check(model: &Model, fixture: &str) {
         let scale = 1.0 + qdd_ref.norm();
         assert!(vec_diff(&forward_dynamics_aba(model, &mut ws, &q, &qd, &tau_in), &qdd_ref, n) < tol * scale);
         assert!(vec_diff(&forward_dynamics_cholesky(model, &mut ws, &q, &qd, &tau_in), &qdd_ref, n) < tol * scale);
-        assert!((kinetic_energy(model, &mut ws, &q, &qd) - s["kinetic"].as_f64().unwrap()).abs() < tol);
+        rel(vec_diff(&forward_dynamics_aba(model, &mut ws, &q, &qd, &tau_in), &qdd_ref, n), qdd_ref.abs().max());
+        // Pinocchio's kinetic energy counts the rotors (½ Σ a q̇²), as rmc's does.
+        let t_ref = s["kinetic"].as_f64().unwrap();
+        assert!((kinetic_energy(model, &mut ws, &q, &qd) - t_ref).abs() < tol);
+        rel((kinetic_energy(model, &mut ws, &q, &qd) - t_ref).abs(), t_ref);
         assert!((potential_energy(model, &mut ws, &q) - s["potential"].as_f64().unwrap()).abs() < tol);
     }
+    eprintln!("{fixture}: max relative error against Pinocchio {worst:.2e}");
+    worst
 }
 
 fn fixture_urdf(name: &str) -> std::path::PathBuf {
@@ -63,6 +90,7 @@ fn fixture_urdf(name: &str) -> std::path::PathBuf {
 fn panda_urdf_matches_pinocchio() {
     let opts = UrdfOptions {
         lock: vec![("panda_finger_joint1".into(), 0.0), ("panda_finger_joint2".into(), 0.0)],
+        armature: Some(armature("panda_pinocchio.json")),
         ..Default::default()
     };
     let model = urdf::load_file(&fixture_urdf("panda.urdf"), &opts).unwrap();
@@ -80,12 +108,31 @@ fn panda_builtin_matches_pinocchio() {
 
 #[test]
 fn ur5_urdf_and_builtin_match_pinocchio() {
-    let model = urdf::load_file(&fixture_urdf("ur5_robot.urdf"), &UrdfOptions::default()).unwrap();
+    let a = armature("ur5_pinocchio.json");
+    let opts = UrdfOptions { armature: Some(a.clone()), ..Default::default() };
+    let model = urdf::load_file(&fixture_urdf("ur5_robot.urdf"), &opts).unwrap();
     assert_eq!(model.tip_link(), "wrist_3_link");
     check(&model, "ur5_pinocchio.json");
+    // The built-in ur5 has no armature of its own (example-robot-data gives none).
     let model = builtin("ur5").unwrap();
+    assert!(model.armature().iter().all(|x| *x == 0.0));
     assert_eq!(model.tip_link(), "tool0");
-    check(&model, "ur5_pinocchio.json");
+    check(&model.with_armature(&a).unwrap(), "ur5_pinocchio.json");
+}
+
+#[test]
+fn urdf_dynamics_element_gives_damping_and_frictionloss() {
+    let full = std::fs::read_to_string(fixture_urdf("ur5_robot.urdf")).unwrap();
+    let at = full.find("name=\"elbow_joint\"").unwrap();
+    let (head, tail) = full.split_at(at);
+    let text =
+        format!("{head}{}", tail.replacen("damping=\"0.0\" friction=\"0.0\"", "damping=\"2.5\" friction=\"0.7\"", 1));
+    let model = urdf::from_str(&text, &UrdfOptions::default()).unwrap();
+    let d = model.joints()[2].dynamics;
+    assert_eq!((d.armature, d.damping, d.frictionloss), (0.0, 2.5, 0.7));
+    assert_eq!(model.damping(), [0.0, 0.0, 2.5, 0.0, 0.0, 0.0]);
+    let e = urdf::from_str(&text, &UrdfOptions { armature: Some(vec![0.1; 3]), ..Default::default() }).unwrap_err();
+    assert!(e.to_string().contains("armature") && e.to_string().contains("6 values"), "{e}");
 }
 
 #[test]

@@ -1,4 +1,6 @@
-//! Drawing the true plant from the declared box: Θ ∈ Ψ and the friction coefficients.
+//! Drawing the true plant from the declared box: Θ ∈ Ψ (inertial parameters, payload and the
+//! joints' armature, damping and frictionloss, by the unit coordinates of
+//! [`dynamics::uncertainty`]) and the scenario's friction coefficients.
 use crate::friction::Friction;
 use config::{DrawMode, Scenario, corner_coordinates};
 use dynamics::{Model, ModelError};
@@ -51,12 +53,15 @@ pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, M
         1.0 + range * x
     };
     let mut friction = Friction::none(n);
+    // The model's joint damping and frictionloss, drawn with the rest of Ψ (its joint block of u).
+    friction.damping = model.damping();
+    friction.frictionloss = model.frictionloss();
+    friction.smoothing = s.friction_smoothing;
     if let Some((b, r)) = &s.viscous {
         friction.viscous = b.iter().map(|x| x * factor(*r)).collect();
     }
-    if let Some((c, r, eps)) = &s.coulomb {
+    if let Some((c, r, _)) = &s.coulomb {
         friction.coulomb = c.iter().map(|x| x * factor(*r)).collect();
-        friction.smoothing = *eps;
     }
     if let Some(([p1, p2, p3], r)) = &s.gaz {
         friction.gaz = Some([p1.iter().map(|x| x * factor(*r)).collect(), p2.clone(), p3.clone()]);

@@ -12,5 +12,5 @@ pub mod plant;
 
 pub use disturbance::Disturbance;
 pub use draw::{TrueParameters, draw_true_parameters};
-pub use friction::{Friction, friction_bound};
+pub use friction::{Friction, friction_bound, friction_bound_per_joint};
 pub use plant::{Plant, PlantError};

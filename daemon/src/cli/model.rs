@@ -5,30 +5,41 @@ use anyhow::{Result, bail};
 use clap::{ArgGroup, Args};
 use dynamics::{
     JointKind, JointMatrix, JointVector, Model, ModelSource, UrdfOptions, Vec3, Workspace, coriolis_matrix, crba,
-    forward_dynamics, gravity, rnea, toml_model,
+    forward_dynamics, gravity, joint_vector, rnea, toml_model,
 };
 use serde_json::json;
 use std::path::PathBuf;
 
 /// Arguments of `rmcd model`.
 #[derive(Debug, Args)]
-#[command(group(ArgGroup::new("source").required(true).args(["builtin", "urdf", "model"])))]
+#[command(group(ArgGroup::new("source").required(true).args(["builtin", "urdf", "mjcf", "model"])))]
+#[command(group(ArgGroup::new("chain").multiple(true).args(["urdf", "mjcf"])))]
 pub struct ModelArgs {
-    /// A built-in model: slotine-li-2link, kelly-2link, panda, ur5.
+    /// A built-in model: slotine-li-2link, kelly-2link, panda, ur5, ur5e.
     #[arg(long, value_name = "NAME")]
     pub builtin: Option<String>,
     /// A URDF file; the chain runs from --base to --tip.
     #[arg(long, value_name = "FILE")]
     pub urdf: Option<PathBuf>,
-    /// URDF base link (default: the root link).
-    #[arg(long, value_name = "LINK", requires = "urdf")]
+    /// An MJCF (MuJoCo XML) file; the chain runs from --base to --tip (bodies).
+    #[arg(long, value_name = "FILE")]
+    pub mjcf: Option<PathBuf>,
+    /// URDF base link or MJCF base body (default: the root link, the MJCF world).
+    #[arg(long, value_name = "LINK", requires = "chain")]
     pub base: Option<String>,
-    /// URDF tip link (default: the single leaf, or the end of the only moving branch).
-    #[arg(long, value_name = "LINK", requires = "urdf")]
+    /// URDF tip link or MJCF tip body (default: the single leaf, or the end of the only moving branch).
+    #[arg(long, value_name = "LINK", requires = "chain")]
     pub tip: Option<String>,
-    /// Hold a URDF joint at a value (rad or m); repeatable.
-    #[arg(long, value_name = "JOINT=VALUE", requires = "urdf", allow_hyphen_values = true)]
+    /// Hold a URDF or MJCF joint at a value (rad or m; MJCF: its qpos); repeatable.
+    #[arg(long, value_name = "JOINT=VALUE", requires = "chain", allow_hyphen_values = true)]
     pub lock: Vec<String>,
+    /// Armature (reflected rotor inertia, kg·m² or kg) per joint in chain order, or one value
+    /// for all: sets it for a URDF (which has none), overrides the model's otherwise.
+    #[arg(long, value_name = "A1,A2,...")]
+    pub armature: Option<String>,
+    /// Use a named keyframe of the model (MJCF <keyframe>) as --q.
+    #[arg(long, value_name = "NAME", conflicts_with = "q")]
+    pub keyframe: Option<String>,
     /// A model in rmc's TOML format.
     #[arg(long, value_name = "FILE.toml")]
     pub model: Option<PathBuf>,
@@ -36,7 +47,7 @@ pub struct ModelArgs {
     #[arg(long, value_name = "X,Y,Z", allow_hyphen_values = true)]
     pub gravity: Option<String>,
     /// Joint positions (rad or m), one per joint in chain order.
-    #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true, required_unless_present = "export_toml")]
+    #[arg(long, value_name = "Q1,Q2,...", allow_hyphen_values = true, required_unless_present_any = ["export_toml", "keyframe"])]
     pub q: Option<String>,
     /// Joint velocities (rad/s or m/s); default zeros.
     #[arg(long, value_name = "QD1,...", allow_hyphen_values = true)]
@@ -47,7 +58,8 @@ pub struct ModelArgs {
     /// Joint torques: also print the forward-dynamics acceleration q̈ = M⁻¹ (τ − C q̇ − G).
     #[arg(long, value_name = "TAU1,...", allow_hyphen_values = true)]
     pub tau: Option<String>,
-    /// Print one JSON object with keys joints, M, C, G (and tau / qdd when asked).
+    /// Print one JSON object with keys joints, armature, damping, frictionloss, M, sigma_M
+    /// ([σmin, σmax]), C, G (and tau / qdd when asked).
     #[arg(long)]
     pub json: bool,
     /// Print the loaded model in rmc's TOML format (fixed joints merged) and exit.
@@ -60,14 +72,19 @@ impl ModelArgs {
     pub fn source(&self) -> Result<ModelSource> {
         Ok(if let Some(name) = &self.builtin {
             ModelSource::Builtin(name.clone())
-        } else if let Some(path) = &self.urdf {
+        } else if self.urdf.is_some() || self.mjcf.is_some() {
             let lock = self.lock.iter().map(|l| parse::lock(l)).collect::<Result<Vec<_>>>()?;
-            let opts = UrdfOptions { base: self.base.clone(), tip: self.tip.clone(), lock, gravity: None };
-            ModelSource::Urdf(path.clone(), opts)
+            let opts =
+                UrdfOptions { base: self.base.clone(), tip: self.tip.clone(), lock, gravity: None, armature: None };
+            match (&self.urdf, &self.mjcf) {
+                (Some(path), _) => ModelSource::Urdf(path.clone(), opts),
+                (_, Some(path)) => ModelSource::Mjcf(path.clone(), opts),
+                _ => unreachable!("one of them is set"),
+            }
         } else if let Some(path) = &self.model {
             ModelSource::Toml(path.clone())
         } else {
-            bail!("one of --builtin, --urdf or --model is required")
+            bail!("one of --builtin, --urdf, --mjcf or --model is required")
         })
     }
 }
@@ -103,6 +120,11 @@ pub fn run(args: &ModelArgs) -> Result<()> {
         }
         model = model.with_gravity(Vec3::new(g[0], g[1], g[2]));
     }
+    if let Some(a) = &args.armature {
+        let a = parse::numbers("--armature", a)?;
+        let a = if a.len() == 1 { vec![a[0]; model.dof()] } else { a };
+        model = model.with_armature(&a).map_err(|e| anyhow::anyhow!("--armature: {}", e.message))?;
+    }
     if args.export_toml {
         print!("{}", toml_model::to_toml(&model));
         return Ok(());
@@ -114,7 +136,20 @@ pub fn run(args: &ModelArgs) -> Result<()> {
             Some(t) => Ok(Some(model.check_len(option, &parse::numbers(option, t)?)?)),
         }
     };
-    let Some(q) = vector("--q", &args.q)? else { bail!("--q is required") };
+    let q = match (&args.keyframe, vector("--q", &args.q)?) {
+        (Some(k), _) => match model.keyframe(k) {
+            Some(q) => joint_vector(q),
+            None => {
+                let names: Vec<&str> = model.keyframes().iter().map(|(n, _)| n.as_str()).collect();
+                if names.is_empty() {
+                    bail!("--keyframe {k}: the model has no keyframes (MJCF <keyframe> only)")
+                }
+                bail!("--keyframe {k}: expected one of the model's keyframes {}", names.join(", "))
+            }
+        },
+        (None, Some(q)) => q,
+        (None, None) => bail!("--q is required"),
+    };
     let qd = vector("--qd", &args.qd)?.unwrap_or_else(JointVector::zeros);
     let qdd = vector("--qdd", &args.qdd)?;
     let tau_in = vector("--tau", &args.tau)?;
@@ -127,11 +162,17 @@ pub fn run(args: &ModelArgs) -> Result<()> {
     let g = gravity(&model, &mut ws, &q);
     let tau = qdd.map(|a| rnea(&model, &mut ws, &q, &qd, &a));
     let acc = tau_in.map(|t| forward_dynamics(&model, &mut ws, &q, &qd, &t));
+    let eig = m.view((0, 0), (n, n)).clone_owned().symmetric_eigenvalues();
+    let sigma = (eig.min(), eig.max());
 
     if args.json {
         let mut obj = json!({
             "joints": model.joint_names(),
+            "armature": entries(model.armature(), n),
+            "damping": model.damping(),
+            "frictionloss": model.frictionloss(),
             "M": rows(&m, n),
+            "sigma_M": [sigma.0, sigma.1],
             "C": rows(&c, n),
             "G": entries(&g, n),
         });
@@ -163,6 +204,18 @@ pub fn run(args: &ModelArgs) -> Result<()> {
             "  {i:>2} {:<24} {kind:<9} axis [{:.3}, {:.3}, {:.3}]  q = {:.6} {unit}  limits {limits}",
             j.name, j.axis.x, j.axis.y, j.axis.z, q[i]
         );
+        let d = &j.dynamics;
+        if *d != dynamics::JointDynamics::default() {
+            println!(
+                "     armature {} {}  damping {} {}  frictionloss {} {}",
+                d.armature,
+                if j.kind == JointKind::Revolute { "kg·m²" } else { "kg" },
+                d.damping,
+                if j.kind == JointKind::Revolute { "N·m·s/rad" } else { "N·s/m" },
+                d.frictionloss,
+                if j.kind == JointKind::Revolute { "N·m" } else { "N" },
+            );
+        }
     }
     let revolute = model.joints().iter().all(|j| j.kind == JointKind::Revolute);
     let [um, uc, ut, ua] = if revolute {
@@ -170,7 +223,8 @@ pub fn run(args: &ModelArgs) -> Result<()> {
     } else {
         ["kg·m², kg·m or kg by joint pair", "kg·m²/s, kg·m/s or kg/s", "N·m or N", "rad/s² or m/s²"]
     };
-    print_matrix(&format!("M(q) ({um}):"), &m, n);
+    print_matrix(&format!("M(q) ({um}), armature included:"), &m, n);
+    println!("  σmin(M) = {:.6}, σmax(M) = {:.6} ({um})", sigma.0, sigma.1);
     print_matrix(&format!("C(q, q̇), Christoffel ({uc}):"), &c, n);
     print_vector(&format!("G(q) ({ut}):"), &g, n);
     if let Some(t) = &tau {
