@@ -78,3 +78,80 @@ fn payload_and_overrides_shape_the_box() {
     assert!((mid.payload().mass - 1.0).abs() < 1e-12);
     assert!((mid.links()[1].mass - 4.0).abs() < 1e-12);
 }
+
+#[test]
+fn joint_dynamics_keys_armature_uncertainty_and_mjcf() {
+    // [robot] armature sets the model's; [plant.uncertainty] armature/damping/frictionloss widen
+    // the joint intervals and add the joint block to Ψ's unit coordinates.
+    let s = load(
+        "[robot]\nbuiltin = \"kelly-2link\"\narmature = [0.4, 0.1]\n[plant.uncertainty]\nmass = 0.1\narmature = 0.25\n",
+    )
+    .unwrap();
+    assert_eq!(s.model.armature().as_slice()[..2], [0.4, 0.1]);
+    assert_eq!(s.psi.dimension(), 2 * 5 + 2 * 3);
+    assert_eq!(s.psi.joints[0].armature, (0.30000000000000004, 0.5));
+    let (lo, hi) = s.psi.theta_interval(&s.model);
+    assert_eq!(lo.len(), 10 * 3 + 2);
+    assert_eq!((lo[30], hi[30]), (0.30000000000000004, 0.5));
+    assert_eq!((lo[31], hi[31]), (0.07500000000000001, 0.125));
+    // The nominal model is the midpoint: the armature itself.
+    let mid = s.psi.midpoint(&s.model).unwrap();
+    assert!((mid.armature()[0] - 0.4).abs() < 1e-15);
+    // Without joint uncertainty the layout is the old one.
+    let ready = "[plant]\ninitial_q = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]\n";
+    let s = load(&format!("[robot]\nbuiltin = \"panda\"\n{ready}")).unwrap();
+    assert_eq!(s.psi.dimension(), 7 * 5);
+    assert_eq!(s.model.damping(), vec![1.0; 7]);
+    // Per-link overrides reach the joint that moves the link.
+    let s = load(&format!(
+        "[robot]\nbuiltin = \"panda\"\n{ready}[[plant.uncertainty.link]]\nlink = \"panda_link7\"\ndamping = 0.5\n"
+    ))
+    .unwrap();
+    assert_eq!(s.psi.joints[6].damping, (0.5, 1.5));
+    assert_eq!(s.psi.joints[5].damping, (1.0, 1.0));
+    assert_eq!(s.psi.dimension(), 7 * 5 + 7 * 3);
+    // Errors name the key.
+    let e = load("[robot]\nbuiltin = \"kelly-2link\"\narmature = [0.4, 0.1, 0.2]\n").unwrap_err();
+    assert!(e.contains("s.toml:3:1: robot.armature") && e.contains("2 values"), "{e}");
+    let e = load("[robot]\nbuiltin = \"kelly-2link\"\narmature = [-0.4]\n").unwrap_err();
+    assert!(e.contains("robot.armature") && e.contains("≥ 0"), "{e}");
+    let e = load("[robot]\nbuiltin = \"kelly-2link\"\n[plant.uncertainty]\ndamping = 2.0\n").unwrap_err();
+    assert!(e.contains("plant.uncertainty.damping") && e.contains("[0, 1]"), "{e}");
+    let e = load("[robot]\nbuiltin = \"kelly-2link\"\ntip = \"x\"\n").unwrap_err();
+    assert!(e.contains("urdf and mjcf models only"), "{e}");
+    let e = load(
+        "[robot]\nbuiltin = \"kelly-2link\"\narmature = [0.2]\n[plant.uncertainty]\narmature = 0.5\n[plant.draw]\nmode = \"explicit\"\nu = [0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5, 0.5]\n",
+    )
+    .unwrap_err();
+    assert!(e.contains("plant.draw.u") && e.contains("16 unit coordinates") && e.contains("3 per joint"), "{e}");
+}
+
+#[test]
+fn mjcf_robots_and_their_keyframes() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../dynamics/tests/fixtures/menagerie/franka_emika_panda");
+    let text = "[robot]\nmjcf = \"panda_nohand.xml\"\n[plant]\ninitial_keyframe = \"home\"\n";
+    let s = Scenario::from_str(text, "s.toml", &dir).unwrap();
+    assert_eq!(s.model.dof(), 7);
+    assert_eq!(s.initial_q, [0.0, 0.0, 0.0, -1.57079, 0.0, 1.57079, -0.7853]);
+    assert_eq!(s.torque_limit, [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]);
+    assert!(s.files.iter().any(|f| f.ends_with("panda_nohand.xml")));
+    let s = Scenario::from_str("[robot]\nmjcf = \"panda_nohand.xml\"\ntip = \"link4\"\n", "s.toml", &dir).unwrap_err();
+    assert!(s.to_string().contains("off the chain"), "{s}");
+    let s = Scenario::from_str(
+        "[robot]\nmjcf = \"panda_nohand.xml\"\ntip = \"link4\"\nlock = { joint5 = 0.0, joint6 = 1.0, joint7 = 0.0 }\n[plant]\ninitial_q = [0, 0, 0, -1.5]\n",
+        "s.toml",
+        &dir,
+    )
+    .unwrap();
+    assert_eq!(s.model.dof(), 4);
+    let e = Scenario::from_str(
+        "[robot]\nmjcf = \"panda_nohand.xml\"\n[plant]\ninitial_keyframe = \"away\"\n",
+        "s.toml",
+        &dir,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("plant.initial_keyframe") && e.contains("home") && e.contains("'away'"), "{e}");
+    let e = load("[robot]\nbuiltin = \"kelly-2link\"\n[plant]\ninitial_keyframe = \"home\"\n").unwrap_err();
+    assert!(e.contains("has none"), "{e}");
+}

@@ -191,3 +191,132 @@ fn invalid_utf8_and_missing_files_are_clear_errors() {
     assert!(e.contains("nope.toml"), "{e}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// Attribute values an MJCF file may be given by mistake: wrong arity, not numbers, not finite,
+/// out of range, the wrong kind.
+const XML_VALUES: &[&str] = &[
+    "",
+    "x",
+    "1",
+    "1 2",
+    "1 2 3 4 5 6 7",
+    "nan",
+    "inf",
+    "-1",
+    "-1e308 1e308",
+    "0 0 0 0",
+    "1e-320",
+    "ball",
+    "free",
+    "slide",
+    "hinge",
+    "true",
+    "auto",
+    "degree",
+    "radian",
+    "zyX",
+    "nope",
+    "0 0 0",
+    "&amp;",
+    "1,2,3",
+];
+
+/// One mutation of an MJCF text: an attribute value replaced, a line dropped or doubled, a tag
+/// renamed, junk inserted, or the text cut short.
+fn mutate_xml(text: &str, rng: &mut Rng) -> String {
+    let mut out: Vec<String> = text.lines().map(str::to_string).collect();
+    let i = rng.below(out.len().max(1));
+    match rng.below(8) {
+        0..=2 => {
+            // An attribute value: the k-th `="…"` of a random line that has one.
+            let lines: Vec<usize> = (0..out.len()).filter(|&k| out[k].contains("=\"")).collect();
+            if let Some(&k) = lines.get(rng.below(lines.len().max(1))) {
+                let starts: Vec<usize> = out[k].match_indices("=\"").map(|(p, _)| p + 2).collect();
+                let s = starts[rng.below(starts.len())];
+                if let Some(len) = out[k][s..].find('"') {
+                    out[k].replace_range(s..s + len, XML_VALUES[rng.below(XML_VALUES.len())]);
+                }
+            }
+        }
+        3 => {
+            out.remove(i.min(out.len().saturating_sub(1)));
+        }
+        4 => {
+            let l = out[i].clone();
+            out.insert(i, l);
+        }
+        5 => {
+            let tags = ["<body", "<joint", "<inertial", "<worldbody", "<default", "<geom", "<key", "<general"];
+            let repl = ["<bod", "<freejoint", "<tendon", "<frame", "<include", "<equality", "<site", "<replicate"];
+            let (a, b) = (tags[rng.below(tags.len())], repl[rng.below(repl.len())]);
+            if let Some(p) = out[i].find(a) {
+                out[i].replace_range(p..p + a.len(), b);
+            }
+        }
+        6 => {
+            let joined = out.join("\n");
+            let mut cut = rng.below(joined.len().max(1));
+            while !joined.is_char_boundary(cut) {
+                cut -= 1;
+            }
+            return joined[..cut].to_string();
+        }
+        _ => {
+            let junk = ["<", ">", "\"", "&", "</body>", "<body>", "<!DOCTYPE x>", "ä", "\u{0}", "<![CDATA[", "/>"];
+            let joined = out.join("\n");
+            let mut at = rng.below(joined.len().max(1));
+            while !joined.is_char_boundary(at) {
+                at -= 1;
+            }
+            return format!("{}{}{}", &joined[..at], junk[rng.below(junk.len())], &joined[at..]);
+        }
+    }
+    out.join("\n")
+}
+
+#[test]
+fn mutated_mjcf_files_never_panic_and_errors_name_the_file() {
+    let fixtures = Path::new(env!("CARGO_MANIFEST_DIR")).join("../dynamics/tests/fixtures");
+    let texts: Vec<String> = [
+        "menagerie/franka_emika_panda/panda_nohand.xml",
+        "menagerie/universal_robots_ur5e/ur5e.xml",
+        "mjcf_conventions.xml",
+    ]
+    .iter()
+    .map(|f| std::fs::read_to_string(fixtures.join(f)).unwrap())
+    .collect();
+    let mut rng = Rng(0x3c3c_f00d_1234_5678);
+    let (mut ok, mut rejected) = (0, 0);
+    let start = Instant::now();
+    for case in 0..3000 {
+        let mut text = mutate_xml(&texts[case % texts.len()], &mut rng);
+        if rng.below(3) == 0 {
+            text = mutate_xml(&text, &mut rng);
+        }
+        let r = catch_unwind(AssertUnwindSafe(|| dynamics::mjcf::from_str(&text, "fuzz.xml", &Default::default())));
+        match r.unwrap_or_else(|_| panic!("case {case} panicked on:\n{text}")) {
+            Err(e) => {
+                rejected += 1;
+                let m = e.to_string();
+                assert!(m.starts_with("fuzz.xml"), "case {case}: the error names the file: {m}");
+                assert!(!m.trim_end().ends_with(':') && m.len() > 20, "case {case}: says what was expected: {m}");
+            }
+            Ok(model) => {
+                ok += 1;
+                assert!(model.dof() >= 1);
+                // What loads computes: M, the bias, forward dynamics, without a panic.
+                let built = catch_unwind(AssertUnwindSafe(|| {
+                    let mut ws = dynamics::Workspace::new();
+                    let q = dynamics::JointVector::repeat(0.1);
+                    let mut m = dynamics::JointMatrix::zeros();
+                    dynamics::crba(&model, &mut ws, &q, &mut m);
+                    let _ = dynamics::forward_dynamics(&model, &mut ws, &q, &q, &q);
+                    let _ = dynamics::toml_model::to_toml(&model);
+                }));
+                assert!(built.is_ok(), "case {case}: loaded but panicked when used:\n{text}");
+            }
+        }
+    }
+    assert!(ok > 300 && rejected > 1000, "both outcomes exercised: {ok} accepted, {rejected} rejected");
+    eprintln!("3000 mutated MJCF files: {ok} loaded, {rejected} rejected with a message, {:?}", start.elapsed());
+}

@@ -43,6 +43,7 @@ pub use energy::{kinetic_energy, potential_energy};
 pub use error::ModelError;
 pub use forward::{forward_dynamics, forward_dynamics_aba, forward_dynamics_cholesky};
 pub use kinematics::{body_poses, tip_pose};
+pub use mjcf::MjcfOptions;
 pub use model::{
     DEFAULT_GRAVITY, Joint, JointDynamics, JointKind, JointLimits, JointMatrix, JointVector, MAX_JOINTS, Model,
     PARAMS_PER_BODY, Segment, SegmentJoint, joint_vector,

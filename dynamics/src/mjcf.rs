@@ -345,16 +345,17 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
                 }
             }
             "include" => {
-                return Err(
-                    cx.err(s, "no <include> (not supported: load the included robot file itself, or inline it)")
-                );
+                return Err(cx.err(
+                    s,
+                    "expected no <include> (not supported: load the included robot file itself, or inline it)",
+                ));
             }
             "tendon" | "equality" => {
                 if let Some(c) = s.children().find(Node::is_element) {
                     return Err(cx.err(
                         &c,
                         format!(
-                            "no <{}> elements: tendons and equality constraints couple joints, which a serial-chain model cannot represent",
+                            "expected no <{}> elements (tendons and equality constraints couple joints, which a serial-chain model cannot represent)",
                             s.tag_name().name()
                         ),
                     ));
@@ -677,11 +678,11 @@ fn defaults<'a>(cx: &mut Ctx<'a>, n: &Node<'a, 'a>, name: &'a str, mut class: Cl
         }
     }
     if cx.classes.insert(name, class.clone()).is_some() && name != "main" {
-        return Err(cx.err(n, format!("class names must be unique, '{name}' is defined twice")));
+        return Err(cx.err(n, format!("expected unique class names, '{name}' is defined twice")));
     }
     for c in n.children().filter(|c| c.has_tag_name("default")) {
         let Some(child) = c.attribute("class") else {
-            return Err(cx.err(&c, "a nested <default> needs a class name"));
+            return Err(cx.err(&c, "expected a class name on a nested <default>"));
         };
         defaults(cx, &c, child, class.clone())?;
     }
@@ -776,9 +777,10 @@ fn body<'a>(
                 bodies[index].joints.push(j);
             }
             "freejoint" => {
-                return Err(
-                    cx.err(&c, "a hinge or slide joint (a free joint makes a floating base, which rmc does not model)")
-                );
+                return Err(cx.err(
+                    &c,
+                    "expected a hinge or slide joint (a free joint makes a floating base, which rmc does not model)",
+                ));
             }
             "geom" => {
                 geom_line.get_or_insert(cx.line(&c));
@@ -989,7 +991,7 @@ fn actuator(
         (Some(j), _) | (None, Some(j)) => j,
         (None, None) => {
             if n.attribute("tendon").is_some() {
-                return Err(cx.err(n, "a joint transmission (tendons are not supported)"));
+                return Err(cx.err(n, "expected a joint transmission (tendons are not supported)"));
             }
             return Ok(()); // site or body transmissions exert no joint torque of their own
         }
@@ -1150,7 +1152,7 @@ impl Chain<'_> {
             return Err(ModelError {
                 origin: Some(format!("{}:{line}", self.origin)),
                 element: body.element.clone(),
-                message: "an <inertial> (its mass would come from its geoms, which rmc does not compute: add an <inertial>, or set <compiler inertiafromgeom=\"false\"> if they are massless)".into(),
+                message: "expected an <inertial> (its mass would come from its geoms, which rmc does not compute: add an <inertial>, or set <compiler inertiafromgeom=\"false\"> if they are massless)".into(),
             });
         }
         let mut total = body.inertia;
