@@ -127,6 +127,7 @@ fn joint_dynamics_keys_armature_uncertainty_and_mjcf() {
 }
 
 #[test]
+#[allow(clippy::approx_constant)] // the Menagerie's keyframe, as written in the file
 fn mjcf_robots_and_their_keyframes() {
     let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../dynamics/tests/fixtures/menagerie/franka_emika_panda");
     let text = "[robot]\nmjcf = \"panda_nohand.xml\"\n[plant]\ninitial_keyframe = \"home\"\n";
@@ -154,4 +155,31 @@ fn mjcf_robots_and_their_keyframes() {
     assert!(e.contains("plant.initial_keyframe") && e.contains("home") && e.contains("'away'"), "{e}");
     let e = load("[robot]\nbuiltin = \"kelly-2link\"\n[plant]\ninitial_keyframe = \"home\"\n").unwrap_err();
     assert!(e.contains("has none"), "{e}");
+}
+
+#[test]
+fn an_mjcf_body_with_two_joints_gets_a_box() {
+    // The massless frame between the two joints keeps a zero mass range; the body's own
+    // uncertainty goes on the last joint's body.
+    let dir = std::env::temp_dir().join(format!("rmc-two-joints-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(
+        dir.join("arm.xml"),
+        r#"<mujoco><worldbody><body name="b" pos="0 0 0.1">
+             <inertial mass="2" pos="0.1 0 0" diaginertia="0.01 0.02 0.02"/>
+             <joint name="yaw" axis="0 0 1" armature="0.1"/><joint name="pitch" axis="0 1 0" armature="0.1"/>
+           </body></worldbody></mujoco>"#,
+    )
+    .unwrap();
+    let text = "[robot]\nmjcf = \"arm.xml\"\n[plant.uncertainty]\nmass = 0.1\narmature = 0.5\n[[plant.uncertainty.link]]\nlink = \"b\"\nmass_range = [1.0, 3.0]\n";
+    let s = Scenario::from_str(text, "s.toml", &dir).unwrap();
+    assert_eq!(s.model.joint_names(), ["yaw", "pitch"]);
+    assert_eq!(s.psi.bodies[0].mass, (0.0, 0.0));
+    assert_eq!(s.psi.bodies[1].mass, (1.0, 3.0));
+    let mid = s.psi.midpoint(&s.model).unwrap();
+    assert_eq!(mid.links()[1].mass, 2.0);
+    let corner = s.psi.at(&s.model, &vec![1.0; s.psi.dimension()]).unwrap();
+    assert_eq!((corner.links()[0].mass, corner.links()[1].mass), (0.0, 3.0));
+    assert!((corner.armature()[1] - 0.15).abs() < 1e-15);
+    let _ = std::fs::remove_dir_all(dir);
 }

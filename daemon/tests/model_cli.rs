@@ -176,3 +176,51 @@ fn bad_input_is_a_one_line_error_with_exit_code_2() {
     // clap's own errors: missing source.
     assert_fails(&["model", "--q", "0"], &["error:", "--builtin"]);
 }
+
+#[test]
+fn mjcf_armature_and_keyframes_through_the_cli() {
+    let panda = fixture("menagerie/franka_emika_panda/panda_nohand.xml");
+    let out = rmcd(&["model", "--mjcf", &panda, "--keyframe", "home", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["joints"][6], "joint7");
+    assert_eq!(v["armature"][0], 0.1);
+    assert_eq!(v["damping"][6], 1.0);
+    let sigma = [v["sigma_M"][0].as_f64().unwrap(), v["sigma_M"][1].as_f64().unwrap()];
+    assert!(sigma[0] > 0.1 && sigma[1] > sigma[0], "the armature lifts σmin(M) above 0.1: {sigma:?}");
+    // The human-readable listing names the joint dynamics.
+    let out = rmcd(&["model", "--mjcf", &panda, "--keyframe", "home"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("armature 0.1 kg·m²  damping 1 N·m·s/rad") && text.contains("σmin(M)"), "{text}");
+    // --armature sets a URDF's and overrides a model's; one value is for every joint.
+    let out =
+        rmcd(&["model", "--urdf", &fixture("ur5_robot.urdf"), "--armature", "0.2", "--q", "0,0,0,0,0,0", "--json"]);
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["armature"], serde_json::json!([0.2, 0.2, 0.2, 0.2, 0.2, 0.2]));
+    let bare = rmcd(&["model", "--urdf", &fixture("ur5_robot.urdf"), "--q", "0,0,0,0,0,0", "--json"]);
+    let b: Value = serde_json::from_slice(&bare.stdout).unwrap();
+    let diff = v["M"][5][5].as_f64().unwrap() - b["M"][5][5].as_f64().unwrap();
+    assert!((diff - 0.2).abs() < 1e-12, "M_66 grows by the armature: {diff}");
+    // Errors: exit 2, one line, naming what was wrong.
+    assert_fails(&["model", "--mjcf", "/no/such.xml", "--q", "0"], &["/no/such.xml", "readable"]);
+    assert_fails(&["model", "--mjcf", &panda, "--keyframe", "away"], &["--keyframe away", "home"]);
+    assert_fails(&["model", "--builtin", "panda", "--keyframe", "home"], &["--keyframe home", "no keyframes"]);
+    assert_fails(
+        &["model", "--builtin", "kelly-2link", "--armature", "0.1,0.2,0.3", "--q", "0,0"],
+        &["--armature", "2 values"],
+    );
+    assert_fails(&["model", "--builtin", "kelly-2link", "--armature", "0.1,-1", "--q", "0,0"], &["--armature", "≥ 0"]);
+    assert_fails(&["model", "--mjcf", &panda, "--tip", "link9", "--q", "0"], &["tip body 'link9'"]);
+    let dir = std::env::temp_dir().join(format!("rmc-bad-mjcf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let ball = dir.join("ball.xml");
+    let text = std::fs::read_to_string(&panda)
+        .unwrap()
+        .replace("<joint name=\"joint3\"/>", "<joint name=\"joint3\" type=\"ball\"/>");
+    std::fs::write(&ball, text).unwrap();
+    assert_fails(
+        &["model", "--mjcf", ball.to_str().unwrap(), "--q", "0"],
+        &["ball.xml:", "<joint name=\"joint3\">", "ball"],
+    );
+    let _ = std::fs::remove_dir_all(dir);
+}

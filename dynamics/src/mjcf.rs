@@ -44,9 +44,13 @@
 //! * **Keyframes.** `<key name qpos>`, `qpos` in the file's joint order; the chain's entries
 //!   become [`Model::keyframes`].
 //!
-//! Free and ball joints, tendons, equality constraints, `<include>`, `<frame>`s inside which
-//! something moves, composites and the like are errors that name the element. Every error
-//! reads `file:line: <element name="…">: expected …`.
+//! * **`<frame>`** elements place the bodies (and geoms) inside them by their pose, with their
+//!   `childclass`.
+//!
+//! Free and ball joints, tendons, equality constraints, `<include>`, joint springs
+//! (`stiffness`), `inertiafromgeom="true"`, mass-changing compiler options and elements a
+//! serial-chain import does not know (composites, replicates, flexes, attachments) are errors
+//! that name the element. Every error reads `file:line: <element name="…">: expected …`.
 
 use crate::error::ModelError;
 use crate::model::{DEFAULT_GRAVITY, JointDynamics, JointLimits, Model, Segment, SegmentJoint};

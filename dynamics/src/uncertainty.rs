@@ -187,8 +187,13 @@ impl ParameterBox {
                 }
             }
         }
-        for (b, j) in self.bodies.iter().zip(model.joints()) {
+        for ((b, j), l) in self.bodies.iter().zip(model.joints()).zip(model.links()) {
             let e = || format!("uncertainty of link '{}'", j.link);
+            if l.mass == 0.0 && b.mass == (0.0, 0.0) {
+                // The massless frame between two joints of one link (an MJCF body with several
+                // joints) stays massless.
+                continue;
+            }
             if !(b.mass.0 > 0.0 && b.mass.1 >= b.mass.0 && b.mass.1.is_finite()) {
                 return Err(ModelError::new(
                     e(),

@@ -123,7 +123,10 @@ pub fn run(args: &ModelArgs) -> Result<()> {
     if let Some(a) = &args.armature {
         let a = parse::numbers("--armature", a)?;
         let a = if a.len() == 1 { vec![a[0]; model.dof()] } else { a };
-        model = model.with_armature(&a).map_err(|e| anyhow::anyhow!("--armature: {}", e.message))?;
+        model = model.with_armature(&a).map_err(|e| {
+            let what = if e.element == "armature" { e.message } else { e.to_string() };
+            anyhow::anyhow!("--armature: {what}")
+        })?;
     }
     if args.export_toml {
         print!("{}", toml_model::to_toml(&model));
