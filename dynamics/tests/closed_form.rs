@@ -76,4 +76,22 @@ proptest! {
         let tau_ref = m_ref * qdd + c_ref * qd + g_ref;
         prop_assert!(vec_diff(&rnea(&model, &mut ws, &q, &qd, &qdd), &tau_ref, 2) < 1e-12);
     }
+
+    #[test]
+    fn kelly_with_armature_is_the_closed_form_plus_diag_a((q, qd) in state(), a in prop::array::uniform2(0.0f64..2.0)) {
+        // A geared version of the arm: rotor inertias a_i on the diagonal of M, nothing in C or G.
+        let model = builtin("kelly-2link").unwrap().with_armature(&a).unwrap();
+        let mut ws = Workspace::new();
+        let (mut m_ref, c_ref, g_ref) = kelly(&q, &qd);
+        m_ref[(0, 0)] += a[0];
+        m_ref[(1, 1)] += a[1];
+        let mut c = JointMatrix::zeros();
+        coriolis_matrix(&model, &mut ws, &q, &qd, &mut c);
+        prop_assert!(mat_diff(&mass_matrix(&model, &mut ws, &q), &m_ref, 2) < 1e-12);
+        prop_assert!(mat_diff(&c, &c_ref, 2) < 1e-12);
+        let qdd = joint_vector(&[0.7, -1.3]);
+        let tau_ref = m_ref * qdd + c_ref * qd + g_ref;
+        prop_assert!(vec_diff(&rnea(&model, &mut ws, &q, &qd, &qdd), &tau_ref, 2) < 1e-12);
+        prop_assert!(vec_diff(&forward_dynamics_aba(&model, &mut ws, &q, &qd, &tau_ref), &qdd, 2) < 1e-10);
+    }
 }

@@ -260,3 +260,23 @@ fn zero_mass_unknown_joint_types_and_mimic_chains() {
     let opts = UrdfOptions { lock: vec![("j2".into(), 0.0), ("j3".into(), 0.0)], ..Default::default() };
     assert_eq!(urdf::from_str(&chain, &opts).unwrap().dof(), 1, "locked mimic chain loads");
 }
+
+#[test]
+fn toml_joint_dynamics_keys() {
+    let m = toml_model::from_str(
+        &TOML_OK.replace("axis = [0, 0, 1]", "axis = [0, 0, 1]\narmature = 0.2\ndamping = 1.5\nfrictionloss = 0.3"),
+        "arm.toml",
+    )
+    .unwrap();
+    let d = m.joints()[0].dynamics;
+    assert_eq!((d.armature, d.damping, d.frictionloss), (0.2, 1.5, 0.3));
+    let e = toml_err(&TOML_OK.replace("axis = [0, 0, 1]", "axis = [0, 0, 1]\ndamping = -1.0"));
+    assert!(e.contains("joint[0] ('j1').damping") && e.contains("≥ 0"), "{e}");
+    let e = toml_err(&TOML_OK.replace("axis = [0, 0, 1]", "axis = [0, 0, 1]\narmature = nan"));
+    assert!(e.contains("armature") && e.contains("finite"), "{e}");
+    let fixed = format!("{TOML_OK}\n[[joint]]\nname = \"tool\"\ntype = \"fixed\"\nlink = \"t\"\narmature = 0.1\n");
+    let e = toml_err(&fixed);
+    assert!(e.contains("joint[1] ('tool').armature") && e.contains("fixed joint"), "{e}");
+    let e = toml_err(&TOML_OK.replace("axis = [0, 0, 1]", "axis = [0, 0, 1]\nfriction = 0.3"));
+    assert!(e.contains("friction") && e.contains(":8:"), "unknown key: {e}");
+}

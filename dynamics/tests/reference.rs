@@ -143,6 +143,8 @@ fn toml_export_round_trips() {
         assert_eq!(back.joint_names(), m.joint_names());
         let (a, b) = (m.parameters(), back.parameters());
         assert!(a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-12), "{name}");
+        let dynamics = |m: &Model| m.joints().iter().map(|j| j.dynamics).collect::<Vec<_>>();
+        assert_eq!(dynamics(&back), dynamics(&m), "{name}: armature, damping, frictionloss");
         let mut ws = Workspace::new();
         let q = joint_vector(&[0.3, -0.2, 0.5, -1.0, 0.4, 0.9, -0.6][..m.dof()]);
         let (ma, mb) = (mass_matrix(&m, &mut ws, &q), mass_matrix(&back, &mut ws, &q));
