@@ -116,7 +116,8 @@ impl Plant {
     pub fn saturations(&self) -> u64 {
         self.saturations
     }
-    /// `T_u(t, q̇)` = friction + disturbance (N·m), what the controller does not model.
+    /// `T_u(t, q̇)` = friction + disturbance (N·m), what the control laws do not compensate:
+    /// the friction includes the model's joint damping and frictionloss (the armature is in `M`).
     pub fn unmodelled_torque(&self, t: f64, qd: &JointVector) -> JointVector {
         self.truth.friction.torque(qd) + self.disturbance.at(t)
     }
