@@ -51,6 +51,8 @@ pub struct TubeQuantities {
     pub qd_bar: Vec<f64>,
     /// `b̄2`.
     pub qdd_bar: Vec<f64>,
+    /// The range of `q_d` along the trajectory, per joint: `(min, max)` (rad or m).
+    pub q_range: Vec<(f64, f64)>,
     /// The window the oscillations were taken over (s): must be ≥ the loop's `h`.
     pub h: f64,
     /// Every quantity comes from rigorous enclosures.
@@ -76,6 +78,10 @@ pub struct PlantBounds {
     pub tau_max: Vec<f64>,
     /// A torque-rate limit is configured (not covered by the certificate).
     pub rate_limited: bool,
+    /// Joint position limits `(lo, hi)` where the model has them (rad or m).
+    pub position_limits: Vec<Option<(f64, f64)>>,
+    /// The daemon's velocity fault threshold per joint (rad/s; infinite: none).
+    pub velocity_fault: Vec<f64>,
 }
 
 /// Diagonal gains of the law (per joint).
@@ -161,6 +167,9 @@ pub struct TubeCertificate {
     pub tube_ok: bool,
     /// The law's torque stays within the limits on the certified set (and no rate limit).
     pub torque_limits_ok: bool,
+    /// The tube lies within the joint position limits, the velocities below the daemon's
+    /// fault threshold.
+    pub limits_ok: bool,
     /// What failed, or what the user should know.
     pub reasons: Vec<String>,
     /// Ultimate `‖e‖` bound `√(2V_f/b_min)` (rad).
@@ -401,8 +410,9 @@ pub fn assemble(
     } else {
         f64::INFINITY
     });
-    // §7: tube invariance and torque limits on {V ≤ c}.
-    let sc = c.sqrt();
+    // §7: tube invariance, torque, joint and velocity limits on {V ≤ c'}, c' = c (1 + 1e-6).
+    let sc = (c * (1.0 + 1e-6)).sqrt();
+    let e_dot = &pc.e_dot * (1.0 + 1e-6f64).sqrt();
     let mut tube_ok = true;
     for i in 0..n {
         let reach = sc * pc.e_hat[i];
@@ -417,7 +427,7 @@ pub fn assemble(
     }
     let n_s = vecd(&pb.n_v) + &lam * vecd(&pb.n_q);
     let peak = vecd(&q.phi_bar)
-        + &q.m0_bar * &lam * (&pc.e_dot + vecd(&pb.n_v))
+        + &q.m0_bar * &lam * (&e_dot + vecd(&pb.n_v))
         + &q.c0_bar * &lam * (&pc.e_hat * sc + vecd(&pb.n_q))
         + DVector::from_fn(n, |i, _| pc.k_bar[i] * (sc * pc.s_hat[i] + n_s[i]));
     let mut torque_limits_ok = !pb.rate_limited;
@@ -435,6 +445,30 @@ pub fn assemble(
             ));
         }
     }
+    let mut limits_ok = true;
+    for i in 0..n {
+        if let Some((lo, hi)) = pb.position_limits.get(i).copied().flatten() {
+            let (a, z) = q.q_range[i];
+            if !(a - q.r[i] >= lo && z + q.r[i] <= hi) {
+                limits_ok = false;
+                reasons.push(format!(
+                    "joint {}: the tube [{:.3}, {:.3}] rad leaves the position limits [{lo:.3}, {hi:.3}] rad",
+                    i + 1,
+                    a - q.r[i],
+                    z + q.r[i]
+                ));
+            }
+        }
+        let v = q.qd_bar[i] + e_dot[i] + pb.n_v[i];
+        if !(v < pb.velocity_fault.get(i).copied().unwrap_or(f64::INFINITY)) {
+            limits_ok = false;
+            reasons.push(format!(
+                "joint {}: the velocity may reach {v:.3} rad/s on the certified set, the daemon's fault threshold is {:.3}",
+                i + 1,
+                pb.velocity_fault[i]
+            ));
+        }
+    }
     let mut env = TubeEnvelope {
         v_f,
         v0,
@@ -449,10 +483,11 @@ pub fn assemble(
         env.m_hat_diag[i] = mhat.row(i).sum();
     }
     TubeCertificate {
-        feasible: decreasing && consistent && tube_ok && torque_limits_ok,
+        feasible: decreasing && consistent && tube_ok && torque_limits_ok && limits_ok,
         decreasing,
         tube_ok,
         torque_limits_ok,
+        limits_ok,
         reasons,
         e_bound,
         e_bound_per_joint,
