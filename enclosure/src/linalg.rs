@@ -1,0 +1,372 @@
+//! Rigorous bounds on interval matrices: eigenvalues of symmetric ones, spectral norms, and
+//! the entrywise magnitude of the inverse.
+//!
+//! Floating-point steps whose results are claimed as bounds round upward (`next_up` after each
+//! operation on non-negative numbers) or run in interval arithmetic; approximate steps (an
+//! eigen-decomposition, a power iteration, an approximate inverse) only choose where to look,
+//! and each claim is then verified: a Cholesky factorisation in interval arithmetic proves a
+//! shifted matrix positive definite, the Collatz–Wielandt inequality
+//! `ρ(B) ≤ max_i (Bx)_i / x_i` (`B ≥ 0`, `x > 0`) bounds a Perron root for any positive `x`.
+
+use crate::boxes::{IMatrix, IVector};
+use crate::interval::Interval;
+use nalgebra::DMatrix;
+
+#[inline]
+fn add_up(a: f64, b: f64) -> f64 {
+    // A sum with a zero term is exact.
+    if a == 0.0 {
+        b
+    } else if b == 0.0 {
+        a
+    } else {
+        (a + b).next_up()
+    }
+}
+
+#[inline]
+fn mul_up(a: f64, b: f64) -> f64 {
+    // A product with a zero factor is exact.
+    if a == 0.0 || b == 0.0 { 0.0 } else { (a * b).next_up() }
+}
+
+#[inline]
+fn sqrt_up(a: f64) -> f64 {
+    if a == 0.0 { 0.0 } else { a.sqrt().next_up() }
+}
+
+/// `B x` for `B, x ≥ 0`, rounded up.
+fn mat_vec_up(b: &DMatrix<f64>, x: &[f64], transpose: bool) -> Vec<f64> {
+    let (r, c) = if transpose { (b.ncols(), b.nrows()) } else { (b.nrows(), b.ncols()) };
+    (0..r)
+        .map(|i| {
+            let mut s = 0.0;
+            for j in 0..c {
+                let bij = if transpose { b[(j, i)] } else { b[(i, j)] };
+                s = add_up(s, mul_up(bij, x[j]));
+            }
+            s
+        })
+        .collect()
+}
+
+/// Upper bound of `‖B‖₂` for a matrix with non-negative entries: the Collatz–Wielandt bound of
+/// the Perron root of `BᵀB` at a power-iteration vector, and `√(‖B‖₁ ‖B‖∞)`, whichever is
+/// smaller. `+∞` for non-finite or negative input.
+pub fn nonneg_spectral_upper(b: &DMatrix<f64>) -> f64 {
+    if b.iter().any(|x| !(x.is_finite() && *x >= 0.0)) {
+        return f64::INFINITY;
+    }
+    let (r, c) = b.shape();
+    if r == 0 || c == 0 {
+        return 0.0;
+    }
+    let row_sum = (0..r).map(|i| (0..c).fold(0.0, |s, j| add_up(s, b[(i, j)]))).fold(0.0, f64::max);
+    let col_sum = (0..c).map(|j| (0..r).fold(0.0, |s, i| add_up(s, b[(i, j)]))).fold(0.0, f64::max);
+    let crude = sqrt_up(mul_up(row_sum, col_sum));
+    if crude == 0.0 {
+        return 0.0;
+    }
+    // Power iteration on BᵀB (approximate), then the verified bound.
+    let mut x = vec![1.0; c];
+    for _ in 0..30 {
+        let y = mat_vec_up(b, &x, false);
+        let z = mat_vec_up(b, &y, true);
+        let mx = z.iter().copied().fold(0.0, f64::max);
+        if !(mx > 0.0 && mx.is_finite()) {
+            break;
+        }
+        x = z.iter().map(|v| v / mx).collect();
+    }
+    let floor = 1e-6;
+    for v in &mut x {
+        *v = v.max(floor);
+    }
+    let y = mat_vec_up(b, &x, false);
+    let z = mat_vec_up(b, &y, true);
+    let rho = z.iter().zip(&x).map(|(zi, xi)| (zi / xi).next_up()).fold(0.0, f64::max);
+    let cw = sqrt_up(rho);
+    if cw.is_finite() { cw.min(crude) } else { crude }
+}
+
+/// Rigorous bounds of the eigenvalues of every symmetric matrix in an interval matrix.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EigenBounds {
+    /// `≤ λmin(A)` for every symmetric `A` in the box.
+    pub min_lower: f64,
+    /// `≥ λmax(A)` for every symmetric `A` in the box.
+    pub max_upper: f64,
+}
+
+/// Each symmetric pair of entries replaced by the intersection of both enclosures (the true
+/// matrices are symmetric, so both contain the same value).
+fn symmetrised(a: &IMatrix) -> IMatrix {
+    let n = a.nrows();
+    DMatrix::from_fn(n, n, |i, j| a[(i, j)].intersect_or_self(a[(j, i)]))
+}
+
+/// Whether the exact symmetric matrix enclosed by `a` (every matrix in it, in fact) is positive
+/// definite: Cholesky in interval arithmetic, every pivot's lower bound positive.
+pub fn is_positive_definite(a: &IMatrix) -> bool {
+    let n = a.nrows();
+    if a.ncols() != n {
+        return false;
+    }
+    let mut l = DMatrix::from_element(n, n, Interval::ZERO);
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= l[(j, k)].sqr();
+        }
+        if !(d.lo() > 0.0) {
+            return false;
+        }
+        let ljj = d.sqrt();
+        l[(j, j)] = ljj;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= l[(i, k)] * l[(j, k)];
+            }
+            l[(i, j)] = s / ljj;
+        }
+    }
+    true
+}
+
+/// A verified bound `μ` with `s (A_c − μ I) ≻ 0` near the approximate extreme eigenvalue
+/// `approx` (`s = +1`: lower bound of λmin; `s = −1`: upper bound of λmax), or the Gershgorin
+/// bound when verification fails.
+fn verified_shift(ac: &DMatrix<f64>, approx: f64, sign: f64) -> f64 {
+    let n = ac.nrows();
+    let scale = ac.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(f64::MIN_POSITIVE);
+    let mut delta = 1e-14 * scale * n as f64;
+    for _ in 0..12 {
+        let mu = approx - sign * delta;
+        let shifted = DMatrix::from_fn(n, n, |i, j| {
+            let a = Interval::point(ac[(i, j)]);
+            let v = if i == j { a - Interval::point(mu) } else { a };
+            if sign > 0.0 { v } else { -v }
+        });
+        if is_positive_definite(&shifted) {
+            return mu;
+        }
+        delta *= 8.0;
+    }
+    // Gershgorin: λ ∈ ∪ [a_ii − r_i, a_ii + r_i].
+    (0..n)
+        .map(|i| {
+            let r = (0..n).filter(|&j| j != i).fold(0.0, |s, j| add_up(s, ac[(i, j)].abs()));
+            let c = Interval::point(ac[(i, i)]);
+            if sign > 0.0 { (c - Interval::point(r)).lo() } else { (c + Interval::point(r)).hi() }
+        })
+        .fold(
+            if sign > 0.0 { f64::INFINITY } else { f64::NEG_INFINITY },
+            |m, v| if sign > 0.0 { m.min(v) } else { m.max(v) },
+        )
+}
+
+/// Bounds of λmin and λmax over the symmetric matrices of an interval matrix: Weyl's
+/// inequality `|λ(A) − λ(A_c)| ≤ ‖A − A_c‖₂ ≤ ‖R‖₂` (`A_c` midpoint, `R` radius of the
+/// symmetrised enclosure, `‖R‖₂` bounded by [`nonneg_spectral_upper`]), with the eigenvalues of
+/// `A_c` made rigorous by an interval Cholesky of `±(A_c − μ I)`. Infinite bounds for a
+/// non-square or non-finite input.
+pub fn symmetric_eigen_bounds(a: &IMatrix) -> EigenBounds {
+    let n = a.nrows();
+    let bad = EigenBounds { min_lower: f64::NEG_INFINITY, max_upper: f64::INFINITY };
+    if n == 0 || a.ncols() != n || a.iter().any(|x| !x.is_finite()) {
+        return bad;
+    }
+    let s = symmetrised(a);
+    let ac = s.map(|x| x.mid());
+    let ac = (&ac + ac.transpose()) * 0.5;
+    // ac may now differ from the entries' midpoints by rounding: the radius is taken about ac.
+    let r = DMatrix::from_fn(n, n, |i, j| {
+        let x = s[(i, j)];
+        (x.hi() - ac[(i, j)]).next_up().max((ac[(i, j)] - x.lo()).next_up()).max(0.0)
+    });
+    let rn = nonneg_spectral_upper(&r);
+    let ev = ac.clone().symmetric_eigenvalues();
+    if ev.iter().any(|x| !x.is_finite()) {
+        return bad;
+    }
+    let lo = verified_shift(&ac, ev.min(), 1.0);
+    let hi = verified_shift(&ac, ev.max(), -1.0);
+    EigenBounds { min_lower: (lo - rn).next_down(), max_upper: (hi + rn).next_up() }
+}
+
+/// Upper bound of `‖A‖₂` over every matrix of the interval matrix: the smaller of
+/// `‖ |A| ‖₂` (monotonicity of the spectral norm on non-negative matrices) and
+/// `‖A_c‖₂ + ‖R‖₂`, with `‖A_c‖₂² = λmax(A_cᵀA_c)` bounded by [`symmetric_eigen_bounds`] of
+/// `A_cᵀA_c` formed in interval arithmetic.
+pub fn spectral_norm_upper(a: &IMatrix) -> f64 {
+    if a.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    let by_mag = nonneg_spectral_upper(&a.map(|x| x.mag()));
+    let ac = a.map(|x| x.mid());
+    let r = DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| {
+        let x = a[(i, j)];
+        (x.hi() - ac[(i, j)]).next_up().max((ac[(i, j)] - x.lo()).next_up()).max(0.0)
+    });
+    let aci = ac.map(Interval::point);
+    let gram = DMatrix::from_fn(a.ncols(), a.ncols(), |i, j| {
+        let mut s = Interval::ZERO;
+        for k in 0..a.nrows() {
+            s += aci[(k, i)] * aci[(k, j)];
+        }
+        s
+    });
+    let lmax = symmetric_eigen_bounds(&gram).max_upper.max(0.0);
+    let by_center = add_up(sqrt_up(lmax), nonneg_spectral_upper(&r));
+    by_mag.min(by_center)
+}
+
+/// Upper bound of `‖v‖₂` over the interval vector (`√Σ mag(v_i)²`, rounded up; exact for a box
+/// up to rounding).
+pub fn vector_norm_upper(v: &IVector) -> f64 {
+    if v.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    sqrt_up(v.iter().fold(0.0, |s, x| add_up(s, mul_up(x.mag(), x.mag()))))
+}
+
+/// Entrywise upper bound `Y ≥ |A⁻¹|` over every symmetric matrix `A` of the interval matrix,
+/// or `None` when it cannot be bounded (an enclosed matrix may be singular, or the bound below
+/// fails to apply).
+///
+/// With `X ≈ A_c⁻¹` (floating point) and `F ≥ |I − X A|` for every `A` in the box (`I − X[A]` in
+/// interval arithmetic): if `φ = ‖F‖∞ < 1`, then `A⁻¹ = (I − E)⁻¹ X` with `|E| ≤ F`, so
+/// `|A⁻¹| ≤ Σ_k F^k |X| = Y*`, the fixed point of `T(Y) = |X| + F Y`. Its columns obey
+/// `max_i Y*_ij ≤ max_i |X|_ij / (1 − φ)`, a first upper bound `Y₀ ≥ Y*`; `T` is monotone, so
+/// `T^k(Y₀) ≥ Y*` for all k, and a few upward-rounded steps tighten it. `|A⁻¹|` is symmetric,
+/// so `min(Y, Yᵀ)` is returned. This is the Neumann bound
+/// `(I − |A_c⁻¹| R)⁻¹ |A_c⁻¹|` with the midpoint inverse's own error folded into `F`.
+pub fn inverse_magnitude_upper(a: &IMatrix) -> Option<DMatrix<f64>> {
+    let n = a.nrows();
+    if n == 0 || a.ncols() != n || a.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let s = symmetrised(a);
+    let ac = s.map(|x| x.mid());
+    let x = ac.clone().try_inverse()?;
+    if x.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let f = DMatrix::from_fn(n, n, |i, j| {
+        let mut e = if i == j { Interval::ONE } else { Interval::ZERO };
+        for k in 0..n {
+            e -= s[(k, j)].mul_f(x[(i, k)]);
+        }
+        e.mag()
+    });
+    let phi = (0..n).map(|i| (0..n).fold(0.0, |acc, j| add_up(acc, f[(i, j)]))).fold(0.0, f64::max);
+    if !(phi < 1.0) {
+        return None;
+    }
+    let ax = x.abs();
+    let one_minus = (1.0 - phi).next_down();
+    let mut y = DMatrix::from_fn(n, n, |_, j| {
+        let c = (0..n).fold(0.0f64, |m, i| m.max(ax[(i, j)]));
+        (c / one_minus).next_up()
+    });
+    for _ in 0..6 {
+        y = DMatrix::from_fn(n, n, |i, j| {
+            let mut acc = ax[(i, j)];
+            for k in 0..n {
+                acc = add_up(acc, mul_up(f[(i, k)], y[(k, j)]));
+            }
+            acc
+        });
+    }
+    Some(DMatrix::from_fn(n, n, |i, j| y[(i, j)].min(y[(j, i)])))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn lcg(seed: &mut u64) -> f64 {
+        *seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (*seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    fn random_spd(n: usize, seed: &mut u64) -> DMatrix<f64> {
+        let b = DMatrix::from_fn(n, n, |_, _| 2.0 * lcg(seed) - 1.0);
+        &b * b.transpose() + DMatrix::identity(n, n) * 0.05
+    }
+
+    fn inflate(a: &DMatrix<f64>, r: f64) -> IMatrix {
+        DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| {
+            let (i, j) = if i <= j { (i, j) } else { (j, i) };
+            Interval::centered(a[(i, j)], r * (1.0 + ((i * 7 + j * 3) % 5) as f64) / 5.0)
+        })
+    }
+
+    #[test]
+    fn eigen_bounds_hold_for_sampled_members_and_are_tight_for_points() {
+        let mut seed = 7;
+        for trial in 0..200 {
+            let n = 1 + trial % 7;
+            let a = random_spd(n, &mut seed);
+            let r = if trial % 4 == 0 { 0.0 } else { 0.02 * lcg(&mut seed) };
+            let ia = inflate(&a, r);
+            let eb = symmetric_eigen_bounds(&ia);
+            let ev = a.clone().symmetric_eigenvalues();
+            if r == 0.0 {
+                assert!(eb.min_lower <= ev.min() && ev.min() - eb.min_lower < 1e-12 * (1.0 + ev.max()));
+                assert!(eb.max_upper >= ev.max() && eb.max_upper - ev.max() < 1e-12 * (1.0 + ev.max()));
+            }
+            for _ in 0..20 {
+                // A symmetric member of the box.
+                let mut m = DMatrix::zeros(n, n);
+                for i in 0..n {
+                    for j in i..n {
+                        let x = ia[(i, j)];
+                        let v = x.lo() + (x.hi() - x.lo()) * lcg(&mut seed);
+                        m[(i, j)] = v;
+                        m[(j, i)] = v;
+                    }
+                }
+                let e = m.clone().symmetric_eigenvalues();
+                assert!(e.min() >= eb.min_lower && e.max() <= eb.max_upper, "{e} vs {eb:?}");
+                let s = m.clone().svd(false, false).singular_values.max();
+                assert!(s <= spectral_norm_upper(&ia), "{s} vs {}", spectral_norm_upper(&ia));
+                if let Some(y) = inverse_magnitude_upper(&ia) {
+                    let inv = m.clone().try_inverse().unwrap();
+                    for (u, v) in inv.iter().zip(y.iter()) {
+                        assert!(u.abs() <= *v, "{inv} vs {y}");
+                    }
+                }
+            }
+            if r == 0.0 {
+                let y = inverse_magnitude_upper(&ia).unwrap();
+                let inv = a.clone().try_inverse().unwrap();
+                assert!((y - inv.abs()).abs().max() < 1e-9 * inv.abs().max());
+            }
+        }
+    }
+
+    #[test]
+    fn nonneg_norm_is_an_upper_bound_close_to_the_true_value() {
+        let mut seed = 11;
+        for n in 1..9 {
+            let b = DMatrix::from_fn(n, n + 1, |_, _| lcg(&mut seed));
+            let s = b.clone().svd(false, false).singular_values.max();
+            let u = nonneg_spectral_upper(&b);
+            assert!(u >= s && u <= s * (1.0 + 1e-6), "{u} vs {s}");
+        }
+        assert_eq!(nonneg_spectral_upper(&DMatrix::zeros(3, 3)), 0.0);
+        assert_eq!(nonneg_spectral_upper(&DMatrix::from_element(2, 2, -1.0)), f64::INFINITY);
+    }
+
+    #[test]
+    fn singular_or_wide_boxes_give_no_inverse_bound() {
+        let a = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+        assert!(inverse_magnitude_upper(&inflate(&a, 0.0)).is_none());
+        let b = DMatrix::identity(2, 2);
+        assert!(inverse_magnitude_upper(&inflate(&b, 2.0)).is_none());
+        assert!(!is_positive_definite(&inflate(&a, 0.0)));
+        assert!(is_positive_definite(&inflate(&b, 0.1)));
+    }
+}
