@@ -1,1 +1,314 @@
+//! Branch and bound for a rigorous upper bound of `sup_{x ∈ X} f(x)` over a union of boxes.
+//!
+//! The caller supplies `enclose(B) ≥ sup_{x ∈ B} f(x)` (from an interval enclosure) and
+//! `sample(x) = f(x)` (a value f attains, so every sample is a lower bound of the supremum).
+//! The search keeps the boxes in a max-heap by their upper bound; it repeatedly takes the box
+//! with the largest bound, bisects it along one coordinate and evaluates both halves
+//! (enclosure, and a sample at each half's midpoint). At every moment
+//! `upper = max(best_sampled, max over live boxes of their bound)` is a valid upper bound,
+//! because the live boxes cover `X` except for boxes discarded with `bound ≤ best_sampled`.
+//! It stops when `upper − best_sampled ≤ tol·|best_sampled|` (converged), or when the time
+//! or box budget ends — then `upper` is still valid, only looser than asked, and
+//! `converged = false` says so.
+//!
+//! Batches of boxes are split and evaluated in parallel with rayon when `parallel` is set.
 
+use crate::interval::Interval;
+use rayon::prelude::*;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::{Duration, Instant};
+
+/// How a box is bisected.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Split {
+    /// Along its widest coordinate.
+    Widest,
+    /// Along the coordinate along which the sampled function changes most between the box
+    /// midpoint and the midpoints of its would-be halves (widest when nothing changes), so
+    /// that coordinates the function does not depend on are never split.
+    Sensitive,
+}
+
+/// What a search may spend and when it may stop.
+#[derive(Clone, Debug)]
+pub struct SearchOptions {
+    /// Relative tolerance: converged when `upper − best ≤ tol·|best|` (or `≤ abs_tol`).
+    pub tol: f64,
+    /// Absolute tolerance, for suprema near zero.
+    pub abs_tol: f64,
+    /// Wall-clock budget.
+    pub time_budget: Duration,
+    /// Most boxes evaluated.
+    pub max_boxes: usize,
+    /// Bisection rule.
+    pub split: Split,
+    /// Evaluate batches of boxes on rayon's thread pool.
+    pub parallel: bool,
+    /// Print a progress line (stderr, carriage return) with this label, about twice a second.
+    pub progress: Option<String>,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        SearchOptions {
+            tol: 0.02,
+            abs_tol: 1e-12,
+            time_budget: Duration::from_secs(2),
+            max_boxes: 1_000_000,
+            split: Split::Sensitive,
+            parallel: true,
+            progress: None,
+        }
+    }
+}
+
+/// The outcome of a search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BoundResult {
+    /// A rigorous upper bound of the supremum (`+∞` if an enclosure was unbounded).
+    pub upper: f64,
+    /// The largest sampled value (a value attained: a lower bound of the supremum).
+    pub best_sampled: f64,
+    /// Where it was attained.
+    pub best_point: Vec<f64>,
+    /// `upper − best_sampled ≤ tol·|best_sampled|` (or `≤ abs_tol`) was reached.
+    pub converged: bool,
+    /// Boxes evaluated.
+    pub boxes: usize,
+    /// Wall-clock time.
+    pub elapsed: Duration,
+}
+
+struct Node {
+    upper: f64,
+    b: Vec<Interval>,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, o: &Self) -> bool {
+        self.upper.total_cmp(&o.upper) == Ordering::Equal
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.upper.total_cmp(&o.upper)
+    }
+}
+
+fn midpoint(b: &[Interval]) -> Vec<f64> {
+    b.iter().map(|x| x.mid()).collect()
+}
+
+/// A NaN bound means "no bound".
+fn sanitize(u: f64) -> f64 {
+    if u.is_nan() { f64::INFINITY } else { u }
+}
+
+fn split_coordinate<F: Fn(&[f64]) -> f64>(b: &[Interval], rule: Split, sample: &F) -> usize {
+    let widest = (0..b.len()).max_by(|&i, &j| b[i].width().total_cmp(&b[j].width())).unwrap_or(0);
+    if rule == Split::Widest {
+        return widest;
+    }
+    let m = midpoint(b);
+    let f0 = sample(&m);
+    let mut best = (0.0f64, widest);
+    for i in 0..b.len() {
+        let w = b[i].width();
+        if w == 0.0 {
+            continue;
+        }
+        let mut p = m.clone();
+        p[i] = (m[i] + 0.25 * w).min(b[i].hi());
+        let a = sample(&p);
+        p[i] = (m[i] - 0.25 * w).max(b[i].lo());
+        let c = sample(&p);
+        let s = (a - f0).abs() + (c - f0).abs();
+        if s.is_finite() && s > best.0 {
+            best = (s, i);
+        }
+    }
+    best.1
+}
+
+/// `sup f` over the union of `initial` boxes (see the module doc). `enclose` must return an
+/// upper bound of f over the box it is given; `sample` the value of f at a point (it is only
+/// ever called at points of the boxes).
+pub fn maximize<E, F>(initial: Vec<Vec<Interval>>, enclose: E, sample: F, opts: &SearchOptions) -> BoundResult
+where
+    E: Fn(&[Interval]) -> f64 + Sync,
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    let start = Instant::now();
+    let mut best = f64::NEG_INFINITY;
+    let mut best_point = Vec::new();
+    let mut heap = BinaryHeap::new();
+    let mut boxes = 0usize;
+    let eval = |b: Vec<Interval>| -> (Node, f64, Vec<f64>) {
+        let u = sanitize(enclose(&b));
+        let m = midpoint(&b);
+        let s = sample(&m);
+        (Node { upper: u, b }, s, m)
+    };
+    let evaluated: Vec<(Node, f64, Vec<f64>)> = if opts.parallel {
+        initial.into_par_iter().map(eval).collect()
+    } else {
+        initial.into_iter().map(eval).collect()
+    };
+    for (node, s, m) in evaluated {
+        boxes += 1;
+        if s > best {
+            best = s;
+            best_point = m;
+        }
+        heap.push(node);
+    }
+    let batch = if opts.parallel { 2 * rayon::current_num_threads().max(1) } else { 1 };
+    let mut last_print = Instant::now();
+    let converged_at = |upper: f64, best: f64| {
+        upper.is_finite() && best.is_finite() && upper - best <= (opts.tol * best.abs()).max(opts.abs_tol)
+    };
+    let upper_now = |heap: &BinaryHeap<Node>, best: f64| heap.peek().map_or(best, |n| n.upper.max(best));
+    let converged = loop {
+        let upper = upper_now(&heap, best);
+        if heap.is_empty() || converged_at(upper, best) {
+            break converged_at(upper, best) || (heap.is_empty() && best.is_finite());
+        }
+        if start.elapsed() >= opts.time_budget || boxes >= opts.max_boxes {
+            break false;
+        }
+        if let Some(label) = &opts.progress
+            && last_print.elapsed() >= Duration::from_millis(500)
+        {
+            eprint!(
+                "\r{label}: {boxes} boxes, bound {upper:.6e}, best sampled {best:.6e}, {:.1} s   ",
+                start.elapsed().as_secs_f64()
+            );
+            last_print = Instant::now();
+        }
+        let mut work = Vec::with_capacity(2 * batch);
+        for _ in 0..batch {
+            match heap.pop() {
+                Some(node) if node.upper > best => {
+                    let i = split_coordinate(&node.b, opts.split, &sample);
+                    let (l, r) = node.b[i].bisect();
+                    let (mut a, mut c) = (node.b.clone(), node.b);
+                    a[i] = l;
+                    c[i] = r;
+                    work.push(a);
+                    work.push(c);
+                }
+                Some(_) => {} // cannot raise the bound above what was sampled
+                None => break,
+            }
+        }
+        let evaluated: Vec<(Node, f64, Vec<f64>)> =
+            if opts.parallel { work.into_par_iter().map(eval).collect() } else { work.into_iter().map(eval).collect() };
+        for (node, s, m) in evaluated {
+            boxes += 1;
+            if s > best {
+                best = s;
+                best_point = m;
+            }
+            if node.upper > best {
+                heap.push(node);
+            }
+        }
+    };
+    if opts.progress.is_some() {
+        eprintln!();
+    }
+    let upper = upper_now(&heap, best);
+    BoundResult { upper, best_sampled: best, best_point, converged, boxes, elapsed: start.elapsed() }
+}
+
+/// `inf f` as `−sup(−f)`: returns `(lower, best_sampled_minimum, converged, boxes, elapsed)`
+/// in a [`BoundResult`] whose `upper` is the rigorous **lower** bound and `best_sampled` the
+/// smallest sampled value. `enclose_lower(B) ≤ inf_{x∈B} f(x)`.
+pub fn minimize<E, F>(initial: Vec<Vec<Interval>>, enclose_lower: E, sample: F, opts: &SearchOptions) -> BoundResult
+where
+    E: Fn(&[Interval]) -> f64 + Sync,
+    F: Fn(&[f64]) -> f64 + Sync,
+{
+    let r = maximize(initial, |b| -enclose_lower(b), |x| -sample(x), opts);
+    BoundResult { upper: -r.upper, best_sampled: -r.best_sampled, ..r }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// f(x, y) = sin(3x) cos(2y) + 0.1 x over [−2, 2]², in interval arithmetic.
+    fn f_iv(b: &[Interval]) -> f64 {
+        let (s, _) = (b[0].mul_f(3.0)).sin_cos();
+        let (_, c) = (b[1].mul_f(2.0)).sin_cos();
+        (s * c + b[0].mul_f(0.1)).hi()
+    }
+    fn f(x: &[f64]) -> f64 {
+        (3.0 * x[0]).sin() * (2.0 * x[1]).cos() + 0.1 * x[0]
+    }
+
+    #[test]
+    fn converges_to_the_supremum_and_stays_above_it() {
+        let init = vec![vec![Interval::new(-2.0, 2.0).unwrap(); 2]];
+        // True sup ≈ max over x of |sin 3x| + 0.1x near x = 1.57·… found by dense sampling.
+        let mut dense = f64::NEG_INFINITY;
+        for i in 0..=2000 {
+            for j in 0..=200 {
+                let x = [-2.0 + 4.0 * i as f64 / 2000.0, -2.0 + 4.0 * j as f64 / 200.0];
+                dense = dense.max(f(&x));
+            }
+        }
+        for split in [Split::Widest, Split::Sensitive] {
+            for parallel in [false, true] {
+                let opts = SearchOptions { tol: 1e-4, split, parallel, ..Default::default() };
+                let r = maximize(init.clone(), f_iv, f, &opts);
+                assert!(r.converged, "{r:?}");
+                assert!(r.upper >= dense && r.best_sampled <= r.upper);
+                assert!(r.upper - r.best_sampled <= 1e-4 * r.best_sampled.abs() + 1e-12);
+                assert!((r.best_sampled - dense).abs() < 1e-3);
+            }
+        }
+    }
+
+    #[test]
+    fn a_budget_stop_is_still_an_upper_bound() {
+        let init = vec![vec![Interval::new(-2.0, 2.0).unwrap(); 2]];
+        let opts = SearchOptions { tol: 0.0, abs_tol: 0.0, max_boxes: 20, parallel: false, ..Default::default() };
+        let r = maximize(init, f_iv, f, &opts);
+        assert!(!r.converged && r.boxes >= 20 && r.boxes < 40);
+        // sup ≥ f(π/2, π/2) = 1 + 0.1·π/2.
+        let h = std::f64::consts::FRAC_PI_2;
+        assert!(r.upper >= f(&[h, h]), "{r:?}");
+        let m = minimize(
+            vec![vec![Interval::new(-2.0, 2.0).unwrap(); 2]],
+            |b| -f_iv(b),
+            |x| -f(x),
+            &SearchOptions::default(),
+        );
+        assert!(m.upper <= -f(&[h, h]) && m.converged, "{m:?}");
+    }
+
+    #[test]
+    fn the_sensitive_rule_does_not_split_a_dead_coordinate() {
+        // f depends on x only; y's box is huge.
+        let init = vec![vec![Interval::new(-1.0, 1.0).unwrap(), Interval::new(-100.0, 100.0).unwrap()]];
+        let enc = |b: &[Interval]| (b[0].sqr().mul_f(-1.0) + b[0]).hi();
+        let fx = |x: &[f64]| -x[0] * x[0] + x[0];
+        let run = |split| {
+            let opts = SearchOptions { tol: 1e-3, parallel: false, split, max_boxes: 50_000, ..Default::default() };
+            maximize(init.clone(), enc, fx, &opts)
+        };
+        let (s, w) = (run(Split::Sensitive), run(Split::Widest));
+        assert!(s.converged && s.boxes < 2000 && s.upper >= 0.25 && w.upper >= 0.25, "{s:?} {w:?}");
+        // Widest keeps splitting y (every x box is copied 2⁷ times first); Sensitive never does.
+        assert!(!w.converged && w.boxes >= 50_000, "{w:?}");
+        assert_eq!(s.best_point[1], 0.0);
+    }
+}

@@ -146,11 +146,9 @@ pub fn k_coeffs_sym<S: Scalar>(u: &Mot<S>) -> [S; P] {
 /// `K·θ`.
 #[inline(always)]
 pub fn dot_theta<S: Scalar>(k: &[S; P], theta: &[S::Base; P]) -> S {
-    let mut acc = k[0].mul_base(theta[0]);
-    for p in 1..P {
-        acc += k[p].mul_base(theta[p]);
-    }
-    acc
+    // A pairwise sum: the rounded operations are latency-bound, a tree halves the chain.
+    let t: [S; P] = core::array::from_fn(|p| k[p].mul_base(theta[p]));
+    ((t[0] + t[1]) + (t[2] + t[3])) + ((t[4] + t[5]) + (t[6] + t[7])) + (t[8] + t[9])
 }
 
 /// One joint of the chain, as the algorithms read it.
@@ -346,29 +344,44 @@ pub fn christoffel<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
     let mut c = vec![vec![S::zero(); n * n]; n];
-    let mut cr: Vec<Mot<S>> = vec![Mot::zero(); n * n];
+    // T(a, b, c) = K(s_a × s_b, s_c) for a < b (antisymmetric in a, b), per body frame k.
+    let mut t: Vec<[S; P]> = vec![[S::zero(); P]; n * n * n];
+    let idx = |a: usize, b: usize, c: usize| (a * n + b) * n + c;
     for k in 0..n {
         let s = &sub[k];
         let th = &theta.bodies[k];
         for a in 0..=k {
-            cr[a * n + a] = Mot::zero();
             for b in a + 1..=k {
                 let x = s[a].cross(&s[b]);
-                cr[a * n + b] = x;
-                cr[b * n + a] = x.neg();
+                for (cc, sc) in s.iter().enumerate() {
+                    t[idx(a, b, cc)] = k_coeffs(&x, sc);
+                }
             }
         }
+        let tt = |a: usize, b: usize, cc: usize, out: &mut [S; P], sign: f64| {
+            if a == b {
+                return;
+            }
+            let (x, neg) = if a < b { (&t[idx(a, b, cc)], false) } else { (&t[idx(b, a, cc)], true) };
+            if (sign < 0.0) != neg {
+                for p in 0..P {
+                    out[p] -= x[p];
+                }
+            } else {
+                for p in 0..P {
+                    out[p] += x[p];
+                }
+            }
+        };
         for i in 0..=k {
             for j in 0..=k {
                 for m in 0..=j {
                     // K(s_i, s_m×s_j) − K(s_m×s_i, s_j) − K(s_j×s_i, s_m)
-                    let k1 = k_coeffs(&s[i], &cr[m * n + j]);
-                    let k2 = k_coeffs(&cr[m * n + i], &s[j]);
-                    let k3 = k_coeffs(&cr[j * n + i], &s[m]);
-                    let mut kk = k1;
-                    for p in 0..P {
-                        kk[p] = k1[p] - k2[p] - k3[p];
-                    }
+                    //   = T(m, j, i) − T(m, i, j) − T(j, i, m)
+                    let mut kk = [S::zero(); P];
+                    tt(m, j, i, &mut kk, 1.0);
+                    tt(m, i, j, &mut kk, -1.0);
+                    tt(j, i, m, &mut kk, -1.0);
                     let v = dot_theta(&kk, th).mul_f(0.5);
                     c[m][i * n + j] += v;
                     if m != j {

@@ -6,8 +6,8 @@
 //! lower endpoint one float down and the upper one float up (`f64::next_down`/`next_up`), so the
 //! exact real result of the operation on any reals inside the operands lies inside the returned
 //! interval. For a product the four endpoint products are formed first and only the smallest is
-//! moved down and the largest up: `min_i next_down(p_i) = next_down(min_i p_i)`, since
-//! `next_down` is monotone.
+//! moved down and the largest up: `min_i pred(p_i) = pred(min_i p_i)`, since
+//! `pred` is monotone.
 //!
 //! `sin` and `cos` of an endpoint come from the C library; glibc documents at most 1 ulp of
 //! error on x86-64 and a test here checks 20 000 arguments against a double-double reference.
@@ -44,14 +44,35 @@ impl fmt::Display for Interval {
     }
 }
 
+/// `φ = u (1 + 2u)`, `u = 2⁻⁵³` (Rump, Zimmermann, Boldo & Melquiond 2009).
+const PHI: f64 = 1.0 / (1u64 << 53) as f64 * (1.0 + 2.0 / (1u64 << 53) as f64);
+/// The smallest positive subnormal, `2⁻¹⁰⁷⁴`.
+const ETA: f64 = f64::from_bits(1);
+
+/// A float `≤ pred(x)`: `x − (φ|x| + η)` in round-to-nearest (Rump, Zimmermann, Boldo &
+/// Melquiond, "Computing predecessor and successor in rounding to nearest", BIT 49, 2009:
+/// the result is `pred(x)` or `pred(pred(x))`). Branch-free, unlike `f64::next_down`.
 #[inline(always)]
 fn down(x: f64) -> f64 {
-    x.next_down()
+    x - (x.abs() * PHI + ETA)
 }
 
+/// A float `≥ succ(x)`: `x + (φ|x| + η)` (see [`down`]).
 #[inline(always)]
 fn up(x: f64) -> f64 {
-    x.next_up()
+    x + (x.abs() * PHI + ETA)
+}
+
+/// `min` of two non-NaN floats (one compare; `f64::min`'s NaN handling is not needed).
+#[inline(always)]
+fn min2(a: f64, b: f64) -> f64 {
+    if a < b { a } else { b }
+}
+
+/// `max` of two non-NaN floats.
+#[inline(always)]
+fn max2(a: f64, b: f64) -> f64 {
+    if a > b { a } else { b }
 }
 
 /// Error allowance of a C-library `sin`/`cos` value `s`: 4 ulp (relative `2⁻⁵⁰`) plus `2⁻⁶⁰`.
@@ -286,7 +307,9 @@ impl Mul for Interval {
         let p2 = self.lo * o.hi;
         let p3 = self.hi * o.lo;
         let p4 = self.hi * o.hi;
-        Interval { lo: down(p1.min(p2).min(p3.min(p4))), hi: up(p1.max(p2).max(p3.max(p4))) }
+        // 0·∞ = NaN can only arise from an infinite endpoint; with finite operands (what the
+        // public functions accept) every product is a number.
+        Interval { lo: down(min2(min2(p1, p2), min2(p3, p4))), hi: up(max2(max2(p1, p2), max2(p3, p4))) }
     }
 }
 

@@ -25,6 +25,7 @@ pub mod linalg;
 pub mod scalar;
 pub mod theorem1;
 
+pub use bnb::{BoundResult, SearchOptions, Split, maximize, minimize};
 pub use boxes::{
     EnclosureError, IMatrix, IVector, ThetaBox, box_around, christoffel, christoffel_centered, christoffel_jacobian_q,
     coriolis, gravity, gravity_centered, gravity_jacobian_q, inverse_dynamics, inverse_dynamics_jacobian_q,

@@ -123,7 +123,10 @@ fn jacobian_enclosures_contain_the_derivatives() {
                     let fdq = fd(&fq, &q, k, 1e-6);
                     let fdqd = fd(&fqd, &qd, k, 1e-6);
                     let seeded = |x: &[f64], at: usize| -> Vec<Dual<f64, 16>> {
-                        x.iter().enumerate().map(|(i, &v)| if i == at { Dual::variable(v, 0) } else { Dual::constant(v) }).collect()
+                        x.iter()
+                            .enumerate()
+                            .map(|(i, &v)| if i == at { Dual::variable(v, 0) } else { Dual::constant(v) })
+                            .collect()
                     };
                     let cst = |x: &[f64]| -> Vec<Dual<f64, 16>> { x.iter().map(|&v| Dual::constant(v)).collect() };
                     let dq = chain::inverse_dynamics(&chain, &seeded(&q, k), &cst(&qd), &cst(&qdd), &th, true);

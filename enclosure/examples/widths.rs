@@ -1,0 +1,91 @@
+//! Per-box cost of each primitive and enclosure widths against the sampled range, for the
+//! Panda and the UR5: `cargo run --release -p rmc-enclosure --example widths`.
+use dynamics::{Gravity, ParameterBox, builtin};
+use enclosure::*;
+use std::time::Instant;
+
+fn time<T>(label: &str, reps: usize, mut f: impl FnMut() -> T) {
+    let t = Instant::now();
+    for _ in 0..reps {
+        std::hint::black_box(f());
+    }
+    println!("  {label:<34} {:>9.1} µs", t.elapsed().as_secs_f64() * 1e6 / reps as f64);
+}
+
+struct Lcg(u64);
+impl Lcg {
+    fn unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn main() {
+    for name in ["panda", "ur5"] {
+        let model = builtin(name).unwrap();
+        let n = model.dof();
+        let psi = ParameterBox::around(&model, 0.1, 0.01, 0.1).unwrap();
+        let (lo, hi) = psi.theta_interval(&model);
+        let theta = ThetaBox::from_bounds(&model, &lo, &hi).unwrap();
+        let theta0 = ThetaBox::of_model(&model);
+        let qc: Vec<f64> = (0..n).map(|i| 0.3 + 0.2 * i as f64 * if i % 2 == 0 { 1.0 } else { -1.0 }).collect();
+        println!("{name} ({n} joints), box half-width 0.05 rad (width 0.1), Θ box of ±10 % mass/inertia, ±1 cm com:");
+        let qb = box_around(&qc, &vec![0.05; n]);
+        let qdb = box_around(&vec![0.5; n], &vec![0.05; n]);
+        let qddb = box_around(&vec![1.0; n], &vec![0.1; n]);
+        time("mass_matrix", 2000, || mass_matrix(&model, &qb, &theta).unwrap());
+        time("mass_matrix_centered", 300, || mass_matrix_centered(&model, &qb, &theta).unwrap());
+        time("christoffel (all C_k)", 300, || christoffel(&model, &qb, &theta).unwrap());
+        time("christoffel_centered", 30, || christoffel_centered(&model, &qb, &theta).unwrap());
+        time("gravity", 2000, || gravity(&model, &qb, &theta).unwrap());
+        time("gravity_centered", 300, || gravity_centered(&model, &qb, &theta).unwrap());
+        time("inverse_dynamics", 2000, || inverse_dynamics(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap());
+        time("inverse_dynamics_jacobian_q", 300, || {
+            inverse_dynamics_jacobian_q(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap()
+        });
+        time("mass_matrix_jacobian_q", 300, || mass_matrix_jacobian_q(&model, &qb, &theta).unwrap());
+        time("symmetric_eigen_bounds (M)", 2000, || symmetric_eigen_bounds(&mass_matrix(&model, &qb, &theta).unwrap()));
+        // Widths against the sampled range, Θ = Θ0 (q only) and the Θ box.
+        let mut rng = Lcg(5);
+        for (label, th) in [("Θ0", &theta0), ("Θ box", &theta)] {
+            for half in [0.05, 0.005] {
+                let qb = box_around(&qc, &vec![half; n]);
+                let m = mass_matrix(&model, &qb, th).unwrap();
+                let mc = mass_matrix_centered(&model, &qb, th).unwrap();
+                let mut lo_s = nalgebra::DMatrix::from_element(n, n, f64::INFINITY);
+                let mut hi_s = nalgebra::DMatrix::from_element(n, n, f64::NEG_INFINITY);
+                for _ in 0..4000 {
+                    let q: Vec<f64> = qb.iter().map(|x| x.lo() + (x.hi() - x.lo()) * rng.unit()).collect();
+                    let tp: Vec<f64> = th
+                        .bodies
+                        .iter()
+                        .flat_map(|b| {
+                            b.iter().map(|x| if rng.unit() < 0.5 { x.lo() } else { x.hi() }).collect::<Vec<_>>()
+                        })
+                        .collect();
+                    let pt = ThetaBox::from_point(&model, &tp).unwrap();
+                    let v = mass_matrix(&model, &point_box(&q), &pt).unwrap();
+                    for i in 0..n * n {
+                        lo_s[i] = lo_s[i].min(v[i].mid());
+                        hi_s[i] = hi_s[i].max(v[i].mid());
+                    }
+                }
+                let (mut wn, mut wc, mut ws) = (0.0f64, 0.0f64, 0.0f64);
+                let (mut rn, mut rc) = (0.0f64, 0.0f64);
+                for i in 0..n * n {
+                    let s = hi_s[i] - lo_s[i];
+                    wn = wn.max(m[i].width());
+                    wc = wc.max(mc[i].width());
+                    ws = ws.max(s);
+                    if s > 1e-6 {
+                        rn = rn.max(m[i].width() / s);
+                        rc = rc.max(mc[i].width() / s);
+                    }
+                }
+                println!(
+                    "  M widths, {label}, half-width {half}: max entry width natural {wn:.3e}, centred {wc:.3e}, sampled range {ws:.3e}; worst ratio to sampled natural {rn:.2}, centred {rc:.2}"
+                );
+            }
+        }
+    }
+}
