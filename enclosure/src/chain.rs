@@ -460,3 +460,30 @@ pub fn inverse_dynamics<S: Scalar>(
     }
     tau
 }
+
+fn combine<S: Scalar>(sub_k: &[Mot<S>], u: &[S]) -> Mot<S> {
+    let mut acc = Mot::zero();
+    for (s, &ui) in sub_k.iter().zip(u) {
+        acc = acc.add(&s.scale(ui));
+    }
+    acc
+}
+
+/// The Θ-gradient of `uᵀ M(q;Θ) w`: per body `K(U_k, W_k)` with `U_k = Σ_{i≤k} u_i s_i⁽ᵏ⁾`
+/// (bilinearity of K), and per joint `u_i w_i` for the armature; O(n²).
+pub fn mass_form_gradient<S: Scalar>(chain: &Chain, q: &[S], u: &[S], w: &[S]) -> (Vec<[S; P]>, Vec<S>) {
+    let n = chain.dof();
+    let sc = chain.sin_cos(q);
+    let sub = chain.subspaces(q, &sc);
+    let g = (0..n).map(|k| k_coeffs(&combine(&sub[k], u), &combine(&sub[k], w))).collect();
+    (g, (0..n).map(|i| u[i] * w[i]).collect())
+}
+
+/// The Θ-gradient of `uᵀ G(q;Θ)`: per body `K(U_k, a_k)`.
+pub fn gravity_form_gradient<S: Scalar>(chain: &Chain, q: &[S], u: &[S]) -> Vec<[S; P]> {
+    let n = chain.dof();
+    let sc = chain.sin_cos(q);
+    let sub = chain.subspaces(q, &sc);
+    let ag = chain.gravity_accelerations(q, &sc);
+    (0..n).map(|k| k_coeffs(&combine(&sub[k], u), &ag[k])).collect()
+}

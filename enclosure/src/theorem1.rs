@@ -1,1 +1,393 @@
+//! Theorem 1's global model quantities, rigorously, with the same definitions (and the same
+//! split into a part over Ψ × configurations and a part along the trajectory) as today's
+//! `control::certificate::model_bounds`:
+//!
+//! * `σmax = sup λmax(M(q;Θ))` over the configuration box and the Θ box (hull of Ψ);
+//! * `σmin ≥ inf max(λmin(M(q;Θ)), λmin(M(q;Θ_floor)))`, where `M(q;Θ) ⪰ M(q;Θ_floor)` for every
+//!   Θ ∈ Ψ (each body cut to its smallest rotational inertia, mass and first moment dropped,
+//!   which removes only positive semi-definite terms; see [`theta_floor`]);
+//! * `ρ11 = max(σmax − inf λmin(M0), sup λmax(M0) − σmin)` with M0 = M(q_d;Θ0) over the
+//!   trajectory boxes (the eigenvalues of `M − M0` lie in that range);
+//! * `ρ12 = sup Σ_k ‖C_k(q;Θ)‖₂` (configuration box × Θ box);
+//! * `ρ13 = sup Σ_k ‖C_k(q_d;Θ0)‖₂` (trajectory boxes);
+//! * `ρ14 = sup ‖G(q;Θ)‖ + sup ‖G(q_d;Θ0)‖` (triangle inequality, as today).
+//!
+//! Every supremum is a [`crate::bnb::maximize`] over interval enclosures (Θ enters exactly, see
+//! [`crate::chain`]), so every returned value is a rigorous bound. Each search stops at the
+//! relative tolerance or at its share of the time budget; `converged` says which. The sampled
+//! values are attained: for σmax and ‖G‖ at the vertex of the Θ box that maximises the
+//! linearised quantity at that configuration (greedy), for Σ‖C_k‖ at the best of Θ's midpoint
+//! and eight fixed vertices — all points of the Θ box, the hull of Ψ the bounds range over; for
+//! σmin at Θ0, a point of Ψ.
 
+use crate::bnb::{BoundResult, SearchOptions, Split, maximize, minimize};
+use crate::boxes::{EnclosureError, ThetaBox, christoffel, gravity, mass_matrix};
+use crate::chain::{self, Chain, P, Params};
+use crate::interval::Interval;
+use crate::linalg::{spectral_norm_upper, symmetric_eigen_bounds, vector_norm_upper};
+use dynamics::{JointKind, Model, ParameterBox};
+use nalgebra::DMatrix;
+use std::time::{Duration, Instant};
+
+/// The desired trajectory over one time segment `[t_j, t_j + δ]`: boxes containing `q_d`,
+/// `q̇_d`, `q̈_d` over the segment (Theorem 1 uses `q`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TrajectoryBox {
+    /// `q_d([t_j, t_j + δ])`.
+    pub q: Vec<Interval>,
+    /// `q̇_d([t_j, t_j + δ])`.
+    pub qd: Vec<Interval>,
+    /// `q̈_d([t_j, t_j + δ])`.
+    pub qdd: Vec<Interval>,
+}
+
+/// How long to search and how close to get.
+#[derive(Clone, Debug)]
+pub struct Theorem1Options {
+    /// Relative tolerance of each supremum against its best sampled value.
+    pub tol: f64,
+    /// Total wall-clock budget, shared by the eight searches.
+    pub time_budget: Duration,
+    /// Evaluate boxes in parallel (rayon).
+    pub parallel: bool,
+    /// Print a progress line per search (stderr).
+    pub progress: bool,
+}
+
+impl Default for Theorem1Options {
+    fn default() -> Self {
+        Theorem1Options { tol: 0.02, time_budget: Duration::from_secs(5), parallel: true, progress: false }
+    }
+}
+
+/// One supremum (or infimum): the rigorous bound, the best sampled value, and the search.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Quantity {
+    /// Rigorous bound (upper for a supremum, lower for an infimum).
+    pub bound: f64,
+    /// Best value attained by a sample.
+    pub best_sampled: f64,
+    /// Reached the tolerance.
+    pub converged: bool,
+    /// Boxes evaluated.
+    pub boxes: usize,
+    /// Time spent.
+    pub elapsed: Duration,
+}
+
+impl From<BoundResult> for Quantity {
+    fn from(r: BoundResult) -> Quantity {
+        Quantity {
+            bound: r.upper,
+            best_sampled: r.best_sampled,
+            converged: r.converged,
+            boxes: r.boxes,
+            elapsed: r.elapsed,
+        }
+    }
+}
+
+/// The parts each ρ is assembled from.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Parts {
+    /// `sup λmax(M(q;Θ))` over configurations × Θ box.
+    pub m_max: Quantity,
+    /// `inf` of the λmin lower bound (with the floor) over configurations × Ψ.
+    pub m_min: Quantity,
+    /// `sup Σ_k ‖C_k(q;Θ)‖₂`.
+    pub c_sum: Quantity,
+    /// `sup ‖G(q;Θ)‖₂`.
+    pub g_sup: Quantity,
+    /// `sup λmax(M(q_d;Θ0))` over the trajectory boxes.
+    pub m0_max: Quantity,
+    /// `inf λmin(M(q_d;Θ0))` over the trajectory boxes.
+    pub m0_min: Quantity,
+    /// `sup Σ_k ‖C_k(q_d;Θ0)‖₂`.
+    pub c0_sum: Quantity,
+    /// `sup ‖G(q_d;Θ0)‖₂`.
+    pub g0_sup: Quantity,
+}
+
+/// Theorem 1's model bounds.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Theorem1Bounds {
+    /// ρ11 (kg·m²).
+    pub rho11: f64,
+    /// ρ12 (kg·m²).
+    pub rho12: f64,
+    /// ρ13 (kg·m²).
+    pub rho13: f64,
+    /// ρ14 (N·m).
+    pub rho14: f64,
+    /// Upper bound of σmax(M) (kg·m²).
+    pub sigma_max: f64,
+    /// Lower bound of σmin(M) (kg·m²); ≤ 0 means none was found.
+    pub sigma_min: f64,
+    /// Per value `[ρ11, ρ12, ρ13, ρ14, σmax, σmin]`: every part reached the tolerance.
+    pub converged: [bool; 6],
+    /// All six are rigorous bounds (always true: the values come from enclosures; a search that
+    /// ran out of time is looser, not invalid).
+    pub guaranteed: bool,
+    /// The parts.
+    pub parts: Parts,
+    /// How they were obtained.
+    pub method: String,
+    /// Total time.
+    pub elapsed: Duration,
+}
+
+/// The configuration box: each joint's position limits, `[−π, π]` for a revolute joint without
+/// limits (M, C, G are 2π-periodic in it); an error for a prismatic joint without limits.
+pub fn configuration_box(model: &Model) -> Result<Vec<Interval>, EnclosureError> {
+    model
+        .joints()
+        .iter()
+        .enumerate()
+        .map(|(i, j)| match (j.limits.position, j.kind) {
+            (Some((lo, hi)), _) => Interval::new(lo, hi).ok_or(EnclosureError::NotFinite { what: "limits", index: i }),
+            (None, JointKind::Revolute) => {
+                Ok(Interval::new(-std::f64::consts::PI, std::f64::consts::PI).unwrap_or_default())
+            }
+            (None, JointKind::Prismatic) => Err(EnclosureError::Unbounded { joint: i }),
+        })
+        .collect()
+}
+
+/// `Θ_floor` for Ψ: per body the rotational inertia `s_lo I_c` about the centre of mass
+/// (smallest scale of Ψ), as a parameter vector with zero mass and first moment (a payload
+/// only adds a positive semi-definite term, so it is left out); zero armature (pass
+/// `armature_lo` to keep the armature's lower bounds). `M(q;Θ) ⪰ M(q;Θ_floor)` for every Θ ∈ Ψ,
+/// because a body's spatial inertia is `diag(I_c, 0) + m [c×; 1][c×; 1]ᵀ` about its origin.
+pub fn theta_floor(model: &Model, psi: &ParameterBox, armature_lo: Option<&[f64]>) -> ThetaBox {
+    let n = model.dof();
+    let bodies = (0..n)
+        .map(|i| {
+            let mut p = [Interval::ZERO; P];
+            if let Some(b) = psi.bodies.get(i) {
+                let ic = b.inertia_com * b.inertia_scale.0.max(0.0);
+                let v = [ic[(0, 0)], ic[(0, 1)], ic[(0, 2)], ic[(1, 1)], ic[(1, 2)], ic[(2, 2)]];
+                for (k, x) in v.iter().enumerate() {
+                    p[4 + k] = Interval::point(*x);
+                }
+            }
+            p
+        })
+        .collect();
+    let armature =
+        (0..n).map(|i| Interval::point(armature_lo.and_then(|a| a.get(i)).copied().unwrap_or(0.0).max(0.0))).collect();
+    Params { bodies, armature }
+}
+
+fn f64_params(t: &ThetaBox, mut pick: impl FnMut(usize, usize, Interval) -> f64) -> Params<f64> {
+    let mut bodies = Vec::with_capacity(t.bodies.len());
+    for (k, b) in t.bodies.iter().enumerate() {
+        let mut out = [0.0; P];
+        for p in 0..P {
+            out[p] = pick(k, p, b[p]);
+        }
+        bodies.push(out);
+    }
+    let mut armature = Vec::with_capacity(t.armature.len());
+    for (i, a) in t.armature.iter().enumerate() {
+        armature.push(pick(usize::MAX, i, *a));
+    }
+    Params { bodies, armature }
+}
+
+fn dmat(n: usize, v: &[f64]) -> DMatrix<f64> {
+    DMatrix::from_row_slice(n, n, v)
+}
+
+/// The vertex of the Θ box maximising a linear functional with these gradients.
+fn greedy_vertex(theta: &ThetaBox, grads: &[[f64; P]], arm: &[f64], sign: f64) -> Params<f64> {
+    f64_params(theta, |k, p, x| {
+        let g = if k == usize::MAX { arm[p] } else { grads[k][p] };
+        if g * sign >= 0.0 { x.hi() } else { x.lo() }
+    })
+}
+
+fn spectral(a: &DMatrix<f64>) -> f64 {
+    a.clone().svd(false, false).singular_values.max()
+}
+
+/// Computes the bounds (see the module doc). `theta` is the Θ box (hull of Ψ, with the
+/// armature box), `theta0` the nominal parameters (degenerate), `floor` the Θ_floor of
+/// [`theta_floor`] (or `None`), `configuration` the box of q ([`configuration_box`]),
+/// `trajectory` the desired trajectory's boxes (at least one).
+pub fn theorem1_bounds(
+    model: &Model,
+    theta: &ThetaBox,
+    theta0: &ThetaBox,
+    floor: Option<&ThetaBox>,
+    configuration: &[Interval],
+    trajectory: &[TrajectoryBox],
+    opts: &Theorem1Options,
+) -> Result<Theorem1Bounds, EnclosureError> {
+    let start = Instant::now();
+    let n = model.dof();
+    let chain = Chain::new(model);
+    // Validate once through the public enclosures (errors, not panics, on bad input).
+    mass_matrix(model, configuration, theta)?;
+    mass_matrix(model, configuration, theta0)?;
+    if let Some(f) = floor {
+        mass_matrix(model, configuration, f)?;
+    }
+    if trajectory.is_empty() {
+        return Err(EnclosureError::Length { what: "trajectory boxes", expected: "at least 1".into(), got: 0 });
+    }
+    for t in trajectory {
+        mass_matrix(model, &t.q, theta0)?;
+    }
+    let th0 = f64_params(theta0, |_, _, x| x.mid());
+    let thc = f64_params(theta, |_, _, x| x.mid());
+    // Eight fixed vertices of the Θ box (a deterministic pattern), for sampling Σ‖C_k‖.
+    let vertices: Vec<Params<f64>> = (0..8u64)
+        .map(|v| {
+            let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ v.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            f64_params(theta, |_, _, x| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                if state >> 63 == 1 { x.hi() } else { x.lo() }
+            })
+        })
+        .collect();
+
+    let searches = 8u32;
+    let mut remaining = searches;
+    let mut run = |label: &str, f: &mut dyn FnMut(&SearchOptions) -> BoundResult| -> Quantity {
+        let left = opts.time_budget.saturating_sub(start.elapsed());
+        let o = SearchOptions {
+            tol: opts.tol,
+            abs_tol: 1e-9,
+            time_budget: left / remaining.max(1),
+            max_boxes: 5_000_000,
+            split: Split::Sensitive,
+            parallel: opts.parallel,
+            progress: opts.progress.then(|| format!("theorem 1, {label}")),
+        };
+        remaining = remaining.saturating_sub(1);
+        f(&o).into()
+    };
+    let traj: Vec<Vec<Interval>> = trajectory.iter().map(|t| t.q.clone()).collect();
+    let config = vec![configuration.to_vec()];
+
+    // Along the trajectory, Θ0.
+    let m0_max = run("λmax M0", &mut |o| {
+        maximize(
+            traj.clone(),
+            |b| symmetric_eigen_bounds(&mass_matrix(model, b, theta0).unwrap_or_default()).max_upper,
+            |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().max(),
+            o,
+        )
+    });
+    let m0_min = run("λmin M0", &mut |o| {
+        minimize(
+            traj.clone(),
+            |b| symmetric_eigen_bounds(&mass_matrix(model, b, theta0).unwrap_or_default()).min_lower,
+            |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().min(),
+            o,
+        )
+    });
+    let c_enclosure = |b: &[Interval], t: &ThetaBox| -> f64 {
+        match christoffel(model, b, t) {
+            Ok(c) => c.iter().fold(0.0, |s, ck| (s + spectral_norm_upper(ck)).next_up()),
+            Err(_) => f64::INFINITY,
+        }
+    };
+    let c_sample = |q: &[f64], t: &Params<f64>| -> f64 {
+        chain::christoffel(&chain, q, t).iter().map(|ck| spectral(&dmat(n, ck))).sum()
+    };
+    let c0_sum =
+        run("Σ‖C0_k‖", &mut |o| maximize(traj.clone(), |b| c_enclosure(b, theta0), |q| c_sample(q, &th0), o));
+    let g_enclosure =
+        |b: &[Interval], t: &ThetaBox| -> f64 { gravity(model, b, t).map_or(f64::INFINITY, |g| vector_norm_upper(&g)) };
+    let g_norm =
+        |q: &[f64], t: &Params<f64>| -> f64 { chain::gravity(&chain, q, t).iter().map(|x| x * x).sum::<f64>().sqrt() };
+    let g0_sup = run("‖G0‖", &mut |o| maximize(traj.clone(), |b| g_enclosure(b, theta0), |q| g_norm(q, &th0), o));
+
+    // Over the configuration box and Θ.
+    let m_max = run("λmax M", &mut |o| {
+        maximize(
+            config.clone(),
+            |b| symmetric_eigen_bounds(&mass_matrix(model, b, theta).unwrap_or_default()).max_upper,
+            |q| {
+                let e = dmat(n, &chain::mass_matrix(&chain, q, &thc)).symmetric_eigen();
+                let (imax, _) = e.eigenvalues.argmax();
+                let v: Vec<f64> = e.eigenvectors.column(imax).iter().copied().collect();
+                let (g, a) = chain::mass_form_gradient(&chain, q, &v, &v);
+                let th = greedy_vertex(theta, &g, &a, 1.0);
+                dmat(n, &chain::mass_matrix(&chain, q, &th)).symmetric_eigenvalues().max()
+            },
+            o,
+        )
+    });
+    let m_min = run("λmin M", &mut |o| {
+        minimize(
+            config.clone(),
+            |b| {
+                let a = symmetric_eigen_bounds(&mass_matrix(model, b, theta).unwrap_or_default()).min_lower;
+                let f = floor.map_or(f64::NEG_INFINITY, |f| {
+                    symmetric_eigen_bounds(&mass_matrix(model, b, f).unwrap_or_default()).min_lower
+                });
+                a.max(f)
+            },
+            |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().min(),
+            o,
+        )
+    });
+    let c_sum = run("Σ‖C_k‖", &mut |o| {
+        maximize(
+            config.clone(),
+            |b| c_enclosure(b, theta),
+            |q| vertices.iter().chain(std::iter::once(&thc)).map(|t| c_sample(q, t)).fold(f64::NEG_INFINITY, f64::max),
+            o,
+        )
+    });
+    let g_sup = run("‖G‖", &mut |o| {
+        maximize(
+            config.clone(),
+            |b| g_enclosure(b, theta),
+            |q| {
+                let g = chain::gravity(&chain, q, &thc);
+                let sub_grad = chain::gravity_form_gradient(&chain, q, &g);
+                let th = greedy_vertex(theta, &sub_grad, &vec![0.0; n], 1.0);
+                g_norm(q, &th).max(g_norm(q, &thc))
+            },
+            o,
+        )
+    });
+
+    let up = |x: f64| x.next_up();
+    let rho11 = up(m_max.bound - m0_min.bound).max(up(m0_max.bound - m_min.bound)).max(0.0);
+    let rho12 = c_sum.bound;
+    let rho13 = c0_sum.bound;
+    let rho14 = up(g_sup.bound + g0_sup.bound);
+    let converged = [
+        m_max.converged && m0_min.converged && m0_max.converged && m_min.converged,
+        c_sum.converged,
+        c0_sum.converged,
+        g_sup.converged && g0_sup.converged,
+        m_max.converged,
+        m_min.converged,
+    ];
+    let method = format!(
+        "guaranteed: interval enclosures (outward rounding) of M, C_k, G in regressor form over boxes of q and the Θ box{}, verified eigenvalue and spectral-norm bounds, branch and bound to a relative tolerance {} within {:.1} s ({} boxes); converged [ρ11, ρ12, ρ13, ρ14, σmax, σmin] = {:?}",
+        if floor.is_some() { " (σmin with the rotational-inertia floor of Ψ)" } else { "" },
+        opts.tol,
+        opts.time_budget.as_secs_f64(),
+        [&m_max, &m_min, &c_sum, &g_sup, &m0_max, &m0_min, &c0_sum, &g0_sup].iter().map(|q| q.boxes).sum::<usize>(),
+        converged
+    );
+    Ok(Theorem1Bounds {
+        rho11,
+        rho12,
+        rho13,
+        rho14,
+        sigma_max: m_max.bound,
+        sigma_min: m_min.bound,
+        converged,
+        guaranteed: true,
+        parts: Parts { m_max, m_min, c_sum, g_sup, m0_max, m0_min, c0_sum, g0_sup },
+        method,
+        elapsed: start.elapsed(),
+    })
+}
