@@ -69,7 +69,7 @@ pub fn nonneg_spectral_upper(b: &DMatrix<f64>) -> f64 {
     }
     // Power iteration on BᵀB (approximate), then the verified bound.
     let mut x = vec![1.0; c];
-    for _ in 0..30 {
+    for _ in 0..12 {
         let y = mat_vec_up(b, &x, false);
         let z = mat_vec_up(b, &y, true);
         let mx = z.iter().copied().fold(0.0, f64::max);
