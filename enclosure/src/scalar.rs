@@ -109,28 +109,57 @@ impl Scalar for Interval {
 /// Over intervals, `d_i` encloses `∂f/∂x_i` over the whole box, because every operation's
 /// derivative rule (`(ab)' = a'b + ab'`, `sin' = cos`, …) is evaluated in interval arithmetic on
 /// enclosures of the operands and of their derivatives.
+///
+/// The derivatives outside `lo..hi` are exactly zero and are skipped: in a serial chain a
+/// quantity of body k depends only on a run of joint coordinates, and constants (the joint
+/// axes, q̇ and q̈ in a q-Jacobian) have none, so most products touch a few derivatives.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Dual<S, const N: usize> {
     /// The value.
     pub v: S,
-    /// `∂v/∂x_i`.
+    /// `∂v/∂x_i` (zero outside `lo..hi`).
     pub d: [S; N],
+    lo: u8,
+    hi: u8,
 }
 
 impl<S: Scalar, const N: usize> Dual<S, N> {
     /// A constant (zero derivatives).
     #[inline]
     pub fn constant(v: S) -> Self {
-        Dual { v, d: [S::zero(); N] }
+        Dual { v, d: [S::zero(); N], lo: 0, hi: 0 }
     }
-    /// The independent variable `x_i = v`.
+    /// The independent variable `x_i = v` (a constant when `i ≥ N`).
     #[inline]
     pub fn variable(v: S, i: usize) -> Self {
-        let mut d = [S::zero(); N];
+        let mut x = Dual::constant(v);
         if i < N {
-            d[i] = S::from_f64(1.0);
+            x.d[i] = S::from_f64(1.0);
+            x.lo = i as u8;
+            x.hi = i as u8 + 1;
         }
-        Dual { v, d }
+        x
+    }
+    #[inline(always)]
+    fn is_constant(&self) -> bool {
+        self.lo >= self.hi
+    }
+    /// The union of both supports.
+    #[inline(always)]
+    fn span(&self, o: &Self) -> (u8, u8) {
+        match (self.is_constant(), o.is_constant()) {
+            (true, _) => (o.lo, o.hi),
+            (_, true) => (self.lo, self.hi),
+            _ => (self.lo.min(o.lo), self.hi.max(o.hi)),
+        }
+    }
+    #[inline(always)]
+    fn map_d(self, f: impl Fn(S) -> S, v: S) -> Self {
+        let mut d = [S::zero(); N];
+        for j in self.lo as usize..self.hi as usize {
+            d[j] = f(self.d[j]);
+        }
+        Dual { v, d, lo: self.lo, hi: self.hi }
     }
 }
 
@@ -138,11 +167,12 @@ impl<S: Scalar, const N: usize> Add for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
     fn add(self, o: Self) -> Self {
-        let mut d = self.d;
-        for (a, b) in d.iter_mut().zip(o.d) {
-            *a += b;
+        let (lo, hi) = self.span(&o);
+        let mut d = [S::zero(); N];
+        for j in lo as usize..hi as usize {
+            d[j] = self.d[j] + o.d[j];
         }
-        Dual { v: self.v + o.v, d }
+        Dual { v: self.v + o.v, d, lo, hi }
     }
 }
 
@@ -150,11 +180,12 @@ impl<S: Scalar, const N: usize> Sub for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
     fn sub(self, o: Self) -> Self {
-        let mut d = self.d;
-        for (a, b) in d.iter_mut().zip(o.d) {
-            *a -= b;
+        let (lo, hi) = self.span(&o);
+        let mut d = [S::zero(); N];
+        for j in lo as usize..hi as usize {
+            d[j] = self.d[j] - o.d[j];
         }
-        Dual { v: self.v - o.v, d }
+        Dual { v: self.v - o.v, d, lo, hi }
     }
 }
 
@@ -162,7 +193,7 @@ impl<S: Scalar, const N: usize> Neg for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
     fn neg(self) -> Self {
-        Dual { v: -self.v, d: self.d.map(|x| -x) }
+        self.map_d(|x| -x, -self.v)
     }
 }
 
@@ -170,11 +201,20 @@ impl<S: Scalar, const N: usize> Mul for Dual<S, N> {
     type Output = Self;
     #[inline(always)]
     fn mul(self, o: Self) -> Self {
-        let mut d = [S::zero(); N];
-        for i in 0..N {
-            d[i] = self.v * o.d[i] + self.d[i] * o.v;
+        let v = self.v * o.v;
+        match (self.is_constant(), o.is_constant()) {
+            (true, true) => Dual::constant(v),
+            (true, false) => o.map_d(|x| self.v * x, v),
+            (false, true) => self.map_d(|x| x * o.v, v),
+            (false, false) => {
+                let (lo, hi) = self.span(&o);
+                let mut d = [S::zero(); N];
+                for j in lo as usize..hi as usize {
+                    d[j] = self.v * o.d[j] + self.d[j] * o.v;
+                }
+                Dual { v, d, lo, hi }
+            }
         }
-        Dual { v: self.v * o.v, d }
     }
 }
 
@@ -208,21 +248,21 @@ impl<S: Scalar, const N: usize> Scalar for Dual<S, N> {
     }
     #[inline(always)]
     fn mul_f(self, c: f64) -> Self {
-        Dual { v: self.v.mul_f(c), d: self.d.map(|x| x.mul_f(c)) }
+        self.map_d(|x| x.mul_f(c), self.v.mul_f(c))
     }
     #[inline(always)]
     fn mul_base(self, b: S::Base) -> Self {
-        Dual { v: self.v.mul_base(b), d: self.d.map(|x| x.mul_base(b)) }
+        self.map_d(|x| x.mul_base(b), self.v.mul_base(b))
     }
     #[inline(always)]
     fn sqr(self) -> Self {
         let two_v = self.v.mul_f(2.0);
-        Dual { v: self.v.sqr(), d: self.d.map(|x| two_v * x) }
+        self.map_d(|x| two_v * x, self.v.sqr())
     }
     #[inline(always)]
     fn sin_cos(self) -> (Self, Self) {
         let (s, c) = self.v.sin_cos();
-        (Dual { v: s, d: self.d.map(|x| c * x) }, Dual { v: c, d: self.d.map(|x| -(s * x)) })
+        (self.map_d(|x| c * x, s), self.map_d(|x| -(s * x), c))
     }
 }
 
