@@ -21,13 +21,16 @@
 //! σmin at Θ0, a point of Ψ.
 
 use crate::bnb::{BoundResult, SearchOptions, Split, maximize, minimize};
-use crate::boxes::{EnclosureError, ThetaBox, christoffel, gravity, mass_matrix};
+use crate::boxes::{EnclosureError, IMatrix, ThetaBox, christoffel, gravity, mass_matrix, mass_matrix_centered};
 use crate::chain::{self, Chain, P, Params};
 use crate::interval::Interval;
 use crate::linalg::{spectral_norm_upper, symmetric_eigen_bounds, vector_norm_upper};
 use dynamics::{JointKind, Model, ParameterBox};
 use nalgebra::DMatrix;
 use std::time::{Duration, Instant};
+
+/// Boxes narrower than this (rad or m, every coordinate) get the centred form of M.
+const CENTRED_BELOW: f64 = 0.25;
 
 /// The desired trajectory over one time segment `[t_j, t_j + δ]`: boxes containing `q_d`,
 /// `q̇_d`, `q̈_d` over the segment (Theorem 1 uses `q`).
@@ -268,13 +271,20 @@ pub fn theorem1_bounds(
         f(&o).into()
     };
     let traj: Vec<Vec<Interval>> = trajectory.iter().map(|t| t.q.clone()).collect();
+    // M over a box: the centred form (∩ natural) once the box is narrow, where its quadratic
+    // convergence pays for its cost (~4× the natural form); the natural form on wide boxes.
+    let m_enc = |b: &[Interval], t: &ThetaBox| -> IMatrix {
+        let narrow = b.iter().all(|x| x.width() <= CENTRED_BELOW);
+        let m = if narrow { mass_matrix_centered(model, b, t) } else { mass_matrix(model, b, t) };
+        m.unwrap_or_default()
+    };
     let config = vec![configuration.to_vec()];
 
     // Along the trajectory, Θ0.
     let m0_max = run("λmax M0", &mut |o| {
         maximize(
             traj.clone(),
-            |b| symmetric_eigen_bounds(&mass_matrix(model, b, theta0).unwrap_or_default()).max_upper,
+            |b| symmetric_eigen_bounds(&m_enc(b, theta0)).max_upper,
             |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().max(),
             o,
         )
@@ -282,7 +292,7 @@ pub fn theorem1_bounds(
     let m0_min = run("λmin M0", &mut |o| {
         minimize(
             traj.clone(),
-            |b| symmetric_eigen_bounds(&mass_matrix(model, b, theta0).unwrap_or_default()).min_lower,
+            |b| symmetric_eigen_bounds(&m_enc(b, theta0)).min_lower,
             |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().min(),
             o,
         )
@@ -308,7 +318,7 @@ pub fn theorem1_bounds(
     let m_max = run("λmax M", &mut |o| {
         maximize(
             config.clone(),
-            |b| symmetric_eigen_bounds(&mass_matrix(model, b, theta).unwrap_or_default()).max_upper,
+            |b| symmetric_eigen_bounds(&m_enc(b, theta)).max_upper,
             |q| {
                 let e = dmat(n, &chain::mass_matrix(&chain, q, &thc)).symmetric_eigen();
                 let (imax, _) = e.eigenvalues.argmax();
@@ -324,10 +334,8 @@ pub fn theorem1_bounds(
         minimize(
             config.clone(),
             |b| {
-                let a = symmetric_eigen_bounds(&mass_matrix(model, b, theta).unwrap_or_default()).min_lower;
-                let f = floor.map_or(f64::NEG_INFINITY, |f| {
-                    symmetric_eigen_bounds(&mass_matrix(model, b, f).unwrap_or_default()).min_lower
-                });
+                let a = symmetric_eigen_bounds(&m_enc(b, theta)).min_lower;
+                let f = floor.map_or(f64::NEG_INFINITY, |f| symmetric_eigen_bounds(&m_enc(b, f)).min_lower);
                 a.max(f)
             },
             |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().min(),
