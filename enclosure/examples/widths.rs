@@ -45,6 +45,46 @@ fn main() {
         });
         time("mass_matrix_jacobian_q", 300, || mass_matrix_jacobian_q(&model, &qb, &theta).unwrap());
         time("symmetric_eigen_bounds (M)", 2000, || symmetric_eigen_bounds(&mass_matrix(&model, &qb, &theta).unwrap()));
+        // Lipschitz matrices over the tube box: sup |∂τ/∂q| (inverse dynamics at the velocity and
+        // acceleration boxes) from the enclosure against the largest sampled |∂τ/∂q| (Dual<f64>
+        // at 2000 points of the boxes and random vertices of the Θ box).
+        {
+            let chain = Chain::new(&model);
+            let j = inverse_dynamics_jacobian_q(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
+            let jmag = mag(&j);
+            let mut smax = nalgebra::DMatrix::<f64>::zeros(n, n);
+            let mut rng = Lcg(9);
+            for _ in 0..2000 {
+                let pick = |b: &[Interval], rng: &mut Lcg| -> Vec<f64> {
+                    b.iter().map(|x| x.lo() + (x.hi() - x.lo()) * rng.unit()).collect()
+                };
+                let (q, qd, qdd) = (pick(&qb, &mut rng), pick(&qdb, &mut rng), pick(&qddb, &mut rng));
+                let th = Params {
+                    bodies: theta
+                        .bodies
+                        .iter()
+                        .map(|b| b.map(|x| if rng.unit() < 0.5 { x.lo() } else { x.hi() }))
+                        .collect(),
+                    armature: vec![0.0; n],
+                };
+                let dq: Vec<Dual<f64, 8>> = q.iter().enumerate().map(|(i, &v)| Dual::variable(v, i)).collect();
+                let c = |x: &[f64]| -> Vec<Dual<f64, 8>> { x.iter().map(|&v| Dual::constant(v)).collect() };
+                let tau = enclosure::chain::inverse_dynamics(&chain, &dq, &c(&qd), &c(&qdd), &th, true);
+                for i in 0..n {
+                    for k in 0..n {
+                        smax[(i, k)] = smax[(i, k)].max(tau[i].d[k].abs());
+                    }
+                }
+            }
+            let ln = nonneg_spectral_upper(&jmag);
+            let ls = smax.clone().svd(false, false).singular_values.max();
+            let worst =
+                jmag.iter().zip(smax.iter()).filter(|(_, s)| **s > 1e-3).map(|(a, s)| a / s).fold(0.0f64, f64::max);
+            println!(
+                "  ID q-Jacobian over the tube box: ‖|J|‖₂ bound {ln:.3} vs ‖sampled max|J|‖₂ {ls:.3} (ratio {:.2}); worst entry ratio {worst:.2}",
+                ln / ls
+            );
+        }
         // Widths against the sampled range, Θ = Θ0 (q only) and the Θ box.
         let mut rng = Lcg(5);
         for (label, th) in [("Θ0", &theta0), ("Θ box", &theta)] {

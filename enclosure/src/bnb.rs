@@ -192,24 +192,28 @@ where
             );
             last_print = Instant::now();
         }
-        let mut work = Vec::with_capacity(2 * batch);
+        let mut work = Vec::with_capacity(batch);
         for _ in 0..batch {
             match heap.pop() {
-                Some(node) if node.upper > best => {
-                    let i = split_coordinate(&node.b, opts.split, &sample);
-                    let (l, r) = node.b[i].bisect();
-                    let (mut a, mut c) = (node.b.clone(), node.b);
-                    a[i] = l;
-                    c[i] = r;
-                    work.push(a);
-                    work.push(c);
-                }
+                Some(node) if node.upper > best => work.push(node.b),
                 Some(_) => {} // cannot raise the bound above what was sampled
                 None => break,
             }
         }
-        let evaluated: Vec<(Node, f64, Vec<f64>)> =
-            if opts.parallel { work.into_par_iter().map(eval).collect() } else { work.into_iter().map(eval).collect() };
+        // Choosing the coordinate samples f, so it runs in the parallel part too.
+        let split_eval = |b: Vec<Interval>| -> [(Node, f64, Vec<f64>); 2] {
+            let i = split_coordinate(&b, opts.split, &sample);
+            let (l, r) = b[i].bisect();
+            let (mut a, mut c) = (b.clone(), b);
+            a[i] = l;
+            c[i] = r;
+            [eval(a), eval(c)]
+        };
+        let evaluated: Vec<(Node, f64, Vec<f64>)> = if opts.parallel {
+            work.into_par_iter().flat_map_iter(split_eval).collect()
+        } else {
+            work.into_iter().flat_map(split_eval).collect()
+        };
         for (node, s, m) in evaluated {
             boxes += 1;
             if s > best {
