@@ -69,7 +69,7 @@ fn main() {
                 };
                 let dq: Vec<Dual<f64, 8>> = q.iter().enumerate().map(|(i, &v)| Dual::variable(v, i)).collect();
                 let c = |x: &[f64]| -> Vec<Dual<f64, 8>> { x.iter().map(|&v| Dual::constant(v)).collect() };
-                let tau = enclosure::chain::inverse_dynamics(&chain, &dq, &c(&qd), &c(&qdd), &th, true);
+                let tau = enclosure::chain::inverse_dynamics(&chain, &dq, &c(&qd), &c(&qdd), &th, true).unwrap();
                 for i in 0..n {
                     for k in 0..n {
                         smax[(i, k)] = smax[(i, k)].max(tau[i].d[k].abs());

@@ -161,7 +161,7 @@ pub fn mass_matrix(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IM
     let n = model.dof();
     check("q", q, n)?;
     check_theta(model, theta)?;
-    Ok(matrix(n, chain::mass_matrix(&Chain::new(model), q, theta)))
+    Ok(matrix(n, chain::mass_matrix(&Chain::new(model), q, theta)?))
 }
 
 /// Enclosures of `C_k = C(q, e_k)`, `k = 0..n` (the Christoffel-consistent Coriolis matrix:
@@ -170,7 +170,7 @@ pub fn christoffel(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<Ve
     let n = model.dof();
     check("q", q, n)?;
     check_theta(model, theta)?;
-    Ok(chain::christoffel(&Chain::new(model), q, theta).into_iter().map(|c| matrix(n, c)).collect())
+    Ok(chain::christoffel(&Chain::new(model), q, theta)?.into_iter().map(|c| matrix(n, c)).collect())
 }
 
 /// Enclosure of `C(q, q̇) = Σ_k C_k q̇_k`.
@@ -179,7 +179,7 @@ pub fn coriolis(model: &Model, q: &[Interval], qd: &[Interval], theta: &ThetaBox
     check("q", q, n)?;
     check("qd", qd, n)?;
     check_theta(model, theta)?;
-    Ok(matrix(n, chain::coriolis(&Chain::new(model), q, qd, theta)))
+    Ok(matrix(n, chain::coriolis(&Chain::new(model), q, qd, theta)?))
 }
 
 /// Enclosure of `G(q; Θ)`.
@@ -187,7 +187,7 @@ pub fn gravity(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IVecto
     let n = model.dof();
     check("q", q, n)?;
     check_theta(model, theta)?;
-    Ok(DVector::from_vec(chain::gravity(&Chain::new(model), q, theta)))
+    Ok(DVector::from_vec(chain::gravity(&Chain::new(model), q, theta)?))
 }
 
 /// Enclosure of the inverse dynamics `M q̈ + C(q, q̇) q̇ + G` (+ armature `a_i q̈_i`; gravity per
@@ -205,7 +205,7 @@ pub fn inverse_dynamics(
     check("qd", qd, n)?;
     check("qdd", qdd, n)?;
     check_theta(model, theta)?;
-    let tau = chain::inverse_dynamics(&Chain::new(model), q, qd, qdd, theta, gravity == Gravity::On);
+    let tau = chain::inverse_dynamics(&Chain::new(model), q, qd, qdd, theta, gravity == Gravity::On)?;
     Ok(DVector::from_vec(tau))
 }
 
@@ -262,7 +262,7 @@ pub fn inverse_dynamics_jacobian_q(
     check_theta(model, theta)?;
     let chain = Chain::new(model);
     Ok(with_duals!(n, D => {
-        let tau = chain::inverse_dynamics(&chain, &seeded::<D>(q), &constants::<D>(qd), &constants::<D>(qdd), theta, gravity == Gravity::On);
+        let tau = chain::inverse_dynamics(&chain, &seeded::<D>(q), &constants::<D>(qd), &constants::<D>(qdd), theta, gravity == Gravity::On)?;
         jacobian_of(n, &tau)
     }))
 }
@@ -283,7 +283,7 @@ pub fn inverse_dynamics_jacobian_qd(
     check_theta(model, theta)?;
     let chain = Chain::new(model);
     Ok(with_duals!(n, D => {
-        let tau = chain::inverse_dynamics(&chain, &constants::<D>(q), &seeded::<D>(qd), &constants::<D>(qdd), theta, gravity == Gravity::On);
+        let tau = chain::inverse_dynamics(&chain, &constants::<D>(q), &seeded::<D>(qd), &constants::<D>(qdd), theta, gravity == Gravity::On)?;
         jacobian_of(n, &tau)
     }))
 }
@@ -294,7 +294,7 @@ pub fn gravity_jacobian_q(model: &Model, q: &[Interval], theta: &ThetaBox) -> Re
     check("q", q, n)?;
     check_theta(model, theta)?;
     let chain = Chain::new(model);
-    Ok(with_duals!(n, D => jacobian_of(n, &chain::gravity(&chain, &seeded::<D>(q), theta))))
+    Ok(with_duals!(n, D => jacobian_of(n, &chain::gravity(&chain, &seeded::<D>(q), theta)?)))
 }
 
 /// Enclosures of `∂M/∂q_k`, `k = 0..n`, over the box.
@@ -304,7 +304,7 @@ pub fn mass_matrix_jacobian_q(model: &Model, q: &[Interval], theta: &ThetaBox) -
     check_theta(model, theta)?;
     let chain = Chain::new(model);
     Ok(with_duals!(n, D => {
-        let m = chain::mass_matrix(&chain, &seeded::<D>(q), theta);
+        let m = chain::mass_matrix(&chain, &seeded::<D>(q), theta)?;
         (0..n).map(|k| DMatrix::from_fn(n, n, |i, j| m[i * n + j].d[k])).collect()
     }))
 }
@@ -320,7 +320,7 @@ pub fn christoffel_jacobian_q(
     check_theta(model, theta)?;
     let chain = Chain::new(model);
     Ok(with_duals!(n, D => {
-        let c = chain::christoffel(&chain, &seeded::<D>(q), theta);
+        let c = chain::christoffel(&chain, &seeded::<D>(q), theta)?;
         c.iter().map(|cm| (0..n).map(|k| DMatrix::from_fn(n, n, |i, j| cm[i * n + j].d[k])).collect()).collect()
     }))
 }
@@ -336,9 +336,9 @@ pub fn mass_matrix_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> 
     let chain = Chain::new(model);
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
     let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
-    let at_c = chain::mass_matrix(&chain, &qc, theta);
+    let at_c = chain::mass_matrix(&chain, &qc, theta)?;
     Ok(with_duals!(n, D => {
-        let m = chain::mass_matrix(&chain, &seeded::<D>(q), theta);
+        let m = chain::mass_matrix(&chain, &seeded::<D>(q), theta)?;
         DMatrix::from_fn(n, n, |i, j| {
             let e = &m[i * n + j];
             let mut mv = at_c[i * n + j];
@@ -359,9 +359,9 @@ pub fn christoffel_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> 
     let chain = Chain::new(model);
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
     let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
-    let at_c = chain::christoffel(&chain, &qc, theta);
+    let at_c = chain::christoffel(&chain, &qc, theta)?;
     Ok(with_duals!(n, D => {
-        let c = chain::christoffel(&chain, &seeded::<D>(q), theta);
+        let c = chain::christoffel(&chain, &seeded::<D>(q), theta)?;
         c.iter().zip(&at_c).map(|(cm, cc)| DMatrix::from_fn(n, n, |i, j| {
             let e = &cm[i * n + j];
             let mut mv = cc[i * n + j];
@@ -381,9 +381,9 @@ pub fn gravity_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> Resu
     let chain = Chain::new(model);
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
     let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
-    let at_c = chain::gravity(&chain, &qc, theta);
+    let at_c = chain::gravity(&chain, &qc, theta)?;
     Ok(with_duals!(n, D => {
-        let g = chain::gravity(&chain, &seeded::<D>(q), theta);
+        let g = chain::gravity(&chain, &seeded::<D>(q), theta)?;
         DVector::from_fn(n, |i, _| {
             let mut mv = at_c[i];
             for k in 0..n {

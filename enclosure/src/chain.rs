@@ -28,7 +28,11 @@
 //! The model's numbers (axes, joint origins, gravity) are floats and are taken as exact: the
 //! enclosures are of the exact real evaluation of the same formulas `dynamics` evaluates in
 //! floating point. Rounding in the scalar type does the rest.
+//!
+//! The functions check lengths (an error, never a panic); finiteness is checked by the interval
+//! entry points of [`crate::boxes`].
 
+use crate::boxes::EnclosureError;
 use crate::scalar::Scalar;
 use dynamics::{JointKind, Model};
 
@@ -313,8 +317,32 @@ impl Params<f64> {
     }
 }
 
+/// Lengths: every joint vector `n` entries, Θ `n` bodies and `n` armature entries.
+fn check_lengths<S: Scalar>(
+    chain: &Chain,
+    vectors: &[(&'static str, &[S])],
+    theta: Option<&Params<S::Base>>,
+) -> Result<(), EnclosureError> {
+    let n = chain.dof();
+    for (what, v) in vectors {
+        if v.len() != n {
+            return Err(EnclosureError::Length { what, expected: n.to_string(), got: v.len() });
+        }
+    }
+    if let Some(t) = theta {
+        if t.bodies.len() != n {
+            return Err(EnclosureError::Length { what: "theta bodies", expected: n.to_string(), got: t.bodies.len() });
+        }
+        if t.armature.len() != n {
+            return Err(EnclosureError::Length { what: "armature", expected: n.to_string(), got: t.armature.len() });
+        }
+    }
+    Ok(())
+}
+
 /// `M(q; Θ)` (row-major n×n, both triangles, armature on the diagonal).
-pub fn mass_matrix<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Vec<S> {
+pub fn mass_matrix<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Result<Vec<S>, EnclosureError> {
+    check_lengths(chain, &[("q", q)], Some(theta))?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
@@ -334,12 +362,13 @@ pub fn mass_matrix<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -
             m[j * n + i] = m[i * n + j];
         }
     }
-    m
+    Ok(m)
 }
 
 /// `[C_0, …, C_{n−1}]` with `C_m = C(q, e_m)` (each row-major n×n), so that
 /// `C(q, q̇) = Σ_m C_m q̇_m`, `∂M/∂q_m = C_m + C_mᵀ`.
-pub fn christoffel<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Vec<Vec<S>> {
+pub fn christoffel<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Result<Vec<Vec<S>>, EnclosureError> {
+    check_lengths(chain, &[("q", q)], Some(theta))?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
@@ -391,24 +420,31 @@ pub fn christoffel<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -
             }
         }
     }
-    c
+    Ok(c)
 }
 
 /// `C(q, q̇) = Σ_m C_m q̇_m`.
-pub fn coriolis<S: Scalar>(chain: &Chain, q: &[S], qd: &[S], theta: &Params<S::Base>) -> Vec<S> {
+pub fn coriolis<S: Scalar>(
+    chain: &Chain,
+    q: &[S],
+    qd: &[S],
+    theta: &Params<S::Base>,
+) -> Result<Vec<S>, EnclosureError> {
+    check_lengths(chain, &[("q", q), ("qd", qd)], Some(theta))?;
     let n = chain.dof();
-    let ck = christoffel(chain, q, theta);
+    let ck = christoffel(chain, q, theta)?;
     let mut c = vec![S::zero(); n * n];
     for (m, cm) in ck.iter().enumerate() {
         for (dst, src) in c.iter_mut().zip(cm) {
             *dst += *src * qd[m];
         }
     }
-    c
+    Ok(c)
 }
 
 /// `G(q; Θ)`.
-pub fn gravity<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Vec<S> {
+pub fn gravity<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Result<Vec<S>, EnclosureError> {
+    check_lengths(chain, &[("q", q)], Some(theta))?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
@@ -419,7 +455,7 @@ pub fn gravity<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Ve
             g[i] += dot_theta(&k_coeffs(&sub[k][i], &ag[k]), &theta.bodies[k]);
         }
     }
-    g
+    Ok(g)
 }
 
 /// Inverse dynamics `M(q) q̈ + C(q, q̇) q̇ + G(q)` (+ armature `a_i q̈_i`), gravity when
@@ -431,7 +467,8 @@ pub fn inverse_dynamics<S: Scalar>(
     qdd: &[S],
     theta: &Params<S::Base>,
     with_gravity: bool,
-) -> Vec<S> {
+) -> Result<Vec<S>, EnclosureError> {
+    check_lengths(chain, &[("q", q), ("qd", qd), ("qdd", qdd)], Some(theta))?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
@@ -458,7 +495,7 @@ pub fn inverse_dynamics<S: Scalar>(
             tau[i] += dot_theta(&kk, th);
         }
     }
-    tau
+    Ok(tau)
 }
 
 fn combine<S: Scalar>(sub_k: &[Mot<S>], u: &[S]) -> Mot<S> {
@@ -471,19 +508,26 @@ fn combine<S: Scalar>(sub_k: &[Mot<S>], u: &[S]) -> Mot<S> {
 
 /// The Θ-gradient of `uᵀ M(q;Θ) w`: per body `K(U_k, W_k)` with `U_k = Σ_{i≤k} u_i s_i⁽ᵏ⁾`
 /// (bilinearity of K), and per joint `u_i w_i` for the armature; O(n²).
-pub fn mass_form_gradient<S: Scalar>(chain: &Chain, q: &[S], u: &[S], w: &[S]) -> (Vec<[S; P]>, Vec<S>) {
+pub fn mass_form_gradient<S: Scalar>(
+    chain: &Chain,
+    q: &[S],
+    u: &[S],
+    w: &[S],
+) -> Result<(Vec<[S; P]>, Vec<S>), EnclosureError> {
+    check_lengths::<S>(chain, &[("q", q), ("u", u), ("w", w)], None)?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
     let g = (0..n).map(|k| k_coeffs(&combine(&sub[k], u), &combine(&sub[k], w))).collect();
-    (g, (0..n).map(|i| u[i] * w[i]).collect())
+    Ok((g, (0..n).map(|i| u[i] * w[i]).collect()))
 }
 
 /// The Θ-gradient of `uᵀ G(q;Θ)`: per body `K(U_k, a_k)`.
-pub fn gravity_form_gradient<S: Scalar>(chain: &Chain, q: &[S], u: &[S]) -> Vec<[S; P]> {
+pub fn gravity_form_gradient<S: Scalar>(chain: &Chain, q: &[S], u: &[S]) -> Result<Vec<[S; P]>, EnclosureError> {
+    check_lengths::<S>(chain, &[("q", q), ("u", u)], None)?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
     let ag = chain.gravity_accelerations(q, &sc);
-    (0..n).map(|k| k_coeffs(&combine(&sub[k], u), &ag[k])).collect()
+    Ok((0..n).map(|k| k_coeffs(&combine(&sub[k], u), &ag[k])).collect())
 }

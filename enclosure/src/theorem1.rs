@@ -241,6 +241,11 @@ pub fn theorem1_bounds(
     for t in trajectory {
         mass_matrix(model, &t.q, theta0)?;
     }
+    // Point evaluations (f64). The inputs were validated above, so an error cannot occur; it
+    // would give "no sample" (−∞ in a maximisation, +∞ in a minimisation), never a panic.
+    let m_pt = |q: &[f64], t: &Params<f64>| -> Option<DMatrix<f64>> {
+        chain::mass_matrix(&chain, q, t).ok().map(|v| dmat(n, &v))
+    };
     let th0 = f64_params(theta0, |_, _, x| x.mid());
     let thc = f64_params(theta, |_, _, x| x.mid());
     // Eight fixed vertices of the Θ box (a deterministic pattern), for sampling Σ‖C_k‖.
@@ -285,7 +290,7 @@ pub fn theorem1_bounds(
         maximize(
             traj.clone(),
             |b| symmetric_eigen_bounds(&m_enc(b, theta0)).max_upper,
-            |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().max(),
+            |q| m_pt(q, &th0).map_or(f64::NEG_INFINITY, |m| m.symmetric_eigenvalues().max()),
             o,
         )
     });
@@ -293,7 +298,7 @@ pub fn theorem1_bounds(
         minimize(
             traj.clone(),
             |b| symmetric_eigen_bounds(&m_enc(b, theta0)).min_lower,
-            |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().min(),
+            |q| m_pt(q, &th0).map_or(f64::INFINITY, |m| m.symmetric_eigenvalues().min()),
             o,
         )
     });
@@ -304,14 +309,15 @@ pub fn theorem1_bounds(
         }
     };
     let c_sample = |q: &[f64], t: &Params<f64>| -> f64 {
-        chain::christoffel(&chain, q, t).iter().map(|ck| spectral(&dmat(n, ck))).sum()
+        chain::christoffel(&chain, q, t).map_or(f64::NEG_INFINITY, |c| c.iter().map(|ck| spectral(&dmat(n, ck))).sum())
     };
     let c0_sum =
         run("Σ‖C0_k‖", &mut |o| maximize(traj.clone(), |b| c_enclosure(b, theta0), |q| c_sample(q, &th0), o));
     let g_enclosure =
         |b: &[Interval], t: &ThetaBox| -> f64 { gravity(model, b, t).map_or(f64::INFINITY, |g| vector_norm_upper(&g)) };
-    let g_norm =
-        |q: &[f64], t: &Params<f64>| -> f64 { chain::gravity(&chain, q, t).iter().map(|x| x * x).sum::<f64>().sqrt() };
+    let g_norm = |q: &[f64], t: &Params<f64>| -> f64 {
+        chain::gravity(&chain, q, t).map_or(f64::NEG_INFINITY, |g| g.iter().map(|x| x * x).sum::<f64>().sqrt())
+    };
     let g0_sup = run("‖G0‖", &mut |o| maximize(traj.clone(), |b| g_enclosure(b, theta0), |q| g_norm(q, &th0), o));
 
     // Over the configuration box and Θ.
@@ -320,12 +326,13 @@ pub fn theorem1_bounds(
             config.clone(),
             |b| symmetric_eigen_bounds(&m_enc(b, theta)).max_upper,
             |q| {
-                let e = dmat(n, &chain::mass_matrix(&chain, q, &thc)).symmetric_eigen();
+                let Some(m) = m_pt(q, &thc) else { return f64::NEG_INFINITY };
+                let e = m.symmetric_eigen();
                 let (imax, _) = e.eigenvalues.argmax();
                 let v: Vec<f64> = e.eigenvectors.column(imax).iter().copied().collect();
-                let (g, a) = chain::mass_form_gradient(&chain, q, &v, &v);
+                let Ok((g, a)) = chain::mass_form_gradient(&chain, q, &v, &v) else { return f64::NEG_INFINITY };
                 let th = greedy_vertex(theta, &g, &a, 1.0);
-                dmat(n, &chain::mass_matrix(&chain, q, &th)).symmetric_eigenvalues().max()
+                m_pt(q, &th).map_or(f64::NEG_INFINITY, |m| m.symmetric_eigenvalues().max())
             },
             o,
         )
@@ -338,7 +345,7 @@ pub fn theorem1_bounds(
                 let f = floor.map_or(f64::NEG_INFINITY, |f| symmetric_eigen_bounds(&m_enc(b, f)).min_lower);
                 a.max(f)
             },
-            |q| dmat(n, &chain::mass_matrix(&chain, q, &th0)).symmetric_eigenvalues().min(),
+            |q| m_pt(q, &th0).map_or(f64::INFINITY, |m| m.symmetric_eigenvalues().min()),
             o,
         )
     });
@@ -355,8 +362,8 @@ pub fn theorem1_bounds(
             config.clone(),
             |b| g_enclosure(b, theta),
             |q| {
-                let g = chain::gravity(&chain, q, &thc);
-                let sub_grad = chain::gravity_form_gradient(&chain, q, &g);
+                let Ok(g) = chain::gravity(&chain, q, &thc) else { return f64::NEG_INFINITY };
+                let Ok(sub_grad) = chain::gravity_form_gradient(&chain, q, &g) else { return f64::NEG_INFINITY };
                 let th = greedy_vertex(theta, &sub_grad, &vec![0.0; n], 1.0);
                 g_norm(q, &th).max(g_norm(q, &thc))
             },

@@ -21,10 +21,10 @@ fn f64_instances_match_dynamics() {
             let (qd, qdd) = (rng.vec(n, -2.0, 2.0), rng.vec(n, -2.0, 2.0));
             let (m_ref, c_ref, g_ref) = reference(&model, &q);
             let scale = m_ref.abs().max();
-            let m = chain::mass_matrix(&chain, &q, &theta);
-            let c = chain::christoffel(&chain, &q, &theta);
-            let g = chain::gravity(&chain, &q, &theta);
-            let tau = chain::inverse_dynamics(&chain, &q, &qd, &qdd, &theta, true);
+            let m = chain::mass_matrix(&chain, &q, &theta).unwrap();
+            let c = chain::christoffel(&chain, &q, &theta).unwrap();
+            let g = chain::gravity(&chain, &q, &theta).unwrap();
+            let tau = chain::inverse_dynamics(&chain, &q, &qd, &qdd, &theta, true).unwrap();
             let tau_ref = reference_rnea(&model, &q, &qd, &qdd);
             for i in 0..n {
                 for j in 0..n {

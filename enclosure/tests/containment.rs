@@ -129,10 +129,11 @@ fn jacobian_enclosures_contain_the_derivatives() {
                             .collect()
                     };
                     let cst = |x: &[f64]| -> Vec<Dual<f64, 16>> { x.iter().map(|&v| Dual::constant(v)).collect() };
-                    let dq = chain::inverse_dynamics(&chain, &seeded(&q, k), &cst(&qd), &cst(&qdd), &th, true);
-                    let dqd = chain::inverse_dynamics(&chain, &cst(&q), &seeded(&qd, k), &cst(&qdd), &th, true);
-                    let dg = chain::gravity(&chain, &seeded(&q, k), &th);
-                    let dm = chain::mass_matrix(&chain, &seeded(&q, k), &th);
+                    let dq = chain::inverse_dynamics(&chain, &seeded(&q, k), &cst(&qd), &cst(&qdd), &th, true).unwrap();
+                    let dqd =
+                        chain::inverse_dynamics(&chain, &cst(&q), &seeded(&qd, k), &cst(&qdd), &th, true).unwrap();
+                    let dg = chain::gravity(&chain, &seeded(&q, k), &th).unwrap();
+                    let dm = chain::mass_matrix(&chain, &seeded(&q, k), &th).unwrap();
                     for i in 0..n {
                         assert!((dq[i].d[0] - fdq[i]).abs() <= 1e-6 * scale, "{} ∂τ{i}/∂q{k}", model.name());
                         assert!((dqd[i].d[0] - fdqd[i]).abs() <= 1e-6 * scale, "{} ∂τ{i}/∂q̇{k}", model.name());
@@ -194,4 +195,18 @@ fn invalid_inputs_are_errors_not_panics() {
     assert!(ThetaBox::from_bounds(&model, &[0.0; 5], &[0.0; 5]).is_err());
     assert!(ThetaBox::from_bounds(&model, &[1.0; 70], &[0.0; 70]).is_err());
     assert!(ThetaBox::of_model(&model).with_armature(vec![Interval::ZERO; 2]).is_err());
+}
+
+#[test]
+fn the_generic_algorithms_refuse_wrong_lengths() {
+    let model = dynamics::builtin("ur5").unwrap();
+    let chain = Chain::new(&model);
+    let th = Params::<f64>::of_model(&model);
+    let q = vec![0.1; 6];
+    assert!(chain::mass_matrix(&chain, &q[..4], &th).is_err());
+    assert!(chain::inverse_dynamics(&chain, &q, &q[..5], &q, &th, true).is_err());
+    let short = Params { bodies: th.bodies[..3].to_vec(), armature: th.armature.clone() };
+    assert!(chain::christoffel(&chain, &q, &short).is_err());
+    assert!(chain::gravity_form_gradient(&chain, &q, &q[..2]).is_err());
+    assert!(chain::mass_matrix(&chain, &q, &th).is_ok());
 }

@@ -20,7 +20,7 @@ fn widths_shrink_linearly_and_the_centred_form_tends_to_the_true_range() {
         let qc = rng.vec(n, -2.0, 2.0);
         // First-order true range per entry.
         let dq: Vec<Dual<f64, 16>> = qc.iter().enumerate().map(|(i, &v)| Dual::variable(v, i)).collect();
-        let md = chain::mass_matrix(&chain, &dq, &th);
+        let md = chain::mass_matrix(&chain, &dq, &th).unwrap();
         let slope: Vec<f64> = md.iter().map(|e| (0..n).map(|k| e.d[k].abs()).sum::<f64>() * 2.0).collect();
         if slope.iter().fold(0.0f64, |a, b| a.max(*b)) < 1e-6 {
             continue; // M does not depend on q (one joint: M is independent of q_0)
