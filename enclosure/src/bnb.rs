@@ -145,6 +145,22 @@ where
     E: Fn(&[Interval]) -> f64 + Sync,
     F: Fn(&[f64]) -> f64 + Sync,
 {
+    search(initial, enclose, sample, opts, 1.0)
+}
+
+/// [`maximize`], with the progress line showing `display_sign ×` the values (−1 for a
+/// minimisation run as the maximisation of −f).
+fn search<E, F>(
+    initial: Vec<Vec<Interval>>,
+    enclose: E,
+    sample: F,
+    opts: &SearchOptions,
+    display_sign: f64,
+) -> BoundResult
+where
+    E: Fn(&[Interval]) -> f64 + Sync,
+    F: Fn(&[f64]) -> f64 + Sync,
+{
     let start = Instant::now();
     let mut best = f64::NEG_INFINITY;
     let mut best_point = Vec::new();
@@ -187,7 +203,9 @@ where
             && last_print.elapsed() >= Duration::from_millis(500)
         {
             eprint!(
-                "\r{label}: {boxes} boxes, bound {upper:.6e}, best sampled {best:.6e}, {:.1} s   ",
+                "\r{label}: {boxes} boxes, bound {:.6e}, best sampled {:.6e}, {:.1} s   ",
+                display_sign * upper,
+                display_sign * best,
                 start.elapsed().as_secs_f64()
             );
             last_print = Instant::now();
@@ -240,7 +258,7 @@ where
     E: Fn(&[Interval]) -> f64 + Sync,
     F: Fn(&[f64]) -> f64 + Sync,
 {
-    let r = maximize(initial, |b| -enclose_lower(b), |x| -sample(x), opts);
+    let r = search(initial, |b| -enclose_lower(b), |x| -sample(x), opts, -1.0);
     BoundResult { upper: -r.upper, best_sampled: -r.best_sampled, ..r }
 }
 
