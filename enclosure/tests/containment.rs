@@ -210,3 +210,32 @@ fn the_generic_algorithms_refuse_wrong_lengths() {
     assert!(chain::gravity_form_gradient(&chain, &q, &q[..2]).is_err());
     assert!(chain::mass_matrix(&chain, &q, &th).is_ok());
 }
+
+#[test]
+fn armature_adds_to_the_diagonal_and_to_the_torque() {
+    // M_ii += a_i, τ_i += a_i q̈_i, with an interval armature.
+    let mut rng = Rng(34);
+    for model in models(&mut rng, 4) {
+        let n = model.dof();
+        let arm: Vec<Interval> =
+            (0..n).map(|i| Interval::new(0.1 + 0.01 * i as f64, 0.2 + 0.01 * i as f64).unwrap()).collect();
+        let theta = ThetaBox::of_model(&model).with_armature(arm.clone()).unwrap();
+        let qb = random_box(&mut rng, n, 2.0, 0.1);
+        let qdb = random_box(&mut rng, n, 1.0, 0.1);
+        let qddb = random_box(&mut rng, n, 1.0, 0.1);
+        let m = mass_matrix(&model, &qb, &theta).unwrap();
+        let tau = inverse_dynamics(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
+        for _ in 0..50 {
+            let q = rng.in_box(&qb);
+            let (qd, qdd) = (rng.in_box(&qdb), rng.in_box(&qddb));
+            let a: Vec<f64> = rng.in_box(&arm);
+            let (m_ref, _, _) = reference(&model, &q);
+            let t_ref = reference_rnea(&model, &q, &qd, &qdd);
+            let tol = 1e-12 * (1.0 + m_ref.abs().max() + t_ref.iter().fold(0.0f64, |x, y| x.max(y.abs())));
+            for i in 0..n {
+                assert!(dist(m[(i, i)], m_ref[(i, i)] + a[i]) <= tol, "{} M{i}{i}", model.name());
+                assert!(dist(tau[i], t_ref[i] + a[i] * qdd[i]) <= tol, "{} τ{i}", model.name());
+            }
+        }
+    }
+}
