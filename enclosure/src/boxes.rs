@@ -90,15 +90,17 @@ fn check_theta(model: &Model, theta: &ThetaBox) -> Result<(), EnclosureError> {
 }
 
 impl ThetaBox {
-    /// The box `[lo, hi]` in the layout of `dynamics::Model::parameters` (10 per body, then
-    /// optionally 10 for the payload in the last body's frame, which is added to the last body,
-    /// as `dynamics::ParameterBox::theta_interval` returns), zero armature.
+    /// The box `[lo, hi]` in the layout of `dynamics::Model::parameters`: 10 per body, then
+    /// optionally 10 for the payload in the last body's frame (added to the last body), then
+    /// optionally one armature per joint — as `dynamics::ParameterBox::theta_interval` returns
+    /// (`10(n+1) + n`). Without the armature entries the armature is zero.
     pub fn from_bounds(model: &Model, lo: &[f64], hi: &[f64]) -> Result<ThetaBox, EnclosureError> {
         let n = model.dof();
-        if lo.len() != hi.len() || (lo.len() != P * n && lo.len() != P * (n + 1)) {
+        let lens = [P * n, P * (n + 1), P * (n + 1) + n];
+        if lo.len() != hi.len() || !lens.contains(&lo.len()) {
             return Err(EnclosureError::Length {
                 what: "theta bounds",
-                expected: format!("{} or {} (lo and hi alike)", P * n, P * (n + 1)),
+                expected: format!("{}, {} or {} (lo and hi alike)", lens[0], lens[1], lens[2]),
                 got: lo.len().max(hi.len()),
             });
         }
@@ -110,18 +112,19 @@ impl ThetaBox {
             }
         }
         let mut bodies: Vec<[Interval; P]> = (0..n).map(|k| core::array::from_fn(|p| iv[P * k + p])).collect();
-        if iv.len() == P * (n + 1) {
+        if iv.len() >= P * (n + 1) {
             for p in 0..P {
                 bodies[n - 1][p] += iv[P * n + p];
             }
         }
-        Ok(Params { bodies, armature: vec![Interval::ZERO; n] })
+        let armature = if iv.len() == lens[2] { iv[P * (n + 1)..].to_vec() } else { vec![Interval::ZERO; n] };
+        Ok(Params { bodies, armature })
     }
     /// The degenerate box of a parameter vector (same layouts as [`ThetaBox::from_bounds`]).
     pub fn from_point(model: &Model, theta: &[f64]) -> Result<ThetaBox, EnclosureError> {
         ThetaBox::from_bounds(model, theta, theta)
     }
-    /// The model's own parameters (payload included), zero armature.
+    /// The model's own parameters (payload included) and armature.
     pub fn of_model(model: &Model) -> ThetaBox {
         let p = Params::<f64>::of_model(model);
         Params {

@@ -308,11 +308,11 @@ pub struct Params<B> {
 }
 
 impl Params<f64> {
-    /// A model's own parameters (payload included in the last body), zero armature.
+    /// A model's own parameters (payload included in the last body) and its joints' armature.
     pub fn of_model(model: &Model) -> Params<f64> {
         Params {
             bodies: (0..model.dof()).map(|i| model.body(i).to_parameters()).collect(),
-            armature: vec![0.0; model.dof()],
+            armature: model.joints().iter().map(|j| j.dynamics.armature).collect(),
         }
     }
 }

@@ -217,6 +217,8 @@ fn armature_adds_to_the_diagonal_and_to_the_torque() {
     let mut rng = Rng(34);
     for model in models(&mut rng, 4) {
         let n = model.dof();
+        // The reference without any armature of its own (the built-in Panda has 0.1 per joint).
+        let model = model.with_armature(&vec![0.0; n]).unwrap();
         let arm: Vec<Interval> =
             (0..n).map(|i| Interval::new(0.1 + 0.01 * i as f64, 0.2 + 0.01 * i as f64).unwrap()).collect();
         let theta = ThetaBox::of_model(&model).with_armature(arm.clone()).unwrap();

@@ -67,6 +67,11 @@ pub fn random_chain(rng: &mut Rng, n: usize) -> Model {
                 link: format!("l{i}"),
                 inertia: Inertia::from_com(mass, &com, &(r * d * r.transpose())),
                 limits: JointLimits::default(),
+                // Half the chains carry rotor inertia: M gains diag(a), the enclosures must too.
+                dynamics: dynamics::JointDynamics {
+                    armature: if rng.unit() < 0.5 { rng.range(0.0, 0.3) } else { 0.0 },
+                    ..Default::default()
+                },
             }
         })
         .collect();
