@@ -4,7 +4,7 @@ pub mod cyclictest;
 pub mod floors;
 pub mod scaling;
 
-use control::{FeedforwardTable, PaperLaw, Reference, Trajectory};
+use control::{FeedforwardTable, Gains, PaperLaw, Reference, Trajectory};
 use dynamics::{JointVector, Model, joint_vector};
 
 /// A reproducible, non-trivial state `(q, q̇, q̈)` for a model (the same for every run).
@@ -31,7 +31,7 @@ pub fn paper_laws(model: &Model, q: &JointVector) -> (PaperLaw, PaperLaw) {
     };
     let dt = 0.001;
     let table = FeedforwardTable::build(model, &traj, dt, 2000, true);
-    let pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, 50.0, 200.0, 5.0);
-    let onl = PaperLaw::new(model.clone(), Reference::Online(traj), dt, 50.0, 200.0, 5.0);
+    let pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, Gains::scalar(50.0, 200.0, 5.0, n));
+    let onl = PaperLaw::new(model.clone(), Reference::Online(traj), dt, Gains::scalar(50.0, 200.0, 5.0, n));
     (pre, onl)
 }

@@ -214,15 +214,16 @@ pub struct ControllerSection {
     /// Feedforward mode of the paper's law.
     #[serde(default)]
     pub feedforward: FeedforwardMode,
-    /// k_a: PD gain on the sliding vector e_s (N·m·s/rad).
+    /// k_a: PD gain on the sliding vector e_s (N·m·s/rad); one number (the paper's scalar
+    /// gain) or one per joint (diagonal K_a).
     #[serde(default = "default_k_a")]
-    pub k_a: f64,
-    /// k_c: gain of the robust term −k_c‖e‖² e_s (N·m·s/rad³).
+    pub k_a: Gain,
+    /// k_c: gain of the robust term −‖e‖² K_c e_s (N·m·s/rad³), scalar or per joint.
     #[serde(default = "default_k_c")]
-    pub k_c: f64,
-    /// μ: Λ = μ I (1/s).
+    pub k_c: Gain,
+    /// μ: Λ = μ I, or diag(μ_i) per joint (1/s).
     #[serde(default = "default_mu")]
-    pub mu: f64,
+    pub mu: Gain,
     /// Sliding mode: switching gain (N·m).
     #[serde(default = "default_k_s")]
     pub k_s: f64,
@@ -237,14 +238,68 @@ pub struct ControllerSection {
     pub design: DesignSection,
 }
 
-fn default_k_a() -> f64 {
-    200.0
+fn default_k_a() -> Gain {
+    Gain::Scalar(200.0)
 }
-fn default_k_c() -> f64 {
-    1000.0
+fn default_k_c() -> Gain {
+    Gain::Scalar(1000.0)
 }
-fn default_mu() -> f64 {
-    2.0
+fn default_mu() -> Gain {
+    Gain::Scalar(2.0)
+}
+
+/// A gain of the law: one number for every joint (the paper's scalar gain) or one per joint
+/// (a diagonal gain matrix).
+#[derive(Debug, Clone, Serialize, PartialEq)]
+#[serde(untagged)]
+pub enum Gain {
+    /// The same value for every joint.
+    Scalar(f64),
+    /// One value per joint.
+    PerJoint(Vec<f64>),
+}
+
+impl Gain {
+    /// The values as a slice (one entry for a scalar).
+    pub fn values(&self) -> &[f64] {
+        match self {
+            Gain::Scalar(v) => std::slice::from_ref(v),
+            Gain::PerJoint(v) => v,
+        }
+    }
+    /// Whether it is one number.
+    pub fn is_scalar(&self) -> bool {
+        matches!(self, Gain::Scalar(_))
+    }
+}
+
+impl<'de> Deserialize<'de> for Gain {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Gain, D::Error> {
+        struct V;
+        impl<'de> serde::de::Visitor<'de> for V {
+            type Value = Gain;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number, or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<Gain, E> {
+                Ok(Gain::Scalar(v as f64))
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(self, mut seq: A) -> Result<Gain, A::Error> {
+                let mut out = Vec::new();
+                while let Some(x) = seq.next_element::<f64>()? {
+                    out.push(x);
+                }
+                Ok(Gain::PerJoint(out))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 fn default_k_s() -> f64 {
     5.0
@@ -279,30 +334,48 @@ pub struct DesignSection {
     /// The requested ultimate bound on ‖e‖ (rad); none: only report.
     #[serde(default)]
     pub e_bound: Option<f64>,
-    /// Largest k_a allowed.
+    /// Largest k_a allowed (scalar or per joint).
     #[serde(default = "default_k_a_max")]
-    pub k_a_max: f64,
-    /// Largest k_c allowed.
+    pub k_a_max: Gain,
+    /// Largest k_c allowed (scalar or per joint).
     #[serde(default = "default_k_c_max")]
-    pub k_c_max: f64,
-    /// Largest μ allowed.
+    pub k_c_max: Gain,
+    /// Largest μ allowed (scalar or per joint).
     #[serde(default = "default_mu_max")]
-    pub mu_max: f64,
+    pub mu_max: Gain,
+    /// Deadline misses in a row that the sampled-data certificate covers, with the plant's
+    /// `hold` miss policy: the torque's age is then at most `(misses + 1) P + D`.
+    #[serde(default)]
+    pub misses: u32,
+    /// Design per-joint gains (`true`) or one scalar gain each, as the paper's law (`false`).
+    #[serde(default = "default_per_joint")]
+    pub per_joint: bool,
 }
 
-fn default_k_a_max() -> f64 {
-    5000.0
+fn default_per_joint() -> bool {
+    true
 }
-fn default_k_c_max() -> f64 {
-    1e6
+
+fn default_k_a_max() -> Gain {
+    Gain::Scalar(5000.0)
 }
-fn default_mu_max() -> f64 {
-    50.0
+fn default_k_c_max() -> Gain {
+    Gain::Scalar(1e6)
+}
+fn default_mu_max() -> Gain {
+    Gain::Scalar(50.0)
 }
 
 impl Default for DesignSection {
     fn default() -> Self {
-        Self { e_bound: None, k_a_max: default_k_a_max(), k_c_max: default_k_c_max(), mu_max: default_mu_max() }
+        Self {
+            e_bound: None,
+            k_a_max: default_k_a_max(),
+            k_c_max: default_k_c_max(),
+            mu_max: default_mu_max(),
+            misses: 0,
+            per_joint: default_per_joint(),
+        }
     }
 }
 

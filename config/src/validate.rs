@@ -74,6 +74,15 @@ pub struct Scenario {
     pub friction_smoothing: f64,
     /// `trajectory.file` resolved against the scenario's folder.
     pub trajectory_file: Option<PathBuf>,
+    /// The law's gains per joint: k_a (N·m·s/rad), k_c (N·m·s/rad³), μ (1/s); a scalar in the
+    /// file is repeated for every joint.
+    pub k_a: Vec<f64>,
+    /// See `k_a`.
+    pub k_c: Vec<f64>,
+    /// See `k_a`.
+    pub mu: Vec<f64>,
+    /// The design limits per joint: largest k_a, k_c, μ.
+    pub design_max: [Vec<f64>; 3],
     /// Every file the scenario was read from: the scenario itself (when loaded from a file),
     /// the URDF, MJCF or TOML model, the trajectory CSV.
     pub files: Vec<PathBuf>,
@@ -495,26 +504,38 @@ impl Scenario {
         cx.in_range("plant.sensor.velocity_noise", s.velocity_noise, 0.0, 100.0, " rad/s")?;
         cx.in_range("plant.sensor.encoder_step", s.encoder_step, 0.0, 1.0, " rad")?;
 
-        // Controller gains
+        // Controller gains: one number for all joints, or one per joint.
         let c = &file.controller;
+        let mut gains: Vec<Vec<f64>> = Vec::new();
+        for (key, g) in [
+            ("controller.k_a", &c.k_a),
+            ("controller.k_c", &c.k_c),
+            ("controller.mu", &c.mu),
+            ("controller.design.k_a_max", &c.design.k_a_max),
+            ("controller.design.k_c_max", &c.design.k_c_max),
+            ("controller.design.mu_max", &c.design.mu_max),
+        ] {
+            let v = cx.per_joint(key, g.values(), n)?;
+            if let Some(x) = v.iter().find(|x| !(**x >= 0.0)) {
+                return Err(cx.err(key, format!("finite gains ≥ 0, got {x}")));
+            }
+            gains.push(v);
+        }
         for (key, v) in [
-            ("controller.k_a", c.k_a),
-            ("controller.k_c", c.k_c),
-            ("controller.mu", c.mu),
             ("controller.k_s", c.k_s),
             ("controller.boundary_layer", c.boundary_layer),
             ("controller.adaptation_gain", c.adaptation_gain),
-            ("controller.design.k_a_max", c.design.k_a_max),
-            ("controller.design.k_c_max", c.design.k_c_max),
-            ("controller.design.mu_max", c.design.mu_max),
         ] {
             if !(v >= 0.0 && v.is_finite()) {
                 return Err(cx.err(key, format!("a finite gain ≥ 0, got {v}")));
             }
         }
-        if !(c.mu > 0.0) {
-            return Err(cx.err("controller.mu", "μ > 0 (Λ = μ I must be positive definite)"));
+        if let Some(x) = gains[2].iter().find(|x| !(**x > 0.0)) {
+            return Err(cx.err("controller.mu", format!("μ > 0 for every joint (Λ must be positive definite), got {x}")));
         }
+        let mut gains = gains.into_iter();
+        let (k_a, k_c, mu) = (gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default());
+        let design_max = [gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default()];
         if let Some(e) = c.design.e_bound
             && !(e > 0.0 && e.is_finite())
         {
@@ -604,6 +625,10 @@ impl Scenario {
             friction_smoothing: coulomb.as_ref().map_or(0.01, |c| c.2),
             coulomb,
             gaz,
+            k_a,
+            k_c,
+            mu,
+            design_max,
         })
     }
 

@@ -1,5 +1,6 @@
 //! The paper's feedforward `M0(q_d) ë_r + C0(q_d, q̇_d) ė_r + G0(q_d)`, tabulated along a known
 //! trajectory before activation (contribution 3 of the paper) or computed online.
+use crate::gains::Gains;
 use crate::trajectory::{Desired, Trajectory};
 use dynamics::{Gravity, JointMatrix, JointVector, Model, Workspace, coriolis_matrix, crba, gravity, modified_rnea};
 
@@ -87,9 +88,12 @@ impl FeedforwardTable {
     }
 
     /// The paper's law fused with the table lookup (one pass for the errors, one for the two
-    /// mat-vecs): `T = M0 ë_r + C0 ė_r + G0 − (k_a + k_c‖e‖²) e_s` at sample `k`.
+    /// mat-vecs): `T = M0 ë_r + C0 ė_r + G0 − (K_a + ‖e‖² K_c) e_s` at sample `k`, with
+    /// `ė_r = q̇_d − Λe`, `ë_r = q̈_d − Λė`, `e_s = ė + Λe` (diagonal gains). After the end of a
+    /// non-periodic table the reference rests at its last point: `q̇_d = q̈_d = 0`, so
+    /// `C0(q_d, 0) = 0` and only `M0 ë_r + G0` remain.
     #[inline]
-    pub fn paper_torque(&self, k: u64, q: &JointVector, qd: &JointVector, k_a: f64, k_c: f64, mu: f64) -> JointVector {
+    pub fn paper_torque(&self, k: u64, q: &JointVector, qd: &JointVector, g: &Gains) -> JointVector {
         let r = self.row(k);
         let n = self.n;
         let hold = !self.periodic && k as usize >= self.len;
@@ -100,18 +104,20 @@ impl FeedforwardTable {
             let e = q[i] - r[i];
             let ed = qd[i] - qdi;
             e2 += e * e;
-            er_d[i] = qdi - mu * e;
-            er_dd[i] = qddi - mu * ed;
-            es[i] = ed + mu * e;
+            er_d[i] = qdi - g.mu[i] * e;
+            er_dd[i] = qddi - g.mu[i] * ed;
+            es[i] = ed + g.mu[i] * e;
         }
-        let gain = k_a + k_c * e2;
         let (m, c) = (&r[4 * n..4 * n + n * n], &r[4 * n + n * n..4 * n + 2 * n * n]);
         let mut out = JointVector::zeros();
         for i in 0..n.min(16) {
             let (mr, cr) = (&m[i * n..(i + 1) * n], &c[i * n..(i + 1) * n]);
-            let mut acc = r[3 * n + i] - gain * es[i];
+            let mut acc = r[3 * n + i] - (g.k_a[i] + g.k_c[i] * e2) * es[i];
             for j in 0..n {
-                acc += mr[j] * er_dd[j] + cr[j] * er_d[j];
+                acc += mr[j] * er_dd[j];
+                if !hold {
+                    acc += cr[j] * er_d[j];
+                }
             }
             out[i] = acc;
         }

@@ -1,7 +1,9 @@
 //! The control laws, all behind [`Controller`]: the paper's and the baselines a user would
-//! otherwise pick. Gains with the same name mean the same thing in every law:
-//! `e = q − q_d`, `Λ = μ I`, `e_s = ė + μ e` (the sliding vector), `k_a` the gain on `e_s`.
+//! otherwise pick. Gains with the same name mean the same thing in every law, per joint
+//! ([`Gains`]): `e = q − q_d`, `Λ = diag(μ_i)`, `e_s = ė + Λe` (the sliding vector), `K_a`
+//! the gain on `e_s`. Scalar gains (every entry equal) are the paper's `Λ = μ I`, `k_a`.
 use crate::feedforward::{FeedforwardTable, online};
+use crate::gains::Gains;
 use crate::trajectory::{Desired, Trajectory};
 use dynamics::{Gravity, JointVector, Model, Workspace, gravity, modified_rnea, regressor};
 use nalgebra::DMatrix;
@@ -27,8 +29,8 @@ pub enum Reference {
     Online(Trajectory),
 }
 
-/// The error signals of the paper (eq. 2, 5): `e = q − q_d`, `ė = q̇ − q̇_d`,
-/// `ė_r = q̇_d − μ e`, `ë_r = q̈_d − μ ė`, `e_s = ė + μ e`.
+/// The error signals of the paper (eq. 2, 5), with `Λ = diag(μ_i)`: `e = q − q_d`,
+/// `ė = q̇ − q̇_d`, `ė_r = q̇_d − Λe`, `ë_r = q̈_d − Λė`, `e_s = ė + Λe`.
 #[derive(Clone, Copy, Debug)]
 pub struct Errors {
     /// e.
@@ -44,12 +46,13 @@ pub struct Errors {
 }
 
 impl Errors {
-    /// From the desired state, the measurement and μ.
+    /// From the desired state, the measurement and the diagonal of Λ.
     #[inline]
-    pub fn new(d: &Desired, q: &JointVector, qd: &JointVector, mu: f64) -> Errors {
+    pub fn new(d: &Desired, q: &JointVector, qd: &JointVector, mu: &JointVector) -> Errors {
         let e = q - d.q;
         let ed = qd - d.qd;
-        Errors { e, ed, er_d: d.qd - e * mu, er_dd: d.qdd - ed * mu, es: ed + e * mu }
+        let le = e.component_mul(mu);
+        Errors { e, ed, er_d: d.qd - le, er_dd: d.qdd - ed.component_mul(mu), es: ed + le }
     }
 }
 
@@ -60,31 +63,28 @@ fn zero_tail(mut v: JointVector, n: usize) -> JointVector {
     v
 }
 
-/// The paper's law (eq. 6): `T = M0(q_d) ë_r + C0(q_d, q̇_d) ė_r + G0(q_d) − k_a e_s − k_c ‖e‖² e_s`.
+/// The paper's law (eq. 6), with diagonal gains:
+/// `T = M0(q_d) ë_r + C0(q_d, q̇_d) ė_r + G0(q_d) − K_a e_s − ‖e‖² K_c e_s`.
 #[derive(Debug)]
 pub struct PaperLaw {
     model: Model,
     ws: Workspace,
     reference: Reference,
     dt: f64,
-    /// k_a (N·m·s/rad).
-    pub k_a: f64,
-    /// k_c (N·m·s/rad³).
-    pub k_c: f64,
-    /// μ (1/s).
-    pub mu: f64,
+    /// K_a, K_c, Λ.
+    pub gains: Gains,
 }
 
 impl PaperLaw {
     /// With a precomputed table or an online trajectory; `model` carries Θ0.
-    pub fn new(model: Model, reference: Reference, dt: f64, k_a: f64, k_c: f64, mu: f64) -> PaperLaw {
-        PaperLaw { model, ws: Workspace::new(), reference, dt, k_a, k_c, mu }
+    pub fn new(model: Model, reference: Reference, dt: f64, gains: Gains) -> PaperLaw {
+        PaperLaw { model, ws: Workspace::new(), reference, dt, gains }
     }
 }
 
 impl Controller for PaperLaw {
     fn name(&self) -> &'static str {
-        if self.k_c == 0.0 { "pd-feedforward" } else { "paper" }
+        if self.gains.k_c.iter().all(|k| *k == 0.0) { "pd-feedforward" } else { "paper" }
     }
     fn desired(&mut self, k: u64) -> Desired {
         match &self.reference {
@@ -95,35 +95,34 @@ impl Controller for PaperLaw {
     #[inline]
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         if let Reference::Table(t) = &self.reference {
-            return t.paper_torque(k, q, qd, self.k_a, self.k_c, self.mu);
+            return t.paper_torque(k, q, qd, &self.gains);
         }
         let d = self.desired(k);
-        let er = Errors::new(&d, q, qd, self.mu);
+        let g = &self.gains;
+        let er = Errors::new(&d, q, qd, &g.mu);
         let ff = online(&self.model, &mut self.ws, &d, &er.er_d, &er.er_dd);
         let n = self.model.dof();
         let e2 = zero_tail(er.e, n).norm_squared();
-        zero_tail(ff - er.es * (self.k_a + self.k_c * e2), n)
+        zero_tail(ff - er.es.component_mul(&(g.k_a + g.k_c * e2)), n)
     }
 }
 
 /// PD on the sliding vector plus nominal gravity at the measured position:
-/// `T = G0(q) − k_a e_s`.
+/// `T = G0(q) − K_a e_s`.
 #[derive(Debug)]
 pub struct PdGravity {
     model: Model,
     ws: Workspace,
     traj: Trajectory,
     dt: f64,
-    /// k_a.
-    pub k_a: f64,
-    /// μ.
-    pub mu: f64,
+    /// K_a and Λ (K_c unused).
+    pub gains: Gains,
 }
 
 impl PdGravity {
     /// The law.
-    pub fn new(model: Model, traj: Trajectory, dt: f64, k_a: f64, mu: f64) -> Self {
-        Self { model, ws: Workspace::new(), traj, dt, k_a, mu }
+    pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains) -> Self {
+        Self { model, ws: Workspace::new(), traj, dt, gains }
     }
 }
 
@@ -136,28 +135,28 @@ impl Controller for PdGravity {
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
-        let er = Errors::new(&d, q, qd, self.mu);
+        let er = Errors::new(&d, q, qd, &self.gains.mu);
         let n = self.model.dof();
-        zero_tail(gravity(&self.model, &mut self.ws, q) - er.es * self.k_a, n)
+        zero_tail(gravity(&self.model, &mut self.ws, q) - er.es.component_mul(&self.gains.k_a), n)
     }
 }
 
-/// Computed torque with the nominal model, critically damped at μ:
-/// `T = M0(q)(q̈_d − 2μ ė − μ² e) + C0(q, q̇) q̇ + G0(q)` (one modified-RNEA pass).
+/// Computed torque with the nominal model, each joint critically damped at its μ_i:
+/// `T = M0(q)(q̈_d − 2Λė − Λ²e) + C0(q, q̇) q̇ + G0(q)` (one modified-RNEA pass).
 #[derive(Debug)]
 pub struct ComputedTorque {
     model: Model,
     ws: Workspace,
     traj: Trajectory,
     dt: f64,
-    /// μ.
-    pub mu: f64,
+    /// Λ (K_a, K_c unused).
+    pub gains: Gains,
 }
 
 impl ComputedTorque {
     /// The law.
-    pub fn new(model: Model, traj: Trajectory, dt: f64, mu: f64) -> Self {
-        Self { model, ws: Workspace::new(), traj, dt, mu }
+    pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains) -> Self {
+        Self { model, ws: Workspace::new(), traj, dt, gains }
     }
 }
 
@@ -172,7 +171,8 @@ impl Controller for ComputedTorque {
         let d = self.desired(k);
         let e = q - d.q;
         let ed = qd - d.qd;
-        let v = d.qdd - ed * (2.0 * self.mu) - e * (self.mu * self.mu);
+        let mu = &self.gains.mu;
+        let v = d.qdd - ed.component_mul(mu) * 2.0 - e.component_mul(&mu.component_mul(mu));
         let n = self.model.dof();
         zero_tail(modified_rnea(&self.model, &mut self.ws, q, qd, qd, &v, Gravity::On), n)
     }
@@ -187,10 +187,8 @@ pub struct SlotineLi {
     ws: Workspace,
     traj: Trajectory,
     dt: f64,
-    /// k_a.
-    pub k_a: f64,
-    /// μ.
-    pub mu: f64,
+    /// K_a and Λ.
+    pub gains: Gains,
     /// Switching gain k_s (0: plain Slotine–Li).
     pub k_s: f64,
     /// Boundary layer φ (rad/s).
@@ -199,8 +197,8 @@ pub struct SlotineLi {
 
 impl SlotineLi {
     /// Plain Slotine–Li (`k_s = 0`) or sliding mode.
-    pub fn new(model: Model, traj: Trajectory, dt: f64, k_a: f64, mu: f64, k_s: f64, phi: f64) -> Self {
-        Self { model, ws: Workspace::new(), traj, dt, k_a, mu, k_s, phi }
+    pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains, k_s: f64, phi: f64) -> Self {
+        Self { model, ws: Workspace::new(), traj, dt, gains, k_s, phi }
     }
 }
 
@@ -213,9 +211,9 @@ impl Controller for SlotineLi {
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
-        let er = Errors::new(&d, q, qd, self.mu);
-        let mut t =
-            modified_rnea(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, Gravity::On) - er.es * self.k_a;
+        let er = Errors::new(&d, q, qd, &self.gains.mu);
+        let mut t = modified_rnea(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, Gravity::On)
+            - er.es.component_mul(&self.gains.k_a);
         if self.k_s > 0.0 {
             for i in 0..self.model.dof() {
                 t[i] -= self.k_s * (er.es[i] / self.phi).clamp(-1.0, 1.0);
@@ -238,10 +236,8 @@ pub struct Adaptive {
     theta0: Vec<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
-    /// k_a.
-    pub k_a: f64,
-    /// μ.
-    pub mu: f64,
+    /// K_a and Λ.
+    pub gains: Gains,
     /// Γ = γ I.
     pub gamma: f64,
 }
@@ -252,15 +248,14 @@ impl Adaptive {
         model: Model,
         traj: Trajectory,
         dt: f64,
-        k_a: f64,
-        mu: f64,
+        gains: Gains,
         gamma: f64,
         lo: Vec<f64>,
         hi: Vec<f64>,
     ) -> Self {
         let theta = model.parameters();
         let y = DMatrix::zeros(model.dof(), model.parameter_count());
-        Self { theta0: theta.clone(), model, ws: Workspace::new(), traj, dt, y, theta, lo, hi, k_a, mu, gamma }
+        Self { theta0: theta.clone(), model, ws: Workspace::new(), traj, dt, y, theta, lo, hi, gains, gamma }
     }
     /// The current estimate Θ̂.
     pub fn estimate(&self) -> &[f64] {
@@ -280,7 +275,7 @@ impl Controller for Adaptive {
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
-        let er = Errors::new(&d, q, qd, self.mu);
+        let er = Errors::new(&d, q, qd, &self.gains.mu);
         let n = self.model.dof();
         if regressor(&self.model, &mut self.ws, q, qd, &er.er_d, &er.er_dd, &mut self.y).is_err() {
             return JointVector::zeros();
@@ -291,7 +286,7 @@ impl Controller for Adaptive {
             for (p, th) in self.theta.iter().enumerate() {
                 acc += self.y[(i, p)] * th;
             }
-            t[i] = acc - self.k_a * er.es[i];
+            t[i] = acc - self.gains.k_a[i] * er.es[i];
         }
         for p in 0..self.theta.len() {
             let mut g = 0.0;

@@ -5,10 +5,13 @@
 //! Nothing here knows of processes, clocks or shared memory.
 
 pub mod certificate;
+pub mod effort;
 pub mod feedforward;
+pub mod gains;
 pub mod laws;
 pub mod trajectory;
 
 pub use feedforward::FeedforwardTable;
+pub use gains::Gains;
 pub use laws::{Adaptive, ComputedTorque, Controller, Errors, PaperLaw, PdGravity, Reference, SlotineLi};
 pub use trajectory::{Desired, Trajectory, TrajectoryBounds, TrajectoryError};

@@ -1,4 +1,5 @@
 //! Desired trajectories (C², assumption A5) and their bounds `b0, b1, b2 = sup ‖q_d‖, ‖q̇_d‖, ‖q̈_d‖`.
+use enclosure::Interval;
 use dynamics::{JointVector, Model, joint_vector};
 
 /// `(q_d, q̇_d, q̈_d)` at one instant.
@@ -331,6 +332,102 @@ impl Trajectory {
             }
         }
         out
+    }
+
+    /// Interval enclosures of `(q_d, q̇_d, q̈_d)` over every `t ∈ [t0, t1]`, per joint, with
+    /// outward rounding: interval sine and cosine of the phase for sinusoids, interval Horner
+    /// evaluation of the polynomials of the quintic and spline segments the interval touches
+    /// (their hull), the held rest point after the end. Valid for every t in the interval.
+    pub fn enclose(&self, t0: f64, t1: f64) -> [Vec<Interval>; 3] {
+        let n = self.dof();
+        let t = Interval::hull_of(t0, t1);
+        let zero = || vec![Interval::ZERO; n];
+        match self {
+            Trajectory::Sinusoid { offset, amplitude, omega, phase } => {
+                let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
+                for i in 0..n {
+                    let th = t.mul_f(omega[i]) + Interval::point(phase[i]);
+                    let (s, c) = th.sin_cos();
+                    let a = Interval::point(amplitude[i]);
+                    let w = Interval::point(omega[i]);
+                    q[i] = Interval::point(offset[i]) + a * s;
+                    qd[i] = a * w * c;
+                    qdd[i] = -(a * w * w * s);
+                }
+                [q, qd, qdd]
+            }
+            Trajectory::Quintic { waypoints, durations } => {
+                let mut acc: Option<[Vec<Interval>; 3]> = None;
+                let mut start = 0.0;
+                let mut hull = |v: [Vec<Interval>; 3]| {
+                    acc = Some(match acc.take() {
+                        None => v,
+                        Some(a) => core::array::from_fn(|k| a[k].iter().zip(&v[k]).map(|(x, y)| x.hull(*y)).collect()),
+                    })
+                };
+                for (k, tt) in durations.iter().enumerate() {
+                    let (a, b) = (start, start + tt);
+                    start = b;
+                    if t1 < a || t0 > b {
+                        continue;
+                    }
+                    // x = (t − a)/T on the overlap, s(x) = 10x³ − 15x⁴ + 6x⁵ and its derivatives.
+                    let c = |v: f64| Interval::point(v);
+                    let x = ((Interval::hull_of(t0.max(a), t1.min(b)) - c(a)) / c(*tt))
+                        .intersect_or_self(Interval::hull_of(0.0, 1.0));
+                    let x2 = x * x;
+                    let s = x2 * x * (c(10.0) - c(15.0) * x + c(6.0) * x2);
+                    let one = c(1.0) - x;
+                    let sd = (c(30.0) * x2 * one * one) / c(*tt);
+                    let sdd = (c(60.0) * x * (c(1.0) - c(3.0) * x + c(2.0) * x2)) / c(tt * tt);
+                    let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
+                    for i in 0..n {
+                        let (p0, p1) = (waypoints[k][i], waypoints[k + 1][i]);
+                        let d = c(p1 - p0);
+                        q[i] = c(p0) + d * s;
+                        qd[i] = d * sd;
+                        qdd[i] = d * sdd;
+                    }
+                    hull([q, qd, qdd]);
+                }
+                if t1 >= start {
+                    let last = waypoints.last().map(|w| w.iter().map(|x| Interval::point(*x)).collect()).unwrap_or_else(zero);
+                    hull([last, zero(), zero()]);
+                }
+                acc.unwrap_or_else(|| [zero(), zero(), zero()])
+            }
+            Trajectory::Spline { times, segments } => {
+                let mut acc: Option<[Vec<Interval>; 3]> = None;
+                let mut hull = |v: [Vec<Interval>; 3]| {
+                    acc = Some(match acc.take() {
+                        None => v,
+                        Some(a) => core::array::from_fn(|k| a[k].iter().zip(&v[k]).map(|(x, y)| x.hull(*y)).collect()),
+                    })
+                };
+                let last = times.len().saturating_sub(1);
+                for (s, seg) in segments.iter().enumerate() {
+                    let (a, b) = (times[s], times[s + 1]);
+                    if t1 < a || t0 > b {
+                        continue;
+                    }
+                    let c = |v: f64| Interval::point(v);
+                    let tau = (Interval::hull_of(t0.max(a), t1.min(b)) - c(a)).intersect_or_self(Interval::hull_of(0.0, (b - a).next_up()));
+                    let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
+                    for (i, [ca, cb, cc, cd]) in seg.coef.iter().enumerate() {
+                        q[i] = c(*ca) + tau * (c(*cb) + tau * (c(*cc) + tau * c(*cd)));
+                        qd[i] = c(*cb) + tau * (c(2.0 * cc) + c(3.0 * cd) * tau);
+                        qdd[i] = c(2.0 * cc) + c(6.0 * cd) * tau;
+                    }
+                    hull([q, qd, qdd]);
+                }
+                if t1 >= times[last] {
+                    // Held at the last sample (at rest) afterwards.
+                    let d = self.sample(times[last] + 1.0);
+                    hull([(0..n).map(|i| Interval::point(d.q[i])).collect(), zero(), zero()]);
+                }
+                acc.unwrap_or_else(|| [zero(), zero(), zero()])
+            }
+        }
     }
 
     /// `b0, b1, b2`, each `sqrt(Σ_i sup|·_i|²)` ≥ the sup of the norm: guaranteed upper bounds.

@@ -1,10 +1,14 @@
 //! From a validated scenario to the objects of `control/`: trajectory, nominal model Θ0,
 //! controller, certificate.
 use anyhow::{Context, Result, anyhow};
-use config::{FeedforwardMode, LawName, Scenario, TrajectoryKind};
-use control::certificate::{self, Certificate, Gains, ModelBounds};
+use config::{FeedforwardMode, LawName, MissPolicy, Scenario, TrajectoryKind};
+use control::certificate::design::{self, StartErrors, TubeRun};
+use control::certificate::quantities::TubeSetup;
+use control::certificate::tube::PlantBounds;
+use control::certificate::{self, Certificate, ModelBounds, Summary};
 use control::{
-    Adaptive, ComputedTorque, Controller, FeedforwardTable, PaperLaw, PdGravity, Reference, SlotineLi, Trajectory,
+    Adaptive, ComputedTorque, Controller, FeedforwardTable, Gains, PaperLaw, PdGravity, Reference, SlotineLi,
+    Trajectory,
 };
 use dynamics::Model;
 
@@ -82,64 +86,271 @@ pub fn horizon(traj: &Trajectory, duration_s: f64) -> (f64, bool) {
     (traj.duration().map_or(duration_s, |d| d.max(1e-3)).min(duration_s.max(1e-3)), false)
 }
 
-/// The controller of `law` for the scenario, tabulated for `duration_s` when precomputed.
+/// The law's gains of the scenario (per joint; a scalar in the file is the paper's gain).
+pub fn gains(s: &Scenario) -> Gains {
+    Gains::per_joint(&s.k_a, &s.k_c, &s.mu)
+}
+
+/// The controller of `law` for the scenario, tabulated for `duration_s` when precomputed. A
+/// periodic trajectory is tabulated over one period only when the period is a whole number of
+/// control periods (so that the table wraps without a jump); otherwise the table covers the run.
 pub fn controller(s: &Scenario, law: LawName, duration_s: f64) -> Result<Box<dyn Controller>> {
     let c = s.controller();
     let dt = s.plant().period_s;
     let traj = trajectory(s)?;
     let model = nominal_model(s)?;
+    let g = gains(s);
     let reference = || -> Reference {
         match c.feedforward {
             FeedforwardMode::Precomputed => {
                 let (h, periodic) = horizon(&traj, duration_s);
-                let samples = if periodic { (h / dt).round() as usize } else { (h / dt).ceil() as usize + 1 };
-                Reference::Table(FeedforwardTable::build(&model, &traj, dt, samples, periodic))
+                let whole = periodic && ((h / dt) - (h / dt).round()).abs() < 1e-6;
+                let samples = if whole {
+                    (h / dt).round() as usize
+                } else {
+                    (duration_s.max(traj.duration().unwrap_or(0.0)) / dt).ceil() as usize + 1
+                };
+                Reference::Table(FeedforwardTable::build(&model, &traj, dt, samples, whole))
             }
             FeedforwardMode::Online => Reference::Online(traj.clone()),
         }
     };
+    let zero_kc = Gains { k_c: dynamics::JointVector::zeros(), ..g };
     Ok(match law {
-        LawName::Paper => Box::new(PaperLaw::new(model.clone(), reference(), dt, c.k_a, c.k_c, c.mu)),
-        LawName::PdFeedforward => Box::new(PaperLaw::new(model.clone(), reference(), dt, c.k_a, 0.0, c.mu)),
-        LawName::PdGravity => Box::new(PdGravity::new(model, traj, dt, c.k_a, c.mu)),
-        LawName::ComputedTorque => Box::new(ComputedTorque::new(model, traj, dt, c.mu)),
-        LawName::SlotineLi => Box::new(SlotineLi::new(model, traj, dt, c.k_a, c.mu, 0.0, c.boundary_layer)),
-        LawName::SlidingMode => Box::new(SlotineLi::new(model, traj, dt, c.k_a, c.mu, c.k_s, c.boundary_layer)),
+        LawName::Paper => Box::new(PaperLaw::new(model.clone(), reference(), dt, g)),
+        LawName::PdFeedforward => Box::new(PaperLaw::new(model.clone(), reference(), dt, zero_kc)),
+        LawName::PdGravity => Box::new(PdGravity::new(model, traj, dt, g)),
+        LawName::ComputedTorque => Box::new(ComputedTorque::new(model, traj, dt, g)),
+        LawName::SlotineLi => Box::new(SlotineLi::new(model, traj, dt, g, 0.0, c.boundary_layer)),
+        LawName::SlidingMode => Box::new(SlotineLi::new(model, traj, dt, g, c.k_s, c.boundary_layer)),
         LawName::Adaptive => {
             let (lo, hi) = s.psi.theta_interval(&s.model);
-            Box::new(Adaptive::new(model, traj, dt, c.k_a, c.mu, c.adaptation_gain, lo, hi))
+            Box::new(Adaptive::new(model, traj, dt, g, c.adaptation_gain, lo, hi))
         }
     })
 }
 
-/// The model bounds, the d's and the certificate of the scenario's gains.
-pub fn certificate(s: &Scenario) -> Result<(ModelBounds, Certificate, Trajectory)> {
+/// The span the certificates' suprema cover: one period of a periodic trajectory, the whole
+/// of a finite one (with its rest after the end), else the first 600 s; and whether periodic.
+pub fn certified_span(traj: &Trajectory) -> (f64, bool, &'static str) {
+    if let Some(p) = traj.period(600.0).filter(|p| *p > 0.0) {
+        return (p, true, "one period of the trajectory (it repeats)");
+    }
+    match traj.duration() {
+        Some(d) => (d.max(1e-3), false, "the whole trajectory and its rest after the end"),
+        None => (600.0, false, "the first 600 s of the trajectory (its joints' periods are not commensurate)"),
+    }
+}
+
+/// The plant's declared bounds per joint, as the sampled-data certificate uses them
+/// (DERIVATION.md §0, §4, §7): friction (scenario friction and the model's damping and
+/// frictionloss at the top of their boxes), disturbance (the smaller of the declared bound and
+/// the per-joint sum of its terms), sensor noise (quantization's half step included), the
+/// torque limits (the smaller of the daemon's and the plant's), the joints' position limits and
+/// the daemon's velocity fault thresholds.
+pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
+    let n = s.model.dof();
+    let (f0, f1) = plant_sim::friction_bound_per_joint(s);
+    let delta = (0..n)
+        .map(|i| {
+            let terms = s.disturbance_constant[i].abs()
+                + s.disturbance_sinusoids.iter().map(|(a, _, _)| a[i].abs()).sum::<f64>()
+                + s.disturbance_noise[i];
+            terms.min(s.disturbance_bound)
+        })
+        .collect();
+    let sensor = &s.plant().sensor;
+    let safety = &s.file.safety;
+    let daemon_limit = match &safety.torque_limit {
+        Some(v) => s.per_joint("safety.torque_limit", v)?,
+        None => s.torque_limit.clone(),
+    };
+    let nominal = nominal_model(s)?;
+    Ok(PlantBounds {
+        f0,
+        f1,
+        delta,
+        n_q: vec![sensor.position_noise + 0.5 * sensor.encoder_step; n],
+        n_v: vec![sensor.velocity_noise; n],
+        tau_max: daemon_limit.iter().zip(&s.torque_limit).map(|(a, b)| a.min(*b)).collect(),
+        rate_limited: safety.torque_rate_limit.is_some(),
+        position_limits: nominal.joints().iter().map(|j| j.limits.position).collect(),
+        velocity_fault: nominal.joints().iter().map(|j| j.limits.velocity.map_or(f64::INFINITY, |v| 1.5 * v + 0.05)).collect(),
+    })
+}
+
+/// The torque's worst age in the loop, `h = (m + 1) P + D`, with `m` the deadline misses in a
+/// row the certificate covers (`[controller.design] misses`; only with the plant's `hold`
+/// miss policy, under which a missed period keeps the previous torque).
+pub fn hold_s(s: &Scenario) -> Result<f64> {
+    let p = s.plant();
+    let m = s.controller().design.misses;
+    if m > 0 && p.miss_policy != MissPolicy::Hold {
+        return Err(anyhow!(
+            "{}: controller.design.misses = {m}: the certificate covers missed deadlines only with plant.miss_policy = \"hold\"",
+            s.origin
+        ));
+    }
+    Ok((m as f64 + 1.0) * p.period_s + s.deadline_s)
+}
+
+/// `q(0) − q_d(0)` and `q̇(0) − q̇_d(0)` per joint.
+pub fn start_errors(s: &Scenario, traj: &Trajectory) -> StartErrors {
+    let d = traj.sample(0.0);
+    let n = s.model.dof();
+    StartErrors {
+        e: (0..n).map(|i| s.initial_q[i] - d.q[i]).collect(),
+        ed: (0..n).map(|i| s.initial_qd[i] - d.qd[i]).collect(),
+    }
+}
+
+/// The model bounds of Theorem 1 from interval enclosures (guaranteed for any serial chain;
+/// within `budget` a search that did not converge gives looser, still valid bounds).
+pub fn paper_model_bounds(s: &Scenario, nominal: &Model, traj: &Trajectory, budget: std::time::Duration, progress: bool) -> Result<ModelBounds> {
+    use enclosure::theorem1::{Theorem1Options, TrajectoryBox, configuration_box, theorem1_bounds, theta_floor};
+    let model = &s.model;
+    let (lo, hi) = s.psi.theta_interval(model);
+    let hull = enclosure::ThetaBox::from_bounds(model, &lo, &hi).map_err(|e| anyhow!("{}: Ψ: {e}", s.origin))?;
+    let theta0 = enclosure::ThetaBox::of_model(nominal);
+    let arm_lo: Vec<f64> = s.psi.joints.iter().map(|j| j.armature.0).collect();
+    let floor = theta_floor(model, &s.psi, Some(&arm_lo));
+    let config = configuration_box(model).map_err(|e| anyhow!("{}: the configuration box: {e}", s.origin))?;
+    let (span, _, _) = certified_span(traj);
+    let boxes = (span / 0.01).ceil().clamp(1.0, 2000.0) as usize;
+    let dt = span / boxes as f64;
+    let tboxes: Vec<TrajectoryBox> = (0..=boxes)
+        .map(|k| {
+            let [q, qd, qdd] = traj.enclose(k as f64 * dt, (k as f64 + 1.0) * dt);
+            TrajectoryBox { q, qd, qdd }
+        })
+        .collect();
+    let opts = Theorem1Options { tol: 0.01, time_budget: budget, parallel: true, progress };
+    let b = theorem1_bounds(model, &hull, &theta0, Some(&floor), &config, &tboxes, &opts)
+        .map_err(|e| anyhow!("{}: Theorem 1's model bounds: {e}", s.origin))?;
+    Ok(ModelBounds {
+        rho11: b.rho11,
+        rho12: b.rho12,
+        rho13: b.rho13,
+        rho14: b.rho14,
+        sigma_max: b.sigma_max,
+        sigma_min: b.sigma_min,
+        guaranteed: b.guaranteed,
+        method: b.method,
+    })
+}
+
+/// Both certificates of a scenario's gains, side by side, and what they rest on.
+#[derive(Debug, Clone)]
+pub struct Certificates {
+    /// Theorem 1's model bounds.
+    pub paper_bounds: ModelBounds,
+    /// Theorem 1's certificate.
+    pub paper: Certificate,
+    /// The sampled-data tube certificate, or why it could not be computed.
+    pub tube: std::result::Result<TubeRun, String>,
+    /// Summaries: `[paper, sampled-tube]`.
+    pub summaries: Vec<Summary>,
+    /// The trajectory.
+    pub traj: Trajectory,
+    /// The plant's declared bounds.
+    pub plant_bounds: PlantBounds,
+    /// The torque's worst age (s).
+    pub hold_s: f64,
+    /// The span the suprema cover, in words.
+    pub span: &'static str,
+}
+
+impl Certificates {
+    /// The certificate to check against (see [`control::certificate::best`]).
+    pub fn best(&self) -> Option<&Summary> {
+        certificate::best(&self.summaries)
+    }
+}
+
+/// Options of [`certificates`].
+#[derive(Debug, Clone, Copy)]
+pub struct CertOptions {
+    /// Print progress lines.
+    pub progress: bool,
+    /// Time budget of Theorem 1's global bounds.
+    pub paper_budget: std::time::Duration,
+}
+
+impl Default for CertOptions {
+    fn default() -> Self {
+        CertOptions { progress: false, paper_budget: std::time::Duration::from_millis(800) }
+    }
+}
+
+/// The inputs of the tube certificate's quantities for a scenario.
+pub fn tube_setup<'a>(s: &'a Scenario, nominal: &'a Model, traj: &'a Trajectory, hold: f64, progress: bool) -> TubeSetup<'a> {
+    // (A floor that cannot be formed falls back to Θ0, which is then flagged by the
+    // quantities: the floor of Ψ always forms for a validated scenario.)
+    let (span, periodic, _) = certified_span(traj);
+    TubeSetup {
+        model: &s.model,
+        theta_hull: s.psi.theta_interval(&s.model),
+        nominal,
+        floor: control::certificate::quantities::physical_floor(&s.model, &s.psi)
+            .unwrap_or_else(|_| enclosure::ThetaBox::of_model(nominal)),
+        traj,
+        span,
+        periodic,
+        hold,
+        r: vec![s.controller().design.e_bound.unwrap_or(0.05).clamp(1e-3, 0.5) * 2.0; s.model.dof()],
+        progress,
+    }
+}
+
+/// The tube's time segment for a span: at most ~800 segments, at least one control period.
+pub fn tube_segment(s: &Scenario, span: f64) -> f64 {
+    (span / 800.0).max(s.plant().period_s)
+}
+
+/// Both certificates of the scenario's gains.
+pub fn certificates(s: &Scenario, o: CertOptions) -> Result<Certificates> {
     let traj = trajectory(s)?;
     let nominal = nominal_model(s)?;
     let dt = s.plant().period_s;
-    let (h, _) = horizon(&traj, 20.0);
-    let mb = certificate::model_bounds(&s.model, &nominal, &s.psi, &traj, dt, h);
+    let mb = paper_model_bounds(s, &nominal, &traj, o.paper_budget, o.progress)?;
     let tb = traj.bounds();
     let (f0, f1) = plant_sim::friction_bound(s);
     let d = certificate::disturbance_constants(f0, f1, s.disturbance_bound, tb.b1);
-    let c = s.controller();
+    let g = gains(s);
     let (e0, es0) = initial_errors(s, &traj);
-    let cert = certificate::certify(&mb, &tb, d, Gains { k_a: c.k_a, k_c: c.k_c, mu: c.mu }, e0, es0, dt);
-    Ok((mb, cert, traj))
+    let paper = certificate::certify(&mb, &tb, d, g, e0, es0, dt);
+    let pb = plant_bounds(s)?;
+    let hold = hold_s(s)?;
+    let (span, _, span_words) = certified_span(&traj);
+    let setup = tube_setup(s, &nominal, &traj, hold, o.progress);
+    let se = start_errors(s, &traj);
+    let tube = design::run(&setup, &pb, hold, &se, design::Goal::Certify(&g), setup.r.clone(), 3, tube_segment(s, span))
+        .map_err(|e| format!("{}: {e}", s.origin));
+    let mut summaries = vec![Summary::of_paper(&paper)];
+    if let Ok(t) = &tube {
+        summaries.push(Summary::of_tube(&t.certificate, &t.quantities, design::limiting(&t.certificate, &pb)));
+    }
+    Ok(Certificates { paper_bounds: mb, paper, tube, summaries, traj, plant_bounds: pb, hold_s: hold, span: span_words })
+}
+
+/// The model bounds, the d's and Theorem 1's certificate of the scenario's gains (and the
+/// trajectory).
+pub fn certificate(s: &Scenario) -> Result<(ModelBounds, Certificate, Trajectory)> {
+    let c = certificates(s, CertOptions::default())?;
+    Ok((c.paper_bounds, c.paper, c.traj))
 }
 
 /// ‖e(0)‖ and ‖e_s(0)‖ from the plant's initial state and the trajectory at t = 0.
 pub fn initial_errors(s: &Scenario, traj: &Trajectory) -> (f64, f64) {
     let d = traj.sample(0.0);
     let n = s.model.dof();
-    let mu = s.controller().mu;
     let mut e2 = 0.0;
     let mut es2 = 0.0;
     for i in 0..n {
         let e = s.initial_q[i] - d.q[i];
         let ed = s.initial_qd[i] - d.qd[i];
         e2 += e * e;
-        es2 += (ed + mu * e).powi(2);
+        es2 += (ed + s.mu[i] * e).powi(2);
     }
     (e2.sqrt(), es2.sqrt())
 }

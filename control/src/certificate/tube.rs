@@ -31,6 +31,9 @@ pub struct TubeQuantities {
     pub m_bar: DMatrix<f64>,
     /// `N̄`: `|M(q;Θ)⁻¹|` (1/(kg·m²)); its diagonal is `m̂`.
     pub m_inv: DMatrix<f64>,
+    /// `𝒩̄`: the entrywise maximum over the trajectory of `|𝒩_j|`, where `𝒩_j ⪰ M(q;Θ)⁻¹` in
+    /// the positive semi-definite order on segment j (DERIVATION.md §4, the main hold term).
+    pub m_inv_psd: DMatrix<f64>,
     /// Lower bound of `λ_min(M(q;Θ))` (kg·m²).
     pub sigma_min: f64,
     /// `Ḡ`: `|G(q;Θ)|` (N·m).
@@ -95,7 +98,8 @@ pub struct DiagGains {
     pub mu: Vec<f64>,
 }
 
-/// The free weights of the proof: `B` of V and the Young weights `D_a`, `D_g` (all diagonal).
+/// The free weights of the proof: `B` of V, the Young weights `D_a`, `D_g` (diagonal), and the
+/// hold's split parameters `z0, ζ, ξ` (DERIVATION.md §5).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Weights {
     /// `b_i` (N·m/rad).
@@ -104,6 +108,12 @@ pub struct Weights {
     pub d_a: Vec<f64>,
     /// `d_g,i`.
     pub d_g: Vec<f64>,
+    /// `z0 > 0`: `e_sᵀK_a z ≤ (1/2z0) e_sᵀK_a e_s + (z0/2) zᵀK_a z`.
+    pub z0: f64,
+    /// `ζ > 0`: the split of `(K_a(z − e_s) + ℓ)ᵀ𝒩(…)`.
+    pub zeta: f64,
+    /// `ξ > 0`: the split of `(z − e_s)ᵀK_a(z − e_s)`.
+    pub xi: f64,
 }
 
 /// The errors at the start, per joint: `|e(t0)|` (rad) and `|e_s(t0)|` (rad/s).
@@ -133,9 +143,22 @@ pub struct TubeEnvelope {
     pub b: [f64; dynamics::MAX_JOINTS],
     /// Diagonal of `M̂`, for `V̄0` from the errors at activation.
     pub m_hat_diag: [f64; dynamics::MAX_JOINTS],
+    /// `c_W h²/2`: the functional `W` at activation is at most this times
+    /// `Σ k_a,i sup|ė_s,i|²` over the window before it (zero when the law acts from the start).
+    pub w_coef: f64,
+    /// `k_a,i`, for `W` at activation.
+    pub k_a: [f64; dynamics::MAX_JOINTS],
 }
 
 impl TubeEnvelope {
+    /// `W̄0` from a bound of `|ė_s|` per joint over the window before activation (§6).
+    pub fn w0_of(&self, es_rate: &[f64]) -> f64 {
+        let mut w = 0.0;
+        for i in 0..self.n.min(es_rate.len()) {
+            w += self.k_a[i] * es_rate[i] * es_rate[i];
+        }
+        self.w_coef * w
+    }
     /// `V̄0` from per-joint `|e(t0)|`, `|e_s(t0)|`: `½ Σ m̂_i es_i² + ½ Σ b_i e_i²` (the diagonal
     /// bound of §6). Allocates nothing.
     pub fn v0_of(&self, e: &[f64], es: &[f64]) -> f64 {
@@ -182,6 +205,8 @@ pub struct TubeCertificate {
     pub envelope: TubeEnvelope,
     /// The level the bounds were computed at (`≥ max(V̄0, V_f)`), J.
     pub c_level: f64,
+    /// `κ = h λmax(K_a^½ 𝒩̄ K_a^½)`: the hold against the gains and inertias.
+    pub kappa: f64,
     /// `γ, η, β, λ_1, α`.
     pub gamma: f64,
     /// `η`.
@@ -196,22 +221,22 @@ pub struct TubeCertificate {
     pub torque_peak: Vec<f64>,
     /// `a0` (3.7), N·m.
     pub a0: Vec<f64>,
-    /// `δ0` (4.4), N·m.
-    pub delta0: Vec<f64>,
+    /// `ℓ0` (5.3), N·m: `a0` plus the held feedforward, the noise and the robust term's share.
+    pub l0: Vec<f64>,
     /// `A1` (3.7), N·m/rad.
     pub a1: DMatrix<f64>,
     /// `A2` (3.7), N·m·s/rad.
     pub a2: DMatrix<f64>,
-    /// `H_s` (4.4).
-    pub h_s: DMatrix<f64>,
-    /// `H_e` (4.4).
-    pub h_e: DMatrix<f64>,
+    /// `L = [A2 + C̄_q, A1]` (5.3).
+    pub l_mat: DMatrix<f64>,
     /// The gains.
     pub gains: DiagGains,
     /// The weights.
     pub weights: Weights,
     /// Tube radii (rad).
     pub tube_radius: Vec<f64>,
+    /// `ā`: the a-priori bound of the acceleration error on the certified set (rad/s²), §4.
+    pub a_bar: Vec<f64>,
 }
 
 fn diag(v: &[f64]) -> DMatrix<f64> {
@@ -246,19 +271,46 @@ fn m_hat(m_bar: &DMatrix<f64>) -> DMatrix<f64> {
     DMatrix::from_fn(n, n, |i, j| if i == j { m_bar.row(i).sum() } else { 0.0 })
 }
 
-/// The pieces of §3–§4 at level `c` (J): `a0, A1, A2, δ0, H_s, H_e`, the level-set extents
-/// `ŝ, ê`, and the velocity bound `ē`.
+/// The pieces of §3–§5 at level `c` (J).
 struct Pieces {
     a0: DVector<f64>,
     a1: DMatrix<f64>,
     a2: DMatrix<f64>,
-    delta0: DVector<f64>,
-    h_s: DMatrix<f64>,
-    h_e: DMatrix<f64>,
+    /// `ℓ0` (5.3): the constant part of the rest of the rate equation.
+    l0: DVector<f64>,
+    /// `L = [A2 + C̄_q, A1]` (n × 2n), `|ℓ| ≤ ℓ0 + L x + √(pV) g_ℓ`.
+    l_mat: DMatrix<f64>,
+    /// `g_ℓ`: the window part's coefficient.
+    g_l: DVector<f64>,
     s_hat: DVector<f64>,
     e_hat: DVector<f64>,
     e_dot: DVector<f64>,
     k_bar: DVector<f64>,
+    a_bar: DVector<f64>,
+}
+
+/// `(I − G)⁻¹ x` for a nonnegative `G` with spectral radius below 1 (a Neumann series, which
+/// is then ≥ 0 entrywise); `None` otherwise.
+fn neumann(g: &DMatrix<f64>, x: &DVector<f64>) -> Option<DVector<f64>> {
+    let n = g.nrows();
+    // ρ(G) < 1 ⟸ ‖G‖∞ < 1 or ‖G‖₁ < 1 (any induced norm bounds ρ).
+    let inf = (0..n).map(|i| g.row(i).sum()).fold(0.0, f64::max);
+    let one = (0..n).map(|j| g.column(j).sum()).fold(0.0, f64::max);
+    let r = inf.min(one);
+    if r >= 0.999 {
+        return None;
+    }
+    let mut acc = x.clone();
+    let mut term = x.clone();
+    for _ in 0..200 {
+        term = g * term;
+        acc += &term;
+        if term.amax() <= 1e-15 * acc.amax() {
+            break;
+        }
+    }
+    // The tail beyond the last term: at most r/(1 − r) of it, added.
+    Some(acc.map(|v| v * (1.0 + 1e-12) + 1e-300) + term * (r / (1.0 - r)))
 }
 
 fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64) -> Pieces {
@@ -268,10 +320,12 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     let f1 = diag(&pb.f1);
     let rho = norm(&q.r);
     let nq_norm = norm(&pb.n_q);
-    // Level-set extents (§6): |e_s| ≤ √c ŝ, |e| ≤ √c ê, ē = √c (ŝ + Λê).
+    let sc = c.sqrt();
+    // Level-set extents (§6): |e_s| ≤ √V ŝ, |e| ≤ √V ê; on {V ≤ c}: ē = √c (ŝ + Λê).
     let s_hat = DVector::from_fn(n, |i, _| (2.0 * q.m_inv[(i, i)]).sqrt());
     let e_hat = DVector::from_fn(n, |i, _| (2.0 / b[i]).sqrt());
-    let e_dot = (&s_hat + &lam * &e_hat) * c.sqrt();
+    let edot_hat = &s_hat + &lam * &e_hat;
+    let e_dot = &edot_hat * sc;
     // (3.5): R, column k = C̄_k Λ r.
     let lr = &lam * vecd(&q.r);
     let mut rmat = DMatrix::zeros(n, n);
@@ -282,45 +336,55 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     let a0 = vecd(&q.p_id) + vecd(&pb.f0) + &f1 * vecd(&q.qd_bar) + vecd(&pb.delta);
     let a1 = &q.l_id + &q.d_m * &lam * &lam + &q.d_c * &lam + &q.b_c * &lam + &rmat * &lam + &f1 * &lam;
     let a2 = &q.d_m * &lam + &q.b_c + &rmat + &f1;
-    // §4: noise.
+    // §4: noise, the held feedforward, the robust term's share of the held feedback.
     let n_s = vecd(&pb.n_v) + &lam * vecd(&pb.n_q);
-    let kc_noise = (2.0 * rho + nq_norm) * nq_norm;
-    let nu0 = &q.m0_bar * &lam * vecd(&pb.n_v)
-        + &q.c0_bar * &lam * vecd(&pb.n_q)
-        + &ka * &n_s
-        + DVector::from_fn(n, |i, _| g.k_c[i] * (kc_noise + rho * rho) * n_s[i]);
-    let n_mat = diag(&g.k_c.iter().map(|k| k * kc_noise).collect::<Vec<_>>());
-    // K̄ = K_a + (ρ + ‖n_q‖)² K_c, K_h = h (K_a + ρ² K_c).
     let k_bar = DVector::from_fn(n, |i, _| g.k_a[i] + (rho + nq_norm).powi(2) * g.k_c[i]);
-    let k_h = diag(&(0..n).map(|i| h * (g.k_a[i] + rho * rho * g.k_c[i])).collect::<Vec<_>>());
-    // C̄_q = Σ_k (b̄1_k + ē_k) C̄_k.
+    let kc_fb = diag(&(0..n).map(|i| (rho + nq_norm).powi(2) * g.k_c[i]).collect::<Vec<_>>());
     let v_bar = vecd(&q.qd_bar) + &e_dot;
     let mut c_q = DMatrix::zeros(n, n);
     for k in 0..n {
         c_q += &q.c_k[k] * v_bar[k];
     }
-    // ā = N̄ (τ_max + Σ_k v̄_k C̄_k v̄ + Ḡ + f0 + F1 v̄ + δ) + b̄2.
-    let a_bar = &q.m_inv
-        * (vecd(&pb.tau_max) + &c_q * &v_bar + vecd(&q.g_bar) + vecd(&pb.f0) + &f1 * &v_bar + vecd(&pb.delta))
-        + vecd(&q.qdd_bar);
-    // ε0, E_ė, E_e.
-    let eps0 = &q.m0_bar * &lam * vecd(&pb.n_v)
-        + &q.c0_bar * &lam * vecd(&pb.n_q)
-        + vecd(&q.omega_phi)
-        + &q.m0_bar * &lam * &a_bar * h;
     let e_edot = &q.omega_m * &lam + &q.c0_bar * &lam * h;
     let e_e = &q.omega_c * &lam;
-    let kb = DMatrix::from_diagonal(&k_bar);
-    // (4.4)
-    let edot_norm = e_dot.norm();
-    let delta0 =
-        &nu0 + vecd(&q.omega_phi) + &q.m0_bar * &lam * &a_bar * h + &k_h * &q.m_inv * (&a0 + &eps0 + &kb * &n_s);
-    let h_s = &n_mat
-        + &e_edot
-        + diag(&g.k_c.iter().map(|k| 2.0 * rho * h * k * edot_norm).collect::<Vec<_>>())
-        + &k_h * &q.m_inv * (&a2 + &c_q + &kb + &e_edot);
-    let h_e = &e_edot * &lam + &e_e + &k_h * &q.m_inv * (&a1 + &e_edot * &lam + &e_e);
-    Pieces { a0, a1, a2, delta0, h_s, h_e, s_hat, e_hat, e_dot, k_bar }
+    // (5.3): ℓ' = w + ε_ff − K_a ν_s − K_c‖ẽ‖²ẽ_s (the rest of M ė_s + C e_s beside
+    // −K_a e_s + K_a z), |ℓ'| ≤ ℓ0 + A2|e_s| + A1|e| + √(pV) g_ℓ; and ℓ = ℓ' − C e_s.
+    let l0_of = |a_bar: &DVector<f64>| {
+        &a0 + &q.m0_bar * &lam * vecd(&pb.n_v)
+            + &q.c0_bar * &lam * vecd(&pb.n_q)
+            + vecd(&q.omega_phi)
+            + &q.m0_bar * &lam * a_bar * h
+            + &ka * &n_s
+            + &kc_fb * &n_s
+    };
+    // (The robust term −K_c‖ẽ_k‖²ẽ_s,k = −K_c‖ẽ_k‖²e_s + K_c‖ẽ_k‖²z − K_c‖ẽ_k‖²ν_s: dissipative,
+    // then with the hold's z (weight K̄), then noise in ℓ0 — no window part.)
+    let g_l = &e_edot * &edot_hat + &e_e * &e_hat;
+    let mut l_mat = DMatrix::zeros(n, 2 * n);
+    l_mat.view_mut((0, 0), (n, n)).copy_from(&(&a2 + &c_q));
+    l_mat.view_mut((0, n), (n, n)).copy_from(&a1);
+    // (4.5) ā: |ë| ≤ |ė_s| + Λ|ė|, |ė_s| = |M⁻¹ y| ≤ N̄ (K_a |e_s,k| + |ℓ|) with the held state
+    // in the certified set; ā enters ℓ0 through M̄0 Λ h ā (gain N̄ M̄0 Λ h): the fixed point of
+    // that contraction; and the torque-limit bound; the smaller.
+    let x_c = {
+        let mut x = DVector::zeros(2 * n);
+        x.rows_mut(0, n).copy_from(&(&s_hat * sc));
+        x.rows_mut(n, n).copy_from(&(&e_hat * sc));
+        x
+    };
+    let zero = DVector::zeros(n);
+    let gmat = &q.m_inv * &q.m0_bar * &lam * h;
+    let rhs = &q.m_inv * (DMatrix::from_diagonal(&k_bar) * &s_hat * sc + l0_of(&zero) + &l_mat * &x_c + &g_l * sc)
+        + &lam * &e_dot;
+    let a_lim = &q.m_inv
+        * (vecd(&pb.tau_max) + &c_q * &v_bar + vecd(&q.g_bar) + vecd(&pb.f0) + &f1 * &v_bar + vecd(&pb.delta))
+        + vecd(&q.qdd_bar);
+    let a_bar = match neumann(&gmat, &rhs) {
+        Some(x) => x.zip_map(&a_lim, f64::min),
+        None => a_lim,
+    };
+    let l0 = l0_of(&a_bar);
+    Pieces { a0, a1, a2, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar }
 }
 
 /// Assembles the certificate for the gains and weights (DERIVATION.md §3–§7). `hold_s` is
@@ -345,21 +409,46 @@ pub fn assemble(
         }
         p
     };
+    // The hold (DERIVATION.md §5): θ = λmax(K_a^½ 𝒩̄ K_a^½) bounds λmax(M^(−½)K_a M^(−½)) on
+    // the tube (𝒩̄ ≥ |𝒩_j| entrywise, 𝒩_j ⪰ M⁻¹), κ = hθ; D_N = diag(row sums of 𝒩̄) majorises
+    // the quadratic form of 𝒩̄ on nonnegative vectors.
+    // The hold's z enters with K_R = K_a + K_c‖ẽ_k‖² ≤ K̄ (the robust term's share included).
+    let rho_t = norm(&q.r) + norm(&pb.n_q);
+    let k_bar0 = DVector::from_fn(n, |i, _| g.k_a[i] + rho_t * rho_t * g.k_c[i]);
+    let ksq = DMatrix::from_diagonal(&k_bar0.map(|k| k.sqrt()));
+    let kn = &ksq * &q.m_inv_psd * &ksq;
+    let theta = ((&kn + kn.transpose()) * 0.5).symmetric_eigenvalues().max().max(0.0) * (1.0 + 1e-9);
+    let kappa = hold_s * theta;
+    let (z0, zeta, xi) = (w.z0, w.zeta, w.xi);
+    let psi = kappa * kappa * (1.0 + zeta) * (1.0 + 1.0 / xi);
+    let d_n = DVector::from_fn(n, |i, _| q.m_inv_psd.row(i).sum());
+    let dn = DMatrix::from_diagonal(&d_n);
     let v0 = 0.5 * (vecd(&start.es).transpose() * &mhat * vecd(&start.es))[(0, 0)]
         + 0.5 * (0..n).map(|i| b[i] * start.e[i] * start.e[i]).sum::<f64>();
     let mut reasons = Vec::new();
-    let tau_bar = 2.0 * hold_s;
-    // The level c: the bounds hold on {V ≤ c}; consistent once max(V̄0, V_f(c)) ≤ c.
+    // The remaining window terms (the held feedforward, the robust term) refer to the state the
+    // acting torque was computed from: a window of h.
+    let tau_bar = hold_s;
+    // The level c (the bounds hold on {V_K ≤ c}; consistent once max(V̄0, V_f(c)) ≤ c) and the
+    // functional's decay weight γ_W (≤ the form's γ; the rate is min(γ, γ_W) − pη).
     let mut c = v0.max(1e-12);
+    let mut gamma_w = 0.0f64;
     let mut last = None;
+    let mut cw_last = f64::INFINITY;
     for _ in 0..60 {
         let pc = pieces(q, pb, hold_s, g, b, c);
-        // (6.1)
+        let denom = (-gamma_w * hold_s).exp() - psi;
+        let cw = if denom > 0.0 { z0 * hold_s / 2.0 / denom } else { f64::INFINITY };
+        cw_last = cw;
+        // (5.6): the share of K_a the hold takes, and the coefficient of |ℓ|ᵀD_N|ℓ|.
+        let damp = 1.0 / (2.0 * z0) + cw * hold_s * theta * theta * (1.0 + zeta) * (1.0 + xi);
+        let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta);
+        // (5.7) Q̃ = [[K_a(1 − damp) − sym(A2) − ½(D_a + D_g), −½(A1 + B)], [·, BΛ]] − 4 kl Lᵀ D_N L.
         let mut qt = DMatrix::zeros(2 * n, 2 * n);
         let a2s = (&pc.a2 + pc.a2.transpose()) * 0.5;
         for i in 0..n {
             for j in 0..n {
-                let kd = if i == j { g.k_a[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
+                let kd = if i == j { g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
                 qt[(i, j)] = kd - a2s[(i, j)];
                 let off = -0.5 * (pc.a1[(i, j)] + if i == j { b[i] } else { 0.0 });
                 qt[(i, n + j)] = off;
@@ -367,21 +456,34 @@ pub fn assemble(
             }
             qt[(n + i, n + i)] = b[i] * g.mu[i];
         }
-        let gamma = min_generalized_eigenvalue(&qt, &p_bar).unwrap_or(f64::NEG_INFINITY);
-        let gv = &pc.h_s * &pc.s_hat + &pc.h_e * &pc.e_hat;
-        let eta = 0.5 * (0..n).map(|i| gv[i] * gv[i] / w.d_g[i]).sum::<f64>();
-        let a = &pc.a0 + &pc.delta0;
-        let beta = 0.5 * (0..n).map(|i| a[i] * a[i] / w.d_a[i]).sum::<f64>();
+        let lnl = pc.l_mat.transpose() * &dn * &pc.l_mat;
+        let qt = qt - lnl * (4.0 * kl);
+        let gamma = if cw.is_finite() {
+            min_generalized_eigenvalue(&qt, &p_bar).unwrap_or(f64::NEG_INFINITY)
+        } else {
+            f64::NEG_INFINITY
+        };
+        let gl = &pc.g_l;
+        let eta = 0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + 2.0 * kl * (gl.transpose() * &dn * gl)[(0, 0)];
+        let l0 = &pc.l0;
+        let beta = 0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + 4.0 * kl * (l0.transpose() * &dn * l0)[(0, 0)];
+        let rate = gamma.min(gamma_w.max(0.0));
         let lambda = gamma - eta;
-        // α = (1 − 1e-9)(γ − e^{ατ̄} η): a fixed point, decreasing in α on the right.
-        let mut alpha = lambda.max(0.0);
+        // α = (1 − 1e-9)(min(γ, γ_W) − e^{ατ̄} η): a fixed point, decreasing in α on the right.
+        let mut alpha = (rate - eta).max(0.0);
         for _ in 0..50 {
-            alpha = ((gamma - (alpha * tau_bar).exp() * eta) * (1.0 - 1e-9)).max(0.0);
+            alpha = ((rate - (alpha * tau_bar).exp() * eta) * (1.0 - 1e-9)).max(0.0);
         }
-        let lambda_p = gamma - (alpha * tau_bar).exp() * eta;
+        let lambda_p = rate - (alpha * tau_bar).exp() * eta;
         let v_f = if lambda_p > 0.0 && alpha > 0.0 { beta / lambda_p } else { f64::INFINITY };
         let need = v0.max(v_f);
+        let settled_w = gamma_w >= gamma * (1.0 - 1e-6) || gamma <= 0.0;
         last = Some((pc, gamma, eta, beta, lambda, alpha, v_f));
+        // First settle the functional's weight on the form's γ (a few steps: e^{−γh} ≈ 1).
+        if !settled_w {
+            gamma_w = gamma.max(0.0);
+            continue;
+        }
         if !(need.is_finite()) {
             break;
         }
@@ -393,10 +495,14 @@ pub fn assemble(
     let (pc, gamma, eta, beta, lambda, alpha, v_f) = last.expect("one iteration");
     let decreasing = lambda > 0.0 && alpha > 0.0 && v_f.is_finite();
     let consistent = v0.max(v_f) <= c * (1.0 + 1e-9);
-    if !decreasing {
+    if !cw_last.is_finite() {
         reasons.push(format!(
-            "no Lyapunov decrease: γ − η = {gamma:.4} − {eta:.4} = {lambda:.4} ≤ 0 (γ: gains against the couplings A1, A2; η: the hold over h = {:.2} ms)",
+            "the hold is too long for these gains: κ = h·λmax(K_a^½ M⁻¹ K_a^½) = {kappa:.3} (h = {:.2} ms) leaves no room for the functional (κ²(1 + ζ)(1 + 1/ξ) = {psi:.3} ≥ 1): lower k_a on the light joints",
             hold_s * 1e3
+        ));
+    } else if !decreasing {
+        reasons.push(format!(
+            "no Lyapunov decrease: γ − η = {gamma:.4} − {eta:.4} = {lambda:.4} ≤ 0 (γ: the gains against the couplings A1, A2 and the hold's share of K_a at κ = {kappa:.3}; η: the window terms)"
         ));
     } else if !consistent {
         reasons.push("the bounds grow faster than the level they are computed at (no consistent level)".into());
@@ -477,10 +583,13 @@ pub fn assemble(
         n,
         b: [0.0; dynamics::MAX_JOINTS],
         m_hat_diag: [0.0; dynamics::MAX_JOINTS],
+        w_coef: if cw_last.is_finite() { cw_last * hold_s * hold_s / 2.0 } else { 0.0 },
+        k_a: [0.0; dynamics::MAX_JOINTS],
     };
     for i in 0..n {
         env.b[i] = b[i];
         env.m_hat_diag[i] = mhat.row(i).sum();
+        env.k_a[i] = g.k_a[i];
     }
     TubeCertificate {
         feasible: decreasing && consistent && tube_ok && torque_limits_ok && limits_ok,
@@ -494,6 +603,7 @@ pub fn assemble(
         es_bound,
         envelope: env,
         c_level: c,
+        kappa,
         gamma,
         eta,
         beta,
@@ -501,13 +611,13 @@ pub fn assemble(
         hold_s,
         torque_peak: peak.iter().cloned().collect(),
         a0: pc.a0.iter().cloned().collect(),
-        delta0: pc.delta0.iter().cloned().collect(),
+        l0: pc.l0.iter().cloned().collect(),
         a1: pc.a1,
         a2: pc.a2,
-        h_s: pc.h_s,
-        h_e: pc.h_e,
+        l_mat: pc.l_mat,
         gains: g.clone(),
         weights: w.clone(),
         tube_radius: q.r.clone(),
+        a_bar: pc.a_bar.iter().cloned().collect(),
     }
 }

@@ -1,11 +1,17 @@
-//! `rmcd bound`: the certificate of Theorem 1 for a scenario, with units, the verdict and a
-//! gain suggestion.
+//! `rmcd bound`: both certificates of a scenario's gains side by side — Theorem 1 (`paper`)
+//! and the sampled-data tube certificate (`sampled-tube`, control/src/certificate/DERIVATION.md)
+//! — with their constants and units, the verdicts, which one the daemon checks against, and
+//! per-joint gains designed for the sampled loop.
 use anyhow::Result;
 use clap::Args;
 use config::Scenario;
-use control::certificate::{self, Certificate, Gains};
-use serde_json::json;
+use control::certificate::design::{self, Goal, Limits, TubeRun};
+use control::certificate::tube::TubeCertificate;
+use control::certificate::{Certificate, Summary};
+use rmcd::setup::{self, CertOptions, Certificates};
+use serde_json::{Value, json};
 use std::path::PathBuf;
+use std::time::Instant;
 
 /// Arguments of `rmcd bound`.
 #[derive(Debug, Args)]
@@ -13,34 +19,85 @@ pub struct BoundArgs {
     /// Scenario file; default: the built-in scenario.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// Print one JSON object (keys rho, c, d, gamma, epsilon, feasible, guaranteed, e_bound,
-    /// es_bound, warnings, …).
+    /// Print one JSON object: Theorem 1's keys (rho, c, d, gamma, epsilon, …), the best
+    /// certificate's (feasible, guaranteed, e_bound, es_bound, gains, warnings), `certificates`
+    /// (one object per certificate) and `suggestion` (designed gains).
     #[arg(long)]
     pub json: bool,
-}
-
-/// The certificate as JSON.
-pub fn to_json(c: &Certificate, method: &str, suggestion: Option<&Certificate>) -> serde_json::Value {
-    let mut v = json!({
-        "rho": c.rho, "c": c.c, "d": c.d, "a": c.a, "gamma": c.gamma,
-        "epsilon": c.epsilon, "epsilon_range": [c.epsilon_range.0, c.epsilon_range.1],
-        "v_f": c.v_f, "v0": c.v0,
-        "feasible": c.feasible, "guaranteed": c.guaranteed,
-        "e_bound": c.e_bound, "es_bound": c.es_bound,
-        "sigma_min": c.sigma.0, "sigma_max": c.sigma.1,
-        "b": c.b,
-        "gains": {"k_a": c.gains.k_a, "k_c": c.gains.k_c, "mu": c.gains.mu},
-        "method": method,
-        "warnings": c.warnings,
-    });
-    if let Some(s) = suggestion {
-        v["suggestion"] = json!({"k_a": s.gains.k_a, "k_c": s.gains.k_c, "mu": s.gains.mu, "e_bound": s.e_bound, "es_bound": s.es_bound});
-    }
-    v
+    /// Design per-joint gains for the sampled loop even when the scenario's are certified and
+    /// no `[controller.design] e_bound` is asked for.
+    #[arg(long)]
+    pub design: bool,
 }
 
 fn f(v: f64) -> String {
     if v.is_finite() { format!("{v:.6}") } else { "∞".into() }
+}
+fn g3(v: f64) -> String {
+    if v.is_finite() { format!("{v:.3e}") } else { "∞".into() }
+}
+fn list(v: &[f64], fmt: fn(f64) -> String) -> String {
+    format!("[{}]", v.iter().map(|x| fmt(*x)).collect::<Vec<_>>().join(", "))
+}
+fn num(x: f64) -> Value {
+    if x.is_finite() { json!(x) } else { Value::Null }
+}
+
+/// Theorem 1's certificate as JSON (today's keys).
+pub fn paper_json(c: &Certificate, method: &str) -> Value {
+    json!({
+        "rho": c.rho, "c": c.c, "d": c.d, "a": c.a, "gamma": c.gamma,
+        "epsilon": num(c.epsilon), "epsilon_range": [num(c.epsilon_range.0), num(c.epsilon_range.1)],
+        "v_f": num(c.v_f), "v0": num(c.v0),
+        "feasible": c.feasible, "guaranteed": c.guaranteed,
+        "e_bound": num(c.e_bound), "es_bound": num(c.es_bound),
+        "sigma_min": c.sigma.0, "sigma_max": c.sigma.1,
+        "b": c.b,
+        "method": method,
+        "warnings": c.warnings,
+    })
+}
+
+/// The tube certificate's constants as JSON.
+pub fn tube_json(t: &TubeRun, hold_s: f64) -> Value {
+    let c = &t.certificate;
+    let q = &t.quantities;
+    let m = |a: &nalgebra::DMatrix<f64>| (0..a.nrows()).map(|i| a.row(i).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>();
+    json!({
+        "decreasing": c.decreasing, "tube_ok": c.tube_ok, "limits_ok": c.limits_ok,
+        "e_bound_per_joint": c.e_bound_per_joint, "v_f": num(c.envelope.v_f), "v0": c.envelope.v0,
+        "alpha": c.envelope.alpha, "gamma": c.gamma, "eta": c.eta, "beta": c.beta, "lambda": c.lambda,
+        "level_c": c.c_level, "hold_s": hold_s, "torque_peak": c.torque_peak,
+        "a0": c.a0, "l0": c.l0, "A1": m(&c.a1), "A2": m(&c.a2), "L": m(&c.l_mat), "kappa": c.kappa,
+        "a_bar": c.a_bar,
+        "weights": {"b": c.weights.b, "d_a": c.weights.d_a, "d_g": c.weights.d_g, "z0": c.weights.z0, "zeta": c.weights.zeta, "xi": c.weights.xi},
+        "gains": {"k_a": c.gains.k_a, "k_c": c.gains.k_c, "mu": c.gains.mu},
+        "quantities": {"method": q.method, "guaranteed": q.guaranteed, "sigma_min": q.sigma_min, "p_id": q.p_id, "phi_bar": q.phi_bar, "omega_phi": q.omega_phi},
+        "radii_tried": t.radii_tried,
+        "reasons": c.reasons,
+    })
+}
+
+fn summary_json(s: &Summary) -> Value {
+    rmcd::demo::report::summary_json(s)
+}
+
+/// The design for the sampled loop, within `[controller.design]`'s limits.
+fn designed(s: &Scenario, certs: &Certificates) -> Result<TubeRun> {
+    let traj = &certs.traj;
+    let nominal = setup::nominal_model(s)?;
+    let c = s.controller();
+    let lim = Limits {
+        k_a_max: s.design_max[0].clone(),
+        mu_max: s.design_max[2].clone(),
+        k_c: s.k_c.clone(),
+        scalar: !c.design.per_joint,
+    };
+    let st = setup::tube_setup(s, &nominal, traj, certs.hold_s, false);
+    let se = setup::start_errors(s, traj);
+    let (span, _, _) = setup::certified_span(traj);
+    design::run(&st, &certs.plant_bounds, certs.hold_s, &se, Goal::Design(&lim), st.r.clone(), 3, setup::tube_segment(s, span))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
 }
 
 /// Runs `rmcd bound`.
@@ -49,23 +106,92 @@ pub fn run(args: &BoundArgs) -> Result<()> {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default_scenario(),
     };
-    let (mb, cert, traj) = rmcd::setup::certificate(&s)?;
+    let t0 = Instant::now();
+    let certs = setup::certificates(&s, CertOptions { progress: !args.json, ..CertOptions::default() })?;
     let c = s.controller();
-    let target = c.design.e_bound.or(if cert.feasible { None } else { Some(f64::INFINITY) });
-    let suggestion = target.and_then(|t| {
-        let tb = traj.bounds();
-        let (e0, es0) = rmcd::setup::initial_errors(&s, &traj);
-        let lim = Gains { k_a: c.design.k_a_max, k_c: c.design.k_c_max, mu: c.design.mu_max };
-        certificate::design(&mb, &tb, cert.d, if t.is_finite() { t } else { 1e9 }, lim, e0, es0, s.plant().period_s)
-    });
+    let best = certs.best().cloned();
+    let target = c.design.e_bound;
+    let want_design = args.design || target.is_some() || best.is_none();
+    let suggestion = if want_design { Some(designed(&s, &certs)) } else { None };
+    let elapsed = t0.elapsed().as_secs_f64();
+    let cert = &certs.paper;
+    let g = setup::gains(&s);
     if args.json {
-        println!("{}", to_json(&cert, &mb.method, suggestion.as_ref()));
+        let mut v = paper_json(cert, &certs.paper_bounds.method);
+        if let Some(b) = &best {
+            v["feasible"] = json!(b.feasible);
+            v["guaranteed"] = json!(b.guaranteed);
+            v["e_bound"] = num(b.e_bound);
+            v["es_bound"] = num(b.es_bound);
+            v["warnings"] = json!(b.notes);
+        } else {
+            v["feasible"] = json!(false);
+            v["guaranteed"] = json!(false);
+        }
+        v["best"] = json!(best.as_ref().map(|b| b.name));
+        v["gains"] = json!({"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu), "scalar": g.is_scalar()});
+        let mut list_v: Vec<Value> = certs.summaries.iter().map(summary_json).collect();
+        list_v[0]["constants"] = paper_json(cert, &certs.paper_bounds.method);
+        match &certs.tube {
+            Ok(t) => {
+                if let Some(x) = list_v.get_mut(1) {
+                    x["constants"] = tube_json(t, certs.hold_s);
+                }
+            }
+            Err(e) => list_v.push(json!({"name": "sampled-tube", "feasible": false, "guaranteed": false, "error": e})),
+        }
+        v["certificates"] = json!(list_v);
+        v["span"] = json!(certs.span);
+        v["elapsed_s"] = json!(elapsed);
+        if let Some(Ok(d)) = &suggestion {
+            let dc = &d.certificate;
+            v["suggestion"] = json!({
+                "certificate": "sampled-tube", "feasible": dc.feasible, "guaranteed": d.quantities.guaranteed && dc.feasible,
+                "k_a": dc.gains.k_a, "k_c": dc.gains.k_c, "mu": dc.gains.mu,
+                "e_bound": num(dc.e_bound), "es_bound": num(dc.es_bound), "e_bound_per_joint": dc.e_bound_per_joint,
+                "meets_target": target.map(|t| dc.feasible && dc.e_bound <= t),
+                "limited_by": design::limiting(dc, &certs.plant_bounds),
+            });
+        } else if let Some(Err(e)) = &suggestion {
+            v["suggestion"] = json!({"error": e.to_string()});
+        }
+        println!("{v}");
         return Ok(());
     }
-    println!("certificate of Theorem 1 for {} ({}, {} joints)", s.origin, s.model.name(), s.model.dof());
-    println!("  gains            k_a = {} N·m·s/rad, k_c = {} N·m·s/rad³, μ = {} 1/s", c.k_a, c.k_c, c.mu);
-    println!("  trajectory       b0 = {} rad, b1 = {} rad/s, b2 = {} rad/s²", f(cert.b[0]), f(cert.b[1]), f(cert.b[2]));
-    println!("  model bounds     ({})", mb.method);
+    print_text(&s, &certs, best.as_ref(), suggestion.as_ref(), target, elapsed);
+    Ok(())
+}
+
+fn print_text(
+    s: &Scenario,
+    certs: &Certificates,
+    best: Option<&Summary>,
+    suggestion: Option<&Result<TubeRun>>,
+    target: Option<f64>,
+    elapsed: f64,
+) {
+    let cert = &certs.paper;
+    let g = setup::gains(s);
+    let p = s.plant();
+    println!("certificates of the paper's law for {} ({}, {} joints)", s.origin, s.model.name(), s.model.dof());
+    println!(
+        "  gains            k_a = {} N·m·s/rad, k_c = {} N·m·s/rad³, μ = {} 1/s{}",
+        list(&g.list(&g.k_a), |x| format!("{x:.4}")),
+        list(&g.list(&g.k_c), |x| format!("{x:.4}")),
+        list(&g.list(&g.mu), |x| format!("{x:.4}")),
+        if g.is_scalar() { " (scalar: the paper's law)" } else { " (per joint)" }
+    );
+    println!(
+        "  loop             period P = {:.0} µs, deadline D = {:.0} µs, the torque's worst age h = {:.0} µs ({} missed deadlines in a row covered)",
+        p.period_s * 1e6,
+        s.deadline_s * 1e6,
+        certs.hold_s * 1e6,
+        s.controller().design.misses
+    );
+    println!("  trajectory       b0 = {} rad, b1 = {} rad/s, b2 = {} rad/s²; suprema over {}", f(cert.b[0]), f(cert.b[1]), f(cert.b[2]), certs.span);
+
+    println!("\n[paper] Theorem 1 (continuous time, global model bounds)");
+    println!("  model bounds     ({})", certs.paper_bounds.method);
     println!("    ρ11 = {} kg·m²   sup‖M(q;Θ) − M0(q_d;Θ0)‖", f(cert.rho[0]));
     println!("    ρ12 = {} kg·m²   sup Σ‖C_k(q;Θ)‖", f(cert.rho[1]));
     println!("    ρ13 = {} kg·m²   sup Σ‖C0_k(q_d;Θ0)‖", f(cert.rho[2]));
@@ -95,36 +221,104 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     );
     println!("  V_f = {} J, V(0) ≤ {} J", f(cert.v_f), f(cert.v0));
     let verdict = match (cert.feasible, cert.guaranteed) {
-        (true, true) => "FEASIBLE, GUARANTEED",
+        (true, true) => "FEASIBLE, GUARANTEED (continuous time: the sampled loop is outside this proof)",
         (true, false) => "FEASIBLE (estimated model bounds)",
         _ => "INFEASIBLE",
     };
-    println!("verdict: {verdict}");
+    println!("  verdict: {verdict}");
     if cert.feasible {
         println!("  ultimate bounds  ‖e‖ ≤ {} rad, ‖e_s‖ ≤ {} rad/s", f(cert.e_bound), f(cert.es_bound));
-        println!(
-            "  envelope         ‖e(t)‖ ≤ √(2V(t)/ε), V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f; ‖e(0)‖ ≤ {} rad",
-            f(cert.envelope(0.0))
-        );
     }
     for w in &cert.warnings {
-        println!("warning: {w}");
+        println!("  warning: {w}");
     }
-    match (&suggestion, target) {
-        (Some(g), _) => println!(
-            "suggested gains: k_a = {:.2}, k_c = {:.2}, μ = {:.3} give ‖e‖ ≤ {} rad, ‖e_s‖ ≤ {} rad/s",
-            g.gains.k_a,
-            g.gains.k_c,
-            g.gains.mu,
-            f(g.e_bound),
-            f(g.es_bound)
-        ),
-        (None, Some(t)) if t.is_finite() => println!("no gains within the design limits reach ‖e‖ ≤ {t} rad"),
-        (None, Some(_)) => println!(
-            "no feasible gains within the design limits (k_a ≤ {}, k_c ≤ {}, μ ≤ {})",
-            c.design.k_a_max, c.design.k_c_max, c.design.mu_max
-        ),
-        _ => {}
+
+    println!("\n[sampled-tube] the sampled-data tube certificate (DERIVATION.md: tube around q_d, hold h inside, torque limits and noise inside)");
+    match &certs.tube {
+        Err(e) => println!("  could not be computed: {e}"),
+        Ok(t) => print_tube(t, certs, s),
     }
-    Ok(())
+    match best {
+        Some(b) => println!(
+            "\nverdict: {} — the daemon, the campaign and the demo check against `{}`: ‖e‖ ≤ {} rad ultimately",
+            if b.guaranteed { "CERTIFIED, GUARANTEED" } else { "CERTIFIED (estimated model bounds)" },
+            b.name,
+            f(b.e_bound)
+        ),
+        None => println!("\nverdict: INFEASIBLE — no certificate holds for these gains: no envelope check in the daemon"),
+    }
+    match suggestion {
+        Some(Ok(d)) => {
+            let c = &d.certificate;
+            if c.feasible {
+                let meets = target.map(|t| if c.e_bound <= t { " — meets" } else { " — short of" }).unwrap_or("");
+                println!(
+                    "\nsuggested gains for the sampled loop (sampled-tube{}): ‖e‖ ≤ {} rad{meets}{}",
+                    if d.quantities.guaranteed { ", guaranteed" } else { ", estimated" },
+                    f(c.e_bound),
+                    target.map(|t| format!(" the target ‖e‖ ≤ {t} rad")).unwrap_or_default()
+                );
+                println!("  [controller]");
+                println!("  k_a = {}", list(&c.gains.k_a, |x| format!("{x:.2}")));
+                println!("  k_c = {}", list(&c.gains.k_c, |x| format!("{x:.2}")));
+                println!("  mu = {}", list(&c.gains.mu, |x| format!("{x:.3}")));
+                println!("  per joint ultimate |e_i| ≤ {} rad", list(&c.e_bound_per_joint, g3));
+            } else {
+                println!("\nno gains within [controller.design]'s limits make the sampled-data certificate hold:");
+            }
+            for w in design::limiting(c, &certs.plant_bounds) {
+                println!("  what limits it: {w}");
+            }
+        }
+        Some(Err(e)) => println!("\nthe gain design failed: {e}"),
+        None => {}
+    }
+    println!("\n({elapsed:.2} s)");
+}
+
+fn print_tube(t: &TubeRun, certs: &Certificates, s: &Scenario) {
+    let c: &TubeCertificate = &t.certificate;
+    let q = &t.quantities;
+    println!("  model quantities ({})", q.method);
+    println!("  tube             |e_i| ≤ {} rad", list(&c.tube_radius, g3));
+    println!("  a0 = {} N·m      model mismatch at q_d, friction, disturbance (3.7)", list(&c.a0, g3));
+    println!("  ℓ0 = {} N·m      a0 with the held feedforward, noise and robust term (5.3)", list(&c.l0, g3));
+    println!(
+        "  κ = {} (the hold h against the gains and inertias), γ = {} 1/s, η = {} 1/s, λ = γ − η = {} 1/s, α = {} 1/s, β = {} W",
+        f(c.kappa),
+        f(c.gamma),
+        f(c.eta),
+        f(c.lambda),
+        f(c.envelope.alpha),
+        f(c.beta)
+    );
+    println!("  V_f = {} J, V̄0 = {} J, level c = {} J", f(c.envelope.v_f), f(c.envelope.v0), f(c.c_level));
+    println!(
+        "  torque on the certified set ≤ {} N·m (limits {} N·m)",
+        list(&c.torque_peak, |x| format!("{x:.2}")),
+        list(&certs.plant_bounds.tau_max, |x| format!("{x:.2}"))
+    );
+    println!(
+        "  checks           Lyapunov decrease {}, tube {}, torque limits {}, joint and velocity limits {}",
+        c.decreasing, c.tube_ok, c.torque_limits_ok, c.limits_ok
+    );
+    let verdict = match (c.feasible, q.guaranteed) {
+        (true, true) => "FEASIBLE, GUARANTEED (sampled loop and torque limits inside)",
+        (true, false) => "FEASIBLE (estimated model quantities)",
+        _ => "INFEASIBLE",
+    };
+    println!("  verdict: {verdict}");
+    if c.feasible {
+        println!(
+            "  ultimate bounds  ‖e‖ ≤ {} rad (per joint {}), ‖e_s‖ ≤ {} rad/s",
+            f(c.e_bound),
+            list(&c.e_bound_per_joint, g3),
+            f(c.es_bound)
+        );
+        println!("  envelope         ‖e(t)‖ ≤ √(2E(t)/b_min), E(t) = V_f + (V̄0 − V_f) e^(−α t)");
+    }
+    for r in design::limiting(c, &certs.plant_bounds) {
+        println!("  note: {r}");
+    }
+    let _ = s;
 }

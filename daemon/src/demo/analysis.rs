@@ -84,6 +84,26 @@ pub struct Tracking {
     pub torque_rms: Vec<f64>,
 }
 
+/// Chatter and saturation of the torques sent (control::effort) over the active cycles after
+/// settling (`settle_s` since the first active cycle), with the limits per joint.
+pub fn effort(c: &Cycles, tau_max: &[f64], period_s: f64, settle_s: f64) -> control::effort::Effort {
+    let mut m = control::effort::EffortMeter::new(tau_max, c.n);
+    let first = c.state.iter().position(|&s| s == 1).map(|i| c.seq[i]);
+    let mut prev: Option<u64> = None;
+    for k in 0..c.len() {
+        let Some(s0) = first else { break };
+        if c.state[k] != 1 || ((c.seq[k] - s0) as f64 * period_s) < settle_s {
+            continue;
+        }
+        if prev.is_some_and(|p| c.seq[k] != p + 1) {
+            m.break_sequence();
+        }
+        prev = Some(c.seq[k]);
+        m.push(&dynamics::joint_vector(&c.tau[k]));
+    }
+    m.effort()
+}
+
 /// Analyses the active cycles: `period_s` is the control period, `envelope(t)` the certified
 /// bound on ‖e(t)‖ (none when not certified), `settle_s` the time after which "settled"
 /// figures are taken. Time counts from the first active cycle, as in the daemon.

@@ -55,7 +55,7 @@ pub fn law_arg(l: LawName) -> String {
 fn one_run(
     o: &DemoOptions,
     s: &Scenario,
-    cert: &control::certificate::Certificate,
+    certs: &crate::setup::Certificates,
     law: LawName,
     dir: &Path,
     label: &str,
@@ -73,16 +73,22 @@ fn one_run(
     let csv_path = dir.join("serve/cycles.csv");
     let text = std::fs::read_to_string(&csv_path).with_context(|| format!("reading {}", csv_path.display()))?;
     let (cycles, torn) = analysis::Cycles::parse(&text, &csv_path.display().to_string())?;
-    let certified = law == LawName::Paper && cert.feasible;
-    let env_fn = |t: f64| cert.envelope(t);
+    // The envelope of the best feasible certificate, for the paper's law only (the baselines
+    // are not covered); none when no certificate is feasible.
+    let best = certs.best();
+    let certified = law == LawName::Paper && best.is_some();
+    let env_fn = |t: f64| best.map_or(f64::NAN, |b| b.envelope.bound(t));
     let envelope: Option<&dyn Fn(f64) -> f64> = if certified { Some(&env_fn) } else { None };
-    let settle = analysis::settling_time(if cert.feasible { Some(&env_fn) } else { None }, cert.e_bound, o.duration_s);
+    let ultimate = best.map_or(f64::NAN, |b| b.e_bound);
+    let settle = analysis::settling_time(best.map(|_| &env_fn as &dyn Fn(f64) -> f64), ultimate, o.duration_s);
     let tracking = analysis::track(&cycles, period, envelope, settle);
+    let effort = analysis::effort(&cycles, &certs.plant_bounds.tau_max, period, settle);
     let run = report::Run {
         law: &pair_opts.law,
         scenario: s,
-        cert,
+        certs,
         certified,
+        effort: &effort,
         cycles: &cycles,
         torn,
         tracking: &tracking,
@@ -116,7 +122,10 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
             o.out.display()
         );
     }
-    let (_, cert, _) = crate::setup::certificate(&s)?;
+    if !o.quiet {
+        eprintln!("rmcd demo: certifying the gains (Theorem 1 and the sampled-data tube certificate) …");
+    }
+    let certs = crate::setup::certificates(&s, crate::setup::CertOptions::default())?;
     let laws: Vec<LawName> = if o.compare.is_empty() { vec![s.controller().law] } else { o.compare.clone() };
     let mut runs = Vec::new();
     for (i, &law) in laws.iter().enumerate() {
@@ -124,15 +133,19 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         let dir = if o.compare.is_empty() { o.out.clone() } else { o.out.join(&name) };
         std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         let label = if laws.len() > 1 { format!("[{}/{} {name}]", i + 1, laws.len()) } else { format!("[{name}]") };
-        let (sum, md, tracking) = one_run(o, &s, &cert, law, &dir, &label, &stop)?;
+        let (sum, md, tracking) = one_run(o, &s, &certs, law, &dir, &label, &stop)?;
         runs.push((name, sum, md, tracking));
         if stop.load(std::sync::atomic::Ordering::Relaxed) {
             break;
         }
     }
-    let ok = runs
-        .iter()
-        .all(|(_, sum, _, _)| sum["envelope_violations"].as_u64() == Some(0) && sum["faults"].as_u64() == Some(0));
+    // A run is fine without envelope violations and faults; the certified law's run also
+    // without chatter or saturation (a limit cycle is never good tracking).
+    let ok = runs.iter().all(|(_, sum, _, _)| {
+        sum["envelope_violations"].as_u64() == Some(0)
+            && sum["faults"].as_u64() == Some(0)
+            && (sum["certificate"]["applies_to_this_law"] != true || sum["effort"]["smooth"] == true)
+    });
     if runs.len() == 1 && o.compare.is_empty() {
         let (_, sum, md, _) = runs.pop().expect("one run");
         return Ok(DemoOutcome { summary: sum, report: md, ok });
@@ -140,17 +153,18 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
     // The comparison: a table, an overlaid error plot, and every run's summary.
     let mut md = format!("# rmc demo — {} laws compared on {}\n\n", runs.len(), s.model.name());
     md += &report::scenario_paragraph(&s, "each of the laws below", o.duration_s, None);
-    md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|\n";
+    md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | chatter / saturation | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let max_of =
         |v: &Value| v.as_array().map(|a| a.iter().filter_map(Value::as_f64).fold(0.0, f64::max)).unwrap_or(f64::NAN);
     for (name, sum, _, _) in &runs {
         let _ = writeln!(
             md,
-            "| {name} | {:.3e} | {:.3e} | {:.2} | {:.2} | {} | {} | {:.1} | {:.1} |",
+            "| {name} | {:.3e} | {:.3e} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.1} |",
             sum["rms_error"].as_f64().unwrap_or(f64::NAN),
             sum["max_error_settled"].as_f64().unwrap_or(f64::NAN),
             max_of(&sum["torque_peak"]),
             max_of(&sum["torque_rms"]),
+            if sum["effort"]["smooth"] == true { "smooth".to_string() } else { sum["effort"]["verdict"].as_str().unwrap_or("?").to_string() },
             if sum["envelope_checks"].as_u64().unwrap_or(0) > 0 {
                 sum["envelope_violations"].to_string()
             } else {
@@ -161,13 +175,17 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
             sum["rtt_us"]["p99"].as_f64().unwrap_or(f64::NAN),
         );
     }
-    if cert.feasible {
-        let _ = writeln!(
-            md,
-            "\nCertified for the paper's law: ‖e‖ ≤ {:.4} rad ultimately ({}).",
-            cert.e_bound,
-            if cert.guaranteed { "guaranteed" } else { "estimated" }
-        );
+    match certs.best() {
+        Some(b) => {
+            let _ = writeln!(
+                md,
+                "\nCertified for the paper's law ({}): ‖e‖ ≤ {:.4} rad ultimately ({}).",
+                b.name,
+                b.e_bound,
+                if b.guaranteed { "guaranteed" } else { "estimated" }
+            );
+        }
+        None => md += "\nNo certificate is feasible for the scenario's gains: no run is checked against an envelope.\n",
     }
     let _ = writeln!(
         md,
@@ -186,7 +204,7 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         if let Some((_, _, _, t)) = runs.iter().find(|r| !r.3.envelope.is_empty()) {
             series.push(
                 plots::Series::new(
-                    "certified envelope (paper)",
+                    format!("certified envelope ({})", certs.best().map_or("none", |b| b.name)),
                     t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
                     runs.len(),
                 )

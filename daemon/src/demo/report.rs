@@ -3,7 +3,8 @@ use super::analysis::{Cycles, Tracking};
 use super::pair::PairOutcome;
 use anyhow::{Context, Result};
 use config::Scenario;
-use control::certificate::Certificate;
+use control::certificate::Summary;
+use control::effort::Effort;
 use dynamics::JointKind;
 use plots::{Bin, Chart, Distribution, Scale, Series};
 use serde_json::{Value, json};
@@ -17,10 +18,13 @@ pub struct Run<'a> {
     pub law: &'a str,
     /// The scenario.
     pub scenario: &'a Scenario,
-    /// The certificate of the scenario's paper-law gains.
-    pub cert: &'a Certificate,
-    /// Whether this run's law is the one certified (the paper's law).
+    /// The certificates of the scenario's paper-law gains.
+    pub certs: &'a crate::setup::Certificates,
+    /// Whether this run is checked against a certificate's envelope (the paper's law, and a
+    /// feasible certificate).
     pub certified: bool,
+    /// Chatter and saturation after settling.
+    pub effort: &'a Effort,
     /// The per-cycle record.
     pub cycles: &'a Cycles,
     /// Torn records dropped while reading it.
@@ -61,7 +65,10 @@ fn granted(v: &Value) -> bool {
 pub fn summary(r: &Run, dir: &Path) -> Value {
     let t = r.tracking;
     let (serve, sim) = (&r.pair.serve, &r.pair.sim);
-    let cert_ok = r.cert.feasible;
+    let best = r.certs.best();
+    let cert_ok = best.is_some();
+    let g = crate::setup::gains(r.scenario);
+    let e = r.effort;
     json!({
         "law": r.law,
         "scenario": r.scenario.origin,
@@ -73,15 +80,27 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
         "period_us": r.scenario.plant().period_s * 1e6,
         "deadline_us": r.scenario.deadline_s * 1e6,
         "certificate": {
+            "name": best.map(|b| b.name),
             "feasible": cert_ok,
-            "guaranteed": r.cert.guaranteed,
+            "guaranteed": best.is_some_and(|b| b.guaranteed),
+            "sampled_data": best.is_some_and(|b| b.sampled_data),
             "applies_to_this_law": r.certified,
-            "e_bound_rad": if cert_ok { json!(r.cert.e_bound) } else { Value::Null },
-            "es_bound_rad_per_s": if cert_ok { json!(r.cert.es_bound) } else { Value::Null },
-            "gains": {"k_a": r.cert.gains.k_a, "k_c": r.cert.gains.k_c, "mu": r.cert.gains.mu},
-            "warnings": r.cert.warnings,
+            "e_bound_rad": best.map(|b| b.e_bound),
+            "es_bound_rad_per_s": best.map(|b| b.es_bound),
+            "gains": {"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu)},
+            "notes": best.map(|b| b.notes.clone()).unwrap_or_default(),
         },
-        "e_bound": if cert_ok && r.certified { json!(r.cert.e_bound) } else { Value::Null },
+        "certificates": r.certs.summaries.iter().map(summary_json).collect::<Vec<_>>(),
+        "e_bound": if r.certified { json!(best.map(|b| b.e_bound)) } else { Value::Null },
+        "effort": {
+            "saturated_fraction": e.saturated,
+            "increment_flip_rate": e.flip_rate,
+            "chattering_joints": e.chattering().iter().map(|i| i + 1).collect::<Vec<_>>(),
+            "saturating_joints": e.saturating().iter().map(|i| i + 1).collect::<Vec<_>>(),
+            "smooth": e.smooth(),
+            "verdict": e.verdict(),
+            "cycles": e.cycles,
+        },
         "rms_error": t.rms,
         "rms_error_per_joint": t.rms_per_joint,
         "max_error_settled": t.max_settled,
@@ -111,6 +130,22 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
         "page_faults_per_cycle": serve["page_faults_per_cycle"],
         "units": {"error": "rad (m for prismatic joints)", "torque": "N·m (N)", "latency": "µs", "time": "s"},
         "out": dir.display().to_string(),
+    })
+}
+
+/// One certificate's summary as JSON (the shape of `rmcd bound --json`'s `certificates`).
+pub fn summary_json(c: &Summary) -> Value {
+    let num = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
+    json!({
+        "name": c.name,
+        "feasible": c.feasible,
+        "guaranteed": c.guaranteed,
+        "e_bound": num(c.e_bound),
+        "es_bound": num(c.es_bound),
+        "sampled_data": c.sampled_data,
+        "torque_limits_ok": c.torque_limits_ok,
+        "tube_radius": c.tube_radius,
+        "notes": c.notes,
     })
 }
 
@@ -173,11 +208,12 @@ pub fn scenario_paragraph(s: &Scenario, law: &str, duration_s: f64, theta: Optio
         out += &format!(", amplitude {} rad at {} Hz", list(a, 2), list(fr, 2));
     }
     let c = s.controller();
+    let gain = |v: &[f64]| if v.windows(2).all(|w| w[0] == w[1]) { format!("{}", v[0]) } else { list(v, 1) };
     out += &format!(
         ". Law: **{law}** (k_a = {} N·m·s/rad, k_c = {} N·m·s/rad³, μ = {} 1/s; feedforward {}), trigger {}, wait {}.",
-        c.k_a,
-        c.k_c,
-        c.mu,
+        gain(&s.k_a),
+        gain(&s.k_c),
+        gain(&s.mu),
         lower(format!("{:?}", c.feedforward)),
         lower(format!("{:?}", f.timing.trigger)),
         lower(format!("{:?}", f.timing.wait))
@@ -196,24 +232,46 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
     let u = units(s);
     let mut m = format!("# rmc demo — law `{}` on {}\n\n", r.law, s.model.name());
     m += &scenario_paragraph(s, r.law, r.duration_s, theta);
-    m += "\n\n## Certificate (Theorem 1)\n\n";
-    if r.cert.feasible {
+    m += "\n\n## Certificates of the paper's law with these gains\n\n";
+    m += "| certificate | verdict | ultimate ‖e‖ (rad) | ultimate ‖e_s‖ (rad/s) | sampled loop inside | torque limits inside |\n|---|---|---|---|---|---|\n";
+    for c in &r.certs.summaries {
+        let verdict = match (c.feasible, c.guaranteed) {
+            (true, true) => "FEASIBLE, GUARANTEED",
+            (true, false) => "FEASIBLE (estimated model bounds)",
+            _ => "INFEASIBLE",
+        };
+        let num = |x: f64| if c.feasible && x.is_finite() { format!("{x:.4}") } else { "–".into() };
         let _ = writeln!(
             m,
-            "FEASIBLE, {} for the paper's law with these gains: ultimately ‖e‖ ≤ {:.4} rad and ‖e_s‖ ≤ {:.4} rad/s \
-             for every plant in Ψ; before that, ‖e(t)‖ ≤ √(2V(t)/ε) (the envelope in `error.png`).",
-            if r.cert.guaranteed { "GUARANTEED" } else { "ESTIMATED (sampled model bounds, +10 %)" },
-            r.cert.e_bound,
-            r.cert.es_bound
+            "| {} | {verdict} | {} | {} | {} | {} |",
+            c.name,
+            num(c.e_bound),
+            num(c.es_bound),
+            if c.sampled_data { "yes" } else { "no (continuous time)" },
+            if c.torque_limits_ok { "yes" } else { "no" }
         );
-    } else {
-        m += "INFEASIBLE for these gains: no envelope is certified (see `rmcd bound` for what to change).\n";
     }
-    if !r.certified {
-        m += "\nThe certificate is the paper law's; this run's law is a baseline it does not cover.\n";
+    let paper_law = r.law == "paper";
+    match r.certs.best() {
+        Some(b) if r.certified => {
+            let _ = writeln!(
+                m,
+                "\nThis run is checked against the envelope of `{}` (`error.png`): for every plant in Ψ, ‖e(t)‖ stays \
+                 below it at every instant and ultimately below {:.4} rad.",
+                b.name, b.e_bound
+            );
+        }
+        Some(_) => m += "\nThis run's law is a baseline the certificates do not cover: it is not checked against an envelope.\n",
+        None if paper_law => {
+            m += "\nNo certificate is feasible for these gains: this run is not checked against an envelope (`rmcd bound` \
+                  says what limits it and designs gains that are).\n"
+        }
+        None => m += "\nNo certificate is feasible, and this run's law is a baseline they would not cover.\n",
     }
-    for w in &r.cert.warnings {
-        let _ = writeln!(m, "\nNote: {w}.");
+    for c in &r.certs.summaries {
+        for w in c.notes.iter().take(4) {
+            let _ = writeln!(m, "\nNote ({}): {w}.", c.name);
+        }
     }
     let _ = writeln!(m, "\n## Tracking ({} active cycles; \"settled\" = t ≥ {:.2} s)\n", t.active_cycles, t.settle_s);
     m += "| joint | RMS e | max \\|e\\| settled | peak τ | RMS τ |\n|---|---|---|---|---|\n";
@@ -226,6 +284,15 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
         );
     }
     let _ = writeln!(m, "| ‖e‖ | {:.3e} rad | {:.3e} rad | | |", t.rms, t.max_settled);
+    let e = r.effort;
+    let _ = writeln!(
+        m,
+        "\nTorques after settling ({} cycles): **{}**. Per joint, cycles at the limit {} %, torque-increment sign flips {} %.",
+        e.cycles,
+        e.verdict(),
+        list(&e.saturated.iter().map(|x| x * 100.0).collect::<Vec<_>>(), 1),
+        list(&e.flip_rate.iter().map(|x| x * 100.0).collect::<Vec<_>>(), 1)
+    );
     if t.envelope.is_empty() {
         m += "\nEnvelope: not checked (no certificate for this law).\n";
     } else {
@@ -316,17 +383,17 @@ pub fn pictures(r: &Run, dir: &Path) -> Result<()> {
     let period = s.plant().period_s;
     let mut err =
         vec![Series::new("‖e(t)‖ (measured q − q_d)", t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), 0)];
-    if !t.envelope.is_empty() {
+    if let (false, Some(best)) = (t.envelope.is_empty(), r.certs.best()) {
         err.push(
             Series::new(
-                "certified envelope √(2V(t)/ε)",
+                format!("certified envelope ({})", best.name),
                 t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
                 1,
             )
             .bold(),
         );
         if let (Some(&a), Some(&b)) = (t.t.first(), t.t.last()) {
-            err.push(Series::new("ultimate bound", vec![(a, r.cert.e_bound), (b, r.cert.e_bound)], 3));
+            err.push(Series::new("ultimate bound", vec![(a, best.e_bound), (b, best.e_bound)], 3));
         }
     }
     plots::chart(

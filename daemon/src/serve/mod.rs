@@ -4,6 +4,7 @@
 //! spawns the control thread, which pins itself, asks for SCHED_FIFO, opens the iceoryx2 ports
 //! and runs [`rt_loop::ControlLoop`]. The main thread then only handles signals and the
 //! metrics the control thread hands over once a second.
+pub mod envelope;
 pub mod expect;
 pub mod intake;
 pub mod metrics;
@@ -70,6 +71,31 @@ fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> 
         Some(v) => s.per_joint(key, v)?,
         None => default.to_vec(),
     }))
+}
+
+/// The daemon's envelope check from the scenario's certificates: the best feasible one (None
+/// when none is), with the sensor noise, the margin and — for the sampled-data certificate —
+/// the start inflation of DERIVATION.md §6.
+pub fn envelope_check(s: &Scenario, certs: &crate::setup::Certificates, margin: f64) -> Option<envelope::EnvelopeCheck> {
+    let best = certs.best()?;
+    let n = s.model.dof();
+    let pb = &certs.plant_bounds;
+    let (accel, lead) = match (&best.envelope, &certs.tube) {
+        (control::certificate::Envelope::Tube(_), Ok(t)) => {
+            (dynamics::joint_vector(&t.certificate.a_bar), s.deadline_s + 2.0 * certs.hold_s)
+        }
+        _ => (dynamics::JointVector::zeros(), 0.0),
+    };
+    Some(envelope::EnvelopeCheck {
+        envelope: best.envelope,
+        margin,
+        noise_q: dynamics::joint_vector(&pb.n_q),
+        noise_v: dynamics::joint_vector(&pb.n_v),
+        mu: dynamics::joint_vector(&s.mu),
+        accel,
+        lead_s: lead,
+        n,
+    })
 }
 
 /// Sends one sd_notify message to `$NOTIFY_SOCKET` without ever blocking: a supervisor that
@@ -162,11 +188,17 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let horizon = opts.duration.unwrap_or(600.0) + 1.0;
     let law = crate::setup::controller(&s, law_name, horizon)?;
     let nominal = crate::setup::nominal_model(&s)?;
-    let envelope = if matches!(law_name, LawName::Paper) {
-        let (_, cert, _) = crate::setup::certificate(&s)?;
-        cert.feasible.then_some((cert, safety.envelope_margin))
+    // The certified envelope: the best feasible certificate of the paper's law (baselines are not
+    // covered by it).
+    let (envelope, certificate_json) = if matches!(law_name, LawName::Paper) {
+        let certs = crate::setup::certificates(&s, crate::setup::CertOptions::default())?;
+        let json = match certs.best() {
+            Some(b) => json!({"name": b.name, "e_bound_rad": b.e_bound, "guaranteed": b.guaranteed, "sampled_data": b.sampled_data, "envelope_margin": safety.envelope_margin}),
+            None => json!({"name": null, "note": "no certificate is feasible for these gains: no envelope check"}),
+        };
+        (envelope_check(&s, &certs, safety.envelope_margin), json)
     } else {
-        None
+        (None, json!({"name": null, "note": "the certificates cover the paper's law only: no envelope check"}))
     };
     let kd = per_joint(&s, "safety.damping", &safety.damping, &s.miss_damping)?;
     let tau_limit = per_joint(&s, "safety.torque_limit", &safety.torque_limit, &s.torque_limit)?;
@@ -191,6 +223,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         tau_limit,
         rate,
         envelope,
+        certified_misses: s.controller().design.misses,
         duration_ns: opts.duration.map(|d| (d * 1e9) as u64),
         stall_after_ns: opts.stall_after.map(|d| (d * 1e9) as u64),
     };
@@ -506,6 +539,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "invalid_states": counters.invalid,
         "shaped_cycles": counters.shaped,
         "envelope_checks": counters.envelope_checks,
+        "certificate": certificate_json,
+        "uncertified_cycles": counters.uncertified,
         "records_dropped": counters.records_dropped,
         "page_faults_per_cycle": (counters.minor_faults + counters.major_faults) as f64 / cycles,
         "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},

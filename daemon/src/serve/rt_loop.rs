@@ -12,7 +12,7 @@ use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
 pub use crate::record::CycleRecord;
 use config::{SafeTorque, Trigger, WaitStrategy};
 use control::Controller;
-use control::certificate::Certificate;
+use super::envelope::EnvelopeCheck;
 use dynamics::{JointVector, Model, Workspace, joint_vector};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -122,6 +122,9 @@ pub struct Counters {
     pub recoveries: u64,
     /// Allocations of the control thread during the loop (with rmcd's counting allocator).
     pub allocations: u64,
+    /// Active cycles with more deadline misses in a row than the certificate covers (outside
+    /// its claim).
+    pub uncertified: u64,
     /// Allocations and cycles in steady state (from the 100th cycle on).
     pub steady_allocations: u64,
     /// Cycles counted for [`Counters::steady_allocations`].
@@ -144,7 +147,10 @@ pub struct LoopConfig {
     pub kd: JointVector,
     pub tau_limit: JointVector,
     pub rate: Option<JointVector>,
-    pub envelope: Option<(Certificate, f64)>,
+    /// The best certificate's envelope, when one is feasible for the law that runs.
+    pub envelope: Option<EnvelopeCheck>,
+    /// Deadline misses in a row that the certificate covers (`[controller.design] misses`).
+    pub certified_misses: u32,
     pub duration_ns: Option<u64>,
     /// Fault injection: the loop hangs (sleeps) from this many ns after start.
     pub stall_after_ns: Option<u64>,
@@ -452,15 +458,8 @@ impl ControlLoop {
             // The law takes over now, from whatever state the plant is in: the envelope starts
             // from the errors actually present, not from the scenario's initial state.
             let d = self.law.desired(0);
-            if let Some((cert, _)) = self.cfg.envelope.as_mut() {
-                let mu = cert.gains.mu;
-                let (mut e2, mut es2) = (0.0, 0.0);
-                for i in 0..n {
-                    let e = q[i] - d.q[i];
-                    e2 += e * e;
-                    es2 += (qd[i] - d.qd[i] + mu * e).powi(2);
-                }
-                cert.set_initial_errors(e2.sqrt(), es2.sqrt());
+            if let Some(env) = self.cfg.envelope.as_mut() {
+                env.start(&(q - d.q), &(qd - d.qd));
             }
         }
         if !valid {
@@ -477,13 +476,14 @@ impl ControlLoop {
             if self.cfg.envelope.is_some() || self.records.is_some() {
                 q_des = Some(self.law.desired(k).q);
             }
-            if let (Some((cert, margin)), Some(d)) = (&self.cfg.envelope, &q_des) {
+            if let (Some(check), Some(d)) = (&self.cfg.envelope, &q_des) {
                 let e = (0..n).map(|i| (q[i] - d[i]).powi(2)).sum::<f64>().sqrt();
-                let env = cert.envelope(k as f64 * self.cfg.period_ns as f64 * 1e-9);
+                let t = k as f64 * self.cfg.period_ns as f64 * 1e-9;
                 self.shared.e_norm.store(e.to_bits(), Ordering::Relaxed);
-                self.shared.envelope.store(env.to_bits(), Ordering::Relaxed);
+                self.shared.envelope.store(check.bound(t).to_bits(), Ordering::Relaxed);
                 self.counters.envelope_checks += 1;
-                if e > env * (1.0 + margin) {
+                // A measured error that is not a number is outside the envelope too.
+                if !(e <= check.limit(t)) {
                     self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
                 }
             }
@@ -559,6 +559,11 @@ impl ControlLoop {
             self.counters.misses += 1;
             self.shared.misses.fetch_add(1, Ordering::Relaxed);
             self.consecutive += 1;
+            // More misses in a row than the certificate covers, with the law on: this cycle
+            // is outside the certificate's claim (counted; the envelope check goes on).
+            if self.consecutive > self.cfg.certified_misses && self.lifecycle == Lifecycle::Active {
+                self.counters.uncertified += 1;
+            }
             if self.consecutive >= self.cfg.max_misses && self.lifecycle == Lifecycle::Active {
                 self.enter(Lifecycle::Fault, FaultCause::DeadlineMisses);
             }

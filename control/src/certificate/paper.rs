@@ -16,8 +16,7 @@
 //!   refinement of the worst ones, then a 10 % margin.
 //! * **q_d**: every control sample of the trajectory, with the same Bernstein correction for the
 //!   motion between samples (`≤ b1·P/2`).
-pub mod tube;
-
+use crate::gains::Gains;
 use crate::trajectory::{Trajectory, TrajectoryBounds};
 use dynamics::{JointVector, Model, ParameterBox, Workspace, coriolis_matrix, crba, gravity, regressor};
 use nalgebra::DMatrix;
@@ -43,15 +42,26 @@ pub struct ModelBounds {
     pub method: String,
 }
 
-/// Gains of the paper's law.
+/// The scalar gains Theorem 1 is evaluated with: for scalar gains the paper's exactly; for
+/// per-joint gains the conservative reduction of DERIVATION.md §10 — dissipation with the
+/// smallest `k_a,i`, `k_c,i`, `μ_i`, coupling with the largest `μ_i`.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Gains {
+pub struct ScalarGains {
     /// k_a (N·m·s/rad).
     pub k_a: f64,
     /// k_c (N·m·s/rad³).
     pub k_c: f64,
-    /// μ (1/s).
-    pub mu: f64,
+    /// μ where it dissipates (`εμ‖e‖²`), 1/s.
+    pub mu_lo: f64,
+    /// μ where it couples (`c1, c2, c3, A2 μ, A3² μ²`), 1/s.
+    pub mu_hi: f64,
+}
+
+impl ScalarGains {
+    /// The reduction of per-joint gains.
+    pub fn of(g: &Gains) -> ScalarGains {
+        ScalarGains { k_a: g.k_a_min(), k_c: g.k_c_min(), mu_lo: g.mu_min(), mu_hi: g.mu_max() }
+    }
 }
 
 /// The whole chain of constants and the verdict.
@@ -438,10 +448,10 @@ pub fn disturbance_constants(f0: f64, f1: f64, disturbance_bound: f64, b1: f64) 
     [f0 + f1 * b1 + disturbance_bound, 0.0, f1, 0.0]
 }
 
-fn gammas(a: &[f64; 4], g: &Gains, eps: f64, sigma_max: f64) -> [f64; 4] {
-    let Gains { k_a, k_c, mu } = *g;
-    let g1 = k_a / 2.0 - a[2] - a[3] * a[3] / (2.0 * k_c) - (a[1] + a[2] * mu + eps).powi(2);
-    let g2 = eps * mu - a[3] * a[3] * mu * mu / (2.0 * k_c) - 0.25;
+fn gammas(a: &[f64; 4], g: &ScalarGains, eps: f64, sigma_max: f64) -> [f64; 4] {
+    let ScalarGains { k_a, k_c, mu_lo, mu_hi } = *g;
+    let g1 = k_a / 2.0 - a[2] - a[3] * a[3] / (2.0 * k_c) - (a[1] + a[2] * mu_hi + eps).powi(2);
+    let g2 = eps * mu_lo - a[3] * a[3] * mu_hi * mu_hi / (2.0 * k_c) - 0.25;
     let g3 = a[0] * a[0] / (2.0 * k_a);
     let g0 = (2.0 * g1 / sigma_max).min(2.0 * g2 / eps);
     [g0, g1, g2, g3]
@@ -458,21 +468,22 @@ pub fn certify(
     es0: f64,
     dt: f64,
 ) -> Certificate {
-    let Gains { k_a, k_c, mu } = gains;
+    let sg = ScalarGains::of(&gains);
+    let ScalarGains { k_a, k_c, mu_lo, mu_hi: mu } = sg;
     let [r11, r12, r13, r14] = [mb.rho11, mb.rho12, mb.rho13, mb.rho14];
     let (b1, b2) = (tb.b1, tb.b2);
     let c = [r11 * b2 + (r12 + r13) * b1 * b1 + r14, (r12 + r13) * mu * b1, r11 * mu + r12 * b1, mu * r12];
     let a = [c[0] + d[0], c[1] + d[1], c[2] + d[2], c[3] + d[3]];
     let mut warnings = Vec::new();
     let kc_term = if k_c > 0.0 { a[3] * a[3] / (2.0 * k_c) } else { f64::INFINITY };
-    let eps_lo = (0.25 + if k_c > 0.0 { a[3] * a[3] * mu * mu / (2.0 * k_c) } else { f64::INFINITY }) / mu;
+    let eps_lo = (0.25 + if k_c > 0.0 { a[3] * a[3] * mu * mu / (2.0 * k_c) } else { f64::INFINITY }) / mu_lo;
     let room = k_a / 2.0 - a[2] - kc_term;
     let eps_hi = if room > 0.0 { room.sqrt() - a[1] - a[2] * mu } else { f64::NEG_INFINITY };
     let feasible = eps_hi > eps_lo && eps_lo.is_finite();
     let (eps, gamma) = if feasible {
         // Minimise √(2 V_f / ε) = √(A0² / (k_a γ0 ε)), i.e. maximise γ0 ε, over (ε_lo, ε_hi).
         let f = |e: f64| {
-            let g = gammas(&a, &gains, e, mb.sigma_max);
+            let g = gammas(&a, &sg, e, mb.sigma_max);
             g[0] * e
         };
         let (mut best, mut best_v) = (eps_lo, f64::NEG_INFINITY);
@@ -484,10 +495,10 @@ pub fn certify(
                 best_v = v;
             }
         }
-        (best, gammas(&a, &gains, best, mb.sigma_max))
+        (best, gammas(&a, &sg, best, mb.sigma_max))
     } else {
         let e = if eps_lo.is_finite() { eps_lo * 1.01 } else { 1.0 };
-        (e, gammas(&a, &gains, e, mb.sigma_max))
+        (e, gammas(&a, &sg, e, mb.sigma_max))
     };
     if !feasible {
         if k_c <= 0.0 {
@@ -582,10 +593,11 @@ pub fn design(
     tb: &TrajectoryBounds,
     d: [f64; 4],
     e_target: f64,
-    limits: Gains,
+    limits: ScalarGains,
     e0: f64,
     es0: f64,
     dt: f64,
+    n: usize,
 ) -> Option<Certificate> {
     let logspace = |lo: f64, hi: f64, k: usize| -> Vec<f64> {
         (0..k).map(|i| lo * (hi / lo).powf(i as f64 / (k - 1).max(1) as f64)).collect()
@@ -594,10 +606,10 @@ pub fn design(
     // Beyond k_a = σmin/P the fastest mode cannot be realised at the rate.
     let ka_hi = limits.k_a.min(if mb.sigma_min > 0.0 { 0.9 * mb.sigma_min / dt } else { limits.k_a });
     let mut best: Option<(f64, Certificate)> = None;
-    for mu in logspace(0.05, limits.mu.max(0.06), 24) {
+    for mu in logspace(0.05, limits.mu_hi.max(0.06), 24) {
         for k_c in logspace(1.0, limits.k_c.max(1.1), 12) {
             let ok = |k_a: f64| {
-                let c = certify(mb, tb, d, Gains { k_a, k_c, mu }, e0, es0, dt);
+                let c = certify(mb, tb, d, Gains::scalar(k_a, k_c, mu, n), e0, es0, dt);
                 (c.feasible && c.e_bound <= e_target && realisable(&c), c)
             };
             let (score, c) = if e_target.is_finite() {

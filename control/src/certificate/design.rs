@@ -1,0 +1,271 @@
+//! Choosing what the sampled-data tube certificate leaves free (DERIVATION.md §9): the proof's
+//! weights (`B`, `D_a`, `D_g`) for given gains, the gains themselves, and the tube radius.
+//!
+//! Everything here calls [`tube::assemble`], which is cheap; the model quantities are computed
+//! once per tube radius ([`quantities::guaranteed`]), and the radius is then shrunk to the
+//! certified set and the quantities recomputed while that lowers the bound.
+use super::quantities::{self, QuantityError, TubeSetup};
+use super::tube::{self, DiagGains, PlantBounds, Start, TubeCertificate, TubeQuantities, Weights};
+use crate::gains::Gains;
+
+/// The errors at the start, per joint: `e(0)` and `ė(0)` (signed; `e_s(0) = ė(0) + Λe(0)`
+/// depends on the gains).
+#[derive(Clone, Debug, PartialEq)]
+pub struct StartErrors {
+    /// `q(0) − q_d(0)` (rad).
+    pub e: Vec<f64>,
+    /// `q̇(0) − q̇_d(0)` (rad/s).
+    pub ed: Vec<f64>,
+}
+
+impl StartErrors {
+    /// `|e(0)|`, `|e_s(0)|` for the diagonal `Λ`.
+    pub fn start(&self, mu: &[f64]) -> Start {
+        Start {
+            e: self.e.iter().map(|x| x.abs()).collect(),
+            es: self.ed.iter().zip(&self.e).zip(mu).map(|((d, e), m)| (d + m * e).abs()).collect(),
+        }
+    }
+}
+
+/// The design's search limits per joint (from `[controller.design]`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Limits {
+    /// Largest k_a,i.
+    pub k_a_max: Vec<f64>,
+    /// Largest μ_i.
+    pub mu_max: Vec<f64>,
+    /// The robust term's gains, kept as given (the tube certificate gives them no credit).
+    pub k_c: Vec<f64>,
+    /// One gain for every joint (the paper's scalar law) instead of one per joint.
+    pub scalar: bool,
+}
+
+/// Score of a certificate for the search: the ultimate bound when feasible, else a penalty
+/// that still orders infeasible candidates by how far they are (so the search can climb).
+fn score(c: &TubeCertificate) -> f64 {
+    if c.feasible {
+        c.e_bound
+    } else if c.decreasing {
+        1e6 + c.e_bound.min(1e6) + 1e3 * c.reasons.len() as f64
+    } else {
+        1e9 - c.lambda.max(-1e8)
+    }
+}
+
+/// The weights `b_i = β k_a,i μ_i`, `d_a = θ_a K_a`, `d_g = θ_g K_a` and the hold's split
+/// parameters `z0, ζ, ξ` that give these gains the best certificate (a grid, then a local
+/// refinement on the log scale).
+pub fn best_weights(q: &TubeQuantities, pb: &PlantBounds, hold: f64, g: &DiagGains, se: &StartErrors) -> TubeCertificate {
+    let n = q.n;
+    let start = se.start(&g.mu);
+    let make = |p: [f64; 6]| Weights {
+        b: (0..n).map(|i| (p[0] * g.k_a[i] * g.mu[i]).max(1e-9)).collect(),
+        d_a: (0..n).map(|i| (p[1] * g.k_a[i]).max(1e-12)).collect(),
+        d_g: (0..n).map(|i| (p[2] * g.k_a[i]).max(1e-12)).collect(),
+        z0: p[3],
+        zeta: p[4],
+        xi: p[5],
+    };
+    let eval = |p: [f64; 6]| tube::assemble(q, pb, hold, g, &make(p), &start);
+    let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0];
+    let mut best = eval(best_p);
+    for beta in [0.5, 1.0, 1.8] {
+        for ta in [0.15, 0.4] {
+            for tg in [0.05, 0.2] {
+                for z0 in [1.5, 3.0, 6.0] {
+                    let p = [beta, ta, tg, z0, 1.0, 1.0];
+                    let c = eval(p);
+                    if score(&c) < score(&best) {
+                        best = c;
+                        best_p = p;
+                    }
+                }
+            }
+        }
+    }
+    // Coordinate refinement on the log scale.
+    let mut step = 1.5f64;
+    for _ in 0..6 {
+        let mut improved = false;
+        for k in 0..6 {
+            for f in [step, 1.0 / step] {
+                let mut p = best_p;
+                p[k] *= f;
+                if (k == 1 || k == 2) && p[k] >= 1.9 {
+                    continue; // D_a + D_g must leave room in K_a − ½(D_a + D_g)
+                }
+                let c = eval(p);
+                if score(&c) < score(&best) {
+                    best = c;
+                    best_p = p;
+                    improved = true;
+                }
+            }
+        }
+        if !improved {
+            step = step.sqrt();
+        }
+    }
+    best
+}
+
+/// The gains `k_a,i = κ_i m_i / h` (`m_i = 1/N̄_ii`), `μ_i`, with the limits.
+fn gains_of(q: &TubeQuantities, hold: f64, kappa: &[f64], mu: &[f64], lim: &Limits) -> DiagGains {
+    let n = q.n;
+    DiagGains {
+        k_a: (0..n).map(|i| (kappa[i] / (q.m_inv[(i, i)] * hold)).min(lim.k_a_max[i])).collect(),
+        k_c: lim.k_c.clone(),
+        mu: (0..n).map(|i| mu[i].min(lim.mu_max[i])).collect(),
+    }
+}
+
+/// What limits a certificate (for the report).
+pub fn limiting(c: &TubeCertificate, pb: &PlantBounds) -> Vec<String> {
+    let mut out = Vec::new();
+    if c.gamma > 0.0 && c.eta > 0.3 * c.gamma {
+        out.push(format!(
+            "the hold over h = {:.2} ms takes η/γ = {:.0} % of the decay (k_a,i h / M_ii: the gains are bounded by the inertias)",
+            c.hold_s * 1e3,
+            100.0 * c.eta / c.gamma
+        ));
+    }
+    for (i, (t, m)) in c.torque_peak.iter().zip(&pb.tau_max).enumerate() {
+        if t.is_finite() && *t > 0.8 * m {
+            out.push(format!("joint {}: the law's torque reaches {:.0} % of its {:.1} N·m limit", i + 1, 100.0 * t / m, m));
+        }
+    }
+    let worst = c.e_bound_per_joint.iter().cloned().enumerate().fold((0, 0.0), |a, (i, x)| if x > a.1 { (i, x) } else { a });
+    if c.feasible {
+        out.push(format!(
+            "joint {} carries the largest ultimate error ({:.2e} rad): its ℓ0 = {:.3} N·m against k_a = {:.1}",
+            worst.0 + 1,
+            worst.1,
+            c.l0[worst.0],
+            c.gains.k_a[worst.0]
+        ));
+    }
+    out.extend(c.reasons.iter().cloned());
+    out
+}
+
+/// Designs gains for the quantities: per joint (or one scalar each when `lim.scalar`), the
+/// smallest ultimate bound among feasible certificates. A grid over `κ` (the joints' common
+/// `k_a h / M`) and `μ`, then per-joint coordinate refinement.
+pub fn design_gains(q: &TubeQuantities, pb: &PlantBounds, hold: f64, se: &StartErrors, lim: &Limits) -> TubeCertificate {
+    let n = q.n;
+    let eval = |kappa: &[f64], mu: &[f64]| best_weights(q, pb, hold, &gains_of(q, hold, kappa, mu, lim), se);
+    let (mut bk, mut bm) = (vec![0.1; n], vec![5.0; n]);
+    let mut best = eval(&bk, &bm);
+    for kappa in [0.02, 0.05, 0.1, 0.18, 0.3, 0.45] {
+        for mu in [1.0, 2.5, 5.0, 10.0, 20.0, 40.0] {
+            let (k, m) = (vec![kappa; n], vec![mu; n]);
+            let c = eval(&k, &m);
+            if score(&c) < score(&best) {
+                best = c;
+                bk = k;
+                bm = m;
+            }
+        }
+    }
+    let joints: Vec<Vec<usize>> = if lim.scalar { vec![(0..n).collect()] } else { (0..n).map(|i| vec![i]).collect() };
+    let mut step = 1.6f64;
+    for _ in 0..5 {
+        let mut improved = false;
+        for group in &joints {
+            for which in 0..2 {
+                for f in [step, 1.0 / step] {
+                    let (mut k, mut m) = (bk.clone(), bm.clone());
+                    for &i in group {
+                        if which == 0 {
+                            k[i] = (k[i] * f).min(0.9);
+                        } else {
+                            m[i] *= f;
+                        }
+                    }
+                    let c = eval(&k, &m);
+                    if score(&c) < score(&best) {
+                        best = c;
+                        bk = k;
+                        bm = m;
+                        improved = true;
+                    }
+                }
+            }
+        }
+        if !improved {
+            step = step.sqrt();
+            if step < 1.05 {
+                break;
+            }
+        }
+    }
+    best
+}
+
+/// Which gains a tube run is for.
+#[derive(Clone, Debug)]
+pub enum Goal<'a> {
+    /// Certify these gains (the weights and the tube are chosen for them).
+    Certify(&'a Gains),
+    /// Design gains within these limits.
+    Design(&'a Limits),
+}
+
+/// A tube certificate with the quantities it rests on.
+#[derive(Clone, Debug)]
+pub struct TubeRun {
+    /// The certificate.
+    pub certificate: TubeCertificate,
+    /// The quantities of its tube.
+    pub quantities: TubeQuantities,
+    /// Tube radii tried (rad), in order.
+    pub radii_tried: Vec<Vec<f64>>,
+}
+
+/// The tube certificate of `goal`: quantities for a tube of radius `r0`, the weights (and, to
+/// design, the gains), then the tube shrunk (or widened) to the certified set's reach and
+/// everything recomputed, up to `rounds` times, keeping the best certificate.
+pub fn run(
+    setup: &TubeSetup,
+    pb: &PlantBounds,
+    hold: f64,
+    se: &StartErrors,
+    goal: Goal,
+    r0: Vec<f64>,
+    rounds: usize,
+    segment_s: f64,
+) -> Result<TubeRun, QuantityError> {
+    let mut r = r0;
+    let mut best: Option<TubeRun> = None;
+    let mut tried = Vec::new();
+    for _ in 0..rounds.max(1) {
+        let s = TubeSetup { r: r.clone(), ..setup.clone() };
+        let q = quantities::guaranteed(&s, segment_s)?;
+        tried.push(r.clone());
+        let c = match &goal {
+            Goal::Certify(g) => {
+                let dg = DiagGains { k_a: g.list(&g.k_a), k_c: g.list(&g.k_c), mu: g.list(&g.mu) };
+                best_weights(&q, pb, hold, &dg, se)
+            }
+            Goal::Design(lim) => design_gains(&q, pb, hold, se, lim),
+        };
+        // The reach of the certified set: what the next tube must contain.
+        let reach: Vec<f64> = (0..q.n)
+            .map(|i| (2.0 * c.c_level * (1.0 + 1e-6) / c.weights.b[i]).sqrt())
+            .collect();
+        let better = best.as_ref().is_none_or(|b| score(&c) < score(&b.certificate));
+        let next: Vec<f64> = reach.iter().map(|x| (x * 1.15).clamp(1e-4, 1.0)).collect();
+        if better {
+            best = Some(TubeRun { certificate: c, quantities: q, radii_tried: Vec::new() });
+        }
+        let same = next.iter().zip(&r).all(|(a, b)| (a / b - 1.0).abs() < 0.05);
+        if same || !reach.iter().all(|x| x.is_finite()) {
+            break;
+        }
+        r = next;
+    }
+    let mut b = best.expect("one round");
+    b.radii_tried = tried;
+    Ok(b)
+}

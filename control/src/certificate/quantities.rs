@@ -1,0 +1,440 @@
+//! The model quantities of the sampled-data tube certificate (DERIVATION.md §8), from interval
+//! enclosures (crate `enclosure`): over every time segment of the trajectory, the tube box
+//! `q_d([t_j, t_j + δ]) + [−r, r]` and the interval hull of Ψ in the standard parameters, with
+//! outward rounding — so every `t`, every configuration of the tube and every plant of the box
+//! is covered, not only samples. The suprema over the segments are taken entry by entry.
+//!
+//! Per segment: the parametric part `p_ID` (the inverse dynamics at `q_d` with the mismatch
+//! box `Θ − Θ0`, linear in Θ, so exact in Θ), the Lipschitz matrix `L_ID` (the q-Jacobian of the
+//! inverse dynamics over the tube; on merged segments, each valid for every box inside it),
+//! `M` (centred form) and its bounds (`|M|`, `|M⁻¹|`, `λ_min`), the Christoffel `C_k`,
+//! `C(q, q̇_d)`, `G`; along the trajectory the nominal `ID0`, `M0`, `C0`, and their
+//! oscillations over any window of length `h` (widths of their enclosures over time boxes of
+//! `2h`: both values of any pair `t, t'` with `|t − t'| ≤ h` lie in one such box).
+use super::tube::TubeQuantities;
+use crate::trajectory::Trajectory;
+use dynamics::{Gravity, Model};
+use enclosure::{
+    IMatrix, IVector, Interval, ThetaBox, christoffel, coriolis, gravity, inverse_dynamics,
+    inverse_dynamics_jacobian_q, inverse_magnitude_upper, mag, mag_vector, mass_matrix, mass_matrix_centered,
+    symmetric_eigen_bounds,
+};
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// A physical lower bound of the mass matrix over Ψ: `M(q;Θ) ⪰ M(q;Θ_floor)` for every
+/// physical Θ ∈ Ψ (DERIVATION.md §8). The interval hull of Ψ in the standard parameters treats
+/// a body's mass, first moment and inertia as independent, so over it `M` is not even positive
+/// definite; the floor keeps the structure. Per body, the kinetic energy of its point-mass part
+/// is `½ m ‖v − c × ω‖²` with `c = c0 + δ`, and `‖a − b‖² ≥ (1 − 1/t)‖a‖² + (1 − t)‖b‖²`
+/// (`t > 1`) gives `m ‖v − c×ω‖² ≥ m_lo (1 − 1/t) ‖v − c0×ω‖² − m_hi (t − 1) ‖δ‖² ‖ω‖²`; with
+/// the rotational part `s_lo I_c ⪰ λ_min(s_lo I_c) I`, the body's spatial inertia is at least
+/// a point mass `m_lo (1 − 1/t)` at `c0` plus the rotational inertia
+/// `s_lo I_c − m_hi (t − 1) ‖δ‖²_max I` (positive semi-definite by the choice of `t`). The
+/// payload adds a positive semi-definite term (left out unless its mass is bounded away from
+/// 0); the armature its lower bound. Returns the floor as a degenerate Θ box.
+pub fn physical_floor(model: &Model, psi: &dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
+    use dynamics::{Inertia, Mat3, Vec3};
+    let n = model.dof();
+    let mut theta = vec![0.0; 10 * (n + 1) + n];
+    for (i, b) in psi.bodies.iter().enumerate().take(n) {
+        let ic = b.inertia_com * b.inertia_scale.0.max(0.0);
+        let lam = ic.symmetric_eigenvalues().min().max(0.0);
+        let d2 = 3.0 * b.com_half * b.com_half;
+        // The largest t that keeps the rotational part ⪰ 0, capped (t = 20: 95 % of the mass).
+        let t = if d2 * b.mass.1 > 0.0 { (1.0 + 0.9 * lam / (b.mass.1 * d2)).min(20.0) } else { 20.0 };
+        let m_pt = b.mass.0 * (1.0 - 1.0 / t);
+        let rot = ic - Mat3::identity() * (b.mass.1 * (t - 1.0) * d2);
+        let body = Inertia::from_com(m_pt, &b.com_center, &Mat3::zeros()) + Inertia { mass: 0.0, h: Vec3::zeros(), ibar: rot };
+        theta[10 * i..10 * i + 10].copy_from_slice(&body.to_parameters());
+    }
+    for (i, j) in psi.joints.iter().enumerate().take(n) {
+        theta[10 * (n + 1) + i] = j.armature.0.max(0.0);
+    }
+    ThetaBox::from_point(model, &theta).map_err(qerr)
+}
+
+/// What the quantities are computed for.
+#[derive(Clone, Debug)]
+pub struct TubeSetup<'a> {
+    /// The model whose structure the plants share (the scenario's base model).
+    pub model: &'a Model,
+    /// The interval hull of Ψ in the standard parameters: `(lo, hi)` in the layout of
+    /// `ParameterBox::theta_interval` (10 per body, 10 payload, one armature per joint).
+    pub theta_hull: (Vec<f64>, Vec<f64>),
+    /// The nominal model Θ0 (the controller's).
+    pub nominal: &'a Model,
+    /// [`physical_floor`] of Ψ.
+    pub floor: ThetaBox,
+    /// The desired trajectory.
+    pub traj: &'a Trajectory,
+    /// The time span the suprema cover: one period of a periodic trajectory, the whole of a
+    /// finite one (its rest after the end included), else the run's horizon (s).
+    pub span: f64,
+    /// Whether `span` is a period (windows wrap around it).
+    pub periodic: bool,
+    /// The hold `h` the oscillations are taken for (s).
+    pub hold: f64,
+    /// Tube half-widths `r_i` (rad or m).
+    pub r: Vec<f64>,
+    /// Print a progress line to stderr.
+    pub progress: bool,
+}
+
+/// Why the quantities could not be computed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantityError(pub String);
+
+impl std::fmt::Display for QuantityError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl std::error::Error for QuantityError {}
+
+fn qerr(e: impl std::fmt::Display) -> QuantityError {
+    QuantityError(e.to_string())
+}
+
+/// Entrywise maximum, in place.
+fn emax(acc: &mut DMatrix<f64>, m: &DMatrix<f64>) {
+    for (a, b) in acc.iter_mut().zip(m.iter()) {
+        *a = a.max(*b);
+    }
+}
+fn vmax(acc: &mut [f64], v: &DVector<f64>) {
+    for (a, b) in acc.iter_mut().zip(v.iter()) {
+        *a = a.max(*b);
+    }
+}
+
+/// Entrywise width of an interval matrix (an upper bound: rounded up).
+fn width(a: &IMatrix) -> DMatrix<f64> {
+    a.map(|x| x.width())
+}
+fn width_v(a: &IVector) -> DVector<f64> {
+    a.map(|x| x.width())
+}
+
+/// The per-segment maxima, merged by entrywise max.
+#[derive(Clone)]
+struct Acc {
+    p_id: Vec<f64>,
+    d_m: DMatrix<f64>,
+    d_c: DMatrix<f64>,
+    b_c: DMatrix<f64>,
+    c_k: Vec<DMatrix<f64>>,
+    m_bar: DMatrix<f64>,
+    m_inv: DMatrix<f64>,
+    m_inv_psd: DMatrix<f64>,
+    sigma_min: f64,
+    g_bar: Vec<f64>,
+    phi_bar: Vec<f64>,
+    m0_bar: DMatrix<f64>,
+    c0_bar: DMatrix<f64>,
+}
+
+impl Acc {
+    fn new(n: usize) -> Acc {
+        let z = || DMatrix::zeros(n, n);
+        Acc {
+            p_id: vec![0.0; n],
+            d_m: z(),
+            d_c: z(),
+            b_c: z(),
+            c_k: (0..n).map(|_| z()).collect(),
+            m_bar: z(),
+            m_inv: z(),
+            m_inv_psd: z(),
+            sigma_min: f64::INFINITY,
+            g_bar: vec![0.0; n],
+            phi_bar: vec![0.0; n],
+            m0_bar: z(),
+            c0_bar: z(),
+        }
+    }
+    fn merge(mut self, o: Acc) -> Acc {
+        for (a, b) in self.p_id.iter_mut().zip(&o.p_id) {
+            *a = a.max(*b);
+        }
+        emax(&mut self.d_m, &o.d_m);
+        emax(&mut self.d_c, &o.d_c);
+        emax(&mut self.b_c, &o.b_c);
+        for (a, b) in self.c_k.iter_mut().zip(&o.c_k) {
+            emax(a, b);
+        }
+        emax(&mut self.m_bar, &o.m_bar);
+        emax(&mut self.m_inv, &o.m_inv);
+        emax(&mut self.m_inv_psd, &o.m_inv_psd);
+        self.sigma_min = self.sigma_min.min(o.sigma_min);
+        for (a, b) in self.g_bar.iter_mut().zip(&o.g_bar) {
+            *a = a.max(*b);
+        }
+        for (a, b) in self.phi_bar.iter_mut().zip(&o.phi_bar) {
+            *a = a.max(*b);
+        }
+        emax(&mut self.m0_bar, &o.m0_bar);
+        emax(&mut self.c0_bar, &o.c0_bar);
+        self
+    }
+}
+
+/// The second-order Taylor coefficient of the physical floor's mass matrix over a box `B`:
+/// `S2 = ½ Σ_{k,l} sup_B |∂_k ∂_l M_floor| ρ_k ρ_l` (entrywise), with `ρ` the half-widths of `B`
+/// around its midpoint; `∂_l ∂_k M = ∂_l C_k + (∂_l C_k)ᵀ` from the enclosure of the
+/// Christoffel matrices' q-Jacobian over the box.
+fn floor_second_order(s: &TubeSetup, tube: &[Interval]) -> Result<DMatrix<f64>, QuantityError> {
+    let n = s.model.dof();
+    let dc = enclosure::christoffel_jacobian_q(s.model, tube, &s.floor).map_err(qerr)?;
+    let rho: Vec<f64> = tube.iter().map(|x| x.rad()).collect();
+    let mut s2 = DMatrix::zeros(n, n);
+    for (k, row) in dc.iter().enumerate() {
+        for (l, d) in row.iter().enumerate() {
+            let h = mag(&(d + d.transpose()));
+            s2 += h * (0.5 * rho[k] * rho[l]);
+        }
+    }
+    Ok(s2)
+}
+
+/// The physical floor's mass matrix over a tube box `B` as a second-order Taylor model around
+/// its midpoint `q_m`: `M_floor(q) ∈ M_floor(q_m) + Σ_k ∂_k M_floor(q_m) e_k + ½ Σ_{k,l}
+/// ∂_k∂_l M_floor(ξ) e_k e_l` with `e = q − q_m`, `|e_k| ≤ ρ_k`. The first derivatives are taken at
+/// the point (`∂_k M = C_k + C_kᵀ`, tight), only the second over the box (`S2`, on a merged
+/// box that contains `B`): the enclosure's excess is of second order in the tube's width (the
+/// plain centred form wraps badly on long chains). Returns `(midpoint matrix, radius matrix)`.
+fn floor_taylor(s: &TubeSetup, tube: &[Interval], s2: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), QuantityError> {
+    let qm: Vec<Interval> = tube.iter().map(|x| Interval::point(x.mid())).collect();
+    let rho: Vec<f64> = tube.iter().map(|x| x.rad() * (1.0 + 1e-12) + (x.mid().abs() * 1e-16)).collect();
+    let m = mass_matrix(s.model, &qm, &s.floor).map_err(qerr)?;
+    let ck = christoffel(s.model, &qm, &s.floor).map_err(qerr)?;
+    let mut rad = enclosure::radius(&m) + s2;
+    for (k, c) in ck.iter().enumerate() {
+        rad += mag(&(c + c.transpose())) * rho[k];
+    }
+    Ok((enclosure::midpoint(&m), rad))
+}
+
+/// The quantities of one tube segment `[t0, t1]`; `s2` bounds the floor's second-order Taylor
+/// term on a box containing the segment's tube.
+fn segment(
+    s: &TubeSetup,
+    hull: &ThetaBox,
+    delta: &ThetaBox,
+    th0: &ThetaBox,
+    t0: f64,
+    t1: f64,
+    s2: &DMatrix<f64>,
+) -> Result<Acc, QuantityError> {
+    let model = s.model;
+    let n = model.dof();
+    let [qd_box, v_box, a_box] = s.traj.enclose(t0, t1);
+    let tube: Vec<Interval> = qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect();
+    let mut acc = Acc::new(n);
+    // Parametric part at q_d: ID(q_d; Θ − Θ0), exact in Θ (linear).
+    let p = inverse_dynamics(model, &qd_box, &v_box, &a_box, delta, Gravity::On).map_err(qerr)?;
+    acc.p_id = mag_vector(&p).iter().cloned().collect();
+    // M over the tube and the hull of Ψ (centred form), entrywise: linear in Θ.
+    let m = mass_matrix_centered(model, &tube, hull).map_err(qerr)?;
+    acc.m_bar = mag(&m);
+    // The physical floor over the tube (a second-order Taylor model): M ⪰ M_floor ⪰ F_lo :=
+    // F_c − r_s D ≻ 0, with the floor's midpoint F_c and radius R, D = diag(F_c),
+    // r_s = ‖D^(−½) R D^(−½)‖₂ (Weyl on the diagonally scaled matrix, so that a light joint is
+    // not judged by a heavy one's radius). Then λ_min(M) ≥ λ_min(F_lo), M⁻¹ ⪯ F_lo⁻¹ =: 𝒩 (the
+    // computed inverse with a relative margin of 1e-9 on the diagonal), (M⁻¹)_ii ≤ 𝒩_ii =: m̂_i
+    // and, M⁻¹ being positive definite, |(M⁻¹)_ij| ≤ √(m̂_i m̂_j).
+    let (fc, fr) = floor_taylor(s, &tube, s2)?;
+    let dinv: Vec<f64> = (0..n).map(|i| 1.0 / fc[(i, i)].max(1e-300).sqrt()).collect();
+    let rs = DMatrix::from_fn(n, n, |i, j| fr[(i, j)] * dinv[i] * dinv[j] * (1.0 + 1e-12));
+    let shift = enclosure::nonneg_spectral_upper(&rs);
+    let flo = DMatrix::from_fn(n, n, |i, j| fc[(i, j)] - if i == j { shift * fc[(i, i)] } else { 0.0 });
+    let flo = (&flo + flo.transpose()) * 0.5;
+    let nn = flo.clone().cholesky().and_then(|c| {
+        let inv = c.inverse();
+        let scale = inv.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        Some(&inv + DMatrix::identity(n, n) * (1e-9 * scale))
+    });
+    let Some(nn) = nn else {
+        return Err(QuantityError(format!(
+            "the mass matrix's physical floor is not bounded away from singular on the tube at t ∈ [{t0:.3}, {t1:.3}] s (a tube too wide for the enclosure, or a body without rotational inertia or mass bound)"
+        )));
+    };
+    acc.sigma_min = flo.clone().symmetric_eigenvalues().min() * (1.0 - 1e-9);
+    acc.m_inv = DMatrix::from_fn(n, n, |i, j| (nn[(i, i)] * nn[(j, j)]).sqrt());
+    acc.m_inv_psd = nn.abs();
+    // The nominal along the trajectory.
+    let m0 = mass_matrix(model, &qd_box, th0).map_err(qerr)?;
+    acc.m0_bar = mag(&m0);
+    let c0 = coriolis(model, &qd_box, &v_box, th0).map_err(qerr)?;
+    acc.c0_bar = mag(&c0);
+    let phi = inverse_dynamics(model, &qd_box, &v_box, &a_box, th0, Gravity::On).map_err(qerr)?;
+    acc.phi_bar = mag_vector(&phi).iter().cloned().collect();
+    // D_M = |M(q;Θ) − M0(q_d;Θ0)|: the direct difference of the enclosures, or the split
+    // |M(q_d;Θ − Θ0)| + Σ_k |C_k + C_kᵀ| r_k (∂M/∂q_k = C_k + C_kᵀ), whichever is smaller.
+    let direct = mag(&(&m - &m0));
+    let pm = mag(&mass_matrix(model, &qd_box, delta).map_err(qerr)?);
+    let ck = christoffel(model, &tube, hull).map_err(qerr)?;
+    let mut split = pm;
+    for (k, c) in ck.iter().enumerate() {
+        let dk = mag(&(c + c.transpose()));
+        split += dk * s.r[k];
+        acc.c_k[k] = mag(c);
+    }
+    acc.d_m = direct.zip_map(&split, f64::min);
+    // C(q, q̇_d; Θ) over the tube and its difference from C0(q_d, q̇_d; Θ0).
+    let c = coriolis(model, &tube, &v_box, hull).map_err(qerr)?;
+    acc.b_c = mag(&c);
+    acc.d_c = mag(&(&c - &c0));
+    acc.g_bar = mag_vector(&gravity(model, &tube, hull).map_err(qerr)?).iter().cloned().collect();
+    Ok(acc)
+}
+
+/// Oscillation of `ID0`, `M0`, `C0` over a time box `[t0, t1]` (widths of their enclosures).
+fn oscillation(
+    s: &TubeSetup,
+    th0: &ThetaBox,
+    t0: f64,
+    t1: f64,
+) -> Result<(DVector<f64>, DMatrix<f64>, DMatrix<f64>), QuantityError> {
+    let model = s.model;
+    let [q, v, a] = s.traj.enclose(t0, t1);
+    let phi = inverse_dynamics(model, &q, &v, &a, th0, Gravity::On).map_err(qerr)?;
+    let m0 = mass_matrix_centered(model, &q, th0).map_err(qerr)?;
+    let c0 = coriolis(model, &q, &v, th0).map_err(qerr)?;
+    Ok((width_v(&phi), width(&m0), width(&c0)))
+}
+
+/// Computes the quantities (DERIVATION.md §8), guaranteed: interval enclosures throughout.
+/// Segments of `segment_s` seconds (tube terms), `2h` (oscillations), and merged segments of
+/// `merge` tube segments for the Lipschitz matrix.
+pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
+    let start = Instant::now();
+    let model = s.model;
+    let n = model.dof();
+    if s.r.len() != n || s.r.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
+        return Err(QuantityError(format!("tube radii: {n} positive numbers, got {:?}", s.r)));
+    }
+    // The hull, widened by a few ulps (its corners come from floating-point products).
+    let (lo, hi): (Vec<f64>, Vec<f64>) = s
+        .theta_hull
+        .0
+        .iter()
+        .zip(&s.theta_hull.1)
+        .map(|(a, b)| (a - a.abs() * 4e-16 - 1e-300, b + b.abs() * 4e-16 + 1e-300))
+        .unzip();
+    let hull = ThetaBox::from_bounds(model, &lo, &hi).map_err(qerr)?;
+    let th0 = ThetaBox::of_model(s.nominal);
+    let delta = hull.minus(&th0);
+    let span = s.span.max(segment_s);
+    // A finite trajectory: one more segment past its end, where it rests at its last point.
+    let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
+    let seg_t = |j: usize| (j as f64 * segment_s, (j + 1) as f64 * segment_s);
+    let done = std::sync::atomic::AtomicUsize::new(0);
+    let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
+    let tick = |what: &str| {
+        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if s.progress && (d % 50 == 0 || d == total) {
+            eprint!("\rcertificate: enclosing the tube ({what}) {d}/{total} boxes, {:.1} s   ", start.elapsed().as_secs_f64());
+        }
+    };
+    // The floor's second-order Taylor coefficient on merged boxes of 5 segments.
+    let merged = segs.div_ceil(5);
+    let tube_of = |a: f64, b: f64| -> Vec<Interval> {
+        let [qd_box, _, _] = s.traj.enclose(a, b);
+        qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect()
+    };
+    let s2: Vec<DMatrix<f64>> = (0..merged)
+        .into_par_iter()
+        .map(|j| {
+            let (a, _) = seg_t(5 * j);
+            let (_, b) = seg_t((5 * j + 4).min(segs - 1));
+            floor_second_order(s, &tube_of(a, b))
+        })
+        .collect::<Result<_, _>>()?;
+    let acc = (0..segs)
+        .into_par_iter()
+        .map(|j| {
+            let (a, b) = seg_t(j);
+            let r = segment(s, &hull, &delta, &th0, a, b, &s2[j / 5]);
+            tick("model");
+            r
+        })
+        .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
+    // L_ID on merged segments of 5 (valid for every box inside each).
+    let l_id = (0..merged)
+        .into_par_iter()
+        .map(|j| -> Result<DMatrix<f64>, QuantityError> {
+            let (a, _) = seg_t(5 * j);
+            let (_, b) = seg_t((5 * j + 4).min(segs - 1));
+            let [qd_box, v_box, a_box] = s.traj.enclose(a, b);
+            let tube: Vec<Interval> = qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect();
+            let jac = inverse_dynamics_jacobian_q(model, &tube, &v_box, &a_box, &hull, Gravity::On).map_err(qerr)?;
+            tick("Lipschitz");
+            Ok(mag(&jac))
+        })
+        .try_reduce(|| DMatrix::zeros(n, n), |mut a, b| {
+            emax(&mut a, &b);
+            Ok(a)
+        })?;
+    // Oscillations over windows of h: time boxes [t, t + 2h] every h.
+    let osc_n = (span / s.hold).ceil().max(1.0) as usize;
+    let (omega_phi, omega_m, omega_c) = (0..osc_n)
+        .into_par_iter()
+        .map(|j| {
+            let t0 = j as f64 * s.hold;
+            let r = oscillation(s, &th0, t0, t0 + 2.0 * s.hold);
+            if j % 2 == 0 {
+                tick("oscillation");
+            }
+            r
+        })
+        .try_reduce(
+            || (DVector::zeros(n), DMatrix::zeros(n, n), DMatrix::zeros(n, n)),
+            |(mut p, mut m, mut c), (p2, m2, c2)| {
+                for (x, y) in p.iter_mut().zip(p2.iter()) {
+                    *x = x.max(*y);
+                }
+                emax(&mut m, &m2);
+                emax(&mut c, &c2);
+                Ok((p, m, c))
+            },
+        )?;
+    let ext = s.traj.joint_extrema();
+    if s.progress {
+        eprintln!();
+    }
+    let mut omega_phi_v = vec![0.0; n];
+    vmax(&mut omega_phi_v, &omega_phi);
+    Ok(TubeQuantities {
+        n,
+        r: s.r.clone(),
+        p_id: acc.p_id,
+        l_id,
+        d_m: acc.d_m,
+        d_c: acc.d_c,
+        b_c: acc.b_c,
+        c_k: acc.c_k,
+        m_bar: acc.m_bar,
+        m_inv: acc.m_inv,
+        m_inv_psd: acc.m_inv_psd,
+        sigma_min: acc.sigma_min,
+        g_bar: acc.g_bar,
+        phi_bar: acc.phi_bar,
+        m0_bar: acc.m0_bar,
+        c0_bar: acc.c0_bar,
+        omega_phi: omega_phi_v,
+        omega_m,
+        omega_c,
+        qd_bar: ext.iter().map(|e| e[1]).collect(),
+        qdd_bar: ext.iter().map(|e| e[2]).collect(),
+        q_range: ext.iter().map(|e| (e[3], e[4])).collect(),
+        h: s.hold,
+        guaranteed: true,
+        method: format!(
+            "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, {merged} merged boxes for the Lipschitz matrix, {osc_n} windows of 2h for the oscillations; {:.2} s",
+            segment_s * 1e3,
+            start.elapsed().as_secs_f64()
+        ),
+    })
+}

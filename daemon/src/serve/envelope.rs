@@ -1,0 +1,134 @@
+//! The certified envelope as the control thread checks it: `‖e(t)‖` against the best
+//! certificate's bound (control::certificate::Envelope), from the moment the law takes over.
+//!
+//! Three things separate the daemon's check from the certificate's formula (DERIVATION.md §6
+//! "The start", §7):
+//! - **The start.** The law may take over a plant in motion, whose state is only measured: the
+//!   errors at activation are widened by the sensor noise, and — for the sampled-data
+//!   certificate — by what the plant can do before the law's own torques act everywhere in the
+//!   proof's window (`L = D + 2h` at an acceleration error of at most `ā`); the envelope's clock
+//!   starts `L` later.
+//! - **The noise.** The check compares the *measured* error, so it adds `‖n_q‖`.
+//! - **The margin.** `(1 + margin)` times the bound: the fault says "the plant left the
+//!   certified box", not "the proof is tight".
+//!
+//! Allocation-free: the control thread calls it every cycle.
+use control::certificate::Envelope;
+use dynamics::{JointVector, MAX_JOINTS};
+
+/// The envelope and what the daemon adds to it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EnvelopeCheck {
+    /// The certificate's envelope.
+    pub envelope: Envelope,
+    /// Fault when `‖ẽ‖ > (1 + margin) bound + ‖n_q‖`.
+    pub margin: f64,
+    /// Sensor noise bounds per joint: position (rad, quantization included), velocity (rad/s).
+    pub noise_q: JointVector,
+    /// See `noise_q`.
+    pub noise_v: JointVector,
+    /// `μ_i` of the law (for `e_s = ė + Λe`).
+    pub mu: JointVector,
+    /// `ā_i`: an a-priori bound of the acceleration error (rad/s²; zero for Theorem 1's
+    /// continuous-time envelope).
+    pub accel: JointVector,
+    /// `L = D + 2h` (s; zero for Theorem 1's).
+    pub lead_s: f64,
+    /// Joints.
+    pub n: usize,
+}
+
+impl EnvelopeCheck {
+    /// Re-bases the envelope on the measured errors when the law takes over: `e = |q − q_d|`,
+    /// `ė = |q̇ − q̇_d|`, each widened by the noise, then by the plant's possible motion over
+    /// `L`: `ė' = ė + āL`, `e' = e + ėL + ½āL²`, `e_s' = ė' + Λe'`.
+    pub fn start(&mut self, e: &JointVector, ed: &JointVector) {
+        let n = self.n.min(MAX_JOINTS);
+        let (mut ev, mut esv) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        let l = self.lead_s;
+        for i in 0..n {
+            let e0 = e[i].abs() + self.noise_q[i];
+            let ed0 = ed[i].abs() + self.noise_v[i];
+            let ed1 = ed0 + self.accel[i] * l;
+            let e1 = e0 + ed0 * l + 0.5 * self.accel[i] * l * l;
+            ev[i] = e1;
+            esv[i] = ed1 + self.mu[i] * e1;
+        }
+        self.envelope.set_start(&ev[..n], &esv[..n]);
+    }
+
+    /// The bound the measured `‖ẽ‖` is held to at `t` (s) after activation.
+    pub fn limit(&self, t: f64) -> f64 {
+        let nq = (0..self.n.min(MAX_JOINTS)).map(|i| self.noise_q[i] * self.noise_q[i]).sum::<f64>().sqrt();
+        (1.0 + self.margin) * self.envelope.bound((t - self.lead_s).max(0.0)) + nq
+    }
+
+    /// The certified bound itself at `t` (for the status and the record).
+    pub fn bound(&self, t: f64) -> f64 {
+        self.envelope.bound((t - self.lead_s).max(0.0))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use control::certificate::tube::TubeEnvelope;
+    use dynamics::joint_vector;
+
+    fn tube(v_f: f64, alpha: f64) -> Envelope {
+        let mut b = [0.0; MAX_JOINTS];
+        let mut m = [0.0; MAX_JOINTS];
+        b[..2].copy_from_slice(&[100.0, 50.0]);
+        m[..2].copy_from_slice(&[2.0, 0.5]);
+        Envelope::Tube(TubeEnvelope { v_f, v0: v_f, alpha, b_min: 50.0, n: 2, b, m_hat_diag: m })
+    }
+
+    fn check(env: Envelope, accel: f64, lead: f64, nq: f64) -> EnvelopeCheck {
+        EnvelopeCheck {
+            envelope: env,
+            margin: 0.5,
+            noise_q: joint_vector(&[nq, nq]),
+            noise_v: joint_vector(&[0.0, 0.0]),
+            mu: joint_vector(&[10.0, 10.0]),
+            accel: joint_vector(&[accel, accel]),
+            lead_s: lead,
+            n: 2,
+        }
+    }
+
+    #[test]
+    fn the_start_widens_the_errors_by_noise_and_the_plants_motion() {
+        let e = joint_vector(&[0.01, 0.0]);
+        let ed = joint_vector(&[0.1, 0.0]);
+        let mut plain = check(tube(1e-4, 2.0), 0.0, 0.0, 0.0);
+        plain.start(&e, &ed);
+        let mut wide = check(tube(1e-4, 2.0), 50.0, 0.004, 1e-3);
+        wide.start(&e, &ed);
+        assert!(wide.bound(0.004) > plain.bound(0.0), "{} vs {}", wide.bound(0.004), plain.bound(0.0));
+        // V̄0 = ½ m̂ e_s² + ½ b e² with e = 0.01, e_s = 0.1 + 10·0.01 = 0.2: ½·2·0.04 + ½·100·1e-4 = 0.045.
+        let Envelope::Tube(t) = plain.envelope else { unreachable!() };
+        assert!((t.v0 - 0.045).abs() < 1e-12, "{}", t.v0);
+        // The envelope decays towards √(2V_f/b_min) and the clock starts L late.
+        assert!(wide.bound(0.0) == wide.bound(0.004));
+        assert!(plain.bound(10.0) < plain.bound(0.0));
+        assert!((plain.bound(1e6) - (2.0 * 1e-4 / 50.0f64).sqrt()).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_limit_adds_the_margin_and_the_noise() {
+        let c = check(tube(1e-4, 2.0), 0.0, 0.0, 3e-3);
+        let nq = (2.0 * 9e-6f64).sqrt();
+        assert!((c.limit(1e6) - (1.5 * (2e-6f64).sqrt() + nq)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_paper_envelope_rebases_on_the_norms() {
+        let env = Envelope::Paper { gamma0: 1.0, v_f: 0.01, v0: 0.0, eps: 2.0, sigma_max: 4.0 };
+        let mut c = check(env, 0.0, 0.0, 0.0);
+        c.start(&joint_vector(&[0.3, 0.4]), &joint_vector(&[0.0, 0.0]));
+        // ‖e‖ = 0.5, e_s = Λe = (3, 4), ‖e_s‖ = 5: V(0) = ½·4·25 + ½·2·0.25 = 50.25.
+        let Envelope::Paper { v0, .. } = c.envelope else { unreachable!() };
+        assert!((v0 - 50.25).abs() < 1e-12);
+        assert!((c.bound(0.0) - (2.0 * 50.25 / 2.0f64).sqrt()).abs() < 1e-12);
+    }
+}
