@@ -531,11 +531,15 @@ impl Scenario {
             }
         }
         if let Some(x) = gains[2].iter().find(|x| !(**x > 0.0)) {
-            return Err(cx.err("controller.mu", format!("μ > 0 for every joint (Λ must be positive definite), got {x}")));
+            return Err(
+                cx.err("controller.mu", format!("μ > 0 for every joint (Λ must be positive definite), got {x}"))
+            );
         }
         let mut gains = gains.into_iter();
-        let (k_a, k_c, mu) = (gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default());
-        let design_max = [gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default()];
+        let (k_a, k_c, mu) =
+            (gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default());
+        let design_max =
+            [gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default()];
         if let Some(e) = c.design.e_bound
             && !(e > 0.0 && e.is_finite())
         {

@@ -56,7 +56,10 @@ impl Effort {
             (c, s) => {
                 let mut parts = Vec::new();
                 if !c.is_empty() {
-                    parts.push(format!("CHATTER on joint(s) {} (the torque increment flips sign on > 20 % of cycles)", list(c)));
+                    parts.push(format!(
+                        "CHATTER on joint(s) {} (the torque increment flips sign on > 20 % of cycles)",
+                        list(c)
+                    ));
                 }
                 if !s.is_empty() {
                     parts.push(format!("SATURATION on joint(s) {} (at the torque limit on > 1 % of cycles)", list(s)));
@@ -99,7 +102,13 @@ impl EffortMeter {
             let band = if lim.is_finite() { 1e-3 * lim } else { 1e-6 };
             if self.last[i].is_finite() {
                 let d = t - self.last[i];
-                let s: i8 = if d > band { 1 } else if d < -band { -1 } else { 0 };
+                let s: i8 = if d > band {
+                    1
+                } else if d < -band {
+                    -1
+                } else {
+                    0
+                };
                 if s != 0 {
                     if self.sign[i] != 0 && s != self.sign[i] {
                         self.flips[i] += 1;

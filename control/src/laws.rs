@@ -244,15 +244,7 @@ pub struct Adaptive {
 
 impl Adaptive {
     /// Starting from Θ0 = the model's parameters, projected onto `[lo, hi]`.
-    pub fn new(
-        model: Model,
-        traj: Trajectory,
-        dt: f64,
-        gains: Gains,
-        gamma: f64,
-        lo: Vec<f64>,
-        hi: Vec<f64>,
-    ) -> Self {
+    pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains, gamma: f64, lo: Vec<f64>, hi: Vec<f64>) -> Self {
         let theta = model.parameters();
         let y = DMatrix::zeros(model.dof(), model.parameter_count());
         Self { theta0: theta.clone(), model, ws: Workspace::new(), traj, dt, y, theta, lo, hi, gains, gamma }

@@ -1,6 +1,6 @@
 //! Desired trajectories (C², assumption A5) and their bounds `b0, b1, b2 = sup ‖q_d‖, ‖q̇_d‖, ‖q̈_d‖`.
-use enclosure::Interval;
 use dynamics::{JointVector, Model, joint_vector};
+use enclosure::Interval;
 
 /// `(q_d, q̇_d, q̈_d)` at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -391,7 +391,8 @@ impl Trajectory {
                     hull([q, qd, qdd]);
                 }
                 if t1 >= start {
-                    let last = waypoints.last().map(|w| w.iter().map(|x| Interval::point(*x)).collect()).unwrap_or_else(zero);
+                    let last =
+                        waypoints.last().map(|w| w.iter().map(|x| Interval::point(*x)).collect()).unwrap_or_else(zero);
                     hull([last, zero(), zero()]);
                 }
                 acc.unwrap_or_else(|| [zero(), zero(), zero()])
@@ -411,7 +412,8 @@ impl Trajectory {
                         continue;
                     }
                     let c = |v: f64| Interval::point(v);
-                    let tau = (Interval::hull_of(t0.max(a), t1.min(b)) - c(a)).intersect_or_self(Interval::hull_of(0.0, (b - a).next_up()));
+                    let tau = (Interval::hull_of(t0.max(a), t1.min(b)) - c(a))
+                        .intersect_or_self(Interval::hull_of(0.0, (b - a).next_up()));
                     let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
                     for (i, [ca, cb, cc, cd]) in seg.coef.iter().enumerate() {
                         q[i] = c(*ca) + tau * (c(*cb) + tau * (c(*cc) + tau * c(*cd)));

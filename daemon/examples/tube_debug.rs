@@ -19,7 +19,16 @@ fn main() -> anyhow::Result<()> {
     let q = control::certificate::quantities::guaranteed(&st, rmcd::setup::tube_segment(&s, span))?;
     let n = q.n;
     println!("m_inv diag {:?}", (0..n).map(|i| q.m_inv[(i, i)]).collect::<Vec<_>>());
-    println!("m_bar {:?}\np_id {:?} phi_bar {:?}\nomega_phi {:?}\nL_ID {:?}\nd_m {:?}\nb_c {:?}", q.m_bar.as_slice(), q.p_id, q.phi_bar, q.omega_phi, q.l_id.as_slice(), q.d_m.as_slice(), q.b_c.as_slice());
+    println!(
+        "m_bar {:?}\np_id {:?} phi_bar {:?}\nomega_phi {:?}\nL_ID {:?}\nd_m {:?}\nb_c {:?}",
+        q.m_bar.as_slice(),
+        q.p_id,
+        q.phi_bar,
+        q.omega_phi,
+        q.l_id.as_slice(),
+        q.d_m.as_slice(),
+        q.b_c.as_slice()
+    );
     println!("f0 {:?} f1 {:?} delta {:?}", pb.f0, pb.f1, pb.delta);
     let g = DiagGains {
         k_a: (0..n).map(|i| kappa / (q.m_inv[(i, i)] * hold)).collect(),
@@ -31,10 +40,17 @@ fn main() -> anyhow::Result<()> {
     println!("gains {:?}\nweights {:?}", c.gains, c.weights);
     println!("a0 {:?}\nl0 {:?}\na_bar {:?} kappa {}", c.a0, c.l0, c.a_bar, c.kappa);
     println!("A1 {:?}\nA2 {:?}\nL {:?}", c.a1.as_slice(), c.a2.as_slice(), c.l_mat.as_slice());
-    println!("gamma {} eta {} beta {} lambda {} c {} e_bound {} feasible {}", c.gamma, c.eta, c.beta, c.lambda, c.c_level, c.e_bound, c.feasible);
+    println!(
+        "gamma {} eta {} beta {} lambda {} c {} e_bound {} feasible {}",
+        c.gamma, c.eta, c.beta, c.lambda, c.c_level, c.e_bound, c.feasible
+    );
     println!("reasons {:#?}", c.reasons);
-    let lim = Limits { k_a_max: s.design_max[0].clone(), mu_max: s.design_max[2].clone(), k_c: s.k_c.clone(), scalar: false };
+    let lim =
+        Limits { k_a_max: s.design_max[0].clone(), mu_max: s.design_max[2].clone(), k_c: s.k_c.clone(), scalar: false };
     let d = design::design_gains(&q, &pb, hold, &se, &lim);
-    println!("design: gains {:?} e_bound {} feasible {} gamma {} eta {}\n{:#?}", d.gains, d.e_bound, d.feasible, d.gamma, d.eta, d.reasons);
+    println!(
+        "design: gains {:?} e_bound {} feasible {} gamma {} eta {}\n{:#?}",
+        d.gains, d.e_bound, d.feasible, d.gamma, d.eta, d.reasons
+    );
     Ok(())
 }

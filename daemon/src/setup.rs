@@ -175,7 +175,11 @@ pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
         tau_max: daemon_limit.iter().zip(&s.torque_limit).map(|(a, b)| a.min(*b)).collect(),
         rate_limited: safety.torque_rate_limit.is_some(),
         position_limits: nominal.joints().iter().map(|j| j.limits.position).collect(),
-        velocity_fault: nominal.joints().iter().map(|j| j.limits.velocity.map_or(f64::INFINITY, |v| 1.5 * v + 0.05)).collect(),
+        velocity_fault: nominal
+            .joints()
+            .iter()
+            .map(|j| j.limits.velocity.map_or(f64::INFINITY, |v| 1.5 * v + 0.05))
+            .collect(),
     })
 }
 
@@ -206,7 +210,13 @@ pub fn start_errors(s: &Scenario, traj: &Trajectory) -> StartErrors {
 
 /// The model bounds of Theorem 1 from interval enclosures (guaranteed for any serial chain;
 /// within `budget` a search that did not converge gives looser, still valid bounds).
-pub fn paper_model_bounds(s: &Scenario, nominal: &Model, traj: &Trajectory, budget: std::time::Duration, progress: bool) -> Result<ModelBounds> {
+pub fn paper_model_bounds(
+    s: &Scenario,
+    nominal: &Model,
+    traj: &Trajectory,
+    budget: std::time::Duration,
+    progress: bool,
+) -> Result<ModelBounds> {
     use enclosure::theorem1::{Theorem1Options, TrajectoryBox, configuration_box, theorem1_bounds, theta_floor};
     let model = &s.model;
     let (lo, hi) = s.psi.theta_interval(model);
@@ -283,7 +293,13 @@ impl Default for CertOptions {
 }
 
 /// The inputs of the tube certificate's quantities for a scenario.
-pub fn tube_setup<'a>(s: &'a Scenario, nominal: &'a Model, traj: &'a Trajectory, hold: f64, progress: bool) -> TubeSetup<'a> {
+pub fn tube_setup<'a>(
+    s: &'a Scenario,
+    nominal: &'a Model,
+    traj: &'a Trajectory,
+    hold: f64,
+    progress: bool,
+) -> TubeSetup<'a> {
     // (A floor that cannot be formed falls back to Θ0, which is then flagged by the
     // quantities: the floor of Ψ always forms for a validated scenario.)
     let (span, periodic, _) = certified_span(traj);
@@ -297,7 +313,13 @@ pub fn tube_setup<'a>(s: &'a Scenario, nominal: &'a Model, traj: &'a Trajectory,
         span,
         periodic,
         hold,
-        r: vec![s.controller().design.e_bound.unwrap_or(0.05).clamp(1e-3, 0.5) * 2.0; s.model.dof()],
+        r: vec![
+            std::env::var("RMC_TUBE_R")
+                .ok()
+                .and_then(|x| x.parse().ok())
+                .unwrap_or(s.controller().design.e_bound.unwrap_or(0.05).clamp(1e-3, 0.5) * 2.0);
+            s.model.dof()
+        ],
         progress,
     }
 }
@@ -324,13 +346,23 @@ pub fn certificates(s: &Scenario, o: CertOptions) -> Result<Certificates> {
     let (span, _, span_words) = certified_span(&traj);
     let setup = tube_setup(s, &nominal, &traj, hold, o.progress);
     let se = start_errors(s, &traj);
-    let tube = design::run(&setup, &pb, hold, &se, design::Goal::Certify(&g), setup.r.clone(), 3, tube_segment(s, span))
-        .map_err(|e| format!("{}: {e}", s.origin));
+    let tube =
+        design::run(&setup, &pb, hold, &se, design::Goal::Certify(&g), setup.r.clone(), 3, tube_segment(s, span))
+            .map_err(|e| format!("{}: {e}", s.origin));
     let mut summaries = vec![Summary::of_paper(&paper)];
     if let Ok(t) = &tube {
         summaries.push(Summary::of_tube(&t.certificate, &t.quantities, design::limiting(&t.certificate, &pb)));
     }
-    Ok(Certificates { paper_bounds: mb, paper, tube, summaries, traj, plant_bounds: pb, hold_s: hold, span: span_words })
+    Ok(Certificates {
+        paper_bounds: mb,
+        paper,
+        tube,
+        summaries,
+        traj,
+        plant_bounds: pb,
+        hold_s: hold,
+        span: span_words,
+    })
 }
 
 /// The model bounds, the d's and Theorem 1's certificate of the scenario's gains (and the

@@ -48,15 +48,24 @@ fn score(c: &TubeCertificate) -> f64 {
         c.e_bound
     } else if c.decreasing {
         1e6 + c.e_bound.min(1e6) + 1e3 * c.reasons.len() as f64
+    } else if c.q_margin > 0.0 {
+        // Q̃ ≻ 0 but the window terms win: climb the rate, relative to the form's.
+        1e8 - 1e6 * (c.lambda / c.gamma.abs().max(1e-300)).max(-1.0)
     } else {
-        1e9 - c.lambda.max(-1e8)
+        1e9 - 1e6 * c.q_margin.max(-1e3)
     }
 }
 
 /// The weights `b_i = β k_a,i μ_i`, `d_a = θ_a K_a`, `d_g = θ_g K_a` and the hold's split
 /// parameters `z0, ζ, ξ` that give these gains the best certificate (a grid, then a local
 /// refinement on the log scale).
-pub fn best_weights(q: &TubeQuantities, pb: &PlantBounds, hold: f64, g: &DiagGains, se: &StartErrors) -> TubeCertificate {
+pub fn best_weights(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    hold: f64,
+    g: &DiagGains,
+    se: &StartErrors,
+) -> TubeCertificate {
     let n = q.n;
     let start = se.start(&g.mu);
     let make = |p: [f64; 6]| Weights {
@@ -132,10 +141,16 @@ pub fn limiting(c: &TubeCertificate, pb: &PlantBounds) -> Vec<String> {
     }
     for (i, (t, m)) in c.torque_peak.iter().zip(&pb.tau_max).enumerate() {
         if t.is_finite() && *t > 0.8 * m {
-            out.push(format!("joint {}: the law's torque reaches {:.0} % of its {:.1} N·m limit", i + 1, 100.0 * t / m, m));
+            out.push(format!(
+                "joint {}: the law's torque reaches {:.0} % of its {:.1} N·m limit",
+                i + 1,
+                100.0 * t / m,
+                m
+            ));
         }
     }
-    let worst = c.e_bound_per_joint.iter().cloned().enumerate().fold((0, 0.0), |a, (i, x)| if x > a.1 { (i, x) } else { a });
+    let worst =
+        c.e_bound_per_joint.iter().cloned().enumerate().fold((0, 0.0), |a, (i, x)| if x > a.1 { (i, x) } else { a });
     if c.feasible {
         out.push(format!(
             "joint {} carries the largest ultimate error ({:.2e} rad): its ℓ0 = {:.3} N·m against k_a = {:.1}",
@@ -152,7 +167,13 @@ pub fn limiting(c: &TubeCertificate, pb: &PlantBounds) -> Vec<String> {
 /// Designs gains for the quantities: per joint (or one scalar each when `lim.scalar`), the
 /// smallest ultimate bound among feasible certificates. A grid over `κ` (the joints' common
 /// `k_a h / M`) and `μ`, then per-joint coordinate refinement.
-pub fn design_gains(q: &TubeQuantities, pb: &PlantBounds, hold: f64, se: &StartErrors, lim: &Limits) -> TubeCertificate {
+pub fn design_gains(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    hold: f64,
+    se: &StartErrors,
+    lim: &Limits,
+) -> TubeCertificate {
     let n = q.n;
     let eval = |kappa: &[f64], mu: &[f64]| best_weights(q, pb, hold, &gains_of(q, hold, kappa, mu, lim), se);
     let (mut bk, mut bm) = (vec![0.1; n], vec![5.0; n]);
@@ -203,6 +224,9 @@ pub fn design_gains(q: &TubeQuantities, pb: &PlantBounds, hold: f64, se: &StartE
     best
 }
 
+/// How often [`run`] halves a tube whose quantities cannot be formed.
+pub const MAX_HALVINGS: usize = 4;
+
 /// Which gains a tube run is for.
 #[derive(Clone, Debug)]
 pub enum Goal<'a> {
@@ -239,10 +263,27 @@ pub fn run(
     let mut r = r0;
     let mut best: Option<TubeRun> = None;
     let mut tried = Vec::new();
-    for _ in 0..rounds.max(1) {
+    let mut halvings = 0;
+    let mut round = 0;
+    while round < rounds.max(1) {
         let s = TubeSetup { r: r.clone(), ..setup.clone() };
-        let q = quantities::guaranteed(&s, segment_s)?;
         tried.push(r.clone());
+        let q = match quantities::guaranteed(&s, segment_s) {
+            Ok(q) => q,
+            // A tube too wide for the enclosures (the mass matrix's floor not bounded away from
+            // singular): halve it, a few times, before giving up.
+            Err(e) if best.is_none() && halvings < MAX_HALVINGS => {
+                if setup.progress {
+                    eprintln!("certificate: tube of {:.4} rad: {e}; halving it", r.iter().cloned().fold(0.0, f64::max));
+                }
+                halvings += 1;
+                r.iter_mut().for_each(|x| *x *= 0.5);
+                continue;
+            }
+            Err(_) if best.is_some() => break,
+            Err(e) => return Err(e),
+        };
+        round += 1;
         let c = match &goal {
             Goal::Certify(g) => {
                 let dg = DiagGains { k_a: g.list(&g.k_a), k_c: g.list(&g.k_c), mu: g.list(&g.mu) };
@@ -251,16 +292,16 @@ pub fn run(
             Goal::Design(lim) => design_gains(&q, pb, hold, se, lim),
         };
         // The reach of the certified set: what the next tube must contain.
-        let reach: Vec<f64> = (0..q.n)
-            .map(|i| (2.0 * c.c_level * (1.0 + 1e-6) / c.weights.b[i]).sqrt())
-            .collect();
+        let reach: Vec<f64> = (0..q.n).map(|i| (2.0 * c.c_level * (1.0 + 1e-6) / c.weights.b[i]).sqrt()).collect();
         let better = best.as_ref().is_none_or(|b| score(&c) < score(&b.certificate));
+        let c_decreasing = c.decreasing;
         let next: Vec<f64> = reach.iter().map(|x| (x * 1.15).clamp(1e-4, 1.0)).collect();
         if better {
             best = Some(TubeRun { certificate: c, quantities: q, radii_tried: Vec::new() });
         }
         let same = next.iter().zip(&r).all(|(a, b)| (a / b - 1.0).abs() < 0.05);
-        if same || !reach.iter().all(|x| x.is_finite()) {
+        // Without a decrease the certified set says nothing about the tube it needs.
+        if same || !c_decreasing || !reach.iter().all(|x| x.is_finite()) {
             break;
         }
         r = next;

@@ -16,8 +16,7 @@ use crate::trajectory::Trajectory;
 use dynamics::{Gravity, Model};
 use enclosure::{
     IMatrix, IVector, Interval, ThetaBox, christoffel, coriolis, gravity, inverse_dynamics,
-    inverse_dynamics_jacobian_q, inverse_magnitude_upper, mag, mag_vector, mass_matrix, mass_matrix_centered,
-    symmetric_eigen_bounds,
+    inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
 };
 use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
@@ -46,7 +45,8 @@ pub fn physical_floor(model: &Model, psi: &dynamics::ParameterBox) -> Result<The
         let t = if d2 * b.mass.1 > 0.0 { (1.0 + 0.9 * lam / (b.mass.1 * d2)).min(20.0) } else { 20.0 };
         let m_pt = b.mass.0 * (1.0 - 1.0 / t);
         let rot = ic - Mat3::identity() * (b.mass.1 * (t - 1.0) * d2);
-        let body = Inertia::from_com(m_pt, &b.com_center, &Mat3::zeros()) + Inertia { mass: 0.0, h: Vec3::zeros(), ibar: rot };
+        let body =
+            Inertia::from_com(m_pt, &b.com_center, &Mat3::zeros()) + Inertia { mass: 0.0, h: Vec3::zeros(), ibar: rot };
         theta[10 * i..10 * i + 10].copy_from_slice(&body.to_parameters());
     }
     for (i, j) in psi.joints.iter().enumerate().take(n) {
@@ -180,44 +180,163 @@ impl Acc {
     }
 }
 
-/// The second-order Taylor coefficient of the physical floor's mass matrix over a box `B`:
-/// `S2 = ½ Σ_{k,l} sup_B |∂_k ∂_l M_floor| ρ_k ρ_l` (entrywise), with `ρ` the half-widths of `B`
-/// around its midpoint; `∂_l ∂_k M = ∂_l C_k + (∂_l C_k)ᵀ` from the enclosure of the
-/// Christoffel matrices' q-Jacobian over the box.
-fn floor_second_order(s: &TubeSetup, tube: &[Interval]) -> Result<DMatrix<f64>, QuantityError> {
-    let n = s.model.dof();
-    let dc = enclosure::christoffel_jacobian_q(s.model, tube, &s.floor).map_err(qerr)?;
-    let rho: Vec<f64> = tube.iter().map(|x| x.rad()).collect();
+/// The magnitudes of the physical floor's second derivatives over a box `B`:
+/// `H_kl = sup_B |∂_k ∂_l M_floor|` (entrywise; `∂_l ∂_k M = ∂_l C_k + (∂_l C_k)ᵀ` from the
+/// enclosure of the Christoffel matrices' q-Jacobian over the box), as `out[k][l]`.
+pub fn floor_hessian(
+    model: &Model,
+    floor: &ThetaBox,
+    tube: &[Interval],
+) -> Result<Vec<Vec<DMatrix<f64>>>, QuantityError> {
+    let dc = enclosure::christoffel_jacobian_q(model, tube, floor).map_err(qerr)?;
+    Ok(dc.iter().map(|row| row.iter().map(|d| mag(&(d + d.transpose()))).collect()).collect())
+}
+
+/// The second-order Taylor term `S2 = ½ Σ_{k,l} H_kl ρ_k ρ_l` (entrywise) for half-widths `ρ`
+/// around the expansion point, with `H` from [`floor_hessian`] on a box containing every point
+/// between the expansion point and the box it is used for.
+pub fn floor_second_order(h: &[Vec<DMatrix<f64>>], rho: &[f64]) -> DMatrix<f64> {
+    let n = rho.len();
     let mut s2 = DMatrix::zeros(n, n);
-    for (k, row) in dc.iter().enumerate() {
-        for (l, d) in row.iter().enumerate() {
-            let h = mag(&(d + d.transpose()));
-            s2 += h * (0.5 * rho[k] * rho[l]);
+    for (k, row) in h.iter().enumerate() {
+        for (l, hkl) in row.iter().enumerate() {
+            s2 += hkl * (0.5 * rho[k] * rho[l] * (1.0 + 1e-12));
         }
     }
-    Ok(s2)
+    s2
 }
 
-/// The physical floor's mass matrix over a tube box `B` as a second-order Taylor model around
-/// its midpoint `q_m`: `M_floor(q) ∈ M_floor(q_m) + Σ_k ∂_k M_floor(q_m) e_k + ½ Σ_{k,l}
-/// ∂_k∂_l M_floor(ξ) e_k e_l` with `e = q − q_m`, `|e_k| ≤ ρ_k`. The first derivatives are taken at
-/// the point (`∂_k M = C_k + C_kᵀ`, tight), only the second over the box (`S2`, on a merged
-/// box that contains `B`): the enclosure's excess is of second order in the tube's width (the
-/// plain centred form wraps badly on long chains). Returns `(midpoint matrix, radius matrix)`.
-fn floor_taylor(s: &TubeSetup, tube: &[Interval], s2: &DMatrix<f64>) -> Result<(DMatrix<f64>, DMatrix<f64>), QuantityError> {
+/// A lower bound of the mass matrix over a tube box `B`, for every plant of Ψ: `M ⪰ M_floor ⪰
+/// F_lo := F_c − s D` (DERIVATION.md §8). `M_floor` is a second-order Taylor model around the
+/// box's midpoint `q_m`: `M_floor(q) = F_c + Σ_k A_k e_k + ½ Σ_{k,l} ∂_k∂_l M_floor(ξ) e_k e_l`,
+/// `e = q − q_m`, `|e_k| ≤ ρ_k`, with `F_c = M_floor(q_m)` and `A_k = C_k + C_kᵀ` at the point
+/// (tight), and only the second derivatives over the box (`S2` from [`floor_second_order`]).
+/// With `D = diag(F_c)` and the scaling `S = D^(−½)` (so a light joint is not judged by a heavy
+/// one's radius), `s = s_1 + ‖S (R_c + S2) S‖₂`, where `R_c` is the rounding radius of `F_c` and
+/// `s_1 = −min_e λ_min(Σ_k S A_k S e_k)`: `λ_min` of a matrix affine in `e` is concave, so its
+/// minimum over the box is at a vertex — for up to [`VERTEX_JOINTS`] joints all `2ⁿ` vertices are
+/// evaluated (verified eigenvalue bounds of interval matrices), exact for the linear part; past
+/// that, Weyl's `‖Σ_k |S A_k S| ρ_k‖₂`. Returns the bounds of `M⁻¹` that `F_lo` and the
+/// armature give ([`InverseBound`]), or `None` when neither bounds `M` away from singular.
+/// (`M⁻¹` being positive definite, `|(M⁻¹)_ij| ≤ √(m̂_i m̂_j)`.)
+#[allow(clippy::type_complexity)]
+pub fn floor_lower(
+    model: &Model,
+    floor: &ThetaBox,
+    tube: &[Interval],
+    hess: &[Vec<DMatrix<f64>>],
+    armature_lo: &[f64],
+) -> Result<Option<InverseBound>, QuantityError> {
+    let n = model.dof();
     let qm: Vec<Interval> = tube.iter().map(|x| Interval::point(x.mid())).collect();
     let rho: Vec<f64> = tube.iter().map(|x| x.rad() * (1.0 + 1e-12) + (x.mid().abs() * 1e-16)).collect();
-    let m = mass_matrix(s.model, &qm, &s.floor).map_err(qerr)?;
-    let ck = christoffel(s.model, &qm, &s.floor).map_err(qerr)?;
-    let mut rad = enclosure::radius(&m) + s2;
-    for (k, c) in ck.iter().enumerate() {
-        rad += mag(&(c + c.transpose())) * rho[k];
-    }
-    Ok((enclosure::midpoint(&m), rad))
+    let s2 = floor_second_order(hess, &rho);
+    let m = mass_matrix(model, &qm, floor).map_err(qerr)?;
+    let ck = christoffel(model, &qm, floor).map_err(qerr)?;
+    let fc = enclosure::midpoint(&m);
+    let x: Vec<f64> = (0..n).map(|i| 1.0 / fc[(i, i)].max(1e-300).sqrt()).collect();
+    let scale = |a: &DMatrix<f64>| DMatrix::from_fn(n, n, |i, j| a[(i, j)] * x[i] * x[j] * (1.0 + 1e-12));
+    let rest = enclosure::nonneg_spectral_upper(&scale(&(enclosure::radius(&m) + &s2)));
+    // ∂_k M scaled, as interval matrices.
+    let ak: Vec<IMatrix> = ck
+        .iter()
+        .map(|c| {
+            let a = c + c.transpose();
+            IMatrix::from_fn(n, n, |i, j| a[(i, j)] * Interval::point(x[i]) * Interval::point(x[j]))
+        })
+        .collect();
+    let s1 = if n <= VERTEX_JOINTS {
+        let mut worst = 0.0f64;
+        for v in 0..(1usize << n) {
+            let mut xs = IMatrix::from_element(n, n, Interval::ZERO);
+            for (k, a) in ak.iter().enumerate() {
+                let e = Interval::point(if v >> k & 1 == 1 { rho[k] } else { -rho[k] });
+                xs += a.map(|y| y * e);
+            }
+            worst = worst.max(-enclosure::symmetric_eigen_bounds(&xs).min_lower);
+        }
+        worst
+    } else {
+        let mut r = DMatrix::zeros(n, n);
+        for (k, a) in ak.iter().enumerate() {
+            r += mag(a) * rho[k];
+        }
+        enclosure::nonneg_spectral_upper(&r)
+    };
+    let shift = (s1 + rest) * (1.0 + 1e-12);
+    let flo = DMatrix::from_fn(n, n, |i, j| fc[(i, j)] - if i == j { shift / (x[i] * x[i]) } else { 0.0 });
+    let flo = (&flo + flo.transpose()) * 0.5;
+    Ok(InverseBound::of_floors(&flo, armature_lo))
 }
 
-/// The quantities of one tube segment `[t0, t1]`; `s2` bounds the floor's second-order Taylor
-/// term on a box containing the segment's tube.
+/// Bounds of `M⁻¹` from lower bounds of `M`: with `M ⪰ F` (the Taylor floor) and `M ⪰ A =
+/// diag(armature)` (the links' part is positive semi-definite), `M ⪰ F_t = t F + (1 − t) A` for
+/// every `t ∈ [0, 1]`, so `M⁻¹ ⪯ F_t⁻¹` for each. Each `(F_t⁻¹)_ii` bounds `(M⁻¹)_ii` (the
+/// smallest is kept, `1/a_i` among them), one `F_t⁻¹` is kept as the matrix bound `𝒩` (the one
+/// of least coupling relative to its diagonal), `λ_min(M) ≥ max_t λ_min(F_t)`.
+#[derive(Clone, Debug)]
+pub struct InverseBound {
+    /// A lower bound of `λ_min(M)`.
+    pub sigma_min: f64,
+    /// `m̂_i ≥ (M⁻¹)_ii`.
+    pub m_hat: Vec<f64>,
+    /// `𝒩 ⪰ M⁻¹` (symmetric).
+    pub n_psd: DMatrix<f64>,
+}
+
+impl InverseBound {
+    /// From the Taylor floor `F` (possibly not positive definite) and the armature's lower
+    /// bounds; `None` when no `F_t` is positive definite.
+    pub fn of_floors(f: &DMatrix<f64>, armature_lo: &[f64]) -> Option<InverseBound> {
+        let n = f.nrows();
+        let a = DMatrix::from_fn(
+            n,
+            n,
+            |i, j| if i == j { armature_lo.get(i).copied().unwrap_or(0.0).max(0.0) } else { 0.0 },
+        );
+        let mut cands: Vec<(DMatrix<f64>, f64)> = Vec::new();
+        for t in [1.0, 0.9, 0.75, 0.5, 0.25, 0.1, 0.0] {
+            let ft = f * t + &a * (1.0 - t);
+            let ft = (&ft + ft.transpose()) * 0.5;
+            if let Some(c) = ft.clone().cholesky() {
+                // The computed inverse with a relative margin on the diagonal (rounding).
+                let inv = c.inverse();
+                let big = inv.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                let inv = &inv + DMatrix::identity(n, n) * (1e-9 * big);
+                let sigma = ft.symmetric_eigenvalues().min() * (1.0 - 1e-9);
+                cands.push((inv, sigma));
+            }
+        }
+        if cands.is_empty() {
+            return None;
+        }
+        let m_hat: Vec<f64> =
+            (0..n).map(|i| cands.iter().map(|(c, _)| c[(i, i)]).fold(f64::INFINITY, f64::min)).collect();
+        let sigma_min = cands.iter().map(|(_, s)| *s).fold(f64::NEG_INFINITY, f64::max);
+        // Least coupling: λmax of |F_t⁻¹| scaled by the kept diagonal.
+        let coupling = |c: &DMatrix<f64>| {
+            let m = DMatrix::from_fn(n, n, |i, j| c[(i, j)].abs() / (m_hat[i] * m_hat[j]).sqrt());
+            m.symmetric_eigenvalues().max()
+        };
+        let n_psd = cands
+            .iter()
+            .map(|(c, _)| (coupling(c), c))
+            .min_by(|x, y| x.0.total_cmp(&y.0))
+            .map(|(_, c)| c.clone())
+            .expect("one candidate");
+        Some(InverseBound { sigma_min, m_hat, n_psd })
+    }
+}
+
+/// Tube segments per box the floor's second derivatives are enclosed on.
+pub const FLOOR_MERGE: usize = 1;
+
+/// Joints up to which [`floor_lower`] evaluates every vertex of the tube box (`2ⁿ` verified
+/// eigenvalue bounds).
+pub const VERTEX_JOINTS: usize = 10;
+
+/// The quantities of one tube segment `[t0, t1]`; `hess` bounds the floor's second derivatives
+/// on a box containing the segment's tube.
 fn segment(
     s: &TubeSetup,
     hull: &ThetaBox,
@@ -225,7 +344,7 @@ fn segment(
     th0: &ThetaBox,
     t0: f64,
     t1: f64,
-    s2: &DMatrix<f64>,
+    hess: &[Vec<DMatrix<f64>>],
 ) -> Result<Acc, QuantityError> {
     let model = s.model;
     let n = model.dof();
@@ -238,31 +357,16 @@ fn segment(
     // M over the tube and the hull of Ψ (centred form), entrywise: linear in Θ.
     let m = mass_matrix_centered(model, &tube, hull).map_err(qerr)?;
     acc.m_bar = mag(&m);
-    // The physical floor over the tube (a second-order Taylor model): M ⪰ M_floor ⪰ F_lo :=
-    // F_c − r_s D ≻ 0, with the floor's midpoint F_c and radius R, D = diag(F_c),
-    // r_s = ‖D^(−½) R D^(−½)‖₂ (Weyl on the diagonally scaled matrix, so that a light joint is
-    // not judged by a heavy one's radius). Then λ_min(M) ≥ λ_min(F_lo), M⁻¹ ⪯ F_lo⁻¹ =: 𝒩 (the
-    // computed inverse with a relative margin of 1e-9 on the diagonal), (M⁻¹)_ii ≤ 𝒩_ii =: m̂_i
-    // and, M⁻¹ being positive definite, |(M⁻¹)_ij| ≤ √(m̂_i m̂_j).
-    let (fc, fr) = floor_taylor(s, &tube, s2)?;
-    let dinv: Vec<f64> = (0..n).map(|i| 1.0 / fc[(i, i)].max(1e-300).sqrt()).collect();
-    let rs = DMatrix::from_fn(n, n, |i, j| fr[(i, j)] * dinv[i] * dinv[j] * (1.0 + 1e-12));
-    let shift = enclosure::nonneg_spectral_upper(&rs);
-    let flo = DMatrix::from_fn(n, n, |i, j| fc[(i, j)] - if i == j { shift * fc[(i, i)] } else { 0.0 });
-    let flo = (&flo + flo.transpose()) * 0.5;
-    let nn = flo.clone().cholesky().and_then(|c| {
-        let inv = c.inverse();
-        let scale = inv.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-        Some(&inv + DMatrix::identity(n, n) * (1e-9 * scale))
-    });
-    let Some(nn) = nn else {
-        return Err(QuantityError(format!(
+    // The physical floor over the tube (a second-order Taylor model): see [`floor_lower`].
+    let arm: Vec<f64> = (0..n).map(|i| s.theta_hull.0[10 * (n + 1) + i]).collect();
+    let ib = floor_lower(s.model, &s.floor, &tube, hess, &arm)?.ok_or_else(|| {
+        QuantityError(format!(
             "the mass matrix's physical floor is not bounded away from singular on the tube at t ∈ [{t0:.3}, {t1:.3}] s (a tube too wide for the enclosure, or a body without rotational inertia or mass bound)"
-        )));
-    };
-    acc.sigma_min = flo.clone().symmetric_eigenvalues().min() * (1.0 - 1e-9);
-    acc.m_inv = DMatrix::from_fn(n, n, |i, j| (nn[(i, i)] * nn[(j, j)]).sqrt());
-    acc.m_inv_psd = nn.abs();
+        ))
+    })?;
+    acc.sigma_min = ib.sigma_min;
+    acc.m_inv = DMatrix::from_fn(n, n, |i, j| (ib.m_hat[i] * ib.m_hat[j]).sqrt());
+    acc.m_inv_psd = ib.n_psd.abs();
     // The nominal along the trajectory.
     let m0 = mass_matrix(model, &qd_box, th0).map_err(qerr)?;
     acc.m0_bar = mag(&m0);
@@ -335,28 +439,32 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     let tick = |what: &str| {
         let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         if s.progress && (d % 50 == 0 || d == total) {
-            eprint!("\rcertificate: enclosing the tube ({what}) {d}/{total} boxes, {:.1} s   ", start.elapsed().as_secs_f64());
+            eprint!(
+                "\rcertificate: enclosing the tube ({what}) {d}/{total} boxes, {:.1} s   ",
+                start.elapsed().as_secs_f64()
+            );
         }
     };
-    // The floor's second-order Taylor coefficient on merged boxes of 5 segments.
+    // The floor's second derivatives on merged boxes of FLOOR_MERGE segments.
     let merged = segs.div_ceil(5);
     let tube_of = |a: f64, b: f64| -> Vec<Interval> {
         let [qd_box, _, _] = s.traj.enclose(a, b);
         qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect()
     };
-    let s2: Vec<DMatrix<f64>> = (0..merged)
+    let fm = FLOOR_MERGE;
+    let hess: Vec<Vec<Vec<DMatrix<f64>>>> = (0..segs.div_ceil(fm))
         .into_par_iter()
         .map(|j| {
-            let (a, _) = seg_t(5 * j);
-            let (_, b) = seg_t((5 * j + 4).min(segs - 1));
-            floor_second_order(s, &tube_of(a, b))
+            let (a, _) = seg_t(fm * j);
+            let (_, b) = seg_t((fm * j + fm - 1).min(segs - 1));
+            floor_hessian(s.model, &s.floor, &tube_of(a, b))
         })
         .collect::<Result<_, _>>()?;
     let acc = (0..segs)
         .into_par_iter()
         .map(|j| {
             let (a, b) = seg_t(j);
-            let r = segment(s, &hull, &delta, &th0, a, b, &s2[j / 5]);
+            let r = segment(s, &hull, &delta, &th0, a, b, &hess[j / fm]);
             tick("model");
             r
         })
@@ -373,10 +481,13 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
             tick("Lipschitz");
             Ok(mag(&jac))
         })
-        .try_reduce(|| DMatrix::zeros(n, n), |mut a, b| {
-            emax(&mut a, &b);
-            Ok(a)
-        })?;
+        .try_reduce(
+            || DMatrix::zeros(n, n),
+            |mut a, b| {
+                emax(&mut a, &b);
+                Ok(a)
+            },
+        )?;
     // Oscillations over windows of h: time boxes [t, t + 2h] every h.
     let osc_n = (span / s.hold).ceil().max(1.0) as usize;
     let (omega_phi, omega_m, omega_c) = (0..osc_n)

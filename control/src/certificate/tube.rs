@@ -215,6 +215,10 @@ pub struct TubeCertificate {
     pub beta: f64,
     /// `λ_1 = γ − η`.
     pub lambda: f64,
+    /// How far `Q̃` is from positive definite, independent of scale: `λ_min` of `Q̃` scaled to a
+    /// unit diagonal (in `(−∞, 1]`; positive when `Q̃ ≻ 0`). What the gain search climbs while
+    /// no gains give a decrease.
+    pub q_margin: f64,
     /// The loop's hold `h = P + D` (s).
     pub hold_s: f64,
     /// Per joint: the largest torque the law can ask for on the certified set (N·m).
@@ -387,6 +391,21 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     Pieces { a0, a1, a2, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar }
 }
 
+/// `λ_min(S Q S)` with `S = diag(Q)^(−½)`: how far a symmetric matrix is from positive
+/// definite, independent of the scale of its rows (below −1 when a diagonal entry is not
+/// positive, the more so the larger it is).
+fn unit_diagonal_min_eigenvalue(q: &DMatrix<f64>) -> f64 {
+    let n = q.nrows();
+    if (0..n).any(|i| !(q[(i, i)] > 0.0)) {
+        let worst = (0..n).map(|i| q[(i, i)]).fold(f64::INFINITY, f64::min);
+        return -1.0 - worst.abs().min(1e3) / (1.0 + worst.abs().min(1e3)) * 1e2;
+    }
+    let s: Vec<f64> = (0..n).map(|i| 1.0 / q[(i, i)].sqrt()).collect();
+    let m = DMatrix::from_fn(n, n, |i, j| q[(i, j)] * s[i] * s[j]);
+    let m = (&m + m.transpose()) * 0.5;
+    m.symmetric_eigenvalues().min()
+}
+
 /// Assembles the certificate for the gains and weights (DERIVATION.md §3–§7). `hold_s` is
 /// `h = P + D`; `start` the errors when the law takes over.
 pub fn assemble(
@@ -435,6 +454,7 @@ pub fn assemble(
     let mut gamma_w = 0.0f64;
     let mut last = None;
     let mut cw_last = f64::INFINITY;
+    let mut margin = f64::NEG_INFINITY;
     for _ in 0..60 {
         let pc = pieces(q, pb, hold_s, g, b, c);
         let denom = (-gamma_w * hold_s).exp() - psi;
@@ -463,10 +483,14 @@ pub fn assemble(
         } else {
             f64::NEG_INFINITY
         };
+        // Scale-free distance from Q̃ ≻ 0: λ_min of Q̃ scaled to a unit diagonal.
+        margin = if cw.is_finite() { unit_diagonal_min_eigenvalue(&qt) } else { -1e3 - psi };
         let gl = &pc.g_l;
-        let eta = 0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + 2.0 * kl * (gl.transpose() * &dn * gl)[(0, 0)];
+        let eta = 0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>()
+            + 2.0 * kl * (gl.transpose() * &dn * gl)[(0, 0)];
         let l0 = &pc.l0;
-        let beta = 0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + 4.0 * kl * (l0.transpose() * &dn * l0)[(0, 0)];
+        let beta = 0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>()
+            + 4.0 * kl * (l0.transpose() * &dn * l0)[(0, 0)];
         let rate = gamma.min(gamma_w.max(0.0));
         let lambda = gamma - eta;
         // α = (1 − 1e-9)(min(γ, γ_W) − e^{ατ̄} η): a fixed point, decreasing in α on the right.
@@ -608,6 +632,7 @@ pub fn assemble(
         eta,
         beta,
         lambda,
+        q_margin: margin,
         hold_s,
         torque_peak: peak.iter().cloned().collect(),
         a0: pc.a0.iter().cloned().collect(),

@@ -62,7 +62,9 @@ pub fn paper_json(c: &Certificate, method: &str) -> Value {
 pub fn tube_json(t: &TubeRun, hold_s: f64) -> Value {
     let c = &t.certificate;
     let q = &t.quantities;
-    let m = |a: &nalgebra::DMatrix<f64>| (0..a.nrows()).map(|i| a.row(i).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>();
+    let m = |a: &nalgebra::DMatrix<f64>| {
+        (0..a.nrows()).map(|i| a.row(i).iter().cloned().collect::<Vec<_>>()).collect::<Vec<_>>()
+    };
     json!({
         "decreasing": c.decreasing, "tube_ok": c.tube_ok, "limits_ok": c.limits_ok,
         "e_bound_per_joint": c.e_bound_per_joint, "v_f": num(c.envelope.v_f), "v0": c.envelope.v0,
@@ -96,8 +98,17 @@ fn designed(s: &Scenario, certs: &Certificates) -> Result<TubeRun> {
     let st = setup::tube_setup(s, &nominal, traj, certs.hold_s, false);
     let se = setup::start_errors(s, traj);
     let (span, _, _) = setup::certified_span(traj);
-    design::run(&st, &certs.plant_bounds, certs.hold_s, &se, Goal::Design(&lim), st.r.clone(), 3, setup::tube_segment(s, span))
-        .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
+    design::run(
+        &st,
+        &certs.plant_bounds,
+        certs.hold_s,
+        &se,
+        Goal::Design(&lim),
+        st.r.clone(),
+        3,
+        setup::tube_segment(s, span),
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
 }
 
 /// Runs `rmcd bound`.
@@ -129,7 +140,8 @@ pub fn run(args: &BoundArgs) -> Result<()> {
             v["guaranteed"] = json!(false);
         }
         v["best"] = json!(best.as_ref().map(|b| b.name));
-        v["gains"] = json!({"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu), "scalar": g.is_scalar()});
+        v["gains"] =
+            json!({"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu), "scalar": g.is_scalar()});
         let mut list_v: Vec<Value> = certs.summaries.iter().map(summary_json).collect();
         list_v[0]["constants"] = paper_json(cert, &certs.paper_bounds.method);
         match &certs.tube {
@@ -188,7 +200,13 @@ fn print_text(
         certs.hold_s * 1e6,
         s.controller().design.misses
     );
-    println!("  trajectory       b0 = {} rad, b1 = {} rad/s, b2 = {} rad/s²; suprema over {}", f(cert.b[0]), f(cert.b[1]), f(cert.b[2]), certs.span);
+    println!(
+        "  trajectory       b0 = {} rad, b1 = {} rad/s, b2 = {} rad/s²; suprema over {}",
+        f(cert.b[0]),
+        f(cert.b[1]),
+        f(cert.b[2]),
+        certs.span
+    );
 
     println!("\n[paper] Theorem 1 (continuous time, global model bounds)");
     println!("  model bounds     ({})", certs.paper_bounds.method);
@@ -233,7 +251,9 @@ fn print_text(
         println!("  warning: {w}");
     }
 
-    println!("\n[sampled-tube] the sampled-data tube certificate (DERIVATION.md: tube around q_d, hold h inside, torque limits and noise inside)");
+    println!(
+        "\n[sampled-tube] the sampled-data tube certificate (DERIVATION.md: tube around q_d, hold h inside, torque limits and noise inside)"
+    );
     match &certs.tube {
         Err(e) => println!("  could not be computed: {e}"),
         Ok(t) => print_tube(t, certs, s),
@@ -245,7 +265,9 @@ fn print_text(
             b.name,
             f(b.e_bound)
         ),
-        None => println!("\nverdict: INFEASIBLE — no certificate holds for these gains: no envelope check in the daemon"),
+        None => {
+            println!("\nverdict: INFEASIBLE — no certificate holds for these gains: no envelope check in the daemon")
+        }
     }
     match suggestion {
         Some(Ok(d)) => {

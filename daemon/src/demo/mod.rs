@@ -164,7 +164,11 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
             sum["max_error_settled"].as_f64().unwrap_or(f64::NAN),
             max_of(&sum["torque_peak"]),
             max_of(&sum["torque_rms"]),
-            if sum["effort"]["smooth"] == true { "smooth".to_string() } else { sum["effort"]["verdict"].as_str().unwrap_or("?").to_string() },
+            if sum["effort"]["smooth"] == true {
+                "smooth".to_string()
+            } else {
+                sum["effort"]["verdict"].as_str().unwrap_or("?").to_string()
+            },
             if sum["envelope_checks"].as_u64().unwrap_or(0) > 0 {
                 sum["envelope_violations"].to_string()
             } else {

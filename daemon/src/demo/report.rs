@@ -261,7 +261,10 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
                 b.name, b.e_bound
             );
         }
-        Some(_) => m += "\nThis run's law is a baseline the certificates do not cover: it is not checked against an envelope.\n",
+        Some(_) => {
+            m +=
+                "\nThis run's law is a baseline the certificates do not cover: it is not checked against an envelope.\n"
+        }
         None if paper_law => {
             m += "\nNo certificate is feasible for these gains: this run is not checked against an envelope (`rmcd bound` \
                   says what limits it and designs gains that are).\n"

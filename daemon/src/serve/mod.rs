@@ -76,7 +76,11 @@ fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> 
 /// The daemon's envelope check from the scenario's certificates: the best feasible one (None
 /// when none is), with the sensor noise, the margin and — for the sampled-data certificate —
 /// the start inflation of DERIVATION.md §6.
-pub fn envelope_check(s: &Scenario, certs: &crate::setup::Certificates, margin: f64) -> Option<envelope::EnvelopeCheck> {
+pub fn envelope_check(
+    s: &Scenario,
+    certs: &crate::setup::Certificates,
+    margin: f64,
+) -> Option<envelope::EnvelopeCheck> {
     let best = certs.best()?;
     let n = s.model.dof();
     let pb = &certs.plant_bounds;
@@ -193,7 +197,9 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let (envelope, certificate_json) = if matches!(law_name, LawName::Paper) {
         let certs = crate::setup::certificates(&s, crate::setup::CertOptions::default())?;
         let json = match certs.best() {
-            Some(b) => json!({"name": b.name, "e_bound_rad": b.e_bound, "guaranteed": b.guaranteed, "sampled_data": b.sampled_data, "envelope_margin": safety.envelope_margin}),
+            Some(b) => {
+                json!({"name": b.name, "e_bound_rad": b.e_bound, "guaranteed": b.guaranteed, "sampled_data": b.sampled_data, "envelope_margin": safety.envelope_margin})
+            }
             None => json!({"name": null, "note": "no certificate is feasible for these gains: no envelope check"}),
         };
         (envelope_check(&s, &certs, safety.envelope_margin), json)

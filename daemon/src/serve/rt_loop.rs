@@ -4,6 +4,7 @@
 //! heap allocation, takes no lock shared with other threads, logs nothing and does no syscall
 //! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
 //! swap; requests arrive through an atomic mailbox.
+use super::envelope::EnvelopeCheck;
 use super::expect;
 use super::intake::{Intake, Verdict};
 use super::metrics::Metrics;
@@ -12,7 +13,6 @@ use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
 pub use crate::record::CycleRecord;
 use config::{SafeTorque, Trigger, WaitStrategy};
 use control::Controller;
-use super::envelope::EnvelopeCheck;
 use dynamics::{JointVector, Model, Workspace, joint_vector};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
