@@ -6,6 +6,7 @@
 
 pub mod campaign;
 pub mod demo;
+pub mod log;
 pub mod record;
 pub mod serve;
 pub mod setup;

@@ -35,6 +35,8 @@ enum Command {
     Ctl(cli::status::CtlArgs),
     /// Monte Carlo check of the certificate: many plants from Ψ, in-process, a table per law.
     Campaign(cli::campaign::CampaignArgs),
+    /// A recording (cycles.mcap, truth.mcap) as CSV for spreadsheets.
+    Export(cli::export::ExportArgs),
 }
 
 /// A check that ran and failed exits 1 with `why`; an error goes on to the usual exit 2.
@@ -42,11 +44,11 @@ fn verdict(r: anyhow::Result<bool>, why: &str) -> Option<ExitCode> {
     match r {
         Ok(true) => None,
         Ok(false) => {
-            eprintln!("rmcd: {why}");
+            rmcd::log_error!("{why}");
             Some(ExitCode::from(1))
         }
         Err(e) => {
-            eprintln!("rmcd: {e:#}");
+            rmcd::log_error!("{e:#}");
             Some(ExitCode::from(2))
         }
     }
@@ -58,6 +60,7 @@ fn main() -> ExitCode {
         Command::Model(args) => cli::model::run(&args),
         Command::Bound(args) => cli::bound::run(&args),
         Command::Status(args) => cli::status::run_status(&args),
+        Command::Export(args) => cli::export::run(&args),
         Command::Ctl(args) => match verdict(cli::status::run_ctl(&args), "the request does not apply") {
             Some(code) => return code,
             None => Ok(()),
@@ -89,7 +92,7 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("rmcd: {e:#}");
+            rmcd::log_error!("{e:#}");
             ExitCode::from(2)
         }
     }

@@ -11,8 +11,9 @@
 //! writer killed mid-record leaves a last line without its newline; a cut inside a number could
 //! still parse as a shorter number, so a line counts only with its newline **and** its CRC: a
 //! torn last line is detected and counted, a corrupt line elsewhere is an error naming it.
-use anyhow::{Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow, bail};
 use ipc_types::MAX_JOINTS;
+use recording::{Field, Kind, Owned, Spec, Value};
 use std::fmt::Write as _;
 
 /// One cycle, for the per-cycle recording (fixed size, copied into a preallocated ring).
@@ -53,22 +54,111 @@ impl Default for CycleRecord {
 
 /// The file name of the CSV record in a `--out` folder.
 pub const CSV_FILE: &str = "cycles.csv";
+/// The file name of the MCAP record in a `--out` folder.
+pub const MCAP_FILE: &str = "cycles.mcap";
 
-const VECTORS: [&str; 4] = ["q", "qd", "q_des", "tau"];
-const TIMINGS: [&str; 4] = ["state_age_ns", "compute_ns", "publish_ns", "response_ns"];
+/// The fields of [`CycleRecord`], in file order, with their units: the one definition of the
+/// CSV columns, the MCAP schema (`rmc_msgs/msg/Cycle`, ROS 2 `.msg` syntax, CDR encoding) and
+/// both readers.
+pub const FIELDS: [Field; 11] = [
+    Field {
+        name: "seq",
+        kind: Kind::U64,
+        unit: "1",
+        doc: "sample number k of the state answered (the plant's count, from 0 per run)",
+    },
+    Field { name: "stamp_ns", kind: Kind::U64, unit: "ns", doc: "CLOCK_MONOTONIC when the plant published the state" },
+    Field {
+        name: "state",
+        kind: Kind::U32,
+        unit: "1",
+        doc: "the daemon's lifecycle in this cycle: 0 inactive, 1 active, 2 fault",
+    },
+    Field { name: "q", kind: Kind::Joints, unit: "rad|m", doc: "measured joint positions" },
+    Field { name: "qd", kind: Kind::Joints, unit: "rad/s|m/s", doc: "measured joint velocities" },
+    Field {
+        name: "q_des",
+        kind: Kind::Joints,
+        unit: "rad|m",
+        doc: "desired joint positions; NaN where the law was not active",
+    },
+    Field { name: "tau", kind: Kind::Joints, unit: "N*m|N", doc: "torque (force) sent" },
+    Field { name: "state_age_ns", kind: Kind::U64, unit: "ns", doc: "state publish to the control thread's wake-up" },
+    Field {
+        name: "compute_ns",
+        kind: Kind::U64,
+        unit: "ns",
+        doc: "wake-up to the torque stamped (the law, safety, shaping)",
+    },
+    Field { name: "publish_ns", kind: Kind::U64, unit: "ns", doc: "torque stamped to sent and notified" },
+    Field {
+        name: "response_ns",
+        kind: Kind::U64,
+        unit: "ns",
+        doc: "state publish to torque sent, the deadline's measure",
+    },
+];
+
+/// The record kind of `cycles.mcap`: one message per cycle on `/rmc/<robot>/cycles`.
+pub const SPEC: Spec = Spec {
+    schema: "rmc_msgs/msg/Cycle",
+    title: "One control cycle of rmcd serve: the state answered, the torque sent, the cycle's timing.",
+    topic: "cycles",
+    fields: &FIELDS,
+};
+
+impl CycleRecord {
+    /// The record's values for `n` joints, in the order of [`FIELDS`].
+    pub fn values(&self, n: usize) -> [Value<'_>; 11] {
+        let t = self.timing_ns;
+        [
+            Value::U64(self.seq),
+            Value::U64(self.stamp_ns),
+            Value::U32(self.state),
+            Value::Joints(&self.q[..n]),
+            Value::Joints(&self.qd[..n]),
+            Value::Joints(&self.q_des[..n]),
+            Value::Joints(&self.tau[..n]),
+            Value::U64(t[0]),
+            Value::U64(t[1]),
+            Value::U64(t[2]),
+            Value::U64(t[3]),
+        ]
+    }
+
+    /// The record of values read back (in the order of [`FIELDS`]); `Err` when a joint vector
+    /// is longer than [`MAX_JOINTS`] or the vectors disagree on the joint count.
+    pub fn from_values(v: &[Owned]) -> Result<(CycleRecord, usize)> {
+        if v.len() != FIELDS.len() {
+            bail!("expected {} fields, got {}", FIELDS.len(), v.len());
+        }
+        let n = v[3].joints().len();
+        if n > MAX_JOINTS {
+            bail!("q: expected at most {MAX_JOINTS} joints, got {n}");
+        }
+        let mut r = CycleRecord {
+            seq: v[0].as_u64(),
+            stamp_ns: v[1].as_u64(),
+            state: v[2].as_u64() as u32,
+            ..Default::default()
+        };
+        for (i, dst) in [&mut r.q, &mut r.qd, &mut r.q_des, &mut r.tau].into_iter().enumerate() {
+            let src = v[3 + i].joints();
+            if src.len() != n {
+                bail!("{}: expected {n} joints (as q), got {}", FIELDS[3 + i].name, src.len());
+            }
+            dst[..n].copy_from_slice(src);
+        }
+        for (k, t) in r.timing_ns.iter_mut().enumerate() {
+            *t = v[7 + k].as_u64();
+        }
+        Ok((r, n))
+    }
+}
 
 /// The header line (without newline) for `n` joints.
 pub fn csv_header(n: usize) -> String {
-    let mut h = String::from("seq,stamp_ns,state");
-    for name in VECTORS {
-        for i in 1..=n {
-            let _ = write!(h, ",{name}{i}");
-        }
-    }
-    for t in TIMINGS {
-        let _ = write!(h, ",{t}");
-    }
-    h + ",crc32"
+    recording::csv::header(&SPEC, n) + ",crc32"
 }
 
 /// CRC-32 (IEEE) of a line's content.
@@ -79,28 +169,53 @@ fn crc(bytes: &[u8]) -> u32 {
 /// Appends the line of `r` (its CRC and newline included) for `n` joints to `out`.
 pub fn format_csv_line(r: &CycleRecord, n: usize, out: &mut String) {
     let start = out.len();
-    let _ = write!(out, "{},{},{}", r.seq, r.stamp_ns, r.state);
-    for v in [&r.q, &r.qd, &r.q_des, &r.tau] {
-        for x in &v[..n] {
-            let _ = write!(out, ",{x:?}");
-        }
-    }
-    for t in r.timing_ns {
-        let _ = write!(out, ",{t}");
-    }
+    recording::csv::write_values(&r.values(n), out);
     let c = crc(&out.as_bytes()[start..]);
     let _ = writeln!(out, ",{c:08x}");
 }
 
-/// A parsed `cycles.csv`.
+/// A parsed record (`cycles.csv` or `cycles.mcap`).
 #[derive(Debug, Clone, Default)]
 pub struct CsvRecord {
     /// Joints.
     pub n: usize,
     /// Every complete, checked record, in file order.
     pub rows: Vec<CycleRecord>,
-    /// A torn last line (the writer was killed mid-record): 0 or 1.
+    /// A torn last line (the writer was killed mid-record): 0 or 1. For MCAP: 1 when the file
+    /// ends before its footer (its writer was killed), the messages of its last, unfinished
+    /// chunk lost.
     pub torn: usize,
+}
+
+/// Parses `cycles.mcap` (`origin` names it in errors) with [`recording::read_mcap`]: every
+/// message of every complete chunk; a file cut short by a killed writer counts as torn.
+pub fn parse_mcap(bytes: &[u8], origin: &str) -> Result<CsvRecord> {
+    let m = recording::read_mcap(bytes, &SPEC, origin)?;
+    let mut out = CsvRecord { torn: m.cut.is_some() as usize, ..Default::default() };
+    out.n = m.metadata.get("joints").and_then(|j| j.parse().ok()).unwrap_or(0);
+    for (i, (_, v)) in m.rows.iter().enumerate() {
+        let (r, n) = CycleRecord::from_values(v).map_err(|e| anyhow!("{origin}: message {i}: {e}"))?;
+        if i == 0 && out.n == 0 {
+            out.n = n;
+        }
+        if n != out.n {
+            bail!("{origin}: message {i}: expected {} joints, got {n}", out.n);
+        }
+        out.rows.push(r);
+    }
+    Ok(out)
+}
+
+/// Reads a record file, `cycles.mcap` or `cycles.csv` by its content (MCAP's magic bytes).
+pub fn read_file(path: &std::path::Path) -> Result<CsvRecord> {
+    let bytes = std::fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let origin = path.display().to_string();
+    if bytes.starts_with(b"\x89MCAP") {
+        parse_mcap(&bytes, &origin)
+    } else {
+        let text = String::from_utf8(bytes).map_err(|e| anyhow!("{origin}: expected UTF-8 text (CSV) or MCAP: {e}"))?;
+        parse_csv(&text, &origin)
+    }
 }
 
 /// Parses `cycles.csv` (`origin` names it in errors): every line must have its newline, the
@@ -150,30 +265,12 @@ pub fn parse_csv(text: &str, origin: &str) -> Result<CsvRecord> {
                 continue;
             }
         }
-        out.rows.push(parse_line(&fields, &cols, n).map_err(|e| anyhow!("{origin}:{line_no}: {e}"))?);
+        let values = recording::csv::parse_values(&SPEC, &fields, &cols, n)
+            .and_then(|v| CycleRecord::from_values(&v).map(|(r, _)| r).map_err(|e| e.to_string()))
+            .map_err(|e| anyhow!("{origin}:{line_no}: {e}"))?;
+        out.rows.push(values);
     }
     Ok(out)
-}
-
-fn parse_line(f: &[&str], cols: &[&str], n: usize) -> Result<CycleRecord> {
-    let int =
-        |i: usize| f[i].parse::<u64>().map_err(|_| anyhow!("column {}: expected an integer, got {:?}", cols[i], f[i]));
-    let num =
-        |i: usize| f[i].parse::<f64>().map_err(|_| anyhow!("column {}: expected a number, got {:?}", cols[i], f[i]));
-    let mut r = CycleRecord { seq: int(0)?, stamp_ns: int(1)?, ..CycleRecord::default() };
-    r.state = u32::try_from(int(2)?).map_err(|_| anyhow!("column state: expected 0, 1 or 2"))?;
-    let mut i = 3;
-    for v in [&mut r.q, &mut r.qd, &mut r.q_des, &mut r.tau] {
-        for x in v.iter_mut().take(n) {
-            *x = num(i)?;
-            i += 1;
-        }
-    }
-    for t in r.timing_ns.iter_mut() {
-        *t = int(i)?;
-        i += 1;
-    }
-    Ok(r)
 }
 
 #[cfg(test)]

@@ -9,6 +9,7 @@ pub mod disturbance;
 pub mod draw;
 pub mod friction;
 pub mod plant;
+pub mod truth;
 
 pub use disturbance::Disturbance;
 pub use draw::{TrueParameters, draw_true_parameters};

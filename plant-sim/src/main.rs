@@ -177,7 +177,7 @@ fn run(args: Args) -> Result<ExitCode> {
             });
             std::fs::create_dir_all(dir).with_context(|| format!("--record {}", dir.display()))?;
             std::fs::write(dir.join("theta.json"), serde_json::to_string_pretty(&theta)?)?;
-            Some(Recorder::start(dir, n)?)
+            Some(Recorder::start(dir, n, &robot, &t.model.joint_names())?)
         }
         None => None,
     };

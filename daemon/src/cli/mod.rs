@@ -2,6 +2,7 @@
 pub mod bound;
 pub mod campaign;
 pub mod demo;
+pub mod export;
 pub mod model;
 pub mod parse;
 pub mod serve;

@@ -156,7 +156,7 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
             return Ok(true);
         }
         Err(why) => {
-            eprintln!("rmcd: robot '{}' is {}: {why}", a.robot, STATES[now.state.min(2) as usize]);
+            rmcd::log_error!("robot '{}' is {}: {why}", a.robot, STATES[now.state.min(2) as usize]);
             return Ok(false);
         }
     }

@@ -1,8 +1,9 @@
-//! What a demo run achieved, computed from the daemon's per-cycle record (`cycles.csv`):
+//! What a demo run achieved, computed from the daemon's per-cycle record (`cycles.mcap`, or
+//! `cycles.csv`):
 //! tracking error against the certified envelope, torques. Pure: text in, figures out.
 use anyhow::Result;
 
-/// The per-cycle record of `rmcd serve` (`cycles.csv`), as columns.
+/// The per-cycle record of `rmcd serve` (`cycles.mcap` or `cycles.csv`), as columns.
 #[derive(Debug, Clone, Default)]
 pub struct Cycles {
     /// Joints.
@@ -27,6 +28,18 @@ impl Cycles {
     /// match) is dropped and counted in the second value.
     pub fn parse(text: &str, origin: &str) -> Result<(Cycles, usize)> {
         let rec = crate::record::parse_csv(text, origin)?;
+        Ok((Cycles::from_record(&rec), rec.torn))
+    }
+
+    /// Parses `cycles.mcap` ([`crate::record::parse_mcap`]); a file cut short (its writer was
+    /// killed) counts 1 in the second value, its unfinished last chunk lost.
+    pub fn parse_mcap(bytes: &[u8], origin: &str) -> Result<(Cycles, usize)> {
+        let rec = crate::record::parse_mcap(bytes, origin)?;
+        Ok((Cycles::from_record(&rec), rec.torn))
+    }
+
+    /// The columns of a parsed record.
+    pub fn from_record(rec: &crate::record::CsvRecord) -> Cycles {
         let n = rec.n;
         let mut c = Cycles { n, ..Default::default() };
         for r in &rec.rows {
@@ -37,7 +50,7 @@ impl Cycles {
             c.q_des.push(r.q_des[..n].to_vec());
             c.tau.push(r.tau[..n].to_vec());
         }
-        Ok((c, rec.torn))
+        c
     }
 
     /// Cycles recorded.

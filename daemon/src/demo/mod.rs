@@ -70,9 +70,9 @@ fn one_run(
         ..pair::PairOptions::new(&format!("demo-{}", std::process::id()), &law_arg(law), o.duration_s, dir, period)
     };
     let outcome = pair::run_pair(&pair_opts, label, stop)?;
-    let csv_path = dir.join("serve/cycles.csv");
-    let text = std::fs::read_to_string(&csv_path).with_context(|| format!("reading {}", csv_path.display()))?;
-    let (cycles, torn) = analysis::Cycles::parse(&text, &csv_path.display().to_string())?;
+    let mcap_path = dir.join("serve").join(crate::record::MCAP_FILE);
+    let bytes = std::fs::read(&mcap_path).with_context(|| format!("reading {}", mcap_path.display()))?;
+    let (cycles, torn) = analysis::Cycles::parse_mcap(&bytes, &mcap_path.display().to_string())?;
     let certified = law == LawName::Paper && cert.feasible;
     let env_fn = |t: f64| cert.envelope(t);
     let envelope: Option<&dyn Fn(f64) -> f64> = if certified { Some(&env_fn) } else { None };

@@ -109,7 +109,7 @@ pub fn check_config_ownership(s: &Scenario, allow: bool) -> Result<()> {
     }
     if allow {
         for b in &bad {
-            eprintln!("rmcd: warning (--allow-insecure-config): {b}");
+            crate::log_warn!("(--allow-insecure-config) {b}");
         }
         return Ok(());
     }
@@ -205,7 +205,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     if let Err(e) = rt::avoid_cpu(cpu)
         && !opts.quiet
     {
-        eprintln!("rmcd: warning: could not keep the other threads off CPU {cpu}: {e}");
+        crate::log_warn!("could not keep the other threads off CPU {cpu}: {e}");
     }
     let shared = Arc::new(Shared::default());
     shared.e_norm.store(f64::NAN.to_bits(), Ordering::Relaxed);
@@ -215,15 +215,24 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let _ = spare_tx.send(Box::default());
     let (ready_tx, ready_rx) = sync_channel::<Result<rt::RealtimeGrant, (u8, String)>>(1);
     // Per-cycle recording: a bounded ring (64 Ki records, preallocated) drained by a writer
-    // thread that never blocks on it (it polls), so the control thread never meets a lock.
+    // thread that never blocks on it (it polls), so the control thread never meets a lock. Both
+    // files are created here: a file that cannot be made is a start-up error.
     let (records_tx, writer) = match opts.out.as_ref().filter(|_| !opts.no_record) {
         Some(dir) => {
             let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
-            let path = dir.join(crate::record::CSV_FILE);
+            let extra = std::collections::BTreeMap::from([
+                ("joints".to_string(), n_joints.to_string()),
+                ("joint_names".to_string(), s.model.joint_names().join(",")),
+                ("law".to_string(), serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string()),
+                ("period_s".to_string(), format!("{:?}", p.period_s)),
+                ("deadline_s".to_string(), format!("{:?}", s.deadline_s)),
+                ("writer".to_string(), concat!("rmcd serve ", env!("CARGO_PKG_VERSION")).to_string()),
+            ]);
+            let files = RecordFiles::create(dir, n_joints, &robot, &extra)?;
             let stop_w = shared.clone();
             let w = std::thread::Builder::new()
                 .name("rmcd-record".into())
-                .spawn(move || write_records(&path, n_joints, rx, stop_w))?;
+                .spawn(move || write_records(files, n_joints, rx, stop_w))?;
             (Some(tx), Some(w))
         }
         None => (None, None),
@@ -283,7 +292,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         Ok(Err((code, msg))) => {
             let _ = handle.join();
             if code == 3 {
-                eprintln!("rmcd: {msg}");
+                crate::log_error!("{msg}");
                 return Ok(ServeReport { summary: json!({"error": msg}), code: 3 });
             }
             return Err(anyhow!(msg));
@@ -292,8 +301,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     };
     let granted = grant.complete(&req);
     if !opts.quiet {
-        eprintln!(
-            "rmcd: serving robot '{robot}' with the {} law, {:?} trigger, {:?} wait, period {} µs, deadline {} µs; control thread: {grant}",
+        crate::log_info!(
+            "serving robot '{robot}' with the {} law, {:?} trigger, {:?} wait, period {} µs, deadline {} µs; control thread: {grant}",
             serde_json::to_value(law_name)?.as_str().unwrap_or("?"),
             timing.trigger,
             timing.wait,
@@ -302,7 +311,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         );
     }
     for r in &grant.refusals {
-        eprintln!("rmcd: warning: {r}");
+        crate::log_warn!("{r}");
     }
     if timing.require_realtime && !granted {
         shared.stop.store(true, Ordering::Relaxed);
@@ -432,8 +441,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             let _ = spare_tx.try_send(m);
             let beat = shared.heartbeat.load(Ordering::Acquire);
             if !opts.quiet {
-                eprintln!(
-                    "rmcd: {:.0} s, {} cycles (+{}), {} misses, state {}",
+                crate::log_info!(
+                    "{:.0} s, {} cycles (+{}), {} misses, state {}",
                     started.elapsed().as_secs_f64(),
                     shared.cycles.load(Ordering::Relaxed),
                     beat - last_beat,
@@ -534,21 +543,45 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     Ok(ServeReport { summary, code: 0 })
 }
 
-/// The writer of `cycles.csv` ([`crate::record`]): polls the ring (never blocks on it), flushes
-/// every 64 KiB, and drains what is left once the control thread has stopped. Returns the rows
-/// written.
+/// The two per-cycle files of a `--out` folder: `cycles.csv` and `cycles.mcap`
+/// ([`crate::record`]), created (and their headers written) before the control thread starts.
+struct RecordFiles {
+    csv: std::io::BufWriter<std::fs::File>,
+    mcap: recording::McapWriter,
+}
+
+impl RecordFiles {
+    fn create(
+        dir: &std::path::Path,
+        n: usize,
+        robot: &str,
+        extra: &std::collections::BTreeMap<String, String>,
+    ) -> Result<RecordFiles> {
+        use std::io::Write;
+        let path = dir.join(crate::record::CSV_FILE);
+        let mut csv = std::io::BufWriter::with_capacity(
+            1 << 16,
+            std::fs::File::create(&path).with_context(|| format!("{}: cannot create the file", path.display()))?,
+        );
+        writeln!(csv, "{}", crate::record::csv_header(n)).with_context(|| format!("{}", path.display()))?;
+        let mcap =
+            recording::McapWriter::create(&dir.join(crate::record::MCAP_FILE), &crate::record::SPEC, robot, extra)?;
+        Ok(RecordFiles { csv, mcap })
+    }
+}
+
+/// The writer of `cycles.csv` and `cycles.mcap` ([`crate::record`]): polls the ring (never
+/// blocks on it); the CSV is flushed every 64 KiB, the MCAP chunk finished and written through
+/// every second (so a `kill -9` loses at most the last second of MCAP). Drains what is left
+/// once the control thread has stopped, then finishes the MCAP file (summary, footer). Returns
+/// the rows written.
 fn write_records(
-    path: &std::path::Path,
+    mut f: RecordFiles,
     n: usize,
     rx: std::sync::mpsc::Receiver<rt_loop::CycleRecord>,
     shared: Arc<Shared>,
 ) -> Result<u64> {
     use std::io::Write;
-    let mut w = std::io::BufWriter::with_capacity(
-        1 << 16,
-        std::fs::File::create(path).with_context(|| format!("{}", path.display()))?,
-    );
-    writeln!(w, "{}", crate::record::csv_header(n))?;
     let mut rows = 0u64;
     let mut line = String::with_capacity(64 * (4 * n + 8));
     loop {
@@ -557,9 +590,12 @@ fn write_records(
             got = true;
             line.clear();
             crate::record::format_csv_line(&r, n, &mut line);
-            w.write_all(line.as_bytes())?;
+            f.csv.write_all(line.as_bytes())?;
+            let t = f.mcap.unix_ns(r.stamp_ns);
+            f.mcap.write(&r.values(n), t)?;
             rows += 1;
         }
+        f.mcap.flush_if_due(Duration::from_secs(1))?;
         if !got {
             if shared.stop.load(Ordering::Relaxed)
                 || matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Disconnected))
@@ -569,7 +605,16 @@ fn write_records(
             std::thread::sleep(Duration::from_millis(5));
         }
     }
-    w.flush()?;
+    while let Ok(r) = rx.try_recv() {
+        line.clear();
+        crate::record::format_csv_line(&r, n, &mut line);
+        f.csv.write_all(line.as_bytes())?;
+        let t = f.mcap.unix_ns(r.stamp_ns);
+        f.mcap.write(&r.values(n), t)?;
+        rows += 1;
+    }
+    f.csv.flush()?;
+    f.mcap.finish()?;
     Ok(rows)
 }
 
@@ -584,8 +629,8 @@ fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -
     }
     let cut = rt::hybrid_spin_windows(period_ns, asked.0, asked.1);
     if cut != asked && !quiet {
-        eprintln!(
-            "rmcd: note: timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",
+        crate::log_notice!(
+            "timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",
             timing.spin_us,
             timing.wake_early_us,
             cut.0 as f64 / 1000.0,
