@@ -24,6 +24,23 @@ pub struct ScenarioFile {
     /// `[safety]`: lifecycle, faults and output shaping of the daemon.
     #[serde(default)]
     pub safety: SafetySection,
+    /// `[service]`: what the daemon offers operators (metrics, remote control).
+    #[serde(default)]
+    pub service: ServiceSection,
+}
+
+/// `[service]`.
+#[derive(Debug, Clone, Default, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ServiceSection {
+    /// Serve Prometheus metrics (`GET /metrics`) on this address, `HOST:PORT` or a port
+    /// (then on 127.0.0.1); absent: no metrics endpoint.
+    #[serde(default)]
+    pub metrics: Option<String>,
+    /// Accept lifecycle requests (activate, deactivate, reset) from other hosts, which arrive on
+    /// `rmc/<robot>/remote-control` through the tunnel; refused (and counted) when false.
+    #[serde(default)]
+    pub remote_control: bool,
 }
 
 /// What starts a control cycle.

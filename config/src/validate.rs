@@ -156,6 +156,23 @@ fn locate(text: &str, key: &str) -> Option<(usize, usize)> {
     header_line
 }
 
+/// A metrics address: a port, an IP address with a port, or a host name with a port (resolved
+/// when the daemon binds it).
+fn metrics_address_ok(m: &str) -> bool {
+    let m = m.trim();
+    if m.parse::<u16>().is_ok() || m.parse::<std::net::SocketAddr>().is_ok() {
+        return true;
+    }
+    match m.rsplit_once(':') {
+        Some((host, port)) => {
+            port.parse::<u16>().is_ok()
+                && !host.is_empty()
+                && host.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-' || b == b'.')
+        }
+        None => false,
+    }
+}
+
 fn relative(base: &Path, p: &Path) -> PathBuf {
     if p.is_absolute() { p.to_path_buf() } else { base.join(p) }
 }
@@ -581,6 +598,15 @@ impl Scenario {
         cx.in_range("safety.envelope_margin", sf.envelope_margin, 0.0, 1e6, "")?;
         if sf.stale_periods == 0 || sf.max_consecutive_misses == 0 {
             return Err(cx.err("safety", "stale_periods and max_consecutive_misses ≥ 1"));
+        }
+
+        if let Some(m) = &file.service.metrics
+            && !metrics_address_ok(m)
+        {
+            return Err(cx.err(
+                "service.metrics",
+                format!("an address HOST:PORT (e.g. \"127.0.0.1:9464\") or a port number, got {m:?}"),
+            ));
         }
 
         files.extend(trajectory_file.clone());

@@ -108,7 +108,7 @@ impl Default for TorqueCommand {
 
 /// The daemon's status, published at 10 Hz on `rmc/<robot>/status`.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
-#[type_name("rmc::DaemonStatus.v2")]
+#[type_name("rmc::DaemonStatus.v3")]
 #[repr(C)]
 pub struct DaemonStatus {
     /// `CLOCK_MONOTONIC` at publication, ns.
@@ -146,12 +146,66 @@ pub struct DaemonStatus {
     pub reserved: u32,
     /// `CLOCK_MONOTONIC` when the daemon started serving, ns.
     pub started_ns: u64,
+    /// The daemon's host and boot (`/proc/sys/kernel/random/boot_id`, 16 bytes): equal to a
+    /// reader's exactly when both share one `CLOCK_MONOTONIC`, so that the age of `stamp_ns` is
+    /// meaningful; a status from another host (through the tunnel) is judged by its arrivals.
+    pub boot_id: [u8; 16],
+    /// The daemon's host name, UTF-8, NUL-padded (cut at [`HOST_NAME_BYTES`] bytes).
+    pub host: [u8; HOST_NAME_BYTES],
+    /// 1 when the daemon accepts lifecycle requests from other hosts
+    /// (`rmc/<robot>/remote-control`, `[service] remote_control = true`).
+    pub remote_control: u32,
+    /// Remote lifecycle requests refused so far.
+    pub remote_refused: u32,
+}
+
+/// Bytes of [`DaemonStatus::host`].
+pub const HOST_NAME_BYTES: usize = 64;
+
+impl DaemonStatus {
+    /// The host name, up to its first NUL.
+    pub fn host_name(&self) -> &str {
+        let end = self.host.iter().position(|&b| b == 0).unwrap_or(HOST_NAME_BYTES);
+        match core::str::from_utf8(&self.host[..end]) {
+            Ok(s) => s,
+            Err(e) => core::str::from_utf8(&self.host[..e.valid_up_to()]).unwrap_or(""),
+        }
+    }
+}
+
+impl Default for DaemonStatus {
+    fn default() -> Self {
+        Self {
+            stamp_ns: 0,
+            cycles: 0,
+            deadline_misses: 0,
+            faults: 0,
+            last_seq: 0,
+            response_ns: [0; 4],
+            e_norm: f64::NAN,
+            envelope: f64::NAN,
+            state: 0,
+            fault_cause: 0,
+            fifo_priority: 0,
+            cpu: -1,
+            realtime_granted: 0,
+            joint_count: 0,
+            pid: 0,
+            reserved: 0,
+            started_ns: 0,
+            boot_id: [0; 16],
+            host: [0; HOST_NAME_BYTES],
+            remote_control: 0,
+            remote_refused: 0,
+        }
+    }
 }
 
 /// A status older than this (ns) is not a running daemon's: it publishes at 10 Hz.
 pub const STATUS_STALE_NS: u64 = 1_000_000_000;
 
-/// A lifecycle request, published on `rmc/<robot>/control` by `rmcd ctl`.
+/// A lifecycle request, published on `rmc/<robot>/control` by `rmcd ctl` on the daemon's host,
+/// or on `rmc/<robot>/remote-control` by `rmcd ctl --remote` on another (through the tunnel).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("rmc::ControlRequest.v1")]
 #[repr(C)]
@@ -268,8 +322,11 @@ pub enum Channel {
     Command,
     /// `rmc/<robot>/status`: the daemon's status, daemon → anyone.
     Status,
-    /// `rmc/<robot>/control`: lifecycle requests, CLI → daemon.
+    /// `rmc/<robot>/control`: lifecycle requests from this host, CLI → daemon.
     Control,
+    /// `rmc/<robot>/remote-control`: lifecycle requests from other hosts (the only control
+    /// service the tunnel bridges), refused unless the daemon opted in.
+    RemoteControl,
 }
 
 impl Channel {
@@ -280,12 +337,16 @@ impl Channel {
             Channel::Command => "command",
             Channel::Status => "status",
             Channel::Control => "control",
+            Channel::RemoteControl => "remote-control",
         }
     }
 }
 
+/// Bytes of a service-name buffer: `rmc/` + the longest robot name + `/remote-control` fit.
+pub const SERVICE_NAME_BYTES: usize = 80;
+
 /// Writes `rmc/<robot>/<channel>` into `buf` and returns it (no allocation).
-pub fn service_name<'a>(buf: &'a mut [u8; 64], robot: &str, channel: Channel) -> &'a str {
+pub fn service_name<'a>(buf: &'a mut [u8; SERVICE_NAME_BYTES], robot: &str, channel: Channel) -> &'a str {
     let parts: [&[u8]; 4] = [b"rmc/", robot.as_bytes(), b"/", channel.suffix().as_bytes()];
     let mut len = 0;
     for p in parts {

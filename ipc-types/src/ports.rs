@@ -92,7 +92,7 @@ impl RobotServices {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
             .map_err(|e| err(node_name, e))?;
-        let mut buf = [0u8; 64];
+        let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
         let state_name = service_name(&mut buf, robot, Channel::State).to_string();
         let command_name = service_name(&mut buf, robot, Channel::Command).to_string();
         let sn: ServiceName = state_name.as_str().try_into().map_err(|e| err(&state_name, e))?;
@@ -145,7 +145,7 @@ impl RobotServices {
         timeout: Duration,
         mut create: impl FnMut() -> Result<T, iceoryx2::port::publisher::PublisherCreateError>,
     ) -> Result<T, PortError> {
-        let mut buf = [0u8; 64];
+        let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
         let name = service_name(&mut buf, &self.robot, service).to_string();
         let start = Instant::now();
         loop {
@@ -255,8 +255,10 @@ pub struct SupervisorServices {
     pub node: Node<Ipc>,
     /// `rmc/<robot>/status`.
     pub status: publish_subscribe::PortFactory<Ipc, crate::DaemonStatus, ()>,
-    /// `rmc/<robot>/control`.
+    /// `rmc/<robot>/control`: requests from this host.
     pub control: publish_subscribe::PortFactory<Ipc, crate::ControlRequest, ()>,
+    /// `rmc/<robot>/remote-control`: requests from other hosts, through the tunnel.
+    pub remote_control: publish_subscribe::PortFactory<Ipc, crate::ControlRequest, ()>,
 }
 
 impl SupervisorServices {
@@ -269,11 +271,10 @@ impl SupervisorServices {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<Ipc>()
             .map_err(|e| err(node_name, e))?;
-        let mut buf = [0u8; 64];
+        let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
         let sname = service_name(&mut buf, robot, Channel::Status).to_string();
         let cname = service_name(&mut buf, robot, Channel::Control).to_string();
         let sn: ServiceName = sname.as_str().try_into().map_err(|e| err(&sname, e))?;
-        let cn: ServiceName = cname.as_str().try_into().map_err(|e| err(&cname, e))?;
         let status = node
             .service_builder(&sn)
             .publish_subscribe::<crate::DaemonStatus>()
@@ -285,17 +286,22 @@ impl SupervisorServices {
             .enable_safe_overflow(true)
             .open_or_create()
             .map_err(|e| err(&sname, e))?;
-        let control = node
-            .service_builder(&cn)
-            .publish_subscribe::<crate::ControlRequest>()
-            .max_publishers(8)
-            .max_subscribers(2)
-            .max_nodes(qos::MAX_NODES)
-            .history_size(0)
-            .subscriber_max_buffer_size(8)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| err(&cname, e))?;
-        Ok(SupervisorServices { node, status, control })
+        let open_control = |name: &str| {
+            let sn: ServiceName = name.try_into().map_err(|e| err(name, e))?;
+            node.service_builder(&sn)
+                .publish_subscribe::<crate::ControlRequest>()
+                .max_publishers(8)
+                .max_subscribers(2)
+                .max_nodes(qos::MAX_NODES)
+                .history_size(0)
+                .subscriber_max_buffer_size(8)
+                .enable_safe_overflow(true)
+                .open_or_create()
+                .map_err(|e| err(name, e))
+        };
+        let control = open_control(&cname)?;
+        let rname = service_name(&mut buf, robot, Channel::RemoteControl).to_string();
+        let remote_control = open_control(&rname)?;
+        Ok(SupervisorServices { node, status, control, remote_control })
     }
 }

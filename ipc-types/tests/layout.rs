@@ -53,25 +53,32 @@ fn validation() {
 
 #[test]
 fn service_names() {
-    let mut buf = [0u8; 64];
+    let mut buf = [0u8; SERVICE_NAME_BYTES];
     assert_eq!(service_name(&mut buf, "arm0", Channel::State), "rmc/arm0/state");
     assert_eq!(service_name(&mut buf, "arm0", Channel::Command), "rmc/arm0/command");
     assert!(validate_robot_name("arm_0-left").is_ok());
     assert!(validate_robot_name("").is_err());
     assert!(validate_robot_name("a/b").is_err());
     assert!(validate_robot_name(&"x".repeat(49)).is_err());
-    let long = "y".repeat(60);
-    assert_eq!(service_name(&mut buf, &long, Channel::Control).len(), 64);
+    assert_eq!(service_name(&mut buf, "arm0", Channel::RemoteControl), "rmc/arm0/remote-control");
+    let longest = "y".repeat(MAX_ROBOT_NAME);
+    assert!(service_name(&mut buf, &longest, Channel::RemoteControl).ends_with("/remote-control"));
+    let long = "y".repeat(80);
+    assert_eq!(service_name(&mut buf, &long, Channel::Control).len(), SERVICE_NAME_BYTES);
 }
 
 #[test]
 fn status_and_control_layout() {
-    assert_eq!(size_of::<DaemonStatus>(), 128);
+    assert_eq!(size_of::<DaemonStatus>(), 216);
+    assert_eq!(offset_of!(DaemonStatus, boot_id), 128);
+    assert_eq!(offset_of!(DaemonStatus, host), 144);
+    assert_eq!(offset_of!(DaemonStatus, remote_control), 208);
+    assert_eq!(offset_of!(DaemonStatus, remote_refused), 212);
     assert_eq!(offset_of!(DaemonStatus, pid), 112);
     assert_eq!(offset_of!(DaemonStatus, started_ns), 120);
     assert_eq!(offset_of!(DaemonStatus, response_ns), 40);
     assert_eq!(offset_of!(DaemonStatus, state), 88);
     assert_eq!(size_of::<ControlRequest>(), 16);
-    assert_eq!(unsafe { DaemonStatus::type_name() }, "rmc::DaemonStatus.v2");
+    assert_eq!(unsafe { DaemonStatus::type_name() }, "rmc::DaemonStatus.v3");
     assert_eq!(unsafe { ControlRequest::type_name() }, "rmc::ControlRequest.v1");
 }

@@ -27,7 +27,7 @@ pub struct ServeArgs {
     /// Stop after this many seconds (default: run until SIGTERM/SIGINT).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
-    /// Write serve-summary.json, the .hgrm percentile files and interval.csv here.
+    /// Write serve-summary.json, the .hgrm percentile files, intervals.hlog, cycles.csv and cycles.mcap here.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// CPU of the control thread.
@@ -48,9 +48,13 @@ pub struct ServeArgs {
     /// Run as root although the scenario or model files can be changed by other users.
     #[arg(long)]
     pub allow_insecure_config: bool,
-    /// No per-cycle recording (cycles.csv) in --out; the summary and histograms stay.
+    /// No per-cycle recording (cycles.csv, cycles.mcap) in --out; the summary and histograms stay.
     #[arg(long)]
     pub no_record: bool,
+    /// Serve Prometheus metrics (GET /metrics) on ADDR: HOST:PORT, or a port (on 127.0.0.1);
+    /// overrides [service] metrics.
+    #[arg(long, value_name = "ADDR")]
+    pub metrics: Option<String>,
 }
 
 /// Runs `rmcd serve`; returns the exit code.
@@ -78,6 +82,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         stall_after: a.inject_stall,
         allow_insecure_config: a.allow_insecure_config,
         no_record: a.no_record,
+        metrics: a.metrics.clone(),
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

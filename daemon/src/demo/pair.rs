@@ -396,8 +396,7 @@ mod tests {
             realtime_granted: 1,
             joint_count: 2,
             pid: 42,
-            reserved: 0,
-            started_ns: 0,
+            ..DaemonStatus::default()
         };
         let l = progress_line("[demo]", 5.0, 20.0, Some(&st));
         for want in ["cycles 5000", "misses 2", "active", "1.50e-3 rad", "envelope 1.00e-1 rad", "p99 80 µs", "██████"]

@@ -5,6 +5,8 @@
 //! and runs [`rt_loop::ControlLoop`]. The main thread then only handles signals and the
 //! metrics the control thread hands over once a second.
 pub mod expect;
+pub mod exposition;
+pub mod http;
 pub mod intake;
 pub mod metrics;
 pub mod phase;
@@ -52,8 +54,10 @@ pub struct ServeOptions {
     pub stall_after: Option<f64>,
     /// Run as root even with scenario or model files that others can change.
     pub allow_insecure_config: bool,
-    /// No per-cycle recording (`cycles.csv`), even with `out`.
+    /// No per-cycle recording (`cycles.csv`, `cycles.mcap`), even with `out`.
     pub no_record: bool,
+    /// Serve Prometheus metrics here (`--metrics`; overrides `[service] metrics`).
+    pub metrics: Option<String>,
 }
 
 /// What a run produced.
@@ -135,6 +139,16 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     if let Some(dir) = &opts.out {
         std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
     }
+    // The metrics address is bound before anything runs: one that cannot be bound is a
+    // start-up error naming it, never a daemon silently without metrics.
+    let metrics_server = match (&opts.metrics, &s.file.service.metrics) {
+        (Some(a), _) => Some(http::MetricsServer::bind(http::parse_addr(a, "--metrics")?, "--metrics")?),
+        (None, Some(a)) => {
+            let origin = format!("{}: service.metrics =", s.origin);
+            Some(http::MetricsServer::bind(http::parse_addr(a, &origin)?, &origin)?)
+        }
+        (None, None) => None,
+    };
     let timing = {
         let mut t = s.file.timing.clone();
         if let Some(x) = opts.trigger {
@@ -338,7 +352,58 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let sup = ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
     let status_pub = sup.status.publisher_builder().create().map_err(|e| anyhow!("rmc/{robot}/status: {e:?}"))?;
     let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
+    // Requests from other hosts arrive on a service of their own (the only control service the
+    // tunnel bridges): forwarded only with `[service] remote_control = true`, else refused.
+    let remote_sub = sup
+        .remote_control
+        .subscriber_builder()
+        .create()
+        .map_err(|e| anyhow!("rmc/{robot}/remote-control: {e:?}"))?;
+    let remote_control = s.file.service.remote_control;
+    let control_tally = Arc::new(exposition::ControlTally::default());
+    let (boot_id, host) = host_identity();
     let mut last_status_pub = std::time::Instant::now();
+
+    // Prometheus metrics: a thread of its own, fed by the atomics and by the histograms this
+    // thread accumulates below.
+    let histograms = Arc::new(std::sync::Mutex::new(exposition::Histograms::default()));
+    let metrics_handle = match metrics_server {
+        Some(server) => {
+            let exporter = exposition::Exporter {
+                shared: shared.clone(),
+                histograms: histograms.clone(),
+                control: control_tally.clone(),
+                fixed: exposition::Static {
+                    law: serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string(),
+                    trigger: format!("{:?}", timing.trigger).to_lowercase(),
+                    wait: format!("{:?}", timing.wait).to_lowercase(),
+                    period_s: p.period_s,
+                    deadline_s: s.deadline_s,
+                    fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
+                    cpu: grant.cpu.map_or(-1, |c| c as i64),
+                    memory_locked: grant.memory_locked,
+                    realtime_granted: granted,
+                    start_time_s: std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map_or(0.0, |d| d.as_secs_f64()),
+                    remote_control,
+                },
+            };
+            let reg = exposition::registry(&robot, exporter);
+            let addr = server.local_addr();
+            let h = server.spawn(Arc::new(move |accept: Option<&str>| exposition::render(&reg, accept)))?;
+            if !opts.quiet {
+                crate::log_info!("metrics on http://{addr}/metrics");
+            }
+            if !addr.ip().is_loopback() {
+                crate::log_notice!(
+                    "metrics listen on {addr}, beyond this host's loopback: anyone who reaches it can read them (read-only)"
+                );
+            }
+            Some(h)
+        }
+        None => None,
+    };
 
     // The interval log: every second, each metric's histogram of that second, tagged, in
     // HdrHistogram's interval-log format (V2, deflate, base64), written as it comes.
@@ -396,7 +461,21 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             last_status = std::time::Instant::now();
         }
         while let Ok(Some(r)) = control_sub.receive() {
+            control_tally.local.fetch_add(1, Ordering::Relaxed);
             shared.request.store(r.command, Ordering::Release);
+        }
+        while let Ok(Some(r)) = remote_sub.receive() {
+            if remote_control {
+                control_tally.remote_forwarded.fetch_add(1, Ordering::Relaxed);
+                shared.request.store(r.command, Ordering::Release);
+            } else {
+                let refused = control_tally.remote_refused.fetch_add(1, Ordering::Relaxed) + 1;
+                if refused.is_power_of_two() {
+                    crate::log_warn!(
+                        "refused a lifecycle request from another host (rmc/{robot}/remote-control; {refused} so far): remote control needs [service] remote_control = true"
+                    );
+                }
+            }
         }
         if last_status_pub.elapsed() >= Duration::from_millis(100) {
             let r = &total.h[3];
@@ -419,6 +498,10 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                 pid: std::process::id(),
                 reserved: 0,
                 started_ns,
+                boot_id,
+                host,
+                remote_control: remote_control as u32,
+                remote_refused: control_tally.remote_refused.load(Ordering::Relaxed).min(u32::MAX as u64) as u32,
             };
             let _ = status_pub.send_copy(msg);
             last_status_pub = std::time::Instant::now();
@@ -437,6 +520,11 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             }
             last_interval = now;
             total.add(&m);
+            if metrics_handle.is_some()
+                && let Ok(mut h) = histograms.lock()
+            {
+                h.add(&m);
+            }
             m.reset();
             let _ = spare_tx.try_send(m);
             let beat = shared.heartbeat.load(Ordering::Acquire);
@@ -452,6 +540,9 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             }
             last_beat = beat;
         }
+    }
+    if let Some(h) = metrics_handle {
+        h.stop();
     }
     let (counters, rest, fault_history) = handle
         .join()
@@ -516,6 +607,12 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "shaped_cycles": counters.shaped,
         "envelope_checks": counters.envelope_checks,
         "records_dropped": counters.records_dropped,
+        "control_requests": {
+            "local": control_tally.local.load(Ordering::Relaxed),
+            "remote_forwarded": control_tally.remote_forwarded.load(Ordering::Relaxed),
+            "remote_refused": control_tally.remote_refused.load(Ordering::Relaxed),
+            "remote_control_enabled": remote_control,
+        },
         "page_faults_per_cycle": (counters.minor_faults + counters.major_faults) as f64 / cycles,
         "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
         "metrics": Value::Object(metrics_json),
@@ -541,6 +638,33 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     Ok(ServeReport { summary, code: 0 })
+}
+
+/// This host's identity for the status: its boot id (`/proc/sys/kernel/random/boot_id` as 16
+/// bytes; zeros when unreadable) and its host name (NUL-padded, cut at
+/// [`ipc_types::HOST_NAME_BYTES`]).
+pub fn host_identity() -> ([u8; 16], [u8; ipc_types::HOST_NAME_BYTES]) {
+    let mut boot = [0u8; 16];
+    if let Ok(text) = std::fs::read_to_string("/proc/sys/kernel/random/boot_id") {
+        let hex: Vec<u8> = text.bytes().filter(u8::is_ascii_hexdigit).collect();
+        for (i, pair) in hex.chunks_exact(2).take(16).enumerate() {
+            boot[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap_or("0"), 16).unwrap_or(0);
+        }
+    }
+    let mut host = [0u8; ipc_types::HOST_NAME_BYTES];
+    let mut buf = [0u8; 256];
+    // SAFETY: gethostname writes at most buf.len() bytes into the buffer we own.
+    if unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) } == 0 {
+        let len = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+        // Cut at a character boundary.
+        let name = String::from_utf8_lossy(&buf[..len]);
+        let mut end = name.len().min(host.len());
+        while !name.is_char_boundary(end) {
+            end -= 1;
+        }
+        host[..end].copy_from_slice(&name.as_bytes()[..end]);
+    }
+    (boot, host)
 }
 
 /// The two per-cycle files of a `--out` folder: `cycles.csv` and `cycles.mcap`

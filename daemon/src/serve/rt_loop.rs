@@ -73,6 +73,8 @@ pub struct Shared {
     pub e_norm: AtomicU64,
     /// Envelope at the last active cycle, f64 bits.
     pub envelope: AtomicU64,
+    /// The [`Counters`] the metrics endpoint shows, republished by relaxed stores.
+    pub tallies: super::metrics::Tallies,
 }
 
 /// Counters the loop keeps for the summary.
@@ -338,6 +340,7 @@ impl ControlLoop {
 
     fn ignored(&mut self, counter: fn(&mut Counters) -> &mut u64) -> Taken {
         *counter(&mut self.counters) += 1;
+        self.shared.tallies.publish(&self.counters);
         Taken::Ignored
     }
 
@@ -572,6 +575,7 @@ impl ControlLoop {
         self.last_stamp = s.stamp_ns;
         self.last_seq = Some(s.seq);
         self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
+        self.shared.tallies.publish(&self.counters);
         self.shared.last_seq.store(s.seq, Ordering::Relaxed);
         self.shared.heartbeat.fetch_add(1, Ordering::Release);
         if t_p > self.last_swap + 1_000_000_000 {
