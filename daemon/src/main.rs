@@ -29,7 +29,7 @@ enum Command {
     Bound(cli::bound::BoundArgs),
     /// Run the real-time control daemon for one robot.
     Serve(cli::serve::ServeArgs),
-    /// Print the status of a running daemon.
+    /// Print the status of a running daemon, or of every daemon this host can see (--all).
     Status(cli::status::StatusArgs),
     /// Change a running daemon's state: activate, deactivate, reset.
     Ctl(cli::status::CtlArgs),
@@ -37,6 +37,8 @@ enum Command {
     Campaign(cli::campaign::CampaignArgs),
     /// A recording (cycles.mcap, truth.mcap) as CSV for spreadsheets.
     Export(cli::export::ExportArgs),
+    /// The fleet view across hosts: iceoryx2's Zenoh tunnel, bridging the robots' status (read-only).
+    Tunnel(cli::tunnel::TunnelArgs),
 }
 
 /// A check that ran and failed exits 1 with `why`; an error goes on to the usual exit 2.
@@ -59,8 +61,14 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Model(args) => cli::model::run(&args),
         Command::Bound(args) => cli::bound::run(&args),
-        Command::Status(args) => cli::status::run_status(&args),
+        Command::Status(args) => {
+            match verdict(cli::status::run_status(&args), "a robot's daemon is gone or in fault, or there is none") {
+                Some(code) => return code,
+                None => Ok(()),
+            }
+        }
         Command::Export(args) => cli::export::run(&args),
+        Command::Tunnel(args) => cli::tunnel::run(&args),
         Command::Ctl(args) => match verdict(cli::status::run_ctl(&args), "the request does not apply") {
             Some(code) => return code,
             None => Ok(()),

@@ -261,47 +261,134 @@ pub struct SupervisorServices {
     pub remote_control: publish_subscribe::PortFactory<Ipc, crate::ControlRequest, ()>,
 }
 
-impl SupervisorServices {
-    /// Opens (or creates) both services.
-    pub fn open(node_name: &str, robot: &str) -> Result<SupervisorServices, PortError> {
-        crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
-        let name: NodeName = node_name.try_into().map_err(|e| err(node_name, e))?;
-        let node = NodeBuilder::new()
-            .name(&name)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-            .map_err(|e| err(node_name, e))?;
-        let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
-        let sname = service_name(&mut buf, robot, Channel::Status).to_string();
-        let cname = service_name(&mut buf, robot, Channel::Control).to_string();
-        let sn: ServiceName = sname.as_str().try_into().map_err(|e| err(&sname, e))?;
-        let status = node
-            .service_builder(&sn)
-            .publish_subscribe::<crate::DaemonStatus>()
-            .max_publishers(1)
-            .max_subscribers(8)
-            .max_nodes(qos::MAX_NODES)
-            .history_size(1)
-            .subscriber_max_buffer_size(1)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| err(&sname, e))?;
-        let open_control = |name: &str| {
-            let sn: ServiceName = name.try_into().map_err(|e| err(name, e))?;
-            node.service_builder(&sn)
-                .publish_subscribe::<crate::ControlRequest>()
-                .max_publishers(8)
-                .max_subscribers(2)
-                .max_nodes(qos::MAX_NODES)
-                .history_size(0)
-                .subscriber_max_buffer_size(8)
-                .enable_safe_overflow(true)
-                .open_or_create()
-                .map_err(|e| err(name, e))
+/// A node of this process for the supervisor side or the CLI (no signal handlers).
+pub fn supervisor_node(node_name: &str) -> Result<Node<Ipc>, PortError> {
+    let name: NodeName = node_name.try_into().map_err(|e| err(node_name, e))?;
+    NodeBuilder::new()
+        .name(&name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| err(node_name, e))
+}
+
+/// Who opens a supervisor service.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Role {
+    /// The daemon: opens or creates with the contract's QoS, exactly. A service of the same
+    /// name with other settings (a mirror the tunnel made of another host's robot of the same
+    /// name) is an error naming the service.
+    Daemon,
+    /// A reader or requester (`rmcd status`, `rmcd ctl`): opens what exists whatever its QoS
+    /// (on a watching host the tunnel mirrors a remote daemon's services with the local
+    /// iceoryx2 defaults), and creates with the contract's QoS only what does not exist yet.
+    Client,
+}
+
+/// The contract's QoS of `rmc/<robot>/status`: the daemon plus the tunnel publish (2), history 1
+/// (a late reader on the daemon's host gets the last status at once), newest sample wins.
+fn status_qos<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    b: iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc>,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc> {
+    b.max_publishers(2)
+        .max_subscribers(8)
+        .max_nodes(qos::MAX_NODES)
+        .history_size(1)
+        .subscriber_max_buffer_size(1)
+        .enable_safe_overflow(true)
+}
+
+/// The contract's QoS of `rmc/<robot>/control` and `rmc/<robot>/remote-control`: requesters
+/// (and the tunnel) publish, the daemon (and the tunnel) subscribe, nothing is kept.
+fn control_qos<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    b: iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc>,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc> {
+    b.max_publishers(8)
+        .max_subscribers(4)
+        .max_nodes(qos::MAX_NODES)
+        .history_size(0)
+        .subscriber_max_buffer_size(8)
+        .enable_safe_overflow(true)
+}
+
+type Qos<T> = fn(
+    iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc>,
+) -> iceoryx2::service::builder::publish_subscribe::Builder<T, (), Ipc>;
+
+fn open_pubsub<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
+    node: &Node<Ipc>,
+    name: &str,
+    role: Role,
+    qos: Qos<T>,
+) -> Result<publish_subscribe::PortFactory<Ipc, T, ()>, PortError> {
+    let sn: ServiceName = name.try_into().map_err(|e| err(name, e))?;
+    if role == Role::Client
+        && let Ok(f) = node.service_builder(&sn).publish_subscribe::<T>().open()
+    {
+        return Ok(f);
+    }
+    qos(node.service_builder(&sn).publish_subscribe::<T>()).open_or_create().map_err(|e| {
+        let hint = match role {
+            Role::Daemon => " (a service of this name with other settings exists: another host's robot of the same name, mirrored by the tunnel? robot names must be unique across a site)",
+            Role::Client => "",
         };
-        let control = open_control(&cname)?;
+        PortError { service: name.to_string(), message: format!("{e:?}{hint}"), already_driven: false }
+    })
+}
+
+/// Opens (or creates) `rmc/<robot>/status` for `role`.
+pub fn open_status(
+    node: &Node<Ipc>,
+    robot: &str,
+    role: Role,
+) -> Result<publish_subscribe::PortFactory<Ipc, crate::DaemonStatus, ()>, PortError> {
+    crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+    let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
+    let name = service_name(&mut buf, robot, Channel::Status).to_string();
+    open_pubsub(node, &name, role, status_qos::<crate::DaemonStatus>)
+}
+
+/// The robots whose `rmc/<robot>/status` service exists in this host's iceoryx2 (a running
+/// daemon's, a dead one's not yet cleaned up, or one the tunnel brought from another host),
+/// sorted.
+pub fn robots_with_status() -> Result<Vec<String>, PortError> {
+    use iceoryx2::service::Service as _;
+    let mut robots = Vec::new();
+    Ipc::list(Config::global_config(), |details| {
+        let name = details.static_details.name().as_str();
+        if let Some(robot) = name.strip_prefix("rmc/").and_then(|r| r.strip_suffix("/status"))
+            && crate::validate_robot_name(robot).is_ok()
+            && matches!(
+                details.static_details.messaging_pattern(),
+                iceoryx2::service::static_config::messaging_pattern::MessagingPattern::PublishSubscribe(_)
+            )
+        {
+            robots.push(robot.to_string());
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| err("listing the iceoryx2 services", e))?;
+    robots.sort();
+    robots.dedup();
+    Ok(robots)
+}
+
+impl SupervisorServices {
+    /// Opens (or creates) the status, control and remote-control services, as the daemon does
+    /// ([`Role::Daemon`]).
+    pub fn open(node_name: &str, robot: &str) -> Result<SupervisorServices, PortError> {
+        Self::open_as(node_name, robot, Role::Daemon)
+    }
+
+    /// Opens the three services for `role`.
+    pub fn open_as(node_name: &str, robot: &str, role: Role) -> Result<SupervisorServices, PortError> {
+        crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+        let node = supervisor_node(node_name)?;
+        let status = open_status(&node, robot, role)?;
+        let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
+        let cname = service_name(&mut buf, robot, Channel::Control).to_string();
+        let control = open_pubsub(&node, &cname, role, control_qos::<crate::ControlRequest>)?;
         let rname = service_name(&mut buf, robot, Channel::RemoteControl).to_string();
-        let remote_control = open_control(&rname)?;
+        let remote_control = open_pubsub(&node, &rname, role, control_qos::<crate::ControlRequest>)?;
         Ok(SupervisorServices { node, status, control, remote_control })
     }
 }

@@ -8,3 +8,4 @@ pub mod parse;
 pub mod serve;
 pub mod soak;
 pub mod status;
+pub mod tunnel;

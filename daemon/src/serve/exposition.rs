@@ -46,10 +46,7 @@ pub const HISTOGRAMS: [(&str, &str); 6] = [
     ("rmc_state_age", "State publish (the plant's CLOCK_MONOTONIC stamp) to the control thread's wake-up."),
     ("rmc_compute_time", "Wake-up to the torque stamped: the law, the safety checks and the output shaping."),
     ("rmc_publish_time", "Torque stamped to sent and notified over iceoryx2."),
-    (
-        "rmc_response_time",
-        "State publish to torque sent, end to end: the measure the deadline is checked against.",
-    ),
+    ("rmc_response_time", "State publish to torque sent, end to end: the measure the deadline is checked against."),
     (
         "rmc_wake_lateness",
         "Periodic trigger: how late the control thread woke after its absolute-time deadline (as cyclictest measures).",
@@ -169,7 +166,12 @@ impl Collector for Exporter {
             "Cycles whose response (state publish to torque sent, by the daemon's own clock) exceeded the deadline. This is the daemon's side of what the plant counts as late answers: late answers are counted by the plant (rmc-sim's `late`), not here.",
             sh.misses.load(r),
         )?;
-        counter(e, "rmc_faults", "Faults entered (lifecycle → fault); the cause of the current one in rmc_fault_cause.", sh.faults.load(r))?;
+        counter(
+            e,
+            "rmc_faults",
+            "Faults entered (lifecycle → fault); the cause of the current one in rmc_fault_cause.",
+            sh.faults.load(r),
+        )?;
         {
             let c = ConstCounter::new(0u64);
             let mut m = e.encode_descriptor(
@@ -191,9 +193,19 @@ impl Collector for Exporter {
             }
         }
         counter(e, "rmc_shaped_cycles", "Cycles whose torque was saturated or rate-limited.", t.shaped.load(r))?;
-        counter(e, "rmc_records_dropped", "Per-cycle records the recording ring could not take (the writer fell behind).", t.records_dropped.load(r))?;
+        counter(
+            e,
+            "rmc_records_dropped",
+            "Per-cycle records the recording ring could not take (the writer fell behind).",
+            t.records_dropped.load(r),
+        )?;
         counter(e, "rmc_plant_runs_started", "New plant runs seen (seq back to 0).", t.new_runs.load(r))?;
-        counter(e, "rmc_plant_runs_ended", "Plant runs that ended on purpose (a state flagged END_OF_RUN).", t.plant_runs_ended.load(r))?;
+        counter(
+            e,
+            "rmc_plant_runs_ended",
+            "Plant runs that ended on purpose (a state flagged END_OF_RUN).",
+            t.plant_runs_ended.load(r),
+        )?;
         counter(e, "rmc_stale_recoveries", "Stale-state faults cleared by a new plant run.", t.recoveries.load(r))?;
         {
             let c = ConstCounter::new(0u64);
@@ -212,7 +224,13 @@ impl Collector for Exporter {
                 ConstCounter::new(v.load(r)).encode(m.encode_family(&[("origin", origin), ("outcome", outcome)])?)?;
             }
         }
-        gauge(e, "rmc_lifecycle_state", "Lifecycle: 0 inactive (safe torque), 1 active (the law), 2 fault (safe torque).", None, sh.lifecycle.load(r) as i64)?;
+        gauge(
+            e,
+            "rmc_lifecycle_state",
+            "Lifecycle: 0 inactive (safe torque), 1 active (the law), 2 fault (safe torque).",
+            None,
+            sh.lifecycle.load(r) as i64,
+        )?;
         gauge(
             e,
             "rmc_fault_cause",
@@ -221,21 +239,62 @@ impl Collector for Exporter {
             FaultCause::from_u32(sh.cause.load(r)) as i64,
         )?;
         let f = |a: &AtomicU64| f64::from_bits(a.load(r));
-        gauge(e, "rmc_tracking_error_norm", "‖e‖ = ‖q − q_d‖ at the last active cycle with a certified envelope (rad; m for prismatic joints); NaN when not tracked.", Some(&Unit::Other("radians".into())), f(&sh.e_norm))?;
-        gauge(e, "rmc_tracking_error_envelope", "The certified envelope on ‖e‖ at that cycle (rad); NaN when the law is not certified.", Some(&Unit::Other("radians".into())), f(&sh.envelope))?;
+        gauge(
+            e,
+            "rmc_tracking_error_norm",
+            "‖e‖ = ‖q − q_d‖ at the last active cycle with a certified envelope (rad; m for prismatic joints); NaN when not tracked.",
+            Some(&Unit::Other("radians".into())),
+            f(&sh.e_norm),
+        )?;
+        gauge(
+            e,
+            "rmc_tracking_error_envelope",
+            "The certified envelope on ‖e‖ at that cycle (rad); NaN when the law is not certified.",
+            Some(&Unit::Other("radians".into())),
+            f(&sh.envelope),
+        )?;
         gauge(e, "rmc_last_seq", "Seq of the last state answered.", None, sh.last_seq.load(r) as i64)?;
         let fx = &self.fixed;
-        gauge(e, "rmc_realtime_granted", "1 when everything asked for (SCHED_FIFO, CPU affinity, mlockall) was granted.", None, fx.realtime_granted as i64)?;
-        gauge(e, "rmc_fifo_priority", "SCHED_FIFO priority granted to the control thread (0: none).", None, fx.fifo_priority as i64)?;
+        gauge(
+            e,
+            "rmc_realtime_granted",
+            "1 when everything asked for (SCHED_FIFO, CPU affinity, mlockall) was granted.",
+            None,
+            fx.realtime_granted as i64,
+        )?;
+        gauge(
+            e,
+            "rmc_fifo_priority",
+            "SCHED_FIFO priority granted to the control thread (0: none).",
+            None,
+            fx.fifo_priority as i64,
+        )?;
         gauge(e, "rmc_control_cpu", "CPU the control thread is pinned to (-1: not pinned).", None, fx.cpu)?;
-        gauge(e, "rmc_memory_locked", "1 when mlockall(MCL_CURRENT|MCL_FUTURE) was granted.", None, fx.memory_locked as i64)?;
-        gauge(e, "rmc_remote_control_enabled", "1 when lifecycle requests from other hosts are accepted ([service] remote_control = true).", None, fx.remote_control as i64)?;
+        gauge(
+            e,
+            "rmc_memory_locked",
+            "1 when mlockall(MCL_CURRENT|MCL_FUTURE) was granted.",
+            None,
+            fx.memory_locked as i64,
+        )?;
+        gauge(
+            e,
+            "rmc_remote_control_enabled",
+            "1 when lifecycle requests from other hosts are accepted ([service] remote_control = true).",
+            None,
+            fx.remote_control as i64,
+        )?;
         gauge(e, "rmc_period", "Control period.", Some(&Unit::Seconds), fx.period_s)?;
         gauge(e, "rmc_deadline", "Response deadline.", Some(&Unit::Seconds), fx.deadline_s)?;
         gauge(e, "rmc_start_time", "Unix time the daemon started serving.", Some(&Unit::Seconds), fx.start_time_s)?;
         {
             let g = ConstGauge::new(1i64);
-            let mut m = e.encode_descriptor("rmc_build_info", "Version and configuration of the daemon (value 1).", None, g.metric_type())?;
+            let mut m = e.encode_descriptor(
+                "rmc_build_info",
+                "Version and configuration of the daemon (value 1).",
+                None,
+                g.metric_type(),
+            )?;
             g.encode(m.encode_family(&[
                 ("version", env!("CARGO_PKG_VERSION")),
                 ("law", fx.law.as_str()),

@@ -146,7 +146,12 @@ fn accept_loop(listener: TcpListener, render: Arc<Render>, stop: Arc<AtomicBool>
 /// 503 without blocking (the socket buffer takes it or the client gets a reset).
 fn busy(mut s: TcpStream) {
     let _ = s.set_nonblocking(true);
-    let _ = s.write_all(&response(503, "Service Unavailable", "text/plain; charset=utf-8", "busy: too many scrapes at once\n"));
+    let _ = s.write_all(&response(
+        503,
+        "Service Unavailable",
+        "text/plain; charset=utf-8",
+        "busy: too many scrapes at once\n",
+    ));
 }
 
 fn response(code: u16, reason: &str, content_type: &str, body: &str) -> Vec<u8> {
@@ -202,7 +207,12 @@ fn serve_connection(mut s: TcpStream, render: &Render) {
             break true;
         }
         if head.len() > MAX_HEAD {
-            let _ = s.write_all(&response(431, "Request Header Fields Too Large", "text/plain; charset=utf-8", "request head too large\n"));
+            let _ = s.write_all(&response(
+                431,
+                "Request Header Fields Too Large",
+                "text/plain; charset=utf-8",
+                "request head too large\n",
+            ));
             return;
         }
         let left = HEAD_TIMEOUT.saturating_sub(start.elapsed());
@@ -222,7 +232,9 @@ fn serve_connection(mut s: TcpStream, render: &Render) {
             let (ct, body) = render(accept.as_deref());
             response(200, "OK", ct, &body)
         }
-        Route::NotFound => response(404, "Not Found", "text/plain; charset=utf-8", "not found: rmcd serves GET /metrics only\n"),
+        Route::NotFound => {
+            response(404, "Not Found", "text/plain; charset=utf-8", "not found: rmcd serves GET /metrics only\n")
+        }
         Route::Bad => response(400, "Bad Request", "text/plain; charset=utf-8", "expected an HTTP/1.x request\n"),
     };
     let _ = s.write_all(&bytes);

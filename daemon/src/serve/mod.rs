@@ -333,9 +333,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         return Err(anyhow!("timing.require_realtime = true and the OS refused: {}", grant.refusals.join("; ")));
     }
 
-    // systemd: READY once the ports are up and the control thread runs; WATCHDOG only while
-    // the loop is alive and deadlines hold.
-    let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
+    // systemd: WATCHDOG only while the loop is alive and deadlines hold (READY below, once the
+    // status, control and metrics services are up too).
     let started_ns = rt::now_ns();
     // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
     let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
@@ -354,11 +353,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
     // Requests from other hosts arrive on a service of their own (the only control service the
     // tunnel bridges): forwarded only with `[service] remote_control = true`, else refused.
-    let remote_sub = sup
-        .remote_control
-        .subscriber_builder()
-        .create()
-        .map_err(|e| anyhow!("rmc/{robot}/remote-control: {e:?}"))?;
+    let remote_sub =
+        sup.remote_control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/remote-control: {e:?}"))?;
     let remote_control = s.file.service.remote_control;
     let control_tally = Arc::new(exposition::ControlTally::default());
     let (boot_id, host) = host_identity();
@@ -392,9 +388,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             let reg = exposition::registry(&robot, exporter);
             let addr = server.local_addr();
             let h = server.spawn(Arc::new(move |accept: Option<&str>| exposition::render(&reg, accept)))?;
-            if !opts.quiet {
-                crate::log_info!("metrics on http://{addr}/metrics");
-            }
+            crate::log_info!("metrics on http://{addr}/metrics");
             if !addr.ip().is_loopback() {
                 crate::log_notice!(
                     "metrics listen on {addr}, beyond this host's loopback: anyone who reaches it can read them (read-only)"
@@ -404,6 +398,9 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         }
         None => None,
     };
+    // systemd: READY once the ports are up, the control thread runs and status, control and
+    // metrics are served.
+    let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
 
     // The interval log: every second, each metric's histogram of that second, tagged, in
     // HdrHistogram's interval-log format (V2, deflate, base64), written as it comes.
