@@ -272,7 +272,10 @@ fn run_all(a: &StatusArgs) -> Result<bool> {
             None => {
                 ok = false;
                 rows.push(json!({"robot": robot, "fresh": false, "state": null}));
-                lines.push(format!("{robot:<24} {:<16} no status yet", "?"));
+                lines.push(format!(
+                    "{robot:<24} {:<16} {:<9} (no status: its daemon died, or has not published yet)",
+                    "?", "gone"
+                ));
             }
         }
     }

@@ -282,6 +282,7 @@ impl ControlLoop {
     /// inactive (a fault stays a fault), and autostart is re-armed for the plant's next run.
     fn end_of_run(&mut self) {
         self.counters.plant_runs_ended += 1;
+        self.shared.tallies.publish(&self.counters);
         if self.lifecycle == Lifecycle::Active {
             self.enter(Lifecycle::Inactive, FaultCause::None);
         }
