@@ -240,6 +240,28 @@ mod tests {
     }
 
     #[test]
+    fn the_mcap_record_gives_the_same_figures_as_the_csv() {
+        let rows = [
+            (0, 0, [0.0, 0.0], [f64::NAN, f64::NAN], [0.0, 0.0]),
+            (1, 1, [0.3, 0.4], [0.0, 0.0], [1.0, -2.0]),
+            (2, 1, [0.0, 0.1], [0.0, 0.0], [-3.0, 0.0]),
+        ];
+        let (c, _) = Cycles::parse(&csv(&rows), "x.csv").unwrap();
+        let path = std::env::temp_dir().join(format!("rmc-analysis-{}.mcap", std::process::id()));
+        let meta = std::collections::BTreeMap::from([("joints".to_string(), "2".to_string())]);
+        let mut w = recording::McapWriter::create(&path, &crate::record::SPEC, "arm0", &meta).unwrap();
+        let rec = crate::record::parse_csv(&csv(&rows), "x.csv").unwrap();
+        for r in &rec.rows {
+            w.write(&r.values(2), w.unix_ns(r.stamp_ns)).unwrap();
+        }
+        w.finish().unwrap();
+        let (m, torn) = Cycles::parse_mcap(&std::fs::read(&path).unwrap(), "x.mcap").unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert_eq!((torn, m.n, m.seq.clone(), m.state.clone()), (0, 2, c.seq.clone(), c.state.clone()));
+        assert_eq!(track(&m, 0.001, None, 0.0), track(&c, 0.001, None, 0.0));
+    }
+
+    #[test]
     fn a_torn_last_line_is_dropped_and_counted_and_garbage_is_an_error() {
         let mut s = csv(&[(0, 1, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0]), (1, 1, [0.0, 0.0], [0.0, 0.0], [0.0, 0.0])]);
         s.truncate(s.len() - 7);
