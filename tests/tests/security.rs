@@ -150,7 +150,7 @@ fn rmcd_refuses_as_root_a_scenario_others_can_write() {
         .wait(Duration::from_secs(60));
         let err = String::from_utf8_lossy(&ok.stderr);
         assert!(ok.status.success(), "{err}");
-        assert!(err.contains("warning (--allow-insecure-config)"), "{err}");
+        assert!(err.contains("rmcd: warning: (--allow-insecure-config)"), "{err}");
         // Fixed permissions: accepted without the flag.
         std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o644)).unwrap();
         let ok = Guard::spawn(
@@ -222,6 +222,6 @@ fn rmcd_refuses_as_root_a_scenario_owned_by_another_user_or_in_an_open_folder() 
     // And --allow-insecure-config runs the owned one with a warning.
     let out = serve_briefly(&f, &["--allow-insecure-config"]);
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(out.status.success() && err.contains("warning (--allow-insecure-config)"), "{err}");
+    assert!(out.status.success() && err.contains("rmcd: warning: (--allow-insecure-config)"), "{err}");
     let _ = std::fs::remove_dir_all(&base);
 }
