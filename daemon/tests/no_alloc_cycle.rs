@@ -44,6 +44,7 @@ fn the_control_cycle_does_not_allocate() {
             early_ns: 0,
             stale_ns: 2_000_000_000,
             max_misses: 1_000_000,
+            certified_misses: u32::MAX,
             autostart: true,
             safe: config::SafeTorque::Damping,
             kd: dynamics::joint_vector(&[1.0; 2]),

@@ -1,8 +1,9 @@
-//! What a demo run achieved, computed from the daemon's per-cycle record (`cycles.csv`):
+//! What a demo run achieved, computed from the daemon's per-cycle record (`cycles.mcap`, or
+//! `cycles.csv`):
 //! tracking error against the certified envelope, torques. Pure: text in, figures out.
 use anyhow::Result;
 
-/// The per-cycle record of `rmcd serve` (`cycles.csv`), as columns.
+/// The per-cycle record of `rmcd serve` (`cycles.mcap` or `cycles.csv`), as columns.
 #[derive(Debug, Clone, Default)]
 pub struct Cycles {
     /// Joints.
@@ -27,6 +28,18 @@ impl Cycles {
     /// match) is dropped and counted in the second value.
     pub fn parse(text: &str, origin: &str) -> Result<(Cycles, usize)> {
         let rec = crate::record::parse_csv(text, origin)?;
+        Ok((Cycles::from_record(&rec), rec.torn))
+    }
+
+    /// Parses `cycles.mcap` ([`crate::record::parse_mcap`]); a file cut short (its writer was
+    /// killed) counts 1 in the second value, its unfinished last chunk lost.
+    pub fn parse_mcap(bytes: &[u8], origin: &str) -> Result<(Cycles, usize)> {
+        let rec = crate::record::parse_mcap(bytes, origin)?;
+        Ok((Cycles::from_record(&rec), rec.torn))
+    }
+
+    /// The columns of a parsed record.
+    pub fn from_record(rec: &crate::record::CsvRecord) -> Cycles {
         let n = rec.n;
         let mut c = Cycles { n, ..Default::default() };
         for r in &rec.rows {
@@ -37,7 +50,7 @@ impl Cycles {
             c.q_des.push(r.q_des[..n].to_vec());
             c.tau.push(r.tau[..n].to_vec());
         }
-        Ok((c, rec.torn))
+        c
     }
 
     /// Cycles recorded.
@@ -244,6 +257,28 @@ mod tests {
         assert_eq!(r.torque_peak, vec![3.0, 2.0]);
         assert!((r.torque_rms[0] - (10.0f64 / 4.0).sqrt()).abs() < 1e-12);
         assert!((r.max - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_mcap_record_gives_the_same_figures_as_the_csv() {
+        let rows = [
+            (0, 0, [0.0, 0.0], [f64::NAN, f64::NAN], [0.0, 0.0]),
+            (1, 1, [0.3, 0.4], [0.0, 0.0], [1.0, -2.0]),
+            (2, 1, [0.0, 0.1], [0.0, 0.0], [-3.0, 0.0]),
+        ];
+        let (c, _) = Cycles::parse(&csv(&rows), "x.csv").unwrap();
+        let path = std::env::temp_dir().join(format!("rmc-analysis-{}.mcap", std::process::id()));
+        let meta = std::collections::BTreeMap::from([("joints".to_string(), "2".to_string())]);
+        let mut w = recording::McapWriter::create(&path, &crate::record::SPEC, "arm0", &meta).unwrap();
+        let rec = crate::record::parse_csv(&csv(&rows), "x.csv").unwrap();
+        for r in &rec.rows {
+            w.write(&r.values(2), w.unix_ns(r.stamp_ns)).unwrap();
+        }
+        w.finish().unwrap();
+        let (m, torn) = Cycles::parse_mcap(&std::fs::read(&path).unwrap(), "x.mcap").unwrap();
+        let _ = std::fs::remove_file(&path);
+        assert_eq!((torn, m.n, m.seq.clone(), m.state.clone()), (0, 2, c.seq.clone(), c.state.clone()));
+        assert_eq!(track(&m, 0.001, None, 0.0), track(&c, 0.001, None, 0.0));
     }
 
     #[test]

@@ -6,6 +6,8 @@
 //! metrics the control thread hands over once a second.
 pub mod envelope;
 pub mod expect;
+pub mod exposition;
+pub mod http;
 pub mod intake;
 pub mod metrics;
 pub mod phase;
@@ -53,8 +55,10 @@ pub struct ServeOptions {
     pub stall_after: Option<f64>,
     /// Run as root even with scenario or model files that others can change.
     pub allow_insecure_config: bool,
-    /// No per-cycle recording (`cycles.csv`), even with `out`.
+    /// No per-cycle recording (`cycles.csv`, `cycles.mcap`), even with `out`.
     pub no_record: bool,
+    /// Serve Prometheus metrics here (`--metrics`; overrides `[service] metrics`).
+    pub metrics: Option<String>,
 }
 
 /// What a run produced.
@@ -139,7 +143,7 @@ pub fn check_config_ownership(s: &Scenario, allow: bool) -> Result<()> {
     }
     if allow {
         for b in &bad {
-            eprintln!("rmcd: warning (--allow-insecure-config): {b}");
+            crate::log_warn!("(--allow-insecure-config) {b}");
         }
         return Ok(());
     }
@@ -165,6 +169,16 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     if let Some(dir) = &opts.out {
         std::fs::create_dir_all(dir).with_context(|| format!("--out {}: cannot create the folder", dir.display()))?;
     }
+    // The metrics address is bound before anything runs: one that cannot be bound is a
+    // start-up error naming it, never a daemon silently without metrics.
+    let metrics_server = match (&opts.metrics, &s.file.service.metrics) {
+        (Some(a), _) => Some(http::MetricsServer::bind(http::parse_addr(a, "--metrics")?, "--metrics")?),
+        (None, Some(a)) => {
+            let origin = format!("{}: service.metrics =", s.origin);
+            Some(http::MetricsServer::bind(http::parse_addr(a, &origin)?, &origin)?)
+        }
+        (None, None) => None,
+    };
     let timing = {
         let mut t = s.file.timing.clone();
         if let Some(x) = opts.trigger {
@@ -244,7 +258,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     if let Err(e) = rt::avoid_cpu(cpu)
         && !opts.quiet
     {
-        eprintln!("rmcd: warning: could not keep the other threads off CPU {cpu}: {e}");
+        crate::log_warn!("could not keep the other threads off CPU {cpu}: {e}");
     }
     let shared = Arc::new(Shared::default());
     shared.e_norm.store(f64::NAN.to_bits(), Ordering::Relaxed);
@@ -254,15 +268,24 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let _ = spare_tx.send(Box::default());
     let (ready_tx, ready_rx) = sync_channel::<Result<rt::RealtimeGrant, (u8, String)>>(1);
     // Per-cycle recording: a bounded ring (64 Ki records, preallocated) drained by a writer
-    // thread that never blocks on it (it polls), so the control thread never meets a lock.
+    // thread that never blocks on it (it polls), so the control thread never meets a lock. Both
+    // files are created here: a file that cannot be made is a start-up error.
     let (records_tx, writer) = match opts.out.as_ref().filter(|_| !opts.no_record) {
         Some(dir) => {
             let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
-            let path = dir.join(crate::record::CSV_FILE);
+            let extra = std::collections::BTreeMap::from([
+                ("joints".to_string(), n_joints.to_string()),
+                ("joint_names".to_string(), s.model.joint_names().join(",")),
+                ("law".to_string(), serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string()),
+                ("period_s".to_string(), format!("{:?}", p.period_s)),
+                ("deadline_s".to_string(), format!("{:?}", s.deadline_s)),
+                ("writer".to_string(), concat!("rmcd serve ", env!("CARGO_PKG_VERSION")).to_string()),
+            ]);
+            let files = RecordFiles::create(dir, n_joints, &robot, &extra)?;
             let stop_w = shared.clone();
             let w = std::thread::Builder::new()
                 .name("rmcd-record".into())
-                .spawn(move || write_records(&path, n_joints, rx, stop_w))?;
+                .spawn(move || write_records(files, n_joints, rx, stop_w))?;
             (Some(tx), Some(w))
         }
         None => (None, None),
@@ -322,7 +345,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         Ok(Err((code, msg))) => {
             let _ = handle.join();
             if code == 3 {
-                eprintln!("rmcd: {msg}");
+                crate::log_error!("{msg}");
                 return Ok(ServeReport { summary: json!({"error": msg}), code: 3 });
             }
             return Err(anyhow!(msg));
@@ -331,8 +354,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     };
     let granted = grant.complete(&req);
     if !opts.quiet {
-        eprintln!(
-            "rmcd: serving robot '{robot}' with the {} law, {:?} trigger, {:?} wait, period {} µs, deadline {} µs; control thread: {grant}",
+        crate::log_info!(
+            "serving robot '{robot}' with the {} law, {:?} trigger, {:?} wait, period {} µs, deadline {} µs; control thread: {grant}",
             serde_json::to_value(law_name)?.as_str().unwrap_or("?"),
             timing.trigger,
             timing.wait,
@@ -341,7 +364,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         );
     }
     for r in &grant.refusals {
-        eprintln!("rmcd: warning: {r}");
+        crate::log_warn!("{r}");
     }
     if timing.require_realtime && !granted {
         shared.stop.store(true, Ordering::Relaxed);
@@ -349,9 +372,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         return Err(anyhow!("timing.require_realtime = true and the OS refused: {}", grant.refusals.join("; ")));
     }
 
-    // systemd: READY once the ports are up and the control thread runs; WATCHDOG only while
-    // the loop is alive and deadlines hold.
-    let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
+    // systemd: WATCHDOG only while the loop is alive and deadlines hold (READY below, once the
+    // status, control and metrics services are up too).
     let started_ns = rt::now_ns();
     // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
     let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
@@ -368,7 +390,56 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let sup = ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
     let status_pub = sup.status.publisher_builder().create().map_err(|e| anyhow!("rmc/{robot}/status: {e:?}"))?;
     let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
+    // Requests from other hosts arrive on a service of their own (the only control service the
+    // tunnel bridges): forwarded only with `[service] remote_control = true`, else refused.
+    let remote_sub =
+        sup.remote_control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/remote-control: {e:?}"))?;
+    let remote_control = s.file.service.remote_control;
+    let control_tally = Arc::new(exposition::ControlTally::default());
+    let (boot_id, host) = host_identity();
     let mut last_status_pub = std::time::Instant::now();
+
+    // Prometheus metrics: a thread of its own, fed by the atomics and by the histograms this
+    // thread accumulates below.
+    let histograms = Arc::new(std::sync::Mutex::new(exposition::Histograms::default()));
+    let metrics_handle = match metrics_server {
+        Some(server) => {
+            let exporter = exposition::Exporter {
+                shared: shared.clone(),
+                histograms: histograms.clone(),
+                control: control_tally.clone(),
+                fixed: exposition::Static {
+                    law: serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string(),
+                    trigger: format!("{:?}", timing.trigger).to_lowercase(),
+                    wait: format!("{:?}", timing.wait).to_lowercase(),
+                    period_s: p.period_s,
+                    deadline_s: s.deadline_s,
+                    fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
+                    cpu: grant.cpu.map_or(-1, |c| c as i64),
+                    memory_locked: grant.memory_locked,
+                    realtime_granted: granted,
+                    start_time_s: std::time::SystemTime::now()
+                        .duration_since(std::time::UNIX_EPOCH)
+                        .map_or(0.0, |d| d.as_secs_f64()),
+                    remote_control,
+                },
+            };
+            let reg = exposition::registry(&robot, exporter);
+            let addr = server.local_addr();
+            let h = server.spawn(Arc::new(move |accept: Option<&str>| exposition::render(&reg, accept)))?;
+            crate::log_info!("metrics on http://{addr}/metrics");
+            if !addr.ip().is_loopback() {
+                crate::log_notice!(
+                    "metrics listen on {addr}, beyond this host's loopback: anyone who reaches it can read them (read-only)"
+                );
+            }
+            Some(h)
+        }
+        None => None,
+    };
+    // systemd: READY once the ports are up, the control thread runs and status, control and
+    // metrics are served.
+    let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
 
     // The interval log: every second, each metric's histogram of that second, tagged, in
     // HdrHistogram's interval-log format (V2, deflate, base64), written as it comes.
@@ -426,7 +497,21 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             last_status = std::time::Instant::now();
         }
         while let Ok(Some(r)) = control_sub.receive() {
+            control_tally.local.fetch_add(1, Ordering::Relaxed);
             shared.request.store(r.command, Ordering::Release);
+        }
+        while let Ok(Some(r)) = remote_sub.receive() {
+            if remote_control {
+                control_tally.remote_forwarded.fetch_add(1, Ordering::Relaxed);
+                shared.request.store(r.command, Ordering::Release);
+            } else {
+                let refused = control_tally.remote_refused.fetch_add(1, Ordering::Relaxed) + 1;
+                if refused.is_power_of_two() {
+                    crate::log_warn!(
+                        "refused a lifecycle request from another host (rmc/{robot}/remote-control; {refused} so far): remote control needs [service] remote_control = true"
+                    );
+                }
+            }
         }
         if last_status_pub.elapsed() >= Duration::from_millis(100) {
             let r = &total.h[3];
@@ -449,6 +534,10 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                 pid: std::process::id(),
                 reserved: 0,
                 started_ns,
+                boot_id,
+                host,
+                remote_control: remote_control as u32,
+                remote_refused: control_tally.remote_refused.load(Ordering::Relaxed).min(u32::MAX as u64) as u32,
             };
             let _ = status_pub.send_copy(msg);
             last_status_pub = std::time::Instant::now();
@@ -467,12 +556,17 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             }
             last_interval = now;
             total.add(&m);
+            if metrics_handle.is_some()
+                && let Ok(mut h) = histograms.lock()
+            {
+                h.add(&m);
+            }
             m.reset();
             let _ = spare_tx.try_send(m);
             let beat = shared.heartbeat.load(Ordering::Acquire);
             if !opts.quiet {
-                eprintln!(
-                    "rmcd: {:.0} s, {} cycles (+{}), {} misses, state {}",
+                crate::log_info!(
+                    "{:.0} s, {} cycles (+{}), {} misses, state {}",
                     started.elapsed().as_secs_f64(),
                     shared.cycles.load(Ordering::Relaxed),
                     beat - last_beat,
@@ -482,6 +576,9 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             }
             last_beat = beat;
         }
+    }
+    if let Some(h) = metrics_handle {
+        h.stop();
     }
     let (counters, rest, fault_history) = handle
         .join()
@@ -548,6 +645,12 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "certificate": certificate_json,
         "uncertified_cycles": counters.uncertified,
         "records_dropped": counters.records_dropped,
+        "control_requests": {
+            "local": control_tally.local.load(Ordering::Relaxed),
+            "remote_forwarded": control_tally.remote_forwarded.load(Ordering::Relaxed),
+            "remote_refused": control_tally.remote_refused.load(Ordering::Relaxed),
+            "remote_control_enabled": remote_control,
+        },
         "page_faults_per_cycle": (counters.minor_faults + counters.major_faults) as f64 / cycles,
         "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
         "metrics": Value::Object(metrics_json),
@@ -575,21 +678,72 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     Ok(ServeReport { summary, code: 0 })
 }
 
-/// The writer of `cycles.csv` ([`crate::record`]): polls the ring (never blocks on it), flushes
-/// every 64 KiB, and drains what is left once the control thread has stopped. Returns the rows
-/// written.
+/// This host's identity for the status: its boot id (`/proc/sys/kernel/random/boot_id` as 16
+/// bytes; zeros when unreadable) and its host name (NUL-padded, cut at
+/// [`ipc_types::HOST_NAME_BYTES`]).
+pub fn host_identity() -> ([u8; 16], [u8; ipc_types::HOST_NAME_BYTES]) {
+    let mut boot = [0u8; 16];
+    if let Ok(text) = std::fs::read_to_string("/proc/sys/kernel/random/boot_id") {
+        let hex: Vec<u8> = text.bytes().filter(u8::is_ascii_hexdigit).collect();
+        for (i, pair) in hex.chunks_exact(2).take(16).enumerate() {
+            boot[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap_or("0"), 16).unwrap_or(0);
+        }
+    }
+    let mut host = [0u8; ipc_types::HOST_NAME_BYTES];
+    let mut buf = [0u8; 256];
+    // SAFETY: gethostname writes at most buf.len() bytes into the buffer we own.
+    if unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) } == 0 {
+        let len = buf.iter().position(|&b| b == 0).unwrap_or(buf.len());
+        // Cut at a character boundary.
+        let name = String::from_utf8_lossy(&buf[..len]);
+        let mut end = name.len().min(host.len());
+        while !name.is_char_boundary(end) {
+            end -= 1;
+        }
+        host[..end].copy_from_slice(&name.as_bytes()[..end]);
+    }
+    (boot, host)
+}
+
+/// The two per-cycle files of a `--out` folder: `cycles.csv` and `cycles.mcap`
+/// ([`crate::record`]), created (and their headers written) before the control thread starts.
+struct RecordFiles {
+    csv: std::io::BufWriter<std::fs::File>,
+    mcap: recording::McapWriter,
+}
+
+impl RecordFiles {
+    fn create(
+        dir: &std::path::Path,
+        n: usize,
+        robot: &str,
+        extra: &std::collections::BTreeMap<String, String>,
+    ) -> Result<RecordFiles> {
+        use std::io::Write;
+        let path = dir.join(crate::record::CSV_FILE);
+        let mut csv = std::io::BufWriter::with_capacity(
+            1 << 16,
+            std::fs::File::create(&path).with_context(|| format!("{}: cannot create the file", path.display()))?,
+        );
+        writeln!(csv, "{}", crate::record::csv_header(n)).with_context(|| format!("{}", path.display()))?;
+        let mcap =
+            recording::McapWriter::create(&dir.join(crate::record::MCAP_FILE), &crate::record::SPEC, robot, extra)?;
+        Ok(RecordFiles { csv, mcap })
+    }
+}
+
+/// The writer of `cycles.csv` and `cycles.mcap` ([`crate::record`]): polls the ring (never
+/// blocks on it); the CSV is flushed every 64 KiB, the MCAP chunk finished and written through
+/// every second (so a `kill -9` loses at most the last second of MCAP). Drains what is left
+/// once the control thread has stopped, then finishes the MCAP file (summary, footer). Returns
+/// the rows written.
 fn write_records(
-    path: &std::path::Path,
+    mut f: RecordFiles,
     n: usize,
     rx: std::sync::mpsc::Receiver<rt_loop::CycleRecord>,
     shared: Arc<Shared>,
 ) -> Result<u64> {
     use std::io::Write;
-    let mut w = std::io::BufWriter::with_capacity(
-        1 << 16,
-        std::fs::File::create(path).with_context(|| format!("{}", path.display()))?,
-    );
-    writeln!(w, "{}", crate::record::csv_header(n))?;
     let mut rows = 0u64;
     let mut line = String::with_capacity(64 * (4 * n + 8));
     loop {
@@ -598,9 +752,12 @@ fn write_records(
             got = true;
             line.clear();
             crate::record::format_csv_line(&r, n, &mut line);
-            w.write_all(line.as_bytes())?;
+            f.csv.write_all(line.as_bytes())?;
+            let t = f.mcap.unix_ns(r.stamp_ns);
+            f.mcap.write(&r.values(n), t)?;
             rows += 1;
         }
+        f.mcap.flush_if_due(Duration::from_secs(1))?;
         if !got {
             if shared.stop.load(Ordering::Relaxed)
                 || matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Disconnected))
@@ -610,7 +767,16 @@ fn write_records(
             std::thread::sleep(Duration::from_millis(5));
         }
     }
-    w.flush()?;
+    while let Ok(r) = rx.try_recv() {
+        line.clear();
+        crate::record::format_csv_line(&r, n, &mut line);
+        f.csv.write_all(line.as_bytes())?;
+        let t = f.mcap.unix_ns(r.stamp_ns);
+        f.mcap.write(&r.values(n), t)?;
+        rows += 1;
+    }
+    f.csv.flush()?;
+    f.mcap.finish()?;
     Ok(rows)
 }
 
@@ -625,8 +791,8 @@ fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -
     }
     let cut = rt::hybrid_spin_windows(period_ns, asked.0, asked.1);
     if cut != asked && !quiet {
-        eprintln!(
-            "rmcd: note: timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",
+        crate::log_notice!(
+            "timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",
             timing.spin_us,
             timing.wake_early_us,
             cut.0 as f64 / 1000.0,

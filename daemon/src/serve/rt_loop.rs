@@ -73,6 +73,8 @@ pub struct Shared {
     pub e_norm: AtomicU64,
     /// Envelope at the last active cycle, f64 bits.
     pub envelope: AtomicU64,
+    /// The [`Counters`] the metrics endpoint shows, republished by relaxed stores.
+    pub tallies: super::metrics::Tallies,
 }
 
 /// Counters the loop keeps for the summary.
@@ -286,6 +288,7 @@ impl ControlLoop {
     /// inactive (a fault stays a fault), and autostart is re-armed for the plant's next run.
     fn end_of_run(&mut self) {
         self.counters.plant_runs_ended += 1;
+        self.shared.tallies.publish(&self.counters);
         if self.lifecycle == Lifecycle::Active {
             self.enter(Lifecycle::Inactive, FaultCause::None);
         }
@@ -344,6 +347,7 @@ impl ControlLoop {
 
     fn ignored(&mut self, counter: fn(&mut Counters) -> &mut u64) -> Taken {
         *counter(&mut self.counters) += 1;
+        self.shared.tallies.publish(&self.counters);
         Taken::Ignored
     }
 
@@ -577,6 +581,7 @@ impl ControlLoop {
         self.last_stamp = s.stamp_ns;
         self.last_seq = Some(s.seq);
         self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
+        self.shared.tallies.publish(&self.counters);
         self.shared.last_seq.store(s.seq, Ordering::Relaxed);
         self.shared.heartbeat.fetch_add(1, Ordering::Release);
         if t_p > self.last_swap + 1_000_000_000 {
