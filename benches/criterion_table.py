@@ -1,30 +1,141 @@
 #!/usr/bin/env python3
-"""Prints the criterion results under target/criterion as a table (median ns per call).
+"""Prints the criterion results under target/criterion as a table (median ns per call), and,
+with Pinocchio's figures of the same run, the README's table of rmc against Pinocchio.
 
     cargo bench -p rmc-benches --bench dynamics && python3 benches/criterion_table.py [GROUP...]
+    python3 benches/criterion_table.py --pinocchio out/pinocchio/pinocchio.json [--readme README.md]
+
+``--pinocchio FILE``: ``benches/pinocchio/run.sh``'s ``pinocchio.json``; prints the dynamics
+table with Pinocchio's time in brackets and the ratio rmc / Pinocchio per algorithm, and checks
+the target (every ratio ≤ 0.8). ``--readme FILE``: also writes that table into FILE between the
+lines ``<!-- rmc-vs-pinocchio:start -->`` and ``<!-- rmc-vs-pinocchio:end -->``.
+``benches/dynamics_vs_pinocchio.sh`` runs both benchmarks back to back and then this.
 """
+import argparse
 import json
 import os
+import platform
 import sys
 
-root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "target", "criterion")
-rows = {}
-cols = []
-for group in sorted(os.listdir(root)):
-    if group == "report" or (len(sys.argv) > 1 and group not in sys.argv[1:]):
-        continue
-    for bench in sorted(os.listdir(os.path.join(root, group))):
-        for param in os.listdir(os.path.join(root, group, bench)):
-            est = os.path.join(root, group, bench, param, "new", "estimates.json")
-            if not os.path.exists(est):
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.join(HERE, "..", "target", "criterion")
+START, END = "<!-- rmc-vs-pinocchio:start -->", "<!-- rmc-vs-pinocchio:end -->"
+TARGET = 0.8
+MODELS = [("slotine-li-2link", "2-link"), ("ur5", "UR5"), ("panda", "Panda")]
+# README columns: (title, rmc's criterion bench, Pinocchio's key or None).
+COLUMNS = [
+    ("RNEA", "rnea", "rnea"),
+    ("mod. RNEA", "modified_rnea", None),
+    ("CRBA", "crba", "crba"),
+    ("Coriolis", "coriolis_matrix", "coriolis_matrix"),
+    ("gravity", "gravity", "gravity"),
+    ("ABA", "forward_aba", "forward_aba"),
+    ("CRBA + Cholesky", "forward_cholesky", None),
+]
+
+
+def criterion(groups):
+    rows, cols = {}, []
+    if not os.path.isdir(ROOT):
+        sys.exit(f"criterion_table.py: {ROOT} not found: run `cargo bench -p rmc-benches --bench dynamics` first")
+    for group in sorted(os.listdir(ROOT)):
+        if group == "report" or (groups and group not in groups):
+            continue
+        for bench in sorted(os.listdir(os.path.join(ROOT, group))):
+            path = os.path.join(ROOT, group, bench)
+            if not os.path.isdir(path):
                 continue
-            with open(est) as f:
-                median = json.load(f)["median"]["point_estimate"]
-            rows.setdefault(group, {})[bench] = median
-            if bench not in cols:
-                cols.append(bench)
-print("| model | " + " | ".join(cols) + " |")
-print("|---" * (len(cols) + 1) + "|")
-for group, vals in rows.items():
-    print(f"| {group} | " + " | ".join(f"{vals[c]:.0f}" if c in vals else "" for c in cols) + " |")
-print("\nmedian ns per call")
+            for param in os.listdir(path):
+                est = os.path.join(path, param, "new", "estimates.json")
+                if not os.path.exists(est):
+                    continue
+                with open(est) as f:
+                    rows.setdefault(group, {})[bench] = json.load(f)["median"]["point_estimate"]
+                if bench not in cols:
+                    cols.append(bench)
+    return rows, cols
+
+
+def cpu_model():
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "?"
+
+
+def comparison(rows, pin):
+    """The README table (markdown lines), the worst ratio, and the ratios as a dict."""
+    out = [
+        "| model | " + " | ".join(c[0] for c in COLUMNS) + " |",
+        "|---" * (len(COLUMNS) + 1) + "|",
+    ]
+    worst, ratios = 0.0, {}
+    for key, title in MODELS:
+        r, p = rows.get(key, {}), pin["models"].get(key, {})
+        cells = []
+        for _, bench, pkey in COLUMNS:
+            if bench not in r:
+                cells.append("–")
+                continue
+            cell = f"{r[bench]:.0f}"
+            if pkey and pkey in p:
+                q = r[bench] / p[pkey]
+                worst = max(worst, q)
+                ratios.setdefault(key, {})[bench] = q
+                cell += f" ({p[pkey]:.0f}, ×{q:.2f})"
+            cells.append(cell)
+        out.append(f"| {title} | " + " | ".join(cells) + " |")
+    return out, worst, ratios
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("groups", nargs="*", help="criterion groups to print (default: all)")
+    ap.add_argument("--pinocchio", help="pinocchio.json of benches/pinocchio/run.sh (the same run)")
+    ap.add_argument("--readme", help="write the rmc-vs-Pinocchio table into this file between its markers")
+    a = ap.parse_args()
+    rows, cols = criterion(a.groups)
+    print("| model | " + " | ".join(cols) + " |")
+    print("|---" * (len(cols) + 1) + "|")
+    for group, vals in rows.items():
+        print(f"| {group} | " + " | ".join(f"{vals[c]:.0f}" if c in vals else "" for c in cols) + " |")
+    print("\nmedian ns per call")
+    if not a.pinocchio:
+        if a.readme:
+            sys.exit("criterion_table.py: --readme needs --pinocchio")
+        return
+    with open(a.pinocchio) as f:
+        pin = json.load(f)
+    table, worst, ratios = comparison(rows, pin)
+    met = worst <= TARGET
+    note = (
+        f"Median ns per call, one run on {cpu_model()}: rmc (criterion) and, in brackets, Pinocchio "
+        f"{pin.get('pinocchio', '?')} (C++ header-only, g++ {pin.get('compiler', '?')} -O3 -march=native, "
+        f"benches/pinocchio/) with the ratio rmc / Pinocchio. Worst ratio ×{worst:.2f}: target ≤ ×{TARGET} "
+        f"{'met' if met else 'MISSED'}."
+    )
+    print("\nrmc against Pinocchio, same run\n")
+    print("\n".join(table))
+    print("\n" + note)
+    if a.readme:
+        with open(a.readme) as f:
+            text = f.read()
+        if START not in text or END not in text:
+            sys.exit(f"criterion_table.py: {a.readme} has no {START} … {END} markers")
+        head, rest = text.split(START, 1)
+        _, tail = rest.split(END, 1)
+        with open(a.readme, "w") as f:
+            f.write(head + START + "\n" + "\n".join(table) + "\n\n" + note + "\n" + END + tail)
+        print(f"\nwrote the table into {a.readme}")
+    with open(os.path.join(os.path.dirname(os.path.abspath(a.pinocchio)), "rmc-vs-pinocchio.json"), "w") as f:
+        json.dump({"ratios": ratios, "worst": worst, "target": TARGET, "met": met}, f, indent=1)
+    if not met:
+        sys.exit(1)
+
+
+if __name__ == "__main__":
+    main()

@@ -3,14 +3,18 @@
 //! each wait strategy, and a unix-datagram ping-pong (the floor of a blocking wake-up).
 //!
 //! The "ping" side runs in the calling process and plays the plant: a state every period at an
-//! absolute time, the answer awaited by blocking on the listener until the deadline, exactly as
-//! `rmc-sim --mode realtime` does. The "pong" side is a second process (`rmc-bench __pong`)
-//! that answers each state at once with a fixed torque: rmc minus the control law, the
-//! lifecycle, the metrics and the recording.
+//! absolute time, the answer awaited until the deadline either as `rmc-sim --wait block` does
+//! (blocking on the listener: the **blocking-plant floors**, which include the plant's own
+//! wake-up) or as `rmc-sim --wait spin` does (polling, its states flagged ANSWER_POLLED). The
+//! "pong" side is a second process (`rmc-bench __pong`) that answers each state at once with a
+//! fixed torque, waiting as rmcd's wait strategies do (the spin within the real-time budget):
+//! rmc minus the control law, the lifecycle, the metrics and the recording. Both spinning is
+//! the **physical floor**: shared memory and two cores, nothing else.
 use anyhow::{Context, Result, anyhow};
 use hdrhistogram::Histogram;
 use ipc_types::ports::{RobotServices, wait_event_until};
 use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
+use rt::budget::{RtBudget, SpinLedger};
 use rt::now_ns;
 use std::os::unix::net::UnixDatagram;
 use std::path::Path;
@@ -77,6 +81,10 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
     } else {
         (50_000u64, 100_000u64)
     };
+    // rmcd's real-time budget: rest what is owed before a spin.
+    let f = RtBudget::read().map_or(1.0, |b| b.busy_fraction());
+    let min_rest = if period_ns == 0 { 50_000 } else { (period_ns / 4).min(50_000) };
+    let mut ledger = SpinLedger::new(f, min_rest, now_ns());
     loop {
         let now = now_ns();
         if now > last_seen + 10_000_000_000 {
@@ -92,20 +100,28 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
         if !take(&mut got) {
             if wait != Wait::Block {
                 let expected = if last_stamp > 0 { last_stamp + period_ns } else { now };
-                if wait == Wait::Hybrid && expected > now + early {
-                    rt::sleep_until_ns(expected - early);
-                }
                 // Lockstep (no period): spin a window after each answer, as rmcd does.
                 let window = if period_ns == 0 { spin } else { spin.min(period_ns) };
-                let end = now_ns().max(expected) + window;
-                while now_ns() < end && !take(&mut got) {
+                let end = now.max(expected) + window;
+                let mut wake = now + ledger.rest_before(now, end);
+                if wait == Wait::Hybrid {
+                    wake = wake.max(expected.saturating_sub(early));
+                }
+                if wake > now {
+                    ledger.rest_begins(now);
+                    rt::sleep_until_ns(wake);
+                    ledger.rest_ends(now_ns());
+                }
+                while !take(&mut got) && now_ns() < end {
                     std::hint::spin_loop();
                 }
             }
+            ledger.rest_begins(now_ns());
             while got.is_none() && now_ns() < last_seen + 10_000_000_000 {
                 wait_event_until(&listener, now_ns() + 100_000_000);
                 take(&mut got);
             }
+            ledger.rest_ends(now_ns());
         }
         let Some(s) = got else { continue };
         last_seen = now_ns();
@@ -122,7 +138,10 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
             tau: [0.0; MAX_JOINTS],
         };
         let _ = publisher.send_copy(cmd);
-        let _ = notifier.notify();
+        // A ping that polls needs no event (as rmcd leaves it out).
+        if s.flags & state_flags::ANSWER_POLLED == 0 {
+            let _ = notifier.notify();
+        }
     }
 }
 
@@ -138,9 +157,29 @@ fn state(seq: u64, joints: u32, flags: u32) -> JointState {
     }
 }
 
+/// How the ping (the plant side) waits for its answers.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PingWait {
+    /// Block on the listener until the deadline (`rmc-sim --wait block`).
+    Block,
+    /// Wake early and spin to the period's start, then poll until the deadline, the states
+    /// flagged ANSWER_POLLED (`rmc-sim --wait spin`).
+    Spin,
+}
+
+/// Spinning ping: wake this long before each period's start (ns), as `rmc-sim --wait spin`.
+pub const PING_WAKE_EARLY_NS: u64 = 30_000;
+
 /// The ping side: `duration_s` of states every `period_ns` (0: lockstep, as fast as answers
-/// come, spinning), each answer awaited until `deadline_ns`.
-pub fn ping(robot: &str, period_ns: u64, deadline_ns: u64, duration_s: f64, joints: u32) -> Result<FloorRun> {
+/// come, spinning), each answer awaited until `deadline_ns` as `how` says.
+pub fn ping(
+    robot: &str,
+    period_ns: u64,
+    deadline_ns: u64,
+    duration_s: f64,
+    joints: u32,
+    how: PingWait,
+) -> Result<FloorRun> {
     ipc_types::ports::quiet_iceoryx_logs();
     let services = RobotServices::open(&format!("bench-ping-{}", std::process::id()), robot)?;
     let publisher = services.state_publisher(Duration::from_secs(2)).map_err(|e| anyhow!("{e}"))?;
@@ -162,13 +201,21 @@ pub fn ping(robot: &str, period_ns: u64, deadline_ns: u64, duration_s: f64, join
     let end = start + (duration_s * 1e9) as u64;
     let mut k = 0u64;
     let t0 = start + 1_000_000;
+    let mut ledger = SpinLedger::new(RtBudget::read().map_or(1.0, |b| b.busy_fraction()), 50_000, start);
     loop {
         let t_k = if period_ns > 0 { t0 + k * period_ns } else { now_ns() };
         if t_k >= end {
             break;
         }
         if period_ns > 0 {
-            rt::sleep_until_ns(t_k);
+            if how == PingWait::Spin {
+                rt::sleep_until_ns(t_k.saturating_sub(PING_WAKE_EARLY_NS.min(period_ns / 4)));
+                while now_ns() < t_k {
+                    std::hint::spin_loop();
+                }
+            } else {
+                rt::sleep_until_ns(t_k);
+            }
             // A wake-up a whole period late (host stall): skip the lost periods, as rmc-sim does.
             let now = now_ns();
             if now >= t_k + period_ns {
@@ -176,7 +223,8 @@ pub fn ping(robot: &str, period_ns: u64, deadline_ns: u64, duration_s: f64, join
                 continue;
             }
         }
-        let s = state(k, joints, 0);
+        let polls = how == PingWait::Spin || period_ns == 0;
+        let s = state(k, joints, if polls { state_flags::ANSWER_POLLED } else { 0 });
         let stamp = s.stamp_ns;
         let _ = publisher.send_copy(s);
         let _ = notifier.notify();
@@ -190,10 +238,18 @@ pub fn ping(robot: &str, period_ns: u64, deadline_ns: u64, duration_s: f64, join
                     answered = true;
                 }
             }
-            if answered || now_ns() >= deadline {
+            let now = now_ns();
+            if answered || now >= deadline {
                 break;
             }
-            if period_ns == 0 {
+            if polls {
+                // Lockstep: rest within the budget while an answer is late (the pong resting),
+                // as rmc-sim's lockstep spin does.
+                if period_ns == 0 && now - stamp > 10_000 && ledger.debt_at(now) > 0.0 {
+                    ledger.rest_begins(now);
+                    rt::sleep_until_ns(now + 20_000);
+                    ledger.rest_ends(now_ns());
+                }
                 std::hint::spin_loop();
             } else {
                 wait_event_until(&listener, deadline);
@@ -201,6 +257,14 @@ pub fn ping(robot: &str, period_ns: u64, deadline_ns: u64, duration_s: f64, join
         }
         if !answered {
             misses += 1;
+        }
+        if period_ns == 0 {
+            let now = now_ns();
+            if ledger.debt_at(now) > 200_000.0 {
+                ledger.rest_begins(now);
+                rt::sleep_until_ns(now + (ledger.debt_at(now) / ledger.fraction()) as u64);
+                ledger.rest_ends(now_ns());
+            }
         }
         k += 1;
     }

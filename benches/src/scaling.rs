@@ -42,6 +42,19 @@ pub fn time_ns(per_batch: usize, batches: usize, mut f: impl FnMut(usize) -> f64
     v[v.len() / 2]
 }
 
+/// The plant's own share of a lockstep cycle (ns, median): `Plant::step` (RK4 over one period
+/// with the scenario's substeps) and `Plant::measure` (the sensor model), in process, on the
+/// scenario's seeded plant with a held torque — what `rmc-sim` computes between an answer and
+/// its next state, without the IPC.
+pub fn plant_cycle_ns(s: &config::Scenario, per_batch: usize, batches: usize) -> Result<f64, String> {
+    let mut plant = plant_sim::Plant::from_scenario(s, s.plant().seed).map_err(|e| e.to_string())?;
+    let tau = dynamics::JointVector::zeros();
+    Ok(time_ns(per_batch, batches, |_| {
+        plant.step(black_box(&tau));
+        plant.measure().0[0]
+    }))
+}
+
 /// One row of the scaling table (ns per call).
 #[derive(Debug, Clone, serde::Serialize)]
 pub struct Row {

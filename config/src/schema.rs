@@ -75,6 +75,11 @@ pub struct TimingSection {
     /// Refuse to run when SCHED_FIFO, affinity or mlockall is refused.
     #[serde(default)]
     pub require_realtime: bool,
+    /// The control thread owns its CPU (isolcpus, nohz_full, and real-time throttling off:
+    /// `sched_rt_runtime_us = -1`): the spin wait spins the whole period and never rests or
+    /// blocks. Needs `wait = "spin"`; refused at start while the kernel throttles.
+    #[serde(default)]
+    pub dedicated_core: bool,
 }
 
 fn default_spin_us() -> u64 {
@@ -97,6 +102,7 @@ impl Default for TimingSection {
             cpu: None,
             priority: default_priority(),
             require_realtime: false,
+            dedicated_core: false,
         }
     }
 }

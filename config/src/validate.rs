@@ -556,6 +556,12 @@ impl Scenario {
         {
             return Err(cx.err("timing.cpu", format!("a CPU of this machine, 0..={}, got {c}", cpus - 1)));
         }
+        if tm.dedicated_core && tm.wait != WaitStrategy::Spin {
+            return Err(cx.err(
+                "timing.dedicated_core",
+                "a dedicated core spins the whole period: it needs wait = \"spin\"".to_string(),
+            ));
+        }
         if tm.spin_us as f64 > p.period_s * 1e6 {
             return Err(cx.err(
                 "timing.spin_us",

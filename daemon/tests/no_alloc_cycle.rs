@@ -1,8 +1,10 @@
 //! The control cycle allocates nothing: a counting allocator (per thread) around the control
-//! loop's `run`, with real iceoryx2 ports, states from a plant side in this process.
+//! loop's `run`, with real iceoryx2 ports, states from a plant side in this process — for a
+//! blocking wait answering a plant that waits on the event (the notification sent), and for
+//! the spin wait answering a plant that polls (the notification left out).
 use config::{LawName, Scenario};
 use ipc_types::ports::RobotServices;
-use ipc_types::{JointState, MAX_JOINTS};
+use ipc_types::{JointState, MAX_JOINTS, state_flags};
 use rmcd::serve::rt_loop::{ControlLoop, LoopConfig, Shared};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -14,7 +16,16 @@ static A: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
 
 #[test]
 fn the_control_cycle_does_not_allocate() {
-    let robot = format!("alloc{}", std::process::id());
+    cycle_allocations(config::WaitStrategy::Block, 0, "b");
+}
+
+#[test]
+fn the_spinning_cycle_for_a_polling_plant_does_not_allocate_and_does_not_notify() {
+    cycle_allocations(config::WaitStrategy::Spin, state_flags::ANSWER_POLLED, "s");
+}
+
+fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
+    let robot = format!("alloc{tag}{}", std::process::id());
     let s = Scenario::default_scenario();
     let n = s.model.dof();
     let shared = Arc::new(Shared::default());
@@ -37,10 +48,10 @@ fn the_control_cycle_does_not_allocate() {
         let nominal = rmcd::setup::nominal_model(&s2).unwrap();
         let cfg = LoopConfig {
             trigger: config::Trigger::Event,
-            wait: config::WaitStrategy::Block,
+            wait,
             period_ns: 1_000_000,
             deadline_ns: 800_000,
-            spin_ns: 0,
+            spin_ns: 50_000,
             early_ns: 0,
             stale_ns: 2_000_000_000,
             max_misses: 1_000_000,
@@ -52,6 +63,8 @@ fn the_control_cycle_does_not_allocate() {
             envelope: None,
             duration_ns: None,
             stall_after_ns: None,
+            busy_fraction: 0.9,
+            dedicated_core: false,
         };
         let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
         lp.warm_up();
@@ -70,6 +83,7 @@ fn the_control_cycle_does_not_allocate() {
     for k in 0..cycles {
         let mut st = JointState {
             seq: k,
+            flags,
             joint_count: n as u32,
             q: [0.0; MAX_JOINTS],
             qd: [0.0; MAX_JOINTS],
@@ -101,6 +115,8 @@ fn the_control_cycle_does_not_allocate() {
     let (counters, allocs) = h.join().unwrap();
     assert_eq!(counters.cycles, cycles);
     assert_eq!(counters.active_cycles, cycles);
+    let skipped = if flags & state_flags::ANSWER_POLLED != 0 { cycles } else { 0 };
+    assert_eq!(counters.notifies_skipped, skipped, "notifications left out for a polling plant only");
     // iceoryx2's own share: `send_copy` loans a sample, and a loan allocates (an Rc, see
     // ../shared/reference/iceoryx2-0.10.md); `receive`, `notify` and the listener do not.
     let cmd_pub_side = RobotServices::open(&format!("probe-{robot}"), &format!("{robot}p")).unwrap();

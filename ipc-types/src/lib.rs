@@ -29,9 +29,15 @@ pub mod state_flags {
     /// The plant is stopping: its last state, which wants no answer; the silence after it is
     /// not a fault (the controller goes inactive and waits for the next run).
     pub const END_OF_RUN: u32 = 1 << 4;
+    /// The plant polls its command subscriber for this state's answer until the state's
+    /// deadline, without waiting on the command event (a spinning plant: a fieldbus master, a
+    /// hardware-in-the-loop rig): the controller may leave out its event notification, whose
+    /// syscall (and, on a virtual machine, the wake-up interrupt it sends) is most of an
+    /// answer's cost. A plant that may block for the answer leaves this bit clear.
+    pub const ANSWER_POLLED: u32 = 1 << 5;
     /// Every bit defined above; a state with any other bit set is from a newer (or broken)
     /// protocol and is rejected, counted, unanswered.
-    pub const KNOWN: u32 = SIMULATED | FAULT_INJECTED | RESEND | PREVIOUS_MISSED | END_OF_RUN;
+    pub const KNOWN: u32 = SIMULATED | FAULT_INJECTED | RESEND | PREVIOUS_MISSED | END_OF_RUN | ANSWER_POLLED;
 }
 
 /// Bits of [`TorqueCommand::status`].

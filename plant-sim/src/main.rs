@@ -7,7 +7,7 @@ use plant_sim::Plant;
 use serde_json::json;
 use sim::faults::{Faults, seq_value};
 use sim::record::Recorder;
-use sim::runner::{LockstepEnd, Mode, Sim};
+use sim::runner::{LockstepEnd, Mode, PlantWait, Sim};
 use sim::stats::Stats;
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -59,10 +59,22 @@ struct Args {
     /// Give up (exit 4) if no controller connects within this many seconds; default: wait.
     #[arg(long, value_name = "S")]
     connect_timeout: Option<f64>,
-    /// Busy-poll for the torque this long after publishing before blocking (µs); default 50
-    /// in lockstep (it sets the pace), 0 in real time.
+    /// How to wait for each answer. block: poll --spin-us, then block on the command event
+    /// (a driver that sleeps between its I/O). spin: poll, never block, as a fieldbus master or
+    /// a hardware-in-the-loop rig does: in real time it wakes --wake-early-us before each
+    /// period and spins to it (its states go out on time), then polls until the answer or the
+    /// deadline; its states say so (ANSWER_POLLED), and the controller leaves out its
+    /// notification. In lockstep it rests within the kernel's real-time budget.
+    #[arg(long, value_enum, default_value = "block")]
+    wait: PlantWait,
+    /// --wait block: busy-poll for the torque this long after publishing before blocking (µs);
+    /// default 50 in lockstep (it sets the pace), 0 in real time.
     #[arg(long, value_name = "US")]
     spin_us: Option<u64>,
+    /// --wait spin, real time: wake this long before each period and spin to its start (µs;
+    /// at most a quarter of the period).
+    #[arg(long, default_value_t = 30, value_name = "US")]
+    wake_early_us: u64,
     /// Lockstep mode: send the state again after this long without an answer (ms).
     #[arg(long, default_value_t = 200, value_name = "MS")]
     resend_ms: u64,
@@ -188,6 +200,7 @@ fn run(args: Args) -> Result<ExitCode> {
         eprintln!("rmc-sim: warning: {r}");
     }
     let p = scenario.plant();
+    let budget = rt::budget::RtBudget::read();
     let mut sim = Sim {
         plant,
         services,
@@ -203,15 +216,19 @@ fn run(args: Args) -> Result<ExitCode> {
         duration_s: args.duration,
         deadline_ns: (scenario.deadline_s * 1e9).round() as u64,
         spin_ns: args.spin_us.unwrap_or(if args.mode == Mode::Lockstep { 50 } else { 0 }) * 1000,
+        wait: args.wait,
+        wake_early_ns: (args.wake_early_us * 1000).min((p.period_s * 1e9 / 4.0) as u64),
+        busy_fraction: budget.map_or(1.0, |b| b.busy_fraction()),
         resend_ns: args.resend_ms * 1_000_000,
         give_up_ns: (args.give_up_s * 1e9) as u64,
         quiet: args.quiet,
     };
     if !args.quiet {
         eprintln!(
-            "rmc-sim: robot '{robot}' ({}, {n} joints), {:?} mode, period {} µs, deadline {} µs, seed {seed}; {grant}",
+            "rmc-sim: robot '{robot}' ({}, {n} joints), {:?} mode, {:?} wait, period {} µs, deadline {} µs, seed {seed}; {grant}",
             sim.plant.true_model().name(),
             args.mode,
+            args.wait,
             p.period_s * 1e6,
             scenario.deadline_s * 1e6,
         );
@@ -242,6 +259,8 @@ fn run(args: Args) -> Result<ExitCode> {
     let mut summary = sim.stats.to_json();
     summary["robot"] = json!(robot);
     summary["mode"] = json!(format!("{:?}", args.mode).to_lowercase());
+    summary["wait"] = json!(format!("{:?}", args.wait).to_lowercase());
+    summary["rt_budget"] = json!(budget.map(|b| b.describe()));
     summary["seed"] = json!(seed);
     summary["joints"] = json!(n);
     summary["period_us"] = json!(p.period_s * 1e6);

@@ -25,6 +25,9 @@ fn help_lists_every_option() {
         "--delay-torque",
         "--freeze",
         "--print-default-config",
+        "--wait",
+        "--spin-us",
+        "--wake-early-us",
     ] {
         assert!(h.contains(opt), "--help lacks {opt}");
     }

@@ -5,6 +5,7 @@
 //! hard: they report what was actually granted, so that the caller can warn or refuse.
 
 pub mod alloc;
+pub mod budget;
 
 use std::fmt;
 

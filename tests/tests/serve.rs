@@ -33,12 +33,15 @@ fn sim(robot: &str, extra: &[&str]) -> Guard {
     Guard::spawn(&mut c)
 }
 
-fn full_run(trigger: &str, wait: &str) {
-    let robot = unique_robot(&format!("{trigger}-{wait}"));
+/// `plant_wait`: rmc-sim's `--wait` (block: it waits on the command event; spin: it polls, and
+/// the daemon leaves out its notifications).
+fn full_run(trigger: &str, wait: &str, plant_wait: &str) {
+    let robot = unique_robot(&format!("{trigger}-{wait}-{plant_wait}"));
     let cfg = scenario_with("full-run", &[NO_MISS_FAULT]);
     let cfg = cfg.to_str().unwrap();
     let d = daemon(&robot, &["--config", cfg, "--trigger", trigger, "--wait", wait, "--duration", "30"]);
-    let p = sim(&robot, &["--config", cfg, "--mode", "realtime", "--duration", "2"]).wait(Duration::from_secs(60));
+    let p = sim(&robot, &["--config", cfg, "--mode", "realtime", "--duration", "2", "--wait", plant_wait])
+        .wait(Duration::from_secs(60));
     assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
     let ps = json_of(&p);
     d.signal(15);
@@ -50,7 +53,13 @@ fn full_run(trigger: &str, wait: &str) {
     let (answered, _, misses, published) = assert_answers_agree(&ps, &ds);
     assert!(answered > 0, "{trigger}/{wait}: {ps}");
     assert_eq!(ds["metrics"]["response_us"]["count"], ds["cycles"], "one response time per answer: {ds}");
-    eprintln!("{trigger}/{wait}: {answered} of {published} states answered in time, {misses} misses");
+    eprintln!(
+        "{trigger}/{wait}, plant {plant_wait}: {answered} of {published} states answered in time, {misses} misses"
+    );
+    // A polling plant's answers go out without the event; a blocking plant's with it.
+    let skipped = if plant_wait == "spin" { ds["cycles"].as_u64().unwrap() } else { 0 };
+    assert_eq!(ds["notifies_skipped"], skipped, "{ds}");
+    assert_eq!(ps["wait"], plant_wait);
     assert_eq!(ds["page_faults"]["major"], 0);
     // The plant's end was announced (END_OF_RUN): the daemon went inactive, not to a fault.
     assert_eq!(ds["plant_runs_ended"], 1, "{ds}");
@@ -62,14 +71,67 @@ fn full_run(trigger: &str, wait: &str) {
 fn event_trigger_answers_every_state_in_each_wait_strategy() {
     let _s = serial();
     for wait in ["block", "spin", "hybrid"] {
-        full_run("event", wait);
+        full_run("event", wait, "block");
+    }
+}
+
+#[test]
+fn a_spinning_plant_is_answered_by_every_wait_strategy_without_notifications() {
+    let _s = serial();
+    for wait in ["block", "spin", "hybrid"] {
+        full_run("event", wait, "spin");
+    }
+    full_run("periodic", "hybrid", "spin");
+}
+
+#[test]
+fn lockstep_spinning_on_both_sides_pairs_every_state() {
+    // Both poll: the plant flags ANSWER_POLLED, the daemon spins; each rests within the
+    // real-time budget. Every state is answered exactly once, without notifications.
+    let _s = serial();
+    let robot = unique_robot("lockstep-spin");
+    let cfg = scenario_with("lockstep-spin", &[NO_MISS_FAULT]);
+    let d = daemon(&robot, &["--config", cfg.to_str().unwrap(), "--wait", "spin", "--duration", "120"]);
+    let p = sim(&robot, &["--mode", "lockstep", "--duration", "3", "--wait", "spin"]).wait(Duration::from_secs(120));
+    assert!(p.status.success(), "{}", String::from_utf8_lossy(&p.stderr));
+    let ps = json_of(&p);
+    d.signal(15);
+    let ds = json_of(&d.wait(Duration::from_secs(60)));
+    assert_answers_agree(&ps, &ds);
+    assert_eq!(ps["answered"], 3000, "{ps}");
+    assert_eq!(ps["misses"], 0, "{ps}");
+    assert_eq!(ds["notifies_skipped"], ds["cycles"], "{ds}");
+    assert_eq!(ds["faults"], 0, "{ds}");
+    assert!(ds["rt_budget"]["busy_fraction"].as_f64().is_some(), "the summary carries the budget: {ds}");
+}
+
+#[test]
+fn a_dedicated_core_is_refused_while_the_kernel_throttles() {
+    let _s = serial();
+    let throttled = rt::budget::RtBudget::read().is_some_and(|b| !b.unlimited());
+    let robot = unique_robot("dedicated");
+    let mut c = Command::new(bin("rmcd"));
+    c.args(["serve", "--robot", &robot, "--quiet", "--priority", "0", "--duration", "1", "--dedicated-core"]);
+    let out = Guard::spawn(&mut c).wait(Duration::from_secs(30));
+    let err = String::from_utf8_lossy(&out.stderr);
+    // The default wait is hybrid: a dedicated core needs spin, whatever the kernel.
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("needs wait = spin"), "{err}");
+    if throttled {
+        let mut c = Command::new(bin("rmcd"));
+        c.args(["serve", "--robot", &robot, "--quiet", "--priority", "0", "--duration", "1", "--dedicated-core"])
+            .args(["--wait", "spin"]);
+        let out = Guard::spawn(&mut c).wait(Duration::from_secs(30));
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert!(err.contains("dedicated core refused") && err.contains("sched_rt_runtime_us = -1"), "{err}");
     }
 }
 
 #[test]
 fn periodic_trigger_answers_the_newest_state() {
     let _s = serial();
-    full_run("periodic", "hybrid");
+    full_run("periodic", "hybrid", "block");
 }
 
 #[test]

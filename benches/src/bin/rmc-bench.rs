@@ -8,7 +8,7 @@
 use anyhow::{Context, Result, anyhow};
 use clap::{Parser, Subcommand};
 use hdrhistogram::Histogram;
-use rmc_benches::floors::{self, FloorRun, Wait};
+use rmc_benches::floors::{self, FloorRun, PingWait, Wait};
 use rmc_benches::{cyclictest, scaling};
 use rmcd::demo::pair::{self, PairOptions, PairOutcome};
 use serde_json::{Value, json};
@@ -206,9 +206,9 @@ impl Ctx {
         .map_err(|_| anyhow!("the ping thread panicked"))?
     }
 
-    /// The iceoryx2 ping-pong floor: pong (a process) on the daemon's CPU and priority, ping on
-    /// the plant's, at `period_ns` (0: lockstep).
-    fn iox_floor(&self, wait: Wait, period_ns: u64, deadline_ns: u64) -> Result<FloorRun> {
+    /// An iceoryx2 ping-pong floor: pong (a process) on the daemon's CPU and priority, waiting
+    /// by `wait`; ping on the plant's, waiting by `how`, at `period_ns` (0: lockstep).
+    fn iox_floor(&self, wait: Wait, how: PingWait, period_ns: u64, deadline_ns: u64) -> Result<FloorRun> {
         let robot = self.robot("iox");
         let mut pong = Command::new(&self.me)
             .args(["__pong", "--robot", &robot, "--wait", wait.name(), "--period-ns", &period_ns.to_string()])
@@ -217,7 +217,7 @@ impl Ctx {
             .spawn()
             .context("starting the pong process")?;
         let dur = self.duration;
-        let r = self.on_plant_side(move || floors::ping(&robot, period_ns, deadline_ns, dur, 2));
+        let r = self.on_plant_side(move || floors::ping(&robot, period_ns, deadline_ns, dur, 2, how));
         let deadline = Instant::now() + std::time::Duration::from_secs(15);
         while pong.try_wait()?.is_none() && Instant::now() < deadline {
             std::thread::sleep(std::time::Duration::from_millis(10));
@@ -246,13 +246,14 @@ impl Ctx {
         r
     }
 
-    /// rmc-sim + rmcd serve.
+    /// rmc-sim (waiting for its answers by `plant_wait`: `block` or `spin`) + rmcd serve.
     fn rmc(
         &self,
         tag: &str,
         config: Option<&Path>,
         mode: &str,
         serve_args: &[&str],
+        plant_wait: &str,
         duration: f64,
     ) -> Result<PairOutcome> {
         let dir = self.out.join("runs").join(tag);
@@ -268,11 +269,11 @@ impl Ctx {
         o.sim_cpu = Some(self.plant_cpu);
         o.serve_args = serve_args.iter().map(|s| s.to_string()).collect();
         o.serve_args.extend(["--cpu".into(), self.cpu.to_string(), "--priority".into(), self.priority.to_string()]);
+        o.sim_args.extend(["--wait".into(), plant_wait.into()]);
         if mode == "lockstep" {
             o.record = false;
-            // Plant time for about `duration` of wall time at the expected ~50–100 k cycles/s.
-            o.duration_s = duration * 50.0 * s.plant().period_s * 1000.0;
-            o.sim_args.extend(["--spin-us".into(), "100".into()]);
+            // Plant time for about `duration` of wall time at the expected ~100–250 k cycles/s.
+            o.duration_s = duration * 150.0 * s.plant().period_s * 1000.0;
         }
         pair::run_pair(&o, tag, &Arc::new(AtomicBool::new(false)))
     }
@@ -320,6 +321,17 @@ fn floor_json(r: &FloorRun) -> Value {
     json!({"rtt_us": pct(&r.rtt), "misses": r.misses, "sent": r.sent, "rate_per_s": r.sent as f64 / r.wall_s.max(1e-9)})
 }
 
+/// One rmc run of the tables: its tag (folder under `runs/`), the plant's and the daemon's wait.
+struct RunSpec {
+    key: String,
+    plant: &'static str,
+    wait: &'static str,
+}
+
+fn label(r: &RunSpec) -> String {
+    format!("rmc {}, {} plant", r.wait, if r.plant == "spin" { "spinning" } else { "blocking" })
+}
+
 fn bench(a: &Args) -> Result<()> {
     let quick = a.quick;
     let duration = a.duration.unwrap_or(if quick { 2.0 } else { 10.0 });
@@ -348,11 +360,15 @@ fn bench(a: &Args) -> Result<()> {
     let rates: Vec<f64> = if quick { vec![1000.0] } else { vec![1000.0, 10_000.0] };
     let waits = [Wait::Spin, Wait::Block, Wait::Hybrid];
     let periodic_waits: Vec<Wait> = if quick { vec![Wait::Hybrid] } else { waits.to_vec() };
+    // The spinning plant against each wait of the daemon (quick: the spin wait, target 3's).
+    let spinning_plant_waits: Vec<Wait> =
+        if quick { vec![Wait::Spin] } else { vec![Wait::Spin, Wait::Hybrid, Wait::Block] };
     let startup = 2.0; // daemon start (certificate) and process spawn, per rmc run
-    let per_rate = 4.0 * duration
+    let rmc_runs = waits.len() + spinning_plant_waits.len() + periodic_waits.len();
+    let per_rate = (2 + waits.len()) as f64 * duration
         + if ct_bin.is_some() { duration.ceil() } else { 0.0 }
-        + (waits.len() + periodic_waits.len()) as f64 * (duration + startup);
-    let lockstep = 2.0 * (duration + startup) + duration;
+        + rmc_runs as f64 * (duration + startup);
+    let lockstep = 2.0 * (duration + startup) + duration + 2.0;
     let joints = if quick { 0.0 } else { 2.0 * (duration + startup) };
     let pairs = if quick { 0.0 } else { 3.0 * (duration + startup) };
     let scaling_s = if a.no_scaling {
@@ -364,12 +380,13 @@ fn bench(a: &Args) -> Result<()> {
     };
     let window = a.window.map(|w| w + startup).unwrap_or(0.0);
     let planned = rates.len() as f64 * per_rate + lockstep + joints + pairs + scaling_s + window;
-    let steps = rates.len() * (5 + waits.len() + periodic_waits.len())
-        + 3
+    let steps = rates.len() * (4 + waits.len() + rmc_runs)
+        + 4
         + if quick { 0 } else { 5 }
         + usize::from(!a.no_scaling)
         + usize::from(a.window.is_some());
     let mach = machine(cpu, a.priority);
+    let budget = rt::budget::RtBudget::read();
     eprintln!(
         "rmc-bench: {} measurements of {duration} s, about {:.0} s in all{}; daemon side on CPU {cpu} at SCHED_FIFO {}, plant side on CPU {plant_cpu} at {} (rmc-sim: 70); {}",
         steps,
@@ -379,6 +396,10 @@ fn bench(a: &Args) -> Result<()> {
         a.priority.saturating_sub(10),
         mach["grant"].as_str().unwrap_or("")
     );
+    eprintln!(
+        "rmc-bench: real-time budget: {}",
+        budget.map_or("unknown (no /proc/sys/kernel/sched_rt_runtime_us)".to_string(), |b| b.describe())
+    );
     if ct_bin.is_none() {
         eprintln!(
             "rmc-bench: cyclictest not found: the wake-up floor is SKIPPED (install it: apt-get install rt-tests)"
@@ -387,8 +408,23 @@ fn bench(a: &Args) -> Result<()> {
     let mut p = Progress { start: Instant::now(), planned_s: planned, step: 0, steps };
     let mut text = String::new();
     let mut summary = json!({"machine": mach, "duration_s": duration, "quick": quick, "cpu": cpu, "plant_cpu": plant_cpu, "priority": a.priority});
+    summary["rt_budget"] = match budget {
+        Some(b) => {
+            json!({"sched_rt_runtime_us": b.runtime_us, "sched_rt_period_us": b.period_us, "kernel_share": b.kernel_share(), "busy_fraction": b.busy_fraction(), "unlimited": b.unlimited(), "text": b.describe()})
+        }
+        None => json!("unknown: /proc/sys/kernel/sched_rt_runtime_us not readable"),
+    };
     let mut overlay: Vec<plots::Distribution> = Vec::new();
     let mut targets: Vec<(String, bool, String)> = Vec::new();
+    let mut physical_text = String::from(
+        "\nQ0 the physical floor: two processes that both spin, back to back (rmc's JointState out, TorqueCommand back, rmc's QoS; the pong rests within the real-time budget, the ping polls until the deadline)\n",
+    );
+    let _ = writeln!(
+        physical_text,
+        "{:<34} {:>10} {:>10} {:>10} {:>10} {:>10} {:>12}",
+        "(µs)", "p50", "p99", "p99.9", "p99.99", "max", "round trips"
+    );
+    let mut stall_rows: Vec<(String, Value)> = Vec::new();
 
     for &rate in &rates {
         let period_ns = (1e9 / rate) as u64;
@@ -397,18 +433,38 @@ fn bench(a: &Args) -> Result<()> {
         let scen = scenario_at(&a.out, rate)?;
         let mut floor = serde_json::Map::new();
         let mut rmc_event = serde_json::Map::new();
+        let mut rmc_spinning = serde_json::Map::new();
         let mut rmc_periodic = serde_json::Map::new();
+        // The physical floor first: both sides spin.
+        p.next(&format!("floor: the physical floor (both spin), {rate:.0} Hz"));
+        let phys = ctx.iox_floor(Wait::Spin, PingWait::Spin, period_ns, deadline_ns)?;
+        ctx.write_hgrm(&format!("floor-physical-{tag}"), &phys.rtt)?;
+        if rate == 1000.0 {
+            overlay
+                .push(plots::Distribution { label: "physical floor (both spin)".into(), points: quantiles(&phys.rtt) });
+            summary["physical_floor"] =
+                json!({"rate_hz": rate, "rtt_us": pct(&phys.rtt), "sent": phys.sent, "misses": phys.misses});
+        }
+        let _ = writeln!(
+            physical_text,
+            "{:<34} {} {:>12}",
+            format!("physical floor, {rate:.0} Hz"),
+            cells(&pct(&phys.rtt)),
+            phys.rtt.len()
+        );
+        floor.insert("physical".into(), floor_json(&phys));
+        let pf = pct(&phys.rtt);
         for w in waits {
-            p.next(&format!("floor: iceoryx2 ping-pong, {} wait, {rate:.0} Hz", w.name()));
-            let r = ctx.iox_floor(w, period_ns, deadline_ns)?;
+            p.next(&format!("floor: blocking plant, pong {} wait, {rate:.0} Hz", w.name()));
+            let r = ctx.iox_floor(w, PingWait::Block, period_ns, deadline_ns)?;
             ctx.write_hgrm(&format!("floor-iox-{}-{tag}", w.name()), &r.rtt)?;
-            if rate == 1000.0 {
+            if rate == 1000.0 && w != Wait::Block {
                 overlay.push(plots::Distribution {
-                    label: format!("floor iceoryx2 {}", w.name()),
+                    label: format!("floor, blocking plant, {}", w.name()),
                     points: quantiles(&r.rtt),
                 });
             }
-            floor.insert(format!("iceoryx2_{}", w.name()), floor_json(&r));
+            floor.insert(format!("blocking_plant_{}", w.name()), floor_json(&r));
         }
         p.next(&format!("floor: unix-socket ping-pong, {rate:.0} Hz"));
         let r = ctx.uds_floor(period_ns, deadline_ns)?;
@@ -436,7 +492,7 @@ fn bench(a: &Args) -> Result<()> {
                         points: quantiles(&c.latency),
                     });
                 }
-                let v = json!({"latency_us": pct(&c.latency), "overflows": c.overflows, "max_us": c.max_us});
+                let v = json!({"latency_us": pct(&c.latency), "overflows": c.overflows, "max_us": c.max_us, "samples": c.latency.len()});
                 floor.insert("cyclictest".into(), v.clone());
                 Some(v)
             }
@@ -446,22 +502,30 @@ fn bench(a: &Args) -> Result<()> {
                 None
             }
         };
+        let mut runs: Vec<RunSpec> = Vec::new();
         for w in waits {
-            p.next(&format!("rmc: event trigger, {} wait, {rate:.0} Hz", w.name()));
-            let o = ctx.rmc(
-                &format!("event-{}-{tag}", w.name()),
-                Some(&scen),
-                "realtime",
-                &["--trigger", "event", "--wait", w.name()],
-                duration,
-            )?;
-            if rate == 1000.0 {
+            runs.push(RunSpec { key: format!("event-{}-{tag}", w.name()), plant: "block", wait: w.name() });
+        }
+        for &w in &spinning_plant_waits {
+            runs.push(RunSpec { key: format!("event-{}-spinplant-{tag}", w.name()), plant: "spin", wait: w.name() });
+        }
+        for r in &runs {
+            p.next(&format!("rmc: event trigger, {} wait, {} plant, {rate:.0} Hz", r.wait, r.plant));
+            let o =
+                ctx.rmc(&r.key, Some(&scen), "realtime", &["--trigger", "event", "--wait", r.wait], r.plant, duration)?;
+            let v = run_json(&o);
+            if rate == 1000.0 && (r.wait != "block" && (r.plant == "block" || r.wait == "spin")) {
                 overlay.push(plots::Distribution {
-                    label: format!("rmc round trip, {}", w.name()),
-                    points: hgrm_points(&a.out.join(format!("runs/event-{}-{tag}/plant/rtt.hgrm", w.name()))),
+                    label: format!("{} (round trip)", label(r)),
+                    points: hgrm_points(&a.out.join(format!("runs/{}/plant/rtt.hgrm", r.key))),
                 });
             }
-            rmc_event.insert(w.name().into(), run_json(&o));
+            stall_rows.push((format!("{} {rate:.0} Hz", label(r)), v.clone()));
+            if r.plant == "spin" {
+                rmc_spinning.insert(r.wait.into(), v);
+            } else {
+                rmc_event.insert(r.wait.into(), v);
+            }
         }
         for &w in &periodic_waits {
             p.next(&format!("rmc: periodic trigger, {} wait, {rate:.0} Hz", w.name()));
@@ -470,37 +534,99 @@ fn bench(a: &Args) -> Result<()> {
                 Some(&scen),
                 "realtime",
                 &["--trigger", "periodic", "--wait", w.name()],
+                "block",
                 duration,
             )?;
-            rmc_periodic.insert(w.name().into(), run_json(&o));
+            let v = run_json(&o);
+            stall_rows.push((format!("rmc periodic {}, blocking plant {rate:.0} Hz", w.name()), v.clone()));
+            rmc_periodic.insert(w.name().into(), v);
         }
         // Tables.
         text += &header(&format!(
-            "Q1 round trip, rmc (rmc-sim → rmcd → rmc-sim, event trigger) against the iceoryx2 ping-pong floor, {rate:.0} Hz"
+            "Q1 round trip, rmc (rmc-sim → rmcd → rmc-sim, event trigger) against the physical floor and the blocking-plant floors, {rate:.0} Hz"
         ));
+        let _ = writeln!(text, "{:<34} {}", "physical floor (both spin)", cells(&pf));
         for w in waits {
-            let f = &floor[&format!("iceoryx2_{}", w.name())]["rtt_us"];
+            let f = &floor[&format!("blocking_plant_{}", w.name())]["rtt_us"];
             let r = &rmc_event[w.name()]["rtt_us"];
-            let q = ratio(r, f);
-            let _ = writeln!(text, "{:<34} {}", format!("{} floor", w.name()), cells(f));
-            let _ = writeln!(text, "{:<34} {}", format!("{} rmc", w.name()), cells(r));
-            let _ = writeln!(text, "{:<34} {}", format!("{} rmc / floor", w.name()), ratio_cells(&q));
+            let qb = ratio(r, f);
+            let qp = ratio(r, &pf);
+            let _ = writeln!(text, "{:<34} {}", format!("blocking-plant floor, {}", w.name()), cells(f));
+            let _ = writeln!(text, "{:<34} {}", format!("rmc {}, blocking plant", w.name()), cells(r));
+            let _ = writeln!(text, "{:<34} {}", "  / blocking-plant floor", ratio_cells(&qb));
+            let _ = writeln!(text, "{:<34} {}", "  / physical floor", ratio_cells(&qp));
             targets.push(target(
-                format!("{rate:.0} Hz {}: round trip p50 and p99 ≤ 1.2 × iceoryx2 floor", w.name()),
-                &q,
+                format!(
+                    "{rate:.0} Hz {}, blocking plant: round trip p50 and p99 ≤ 1.2 × blocking-plant floor",
+                    w.name()
+                ),
+                &qb,
                 ["p50", "p99"],
                 1.2,
             ));
-            rmc_event[w.name()]["ratio_to_floor"] = q;
+            rmc_event[w.name()]["ratio_to_floor"] = qb;
+            rmc_event[w.name()]["ratio_to_physical_floor"] = qp;
+        }
+        for &w in &spinning_plant_waits {
+            let r = &rmc_spinning[w.name()]["rtt_us"];
+            let qp = ratio(r, &pf);
+            let _ = writeln!(text, "{:<34} {}", format!("rmc {}, spinning plant", w.name()), cells(r));
+            let _ = writeln!(text, "{:<34} {}", "  / physical floor", ratio_cells(&qp));
+            let f = &floor[&format!("blocking_plant_{}", w.name())]["rtt_us"];
+            let _ = writeln!(text, "{:<34} {}", "  / blocking-plant floor", ratio_cells(&ratio(r, f)));
+            rmc_spinning[w.name()]["ratio_to_physical_floor"] = qp;
         }
         let uds = &floor["unix_socket"]["rtt_us"];
         let _ = writeln!(text, "{:<34} {}", "unix socket (blocking) floor", cells(uds));
         let _ = writeln!(
             text,
             "{:<34} {}",
-            "block rmc / unix socket",
+            "rmc block / unix socket",
             ratio_cells(&ratio(&rmc_event["block"]["rtt_us"], uds))
         );
+        text += &header(&format!(
+            "Q1b rmcd's response (state published → torque published) against the physical floor's round trip, {rate:.0} Hz"
+        ));
+        let _ = writeln!(text, "{:<34} {}", "physical floor, round trip", cells(&pf));
+        for r in &runs {
+            let v = if r.plant == "spin" { &rmc_spinning[r.wait] } else { &rmc_event[r.wait] };
+            let resp = &v["response_us"];
+            let _ = writeln!(text, "{:<34} {}", label(r), cells(resp));
+            let q = ratio(resp, &pf);
+            let _ = writeln!(text, "{:<34} {}", "  / physical floor", ratio_cells(&q));
+            if r.plant == "spin" {
+                rmc_spinning[r.wait]["response_ratio_to_physical_floor"] = q;
+            } else {
+                rmc_event[r.wait]["response_ratio_to_physical_floor"] = q;
+            }
+        }
+        if rate == 1000.0 {
+            let resp = &rmc_spinning["spin"]["response_us"];
+            let (p50, p99) = (resp["p50"].as_f64().unwrap_or(f64::NAN), resp["p99"].as_f64().unwrap_or(f64::NAN));
+            let fp50 = pf["p50"].as_f64().unwrap_or(f64::NAN);
+            targets.push((
+                "1 kHz event/spin, spinning plant: response p50 ≤ 2 × physical floor's p50 round trip, p99 ≤ 10 µs"
+                    .into(),
+                p50 <= 2.0 * fp50 && p99 <= 10.0,
+                format!("p50 {p50:.2} µs (×{:.2} of {fp50:.2} µs), p99 {p99:.2} µs", p50 / fp50),
+            ));
+        }
+        text += &format!(
+            "\nQ1c where the response goes, per phase (µs; state_age: the plant's send and the wait's detection; compute: screening, law, shaping; send: iceoryx2 loan + copy + delivery; notify: the command event, none for a polling plant; bookkeeping: after the torque is out), {rate:.0} Hz\n{:<34} {:>10} {:>10} {:>10} {:>10} {:>10}\n",
+            "", "p50", "p99", "p99.9", "p99.99", "max"
+        );
+        for r in &runs {
+            let v = if r.plant == "spin" { &rmc_spinning[r.wait] } else { &rmc_event[r.wait] };
+            let _ = writeln!(text, "{}", label(r));
+            for ph in ["state_age", "compute", "send", "notify", "bookkeeping", "response"] {
+                let c = &v["phases_us"][ph];
+                if c["count"].as_u64().unwrap_or(0) > 0 {
+                    let _ = writeln!(text, "{:<34} {}", format!("  {ph}"), cells(c));
+                } else {
+                    let _ = writeln!(text, "{:<34} {:>10}", format!("  {ph}"), "none");
+                }
+            }
+        }
         text += &header(&format!("Q2 periodic trigger: rmcd's wake-up lateness against cyclictest, {rate:.0} Hz"));
         if let Some(c) = &ct {
             let _ = writeln!(text, "{:<34} {}", "cyclictest (floor)", cells(&c["latency_us"]));
@@ -522,71 +648,144 @@ fn bench(a: &Args) -> Result<()> {
                 rmc_periodic[w.name()]["ratio_to_cyclictest"] = q;
             }
         }
-        text += &format!("\nmisses at {rate:.0} Hz (plant side, of states published): ");
-        for w in waits {
-            let r = &rmc_event[w.name()];
-            text += &format!("event/{} {} of {}; ", w.name(), r["misses"], r["plant_cycles"]);
+        // Misses: rmc's against the host's (cyclictest's wake-ups later than the deadline).
+        let deadline_us = deadline_ns / 1000;
+        let host = ct.as_ref().map(|c| {
+            let n = over(&a.out.join(format!("cyclictest-{tag}.hist")), deadline_us, c);
+            (n, c["samples"].as_u64().unwrap_or(0))
+        });
+        text += &format!(
+            "\nQ1d misses at {rate:.0} Hz (plant side: states without a torque by the {deadline_us} µs deadline), against the host's wake-ups later than the deadline (cyclictest, same CPU, priority and period, the same bench run)\n"
+        );
+        let share = |m: u64, n: u64| if n > 0 { 100.0 * m as f64 / n as f64 } else { f64::NAN };
+        if let Some((m, n)) = host {
+            let _ =
+                writeln!(text, "{:<34} {:>8} of {:>8}  {:>7.3} %", "host: cyclictest over deadline", m, n, share(m, n));
+        }
+        let mut misses_json = serde_json::Map::new();
+        let mut miss_row = |name: String, v: &Value, text: &mut String| {
+            let (m, n) = (v["misses"].as_u64().unwrap_or(0), v["plant_cycles"].as_u64().unwrap_or(0));
+            let _ = writeln!(text, "{:<34} {:>8} of {:>8}  {:>7.3} %", name, m, n, share(m, n));
+            misses_json.insert(name, json!({"misses": m, "states": n, "percent": share(m, n)}));
+        };
+        for r in &runs {
+            let v = if r.plant == "spin" { &rmc_spinning[r.wait] } else { &rmc_event[r.wait] };
+            miss_row(label(r), v, &mut text);
         }
         for &w in &periodic_waits {
-            let r = &rmc_periodic[w.name()];
-            text += &format!("periodic/{} {} of {}; ", w.name(), r["misses"], r["plant_cycles"]);
+            miss_row(format!("rmc periodic {}, blocking plant", w.name()), &rmc_periodic[w.name()], &mut text);
         }
-        if let Some(c) = &ct {
-            text += &format!(
-                "cyclictest samples over the {} µs deadline: {}",
-                deadline_ns / 1000,
-                over(&a.out.join(format!("cyclictest-{tag}.hist")), deadline_ns / 1000, c)
-            );
+        if let Some((m, n)) = host {
+            misses_json
+                .insert("host_cyclictest_over_deadline".into(), json!({"samples": m, "of": n, "percent": share(m, n)}));
         }
-        text += "\n";
-        summary[tag.as_str()] = json!({"floor": floor, "rmc_event": rmc_event, "rmc_periodic": rmc_periodic});
+        if rate == 10_000.0 {
+            let pct_of = |v: &Value| share(v["misses"].as_u64().unwrap_or(0), v["plant_cycles"].as_u64().unwrap_or(0));
+            for (name, v) in [
+                ("10 kHz event/hybrid, blocking plant: misses ≤ 0.1 %", &rmc_event["hybrid"]),
+                ("10 kHz event/spin, spinning plant: misses ≤ 0.1 %", &rmc_spinning["spin"]),
+            ] {
+                let x = pct_of(v);
+                let h = host
+                    .map(|(m, n)| format!("; host (cyclictest over {deadline_us} µs) {:.3} %", share(m, n)))
+                    .unwrap_or_default();
+                targets.push((name.into(), x <= 0.1, format!("{x:.3} %{h}")));
+            }
+        }
+        summary[tag.as_str()] = json!({"floor": floor, "rmc_event": rmc_event, "rmc_spinning_plant": rmc_spinning, "rmc_periodic": rmc_periodic, "misses": misses_json});
     }
+    text = physical_text + &text;
 
     // Lockstep throughput.
-    p.next("floor: iceoryx2 ping-pong in lockstep (spin, as fast as answers come)");
-    let lf = ctx.iox_floor(Wait::Spin, 0, 100_000_000)?;
+    p.next("floor: the physical floor in lockstep (both spin, as fast as answers come)");
+    let lf = ctx.iox_floor(Wait::Spin, PingWait::Spin, 0, 100_000_000)?;
     let floor_rate = lf.sent as f64 / lf.wall_s.max(1e-9);
+    let floor_rtt_us = pct(&lf.rtt);
     let mut lock = serde_json::Map::new();
-    text += "\nQ3 lockstep throughput (rmc-sim --mode lockstep, rmcd --wait spin)\n";
-    let _ = writeln!(text, "{:<34} {:>12.0} round trips/s", "iceoryx2 ping-pong floor", floor_rate);
+    text += "\nQ3 lockstep throughput (rmc-sim --mode lockstep --wait spin, rmcd --wait spin; each side rests within the real-time budget)\n";
+    let _ = writeln!(
+        text,
+        "{:<34} {:>12.0} round trips/s (round trip p50 {:.2} µs)",
+        "physical floor, lockstep",
+        floor_rate,
+        floor_rtt_us["p50"].as_f64().unwrap_or(f64::NAN)
+    );
     let panda = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples/panda.toml");
-    for (name, cfg, target) in [("kelly-2link", None, 100_000.0), ("panda", Some(panda.as_path()), 50_000.0)] {
+    for (name, cfg, target_rate) in [("kelly-2link", None, 250_000.0), ("panda", Some(panda.as_path()), 150_000.0)] {
         p.next(&format!("rmc: lockstep, {name}"));
-        let o = ctx.rmc(&format!("lockstep-{name}"), cfg, "lockstep", &["--wait", "spin"], duration)?;
+        let s = match cfg {
+            Some(c) => config::Scenario::load(c)?,
+            None => config::Scenario::default_scenario(),
+        };
+        let physics_ns = scaling::plant_cycle_ns(&s, 2000, if quick { 5 } else { 15 }).map_err(|e| anyhow!("{e}"))?;
+        let o = ctx.rmc(&format!("lockstep-{name}"), cfg, "lockstep", &["--wait", "spin"], "spin", duration)?;
         let r = o.sim["cycles_per_s"].as_f64().unwrap_or(0.0);
+        let cycle_ns = 1e9 / r.max(1e-9);
+        let floor_cycle_ns = 1e9 / floor_rate.max(1e-9);
+        let ceiling = 1e9 / (physics_ns + floor_cycle_ns);
+        let rest_share =
+            o.sim["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3 / o.sim["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
+        let daemon_rest_share = o.serve["wait_outcomes"]["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3
+            / o.sim["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
         let _ = writeln!(
             text,
-            "{:<34} {:>12.0} cycles/s  (target ≥ {target:.0}; ×{:.2} of the floor)",
+            "{:<34} {:>12.0} cycles/s  (target ≥ {target_rate:.0}; ×{:.2} of the floor's round trips/s)",
             name,
             r,
             r / floor_rate
         );
-        targets.push((format!("lockstep {name} ≥ {target:.0} cycles/s"), r >= target, format!("{r:.0} cycles/s")));
+        let _ = writeln!(
+            text,
+            "{:<34} cycle {:.2} µs = plant physics {:.2} µs (Plant::step + measure, {} substeps, in process) + floor round trip {:.2} µs + the rest {:.2} µs (rests for the budget: plant {:.1} %, daemon {:.1} % of the time); ceiling with this physics {:.0} cycles/s",
+            "",
+            cycle_ns * 1e-3,
+            physics_ns * 1e-3,
+            s.plant().substeps,
+            floor_cycle_ns * 1e-3,
+            (cycle_ns - physics_ns - floor_cycle_ns) * 1e-3,
+            100.0 * rest_share,
+            100.0 * daemon_rest_share,
+            ceiling
+        );
+        targets.push((
+            format!("lockstep {name} ≥ {target_rate:.0} cycles/s"),
+            r >= target_rate,
+            format!("{r:.0} cycles/s (physics alone {:.2} µs a cycle)", physics_ns * 1e-3),
+        ));
+        stall_rows.push((format!("lockstep {name}"), run_json(&o)));
         lock.insert(
             name.into(),
-            json!({"cycles_per_s": r, "target": target, "ratio_to_floor": r / floor_rate, "run": run_json(&o)}),
+            json!({"cycles_per_s": r, "target": target_rate, "ratio_to_floor": r / floor_rate, "cycle_us": cycle_ns * 1e-3, "physics_us": physics_ns * 1e-3, "substeps": s.plant().substeps, "ceiling_with_physics_cycles_per_s": ceiling, "plant_rest_share": rest_share, "daemon_rest_share": daemon_rest_share, "run": run_json(&o)}),
         );
     }
-    summary["lockstep"] = json!({"floor_round_trips_per_s": floor_rate, "rmc": lock});
+    summary["lockstep"] = json!({"floor_round_trips_per_s": floor_rate, "floor_rtt_us": floor_rtt_us, "rmc": lock});
 
     // Round trip against joint count, and against pairs on one host.
     let mut memory = Vec::new();
     if !quick {
         let mut by_joints = vec![(2usize, summary["1000hz"]["rmc_event"]["hybrid"].clone())];
-        text += &header("Q4 round trip against joint count (1 kHz, event, hybrid)");
+        let pf = summary["physical_floor"]["rtt_us"].clone();
+        let bf = summary["1000hz"]["floor"]["blocking_plant_hybrid"]["rtt_us"].clone();
+        text += &header("Q4 round trip against joint count (1 kHz, event, hybrid, blocking plant)");
         for (n, file) in [(6usize, "ur5.toml"), (7, "panda.toml")] {
             p.next(&format!("rmc: {n} joints ({file}), 1 kHz"));
             let cfg = Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples").join(file);
-            let o = ctx.rmc(&format!("joints-{n}"), Some(&cfg), "realtime", &["--wait", "hybrid"], duration)?;
+            let o =
+                ctx.rmc(&format!("joints-{n}"), Some(&cfg), "realtime", &["--wait", "hybrid"], "block", duration)?;
             by_joints.push((n, run_json(&o)));
         }
         for (n, r) in &by_joints {
             let _ = writeln!(text, "{:<34} {}", format!("{n} joints, round trip"), cells(&r["rtt_us"]));
+            let _ =
+                writeln!(text, "{:<34} {}", "  / blocking-plant hybrid floor", ratio_cells(&ratio(&r["rtt_us"], &bf)));
+            let _ = writeln!(text, "{:<34} {}", "  / physical floor", ratio_cells(&ratio(&r["rtt_us"], &pf)));
             let _ = writeln!(text, "{:<34} {}", format!("{n} joints, rmcd compute"), cells(&r["compute_us"]));
             memory.push((format!("{n} joints"), r.clone()));
         }
         summary["by_joints"] = json!(by_joints.iter().map(|(n, r)| json!({"joints": n, "run": r})).collect::<Vec<_>>());
-        text += &header("Q5 round trip against sim/daemon pairs on one host (1 kHz, event, hybrid, 2 joints)");
+        text += &header(
+            "Q5 round trip against sim/daemon pairs on one host (1 kHz, event, hybrid, blocking plant, 2 joints)",
+        );
         let mut by_pairs = Vec::new();
         for k in [1usize, 2, 4] {
             p.next(&format!("rmc: {k} pair(s) at once"));
@@ -605,13 +804,46 @@ fn bench(a: &Args) -> Result<()> {
                 format!("{k} pair(s), all round trips"),
                 cells(&v["rtt_us"])
             );
+            let _ =
+                writeln!(text, "{:<34} {}", "  / blocking-plant hybrid floor", ratio_cells(&ratio(&v["rtt_us"], &bf)));
+            let _ = writeln!(text, "{:<34} {}", "  / physical floor", ratio_cells(&ratio(&v["rtt_us"], &pf)));
             by_pairs.push(v);
         }
         summary["by_pairs"] = json!(by_pairs);
     }
+    // Throttling and stalls: the control thread's spin loops (gaps > 10 ms) and responses > 10 ms.
+    text += "\nQ6a real-time throttling and stalls per run (daemon: gaps > 10 ms in its spin loops, i.e. off its CPU, and responses > 10 ms; rests the budget asked for)\n";
+    let _ = writeln!(
+        text,
+        "{:<44} {:>10} {:>12} {:>12} {:>12} {:>10}",
+        "", "spin gaps", "longest ms", "resp >10 ms", "rests /s", "rest %"
+    );
+    let mut stalls_json = serde_json::Map::new();
+    for (name, r) in &stall_rows {
+        let st = &r["stalls"];
+        let wall = r["plant_wall_s"].as_f64().unwrap_or(0.0).max(1e-9);
+        let rests = r["wait_outcomes"]["budget_rests"].as_f64().unwrap_or(0.0);
+        let rest_ms = r["wait_outcomes"]["budget_rest_ms"].as_f64().unwrap_or(0.0);
+        let _ = writeln!(
+            text,
+            "{:<44} {:>10} {:>12.1} {:>12} {:>12.0} {:>10.1}",
+            name,
+            st["spin_gaps"],
+            st["longest_spin_gap_ms"].as_f64().unwrap_or(0.0),
+            st["responses_over"],
+            rests / wall,
+            100.0 * rest_ms * 1e-3 / wall
+        );
+        stalls_json.insert(name.clone(), st.clone());
+    }
+    summary["stalls"] = Value::Object(stalls_json);
     // Memory, page faults, allocations.
     text += "\nQ6 memory and real-time hygiene per run (resident kB at start → end, peak; per cycle in steady state)\n";
     let mut mem_rows = vec![("1 kHz event hybrid".to_string(), summary["1000hz"]["rmc_event"]["hybrid"].clone())];
+    mem_rows.push((
+        "1 kHz event spin, spinning plant".to_string(),
+        summary["1000hz"]["rmc_spinning_plant"]["spin"].clone(),
+    ));
     mem_rows.extend(memory);
     for (name, r) in &mem_rows {
         let _ = writeln!(
@@ -696,7 +928,7 @@ fn bench(a: &Args) -> Result<()> {
         let hist = a.out.join("window-cyclictest.hist");
         let (b2, prio) = (b.clone(), a.priority.saturating_sub(1));
         let ct = std::thread::spawn(move || cyclictest::run(&b2, cpu, prio, 1000, w, &hist));
-        let o = ctx.rmc("window", Some(&scen), "realtime", &["--wait", "hybrid"], w)?;
+        let o = ctx.rmc("window", Some(&scen), "realtime", &["--wait", "hybrid"], "block", w)?;
         let c = ct.join().map_err(|_| anyhow!("cyclictest thread panicked"))??;
         let stalls =
             over(&a.out.join("window-cyclictest.hist"), 800, &json!({"max_us": c.max_us, "overflows": c.overflows}));
@@ -711,7 +943,12 @@ fn bench(a: &Args) -> Result<()> {
     }
 
     if !overlay.is_empty() {
-        plots::percentiles(&a.out.join("latency.png"), "round trip at 1 kHz: rmc against its floors", "µs", &overlay)?;
+        plots::percentiles(
+            &a.out.join("latency.png"),
+            "round trip at 1 kHz: rmc against the physical floor and the blocking-plant floors",
+            "µs",
+            &overlay,
+        )?;
     }
     text += "\nTargets\n";
     for (what, ok, fig) in &targets {
@@ -773,17 +1010,14 @@ fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
         .unwrap_or_default()
 }
 
-/// Adds the samples of a `.hgrm` (µs) into a histogram of ns (at each row's value).
+/// Adds the samples of a `.hgrm` (µs) into a histogram of ns: each row's new samples (its total
+/// count less the previous row's) at the row's value.
 fn merge_hgrm(h: &mut Histogram<u64>, path: &Path) {
-    for (q, v) in std::fs::read_to_string(path)
-        .ok()
-        .and_then(|t| latency::parse_hgrm(&t).ok())
-        .unwrap_or_default()
-        .iter()
-        .map(|r| (r.count, r.value))
-    {
-        if q > 0 {
-            h.saturating_record_n((v * 1000.0) as u64, q);
+    let mut seen = 0u64;
+    for r in std::fs::read_to_string(path).ok().and_then(|t| latency::parse_hgrm(&t).ok()).unwrap_or_default() {
+        if r.count > seen {
+            h.saturating_record_n((r.value * 1000.0) as u64, r.count - seen);
+            seen = r.count;
         }
     }
 }
@@ -794,6 +1028,17 @@ fn run_json(o: &PairOutcome) -> Value {
     json!({
         "rtt_us": o.sim["rtt_us"],
         "response_us": m["response_us"],
+        "phases_us": {
+            "state_age": m["state_age_us"], "compute": m["compute_us"], "send": m["send_us"],
+            "notify": m["notify_us"], "bookkeeping": m["bookkeeping_us"], "response": m["response_us"],
+        },
+        "notifies_skipped": o.serve["notifies_skipped"],
+        "wait_outcomes": o.serve["wait_outcomes"],
+        "stalls": o.serve["stalls"],
+        "rt_budget": o.serve["rt_budget"],
+        "plant_wait": o.sim["wait"],
+        "plant_wall_s": o.sim["wall_s"],
+        "plant_budget_rests": o.sim["budget_rests"],
         "compute_us": m["compute_us"],
         "wake_lateness_us": m["wake_lateness_us"],
         "plant_wake_lateness_us": o.sim["wake_lateness_us"],

@@ -51,6 +51,11 @@ pub struct ServeArgs {
     /// No per-cycle recording (cycles.csv) in --out; the summary and histograms stay.
     #[arg(long)]
     pub no_record: bool,
+    /// The control thread owns its CPU: spin the whole period, never rest or block (with
+    /// --wait spin; needs sched_rt_runtime_us = -1, refused otherwise). As [timing]
+    /// dedicated_core = true.
+    #[arg(long)]
+    pub dedicated_core: bool,
 }
 
 /// Runs `rmcd serve`; returns the exit code.
@@ -78,6 +83,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         stall_after: a.inject_stall,
         allow_insecure_config: a.allow_insecure_config,
         no_record: a.no_record,
+        dedicated_core: a.dedicated_core,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

@@ -54,6 +54,8 @@ pub struct ServeOptions {
     pub allow_insecure_config: bool,
     /// No per-cycle recording (`cycles.csv`), even with `out`.
     pub no_record: bool,
+    /// Override `[timing] dedicated_core` (with `wait = spin`).
+    pub dedicated_core: bool,
 }
 
 /// What a run produced.
@@ -149,8 +151,10 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         if let Some(p) = opts.priority {
             t.priority = p;
         }
+        t.dedicated_core |= opts.dedicated_core;
         t
     };
+    let budget = rt_budget(&timing)?;
     let law_name = opts.law.unwrap_or(s.controller().law);
     let p = s.plant().clone();
     let safety = s.file.safety.clone();
@@ -193,6 +197,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         envelope,
         duration_ns: opts.duration.map(|d| (d * 1e9) as u64),
         stall_after_ns: opts.stall_after.map(|d| (d * 1e9) as u64),
+        busy_fraction: budget.map_or(1.0, |b| b.busy_fraction()),
+        dedicated_core: timing.dedicated_core,
     };
     let robot = s.robot().to_string();
     let n_joints = s.model.dof();
@@ -303,6 +309,20 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     }
     for r in &grant.refusals {
         eprintln!("rmcd: warning: {r}");
+    }
+    let isolation = rt::budget::CpuIsolation::of(cpu);
+    if !opts.quiet {
+        match budget {
+            Some(b) => eprintln!("rmcd: real-time budget: {b}"),
+            None => eprintln!("rmcd: real-time budget: unknown (no /proc/sys/kernel/sched_rt_runtime_us)"),
+        }
+        if timing.dedicated_core && !(isolation.isolated && isolation.nohz_full) {
+            eprintln!(
+                "rmcd: warning: dedicated core: CPU {cpu} is{} in isolcpus= and{} in nohz_full= (see README, Benchmarks: a dedicated core)",
+                if isolation.isolated { "" } else { " not" },
+                if isolation.nohz_full { "" } else { " not" }
+            );
+        }
     }
     if timing.require_realtime && !granted {
         shared.stop.store(true, Ordering::Relaxed);
@@ -511,6 +531,29 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
         "metrics": Value::Object(metrics_json),
         "realtime_granted": granted,
+        "rt_budget": budget.map(|b| json!({
+            "sched_rt_runtime_us": b.runtime_us,
+            "sched_rt_period_us": b.period_us,
+            "kernel_share": b.kernel_share(),
+            "busy_fraction": if timing.dedicated_core { 1.0 } else { b.busy_fraction() },
+            "unlimited": b.unlimited(),
+            "text": b.describe(),
+        })),
+        "dedicated_core": {"on": timing.dedicated_core, "cpu": cpu, "isolcpus": isolation.isolated, "nohz_full": isolation.nohz_full},
+        "wait_outcomes": {
+            "found_at_once": counters.found_at_once,
+            "found_spinning": counters.found_spinning,
+            "found_blocked": counters.found_blocked,
+            "budget_rests": counters.budget_rests,
+            "budget_rest_ms": counters.budget_rest_ns as f64 * 1e-6,
+        },
+        "notifies_skipped": counters.notifies_skipped,
+        "stalls": {
+            "threshold_ms": rt_loop::STALL_NS as f64 * 1e-6,
+            "spin_gaps": counters.spin_stalls,
+            "longest_spin_gap_ms": counters.longest_spin_stall_ns as f64 * 1e-6,
+            "responses_over": total.h[metrics::id::RESPONSE].count_between(rt_loop::STALL_NS, u64::MAX),
+        },
         "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals},
     });
     let rows = match writer {
@@ -532,6 +575,34 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     Ok(ServeReport { summary, code: 0 })
+}
+
+/// The machine's real-time budget, and the dedicated-core check: a control thread that spins
+/// the whole period is throttled (stalled for ~50 ms a second) unless `sched_rt_runtime_us` is
+/// −1, so that mode is refused with the reason while the kernel throttles.
+fn rt_budget(timing: &config::TimingSection) -> Result<Option<rt::budget::RtBudget>> {
+    let budget = rt::budget::RtBudget::read();
+    if timing.dedicated_core {
+        if timing.wait != WaitStrategy::Spin {
+            return Err(anyhow!("timing.dedicated_core spins the whole period: it needs wait = spin"));
+        }
+        match budget {
+            Some(b) if b.unlimited() => {}
+            Some(b) => {
+                return Err(anyhow!(
+                    "dedicated core refused: the kernel throttles real-time threads ({}), so a control thread that spins the whole period would stall ~{} ms every second; set sched_rt_runtime_us = -1 (sysctl -w kernel.sched_rt_runtime_us=-1) on a CPU set apart (isolcpus=, nohz_full=), or use wait = spin without dedicated_core, which rests within the budget",
+                    format_args!("sched_rt_runtime_us = {} of sched_rt_period_us = {}", b.runtime_us, b.period_us),
+                    (b.period_us - b.runtime_us).max(0) / 1000
+                ));
+            }
+            None => {
+                return Err(anyhow!(
+                    "dedicated core refused: /proc/sys/kernel/sched_rt_runtime_us is not readable, so real-time throttling cannot be known to be off"
+                ));
+            }
+        }
+    }
+    Ok(budget)
 }
 
 /// The writer of `cycles.csv` ([`crate::record`]): polls the ring (never blocks on it), flushes

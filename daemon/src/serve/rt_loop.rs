@@ -4,9 +4,15 @@
 //! heap allocation, takes no lock shared with other threads, logs nothing and does no syscall
 //! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
 //! swap; requests arrive through an atomic mailbox.
+//!
+//! The spin waits stay inside the kernel's real-time budget ([`rt::budget`]): before a spin the
+//! thread rests (sleeps) what its [`SpinLedger`] says it owes, so that it is never throttled in
+//! the middle of a period; with a dedicated core (throttling off) it spins all the time. The
+//! command's notification is left out when the plant says it polls for the answer
+//! ([`state_flags::ANSWER_POLLED`]).
 use super::expect;
 use super::intake::{Intake, Verdict};
-use super::metrics::Metrics;
+use super::metrics::{Metrics, id};
 use super::phase::PhaseLock;
 use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
 pub use crate::record::CycleRecord;
@@ -17,7 +23,8 @@ use dynamics::{JointVector, Model, Workspace, joint_vector};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
+use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
+use rt::budget::SpinLedger;
 use rt::now_ns;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
@@ -126,7 +133,28 @@ pub struct Counters {
     pub steady_allocations: u64,
     /// Cycles counted for [`Counters::steady_allocations`].
     pub steady_cycles: u64,
+    /// Commands sent without the event notification (the plant polls: ANSWER_POLLED).
+    pub notifies_skipped: u64,
+    /// States found by the first poll of a wait (already there).
+    pub found_at_once: u64,
+    /// States found while spinning.
+    pub found_spinning: u64,
+    /// States found after blocking on the event (or after the stale deadline's wait).
+    pub found_blocked: u64,
+    /// Rests (sleeps) the real-time budget asked for, and their total (ns).
+    pub budget_rests: u64,
+    /// Total time of those rests (ns).
+    pub budget_rest_ns: u64,
+    /// Gaps longer than [`STALL_NS`] between two clock reads of a spin loop: the thread was
+    /// off its CPU (real-time throttling, or the host took the vCPU).
+    pub spin_stalls: u64,
+    /// The longest such gap (ns).
+    pub longest_spin_stall_ns: u64,
 }
+
+/// A gap in a spin loop longer than this is a stall (ns): 10 ms, the scale of real-time
+/// throttling (the rest of a second beyond `sched_rt_runtime_us`) and of host preemption.
+pub const STALL_NS: u64 = 10_000_000;
 
 /// The loop's fixed configuration.
 #[derive(Debug)]
@@ -148,6 +176,20 @@ pub struct LoopConfig {
     pub duration_ns: Option<u64>,
     /// Fault injection: the loop hangs (sleeps) from this many ns after start.
     pub stall_after_ns: Option<u64>,
+    /// The busy share the spin waits keep within ([`rt::budget::RtBudget::busy_fraction`]);
+    /// 1: no limit (a dedicated core, or throttling off).
+    pub busy_fraction: f64,
+    /// Dedicated core: spin waits spin the whole period and never block (needs real-time
+    /// throttling off; checked at start).
+    pub dedicated_core: bool,
+}
+
+impl LoopConfig {
+    /// The shortest rest the budget takes (ns): 50 µs, at most a quarter of the period;
+    /// shorter ones are deferred and paid together.
+    pub fn min_rest_ns(&self) -> u64 {
+        if self.period_ns == 0 { 50_000 } else { (self.period_ns / 4).min(50_000) }
+    }
 }
 
 /// The control thread's state.
@@ -196,6 +238,8 @@ pub struct ControlLoop {
     last_swap: u64,
     /// Periodic trigger: the clock's phase against the plant's publications.
     phase: PhaseLock,
+    /// The real-time budget's account of this thread's busy time.
+    ledger: SpinLedger,
 }
 
 impl std::fmt::Debug for ControlLoop {
@@ -253,6 +297,11 @@ impl ControlLoop {
             last_wake: 0,
             last_swap: 0,
             phase: PhaseLock::new(cfg.period_ns, PhaseLock::default_lead_ns(cfg.period_ns)),
+            ledger: SpinLedger::new(
+                if cfg.dedicated_core { 1.0 } else { cfg.busy_fraction },
+                cfg.min_rest_ns(),
+                now_ns(),
+            ),
             cfg,
         }
     }
@@ -368,14 +417,17 @@ impl ControlLoop {
 
     /// Event trigger: the next state, by the configured wait strategy. `None` when none came
     /// before the stale deadline.
+    ///
+    /// Spin and hybrid first rest what the real-time budget asks for (right after the last
+    /// answer, when the next state is furthest away; a hybrid wait sleeps until just before
+    /// the expected arrival anyway), then poll until a window past the expected arrival, then
+    /// block on the event. A dedicated core polls until the stale deadline and never rests.
     fn wait_state(&mut self) -> Option<(JointState, u128)> {
         let now = now_ns();
-        let stale_at = if self.shared.stop.load(Ordering::Relaxed) {
-            now + 2 * self.cfg.period_ns
-        } else {
-            now + self.cfg.stale_ns
-        };
+        let stop = self.shared.stop.load(Ordering::Relaxed);
+        let stale_at = if stop { now + 2 * self.cfg.period_ns } else { now + self.cfg.stale_ns };
         if let Some(s) = self.newest() {
+            self.counters.found_at_once += 1;
             return Some(s);
         }
         match self.cfg.wait {
@@ -386,28 +438,72 @@ impl ControlLoop {
                 // (`expect.rs`).
                 let p = self.cfg.period_ns;
                 let expected = expect::next_state_at(now, self.last_stamp, self.last_sent, self.reaction, p);
-                if self.cfg.wait == WaitStrategy::Hybrid && expected > now.saturating_add(self.cfg.early_ns) {
-                    rt::sleep_until_ns(expected - self.cfg.early_ns);
+                // The spin window: up to `spin` past the expected arrival (at most a period),
+                // never past the stale deadline (a hostile stamp cannot make this spin forever);
+                // a dedicated core spins until the stale deadline.
+                let spin_end = if self.cfg.dedicated_core && !stop {
+                    stale_at
+                } else {
+                    now.max(expected.min(stale_at)).saturating_add(self.cfg.spin_ns.min(p))
+                };
+                let natural = if self.cfg.wait == WaitStrategy::Hybrid {
+                    expected.saturating_sub(self.cfg.early_ns).max(now)
+                } else {
+                    now
+                };
+                let rest_end = now.saturating_add(self.ledger.rest_before(now, spin_end));
+                if rest_end > natural {
+                    self.counters.budget_rests += 1;
+                    self.counters.budget_rest_ns += rest_end - natural;
                 }
-                // Bounded spin: at most one period, so that SCHED_FIFO is never throttled; never
-                // past the stale deadline (a hostile stamp cannot make this spin forever).
-                let spin_end =
-                    now_ns().max(expected.min(stale_at)).saturating_add(self.cfg.spin_ns.min(self.cfg.period_ns));
-                while now_ns() < spin_end {
-                    if let Some(s) = self.newest() {
-                        return Some(s);
-                    }
-                    std::hint::spin_loop();
+                let wake = natural.max(rest_end);
+                if wake > now {
+                    self.ledger.rest_begins(now);
+                    rt::sleep_until_ns(wake.min(stale_at));
+                    self.ledger.rest_ends(now_ns());
+                }
+                if let Some(s) = self.spin_until(spin_end) {
+                    self.counters.found_spinning += 1;
+                    return Some(s);
                 }
             }
         }
+        self.ledger.rest_begins(now_ns());
+        let mut got = None;
         while now_ns() < stale_at {
             wait_event_until(&self.state_listener, stale_at.min(now_ns() + 100_000_000));
             if let Some(s) = self.newest() {
-                return Some(s);
+                self.counters.found_blocked += 1;
+                got = Some(s);
+                break;
             }
         }
-        None
+        self.ledger.rest_ends(now_ns());
+        got
+    }
+
+    /// Polls for a state until `end` (at least once), counting the gaps of this loop longer
+    /// than [`STALL_NS`] (the thread was off its CPU: throttled, or the host's). A dedicated
+    /// core's long spin also stops for a stop request.
+    #[inline]
+    fn spin_until(&mut self, end: u64) -> Option<(JointState, u128)> {
+        let mut last = now_ns();
+        loop {
+            if let Some(s) = self.newest() {
+                return Some(s);
+            }
+            let t = now_ns();
+            let gap = t.saturating_sub(last);
+            if gap > STALL_NS {
+                self.counters.spin_stalls += 1;
+                self.counters.longest_spin_stall_ns = self.counters.longest_spin_stall_ns.max(gap);
+            }
+            last = t;
+            if t >= end || (self.cfg.dedicated_core && self.shared.stop.load(Ordering::Relaxed)) {
+                return None;
+            }
+            std::hint::spin_loop();
+        }
     }
 
     fn handle_requests(&mut self, seq: u64) {
@@ -438,7 +534,7 @@ impl ControlLoop {
     #[inline]
     fn answer(&mut self, s: &JointState, t_wake: u64) {
         let n = self.n;
-        self.metrics.record(0, t_wake.saturating_sub(s.stamp_ns));
+        self.metrics.record(id::STATE_AGE, t_wake.saturating_sub(s.stamp_ns));
         let valid = s.validate(n).is_ok();
         let (q, qd) = if valid {
             (joint_vector(&s.q[..n]), joint_vector(&s.qd[..n]))
@@ -526,12 +622,23 @@ impl ControlLoop {
         let t_c = now_ns();
         cmd.stamp_ns = t_c;
         let _ = self.cmd_pub.send_copy(cmd);
-        let _ = self.cmd_notifier.notify();
-        let t_p = now_ns();
-        self.metrics.record(1, t_c - t_wake);
-        self.metrics.record(2, t_p - t_c);
+        let t_s = now_ns();
+        // A plant that polls for its answer needs no event: leave out the notification (a
+        // syscall, and the interrupt that wakes a plant blocked on it).
+        let t_p = if s.flags & state_flags::ANSWER_POLLED != 0 {
+            self.counters.notifies_skipped += 1;
+            t_s
+        } else {
+            let _ = self.cmd_notifier.notify();
+            let t = now_ns();
+            self.metrics.record(id::NOTIFY, t - t_s);
+            t
+        };
+        self.metrics.record(id::COMPUTE, t_c - t_wake);
+        self.metrics.record(id::SEND, t_s - t_c);
+        self.metrics.record(id::PUBLISH, t_p - t_c);
         let response = t_p.saturating_sub(s.stamp_ns);
-        self.metrics.record(3, response);
+        self.metrics.record(id::RESPONSE, response);
         let mut rec = CycleRecord {
             seq: s.seq,
             stamp_ns: s.stamp_ns,
@@ -574,6 +681,7 @@ impl ControlLoop {
         self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
         self.shared.last_seq.store(s.seq, Ordering::Relaxed);
         self.shared.heartbeat.fetch_add(1, Ordering::Release);
+        self.metrics.record(id::BOOKKEEPING, now_ns().saturating_sub(t_p));
         if t_p > self.last_swap + 1_000_000_000 {
             self.swap_metrics(t_p);
         }
@@ -703,22 +811,36 @@ impl ControlLoop {
                 },
                 Trigger::Periodic => {
                     let t_k = next_wake;
+                    let now = now_ns();
+                    self.ledger.rest_begins(now);
                     match self.cfg.wait {
                         WaitStrategy::Block => rt::sleep_until_ns(t_k),
                         WaitStrategy::Spin | WaitStrategy::Hybrid => {
-                            let early = if self.cfg.wait == WaitStrategy::Hybrid {
+                            let early = if self.cfg.dedicated_core {
+                                u64::MAX
+                            } else if self.cfg.wait == WaitStrategy::Hybrid {
                                 self.cfg.early_ns
                             } else {
                                 self.cfg.spin_ns
                             };
-                            rt::sleep_until_ns(t_k.saturating_sub(early));
+                            // The budget's rest first (a spin window of most of the period
+                            // would otherwise be throttled); it may make this wake-up late.
+                            let natural = t_k.saturating_sub(early);
+                            let rest_end = now.saturating_add(self.ledger.rest_before(now, t_k));
+                            if rest_end > natural.max(now) {
+                                self.counters.budget_rests += 1;
+                                self.counters.budget_rest_ns += rest_end - natural.max(now);
+                            }
+                            rt::sleep_until_ns(natural.max(rest_end));
+                            self.ledger.rest_ends(now_ns());
                             while now_ns() < t_k {
                                 std::hint::spin_loop();
                             }
                         }
                     }
+                    self.ledger.rest_ends(now_ns());
                     let woke = now_ns();
-                    self.metrics.record(4, woke.saturating_sub(t_k));
+                    self.metrics.record(id::WAKE_LATENESS, woke.saturating_sub(t_k));
                     // Woken a whole period late or more (a host stall): skip the lost periods
                     // instead of running them back to back, late, and count them.
                     let mut nominal = t_k + p;
@@ -729,7 +851,7 @@ impl ControlLoop {
                     }
                     if self.last_wake > 0 {
                         let p = woke - self.last_wake;
-                        self.metrics.record(5, p.abs_diff(self.cfg.period_ns));
+                        self.metrics.record(id::PERIOD_JITTER, p.abs_diff(self.cfg.period_ns));
                     }
                     self.last_wake = woke;
                     let mut got = self.newest();
@@ -739,10 +861,12 @@ impl ControlLoop {
                         // it; following late states would drift the clock past the deadline.
                         self.counters.waited_for_state += 1;
                         let until = t_k + p / 2;
+                        self.ledger.rest_begins(now_ns());
                         while got.is_none() && now_ns() < until {
                             wait_event_until(&self.state_listener, until);
                             got = self.newest();
                         }
+                        self.ledger.rest_ends(now_ns());
                     }
                     let taken = got.map(|(s, origin)| (s, self.take_in(&s, origin, now_ns())));
                     if let Some((s, Taken::Answer)) = &taken {

@@ -1,5 +1,7 @@
 //! The two loops: lockstep (the plant waits for every answer) and real time (absolute-time
-//! periods with a deadline).
+//! periods with a deadline), each waiting for its answers in one of two ways ([`PlantWait`]):
+//! blocking on the command event, as an ordinary driver does, or polling, as a fieldbus master
+//! or a hardware-in-the-loop rig does.
 use super::faults::Faults;
 use super::record::{Recorder, Row};
 use super::stats::Stats;
@@ -24,6 +26,21 @@ pub enum Mode {
     Realtime,
 }
 
+/// How the plant waits for the torque that answers its state.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum PlantWait {
+    /// Poll `--spin-us` after publishing, then block on the command event until the deadline
+    /// (real time) or the answer (lockstep): a driver that sleeps between its I/O.
+    Block,
+    /// Poll, never block: the plant spins from just before each period's start (so that its
+    /// state goes out on time, not a wake-up late) until the answer or the deadline, as a
+    /// fieldbus master's cycle or a hardware-in-the-loop rig does, and flags its states
+    /// `ANSWER_POLLED` so that the controller leaves out its notification. In lockstep the
+    /// spin rests within the kernel's real-time budget ([`rt::budget`]), preferably while an
+    /// answer is late.
+    Spin,
+}
+
 /// Everything a run needs.
 pub struct Sim {
     pub plant: Plant,
@@ -44,7 +61,23 @@ pub struct Sim {
     /// Lockstep: give up after this long without an answer (ns).
     pub give_up_ns: u64,
     pub quiet: bool,
+    /// How the answers are awaited.
+    pub wait: PlantWait,
+    /// Spin wait in real time: wake this long before each period's start and spin to it (ns).
+    pub wake_early_ns: u64,
+    /// Spin wait in lockstep: the busy share to keep within (the real-time budget's).
+    pub busy_fraction: f64,
 }
+
+/// Lockstep spin: an answer later than this (ns) finds the controller resting or slow, and
+/// the plant rests with it, in pieces of [`LOCKSTEP_REST_PIECE_NS`], while it owes rest.
+pub const LOCKSTEP_LATE_NS: u64 = 10_000;
+/// See [`LOCKSTEP_LATE_NS`].
+pub const LOCKSTEP_REST_PIECE_NS: u64 = 20_000;
+/// Lockstep spin: the shortest rest the budget asks for (ns).
+pub const LOCKSTEP_REST_NS: u64 = 50_000;
+/// Lockstep spin: owing more rest than this (ns), the plant rests at once.
+pub const LOCKSTEP_REST_CAP_NS: u64 = 200_000;
 
 /// How a lockstep run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -204,55 +237,107 @@ impl Sim {
     /// Lockstep: publish k, wait (without a clock) for its answer, step. A silent controller
     /// gets the state again every `resend` (each counted as a miss of that attempt); after
     /// `give_up` without an answer (the controller died, or hangs) the run ends.
+    ///
+    /// The spin wait polls for every answer; it rests (sleeps) within the real-time budget,
+    /// in short pieces while an answer is late (the controller resting or slow, so that the two
+    /// rest together), and all at once when it owes more than [`LOCKSTEP_REST_CAP_NS`].
     pub fn run_lockstep(&mut self) -> LockstepEnd {
         let mut end = LockstepEnd::Done;
         let tty = std::io::stderr().is_terminal();
         let mut last = Instant::now();
         let mut k = 0u64;
+        let spin = self.wait == PlantWait::Spin;
+        let polled = if spin { state_flags::ANSWER_POLLED } else { 0 };
+        let mut ledger = rt::budget::SpinLedger::new(self.busy_fraction, LOCKSTEP_REST_NS, now_ns());
         while !self.done() {
             if let Some(ms) = self.faults.freeze_ms.get(&k) {
                 std::thread::sleep(Duration::from_millis(*ms));
             }
             let mut answer = Answer::default();
-            let mut flags = 0;
+            let mut flags = polled;
             if self.faults.drop.contains(&k) {
                 self.stats.dropped += 1;
             } else {
                 self.publish(k, flags);
             }
             self.stats.cycles += 1;
-            let mut sent_at = Instant::now();
-            let first_sent = sent_at;
-            let spin_end = now_ns() + self.spin_ns;
-            while answer.tau.is_none() && now_ns() < spin_end {
-                self.drain(k, &mut answer);
-                std::hint::spin_loop();
-            }
-            while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
-                ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
-                self.drain(k, &mut answer);
-                if answer.tau.is_none() && first_sent.elapsed() >= Duration::from_nanos(self.give_up_ns) {
-                    end = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
-                    break;
+            let first_sent = now_ns();
+            let mut sent_at = first_sent;
+            if spin {
+                loop {
+                    self.drain(k, &mut answer);
+                    if answer.tau.is_some() || self.stop.load(Ordering::Relaxed) {
+                        break;
+                    }
+                    let t = now_ns();
+                    let waited = t - sent_at;
+                    if waited > LOCKSTEP_LATE_NS && ledger.debt_at(t) > 0.0 {
+                        ledger.rest_begins(t);
+                        rt::sleep_until_ns(t + LOCKSTEP_REST_PIECE_NS);
+                        ledger.rest_ends(now_ns());
+                    }
+                    if t - first_sent >= self.give_up_ns {
+                        end = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
+                        break;
+                    }
+                    if waited >= self.resend_ns {
+                        self.stats.resends += 1;
+                        flags = polled | state_flags::RESEND;
+                        self.publish(k, flags);
+                        sent_at = now_ns();
+                    }
+                    if waited > 1_000_000 {
+                        self.progress(&mut last, tty);
+                    }
+                    std::hint::spin_loop();
                 }
-                if answer.tau.is_none() && sent_at.elapsed() >= Duration::from_nanos(self.resend_ns) {
-                    self.stats.resends += 1;
-                    flags = state_flags::RESEND;
-                    self.publish(k, flags);
-                    sent_at = Instant::now();
+            } else {
+                let spin_end = first_sent + self.spin_ns;
+                while answer.tau.is_none() && now_ns() < spin_end {
+                    self.drain(k, &mut answer);
+                    std::hint::spin_loop();
                 }
-                self.progress(&mut last, tty);
+                while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
+                    ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
+                    self.drain(k, &mut answer);
+                    let t = now_ns();
+                    if answer.tau.is_none() && t - first_sent >= self.give_up_ns {
+                        end = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
+                        break;
+                    }
+                    if answer.tau.is_none() && t - sent_at >= self.resend_ns {
+                        self.stats.resends += 1;
+                        flags = state_flags::RESEND;
+                        self.publish(k, flags);
+                        sent_at = now_ns();
+                    }
+                    self.progress(&mut last, tty);
+                }
             }
             if answer.tau.is_none() {
                 break; // stopped while waiting, or given up
             }
             self.step_and_record(k, answer, true);
+            if spin {
+                // Owing too much (the controller did not rest enough with us): rest now.
+                let t = now_ns();
+                if ledger.debt_at(t) > LOCKSTEP_REST_CAP_NS as f64 {
+                    ledger.rest_begins(t);
+                    rt::sleep_until_ns(t + (ledger.debt_at(t) / ledger.fraction()) as u64);
+                    ledger.rest_ends(now_ns());
+                }
+            }
             k += 1;
-            self.progress(&mut last, tty);
+            if k % 1024 == 0 {
+                self.progress(&mut last, tty);
+            }
         }
         if tty && !self.quiet {
             eprintln!();
         }
+        let (rests, rested) = ledger.rests();
+        self.stats.rests = rests;
+        self.stats.rest_ns = rested;
         self.end_of_run(k);
         end
     }
@@ -266,9 +351,20 @@ impl Sim {
         let t0 = now_ns() + 1_000_000;
         let mut k = 0u64;
         let mut frozen_until = 0u64;
+        let spin = self.wait == PlantWait::Spin;
+        let flags = if spin { state_flags::ANSWER_POLLED } else { 0 };
         while !self.done() {
             let t_k = t0 + k * period_ns;
-            rt::sleep_until_ns(t_k);
+            if spin {
+                // A fieldbus master's cycle start: wake a little early and spin to the tick, so
+                // that the state goes out at t_k, not a wake-up late.
+                rt::sleep_until_ns(t_k.saturating_sub(self.wake_early_ns));
+                while now_ns() < t_k {
+                    std::hint::spin_loop();
+                }
+            } else {
+                rt::sleep_until_ns(t_k);
+            }
             let woke = now_ns();
             self.stats.wake.saturating_record(woke.saturating_sub(t_k).max(1));
             // The plant itself woke a whole period late (a host stall): the robot kept moving
@@ -304,10 +400,11 @@ impl Sim {
                 rt::sleep_until_ns(t_k + self.deadline_ns);
                 self.drain(k, &mut Answer::default());
             } else {
-                let stamp = self.publish(k, 0);
+                let stamp = self.publish(k, flags);
                 let deadline = t_k + self.deadline_ns;
                 let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
-                let spin_end = stamp + self.spin_ns;
+                // The spinning plant polls until the deadline: it promised (ANSWER_POLLED).
+                let spin_end = if spin { deadline } else { stamp + self.spin_ns };
                 loop {
                     let now = now_ns();
                     if now >= visible {
@@ -324,7 +421,12 @@ impl Sim {
                         continue;
                     }
                     let until = if now < visible { visible.min(deadline) } else { deadline };
-                    ipc_types::ports::wait_event_until(&self.cmd_listener, until);
+                    if spin {
+                        // Only a delayed torque path (fault injection) gets here.
+                        rt::sleep_until_ns(until);
+                    } else {
+                        ipc_types::ports::wait_event_until(&self.cmd_listener, until);
+                    }
                 }
             }
             self.step_and_record(k, answer, false);

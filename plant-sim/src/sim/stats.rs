@@ -27,6 +27,10 @@ pub struct Stats {
     pub overruns: u64,
     /// Records the writer could not take (real-time mode only; lockstep never drops).
     pub record_dropped: u64,
+    /// Rests the lockstep spin took for the real-time budget.
+    pub rests: u64,
+    /// Their total (ns).
+    pub rest_ns: u64,
     /// Round trip: state publish → torque receipt (ns).
     pub rtt: Histogram<u64>,
     /// Lateness of the plant's own periodic wake-ups (ns), real-time mode.
@@ -47,6 +51,8 @@ impl Default for Stats {
             frozen: 0,
             overruns: 0,
             record_dropped: 0,
+            rests: 0,
+            rest_ns: 0,
             rtt: latency::histogram(),
             wake: latency::histogram(),
         }
@@ -68,6 +74,8 @@ impl Stats {
             "frozen_periods": self.frozen,
             "plant_overruns": self.overruns,
             "record_dropped": self.record_dropped,
+            "budget_rests": self.rests,
+            "budget_rest_ms": self.rest_ns as f64 * 1e-6,
             "rtt_us": latency::percentiles_us(&self.rtt),
             "wake_lateness_us": latency::percentiles_us(&self.wake),
         })
