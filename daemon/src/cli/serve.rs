@@ -55,6 +55,11 @@ pub struct ServeArgs {
     /// overrides [service] metrics.
     #[arg(long, value_name = "ADDR")]
     pub metrics: Option<String>,
+    /// The control thread owns its CPU: spin the whole period, never rest or block (with
+    /// --wait spin; needs sched_rt_runtime_us = -1, refused otherwise). As [timing]
+    /// dedicated_core = true.
+    #[arg(long)]
+    pub dedicated_core: bool,
 }
 
 /// Runs `rmcd serve`; returns the exit code.
@@ -83,6 +88,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         allow_insecure_config: a.allow_insecure_config,
         no_record: a.no_record,
         metrics: a.metrics.clone(),
+        dedicated_core: a.dedicated_core,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
