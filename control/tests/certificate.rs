@@ -24,7 +24,7 @@ fn constants_match_a_hand_derivation() {
     let tb = TrajectoryBounds { b0: 1.0, b1: 0.8, b2: 1.5 };
     let d = disturbance_constants(1.0, 0.5, 0.25, tb.b1);
     assert_eq!(d, [1.0 + 0.5 * 0.8 + 0.25, 0.0, 0.5, 0.0]);
-    let g = Gains { k_a: 800.0, k_c: 400.0, mu: 1.5 };
+    let g = Gains::scalar(800.0, 400.0, 1.5, 2);
     let c = certify(&mb, &tb, d, g, 0.1, 0.2, 1e-4);
     let (r11, r12, r13, r14) = (2.0, 0.5, 0.3, 10.0);
     let c0 = r11 * 1.5 + (r12 + r13) * 0.64 + r14;
@@ -65,7 +65,7 @@ fn constants_match_a_hand_derivation() {
     assert!((c.envelope(0.0) - (2.0 * c.v0 / e).sqrt()).abs() < 1e-12);
     assert!((c.envelope(1e6) - c.e_bound).abs() < 1e-9);
     // Too small a k_a: infeasible, and the message says what k_a would do.
-    let bad = certify(&mb, &tb, d, Gains { k_a: 20.0, ..g }, 0.1, 0.2, 1e-4);
+    let bad = certify(&mb, &tb, d, Gains::scalar(20.0, 400.0, 1.5, 2), 0.1, 0.2, 1e-4);
     assert!(!bad.feasible && !bad.guaranteed);
     assert!(bad.warnings.iter().any(|w| w.contains("raise k_a")), "{:?}", bad.warnings);
 }

@@ -26,14 +26,14 @@ fn all_laws(model: &Model, dt: f64) -> Vec<Box<dyn Controller>> {
     let lo: Vec<f64> = theta.iter().map(|x| x - 0.1 * x.abs()).collect();
     let hi: Vec<f64> = theta.iter().map(|x| x + 0.1 * x.abs()).collect();
     vec![
-        Box::new(PaperLaw::new(model.clone(), Reference::Table(table.clone()), dt, 50.0, 100.0, 5.0)),
-        Box::new(PaperLaw::new(model.clone(), Reference::Online(t.clone()), dt, 50.0, 100.0, 5.0)),
-        Box::new(PaperLaw::new(model.clone(), Reference::Table(table), dt, 50.0, 0.0, 5.0)),
-        Box::new(PdGravity::new(model.clone(), t.clone(), dt, 50.0, 5.0)),
-        Box::new(ComputedTorque::new(model.clone(), t.clone(), dt, 5.0)),
-        Box::new(SlotineLi::new(model.clone(), t.clone(), dt, 50.0, 5.0, 0.0, 0.05)),
-        Box::new(SlotineLi::new(model.clone(), t.clone(), dt, 50.0, 5.0, 3.0, 0.05)),
-        Box::new(Adaptive::new(model.clone(), t, dt, 50.0, 5.0, 0.01, lo, hi)),
+        Box::new(PaperLaw::new(model.clone(), Reference::Table(table.clone()), dt, Gains::scalar(50.0, 100.0, 5.0, n))),
+        Box::new(PaperLaw::new(model.clone(), Reference::Online(t.clone()), dt, Gains::scalar(50.0, 100.0, 5.0, n))),
+        Box::new(PaperLaw::new(model.clone(), Reference::Table(table), dt, Gains::scalar(50.0, 0.0, 5.0, n))),
+        Box::new(PdGravity::new(model.clone(), t.clone(), dt, Gains::scalar(50.0, 0.0, 5.0, n))),
+        Box::new(ComputedTorque::new(model.clone(), t.clone(), dt, Gains::scalar(0.0, 0.0, 5.0, n))),
+        Box::new(SlotineLi::new(model.clone(), t.clone(), dt, Gains::scalar(50.0, 0.0, 5.0, n), 0.0, 0.05)),
+        Box::new(SlotineLi::new(model.clone(), t.clone(), dt, Gains::scalar(50.0, 0.0, 5.0, n), 3.0, 0.05)),
+        Box::new(Adaptive::new(model.clone(), t, dt, Gains::scalar(50.0, 0.0, 5.0, n), 0.01, lo, hi)),
     ]
 }
 
@@ -66,8 +66,8 @@ fn precomputed_and_online_feedforward_agree_at_the_samples() {
         let t = sinusoid(n);
         let dt = 0.001;
         let table = FeedforwardTable::build(&model, &t, dt, 300, false);
-        let mut pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, 40.0, 80.0, 3.0);
-        let mut onl = PaperLaw::new(model.clone(), Reference::Online(t), dt, 40.0, 80.0, 3.0);
+        let mut pre = PaperLaw::new(model.clone(), Reference::Table(table), dt, Gains::scalar(40.0, 80.0, 3.0, n));
+        let mut onl = PaperLaw::new(model.clone(), Reference::Online(t), dt, Gains::scalar(40.0, 80.0, 3.0, n));
         for k in [0u64, 1, 17, 150, 299] {
             let q = joint_vector(&(0..n).map(|i| 0.1 * i as f64 - 0.2).collect::<Vec<_>>());
             let qd = joint_vector(&(0..n).map(|i| 0.3 - 0.05 * i as f64).collect::<Vec<_>>());
@@ -91,9 +91,7 @@ fn with_a_vanishing_model_the_law_is_the_robust_feedback_alone() {
         model.clone(),
         Reference::Table(FeedforwardTable::build(&model, &t, 0.001, 100, false)),
         0.001,
-        k_a,
-        k_c,
-        mu,
+        Gains::scalar(k_a, k_c, mu, 2),
     );
     for k in [0u64, 10, 99] {
         let q = joint_vector(&[0.4, -0.3]);
@@ -111,11 +109,11 @@ fn with_a_vanishing_model_the_law_is_the_robust_feedback_alone() {
 fn the_paper_law_is_feedforward_minus_robust_feedback() {
     let model = builtin("panda").unwrap();
     let t = sinusoid(7);
-    let mut law = PaperLaw::new(model.clone(), Reference::Online(t.clone()), 0.001, 25.0, 300.0, 2.0);
+    let mut law = PaperLaw::new(model.clone(), Reference::Online(t.clone()), 0.001, Gains::scalar(25.0, 300.0, 2.0, 7));
     let q = joint_vector(&[0.1, -0.7, 0.2, -2.0, 0.1, 1.4, 0.6]);
     let qd = joint_vector(&[0.1; 7]);
     let d = t.sample(0.042);
-    let er = Errors::new(&d, &q, &qd, 2.0);
+    let er = Errors::new(&d, &q, &qd, &joint_vector(&[2.0; 7]));
     let mut ws = Workspace::new();
     let ff = modified_rnea(&model, &mut ws, &d.q, &d.qd, &er.er_d, &er.er_dd, Gravity::On);
     let expect = ff - er.es * (25.0 + 300.0 * er.e.norm_squared());

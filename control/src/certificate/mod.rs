@@ -19,6 +19,9 @@ pub mod design;
 
 /// The envelope `‖e(t)‖ ≤ bound(t)` of a certificate, evaluated by the daemon every cycle (no
 /// allocation, `Copy`).
+// The tube variant carries per-joint arrays: boxing it would make the envelope allocate and
+// stop being `Copy`, and the control thread copies it without allocating.
+#[allow(clippy::large_enum_variant)]
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Envelope {
     /// Theorem 1's: `√(2V(t)/ε)`, `V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f`.

@@ -394,13 +394,16 @@ fn segment(
     Ok(acc)
 }
 
+/// Widths of the enclosures of `ID0`, `M0` and `C0` over a time box.
+type Oscillation = (DVector<f64>, DMatrix<f64>, DMatrix<f64>);
+
 /// Oscillation of `ID0`, `M0`, `C0` over a time box `[t0, t1]` (widths of their enclosures).
 fn oscillation(
     s: &TubeSetup,
     th0: &ThetaBox,
     t0: f64,
     t1: f64,
-) -> Result<(DVector<f64>, DMatrix<f64>, DMatrix<f64>), QuantityError> {
+) -> Result<Oscillation, QuantityError> {
     let model = s.model;
     let [q, v, a] = s.traj.enclose(t0, t1);
     let phi = inverse_dynamics(model, &q, &v, &a, th0, Gravity::On).map_err(qerr)?;

@@ -80,7 +80,17 @@ mod tests {
         let mut m = [0.0; MAX_JOINTS];
         b[..2].copy_from_slice(&[100.0, 50.0]);
         m[..2].copy_from_slice(&[2.0, 0.5]);
-        Envelope::Tube(TubeEnvelope { v_f, v0: v_f, alpha, b_min: 50.0, n: 2, b, m_hat_diag: m })
+        Envelope::Tube(TubeEnvelope {
+            v_f,
+            v0: v_f,
+            alpha,
+            b_min: 50.0,
+            n: 2,
+            b,
+            m_hat_diag: m,
+            w_coef: 0.0,
+            k_a: [0.0; MAX_JOINTS],
+        })
     }
 
     fn check(env: Envelope, accel: f64, lead: f64, nq: f64) -> EnvelopeCheck {
