@@ -22,7 +22,7 @@ fn quick_bench_measures_rmc_against_its_floors() {
     }
     let r = &s["1000hz"];
     for w in ["spin", "block", "hybrid"] {
-        let floor = &r["floor"][format!("iceoryx2_{w}")];
+        let floor = &r["floor"][format!("blocking_plant_{w}")];
         assert!(floor["rtt_us"]["p50"].as_f64().unwrap() > 0.0, "{floor}");
         assert!(floor["sent"].as_u64().unwrap() >= 500, "1 s at 1 kHz, less the periods lost to host stalls: {floor}");
         let rmc = &r["rmc_event"][w];
@@ -32,8 +32,15 @@ fn quick_bench_measures_rmc_against_its_floors() {
         let q = rmc["ratio_to_floor"]["p50"].as_f64().unwrap();
         let want = rmc["rtt_us"]["p50"].as_f64().unwrap() / floor["rtt_us"]["p50"].as_f64().unwrap();
         assert!((q - want).abs() < 1e-9 * want, "{q} vs {want}");
+        // And against the physical floor (both processes spin) of the same run.
+        let qp = rmc["ratio_to_physical_floor"]["p50"].as_f64().unwrap();
+        let wantp = rmc["rtt_us"]["p50"].as_f64().unwrap() / r["floor"]["physical"]["rtt_us"]["p50"].as_f64().unwrap();
+        assert!((qp - wantp).abs() < 1e-9 * wantp, "{qp} vs {wantp}");
         assert!(out.join(format!("floor-iox-{w}-1000hz.hgrm")).exists());
     }
+    // The physical floor (both processes spin) is measured, with its histogram.
+    let phys = s["physical_floor"]["rtt_us"]["p50"].as_f64().unwrap();
+    assert!(phys > 0.0 && out.join("floor-physical-1000hz.hgrm").exists(), "{}", s["physical_floor"]);
     assert!(r["floor"]["unix_socket"]["rtt_us"]["p50"].as_f64().unwrap() > 0.0);
     // cyclictest: measured when installed, said to be skipped otherwise.
     let ct = &r["floor"]["cyclictest"];
@@ -46,6 +53,8 @@ fn quick_bench_measures_rmc_against_its_floors() {
     assert!(!s["targets"].as_array().unwrap().is_empty());
     let png = std::fs::read(out.join("latency.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
-    assert!(stdout.contains("Q1 round trip") && stdout.contains("rmc / floor") && stdout.contains("Targets"));
+    for t in ["Q0 the physical floor", "Q1 round trip", "/ blocking-plant floor", "/ physical floor", "Targets"] {
+        assert!(stdout.contains(t), "{t}: {stdout}");
+    }
     let _ = std::fs::remove_dir_all(&out);
 }

@@ -1,6 +1,7 @@
 //! Chatter and saturation of a torque sequence, per joint: the fraction of cycles at the
 //! torque limit, and the rate of sign flips of the torque increment `Δτ_k = τ_k − τ_{k−1}`
-//! (beyond a deadband of 0.1 % of the limit). A smooth tracking torque flips its increment
+//! (beyond a deadband: 0.1 % of the limit, and at least 1 % of the joint's peak `|τ_i|` so far,
+//! so that sensor noise rippling a smooth torque by a hair is not called chatter). A smooth tracking torque flips its increment
 //! twice per period of the motion (a rate near 0); a bang-bang limit cycle flips nearly every
 //! cycle (a rate near 1). A run is flagged when a joint flips on more than 20 % of its cycles
 //! (chatter) or sits at its limit on more than 1 % (saturation): never "good tracking".
@@ -21,8 +22,14 @@ pub struct EffortMeter {
     sign: [i8; MAX_JOINTS],
     at_limit: [u64; MAX_JOINTS],
     flips: [u64; MAX_JOINTS],
+    peak: [f64; MAX_JOINTS],
     cycles: u64,
 }
+
+/// The deadband as a fraction of the torque limit.
+pub const BAND_OF_LIMIT: f64 = 1e-3;
+/// The deadband as a fraction of the peak torque so far.
+pub const BAND_OF_PEAK: f64 = 1e-2;
 
 /// What an [`EffortMeter`] saw, per joint.
 #[derive(Clone, Debug, PartialEq)]
@@ -71,8 +78,8 @@ impl Effort {
 }
 
 impl EffortMeter {
-    /// For `n` joints with these torque limits (N·m; infinite: no limit, and a deadband of
-    /// 1e-6 N·m).
+    /// For `n` joints with these torque limits (N·m; infinite: no limit, the deadband then
+    /// follows the peak torque alone).
     pub fn new(limits: &[f64], n: usize) -> EffortMeter {
         let mut limit = [f64::INFINITY; MAX_JOINTS];
         for (l, x) in limit.iter_mut().zip(limits.iter().take(n)) {
@@ -85,6 +92,7 @@ impl EffortMeter {
             sign: [0; MAX_JOINTS],
             at_limit: [0; MAX_JOINTS],
             flips: [0; MAX_JOINTS],
+            peak: [0.0; MAX_JOINTS],
             cycles: 0,
         }
     }
@@ -99,7 +107,11 @@ impl EffortMeter {
             if lim.is_finite() && t.abs() >= 0.995 * lim {
                 self.at_limit[i] += 1;
             }
-            let band = if lim.is_finite() { 1e-3 * lim } else { 1e-6 };
+            if t.is_finite() {
+                self.peak[i] = self.peak[i].max(t.abs());
+            }
+            let of_limit = if lim.is_finite() { BAND_OF_LIMIT * lim } else { 0.0 };
+            let band = of_limit.max(BAND_OF_PEAK * self.peak[i]).max(1e-6);
             if self.last[i].is_finite() {
                 let d = t - self.last[i];
                 let s: i8 = if d > band {
@@ -168,5 +180,19 @@ mod tests {
             m.push(&joint_vector(&[5.0 + if k % 2 == 0 { 0.05 } else { -0.05 }]));
         }
         assert_eq!(m.effort().flip_rate[0], 0.0, "±0.05 N·m is inside 0.1 % of 100 N·m");
+    }
+
+    #[test]
+    fn without_a_limit_the_band_follows_the_peak_torque() {
+        // No limit: a ripple of 0.2 % of a 5 N·m torque is noise, one of 10 % is chatter.
+        let mut hair = EffortMeter::new(&[f64::INFINITY], 1);
+        let mut wide = EffortMeter::new(&[f64::INFINITY], 1);
+        for k in 0..1000 {
+            let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
+            hair.push(&joint_vector(&[5.0 + 0.01 * sign]));
+            wide.push(&joint_vector(&[5.0 + 0.5 * sign]));
+        }
+        assert_eq!(hair.effort().flip_rate[0], 0.0);
+        assert!(wide.effort().flip_rate[0] > 0.99 && !wide.effort().smooth());
     }
 }

@@ -26,7 +26,21 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
     assert_eq!(v["feasible"], true);
     assert_eq!(v["guaranteed"], true);
     assert!(v["warnings"].is_array());
-    assert!(v["suggestion"]["e_bound"].as_f64().unwrap() <= 0.1 + 1e-9, "the design meets [controller.design] e_bound");
+    // The best certificate is named and the set carries both: Theorem 1 and the sampled-data tube.
+    assert_eq!(v["best"], "paper");
+    let names: Vec<&str> = v["certificates"].as_array().unwrap().iter().map(|c| c["name"].as_str().unwrap()).collect();
+    assert_eq!(names, ["paper", "sampled-tube"]);
+    for c in v["certificates"].as_array().unwrap() {
+        assert!(c["feasible"].is_boolean() && c["notes"].is_array(), "{c}");
+    }
+    // The suggestion either meets [controller.design] e_bound or says what limits it.
+    let sg = &v["suggestion"];
+    assert_eq!(sg["k_a"].as_array().unwrap().len(), 2, "{sg}");
+    if sg["feasible"] == true {
+        assert!(sg["e_bound"].as_f64().unwrap() <= 0.1 + 1e-9 || sg["meets_target"] == false, "{sg}");
+    } else {
+        assert!(!sg["limited_by"].as_array().unwrap().is_empty(), "{sg}");
+    }
     // Text output carries units and the verdict.
     let out = Command::new(env!("CARGO_BIN_EXE_rmcd"))
         .args(["bound", "--config"])

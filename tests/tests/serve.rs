@@ -317,13 +317,20 @@ fn consecutive_deadline_misses_fault_and_withhold_the_watchdog() {
     let plant = sim(&robot, &["--mode", "lockstep", "--duration", "3600"]);
     until_state(&robot, d.id(), "fault", Duration::from_secs(60)).expect("the consecutive-miss fault");
     let _ = sock.collect(Duration::from_millis(300)); // a ping already in flight
-    let after = sock.collect(Duration::from_millis(2000));
-    assert!(pings(&after).is_empty(), "no watchdog ping once deadlines do not hold: {after:?}");
     let cycles = |m: &[(Duration, String)]| {
         m.iter()
             .filter_map(|(_, t)| t.split(", ").nth(1)?.strip_suffix(" cycles")?.parse::<u64>().ok())
             .collect::<Vec<_>>()
     };
+    // STATUS comes once a second from the supervisor, which a loaded machine may delay: collect
+    // for at least 2 s, and on until two STATUS lines came (at most 20 s).
+    let mut after = Vec::new();
+    let t0 = std::time::Instant::now();
+    while t0.elapsed() < Duration::from_secs(20) && (t0.elapsed() < Duration::from_secs(2) || cycles(&after).len() < 2)
+    {
+        after.extend(sock.collect(Duration::from_millis(500)));
+    }
+    assert!(pings(&after).is_empty(), "no watchdog ping once deadlines do not hold: {after:?}");
     let c = cycles(&after);
     assert!(c.len() >= 2 && c.last() > c.first(), "the loop runs on (STATUS cycles grow): {after:?}");
     drop(plant);

@@ -398,12 +398,7 @@ fn segment(
 type Oscillation = (DVector<f64>, DMatrix<f64>, DMatrix<f64>);
 
 /// Oscillation of `ID0`, `M0`, `C0` over a time box `[t0, t1]` (widths of their enclosures).
-fn oscillation(
-    s: &TubeSetup,
-    th0: &ThetaBox,
-    t0: f64,
-    t1: f64,
-) -> Result<Oscillation, QuantityError> {
+fn oscillation(s: &TubeSetup, th0: &ThetaBox, t0: f64, t1: f64) -> Result<Oscillation, QuantityError> {
     let model = s.model;
     let [q, v, a] = s.traj.enclose(t0, t1);
     let phi = inverse_dynamics(model, &q, &v, &a, th0, Gravity::On).map_err(qerr)?;

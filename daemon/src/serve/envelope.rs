@@ -128,7 +128,8 @@ mod tests {
     fn the_limit_adds_the_margin_and_the_noise() {
         let c = check(tube(1e-4, 2.0), 0.0, 0.0, 3e-3);
         let nq = (2.0 * 9e-6f64).sqrt();
-        assert!((c.limit(1e6) - (1.5 * (2e-6f64).sqrt() + nq)).abs() < 1e-12);
+        // (1 + margin) √(2V_f/b_min) + ‖n_q‖.
+        assert!((c.limit(1e6) - (1.5 * (2.0 * 1e-4 / 50.0f64).sqrt() + nq)).abs() < 1e-12);
     }
 
     #[test]

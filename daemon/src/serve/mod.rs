@@ -375,12 +375,12 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let isolation = rt::budget::CpuIsolation::of(cpu);
     if !opts.quiet {
         match budget {
-            Some(b) => eprintln!("rmcd: real-time budget: {b}"),
-            None => eprintln!("rmcd: real-time budget: unknown (no /proc/sys/kernel/sched_rt_runtime_us)"),
+            Some(b) => crate::log_info!("real-time budget: {b}"),
+            None => crate::log_info!("real-time budget: unknown (no /proc/sys/kernel/sched_rt_runtime_us)"),
         }
         if timing.dedicated_core && !(isolation.isolated && isolation.nohz_full) {
-            eprintln!(
-                "rmcd: warning: dedicated core: CPU {cpu} is{} in isolcpus= and{} in nohz_full= (see README, Benchmarks: a dedicated core)",
+            crate::log_warn!(
+                "dedicated core: CPU {cpu} is{} in isolcpus= and{} in nohz_full= (see README, Benchmarks: a dedicated core)",
                 if isolation.isolated { "" } else { " not" },
                 if isolation.nohz_full { "" } else { " not" }
             );
