@@ -1,10 +1,15 @@
 //! The Monte Carlo campaign: many plants drawn from Ψ (plus its corners), each run in-process
-//! under each law (RK4 plant library, no IPC), with ‖e(t)‖ checked against the certified
-//! envelope at every sample.
+//! under each law (RK4 plant library, no IPC). The certified law's ‖e(t)‖ is checked against
+//! the best certificate's envelope at every sample (no certificate: no check, said so); every
+//! law's torque is measured for chatter and saturation after settling (control::effort).
+//! With equal torque, each baseline's feedback gains are scaled until its peak torque on the
+//! nominal plant matches the certified law's, so that the error comparison is fair.
 use crate::setup;
 use anyhow::Result;
 use config::{DrawMode, LawName, Scenario};
-use control::certificate::Certificate;
+use control::Gains;
+use control::certificate::Envelope;
+use control::effort::{Effort, EffortMeter};
 use plant_sim::Plant;
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -22,8 +27,10 @@ pub struct RunResult {
     pub rms_torque: f64,
     /// Samples where ‖e(t)‖ exceeded the envelope.
     pub violations: u64,
-    /// The largest ratio ‖e(t)‖ / envelope(t).
+    /// The largest ratio ‖e(t)‖ / envelope(t) (0 without an envelope check).
     pub worst_ratio: f64,
+    /// Chatter and saturation of the torque after settling.
+    pub effort: Effort,
 }
 
 /// The results of one law over every plant.
@@ -31,6 +38,10 @@ pub struct RunResult {
 pub struct LawSummary {
     /// Law name.
     pub law: String,
+    /// Whether the envelope was checked for this law (the certified law, a certificate holds).
+    pub checked: bool,
+    /// The factor its feedback gains were scaled by (1: the scenario's; see [`equal_torque_scale`]).
+    pub gain_scale: f64,
     /// One result per plant.
     pub runs: Vec<RunResult>,
 }
@@ -60,6 +71,46 @@ impl LawSummary {
     pub fn worst_ratio(&self) -> f64 {
         self.runs.iter().map(|r| r.worst_ratio).fold(0.0, f64::max)
     }
+    /// Runs whose torque chattered on some joint after settling.
+    pub fn chattering_runs(&self) -> usize {
+        self.runs.iter().filter(|r| !r.effort.chattering().is_empty()).count()
+    }
+    /// Runs whose torque sat at a limit on more than 1 % of the cycles after settling.
+    pub fn saturating_runs(&self) -> usize {
+        self.runs.iter().filter(|r| !r.effort.saturating().is_empty()).count()
+    }
+    /// The largest increment flip rate of any joint in any run.
+    pub fn worst_flip_rate(&self) -> f64 {
+        self.runs.iter().flat_map(|r| r.effort.flip_rate.iter().copied()).fold(0.0, f64::max)
+    }
+    /// The largest fraction of cycles at a limit of any joint in any run.
+    pub fn worst_saturated(&self) -> f64 {
+        self.runs.iter().flat_map(|r| r.effort.saturated.iter().copied()).fold(0.0, f64::max)
+    }
+}
+
+/// The envelope the campaign checks the certified law against: the best feasible certificate's
+/// (its start is the scenario's, which every plant of the campaign shares), or none.
+pub fn envelope(certs: &setup::Certificates) -> Option<(&'static str, Envelope)> {
+    certs.best().map(|b| (b.name, b.envelope))
+}
+
+/// The law a certificate covers: the paper's law with the scenario's gains.
+pub fn certified(law: LawName) -> bool {
+    law == LawName::Paper
+}
+
+/// `gains` with the feedback scaled by `f`: `K_a`, `K_c` (and `Λ` for computed torque, whose
+/// only feedback gain it is).
+pub fn scaled(law: LawName, gains: Gains, f: f64) -> Gains {
+    let mut g = gains;
+    if law == LawName::ComputedTorque {
+        g.mu *= f;
+    } else {
+        g.k_a *= f;
+        g.k_c *= f;
+    }
+    g
 }
 
 /// Whether ‖e‖ = `e` leaves the envelope `env` (with a rounding margin of 1e-9 relative):
@@ -68,18 +119,22 @@ pub fn violates(e: f64, env: f64) -> bool {
     !e.is_finite() || e > env * (1.0 + 1e-9) + 1e-12
 }
 
-/// Runs one plant under one law for `duration_s`.
+/// Runs one plant under one law (with these gains) for `duration_s`; `envelope`: check ‖e(t)‖
+/// against it.
 pub fn run_one(
     s: &Scenario,
     plant: &mut Plant,
     law: LawName,
-    cert: &Certificate,
+    gains: Gains,
+    envelope: Option<&Envelope>,
     duration_s: f64,
     settle_s: f64,
 ) -> Result<RunResult> {
-    let mut ctl = setup::controller(s, law, duration_s)?;
+    let mut ctl = setup::controller_with(s, law, duration_s, gains)?;
     let dt = s.plant().period_s;
     let n = plant.dof();
+    let limits = setup::plant_bounds(s)?.tau_max;
+    let mut meter = EffortMeter::new(&limits, n);
     let steps = (duration_s / dt).round() as u64;
     let (mut se, mut st, mut peak, mut maxs, mut viol, mut worst) = (0.0, 0.0, 0.0f64, 0.0f64, 0u64, 0.0f64);
     for k in 0..steps {
@@ -90,16 +145,19 @@ pub fn run_one(
         let e = (0..n).map(|i| (qt[i] - d.q[i]).powi(2)).sum::<f64>().sqrt();
         let tau = ctl.torque(k, &q, &qd);
         let applied = plant.step(&tau);
-        let env = cert.envelope(t);
-        if violates(e, env) {
-            viol += 1;
+        if let Some(env) = envelope {
+            let b = env.bound(t);
+            if violates(e, b) {
+                viol += 1;
+            }
+            worst = worst.max(if e.is_finite() { e / b.max(1e-300) } else { f64::INFINITY });
         }
-        worst = worst.max(e / env.max(1e-300));
         se += e * e;
         st += (0..n).map(|i| applied[i] * applied[i]).sum::<f64>();
         peak = (0..n).fold(peak, |m, i| m.max(applied[i].abs()));
         if t >= settle_s {
-            maxs = maxs.max(e);
+            maxs = maxs.max(if e.is_finite() { e } else { f64::INFINITY });
+            meter.push(&tau);
         }
     }
     let m = steps.max(1) as f64;
@@ -110,7 +168,39 @@ pub fn run_one(
         rms_torque: (st / m).sqrt(),
         violations: viol,
         worst_ratio: worst,
+        effort: meter.effort(),
     })
+}
+
+/// The peak torque (N·m) of `law` with `gains` on the nominal plant (Ψ's midpoint).
+fn nominal_peak(s: &Scenario, law: LawName, gains: Gains, duration_s: f64, settle_s: f64) -> Result<f64> {
+    let mut c = s.clone();
+    c.file.plant.draw.mode = DrawMode::Nominal;
+    let mut p = Plant::from_scenario(&c, s.plant().seed)?;
+    Ok(run_one(s, &mut p, law, gains, None, duration_s, settle_s)?.peak_torque)
+}
+
+/// The factor [`scaled`] needs for `law`'s peak torque on the nominal plant to match the
+/// certified (paper) law's there: bisection on a log scale over [10⁻³, 10³], 14 steps (a
+/// factor within 1 % of the match, where the peak grows with the gains). The torque limits cap
+/// both peaks: a law that saturates at every scale gets the scale whose peak is nearest.
+pub fn equal_torque_scale(s: &Scenario, law: LawName, duration_s: f64, settle_s: f64) -> Result<f64> {
+    let g = setup::gains(s);
+    let target = nominal_peak(s, LawName::Paper, g, duration_s, settle_s)?;
+    if law == LawName::Paper {
+        return Ok(1.0);
+    }
+    let (mut lo, mut hi) = (-3.0f64, 3.0f64);
+    for _ in 0..14 {
+        let mid = 0.5 * (lo + hi);
+        let peak = nominal_peak(s, law, scaled(law, g, 10f64.powf(mid)), duration_s, settle_s)?;
+        if peak > target || !peak.is_finite() {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    Ok(10f64.powf(0.5 * (lo + hi)))
 }
 
 /// The plants of a campaign: the corners of Ψ that matter — every coordinate at its low end,
@@ -152,23 +242,42 @@ pub fn make_plant(s: &Scenario, label: &str) -> Result<Plant> {
     }
 }
 
+/// How the campaign runs.
+#[derive(Clone, Copy, Debug)]
+pub struct CampaignOptions<'a> {
+    /// Uniform draws (the corners are added).
+    pub plants: usize,
+    /// Simulated time per run (s).
+    pub duration_s: f64,
+    /// "After settling" from here (s).
+    pub settle_s: f64,
+    /// The certified law's envelope (none: no check).
+    pub envelope: Option<&'a Envelope>,
+    /// Scale each baseline's feedback to the certified law's peak torque ([`equal_torque_scale`]).
+    pub equal_torque: bool,
+    /// A progress line on stderr.
+    pub progress: bool,
+}
+
 /// Runs every law on every plant (two worker threads), with a progress line on stderr when
-/// `progress`.
-pub fn run(
-    s: &Scenario,
-    laws: &[LawName],
-    n: usize,
-    duration_s: f64,
-    settle_s: f64,
-    cert: &Certificate,
-    progress: bool,
-) -> Result<Vec<LawSummary>> {
-    let labels = plant_labels(s, n);
+/// `progress`. The envelope is checked for the certified law only.
+pub fn run(s: &Scenario, laws: &[LawName], o: &CampaignOptions) -> Result<Vec<LawSummary>> {
+    let labels = plant_labels(s, o.plants);
     let count = labels.len();
     let total = count * laws.len();
     let done = AtomicUsize::new(0);
     let mut summaries = Vec::new();
     for &law in laws {
+        let scale = if o.equal_torque && !certified(law) {
+            if o.progress {
+                eprintln!("campaign: {law:?}: scaling its gains to the paper law's peak torque on the nominal plant");
+            }
+            equal_torque_scale(s, law, o.duration_s, o.settle_s)?
+        } else {
+            1.0
+        };
+        let gains = scaled(law, setup::gains(s), scale);
+        let envelope = if certified(law) { o.envelope } else { None };
         let chunks: [Vec<&String>; 2] =
             [labels.iter().step_by(2).collect(), labels.iter().skip(1).step_by(2).collect()];
         let results: Vec<Result<Vec<RunResult>>> = std::thread::scope(|scope| {
@@ -180,9 +289,9 @@ pub fn run(
                         let mut out = Vec::new();
                         for label in chunk {
                             let mut p = make_plant(s, label)?;
-                            out.push(run_one(s, &mut p, law, cert, duration_s, settle_s)?);
+                            out.push(run_one(s, &mut p, law, gains, envelope, o.duration_s, o.settle_s)?);
                             let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                            if progress && (k * 50 / total != (k - 1) * 50 / total || k == total) {
+                            if o.progress && (k * 50 / total != (k - 1) * 50 / total || k == total) {
                                 eprint!("\rcampaign: {k}/{total} runs ({count} plants × {} laws)   ", laws.len());
                                 let _ = std::io::stderr().flush();
                             }
@@ -201,9 +310,9 @@ pub fn run(
             runs.extend(r?);
         }
         let name = serde_json::to_value(law).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
-        summaries.push(LawSummary { law: name, runs });
+        summaries.push(LawSummary { law: name, checked: envelope.is_some(), gain_scale: scale, runs });
     }
-    if progress {
+    if o.progress {
         eprintln!();
     }
     Ok(summaries)

@@ -95,11 +95,15 @@ pub fn gains(s: &Scenario) -> Gains {
 /// periodic trajectory is tabulated over one period only when the period is a whole number of
 /// control periods (so that the table wraps without a jump); otherwise the table covers the run.
 pub fn controller(s: &Scenario, law: LawName, duration_s: f64) -> Result<Box<dyn Controller>> {
+    controller_with(s, law, duration_s, gains(s))
+}
+
+/// [`controller`] with other gains than the scenario's (the campaign's equal-torque scaling).
+pub fn controller_with(s: &Scenario, law: LawName, duration_s: f64, g: Gains) -> Result<Box<dyn Controller>> {
     let c = s.controller();
     let dt = s.plant().period_s;
     let traj = trajectory(s)?;
     let model = nominal_model(s)?;
-    let g = gains(s);
     let reference = || -> Reference {
         match c.feedforward {
             FeedforwardMode::Precomputed => {
@@ -313,13 +317,9 @@ pub fn tube_setup<'a>(
         span,
         periodic,
         hold,
-        r: vec![
-            std::env::var("RMC_TUBE_R")
-                .ok()
-                .and_then(|x| x.parse().ok())
-                .unwrap_or(s.controller().design.e_bound.unwrap_or(0.05).clamp(1e-3, 0.5) * 2.0);
-            s.model.dof()
-        ],
+        // The first tube: twice the error the design aims at (the gain design then halves
+        // it while quantities fail, and re-sizes it to what the certificate reaches).
+        r: vec![s.controller().design.e_bound.unwrap_or(0.05).clamp(1e-3, 0.5) * 2.0; s.model.dof()],
         progress,
     }
 }

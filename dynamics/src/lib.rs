@@ -38,7 +38,7 @@ pub mod workspace;
 
 pub use builtin::{BUILTIN_NAMES, builtin};
 pub use coriolis::coriolis_matrix;
-pub use crba::{crba, crba_portable};
+pub use crba::{crba, crba_avx2, crba_portable};
 pub use energy::{kinetic_energy, potential_energy};
 pub use error::ModelError;
 pub use forward::{forward_dynamics, forward_dynamics_aba, forward_dynamics_cholesky};

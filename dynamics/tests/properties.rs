@@ -123,14 +123,17 @@ proptest! {
 
     #[test]
     fn crba_kernels_agree(model in prop_oneof![any_model(), random_chain(MAX_JOINTS)], seed in any::<u64>()) {
-        // The AVX2 kernel (where the CPU has it) and the portable one: the same algorithm,
-        // rounded differently by the fused multiply-adds.
+        // The AVX2 kernel and the portable one, each called explicitly (not whatever `crba`
+        // picks): the same algorithm, rounded differently by the fused multiply-adds. A CPU
+        // without AVX2 and FMA cannot run this comparison: it fails, it does not pass silently.
         let mut ws = Workspace::new();
         let n = model.dof();
         let q = joint_vector(&(0..n).map(|i| ((seed >> (i % 48)) % 6283) as f64 * 1e-3 - 3.1).collect::<Vec<_>>());
-        let (mut fast, mut portable) = (JointMatrix::zeros(), JointMatrix::zeros());
-        crba(&model, &mut ws, &q, &mut fast);
+        let (mut fast, mut portable, mut picked) = (JointMatrix::zeros(), JointMatrix::zeros(), JointMatrix::zeros());
+        prop_assert!(crba_avx2(&model, &mut ws, &q, &mut fast), "this CPU has no AVX2+FMA: the vector kernel cannot be compared");
         crba_portable(&model, &mut ws, &q, &mut portable);
+        crba(&model, &mut ws, &q, &mut picked);
+        prop_assert!(mat_diff(&picked, &fast, n) == 0.0, "crba picks the vector kernel on this CPU");
         prop_assert!(mat_diff(&fast, &portable, n) <= 1e-13 * scale(&portable), "{fast} vs {portable}");
         prop_assert!(mat_diff(&fast, &fast.transpose(), MAX_JOINTS) == 0.0);
     }

@@ -57,16 +57,27 @@ impl Envelope {
         self.bound(f64::INFINITY)
     }
     /// Re-bases the envelope on the errors when the law takes over a plant in motion: per joint
-    /// `|e_i|`, `|e_s,i|` (the tube certificate also inflates them by what the plant can do
-    /// before the law's torques act, `inflate`, DERIVATION.md §6 "The start"). No allocation.
-    pub fn set_start(&mut self, e: &[f64], es: &[f64]) {
+    /// bounds of `|e_i|`, `|e_s,i|` at the start, and — for the tube certificate, whose start
+    /// `t0` comes after a window in which the plant moves under another torque — of `|ė_s,i|`
+    /// over the window `[t0 − h, t0]`, for the functional `W(t0)` (DERIVATION.md §6 "The start";
+    /// the daemon's `EnvelopeCheck::start` inflates the measured errors). Theorem 1's envelope
+    /// ignores `es_rate`. No allocation.
+    pub fn set_start(&mut self, e: &[f64], es: &[f64], es_rate: &[f64]) {
         match self {
             Envelope::Paper { v0, eps, sigma_max, .. } => {
                 let e2: f64 = e.iter().map(|x| x * x).sum();
                 let es2: f64 = es.iter().map(|x| x * x).sum();
                 *v0 = 0.5 * *sigma_max * es2 + 0.5 * *eps * e2;
             }
-            Envelope::Tube(t_env) => t_env.v0 = t_env.v0_of(e, es),
+            Envelope::Tube(t_env) => t_env.rebase(e, es, es_rate),
+        }
+    }
+    /// The envelope covers its start: Theorem 1's always (global bounds); the tube
+    /// certificate's when `V̄0 ≤ c_level` (its constants hold only on `{V ≤ c_level}`).
+    pub fn covered(&self) -> bool {
+        match self {
+            Envelope::Paper { .. } => true,
+            Envelope::Tube(t_env) => t_env.covered,
         }
     }
 }

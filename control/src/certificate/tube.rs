@@ -1,10 +1,12 @@
 //! The sampled-data tube certificate (`sampled-tube`): from the model quantities of a tube
 //! ([`TubeQuantities`]), the plant's declared bounds, the loop's timing and the gains, the chain
-//! of DERIVATION.md §3–§7 — `a0, A1, A2` (3.7), the hold `δ0, H_s, H_e` (4.4), the quadratic
-//! form `Q̃` and `γ, η, β` (6.1), the decay `α`, `V_f`, the envelope — and the checks that close
-//! the argument (tube invariance, torque limits). Pure arithmetic: the expensive part, the model
-//! quantities, is computed once per tube in `quantities.rs`; the gain design calls
-//! [`assemble`] many times.
+//! of DERIVATION.md §3–§7 — `a0, A1, A2` (3.7), the held feedforward's `ε0, E_ė, E_e` (4.4), the
+//! a-priori acceleration bound `ā` (4.5), the hold's `θ, κ, D_N` (4.6), `ℓ0, L, g_ℓ` (5.3), the
+//! functional's `c_W, damp, k_ℓ` (5.6), the quadratic form `Q̃` and `β, η` (5.7), `γ` and the
+//! decay `α` (6.1), `V_f`, the level `c`, the envelope — and the checks that close the argument
+//! (§7: tube invariance, torque, joint and velocity limits). Pure arithmetic: the expensive
+//! part, the model quantities, is computed once per tube in `quantities.rs`; the gain design
+//! calls [`assemble`] many times.
 use nalgebra::{DMatrix, DVector};
 
 /// The model quantities of DERIVATION.md §8 for one tube radius, suprema over the trajectory,
@@ -144,20 +146,34 @@ pub struct TubeEnvelope {
     /// Diagonal of `M̂`, for `V̄0` from the errors at activation.
     pub m_hat_diag: [f64; dynamics::MAX_JOINTS],
     /// `c_W h²/2`: the functional `W` at activation is at most this times
-    /// `Σ k_a,i sup|ė_s,i|²` over the window before it (zero when the law acts from the start).
+    /// `Σ K̄_i sup|ė_s,i|²` over the window before it (5.4; zero when the law acts from the start).
     pub w_coef: f64,
-    /// `k_a,i`, for `W` at activation.
-    pub k_a: [f64; dynamics::MAX_JOINTS],
+    /// `K̄_i = k_a,i + (ρ + ‖n_q‖)² k_c,i` (4.3): the weight of `W` (5.4), for `W` at activation.
+    pub k_bar: [f64; dynamics::MAX_JOINTS],
+    /// The level `c` the certificate's constants and checks were made at (J, `c_level`): the
+    /// envelope covers a start only with `V̄0 ≤ c` (DERIVATION.md §6 "The level", "The start").
+    pub c_level: f64,
+    /// `V̄0 ≤ c_level`: the start lies in the certified set. When a re-based start does not, the
+    /// envelope says nothing about that activation.
+    pub covered: bool,
 }
 
 impl TubeEnvelope {
-    /// `W̄0` from a bound of `|ė_s|` per joint over the window before activation (§6).
+    /// `W̄0 = c_W (h²/2) Σ K̄_i ė_s,i²` (5.4) from a bound of `|ė_s,i|` per joint over the window
+    /// `[t0 − h, t0]` before the envelope's clock starts (§6 "The start"). Allocates nothing.
     pub fn w0_of(&self, es_rate: &[f64]) -> f64 {
         let mut w = 0.0;
         for i in 0..self.n.min(es_rate.len()) {
-            w += self.k_a[i] * es_rate[i] * es_rate[i];
+            w += self.k_bar[i] * es_rate[i] * es_rate[i];
         }
         self.w_coef * w
+    }
+    /// Re-bases the envelope on a start in motion (§6 "The start", case 2):
+    /// `V̄0 := v0_of(e, es) + w0_of(es_rate)`, a bound of `V + W` at `t0`, and
+    /// `covered := V̄0 ≤ c_level`. Allocates nothing.
+    pub fn rebase(&mut self, e: &[f64], es: &[f64], es_rate: &[f64]) {
+        self.v0 = self.v0_of(e, es) + self.w0_of(es_rate);
+        self.covered = self.v0 <= self.c_level;
     }
     /// `V̄0` from per-joint `|e(t0)|`, `|e_s(t0)|`: `½ Σ m̂_i es_i² + ½ Σ b_i e_i²` (the diagonal
     /// bound of §6). Allocates nothing.
@@ -190,6 +206,11 @@ pub struct TubeCertificate {
     pub tube_ok: bool,
     /// The law's torque stays within the limits on the certified set (and no rate limit).
     pub torque_limits_ok: bool,
+    /// The level is consistent: `max(V̄0, V_f) ≤ c_level`, with the constants computed at
+    /// `c' = c_level (1 + 10⁻⁶)` (§6 "The level").
+    pub consistent: bool,
+    /// The oscillations of the quantities were taken over a window `TubeQuantities::h ≥ h`.
+    pub window_ok: bool,
     /// The tube lies within the joint position limits, the velocities below the daemon's
     /// fault threshold.
     pub limits_ok: bool,
@@ -203,9 +224,10 @@ pub struct TubeCertificate {
     pub es_bound: f64,
     /// The envelope.
     pub envelope: TubeEnvelope,
-    /// The level the bounds were computed at (`≥ max(V̄0, V_f)`), J.
+    /// The level `c` (J): the constants were computed at `c' = c (1 + 10⁻⁶)`, and when
+    /// `consistent`, `max(V̄0, V_f) ≤ c`.
     pub c_level: f64,
-    /// `κ = h λmax(K_a^½ 𝒩̄ K_a^½)`: the hold against the gains and inertias.
+    /// `κ = h θ`, `θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹)` (4.6): the hold against the gains and inertias.
     pub kappa: f64,
     /// `γ, η, β, λ_1, α`.
     pub gamma: f64,
@@ -239,8 +261,13 @@ pub struct TubeCertificate {
     pub weights: Weights,
     /// Tube radii (rad).
     pub tube_radius: Vec<f64>,
-    /// `ā`: the a-priori bound of the acceleration error on the certified set (rad/s²), §4.
+    /// `ā`: the a-priori bound of the acceleration error on the certified set (rad/s²), (4.5):
+    /// the smaller of the law-based bound and `a_lim`.
     pub a_bar: Vec<f64>,
+    /// `ā_lim` (§4): the torque-limit bound of the acceleration error alone (rad/s²), which holds
+    /// whatever torque acts within the limits — the one for the time before the law's torques
+    /// act (§6 "The start", case 2).
+    pub a_lim: Vec<f64>,
 }
 
 fn diag(v: &[f64]) -> DMatrix<f64> {
@@ -291,6 +318,7 @@ struct Pieces {
     e_dot: DVector<f64>,
     k_bar: DVector<f64>,
     a_bar: DVector<f64>,
+    a_lim: DVector<f64>,
 }
 
 /// `(I − G)⁻¹ x` for a nonnegative `G` with spectral radius below 1 (a Neumann series, which
@@ -313,8 +341,11 @@ fn neumann(g: &DMatrix<f64>, x: &DVector<f64>) -> Option<DVector<f64>> {
             break;
         }
     }
-    // The tail beyond the last term: at most r/(1 − r) of it, added.
-    Some(acc.map(|v| v * (1.0 + 1e-12) + 1e-300) + term * (r / (1.0 - r)))
+    // The tail beyond the last term, Σ_{j≥1} Gʲ term: its norm (the one r was taken in) is at
+    // most r/(1 − r) ‖term‖, and every component of a vector is at most its ‖·‖∞ ≤ ‖·‖₁.
+    let term_norm = if inf <= one { term.amax() } else { term.iter().map(|v| v.abs()).sum::<f64>() };
+    let tail = r / (1.0 - r) * term_norm;
+    Some(acc.map(|v| v * (1.0 + 1e-12) + 1e-300 + tail * (1.0 + 1e-12)))
 }
 
 fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64) -> Pieces {
@@ -385,10 +416,10 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         + vecd(&q.qdd_bar);
     let a_bar = match neumann(&gmat, &rhs) {
         Some(x) => x.zip_map(&a_lim, f64::min),
-        None => a_lim,
+        None => a_lim.clone(),
     };
     let l0 = l0_of(&a_bar);
-    Pieces { a0, a1, a2, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar }
+    Pieces { a0, a1, a2, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
 }
 
 /// `λ_min(S Q S)` with `S = diag(Q)^(−½)`: how far a symmetric matrix is from positive
@@ -404,6 +435,36 @@ fn unit_diagonal_min_eigenvalue(q: &DMatrix<f64>) -> f64 {
     let m = DMatrix::from_fn(n, n, |i, j| q[(i, j)] * s[i] * s[j]);
     let m = (&m + m.transpose()) * 0.5;
     m.symmetric_eigenvalues().min()
+}
+
+/// The decay rate of (6.1) (DERIVATION.md §6 "Rate and ultimate level"): `α` with
+/// `α ≤ (1 − 10⁻⁹)(r − e^(ατ)η)`, found by bisection of the increasing
+/// `f(α) := α − (1 − 10⁻⁹)(r − e^(ατ)η)` on `[0, r − η]` (`f(0) < 0 < f(r − η)` when `r > η ≥ 0`),
+/// keeping the end where `f ≤ 0`; and `λ_p := r − e^(ατ)η`. `Some((α, λ_p))` only when
+/// `0 < α < λ_p`, checked.
+fn decay_rate(r: f64, eta: f64, tau: f64) -> Option<(f64, f64)> {
+    if !(r.is_finite() && eta >= 0.0 && eta.is_finite() && tau >= 0.0 && r - eta > 0.0) {
+        return None;
+    }
+    let f = |a: f64| a - (1.0 - 1e-9) * (r - (a * tau).exp() * eta);
+    let (mut lo, mut hi) = (0.0f64, r - eta);
+    if f(hi) <= 0.0 {
+        lo = hi;
+    } else {
+        for _ in 0..200 {
+            let mid = 0.5 * (lo + hi);
+            if !(mid > lo && mid < hi) {
+                break;
+            }
+            if f(mid) <= 0.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+    }
+    let lambda_p = r - (lo * tau).exp() * eta;
+    (lo > 0.0 && lo < lambda_p).then_some((lo, lambda_p))
 }
 
 /// Assembles the certificate for the gains and weights (DERIVATION.md §3–§7). `hold_s` is
@@ -428,10 +489,10 @@ pub fn assemble(
         }
         p
     };
-    // The hold (DERIVATION.md §5): θ = λmax(K_a^½ 𝒩̄ K_a^½) bounds λmax(M^(−½)K_a M^(−½)) on
-    // the tube (𝒩̄ ≥ |𝒩_j| entrywise, 𝒩_j ⪰ M⁻¹), κ = hθ; D_N = diag(row sums of 𝒩̄) majorises
-    // the quadratic form of 𝒩̄ on nonnegative vectors.
-    // The hold's z enters with K_R = K_a + K_c‖ẽ_k‖² ≤ K̄ (the robust term's share included).
+    // The hold (4.6): θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹) bounds λmax(M^(−½)K̄ M^(−½)) on the tube
+    // (𝒩̄ ≥ |𝒩_j| entrywise, 𝒩_j ⪰ M⁻¹), κ = hθ; D_N = diag(row sums of 𝒩̄) majorises the
+    // quadratic form of 𝒩̄ on nonnegative vectors. K̄ = K_a + (ρ + ‖n_q‖)²K_c (4.3) bounds the
+    // held gain K_R = K_a + K_c‖ẽ_k‖² the hold's z enters with (the robust term's share included).
     let rho_t = norm(&q.r) + norm(&pb.n_q);
     let k_bar0 = DVector::from_fn(n, |i, _| g.k_a[i] + rho_t * rho_t * g.k_c[i]);
     let ksq = DMatrix::from_diagonal(&k_bar0.map(|k| k.sqrt()));
@@ -448,22 +509,23 @@ pub fn assemble(
     // The remaining window terms (the held feedforward, the robust term) refer to the state the
     // acting torque was computed from: a window of h.
     let tau_bar = hold_s;
-    // The level c (the bounds hold on {V_K ≤ c}; consistent once max(V̄0, V_f(c)) ≤ c) and the
-    // functional's decay weight γ_W (≤ the form's γ; the rate is min(γ, γ_W) − pη).
+    // The level c (§6 "The level": the constants are computed on {V ≤ c'}, c' = c(1 + 10⁻⁶), a
+    // little above the level, as §6–§7 need; consistent once max(V̄0, V_f(c')) ≤ c) and the
+    // functional's decay weight γ_W (≤ the form's γ; the rate is min(γ, γ_W) − pη, (6.1)).
     let mut c = v0.max(1e-12);
     let mut gamma_w = 0.0f64;
     let mut last = None;
-    let mut cw_last = f64::INFINITY;
     let mut margin = f64::NEG_INFINITY;
     for _ in 0..60 {
-        let pc = pieces(q, pb, hold_s, g, b, c);
+        let c_p = c * (1.0 + 1e-6);
+        let pc = pieces(q, pb, hold_s, g, b, c_p);
+        // (5.6): c_W, the share `damp` of K̄ the hold takes from K_a, and the coefficient k_ℓ of
+        // |ℓ|ᵀD_N|ℓ|.
         let denom = (-gamma_w * hold_s).exp() - psi;
         let cw = if denom > 0.0 { z0 * hold_s / 2.0 / denom } else { f64::INFINITY };
-        cw_last = cw;
-        // (5.6): the share of K_a the hold takes, and the coefficient of |ℓ|ᵀD_N|ℓ|.
         let damp = 1.0 / (2.0 * z0) + cw * hold_s * theta * theta * (1.0 + zeta) * (1.0 + xi);
         let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta);
-        // (5.7) Q̃ = [[K_a(1 − damp) − sym(A2) − ½(D_a + D_g), −½(A1 + B)], [·, BΛ]] − 4 kl Lᵀ D_N L.
+        // (5.7) Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L.
         let mut qt = DMatrix::zeros(2 * n, 2 * n);
         let a2s = (&pc.a2 + pc.a2.transpose()) * 0.5;
         for i in 0..n {
@@ -478,6 +540,7 @@ pub fn assemble(
         }
         let lnl = pc.l_mat.transpose() * &dn * &pc.l_mat;
         let qt = qt - lnl * (4.0 * kl);
+        // §6 "The decay": γ = λ_min(P̄^(−½) Q̃ P̄^(−½)).
         let gamma = if cw.is_finite() {
             min_generalized_eigenvalue(&qt, &p_bar).unwrap_or(f64::NEG_INFINITY)
         } else {
@@ -485,6 +548,7 @@ pub fn assemble(
         };
         // Scale-free distance from Q̃ ≻ 0: λ_min of Q̃ scaled to a unit diagonal.
         margin = if cw.is_finite() { unit_diagonal_min_eigenvalue(&qt) } else { -1e3 - psi };
+        // (5.7) η, β.
         let gl = &pc.g_l;
         let eta = 0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>()
             + 2.0 * kl * (gl.transpose() * &dn * gl)[(0, 0)];
@@ -493,16 +557,16 @@ pub fn assemble(
             + 4.0 * kl * (l0.transpose() * &dn * l0)[(0, 0)];
         let rate = gamma.min(gamma_w.max(0.0));
         let lambda = gamma - eta;
-        // α = (1 − 1e-9)(min(γ, γ_W) − e^{ατ̄} η): a fixed point, decreasing in α on the right.
-        let mut alpha = (rate - eta).max(0.0);
-        for _ in 0..50 {
-            alpha = ((rate - (alpha * tau_bar).exp() * eta) * (1.0 - 1e-9)).max(0.0);
-        }
-        let lambda_p = rate - (alpha * tau_bar).exp() * eta;
-        let v_f = if lambda_p > 0.0 && alpha > 0.0 { beta / lambda_p } else { f64::INFINITY };
+        // §6 "Rate and ultimate level": 0 < α < λ_p, V_f = β/λ_p.
+        let decay = decay_rate(rate, eta, tau_bar);
+        let (alpha, v_f) = match decay {
+            Some((alpha, lambda_p)) => (alpha, beta / lambda_p),
+            None => (0.0, f64::INFINITY),
+        };
         let need = v0.max(v_f);
         let settled_w = gamma_w >= gamma * (1.0 - 1e-6) || gamma <= 0.0;
-        last = Some((pc, gamma, eta, beta, lambda, alpha, v_f));
+        // The level these constants were computed for, with everything derived from them.
+        last = Some((c, pc, cw, gamma, eta, beta, lambda, alpha, decay.is_some(), v_f));
         // First settle the functional's weight on the form's γ (a few steps: e^{−γh} ≈ 1).
         if !settled_w {
             gamma_w = gamma.max(0.0);
@@ -511,25 +575,41 @@ pub fn assemble(
         if !(need.is_finite()) {
             break;
         }
-        if need <= c * (1.0 + 1e-12) {
+        if need <= c {
             break;
         }
         c = need * 1.0001;
     }
-    let (pc, gamma, eta, beta, lambda, alpha, v_f) = last.expect("one iteration");
-    let decreasing = lambda > 0.0 && alpha > 0.0 && v_f.is_finite();
-    let consistent = v0.max(v_f) <= c * (1.0 + 1e-9);
+    let (c, pc, cw_last, gamma, eta, beta, lambda, alpha, alpha_ok, v_f) = last.expect("one iteration");
+    let decreasing = lambda > 0.0 && alpha_ok && v_f.is_finite();
+    // Against the level the last constants were computed for (not a level raised after them).
+    let consistent = v0.max(v_f) <= c;
     if !cw_last.is_finite() {
         reasons.push(format!(
-            "the hold is too long for these gains: κ = h·λmax(K_a^½ M⁻¹ K_a^½) = {kappa:.3} (h = {:.2} ms) leaves no room for the functional (κ²(1 + ζ)(1 + 1/ξ) = {psi:.3} ≥ 1): lower k_a on the light joints",
+            "the hold is too long for these gains: κ = h·λmax(K̄^½ M⁻¹ K̄^½) = {kappa:.3} (h = {:.2} ms) leaves no room for the functional (κ²(1 + ζ)(1 + 1/ξ) = {psi:.3} ≥ 1): lower k_a on the light joints",
             hold_s * 1e3
         ));
-    } else if !decreasing {
+    } else if !(lambda > 0.0) {
         reasons.push(format!(
             "no Lyapunov decrease: γ − η = {gamma:.4} − {eta:.4} = {lambda:.4} ≤ 0 (γ: the gains against the couplings A1, A2 and the hold's share of K_a at κ = {kappa:.3}; η: the window terms)"
         ));
+    } else if !alpha_ok {
+        reasons.push(format!(
+            "no decay rate: no α with 0 < α < λ_p = min(γ, γ_W) − e^(αh)η (γ = {gamma:.4}, η = {eta:.4}, h = {:.2} ms)",
+            hold_s * 1e3
+        ));
+    } else if !v_f.is_finite() {
+        reasons.push("no Lyapunov decrease: the ultimate level V_f is not finite".into());
     } else if !consistent {
         reasons.push("the bounds grow faster than the level they are computed at (no consistent level)".into());
+    }
+    let window_ok = q.h >= hold_s;
+    if !window_ok {
+        reasons.push(format!(
+            "the model quantities' oscillations were taken over windows of {:.3} ms, shorter than the hold h = {:.3} ms (§8): recompute them for this loop",
+            q.h * 1e3,
+            hold_s * 1e3
+        ));
     }
     let b_min = b.iter().cloned().fold(f64::INFINITY, f64::min);
     let e_bound = (2.0 * v_f / b_min).sqrt();
@@ -540,9 +620,10 @@ pub fn assemble(
     } else {
         f64::INFINITY
     });
-    // §7: tube invariance, torque, joint and velocity limits on {V ≤ c'}, c' = c (1 + 1e-6).
+    // §7: tube invariance, torque, joint and velocity limits on {V ≤ c'}, c' = c (1 + 1e-6), the
+    // level `pc` was computed at (so `pc.e_dot` is ē' = √c' ė̂).
     let sc = (c * (1.0 + 1e-6)).sqrt();
-    let e_dot = &pc.e_dot * (1.0 + 1e-6f64).sqrt();
+    let e_dot = pc.e_dot.clone();
     let mut tube_ok = true;
     for i in 0..n {
         let reach = sc * pc.e_hat[i];
@@ -608,18 +689,22 @@ pub fn assemble(
         b: [0.0; dynamics::MAX_JOINTS],
         m_hat_diag: [0.0; dynamics::MAX_JOINTS],
         w_coef: if cw_last.is_finite() { cw_last * hold_s * hold_s / 2.0 } else { 0.0 },
-        k_a: [0.0; dynamics::MAX_JOINTS],
+        k_bar: [0.0; dynamics::MAX_JOINTS],
+        c_level: c,
+        covered: v0 <= c,
     };
     for i in 0..n {
         env.b[i] = b[i];
         env.m_hat_diag[i] = mhat.row(i).sum();
-        env.k_a[i] = g.k_a[i];
+        env.k_bar[i] = pc.k_bar[i];
     }
     TubeCertificate {
-        feasible: decreasing && consistent && tube_ok && torque_limits_ok && limits_ok,
+        feasible: decreasing && consistent && window_ok && tube_ok && torque_limits_ok && limits_ok,
         decreasing,
         tube_ok,
         torque_limits_ok,
+        consistent,
+        window_ok,
         limits_ok,
         reasons,
         e_bound,
@@ -644,5 +729,224 @@ pub fn assemble(
         weights: w.clone(),
         tube_radius: q.r.clone(),
         a_bar: pc.a_bar.iter().cloned().collect(),
+        a_lim: pc.a_lim.iter().cloned().collect(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A one- or two-joint arm with diagonal, mild quantities (no Coriolis, no viscous friction).
+    fn quantities(n: usize, h: f64) -> TubeQuantities {
+        let d = |x: f64| DMatrix::from_diagonal_element(n, n, x);
+        TubeQuantities {
+            n,
+            r: vec![0.2; n],
+            p_id: vec![0.05; n],
+            l_id: d(0.1),
+            d_m: d(0.05),
+            d_c: d(0.01),
+            b_c: d(0.01),
+            c_k: vec![DMatrix::zeros(n, n); n],
+            m_bar: d(1.0),
+            m_inv: d(1.0),
+            m_inv_psd: d(1.0),
+            sigma_min: 1.0,
+            g_bar: vec![5.0; n],
+            phi_bar: vec![5.0; n],
+            m0_bar: d(1.0),
+            c0_bar: d(0.01),
+            omega_phi: vec![1e-3; n],
+            omega_m: d(1e-4),
+            omega_c: d(1e-4),
+            qd_bar: vec![0.3; n],
+            qdd_bar: vec![0.2; n],
+            q_range: vec![(-0.5, 0.5); n],
+            h,
+            guaranteed: true,
+            method: "test".into(),
+        }
+    }
+
+    fn plant(n: usize) -> PlantBounds {
+        PlantBounds {
+            f0: vec![0.05; n],
+            f1: vec![0.0; n],
+            delta: vec![0.02; n],
+            n_q: vec![1e-5; n],
+            n_v: vec![1e-4; n],
+            tau_max: vec![100.0; n],
+            rate_limited: false,
+            position_limits: vec![None; n],
+            velocity_fault: vec![f64::INFINITY; n],
+        }
+    }
+
+    fn gains(n: usize, k_a: f64, k_c: f64, mu: f64) -> DiagGains {
+        DiagGains { k_a: vec![k_a; n], k_c: vec![k_c; n], mu: vec![mu; n] }
+    }
+
+    fn weights(g: &DiagGains) -> Weights {
+        Weights {
+            b: g.k_a.iter().zip(&g.mu).map(|(k, m)| k * m).collect(),
+            d_a: g.k_a.iter().map(|k| 0.4 * k).collect(),
+            d_g: g.k_a.iter().map(|k| 0.2 * k).collect(),
+            z0: 3.0,
+            zeta: 1.0,
+            xi: 1.0,
+        }
+    }
+
+    fn at_rest(n: usize) -> Start {
+        Start { e: vec![0.0; n], es: vec![0.0; n] }
+    }
+
+    const H: f64 = 1e-3;
+
+    #[test]
+    fn the_fixture_is_feasible() {
+        let (q, pb, g) = (quantities(2, H), plant(2), gains(2, 20.0, 0.0, 5.0));
+        let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
+        assert!(c.feasible, "{:?}", c.reasons);
+        assert!(c.consistent && c.window_ok && c.envelope.covered);
+    }
+
+    #[test]
+    fn a_level_that_never_settles_is_not_consistent() {
+        // A large nominal inertia makes ℓ0 ∋ M̄0Λhā grow with the level (ā ∝ √c, a torque limit
+        // too high to cap it): V_f(c) > c at every level of the 60 rounds. The level reported is
+        // the one the last constants were computed at, and the bounds exceed it (before: the
+        // level had just been raised past V_f, and the check passed).
+        let mut q = quantities(1, H);
+        q.m0_bar = DMatrix::from_diagonal_element(1, 1, 50.0);
+        let mut pb = plant(1);
+        pb.tau_max = vec![1e30];
+        let g = gains(1, 20.0, 0.0, 5.0);
+        let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(1));
+        assert!(c.decreasing && c.envelope.v_f.is_finite(), "{:?}", c.reasons);
+        assert!(c.envelope.v_f > c.c_level, "V_f = {} vs c = {}", c.envelope.v_f, c.c_level);
+        assert!(!c.consistent && !c.feasible);
+        assert!(c.reasons.iter().any(|r| r.contains("no consistent level")), "{:?}", c.reasons);
+        // The §7 checks are made at that level: the reach reported is √(2c'/b).
+        let reach = (2.0 * c.c_level * (1.0 + 1e-6) / c.weights.b[0]).sqrt();
+        assert!(c.reasons.iter().any(|r| r.contains(&format!("|e| = {reach:.4} rad"))), "{reach} {:?}", c.reasons);
+    }
+
+    #[test]
+    fn the_constants_hold_slightly_above_the_level() {
+        // Start errors dominate (V̄0 > V_f): the level is V̄0 itself, and the constants must hold
+        // on {V ≤ c'}, c' = c(1 + 10⁻⁶), not only on {V ≤ c} (before: computed at c).
+        let (q, pb, g) = (quantities(2, H), plant(2), gains(2, 20.0, 0.0, 5.0));
+        let w = weights(&g);
+        let start = Start { e: vec![0.01, 0.01], es: vec![0.05, 0.05] };
+        let c = assemble(&q, &pb, H, &g, &w, &start);
+        assert!(c.feasible, "{:?}", c.reasons);
+        assert!(c.envelope.v0 > c.envelope.v_f && c.c_level == c.envelope.v0);
+        // Accepted only with max(V̄0, V_f) ≤ c, no slack above it.
+        assert!(c.envelope.v0.max(c.envelope.v_f) <= c.c_level);
+        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6));
+        for i in 0..2 {
+            assert!(above.a_bar[i] < above.a_lim[i], "the law-based ā is the one that binds");
+            assert!(c.a_bar[i] >= above.a_bar[i], "ā = {} below ā(c') = {}", c.a_bar[i], above.a_bar[i]);
+            assert!(c.l0[i] >= above.l0[i]);
+        }
+    }
+
+    /// The iteration `assemble` used for α before the bisection.
+    fn old_alpha(rate: f64, eta: f64, tau: f64) -> (f64, f64) {
+        let mut alpha = (rate - eta).max(0.0);
+        for _ in 0..50 {
+            alpha = ((rate - (alpha * tau).exp() * eta) * (1.0 - 1e-9)).max(0.0);
+        }
+        (alpha, rate - (alpha * tau).exp() * eta)
+    }
+
+    #[test]
+    fn the_decay_rate_lies_below_lambda_p() {
+        let f = |a: f64, r: f64, eta: f64, tau: f64| a - (1.0 - 1e-9) * (r - (a * tau).exp() * eta);
+        // hηe^(αh) ≈ 0.98 near the fixed point: the old iteration alternates slowly and stops
+        // on the wrong side, α > λ_p; hηe^(αh) ≈ 9: it oscillates between 0 and r − η, leaving
+        // λ_p < 0 although α ≈ 5 decays.
+        for (r, eta, tau) in [(108.0, 98.0 / 0.1f64.exp(), 0.01), (1000.0, 900.0, 0.01)] {
+            let (a_old, lp_old) = old_alpha(r, eta, tau);
+            assert!(!(a_old > 0.0 && a_old < lp_old), "the old iteration happened to work: {a_old} {lp_old}");
+            let (a, lp) = decay_rate(r, eta, tau).expect("a decay rate exists");
+            assert!(a > 0.0 && a < lp, "{a} {lp}");
+            assert!(f(a, r, eta, tau) <= 0.0 && f(a, r, eta, tau) > -1e-9 * r, "not the fixed point: {a}");
+        }
+        // No decay without r > η.
+        assert!(decay_rate(1.0, 1.0, 0.01).is_none());
+        assert!(decay_rate(1.0, f64::INFINITY, 0.01).is_none());
+        assert!(decay_rate(f64::NEG_INFINITY, 0.0, 0.01).is_none());
+    }
+
+    #[test]
+    fn the_neumann_tail_bounds_the_rest_of_the_series() {
+        // G swaps the components: Gʲx alternates between them, and after 200 terms the last one
+        // has a zero second component, while the second component's remaining sum is not small
+        // (r = 0.998: 0.998²⁰⁰ ≈ 0.67). The result must bound (I − G)⁻¹x componentwise.
+        let a = 0.998;
+        let g = DMatrix::from_row_slice(2, 2, &[0.0, a, a, 0.0]);
+        let x = DVector::from_row_slice(&[1.0, 0.0]);
+        let exact = DVector::from_row_slice(&[1.0, a]) / (1.0 - a * a);
+        let got = neumann(&g, &x).unwrap();
+        for i in 0..2 {
+            assert!(got[i] >= exact[i], "component {i}: {} < {}", got[i], exact[i]);
+        }
+        // A contraction that converges: the tail is negligible and the sum close to exact.
+        let g = DMatrix::from_row_slice(2, 2, &[0.1, 0.2, 0.3, 0.1]);
+        let x = DVector::from_row_slice(&[1.0, 2.0]);
+        let exact = (DMatrix::identity(2, 2) - &g).try_inverse().unwrap() * &x;
+        let got = neumann(&g, &x).unwrap();
+        for i in 0..2 {
+            assert!(got[i] >= exact[i] && got[i] <= exact[i] * (1.0 + 1e-9), "{} vs {}", got[i], exact[i]);
+        }
+    }
+
+    #[test]
+    fn oscillations_over_a_shorter_window_than_the_hold_are_refused() {
+        let (pb, g) = (plant(2), gains(2, 20.0, 0.0, 5.0));
+        let c = assemble(&quantities(2, H / 2.0), &pb, H, &g, &weights(&g), &at_rest(2));
+        assert!(!c.window_ok && !c.feasible);
+        assert!(c.reasons.iter().any(|r| r.contains("oscillations")), "{:?}", c.reasons);
+        let c = assemble(&quantities(2, 2.0 * H), &pb, H, &g, &weights(&g), &at_rest(2));
+        assert!(c.window_ok && c.feasible, "{:?}", c.reasons);
+    }
+
+    #[test]
+    fn the_torque_limit_bound_of_the_acceleration_is_exported() {
+        // No Coriolis, no viscous friction: ā_lim = N̄(τ_max + Ḡ + f0 + δ) + b̄2, whatever the law.
+        let (q, pb) = (quantities(2, H), plant(2));
+        for k_a in [5.0, 20.0] {
+            let g = gains(2, k_a, 0.0, 5.0);
+            let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
+            for i in 0..2 {
+                assert!((c.a_lim[i] - (100.0 + 5.0 + 0.05 + 0.02 + 0.2)).abs() < 1e-9, "{:?}", c.a_lim);
+                assert!(c.a_bar[i] < c.a_lim[i]);
+            }
+        }
+    }
+
+    #[test]
+    fn the_envelope_carries_the_level_and_the_functionals_weight() {
+        let (q, pb, g) = (quantities(2, H), plant(2), gains(2, 20.0, 40.0, 5.0));
+        let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
+        assert!(c.feasible, "{:?}", c.reasons);
+        let env = c.envelope;
+        assert!(env.c_level == c.c_level && env.covered && env.w_coef > 0.0);
+        // W weighs K̄ = K_a + (ρ + ‖n_q‖)²K_c (5.4), not K_a.
+        let rho = (2.0 * 0.2f64 * 0.2).sqrt() + (2.0 * 1e-10f64).sqrt();
+        let k_bar = 20.0 + rho * rho * 40.0;
+        for i in 0..2 {
+            assert!((env.k_bar[i] - k_bar).abs() < 1e-9 * k_bar, "{} vs {k_bar}", env.k_bar[i]);
+        }
+        assert!((env.w0_of(&[1.0, 2.0]) - env.w_coef * k_bar * 5.0).abs() < 1e-12 * k_bar);
+        // Re-basing adds W̄0 and tests the level.
+        let mut e = env;
+        e.rebase(&[0.0, 0.0], &[0.0, 0.0], &[1.0, 2.0]);
+        assert!((e.v0 - env.w_coef * k_bar * 5.0).abs() < 1e-15 && e.covered == (e.v0 <= c.c_level));
+        e.rebase(&[0.15, 0.0], &[0.0, 0.0], &[0.0, 0.0]);
+        assert!(e.v0 > c.c_level && !e.covered);
     }
 }

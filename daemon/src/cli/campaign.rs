@@ -18,13 +18,17 @@ pub struct CampaignArgs {
     /// Simulated time per run (s).
     #[arg(long, default_value_t = 5.0)]
     pub duration: f64,
-    /// "After settling" starts here (s).
-    #[arg(long, default_value_t = 1.0)]
-    pub settle: f64,
+    /// "After settling" starts here (s); default: 1 s, or half the duration when shorter.
+    #[arg(long)]
+    pub settle: Option<f64>,
     /// Laws to run, comma-separated (paper, pd-gravity, pd-feedforward, computed-torque,
     /// slotine-li, sliding-mode, adaptive); default: the scenario's.
     #[arg(long, value_delimiter = ',')]
     pub laws: Vec<String>,
+    /// Scale each baseline's feedback gains so that its peak torque on the nominal plant matches
+    /// the paper law's, then compare (a fair comparison: the same torque for every law).
+    #[arg(long)]
+    pub equal_torque: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -52,49 +56,90 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     } else {
         a.laws.iter().map(|l| law(l)).collect::<Result<_>>()?
     };
-    let (_, cert, _) = rmcd::setup::certificate(&s)?;
+    let settle = a.settle.unwrap_or(1.0f64.min(0.5 * a.duration));
+    if !(settle >= 0.0 && settle < a.duration) {
+        return Err(anyhow!("--settle: expected seconds in [0, --duration = {}), got {settle}", a.duration));
+    }
+    let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default())?;
+    let env = rmcd::campaign::envelope(&certs);
+    let checked_law = laws.iter().any(|l| rmcd::campaign::certified(*l));
     eprintln!(
-        "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz; certificate {} (‖e‖ ≤ {:.4} rad)",
+        "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz{}; {}",
         rmcd::campaign::plant_labels(&s, a.plants).len(),
         a.plants,
         laws.len(),
         a.duration,
         1.0 / s.plant().period_s,
-        if cert.feasible { "feasible" } else { "INFEASIBLE: the envelope is ∞" },
-        cert.e_bound
+        if a.equal_torque { ", baselines at the paper law's peak torque" } else { "" },
+        match (&env, checked_law) {
+            (Some((name, e)), true) => format!(
+                "the paper law is checked against the {name} certificate's envelope (‖e‖ ≤ {:.4} rad ultimately)",
+                e.ultimate()
+            ),
+            (Some(_), false) => "no certified law among these: no envelope check".to_string(),
+            (None, _) =>
+                "no certificate holds for the scenario's gains: no envelope check (`rmcd bound` says why)".to_string(),
+        }
     );
-    let res = rmcd::campaign::run(&s, &laws, a.plants, a.duration, a.settle, &cert, true)?;
+    let opts = rmcd::campaign::CampaignOptions {
+        plants: a.plants,
+        duration_s: a.duration,
+        settle_s: settle,
+        envelope: env.as_ref().map(|(_, e)| e),
+        equal_torque: a.equal_torque,
+        progress: true,
+    };
+    let res = rmcd::campaign::run(&s, &laws, &opts)?;
     if a.json {
         let v: Vec<_> = res
             .iter()
-            .map(|r| json!({"law": r.law, "plants": r.runs.len(), "rms_error": r.mean_rms_error(), "max_error_settled": r.worst_settled(), "peak_torque": r.peak_torque(), "rms_torque": r.mean_rms_torque(), "envelope_violations": r.violations(), "worst_ratio_to_envelope": r.worst_ratio()}))
+            .map(|r| json!({"law": r.law, "plants": r.runs.len(), "gain_scale": r.gain_scale, "envelope_checked": r.checked, "rms_error_rad": r.mean_rms_error(), "max_error_settled_rad": r.worst_settled(), "peak_torque_nm": r.peak_torque(), "rms_torque_nm": r.mean_rms_torque(), "envelope_violations": r.checked.then(|| r.violations()), "worst_ratio_to_envelope": r.checked.then(|| r.worst_ratio()), "chattering_runs": r.chattering_runs(), "saturating_runs": r.saturating_runs(), "worst_flip_rate": r.worst_flip_rate(), "worst_saturated_fraction": r.worst_saturated()}))
             .collect();
-        println!("{}", json!({"e_bound": cert.e_bound, "feasible": cert.feasible, "laws": v}));
+        println!(
+            "{}",
+            json!({"certificate": env.as_ref().map(|(n, _)| *n), "e_bound_rad": env.as_ref().map(|(_, e)| e.ultimate()), "equal_torque": a.equal_torque, "laws": v})
+        );
     } else {
         println!(
-            "{:<16} {:>7} {:>14} {:>18} {:>14} {:>14} {:>11} {:>12}",
+            "{:<16} {:>7} {:>8} {:>14} {:>18} {:>14} {:>14} {:>11} {:>10} {:>9} {:>9}",
             "law",
             "plants",
+            "gain ×",
             "RMS ‖e‖ (rad)",
             "max ‖e‖ settled",
             "peak τ (N·m)",
             "RMS τ (N·m)",
             "violations",
-            "max e/env"
+            "max e/env",
+            "chatter",
+            "saturate"
         );
         for r in &res {
+            let (v, w) = if r.checked {
+                (r.violations().to_string(), format!("{:.2e}", r.worst_ratio()))
+            } else {
+                ("—".to_string(), "—".to_string())
+            };
             println!(
-                "{:<16} {:>7} {:>14.6} {:>18.6} {:>14.3} {:>14.3} {:>11} {:>12.2e}",
+                "{:<16} {:>7} {:>8.3} {:>14.6} {:>18.6} {:>14.3} {:>14.3} {:>11} {:>10} {:>9} {:>9}",
                 r.law,
                 r.runs.len(),
+                r.gain_scale,
                 r.mean_rms_error(),
                 r.worst_settled(),
                 r.peak_torque(),
                 r.mean_rms_torque(),
-                r.violations(),
-                r.worst_ratio()
+                v,
+                w,
+                format!("{}/{}", r.chattering_runs(), r.runs.len()),
+                format!("{}/{}", r.saturating_runs(), r.runs.len())
             );
         }
+        println!(
+            "violations: samples of the certified law outside its envelope (— : not checked: a baseline, or no certificate); chatter/saturate: runs whose torque after {} s flips its increment on > 20 % of cycles / sits at a limit on > 1 % (joint by joint); gain ×: the factor on the feedback gains (--equal-torque)",
+            settle
+        );
     }
-    Ok(res.iter().all(|r| r.violations() == 0))
+    // The exit code judges the certified law against its envelope only.
+    Ok(res.iter().filter(|r| r.checked).all(|r| r.violations() == 0))
 }

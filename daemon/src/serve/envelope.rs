@@ -6,8 +6,11 @@
 //! - **The start.** The law may take over a plant in motion, whose state is only measured: the
 //!   errors at activation are widened by the sensor noise, and — for the sampled-data
 //!   certificate — by what the plant can do before the law's own torques act everywhere in the
-//!   proof's window (`L = D + 2h` at an acceleration error of at most `ā`); the envelope's clock
-//!   starts `L` later.
+//!   proof's window (`L = D + 2h` at an acceleration error of at most `ā_lim`, the bound that
+//!   holds whatever torque acts within the limits); the envelope's clock starts `L` later, and
+//!   `V̄0` bounds `V + W` there (`W`, the functional of the hold, from `|ė_s|` over the window).
+//!   A start whose `V̄0` exceeds the certificate's level `c` is not covered: the envelope says
+//!   nothing about that activation and the check does not fault on it (the loop counts it).
 //! - **The noise.** The check compares the *measured* error, so it adds `‖n_q‖`.
 //! - **The margin.** `(1 + margin)` times the bound: the fault says "the plant left the
 //!   certified box", not "the proof is tight".
@@ -29,8 +32,9 @@ pub struct EnvelopeCheck {
     pub noise_v: JointVector,
     /// `μ_i` of the law (for `e_s = ė + Λe`).
     pub mu: JointVector,
-    /// `ā_i`: an a-priori bound of the acceleration error (rad/s²; zero for Theorem 1's
-    /// continuous-time envelope).
+    /// `ā_i`: an a-priori bound of the acceleration error before the law's torques act (rad/s²;
+    /// the certificate's torque-limit bound `a_lim`; zero for Theorem 1's continuous-time
+    /// envelope).
     pub accel: JointVector,
     /// `L = D + 2h` (s; zero for Theorem 1's).
     pub lead_s: f64,
@@ -41,10 +45,13 @@ pub struct EnvelopeCheck {
 impl EnvelopeCheck {
     /// Re-bases the envelope on the measured errors when the law takes over: `e = |q − q_d|`,
     /// `ė = |q̇ − q̇_d|`, each widened by the noise, then by the plant's possible motion over
-    /// `L`: `ė' = ė + āL`, `e' = e + ėL + ½āL²`, `e_s' = ė' + Λe'`.
+    /// `L`: `ė' = ė + āL`, `e' = e + ėL + ½āL²`, `e_s' = ė' + Λe'`; and, for `W(t0)`, the rate
+    /// `|ė_s| = |ë + Λė| ≤ ā + Λė'` over `[t_a, t0] ⊇ [t0 − h, t0]` (DERIVATION.md §6 "The
+    /// start"). Then [`EnvelopeCheck::covered`] says whether the certificate covers this start.
+    /// Allocation-free.
     pub fn start(&mut self, e: &JointVector, ed: &JointVector) {
         let n = self.n.min(MAX_JOINTS);
-        let (mut ev, mut esv) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
+        let (mut ev, mut esv, mut rate) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
         let l = self.lead_s;
         for i in 0..n {
             let e0 = e[i].abs() + self.noise_q[i];
@@ -53,8 +60,21 @@ impl EnvelopeCheck {
             let e1 = e0 + ed0 * l + 0.5 * self.accel[i] * l * l;
             ev[i] = e1;
             esv[i] = ed1 + self.mu[i] * e1;
+            rate[i] = self.accel[i] + self.mu[i] * ed1;
         }
-        self.envelope.set_start(&ev[..n], &esv[..n]);
+        self.envelope.set_start(&ev[..n], &esv[..n], &rate[..n]);
+    }
+
+    /// The envelope covers the last start (its `V̄0` lies within the certificate's level).
+    pub fn covered(&self) -> bool {
+        self.envelope.covered()
+    }
+
+    /// The measured `‖ẽ‖` at `t` (s) after activation leaves the envelope: a fault. Never for a
+    /// start the envelope does not cover (it claims nothing there). A measured error that is not
+    /// a number is outside.
+    pub fn exceeded(&self, e: f64, t: f64) -> bool {
+        self.covered() && !(e <= self.limit(t))
     }
 
     /// The bound the measured `‖ẽ‖` is held to at `t` (s) after activation.
@@ -89,7 +109,9 @@ mod tests {
             b,
             m_hat_diag: m,
             w_coef: 0.0,
-            k_a: [0.0; MAX_JOINTS],
+            k_bar: [0.0; MAX_JOINTS],
+            c_level: f64::INFINITY,
+            covered: true,
         })
     }
 
@@ -122,6 +144,53 @@ mod tests {
         assert!(wide.bound(0.0) == wide.bound(0.004));
         assert!(plain.bound(10.0) < plain.bound(0.0));
         assert!((plain.bound(1e6) - (2.0 * 1e-4 / 50.0f64).sqrt()).abs() < 1e-12);
+    }
+
+    /// A tube envelope with the functional's weight and a level.
+    fn tube_w(w_coef: f64, c_level: f64) -> Envelope {
+        let Envelope::Tube(mut t) = tube(1e-4, 2.0) else { unreachable!() };
+        t.w_coef = w_coef;
+        t.k_bar[..2].copy_from_slice(&[30.0, 20.0]);
+        t.c_level = c_level;
+        Envelope::Tube(t)
+    }
+
+    #[test]
+    fn the_start_adds_the_functional_of_the_window_before_it() {
+        let (e, ed) = (joint_vector(&[0.01, 0.0]), joint_vector(&[0.1, 0.2]));
+        let (accel, lead) = (50.0, 0.004);
+        let mut c = check(tube_w(2e-3, 1e3), accel, lead, 0.0);
+        c.start(&e, &ed);
+        // V̄0 = ½Σ m̂ e_s² + ½Σ b e² at the widened errors, plus W̄0 = w_coef Σ K̄ (ā + μ ė')²,
+        // ė' = |ė| + āL (DERIVATION.md §6 "The start").
+        let Envelope::Tube(t) = c.envelope else { unreachable!() };
+        let (mut v, mut w) = (0.0, 0.0);
+        for i in 0..2 {
+            let ed1 = ed[i] + accel * lead;
+            let e1 = e[i] + ed[i] * lead + 0.5 * accel * lead * lead;
+            let es = ed1 + 10.0 * e1;
+            v += 0.5 * [2.0, 0.5][i] * es * es + 0.5 * [100.0, 50.0][i] * e1 * e1;
+            w += [30.0, 20.0][i] * (accel + 10.0 * ed1).powi(2);
+        }
+        assert!((t.v0 - (v + 2e-3 * w)).abs() < 1e-12 * t.v0, "{} vs {} + {}", t.v0, v, 2e-3 * w);
+        assert!(c.covered() && t.v0 <= 1e3);
+    }
+
+    #[test]
+    fn a_start_beyond_the_level_is_not_covered_and_never_faults() {
+        let (e, ed) = (joint_vector(&[0.05, 0.05]), joint_vector(&[0.5, 0.5]));
+        let mut c = check(tube_w(1e-3, 0.01), 0.0, 0.0, 0.0);
+        c.start(&e, &ed);
+        assert!(!c.covered());
+        assert!(!c.exceeded(1e3, 0.0) && !c.exceeded(f64::NAN, 1.0));
+        // Re-based again on a start within the level: covered, and the check faults again.
+        c.start(&joint_vector(&[0.0, 0.0]), &joint_vector(&[0.0, 0.0]));
+        assert!(c.covered());
+        assert!(c.exceeded(1e3, 0.0) && c.exceeded(f64::NAN, 1.0) && !c.exceeded(0.0, 0.0));
+        // Theorem 1's envelope covers every start.
+        let mut p = check(Envelope::Paper { gamma0: 1.0, v_f: 0.01, v0: 0.0, eps: 2.0, sigma_max: 4.0 }, 0.0, 0.0, 0.0);
+        p.start(&e, &ed);
+        assert!(p.covered());
     }
 
     #[test]

@@ -90,9 +90,11 @@ pub fn envelope_check(
     let best = certs.best()?;
     let n = s.model.dof();
     let pb = &certs.plant_bounds;
+    // Before the law's torques act (over L = D + 2h) only the torque-limit bound of the
+    // acceleration error holds, not the law-based part of the certificate's ā.
     let (accel, lead) = match (&best.envelope, &certs.tube) {
         (control::certificate::Envelope::Tube(_), Ok(t)) => {
-            (dynamics::joint_vector(&t.certificate.a_bar), s.deadline_s + 2.0 * certs.hold_s)
+            (dynamics::joint_vector(&t.certificate.a_lim), s.deadline_s + 2.0 * certs.hold_s)
         }
         _ => (dynamics::JointVector::zeros(), 0.0),
     };
@@ -662,6 +664,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         "invalid_states": counters.invalid,
         "shaped_cycles": counters.shaped,
         "envelope_checks": counters.envelope_checks,
+        "envelope_uncovered_starts": counters.uncovered_starts,
         "certificate": certificate_json,
         "uncertified_cycles": counters.uncertified,
         "records_dropped": counters.records_dropped,

@@ -103,6 +103,9 @@ pub struct Counters {
     pub active_cycles: u64,
     /// Envelope checks that passed.
     pub envelope_checks: u64,
+    /// Activations whose re-based start the certificate does not cover (`V̄0` above its level
+    /// `c`): no envelope check (and no envelope fault) for that activation.
+    pub uncovered_starts: u64,
     /// Records the writer's ring could not take.
     pub records_dropped: u64,
     /// Minor page faults of the control thread during the loop.
@@ -560,6 +563,12 @@ impl ControlLoop {
             let d = self.law.desired(0);
             if let Some(env) = self.cfg.envelope.as_mut() {
                 env.start(&(q - d.q), &(qd - d.qd));
+                // Outside the certificate's level: the envelope claims nothing for this
+                // activation. Counted here (no logging on the control thread); the summary
+                // reports it.
+                if !env.covered() {
+                    self.counters.uncovered_starts += 1;
+                }
             }
         }
         if !valid {
@@ -580,10 +589,15 @@ impl ControlLoop {
                 let e = (0..n).map(|i| (q[i] - d[i]).powi(2)).sum::<f64>().sqrt();
                 let t = k as f64 * self.cfg.period_ns as f64 * 1e-9;
                 self.shared.e_norm.store(e.to_bits(), Ordering::Relaxed);
-                self.shared.envelope.store(check.bound(t).to_bits(), Ordering::Relaxed);
-                self.counters.envelope_checks += 1;
-                // A measured error that is not a number is outside the envelope too.
-                if !(e <= check.limit(t)) {
+                // An uncovered start has no envelope (NaN, as before any activation).
+                let bound = if check.covered() { check.bound(t) } else { f64::NAN };
+                self.shared.envelope.store(bound.to_bits(), Ordering::Relaxed);
+                if check.covered() {
+                    self.counters.envelope_checks += 1;
+                }
+                // A measured error that is not a number is outside the envelope too; an
+                // uncovered start never faults on it.
+                if check.exceeded(e, t) {
                     self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
                 }
             }

@@ -30,6 +30,20 @@ pub fn crba(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMat
     crba_portable(model, ws, q, m);
 }
 
+/// [`crba`]'s vector kernel explicitly (AVX2 and FMA, x86-64): runs it and returns `true` where
+/// the CPU has them; returns `false` and leaves `m` untouched elsewhere. For tests and benchmarks
+/// that must compare the two kernels whatever [`crba`] would pick.
+pub fn crba_avx2(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMatrix) -> bool {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for AVX2 and FMA.
+        unsafe { avx2::crba(model, ws, q, m) };
+        return true;
+    }
+    let _ = (model, ws, q, m);
+    false
+}
+
 /// [`crba`] in scalar arithmetic, for every CPU (what [`crba`] runs without AVX2 and FMA).
 pub fn crba_portable(model: &Model, ws: &mut Workspace, q: &JointVector, m: &mut JointMatrix) {
     let n = model.dof();

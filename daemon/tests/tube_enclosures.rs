@@ -1,0 +1,108 @@
+//! The sampled-data certificate's model quantities (control::certificate::quantities) enclose
+//! what random plants of the box do at random points of the tube: every sampled value lies
+//! inside its guaranteed bound. A quantity computed too small (a dropped term, a wrong sign, a
+//! rounding in the wrong direction) shows up here as a sample outside it.
+use control::certificate::quantities;
+use dynamics::*;
+
+/// A deterministic uniform generator on [0, 1).
+struct Lcg(u64);
+impl Lcg {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn check_scenario(path: &str, samples: usize) {
+    let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
+    let s = config::Scenario::load(std::path::Path::new(&file)).unwrap();
+    let traj = rmcd::setup::trajectory(&s).unwrap();
+    let nominal = rmcd::setup::nominal_model(&s).unwrap();
+    let hold = rmcd::setup::hold_s(&s).unwrap();
+    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let q = quantities::guaranteed(&setup, rmcd::setup::tube_segment(&s, setup.span)).unwrap();
+    assert!(q.guaranteed, "{path}: {}", q.method);
+    assert!(q.h >= hold, "{path}: oscillations over {} s, the hold is {hold} s", q.h);
+    let n = s.model.dof();
+    let psi = &s.psi;
+    let mut rnd = Lcg(0x7E57_0001);
+    let mut ws = Workspace::new();
+    let (mut m, mut m0, mut c) = (JointMatrix::zeros(), JointMatrix::zeros(), JointMatrix::zeros());
+    // How close the samples come to each bound (the largest sample / bound ratio), so that a
+    // bound that is never approached is visible in the output.
+    let mut worst = [0.0f64; 6];
+    for k in 0..samples {
+        // Corners of the box and of the tube as often as interiors: the extremes live there.
+        let mut u = || {
+            let x = rnd.next();
+            if x < 0.3 { f64::from(u8::from(x < 0.15)) } else { rnd.next() }
+        };
+        let theta_u: Vec<f64> = (0..psi.dimension()).map(|_| u()).collect();
+        let plant = psi.at(&s.model, &theta_u).unwrap();
+        let t = setup.span * (k as f64 + 0.5) / samples as f64;
+        let d = traj.sample(t);
+        let dq: Vec<f64> = (0..n).map(|i| setup.r[i] * (2.0 * u() - 1.0)).collect();
+        let qv = d.q + joint_vector(&dq);
+        crba(&plant, &mut ws, &qv, &mut m);
+        crba(&nominal, &mut ws, &d.q, &mut m0);
+        let md = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)]);
+        let minv = md.clone().try_inverse().unwrap();
+        let lmin = md.symmetric_eigenvalues().min();
+        assert!(lmin >= q.sigma_min, "{path} t={t:.3}: λmin(M) = {lmin} < σmin = {}", q.sigma_min);
+        worst[0] = worst[0].max(q.sigma_min / lmin);
+        let g = gravity(&plant, &mut ws, &qv);
+        coriolis_matrix(&plant, &mut ws, &qv, &d.qd, &mut c);
+        let id0 = rnea(&nominal, &mut ws, &d.q, &d.qd, &d.qdd);
+        for i in 0..n {
+            let ctx = format!("{path} t={t:.3} q={qv:?} i={i}");
+            assert!(g[i].abs() <= q.g_bar[i], "{ctx}: |G| = {} > Ḡ = {}", g[i].abs(), q.g_bar[i]);
+            assert!(id0[i].abs() <= q.phi_bar[i] * (1.0 + 1e-12), "{ctx}: |ID0| > φ̄");
+            assert!(d.qd[i].abs() <= q.qd_bar[i] * (1.0 + 1e-12) && d.qdd[i].abs() <= q.qdd_bar[i] * (1.0 + 1e-12));
+            assert!(
+                q.q_range[i].0 <= d.q[i] + 1e-12 && d.q[i] <= q.q_range[i].1 + 1e-12,
+                "{ctx}: q_d outside its range"
+            );
+            worst[1] = worst[1].max(g[i].abs() / q.g_bar[i].max(1e-300));
+            for j in 0..n {
+                let ctx = format!("{ctx} j={j}");
+                assert!(m[(i, j)].abs() <= q.m_bar[(i, j)], "{ctx}: |M| > M̄");
+                let dm = (m[(i, j)] - m0[(i, j)]).abs();
+                assert!(dm <= q.d_m[(i, j)], "{ctx}: |M − M0| = {dm} > D_M = {}", q.d_m[(i, j)]);
+                assert!(
+                    minv[(i, j)].abs() <= q.m_inv[(i, j)],
+                    "{ctx}: |M⁻¹| = {} > N̄ = {}",
+                    minv[(i, j)].abs(),
+                    q.m_inv[(i, j)]
+                );
+                assert!(
+                    c[(i, j)].abs() <= q.b_c[(i, j)],
+                    "{ctx}: |C(q, q̇_d)| = {} > B_C = {}",
+                    c[(i, j)].abs(),
+                    q.b_c[(i, j)]
+                );
+                worst[2] = worst[2].max(dm / q.d_m[(i, j)].max(1e-300));
+                worst[3] = worst[3].max(minv[(i, j)].abs() / q.m_inv[(i, j)].max(1e-300));
+                worst[4] = worst[4].max(c[(i, j)].abs() / q.b_c[(i, j)].max(1e-300));
+                worst[5] = worst[5].max(m[(i, j)].abs() / q.m_bar[(i, j)].max(1e-300));
+            }
+        }
+    }
+    eprintln!(
+        "{path}: {samples} samples; largest sample / bound: σmin/λmin {:.3}, |G| {:.3}, |M−M0| {:.3}, |M⁻¹| {:.3}, |C| {:.3}, |M| {:.3}",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]
+    );
+    // Not vacuous: the samples reach a fair share of the bounds (an enclosure a thousand times
+    // too wide would certify nothing useful).
+    assert!(worst[2] > 0.05 && worst[5] > 0.05, "{path}: {worst:?}");
+}
+
+#[test]
+fn kelly_quantities_enclose_random_plants_of_the_box_in_the_tube() {
+    check_scenario("config/default-scenario.toml", 400);
+}
+
+#[test]
+fn panda_quantities_enclose_random_plants_of_the_box_in_the_tube() {
+    check_scenario("examples/panda.toml", 120);
+}
