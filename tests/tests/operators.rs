@@ -548,8 +548,12 @@ fn tunnel_bin() -> Option<std::path::PathBuf> {
 #[test]
 fn the_tunnel_carries_status_between_two_iceoryx2_domains() {
     let Some(tunnel) = tunnel_bin() else {
-        eprintln!(
-            "SKIPPED: iox2-link-tunnel-zenoh is not installed (cargo install --locked iceoryx2-integrations-zenoh-link-tunnel-cli@0.10.0, or set RMC_TUNNEL_BIN)"
+        // Written to the process's stderr itself, not through eprintln! (which the test harness
+        // captures and hides for a passing test): the summary shows that this could not run.
+        use std::io::Write;
+        let _ = writeln!(
+            std::io::stderr(),
+            "test the_tunnel_carries_status_between_two_iceoryx2_domains ... SKIPPED: iox2-link-tunnel-zenoh is not installed (cargo install --locked iceoryx2-integrations-zenoh-link-tunnel-cli@0.10.0, or set RMC_TUNNEL_BIN)"
         );
         return;
     };

@@ -43,7 +43,7 @@ pub struct ServeOptions {
     pub robot: Option<String>,
     /// Stop after this long (s); default: until SIGTERM/SIGINT.
     pub duration: Option<f64>,
-    /// Write `summary.json` and `*.hgrm` here.
+    /// Write `serve-summary.json`, the `*.hgrm` files, `intervals.hlog` and the per-cycle record here.
     pub out: Option<PathBuf>,
     /// Override `[timing] cpu`.
     pub cpu: Option<usize>,
