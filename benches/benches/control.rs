@@ -1,10 +1,10 @@
 //! One control step of the paper's law, precomputed (table) and online (modified RNEA)
 //! feedforward, on the 2-link arm, the UR5 and the Panda. Targets: precomputed ≤ 100 ns for the
 //! Panda, online ≤ 1.5 µs.
-use control::Controller;
 use criterion::{Criterion, criterion_group, criterion_main};
-use dynamics::builtin;
 use rmc_benches::{BENCH_MODELS, bench_state, paper_laws};
+use rmc_control::Controller;
+use rmc_dynamics::builtin;
 use std::hint::black_box;
 
 fn steps(c: &mut Criterion) {

@@ -3,8 +3,8 @@
 //! Reference (Pinocchio 4.1 C++ on a 2-vCPU guest, reference/dynamics.md), µs:
 //! Panda RNEA 0.79, CRBA 0.37, Coriolis 1.82, ABA 1.67, gravity 0.50.
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use dynamics::*;
 use rmc_benches::{BENCH_MODELS, bench_state};
+use rmc_dynamics::*;
 use std::hint::black_box;
 
 fn algorithms(c: &mut Criterion) {

@@ -3,8 +3,8 @@
 //! `q_d([t_j, t_j + δ]) ± r`, r ≈ 0.05), velocity/acceleration boxes of width 0.1/0.2, and the
 //! Θ box of ±10 % mass and inertia, ±1 cm centre of mass.
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
-use dynamics::{Gravity, ParameterBox, builtin};
-use enclosure::*;
+use rmc_dynamics::{Gravity, ParameterBox, builtin};
+use rmc_enclosure::*;
 use std::hint::black_box;
 
 fn primitives(c: &mut Criterion) {

@@ -7,8 +7,8 @@
 //! ```sh
 //! cargo run --release -p rmc-benches --example bench_models > out/pinocchio/rmc-models.json
 //! ```
-use dynamics::*;
 use rmc_benches::{BENCH_MODELS, bench_state};
+use rmc_dynamics::*;
 use serde_json::json;
 
 fn main() {

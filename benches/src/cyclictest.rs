@@ -27,7 +27,7 @@ pub struct Cyclictest {
 /// Parses cyclictest's `--histfile` output (one thread): `bucket_us count` lines and the
 /// `# Max Latencies:` / `# Histogram Overflows:` trailer.
 pub fn parse_histfile(text: &str) -> Result<Cyclictest, String> {
-    let mut h = latency::histogram();
+    let mut h = rmc_latency::histogram();
     let (mut overflows, mut max_us) = (0u64, 0u64);
     for (i, line) in text.lines().enumerate() {
         let t = line.trim();

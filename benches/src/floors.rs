@@ -12,10 +12,10 @@
 //! the **physical floor**: shared memory and two cores, nothing else.
 use anyhow::{Context, Result, anyhow};
 use hdrhistogram::Histogram;
-use ipc_types::ports::{RobotServices, wait_event_until};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
-use rt::budget::{RtBudget, SpinLedger};
-use rt::now_ns;
+use rmc_ipc_types::ports::{RobotServices, wait_event_until};
+use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
+use rmc_rt::budget::{RtBudget, SpinLedger};
+use rmc_rt::now_ns;
 use std::os::unix::net::UnixDatagram;
 use std::path::Path;
 use std::time::Duration;
@@ -67,7 +67,7 @@ pub struct FloorRun {
 /// The pong side of the iceoryx2 ping-pong: answers every state of `robot` until a state
 /// flagged END_OF_RUN, or 10 s of silence.
 pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
-    ipc_types::ports::quiet_iceoryx_logs();
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     let services = RobotServices::open(&format!("bench-pong-{}", std::process::id()), robot)?;
     let sub = services.state_subscriber()?;
     let listener = services.state_listener()?;
@@ -77,7 +77,7 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
     let mut last_seen = now_ns();
     // rmcd's default windows, cut for the period as rmcd cuts them (the same wait, like for like).
     let (spin, early) = if wait == Wait::Hybrid {
-        rt::hybrid_spin_windows(period_ns, 50_000, 100_000)
+        rmc_rt::hybrid_spin_windows(period_ns, 50_000, 100_000)
     } else {
         (50_000u64, 100_000u64)
     };
@@ -109,7 +109,7 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
                 }
                 if wake > now {
                     ledger.rest_begins(now);
-                    rt::sleep_until_ns(wake);
+                    rmc_rt::sleep_until_ns(wake);
                     ledger.rest_ends(now_ns());
                 }
                 while !take(&mut got) && now_ns() < end {
@@ -180,7 +180,7 @@ pub fn ping(
     joints: u32,
     how: PingWait,
 ) -> Result<FloorRun> {
-    ipc_types::ports::quiet_iceoryx_logs();
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     let services = RobotServices::open(&format!("bench-ping-{}", std::process::id()), robot)?;
     let publisher = services.state_publisher(Duration::from_secs(2)).map_err(|e| anyhow!("{e}"))?;
     let notifier = services.state_notifier()?;
@@ -195,7 +195,7 @@ pub fn ping(
         std::thread::sleep(Duration::from_millis(5));
     }
     std::thread::sleep(Duration::from_millis(50));
-    let mut h = latency::histogram();
+    let mut h = rmc_latency::histogram();
     let (mut misses, mut sent) = (0u64, 0u64);
     let start = now_ns();
     let end = start + (duration_s * 1e9) as u64;
@@ -209,12 +209,12 @@ pub fn ping(
         }
         if period_ns > 0 {
             if how == PingWait::Spin {
-                rt::sleep_until_ns(t_k.saturating_sub(PING_WAKE_EARLY_NS.min(period_ns / 4)));
+                rmc_rt::sleep_until_ns(t_k.saturating_sub(PING_WAKE_EARLY_NS.min(period_ns / 4)));
                 while now_ns() < t_k {
                     std::hint::spin_loop();
                 }
             } else {
-                rt::sleep_until_ns(t_k);
+                rmc_rt::sleep_until_ns(t_k);
             }
             // A wake-up a whole period late (host stall): skip the lost periods, as rmc-sim does.
             let now = now_ns();
@@ -247,7 +247,7 @@ pub fn ping(
                 // as rmc-sim's lockstep spin does.
                 if period_ns == 0 && now - stamp > 10_000 && ledger.debt_at(now) > 0.0 {
                     ledger.rest_begins(now);
-                    rt::sleep_until_ns(now + 20_000);
+                    rmc_rt::sleep_until_ns(now + 20_000);
                     ledger.rest_ends(now_ns());
                 }
                 std::hint::spin_loop();
@@ -262,7 +262,7 @@ pub fn ping(
             let now = now_ns();
             if ledger.debt_at(now) > 200_000.0 {
                 ledger.rest_begins(now);
-                rt::sleep_until_ns(now + (ledger.debt_at(now) / ledger.fraction()) as u64);
+                rmc_rt::sleep_until_ns(now + (ledger.debt_at(now) / ledger.fraction()) as u64);
                 ledger.rest_ends(now_ns());
             }
         }
@@ -307,7 +307,7 @@ pub fn uds_ping(own: &Path, peer: &Path, period_ns: u64, deadline_ns: u64, durat
     }
     let msg = [7u8; std::mem::size_of::<JointState>()];
     let mut buf = [0u8; 512];
-    let mut h = latency::histogram();
+    let mut h = rmc_latency::histogram();
     let (mut misses, mut sent) = (0u64, 0u64);
     let start = now_ns();
     let end = start + (duration_s * 1e9) as u64;
@@ -318,7 +318,7 @@ pub fn uds_ping(own: &Path, peer: &Path, period_ns: u64, deadline_ns: u64, durat
         if t_k >= end {
             break;
         }
-        rt::sleep_until_ns(t_k);
+        rmc_rt::sleep_until_ns(t_k);
         let now = now_ns();
         if now >= t_k + period_ns {
             k += (now - t_k) / period_ns;

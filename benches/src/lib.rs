@@ -4,8 +4,8 @@ pub mod cyclictest;
 pub mod floors;
 pub mod scaling;
 
-use control::{FeedforwardTable, Gains, PaperLaw, Reference, Trajectory};
-use dynamics::{JointVector, Model, joint_vector};
+use rmc_control::{FeedforwardTable, Gains, PaperLaw, Reference, Trajectory};
+use rmc_dynamics::{JointVector, Model, joint_vector};
 
 /// A reproducible, non-trivial state `(q, q̇, q̈)` for a model (the same for every run).
 pub fn bench_state(model: &Model) -> (JointVector, JointVector, JointVector) {

@@ -1,8 +1,8 @@
 //! How the cost of one control step and of the dynamics grows with the number of joints:
 //! synthetic serial chains of 2 to 16 revolute joints and the real models, timed in process
 //! (median over batches of ns per call).
-use control::Controller;
-use dynamics::{JointMatrix, Model, Workspace};
+use rmc_control::Controller;
+use rmc_dynamics::{JointMatrix, Model, Workspace};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -46,9 +46,9 @@ pub fn time_ns(per_batch: usize, batches: usize, mut f: impl FnMut(usize) -> f64
 /// with the scenario's substeps) and `Plant::measure` (the sensor model), in process, on the
 /// scenario's seeded plant with a held torque — what `rmc-sim` computes between an answer and
 /// its next state, without the IPC.
-pub fn plant_cycle_ns(s: &config::Scenario, per_batch: usize, batches: usize) -> Result<f64, String> {
-    let mut plant = plant_sim::Plant::from_scenario(s, s.plant().seed).map_err(|e| e.to_string())?;
-    let tau = dynamics::JointVector::zeros();
+pub fn plant_cycle_ns(s: &rmc_config::Scenario, per_batch: usize, batches: usize) -> Result<f64, String> {
+    let mut plant = rmc_plant_sim::Plant::from_scenario(s, s.plant().seed).map_err(|e| e.to_string())?;
+    let tau = rmc_dynamics::JointVector::zeros();
     Ok(time_ns(per_batch, batches, |_| {
         plant.step(black_box(&tau));
         plant.measure().0[0]
@@ -81,8 +81,8 @@ pub struct Row {
 /// Times the step and the algorithms on one model.
 pub fn measure(model: &Model, per_batch: usize, batches: usize) -> Row {
     let n = model.dof();
-    let q = dynamics::joint_vector(&(0..n).map(|i| 0.3 - 0.1 * i as f64).collect::<Vec<_>>());
-    let qd = dynamics::joint_vector(&(0..n).map(|i| 0.5 - 0.07 * i as f64).collect::<Vec<_>>());
+    let q = rmc_dynamics::joint_vector(&(0..n).map(|i| 0.3 - 0.1 * i as f64).collect::<Vec<_>>());
+    let qd = rmc_dynamics::joint_vector(&(0..n).map(|i| 0.5 - 0.07 * i as f64).collect::<Vec<_>>());
     let (mut pre, mut onl) = crate::paper_laws(model, &q);
     let mut ws = Workspace::new();
     let mut m = JointMatrix::zeros();
@@ -93,20 +93,20 @@ pub fn measure(model: &Model, per_batch: usize, batches: usize) -> Row {
         joints: n,
         step_precomputed_ns: time_ns(per_batch, batches, |i| pre.torque(black_box(k(i)), &q, &qd)[0]),
         step_online_ns: time_ns(per_batch, batches, |i| onl.torque(black_box(k(i)), &q, &qd)[0]),
-        rnea_ns: time_ns(per_batch, batches, |_| dynamics::rnea(model, &mut ws, black_box(&q), &qd, &qd)[0]),
+        rnea_ns: time_ns(per_batch, batches, |_| rmc_dynamics::rnea(model, &mut ws, black_box(&q), &qd, &qd)[0]),
         crba_ns: time_ns(per_batch, batches, |_| {
-            dynamics::crba(model, &mut ws, black_box(&q), &mut m);
+            rmc_dynamics::crba(model, &mut ws, black_box(&q), &mut m);
             m[(0, 0)]
         }),
         coriolis_ns: time_ns(per_batch, batches, |_| {
-            dynamics::coriolis_matrix(model, &mut ws, black_box(&q), &qd, &mut c);
+            rmc_dynamics::coriolis_matrix(model, &mut ws, black_box(&q), &qd, &mut c);
             c[(0, 0)]
         }),
         aba_ns: time_ns(per_batch, batches, |_| {
-            dynamics::forward_dynamics_aba(model, &mut ws, black_box(&q), &qd, &qd)[0]
+            rmc_dynamics::forward_dynamics_aba(model, &mut ws, black_box(&q), &qd, &qd)[0]
         }),
         cholesky_ns: time_ns(per_batch, batches, |_| {
-            dynamics::forward_dynamics_cholesky(model, &mut ws, black_box(&q), &qd, &qd)[0]
+            rmc_dynamics::forward_dynamics_cholesky(model, &mut ws, black_box(&q), &qd, &qd)[0]
         }),
     }
 }
@@ -118,10 +118,10 @@ mod tests {
     #[test]
     fn synthetic_chains_load_with_the_asked_joint_count() {
         for n in [2, 7, 16] {
-            let m = dynamics::toml_model::from_str(&synthetic_chain_toml(n), "chain").unwrap();
+            let m = rmc_dynamics::toml_model::from_str(&synthetic_chain_toml(n), "chain").unwrap();
             assert_eq!(m.dof(), n);
         }
-        let r = measure(&dynamics::builtin("kelly-2link").unwrap(), 20, 3);
+        let r = measure(&rmc_dynamics::builtin("kelly-2link").unwrap(), 20, 3);
         assert!(r.step_precomputed_ns > 0.0 && r.step_online_ns > r.step_precomputed_ns);
     }
 }

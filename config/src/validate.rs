@@ -1,7 +1,7 @@
 //! Loading and validating a scenario against its robot model.
 use crate::schema::*;
-use dynamics::toml_model::parse_toml;
-use dynamics::{JointBox, Model, ModelSource, ParameterBox, PayloadBox, UrdfOptions, Vec3};
+use rmc_dynamics::toml_model::parse_toml;
+use rmc_dynamics::{JointBox, Model, ModelSource, ParameterBox, PayloadBox, UrdfOptions, Vec3};
 use std::fmt;
 use std::path::{Path, PathBuf};
 
@@ -259,7 +259,7 @@ impl Scenario {
         })?;
         let cx = Ctx { origin, text };
         let r = &file.robot;
-        if let Err(m) = ipc_types::validate_robot_name(&r.name) {
+        if let Err(m) = rmc_dynamics::model::validate_robot_name(&r.name) {
             return Err(cx.err("robot.name", format!("a robot name of {m}, got '{}'", r.name)));
         }
         let chain = || UrdfOptions {

@@ -1,5 +1,5 @@
 //! The scenario file: defaults, the commented default file, and errors that point at the key.
-use config::{DEFAULT_SCENARIO, Scenario, ScenarioFile};
+use rmc_config::{DEFAULT_SCENARIO, Scenario, ScenarioFile};
 use std::path::Path;
 
 fn load(text: &str) -> Result<Scenario, String> {

@@ -6,7 +6,7 @@
 //! cycle (a rate near 1). A run is flagged when a joint flips on more than 20 % of its cycles
 //! (chatter) or sits at its limit on more than 1 % (saturation): never "good tracking".
 //! Allocation-free: the control thread runs it every cycle.
-use dynamics::{JointVector, MAX_JOINTS};
+use rmc_dynamics::{JointVector, MAX_JOINTS};
 
 /// Chatter above this flip rate.
 pub const CHATTER_RATE: f64 = 0.2;
@@ -152,7 +152,7 @@ impl EffortMeter {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use dynamics::joint_vector;
+    use rmc_dynamics::joint_vector;
 
     #[test]
     fn a_smooth_torque_is_smooth_and_a_bang_bang_one_is_not() {

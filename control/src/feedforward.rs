@@ -2,7 +2,9 @@
 //! trajectory before activation (contribution 3 of the paper) or computed online.
 use crate::gains::Gains;
 use crate::trajectory::{Desired, Trajectory};
-use dynamics::{Gravity, JointMatrix, JointVector, Model, Workspace, coriolis_matrix, crba, gravity, modified_rnea};
+use rmc_dynamics::{
+    Gravity, JointMatrix, JointVector, Model, Workspace, coriolis_matrix, crba, gravity, modified_rnea,
+};
 
 /// The tabulated `q_d, q̇_d, q̈_d, M0, C0, G0` at every control sample `k` of `[0, len·P)`;
 /// sample `k ≥ len` wraps (`periodic`) or holds the last row.

@@ -1,7 +1,7 @@
 //! The gains of the laws, per joint: the diagonal `K_a`, `K_c` and `Λ`. The paper's law has
 //! `Λ = μ I` and scalar `k_a`, `k_c`: the same law with every joint's entry equal. Fixed-size
 //! (no allocation), so the control thread copies them freely.
-use dynamics::{JointVector, joint_vector};
+use rmc_dynamics::{JointVector, joint_vector};
 
 /// `K_a = diag(k_a,i)` (N·m·s/rad), `K_c = diag(k_c,i)` (N·m·s/rad³), `Λ = diag(μ_i)` (1/s),
 /// for `n` joints (entries past `n` are zero).

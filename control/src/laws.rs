@@ -5,8 +5,8 @@
 use crate::feedforward::{FeedforwardTable, online};
 use crate::gains::Gains;
 use crate::trajectory::{Desired, Trajectory};
-use dynamics::{Gravity, JointVector, Model, Workspace, gravity, modified_rnea, regressor};
 use nalgebra::DMatrix;
+use rmc_dynamics::{Gravity, JointVector, Model, Workspace, gravity, modified_rnea, regressor};
 
 /// State in, torque out, at control sample `k` (time `k·P`). No allocation, no panic.
 pub trait Controller: Send {

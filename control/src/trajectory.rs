@@ -1,6 +1,6 @@
 //! Desired trajectories (C², assumption A5) and their bounds `b0, b1, b2 = sup ‖q_d‖, ‖q̇_d‖, ‖q̈_d‖`.
-use dynamics::{JointVector, Model, joint_vector};
-use enclosure::Interval;
+use rmc_dynamics::{JointVector, Model, joint_vector};
+use rmc_enclosure::Interval;
 
 /// `(q_d, q̇_d, q̈_d)` at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]

@@ -1,8 +1,8 @@
 //! The certificate: the constants against a hand derivation, and the model bounds against
 //! random plants of the box.
-use control::certificate::*;
-use control::*;
-use dynamics::*;
+use rmc_control::certificate::*;
+use rmc_control::*;
+use rmc_dynamics::*;
 
 fn spectral(m: &nalgebra::DMatrix<f64>) -> f64 {
     (m.transpose() * m).symmetric_eigenvalues().max().sqrt()

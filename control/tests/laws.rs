@@ -1,12 +1,12 @@
 //! The laws: no allocation, the paper's law's structure, precomputed = online feedforward.
-use control::*;
-use dynamics::*;
+use rmc_control::*;
+use rmc_dynamics::*;
 
 /// Allocations of the current thread only (tests run in parallel threads).
 #[global_allocator]
-static A: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+static A: rmc_rt::alloc::CountingAlloc = rmc_rt::alloc::CountingAlloc;
 fn allocs() -> usize {
-    rt::alloc::thread_allocations() as usize
+    rmc_rt::alloc::thread_allocations() as usize
 }
 
 fn sinusoid(n: usize) -> Trajectory {

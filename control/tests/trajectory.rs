@@ -1,14 +1,14 @@
 //! Trajectories: C² continuity, exact bounds, limits, CSV.
-use control::trajectory::from_csv;
-use control::*;
-use dynamics::builtin;
+use rmc_control::trajectory::from_csv;
+use rmc_control::*;
+use rmc_dynamics::builtin;
 
 fn sup_by_sampling(t: &Trajectory, horizon: f64) -> [f64; 3] {
     let mut s = [0.0f64; 3];
     let n = t.dof();
     for k in 0..=20000 {
         let d = t.sample(horizon * k as f64 / 20000.0);
-        let norm = |v: &dynamics::JointVector| (0..n).map(|i| v[i] * v[i]).sum::<f64>().sqrt();
+        let norm = |v: &rmc_dynamics::JointVector| (0..n).map(|i| v[i] * v[i]).sum::<f64>().sqrt();
         s[0] = s[0].max(norm(&d.q));
         s[1] = s[1].max(norm(&d.qd));
         s[2] = s[2].max(norm(&d.qdd));

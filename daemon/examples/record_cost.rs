@@ -39,7 +39,7 @@ fn main() -> anyhow::Result<()> {
     let csv_s = t.elapsed().as_secs_f64();
     let mcap_path = dir.join("cycles.mcap");
     let t = Instant::now();
-    let mut m = recording::McapWriter::create(&mcap_path, &SPEC, "arm0", &Default::default())?;
+    let mut m = rmc_recording::McapWriter::create(&mcap_path, &SPEC, "arm0", &Default::default())?;
     for k in 0..cycles {
         let r = rec(k);
         m.write(&r.values(n), m.unix_ns(r.stamp_ns))?;

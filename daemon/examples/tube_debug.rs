@@ -1,12 +1,12 @@
 //! Debugging aid: the sampled-data tube certificate's pieces for a scenario at chosen gains.
 //! `cargo run --release -p rmcd --example tube_debug -- [scenario.toml] [kappa] [mu]`
-use control::certificate::design::{self, Limits};
-use control::certificate::tube::DiagGains;
+use rmc_control::certificate::design::{self, Limits};
+use rmc_control::certificate::tube::DiagGains;
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().collect();
     let s = match args.get(1).filter(|a| a.ends_with(".toml")) {
-        Some(p) => config::Scenario::load(std::path::Path::new(p))?,
-        None => config::Scenario::default_scenario(),
+        Some(p) => rmc_config::Scenario::load(std::path::Path::new(p))?,
+        None => rmc_config::Scenario::default_scenario(),
     };
     let kappa: f64 = args.get(2).and_then(|x| x.parse().ok()).unwrap_or(0.2);
     let mu: f64 = args.get(3).and_then(|x| x.parse().ok()).unwrap_or(5.0);
@@ -16,7 +16,7 @@ fn main() -> anyhow::Result<()> {
     let hold = rmcd::setup::hold_s(&s)?;
     let st = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
     let (span, _, _) = rmcd::setup::certified_span(&traj);
-    let q = control::certificate::quantities::guaranteed(&st, rmcd::setup::tube_segment(&s, span))?;
+    let q = rmc_control::certificate::quantities::guaranteed(&st, rmcd::setup::tube_segment(&s, span))?;
     let n = q.n;
     println!("m_inv diag {:?}", (0..n).map(|i| q.m_inv[(i, i)]).collect::<Vec<_>>());
     println!(

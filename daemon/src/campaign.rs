@@ -1,16 +1,16 @@
 //! The Monte Carlo campaign: many plants drawn from Ψ (plus its corners), each run in-process
 //! under each law (RK4 plant library, no IPC). The certified law's ‖e(t)‖ is checked against
 //! the best certificate's envelope at every sample (no certificate: no check, said so); every
-//! law's torque is measured for chatter and saturation after settling (control::effort).
+//! law's torque is measured for chatter and saturation after settling (rmc_control::effort).
 //! With equal torque, each baseline's feedback gains are scaled until its peak torque on the
 //! nominal plant matches the certified law's, so that the error comparison is fair.
 use crate::setup;
 use anyhow::Result;
-use config::{DrawMode, LawName, Scenario};
-use control::Gains;
-use control::certificate::Envelope;
-use control::effort::{Effort, EffortMeter};
-use plant_sim::Plant;
+use rmc_config::{DrawMode, LawName, Scenario};
+use rmc_control::Gains;
+use rmc_control::certificate::Envelope;
+use rmc_control::effort::{Effort, EffortMeter};
+use rmc_plant_sim::Plant;
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
 

@@ -7,7 +7,7 @@ mod cli;
 /// Counts allocations per thread (one add each), so that `serve` can report the control
 /// thread's allocations per cycle.
 #[global_allocator]
-static ALLOC: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+static ALLOC: rmc_rt::alloc::CountingAlloc = rmc_rt::alloc::CountingAlloc;
 
 /// rmc — robust motion control of manipulators with nonadaptive model-based compensation.
 #[derive(Debug, Parser)]

@@ -12,8 +12,8 @@
 //! still parse as a shorter number, so a line counts only with its newline **and** its CRC: a
 //! torn last line is detected and counted, a corrupt line elsewhere is an error naming it.
 use anyhow::{Context, Result, anyhow, bail};
-use ipc_types::MAX_JOINTS;
-use recording::{Field, Kind, Owned, Spec, Value};
+use rmc_ipc_types::MAX_JOINTS;
+use rmc_recording::{Field, Kind, Owned, Spec, Value};
 use std::fmt::Write as _;
 
 /// One cycle, for the per-cycle recording (fixed size, copied into a preallocated ring).
@@ -158,7 +158,7 @@ impl CycleRecord {
 
 /// The header line (without newline) for `n` joints.
 pub fn csv_header(n: usize) -> String {
-    recording::csv::header(&SPEC, n) + ",crc32"
+    rmc_recording::csv::header(&SPEC, n) + ",crc32"
 }
 
 /// CRC-32 (IEEE) of a line's content.
@@ -169,7 +169,7 @@ fn crc(bytes: &[u8]) -> u32 {
 /// Appends the line of `r` (its CRC and newline included) for `n` joints to `out`.
 pub fn format_csv_line(r: &CycleRecord, n: usize, out: &mut String) {
     let start = out.len();
-    recording::csv::write_values(&r.values(n), out);
+    rmc_recording::csv::write_values(&r.values(n), out);
     let c = crc(&out.as_bytes()[start..]);
     let _ = writeln!(out, ",{c:08x}");
 }
@@ -187,10 +187,10 @@ pub struct CsvRecord {
     pub torn: usize,
 }
 
-/// Parses `cycles.mcap` (`origin` names it in errors) with [`recording::read_mcap`]: every
+/// Parses `cycles.mcap` (`origin` names it in errors) with [`rmc_recording::read_mcap`]: every
 /// message of every complete chunk; a file cut short by a killed writer counts as torn.
 pub fn parse_mcap(bytes: &[u8], origin: &str) -> Result<CsvRecord> {
-    let m = recording::read_mcap(bytes, &SPEC, origin)?;
+    let m = rmc_recording::read_mcap(bytes, &SPEC, origin)?;
     let mut out = CsvRecord { torn: m.cut.is_some() as usize, ..Default::default() };
     out.n = m.metadata.get("joints").and_then(|j| j.parse().ok()).unwrap_or(0);
     for (i, (_, v)) in m.rows.iter().enumerate() {
@@ -265,7 +265,7 @@ pub fn parse_csv(text: &str, origin: &str) -> Result<CsvRecord> {
                 continue;
             }
         }
-        let values = recording::csv::parse_values(&SPEC, &fields, &cols, n)
+        let values = rmc_recording::csv::parse_values(&SPEC, &fields, &cols, n)
             .and_then(|v| CycleRecord::from_values(&v).map(|(r, _)| r).map_err(|e| e.to_string()))
             .map_err(|e| anyhow!("{origin}:{line_no}: {e}"))?;
         out.rows.push(values);

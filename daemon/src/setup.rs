@@ -1,22 +1,22 @@
 //! From a validated scenario to the objects of `control/`: trajectory, nominal model Θ0,
 //! controller, certificate.
 use anyhow::{Context, Result, anyhow};
-use config::{FeedforwardMode, LawName, MissPolicy, Scenario, TrajectoryKind};
-use control::certificate::design::{self, StartErrors, TubeRun};
-use control::certificate::quantities::TubeSetup;
-use control::certificate::tube::PlantBounds;
-use control::certificate::{self, Certificate, ModelBounds, Summary};
-use control::{
+use rmc_config::{FeedforwardMode, LawName, MissPolicy, Scenario, TrajectoryKind};
+use rmc_control::certificate::design::{self, StartErrors, TubeRun};
+use rmc_control::certificate::quantities::TubeSetup;
+use rmc_control::certificate::tube::PlantBounds;
+use rmc_control::certificate::{self, Certificate, ModelBounds, Summary};
+use rmc_control::{
     Adaptive, ComputedTorque, Controller, FeedforwardTable, Gains, PaperLaw, PdGravity, Reference, SlotineLi,
     Trajectory,
 };
-use dynamics::Model;
+use rmc_dynamics::Model;
 
 /// The desired trajectory of the scenario, checked against the model (C², limits).
 pub fn trajectory(s: &Scenario) -> Result<Trajectory> {
     let t = s.trajectory();
     let n = s.model.dof();
-    let err = |e: control::TrajectoryError| anyhow!("{}: {e}", s.origin);
+    let err = |e: rmc_control::TrajectoryError| anyhow!("{}: {e}", s.origin);
     let tr = match t.kind {
         TrajectoryKind::Sinusoid => {
             let pj = |key: &str, v: &Option<Vec<f64>>, default: f64| -> Result<Vec<f64>> {
@@ -66,7 +66,7 @@ pub fn trajectory(s: &Scenario) -> Result<Trajectory> {
                 .ok_or_else(|| anyhow!("{}: trajectory.file: required for kind = \"csv\"", s.origin))?;
             let text = std::fs::read_to_string(path)
                 .with_context(|| format!("{}: trajectory.file {}", s.origin, path.display()))?;
-            control::trajectory::from_csv(&text, n).map_err(|e| anyhow!("{}: {e}", path.display()))?
+            rmc_control::trajectory::from_csv(&text, n).map_err(|e| anyhow!("{}: {e}", path.display()))?
         }
     };
     tr.check_against(&s.model).map_err(err)?;
@@ -119,7 +119,7 @@ pub fn controller_with(s: &Scenario, law: LawName, duration_s: f64, g: Gains) ->
             FeedforwardMode::Online => Reference::Online(traj.clone()),
         }
     };
-    let zero_kc = Gains { k_c: dynamics::JointVector::zeros(), ..g };
+    let zero_kc = Gains { k_c: rmc_dynamics::JointVector::zeros(), ..g };
     Ok(match law {
         LawName::Paper => Box::new(PaperLaw::new(model.clone(), reference(), dt, g)),
         LawName::PdFeedforward => Box::new(PaperLaw::new(model.clone(), reference(), dt, zero_kc)),
@@ -154,7 +154,7 @@ pub fn certified_span(traj: &Trajectory) -> (f64, bool, &'static str) {
 /// the daemon's velocity fault thresholds.
 pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
     let n = s.model.dof();
-    let (f0, f1) = plant_sim::friction_bound_per_joint(s);
+    let (f0, f1) = rmc_plant_sim::friction_bound_per_joint(s);
     let delta = (0..n)
         .map(|i| {
             let terms = s.disturbance_constant[i].abs()
@@ -221,11 +221,11 @@ pub fn paper_model_bounds(
     budget: std::time::Duration,
     progress: bool,
 ) -> Result<ModelBounds> {
-    use enclosure::theorem1::{Theorem1Options, TrajectoryBox, configuration_box, theorem1_bounds, theta_floor};
+    use rmc_enclosure::theorem1::{Theorem1Options, TrajectoryBox, configuration_box, theorem1_bounds, theta_floor};
     let model = &s.model;
     let (lo, hi) = s.psi.theta_interval(model);
-    let hull = enclosure::ThetaBox::from_bounds(model, &lo, &hi).map_err(|e| anyhow!("{}: Ψ: {e}", s.origin))?;
-    let theta0 = enclosure::ThetaBox::of_model(nominal);
+    let hull = rmc_enclosure::ThetaBox::from_bounds(model, &lo, &hi).map_err(|e| anyhow!("{}: Ψ: {e}", s.origin))?;
+    let theta0 = rmc_enclosure::ThetaBox::of_model(nominal);
     let arm_lo: Vec<f64> = s.psi.joints.iter().map(|j| j.armature.0).collect();
     let floor = theta_floor(model, &s.psi, Some(&arm_lo));
     let config = configuration_box(model).map_err(|e| anyhow!("{}: the configuration box: {e}", s.origin))?;
@@ -275,7 +275,7 @@ pub struct Certificates {
 }
 
 impl Certificates {
-    /// The certificate to check against (see [`control::certificate::best`]).
+    /// The certificate to check against (see [`rmc_control::certificate::best`]).
     pub fn best(&self) -> Option<&Summary> {
         certificate::best(&self.summaries)
     }
@@ -311,8 +311,8 @@ pub fn tube_setup<'a>(
         model: &s.model,
         theta_hull: s.psi.theta_interval(&s.model),
         nominal,
-        floor: control::certificate::quantities::physical_floor(&s.model, &s.psi)
-            .unwrap_or_else(|_| enclosure::ThetaBox::of_model(nominal)),
+        floor: rmc_control::certificate::quantities::physical_floor(&s.model, &s.psi)
+            .unwrap_or_else(|_| rmc_enclosure::ThetaBox::of_model(nominal)),
         traj,
         span,
         periodic,
@@ -336,7 +336,7 @@ pub fn certificates(s: &Scenario, o: CertOptions) -> Result<Certificates> {
     let dt = s.plant().period_s;
     let mb = paper_model_bounds(s, &nominal, &traj, o.paper_budget, o.progress)?;
     let tb = traj.bounds();
-    let (f0, f1) = plant_sim::friction_bound(s);
+    let (f0, f1) = rmc_plant_sim::friction_bound(s);
     let d = certificate::disturbance_constants(f0, f1, s.disturbance_bound, tb.b1);
     let g = gains(s);
     let (e0, es0) = initial_errors(s, &traj);

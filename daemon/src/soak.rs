@@ -2,7 +2,7 @@
 //! account of every cycle and of the memory at start and end.
 use crate::demo::pair::{self, PairOptions};
 use anyhow::{Result, anyhow};
-use config::Scenario;
+use rmc_config::Scenario;
 use serde_json::{Value, json};
 use std::path::PathBuf;
 use std::sync::Arc;

@@ -1,5 +1,5 @@
 //! `rmcd bound` and the Monte Carlo campaign: the certified example stays in its envelope.
-use config::{LawName, Scenario};
+use rmc_config::{LawName, Scenario};
 use serde_json::Value;
 use std::path::Path;
 use std::process::Command;
@@ -87,7 +87,7 @@ fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
     assert_eq!((res[1].violations(), res[1].worst_ratio()), (0, 0.0), "a baseline is not checked");
     // An envelope far too tight is violated: the check can fail.
     let mut tight = env;
-    if let control::certificate::Envelope::Paper { v_f, v0, .. } = &mut tight {
+    if let rmc_control::certificate::Envelope::Paper { v_f, v0, .. } = &mut tight {
         *v_f *= 1e-8;
         *v0 *= 1e-8;
     }
@@ -122,8 +122,8 @@ fn equal_torque_scales_a_baseline_to_the_paper_laws_peak() {
     let g = rmcd::setup::gains(&s);
     let peak = |law, g| {
         let mut c = s.clone();
-        c.file.plant.draw.mode = config::DrawMode::Nominal;
-        let mut p = plant_sim::Plant::from_scenario(&c, s.plant().seed).unwrap();
+        c.file.plant.draw.mode = rmc_config::DrawMode::Nominal;
+        let mut p = rmc_plant_sim::Plant::from_scenario(&c, s.plant().seed).unwrap();
         rmcd::campaign::run_one(&s, &mut p, law, g, None, d, settle).unwrap().peak_torque
     };
     let want = peak(LawName::Paper, g);

@@ -1,7 +1,7 @@
 //! Thousands of mutated scenario files and TOML models: never a panic, never a hang; either a
 //! clear error naming the file (and, where there is one, the key), or a scenario that the daemon
 //! and the plant can be built from.
-use config::{LawName, Scenario};
+use rmc_config::{LawName, Scenario};
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::path::Path;
 use std::time::{Duration, Instant};
@@ -94,7 +94,7 @@ fn mutate(text: &str, rng: &mut Rng) -> String {
 
 fn scenario_texts() -> Vec<(String, String)> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
-    let mut v = vec![("default".to_string(), config::DEFAULT_SCENARIO.to_string())];
+    let mut v = vec![("default".to_string(), rmc_config::DEFAULT_SCENARIO.to_string())];
     for e in ["slotine-li", "kelly", "panda", "ur5"] {
         v.push((e.into(), std::fs::read_to_string(root.join(format!("examples/{e}.toml"))).unwrap()));
     }
@@ -134,7 +134,7 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
                 // nominal model, the certificate — or says why, naming the file; never a panic.
                 let built = catch_unwind(AssertUnwindSafe(|| {
                     [
-                        plant_sim::Plant::from_scenario(&s, 1).map(|_| ()).map_err(|e| e.to_string()),
+                        rmc_plant_sim::Plant::from_scenario(&s, 1).map(|_| ()).map_err(|e| e.to_string()),
                         rmcd::setup::controller(&s, LawName::Paper, 2.0).map(|_| ()).map_err(|e| format!("{e:#}")),
                         rmcd::setup::nominal_model(&s).map(|_| ()).map_err(|e| format!("{e:#}")),
                         // A certificate takes up to seconds: every 15th accepted case, spread
@@ -185,7 +185,7 @@ fn mutated_toml_models_never_panic() {
     let mut rejected = 0;
     for case in 0..2000 {
         let text = mutate(&texts[case % texts.len()], &mut rng);
-        let r = catch_unwind(AssertUnwindSafe(|| dynamics::toml_model::from_str(&text, "model.toml")));
+        let r = catch_unwind(AssertUnwindSafe(|| rmc_dynamics::toml_model::from_str(&text, "model.toml")));
         match r.unwrap_or_else(|_| panic!("case {case} panicked on:\n{text}")) {
             Err(e) => {
                 rejected += 1;
@@ -202,14 +202,14 @@ fn invalid_utf8_and_missing_files_are_clear_errors() {
     let dir = std::env::temp_dir().join(format!("rmc-fuzz-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let p = dir.join("bad.toml");
-    let mut bytes = config::DEFAULT_SCENARIO.as_bytes().to_vec();
+    let mut bytes = rmc_config::DEFAULT_SCENARIO.as_bytes().to_vec();
     bytes.insert(200, 0xff);
     std::fs::write(&p, &bytes).unwrap();
     let e = Scenario::load(&p).unwrap_err().to_string();
     assert!(e.contains("bad.toml") && e.contains("UTF-8"), "{e}");
     let m = dir.join("model.toml");
     std::fs::write(&m, [0x6e, 0x61, 0xc3, 0x28]).unwrap();
-    let e = dynamics::toml_model::load_file(&m).unwrap_err().to_string();
+    let e = rmc_dynamics::toml_model::load_file(&m).unwrap_err().to_string();
     assert!(e.contains("model.toml"), "{e}");
     let e = Scenario::load(&dir.join("nope.toml")).unwrap_err().to_string();
     assert!(e.contains("nope.toml"), "{e}");
@@ -317,7 +317,7 @@ fn mutated_mjcf_files_never_panic_and_errors_name_the_file() {
         if rng.below(3) == 0 {
             text = mutate_xml(&text, &mut rng);
         }
-        let r = catch_unwind(AssertUnwindSafe(|| dynamics::mjcf::from_str(&text, "fuzz.xml", &Default::default())));
+        let r = catch_unwind(AssertUnwindSafe(|| rmc_dynamics::mjcf::from_str(&text, "fuzz.xml", &Default::default())));
         match r.unwrap_or_else(|_| panic!("case {case} panicked on:\n{text}")) {
             Err(e) => {
                 rejected += 1;
@@ -330,12 +330,12 @@ fn mutated_mjcf_files_never_panic_and_errors_name_the_file() {
                 assert!(model.dof() >= 1);
                 // What loads computes: M, the bias, forward dynamics, without a panic.
                 let built = catch_unwind(AssertUnwindSafe(|| {
-                    let mut ws = dynamics::Workspace::new();
-                    let q = dynamics::JointVector::repeat(0.1);
-                    let mut m = dynamics::JointMatrix::zeros();
-                    dynamics::crba(&model, &mut ws, &q, &mut m);
-                    let _ = dynamics::forward_dynamics(&model, &mut ws, &q, &q, &q);
-                    let _ = dynamics::toml_model::to_toml(&model);
+                    let mut ws = rmc_dynamics::Workspace::new();
+                    let q = rmc_dynamics::JointVector::repeat(0.1);
+                    let mut m = rmc_dynamics::JointMatrix::zeros();
+                    rmc_dynamics::crba(&model, &mut ws, &q, &mut m);
+                    let _ = rmc_dynamics::forward_dynamics(&model, &mut ws, &q, &q, &q);
+                    let _ = rmc_dynamics::toml_model::to_toml(&model);
                 }));
                 assert!(built.is_ok(), "case {case}: loaded but panicked when used:\n{text}");
             }

@@ -1,5 +1,5 @@
 //! `rmcd model` end to end: output, JSON keys, and one-line errors with exit code 2.
-use dynamics::{JointMatrix, Workspace, builtin, crba, joint_vector, rnea};
+use rmc_dynamics::{JointMatrix, Workspace, builtin, crba, joint_vector, rnea};
 use serde_json::Value;
 use std::process::{Command, Output};
 

@@ -2,9 +2,9 @@
 //! loop's `run`, with real iceoryx2 ports, states from a plant side in this process — for a
 //! blocking wait answering a plant that waits on the event (the notification sent), and for
 //! the spin wait answering a plant that polls (the notification left out).
-use config::{LawName, Scenario};
-use ipc_types::ports::RobotServices;
-use ipc_types::{JointState, MAX_JOINTS, state_flags};
+use rmc_config::{LawName, Scenario};
+use rmc_ipc_types::ports::RobotServices;
+use rmc_ipc_types::{JointState, MAX_JOINTS, state_flags};
 use rmcd::serve::rt_loop::{ControlLoop, LoopConfig, Shared};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
@@ -12,19 +12,19 @@ use std::sync::mpsc::sync_channel;
 use std::time::Duration;
 
 #[global_allocator]
-static A: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+static A: rmc_rt::alloc::CountingAlloc = rmc_rt::alloc::CountingAlloc;
 
 #[test]
 fn the_control_cycle_does_not_allocate() {
-    cycle_allocations(config::WaitStrategy::Block, 0, "b");
+    cycle_allocations(rmc_config::WaitStrategy::Block, 0, "b");
 }
 
 #[test]
 fn the_spinning_cycle_for_a_polling_plant_does_not_allocate_and_does_not_notify() {
-    cycle_allocations(config::WaitStrategy::Spin, state_flags::ANSWER_POLLED, "s");
+    cycle_allocations(rmc_config::WaitStrategy::Spin, state_flags::ANSWER_POLLED, "s");
 }
 
-fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
+fn cycle_allocations(wait: rmc_config::WaitStrategy, flags: u32, tag: &str) {
     let robot = format!("alloc{tag}{}", std::process::id());
     let s = Scenario::default_scenario();
     let n = s.model.dof();
@@ -47,7 +47,7 @@ fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
         let law = rmcd::setup::controller(&s2, LawName::Paper, 10.0).unwrap();
         let nominal = rmcd::setup::nominal_model(&s2).unwrap();
         let cfg = LoopConfig {
-            trigger: config::Trigger::Event,
+            trigger: rmc_config::Trigger::Event,
             wait,
             period_ns: 1_000_000,
             deadline_ns: 800_000,
@@ -57,10 +57,10 @@ fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
             max_misses: 1_000_000,
             certified_misses: u32::MAX,
             autostart: true,
-            safe: config::SafeTorque::Damping,
-            kd: dynamics::joint_vector(&[1.0; 2]),
-            tau_limit: dynamics::joint_vector(&[150.0, 15.0]),
-            rate: Some(dynamics::joint_vector(&[1e5; 2])),
+            safe: rmc_config::SafeTorque::Damping,
+            kd: rmc_dynamics::joint_vector(&[1.0; 2]),
+            tau_limit: rmc_dynamics::joint_vector(&[150.0, 15.0]),
+            rate: Some(rmc_dynamics::joint_vector(&[1e5; 2])),
             envelope: None,
             duration_ns: None,
             stall_after_ns: None,
@@ -70,9 +70,9 @@ fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
         let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
         lp.warm_up();
         ready_tx.send(()).unwrap();
-        let before = rt::alloc::thread_allocations();
+        let before = rmc_rt::alloc::thread_allocations();
         let counters = lp.run();
-        let after = rt::alloc::thread_allocations();
+        let after = rmc_rt::alloc::thread_allocations();
         (counters, after - before)
     });
     ready_rx.recv().unwrap();
@@ -91,7 +91,7 @@ fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
             ..Default::default()
         };
         st.q[0] = 0.1 * (k as f64 * 0.01).sin();
-        st.stamp_ns = rt::now_ns();
+        st.stamp_ns = rmc_rt::now_ns();
         publisher.send_copy(st).unwrap();
         notifier.notify().unwrap();
         // Wait for the answer (lockstep), so every state is a cycle.
@@ -126,17 +126,17 @@ fn cycle_allocations(wait: config::WaitStrategy, flags: u32, tag: &str) {
     let probe_notifier = cmd_pub_side.state_notifier().unwrap();
     let st = JointState::default();
     probe.send_copy(st).unwrap();
-    let b = rt::alloc::thread_allocations();
+    let b = rmc_rt::alloc::thread_allocations();
     for _ in 0..1000 {
         probe.send_copy(st).unwrap();
     }
-    let per_send = (rt::alloc::thread_allocations() - b) as f64 / 1000.0;
-    let b = rt::alloc::thread_allocations();
+    let per_send = (rmc_rt::alloc::thread_allocations() - b) as f64 / 1000.0;
+    let b = rmc_rt::alloc::thread_allocations();
     for _ in 0..1000 {
         probe_notifier.notify().unwrap();
         let _ = sub.receive();
     }
-    let per_notify_receive = (rt::alloc::thread_allocations() - b) as f64 / 1000.0;
+    let per_notify_receive = (rmc_rt::alloc::thread_allocations() - b) as f64 / 1000.0;
     let per_cycle = allocs as f64 / cycles as f64;
     eprintln!(
         "allocations per control cycle: {per_cycle:.3} (iceoryx2 send_copy: {per_send:.3} per call; notify + receive: {per_notify_receive:.3})"

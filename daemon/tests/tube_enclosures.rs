@@ -1,9 +1,9 @@
-//! The sampled-data certificate's model quantities (control::certificate::quantities) enclose
+//! The sampled-data certificate's model quantities (rmc_control::certificate::quantities) enclose
 //! what random plants of the box do at random points of the tube: every sampled value lies
 //! inside its guaranteed bound. A quantity computed too small (a dropped term, a wrong sign, a
 //! rounding in the wrong direction) shows up here as a sample outside it.
-use control::certificate::quantities;
-use dynamics::*;
+use rmc_control::certificate::quantities;
+use rmc_dynamics::*;
 
 /// A deterministic uniform generator on [0, 1).
 struct Lcg(u64);
@@ -16,7 +16,7 @@ impl Lcg {
 
 fn check_scenario(path: &str, samples: usize) {
     let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
-    let s = config::Scenario::load(std::path::Path::new(&file)).unwrap();
+    let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
     let traj = rmcd::setup::trajectory(&s).unwrap();
     let nominal = rmcd::setup::nominal_model(&s).unwrap();
     let hold = rmcd::setup::hold_s(&s).unwrap();

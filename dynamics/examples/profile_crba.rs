@@ -2,7 +2,7 @@
 //! prints the best of 15 batches in ns per call for each named built-in.
 //!
 //! `cargo run --release -p rmc-dynamics --example profile_crba -- [CALLS] [MODEL...]`
-use dynamics::*;
+use rmc_dynamics::*;
 use std::hint::black_box;
 use std::time::Instant;
 fn main() {

@@ -2,7 +2,7 @@
 //! `models/ur5.toml` were made):
 //!
 //! `cargo run -p rmc-dynamics --example urdf_to_toml -- FILE.urdf [TIP] [JOINT=VALUE]...`
-use dynamics::{UrdfOptions, toml_model, urdf};
+use rmc_dynamics::{UrdfOptions, toml_model, urdf};
 use std::process::ExitCode;
 
 fn main() -> ExitCode {

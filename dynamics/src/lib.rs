@@ -9,7 +9,7 @@
 //! calls allocate nothing.
 //!
 //! ```
-//! use dynamics::{builtin, joint_vector, rnea, Workspace};
+//! use rmc_dynamics::{builtin, joint_vector, rnea, Workspace};
 //! let model = builtin("kelly-2link").unwrap();
 //! let mut ws = Workspace::new();
 //! let q = joint_vector(&[0.3, -0.5]);

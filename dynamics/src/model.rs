@@ -11,6 +11,21 @@ use nalgebra::{SMatrix, SVector};
 /// Largest number of moving joints a model may have. Every fixed-capacity buffer in rmc is
 /// sized by it.
 pub const MAX_JOINTS: usize = 16;
+/// Longest robot name (it becomes part of shared-memory file names, so the IPC layer and the
+/// scenario's validation both apply this rule).
+pub const MAX_ROBOT_NAME: usize = 48;
+
+/// Checks a robot name: 1 to [`MAX_ROBOT_NAME`] characters of `[A-Za-z0-9_-]`.
+pub fn validate_robot_name(name: &str) -> Result<(), &'static str> {
+    if name.is_empty() || name.len() > MAX_ROBOT_NAME {
+        return Err("1 to 48 characters");
+    }
+    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
+        return Err("only letters, digits, '_' and '-'");
+    }
+    Ok(())
+}
+
 /// Number of standard inertial parameters per rigid body.
 pub const PARAMS_PER_BODY: usize = 10;
 

@@ -1,8 +1,8 @@
 //! The two published 2-link arms against their closed forms (reference/dynamics.md), to 1e-12.
 mod common;
 use common::*;
-use dynamics::*;
 use proptest::prelude::*;
+use rmc_dynamics::*;
 
 fn slotine_li(q: &JointVector, qd: &JointVector) -> (JointMatrix, JointMatrix) {
     let (a1, a2) = (3.34, 0.97);

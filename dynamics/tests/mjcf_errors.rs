@@ -1,6 +1,6 @@
 //! MJCF import: bad files are refused with `file:line: <element>: expected …`, never a panic;
 //! the options (base, tip, lock, armature) and the conventions the MuJoCo fixtures do not cover.
-use dynamics::*;
+use rmc_dynamics::*;
 use std::path::Path;
 
 const ARM: &str = r#"<mujoco model="arm">

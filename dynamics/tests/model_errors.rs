@@ -1,5 +1,5 @@
 //! Bad models are rejected with an error naming the element and what was expected.
-use dynamics::*;
+use rmc_dynamics::*;
 
 const INERTIAL: &str = r#"<inertial><origin xyz="0 0 0.1"/><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>"#;
 

@@ -7,7 +7,7 @@
 //! the kinetic energy (rotors included) and the changes of potential energy are MuJoCo's.
 mod common;
 use common::*;
-use dynamics::*;
+use rmc_dynamics::*;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 

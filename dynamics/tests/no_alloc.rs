@@ -1,13 +1,13 @@
 //! No algorithm allocates: a counting global allocator watches every call.
-use dynamics::*;
 use nalgebra::DMatrix;
+use rmc_dynamics::*;
 #[global_allocator]
-static GLOBAL: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+static GLOBAL: rmc_rt::alloc::CountingAlloc = rmc_rt::alloc::CountingAlloc;
 
 fn allocations_during(f: impl FnOnce()) -> usize {
-    let before = rt::alloc::thread_allocations();
+    let before = rmc_rt::alloc::thread_allocations();
     f();
-    (rt::alloc::thread_allocations() - before) as usize
+    (rmc_rt::alloc::thread_allocations() - before) as usize
 }
 
 #[test]

@@ -2,10 +2,10 @@
 //! model and for random synthetic chains (revolute and prismatic joints about arbitrary axes).
 mod common;
 use common::*;
-use dynamics::spatial::rpy;
-use dynamics::*;
 use nalgebra::DMatrix;
 use proptest::prelude::*;
+use rmc_dynamics::spatial::rpy;
+use rmc_dynamics::*;
 
 /// Random chains of 1 to `max_joints` joints; each axis is a coordinate axis or arbitrary (the
 /// algorithms have shortcuts for the coordinate axes); half the joints carry a random armature

@@ -3,7 +3,7 @@
 //! armature Pinocchio was given (`model.armature`): the URDFs load with it as `--armature`.
 mod common;
 use common::*;
-use dynamics::*;
+use rmc_dynamics::*;
 use serde_json::Value;
 use std::path::Path;
 

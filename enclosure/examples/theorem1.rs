@@ -1,11 +1,11 @@
 //! Theorem 1's rigorous model bounds for the four built-ins, beside today's values where
 //! today's path is guaranteed (2-link arms) and the sampled estimate otherwise:
 //! `cargo run --release -p rmc-enclosure --example theorem1 [budget_s] [sequential]`.
-use control::Trajectory;
-use control::certificate::model_bounds;
-use dynamics::*;
-use enclosure::theorem1::*;
-use enclosure::{Interval, ThetaBox};
+use rmc_control::Trajectory;
+use rmc_control::certificate::model_bounds;
+use rmc_dynamics::*;
+use rmc_enclosure::theorem1::*;
+use rmc_enclosure::{Interval, ThetaBox};
 use std::time::Duration;
 
 fn trajectory_boxes(traj: &Trajectory, horizon: f64, delta: f64) -> Vec<TrajectoryBox> {

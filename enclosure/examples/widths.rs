@@ -1,7 +1,7 @@
 //! Per-box cost of each primitive and enclosure widths against the sampled range, for the
 //! Panda and the UR5: `cargo run --release -p rmc-enclosure --example widths`.
-use dynamics::{Gravity, ParameterBox, builtin};
-use enclosure::*;
+use rmc_dynamics::{Gravity, ParameterBox, builtin};
+use rmc_enclosure::*;
 use std::time::Instant;
 
 fn time<T>(label: &str, reps: usize, mut f: impl FnMut() -> T) {
@@ -69,7 +69,7 @@ fn main() {
                 };
                 let dq: Vec<Dual<f64, 8>> = q.iter().enumerate().map(|(i, &v)| Dual::variable(v, i)).collect();
                 let c = |x: &[f64]| -> Vec<Dual<f64, 8>> { x.iter().map(|&v| Dual::constant(v)).collect() };
-                let tau = enclosure::chain::inverse_dynamics(&chain, &dq, &c(&qd), &c(&qdd), &th, true).unwrap();
+                let tau = rmc_enclosure::chain::inverse_dynamics(&chain, &dq, &c(&qd), &c(&qdd), &th, true).unwrap();
                 for i in 0..n {
                     for k in 0..n {
                         smax[(i, k)] = smax[(i, k)].max(tau[i].d[k].abs());

@@ -10,8 +10,8 @@
 use crate::chain::{self, Chain, P, Params};
 use crate::interval::Interval;
 use crate::scalar::Dual;
-use dynamics::{Gravity, Model};
 use nalgebra::{DMatrix, DVector};
+use rmc_dynamics::{Gravity, Model};
 
 /// An interval matrix.
 pub type IMatrix = DMatrix<Interval>;
@@ -90,9 +90,9 @@ fn check_theta(model: &Model, theta: &ThetaBox) -> Result<(), EnclosureError> {
 }
 
 impl ThetaBox {
-    /// The box `[lo, hi]` in the layout of `dynamics::Model::parameters`: 10 per body, then
+    /// The box `[lo, hi]` in the layout of `rmc_dynamics::Model::parameters`: 10 per body, then
     /// optionally 10 for the payload in the last body's frame (added to the last body), then
-    /// optionally one armature per joint — as `dynamics::ParameterBox::theta_interval` returns
+    /// optionally one armature per joint — as `rmc_dynamics::ParameterBox::theta_interval` returns
     /// (`10(n+1) + n`). Without the armature entries the armature is zero.
     pub fn from_bounds(model: &Model, lo: &[f64], hi: &[f64]) -> Result<ThetaBox, EnclosureError> {
         let n = model.dof();
@@ -229,7 +229,7 @@ macro_rules! with_duals {
                 $body
             }
             _ => {
-                const $d: usize = dynamics::MAX_JOINTS;
+                const $d: usize = rmc_dynamics::MAX_JOINTS;
                 $body
             }
         }

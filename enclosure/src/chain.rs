@@ -34,7 +34,7 @@
 
 use crate::boxes::EnclosureError;
 use crate::scalar::Scalar;
-use dynamics::{JointKind, Model};
+use rmc_dynamics::{JointKind, Model};
 
 /// Number of standard parameters per body.
 pub const P: usize = 10;
@@ -161,7 +161,7 @@ pub struct ChainJoint {
     revolute: bool,
     axis: [f64; 3],
     /// The coordinate plane turned by a revolute coordinate axis (`z: (0,1)`, `x: (1,2)`,
-    /// `y: (2,0)`), as in `dynamics::model`.
+    /// `y: (2,0)`), as in `rmc_dynamics::model`.
     plane: Option<(usize, usize)>,
     e_t: [[f64; 3]; 3],
     r_t: [f64; 3],

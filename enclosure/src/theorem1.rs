@@ -1,6 +1,6 @@
 //! Theorem 1's global model quantities, rigorously, with the same definitions (and the same
 //! split into a part over Ψ × configurations and a part along the trajectory) as today's
-//! `control::certificate::model_bounds`:
+//! `rmc_control::certificate::model_bounds`:
 //!
 //! * `σmax = sup λmax(M(q;Θ))` over the configuration box and the Θ box (hull of Ψ);
 //! * `σmin ≥ inf max(λmin(M(q;Θ)), λmin(M(q;Θ_floor)))`, where `M(q;Θ) ⪰ M(q;Θ_floor)` for every
@@ -25,8 +25,8 @@ use crate::boxes::{EnclosureError, IMatrix, ThetaBox, christoffel, gravity, mass
 use crate::chain::{self, Chain, P, Params};
 use crate::interval::Interval;
 use crate::linalg::{spectral_norm_upper, symmetric_eigen_bounds, vector_norm_upper};
-use dynamics::{JointKind, Model, ParameterBox};
 use nalgebra::DMatrix;
+use rmc_dynamics::{JointKind, Model, ParameterBox};
 use std::time::{Duration, Instant};
 
 /// Boxes narrower than this (rad or m, every coordinate) get the centred form of M.

@@ -1,9 +1,9 @@
 //! The generic algorithms in f64 and on degenerate boxes reproduce `dynamics`.
 mod common;
 use common::*;
-use dynamics::Gravity;
-use enclosure::chain::{self, Chain, Params};
-use enclosure::*;
+use rmc_dynamics::Gravity;
+use rmc_enclosure::chain::{self, Chain, Params};
+use rmc_enclosure::*;
 
 fn rel(a: f64, b: f64, scale: f64) -> f64 {
     (a - b).abs() / (1.0 + scale)

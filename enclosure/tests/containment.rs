@@ -8,9 +8,9 @@
 //! wrong by more than that fails.
 mod common;
 use common::*;
-use dynamics::{Gravity, Model, ParameterBox};
-use enclosure::chain::{self, Chain, Params};
-use enclosure::*;
+use rmc_dynamics::{Gravity, Model, ParameterBox};
+use rmc_enclosure::chain::{self, Chain, Params};
+use rmc_enclosure::*;
 
 fn dist(iv: Interval, v: f64) -> f64 {
     if iv.contains(v) { 0.0 } else { (iv.lo() - v).max(v - iv.hi()) }
@@ -185,7 +185,7 @@ fn christoffel_jacobian_contains_the_second_derivative() {
 
 #[test]
 fn invalid_inputs_are_errors_not_panics() {
-    let model = dynamics::builtin("panda").unwrap();
+    let model = rmc_dynamics::builtin("panda").unwrap();
     let theta = ThetaBox::of_model(&model);
     let short = point_box(&[0.0; 3]);
     assert!(matches!(mass_matrix(&model, &short, &theta), Err(EnclosureError::Length { .. })));
@@ -199,7 +199,7 @@ fn invalid_inputs_are_errors_not_panics() {
 
 #[test]
 fn the_generic_algorithms_refuse_wrong_lengths() {
-    let model = dynamics::builtin("ur5").unwrap();
+    let model = rmc_dynamics::builtin("ur5").unwrap();
     let chain = Chain::new(&model);
     let th = Params::<f64>::of_model(&model);
     let q = vec![0.1; 6];

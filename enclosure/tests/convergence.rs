@@ -4,8 +4,8 @@
 //! over a small box is `Σ_k |∂M_ij/∂q_k| · 2r` to first order (∂M from the f64 dual at the centre).
 mod common;
 use common::*;
-use enclosure::chain::{self, Chain, Params};
-use enclosure::*;
+use rmc_enclosure::chain::{self, Chain, Params};
+use rmc_enclosure::*;
 
 #[test]
 fn widths_shrink_linearly_and_the_centred_form_tends_to_the_true_range() {

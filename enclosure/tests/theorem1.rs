@@ -1,13 +1,13 @@
-//! Theorem 1's bounds against today's guaranteed path (`control::certificate::model_bounds`,
+//! Theorem 1's bounds against today's guaranteed path (`rmc_control::certificate::model_bounds`,
 //! grid + Bernstein on ≤ 2 revolute joints) for the two 2-link built-ins, and validity against
 //! random plants of Ψ for the 2-link arms and the UR5 (short budget, not converged: still valid).
 mod common;
 use common::*;
-use control::Trajectory;
-use control::certificate::model_bounds;
-use dynamics::*;
-use enclosure::theorem1::*;
-use enclosure::{Interval, ThetaBox};
+use rmc_control::Trajectory;
+use rmc_control::certificate::model_bounds;
+use rmc_dynamics::*;
+use rmc_enclosure::theorem1::*;
+use rmc_enclosure::{Interval, ThetaBox};
 use std::time::Duration;
 
 /// Boxes of q_d, q̇_d, q̈_d over `[jδ, (j+1)δ]`: the sample at `jδ` widened by the per-joint
@@ -169,7 +169,7 @@ fn unbounded_prismatic_joints_are_refused() {
     loop {
         let m = random_chain(&mut rng, 3);
         if m.joints().iter().any(|j| j.kind == JointKind::Prismatic) {
-            assert!(matches!(configuration_box(&m), Err(enclosure::EnclosureError::Unbounded { .. })));
+            assert!(matches!(configuration_box(&m), Err(rmc_enclosure::EnclosureError::Unbounded { .. })));
             break;
         }
     }

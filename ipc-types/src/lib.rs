@@ -13,8 +13,9 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 
-/// The largest number of joints a message carries.
-pub const MAX_JOINTS: usize = 16;
+/// The largest number of joints a message carries: the model's own capacity, so a message always
+/// holds every joint a loadable model has.
+pub use rmc_dynamics::MAX_JOINTS;
 
 /// Bits of [`JointState::flags`].
 pub mod state_flags {
@@ -304,19 +305,9 @@ pub mod qos {
     pub const MAX_NODES: usize = 16;
 }
 
-/// Longest robot name (it becomes part of shared-memory file names).
-pub const MAX_ROBOT_NAME: usize = 48;
-
-/// Checks a robot name: 1 to [`MAX_ROBOT_NAME`] characters of `[A-Za-z0-9_-]`.
-pub fn validate_robot_name(name: &str) -> Result<(), &'static str> {
-    if name.is_empty() || name.len() > MAX_ROBOT_NAME {
-        return Err("1 to 48 characters");
-    }
-    if !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'_' || b == b'-') {
-        return Err("only letters, digits, '_' and '-'");
-    }
-    Ok(())
-}
+/// The robot-name rule (one definition, in the model crate, so that the scenario's validation
+/// does not link iceoryx2): it becomes part of shared-memory file names.
+pub use rmc_dynamics::model::{MAX_ROBOT_NAME, validate_robot_name};
 
 /// The iceoryx2 service names of one robot (`rmc/<robot>/…`). Each pub/sub service has an
 /// event service of the same name that wakes its subscriber.

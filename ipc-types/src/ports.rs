@@ -223,7 +223,7 @@ pub fn wait_event_until(listener: &Listener<Ipc>, deadline_ns: u64) -> bool {
     // SAFETY: the descriptor stays owned by the listener, which outlives this call.
     let fd = unsafe { listener.file_descriptor().native_handle() };
     loop {
-        let now = rt::now_ns();
+        let now = rmc_rt::now_ns();
         if now >= deadline_ns {
             return false;
         }

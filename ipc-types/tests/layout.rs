@@ -1,7 +1,7 @@
 //! The wire format is fixed: a change of size, alignment or offset fails here.
 use core::mem::{align_of, offset_of, size_of};
 use iceoryx2::prelude::ZeroCopySend;
-use ipc_types::*;
+use rmc_ipc_types::*;
 
 #[test]
 fn joint_state_layout() {

@@ -1,9 +1,9 @@
 //! The bounded external disturbance `T_d(t) = c + Σ a sin(2πft + φ) + w_k`, with `w_k` uniform
 //! noise drawn once per period from a seeded generator.
-use config::Scenario;
-use dynamics::JointVector;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rmc_config::Scenario;
+use rmc_dynamics::JointVector;
 
 /// The disturbance generator of one plant.
 #[derive(Clone, Debug)]
@@ -19,7 +19,7 @@ pub struct Disturbance {
 impl Disturbance {
     /// From the scenario, noise seeded by `seed`.
     pub fn from_scenario(s: &Scenario, seed: u64) -> Self {
-        let v = |x: &[f64]| dynamics::joint_vector(x);
+        let v = |x: &[f64]| rmc_dynamics::joint_vector(x);
         Self {
             constant: v(&s.disturbance_constant),
             sinusoids: s.disturbance_sinusoids.iter().map(|(a, f, p)| (v(a), *f, *p)).collect(),

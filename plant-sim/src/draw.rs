@@ -1,11 +1,11 @@
 //! Drawing the true plant from the declared box: Θ ∈ Ψ (inertial parameters, payload and the
 //! joints' armature, damping and frictionloss, by the unit coordinates of
-//! [`dynamics::uncertainty`]) and the scenario's friction coefficients.
+//! [`rmc_dynamics::uncertainty`]) and the scenario's friction coefficients.
 use crate::friction::Friction;
-use config::{DrawMode, Scenario, corner_coordinates};
-use dynamics::{Model, ModelError};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rmc_config::{DrawMode, Scenario, corner_coordinates};
+use rmc_dynamics::{Model, ModelError};
 
 /// The true parameters of one plant.
 #[derive(Clone, Debug)]

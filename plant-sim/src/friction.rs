@@ -1,7 +1,7 @@
 //! Joint friction: the model's joint damping and frictionloss (MuJoCo's passive damping and
 //! dry friction), and the scenario's viscous, smooth Coulomb and Gaz's sigmoid model.
-use config::Scenario;
-use dynamics::JointVector;
+use rmc_config::Scenario;
+use rmc_dynamics::JointVector;
 
 /// The true friction coefficients of a plant.
 #[derive(Clone, Debug, PartialEq)]

@@ -2,8 +2,8 @@
 //! driver would, so that `rmcd` cannot tell it from a real arm.
 use anyhow::{Context, Result, anyhow};
 use clap::Parser;
-use config::Scenario;
-use plant_sim::Plant;
+use rmc_config::Scenario;
+use rmc_plant_sim::Plant;
 use serde_json::json;
 use sim::faults::{Faults, seq_value};
 use sim::record::Recorder;
@@ -19,7 +19,7 @@ mod sim;
 
 /// Counts allocations per thread, so that the summary can say what the plant loop allocates.
 #[global_allocator]
-static ALLOC: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
+static ALLOC: rmc_rt::alloc::CountingAlloc = rmc_rt::alloc::CountingAlloc;
 
 /// rmc-sim — the uncertain robot, played over iceoryx2 for rmcd (hardware-in-the-loop stand-in).
 ///
@@ -124,7 +124,7 @@ fn run(args: Args) -> Result<ExitCode> {
         return Err(anyhow!("--give-up-s: expected a positive number of seconds, got {}", args.give_up_s));
     }
     if args.print_default_config {
-        print!("{}", config::DEFAULT_SCENARIO);
+        print!("{}", rmc_config::DEFAULT_SCENARIO);
         return Ok(ExitCode::SUCCESS);
     }
     if !(args.duration > 0.0 && args.duration.is_finite()) {
@@ -135,7 +135,7 @@ fn run(args: Args) -> Result<ExitCode> {
         None => Scenario::default_scenario(),
     };
     if let Some(r) = &args.robot {
-        ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
+        rmc_ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
         scenario.file.robot.name = r.clone();
     }
     let seed = args.seed.unwrap_or(scenario.plant().seed);
@@ -150,9 +150,9 @@ fn run(args: Args) -> Result<ExitCode> {
         faults.freeze_ms.insert(s, v);
     }
 
-    ipc_types::ports::quiet_iceoryx_logs();
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     let robot = scenario.robot().to_string();
-    let services = ipc_types::ports::RobotServices::open(&format!("rmc-sim-{robot}"), &robot)?;
+    let services = rmc_ipc_types::ports::RobotServices::open(&format!("rmc-sim-{robot}"), &robot)?;
     let state_pub = match services.state_publisher(Duration::from_secs(2)) {
         Ok(p) => p,
         Err(e) if e.already_driven => {
@@ -194,13 +194,13 @@ fn run(args: Args) -> Result<ExitCode> {
         None => None,
     };
 
-    let req = rt::RealtimeRequest { fifo_priority: args.fifo, cpu: args.cpu, lock_memory: args.fifo.is_some() };
-    let grant = rt::request_realtime(&req);
+    let req = rmc_rt::RealtimeRequest { fifo_priority: args.fifo, cpu: args.cpu, lock_memory: args.fifo.is_some() };
+    let grant = rmc_rt::request_realtime(&req);
     for r in &grant.refusals {
         eprintln!("rmc-sim: warning: {r}");
     }
     let p = scenario.plant();
-    let budget = rt::budget::RtBudget::read();
+    let budget = rmc_rt::budget::RtBudget::read();
     let mut sim = Sim {
         plant,
         services,
@@ -242,7 +242,7 @@ fn run(args: Args) -> Result<ExitCode> {
         return Ok(ExitCode::from(4));
     }
     let wall = std::time::Instant::now();
-    let alloc0 = rt::alloc::thread_allocations();
+    let alloc0 = rmc_rt::alloc::thread_allocations();
     let end = match args.mode {
         Mode::Lockstep => sim.run_lockstep(),
         Mode::Realtime => {
@@ -251,7 +251,7 @@ fn run(args: Args) -> Result<ExitCode> {
         }
     };
     let wall_s = wall.elapsed().as_secs_f64();
-    let loop_allocations = rt::alloc::thread_allocations() - alloc0;
+    let loop_allocations = rmc_rt::alloc::thread_allocations() - alloc0;
     let rows = match sim.recorder.take() {
         Some(r) => Some(r.finish()?),
         None => None,
@@ -298,8 +298,8 @@ fn run(args: Args) -> Result<ExitCode> {
             .with_context(|| format!("--summary {}", f.display()))?;
     }
     if let Some(dir) = &args.record {
-        std::fs::write(dir.join("rtt.hgrm"), latency::hgrm(&sim.stats.rtt))?;
-        std::fs::write(dir.join("wake_lateness.hgrm"), latency::hgrm(&sim.stats.wake))?;
+        std::fs::write(dir.join("rtt.hgrm"), rmc_latency::hgrm(&sim.stats.rtt))?;
+        std::fs::write(dir.join("wake_lateness.hgrm"), rmc_latency::hgrm(&sim.stats.wake))?;
         std::fs::write(dir.join("sim-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     if args.json {

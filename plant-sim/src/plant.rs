@@ -2,10 +2,10 @@
 use crate::disturbance::Disturbance;
 use crate::draw::{TrueParameters, draw_true_parameters};
 use crate::friction::Friction;
-use config::{MissPolicy, Scenario};
-use dynamics::{JointVector, Model, ModelError, Workspace, forward_dynamics, joint_vector};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+use rmc_config::{MissPolicy, Scenario};
+use rmc_dynamics::{JointVector, Model, ModelError, Workspace, forward_dynamics, joint_vector};
 
 /// Why a plant could not be made.
 #[derive(Debug, Clone, PartialEq)]

@@ -37,7 +37,7 @@ fn help_lists_every_option() {
 fn the_printed_default_config_is_a_valid_scenario() {
     let out = sim(&["--print-default-config"]);
     let text = String::from_utf8(out.stdout).unwrap();
-    let s = config::Scenario::from_str(&text, "printed", std::path::Path::new(".")).unwrap();
+    let s = rmc_config::Scenario::from_str(&text, "printed", std::path::Path::new(".")).unwrap();
     assert_eq!(s.robot(), "arm0");
 }
 

@@ -2,8 +2,8 @@
 //! an unforced damped joint loses its speed and energy at the rate `−d q̇²`, a joint with dry
 //! friction decelerates at `f / (I + a)` and stops; uncertain coefficients are drawn from Ψ and
 //! bounded by `friction_bound`.
-use config::Scenario;
-use plant_sim::{Plant, friction_bound, friction_bound_per_joint};
+use rmc_config::Scenario;
+use rmc_plant_sim::{Plant, friction_bound, friction_bound_per_joint};
 use std::path::PathBuf;
 
 /// A one-joint arm turning about the vertical (no gravity torque): a point-like rod of inertia
@@ -41,7 +41,7 @@ fn damping_decays_speed_exponentially_and_energy_at_d_qdot_squared() {
     let s = scenario(&format!("damping = {d}\narmature = {a}"), "");
     let mut plant = Plant::from_scenario(&s, 1).unwrap();
     assert_eq!(plant.friction().damping, [d]);
-    let zero = dynamics::JointVector::zeros();
+    let zero = rmc_dynamics::JointVector::zeros();
     let m = I + a;
     let energy = |p: &Plant| 0.5 * m * p.state().1[0].powi(2);
     let (e0, v0) = (energy(&plant), plant.state().1[0]);
@@ -72,7 +72,7 @@ fn frictionloss_decelerates_at_f_over_m_and_stops() {
     let mut plant = Plant::from_scenario(&s, 1).unwrap();
     assert_eq!(plant.friction().frictionloss, [f]);
     assert_eq!(plant.friction().smoothing, 0.01);
-    let zero = dynamics::JointVector::zeros();
+    let zero = rmc_dynamics::JointVector::zeros();
     // While q̇ ≫ ε, tanh(q̇/ε) = 1: q̇ = q̇0 − f t / I.
     for _ in 0..500 {
         plant.step(&zero);
@@ -95,7 +95,7 @@ fn uncertain_joint_dynamics_are_drawn_and_bounded() {
     // Ψ carries a joint block: 5 body coordinates + 3 joint coordinates.
     assert_eq!(s.psi.dimension(), 8);
     let mut upper = s.clone();
-    upper.file.plant.draw.mode = config::DrawMode::Corner;
+    upper.file.plant.draw.mode = rmc_config::DrawMode::Corner;
     upper.file.plant.draw.corner = Some("upper".into());
     let plant = Plant::from_scenario(&upper, 1).unwrap();
     assert!((plant.friction().damping[0] - 0.6).abs() < 1e-12);
@@ -109,12 +109,12 @@ fn uncertain_joint_dynamics_are_drawn_and_bounded() {
     assert!((f1s[0] - 1.7).abs() < 1e-12 && (f0s[0] - 0.25).abs() < 1e-12);
     // And the plant's friction torque stays inside them at the top corner.
     for v in [-3.0, -0.5, 0.0, 0.005, 1.0, 4.0] {
-        let t = plant.friction().torque(&dynamics::joint_vector(&[v]))[0];
+        let t = plant.friction().torque(&rmc_dynamics::joint_vector(&[v]))[0];
         assert!(t.abs() <= f0s[0] + f1s[0] * v.abs() + 1e-12, "τ_f({v}) = {t}");
     }
     // Explicit draws must carry the joint block.
     let mut explicit = s.clone();
-    explicit.file.plant.draw.mode = config::DrawMode::Explicit;
+    explicit.file.plant.draw.mode = rmc_config::DrawMode::Explicit;
     explicit.file.plant.draw.u = Some(vec![0.5; 5]);
     let e = Plant::from_scenario(&explicit, 1).unwrap_err().to_string();
     assert!(e.contains("8 unit coordinates") && e.contains("3 per joint"), "{e}");

@@ -4,8 +4,8 @@
 //!
 //! ```ignore
 //! #[global_allocator]
-//! static ALLOC: rt::alloc::CountingAlloc = rt::alloc::CountingAlloc;
-//! let before = rt::alloc::thread_allocations();
+//! static ALLOC: rmc_rt::alloc::CountingAlloc = rmc_rt::alloc::CountingAlloc;
+//! let before = rmc_rt::alloc::thread_allocations();
 //! ```
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;

@@ -1,23 +1,23 @@
 //! Hostile states sent to a real `rmcd serve` by a hand-made plant in this process: duplicates,
 //! replays, seq jumps, absurd magnitudes, wrong joint counts, NaN/Inf. Each is handled as
 //! specified and counted; no torque that leaves the daemon is ever non-finite.
-use ipc_types::ports::RobotServices;
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
+use rmc_ipc_types::ports::RobotServices;
+use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status};
 use rmc_tests::{Guard, bin, json_of, scenario_with, unique_robot};
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 struct Plant {
     services: RobotServices,
-    publisher: ipc_types::ports::StatePublisher,
-    notifier: iceoryx2::port::notifier::Notifier<ipc_types::ports::Ipc>,
-    sub: ipc_types::ports::CommandSubscriber,
+    publisher: rmc_ipc_types::ports::StatePublisher,
+    notifier: iceoryx2::port::notifier::Notifier<rmc_ipc_types::ports::Ipc>,
+    sub: rmc_ipc_types::ports::CommandSubscriber,
 }
 
 impl Plant {
     /// Opens the plant side of `robot` and waits for the daemon's command publisher.
     fn open(robot: &str) -> Plant {
-        ipc_types::ports::quiet_iceoryx_logs();
+        rmc_ipc_types::ports::quiet_iceoryx_logs();
         let services = RobotServices::open(&format!("msgtest-{}-{robot}", std::process::id()), robot).unwrap();
         let plant = Plant {
             publisher: services.state_publisher(Duration::from_secs(2)).unwrap(),
@@ -34,7 +34,7 @@ impl Plant {
         plant
     }
     fn send(&self, seq: u64, joints: u32, q: [f64; 2], qd: [f64; 2]) {
-        self.send_raw(seq, rt::now_ns(), 0, joints, q, qd);
+        self.send_raw(seq, rmc_rt::now_ns(), 0, joints, q, qd);
     }
     fn send_raw(&self, seq: u64, stamp_ns: u64, flags: u32, joints: u32, q: [f64; 2], qd: [f64; 2]) {
         let mut s = JointState {
@@ -95,7 +95,7 @@ fn hostile_states_are_handled_and_counted() {
         (50, 0, 1 << 20, "an unknown flag bit"),
     ];
     for (next, (seq, ahead, flags, what)) in (50u64..).zip(ignored) {
-        let stamp = if ahead == u64::MAX { u64::MAX } else { rt::now_ns() + ahead };
+        let stamp = if ahead == u64::MAX { u64::MAX } else { rmc_rt::now_ns() + ahead };
         plant.send_raw(seq, stamp, flags, 2, [0.0, 0.0], [0.0, 0.0]);
         let (_, all) = plant.answer(u64::MAX, Duration::from_millis(100));
         assert!(all.is_empty(), "{what} is not answered: {:?}", all.iter().map(|c| c.seq).collect::<Vec<_>>());
@@ -131,8 +131,8 @@ fn hostile_states_are_handled_and_counted() {
     }
     // The largest seq, then a resend of it, then seq 0: no overflow; u64::MAX is answered, its
     // resend too; 0 after it starts a new count.
-    for (seq, flags) in [(u64::MAX, 0), (u64::MAX, ipc_types::state_flags::RESEND), (0, 0)] {
-        plant.send_raw(seq, rt::now_ns(), flags, 2, [0.0, 0.0], [0.0, 0.0]);
+    for (seq, flags) in [(u64::MAX, 0), (u64::MAX, rmc_ipc_types::state_flags::RESEND), (0, 0)] {
+        plant.send_raw(seq, rmc_rt::now_ns(), flags, 2, [0.0, 0.0], [0.0, 0.0]);
         let (a, all) = plant.answer(seq, Duration::from_secs(2));
         all.iter().for_each(&mut check);
         assert!(a.is_some(), "seq {seq:#x} (flags {flags}) answered");

@@ -453,14 +453,16 @@ fn status_all_lists_every_daemon_and_tells_a_dead_one() {
 #[test]
 fn remote_lifecycle_requests_are_refused_without_the_daemons_opt_in() {
     let _s = serial();
-    use ipc_types::ports::{Role, SupervisorServices};
+    use rmc_ipc_types::ports::{Role, SupervisorServices};
     let send_remote = |robot: &str, command: u32| {
-        ipc_types::ports::quiet_iceoryx_logs();
+        rmc_ipc_types::ports::quiet_iceoryx_logs();
         let sup =
             SupervisorServices::open_as(&format!("test-remote-{}", std::process::id()), robot, Role::Client).unwrap();
         let publisher = sup.remote_control.publisher_builder().create().unwrap();
         for _ in 0..5 {
-            publisher.send_copy(ipc_types::ControlRequest { stamp_ns: rt::now_ns(), command, reserved: 0 }).unwrap();
+            publisher
+                .send_copy(rmc_ipc_types::ControlRequest { stamp_ns: rmc_rt::now_ns(), command, reserved: 0 })
+                .unwrap();
             std::thread::sleep(Duration::from_millis(100));
         }
     };

@@ -108,7 +108,7 @@ fn lockstep_spinning_on_both_sides_pairs_every_state() {
 #[test]
 fn a_dedicated_core_is_refused_while_the_kernel_throttles() {
     let _s = serial();
-    let throttled = rt::budget::RtBudget::read().is_some_and(|b| !b.unlimited());
+    let throttled = rmc_rt::budget::RtBudget::read().is_some_and(|b| !b.unlimited());
     let robot = unique_robot("dedicated");
     let mut c = Command::new(bin("rmcd"));
     c.args(["serve", "--robot", &robot, "--quiet", "--priority", "0", "--duration", "1", "--dedicated-core"]);

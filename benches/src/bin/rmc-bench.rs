@@ -80,8 +80,8 @@ enum Peer {
     },
 }
 
-fn realtime(cpu: Option<usize>, priority: u8) -> rt::RealtimeGrant {
-    rt::request_realtime(&rt::RealtimeRequest { fifo_priority: Some(priority), cpu, lock_memory: true })
+fn realtime(cpu: Option<usize>, priority: u8) -> rmc_rt::RealtimeGrant {
+    rmc_rt::request_realtime(&rmc_rt::RealtimeRequest { fifo_priority: Some(priority), cpu, lock_memory: true })
 }
 
 fn main() -> std::process::ExitCode {
@@ -108,7 +108,7 @@ fn main() -> std::process::ExitCode {
 
 /// Percentiles of a histogram of ns, in µs.
 fn pct(h: &Histogram<u64>) -> Value {
-    latency::percentiles_us(h)
+    rmc_latency::percentiles_us(h)
 }
 
 const KEYS: [&str; 5] = ["p50", "p99", "p999", "p9999", "max"];
@@ -186,7 +186,7 @@ impl Ctx {
     }
 
     fn write_hgrm(&self, name: &str, h: &Histogram<u64>) -> Result<()> {
-        std::fs::write(self.out.join(format!("{name}.hgrm")), latency::hgrm(h))
+        std::fs::write(self.out.join(format!("{name}.hgrm")), rmc_latency::hgrm(h))
             .with_context(|| format!("writing {name}.hgrm"))
     }
 
@@ -195,7 +195,7 @@ impl Ctx {
     fn on_plant_side(&self, ping: impl FnOnce() -> Result<FloorRun> + Send + 'static) -> Result<FloorRun> {
         let (cpu, prio) = (self.plant_cpu, self.priority.saturating_sub(10));
         std::thread::spawn(move || {
-            rt::request_realtime(&rt::RealtimeRequest {
+            rmc_rt::request_realtime(&rmc_rt::RealtimeRequest {
                 fifo_priority: Some(prio),
                 cpu: Some(cpu),
                 lock_memory: false,
@@ -259,8 +259,8 @@ impl Ctx {
         let dir = self.out.join("runs").join(tag);
         std::fs::create_dir_all(&dir)?;
         let s = match config {
-            Some(p) => config::Scenario::load(p)?,
-            None => config::Scenario::default_scenario(),
+            Some(p) => rmc_config::Scenario::load(p)?,
+            None => rmc_config::Scenario::default_scenario(),
         };
         let mut o = PairOptions::new(&self.robot("rmc"), "paper", duration, &dir, s.plant().period_s);
         o.config = config.map(Path::to_path_buf);
@@ -282,13 +282,13 @@ impl Ctx {
 /// A scenario file at `rate_hz` (the default scenario with period and deadline replaced).
 fn scenario_at(out: &Path, rate_hz: f64) -> Result<PathBuf> {
     let period = 1.0 / rate_hz;
-    let text = config::DEFAULT_SCENARIO
+    let text = rmc_config::DEFAULT_SCENARIO
         .replace("period_s = 0.001 ", &format!("period_s = {period} "))
         .replace("deadline_s = 0.0008 ", &format!("deadline_s = {} ", 0.8 * period))
         .replace("stale_periods = 200 ", &format!("stale_periods = {} ", (0.2 * rate_hz) as u64));
     let path = out.join(format!("scenario-{rate_hz:.0}hz.toml"));
     std::fs::write(&path, text)?;
-    config::Scenario::load(&path).map_err(|e| anyhow!("{e}"))?;
+    rmc_config::Scenario::load(&path).map_err(|e| anyhow!("{e}"))?;
     Ok(path)
 }
 
@@ -304,8 +304,8 @@ fn machine(cpu: usize, priority: u8) -> Value {
     let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease").unwrap_or_default().trim().to_string();
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     let grant = std::thread::spawn(move || {
-        let req = rt::RealtimeRequest { fifo_priority: Some(priority), cpu: Some(cpu), lock_memory: false };
-        let g = rt::request_realtime(&req);
+        let req = rmc_rt::RealtimeRequest { fifo_priority: Some(priority), cpu: Some(cpu), lock_memory: false };
+        let g = rmc_rt::request_realtime(&req);
         (g.complete(&req), g.to_string())
     })
     .join()
@@ -386,7 +386,7 @@ fn bench(a: &Args) -> Result<()> {
         + usize::from(!a.no_scaling)
         + usize::from(a.window.is_some());
     let mach = machine(cpu, a.priority);
-    let budget = rt::budget::RtBudget::read();
+    let budget = rmc_rt::budget::RtBudget::read();
     eprintln!(
         "rmc-bench: {} measurements of {duration} s, about {:.0} s in all{}; daemon side on CPU {cpu} at SCHED_FIFO {}, plant side on CPU {plant_cpu} at {} (rmc-sim: 70); {}",
         steps,
@@ -414,7 +414,7 @@ fn bench(a: &Args) -> Result<()> {
         }
         None => json!("unknown: /proc/sys/kernel/sched_rt_runtime_us not readable"),
     };
-    let mut overlay: Vec<plots::Distribution> = Vec::new();
+    let mut overlay: Vec<rmc_plots::Distribution> = Vec::new();
     let mut targets: Vec<(String, bool, String)> = Vec::new();
     let mut physical_text = String::from(
         "\nQ0 the physical floor: two processes that both spin, back to back (rmc's JointState out, TorqueCommand back, rmc's QoS; the pong rests within the real-time budget, the ping polls until the deadline)\n",
@@ -440,8 +440,10 @@ fn bench(a: &Args) -> Result<()> {
         let phys = ctx.iox_floor(Wait::Spin, PingWait::Spin, period_ns, deadline_ns)?;
         ctx.write_hgrm(&format!("floor-physical-{tag}"), &phys.rtt)?;
         if rate == 1000.0 {
-            overlay
-                .push(plots::Distribution { label: "physical floor (both spin)".into(), points: quantiles(&phys.rtt) });
+            overlay.push(rmc_plots::Distribution {
+                label: "physical floor (both spin)".into(),
+                points: quantiles(&phys.rtt),
+            });
             summary["physical_floor"] =
                 json!({"rate_hz": rate, "rtt_us": pct(&phys.rtt), "sent": phys.sent, "misses": phys.misses});
         }
@@ -459,7 +461,7 @@ fn bench(a: &Args) -> Result<()> {
             let r = ctx.iox_floor(w, PingWait::Block, period_ns, deadline_ns)?;
             ctx.write_hgrm(&format!("floor-iox-{}-{tag}", w.name()), &r.rtt)?;
             if rate == 1000.0 && w != Wait::Block {
-                overlay.push(plots::Distribution {
+                overlay.push(rmc_plots::Distribution {
                     label: format!("floor, blocking plant, {}", w.name()),
                     points: quantiles(&r.rtt),
                 });
@@ -471,8 +473,10 @@ fn bench(a: &Args) -> Result<()> {
         ctx.write_hgrm(&format!("floor-uds-{tag}"), &r.rtt)?;
         floor.insert("unix_socket".into(), floor_json(&r));
         if rate == 1000.0 {
-            overlay
-                .push(plots::Distribution { label: "floor unix socket (blocking)".into(), points: quantiles(&r.rtt) });
+            overlay.push(rmc_plots::Distribution {
+                label: "floor unix socket (blocking)".into(),
+                points: quantiles(&r.rtt),
+            });
         }
         p.next(&format!("floor: cyclictest on CPU {cpu}, SCHED_FIFO {}, {} µs", a.priority, period_ns / 1000));
         let ct = match &ct_bin {
@@ -487,7 +491,7 @@ fn bench(a: &Args) -> Result<()> {
                 )?;
                 ctx.write_hgrm(&format!("floor-cyclictest-{tag}"), &c.latency)?;
                 if rate == 1000.0 {
-                    overlay.push(plots::Distribution {
+                    overlay.push(rmc_plots::Distribution {
                         label: "floor cyclictest wake-up".into(),
                         points: quantiles(&c.latency),
                     });
@@ -515,7 +519,7 @@ fn bench(a: &Args) -> Result<()> {
                 ctx.rmc(&r.key, Some(&scen), "realtime", &["--trigger", "event", "--wait", r.wait], r.plant, duration)?;
             let v = run_json(&o);
             if rate == 1000.0 && (r.wait != "block" && (r.plant == "block" || r.wait == "spin")) {
-                overlay.push(plots::Distribution {
+                overlay.push(rmc_plots::Distribution {
                     label: format!("{} (round trip)", label(r)),
                     points: hgrm_points(&a.out.join(format!("runs/{}/plant/rtt.hgrm", r.key))),
                 });
@@ -714,8 +718,8 @@ fn bench(a: &Args) -> Result<()> {
     for (name, cfg, target_rate) in [("kelly-2link", None, 250_000.0), ("panda", Some(panda.as_path()), 150_000.0)] {
         p.next(&format!("rmc: lockstep, {name}"));
         let s = match cfg {
-            Some(c) => config::Scenario::load(c)?,
-            None => config::Scenario::default_scenario(),
+            Some(c) => rmc_config::Scenario::load(c)?,
+            None => rmc_config::Scenario::default_scenario(),
         };
         let physics_ns = scaling::plant_cycle_ns(&s, 2000, if quick { 5 } else { 15 }).map_err(|e| anyhow!("{e}"))?;
         let o = ctx.rmc(&format!("lockstep-{name}"), cfg, "lockstep", &["--wait", "spin"], "spin", duration)?;
@@ -790,7 +794,7 @@ fn bench(a: &Args) -> Result<()> {
         for k in [1usize, 2, 4] {
             p.next(&format!("rmc: {k} pair(s) at once"));
             let outs = pairs_at_once(&ctx, k, &scenario_at(&a.out, 1000.0)?)?;
-            let mut h = latency::histogram();
+            let mut h = rmc_latency::histogram();
             let mut misses = 0;
             for (i, o) in outs.iter().enumerate() {
                 let path = a.out.join(format!("runs/pairs{k}-{i}/plant/rtt.hgrm"));
@@ -868,12 +872,12 @@ fn bench(a: &Args) -> Result<()> {
         let (per, batches) = if quick { (200, 5) } else { (2000, 15) };
         let mut rows = Vec::new();
         for n in [2usize, 4, 6, 8, 10, 12, 14, 16] {
-            let m = dynamics::toml_model::from_str(&scaling::synthetic_chain_toml(n), "synthetic")
+            let m = rmc_dynamics::toml_model::from_str(&scaling::synthetic_chain_toml(n), "synthetic")
                 .map_err(|e| anyhow!("{e}"))?;
             rows.push(scaling::measure(&m, per, batches));
         }
         for name in ["kelly-2link", "ur5", "panda"] {
-            rows.push(scaling::measure(&dynamics::builtin(name).map_err(|e| anyhow!("{e}"))?, per, batches));
+            rows.push(scaling::measure(&rmc_dynamics::builtin(name).map_err(|e| anyhow!("{e}"))?, per, batches));
         }
         text += "\nQ7 cost against joint count (ns per call, median)\n";
         let _ = writeln!(
@@ -898,15 +902,15 @@ fn bench(a: &Args) -> Result<()> {
         }
         let synth: Vec<&scaling::Row> = rows.iter().filter(|r| r.model.starts_with("chain")).collect();
         let series = |label: &str, f: fn(&scaling::Row) -> f64, c: usize| {
-            plots::Series::new(label, synth.iter().map(|r| (r.joints as f64, f(r))).collect(), c)
+            rmc_plots::Series::new(label, synth.iter().map(|r| (r.joints as f64, f(r))).collect(), c)
         };
-        plots::chart(
+        rmc_plots::chart(
             &a.out.join("scaling.png"),
-            &plots::Chart {
+            &rmc_plots::Chart {
                 title: "cost against joint count (synthetic chains)".into(),
                 x_label: "joints".into(),
                 y_label: "ns per call (median)".into(),
-                y_scale: plots::Scale::Log,
+                y_scale: rmc_plots::Scale::Log,
                 series: vec![
                     series("control step, precomputed", |r| r.step_precomputed_ns, 0),
                     series("control step, online", |r| r.step_online_ns, 1),
@@ -943,7 +947,7 @@ fn bench(a: &Args) -> Result<()> {
     }
 
     if !overlay.is_empty() {
-        plots::percentiles(
+        rmc_plots::percentiles(
             &a.out.join("latency.png"),
             "round trip at 1 kHz: rmc against the physical floor and the blocking-plant floors",
             "µs",
@@ -1005,7 +1009,7 @@ fn quantiles(h: &Histogram<u64>) -> Vec<(f64, f64)> {
 fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
     std::fs::read_to_string(path)
         .ok()
-        .and_then(|t| latency::parse_hgrm(&t).ok())
+        .and_then(|t| rmc_latency::parse_hgrm(&t).ok())
         .map(|rows| rows.iter().map(|r| (r.quantile, r.value)).collect())
         .unwrap_or_default()
 }
@@ -1014,7 +1018,7 @@ fn hgrm_points(path: &Path) -> Vec<(f64, f64)> {
 /// count less the previous row's) at the row's value.
 fn merge_hgrm(h: &mut Histogram<u64>, path: &Path) {
     let mut seen = 0u64;
-    for r in std::fs::read_to_string(path).ok().and_then(|t| latency::parse_hgrm(&t).ok()).unwrap_or_default() {
+    for r in std::fs::read_to_string(path).ok().and_then(|t| rmc_latency::parse_hgrm(&t).ok()).unwrap_or_default() {
         if r.count > seen {
             h.saturating_record_n((r.value * 1000.0) as u64, r.count - seen);
             seen = r.count;
@@ -1061,7 +1065,7 @@ fn run_json(o: &PairOutcome) -> Value {
 /// `k` sim/daemon pairs at once with separate robot names, daemons spread over the CPUs.
 fn pairs_at_once(ctx: &Ctx, k: usize, scen: &Path) -> Result<Vec<PairOutcome>> {
     let cores = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
-    let period = config::Scenario::load(scen).map_err(|e| anyhow!("{e}"))?.plant().period_s;
+    let period = rmc_config::Scenario::load(scen).map_err(|e| anyhow!("{e}"))?.plant().period_s;
     let handles: Vec<_> = (0..k)
         .map(|i| {
             let dir = ctx.out.join("runs").join(format!("pairs{k}-{i}"));

@@ -18,8 +18,8 @@
 //!   motion between samples (`≤ b1·P/2`).
 use crate::gains::Gains;
 use crate::trajectory::{Trajectory, TrajectoryBounds};
-use dynamics::{JointVector, Model, ParameterBox, Workspace, coriolis_matrix, crba, gravity, regressor};
 use nalgebra::DMatrix;
+use rmc_dynamics::{JointVector, Model, ParameterBox, Workspace, coriolis_matrix, crba, gravity, regressor};
 
 /// The model-mismatch bounds and the range of M over Ψ and all configurations.
 #[derive(Clone, Debug, PartialEq)]
@@ -280,7 +280,7 @@ pub fn model_bounds(
     let mut theta_rot = vec![0.0; base.parameter_count()];
     for (i, b) in psi.bodies.iter().enumerate() {
         let ic = b.inertia_com * b.inertia_scale.0;
-        let p = dynamics::Inertia { mass: 0.0, h: dynamics::Vec3::zeros(), ibar: ic }.to_parameters();
+        let p = rmc_dynamics::Inertia { mass: 0.0, h: rmc_dynamics::Vec3::zeros(), ibar: ic }.to_parameters();
         theta_rot[10 * i..10 * i + 10].copy_from_slice(&p);
     }
     // The armatures add diag(a) ⪰ diag(a_lo) to M.
@@ -289,7 +289,7 @@ pub fn model_bounds(
         theta_rot[off + i] = j.armature.0;
     }
     let mut ev = Evaluator::new(base, &lo, &hi, theta_rot);
-    let all_revolute = base.joints().iter().all(|j| j.kind == dynamics::JointKind::Revolute);
+    let all_revolute = base.joints().iter().all(|j| j.kind == rmc_dynamics::JointKind::Revolute);
     let guaranteed = all_revolute && n <= 2;
     let pcount = base.parameter_count();
     let (mut lmax, mut lmin, mut c_sum, mut g_sup) = (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64);
@@ -400,7 +400,7 @@ pub fn model_bounds(
     let bounds = traj.bounds();
     let samples = ((horizon / dt).ceil() as usize).clamp(1, 200_000);
     let mut ws = Workspace::new();
-    let (mut mm, mut cc) = (dynamics::JointMatrix::zeros(), dynamics::JointMatrix::zeros());
+    let (mut mm, mut cc) = (rmc_dynamics::JointMatrix::zeros(), rmc_dynamics::JointMatrix::zeros());
     let (mut l0max, mut l0min, mut m0mag, mut c0sum, mut g0sup) =
         (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
     for k in 0..samples {

@@ -13,13 +13,13 @@
 //! `2h`: both values of any pair `t, t'` with `|t − t'| ≤ h` lie in one such box).
 use super::tube::TubeQuantities;
 use crate::trajectory::Trajectory;
-use dynamics::{Gravity, Model};
-use enclosure::{
+use nalgebra::{DMatrix, DVector};
+use rayon::prelude::*;
+use rmc_dynamics::{Gravity, Model};
+use rmc_enclosure::{
     IMatrix, IVector, Interval, ThetaBox, christoffel, coriolis, gravity, inverse_dynamics,
     inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
 };
-use nalgebra::{DMatrix, DVector};
-use rayon::prelude::*;
 use std::time::Instant;
 
 /// A physical lower bound of the mass matrix over Ψ: `M(q;Θ) ⪰ M(q;Θ_floor)` for every
@@ -33,8 +33,8 @@ use std::time::Instant;
 /// `s_lo I_c − m_hi (t − 1) ‖δ‖²_max I` (positive semi-definite by the choice of `t`). The
 /// payload adds a positive semi-definite term (left out unless its mass is bounded away from
 /// 0); the armature its lower bound. Returns the floor as a degenerate Θ box.
-pub fn physical_floor(model: &Model, psi: &dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
-    use dynamics::{Inertia, Mat3, Vec3};
+pub fn physical_floor(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
+    use rmc_dynamics::{Inertia, Mat3, Vec3};
     let n = model.dof();
     let mut theta = vec![0.0; 10 * (n + 1) + n];
     for (i, b) in psi.bodies.iter().enumerate().take(n) {
@@ -188,7 +188,7 @@ pub fn floor_hessian(
     floor: &ThetaBox,
     tube: &[Interval],
 ) -> Result<Vec<Vec<DMatrix<f64>>>, QuantityError> {
-    let dc = enclosure::christoffel_jacobian_q(model, tube, floor).map_err(qerr)?;
+    let dc = rmc_enclosure::christoffel_jacobian_q(model, tube, floor).map_err(qerr)?;
     Ok(dc.iter().map(|row| row.iter().map(|d| mag(&(d + d.transpose()))).collect()).collect())
 }
 
@@ -233,10 +233,10 @@ pub fn floor_lower(
     let s2 = floor_second_order(hess, &rho);
     let m = mass_matrix(model, &qm, floor).map_err(qerr)?;
     let ck = christoffel(model, &qm, floor).map_err(qerr)?;
-    let fc = enclosure::midpoint(&m);
+    let fc = rmc_enclosure::midpoint(&m);
     let x: Vec<f64> = (0..n).map(|i| 1.0 / fc[(i, i)].max(1e-300).sqrt()).collect();
     let scale = |a: &DMatrix<f64>| DMatrix::from_fn(n, n, |i, j| a[(i, j)] * x[i] * x[j] * (1.0 + 1e-12));
-    let rest = enclosure::nonneg_spectral_upper(&scale(&(enclosure::radius(&m) + &s2)));
+    let rest = rmc_enclosure::nonneg_spectral_upper(&scale(&(rmc_enclosure::radius(&m) + &s2)));
     // ∂_k M scaled, as interval matrices.
     let ak: Vec<IMatrix> = ck
         .iter()
@@ -253,7 +253,7 @@ pub fn floor_lower(
                 let e = Interval::point(if v >> k & 1 == 1 { rho[k] } else { -rho[k] });
                 xs += a.map(|y| y * e);
             }
-            worst = worst.max(-enclosure::symmetric_eigen_bounds(&xs).min_lower);
+            worst = worst.max(-rmc_enclosure::symmetric_eigen_bounds(&xs).min_lower);
         }
         worst
     } else {
@@ -261,7 +261,7 @@ pub fn floor_lower(
         for (k, a) in ak.iter().enumerate() {
             r += mag(a) * rho[k];
         }
-        enclosure::nonneg_spectral_upper(&r)
+        rmc_enclosure::nonneg_spectral_upper(&r)
     };
     let shift = (s1 + rest) * (1.0 + 1e-12);
     let flo = DMatrix::from_fn(n, n, |i, j| fc[(i, j)] - if i == j { shift / (x[i] * x[i]) } else { 0.0 });

@@ -142,14 +142,14 @@ pub struct TubeEnvelope {
     /// Joints.
     pub n: usize,
     /// `b_i`.
-    pub b: [f64; dynamics::MAX_JOINTS],
+    pub b: [f64; rmc_dynamics::MAX_JOINTS],
     /// Diagonal of `M̂`, for `V̄0` from the errors at activation.
-    pub m_hat_diag: [f64; dynamics::MAX_JOINTS],
+    pub m_hat_diag: [f64; rmc_dynamics::MAX_JOINTS],
     /// `c_W h²/2`: the functional `W` at activation is at most this times
     /// `Σ K̄_i sup|ė_s,i|²` over the window before it (5.4; zero when the law acts from the start).
     pub w_coef: f64,
     /// `K̄_i = k_a,i + (ρ + ‖n_q‖)² k_c,i` (4.3): the weight of `W` (5.4), for `W` at activation.
-    pub k_bar: [f64; dynamics::MAX_JOINTS],
+    pub k_bar: [f64; rmc_dynamics::MAX_JOINTS],
     /// The level `c` the certificate's constants and checks were made at (J, `c_level`): the
     /// envelope covers a start only with `V̄0 ≤ c` (DERIVATION.md §6 "The level", "The start").
     pub c_level: f64,
@@ -686,10 +686,10 @@ pub fn assemble(
         alpha,
         b_min,
         n,
-        b: [0.0; dynamics::MAX_JOINTS],
-        m_hat_diag: [0.0; dynamics::MAX_JOINTS],
+        b: [0.0; rmc_dynamics::MAX_JOINTS],
+        m_hat_diag: [0.0; rmc_dynamics::MAX_JOINTS],
         w_coef: if cw_last.is_finite() { cw_last * hold_s * hold_s / 2.0 } else { 0.0 },
-        k_bar: [0.0; dynamics::MAX_JOINTS],
+        k_bar: [0.0; rmc_dynamics::MAX_JOINTS],
         c_level: c,
         covered: v0 <= c,
     };

@@ -4,10 +4,10 @@
 //! per-joint gains designed for the sampled loop.
 use anyhow::Result;
 use clap::Args;
-use config::Scenario;
-use control::certificate::design::{self, Goal, Limits, TubeRun};
-use control::certificate::tube::TubeCertificate;
-use control::certificate::{Certificate, Summary};
+use rmc_config::Scenario;
+use rmc_control::certificate::design::{self, Goal, Limits, TubeRun};
+use rmc_control::certificate::tube::TubeCertificate;
+use rmc_control::certificate::{Certificate, Summary};
 use rmcd::setup::{self, CertOptions, Certificates};
 use serde_json::{Value, json};
 use std::path::PathBuf;

@@ -1,7 +1,7 @@
 //! `rmcd campaign`: the Monte Carlo check of the certificate, in-process, with a table per law.
 use anyhow::{Result, anyhow};
 use clap::Args;
-use config::{LawName, Scenario};
+use rmc_config::{LawName, Scenario};
 use serde_json::json;
 use std::path::PathBuf;
 

@@ -21,7 +21,7 @@ pub struct ExportArgs {
 /// The CSV text of an MCAP recording (`origin` names it in errors) and, when the file was cut
 /// short by a killed writer, why.
 pub fn to_csv(bytes: &[u8], origin: &str) -> Result<(String, Option<String>)> {
-    let schema = recording::schema_of(bytes)
+    let schema = rmc_recording::schema_of(bytes)
         .ok_or_else(|| anyhow!("{origin}: expected an MCAP recording of rmcd or rmc-sim (no schema found)"))?;
     let mut out = String::new();
     if schema == rmcd::record::SPEC.schema {
@@ -34,30 +34,30 @@ pub fn to_csv(bytes: &[u8], origin: &str) -> Result<(String, Option<String>)> {
         let cut =
             (rec.torn > 0).then(|| format!("cut short after {} messages (its writer was killed)", rec.rows.len()));
         Ok((out, cut))
-    } else if schema == plant_sim::truth::SPEC.schema {
-        let spec = &plant_sim::truth::SPEC;
-        let m = recording::read_mcap(bytes, spec, origin)?;
+    } else if schema == rmc_plant_sim::truth::SPEC.schema {
+        let spec = &rmc_plant_sim::truth::SPEC;
+        let m = rmc_recording::read_mcap(bytes, spec, origin)?;
         let n = m.rows.first().map_or(0, |(_, v)| v[3].joints().len());
-        out += &recording::csv::header(spec, n);
+        out += &rmc_recording::csv::header(spec, n);
         out.push('\n');
         let mut refs = Vec::new();
         for (i, (_, v)) in m.rows.iter().enumerate() {
             refs.clear();
             for (f, x) in spec.fields.iter().zip(v) {
                 refs.push(match x {
-                    recording::Owned::U64(u) => recording::Value::U64(*u),
-                    recording::Owned::U32(u) => recording::Value::U32(*u),
-                    recording::Owned::Bool(b) => recording::Value::Bool(*b),
-                    recording::Owned::F64(x) => recording::Value::F64(*x),
-                    recording::Owned::Joints(j) => {
+                    rmc_recording::Owned::U64(u) => rmc_recording::Value::U64(*u),
+                    rmc_recording::Owned::U32(u) => rmc_recording::Value::U32(*u),
+                    rmc_recording::Owned::Bool(b) => rmc_recording::Value::Bool(*b),
+                    rmc_recording::Owned::F64(x) => rmc_recording::Value::F64(*x),
+                    rmc_recording::Owned::Joints(j) => {
                         if j.len() != n {
                             bail!("{origin}: message {i}: {}: expected {n} joints, got {}", f.name, j.len());
                         }
-                        recording::Value::Joints(j)
+                        rmc_recording::Value::Joints(j)
                     }
                 });
             }
-            recording::csv::write_values(&refs, &mut out);
+            rmc_recording::csv::write_values(&refs, &mut out);
             out.push('\n');
         }
         Ok((out, m.cut))
@@ -65,7 +65,7 @@ pub fn to_csv(bytes: &[u8], origin: &str) -> Result<(String, Option<String>)> {
         bail!(
             "{origin}: schema {schema}: expected {} (rmcd serve's cycles.mcap) or {} (rmc-sim's truth.mcap)",
             rmcd::record::SPEC.schema,
-            plant_sim::truth::SPEC.schema
+            rmc_plant_sim::truth::SPEC.schema
         )
     }
 }

@@ -3,7 +3,7 @@
 use super::parse;
 use anyhow::{Result, bail};
 use clap::{ArgGroup, Args};
-use dynamics::{
+use rmc_dynamics::{
     JointKind, JointMatrix, JointVector, Model, ModelSource, UrdfOptions, Vec3, Workspace, coriolis_matrix, crba,
     forward_dynamics, gravity, joint_vector, rnea, toml_model,
 };
@@ -208,7 +208,7 @@ pub fn run(args: &ModelArgs) -> Result<()> {
             j.name, j.axis.x, j.axis.y, j.axis.z, q[i]
         );
         let d = &j.dynamics;
-        if *d != dynamics::JointDynamics::default() {
+        if *d != rmc_dynamics::JointDynamics::default() {
             println!(
                 "     armature {} {}  damping {} {}  frictionloss {} {}",
                 d.armature,

@@ -1,7 +1,7 @@
 //! `rmcd serve`: run the daemon.
 use anyhow::Result;
 use clap::Args;
-use config::{Trigger, WaitStrategy};
+use rmc_config::{Trigger, WaitStrategy};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;

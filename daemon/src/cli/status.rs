@@ -7,8 +7,8 @@
 //! daemon refuses unless it was started with `[service] remote_control = true`.
 use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
-use ipc_types::ports::{Role, SupervisorServices, open_status, robots_with_status, supervisor_node};
-use ipc_types::{ControlRequest, DaemonStatus};
+use rmc_ipc_types::ports::{Role, SupervisorServices, open_status, robots_with_status, supervisor_node};
+use rmc_ipc_types::{ControlRequest, DaemonStatus};
 use serde_json::{Value, json};
 use std::time::{Duration, Instant};
 
@@ -58,8 +58,8 @@ pub struct CtlArgs {
 
 const STATES: [&str; 3] = ["inactive", "active", "fault"];
 
-fn node() -> Result<iceoryx2::node::Node<ipc_types::ports::Ipc>> {
-    ipc_types::ports::quiet_iceoryx_logs();
+fn node() -> Result<iceoryx2::node::Node<rmc_ipc_types::ports::Ipc>> {
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     Ok(supervisor_node(&format!("rmcd-cli-{}", std::process::id()))?)
 }
 
@@ -70,7 +70,7 @@ pub struct Reading {
     pub status: DaemonStatus,
     /// From this host (same boot: the same `CLOCK_MONOTONIC`).
     pub local: bool,
-    /// Its daemon is running: a local status younger than [`ipc_types::STATUS_STALE_NS`], or a
+    /// Its daemon is running: a local status younger than [`rmc_ipc_types::STATUS_STALE_NS`], or a
     /// remote one that was seen to update.
     pub fresh: bool,
 }
@@ -92,7 +92,7 @@ impl Follower {
     fn take(&mut self, s: DaemonStatus, now_ns: u64) -> bool {
         let local = s.boot_id == self.me && s.boot_id != [0; 16];
         let fresh = if local {
-            now_ns.saturating_sub(s.stamp_ns) <= ipc_types::STATUS_STALE_NS
+            now_ns.saturating_sub(s.stamp_ns) <= rmc_ipc_types::STATUS_STALE_NS
         } else {
             // Another host's clock: alive when its stamps move.
             match self.first_remote_stamp {
@@ -114,7 +114,7 @@ fn not_fresh(robot: &str, r: &Reading, timeout: f64) -> String {
     if r.local {
         format!(
             "the last status of robot '{robot}' is {:.1} s old (from rmcd pid {}): its daemon is not running, or hangs",
-            rt::now_ns().saturating_sub(s.stamp_ns) as f64 * 1e-9,
+            rmc_rt::now_ns().saturating_sub(s.stamp_ns) as f64 * 1e-9,
             s.pid
         )
     } else {
@@ -141,7 +141,7 @@ pub fn read_statuses(robots: &[String], timeout: f64) -> Result<Vec<Option<Readi
     loop {
         for (_, sub, f, done) in subs.iter_mut().filter(|s| !s.3) {
             while let Ok(Some(s)) = sub.receive() {
-                if f.take(*s, rt::now_ns()) {
+                if f.take(*s, rmc_rt::now_ns()) {
                     *done = true;
                 }
             }
@@ -156,7 +156,7 @@ pub fn read_statuses(robots: &[String], timeout: f64) -> Result<Vec<Option<Readi
 
 /// The newest status of `robot` from a running daemon, waiting up to `timeout`. The status
 /// service keeps its last sample for late readers, so a daemon that died leaves one behind: a
-/// local status older than [`ipc_types::STATUS_STALE_NS`] is not taken, nor a remote one that
+/// local status older than [`rmc_ipc_types::STATUS_STALE_NS`] is not taken, nor a remote one that
 /// does not change, and the error says so and names the process that published it.
 pub fn read_status(robot: &str, timeout: f64) -> Result<Reading> {
     let r = read_statuses(&[robot.to_string()], timeout)?.pop().flatten();
@@ -187,7 +187,7 @@ fn status_json(robot: &str, r: &Reading) -> Value {
         "realtime_granted": s.realtime_granted == 1, "fifo_priority": s.fifo_priority, "cpu": s.cpu, "joints": s.joint_count,
         "remote_control": s.remote_control == 1, "remote_requests_refused": s.remote_refused,
         "pid": s.pid,
-        "age_ms": if r.local { json!(rt::now_ns().saturating_sub(s.stamp_ns) as f64 * 1e-6) } else { Value::Null },
+        "age_ms": if r.local { json!(rmc_rt::now_ns().saturating_sub(s.stamp_ns) as f64 * 1e-6) } else { Value::Null },
     })
 }
 
@@ -252,7 +252,7 @@ fn table_line(robot: &str, r: &Reading) -> String {
 }
 
 fn run_all(a: &StatusArgs) -> Result<bool> {
-    ipc_types::ports::quiet_iceoryx_logs();
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     let robots = robots_with_status()?;
     let readings = read_statuses(&robots, a.timeout)?;
     let mut ok = !robots.is_empty();
@@ -347,7 +347,7 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
             return Ok(false);
         }
     }
-    ipc_types::ports::quiet_iceoryx_logs();
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     let sup = SupervisorServices::open_as(&format!("rmcd-cli-{}", std::process::id()), &a.robot, Role::Client)?;
     let (port, service) = if a.remote { (&sup.remote_control, "remote-control") } else { (&sup.control, "control") };
     use iceoryx2::service::port_factory::PortFactory as _;
@@ -368,7 +368,7 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
     while start.elapsed() < limit {
         if sent < 10 && start.elapsed() >= Duration::from_millis(200 * sent) {
             publisher
-                .send_copy(ControlRequest { stamp_ns: rt::now_ns(), command: code, reserved: 0 })
+                .send_copy(ControlRequest { stamp_ns: rmc_rt::now_ns(), command: code, reserved: 0 })
                 .map_err(|e| anyhow!("send: {e:?}"))?;
             sent += 1;
         }
@@ -392,7 +392,7 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
 #[cfg(test)]
 mod tests {
     use super::{CtlCommand, Follower, applies};
-    use ipc_types::DaemonStatus;
+    use rmc_ipc_types::DaemonStatus;
 
     #[test]
     fn requests_apply_to_their_states_only() {

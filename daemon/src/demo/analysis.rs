@@ -97,10 +97,10 @@ pub struct Tracking {
     pub torque_rms: Vec<f64>,
 }
 
-/// Chatter and saturation of the torques sent (control::effort) over the active cycles after
+/// Chatter and saturation of the torques sent (rmc_control::effort) over the active cycles after
 /// settling (`settle_s` since the first active cycle), with the limits per joint.
-pub fn effort(c: &Cycles, tau_max: &[f64], period_s: f64, settle_s: f64) -> control::effort::Effort {
-    let mut m = control::effort::EffortMeter::new(tau_max, c.n);
+pub fn effort(c: &Cycles, tau_max: &[f64], period_s: f64, settle_s: f64) -> rmc_control::effort::Effort {
+    let mut m = rmc_control::effort::EffortMeter::new(tau_max, c.n);
     let first = c.state.iter().position(|&s| s == 1).map(|i| c.seq[i]);
     let mut prev: Option<u64> = None;
     for k in 0..c.len() {
@@ -112,7 +112,7 @@ pub fn effort(c: &Cycles, tau_max: &[f64], period_s: f64, settle_s: f64) -> cont
             m.break_sequence();
         }
         prev = Some(c.seq[k]);
-        m.push(&dynamics::joint_vector(&c.tau[k]));
+        m.push(&rmc_dynamics::joint_vector(&c.tau[k]));
     }
     m.effort()
 }
@@ -269,7 +269,7 @@ mod tests {
         let (c, _) = Cycles::parse(&csv(&rows), "x.csv").unwrap();
         let path = std::env::temp_dir().join(format!("rmc-analysis-{}.mcap", std::process::id()));
         let meta = std::collections::BTreeMap::from([("joints".to_string(), "2".to_string())]);
-        let mut w = recording::McapWriter::create(&path, &crate::record::SPEC, "arm0", &meta).unwrap();
+        let mut w = rmc_recording::McapWriter::create(&path, &crate::record::SPEC, "arm0", &meta).unwrap();
         let rec = crate::record::parse_csv(&csv(&rows), "x.csv").unwrap();
         for r in &rec.rows {
             w.write(&r.values(2), w.unix_ns(r.stamp_ns)).unwrap();

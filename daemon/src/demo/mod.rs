@@ -8,7 +8,7 @@ pub mod pair;
 pub mod report;
 
 use anyhow::{Context, Result, anyhow};
-use config::{LawName, Scenario};
+use rmc_config::{LawName, Scenario};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -198,16 +198,16 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         o.out.display()
     );
     if !o.no_plots {
-        let mut series: Vec<plots::Series> = runs
+        let mut series: Vec<rmc_plots::Series> = runs
             .iter()
             .enumerate()
             .map(|(i, (name, _, _, t))| {
-                plots::Series::new(name.clone(), t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), i)
+                rmc_plots::Series::new(name.clone(), t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), i)
             })
             .collect();
         if let Some((_, _, _, t)) = runs.iter().find(|r| !r.3.envelope.is_empty()) {
             series.push(
-                plots::Series::new(
+                rmc_plots::Series::new(
                     format!("certified envelope ({})", certs.best().map_or("none", |b| b.name)),
                     t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
                     runs.len(),
@@ -215,13 +215,13 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
                 .bold(),
             );
         }
-        plots::chart(
+        rmc_plots::chart(
             &o.out.join("compare_error.png"),
-            &plots::Chart {
+            &rmc_plots::Chart {
                 title: format!("tracking error by law — {}", s.model.name()),
                 x_label: "t since activation (s)".into(),
                 y_label: "‖e‖ (rad)".into(),
-                y_scale: plots::Scale::Log,
+                y_scale: rmc_plots::Scale::Log,
                 series,
             },
         )?;

@@ -2,8 +2,8 @@
 //! fed by the daemon's 10 Hz status, and a clean stop (SIGTERM to the daemon as soon as the
 //! plant has played its duration).
 use anyhow::{Context, Result, anyhow, bail};
-use ipc_types::DaemonStatus;
-use ipc_types::ports::SupervisorServices;
+use rmc_ipc_types::DaemonStatus;
+use rmc_ipc_types::ports::SupervisorServices;
 use serde_json::Value;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -282,7 +282,7 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
         .with_context(|| format!("starting {}", sim_bin.display()))?;
     children.0.push(("rmc-sim", plant));
 
-    ipc_types::ports::quiet_iceoryx_logs();
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
     let sup = SupervisorServices::open(&format!("rmcd-demo-{}", std::process::id()), &o.robot)?;
     let status_sub = sup.status.subscriber_builder().create().map_err(|e| anyhow!("rmc/{}/status: {e:?}", o.robot))?;
     let tty = std::io::stderr().is_terminal() && !o.quiet;

@@ -2,11 +2,11 @@
 use super::analysis::{Cycles, Tracking};
 use super::pair::PairOutcome;
 use anyhow::{Context, Result};
-use config::Scenario;
-use control::certificate::Summary;
-use control::effort::Effort;
-use dynamics::JointKind;
-use plots::{Bin, Chart, Distribution, Scale, Series};
+use rmc_config::Scenario;
+use rmc_control::certificate::Summary;
+use rmc_control::effort::Effort;
+use rmc_dynamics::JointKind;
+use rmc_plots::{Bin, Chart, Distribution, Scale, Series};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -375,7 +375,7 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
 
 fn read_dist(path: &Path, label: &str) -> Option<Distribution> {
     let text = std::fs::read_to_string(path).ok()?;
-    let rows = latency::parse_hgrm(&text).ok()?;
+    let rows = rmc_latency::parse_hgrm(&text).ok()?;
     Some(Distribution { label: label.into(), points: rows.iter().map(|r| (r.quantile, r.value)).collect() })
 }
 
@@ -399,7 +399,7 @@ pub fn pictures(r: &Run, dir: &Path) -> Result<()> {
             err.push(Series::new("ultimate bound", vec![(a, best.e_bound), (b, best.e_bound)], 3));
         }
     }
-    plots::chart(
+    rmc_plots::chart(
         &dir.join("error.png"),
         &Chart {
             title: format!("tracking error, law {} — {}", r.law, s.model.name()),
@@ -424,7 +424,7 @@ pub fn pictures(r: &Run, dir: &Path) -> Result<()> {
             Series::new("q (measured)", time.iter().zip(&c.q).map(|(&t, q)| (t, q[i])).collect(), 0),
         ],
     };
-    plots::panels(&dir.join("joints.png"), &(0..c.n).map(joint_chart).collect::<Vec<_>>())?;
+    rmc_plots::panels(&dir.join("joints.png"), &(0..c.n).map(joint_chart).collect::<Vec<_>>())?;
     let torque_chart = |i: usize| Chart {
         title: format!("torque, joint {} ({})", i + 1, names[i]),
         x_label: "t (s)".into(),
@@ -432,21 +432,21 @@ pub fn pictures(r: &Run, dir: &Path) -> Result<()> {
         y_scale: Scale::Linear,
         series: vec![Series::new("τ sent", time.iter().zip(&c.tau).map(|(&t, x)| (t, x[i])).collect(), 2)],
     };
-    plots::panels(&dir.join("torques.png"), &(0..c.n).map(torque_chart).collect::<Vec<_>>())?;
+    rmc_plots::panels(&dir.join("torques.png"), &(0..c.n).map(torque_chart).collect::<Vec<_>>())?;
     let mut dists = Vec::new();
     dists.extend(read_dist(&dir.join("serve/response.hgrm"), "rmcd response (state publish → torque publish)"));
     dists.extend(read_dist(&dir.join("plant/rtt.hgrm"), "rmc-sim round trip (state publish → torque receipt)"));
-    plots::percentiles(&dir.join("latency.png"), "latency percentile distribution", "µs", &dists)?;
-    let mut h = latency::histogram();
+    rmc_plots::percentiles(&dir.join("latency.png"), "latency percentile distribution", "µs", &dists)?;
+    let mut h = rmc_latency::histogram();
     for &v in &c.response_ns {
         h.saturating_record(v.max(1));
     }
     let lo = (h.min().max(1) as f64 / 1000.0).max(0.1);
     let hi = (h.max() as f64 / 1000.0).max(lo * 10.0);
-    let edges = plots::log_edges(lo, hi * 1.01, 20);
-    let counts = latency::bin_counts_us(&h, &edges);
+    let edges = rmc_plots::log_edges(lo, hi * 1.01, 20);
+    let counts = rmc_latency::bin_counts_us(&h, &edges);
     let bins: Vec<Bin> = edges.windows(2).zip(counts).map(|(w, count)| Bin { lo: w[0], hi: w[1], count }).collect();
-    plots::histogram(
+    rmc_plots::histogram(
         &dir.join("response_histogram.png"),
         &format!("rmcd response time, {} cycles", h.len()),
         "state publish → torque publish (µs)",

@@ -1,5 +1,5 @@
 //! The certified envelope as the control thread checks it: `‖e(t)‖` against the best
-//! certificate's bound (control::certificate::Envelope), from the moment the law takes over.
+//! certificate's bound (rmc_control::certificate::Envelope), from the moment the law takes over.
 //!
 //! Three things separate the daemon's check from the certificate's formula (DERIVATION.md §6
 //! "The start", §7):
@@ -16,8 +16,8 @@
 //!   certified box", not "the proof is tight".
 //!
 //! Allocation-free: the control thread calls it every cycle.
-use control::certificate::Envelope;
-use dynamics::{JointVector, MAX_JOINTS};
+use rmc_control::certificate::Envelope;
+use rmc_dynamics::{JointVector, MAX_JOINTS};
 
 /// The envelope and what the daemon adds to it.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,8 +92,8 @@ impl EnvelopeCheck {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use control::certificate::tube::TubeEnvelope;
-    use dynamics::joint_vector;
+    use rmc_control::certificate::tube::TubeEnvelope;
+    use rmc_dynamics::joint_vector;
 
     fn tube(v_f: f64, alpha: f64) -> Envelope {
         let mut b = [0.0; MAX_JOINTS];

@@ -19,7 +19,7 @@
 //! 5. **Duplicates and replays** from the same run: the seq just answered again, not flagged as
 //!    a resend; or an older one. Ignored. A jump forward is answered, and the seqs skipped are
 //!    counted.
-use ipc_types::state_flags;
+use rmc_ipc_types::state_flags;
 
 /// How far a state's stamp may be ahead of the daemon's clock at receipt before it is ignored
 /// (ns). Both read the same `CLOCK_MONOTONIC`; the margin covers nothing but a driver that

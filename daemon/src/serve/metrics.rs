@@ -50,7 +50,7 @@ pub struct Metrics {
 
 impl Default for Metrics {
     fn default() -> Self {
-        Metrics { h: std::array::from_fn(|_| latency::histogram()), sum_ns: [0; NAMES.len()] }
+        Metrics { h: std::array::from_fn(|_| rmc_latency::histogram()), sum_ns: [0; NAMES.len()] }
     }
 }
 
@@ -133,4 +133,4 @@ impl Tallies {
     }
 }
 
-pub use latency::{hgrm, percentiles_us};
+pub use rmc_latency::{hgrm, percentiles_us};

@@ -15,8 +15,8 @@ pub mod rt_loop;
 pub mod safety;
 
 use anyhow::{Context, Result, anyhow};
-use config::{LawName, Scenario, Trigger, WaitStrategy};
 use metrics::{Metrics, NAMES, hgrm, percentiles_us};
+use rmc_config::{LawName, Scenario, Trigger, WaitStrategy};
 use rt_loop::{ControlLoop, Counters, LoopConfig, Shared};
 use serde_json::{Value, json};
 use std::path::PathBuf;
@@ -72,8 +72,8 @@ pub struct ServeReport {
     pub code: u8,
 }
 
-fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> Result<dynamics::JointVector> {
-    Ok(dynamics::joint_vector(&match v {
+fn per_joint(s: &Scenario, key: &str, v: &Option<Vec<f64>>, default: &[f64]) -> Result<rmc_dynamics::JointVector> {
+    Ok(rmc_dynamics::joint_vector(&match v {
         Some(v) => s.per_joint(key, v)?,
         None => default.to_vec(),
     }))
@@ -93,17 +93,17 @@ pub fn envelope_check(
     // Before the law's torques act (over L = D + 2h) only the torque-limit bound of the
     // acceleration error holds, not the law-based part of the certificate's ā.
     let (accel, lead) = match (&best.envelope, &certs.tube) {
-        (control::certificate::Envelope::Tube(_), Ok(t)) => {
-            (dynamics::joint_vector(&t.certificate.a_lim), s.deadline_s + 2.0 * certs.hold_s)
+        (rmc_control::certificate::Envelope::Tube(_), Ok(t)) => {
+            (rmc_dynamics::joint_vector(&t.certificate.a_lim), s.deadline_s + 2.0 * certs.hold_s)
         }
-        _ => (dynamics::JointVector::zeros(), 0.0),
+        _ => (rmc_dynamics::JointVector::zeros(), 0.0),
     };
     Some(envelope::EnvelopeCheck {
         envelope: best.envelope,
         margin,
-        noise_q: dynamics::joint_vector(&pb.n_q),
-        noise_v: dynamics::joint_vector(&pb.n_v),
-        mu: dynamics::joint_vector(&s.mu),
+        noise_q: rmc_dynamics::joint_vector(&pb.n_q),
+        noise_v: rmc_dynamics::joint_vector(&pb.n_v),
+        mu: rmc_dynamics::joint_vector(&s.mu),
         accel,
         lead_s: lead,
         n,
@@ -164,7 +164,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         None => Scenario::default_scenario(),
     };
     if let Some(r) = &opts.robot {
-        ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
+        rmc_ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
         s.file.robot.name = r.clone();
     }
     check_config_ownership(&s, opts.allow_insecure_config)?;
@@ -207,7 +207,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
 
     // Memory first: everything allocated from here on is locked (MCL_FUTURE).
     let want_fifo = timing.priority > 0;
-    let lock = rt::request_realtime(&rt::RealtimeRequest { fifo_priority: None, cpu: None, lock_memory: true });
+    let lock = rmc_rt::request_realtime(&rmc_rt::RealtimeRequest { fifo_priority: None, cpu: None, lock_memory: true });
 
     let horizon = opts.duration.unwrap_or(600.0) + 1.0;
     let law = crate::setup::controller(&s, law_name, horizon)?;
@@ -229,7 +229,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let kd = per_joint(&s, "safety.damping", &safety.damping, &s.miss_damping)?;
     let tau_limit = per_joint(&s, "safety.torque_limit", &safety.torque_limit, &s.torque_limit)?;
     let rate = match &safety.torque_rate_limit {
-        Some(v) => Some(dynamics::joint_vector(&s.per_joint("safety.torque_rate_limit", v)?)),
+        Some(v) => Some(rmc_dynamics::joint_vector(&s.per_joint("safety.torque_rate_limit", v)?)),
         None => None,
     };
     let period_ns = (p.period_s * 1e9).round() as u64;
@@ -258,12 +258,15 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let robot = s.robot().to_string();
     let n_joints = s.model.dof();
     let cpu = timing.cpu.unwrap_or_else(|| std::thread::available_parallelism().map(|c| c.get() - 1).unwrap_or(0));
-    let req =
-        rt::RealtimeRequest { fifo_priority: want_fifo.then_some(timing.priority), cpu: Some(cpu), lock_memory: true };
+    let req = rmc_rt::RealtimeRequest {
+        fifo_priority: want_fifo.then_some(timing.priority),
+        cpu: Some(cpu),
+        lock_memory: true,
+    };
 
     // The control thread gets its CPU to itself: this thread, the recording writer, the
     // metrics and status work it spawns stay on the others (the control thread pins itself).
-    if let Err(e) = rt::avoid_cpu(cpu)
+    if let Err(e) = rmc_rt::avoid_cpu(cpu)
         && !opts.quiet
     {
         crate::log_warn!("could not keep the other threads off CPU {cpu}: {e}");
@@ -274,7 +277,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let (full_tx, full_rx) = sync_channel::<Box<Metrics>>(1);
     let (spare_tx, spare_rx) = sync_channel::<Box<Metrics>>(1);
     let _ = spare_tx.send(Box::default());
-    let (ready_tx, ready_rx) = sync_channel::<Result<rt::RealtimeGrant, (u8, String)>>(1);
+    let (ready_tx, ready_rx) = sync_channel::<Result<rmc_rt::RealtimeGrant, (u8, String)>>(1);
     // Per-cycle recording: a bounded ring (64 Ki records, preallocated) drained by a writer
     // thread that never blocks on it (it polls), so the control thread never meets a lock. Both
     // files are created here: a file that cannot be made is a start-up error.
@@ -304,11 +307,11 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         .name("rmcd-control".into())
         .stack_size(4 << 20)
         .spawn(move || -> Option<ControlOutcome> {
-            let mut grant = rt::request_realtime(&rt::RealtimeRequest { lock_memory: false, ..req });
+            let mut grant = rmc_rt::request_realtime(&rmc_rt::RealtimeRequest { lock_memory: false, ..req });
             grant.memory_locked = lock.memory_locked;
             grant.refusals.extend(lock.refusals.iter().cloned());
-            ipc_types::ports::quiet_iceoryx_logs();
-            let services = match ipc_types::ports::RobotServices::open(&format!("rmcd-{robot_rt}"), &robot_rt) {
+            rmc_ipc_types::ports::quiet_iceoryx_logs();
+            let services = match rmc_ipc_types::ports::RobotServices::open(&format!("rmcd-{robot_rt}"), &robot_rt) {
                 Ok(s) => s,
                 Err(e) => {
                     let _ = ready_tx.send(Err((2, e.to_string())));
@@ -326,7 +329,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                     return None;
                 }
             };
-            let ports = (|| Ok::<_, ipc_types::ports::PortError>((services.state_subscriber()?, services.state_listener()?, cmd_pub, services.command_notifier()?)))();
+            let ports = (|| Ok::<_, rmc_ipc_types::ports::PortError>((services.state_subscriber()?, services.state_listener()?, cmd_pub, services.command_notifier()?)))();
             let ports = match ports {
                 Ok(p) => p,
                 Err(e) => {
@@ -336,7 +339,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             };
             let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
             lp.records = records_tx;
-            rt::prefault_stack(512 * 1024);
+            rmc_rt::prefault_stack(512 * 1024);
             lp.warm_up();
             let _ = ready_tx.send(Ok(grant));
             let counters = lp.run();
@@ -374,7 +377,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     for r in &grant.refusals {
         crate::log_warn!("{r}");
     }
-    let isolation = rt::budget::CpuIsolation::of(cpu);
+    let isolation = rmc_rt::budget::CpuIsolation::of(cpu);
     if !opts.quiet {
         match budget {
             Some(b) => crate::log_info!("real-time budget: {b}"),
@@ -396,7 +399,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
 
     // systemd: WATCHDOG only while the loop is alive and deadlines hold (READY below, once the
     // status, control and metrics services are up too).
-    let started_ns = rt::now_ns();
+    let started_ns = rmc_rt::now_ns();
     // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
     let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
     let pid_ok =
@@ -409,7 +412,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
 
     // Status (10 Hz) and lifecycle requests go through iceoryx2 services of their own, handled
     // here, never in the control thread's memory except through the atomic mailbox.
-    let sup = ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
+    let sup = rmc_ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
     let status_pub = sup.status.publisher_builder().create().map_err(|e| anyhow!("rmc/{robot}/status: {e:?}"))?;
     let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
     // Requests from other hosts arrive on a service of their own (the only control service the
@@ -538,8 +541,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         if last_status_pub.elapsed() >= Duration::from_millis(100) {
             let r = &total.h[3];
             let q = |x: f64| if r.is_empty() { 0 } else { r.value_at_quantile(x) };
-            let msg = ipc_types::DaemonStatus {
-                stamp_ns: rt::now_ns(),
+            let msg = rmc_ipc_types::DaemonStatus {
+                stamp_ns: rmc_rt::now_ns(),
                 cycles: shared.cycles.load(Ordering::Relaxed),
                 deadline_misses: shared.misses.load(Ordering::Relaxed),
                 faults: shared.faults.load(Ordering::Relaxed),
@@ -726,8 +729,8 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
 
 /// This host's identity for the status: its boot id (`/proc/sys/kernel/random/boot_id` as 16
 /// bytes; zeros when unreadable) and its host name (NUL-padded, cut at
-/// [`ipc_types::HOST_NAME_BYTES`]).
-pub fn host_identity() -> ([u8; 16], [u8; ipc_types::HOST_NAME_BYTES]) {
+/// [`rmc_ipc_types::HOST_NAME_BYTES`]).
+pub fn host_identity() -> ([u8; 16], [u8; rmc_ipc_types::HOST_NAME_BYTES]) {
     let mut boot = [0u8; 16];
     if let Ok(text) = std::fs::read_to_string("/proc/sys/kernel/random/boot_id") {
         let hex: Vec<u8> = text.bytes().filter(u8::is_ascii_hexdigit).collect();
@@ -735,7 +738,7 @@ pub fn host_identity() -> ([u8; 16], [u8; ipc_types::HOST_NAME_BYTES]) {
             boot[i] = u8::from_str_radix(std::str::from_utf8(pair).unwrap_or("0"), 16).unwrap_or(0);
         }
     }
-    let mut host = [0u8; ipc_types::HOST_NAME_BYTES];
+    let mut host = [0u8; rmc_ipc_types::HOST_NAME_BYTES];
     let mut buf = [0u8; 256];
     // SAFETY: gethostname writes at most buf.len() bytes into the buffer we own.
     if unsafe { libc::gethostname(buf.as_mut_ptr().cast(), buf.len()) } == 0 {
@@ -755,7 +758,7 @@ pub fn host_identity() -> ([u8; 16], [u8; ipc_types::HOST_NAME_BYTES]) {
 /// ([`crate::record`]), created (and their headers written) before the control thread starts.
 struct RecordFiles {
     csv: std::io::BufWriter<std::fs::File>,
-    mcap: recording::McapWriter,
+    mcap: rmc_recording::McapWriter,
 }
 
 impl RecordFiles {
@@ -773,7 +776,7 @@ impl RecordFiles {
         );
         writeln!(csv, "{}", crate::record::csv_header(n)).with_context(|| format!("{}", path.display()))?;
         let mcap =
-            recording::McapWriter::create(&dir.join(crate::record::MCAP_FILE), &crate::record::SPEC, robot, extra)?;
+            rmc_recording::McapWriter::create(&dir.join(crate::record::MCAP_FILE), &crate::record::SPEC, robot, extra)?;
         Ok(RecordFiles { csv, mcap })
     }
 }
@@ -781,8 +784,8 @@ impl RecordFiles {
 /// The machine's real-time budget, and the dedicated-core check: a control thread that spins
 /// the whole period is throttled (stalled for ~50 ms a second) unless `sched_rt_runtime_us` is
 /// −1, so that mode is refused with the reason while the kernel throttles.
-fn rt_budget(timing: &config::TimingSection) -> Result<Option<rt::budget::RtBudget>> {
-    let budget = rt::budget::RtBudget::read();
+fn rt_budget(timing: &rmc_config::TimingSection) -> Result<Option<rmc_rt::budget::RtBudget>> {
+    let budget = rmc_rt::budget::RtBudget::read();
     if timing.dedicated_core {
         if timing.wait != WaitStrategy::Spin {
             return Err(anyhow!("timing.dedicated_core spins the whole period: it needs wait = spin"));
@@ -855,15 +858,15 @@ fn write_records(
 }
 
 /// The hybrid wait's spin windows `(spin after, wake before)` the expected state, in ns: the
-/// scenario's, cut by [`rt::hybrid_spin_windows`] (at most half and a quarter of the period;
+/// scenario's, cut by [`rmc_rt::hybrid_spin_windows`] (at most half and a quarter of the period;
 /// the default 100 µs early wake-up is a whole period at 10 kHz). Says so when it cuts them.
 /// The spin strategy spins by definition and is left as asked.
-fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -> (u64, u64) {
+fn hybrid_windows(timing: &rmc_config::TimingSection, period_ns: u64, quiet: bool) -> (u64, u64) {
     let asked = (timing.spin_us * 1000, timing.wake_early_us * 1000);
-    if timing.wait != config::WaitStrategy::Hybrid {
+    if timing.wait != rmc_config::WaitStrategy::Hybrid {
         return asked;
     }
-    let cut = rt::hybrid_spin_windows(period_ns, asked.0, asked.1);
+    let cut = rmc_rt::hybrid_spin_windows(period_ns, asked.0, asked.1);
     if cut != asked && !quiet {
         crate::log_notice!(
             "timing.spin_us / wake_early_us {} / {} µs cut to {} / {} µs, half and a quarter of the {} µs period (a SCHED_FIFO thread that spins nearly all of every period is throttled)",
@@ -880,7 +883,7 @@ fn hybrid_windows(timing: &config::TimingSection, period_ns: u64, quiet: bool) -
 #[cfg(test)]
 mod tests {
     use super::hybrid_windows;
-    use config::{TimingSection, WaitStrategy};
+    use rmc_config::{TimingSection, WaitStrategy};
 
     #[test]
     fn hybrid_spin_windows_fit_the_period() {

@@ -5,7 +5,7 @@
 //! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
 //! swap; requests arrive through an atomic mailbox.
 //!
-//! The spin waits stay inside the kernel's real-time budget ([`rt::budget`]): before a spin the
+//! The spin waits stay inside the kernel's real-time budget ([`rmc_rt::budget`]): before a spin the
 //! thread rests (sleeps) what its [`SpinLedger`] says it owes, so that it is never throttled in
 //! the middle of a period; with a dedicated core (throttling off) it spins all the time. The
 //! command's notification is left out when the plant says it polls for the answer
@@ -17,15 +17,15 @@ use super::metrics::{Metrics, id};
 use super::phase::PhaseLock;
 use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
 pub use crate::record::CycleRecord;
-use config::{SafeTorque, Trigger, WaitStrategy};
-use control::Controller;
-use dynamics::{JointVector, Model, Workspace, joint_vector};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
-use rt::budget::SpinLedger;
-use rt::now_ns;
+use rmc_config::{SafeTorque, Trigger, WaitStrategy};
+use rmc_control::Controller;
+use rmc_dynamics::{JointVector, Model, Workspace, joint_vector};
+use rmc_ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
+use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
+use rmc_rt::budget::SpinLedger;
+use rmc_rt::now_ns;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
@@ -187,7 +187,7 @@ pub struct LoopConfig {
     pub duration_ns: Option<u64>,
     /// Fault injection: the loop hangs (sleeps) from this many ns after start.
     pub stall_after_ns: Option<u64>,
-    /// The busy share the spin waits keep within ([`rt::budget::RtBudget::busy_fraction`]);
+    /// The busy share the spin waits keep within ([`rmc_rt::budget::RtBudget::busy_fraction`]);
     /// 1: no limit (a dedicated core, or throttling off).
     pub busy_fraction: f64,
     /// Dedicated core: spin waits spin the whole period and never block (needs real-time
@@ -472,7 +472,7 @@ impl ControlLoop {
                 let wake = natural.max(rest_end);
                 if wake > now {
                     self.ledger.rest_begins(now);
-                    rt::sleep_until_ns(wake.min(stale_at));
+                    rmc_rt::sleep_until_ns(wake.min(stale_at));
                     self.ledger.rest_ends(now_ns());
                 }
                 if let Some(s) = self.spin_until(spin_end) {
@@ -749,8 +749,8 @@ impl ControlLoop {
 
     /// Runs until stopped (or `duration`); returns the counters.
     pub fn run(&mut self) -> Counters {
-        let (min0, maj0) = rt::thread_page_faults();
-        let alloc0 = rt::alloc::thread_allocations();
+        let (min0, maj0) = rmc_rt::thread_page_faults();
+        let alloc0 = rmc_rt::alloc::thread_allocations();
         let mut steady_mark: Option<(u64, u64)> = None;
         let start = now_ns();
         self.last_swap = start;
@@ -797,7 +797,7 @@ impl ControlLoop {
             }
             self.shared.alive.fetch_add(1, Ordering::Release);
             if steady_mark.is_none() && self.counters.cycles >= 100 {
-                steady_mark = Some((rt::alloc::thread_allocations(), self.counters.cycles));
+                steady_mark = Some((rmc_rt::alloc::thread_allocations(), self.counters.cycles));
             }
             if let Some(st) = self.cfg.stall_after_ns
                 && now_ns() > start + st
@@ -838,7 +838,7 @@ impl ControlLoop {
                     let now = now_ns();
                     self.ledger.rest_begins(now);
                     match self.cfg.wait {
-                        WaitStrategy::Block => rt::sleep_until_ns(t_k),
+                        WaitStrategy::Block => rmc_rt::sleep_until_ns(t_k),
                         WaitStrategy::Spin | WaitStrategy::Hybrid => {
                             let early = if self.cfg.dedicated_core {
                                 u64::MAX
@@ -855,7 +855,7 @@ impl ControlLoop {
                                 self.counters.budget_rests += 1;
                                 self.counters.budget_rest_ns += rest_end - natural.max(now);
                             }
-                            rt::sleep_until_ns(natural.max(rest_end));
+                            rmc_rt::sleep_until_ns(natural.max(rest_end));
                             self.ledger.rest_ends(now_ns());
                             while now_ns() < t_k {
                                 std::hint::spin_loop();
@@ -917,13 +917,13 @@ impl ControlLoop {
                 }
             }
         }
-        let alloc1 = rt::alloc::thread_allocations();
+        let alloc1 = rmc_rt::alloc::thread_allocations();
         self.counters.allocations = alloc1 - alloc0;
         if let Some((a, c)) = steady_mark {
             self.counters.steady_allocations = alloc1 - a;
             self.counters.steady_cycles = self.counters.cycles - c;
         }
-        let (min1, maj1) = rt::thread_page_faults();
+        let (min1, maj1) = rmc_rt::thread_page_faults();
         self.counters.minor_faults = min1 - min0;
         self.counters.major_faults = maj1 - maj0;
         self.counters

@@ -1,6 +1,6 @@
 //! Lifecycle (`inactive` → `active` → `fault`, back to `inactive` by reset), fault detection,
 //! safe torques and output shaping. Pure functions of the state; no I/O.
-use dynamics::{JointVector, Model, Workspace, gravity};
+use rmc_dynamics::{JointVector, Model, Workspace, gravity};
 
 /// The daemon's state.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -113,7 +113,7 @@ impl Limits {
 /// The safe torque: zero, `−K_d q̇`, or `G0(q) − K_d q̇`.
 #[inline]
 pub fn safe_torque(
-    kind: config::SafeTorque,
+    kind: rmc_config::SafeTorque,
     model: &Model,
     ws: &mut Workspace,
     kd: &JointVector,
@@ -121,9 +121,9 @@ pub fn safe_torque(
     qd: &JointVector,
 ) -> JointVector {
     match kind {
-        config::SafeTorque::Zero => JointVector::zeros(),
-        config::SafeTorque::Damping => -kd.component_mul(qd),
-        config::SafeTorque::GravityDamping => gravity(model, ws, q) - kd.component_mul(qd),
+        rmc_config::SafeTorque::Zero => JointVector::zeros(),
+        rmc_config::SafeTorque::Damping => -kd.component_mul(qd),
+        rmc_config::SafeTorque::GravityDamping => gravity(model, ws, q) - kd.component_mul(qd),
     }
 }
 

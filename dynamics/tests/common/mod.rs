@@ -1,5 +1,5 @@
 #![allow(dead_code)]
-use dynamics::{JointMatrix, JointVector, Model, Workspace, crba};
+use rmc_dynamics::{JointMatrix, JointVector, Model, Workspace, crba};
 
 /// Max-abs difference over the n×n block.
 pub fn mat_diff(a: &JointMatrix, b: &JointMatrix, n: usize) -> f64 {

@@ -1,10 +1,10 @@
 #![allow(dead_code)]
 //! Shared helpers: random chains (as `dynamics/tests/properties.rs` builds them), the f64
 //! reference values from `dynamics`, a small deterministic generator.
-use dynamics::spatial::rpy;
-use dynamics::*;
-use enclosure::Interval;
 use nalgebra::DMatrix;
+use rmc_dynamics::spatial::rpy;
+use rmc_dynamics::*;
+use rmc_enclosure::Interval;
 
 /// A deterministic generator.
 pub struct Rng(pub u64);
@@ -68,7 +68,7 @@ pub fn random_chain(rng: &mut Rng, n: usize) -> Model {
                 inertia: Inertia::from_com(mass, &com, &(r * d * r.transpose())),
                 limits: JointLimits::default(),
                 // Half the chains carry rotor inertia: M gains diag(a), the enclosures must too.
-                dynamics: dynamics::JointDynamics {
+                dynamics: rmc_dynamics::JointDynamics {
                     armature: if rng.unit() < 0.5 { rng.range(0.0, 0.3) } else { 0.0 },
                     ..Default::default()
                 },

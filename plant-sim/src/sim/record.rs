@@ -1,10 +1,10 @@
 //! Ground-truth recording: `truth.csv` and `truth.mcap` (one record per period, fields in
-//! [`plant_sim::truth`]) and `theta.json`, written by a writer thread fed through a bounded
+//! [`rmc_plant_sim::truth`]) and `theta.json`, written by a writer thread fed through a bounded
 //! channel. The MCAP chunk is finished and written through every second, so a killed plant
 //! leaves a file readable up to its last second.
 use anyhow::{Context, Result};
-use plant_sim::truth::{CSV_FILE, MCAP_FILE, SPEC};
-use recording::{McapWriter, Value};
+use rmc_plant_sim::truth::{CSV_FILE, MCAP_FILE, SPEC};
+use rmc_recording::{McapWriter, Value};
 use std::collections::BTreeMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -30,7 +30,7 @@ pub struct Row {
 }
 
 impl Row {
-    /// The row's values for `n` joints, in the order of [`plant_sim::truth::FIELDS`].
+    /// The row's values for `n` joints, in the order of [`rmc_plant_sim::truth::FIELDS`].
     fn values(&self, n: usize) -> [Value<'_>; 6] {
         [
             Value::F64(self.t),
@@ -67,7 +67,7 @@ fn writer(
             Ok(r) => {
                 line.clear();
                 let v = r.values(n);
-                recording::csv::write_values(&v, &mut line);
+                rmc_recording::csv::write_values(&v, &mut line);
                 line.push('\n');
                 csv.write_all(line.as_bytes())?;
                 mcap.write(&v, t0.saturating_add((r.t.max(0.0) * 1e9) as u64))?;
@@ -94,7 +94,7 @@ impl Recorder {
             1 << 16,
             std::fs::File::create(&path).with_context(|| format!("{}: cannot create the file", path.display()))?,
         );
-        writeln!(csv, "{}", recording::csv::header(&SPEC, n))?;
+        writeln!(csv, "{}", rmc_recording::csv::header(&SPEC, n))?;
         let extra = BTreeMap::from([
             ("joints".to_string(), n.to_string()),
             ("joint_names".to_string(), joint_names.join(",")),

@@ -6,12 +6,12 @@ use super::faults::Faults;
 use super::record::{Recorder, Row};
 use super::stats::Stats;
 use crate::Plant;
-use dynamics::JointVector;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use ipc_types::ports::{CommandSubscriber, Ipc, RobotServices, StatePublisher};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
-use rt::now_ns;
+use rmc_dynamics::JointVector;
+use rmc_ipc_types::ports::{CommandSubscriber, Ipc, RobotServices, StatePublisher};
+use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
+use rmc_rt::now_ns;
 use std::io::IsTerminal;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -36,7 +36,7 @@ pub enum PlantWait {
     /// state goes out on time, not a wake-up late) until the answer or the deadline, as a
     /// fieldbus master's cycle or a hardware-in-the-loop rig does, and flags its states
     /// `ANSWER_POLLED` so that the controller leaves out its notification. In lockstep the
-    /// spin rests within the kernel's real-time budget ([`rt::budget`]), preferably while an
+    /// spin rests within the kernel's real-time budget ([`rmc_rt::budget`]), preferably while an
     /// answer is late.
     Spin,
 }
@@ -152,7 +152,7 @@ impl Sim {
                 if answer.tau.is_some() {
                     self.stats.out_of_order += 1;
                 } else {
-                    answer.tau = Some(dynamics::joint_vector(&c.tau[..n]));
+                    answer.tau = Some(rmc_dynamics::joint_vector(&c.tau[..n]));
                     self.stats.answered += 1;
                     self.stats.rtt.saturating_record(recv.saturating_sub(c.state_stamp_ns).max(1));
                 }
@@ -248,7 +248,7 @@ impl Sim {
         let mut k = 0u64;
         let spin = self.wait == PlantWait::Spin;
         let polled = if spin { state_flags::ANSWER_POLLED } else { 0 };
-        let mut ledger = rt::budget::SpinLedger::new(self.busy_fraction, LOCKSTEP_REST_NS, now_ns());
+        let mut ledger = rmc_rt::budget::SpinLedger::new(self.busy_fraction, LOCKSTEP_REST_NS, now_ns());
         while !self.done() {
             if let Some(ms) = self.faults.freeze_ms.get(&k) {
                 std::thread::sleep(Duration::from_millis(*ms));
@@ -273,7 +273,7 @@ impl Sim {
                     let waited = t - sent_at;
                     if waited > LOCKSTEP_LATE_NS && ledger.debt_at(t) > 0.0 {
                         ledger.rest_begins(t);
-                        rt::sleep_until_ns(t + LOCKSTEP_REST_PIECE_NS);
+                        rmc_rt::sleep_until_ns(t + LOCKSTEP_REST_PIECE_NS);
                         ledger.rest_ends(now_ns());
                     }
                     if t - first_sent >= self.give_up_ns {
@@ -298,7 +298,7 @@ impl Sim {
                     std::hint::spin_loop();
                 }
                 while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
-                    ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
+                    rmc_ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
                     self.drain(k, &mut answer);
                     let t = now_ns();
                     if answer.tau.is_none() && t - first_sent >= self.give_up_ns {
@@ -323,7 +323,7 @@ impl Sim {
                 let t = now_ns();
                 if ledger.debt_at(t) > LOCKSTEP_REST_CAP_NS as f64 {
                     ledger.rest_begins(t);
-                    rt::sleep_until_ns(t + (ledger.debt_at(t) / ledger.fraction()) as u64);
+                    rmc_rt::sleep_until_ns(t + (ledger.debt_at(t) / ledger.fraction()) as u64);
                     ledger.rest_ends(now_ns());
                 }
             }
@@ -358,12 +358,12 @@ impl Sim {
             if spin {
                 // A fieldbus master's cycle start: wake a little early and spin to the tick, so
                 // that the state goes out at t_k, not a wake-up late.
-                rt::sleep_until_ns(t_k.saturating_sub(self.wake_early_ns));
+                rmc_rt::sleep_until_ns(t_k.saturating_sub(self.wake_early_ns));
                 while now_ns() < t_k {
                     std::hint::spin_loop();
                 }
             } else {
-                rt::sleep_until_ns(t_k);
+                rmc_rt::sleep_until_ns(t_k);
             }
             let woke = now_ns();
             self.stats.wake.saturating_record(woke.saturating_sub(t_k).max(1));
@@ -397,7 +397,7 @@ impl Sim {
             self.stats.cycles += 1;
             if self.faults.drop.contains(&k) {
                 self.stats.dropped += 1;
-                rt::sleep_until_ns(t_k + self.deadline_ns);
+                rmc_rt::sleep_until_ns(t_k + self.deadline_ns);
                 self.drain(k, &mut Answer::default());
             } else {
                 let stamp = self.publish(k, flags);
@@ -423,9 +423,9 @@ impl Sim {
                     let until = if now < visible { visible.min(deadline) } else { deadline };
                     if spin {
                         // Only a delayed torque path (fault injection) gets here.
-                        rt::sleep_until_ns(until);
+                        rmc_rt::sleep_until_ns(until);
                     } else {
-                        ipc_types::ports::wait_event_until(&self.cmd_listener, until);
+                        rmc_ipc_types::ports::wait_event_until(&self.cmd_listener, until);
                     }
                 }
             }

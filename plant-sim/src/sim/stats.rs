@@ -53,8 +53,8 @@ impl Default for Stats {
             record_dropped: 0,
             rests: 0,
             rest_ns: 0,
-            rtt: latency::histogram(),
-            wake: latency::histogram(),
+            rtt: rmc_latency::histogram(),
+            wake: rmc_latency::histogram(),
         }
     }
 }
@@ -76,8 +76,8 @@ impl Stats {
             "record_dropped": self.record_dropped,
             "budget_rests": self.rests,
             "budget_rest_ms": self.rest_ns as f64 * 1e-6,
-            "rtt_us": latency::percentiles_us(&self.rtt),
-            "wake_lateness_us": latency::percentiles_us(&self.wake),
+            "rtt_us": rmc_latency::percentiles_us(&self.rtt),
+            "wake_lateness_us": rmc_latency::percentiles_us(&self.wake),
         })
     }
 

@@ -26,7 +26,11 @@ fn main() -> ExitCode {
         eprintln!("rmc-burn: --seconds: expected a positive number, got {}", a.seconds);
         return ExitCode::from(2);
     }
-    let g = rt::request_realtime(&rt::RealtimeRequest { fifo_priority: a.fifo, cpu: Some(a.cpu), lock_memory: false });
+    let g = rmc_rt::request_realtime(&rmc_rt::RealtimeRequest {
+        fifo_priority: a.fifo,
+        cpu: Some(a.cpu),
+        lock_memory: false,
+    });
     if g.cpu != Some(a.cpu) || (a.fifo.is_some() && g.fifo_priority != a.fifo) {
         eprintln!("rmc-burn: not granted: {}", g.refusals.join("; "));
         return ExitCode::from(2);

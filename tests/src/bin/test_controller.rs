@@ -2,8 +2,8 @@
 //! misbehave on purpose (skip, delay, wrong seq, NaN) at chosen seqs.
 use anyhow::{Result, anyhow};
 use clap::Parser;
-use ipc_types::ports::{RobotServices, quiet_iceoryx_logs};
-use ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
+use rmc_ipc_types::ports::{RobotServices, quiet_iceoryx_logs};
+use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
 use std::io::Write;
 use std::process::ExitCode;
 use std::sync::Arc;
@@ -94,7 +94,7 @@ fn run() -> Result<ExitCode> {
             std::hint::spin_loop();
         }
         if !sub.has_samples().unwrap_or(false) {
-            ipc_types::ports::wait_event_until(&listener, rt::now_ns() + 50_000_000);
+            rmc_ipc_types::ports::wait_event_until(&listener, rmc_rt::now_ns() + 50_000_000);
         }
         while let Ok(Some(sample)) = sub.receive() {
             let s: JointState = *sample;
@@ -126,7 +126,7 @@ fn run() -> Result<ExitCode> {
             if a.nan.contains(&s.seq) {
                 c.tau[0] = f64::NAN;
             }
-            c.stamp_ns = rt::now_ns();
+            c.stamp_ns = rmc_rt::now_ns();
             publisher.send_copy(c).map_err(|e| anyhow!("send: {e:?}"))?;
             let _ = notifier.notify();
             answered += 1;
