@@ -261,22 +261,11 @@ impl Lcg {
     }
 }
 
-/// Computes ρ11…ρ14 and the range of M (see the module doc for the method).
-/// `base` is the model whose parameters Ψ is built around; `nominal` carries Θ0.
-pub fn model_bounds(
-    base: &Model,
-    nominal: &Model,
-    psi: &ParameterBox,
-    traj: &Trajectory,
-    dt: f64,
-    horizon: f64,
-) -> ModelBounds {
-    let n = base.dof();
-    let (lo, hi) = psi.theta_interval(base);
-    // M(q;Θ) = Σ_i J_iᵀ I_i J_i + diag(a) ⪰ the same with each I_i cut down to its smallest
-    // rotational inertia s_lo I_c (mass and first moment dropped, which only removes PSD terms)
-    // and each armature at the low end of its interval: a lower bound of σmin(M) that does not
-    // depend on the unknown masses and centres of mass.
+/// `Θ_rot`: each body's inertia cut down to its smallest rotational inertia `s_lo I_c` (mass and
+/// first moment dropped, which only removes PSD terms) and each armature at the low end of its
+/// interval. `M(q;Θ) = Σ_i J_iᵀ I_i J_i + diag(a) ⪰ M(q;Θ_rot)`, so `σmin(M(q;Θ_rot))` is a lower
+/// bound of `σmin(M)` that does not depend on the unknown masses and centres of mass.
+fn rotational_floor(base: &Model, psi: &ParameterBox) -> Vec<f64> {
     let mut theta_rot = vec![0.0; base.parameter_count()];
     for (i, b) in psi.bodies.iter().enumerate() {
         let ic = b.inertia_com * b.inertia_scale.0;
@@ -288,115 +277,169 @@ pub fn model_bounds(
     for (i, j) in psi.joints.iter().enumerate() {
         theta_rot[off + i] = j.armature.0;
     }
-    let mut ev = Evaluator::new(base, &lo, &hi, theta_rot);
-    let all_revolute = base.joints().iter().all(|j| j.kind == rmc_dynamics::JointKind::Revolute);
-    let guaranteed = all_revolute && n <= 2;
-    let pcount = base.parameter_count();
-    let (mut lmax, mut lmin, mut c_sum, mut g_sup) = (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64);
-    let mut lmin_rot = f64::INFINITY;
-    let mut dev = [0.0f64; 4];
-    let mut dev_p = vec![[0.0f64; 3]; pcount];
-    let mut take = |a: &AtQ| {
-        lmax = lmax.max(a.lmax);
-        lmin = lmin.min(a.lmin);
-        c_sum = c_sum.max(a.c_sum);
-        g_sup = g_sup.max(a.g_sup);
-        for i in 0..4 {
-            dev[i] = dev[i].max(a.dev[i]);
+    theta_rot
+}
+
+/// The running suprema (and infima) of the per-configuration quantities [`AtQ`] over the
+/// configurations visited, with the largest deviations from the reference configuration.
+struct Extremes {
+    lmax: f64,
+    lmin: f64,
+    lmin_rot: f64,
+    c_sum: f64,
+    g_sup: f64,
+    dev: [f64; 4],
+    dev_p: Vec<[f64; 3]>,
+}
+
+impl Extremes {
+    /// Nothing visited yet (`pcount` parameters).
+    fn new(pcount: usize) -> Extremes {
+        Extremes {
+            lmax: f64::NEG_INFINITY,
+            lmin: f64::INFINITY,
+            lmin_rot: f64::INFINITY,
+            c_sum: 0.0,
+            g_sup: 0.0,
+            dev: [0.0; 4],
+            dev_p: vec![[0.0; 3]; pcount],
         }
-        for (acc, v) in dev_p.iter_mut().zip(&a.dev_p) {
+    }
+    /// Folds one configuration in: maxima of `λmax`, `Σ‖C_k‖`, `‖G‖` and the deviations, minima
+    /// of `λmin` and `λmin` of `M(q;Θ_rot)`.
+    fn take(&mut self, a: &AtQ) {
+        self.lmax = self.lmax.max(a.lmax);
+        self.lmin = self.lmin.min(a.lmin);
+        self.c_sum = self.c_sum.max(a.c_sum);
+        self.g_sup = self.g_sup.max(a.g_sup);
+        for i in 0..4 {
+            self.dev[i] = self.dev[i].max(a.dev[i]);
+        }
+        for (acc, v) in self.dev_p.iter_mut().zip(&a.dev_p) {
             for i in 0..3 {
                 acc[i] = acc[i].max(v[i]);
             }
         }
-        lmin_rot = lmin_rot.min(a.lmin_rot);
-    };
-    let method;
-    if guaranteed {
-        let m = 256usize;
-        let h = 2.0 * std::f64::consts::PI / m as f64;
-        let total = m.pow(n as u32);
-        for idx in 0..total {
-            let mut q = JointVector::zeros();
-            let mut r = idx;
-            for i in 0..n {
-                q[i] = -std::f64::consts::PI + h * (r % m) as f64;
-                r /= m;
-            }
-            take(&ev.eval(base, &q));
-        }
-        // Bernstein: for a trig polynomial F of degree D, ‖∂_i F‖ ≤ D sup‖F − F(ref)‖, so within a
-        // grid cell F moves by at most κ sup‖F − F(ref)‖, κ = n (h/2) D, and the sup of the
-        // deviation itself exceeds its grid maximum by at most the factor 1/(1 − κ).
-        let corr = |d: f64, grid_dev: f64| {
-            let k = n as f64 * h / 2.0 * d;
-            k / (1.0 - k) * grid_dev
-        };
-        let dth = &ev.dtheta;
-        let spread = |i: usize| dev_p.iter().zip(dth).map(|(v, dp)| dp * v[i]).sum::<f64>();
-        let var_m = corr(2.0, dev[0]) + corr(2.0, spread(0));
-        lmax += var_m;
-        lmin = (lmin - var_m).max(lmin_rot - corr(2.0, dev[1]));
-        c_sum += corr(2.0, dev[2]) + corr(2.0, spread(1));
-        g_sup += corr(1.0, dev[3]) + corr(1.0, spread(2));
-        method = format!(
-            "guaranteed: interval hull of Ψ in Θ with the triangle inequality; a {m}^{n} grid on the torus with Bernstein's correction (degree 2 for M and C, 1 for G)"
-        );
-    } else {
-        let mut rng = Lcg(0x5eed);
-        let limits: Vec<(f64, f64)> = base
-            .joints()
-            .iter()
-            .map(|j| j.limits.position.unwrap_or((-std::f64::consts::PI, std::f64::consts::PI)))
-            .collect();
-        let draw = |rng: &mut Lcg| {
-            let mut q = JointVector::zeros();
-            for (i, (a, b)) in limits.iter().enumerate() {
-                q[i] = a + (b - a) * rng.next();
-            }
-            q
-        };
-        let mut samples: Vec<(JointVector, AtQ)> = (0..4000)
-            .map(|_| {
-                let q = draw(&mut rng);
-                let a = ev.eval(base, &q);
-                (q, a)
-            })
-            .collect();
-        for (_, a) in &samples {
-            take(a);
-        }
-        // Local refinement: hill-climb from the worst configuration of each quantity.
-        let score: [fn(&AtQ) -> f64; 4] = [|a| a.lmax, |a| -a.lmin.max(a.lmin_rot), |a| a.c_sum, |a| a.g_sup];
-        for f in score {
-            samples.sort_by(|x, y| f(&y.1).partial_cmp(&f(&x.1)).unwrap_or(std::cmp::Ordering::Equal));
-            for start in samples.iter().take(3).cloned().collect::<Vec<_>>() {
-                let (mut q, mut best) = start;
-                let mut step = 0.2;
-                for _ in 0..60 {
-                    let mut cand = q;
-                    for (i, (a, b)) in limits.iter().enumerate() {
-                        cand[i] = (cand[i] + step * (2.0 * rng.next() - 1.0)).clamp(*a, *b);
-                    }
-                    let v = ev.eval(base, &cand);
-                    if f(&v) > f(&best) {
-                        q = cand;
-                        take(&v);
-                        best = v;
-                    } else {
-                        step *= 0.93;
-                    }
-                }
-            }
-        }
-        lmax *= 1.1;
-        lmin = lmin.max(lmin_rot) * 0.9;
-        c_sum *= 1.1;
-        g_sup *= 1.1;
-        method = "estimate: interval hull of Ψ in Θ with the triangle inequality; 4000 random configurations within the joint limits, local refinement, then a 10 % margin".into();
+        self.lmin_rot = self.lmin_rot.min(a.lmin_rot);
     }
+}
 
-    // The nominal model along the trajectory.
+/// Guaranteed suprema over q (all-revolute, ≤ 2 joints): a 256ⁿ grid on the torus `[−π, π)ⁿ`,
+/// then Bernstein's correction: for a trig polynomial F of degree D, `‖∂_i F‖ ≤ D sup‖F − F(ref)‖`,
+/// so within a grid cell F moves by at most `κ sup‖F − F(ref)‖`, `κ = n (h/2) D`, and the sup of
+/// the deviation itself exceeds its grid maximum by at most the factor `1/(1 − κ)`; the
+/// correction `κ/(1 − κ)·(grid deviation)` is added (degree 2 for M and C, 1 for G). Returns the
+/// method's description.
+fn over_torus_grid(ev: &mut Evaluator, base: &Model, x: &mut Extremes) -> String {
+    let n = base.dof();
+    let m = 256usize;
+    let h = 2.0 * std::f64::consts::PI / m as f64;
+    let total = m.pow(n as u32);
+    for idx in 0..total {
+        let mut q = JointVector::zeros();
+        let mut r = idx;
+        for i in 0..n {
+            q[i] = -std::f64::consts::PI + h * (r % m) as f64;
+            r /= m;
+        }
+        x.take(&ev.eval(base, &q));
+    }
+    let corr = |d: f64, grid_dev: f64| {
+        let k = n as f64 * h / 2.0 * d;
+        k / (1.0 - k) * grid_dev
+    };
+    let dth = &ev.dtheta;
+    let spread = |i: usize| x.dev_p.iter().zip(dth).map(|(v, dp)| dp * v[i]).sum::<f64>();
+    let var_m = corr(2.0, x.dev[0]) + corr(2.0, spread(0));
+    let (var_c, var_g) = (corr(2.0, x.dev[2]) + corr(2.0, spread(1)), corr(1.0, x.dev[3]) + corr(1.0, spread(2)));
+    let lmin_floor = x.lmin_rot - corr(2.0, x.dev[1]);
+    x.lmax += var_m;
+    x.lmin = (x.lmin - var_m).max(lmin_floor);
+    x.c_sum += var_c;
+    x.g_sup += var_g;
+    format!(
+        "guaranteed: interval hull of Ψ in Θ with the triangle inequality; a {m}^{n} grid on the torus with Bernstein's correction (degree 2 for M and C, 1 for G)"
+    )
+}
+
+/// Estimated suprema over q: 4000 random configurations within the joint limits (±π where a
+/// joint has none), a hill-climb (60 steps, shrinking by 0.93 on failure) from the 3 worst
+/// configurations of each of `λmax`, `−max(λmin, λmin,rot)`, `Σ‖C_k‖`, `‖G‖`, then a 10 % margin
+/// (`λmax, Σ‖C_k‖, ‖G‖ ×1.1`, `λmin := 0.9 max(λmin, λmin,rot)`). Returns the method's
+/// description.
+fn over_samples(ev: &mut Evaluator, base: &Model, x: &mut Extremes) -> String {
+    let mut rng = Lcg(0x5eed);
+    let limits: Vec<(f64, f64)> = base
+        .joints()
+        .iter()
+        .map(|j| j.limits.position.unwrap_or((-std::f64::consts::PI, std::f64::consts::PI)))
+        .collect();
+    let draw = |rng: &mut Lcg| {
+        let mut q = JointVector::zeros();
+        for (i, (a, b)) in limits.iter().enumerate() {
+            q[i] = a + (b - a) * rng.next();
+        }
+        q
+    };
+    let mut samples: Vec<(JointVector, AtQ)> = (0..4000)
+        .map(|_| {
+            let q = draw(&mut rng);
+            let a = ev.eval(base, &q);
+            (q, a)
+        })
+        .collect();
+    for (_, a) in &samples {
+        x.take(a);
+    }
+    let score: [fn(&AtQ) -> f64; 4] = [|a| a.lmax, |a| -a.lmin.max(a.lmin_rot), |a| a.c_sum, |a| a.g_sup];
+    for f in score {
+        samples.sort_by(|u, v| f(&v.1).partial_cmp(&f(&u.1)).unwrap_or(std::cmp::Ordering::Equal));
+        for start in samples.iter().take(3).cloned().collect::<Vec<_>>() {
+            hill_climb(ev, base, (&limits, &mut rng), start, f, x);
+        }
+    }
+    x.lmax *= 1.1;
+    x.lmin = x.lmin.max(x.lmin_rot) * 0.9;
+    x.c_sum *= 1.1;
+    x.g_sup *= 1.1;
+    "estimate: interval hull of Ψ in Θ with the triangle inequality; 4000 random configurations within the joint limits, local refinement, then a 10 % margin".into()
+}
+
+/// Local refinement of `f` from `start`: 60 random steps of size ≤ `step` per joint (from 0.2,
+/// within the limits), accepting an increase of `f` (folded into `x`), else shrinking the step by
+/// 0.93.
+fn hill_climb(
+    ev: &mut Evaluator,
+    base: &Model,
+    (limits, rng): (&[(f64, f64)], &mut Lcg),
+    start: (JointVector, AtQ),
+    f: fn(&AtQ) -> f64,
+    x: &mut Extremes,
+) {
+    let (mut q, mut best) = start;
+    let mut step = 0.2;
+    for _ in 0..60 {
+        let mut cand = q;
+        for (i, (a, b)) in limits.iter().enumerate() {
+            cand[i] = (cand[i] + step * (2.0 * rng.next() - 1.0)).clamp(*a, *b);
+        }
+        let v = ev.eval(base, &cand);
+        if f(&v) > f(&best) {
+            q = cand;
+            x.take(&v);
+            best = v;
+        } else {
+            step *= 0.93;
+        }
+    }
+}
+
+/// The nominal model along the trajectory, at every control sample `t = kP` up to `horizon`
+/// (≤ 200 000): `(λmax, λmin)` of `M0(q_d)`, `Σ_k ‖C0_k(q_d)‖` and `‖G0(q_d)‖`, corrected for the
+/// motion between samples (`|Δq| ≤ b1 P/2` per step, `k_t = n b1 P/2`, Bernstein degree 2 for
+/// M, C and 1 for G): `λmax + 2k_t‖M0‖_F`, `λmin − 2k_t‖M0‖_F`, `(1 + 2k_t)Σ‖C0_k‖`,
+/// `(1 + k_t)‖G0‖`.
+fn nominal_along(nominal: &Model, n: usize, traj: &Trajectory, dt: f64, horizon: f64) -> [f64; 4] {
     let bounds = traj.bounds();
     let samples = ((horizon / dt).ceil() as usize).clamp(1, 200_000);
     let mut ws = Workspace::new();
@@ -422,20 +465,38 @@ pub fn model_bounds(
         let g = gravity(nominal, &mut ws, &d.q);
         g0sup = g0sup.max((0..n).map(|i| g[i] * g[i]).sum::<f64>().sqrt());
     }
-    // Motion between samples: |Δq| ≤ b1 dt / 2 per step, Bernstein degree 2 (M, C) and 1 (G).
     let kt = bounds.b1 * dt / 2.0 * n as f64;
-    l0max += 2.0 * kt * m0mag;
-    l0min -= 2.0 * kt * m0mag;
-    c0sum *= 1.0 + 2.0 * kt;
-    g0sup *= 1.0 + kt;
+    [l0max + 2.0 * kt * m0mag, l0min - 2.0 * kt * m0mag, c0sum * (1.0 + 2.0 * kt), g0sup * (1.0 + kt)]
+}
 
+/// Computes ρ11…ρ14 and the range of M (see the module doc for the method).
+/// `base` is the model whose parameters Ψ is built around; `nominal` carries Θ0:
+/// `ρ11 = max(σmax − λmin(M0), λmax(M0) − σmin, 0)`, `ρ12 = sup Σ_k‖C_k‖`, `ρ13 = sup Σ_k‖C0_k(q_d)‖`,
+/// `ρ14 = sup‖G‖ + sup‖G0(q_d)‖`, suprema over Ψ and q (guaranteed for all-revolute chains of
+/// ≤ 2 joints, else estimated) and along the trajectory.
+pub fn model_bounds(
+    base: &Model,
+    nominal: &Model,
+    psi: &ParameterBox,
+    traj: &Trajectory,
+    dt: f64,
+    horizon: f64,
+) -> ModelBounds {
+    let n = base.dof();
+    let (lo, hi) = psi.theta_interval(base);
+    let mut ev = Evaluator::new(base, &lo, &hi, rotational_floor(base, psi));
+    let all_revolute = base.joints().iter().all(|j| j.kind == rmc_dynamics::JointKind::Revolute);
+    let guaranteed = all_revolute && n <= 2;
+    let mut x = Extremes::new(base.parameter_count());
+    let method = if guaranteed { over_torus_grid(&mut ev, base, &mut x) } else { over_samples(&mut ev, base, &mut x) };
+    let [l0max, l0min, c0sum, g0sup] = nominal_along(nominal, n, traj, dt, horizon);
     ModelBounds {
-        rho11: (lmax - l0min).max(l0max - lmin).max(0.0),
-        rho12: c_sum,
+        rho11: (x.lmax - l0min).max(l0max - x.lmin).max(0.0),
+        rho12: x.c_sum,
         rho13: c0sum,
-        rho14: g_sup + g0sup,
-        sigma_max: lmax,
-        sigma_min: lmin,
+        rho14: x.g_sup + g0sup,
+        sigma_max: x.lmax,
+        sigma_min: x.lmin,
         guaranteed,
         method,
     }
@@ -457,8 +518,97 @@ fn gammas(a: &[f64; 4], g: &ScalarGains, eps: f64, sigma_max: f64) -> [f64; 4] {
     [g0, g1, g2, g3]
 }
 
+/// The admissible range of ε (Theorem 1, DESIGN.md): `γ2 > 0 ⟺ ε > ε_lo = (¼ + A3²μ²/(2k_c))/μ_lo`
+/// and `γ1 > 0 ⟺ ε < ε_hi = √(k_a/2 − A2 − A3²/(2k_c)) − A1 − A2μ` (−∞ when the root's argument
+/// is not positive; both infinite without the robust term, `k_c = 0`). Returns `(ε_lo, ε_hi,
+/// A3²/(2k_c))`.
+fn epsilon_range(a: &[f64; 4], sg: &ScalarGains) -> (f64, f64, f64) {
+    let ScalarGains { k_a, k_c, mu_lo, mu_hi: mu } = *sg;
+    let kc_term = if k_c > 0.0 { a[3] * a[3] / (2.0 * k_c) } else { f64::INFINITY };
+    let eps_lo = (0.25 + if k_c > 0.0 { a[3] * a[3] * mu * mu / (2.0 * k_c) } else { f64::INFINITY }) / mu_lo;
+    let room = k_a / 2.0 - a[2] - kc_term;
+    let eps_hi = if room > 0.0 { room.sqrt() - a[1] - a[2] * mu } else { f64::NEG_INFINITY };
+    (eps_lo, eps_hi, kc_term)
+}
+
+/// ε and `γ0…γ3` at it: when feasible, the ε of 399 equally spaced points inside
+/// `(ε_lo, ε_hi)` that maximises `γ0 ε` (minimising `√(2V_f/ε) = √(A0²/(k_a γ0 ε))`); otherwise
+/// `1.01 ε_lo` (1 when `ε_lo` is infinite), for the warnings.
+fn choose_epsilon(
+    a: &[f64; 4],
+    sg: &ScalarGains,
+    sigma_max: f64,
+    (eps_lo, eps_hi): (f64, f64),
+    feasible: bool,
+) -> (f64, [f64; 4]) {
+    if !feasible {
+        let e = if eps_lo.is_finite() { eps_lo * 1.01 } else { 1.0 };
+        return (e, gammas(a, sg, e, sigma_max));
+    }
+    let f = |e: f64| {
+        let g = gammas(a, sg, e, sigma_max);
+        g[0] * e
+    };
+    let (mut best, mut best_v) = (eps_lo, f64::NEG_INFINITY);
+    for i in 1..400 {
+        let e = eps_lo + (eps_hi - eps_lo) * i as f64 / 400.0;
+        let v = f(e);
+        if v > best_v {
+            best = e;
+            best_v = v;
+        }
+    }
+    (best, gammas(a, sg, best, sigma_max))
+}
+
+/// What to change when no ε makes `γ1, γ2 > 0`: the robust term when `k_c = 0`, else the `k_a`
+/// that would make `γ1 > 0` at `1.05 ε_lo`: `k_a ≥ 2(A2 + A3²/(2k_c) + (A1 + A2μ + 1.05 ε_lo)²)`.
+fn infeasibility_warnings(
+    a: &[f64; 4],
+    sg: &ScalarGains,
+    (kc_term, eps_lo): (f64, f64),
+    gamma: &[f64; 4],
+    warnings: &mut Vec<String>,
+) {
+    let ScalarGains { k_a, k_c, mu_hi: mu, .. } = *sg;
+    if k_c <= 0.0 {
+        warnings.push("k_c = 0: the certificate needs the robust term (k_c > 0)".into());
+        return;
+    }
+    let need = 2.0 * (a[2] + kc_term + (a[1] + a[2] * mu + eps_lo * 1.05).powi(2));
+    if gamma[2] <= 0.0 {
+        warnings.push(format!("γ2 = {:.4} ≤ 0 at the smallest admissible ε; ε must exceed {:.4}", gamma[2], eps_lo));
+    }
+    warnings.push(format!(
+        "γ1 = {:.4} ≤ 0 for every ε > {eps_lo:.4} that makes γ2 > 0: raise k_a from {k_a} to at least {need:.1} N·m·s/rad (or lower μ, which shrinks A2 μ = {:.3})",
+        gamma[1],
+        a[2] * mu
+    ));
+}
+
+/// The theorem is continuous-time: the fastest closed-loop mode `ω = (k_a + k_c min(e_bound,
+/// 1)²)/σmin` must be slow against the rate; warns when `ωP > 1` (not realisable) or `ωP > 0.2`.
+fn sampling_warning(sg: &ScalarGains, sigma_min: f64, e_bound: f64, dt: f64) -> Option<String> {
+    let omega = (sg.k_a + sg.k_c * e_bound.min(1.0).powi(2)) / sigma_min;
+    let ratio = omega * dt;
+    if ratio > 1.0 {
+        Some(format!(
+            "the fastest closed-loop mode (≈ {omega:.0} rad/s = (k_a + k_c‖e‖²)/σmin) times the period {dt} s is {ratio:.2} > 1: these gains cannot be realised at {:.0} Hz",
+            1.0 / dt
+        ))
+    } else if ratio > 0.2 {
+        Some(format!(
+            "the fastest closed-loop mode (≈ {omega:.0} rad/s) times the period is {ratio:.2} > 0.2: the sampled loop departs from the continuous-time theorem"
+        ))
+    } else {
+        None
+    }
+}
+
 /// Certifies gains: the chain of constants, ε chosen to minimise √(2V_f/ε), the verdict and
 /// what to change when infeasible. `e0`, `es0` are the initial ‖e(0)‖ and ‖e_s(0)‖.
+/// `c = [ρ11 b2 + (ρ12 + ρ13) b1² + ρ14, (ρ12 + ρ13) μ b1, ρ11 μ + ρ12 b1, μ ρ12]`, `A = c + d`,
+/// `V_f = γ3/γ0`, `V0 = ½σmax‖e_s(0)‖² + ½ε‖e(0)‖²`, `‖e‖ ≤ √(2V_f/ε)`, `‖e_s‖ ≤ √(2V_f/σmin)`.
 pub fn certify(
     mb: &ModelBounds,
     tb: &TrajectoryBounds,
@@ -469,54 +619,17 @@ pub fn certify(
     dt: f64,
 ) -> Certificate {
     let sg = ScalarGains::of(&gains);
-    let ScalarGains { k_a, k_c, mu_lo, mu_hi: mu } = sg;
+    let mu = sg.mu_hi;
     let [r11, r12, r13, r14] = [mb.rho11, mb.rho12, mb.rho13, mb.rho14];
     let (b1, b2) = (tb.b1, tb.b2);
     let c = [r11 * b2 + (r12 + r13) * b1 * b1 + r14, (r12 + r13) * mu * b1, r11 * mu + r12 * b1, mu * r12];
     let a = [c[0] + d[0], c[1] + d[1], c[2] + d[2], c[3] + d[3]];
     let mut warnings = Vec::new();
-    let kc_term = if k_c > 0.0 { a[3] * a[3] / (2.0 * k_c) } else { f64::INFINITY };
-    let eps_lo = (0.25 + if k_c > 0.0 { a[3] * a[3] * mu * mu / (2.0 * k_c) } else { f64::INFINITY }) / mu_lo;
-    let room = k_a / 2.0 - a[2] - kc_term;
-    let eps_hi = if room > 0.0 { room.sqrt() - a[1] - a[2] * mu } else { f64::NEG_INFINITY };
+    let (eps_lo, eps_hi, kc_term) = epsilon_range(&a, &sg);
     let feasible = eps_hi > eps_lo && eps_lo.is_finite();
-    let (eps, gamma) = if feasible {
-        // Minimise √(2 V_f / ε) = √(A0² / (k_a γ0 ε)), i.e. maximise γ0 ε, over (ε_lo, ε_hi).
-        let f = |e: f64| {
-            let g = gammas(&a, &sg, e, mb.sigma_max);
-            g[0] * e
-        };
-        let (mut best, mut best_v) = (eps_lo, f64::NEG_INFINITY);
-        for i in 1..400 {
-            let e = eps_lo + (eps_hi - eps_lo) * i as f64 / 400.0;
-            let v = f(e);
-            if v > best_v {
-                best = e;
-                best_v = v;
-            }
-        }
-        (best, gammas(&a, &sg, best, mb.sigma_max))
-    } else {
-        let e = if eps_lo.is_finite() { eps_lo * 1.01 } else { 1.0 };
-        (e, gammas(&a, &sg, e, mb.sigma_max))
-    };
+    let (eps, gamma) = choose_epsilon(&a, &sg, mb.sigma_max, (eps_lo, eps_hi), feasible);
     if !feasible {
-        if k_c <= 0.0 {
-            warnings.push("k_c = 0: the certificate needs the robust term (k_c > 0)".into());
-        } else {
-            let need = 2.0 * (a[2] + kc_term + (a[1] + a[2] * mu + eps_lo * 1.05).powi(2));
-            if gamma[2] <= 0.0 {
-                warnings.push(format!(
-                    "γ2 = {:.4} ≤ 0 at the smallest admissible ε; ε must exceed {:.4}",
-                    gamma[2], eps_lo
-                ));
-            }
-            warnings.push(format!(
-                "γ1 = {:.4} ≤ 0 for every ε > {eps_lo:.4} that makes γ2 > 0: raise k_a from {k_a} to at least {need:.1} N·m·s/rad (or lower μ, which shrinks A2 μ = {:.3})",
-                gamma[1],
-                a[2] * mu
-            ));
-        }
+        infeasibility_warnings(&a, &sg, (kc_term, eps_lo), &gamma, &mut warnings);
     }
     let v_f = if feasible { gamma[3] / gamma[0] } else { f64::INFINITY };
     let v0 = 0.5 * mb.sigma_max * es0 * es0 + 0.5 * eps * e0 * e0;
@@ -530,20 +643,8 @@ pub fn certify(
     if !mb.guaranteed {
         warnings.push("the model bounds are estimates (sampling with refinement and a margin), not guaranteed".into());
     }
-    // The theorem is continuous-time: the fastest closed-loop mode must be slow against the rate.
     if feasible && mb.sigma_min > 0.0 {
-        let omega = (k_a + k_c * e_bound.min(1.0).powi(2)) / mb.sigma_min;
-        let ratio = omega * dt;
-        if ratio > 1.0 {
-            warnings.push(format!(
-                "the fastest closed-loop mode (≈ {omega:.0} rad/s = (k_a + k_c‖e‖²)/σmin) times the period {dt} s is {ratio:.2} > 1: these gains cannot be realised at {:.0} Hz",
-                1.0 / dt
-            ));
-        } else if ratio > 0.2 {
-            warnings.push(format!(
-                "the fastest closed-loop mode (≈ {omega:.0} rad/s) times the period is {ratio:.2} > 0.2: the sampled loop departs from the continuous-time theorem"
-            ));
-        }
+        warnings.extend(sampling_warning(&sg, mb.sigma_min, e_bound, dt));
     }
     Certificate {
         rho: [r11, r12, r13, r14],

@@ -467,150 +467,214 @@ fn decay_rate(r: f64, eta: f64, tau: f64) -> Option<(f64, f64)> {
     (lo > 0.0 && lo < lambda_p).then_some((lo, lambda_p))
 }
 
-/// Assembles the certificate for the gains and weights (DERIVATION.md §3–§7). `hold_s` is
-/// `h = P + D`; `start` the errors when the law takes over.
-pub fn assemble(
-    q: &TubeQuantities,
-    pb: &PlantBounds,
-    hold_s: f64,
-    g: &DiagGains,
-    w: &Weights,
-    start: &Start,
-) -> TubeCertificate {
+/// `P̄ = diag(½M̂, ½B)` (2n × 2n), so that `V = xᵀP̄x` for `x = (e_s, e)` (§6 "The decay").
+fn p_bar(mhat: &DMatrix<f64>, b: &[f64]) -> DMatrix<f64> {
+    let n = mhat.nrows();
+    let mut p = DMatrix::zeros(2 * n, 2 * n);
+    p.view_mut((0, 0), (n, n)).copy_from(&(mhat * 0.5));
+    for i in 0..n {
+        p[(n + i, n + i)] = 0.5 * b[i];
+    }
+    p
+}
+
+/// The hold's constants (4.6), independent of the level.
+struct Hold {
+    /// `θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹)`.
+    theta: f64,
+    /// `κ = hθ`.
+    kappa: f64,
+    /// `ψ = κ²(1 + ζ)(1 + 1/ξ)` (5.6).
+    psi: f64,
+    /// `D_N = diag(row sums of 𝒩̄)`.
+    dn: DMatrix<f64>,
+}
+
+/// The hold (4.6): `θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹)` bounds `λmax(M^(−½)K̄ M^(−½))` on the tube
+/// (`𝒩̄ ≥ |𝒩_j|` entrywise, `𝒩_j ⪰ M⁻¹`), `κ = hθ`, `ψ = κ²(1 + ζ)(1 + 1/ξ)`;
+/// `D_N = diag(row sums of 𝒩̄)` majorises the quadratic form of `𝒩̄` on nonnegative vectors.
+/// `K̄ = K_a + (ρ + ‖n_q‖)²K_c` (4.3) bounds the held gain `K_R = K_a + K_c‖ẽ_k‖²` the hold's
+/// `z` enters with (the robust term's share included).
+fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &Weights) -> Hold {
     let n = q.n;
-    let b = &w.b;
-    let lam = diag(&g.mu);
-    let mhat = m_hat(&q.m_bar);
-    let p_bar = {
-        let mut p = DMatrix::zeros(2 * n, 2 * n);
-        p.view_mut((0, 0), (n, n)).copy_from(&(&mhat * 0.5));
-        for i in 0..n {
-            p[(n + i, n + i)] = 0.5 * b[i];
-        }
-        p
-    };
-    // The hold (4.6): θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹) bounds λmax(M^(−½)K̄ M^(−½)) on the tube
-    // (𝒩̄ ≥ |𝒩_j| entrywise, 𝒩_j ⪰ M⁻¹), κ = hθ; D_N = diag(row sums of 𝒩̄) majorises the
-    // quadratic form of 𝒩̄ on nonnegative vectors. K̄ = K_a + (ρ + ‖n_q‖)²K_c (4.3) bounds the
-    // held gain K_R = K_a + K_c‖ẽ_k‖² the hold's z enters with (the robust term's share included).
     let rho_t = norm(&q.r) + norm(&pb.n_q);
     let k_bar0 = DVector::from_fn(n, |i, _| g.k_a[i] + rho_t * rho_t * g.k_c[i]);
     let ksq = DMatrix::from_diagonal(&k_bar0.map(|k| k.sqrt()));
     let kn = &ksq * &q.m_inv_psd * &ksq;
     let theta = ((&kn + kn.transpose()) * 0.5).symmetric_eigenvalues().max().max(0.0) * (1.0 + 1e-9);
     let kappa = hold_s * theta;
-    let (z0, zeta, xi) = (w.z0, w.zeta, w.xi);
-    let psi = kappa * kappa * (1.0 + zeta) * (1.0 + 1.0 / xi);
+    let psi = kappa * kappa * (1.0 + w.zeta) * (1.0 + 1.0 / w.xi);
     let d_n = DVector::from_fn(n, |i, _| q.m_inv_psd.row(i).sum());
-    let dn = DMatrix::from_diagonal(&d_n);
-    let v0 = 0.5 * (vecd(&start.es).transpose() * &mhat * vecd(&start.es))[(0, 0)]
-        + 0.5 * (0..n).map(|i| b[i] * start.e[i] * start.e[i]).sum::<f64>();
-    let mut reasons = Vec::new();
-    // The remaining window terms (the held feedforward, the robust term) refer to the state the
-    // acting torque was computed from: a window of h.
-    let tau_bar = hold_s;
-    // The level c (§6 "The level": the constants are computed on {V ≤ c'}, c' = c(1 + 10⁻⁶), a
-    // little above the level, as §6–§7 need; consistent once max(V̄0, V_f(c')) ≤ c) and the
-    // functional's decay weight γ_W (≤ the form's γ; the rate is min(γ, γ_W) − pη, (6.1)).
-    let mut c = v0.max(1e-12);
-    let mut gamma_w = 0.0f64;
-    let mut last = None;
-    let mut margin = f64::NEG_INFINITY;
-    for _ in 0..60 {
+    Hold { theta, kappa, psi, dn: DMatrix::from_diagonal(&d_n) }
+}
+
+/// `V̄0 = ½ e_s(t0)ᵀ M̂ e_s(t0) + ½ Σ b_i e_i(t0)²` (§6 "The start").
+fn start_value(start: &Start, mhat: &DMatrix<f64>, b: &[f64]) -> f64 {
+    let n = mhat.nrows();
+    0.5 * (vecd(&start.es).transpose() * mhat * vecd(&start.es))[(0, 0)]
+        + 0.5 * (0..n).map(|i| b[i] * start.e[i] * start.e[i]).sum::<f64>()
+}
+
+/// The constants of §5–§6 at one level `c`, computed on `{V ≤ c'}`, `c' = c(1 + 10⁻⁶)`.
+struct Level {
+    /// The level `c` (J).
+    c: f64,
+    /// The pieces of §3–§5 at `c'`.
+    pc: Pieces,
+    /// `c_W` (5.6), infinite when the hold leaves no room for the functional.
+    cw: f64,
+    /// `γ = λ_min(P̄^(−½) Q̃ P̄^(−½))`.
+    gamma: f64,
+    /// `η` (5.7).
+    eta: f64,
+    /// `β` (5.7).
+    beta: f64,
+    /// `λ_1 = γ − η`.
+    lambda: f64,
+    /// `α` (6.1), 0 without a decay rate.
+    alpha: f64,
+    /// A decay rate `0 < α < λ_p` exists.
+    alpha_ok: bool,
+    /// `V_f = β/λ_p` (infinite without a decay rate).
+    v_f: f64,
+    /// `λ_min` of `Q̃` scaled to a unit diagonal.
+    margin: f64,
+}
+
+/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
+/// (5.7), 2n × 2n.
+fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMatrix<f64>) -> DMatrix<f64> {
+    let n = pc.a1.nrows();
+    let b = &w.b;
+    let mut qt = DMatrix::zeros(2 * n, 2 * n);
+    let a2s = (&pc.a2 + pc.a2.transpose()) * 0.5;
+    for i in 0..n {
+        for j in 0..n {
+            let kd = if i == j { g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
+            qt[(i, j)] = kd - a2s[(i, j)];
+            let off = -0.5 * (pc.a1[(i, j)] + if i == j { b[i] } else { 0.0 });
+            qt[(i, n + j)] = off;
+            qt[(n + j, i)] = off;
+        }
+        qt[(n + i, n + i)] = b[i] * g.mu[i];
+    }
+    let lnl = pc.l_mat.transpose() * dn * &pc.l_mat;
+    qt - lnl * (4.0 * kl)
+}
+
+/// The inputs of the chain that do not change with the level.
+struct Chain<'a> {
+    q: &'a TubeQuantities,
+    pb: &'a PlantBounds,
+    /// `h = P + D` (s).
+    hold_s: f64,
+    g: &'a DiagGains,
+    w: &'a Weights,
+    hd: Hold,
+    /// `P̄` of `V = xᵀP̄x`.
+    p_bar: DMatrix<f64>,
+}
+
+impl Chain<'_> {
+    /// The constants at level `c` with the functional's decay weight `γ_W`: the pieces at
+    /// `c' = c(1 + 10⁻⁶)`; (5.6) `c_W = z0 h / 2 / (e^(−γ_W h) − ψ)`, `damp = 1/(2z0) + c_W h θ²(1 +
+    /// ζ)(1 + ξ)`, `k_ℓ = c_W h θ(1 + 1/ζ)`; `Q̃` (5.7) and `γ` (§6 "The decay"); (5.7)
+    /// `η = ½ Σ g_ℓ,i²/d_g,i + 2k_ℓ g_ℓᵀD_N g_ℓ`, `β = ½ Σ ℓ0,i²/d_a,i + 4k_ℓ ℓ0ᵀD_N ℓ0`; the decay
+    /// `α` of (6.1) at the rate `min(γ, γ_W)` and `V_f = β/λ_p` (§6 "Rate and ultimate level").
+    fn at_level(&self, c: f64, gamma_w: f64) -> Level {
+        let Chain { q, pb, hold_s, g, w, ref hd, ref p_bar } = *self;
+        let n = q.n;
+        let (z0, zeta, xi, theta) = (w.z0, w.zeta, w.xi, hd.theta);
         let c_p = c * (1.0 + 1e-6);
-        let pc = pieces(q, pb, hold_s, g, b, c_p);
-        // (5.6): c_W, the share `damp` of K̄ the hold takes from K_a, and the coefficient k_ℓ of
-        // |ℓ|ᵀD_N|ℓ|.
-        let denom = (-gamma_w * hold_s).exp() - psi;
+        let pc = pieces(q, pb, hold_s, g, &w.b, c_p);
+        let denom = (-gamma_w * hold_s).exp() - hd.psi;
         let cw = if denom > 0.0 { z0 * hold_s / 2.0 / denom } else { f64::INFINITY };
         let damp = 1.0 / (2.0 * z0) + cw * hold_s * theta * theta * (1.0 + zeta) * (1.0 + xi);
         let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta);
-        // (5.7) Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L.
-        let mut qt = DMatrix::zeros(2 * n, 2 * n);
-        let a2s = (&pc.a2 + pc.a2.transpose()) * 0.5;
-        for i in 0..n {
-            for j in 0..n {
-                let kd = if i == j { g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
-                qt[(i, j)] = kd - a2s[(i, j)];
-                let off = -0.5 * (pc.a1[(i, j)] + if i == j { b[i] } else { 0.0 });
-                qt[(i, n + j)] = off;
-                qt[(n + j, i)] = off;
-            }
-            qt[(n + i, n + i)] = b[i] * g.mu[i];
-        }
-        let lnl = pc.l_mat.transpose() * &dn * &pc.l_mat;
-        let qt = qt - lnl * (4.0 * kl);
-        // §6 "The decay": γ = λ_min(P̄^(−½) Q̃ P̄^(−½)).
+        let qt = q_tilde(&pc, g, w, damp, kl, &hd.dn);
         let gamma = if cw.is_finite() {
-            min_generalized_eigenvalue(&qt, &p_bar).unwrap_or(f64::NEG_INFINITY)
+            min_generalized_eigenvalue(&qt, p_bar).unwrap_or(f64::NEG_INFINITY)
         } else {
             f64::NEG_INFINITY
         };
-        // Scale-free distance from Q̃ ≻ 0: λ_min of Q̃ scaled to a unit diagonal.
-        margin = if cw.is_finite() { unit_diagonal_min_eigenvalue(&qt) } else { -1e3 - psi };
-        // (5.7) η, β.
-        let gl = &pc.g_l;
-        let eta = 0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>()
-            + 2.0 * kl * (gl.transpose() * &dn * gl)[(0, 0)];
-        let l0 = &pc.l0;
-        let beta = 0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>()
-            + 4.0 * kl * (l0.transpose() * &dn * l0)[(0, 0)];
+        let margin = if cw.is_finite() { unit_diagonal_min_eigenvalue(&qt) } else { -1e3 - hd.psi };
+        let (gl, l0, dn) = (&pc.g_l, &pc.l0, &hd.dn);
+        let eta =
+            0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + 2.0 * kl * (gl.transpose() * dn * gl)[(0, 0)];
+        let beta =
+            0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + 4.0 * kl * (l0.transpose() * dn * l0)[(0, 0)];
         let rate = gamma.min(gamma_w.max(0.0));
-        let lambda = gamma - eta;
-        // §6 "Rate and ultimate level": 0 < α < λ_p, V_f = β/λ_p.
-        let decay = decay_rate(rate, eta, tau_bar);
+        // The remaining window terms (the held feedforward, the robust term) refer to the state the
+        // acting torque was computed from: a window of h.
+        let decay = decay_rate(rate, eta, hold_s);
         let (alpha, v_f) = match decay {
             Some((alpha, lambda_p)) => (alpha, beta / lambda_p),
             None => (0.0, f64::INFINITY),
         };
-        let need = v0.max(v_f);
-        let settled_w = gamma_w >= gamma * (1.0 - 1e-6) || gamma <= 0.0;
-        // The level these constants were computed for, with everything derived from them.
-        last = Some((c, pc, cw, gamma, eta, beta, lambda, alpha, decay.is_some(), v_f));
-        // First settle the functional's weight on the form's γ (a few steps: e^{−γh} ≈ 1).
-        if !settled_w {
-            gamma_w = gamma.max(0.0);
-            continue;
-        }
-        if !(need.is_finite()) {
-            break;
-        }
-        if need <= c {
-            break;
-        }
-        c = need * 1.0001;
+        Level { c, pc, cw, gamma, eta, beta, lambda: gamma - eta, alpha, alpha_ok: decay.is_some(), v_f, margin }
     }
-    let (c, pc, cw_last, gamma, eta, beta, lambda, alpha, alpha_ok, v_f) = last.expect("one iteration");
-    let decreasing = lambda > 0.0 && alpha_ok && v_f.is_finite();
-    // Against the level the last constants were computed for (not a level raised after them).
-    let consistent = v0.max(v_f) <= c;
-    if !cw_last.is_finite() {
-        reasons.push(format!(
+
+    /// The level `c` (§6 "The level"): from `c = max(V̄0, 10⁻¹²)`, first the functional's weight
+    /// `γ_W` is settled on the form's `γ` (a few steps: `e^{−γh} ≈ 1`), then `c := 1.0001·max(V̄0,
+    /// V_f(c'))` until `max(V̄0, V_f) ≤ c` (consistent) or 60 rounds; the constants of the last
+    /// round, with the level they were computed at.
+    fn settle_level(&self, v0: f64) -> Level {
+        let mut c = v0.max(1e-12);
+        let mut gamma_w = 0.0f64;
+        let mut last = None;
+        for _ in 0..60 {
+            let lv = self.at_level(c, gamma_w);
+            let need = v0.max(lv.v_f);
+            let gamma = lv.gamma;
+            let settled_w = gamma_w >= gamma * (1.0 - 1e-6) || gamma <= 0.0;
+            last = Some(lv);
+            if !settled_w {
+                gamma_w = gamma.max(0.0);
+                continue;
+            }
+            if !(need.is_finite()) {
+                break;
+            }
+            if need <= c {
+                break;
+            }
+            c = need * 1.0001;
+        }
+        last.expect("one iteration")
+    }
+}
+
+/// Why the decrease fails, if it does: the first of a hold too long for the functional
+/// (`c_W` infinite), `λ_1 ≤ 0`, no decay rate, an infinite `V_f`, an inconsistent level.
+fn decrease_reason(lv: &Level, hd: &Hold, hold_s: f64, consistent: bool) -> Option<String> {
+    let (kappa, psi, gamma, eta, lambda) = (hd.kappa, hd.psi, lv.gamma, lv.eta, lv.lambda);
+    if !lv.cw.is_finite() {
+        Some(format!(
             "the hold is too long for these gains: κ = h·λmax(K̄^½ M⁻¹ K̄^½) = {kappa:.3} (h = {:.2} ms) leaves no room for the functional (κ²(1 + ζ)(1 + 1/ξ) = {psi:.3} ≥ 1): lower k_a on the light joints",
             hold_s * 1e3
-        ));
+        ))
     } else if !(lambda > 0.0) {
-        reasons.push(format!(
+        Some(format!(
             "no Lyapunov decrease: γ − η = {gamma:.4} − {eta:.4} = {lambda:.4} ≤ 0 (γ: the gains against the couplings A1, A2 and the hold's share of K_a at κ = {kappa:.3}; η: the window terms)"
-        ));
-    } else if !alpha_ok {
-        reasons.push(format!(
+        ))
+    } else if !lv.alpha_ok {
+        Some(format!(
             "no decay rate: no α with 0 < α < λ_p = min(γ, γ_W) − e^(αh)η (γ = {gamma:.4}, η = {eta:.4}, h = {:.2} ms)",
             hold_s * 1e3
-        ));
-    } else if !v_f.is_finite() {
-        reasons.push("no Lyapunov decrease: the ultimate level V_f is not finite".into());
+        ))
+    } else if !lv.v_f.is_finite() {
+        Some("no Lyapunov decrease: the ultimate level V_f is not finite".into())
     } else if !consistent {
-        reasons.push("the bounds grow faster than the level they are computed at (no consistent level)".into());
+        Some("the bounds grow faster than the level they are computed at (no consistent level)".into())
+    } else {
+        None
     }
-    let window_ok = q.h >= hold_s;
-    if !window_ok {
-        reasons.push(format!(
-            "the model quantities' oscillations were taken over windows of {:.3} ms, shorter than the hold h = {:.3} ms (§8): recompute them for this loop",
-            q.h * 1e3,
-            hold_s * 1e3
-        ));
-    }
+}
+
+/// The ultimate bounds (§6): `b_min`, `‖e‖ ≤ √(2V_f/b_min)`, `|e_i| ≤ √(2V_f/b_i)`, and
+/// `‖e_s‖ ≤ min(√(2V_f Σ m̂_i), √(2V_f/σ_min))`.
+fn ultimate_bounds(q: &TubeQuantities, b: &[f64], v_f: f64) -> (f64, f64, Vec<f64>, f64) {
+    let n = q.n;
     let b_min = b.iter().cloned().fold(f64::INFINITY, f64::min);
     let e_bound = (2.0 * v_f / b_min).sqrt();
     let e_bound_per_joint: Vec<f64> = b.iter().map(|bi| (2.0 * v_f / bi).sqrt()).collect();
@@ -620,12 +684,14 @@ pub fn assemble(
     } else {
         f64::INFINITY
     });
-    // §7: tube invariance, torque, joint and velocity limits on {V ≤ c'}, c' = c (1 + 1e-6), the
-    // level `pc` was computed at (so `pc.e_dot` is ē' = √c' ė̂).
-    let sc = (c * (1.0 + 1e-6)).sqrt();
-    let e_dot = pc.e_dot.clone();
+    (b_min, e_bound, e_bound_per_joint, es_bound)
+}
+
+/// §7 tube invariance: the certified set `{V ≤ c'}` reaches `|e_i| ≤ √c' ê_i ≤ r_i`
+/// (`sc = √c'`). Pushes a reason per joint that leaves the tube.
+fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Vec<String>) -> bool {
     let mut tube_ok = true;
-    for i in 0..n {
+    for i in 0..q.n {
         let reach = sc * pc.e_hat[i];
         if !(reach <= q.r[i]) {
             tube_ok = false;
@@ -636,10 +702,25 @@ pub fn assemble(
             ));
         }
     }
-    let n_s = vecd(&pb.n_v) + &lam * vecd(&pb.n_q);
+    tube_ok
+}
+
+/// §7 torque limits: the peak torque of the law on `{V ≤ c'}` (`sc = √c'`), per joint,
+/// `φ̄ + M̄0 Λ(ē + n_v) + C̄0 Λ(√c' ê + n_q) + K̄(√c' ŝ + n_s)`, `n_s = n_v + Λ n_q`, against
+/// `τ_max` (and no rate limit). Pushes the reasons; returns the peak and the verdict.
+fn torque_check(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    lam: &DMatrix<f64>,
+    pc: &Pieces,
+    sc: f64,
+    reasons: &mut Vec<String>,
+) -> (DVector<f64>, bool) {
+    let n = q.n;
+    let n_s = vecd(&pb.n_v) + lam * vecd(&pb.n_q);
     let peak = vecd(&q.phi_bar)
-        + &q.m0_bar * &lam * (&e_dot + vecd(&pb.n_v))
-        + &q.c0_bar * &lam * (&pc.e_hat * sc + vecd(&pb.n_q))
+        + &q.m0_bar * lam * (&pc.e_dot + vecd(&pb.n_v))
+        + &q.c0_bar * lam * (&pc.e_hat * sc + vecd(&pb.n_q))
         + DVector::from_fn(n, |i, _| pc.k_bar[i] * (sc * pc.s_hat[i] + n_s[i]));
     let mut torque_limits_ok = !pb.rate_limited;
     if pb.rate_limited {
@@ -656,8 +737,14 @@ pub fn assemble(
             ));
         }
     }
+    (peak, torque_limits_ok)
+}
+
+/// §7 joint and velocity limits: the tube `[min q_d − r, max q_d + r]` within the position
+/// limits, and `b̄1 + ē + n_v` below the daemon's velocity fault threshold. Pushes the reasons.
+fn limits_check(q: &TubeQuantities, pb: &PlantBounds, e_dot: &DVector<f64>, reasons: &mut Vec<String>) -> bool {
     let mut limits_ok = true;
-    for i in 0..n {
+    for i in 0..q.n {
         if let Some((lo, hi)) = pb.position_limits.get(i).copied().flatten() {
             let (a, z) = q.q_range[i];
             if !(a - q.r[i] >= lo && z + q.r[i] <= hi) {
@@ -680,24 +767,73 @@ pub fn assemble(
             ));
         }
     }
+    limits_ok
+}
+
+/// The envelope `E(t) = V_f + (V̄0 − V_f) e^(−αt)` at the settled level, with what the daemon
+/// needs to re-base it: `b_i`, `m̂_i = Σ_j M̂_ij`, `K̄_i`, `c_W h²/2` (5.4).
+fn envelope(lv: &Level, v0: f64, b: &[f64], b_min: f64, mhat: &DMatrix<f64>, hold_s: f64) -> TubeEnvelope {
+    let n = mhat.nrows();
     let mut env = TubeEnvelope {
-        v_f,
+        v_f: lv.v_f,
         v0,
-        alpha,
+        alpha: lv.alpha,
         b_min,
         n,
         b: [0.0; rmc_dynamics::MAX_JOINTS],
         m_hat_diag: [0.0; rmc_dynamics::MAX_JOINTS],
-        w_coef: if cw_last.is_finite() { cw_last * hold_s * hold_s / 2.0 } else { 0.0 },
+        w_coef: if lv.cw.is_finite() { lv.cw * hold_s * hold_s / 2.0 } else { 0.0 },
         k_bar: [0.0; rmc_dynamics::MAX_JOINTS],
-        c_level: c,
-        covered: v0 <= c,
+        c_level: lv.c,
+        covered: v0 <= lv.c,
     };
     for i in 0..n {
         env.b[i] = b[i];
         env.m_hat_diag[i] = mhat.row(i).sum();
-        env.k_bar[i] = pc.k_bar[i];
+        env.k_bar[i] = lv.pc.k_bar[i];
     }
+    env
+}
+
+/// Assembles the certificate for the gains and weights (DERIVATION.md §3–§7). `hold_s` is
+/// `h = P + D`; `start` the errors when the law takes over. The steps: the hold (4.6), `V̄0`,
+/// the level and its constants (§5–§6), the verdict on the decrease, the ultimate bounds, the
+/// §7 checks on `{V ≤ c'}`, `c' = c(1 + 10⁻⁶)` (the level the constants were computed at, so
+/// `pc.e_dot` is `ē' = √c' ė̂`), the envelope.
+pub fn assemble(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    hold_s: f64,
+    g: &DiagGains,
+    w: &Weights,
+    start: &Start,
+) -> TubeCertificate {
+    let b = &w.b;
+    let lam = diag(&g.mu);
+    let mhat = m_hat(&q.m_bar);
+    let v0 = start_value(start, &mhat, b);
+    let chain = Chain { q, pb, hold_s, g, w, hd: hold(q, pb, hold_s, g, w), p_bar: p_bar(&mhat, b) };
+    let lv = chain.settle_level(v0);
+    let hd = chain.hd;
+    let decreasing = lv.lambda > 0.0 && lv.alpha_ok && lv.v_f.is_finite();
+    // Against the level the last constants were computed for (not a level raised after them).
+    let consistent = v0.max(lv.v_f) <= lv.c;
+    let mut reasons: Vec<String> = decrease_reason(&lv, &hd, hold_s, consistent).into_iter().collect();
+    let window_ok = q.h >= hold_s;
+    if !window_ok {
+        reasons.push(format!(
+            "the model quantities' oscillations were taken over windows of {:.3} ms, shorter than the hold h = {:.3} ms (§8): recompute them for this loop",
+            q.h * 1e3,
+            hold_s * 1e3
+        ));
+    }
+    let (b_min, e_bound, e_bound_per_joint, es_bound) = ultimate_bounds(q, b, lv.v_f);
+    let sc = (lv.c * (1.0 + 1e-6)).sqrt();
+    let tube_ok = tube_check(q, &lv.pc, sc, &mut reasons);
+    let (peak, torque_limits_ok) = torque_check(q, pb, &lam, &lv.pc, sc, &mut reasons);
+    let limits_ok = limits_check(q, pb, &lv.pc.e_dot, &mut reasons);
+    let envelope = envelope(&lv, v0, b, b_min, &mhat, hold_s);
+    let Level { c, pc, gamma, eta, beta, lambda, margin, .. } = lv;
     TubeCertificate {
         feasible: decreasing && consistent && window_ok && tube_ok && torque_limits_ok && limits_ok,
         decreasing,
@@ -710,9 +846,9 @@ pub fn assemble(
         e_bound,
         e_bound_per_joint,
         es_bound,
-        envelope: env,
+        envelope,
         c_level: c,
-        kappa,
+        kappa: hd.kappa,
         gamma,
         eta,
         beta,
