@@ -27,7 +27,7 @@ impl FeedforwardTable {
         let mut ws = Workspace::new();
         let (mut m, mut c) = (JointMatrix::zeros(), JointMatrix::zeros());
         for k in 0..len {
-            let d = traj.sample(k as f64 * dt);
+            let d = crate::laws::Sampled::sample(traj, dt, k as u64);
             crba(model, &mut ws, &d.q, &mut m);
             coriolis_matrix(model, &mut ws, &d.q, &d.qd, &mut c);
             let g = gravity(model, &mut ws, &d.q);

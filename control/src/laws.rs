@@ -29,6 +29,33 @@ pub enum Reference {
     Online(Trajectory),
 }
 
+/// The desired trajectory at the control samples, as every law evaluates it: sample `k` is
+/// `(q_d, q̇_d, q̈_d)(k·P)` for the control period `P`. No allocation.
+#[derive(Debug)]
+pub struct Sampled {
+    /// The trajectory.
+    pub traj: Trajectory,
+    /// The control period `P` (s).
+    pub dt: f64,
+}
+
+impl Sampled {
+    /// `traj` sampled every `dt` seconds.
+    pub fn new(traj: Trajectory, dt: f64) -> Sampled {
+        Sampled { traj, dt }
+    }
+    /// `(q_d, q̇_d, q̈_d)(k·dt)` of `traj`: the one definition of a law's desired state.
+    #[inline]
+    pub fn sample(traj: &Trajectory, dt: f64, k: u64) -> Desired {
+        traj.sample(k as f64 * dt)
+    }
+    /// The desired state at sample `k`.
+    #[inline]
+    pub fn at(&self, k: u64) -> Desired {
+        Sampled::sample(&self.traj, self.dt, k)
+    }
+}
+
 /// The error signals of the paper (eq. 2, 5), with `Λ = diag(μ_i)`: `e = q − q_d`,
 /// `ė = q̇ − q̇_d`, `ė_r = q̇_d − Λe`, `ë_r = q̈_d − Λė`, `e_s = ė + Λe`.
 #[derive(Clone, Copy, Debug)]
@@ -89,7 +116,7 @@ impl Controller for PaperLaw {
     fn desired(&mut self, k: u64) -> Desired {
         match &self.reference {
             Reference::Table(t) => t.desired(k),
-            Reference::Online(t) => t.sample(k as f64 * self.dt),
+            Reference::Online(t) => Sampled::sample(t, self.dt, k),
         }
     }
     #[inline]
@@ -113,8 +140,7 @@ impl Controller for PaperLaw {
 pub struct PdGravity {
     model: Model,
     ws: Workspace,
-    traj: Trajectory,
-    dt: f64,
+    reference: Sampled,
     /// K_a and Λ (K_c unused).
     pub gains: Gains,
 }
@@ -122,7 +148,7 @@ pub struct PdGravity {
 impl PdGravity {
     /// The law.
     pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains) -> Self {
-        Self { model, ws: Workspace::new(), traj, dt, gains }
+        Self { model, ws: Workspace::new(), reference: Sampled::new(traj, dt), gains }
     }
 }
 
@@ -131,7 +157,7 @@ impl Controller for PdGravity {
         "pd-gravity"
     }
     fn desired(&mut self, k: u64) -> Desired {
-        self.traj.sample(k as f64 * self.dt)
+        self.reference.at(k)
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
@@ -147,8 +173,7 @@ impl Controller for PdGravity {
 pub struct ComputedTorque {
     model: Model,
     ws: Workspace,
-    traj: Trajectory,
-    dt: f64,
+    reference: Sampled,
     /// Λ (K_a, K_c unused).
     pub gains: Gains,
 }
@@ -156,7 +181,7 @@ pub struct ComputedTorque {
 impl ComputedTorque {
     /// The law.
     pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains) -> Self {
-        Self { model, ws: Workspace::new(), traj, dt, gains }
+        Self { model, ws: Workspace::new(), reference: Sampled::new(traj, dt), gains }
     }
 }
 
@@ -165,7 +190,7 @@ impl Controller for ComputedTorque {
         "computed-torque"
     }
     fn desired(&mut self, k: u64) -> Desired {
-        self.traj.sample(k as f64 * self.dt)
+        self.reference.at(k)
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
@@ -185,8 +210,7 @@ impl Controller for ComputedTorque {
 pub struct SlotineLi {
     model: Model,
     ws: Workspace,
-    traj: Trajectory,
-    dt: f64,
+    reference: Sampled,
     /// K_a and Λ.
     pub gains: Gains,
     /// Switching gain k_s (0: plain Slotine–Li).
@@ -198,7 +222,7 @@ pub struct SlotineLi {
 impl SlotineLi {
     /// Plain Slotine–Li (`k_s = 0`) or sliding mode.
     pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains, k_s: f64, phi: f64) -> Self {
-        Self { model, ws: Workspace::new(), traj, dt, gains, k_s, phi }
+        Self { model, ws: Workspace::new(), reference: Sampled::new(traj, dt), gains, k_s, phi }
     }
 }
 
@@ -207,7 +231,7 @@ impl Controller for SlotineLi {
         if self.k_s > 0.0 { "sliding-mode" } else { "slotine-li" }
     }
     fn desired(&mut self, k: u64) -> Desired {
-        self.traj.sample(k as f64 * self.dt)
+        self.reference.at(k)
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);
@@ -229,8 +253,7 @@ impl Controller for SlotineLi {
 pub struct Adaptive {
     model: Model,
     ws: Workspace,
-    traj: Trajectory,
-    dt: f64,
+    reference: Sampled,
     y: DMatrix<f64>,
     theta: Vec<f64>,
     theta0: Vec<f64>,
@@ -247,7 +270,8 @@ impl Adaptive {
     pub fn new(model: Model, traj: Trajectory, dt: f64, gains: Gains, gamma: f64, lo: Vec<f64>, hi: Vec<f64>) -> Self {
         let theta = model.parameters();
         let y = DMatrix::zeros(model.dof(), model.parameter_count());
-        Self { theta0: theta.clone(), model, ws: Workspace::new(), traj, dt, y, theta, lo, hi, gains, gamma }
+        let reference = Sampled::new(traj, dt);
+        Self { theta0: theta.clone(), model, ws: Workspace::new(), reference, y, theta, lo, hi, gains, gamma }
     }
     /// The current estimate Θ̂.
     pub fn estimate(&self) -> &[f64] {
@@ -260,7 +284,7 @@ impl Controller for Adaptive {
         "adaptive"
     }
     fn desired(&mut self, k: u64) -> Desired {
-        self.traj.sample(k as f64 * self.dt)
+        self.reference.at(k)
     }
     fn reset(&mut self) {
         self.theta.copy_from_slice(&self.theta0);
@@ -285,7 +309,7 @@ impl Controller for Adaptive {
             for i in 0..n {
                 g += self.y[(i, p)] * er.es[i];
             }
-            self.theta[p] = (self.theta[p] - self.gamma * g * self.dt).clamp(self.lo[p], self.hi[p]);
+            self.theta[p] = (self.theta[p] - self.gamma * g * self.reference.dt).clamp(self.lo[p], self.hi[p]);
         }
         t
     }

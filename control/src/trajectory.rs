@@ -339,95 +339,27 @@ impl Trajectory {
     /// evaluation of the polynomials of the quintic and spline segments the interval touches
     /// (their hull), the held rest point after the end. Valid for every t in the interval.
     pub fn enclose(&self, t0: f64, t1: f64) -> [Vec<Interval>; 3] {
-        let n = self.dof();
-        let t = Interval::hull_of(t0, t1);
-        let zero = || vec![Interval::ZERO; n];
         match self {
             Trajectory::Sinusoid { offset, amplitude, omega, phase } => {
-                let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
-                for i in 0..n {
-                    let th = t.mul_f(omega[i]) + Interval::point(phase[i]);
-                    let (s, c) = th.sin_cos();
-                    let a = Interval::point(amplitude[i]);
-                    let w = Interval::point(omega[i]);
-                    q[i] = Interval::point(offset[i]) + a * s;
-                    qd[i] = a * w * c;
-                    qdd[i] = -(a * w * w * s);
-                }
-                [q, qd, qdd]
+                enclose_sinusoid([offset, amplitude, omega, phase], t0, t1)
             }
-            Trajectory::Quintic { waypoints, durations } => {
-                let mut acc: Option<[Vec<Interval>; 3]> = None;
-                let mut start = 0.0;
-                let mut hull = |v: [Vec<Interval>; 3]| {
-                    acc = Some(match acc.take() {
-                        None => v,
-                        Some(a) => core::array::from_fn(|k| a[k].iter().zip(&v[k]).map(|(x, y)| x.hull(*y)).collect()),
-                    })
-                };
-                for (k, tt) in durations.iter().enumerate() {
-                    let (a, b) = (start, start + tt);
-                    start = b;
-                    if t1 < a || t0 > b {
-                        continue;
-                    }
-                    // x = (t − a)/T on the overlap, s(x) = 10x³ − 15x⁴ + 6x⁵ and its derivatives.
-                    let c = |v: f64| Interval::point(v);
-                    let x = ((Interval::hull_of(t0.max(a), t1.min(b)) - c(a)) / c(*tt))
-                        .intersect_or_self(Interval::hull_of(0.0, 1.0));
-                    let x2 = x * x;
-                    let s = x2 * x * (c(10.0) - c(15.0) * x + c(6.0) * x2);
-                    let one = c(1.0) - x;
-                    let sd = (c(30.0) * x2 * one * one) / c(*tt);
-                    let sdd = (c(60.0) * x * (c(1.0) - c(3.0) * x + c(2.0) * x2)) / c(tt * tt);
-                    let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
-                    for i in 0..n {
-                        let (p0, p1) = (waypoints[k][i], waypoints[k + 1][i]);
-                        let d = c(p1 - p0);
-                        q[i] = c(p0) + d * s;
-                        qd[i] = d * sd;
-                        qdd[i] = d * sdd;
-                    }
-                    hull([q, qd, qdd]);
-                }
-                if t1 >= start {
-                    let last =
-                        waypoints.last().map(|w| w.iter().map(|x| Interval::point(*x)).collect()).unwrap_or_else(zero);
-                    hull([last, zero(), zero()]);
-                }
-                acc.unwrap_or_else(|| [zero(), zero(), zero()])
-            }
+            Trajectory::Quintic { waypoints, durations } => enclose_quintic(waypoints, durations, t0, t1),
             Trajectory::Spline { times, segments } => {
-                let mut acc: Option<[Vec<Interval>; 3]> = None;
-                let mut hull = |v: [Vec<Interval>; 3]| {
-                    acc = Some(match acc.take() {
-                        None => v,
-                        Some(a) => core::array::from_fn(|k| a[k].iter().zip(&v[k]).map(|(x, y)| x.hull(*y)).collect()),
-                    })
-                };
+                let n = self.dof();
+                let mut hull = Hull::new(n);
                 let last = times.len().saturating_sub(1);
                 for (s, seg) in segments.iter().enumerate() {
                     let (a, b) = (times[s], times[s + 1]);
-                    if t1 < a || t0 > b {
-                        continue;
+                    if !(t1 < a || t0 > b) {
+                        hull.add(enclose_cubic(seg, n, (a, b), t0, t1));
                     }
-                    let c = |v: f64| Interval::point(v);
-                    let tau = (Interval::hull_of(t0.max(a), t1.min(b)) - c(a))
-                        .intersect_or_self(Interval::hull_of(0.0, (b - a).next_up()));
-                    let (mut q, mut qd, mut qdd) = (zero(), zero(), zero());
-                    for (i, [ca, cb, cc, cd]) in seg.coef.iter().enumerate() {
-                        q[i] = c(*ca) + tau * (c(*cb) + tau * (c(*cc) + tau * c(*cd)));
-                        qd[i] = c(*cb) + tau * (c(2.0 * cc) + c(3.0 * cd) * tau);
-                        qdd[i] = c(2.0 * cc) + c(6.0 * cd) * tau;
-                    }
-                    hull([q, qd, qdd]);
                 }
                 if t1 >= times[last] {
                     // Held at the last sample (at rest) afterwards.
                     let d = self.sample(times[last] + 1.0);
-                    hull([(0..n).map(|i| Interval::point(d.q[i])).collect(), zero(), zero()]);
+                    hull.add([(0..n).map(|i| Interval::point(d.q[i])).collect(), hull.zero(), hull.zero()]);
                 }
-                acc.unwrap_or_else(|| [zero(), zero(), zero()])
+                hull.finish()
             }
         }
     }
@@ -475,6 +407,108 @@ impl Trajectory {
         }
         Ok(())
     }
+}
+
+/// The running interval hull of enclosures `(q, q̇, q̈)` of `n` joints.
+struct Hull {
+    n: usize,
+    acc: Option<[Vec<Interval>; 3]>,
+}
+
+impl Hull {
+    /// Empty.
+    fn new(n: usize) -> Hull {
+        Hull { n, acc: None }
+    }
+    /// `n` zeros.
+    fn zero(&self) -> Vec<Interval> {
+        vec![Interval::ZERO; self.n]
+    }
+    /// The hull with `v`, componentwise.
+    fn add(&mut self, v: [Vec<Interval>; 3]) {
+        self.acc = Some(match self.acc.take() {
+            None => v,
+            Some(a) => core::array::from_fn(|k| a[k].iter().zip(&v[k]).map(|(x, y)| x.hull(*y)).collect()),
+        })
+    }
+    /// The hull, zeros when nothing was added.
+    fn finish(self) -> [Vec<Interval>; 3] {
+        let zero = self.zero();
+        self.acc.unwrap_or_else(|| [zero.clone(), zero.clone(), zero])
+    }
+}
+
+/// `q_d,i = o_i + a_i sin θ_i`, `q̇_d,i = a_i ω_i cos θ_i`, `q̈_d,i = −a_i ω_i² sin θ_i` with the
+/// interval phase `θ_i = ω_i [t0, t1] + φ_i`. `[offset, amplitude, omega, phase]`.
+fn enclose_sinusoid([offset, amplitude, omega, phase]: [&Vec<f64>; 4], t0: f64, t1: f64) -> [Vec<Interval>; 3] {
+    let n = offset.len();
+    let t = Interval::hull_of(t0, t1);
+    let (mut q, mut qd, mut qdd) = (vec![Interval::ZERO; n], vec![Interval::ZERO; n], vec![Interval::ZERO; n]);
+    for i in 0..n {
+        let th = t.mul_f(omega[i]) + Interval::point(phase[i]);
+        let (s, c) = th.sin_cos();
+        let a = Interval::point(amplitude[i]);
+        let w = Interval::point(omega[i]);
+        q[i] = Interval::point(offset[i]) + a * s;
+        qd[i] = a * w * c;
+        qdd[i] = -(a * w * w * s);
+    }
+    [q, qd, qdd]
+}
+
+/// The hull over the quintic segments `[a, b]` that `[t0, t1]` touches of
+/// `p_k + (p_{k+1} − p_k) s(x)`, `x = (t − a)/T_k ∈ [0, 1]`, `s(x) = 10x³ − 15x⁴ + 6x⁵`,
+/// `ṡ = 30x²(1 − x)²/T_k`, `s̈ = 60x(1 − 3x + 2x²)/T_k²`; and the last waypoint at rest after
+/// the end.
+fn enclose_quintic(waypoints: &[Vec<f64>], durations: &[f64], t0: f64, t1: f64) -> [Vec<Interval>; 3] {
+    let n = waypoints.first().map_or(0, |w| w.len());
+    let mut hull = Hull::new(n);
+    let mut start = 0.0;
+    let c = |v: f64| Interval::point(v);
+    for (k, tt) in durations.iter().enumerate() {
+        let (a, b) = (start, start + tt);
+        start = b;
+        if t1 < a || t0 > b {
+            continue;
+        }
+        let x =
+            ((Interval::hull_of(t0.max(a), t1.min(b)) - c(a)) / c(*tt)).intersect_or_self(Interval::hull_of(0.0, 1.0));
+        let x2 = x * x;
+        let s = x2 * x * (c(10.0) - c(15.0) * x + c(6.0) * x2);
+        let one = c(1.0) - x;
+        let sd = (c(30.0) * x2 * one * one) / c(*tt);
+        let sdd = (c(60.0) * x * (c(1.0) - c(3.0) * x + c(2.0) * x2)) / c(tt * tt);
+        let (mut q, mut qd, mut qdd) = (hull.zero(), hull.zero(), hull.zero());
+        for i in 0..n {
+            let (p0, p1) = (waypoints[k][i], waypoints[k + 1][i]);
+            let d = c(p1 - p0);
+            q[i] = c(p0) + d * s;
+            qd[i] = d * sd;
+            qdd[i] = d * sdd;
+        }
+        hull.add([q, qd, qdd]);
+    }
+    if t1 >= start {
+        let last =
+            waypoints.last().map(|w| w.iter().map(|x| Interval::point(*x)).collect()).unwrap_or_else(|| hull.zero());
+        hull.add([last, hull.zero(), hull.zero()]);
+    }
+    hull.finish()
+}
+
+/// One spline segment on `[a, b]` over the part of `[t0, t1]` it covers, by interval Horner:
+/// `q = a + τ(b + τ(c + τd))`, `q̇ = b + τ(2c + 3dτ)`, `q̈ = 2c + 6dτ`, `τ = t − a ∈ [0, b − a]`.
+fn enclose_cubic(seg: &CubicSegment, n: usize, (a, b): (f64, f64), t0: f64, t1: f64) -> [Vec<Interval>; 3] {
+    let c = |v: f64| Interval::point(v);
+    let tau =
+        (Interval::hull_of(t0.max(a), t1.min(b)) - c(a)).intersect_or_self(Interval::hull_of(0.0, (b - a).next_up()));
+    let (mut q, mut qd, mut qdd) = (vec![Interval::ZERO; n], vec![Interval::ZERO; n], vec![Interval::ZERO; n]);
+    for (i, [ca, cb, cc, cd]) in seg.coef.iter().enumerate() {
+        q[i] = c(*ca) + tau * (c(*cb) + tau * (c(*cc) + tau * c(*cd)));
+        qd[i] = c(*cb) + tau * (c(2.0 * cc) + c(3.0 * cd) * tau);
+        qdd[i] = c(2.0 * cc) + c(6.0 * cd) * tau;
+    }
+    [q, qd, qdd]
 }
 
 /// Parses a trajectory CSV: a header, then `t, q_1..q_n` (a natural cubic spline is fitted) or

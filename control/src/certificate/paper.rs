@@ -447,7 +447,7 @@ fn nominal_along(nominal: &Model, n: usize, traj: &Trajectory, dt: f64, horizon:
     let (mut l0max, mut l0min, mut m0mag, mut c0sum, mut g0sup) =
         (f64::NEG_INFINITY, f64::INFINITY, 0.0f64, 0.0f64, 0.0f64);
     for k in 0..samples {
-        let d = traj.sample(k as f64 * dt);
+        let d = crate::laws::Sampled::sample(traj, dt, k as u64);
         crba(nominal, &mut ws, &d.q, &mut mm);
         let m = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]);
         let (a, b) = sym_eig_range(&m);

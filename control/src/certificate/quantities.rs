@@ -407,17 +407,9 @@ fn oscillation(s: &TubeSetup, th0: &ThetaBox, t0: f64, t1: f64) -> Result<Oscill
     Ok((width_v(&phi), width(&m0), width(&c0)))
 }
 
-/// Computes the quantities (DERIVATION.md §8), guaranteed: interval enclosures throughout.
-/// Segments of `segment_s` seconds (tube terms), `2h` (oscillations), and merged segments of
-/// `merge` tube segments for the Lipschitz matrix.
-pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
-    let start = Instant::now();
-    let model = s.model;
-    let n = model.dof();
-    if s.r.len() != n || s.r.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
-        return Err(QuantityError(format!("tube radii: {n} positive numbers, got {:?}", s.r)));
-    }
-    // The hull, widened by a few ulps (its corners come from floating-point products).
+/// The interval hull of Ψ widened by a few ulps (its corners come from floating-point
+/// products): `[lo − 4·10⁻¹⁶|lo| − 10⁻³⁰⁰, hi + 4·10⁻¹⁶|hi| + 10⁻³⁰⁰]`.
+fn widened_hull(s: &TubeSetup) -> Result<ThetaBox, QuantityError> {
     let (lo, hi): (Vec<f64>, Vec<f64>) = s
         .theta_hull
         .0
@@ -425,58 +417,80 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         .zip(&s.theta_hull.1)
         .map(|(a, b)| (a - a.abs() * 4e-16 - 1e-300, b + b.abs() * 4e-16 + 1e-300))
         .unzip();
-    let hull = ThetaBox::from_bounds(model, &lo, &hi).map_err(qerr)?;
-    let th0 = ThetaBox::of_model(s.nominal);
-    let delta = hull.minus(&th0);
-    let span = s.span.max(segment_s);
-    // A finite trajectory: one more segment past its end, where it rests at its last point.
-    let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
-    let seg_t = |j: usize| (j as f64 * segment_s, (j + 1) as f64 * segment_s);
-    let done = std::sync::atomic::AtomicUsize::new(0);
-    let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
-    let tick = |what: &str| {
-        let d = done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-        if s.progress && (d % 50 == 0 || d == total) {
+    ThetaBox::from_bounds(s.model, &lo, &hi).map_err(qerr)
+}
+
+/// The time segments of the tube: `segs` segments `[jδ, (j + 1)δ]` of `δ = segment_s`.
+#[derive(Clone, Copy)]
+struct Segments {
+    segs: usize,
+    segment_s: f64,
+}
+
+impl Segments {
+    /// `[jδ, (j + 1)δ]`.
+    fn at(&self, j: usize) -> (f64, f64) {
+        (j as f64 * self.segment_s, (j + 1) as f64 * self.segment_s)
+    }
+    /// The span of the merged segments `m·j … m·j + m − 1` (the last one clipped).
+    fn merged(&self, m: usize, j: usize) -> (f64, f64) {
+        (self.at(m * j).0, self.at((m * j + m - 1).min(self.segs - 1)).1)
+    }
+}
+
+/// The progress line on stderr: boxes done out of `total`, every 50 and at the end.
+struct Progress {
+    start: Instant,
+    done: std::sync::atomic::AtomicUsize,
+    total: usize,
+    on: bool,
+}
+
+impl Progress {
+    /// One more box of kind `what` done.
+    fn tick(&self, what: &str) {
+        let d = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+        if self.on && (d % 50 == 0 || d == self.total) {
             eprint!(
                 "\rcertificate: enclosing the tube ({what}) {d}/{total} boxes, {:.1} s   ",
-                start.elapsed().as_secs_f64()
+                self.start.elapsed().as_secs_f64(),
+                total = self.total
             );
         }
-    };
-    // The floor's second derivatives on merged boxes of FLOOR_MERGE segments.
-    let merged = segs.div_ceil(5);
-    let tube_of = |a: f64, b: f64| -> Vec<Interval> {
-        let [qd_box, _, _] = s.traj.enclose(a, b);
-        qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect()
-    };
+    }
+}
+
+/// The tube box `q_d([a, b]) + [−r, r]`.
+fn tube_box(s: &TubeSetup, qd_box: &[Interval]) -> Vec<Interval> {
+    qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect()
+}
+
+/// The floor's second derivatives ([`floor_hessian`]) on merged boxes of [`FLOOR_MERGE`]
+/// segments, in parallel.
+fn floor_hessians(s: &TubeSetup, sg: Segments) -> Result<Vec<Vec<Vec<DMatrix<f64>>>>, QuantityError> {
     let fm = FLOOR_MERGE;
-    let hess: Vec<Vec<Vec<DMatrix<f64>>>> = (0..segs.div_ceil(fm))
+    (0..sg.segs.div_ceil(fm))
         .into_par_iter()
         .map(|j| {
-            let (a, _) = seg_t(fm * j);
-            let (_, b) = seg_t((fm * j + fm - 1).min(segs - 1));
-            floor_hessian(s.model, &s.floor, &tube_of(a, b))
+            let (a, b) = sg.merged(fm, j);
+            let [qd_box, _, _] = s.traj.enclose(a, b);
+            floor_hessian(s.model, &s.floor, &tube_box(s, &qd_box))
         })
-        .collect::<Result<_, _>>()?;
-    let acc = (0..segs)
-        .into_par_iter()
-        .map(|j| {
-            let (a, b) = seg_t(j);
-            let r = segment(s, &hull, &delta, &th0, a, b, &hess[j / fm]);
-            tick("model");
-            r
-        })
-        .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
-    // L_ID on merged segments of 5 (valid for every box inside each).
-    let l_id = (0..merged)
+        .collect()
+}
+
+/// `L_ID = sup |∂ID/∂q|` over the tube with `q̇_d`, `q̈_d` and the hull, on merged segments of 5
+/// (valid for every box inside each), in parallel; the entrywise maximum.
+fn lipschitz(s: &TubeSetup, sg: Segments, hull: &ThetaBox, p: &Progress) -> Result<DMatrix<f64>, QuantityError> {
+    let n = s.model.dof();
+    (0..sg.segs.div_ceil(5))
         .into_par_iter()
         .map(|j| -> Result<DMatrix<f64>, QuantityError> {
-            let (a, _) = seg_t(5 * j);
-            let (_, b) = seg_t((5 * j + 4).min(segs - 1));
+            let (a, b) = sg.merged(5, j);
             let [qd_box, v_box, a_box] = s.traj.enclose(a, b);
-            let tube: Vec<Interval> = qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect();
-            let jac = inverse_dynamics_jacobian_q(model, &tube, &v_box, &a_box, &hull, Gravity::On).map_err(qerr)?;
-            tick("Lipschitz");
+            let tube = tube_box(s, &qd_box);
+            let jac = inverse_dynamics_jacobian_q(s.model, &tube, &v_box, &a_box, hull, Gravity::On).map_err(qerr)?;
+            p.tick("Lipschitz");
             Ok(mag(&jac))
         })
         .try_reduce(
@@ -485,16 +499,21 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
                 emax(&mut a, &b);
                 Ok(a)
             },
-        )?;
-    // Oscillations over windows of h: time boxes [t, t + 2h] every h.
+        )
+}
+
+/// `ω_φ, ω_M, ω_C`: the oscillations over windows of h, as the entrywise maxima of the
+/// [`oscillation`]s over the time boxes `[jh, jh + 2h]`, `j < ⌈span/h⌉`, in parallel.
+fn oscillations(s: &TubeSetup, span: f64, th0: &ThetaBox, p: &Progress) -> Result<(Oscillation, usize), QuantityError> {
+    let n = s.model.dof();
     let osc_n = (span / s.hold).ceil().max(1.0) as usize;
-    let (omega_phi, omega_m, omega_c) = (0..osc_n)
+    let osc = (0..osc_n)
         .into_par_iter()
         .map(|j| {
             let t0 = j as f64 * s.hold;
-            let r = oscillation(s, &th0, t0, t0 + 2.0 * s.hold);
+            let r = oscillation(s, th0, t0, t0 + 2.0 * s.hold);
             if j % 2 == 0 {
-                tick("oscillation");
+                p.tick("oscillation");
             }
             r
         })
@@ -509,6 +528,42 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
                 Ok((p, m, c))
             },
         )?;
+    Ok((osc, osc_n))
+}
+
+/// Computes the quantities (DERIVATION.md §8), guaranteed: interval enclosures throughout.
+/// Segments of `segment_s` seconds (tube terms, [`segment`], merged by [`FLOOR_MERGE`] for the
+/// floor's second derivatives), merged segments of 5 for the Lipschitz matrix ([`lipschitz`]),
+/// windows of `2h` every `h` for the oscillations ([`oscillations`]); the suprema over them
+/// entry by entry, and the trajectory's extrema.
+pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
+    let start = Instant::now();
+    let model = s.model;
+    let n = model.dof();
+    if s.r.len() != n || s.r.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
+        return Err(QuantityError(format!("tube radii: {n} positive numbers, got {:?}", s.r)));
+    }
+    let hull = widened_hull(s)?;
+    let th0 = ThetaBox::of_model(s.nominal);
+    let delta = hull.minus(&th0);
+    let span = s.span.max(segment_s);
+    // A finite trajectory: one more segment past its end, where it rests at its last point.
+    let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
+    let sg = Segments { segs, segment_s };
+    let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
+    let progress = Progress { start, done: std::sync::atomic::AtomicUsize::new(0), total, on: s.progress };
+    let hess = floor_hessians(s, sg)?;
+    let acc = (0..segs)
+        .into_par_iter()
+        .map(|j| {
+            let (a, b) = sg.at(j);
+            let r = segment(s, &hull, &delta, &th0, a, b, &hess[j / FLOOR_MERGE]);
+            progress.tick("model");
+            r
+        })
+        .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
+    let l_id = lipschitz(s, sg, &hull, &progress)?;
+    let ((omega_phi, omega_m, omega_c), osc_n) = oscillations(s, span, &th0, &progress)?;
     let ext = s.traj.joint_extrema();
     if s.progress {
         eprintln!();
@@ -541,8 +596,9 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         h: s.hold,
         guaranteed: true,
         method: format!(
-            "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, {merged} merged boxes for the Lipschitz matrix, {osc_n} windows of 2h for the oscillations; {:.2} s",
+            "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, {} merged boxes for the Lipschitz matrix, {osc_n} windows of 2h for the oscillations; {:.2} s",
             segment_s * 1e3,
+            segs.div_ceil(5),
             start.elapsed().as_secs_f64()
         ),
     })
