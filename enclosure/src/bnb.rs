@@ -148,8 +148,61 @@ where
     search(initial, enclose, sample, opts, 1.0)
 }
 
+/// A box evaluated: its node (the box and its bound), the sample at its midpoint, the midpoint.
+type Evaluated = (Node, f64, Vec<f64>);
+
+/// The state of a search: the live boxes in a max-heap by bound, the best sample and where it
+/// was taken, the boxes evaluated so far.
+struct Frontier {
+    heap: BinaryHeap<Node>,
+    best: f64,
+    best_point: Vec<f64>,
+    boxes: usize,
+}
+
+impl Frontier {
+    /// `upper = max(best_sampled, max over live boxes of their bound)`: a valid upper bound.
+    fn upper(&self) -> f64 {
+        self.heap.peek().map_or(self.best, |n| n.upper.max(self.best))
+    }
+    /// Counts the boxes, keeps the best sample, and keeps each box live — all of them
+    /// (`prune = false`), or only those whose bound exceeds the best sample so far.
+    fn absorb(&mut self, evaluated: Vec<Evaluated>, prune: bool) {
+        for (node, s, m) in evaluated {
+            self.boxes += 1;
+            if s > self.best {
+                self.best = s;
+                self.best_point = m;
+            }
+            if !prune || node.upper > self.best {
+                self.heap.push(node);
+            }
+        }
+    }
+    /// Up to `batch` of the boxes with the largest bounds, dropping those whose bound does not
+    /// exceed the best sample (they cannot raise the bound above what was sampled).
+    fn pop_batch(&mut self, batch: usize) -> Vec<Vec<Interval>> {
+        let mut work = Vec::with_capacity(batch);
+        for _ in 0..batch {
+            match self.heap.pop() {
+                Some(node) if node.upper > self.best => work.push(node.b),
+                Some(_) => {}
+                None => break,
+            }
+        }
+        work
+    }
+}
+
+/// Converged: `upper − best ≤ max(tol·|best|, abs_tol)`, both finite.
+fn converged_at(opts: &SearchOptions, upper: f64, best: f64) -> bool {
+    upper.is_finite() && best.is_finite() && upper - best <= (opts.tol * best.abs()).max(opts.abs_tol)
+}
+
 /// [`maximize`], with the progress line showing `display_sign ×` the values (−1 for a
-/// minimisation run as the maximisation of −f).
+/// minimisation run as the maximisation of −f). Evaluates the initial boxes, then takes
+/// batches of the boxes with the largest bounds (2 per rayon thread when parallel), bisects
+/// each and evaluates the halves, until converged, out of boxes, or out of budget.
 fn search<E, F>(
     initial: Vec<Vec<Interval>>,
     enclose: E,
@@ -162,64 +215,44 @@ where
     F: Fn(&[f64]) -> f64 + Sync,
 {
     let start = Instant::now();
-    let mut best = f64::NEG_INFINITY;
-    let mut best_point = Vec::new();
-    let mut heap = BinaryHeap::new();
-    let mut boxes = 0usize;
-    let eval = |b: Vec<Interval>| -> (Node, f64, Vec<f64>) {
+    let mut fr = Frontier { heap: BinaryHeap::new(), best: f64::NEG_INFINITY, best_point: Vec::new(), boxes: 0 };
+    let eval = |b: Vec<Interval>| -> Evaluated {
         let u = sanitize(enclose(&b));
         let m = midpoint(&b);
         let s = sample(&m);
         (Node { upper: u, b }, s, m)
     };
-    let evaluated: Vec<(Node, f64, Vec<f64>)> = if opts.parallel {
+    let evaluated: Vec<Evaluated> = if opts.parallel {
         initial.into_par_iter().map(eval).collect()
     } else {
         initial.into_iter().map(eval).collect()
     };
-    for (node, s, m) in evaluated {
-        boxes += 1;
-        if s > best {
-            best = s;
-            best_point = m;
-        }
-        heap.push(node);
-    }
+    fr.absorb(evaluated, false);
     let batch = if opts.parallel { 2 * rayon::current_num_threads().max(1) } else { 1 };
     let mut last_print = Instant::now();
-    let converged_at = |upper: f64, best: f64| {
-        upper.is_finite() && best.is_finite() && upper - best <= (opts.tol * best.abs()).max(opts.abs_tol)
-    };
-    let upper_now = |heap: &BinaryHeap<Node>, best: f64| heap.peek().map_or(best, |n| n.upper.max(best));
     let converged = loop {
-        let upper = upper_now(&heap, best);
-        if heap.is_empty() || converged_at(upper, best) {
-            break converged_at(upper, best) || (heap.is_empty() && best.is_finite());
+        let upper = fr.upper();
+        if fr.heap.is_empty() || converged_at(opts, upper, fr.best) {
+            break converged_at(opts, upper, fr.best) || (fr.heap.is_empty() && fr.best.is_finite());
         }
-        if start.elapsed() >= opts.time_budget || boxes >= opts.max_boxes {
+        if start.elapsed() >= opts.time_budget || fr.boxes >= opts.max_boxes {
             break false;
         }
         if let Some(label) = &opts.progress
             && last_print.elapsed() >= Duration::from_millis(500)
         {
             eprint!(
-                "\r{label}: {boxes} boxes, bound {:.6e}, best sampled {:.6e}, {:.1} s   ",
+                "\r{label}: {} boxes, bound {:.6e}, best sampled {:.6e}, {:.1} s   ",
+                fr.boxes,
                 display_sign * upper,
-                display_sign * best,
+                display_sign * fr.best,
                 start.elapsed().as_secs_f64()
             );
             last_print = Instant::now();
         }
-        let mut work = Vec::with_capacity(batch);
-        for _ in 0..batch {
-            match heap.pop() {
-                Some(node) if node.upper > best => work.push(node.b),
-                Some(_) => {} // cannot raise the bound above what was sampled
-                None => break,
-            }
-        }
+        let work = fr.pop_batch(batch);
         // Choosing the coordinate samples f, so it runs in the parallel part too.
-        let split_eval = |b: Vec<Interval>| -> [(Node, f64, Vec<f64>); 2] {
+        let split_eval = |b: Vec<Interval>| -> [Evaluated; 2] {
             let i = split_coordinate(&b, opts.split, &sample);
             let (l, r) = b[i].bisect();
             let (mut a, mut c) = (b.clone(), b);
@@ -227,26 +260,18 @@ where
             c[i] = r;
             [eval(a), eval(c)]
         };
-        let evaluated: Vec<(Node, f64, Vec<f64>)> = if opts.parallel {
+        let evaluated: Vec<Evaluated> = if opts.parallel {
             work.into_par_iter().flat_map_iter(split_eval).collect()
         } else {
             work.into_iter().flat_map(split_eval).collect()
         };
-        for (node, s, m) in evaluated {
-            boxes += 1;
-            if s > best {
-                best = s;
-                best_point = m;
-            }
-            if node.upper > best {
-                heap.push(node);
-            }
-        }
+        fr.absorb(evaluated, true);
     };
     if opts.progress.is_some() {
         eprintln!();
     }
-    let upper = upper_now(&heap, best);
+    let upper = fr.upper();
+    let Frontier { best, best_point, boxes, .. } = fr;
     BoundResult { upper, best_sampled: best, best_point, converged, boxes, elapsed: start.elapsed() }
 }
 

@@ -213,10 +213,207 @@ fn spectral(a: &DMatrix<f64>) -> f64 {
     a.clone().svd(false, false).singular_values.max()
 }
 
+/// Checks the inputs once through the public enclosures (errors, not panics, on bad input):
+/// M over the configuration box with Θ, Θ0 and the floor, and over every trajectory box with Θ0.
+fn validate(
+    model: &Model,
+    (theta, theta0, floor): (&ThetaBox, &ThetaBox, Option<&ThetaBox>),
+    configuration: &[Interval],
+    trajectory: &[TrajectoryBox],
+) -> Result<(), EnclosureError> {
+    mass_matrix(model, configuration, theta)?;
+    mass_matrix(model, configuration, theta0)?;
+    if let Some(f) = floor {
+        mass_matrix(model, configuration, f)?;
+    }
+    if trajectory.is_empty() {
+        return Err(EnclosureError::Length { what: "trajectory boxes", expected: "at least 1".into(), got: 0 });
+    }
+    for t in trajectory {
+        mass_matrix(model, &t.q, theta0)?;
+    }
+    Ok(())
+}
+
+/// Eight fixed vertices of the Θ box (a deterministic pattern), for sampling `Σ‖C_k‖`.
+fn fixed_vertices(theta: &ThetaBox) -> Vec<Params<f64>> {
+    (0..8u64)
+        .map(|v| {
+            let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ v.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            f64_params(theta, |_, _, x| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                if state >> 63 == 1 { x.hi() } else { x.lo() }
+            })
+        })
+        .collect()
+}
+
+/// The time budget shared by the eight searches: each gets the time left divided by the
+/// number of searches left.
+struct Budget<'a> {
+    start: Instant,
+    opts: &'a Theorem1Options,
+    remaining: u32,
+}
+
+impl Budget<'_> {
+    /// Runs one search with its share of the budget (branch and bound with the sensitive split,
+    /// `abs_tol = 10⁻⁹`, at most 5 000 000 boxes).
+    fn run(&mut self, label: &str, f: impl FnOnce(&SearchOptions) -> BoundResult) -> Quantity {
+        let left = self.opts.time_budget.saturating_sub(self.start.elapsed());
+        let o = SearchOptions {
+            tol: self.opts.tol,
+            abs_tol: 1e-9,
+            time_budget: left / self.remaining.max(1),
+            max_boxes: 5_000_000,
+            split: Split::Sensitive,
+            parallel: self.opts.parallel,
+            progress: self.opts.progress.then(|| format!("theorem 1, {label}")),
+        };
+        self.remaining = self.remaining.saturating_sub(1);
+        f(&o).into()
+    }
+}
+
+/// What the searches share: the model and its chain, the Θ boxes, and the points of them the
+/// samples are taken at (Θ0's and Θ's midpoints, eight fixed vertices of Θ).
+struct Searches<'a> {
+    model: &'a Model,
+    chain: Chain,
+    n: usize,
+    theta: &'a ThetaBox,
+    theta0: &'a ThetaBox,
+    floor: Option<&'a ThetaBox>,
+    th0: Params<f64>,
+    thc: Params<f64>,
+    vertices: Vec<Params<f64>>,
+}
+
+impl Searches<'_> {
+    /// `M(q;Θ)` at a point (f64). The inputs were validated, so an error cannot occur; it would
+    /// give "no sample" (−∞ in a maximisation, +∞ in a minimisation), never a panic.
+    fn m_pt(&self, q: &[f64], t: &Params<f64>) -> Option<DMatrix<f64>> {
+        chain::mass_matrix(&self.chain, q, t).ok().map(|v| dmat(self.n, &v))
+    }
+    /// M over a box: the centred form (∩ natural) once the box is narrow, where its quadratic
+    /// convergence pays for its cost (~4× the natural form); the natural form on wide boxes.
+    fn m_enc(&self, b: &[Interval], t: &ThetaBox) -> IMatrix {
+        let narrow = b.iter().all(|x| x.width() <= CENTRED_BELOW);
+        let m = if narrow { mass_matrix_centered(self.model, b, t) } else { mass_matrix(self.model, b, t) };
+        m.unwrap_or_default()
+    }
+    /// An upper bound of `Σ_k ‖C_k‖₂` over a box (rounded up; +∞ on error).
+    fn c_enclosure(&self, b: &[Interval], t: &ThetaBox) -> f64 {
+        match christoffel(self.model, b, t) {
+            Ok(c) => c.iter().fold(0.0, |s, ck| (s + spectral_norm_upper(ck)).next_up()),
+            Err(_) => f64::INFINITY,
+        }
+    }
+    /// `Σ_k ‖C_k(q;Θ)‖₂` at a point.
+    fn c_sample(&self, q: &[f64], t: &Params<f64>) -> f64 {
+        chain::christoffel(&self.chain, q, t)
+            .map_or(f64::NEG_INFINITY, |c| c.iter().map(|ck| spectral(&dmat(self.n, ck))).sum())
+    }
+    /// An upper bound of `‖G‖` over a box (+∞ on error).
+    fn g_enclosure(&self, b: &[Interval], t: &ThetaBox) -> f64 {
+        gravity(self.model, b, t).map_or(f64::INFINITY, |g| vector_norm_upper(&g))
+    }
+    /// `‖G(q;Θ)‖` at a point.
+    fn g_norm(&self, q: &[f64], t: &Params<f64>) -> f64 {
+        chain::gravity(&self.chain, q, t).map_or(f64::NEG_INFINITY, |g| g.iter().map(|x| x * x).sum::<f64>().sqrt())
+    }
+    /// `λmax M(q;Θ_v)` at the vertex `Θ_v` of the Θ box that maximises `vᵀM(q;Θ)v` for the top
+    /// eigenvector `v` of `M(q;Θ_c)` (greedy on the gradient): an attained value.
+    fn m_max_sample(&self, q: &[f64]) -> f64 {
+        let Some(m) = self.m_pt(q, &self.thc) else { return f64::NEG_INFINITY };
+        let e = m.symmetric_eigen();
+        let (imax, _) = e.eigenvalues.argmax();
+        let v: Vec<f64> = e.eigenvectors.column(imax).iter().copied().collect();
+        let Ok((g, a)) = chain::mass_form_gradient(&self.chain, q, &v, &v) else { return f64::NEG_INFINITY };
+        let th = greedy_vertex(self.theta, &g, &a, 1.0);
+        self.m_pt(q, &th).map_or(f64::NEG_INFINITY, |m| m.symmetric_eigenvalues().max())
+    }
+    /// `max(‖G(q;Θ_v)‖, ‖G(q;Θ_c)‖)` with `Θ_v` the vertex maximising `G(q;Θ_c)ᵀG(q;Θ)`.
+    fn g_sup_sample(&self, q: &[f64]) -> f64 {
+        let Ok(g) = chain::gravity(&self.chain, q, &self.thc) else { return f64::NEG_INFINITY };
+        let Ok(sub_grad) = chain::gravity_form_gradient(&self.chain, q, &g) else { return f64::NEG_INFINITY };
+        let th = greedy_vertex(self.theta, &sub_grad, &vec![0.0; self.n], 1.0);
+        self.g_norm(q, &th).max(self.g_norm(q, &self.thc))
+    }
+    /// Along the trajectory boxes with Θ0: `[sup λmax M0, inf λmin M0, sup Σ‖C0_k‖, sup ‖G0‖]`.
+    fn along_trajectory(&self, budget: &mut Budget, traj: &[Vec<Interval>]) -> [Quantity; 4] {
+        let (theta0, th0) = (self.theta0, &self.th0);
+        let m0_max = budget.run("λmax M0", |o| {
+            maximize(
+                traj.to_vec(),
+                |b| symmetric_eigen_bounds(&self.m_enc(b, theta0)).max_upper,
+                |q| self.m_pt(q, th0).map_or(f64::NEG_INFINITY, |m| m.symmetric_eigenvalues().max()),
+                o,
+            )
+        });
+        let m0_min = budget.run("λmin M0", |o| {
+            minimize(
+                traj.to_vec(),
+                |b| symmetric_eigen_bounds(&self.m_enc(b, theta0)).min_lower,
+                |q| self.m_pt(q, th0).map_or(f64::INFINITY, |m| m.symmetric_eigenvalues().min()),
+                o,
+            )
+        });
+        let c0_sum = budget.run("Σ‖C0_k‖", |o| {
+            maximize(traj.to_vec(), |b| self.c_enclosure(b, theta0), |q| self.c_sample(q, th0), o)
+        });
+        let g0_sup = budget
+            .run("‖G0‖", |o| maximize(traj.to_vec(), |b| self.g_enclosure(b, theta0), |q| self.g_norm(q, th0), o));
+        [m0_max, m0_min, c0_sum, g0_sup]
+    }
+    /// Over the configuration box and Θ: `[σmax, σmin, sup Σ‖C_k‖, sup ‖G‖]`, σmin with the floor
+    /// (`max` of the two lower bounds) when there is one, sampled at Θ0.
+    fn over_configuration(&self, budget: &mut Budget, configuration: &[Interval]) -> [Quantity; 4] {
+        let (theta, floor) = (self.theta, self.floor);
+        let config = vec![configuration.to_vec()];
+        let m_max = budget.run("λmax M", |o| {
+            maximize(
+                config.clone(),
+                |b| symmetric_eigen_bounds(&self.m_enc(b, theta)).max_upper,
+                |q| self.m_max_sample(q),
+                o,
+            )
+        });
+        let m_min = budget.run("λmin M", |o| {
+            minimize(
+                config.clone(),
+                |b| {
+                    let a = symmetric_eigen_bounds(&self.m_enc(b, theta)).min_lower;
+                    let f = floor.map_or(f64::NEG_INFINITY, |f| symmetric_eigen_bounds(&self.m_enc(b, f)).min_lower);
+                    a.max(f)
+                },
+                |q| self.m_pt(q, &self.th0).map_or(f64::INFINITY, |m| m.symmetric_eigenvalues().min()),
+                o,
+            )
+        });
+        let c_sum = budget.run("Σ‖C_k‖", |o| {
+            maximize(
+                config.clone(),
+                |b| self.c_enclosure(b, theta),
+                |q| {
+                    let points = self.vertices.iter().chain(std::iter::once(&self.thc));
+                    points.map(|t| self.c_sample(q, t)).fold(f64::NEG_INFINITY, f64::max)
+                },
+                o,
+            )
+        });
+        let g_sup = budget
+            .run("‖G‖", |o| maximize(config.clone(), |b| self.g_enclosure(b, theta), |q| self.g_sup_sample(q), o));
+        [m_max, m_min, c_sum, g_sup]
+    }
+}
+
 /// Computes the bounds (see the module doc). `theta` is the Θ box (hull of Ψ, with the
 /// armature box), `theta0` the nominal parameters (degenerate), `floor` the Θ_floor of
 /// [`theta_floor`] (or `None`), `configuration` the box of q ([`configuration_box`]),
-/// `trajectory` the desired trajectory's boxes (at least one).
+/// `trajectory` the desired trajectory's boxes (at least one). The eight suprema are searched
+/// in turn, then `ρ11 = max(σmax − inf λmin M0, sup λmax M0 − σmin, 0)`, `ρ12 = sup Σ‖C_k‖`,
+/// `ρ13 = sup Σ‖C0_k‖`, `ρ14 = sup‖G‖ + sup‖G0‖`, rounded up.
 pub fn theorem1_bounds(
     model: &Model,
     theta: &ThetaBox,
@@ -229,180 +426,59 @@ pub fn theorem1_bounds(
     let start = Instant::now();
     let n = model.dof();
     let chain = Chain::new(model);
-    // Validate once through the public enclosures (errors, not panics, on bad input).
-    mass_matrix(model, configuration, theta)?;
-    mass_matrix(model, configuration, theta0)?;
-    if let Some(f) = floor {
-        mass_matrix(model, configuration, f)?;
-    }
-    if trajectory.is_empty() {
-        return Err(EnclosureError::Length { what: "trajectory boxes", expected: "at least 1".into(), got: 0 });
-    }
-    for t in trajectory {
-        mass_matrix(model, &t.q, theta0)?;
-    }
-    // Point evaluations (f64). The inputs were validated above, so an error cannot occur; it
-    // would give "no sample" (−∞ in a maximisation, +∞ in a minimisation), never a panic.
-    let m_pt = |q: &[f64], t: &Params<f64>| -> Option<DMatrix<f64>> {
-        chain::mass_matrix(&chain, q, t).ok().map(|v| dmat(n, &v))
-    };
+    validate(model, (theta, theta0, floor), configuration, trajectory)?;
     let th0 = f64_params(theta0, |_, _, x| x.mid());
     let thc = f64_params(theta, |_, _, x| x.mid());
-    // Eight fixed vertices of the Θ box (a deterministic pattern), for sampling Σ‖C_k‖.
-    let vertices: Vec<Params<f64>> = (0..8u64)
-        .map(|v| {
-            let mut state = 0x9e37_79b9_7f4a_7c15u64 ^ v.wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            f64_params(theta, |_, _, x| {
-                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                if state >> 63 == 1 { x.hi() } else { x.lo() }
-            })
-        })
-        .collect();
-
-    let searches = 8u32;
-    let mut remaining = searches;
-    let mut run = |label: &str, f: &mut dyn FnMut(&SearchOptions) -> BoundResult| -> Quantity {
-        let left = opts.time_budget.saturating_sub(start.elapsed());
-        let o = SearchOptions {
-            tol: opts.tol,
-            abs_tol: 1e-9,
-            time_budget: left / remaining.max(1),
-            max_boxes: 5_000_000,
-            split: Split::Sensitive,
-            parallel: opts.parallel,
-            progress: opts.progress.then(|| format!("theorem 1, {label}")),
-        };
-        remaining = remaining.saturating_sub(1);
-        f(&o).into()
-    };
+    let vertices = fixed_vertices(theta);
+    let s = Searches { model, chain, n, theta, theta0, floor, th0, thc, vertices };
+    let mut budget = Budget { start, opts, remaining: 8 };
     let traj: Vec<Vec<Interval>> = trajectory.iter().map(|t| t.q.clone()).collect();
-    // M over a box: the centred form (∩ natural) once the box is narrow, where its quadratic
-    // convergence pays for its cost (~4× the natural form); the natural form on wide boxes.
-    let m_enc = |b: &[Interval], t: &ThetaBox| -> IMatrix {
-        let narrow = b.iter().all(|x| x.width() <= CENTRED_BELOW);
-        let m = if narrow { mass_matrix_centered(model, b, t) } else { mass_matrix(model, b, t) };
-        m.unwrap_or_default()
-    };
-    let config = vec![configuration.to_vec()];
-
-    // Along the trajectory, Θ0.
-    let m0_max = run("λmax M0", &mut |o| {
-        maximize(
-            traj.clone(),
-            |b| symmetric_eigen_bounds(&m_enc(b, theta0)).max_upper,
-            |q| m_pt(q, &th0).map_or(f64::NEG_INFINITY, |m| m.symmetric_eigenvalues().max()),
-            o,
-        )
-    });
-    let m0_min = run("λmin M0", &mut |o| {
-        minimize(
-            traj.clone(),
-            |b| symmetric_eigen_bounds(&m_enc(b, theta0)).min_lower,
-            |q| m_pt(q, &th0).map_or(f64::INFINITY, |m| m.symmetric_eigenvalues().min()),
-            o,
-        )
-    });
-    let c_enclosure = |b: &[Interval], t: &ThetaBox| -> f64 {
-        match christoffel(model, b, t) {
-            Ok(c) => c.iter().fold(0.0, |s, ck| (s + spectral_norm_upper(ck)).next_up()),
-            Err(_) => f64::INFINITY,
-        }
-    };
-    let c_sample = |q: &[f64], t: &Params<f64>| -> f64 {
-        chain::christoffel(&chain, q, t).map_or(f64::NEG_INFINITY, |c| c.iter().map(|ck| spectral(&dmat(n, ck))).sum())
-    };
-    let c0_sum =
-        run("Σ‖C0_k‖", &mut |o| maximize(traj.clone(), |b| c_enclosure(b, theta0), |q| c_sample(q, &th0), o));
-    let g_enclosure =
-        |b: &[Interval], t: &ThetaBox| -> f64 { gravity(model, b, t).map_or(f64::INFINITY, |g| vector_norm_upper(&g)) };
-    let g_norm = |q: &[f64], t: &Params<f64>| -> f64 {
-        chain::gravity(&chain, q, t).map_or(f64::NEG_INFINITY, |g| g.iter().map(|x| x * x).sum::<f64>().sqrt())
-    };
-    let g0_sup = run("‖G0‖", &mut |o| maximize(traj.clone(), |b| g_enclosure(b, theta0), |q| g_norm(q, &th0), o));
-
-    // Over the configuration box and Θ.
-    let m_max = run("λmax M", &mut |o| {
-        maximize(
-            config.clone(),
-            |b| symmetric_eigen_bounds(&m_enc(b, theta)).max_upper,
-            |q| {
-                let Some(m) = m_pt(q, &thc) else { return f64::NEG_INFINITY };
-                let e = m.symmetric_eigen();
-                let (imax, _) = e.eigenvalues.argmax();
-                let v: Vec<f64> = e.eigenvectors.column(imax).iter().copied().collect();
-                let Ok((g, a)) = chain::mass_form_gradient(&chain, q, &v, &v) else { return f64::NEG_INFINITY };
-                let th = greedy_vertex(theta, &g, &a, 1.0);
-                m_pt(q, &th).map_or(f64::NEG_INFINITY, |m| m.symmetric_eigenvalues().max())
-            },
-            o,
-        )
-    });
-    let m_min = run("λmin M", &mut |o| {
-        minimize(
-            config.clone(),
-            |b| {
-                let a = symmetric_eigen_bounds(&m_enc(b, theta)).min_lower;
-                let f = floor.map_or(f64::NEG_INFINITY, |f| symmetric_eigen_bounds(&m_enc(b, f)).min_lower);
-                a.max(f)
-            },
-            |q| m_pt(q, &th0).map_or(f64::INFINITY, |m| m.symmetric_eigenvalues().min()),
-            o,
-        )
-    });
-    let c_sum = run("Σ‖C_k‖", &mut |o| {
-        maximize(
-            config.clone(),
-            |b| c_enclosure(b, theta),
-            |q| vertices.iter().chain(std::iter::once(&thc)).map(|t| c_sample(q, t)).fold(f64::NEG_INFINITY, f64::max),
-            o,
-        )
-    });
-    let g_sup = run("‖G‖", &mut |o| {
-        maximize(
-            config.clone(),
-            |b| g_enclosure(b, theta),
-            |q| {
-                let Ok(g) = chain::gravity(&chain, q, &thc) else { return f64::NEG_INFINITY };
-                let Ok(sub_grad) = chain::gravity_form_gradient(&chain, q, &g) else { return f64::NEG_INFINITY };
-                let th = greedy_vertex(theta, &sub_grad, &vec![0.0; n], 1.0);
-                g_norm(q, &th).max(g_norm(q, &thc))
-            },
-            o,
-        )
-    });
-
+    let [m0_max, m0_min, c0_sum, g0_sup] = s.along_trajectory(&mut budget, &traj);
+    let [m_max, m_min, c_sum, g_sup] = s.over_configuration(&mut budget, configuration);
+    let parts = Parts { m_max, m_min, c_sum, g_sup, m0_max, m0_min, c0_sum, g0_sup };
     let up = |x: f64| x.next_up();
-    let rho11 = up(m_max.bound - m0_min.bound).max(up(m0_max.bound - m_min.bound)).max(0.0);
-    let rho12 = c_sum.bound;
-    let rho13 = c0_sum.bound;
-    let rho14 = up(g_sup.bound + g0_sup.bound);
-    let converged = [
-        m_max.converged && m0_min.converged && m0_max.converged && m_min.converged,
-        c_sum.converged,
-        c0_sum.converged,
-        g_sup.converged && g0_sup.converged,
-        m_max.converged,
-        m_min.converged,
-    ];
-    let method = format!(
-        "guaranteed: interval enclosures (outward rounding) of M, C_k, G in regressor form over boxes of q and the Θ box{}, verified eigenvalue and spectral-norm bounds, branch and bound to a relative tolerance {} within {:.1} s ({} boxes); converged [ρ11, ρ12, ρ13, ρ14, σmax, σmin] = {:?}",
-        if floor.is_some() { " (σmin with the rotational-inertia floor of Ψ)" } else { "" },
-        opts.tol,
-        opts.time_budget.as_secs_f64(),
-        [&m_max, &m_min, &c_sum, &g_sup, &m0_max, &m0_min, &c0_sum, &g0_sup].iter().map(|q| q.boxes).sum::<usize>(),
-        converged
-    );
+    let rho11 = up(parts.m_max.bound - parts.m0_min.bound).max(up(parts.m0_max.bound - parts.m_min.bound)).max(0.0);
+    let converged = converged(&parts);
+    let method = method(&parts, floor.is_some(), opts, converged);
     Ok(Theorem1Bounds {
         rho11,
-        rho12,
-        rho13,
-        rho14,
-        sigma_max: m_max.bound,
-        sigma_min: m_min.bound,
+        rho12: parts.c_sum.bound,
+        rho13: parts.c0_sum.bound,
+        rho14: up(parts.g_sup.bound + parts.g0_sup.bound),
+        sigma_max: parts.m_max.bound,
+        sigma_min: parts.m_min.bound,
         converged,
         guaranteed: true,
-        parts: Parts { m_max, m_min, c_sum, g_sup, m0_max, m0_min, c0_sum, g0_sup },
+        parts,
         method,
         elapsed: start.elapsed(),
     })
+}
+
+/// Which of `[ρ11, ρ12, ρ13, ρ14, σmax, σmin]` converged (every search it is made of did).
+fn converged(p: &Parts) -> [bool; 6] {
+    [
+        p.m_max.converged && p.m0_min.converged && p.m0_max.converged && p.m_min.converged,
+        p.c_sum.converged,
+        p.c0_sum.converged,
+        p.g_sup.converged && p.g0_sup.converged,
+        p.m_max.converged,
+        p.m_min.converged,
+    ]
+}
+
+/// How the bounds were obtained: the method, the tolerance, the budget, the boxes searched
+/// and what converged.
+fn method(p: &Parts, with_floor: bool, opts: &Theorem1Options, converged: [bool; 6]) -> String {
+    format!(
+        "guaranteed: interval enclosures (outward rounding) of M, C_k, G in regressor form over boxes of q and the Θ box{}, verified eigenvalue and spectral-norm bounds, branch and bound to a relative tolerance {} within {:.1} s ({} boxes); converged [ρ11, ρ12, ρ13, ρ14, σmax, σmin] = {:?}",
+        if with_floor { " (σmin with the rotational-inertia floor of Ψ)" } else { "" },
+        opts.tol,
+        opts.time_budget.as_secs_f64(),
+        [&p.m_max, &p.m_min, &p.c_sum, &p.g_sup, &p.m0_max, &p.m0_min, &p.c0_sum, &p.g0_sup]
+            .iter()
+            .map(|q| q.boxes)
+            .sum::<usize>(),
+        converged
+    )
 }
