@@ -3,8 +3,8 @@
 //! parameters of every body and the payload, and the joint armatures).
 
 use crate::error::ModelError;
-use crate::kinematics::joint_transforms;
 use crate::model::{JointVector, Model, PARAMS_PER_BODY};
+use crate::rnea::{Gravity, modified_forward};
 use crate::spatial::{Force, Motion, Vec3};
 use crate::workspace::Workspace;
 use nalgebra::DMatrix;
@@ -56,18 +56,9 @@ pub fn regressor(
         ));
     }
     out.fill(0.0);
-    joint_transforms(model, ws, q);
-    let mut v_parent = Motion::zero();
-    let mut w_parent = Motion::zero();
-    let mut a_parent = Motion { ang: Vec3::zeros(), lin: -model.gravity() };
-    for i in 0..n {
-        let s = ws.s[i];
-        let xi = ws.x[i];
-        let sx = s * x[i];
-        let v = xi.apply_motion(&v_parent) + s * qd[i];
-        let w = xi.apply_motion(&w_parent) + sx;
-        let a = xi.apply_motion(&a_parent) + s * y[i] + v.cross_motion(&sx);
-        let ka = k_columns(&a);
+    modified_forward(model, ws, q, qd, x, y, Gravity::On, |ws, i, m| {
+        let (v, w) = (m.v, m.w);
+        let ka = k_columns(&m.a);
         let kw = k_columns(&w);
         let kv = k_columns(&v);
         let kvw = k_columns(&v.cross_motion(&w));
@@ -83,10 +74,7 @@ pub fn regressor(
                 }
             }
         }
-        v_parent = v;
-        w_parent = w;
-        a_parent = a;
-    }
+    });
     for j in 0..n {
         for p in 0..PARAMS_PER_BODY {
             out[(j, PARAMS_PER_BODY * n + p)] = out[(j, PARAMS_PER_BODY * (n - 1) + p)];

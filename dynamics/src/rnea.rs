@@ -81,27 +81,53 @@ pub fn modified_rnea(
     y: &JointVector,
     gravity: Gravity,
 ) -> JointVector {
+    modified_forward(model, ws, q, qd, x, y, gravity, |ws, i, m| {
+        let inertia = model.body(i);
+        let iv = inertia.apply(&m.v);
+        let iw = inertia.apply(&m.w);
+        let sym: Force = m.v.cross_force(&iw) + m.w.cross_force(&iv) - inertia.apply(&m.v.cross_motion(&m.w));
+        ws.f[i] = inertia.apply(&m.a) + sym * 0.5;
+    });
+    backward(model, ws, Some(y))
+}
+
+/// The motion of one body in the forward pass of the modified RNEA: the velocity `v_i`, the
+/// auxiliary velocity `w_i` (of the argument `x`) and the acceleration `a_i`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BodyMotion {
+    pub(crate) v: Motion,
+    pub(crate) w: Motion,
+    pub(crate) a: Motion,
+}
+
+/// The forward recursion of the modified RNEA, shared by [`modified_rnea`] and the regressor:
+/// fills the joint transforms, then for each body `i` in chain order computes
+/// `v_i = X_i v_λ + S_i q̇_i`, `w_i = X_i w_λ + S_i x_i`, `a_i = X_i a_λ + S_i y_i + v_i × (S_i x_i)`
+/// (`v_0 = w_0 = 0`, `a_0 = −g` or 0 per `gravity`) and hands them to `body(ws, i, motion)`,
+/// which computes that body's force term. Inlined, so each caller's loop is the hand-written one.
+#[inline(always)]
+pub(crate) fn modified_forward(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    x: &JointVector,
+    y: &JointVector,
+    gravity: Gravity,
+    mut body: impl FnMut(&mut Workspace, usize, &BodyMotion),
+) {
     joint_transforms(model, ws, q);
-    let mut v_parent = Motion::zero();
-    let mut w_parent = Motion::zero();
-    let mut a_parent = base_acceleration(model, gravity);
+    let mut parent = BodyMotion { v: Motion::zero(), w: Motion::zero(), a: base_acceleration(model, gravity) };
     for i in 0..model.dof() {
         let s = ws.s[i];
         let xi = ws.x[i];
         let sx = s * x[i];
-        let v = xi.apply_motion(&v_parent) + s * qd[i];
-        let w = xi.apply_motion(&w_parent) + sx;
-        let a = xi.apply_motion(&a_parent) + s * y[i] + v.cross_motion(&sx);
-        let inertia = model.body(i);
-        let iv = inertia.apply(&v);
-        let iw = inertia.apply(&w);
-        let sym: Force = v.cross_force(&iw) + w.cross_force(&iv) - inertia.apply(&v.cross_motion(&w));
-        ws.f[i] = inertia.apply(&a) + sym * 0.5;
-        v_parent = v;
-        w_parent = w;
-        a_parent = a;
+        let v = xi.apply_motion(&parent.v) + s * qd[i];
+        let w = xi.apply_motion(&parent.w) + sx;
+        let a = xi.apply_motion(&parent.a) + s * y[i] + v.cross_motion(&sx);
+        parent = BodyMotion { v, w, a };
+        body(ws, i, &parent);
     }
-    backward(model, ws, Some(y))
 }
 
 /// Gravity torque `G(q)`: RNEA with `q̇ = q̈ = 0`, i.e. `a_i = X_i a_λ` (`a_0 = −g`),
