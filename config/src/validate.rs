@@ -249,7 +249,9 @@ impl Scenario {
             .unwrap_or_else(|e| panic!("the built-in default scenario is invalid: {e}"))
     }
 
-    /// Parses and validates scenario text; `dir` resolves relative paths.
+    /// Parses and validates scenario text; `dir` resolves relative paths. The sections are
+    /// checked in file order (robot, plant, controller, trajectory, timing, safety, service),
+    /// so the first error of the file is the one reported.
     pub fn from_str(text: &str, origin: &str, dir: &Path) -> Result<Scenario, ConfigError> {
         let file: ScenarioFile = parse_toml(text, origin).map_err(|e| ConfigError {
             origin: origin.to_string(),
@@ -258,388 +260,18 @@ impl Scenario {
             message: e.message,
         })?;
         let cx = Ctx { origin, text };
-        let r = &file.robot;
-        if let Err(m) = rmc_dynamics::model::validate_robot_name(&r.name) {
-            return Err(cx.err("robot.name", format!("a robot name of {m}, got '{}'", r.name)));
-        }
-        let chain = || UrdfOptions {
-            base: r.base.clone(),
-            tip: r.tip.clone(),
-            lock: r.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
-            gravity: None,
-            armature: None,
-        };
-        let source = match (&r.builtin, &r.urdf, &r.mjcf, &r.model) {
-            (Some(b), None, None, None) => ModelSource::Builtin(b.clone()),
-            (None, Some(u), None, None) => ModelSource::Urdf(relative(dir, u), chain()),
-            (None, None, Some(m), None) => ModelSource::Mjcf(relative(dir, m), chain()),
-            (None, None, None, Some(m)) => ModelSource::Toml(relative(dir, m)),
-            _ => return Err(cx.err("robot", "exactly one of builtin, urdf, mjcf or model")),
-        };
-        if !matches!(source, ModelSource::Urdf(..) | ModelSource::Mjcf(..))
-            && (r.base.is_some() || r.tip.is_some() || !r.lock.is_empty())
-        {
-            return Err(cx.err("robot", "base, tip and lock apply to urdf and mjcf models only"));
-        }
-        let mut files = Vec::new();
-        if let ModelSource::Urdf(p, _) | ModelSource::Mjcf(p, _) | ModelSource::Toml(p) = &source {
-            files.push(p.clone());
-        }
-        let mut model = source.load().map_err(|e| cx.err("robot", e.to_string()))?;
-        if let Some(g) = r.gravity {
-            for x in g {
-                cx.finite("robot.gravity", x)?;
-            }
-            model = model.with_gravity(Vec3::new(g[0], g[1], g[2]));
-        }
+        let (model, mut files) = cx.robot(&file.robot, dir)?;
         let n = model.dof();
-        if let Some(a) = &r.armature {
-            let a = cx.per_joint("robot.armature", a, n)?;
-            cx.non_negative("robot.armature", &a)?;
-            model = model.with_armature(&a).map_err(|e| cx.err("robot.armature", e.to_string()))?;
-        }
-        let p = &file.plant;
-        cx.in_range("plant.period_s", p.period_s, 1e-5, 1.0, " s")?;
-        let deadline_s = p.deadline_s.unwrap_or(p.period_s);
-        if !(deadline_s > 0.0 && deadline_s <= p.period_s) {
-            return Err(
-                cx.err("plant.deadline_s", format!("0 < deadline ≤ period_s = {} s, got {deadline_s} s", p.period_s))
-            );
-        }
-        if !(1..=1000).contains(&p.substeps) {
-            return Err(cx.err("plant.substeps", format!("1 to 1000 substeps per period, got {}", p.substeps)));
-        }
-        let miss_damping = cx.per_joint("plant.miss_damping", p.miss_damping.as_deref().unwrap_or(&[1.0]), n)?;
-        cx.non_negative("plant.miss_damping", &miss_damping)?;
-        let initial_q = match (&p.initial_q, &p.initial_keyframe) {
-            (Some(_), Some(_)) => {
-                return Err(cx.err("plant.initial_keyframe", "either initial_q or initial_keyframe, not both"));
-            }
-            (None, Some(k)) => match model.keyframe(k) {
-                Some(q) => q.to_vec(),
-                None => {
-                    let names: Vec<&str> = model.keyframes().iter().map(|(n, _)| n.as_str()).collect();
-                    return Err(cx.err(
-                        "plant.initial_keyframe",
-                        if names.is_empty() {
-                            format!("a keyframe of the model, but it has none (MJCF <keyframe> only), got '{k}'")
-                        } else {
-                            format!("one of the model's keyframes {}, got '{k}'", names.join(", "))
-                        },
-                    ));
-                }
-            },
-            (q, None) => cx.per_joint("plant.initial_q", q.as_deref().unwrap_or(&[0.0]), n)?,
-        };
-        let initial_qd = cx.per_joint("plant.initial_qd", p.initial_qd.as_deref().unwrap_or(&[0.0]), n)?;
-        for (i, j) in model.joints().iter().enumerate() {
-            if let Some((lo, hi)) = j.limits.position
-                && !(lo..=hi).contains(&initial_q[i])
-            {
-                return Err(cx.err(
-                    "plant.initial_q",
-                    format!("joint '{}' inside its limits [{lo}, {hi}], got {}", j.name, initial_q[i]),
-                ));
-            }
-        }
-        let torque_limit = match &p.torque_limit {
-            Some(v) => {
-                let v = cx.per_joint("plant.torque_limit", v, n)?;
-                if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
-                    return Err(cx.err("plant.torque_limit", format!("limits > 0 N·m, got {x}")));
-                }
-                v
-            }
-            None => model.joints().iter().map(|j| j.limits.effort.unwrap_or(f64::INFINITY)).collect(),
-        };
-
-        // Ψ
-        let u = &p.uncertainty;
-        cx.in_range("plant.uncertainty.mass", u.mass, 0.0, 0.99, "")?;
-        cx.in_range("plant.uncertainty.inertia", u.inertia, 0.0, 0.99, "")?;
-        cx.in_range("plant.uncertainty.com", u.com, 0.0, 1.0, " m")?;
-        cx.in_range("plant.uncertainty.armature", u.armature, 0.0, 1.0, "")?;
-        cx.in_range("plant.uncertainty.damping", u.damping, 0.0, 1.0, "")?;
-        cx.in_range("plant.uncertainty.frictionloss", u.frictionloss, 0.0, 1.0, "")?;
-        let mut psi = ParameterBox::around(&model, u.mass, u.com, u.inertia)
-            .map_err(|e| cx.err("plant.uncertainty", e.message))?;
-        for (b, j) in psi.joints.iter_mut().zip(model.joints()) {
-            *b = JointBox::around(&j.dynamics, u.armature, u.damping, u.frictionloss);
-        }
-        for (k, l) in u.link.iter().enumerate() {
-            let key = |leaf: &str| format!("plant.uncertainty.link[{k}].{leaf}");
-            // The last joint that moves the link carries its inertia (an MJCF body with several
-            // joints has massless frames before it).
-            let Some(i) = model.joints().iter().rposition(|j| j.link == l.link) else {
-                let links: Vec<&str> = model.joints().iter().map(|j| j.link.as_str()).collect();
-                return Err(
-                    cx.err(&key("link"), format!("one of the moving links {}, got '{}'", links.join(", "), l.link))
-                );
-            };
-            let m0 = model.links()[i].mass;
-            let b = &mut psi.bodies[i];
-            if let Some(rel) = l.mass {
-                cx.in_range(&key("mass"), rel, 0.0, 0.99, "")?;
-                b.mass = (m0 * (1.0 - rel), m0 * (1.0 + rel));
-            }
-            if let Some([lo, hi]) = l.mass_range {
-                if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
-                    return Err(cx.err(&key("mass_range"), format!("0 < lo ≤ hi (kg), got [{lo}, {hi}]")));
-                }
-                b.mass = (lo, hi);
-            }
-            if let Some(c) = l.com {
-                b.com_half = cx.in_range(&key("com"), c, 0.0, 1.0, " m")?;
-            }
-            if let Some(rel) = l.inertia {
-                cx.in_range(&key("inertia"), rel, 0.0, 0.99, "")?;
-                b.inertia_scale = (1.0 - rel, 1.0 + rel);
-            }
-            let d = &model.joints()[i].dynamics;
-            let jb = &mut psi.joints[i];
-            let iv = |x: f64, r: f64| (x * (1.0 - r), x * (1.0 + r));
-            if let Some(rel) = l.armature {
-                jb.armature = iv(d.armature, cx.in_range(&key("armature"), rel, 0.0, 1.0, "")?);
-            }
-            if let Some(rel) = l.damping {
-                jb.damping = iv(d.damping, cx.in_range(&key("damping"), rel, 0.0, 1.0, "")?);
-            }
-            if let Some(rel) = l.frictionloss {
-                jb.frictionloss = iv(d.frictionloss, cx.in_range(&key("frictionloss"), rel, 0.0, 1.0, "")?);
-            }
-        }
-        if let Some(pl) = &p.payload {
-            let [lo, hi] = pl.mass;
-            if !(lo >= 0.0 && hi >= lo && hi.is_finite()) {
-                return Err(cx.err("plant.payload.mass", format!("a range 0 ≤ lo ≤ hi (kg), got [{lo}, {hi}]")));
-            }
-            for c in pl.com {
-                cx.finite("plant.payload.com", c)?;
-            }
-            cx.in_range("plant.payload.com_range", pl.com_range, 0.0, 1.0, " m")?;
-            cx.in_range("plant.payload.radius", pl.radius, 0.0, 1.0, " m")?;
-            psi.payload = Some(PayloadBox {
-                mass: (lo, hi),
-                com_center: Vec3::new(pl.com[0], pl.com[1], pl.com[2]),
-                com_half: pl.com_range,
-                radius: pl.radius,
-            });
-        }
-        psi.validate(&model).map_err(|e| cx.err("plant.uncertainty", e.to_string()))?;
-        let d = &p.draw;
-        match d.mode {
-            DrawMode::Corner => {
-                let c = d.corner.as_deref().unwrap_or("");
-                if corner_coordinates(c, psi.dimension()).is_none() {
-                    return Err(cx.err(
-                        "plant.draw.corner",
-                        format!("lower, upper or {} digits 0/1 (one per unit coordinate), got '{c}'", psi.dimension()),
-                    ));
-                }
-            }
-            DrawMode::Explicit => {
-                let uv = d.u.as_deref().unwrap_or(&[]);
-                if uv.len() != psi.dimension() || uv.iter().any(|x| !(0.0..=1.0).contains(x)) {
-                    return Err(cx.err(
-                        "plant.draw.u",
-                        format!("{} unit coordinates in [0, 1] ({}), got {}", psi.dimension(), psi.layout(), uv.len()),
-                    ));
-                }
-            }
-            DrawMode::Uniform | DrawMode::Nominal => {}
-        }
-
-        // Friction
-        let f = &p.friction;
-        let viscous = match &f.viscous {
-            Some(c) => {
-                let v = cx.per_joint("plant.friction.viscous.value", &c.value, n)?;
-                cx.non_negative("plant.friction.viscous.value", &v)?;
-                cx.in_range("plant.friction.viscous.range", c.range, 0.0, 0.99, "")?;
-                Some((v, c.range))
-            }
-            None => None,
-        };
-        let coulomb = match &f.coulomb {
-            Some(c) => {
-                let v = cx.per_joint("plant.friction.coulomb.value", &c.value, n)?;
-                cx.non_negative("plant.friction.coulomb.value", &v)?;
-                cx.in_range("plant.friction.coulomb.range", c.range, 0.0, 0.99, "")?;
-                if !(c.smoothing > 0.0 && c.smoothing.is_finite()) {
-                    return Err(cx.err(
-                        "plant.friction.coulomb.smoothing",
-                        format!("a velocity > 0 rad/s, got {}", c.smoothing),
-                    ));
-                }
-                Some((v, c.range, c.smoothing))
-            }
-            None => None,
-        };
-        let gaz = match &f.gaz {
-            Some(g) => {
-                let p1 = cx.per_joint("plant.friction.gaz.phi1", &g.phi1, n)?;
-                let p2 = cx.per_joint("plant.friction.gaz.phi2", &g.phi2, n)?;
-                let p3 = cx.per_joint("plant.friction.gaz.phi3", &g.phi3, n)?;
-                cx.non_negative("plant.friction.gaz.phi1", &p1)?;
-                cx.non_negative("plant.friction.gaz.phi2", &p2)?;
-                cx.in_range("plant.friction.gaz.range", g.range, 0.0, 0.99, "")?;
-                Some(([p1, p2, p3], g.range))
-            }
-            None => None,
-        };
-
-        // Disturbance and its declared bound
-        let dist = &p.disturbance;
-        let disturbance_constant =
-            cx.per_joint("plant.disturbance.constant", dist.constant.as_deref().unwrap_or(&[0.0]), n)?;
-        let disturbance_noise = cx.per_joint("plant.disturbance.noise", dist.noise.as_deref().unwrap_or(&[0.0]), n)?;
-        cx.non_negative("plant.disturbance.noise", &disturbance_noise)?;
-        let mut disturbance_sinusoids = Vec::new();
-        for (k, s) in dist.sinusoid.iter().enumerate() {
-            let key = |leaf: &str| format!("plant.disturbance.sinusoid[{k}].{leaf}");
-            let a = cx.per_joint(&key("amplitude"), &s.amplitude, n)?;
-            cx.in_range(&key("frequency_hz"), s.frequency_hz, 0.0, 1e4, " Hz")?;
-            cx.finite(&key("phase_rad"), s.phase_rad)?;
-            disturbance_sinusoids.push((a, s.frequency_hz, s.phase_rad));
-        }
-        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        let worst = norm(&disturbance_constant)
-            + disturbance_sinusoids.iter().map(|(a, _, _)| norm(a)).sum::<f64>()
-            + norm(&disturbance_noise);
-        let disturbance_bound = match dist.bound {
-            Some(b) if b.is_finite() && b >= worst - 1e-12 => b,
-            Some(b) => {
-                return Err(cx.err(
-                    "plant.disturbance.bound",
-                    format!("a bound ≥ the worst case of the terms, {worst:.6} N·m, got {b}"),
-                ));
-            }
-            None => worst,
-        };
-        let s = &p.sensor;
-        cx.in_range("plant.sensor.position_noise", s.position_noise, 0.0, 1.0, " rad")?;
-        cx.in_range("plant.sensor.velocity_noise", s.velocity_noise, 0.0, 100.0, " rad/s")?;
-        cx.in_range("plant.sensor.encoder_step", s.encoder_step, 0.0, 1.0, " rad")?;
-
-        // Controller gains: one number for all joints, or one per joint.
-        let c = &file.controller;
-        let mut gains: Vec<Vec<f64>> = Vec::new();
-        for (key, g) in [
-            ("controller.k_a", &c.k_a),
-            ("controller.k_c", &c.k_c),
-            ("controller.mu", &c.mu),
-            ("controller.design.k_a_max", &c.design.k_a_max),
-            ("controller.design.k_c_max", &c.design.k_c_max),
-            ("controller.design.mu_max", &c.design.mu_max),
-        ] {
-            let v = cx.per_joint(key, g.values(), n)?;
-            if let Some(x) = v.iter().find(|x| !(**x >= 0.0)) {
-                return Err(cx.err(key, format!("finite gains ≥ 0, got {x}")));
-            }
-            gains.push(v);
-        }
-        for (key, v) in [
-            ("controller.k_s", c.k_s),
-            ("controller.boundary_layer", c.boundary_layer),
-            ("controller.adaptation_gain", c.adaptation_gain),
-        ] {
-            if !(v >= 0.0 && v.is_finite()) {
-                return Err(cx.err(key, format!("a finite gain ≥ 0, got {v}")));
-            }
-        }
-        if let Some(x) = gains[2].iter().find(|x| !(**x > 0.0)) {
-            return Err(
-                cx.err("controller.mu", format!("μ > 0 for every joint (Λ must be positive definite), got {x}"))
-            );
-        }
-        let mut gains = gains.into_iter();
-        let (k_a, k_c, mu) =
-            (gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default());
-        let design_max =
-            [gains.next().unwrap_or_default(), gains.next().unwrap_or_default(), gains.next().unwrap_or_default()];
-        if let Some(e) = c.design.e_bound
-            && !(e > 0.0 && e.is_finite())
-        {
-            return Err(cx.err("controller.design.e_bound", format!("a bound > 0 rad, got {e}")));
-        }
-        // Trajectory shapes (the trajectory itself is built and checked by control/)
-        let t = &file.trajectory;
-        for (key, v) in [
-            ("trajectory.amplitude", &t.amplitude),
-            ("trajectory.frequency_hz", &t.frequency_hz),
-            ("trajectory.phase_rad", &t.phase_rad),
-            ("trajectory.offset", &t.offset),
-        ] {
-            if let Some(v) = v {
-                cx.per_joint(key, v, n)?;
-            }
-        }
-        if let Some(w) = &t.waypoints {
-            for (i, p) in w.iter().enumerate() {
-                if p.len() != n {
-                    return Err(cx.err(
-                        "trajectory.waypoints",
-                        format!("{n} values per waypoint, waypoint {} has {}", i + 1, p.len()),
-                    ));
-                }
-            }
-        }
-        let trajectory_file = t.file.as_ref().map(|f| relative(dir, f));
-
-        let tm = &file.timing;
-        if !(1..=99).contains(&tm.priority) && tm.priority != 0 {
-            return Err(
-                cx.err("timing.priority", format!("a SCHED_FIFO priority 1..=99 (0: none), got {}", tm.priority))
-            );
-        }
-        let cpus = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
-        if let Some(c) = tm.cpu
-            && c >= cpus
-        {
-            return Err(cx.err("timing.cpu", format!("a CPU of this machine, 0..={}, got {c}", cpus - 1)));
-        }
-        if tm.dedicated_core && tm.wait != WaitStrategy::Spin {
-            return Err(cx.err(
-                "timing.dedicated_core",
-                "a dedicated core spins the whole period: it needs wait = \"spin\"".to_string(),
-            ));
-        }
-        if tm.spin_us as f64 > p.period_s * 1e6 {
-            return Err(cx.err(
-                "timing.spin_us",
-                format!("a spin window ≤ the period ({} µs), got {}", p.period_s * 1e6, tm.spin_us),
-            ));
-        }
-        let sf = &file.safety;
-        if let Some(d) = &sf.damping {
-            cx.non_negative("safety.damping", &cx.per_joint("safety.damping", d, n)?)?;
-        }
-        if let Some(d) = &sf.torque_limit {
-            let v = cx.per_joint("safety.torque_limit", d, n)?;
-            if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
-                return Err(cx.err("safety.torque_limit", format!("limits > 0 N·m, got {x}")));
-            }
-        }
-        if let Some(d) = &sf.torque_rate_limit {
-            let v = cx.per_joint("safety.torque_rate_limit", d, n)?;
-            if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
-                return Err(cx.err("safety.torque_rate_limit", format!("limits > 0 N·m/s, got {x}")));
-            }
-        }
-        cx.in_range("safety.envelope_margin", sf.envelope_margin, 0.0, 1e6, "")?;
-        if sf.stale_periods == 0 || sf.max_consecutive_misses == 0 {
-            return Err(cx.err("safety", "stale_periods and max_consecutive_misses ≥ 1"));
-        }
-
-        if let Some(m) = &file.service.metrics
-            && !metrics_address_ok(m)
-        {
-            return Err(cx.err(
-                "service.metrics",
-                format!("an address HOST:PORT (e.g. \"127.0.0.1:9464\") or a port number, got {m:?}"),
-            ));
-        }
-
+        let plant = cx.plant(&file.plant, &model)?;
+        let psi = cx.uncertainty(&file.plant, &model)?;
+        let friction = cx.friction(&file.plant.friction, n)?;
+        let disturbance = cx.disturbance(&file.plant.disturbance, n)?;
+        cx.sensor(&file.plant.sensor)?;
+        let gains = cx.controller(&file.controller, n)?;
+        let trajectory_file = cx.trajectory(&file.trajectory, n, dir)?;
+        cx.timing(&file.timing, file.plant.period_s)?;
+        cx.safety(&file.safety, n)?;
+        cx.service(&file.service)?;
         files.extend(trajectory_file.clone());
         Ok(Scenario {
             files,
@@ -648,23 +280,23 @@ impl Scenario {
             file,
             model,
             psi,
-            deadline_s,
-            miss_damping,
-            initial_q,
-            initial_qd,
-            torque_limit,
-            disturbance_constant,
-            disturbance_sinusoids,
-            disturbance_noise,
-            disturbance_bound,
-            viscous,
-            friction_smoothing: coulomb.as_ref().map_or(0.01, |c| c.2),
-            coulomb,
-            gaz,
-            k_a,
-            k_c,
-            mu,
-            design_max,
+            deadline_s: plant.deadline_s,
+            miss_damping: plant.miss_damping,
+            initial_q: plant.initial_q,
+            initial_qd: plant.initial_qd,
+            torque_limit: plant.torque_limit,
+            disturbance_constant: disturbance.constant,
+            disturbance_sinusoids: disturbance.sinusoids,
+            disturbance_noise: disturbance.noise,
+            disturbance_bound: disturbance.bound,
+            viscous: friction.viscous,
+            friction_smoothing: friction.coulomb.as_ref().map_or(0.01, |c| c.2),
+            coulomb: friction.coulomb,
+            gaz: friction.gaz,
+            k_a: gains.k_a,
+            k_c: gains.k_c,
+            mu: gains.mu,
+            design_max: gains.design_max,
         })
     }
 
@@ -692,6 +324,488 @@ impl Scenario {
     /// An error about `key` of this scenario.
     pub fn error(&self, key: &str, message: impl Into<String>) -> ConfigError {
         ConfigError { origin: self.origin.clone(), position: None, key: key.to_string(), message: message.into() }
+    }
+}
+
+/// The `[plant]` figures of a [`Scenario`] expanded per joint.
+struct PlantFigures {
+    deadline_s: f64,
+    miss_damping: Vec<f64>,
+    initial_q: Vec<f64>,
+    initial_qd: Vec<f64>,
+    torque_limit: Vec<f64>,
+}
+
+/// The `[plant.friction]` terms of a [`Scenario`], expanded per joint.
+struct FrictionFigures {
+    viscous: Option<(Vec<f64>, f64)>,
+    coulomb: Option<(Vec<f64>, f64, f64)>,
+    gaz: Option<([Vec<f64>; 3], f64)>,
+}
+
+/// The `[plant.disturbance]` terms of a [`Scenario`], expanded per joint, and their bound.
+struct DisturbanceFigures {
+    constant: Vec<f64>,
+    sinusoids: Vec<(Vec<f64>, f64, f64)>,
+    noise: Vec<f64>,
+    bound: f64,
+}
+
+/// The `[controller]` gains of a [`Scenario`], expanded per joint.
+struct GainFigures {
+    k_a: Vec<f64>,
+    k_c: Vec<f64>,
+    mu: Vec<f64>,
+    design_max: [Vec<f64>; 3],
+}
+
+/// The validation of each section of the scenario file, in file order.
+impl Ctx<'_> {
+    /// `[robot]`: the name, exactly one model source, then the model loaded with the
+    /// section's gravity and armature; returns it with the model file (if any).
+    fn robot(&self, r: &RobotSection, dir: &Path) -> Result<(Model, Vec<PathBuf>), ConfigError> {
+        if let Err(m) = rmc_dynamics::model::validate_robot_name(&r.name) {
+            return Err(self.err("robot.name", format!("a robot name of {m}, got '{}'", r.name)));
+        }
+        let chain = || UrdfOptions {
+            base: r.base.clone(),
+            tip: r.tip.clone(),
+            lock: r.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            gravity: None,
+            armature: None,
+        };
+        let source = match (&r.builtin, &r.urdf, &r.mjcf, &r.model) {
+            (Some(b), None, None, None) => ModelSource::Builtin(b.clone()),
+            (None, Some(u), None, None) => ModelSource::Urdf(relative(dir, u), chain()),
+            (None, None, Some(m), None) => ModelSource::Mjcf(relative(dir, m), chain()),
+            (None, None, None, Some(m)) => ModelSource::Toml(relative(dir, m)),
+            _ => return Err(self.err("robot", "exactly one of builtin, urdf, mjcf or model")),
+        };
+        if !matches!(source, ModelSource::Urdf(..) | ModelSource::Mjcf(..))
+            && (r.base.is_some() || r.tip.is_some() || !r.lock.is_empty())
+        {
+            return Err(self.err("robot", "base, tip and lock apply to urdf and mjcf models only"));
+        }
+        let mut files = Vec::new();
+        if let ModelSource::Urdf(p, _) | ModelSource::Mjcf(p, _) | ModelSource::Toml(p) = &source {
+            files.push(p.clone());
+        }
+        let mut model = source.load().map_err(|e| self.err("robot", e.to_string()))?;
+        if let Some(g) = r.gravity {
+            for x in g {
+                self.finite("robot.gravity", x)?;
+            }
+            model = model.with_gravity(Vec3::new(g[0], g[1], g[2]));
+        }
+        if let Some(a) = &r.armature {
+            let a = self.per_joint("robot.armature", a, model.dof())?;
+            self.non_negative("robot.armature", &a)?;
+            model = model.with_armature(&a).map_err(|e| self.err("robot.armature", e.to_string()))?;
+        }
+        Ok((model, files))
+    }
+
+    /// `[plant]` timing, the miss damping, the initial state (inside the joint limits) and
+    /// the actuator limits (the model's efforts where the file gives none).
+    fn plant(&self, p: &PlantSection, model: &Model) -> Result<PlantFigures, ConfigError> {
+        let n = model.dof();
+        self.in_range("plant.period_s", p.period_s, 1e-5, 1.0, " s")?;
+        let deadline_s = p.deadline_s.unwrap_or(p.period_s);
+        if !(deadline_s > 0.0 && deadline_s <= p.period_s) {
+            return Err(
+                self.err("plant.deadline_s", format!("0 < deadline ≤ period_s = {} s, got {deadline_s} s", p.period_s))
+            );
+        }
+        if !(1..=1000).contains(&p.substeps) {
+            return Err(self.err("plant.substeps", format!("1 to 1000 substeps per period, got {}", p.substeps)));
+        }
+        let miss_damping = self.per_joint("plant.miss_damping", p.miss_damping.as_deref().unwrap_or(&[1.0]), n)?;
+        self.non_negative("plant.miss_damping", &miss_damping)?;
+        let initial_q = self.initial_q(p, model)?;
+        let initial_qd = self.per_joint("plant.initial_qd", p.initial_qd.as_deref().unwrap_or(&[0.0]), n)?;
+        for (i, j) in model.joints().iter().enumerate() {
+            if let Some((lo, hi)) = j.limits.position
+                && !(lo..=hi).contains(&initial_q[i])
+            {
+                return Err(self.err(
+                    "plant.initial_q",
+                    format!("joint '{}' inside its limits [{lo}, {hi}], got {}", j.name, initial_q[i]),
+                ));
+            }
+        }
+        let torque_limit = match &p.torque_limit {
+            Some(v) => self.positive_limits("plant.torque_limit", v, n, "N·m")?,
+            None => model.joints().iter().map(|j| j.limits.effort.unwrap_or(f64::INFINITY)).collect(),
+        };
+        Ok(PlantFigures { deadline_s, miss_damping, initial_q, initial_qd, torque_limit })
+    }
+
+    /// The initial positions: `plant.initial_q` per joint (default 0), or the model's keyframe
+    /// `plant.initial_keyframe` (not both).
+    fn initial_q(&self, p: &PlantSection, model: &Model) -> Result<Vec<f64>, ConfigError> {
+        match (&p.initial_q, &p.initial_keyframe) {
+            (Some(_), Some(_)) => {
+                Err(self.err("plant.initial_keyframe", "either initial_q or initial_keyframe, not both"))
+            }
+            (None, Some(k)) => match model.keyframe(k) {
+                Some(q) => Ok(q.to_vec()),
+                None => {
+                    let names: Vec<&str> = model.keyframes().iter().map(|(n, _)| n.as_str()).collect();
+                    Err(self.err(
+                        "plant.initial_keyframe",
+                        if names.is_empty() {
+                            format!("a keyframe of the model, but it has none (MJCF <keyframe> only), got '{k}'")
+                        } else {
+                            format!("one of the model's keyframes {}, got '{k}'", names.join(", "))
+                        },
+                    ))
+                }
+            },
+            (q, None) => self.per_joint("plant.initial_q", q.as_deref().unwrap_or(&[0.0]), model.dof()),
+        }
+    }
+
+    /// One limit per joint (or one for all), every one `> 0` (`unit` names them).
+    fn positive_limits(&self, key: &str, v: &[f64], n: usize, unit: &str) -> Result<Vec<f64>, ConfigError> {
+        let v = self.per_joint(key, v, n)?;
+        if let Some(x) = v.iter().find(|x| !(**x > 0.0)) {
+            return Err(self.err(key, format!("limits > 0 {unit}, got {x}")));
+        }
+        Ok(v)
+    }
+
+    /// Ψ: `[plant.uncertainty]` (the relative box around every body and joint, then each
+    /// `[[plant.uncertainty.link]]` override), `[plant.payload]`, checked against the model,
+    /// and the `[plant.draw]` that picks a plant inside it.
+    fn uncertainty(&self, p: &PlantSection, model: &Model) -> Result<ParameterBox, ConfigError> {
+        let u = &p.uncertainty;
+        self.in_range("plant.uncertainty.mass", u.mass, 0.0, 0.99, "")?;
+        self.in_range("plant.uncertainty.inertia", u.inertia, 0.0, 0.99, "")?;
+        self.in_range("plant.uncertainty.com", u.com, 0.0, 1.0, " m")?;
+        self.in_range("plant.uncertainty.armature", u.armature, 0.0, 1.0, "")?;
+        self.in_range("plant.uncertainty.damping", u.damping, 0.0, 1.0, "")?;
+        self.in_range("plant.uncertainty.frictionloss", u.frictionloss, 0.0, 1.0, "")?;
+        let mut psi = ParameterBox::around(model, u.mass, u.com, u.inertia)
+            .map_err(|e| self.err("plant.uncertainty", e.message))?;
+        for (b, j) in psi.joints.iter_mut().zip(model.joints()) {
+            *b = JointBox::around(&j.dynamics, u.armature, u.damping, u.frictionloss);
+        }
+        for (k, l) in u.link.iter().enumerate() {
+            self.link_uncertainty(k, l, model, &mut psi)?;
+        }
+        if let Some(pl) = &p.payload {
+            psi.payload = Some(self.payload(pl)?);
+        }
+        psi.validate(model).map_err(|e| self.err("plant.uncertainty", e.to_string()))?;
+        self.draw(&p.draw, &psi)?;
+        Ok(psi)
+    }
+
+    /// `[[plant.uncertainty.link]]` number `k`: narrows or widens the box of one moving link
+    /// (its body's mass, centre of mass, inertia; its joint's armature, damping, frictionloss).
+    fn link_uncertainty(
+        &self,
+        k: usize,
+        l: &LinkUncertainty,
+        model: &Model,
+        psi: &mut ParameterBox,
+    ) -> Result<(), ConfigError> {
+        let key = |leaf: &str| format!("plant.uncertainty.link[{k}].{leaf}");
+        // The last joint that moves the link carries its inertia (an MJCF body with several
+        // joints has massless frames before it).
+        let Some(i) = model.joints().iter().rposition(|j| j.link == l.link) else {
+            let links: Vec<&str> = model.joints().iter().map(|j| j.link.as_str()).collect();
+            return Err(
+                self.err(&key("link"), format!("one of the moving links {}, got '{}'", links.join(", "), l.link))
+            );
+        };
+        let m0 = model.links()[i].mass;
+        let b = &mut psi.bodies[i];
+        if let Some(rel) = l.mass {
+            self.in_range(&key("mass"), rel, 0.0, 0.99, "")?;
+            b.mass = (m0 * (1.0 - rel), m0 * (1.0 + rel));
+        }
+        if let Some([lo, hi]) = l.mass_range {
+            if !(lo > 0.0 && hi >= lo && hi.is_finite()) {
+                return Err(self.err(&key("mass_range"), format!("0 < lo ≤ hi (kg), got [{lo}, {hi}]")));
+            }
+            b.mass = (lo, hi);
+        }
+        if let Some(c) = l.com {
+            b.com_half = self.in_range(&key("com"), c, 0.0, 1.0, " m")?;
+        }
+        if let Some(rel) = l.inertia {
+            self.in_range(&key("inertia"), rel, 0.0, 0.99, "")?;
+            b.inertia_scale = (1.0 - rel, 1.0 + rel);
+        }
+        let d = &model.joints()[i].dynamics;
+        let jb = &mut psi.joints[i];
+        let iv = |x: f64, r: f64| (x * (1.0 - r), x * (1.0 + r));
+        if let Some(rel) = l.armature {
+            jb.armature = iv(d.armature, self.in_range(&key("armature"), rel, 0.0, 1.0, "")?);
+        }
+        if let Some(rel) = l.damping {
+            jb.damping = iv(d.damping, self.in_range(&key("damping"), rel, 0.0, 1.0, "")?);
+        }
+        if let Some(rel) = l.frictionloss {
+            jb.frictionloss = iv(d.frictionloss, self.in_range(&key("frictionloss"), rel, 0.0, 1.0, "")?);
+        }
+        Ok(())
+    }
+
+    /// `[plant.payload]`: a mass range `0 ≤ lo ≤ hi`, a centre of mass and its range, a radius.
+    fn payload(&self, pl: &PayloadSection) -> Result<PayloadBox, ConfigError> {
+        let [lo, hi] = pl.mass;
+        if !(lo >= 0.0 && hi >= lo && hi.is_finite()) {
+            return Err(self.err("plant.payload.mass", format!("a range 0 ≤ lo ≤ hi (kg), got [{lo}, {hi}]")));
+        }
+        for c in pl.com {
+            self.finite("plant.payload.com", c)?;
+        }
+        self.in_range("plant.payload.com_range", pl.com_range, 0.0, 1.0, " m")?;
+        self.in_range("plant.payload.radius", pl.radius, 0.0, 1.0, " m")?;
+        Ok(PayloadBox {
+            mass: (lo, hi),
+            com_center: Vec3::new(pl.com[0], pl.com[1], pl.com[2]),
+            com_half: pl.com_range,
+            radius: pl.radius,
+        })
+    }
+
+    /// `[plant.draw]`: a corner names one bit per unit coordinate of Ψ (or lower/upper); an
+    /// explicit draw gives every unit coordinate in [0, 1].
+    fn draw(&self, d: &DrawSection, psi: &ParameterBox) -> Result<(), ConfigError> {
+        match d.mode {
+            DrawMode::Corner => {
+                let c = d.corner.as_deref().unwrap_or("");
+                if corner_coordinates(c, psi.dimension()).is_none() {
+                    return Err(self.err(
+                        "plant.draw.corner",
+                        format!("lower, upper or {} digits 0/1 (one per unit coordinate), got '{c}'", psi.dimension()),
+                    ));
+                }
+            }
+            DrawMode::Explicit => {
+                let uv = d.u.as_deref().unwrap_or(&[]);
+                if uv.len() != psi.dimension() || uv.iter().any(|x| !(0.0..=1.0).contains(x)) {
+                    return Err(self.err(
+                        "plant.draw.u",
+                        format!("{} unit coordinates in [0, 1] ({}), got {}", psi.dimension(), psi.layout(), uv.len()),
+                    ));
+                }
+            }
+            DrawMode::Uniform | DrawMode::Nominal => {}
+        }
+        Ok(())
+    }
+
+    /// `[plant.friction]`: viscous, Coulomb (with its smoothing velocity) and Gaz terms, each
+    /// per joint, non-negative, with a relative range < 1.
+    fn friction(&self, f: &FrictionSection, n: usize) -> Result<FrictionFigures, ConfigError> {
+        let viscous = match &f.viscous {
+            Some(c) => {
+                let v = self.per_joint("plant.friction.viscous.value", &c.value, n)?;
+                self.non_negative("plant.friction.viscous.value", &v)?;
+                self.in_range("plant.friction.viscous.range", c.range, 0.0, 0.99, "")?;
+                Some((v, c.range))
+            }
+            None => None,
+        };
+        let coulomb = match &f.coulomb {
+            Some(c) => {
+                let v = self.per_joint("plant.friction.coulomb.value", &c.value, n)?;
+                self.non_negative("plant.friction.coulomb.value", &v)?;
+                self.in_range("plant.friction.coulomb.range", c.range, 0.0, 0.99, "")?;
+                if !(c.smoothing > 0.0 && c.smoothing.is_finite()) {
+                    return Err(self.err(
+                        "plant.friction.coulomb.smoothing",
+                        format!("a velocity > 0 rad/s, got {}", c.smoothing),
+                    ));
+                }
+                Some((v, c.range, c.smoothing))
+            }
+            None => None,
+        };
+        let gaz = match &f.gaz {
+            Some(g) => {
+                let p1 = self.per_joint("plant.friction.gaz.phi1", &g.phi1, n)?;
+                let p2 = self.per_joint("plant.friction.gaz.phi2", &g.phi2, n)?;
+                let p3 = self.per_joint("plant.friction.gaz.phi3", &g.phi3, n)?;
+                self.non_negative("plant.friction.gaz.phi1", &p1)?;
+                self.non_negative("plant.friction.gaz.phi2", &p2)?;
+                self.in_range("plant.friction.gaz.range", g.range, 0.0, 0.99, "")?;
+                Some(([p1, p2, p3], g.range))
+            }
+            None => None,
+        };
+        Ok(FrictionFigures { viscous, coulomb, gaz })
+    }
+
+    /// `[plant.disturbance]`: constant, sinusoids and noise per joint, and the declared bound
+    /// `b ≥ ‖c‖ + Σ‖a_k‖ + ‖noise‖` (the worst case of the terms; that sum when not given).
+    fn disturbance(&self, dist: &DisturbanceSection, n: usize) -> Result<DisturbanceFigures, ConfigError> {
+        let constant = self.per_joint("plant.disturbance.constant", dist.constant.as_deref().unwrap_or(&[0.0]), n)?;
+        let noise = self.per_joint("plant.disturbance.noise", dist.noise.as_deref().unwrap_or(&[0.0]), n)?;
+        self.non_negative("plant.disturbance.noise", &noise)?;
+        let mut sinusoids = Vec::new();
+        for (k, s) in dist.sinusoid.iter().enumerate() {
+            let key = |leaf: &str| format!("plant.disturbance.sinusoid[{k}].{leaf}");
+            let a = self.per_joint(&key("amplitude"), &s.amplitude, n)?;
+            self.in_range(&key("frequency_hz"), s.frequency_hz, 0.0, 1e4, " Hz")?;
+            self.finite(&key("phase_rad"), s.phase_rad)?;
+            sinusoids.push((a, s.frequency_hz, s.phase_rad));
+        }
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let worst = norm(&constant) + sinusoids.iter().map(|(a, _, _)| norm(a)).sum::<f64>() + norm(&noise);
+        let bound = match dist.bound {
+            Some(b) if b.is_finite() && b >= worst - 1e-12 => b,
+            Some(b) => {
+                return Err(self.err(
+                    "plant.disturbance.bound",
+                    format!("a bound ≥ the worst case of the terms, {worst:.6} N·m, got {b}"),
+                ));
+            }
+            None => worst,
+        };
+        Ok(DisturbanceFigures { constant, sinusoids, noise, bound })
+    }
+
+    /// `[plant.sensor]`: the noise amplitudes and the encoder step in their ranges.
+    fn sensor(&self, s: &SensorSection) -> Result<(), ConfigError> {
+        self.in_range("plant.sensor.position_noise", s.position_noise, 0.0, 1.0, " rad")?;
+        self.in_range("plant.sensor.velocity_noise", s.velocity_noise, 0.0, 100.0, " rad/s")?;
+        self.in_range("plant.sensor.encoder_step", s.encoder_step, 0.0, 1.0, " rad")?;
+        Ok(())
+    }
+
+    /// `[controller]` gains: one number for all joints or one per joint, all `≥ 0` and finite,
+    /// `μ > 0` (Λ positive definite); the scalar gains finite `≥ 0`; the design bound `> 0`.
+    fn controller(&self, c: &ControllerSection, n: usize) -> Result<GainFigures, ConfigError> {
+        let mut gains: Vec<Vec<f64>> = Vec::new();
+        for (key, g) in [
+            ("controller.k_a", &c.k_a),
+            ("controller.k_c", &c.k_c),
+            ("controller.mu", &c.mu),
+            ("controller.design.k_a_max", &c.design.k_a_max),
+            ("controller.design.k_c_max", &c.design.k_c_max),
+            ("controller.design.mu_max", &c.design.mu_max),
+        ] {
+            let v = self.per_joint(key, g.values(), n)?;
+            if let Some(x) = v.iter().find(|x| !(**x >= 0.0)) {
+                return Err(self.err(key, format!("finite gains ≥ 0, got {x}")));
+            }
+            gains.push(v);
+        }
+        for (key, v) in [
+            ("controller.k_s", c.k_s),
+            ("controller.boundary_layer", c.boundary_layer),
+            ("controller.adaptation_gain", c.adaptation_gain),
+        ] {
+            if !(v >= 0.0 && v.is_finite()) {
+                return Err(self.err(key, format!("a finite gain ≥ 0, got {v}")));
+            }
+        }
+        if let Some(x) = gains[2].iter().find(|x| !(**x > 0.0)) {
+            return Err(
+                self.err("controller.mu", format!("μ > 0 for every joint (Λ must be positive definite), got {x}"))
+            );
+        }
+        if let Some(e) = c.design.e_bound
+            && !(e > 0.0 && e.is_finite())
+        {
+            return Err(self.err("controller.design.e_bound", format!("a bound > 0 rad, got {e}")));
+        }
+        let mut gains = gains.into_iter();
+        let mut next = || gains.next().unwrap_or_default();
+        let (k_a, k_c, mu) = (next(), next(), next());
+        Ok(GainFigures { k_a, k_c, mu, design_max: [next(), next(), next()] })
+    }
+
+    /// `[trajectory]` shapes: per-joint vectors and `n` values per waypoint (the trajectory
+    /// itself is built and checked by control/); returns `trajectory.file` resolved in `dir`.
+    fn trajectory(&self, t: &TrajectorySection, n: usize, dir: &Path) -> Result<Option<PathBuf>, ConfigError> {
+        for (key, v) in [
+            ("trajectory.amplitude", &t.amplitude),
+            ("trajectory.frequency_hz", &t.frequency_hz),
+            ("trajectory.phase_rad", &t.phase_rad),
+            ("trajectory.offset", &t.offset),
+        ] {
+            if let Some(v) = v {
+                self.per_joint(key, v, n)?;
+            }
+        }
+        if let Some(w) = &t.waypoints {
+            for (i, p) in w.iter().enumerate() {
+                if p.len() != n {
+                    return Err(self.err(
+                        "trajectory.waypoints",
+                        format!("{n} values per waypoint, waypoint {} has {}", i + 1, p.len()),
+                    ));
+                }
+            }
+        }
+        Ok(t.file.as_ref().map(|f| relative(dir, f)))
+    }
+
+    /// `[timing]`: the priority (1..=99, 0 none), a CPU of this machine, a dedicated core only
+    /// with the spin wait, a spin window within the period `period_s`.
+    fn timing(&self, tm: &TimingSection, period_s: f64) -> Result<(), ConfigError> {
+        if !(1..=99).contains(&tm.priority) && tm.priority != 0 {
+            return Err(
+                self.err("timing.priority", format!("a SCHED_FIFO priority 1..=99 (0: none), got {}", tm.priority))
+            );
+        }
+        let cpus = std::thread::available_parallelism().map(|c| c.get()).unwrap_or(1);
+        if let Some(c) = tm.cpu
+            && c >= cpus
+        {
+            return Err(self.err("timing.cpu", format!("a CPU of this machine, 0..={}, got {c}", cpus - 1)));
+        }
+        if tm.dedicated_core && tm.wait != WaitStrategy::Spin {
+            return Err(self.err(
+                "timing.dedicated_core",
+                "a dedicated core spins the whole period: it needs wait = \"spin\"".to_string(),
+            ));
+        }
+        if tm.spin_us as f64 > period_s * 1e6 {
+            return Err(self.err(
+                "timing.spin_us",
+                format!("a spin window ≤ the period ({} µs), got {}", period_s * 1e6, tm.spin_us),
+            ));
+        }
+        Ok(())
+    }
+
+    /// `[safety]`: damping `≥ 0`, torque and rate limits `> 0` per joint, the envelope margin
+    /// in range, at least one stale period and one miss before a fault.
+    fn safety(&self, sf: &SafetySection, n: usize) -> Result<(), ConfigError> {
+        if let Some(d) = &sf.damping {
+            self.non_negative("safety.damping", &self.per_joint("safety.damping", d, n)?)?;
+        }
+        if let Some(d) = &sf.torque_limit {
+            self.positive_limits("safety.torque_limit", d, n, "N·m")?;
+        }
+        if let Some(d) = &sf.torque_rate_limit {
+            self.positive_limits("safety.torque_rate_limit", d, n, "N·m/s")?;
+        }
+        self.in_range("safety.envelope_margin", sf.envelope_margin, 0.0, 1e6, "")?;
+        if sf.stale_periods == 0 || sf.max_consecutive_misses == 0 {
+            return Err(self.err("safety", "stale_periods and max_consecutive_misses ≥ 1"));
+        }
+        Ok(())
+    }
+
+    /// `[service]`: the metrics address is `HOST:PORT` or a port.
+    fn service(&self, s: &ServiceSection) -> Result<(), ConfigError> {
+        if let Some(m) = &s.metrics
+            && !metrics_address_ok(m)
+        {
+            return Err(self.err(
+                "service.metrics",
+                format!("an address HOST:PORT (e.g. \"127.0.0.1:9464\") or a port number, got {m:?}"),
+            ));
+        }
+        Ok(())
     }
 }
 

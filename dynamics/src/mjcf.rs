@@ -310,7 +310,9 @@ fn z_axis_matrix(z: &Vec3) -> Mat3 {
 }
 
 /// Parses MJCF text and extracts the chain selected by `opts`; `origin` names the source in
-/// errors (`origin:line: element: …`).
+/// errors (`origin:line: element: …`). The steps: the sections and `<compiler>`/`<option>`,
+/// the default classes, the body tree, the actuators' effort limits, the keyframes, the
+/// locks, then the chain from base to tip as segments of [`Model::from_segments`].
 pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, ModelError> {
     let doc = Document::parse(text).map_err(|e| {
         let p = e.pos();
@@ -334,10 +336,57 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
         return Err(cx.err(&root, "expected the root element <mujoco>"));
     }
     let sections: Vec<Node> = root.children().filter(Node::is_element).collect();
+    let gravity = read_sections(&mut cx, &sections)?;
+    // Defaults: the outermost <default> is "main"; nested ones inherit.
+    for s in sections.iter().filter(|s| s.has_tag_name("default")) {
+        let parent = cx.classes.get("main").cloned().unwrap_or_default();
+        defaults(&mut cx, s, "main", parent)?;
+    }
+    cx.classes.entry("main").or_default();
+    let (bodies, qpos, joint_order) = body_tree(&cx, &sections)?;
+    let (names, joint_body) = index_names(&bodies, origin)?;
+    let mut effort: HashMap<String, f64> = HashMap::new();
+    for s in sections.iter().filter(|s| s.has_tag_name("actuator")) {
+        for a in s.children().filter(Node::is_element) {
+            actuator(&cx, &a, &joint_body, &mut effort)?;
+        }
+    }
+    let keys = keyframes(&cx, &sections, qpos, &joint_order)?;
+    let locks = locks(opts, &bodies, &joint_body, origin)?;
+    let model_name = root.attribute("model").unwrap_or("mjcf");
+    let chain = Chain { bodies: &bodies, names: &names, locks: &locks, origin };
+    let (base, tip) = chain.ends(opts)?;
+    let g = match opts.gravity {
+        Some(g) => Vec3::new(g[0], g[1], g[2]),
+        None => chain.world_to_base(base)?.rot * gravity,
+    };
+    let segments = chain.segments(&chain.path(base, tip), tip, &effort)?;
+    let model = Model::from_segments(model_name, &bodies[base].name, &segments, g).map_err(|e| e.in_file(origin))?;
+    // Keyframes of the chain's joints.
+    let chain_qpos: Vec<usize> = model
+        .joints()
+        .iter()
+        .map(|j| {
+            let (bi, k) = joint_body[&j.name];
+            bodies[bi].joints[k].qpos
+        })
+        .collect();
+    let keyframes = keys.into_iter().map(|(name, q)| (name, chain_qpos.iter().map(|&i| q[i]).collect())).collect();
+    let model = model.with_keyframes(keyframes);
+    match &opts.armature {
+        Some(a) => model.with_armature(a).map_err(|e| e.in_file(origin)),
+        None => Ok(model),
+    }
+}
+
+/// Reads `<compiler>` into `cx` and returns `<option>`'s gravity (world frame; zero with
+/// `<flag gravity="disable"/>`); refuses `<include>`, non-empty `<tendon>`/`<equality>` and
+/// unknown sections.
+fn read_sections(cx: &mut Ctx, sections: &[Node]) -> Result<Vec3, ModelError> {
     let mut gravity = Vec3::new(DEFAULT_GRAVITY[0], DEFAULT_GRAVITY[1], DEFAULT_GRAVITY[2]);
-    for s in &sections {
+    for s in sections {
         match s.tag_name().name() {
-            "compiler" => compiler(&mut cx, s)?,
+            "compiler" => compiler(cx, s)?,
             "option" => {
                 if let Some(g) = s.attribute("gravity") {
                     gravity = cx.vec3(s, "gravity", (g, cx.line(s)))?;
@@ -375,14 +424,12 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
             }
         }
     }
-    // Defaults: the outermost <default> is "main"; nested ones inherit.
-    for s in sections.iter().filter(|s| s.has_tag_name("default")) {
-        let parent = cx.classes.get("main").cloned().unwrap_or_default();
-        defaults(&mut cx, s, "main", parent)?;
-    }
-    cx.classes.entry("main").or_default();
+    Ok(gravity)
+}
 
-    // The body tree. Body 0 is the world.
+/// The body tree of every `<worldbody>` (body 0 is the world), with the number of qpos
+/// entries and the joint names in qpos order.
+fn body_tree(cx: &Ctx, sections: &[Node]) -> Result<(Vec<Body>, usize, Vec<String>), ModelError> {
     let mut bodies = vec![Body {
         name: "world".into(),
         element: "<worldbody>".into(),
@@ -397,8 +444,17 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
     let mut qpos = 0usize;
     let mut joint_order: Vec<String> = Vec::new();
     for w in sections.iter().filter(|s| s.has_tag_name("worldbody")) {
-        body_children(&cx, w, 0, Transform::identity(), "main", &mut bodies, &mut qpos, &mut joint_order)?;
+        body_children(cx, w, 0, Transform::identity(), "main", &mut bodies, &mut qpos, &mut joint_order)?;
     }
+    Ok((bodies, qpos, joint_order))
+}
+
+/// Body name → index, and joint name → (body, index in the body); names must be unique.
+#[allow(clippy::type_complexity)] // the two indices, named in the doc
+fn index_names<'b>(
+    bodies: &'b [Body],
+    origin: &str,
+) -> Result<(HashMap<&'b str, usize>, HashMap<String, (usize, usize)>), ModelError> {
     let mut names: HashMap<&str, usize> = HashMap::new();
     for (i, b) in bodies.iter().enumerate() {
         if names.insert(b.name.as_str(), i).is_some() {
@@ -413,16 +469,17 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
             }
         }
     }
+    Ok((names, joint_body))
+}
 
-    // Effort limits from the actuators.
-    let mut effort: HashMap<String, f64> = HashMap::new();
-    for s in sections.iter().filter(|s| s.has_tag_name("actuator")) {
-        for a in s.children().filter(Node::is_element) {
-            actuator(&cx, &a, &joint_body, &mut effort)?;
-        }
-    }
-
-    // Keyframes, in qpos order.
+/// The `<key>`s of every `<keyframe>` (unnamed ones are `key<k>`), each `qpos` of `qpos`
+/// values in the file's joint order `joint_order`.
+fn keyframes(
+    cx: &Ctx,
+    sections: &[Node],
+    qpos: usize,
+    joint_order: &[String],
+) -> Result<Vec<(String, Vec<f64>)>, ModelError> {
     let mut keys: Vec<(String, Vec<f64>)> = Vec::new();
     for s in sections.iter().filter(|s| s.has_tag_name("keyframe")) {
         for key in s.children().filter(Node::is_element) {
@@ -446,8 +503,17 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
             }
         }
     }
+    Ok(keys)
+}
 
-    // Locks.
+/// The locked joints of `opts.lock` with their values: each a joint of the file, held at a
+/// finite value inside its range.
+fn locks<'o>(
+    opts: &'o MjcfOptions,
+    bodies: &[Body],
+    joint_body: &HashMap<String, (usize, usize)>,
+    origin: &str,
+) -> Result<HashMap<&'o str, f64>, ModelError> {
     let mut locks: HashMap<&str, f64> = HashMap::new();
     for (name, value) in &opts.lock {
         let Some(&(bi, k)) = joint_body.get(name) else {
@@ -470,126 +536,45 @@ pub fn from_str(text: &str, origin: &str, opts: &MjcfOptions) -> Result<Model, M
         }
         locks.insert(name.as_str(), *value);
     }
-    let model_name = root.attribute("model").unwrap_or("mjcf");
-    let chain = Chain { bodies: &bodies, names: &names, locks: &locks, origin };
-    let (base, tip) = chain.ends(opts)?;
-    let path = chain.path(base, tip);
+    Ok(locks)
+}
 
-    // Gravity in the base frame: the base must be welded to the world.
-    let mut x_world_base = Transform::identity();
-    {
-        let mut up = Vec::new();
-        let mut b = base;
-        while let Some(p) = bodies[b].parent {
-            up.push(b);
-            b = p;
-        }
-        for &b in up.iter().rev() {
-            x_world_base = chain.rigid_transform(b, "base", base)?.compose(&x_world_base);
-        }
-    }
-    let g = match opts.gravity {
-        Some(g) => Vec3::new(g[0], g[1], g[2]),
-        None => x_world_base.rot * gravity,
+/// The moving segment of joint `j` of body `link`, whose frame so far is `cur`, and the
+/// transform that remains after it: the segment's origin is `P · cur` with `P` the pose
+/// `(Rot(a, −ref), p)` of a hinge or `(I, −a ref)` of a slide; `(I, −p)` remains after a hinge
+/// (its rotation is about `p`), nothing after a slide. The effort limit is the actuators' sum
+/// capped by the joint's `actuatorfrcrange`, none unless `> 0`.
+fn joint_segment(j: &JointSpec, link: &str, cur: &Transform, effort: &HashMap<String, f64>) -> (Segment, Transform) {
+    let (pre, post) = match j.kind {
+        Kind::Hinge => (
+            Transform::from_pose(&axis_angle(&j.axis, -j.reference), &j.pos),
+            Transform::from_pose(&Mat3::identity(), &-j.pos),
+        ),
+        Kind::Slide => (Transform::from_pose(&Mat3::identity(), &(j.axis * -j.reference)), Transform::identity()),
     };
-
-    let on_path: HashSet<usize> = path.iter().copied().collect();
-    let mut segments: Vec<Segment> = Vec::new();
-    // ˢX_P: from the last segment's frame to the frame of the body whose children come next.
-    let mut offset = Transform::identity();
-    for &bi in &path {
-        let b = &bodies[bi];
-        // Before the first moving joint everything is welded to the base and carries no dynamics.
-        let moves = segments.iter().any(|s| s.kind != SegmentJoint::Fixed) || b.joints.iter().any(|j| chain.moving(j));
-        let inertia = if moves { chain.rigid_inertia(bi, &on_path, tip)? } else { Inertia::zero() };
-        let mut cur = b.pose.compose(&offset);
-        let mut last_moving: Option<usize> = None;
-        for j in &b.joints {
-            if let Some(&v) = locks.get(j.name.as_str()) {
-                cur = joint_motion(j, v).compose(&cur);
-                continue;
-            }
-            let (pre, post) = match j.kind {
-                Kind::Hinge => (
-                    Transform::from_pose(&axis_angle(&j.axis, -j.reference), &j.pos),
-                    Transform::from_pose(&Mat3::identity(), &-j.pos),
-                ),
-                Kind::Slide => {
-                    (Transform::from_pose(&Mat3::identity(), &(j.axis * -j.reference)), Transform::identity())
-                }
-            };
-            let limits = JointLimits {
-                position: j.range,
-                velocity: None,
-                effort: match (effort.get(&j.name), j.actuator_range) {
-                    (Some(&e), Some(c)) => Some(e.min(c)),
-                    (Some(&e), None) => Some(e),
-                    (None, c) => c,
-                }
-                .filter(|e| *e > 0.0),
-            };
-            segments.push(Segment {
-                joint: j.name.clone(),
-                kind: match j.kind {
-                    Kind::Hinge => SegmentJoint::Revolute(j.axis),
-                    Kind::Slide => SegmentJoint::Prismatic(j.axis),
-                },
-                origin: pre.compose(&cur),
-                link: b.name.clone(),
-                inertia: Inertia::zero(),
-                limits,
-                dynamics: j.dynamics,
-            });
-            last_moving = Some(segments.len() - 1);
-            cur = post;
+    let limits = JointLimits {
+        position: j.range,
+        velocity: None,
+        effort: match (effort.get(&j.name), j.actuator_range) {
+            (Some(&e), Some(c)) => Some(e.min(c)),
+            (Some(&e), None) => Some(e),
+            (None, c) => c,
         }
-        match last_moving {
-            Some(k) => {
-                segments[k].inertia = inertia.expressed_in_parent(&cur);
-                if bi == tip && cur != Transform::identity() {
-                    // The tip frame is the body's frame, not the last joint's.
-                    segments.push(Segment {
-                        joint: format!("{}_frame", b.name),
-                        kind: SegmentJoint::Fixed,
-                        origin: cur,
-                        link: b.name.clone(),
-                        inertia: Inertia::zero(),
-                        limits: JointLimits::default(),
-                        dynamics: JointDynamics::default(),
-                    });
-                }
-                offset = cur;
-            }
-            None => {
-                segments.push(Segment {
-                    joint: format!("{}_weld", b.name),
-                    kind: SegmentJoint::Fixed,
-                    origin: cur,
-                    link: b.name.clone(),
-                    inertia,
-                    limits: JointLimits::default(),
-                    dynamics: JointDynamics::default(),
-                });
-                offset = Transform::identity();
-            }
-        }
-    }
-    let model = Model::from_segments(model_name, &bodies[base].name, &segments, g).map_err(|e| e.in_file(origin))?;
-    // Keyframes of the chain's joints.
-    let chain_qpos: Vec<usize> = model
-        .joints()
-        .iter()
-        .map(|j| {
-            let (bi, k) = joint_body[&j.name];
-            bodies[bi].joints[k].qpos
-        })
-        .collect();
-    let keyframes = keys.into_iter().map(|(name, q)| (name, chain_qpos.iter().map(|&i| q[i]).collect())).collect();
-    let model = model.with_keyframes(keyframes);
-    match &opts.armature {
-        Some(a) => model.with_armature(a).map_err(|e| e.in_file(origin)),
-        None => Ok(model),
-    }
+        .filter(|e| *e > 0.0),
+    };
+    let segment = Segment {
+        joint: j.name.clone(),
+        kind: match j.kind {
+            Kind::Hinge => SegmentJoint::Revolute(j.axis),
+            Kind::Slide => SegmentJoint::Prismatic(j.axis),
+        },
+        origin: pre.compose(cur),
+        link: link.to_string(),
+        inertia: Inertia::zero(),
+        limits,
+        dynamics: j.dynamics,
+    };
+    (segment, post)
 }
 
 /// `T(p) Rot(a, v − ref) T(−p)` (hinge) or `T(a (v − ref))` (slide) as ᴮ'X_B: the motion of a
@@ -855,7 +840,111 @@ fn inertial_of(cx: &Ctx, n: &Node) -> Result<Inertia, ModelError> {
     Ok(inertia)
 }
 
-/// `<joint>` with its class defaults.
+/// A `<joint>`'s attributes: its own, else its class's (`class`, or the body's childclass).
+struct JointAttrs<'c, 'a> {
+    cx: &'c Ctx<'a>,
+    n: &'c Node<'a, 'a>,
+    slot: Option<&'c Attrs<'a>>,
+}
+
+impl<'a> JointAttrs<'_, 'a> {
+    /// The attribute's value and line.
+    fn get(&self, a: &str) -> Option<(&'a str, u32)> {
+        self.cx.get(self.n, self.slot, a)
+    }
+
+    /// A one-number attribute, if given.
+    fn scalar(&self, a: &str) -> Result<Option<f64>, ModelError> {
+        match self.get(a) {
+            Some(v) => Ok(Some(self.cx.numbers(self.n, a, v, 1)?[0])),
+            None => Ok(None),
+        }
+    }
+
+    /// A `*limited` flag: `true`, `false`, or `auto` (the default: limited when `<compiler
+    /// autolimits>` is on and the range is `given`).
+    fn limited(&self, flag: &str, given: bool) -> Result<bool, ModelError> {
+        match self.get(flag) {
+            Some(("true", _)) => Ok(true),
+            Some(("false", _)) => Ok(false),
+            Some(("auto", _)) | None => Ok(self.cx.autolimits && given),
+            Some((v, l)) => Err(self.cx.err_at(
+                l,
+                format!("{} {flag}", element_name(self.n)),
+                format!("expected true, false or auto, got '{v}'"),
+            )),
+        }
+    }
+
+    /// `type`: hinge (the default) or slide; ball and free joints are refused.
+    fn kind(&self) -> Result<Kind, ModelError> {
+        match self.get("type").map(|v| v.0) {
+            None | Some("hinge") => Ok(Kind::Hinge),
+            Some("slide") => Ok(Kind::Slide),
+            Some(t @ ("ball" | "free")) => Err(self.cx.err(
+                self.n,
+                format!("type: expected hinge or slide, got {t} (ball and free joints are not supported)"),
+            )),
+            Some(t) => Err(self.cx.err(self.n, format!("type: expected hinge or slide, got '{t}'"))),
+        }
+    }
+
+    /// The position range `lower < upper` (in radians or metres per `to_unit`) when the
+    /// joint is limited; a limited joint without a range is an error.
+    fn range(&self, to_unit: impl Fn(f64) -> f64) -> Result<Option<(f64, f64)>, ModelError> {
+        let (cx, n) = (self.cx, self.n);
+        match self.get("range") {
+            Some(v) if self.limited("limited", true)? => {
+                let r = cx.numbers(n, "range", v, 2)?;
+                let (lo, hi) = (to_unit(r[0]), to_unit(r[1]));
+                if !(lo < hi) {
+                    return Err(cx.err_at(
+                        v.1,
+                        format!("{} range", element_name(n)),
+                        format!("expected lower < upper, got {} {}", r[0], r[1]),
+                    ));
+                }
+                Ok(Some((lo, hi)))
+            }
+            Some(_) => Ok(None),
+            None => {
+                if self.get("limited").map(|v| v.0) == Some("true") {
+                    return Err(cx.err(n, "range: expected a range for a limited joint"));
+                }
+                Ok(None)
+            }
+        }
+    }
+
+    /// Armature, damping and frictionloss (default 0, each `≥ 0`); a non-zero `stiffness`
+    /// (a joint spring, not modelled) is refused.
+    fn dynamics(&self) -> Result<JointDynamics, ModelError> {
+        if let Some(s) = self.scalar("stiffness")?
+            && s != 0.0
+        {
+            return Err(self
+                .cx
+                .err(self.n, format!("stiffness: expected 0 (a joint spring is not modelled), got {s}")));
+        }
+        let dynamics = JointDynamics {
+            armature: self.scalar("armature")?.unwrap_or(0.0),
+            damping: self.scalar("damping")?.unwrap_or(0.0),
+            frictionloss: self.scalar("frictionloss")?.unwrap_or(0.0),
+        };
+        for (key, v) in
+            [("armature", dynamics.armature), ("damping", dynamics.damping), ("frictionloss", dynamics.frictionloss)]
+        {
+            if v < 0.0 {
+                return Err(self.cx.err(self.n, format!("{key}: expected a value ≥ 0, got {v}")));
+            }
+        }
+        Ok(dynamics)
+    }
+}
+
+/// The `<joint>` number `k` of `body` (`qpos` its index in the file's qpos): kind, axis
+/// (normalised, default z), pos, `ref` and range (degrees converted for a hinge), the
+/// actuator force range `max |actuatorfrcrange|`, and the joint dynamics.
 fn joint<'a>(
     cx: &Ctx<'a>,
     n: &Node<'a, 'a>,
@@ -868,95 +957,31 @@ fn joint<'a>(
     let Some(cls) = cx.classes.get(class) else {
         return Err(cx.err(n, format!("class: expected a <default> class, got '{class}'")));
     };
-    let slot = Some(&cls.joint);
-    let get = |a: &str| cx.get(n, slot, a);
-    let kind = match get("type").map(|v| v.0) {
-        None | Some("hinge") => Kind::Hinge,
-        Some("slide") => Kind::Slide,
-        Some(t @ ("ball" | "free")) => {
-            return Err(
-                cx.err(n, format!("type: expected hinge or slide, got {t} (ball and free joints are not supported)"))
-            );
-        }
-        Some(t) => return Err(cx.err(n, format!("type: expected hinge or slide, got '{t}'"))),
-    };
+    let at = JointAttrs { cx, n, slot: Some(&cls.joint) };
+    let kind = at.kind()?;
     let name = n.attribute("name").map_or_else(|| format!("{body}_joint{k}"), str::to_string);
-    let scalar = |a: &str| -> Result<Option<f64>, ModelError> {
-        match get(a) {
-            Some(v) => Ok(Some(cx.numbers(n, a, v, 1)?[0])),
-            None => Ok(None),
-        }
-    };
-    let axis = match get("axis") {
+    let axis = match at.get("axis") {
         Some(v) => cx.vec3(n, "axis", v)?,
         None => Vec3::z(),
     };
     if axis.norm() < 1e-12 {
         return Err(cx.err(n, "axis: expected a non-zero axis x y z"));
     }
-    let pos = match get("pos") {
+    let pos = match at.get("pos") {
         Some(v) => cx.vec3(n, "pos", v)?,
         None => Vec3::zeros(),
     };
     let to_unit = |x: f64| if kind == Kind::Hinge { cx.angle(x) } else { x };
-    let reference = to_unit(scalar("ref")?.unwrap_or(0.0));
-    let limited = |flag: &str, given: bool| -> Result<bool, ModelError> {
-        match get(flag) {
-            Some(("true", _)) => Ok(true),
-            Some(("false", _)) => Ok(false),
-            Some(("auto", _)) | None => Ok(cx.autolimits && given),
-            Some((v, l)) => Err(cx.err_at(
-                l,
-                format!("{} {flag}", element_name(n)),
-                format!("expected true, false or auto, got '{v}'"),
-            )),
-        }
-    };
-    let range = match get("range") {
-        Some(v) if limited("limited", true)? => {
-            let r = cx.numbers(n, "range", v, 2)?;
-            let (lo, hi) = (to_unit(r[0]), to_unit(r[1]));
-            if !(lo < hi) {
-                return Err(cx.err_at(
-                    v.1,
-                    format!("{} range", element_name(n)),
-                    format!("expected lower < upper, got {} {}", r[0], r[1]),
-                ));
-            }
-            Some((lo, hi))
-        }
-        Some(_) => None,
-        None => {
-            if get("limited").map(|v| v.0) == Some("true") {
-                return Err(cx.err(n, "range: expected a range for a limited joint"));
-            }
-            None
-        }
-    };
-    let actuator_range = match get("actuatorfrcrange") {
-        Some(v) if limited("actuatorfrclimited", true)? => {
+    let reference = to_unit(at.scalar("ref")?.unwrap_or(0.0));
+    let range = at.range(to_unit)?;
+    let actuator_range = match at.get("actuatorfrcrange") {
+        Some(v) if at.limited("actuatorfrclimited", true)? => {
             let r = cx.numbers(n, "actuatorfrcrange", v, 2)?;
             Some(r[0].abs().max(r[1].abs()))
         }
         _ => None,
     };
-    if let Some(s) = scalar("stiffness")?
-        && s != 0.0
-    {
-        return Err(cx.err(n, format!("stiffness: expected 0 (a joint spring is not modelled), got {s}")));
-    }
-    let dynamics = JointDynamics {
-        armature: scalar("armature")?.unwrap_or(0.0),
-        damping: scalar("damping")?.unwrap_or(0.0),
-        frictionloss: scalar("frictionloss")?.unwrap_or(0.0),
-    };
-    for (key, v) in
-        [("armature", dynamics.armature), ("damping", dynamics.damping), ("frictionloss", dynamics.frictionloss)]
-    {
-        if v < 0.0 {
-            return Err(cx.err(n, format!("{key}: expected a value ≥ 0, got {v}")));
-        }
-    }
+    let dynamics = at.dynamics()?;
     Ok(JointSpec {
         element: element_name(n),
         name,
@@ -1040,6 +1065,75 @@ struct Chain<'a> {
 }
 
 impl Chain<'_> {
+    /// `ᵇX_W`: world → base transform, the product of the rigid poses from the world down
+    /// to `base` (the base must be welded to the world; gravity is expressed through it).
+    fn world_to_base(&self, base: usize) -> Result<Transform, ModelError> {
+        let mut x_world_base = Transform::identity();
+        let mut up = Vec::new();
+        let mut b = base;
+        while let Some(p) = self.bodies[b].parent {
+            up.push(b);
+            b = p;
+        }
+        for &b in up.iter().rev() {
+            x_world_base = self.rigid_transform(b, "base", base)?.compose(&x_world_base);
+        }
+        Ok(x_world_base)
+    }
+
+    /// The segments of the chain along `path` (base to `tip`): every moving joint, a weld per
+    /// body without one, a tip frame where the tip body's frame is not its last joint's.
+    /// `effort` holds the actuators' limits by joint name.
+    fn segments(&self, path: &[usize], tip: usize, effort: &HashMap<String, f64>) -> Result<Vec<Segment>, ModelError> {
+        let on_path: HashSet<usize> = path.iter().copied().collect();
+        let mut segments: Vec<Segment> = Vec::new();
+        // ˢX_P: from the last segment's frame to the frame of the body whose children come next.
+        let mut offset = Transform::identity();
+        for &bi in path {
+            let b = &self.bodies[bi];
+            // Before the first moving joint everything is welded to the base and carries no dynamics.
+            let moves =
+                segments.iter().any(|s| s.kind != SegmentJoint::Fixed) || b.joints.iter().any(|j| self.moving(j));
+            let inertia = if moves { self.rigid_inertia(bi, &on_path, tip)? } else { Inertia::zero() };
+            let mut cur = b.pose.compose(&offset);
+            let mut last_moving: Option<usize> = None;
+            for j in &b.joints {
+                if let Some(&v) = self.locks.get(j.name.as_str()) {
+                    cur = joint_motion(j, v).compose(&cur);
+                    continue;
+                }
+                let (segment, post) = joint_segment(j, &b.name, &cur, effort);
+                segments.push(segment);
+                last_moving = Some(segments.len() - 1);
+                cur = post;
+            }
+            let fixed = |joint: String, origin: Transform, inertia: Inertia| Segment {
+                joint,
+                kind: SegmentJoint::Fixed,
+                origin,
+                link: b.name.clone(),
+                inertia,
+                limits: JointLimits::default(),
+                dynamics: JointDynamics::default(),
+            };
+            match last_moving {
+                Some(k) => {
+                    segments[k].inertia = inertia.expressed_in_parent(&cur);
+                    if bi == tip && cur != Transform::identity() {
+                        // The tip frame is the body's frame, not the last joint's.
+                        segments.push(fixed(format!("{}_frame", b.name), cur, Inertia::zero()));
+                    }
+                    offset = cur;
+                }
+                None => {
+                    segments.push(fixed(format!("{}_weld", b.name), cur, inertia));
+                    offset = Transform::identity();
+                }
+            }
+        }
+        Ok(segments)
+    }
+
     fn moving(&self, j: &JointSpec) -> bool {
         !self.locks.contains_key(j.name.as_str())
     }

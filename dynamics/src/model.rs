@@ -248,6 +248,52 @@ pub struct Model {
     keyframes: Vec<(String, Vec<f64>)>,
 }
 
+/// Checks one segment (a physical inertia, a finite origin) and returns its joint's unit
+/// axis `a / ‖a‖` (`None` for a fixed segment; a zero or non-finite axis is an error).
+fn segment_axis(s: &Segment) -> Result<Option<Vec3>, ModelError> {
+    let element = format!("joint '{}'", s.joint);
+    s.inertia.check_physical(true).map_err(|m| ModelError::new(format!("link '{}'", s.link), m))?;
+    let origin_ok = s.origin.trans.iter().chain(s.origin.rot.iter()).all(|v| v.is_finite());
+    if !origin_ok {
+        return Err(ModelError::new(element, "origin must be finite numbers"));
+    }
+    match s.kind {
+        SegmentJoint::Revolute(a) | SegmentJoint::Prismatic(a) => {
+            let n = a.norm();
+            if !n.is_finite() || n < 1e-9 {
+                return Err(ModelError::new(element, "axis must be a non-zero finite 3-vector"));
+            }
+            Ok(Some(a / n))
+        }
+        SegmentJoint::Fixed => Ok(None),
+    }
+}
+
+/// Checks a chain built from segments: 1 to [`MAX_JOINTS`] moving joints, every body's
+/// merged inertia physical (massless only where [`massless_allowed`]), finite gravity,
+/// unique joint names.
+fn check_chain(joints: &[Joint], links: &[Inertia], gravity: &Vec3) -> Result<(), ModelError> {
+    if joints.is_empty() {
+        return Err(ModelError::new("chain", "at least one moving (revolute or prismatic) joint"));
+    }
+    if joints.len() > MAX_JOINTS {
+        return Err(ModelError::new("chain", format!("at most {MAX_JOINTS} moving joints, found {}", joints.len())));
+    }
+    for (i, (j, b)) in joints.iter().zip(links).enumerate() {
+        b.check_physical(massless_allowed(joints, i))
+            .map_err(|m| ModelError::new(format!("link '{}' (moved by joint '{}')", j.link, j.name), m))?;
+    }
+    if !gravity.iter().all(|g| g.is_finite()) {
+        return Err(ModelError::new("gravity", "three finite numbers (m/s²)"));
+    }
+    let mut names: Vec<&str> = joints.iter().map(|j| j.name.as_str()).collect();
+    names.sort_unstable();
+    if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+        return Err(ModelError::new(format!("joint '{}'", w[0]), "joint names must be unique"));
+    }
+    Ok(())
+}
+
 /// The default gravity: −9.81 m/s² along the base z axis.
 pub const DEFAULT_GRAVITY: [f64; 3] = [0.0, 0.0, -9.81];
 
@@ -269,22 +315,7 @@ impl Model {
         let mut pending = Transform::identity();
         let mut tip_link = base_link.to_string();
         for s in segments {
-            let element = format!("joint '{}'", s.joint);
-            s.inertia.check_physical(true).map_err(|m| ModelError::new(format!("link '{}'", s.link), m))?;
-            let origin_ok = s.origin.trans.iter().chain(s.origin.rot.iter()).all(|v| v.is_finite());
-            if !origin_ok {
-                return Err(ModelError::new(element, "origin must be finite numbers"));
-            }
-            let axis = match s.kind {
-                SegmentJoint::Revolute(a) | SegmentJoint::Prismatic(a) => {
-                    let n = a.norm();
-                    if !n.is_finite() || n < 1e-9 {
-                        return Err(ModelError::new(element, "axis must be a non-zero finite 3-vector"));
-                    }
-                    Some(a / n)
-                }
-                SegmentJoint::Fixed => None,
-            };
+            let axis = segment_axis(s)?;
             // The frame of this segment's link, relative to the current body frame.
             let link_in_body = s.origin.compose(&pending);
             match (s.kind, axis) {
@@ -316,27 +347,7 @@ impl Model {
             }
             tip_link = s.link.clone();
         }
-        if joints.is_empty() {
-            return Err(ModelError::new("chain", "at least one moving (revolute or prismatic) joint"));
-        }
-        if joints.len() > MAX_JOINTS {
-            return Err(ModelError::new(
-                "chain",
-                format!("at most {MAX_JOINTS} moving joints, found {}", joints.len()),
-            ));
-        }
-        for (i, (j, b)) in joints.iter().zip(&links).enumerate() {
-            b.check_physical(massless_allowed(&joints, i))
-                .map_err(|m| ModelError::new(format!("link '{}' (moved by joint '{}')", j.link, j.name), m))?;
-        }
-        if !gravity.iter().all(|g| g.is_finite()) {
-            return Err(ModelError::new("gravity", "three finite numbers (m/s²)"));
-        }
-        let mut names: Vec<&str> = joints.iter().map(|j| j.name.as_str()).collect();
-        names.sort_unstable();
-        if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-            return Err(ModelError::new(format!("joint '{}'", w[0]), "joint names must be unique"));
-        }
+        check_chain(&joints, &links, &gravity)?;
         let bodies = links.clone();
         let armature = joint_vector(&joints.iter().map(|j| j.dynamics.armature).collect::<Vec<_>>());
         Ok(Model {

@@ -65,268 +65,331 @@ fn link_inertia(l: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     Ok(inertia)
 }
 
-/// Parses URDF text and extracts the chain selected by `opts`.
+/// Parses URDF text and extracts the chain selected by `opts`: the link tree, the locks, the
+/// base (given or the unique root), the tip (given, the only leaf, or the end of the only
+/// moving branch), each link's rigidly attached inertia, then one segment per joint from base
+/// to tip.
 pub fn from_str(text: &str, opts: &UrdfOptions) -> Result<Model, ModelError> {
     let robot = urdf_rs::read_from_string(text)
         .map_err(|e| ModelError::new("<robot>", format!("well-formed URDF XML: {e}")))?;
-    let mut link_index: HashMap<&str, usize> = HashMap::new();
-    for (i, l) in robot.links.iter().enumerate() {
-        if link_index.insert(l.name.as_str(), i).is_some() {
-            return Err(ModelError::new(format!("link '{}'", l.name), "link names must be unique"));
-        }
-    }
-    let mut joint_index: HashMap<&str, usize> = HashMap::new();
-    let mut parent_of: HashMap<&str, usize> = HashMap::new();
-    let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
-    for (i, j) in robot.joints.iter().enumerate() {
-        let element = || format!("joint '{}'", j.name);
-        if joint_index.insert(j.name.as_str(), i).is_some() {
-            return Err(ModelError::new(element(), "joint names must be unique"));
-        }
-        for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
-            if !link_index.contains_key(l.as_str()) {
-                return Err(ModelError::new(element(), format!("{role} link '{l}' is not defined by any <link>")));
-            }
-        }
-        if let Some(prev) = parent_of.insert(j.child.link.as_str(), i) {
-            return Err(ModelError::new(
-                format!("link '{}'", j.child.link),
-                format!(
-                    "one parent joint (a tree), but it is the child of '{}' and '{}' (a kinematic loop)",
-                    robot.joints[prev].name, j.name
-                ),
-            ));
-        }
-        children.entry(j.parent.link.as_str()).or_default().push(i);
-    }
-    let mut locks: HashMap<&str, f64> = HashMap::new();
-    for (name, value) in &opts.lock {
-        let Some(&ji) = joint_index.get(name.as_str()) else {
-            return Err(ModelError::new(format!("--lock {name}"), "the name of a joint in the URDF"));
-        };
-        let j = &robot.joints[ji];
-        if !value.is_finite() {
-            return Err(ModelError::new(format!("--lock {name}"), "a finite value"));
-        }
-        match j.joint_type {
-            urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
-                let (lo, hi) = (j.limit.lower, j.limit.upper);
-                if hi > lo && (*value < lo - 1e-12 || *value > hi + 1e-12) {
-                    return Err(ModelError::new(
-                        format!("--lock {name}={value}"),
-                        format!("a value inside the joint's limits [{lo}, {hi}]"),
-                    ));
-                }
-            }
-            urdf_rs::JointType::Continuous => {}
-            _ => {
-                return Err(ModelError::new(
-                    format!("--lock {name}"),
-                    "a revolute, continuous or prismatic joint (others cannot be locked)",
-                ));
-            }
-        }
-        locks.insert(name.as_str(), *value);
-    }
-
-    // Base: given, or the unique root.
-    let base: &str = match &opts.base {
-        Some(b) => {
-            if !link_index.contains_key(b.as_str()) {
-                return Err(ModelError::new(format!("base link '{b}'"), "the name of a link in the URDF"));
-            }
-            b.as_str()
-        }
-        None => {
-            let roots: Vec<&str> =
-                robot.links.iter().map(|l| l.name.as_str()).filter(|n| !parent_of.contains_key(n)).collect();
-            match roots.as_slice() {
-                [r] => r,
-                [] => {
-                    return Err(ModelError::new("<robot>", "a root link (every link has a parent: a kinematic loop)"));
-                }
-                many => {
-                    return Err(ModelError::new(
-                        "<robot>",
-                        format!("a single root link, found {}: choose one with --base", many.join(", ")),
-                    ));
-                }
-            }
-        }
-    };
-
-    // Breadth-first order of the subtree under the base.
-    let mut order: Vec<&str> = Vec::new();
-    let mut seen: HashSet<&str> = HashSet::new();
-    let mut queue = VecDeque::from([base]);
-    while let Some(l) = queue.pop_front() {
-        if !seen.insert(l) {
-            return Err(ModelError::new(format!("link '{l}'"), "a tree (found a kinematic loop)"));
-        }
-        order.push(l);
-        for &ji in children.get(l).map(Vec::as_slice).unwrap_or(&[]) {
-            queue.push_back(robot.joints[ji].child.link.as_str());
-        }
-    }
-
-    let is_moving = |ji: usize| {
-        let j = &robot.joints[ji];
-        j.joint_type != urdf_rs::JointType::Fixed && !locks.contains_key(j.name.as_str())
-    };
-    // Path of joints from the base to a link.
-    let path_to = |link: &str| -> Vec<usize> {
-        let mut path = Vec::new();
-        let mut l = link;
-        while l != base {
-            let Some(&ji) = parent_of.get(l) else { break };
-            path.push(ji);
-            l = robot.joints[ji].parent.link.as_str();
-        }
-        path.reverse();
-        path
-    };
-
-    let tip: String = match &opts.tip {
-        Some(t) => {
-            if !link_index.contains_key(t.as_str()) {
-                return Err(ModelError::new(format!("tip link '{t}'"), "the name of a link in the URDF"));
-            }
-            if !seen.contains(t.as_str()) {
-                return Err(ModelError::new(format!("tip link '{t}'"), format!("a link below the base link '{base}'")));
-            }
-            t.clone()
-        }
-        None => {
-            let leaves: Vec<&str> = order.iter().copied().filter(|l| !children.contains_key(l)).collect();
-            if let [leaf] = leaves.as_slice() {
-                leaf.to_string()
-            } else {
-                // The end of the only moving branch.
-                let moving: Vec<usize> = order
-                    .iter()
-                    .filter_map(|l| parent_of.get(l).copied())
-                    .filter(|&ji| seen.contains(robot.joints[ji].parent.link.as_str()) && is_moving(ji))
-                    .collect();
-                if moving.is_empty() {
-                    return Err(ModelError::new(
-                        format!("tree under '{base}'"),
-                        "at least one moving (revolute, continuous or prismatic) joint that is not locked",
-                    ));
-                }
-                let deepest = moving.iter().copied().find(|&m| {
-                    let p = path_to(&robot.joints[m].child.link);
-                    moving.iter().all(|o| p.contains(o))
-                });
-                match deepest {
-                    Some(m) => robot.joints[m].child.link.clone(),
-                    None => {
-                        let paths: Vec<(&str, Vec<&str>)> = leaves
-                            .iter()
-                            .map(|leaf| {
-                                let p = path_to(leaf)
-                                    .into_iter()
-                                    .filter(|&ji| is_moving(ji))
-                                    .map(|ji| robot.joints[ji].name.as_str())
-                                    .collect();
-                                (*leaf, p)
-                            })
-                            .collect();
-                        let common = (0..)
-                            .take_while(|&k| {
-                                let first = paths[0].1.get(k);
-                                first.is_some() && paths.iter().all(|(_, p)| p.get(k) == first)
-                            })
-                            .count();
-                        let branches: Vec<String> = paths
-                            .iter()
-                            .map(|(leaf, p)| {
-                                let rest = &p[common..];
-                                if rest.is_empty() {
-                                    format!("[→ {leaf}]")
-                                } else {
-                                    format!("[{} → {leaf}]", rest.join(", "))
-                                }
-                            })
-                            .collect();
-                        let after =
-                            if common > 0 { format!(" after '{}'", paths[0].1[common - 1]) } else { String::new() };
-                        return Err(ModelError::new(
-                            format!("tree under '{base}'"),
-                            format!(
-                                "moving joints on a single branch, but the chain splits{after} into {}; choose one with --tip, or --lock the others",
-                                branches.join(" ")
-                            ),
-                        ));
-                    }
-                }
-            }
-        }
-    };
-
-    let chain = path_to(&tip);
+    let tree = Tree::new(&robot)?;
+    let locks = tree.locks(opts)?;
+    let base = tree.base(opts)?;
+    let (order, seen) = tree.breadth_first(base)?;
+    let tip = tree.tip(opts, base, &order, &seen, &locks)?;
+    let chain = tree.path_to(base, &tip);
     let on_chain: HashSet<usize> = chain.iter().copied().collect();
-
-    // Inertia of each link plus everything rigidly attached to it off the chain, in its frame.
-    let mut rigid: HashMap<&str, Inertia> = HashMap::new();
-    for &l in order.iter().rev() {
-        let mut total = link_inertia(&robot.links[link_index[l]])?;
-        for &ji in children.get(l).map(Vec::as_slice).unwrap_or(&[]) {
-            if on_chain.contains(&ji) {
-                continue;
-            }
-            let j = &robot.joints[ji];
-            let x = joint_frame(j, &locks)?;
-            if x.1 {
-                return Err(ModelError::new(
-                    format!("joint '{}'", j.name),
-                    format!(
-                        "a fixed or locked joint off the chain '{base}' → '{tip}', but it moves: --lock {}=VALUE or choose another --tip",
-                        j.name
-                    ),
-                ));
-            }
-            total += rigid[j.child.link.as_str()].expressed_in_parent(&x.0);
-        }
-        rigid.insert(l, total);
-    }
-
+    let rigid = tree.rigid_inertias(&order, &on_chain, &locks, (base, &tip))?;
     let mut segments = Vec::with_capacity(chain.len());
     for &ji in &chain {
-        let j = &robot.joints[ji];
-        let (origin, moving) = joint_frame(j, &locks)?;
-        let axis = Vec3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
-        let kind = match (moving, &j.joint_type) {
-            (false, _) => SegmentJoint::Fixed,
-            (true, urdf_rs::JointType::Prismatic) => SegmentJoint::Prismatic(axis),
-            (true, _) => SegmentJoint::Revolute(axis),
-        };
-        let l = &j.limit;
-        let limits = JointLimits {
-            position: (j.joint_type != urdf_rs::JointType::Continuous && l.upper > l.lower)
-                .then_some((l.lower, l.upper)),
-            velocity: (l.velocity > 0.0).then_some(l.velocity),
-            effort: (l.effort > 0.0).then_some(l.effort),
-        };
-        let dynamics = j.dynamics.as_ref().map_or(JointDynamics::default(), |d| JointDynamics {
-            armature: 0.0,
-            damping: d.damping,
-            frictionloss: d.friction,
-        });
-        segments.push(Segment {
-            joint: j.name.clone(),
-            kind,
-            origin,
-            link: j.child.link.clone(),
-            inertia: rigid[j.child.link.as_str()],
-            limits,
-            dynamics,
-        });
+        segments.push(chain_segment(&robot.joints[ji], &locks, &rigid)?);
     }
     let g = opts.gravity.unwrap_or(DEFAULT_GRAVITY);
     let model = Model::from_segments(&robot.name, base, &segments, Vec3::new(g[0], g[1], g[2]))?;
     match &opts.armature {
         Some(a) => model.with_armature(a),
         None => Ok(model),
+    }
+}
+
+/// The segment of chain joint `j`: its frame (a locked joint's motion baked in), fixed
+/// unless it moves, its limits (a position range unless continuous or `upper ≤ lower`;
+/// velocity and effort when `> 0`), its damping and friction, and the child link's rigid
+/// inertia from `rigid`.
+fn chain_segment(
+    j: &urdf_rs::Joint,
+    locks: &HashMap<&str, f64>,
+    rigid: &HashMap<&str, Inertia>,
+) -> Result<Segment, ModelError> {
+    let (origin, moving) = joint_frame(j, locks)?;
+    let axis = Vec3::new(j.axis.xyz[0], j.axis.xyz[1], j.axis.xyz[2]);
+    let kind = match (moving, &j.joint_type) {
+        (false, _) => SegmentJoint::Fixed,
+        (true, urdf_rs::JointType::Prismatic) => SegmentJoint::Prismatic(axis),
+        (true, _) => SegmentJoint::Revolute(axis),
+    };
+    let l = &j.limit;
+    let limits = JointLimits {
+        position: (j.joint_type != urdf_rs::JointType::Continuous && l.upper > l.lower).then_some((l.lower, l.upper)),
+        velocity: (l.velocity > 0.0).then_some(l.velocity),
+        effort: (l.effort > 0.0).then_some(l.effort),
+    };
+    let dynamics = j.dynamics.as_ref().map_or(JointDynamics::default(), |d| JointDynamics {
+        armature: 0.0,
+        damping: d.damping,
+        frictionloss: d.friction,
+    });
+    Ok(Segment {
+        joint: j.name.clone(),
+        kind,
+        origin,
+        link: j.child.link.clone(),
+        inertia: rigid[j.child.link.as_str()],
+        limits,
+        dynamics,
+    })
+}
+
+/// The link tree of a URDF: links and joints by name, each link's parent joint and child
+/// joints.
+struct Tree<'r> {
+    robot: &'r urdf_rs::Robot,
+    link_index: HashMap<&'r str, usize>,
+    joint_index: HashMap<&'r str, usize>,
+    parent_of: HashMap<&'r str, usize>,
+    children: HashMap<&'r str, Vec<usize>>,
+}
+
+impl<'r> Tree<'r> {
+    /// Indexes the robot's links and joints: unique names, joints between defined links, one
+    /// parent joint per link (a tree).
+    fn new(robot: &'r urdf_rs::Robot) -> Result<Tree<'r>, ModelError> {
+        let mut link_index: HashMap<&str, usize> = HashMap::new();
+        for (i, l) in robot.links.iter().enumerate() {
+            if link_index.insert(l.name.as_str(), i).is_some() {
+                return Err(ModelError::new(format!("link '{}'", l.name), "link names must be unique"));
+            }
+        }
+        let mut joint_index: HashMap<&str, usize> = HashMap::new();
+        let mut parent_of: HashMap<&str, usize> = HashMap::new();
+        let mut children: HashMap<&str, Vec<usize>> = HashMap::new();
+        for (i, j) in robot.joints.iter().enumerate() {
+            let element = || format!("joint '{}'", j.name);
+            if joint_index.insert(j.name.as_str(), i).is_some() {
+                return Err(ModelError::new(element(), "joint names must be unique"));
+            }
+            for (role, l) in [("parent", &j.parent.link), ("child", &j.child.link)] {
+                if !link_index.contains_key(l.as_str()) {
+                    return Err(ModelError::new(element(), format!("{role} link '{l}' is not defined by any <link>")));
+                }
+            }
+            if let Some(prev) = parent_of.insert(j.child.link.as_str(), i) {
+                return Err(ModelError::new(
+                    format!("link '{}'", j.child.link),
+                    format!(
+                        "one parent joint (a tree), but it is the child of '{}' and '{}' (a kinematic loop)",
+                        robot.joints[prev].name, j.name
+                    ),
+                ));
+            }
+            children.entry(j.parent.link.as_str()).or_default().push(i);
+        }
+        Ok(Tree { robot, link_index, joint_index, parent_of, children })
+    }
+
+    /// The child joints of link `l`.
+    fn children_of(&self, l: &str) -> &[usize] {
+        self.children.get(l).map(Vec::as_slice).unwrap_or(&[])
+    }
+
+    /// The locks of `opts`: each a revolute, continuous or prismatic joint of the URDF, held
+    /// at a finite value inside its limits.
+    fn locks<'o>(&self, opts: &'o UrdfOptions) -> Result<HashMap<&'o str, f64>, ModelError> {
+        let mut locks: HashMap<&str, f64> = HashMap::new();
+        for (name, value) in &opts.lock {
+            let Some(&ji) = self.joint_index.get(name.as_str()) else {
+                return Err(ModelError::new(format!("--lock {name}"), "the name of a joint in the URDF"));
+            };
+            let j = &self.robot.joints[ji];
+            if !value.is_finite() {
+                return Err(ModelError::new(format!("--lock {name}"), "a finite value"));
+            }
+            match j.joint_type {
+                urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic => {
+                    let (lo, hi) = (j.limit.lower, j.limit.upper);
+                    if hi > lo && (*value < lo - 1e-12 || *value > hi + 1e-12) {
+                        return Err(ModelError::new(
+                            format!("--lock {name}={value}"),
+                            format!("a value inside the joint's limits [{lo}, {hi}]"),
+                        ));
+                    }
+                }
+                urdf_rs::JointType::Continuous => {}
+                _ => {
+                    return Err(ModelError::new(
+                        format!("--lock {name}"),
+                        "a revolute, continuous or prismatic joint (others cannot be locked)",
+                    ));
+                }
+            }
+            locks.insert(name.as_str(), *value);
+        }
+        Ok(locks)
+    }
+
+    /// The base link: `opts.base`, or the unique root of the tree.
+    fn base<'s>(&'s self, opts: &'s UrdfOptions) -> Result<&'s str, ModelError> {
+        if let Some(b) = &opts.base {
+            if !self.link_index.contains_key(b.as_str()) {
+                return Err(ModelError::new(format!("base link '{b}'"), "the name of a link in the URDF"));
+            }
+            return Ok(b.as_str());
+        }
+        let roots: Vec<&str> =
+            self.robot.links.iter().map(|l| l.name.as_str()).filter(|n| !self.parent_of.contains_key(n)).collect();
+        match roots.as_slice() {
+            [r] => Ok(r),
+            [] => Err(ModelError::new("<robot>", "a root link (every link has a parent: a kinematic loop)")),
+            many => Err(ModelError::new(
+                "<robot>",
+                format!("a single root link, found {}: choose one with --base", many.join(", ")),
+            )),
+        }
+    }
+
+    /// The links of the subtree under `base` in breadth-first order, and the same as a set.
+    fn breadth_first<'s>(&'s self, base: &'s str) -> Result<(Vec<&'s str>, HashSet<&'s str>), ModelError> {
+        let mut order: Vec<&str> = Vec::new();
+        let mut seen: HashSet<&str> = HashSet::new();
+        let mut queue = VecDeque::from([base]);
+        while let Some(l) = queue.pop_front() {
+            if !seen.insert(l) {
+                return Err(ModelError::new(format!("link '{l}'"), "a tree (found a kinematic loop)"));
+            }
+            order.push(l);
+            for &ji in self.children_of(l) {
+                queue.push_back(self.robot.joints[ji].child.link.as_str());
+            }
+        }
+        Ok((order, seen))
+    }
+
+    /// Whether joint `ji` moves: not fixed, not locked.
+    fn is_moving(&self, ji: usize, locks: &HashMap<&str, f64>) -> bool {
+        let j = &self.robot.joints[ji];
+        j.joint_type != urdf_rs::JointType::Fixed && !locks.contains_key(j.name.as_str())
+    }
+
+    /// The joints from `base` down to `link`, in chain order.
+    fn path_to(&self, base: &str, link: &str) -> Vec<usize> {
+        let mut path = Vec::new();
+        let mut l = link;
+        while l != base {
+            let Some(&ji) = self.parent_of.get(l) else { break };
+            path.push(ji);
+            l = self.robot.joints[ji].parent.link.as_str();
+        }
+        path.reverse();
+        path
+    }
+
+    /// The tip link: `opts.tip` (a link below the base), else the only leaf under the base,
+    /// else the child of the deepest moving joint when every moving joint is on one branch.
+    fn tip(
+        &self,
+        opts: &UrdfOptions,
+        base: &str,
+        order: &[&str],
+        seen: &HashSet<&str>,
+        locks: &HashMap<&str, f64>,
+    ) -> Result<String, ModelError> {
+        if let Some(t) = &opts.tip {
+            if !self.link_index.contains_key(t.as_str()) {
+                return Err(ModelError::new(format!("tip link '{t}'"), "the name of a link in the URDF"));
+            }
+            if !seen.contains(t.as_str()) {
+                return Err(ModelError::new(format!("tip link '{t}'"), format!("a link below the base link '{base}'")));
+            }
+            return Ok(t.clone());
+        }
+        let leaves: Vec<&str> = order.iter().copied().filter(|l| !self.children.contains_key(l)).collect();
+        if let [leaf] = leaves.as_slice() {
+            return Ok(leaf.to_string());
+        }
+        // The end of the only moving branch.
+        let joints = &self.robot.joints;
+        let moving: Vec<usize> = order
+            .iter()
+            .filter_map(|l| self.parent_of.get(l).copied())
+            .filter(|&ji| seen.contains(joints[ji].parent.link.as_str()) && self.is_moving(ji, locks))
+            .collect();
+        if moving.is_empty() {
+            return Err(ModelError::new(
+                format!("tree under '{base}'"),
+                "at least one moving (revolute, continuous or prismatic) joint that is not locked",
+            ));
+        }
+        let deepest = moving.iter().copied().find(|&m| {
+            let p = self.path_to(base, &joints[m].child.link);
+            moving.iter().all(|o| p.contains(o))
+        });
+        match deepest {
+            Some(m) => Ok(joints[m].child.link.clone()),
+            None => Err(self.split_error(base, &leaves, locks)),
+        }
+    }
+
+    /// The error for moving joints on several branches: where the chain splits and the
+    /// moving joints of each branch, `[j3, j4 → leaf]`.
+    fn split_error(&self, base: &str, leaves: &[&str], locks: &HashMap<&str, f64>) -> ModelError {
+        let paths: Vec<(&str, Vec<&str>)> = leaves
+            .iter()
+            .map(|leaf| {
+                let p = self
+                    .path_to(base, leaf)
+                    .into_iter()
+                    .filter(|&ji| self.is_moving(ji, locks))
+                    .map(|ji| self.robot.joints[ji].name.as_str())
+                    .collect();
+                (*leaf, p)
+            })
+            .collect();
+        let common = (0..)
+            .take_while(|&k| {
+                let first = paths[0].1.get(k);
+                first.is_some() && paths.iter().all(|(_, p)| p.get(k) == first)
+            })
+            .count();
+        let branches: Vec<String> = paths
+            .iter()
+            .map(|(leaf, p)| {
+                let rest = &p[common..];
+                if rest.is_empty() { format!("[→ {leaf}]") } else { format!("[{} → {leaf}]", rest.join(", ")) }
+            })
+            .collect();
+        let after = if common > 0 { format!(" after '{}'", paths[0].1[common - 1]) } else { String::new() };
+        ModelError::new(
+            format!("tree under '{base}'"),
+            format!(
+                "moving joints on a single branch, but the chain splits{after} into {}; choose one with --tip, or --lock the others",
+                branches.join(" ")
+            ),
+        )
+    }
+
+    /// The inertia of each link plus everything rigidly attached to it off the chain, in its
+    /// frame: `I_l = I_link + Σ_{off-chain child c} ˡX_c* I_c ᶜX_l` (leaves first); an
+    /// off-chain joint that moves is an error naming the chain `(base, tip)`.
+    fn rigid_inertias<'s>(
+        &self,
+        order: &[&'s str],
+        on_chain: &HashSet<usize>,
+        locks: &HashMap<&str, f64>,
+        (base, tip): (&str, &str),
+    ) -> Result<HashMap<&'s str, Inertia>, ModelError> {
+        let mut rigid: HashMap<&str, Inertia> = HashMap::new();
+        for &l in order.iter().rev() {
+            let mut total = link_inertia(&self.robot.links[self.link_index[l]])?;
+            for &ji in self.children_of(l) {
+                if on_chain.contains(&ji) {
+                    continue;
+                }
+                let j = &self.robot.joints[ji];
+                let x = joint_frame(j, locks)?;
+                if x.1 {
+                    return Err(ModelError::new(
+                        format!("joint '{}'", j.name),
+                        format!(
+                            "a fixed or locked joint off the chain '{base}' → '{tip}', but it moves: --lock {}=VALUE or choose another --tip",
+                            j.name
+                        ),
+                    ));
+                }
+                total += rigid[j.child.link.as_str()].expressed_in_parent(&x.0);
+            }
+            rigid.insert(l, total);
+        }
+        Ok(rigid)
     }
 }
 

@@ -77,6 +77,14 @@ fn load(a: &[f64; 4]) -> V {
     unsafe { _mm256_loadu_pd(a.as_ptr()) }
 }
 
+/// The CRBA `M(q)` with four lanes per AVX2 register (the algorithm of [`super`], bodies in
+/// body 1's frame).
+///
+/// One function on purpose (about 110 lines, over the ~80 of the rest of the crate): it is an
+/// unrolled SIMD kernel whose passes share the lane values they load, and it reads against
+/// the portable CRBA step by step; helpers passing `__m256d` triples between them would add
+/// signatures, not clarity. Its small operations are the `#[inline]` helpers above.
+///
 /// # Safety
 /// The CPU must support AVX2 and FMA.
 #[target_feature(enable = "avx2,fma")]
