@@ -171,7 +171,8 @@ pub enum PingWait {
 pub const PING_WAKE_EARLY_NS: u64 = 30_000;
 
 /// The ping side: `duration_s` of states every `period_ns` (0: lockstep, as fast as answers
-/// come, spinning), each answer awaited until `deadline_ns` as `how` says.
+/// come, spinning), each answer awaited until `deadline_ns` as `how` says. State `k` is due at
+/// `t_k = t_0 + k · period_ns`; a wake-up a whole period late skips the lost periods.
 pub fn ping(
     robot: &str,
     period_ns: u64,
@@ -186,7 +187,63 @@ pub fn ping(
     let notifier = services.state_notifier()?;
     let sub = services.command_subscriber()?;
     let listener = services.command_listener()?;
-    // Wait for the pong side.
+    await_pong(&services)?;
+    let mut h = rmc_latency::histogram();
+    let (mut misses, mut sent) = (0u64, 0u64);
+    let start = now_ns();
+    let end = start + (duration_s * 1e9) as u64;
+    let mut k = 0u64;
+    let t0 = start + 1_000_000;
+    let mut ledger = SpinLedger::new(RtBudget::read().map_or(1.0, |b| b.busy_fraction()), 50_000, start);
+    let polls = how == PingWait::Spin || period_ns == 0;
+    loop {
+        let t_k = if period_ns > 0 { t0 + k * period_ns } else { now_ns() };
+        if t_k >= end {
+            break;
+        }
+        if period_ns > 0 {
+            let lost = wait_for_period(t_k, period_ns, how);
+            if lost > 0 {
+                k += lost;
+                continue;
+            }
+        }
+        let s = state(k, joints, if polls { state_flags::ANSWER_POLLED } else { 0 });
+        let stamp = s.stamp_ns;
+        let _ = publisher.send_copy(s);
+        let _ = notifier.notify();
+        sent += 1;
+        let drain = || {
+            let mut answered = false;
+            while let Ok(Some(c)) = sub.receive() {
+                if c.seq == k {
+                    h.saturating_record((now_ns() - stamp).max(1));
+                    answered = true;
+                }
+            }
+            answered
+        };
+        let block = |deadline: u64| {
+            wait_event_until(&listener, deadline);
+        };
+        let wait = AnswerWait { stamp, deadline: stamp + deadline_ns, polls, lockstep: period_ns == 0 };
+        if !await_answer(&wait, &mut ledger, drain, block) {
+            misses += 1;
+        }
+        if period_ns == 0 {
+            lockstep_rest(&mut ledger);
+        }
+        k += 1;
+    }
+    let wall_s = (now_ns() - start) as f64 * 1e-9;
+    let _ = publisher.send_copy(state(k, joints, state_flags::END_OF_RUN));
+    let _ = notifier.notify();
+    Ok(FloorRun { rtt: h, misses, sent, wall_s })
+}
+
+/// Waits (up to 20 s) for the pong process to connect its command publisher and state
+/// subscriber, then 50 ms more for it to settle.
+fn await_pong(services: &RobotServices) -> Result<()> {
     let t_connect = now_ns() + 20_000_000_000;
     while services.command_publishers() == 0 || services.state_subscribers() == 0 {
         if now_ns() > t_connect {
@@ -195,83 +252,75 @@ pub fn ping(
         std::thread::sleep(Duration::from_millis(5));
     }
     std::thread::sleep(Duration::from_millis(50));
-    let mut h = rmc_latency::histogram();
-    let (mut misses, mut sent) = (0u64, 0u64);
-    let start = now_ns();
-    let end = start + (duration_s * 1e9) as u64;
-    let mut k = 0u64;
-    let t0 = start + 1_000_000;
-    let mut ledger = SpinLedger::new(RtBudget::read().map_or(1.0, |b| b.busy_fraction()), 50_000, start);
+    Ok(())
+}
+
+/// Sleeps to the period's start `t_k` (a spinning ping wakes [`PING_WAKE_EARLY_NS`] early,
+/// at most a quarter period, and spins to it); returns the whole periods lost when the
+/// wake-up came a period or more late (a host stall, skipped as rmc-sim skips them), else 0.
+#[inline]
+fn wait_for_period(t_k: u64, period_ns: u64, how: PingWait) -> u64 {
+    if how == PingWait::Spin {
+        rmc_rt::sleep_until_ns(t_k.saturating_sub(PING_WAKE_EARLY_NS.min(period_ns / 4)));
+        while now_ns() < t_k {
+            std::hint::spin_loop();
+        }
+    } else {
+        rmc_rt::sleep_until_ns(t_k);
+    }
+    let now = now_ns();
+    if now >= t_k + period_ns { (now - t_k) / period_ns } else { 0 }
+}
+
+/// How one answer is awaited: the state's stamp and deadline (ns), whether the ping polls
+/// (else it blocks on the listener), and whether the run is lockstep.
+struct AnswerWait {
+    stamp: u64,
+    deadline: u64,
+    polls: bool,
+    lockstep: bool,
+}
+
+/// Awaits the answer to one state until `w.deadline`: `drain` takes every command received
+/// and says whether the answer was among them; between drains the ping spins (lockstep:
+/// resting 20 µs within the budget while an answer is more than 10 µs late, as rmc-sim's
+/// lockstep spin does) or `block`s on the listener until the deadline. Whether it came.
+#[inline]
+fn await_answer(
+    w: &AnswerWait,
+    ledger: &mut SpinLedger,
+    mut drain: impl FnMut() -> bool,
+    mut block: impl FnMut(u64),
+) -> bool {
     loop {
-        let t_k = if period_ns > 0 { t0 + k * period_ns } else { now_ns() };
-        if t_k >= end {
-            break;
+        let answered = drain();
+        let now = now_ns();
+        if answered || now >= w.deadline {
+            return answered;
         }
-        if period_ns > 0 {
-            if how == PingWait::Spin {
-                rmc_rt::sleep_until_ns(t_k.saturating_sub(PING_WAKE_EARLY_NS.min(period_ns / 4)));
-                while now_ns() < t_k {
-                    std::hint::spin_loop();
-                }
-            } else {
-                rmc_rt::sleep_until_ns(t_k);
-            }
-            // A wake-up a whole period late (host stall): skip the lost periods, as rmc-sim does.
-            let now = now_ns();
-            if now >= t_k + period_ns {
-                k += (now - t_k) / period_ns;
-                continue;
-            }
-        }
-        let polls = how == PingWait::Spin || period_ns == 0;
-        let s = state(k, joints, if polls { state_flags::ANSWER_POLLED } else { 0 });
-        let stamp = s.stamp_ns;
-        let _ = publisher.send_copy(s);
-        let _ = notifier.notify();
-        sent += 1;
-        let deadline = stamp + deadline_ns;
-        let mut answered = false;
-        while !answered {
-            while let Ok(Some(c)) = sub.receive() {
-                if c.seq == k {
-                    h.saturating_record((now_ns() - stamp).max(1));
-                    answered = true;
-                }
-            }
-            let now = now_ns();
-            if answered || now >= deadline {
-                break;
-            }
-            if polls {
-                // Lockstep: rest within the budget while an answer is late (the pong resting),
-                // as rmc-sim's lockstep spin does.
-                if period_ns == 0 && now - stamp > 10_000 && ledger.debt_at(now) > 0.0 {
-                    ledger.rest_begins(now);
-                    rmc_rt::sleep_until_ns(now + 20_000);
-                    ledger.rest_ends(now_ns());
-                }
-                std::hint::spin_loop();
-            } else {
-                wait_event_until(&listener, deadline);
-            }
-        }
-        if !answered {
-            misses += 1;
-        }
-        if period_ns == 0 {
-            let now = now_ns();
-            if ledger.debt_at(now) > 200_000.0 {
+        if w.polls {
+            if w.lockstep && now - w.stamp > 10_000 && ledger.debt_at(now) > 0.0 {
                 ledger.rest_begins(now);
-                rmc_rt::sleep_until_ns(now + (ledger.debt_at(now) / ledger.fraction()) as u64);
+                rmc_rt::sleep_until_ns(now + 20_000);
                 ledger.rest_ends(now_ns());
             }
+            std::hint::spin_loop();
+        } else {
+            block(w.deadline);
         }
-        k += 1;
     }
-    let wall_s = (now_ns() - start) as f64 * 1e-9;
-    let _ = publisher.send_copy(state(k, joints, state_flags::END_OF_RUN));
-    let _ = notifier.notify();
-    Ok(FloorRun { rtt: h, misses, sent, wall_s })
+}
+
+/// Lockstep: after a round trip, rests off the debt to the real-time budget once it passes
+/// 200 µs of spinning (for `debt / fraction` ns).
+#[inline]
+fn lockstep_rest(ledger: &mut SpinLedger) {
+    let now = now_ns();
+    if ledger.debt_at(now) > 200_000.0 {
+        ledger.rest_begins(now);
+        rmc_rt::sleep_until_ns(now + (ledger.debt_at(now) / ledger.fraction()) as u64);
+        ledger.rest_ends(now_ns());
+    }
 }
 
 /// The pong side of the unix-datagram ping-pong: echoes a 160-byte answer to every 288-byte

@@ -3,6 +3,7 @@
 pub mod cyclictest;
 pub mod floors;
 pub mod scaling;
+pub mod summary;
 
 use rmc_control::{FeedforwardTable, Gains, PaperLaw, Reference, Trajectory};
 use rmc_dynamics::{JointVector, Model, joint_vector};

@@ -56,7 +56,7 @@ pub fn plant_cycle_ns(s: &rmc_config::Scenario, per_batch: usize, batches: usize
 }
 
 /// One row of the scaling table (ns per call).
-#[derive(Debug, Clone, serde::Serialize)]
+#[derive(Debug, Clone, serde::Serialize, serde::Deserialize)]
 pub struct Row {
     /// Model name.
     pub model: String,
