@@ -1293,7 +1293,9 @@ fn run_figures(o: &PairOutcome) -> RunFigures {
     let p = |v: &Value| Percentiles::from_value(v);
     let u = |v: &Value| v.as_u64().unwrap_or(0);
     let f = |v: &Value| v.as_f64().unwrap_or(0.0);
-    let typed = |v: &Value| serde_json::from_value(v.clone()).unwrap_or_default();
+    fn typed<T: serde::de::DeserializeOwned + Default>(v: &Value) -> T {
+        serde_json::from_value(v.clone()).unwrap_or_default()
+    }
     RunFigures {
         rtt_us: p(&sim["rtt_us"]),
         response_us: p(&m["response_us"]),
