@@ -358,4 +358,5 @@ pub fn service_name<'a>(buf: &'a mut [u8; SERVICE_NAME_BYTES], robot: &str, chan
     }
 }
 
+pub mod access;
 pub mod ports;

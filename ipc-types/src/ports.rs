@@ -2,6 +2,7 @@
 //!
 //! Every port is created before the real-time loop starts; `send`, `receive`, `notify` and
 //! `Listener::try_wait` do not allocate (measured in the daemon's tests).
+use crate::access::ForeignOwner;
 use crate::{Channel, JointState, TorqueCommand, qos, service_name};
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
@@ -23,26 +24,72 @@ pub type CommandPublisher = Publisher<Ipc, TorqueCommand, ()>;
 /// Command subscriber.
 pub type CommandSubscriber = Subscriber<Ipc, TorqueCommand, ()>;
 
-/// A port could not be opened; the text says which and why.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct PortError {
-    /// The service, e.g. `rmc/arm0/command`.
-    pub service: String,
-    /// What went wrong.
-    pub message: String,
-    /// Another process already holds the single publisher slot of this service.
-    pub already_driven: bool,
+/// A port could not be opened: which service, and why.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PortError {
+    /// Another process already holds the single publisher slot of this service (a second
+    /// controller of one robot, a second plant).
+    #[error("{service}: another process already publishes here (only one may)")]
+    AlreadyDriven {
+        /// The service, e.g. `rmc/arm0/command`.
+        service: String,
+    },
+    /// The robot name breaks the rule of [`crate::validate_robot_name`].
+    #[error("{name}: robot name: expected {rule}")]
+    BadRobotName {
+        /// The name given.
+        name: String,
+        /// What a name must be.
+        rule: &'static str,
+    },
+    /// Another user's iceoryx2 files keep this process out (or would keep that user out of
+    /// what this root process creates): who owns them, which, and how to proceed.
+    #[error("{service}: {owner}")]
+    PermissionDenied {
+        /// The node or service being opened.
+        service: String,
+        /// The owner and the files.
+        owner: Box<ForeignOwner>,
+    },
+    /// iceoryx2 refused for another reason.
+    #[error("{service}: {reason}")]
+    Open {
+        /// The node or service being opened.
+        service: String,
+        /// iceoryx2's error, with a hint where one is known.
+        reason: String,
+    },
 }
 
-impl fmt::Display for PortError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        write!(f, "{}: {}", self.service, self.message)
+impl PortError {
+    /// The node or service (or robot name) the error is about.
+    pub fn service(&self) -> &str {
+        match self {
+            PortError::AlreadyDriven { service }
+            | PortError::PermissionDenied { service, .. }
+            | PortError::Open { service, .. } => service,
+            PortError::BadRobotName { name, .. } => name,
+        }
     }
 }
-impl std::error::Error for PortError {}
 
+/// The error of iceoryx2's `e` while opening `service`: [`PortError::PermissionDenied`] when
+/// another user's files explain it (iceoryx2 says `InsufficientPermissions`, or a bare
+/// `InternalError` when it cannot even enter its directories), else [`PortError::Open`].
 fn err(service: &str, e: impl fmt::Debug) -> PortError {
-    PortError { service: service.to_string(), message: format!("{e:?}"), already_driven: false }
+    let reason = format!("{e:?}");
+    if (reason.contains("Permission") || reason.contains("InternalError"))
+        && let Some(owner) = crate::access::diagnose()
+    {
+        return PortError::PermissionDenied { service: service.to_string(), owner: Box::new(owner) };
+    }
+    PortError::Open { service: service.to_string(), reason }
+}
+
+/// Checks `robot` against the naming rule.
+fn check_robot(robot: &str) -> Result<(), PortError> {
+    crate::validate_robot_name(robot).map_err(|rule| PortError::BadRobotName { name: robot.to_string(), rule })
 }
 
 /// A node and the four services of one robot.
@@ -81,56 +128,98 @@ pub fn quiet_iceoryx_logs() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
+/// The contract's QoS of a robot's pub/sub channel (`qos::STATE_*`, `qos::COMMAND_*`).
+#[derive(Debug, Clone, Copy)]
+struct ChannelQos {
+    max_publishers: usize,
+    max_subscribers: usize,
+    buffer: usize,
+}
+
+/// A pub/sub service and its event service of the same name.
+type ChannelFactories<T> = (publish_subscribe::PortFactory<Ipc, T, ()>, event::PortFactory<Ipc>);
+
+/// Opens (or creates) `rmc/<robot>/<channel>` carrying `T` with `q` (no history, newest sample
+/// wins, at most `qos::MAX_NODES` nodes) and its event service.
+fn open_channel<T: fmt::Debug + ZeroCopySend>(
+    node: &Node<Ipc>,
+    robot: &str,
+    channel: Channel,
+    q: ChannelQos,
+) -> Result<ChannelFactories<T>, PortError> {
+    let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
+    let name = service_name(&mut buf, robot, channel).to_string();
+    let sn: ServiceName = name.as_str().try_into().map_err(|e| err(&name, e))?;
+    let pubsub = node
+        .service_builder(&sn)
+        .publish_subscribe::<T>()
+        .max_publishers(q.max_publishers)
+        .max_subscribers(q.max_subscribers)
+        .max_nodes(qos::MAX_NODES)
+        .history_size(0)
+        .subscriber_max_buffer_size(q.buffer)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| err(&name, e))?;
+    let event =
+        node.service_builder(&sn).event().max_nodes(qos::MAX_NODES).open_or_create().map_err(|e| err(&name, e))?;
+    Ok((pubsub, event))
+}
+
+/// For a root process: whether the robot's services were created by another user, whose
+/// processes could not open the `rw-------` files root creates next to them (root's ports
+/// would never connect). The static files are `<root>/services/<prefix><hash>.service`.
+fn foreign_services(hashes: &[&str]) -> Result<(), PortError> {
+    let me = crate::access::Identity::current();
+    if me.uid != 0 {
+        return Ok(());
+    }
+    let (root, prefix) = crate::access::iceoryx_root_and_prefix();
+    let entries: Vec<crate::access::Entry> = hashes
+        .iter()
+        .filter_map(|h| crate::access::Entry::of(&root.join("services").join(format!("{prefix}{h}.service"))))
+        .collect();
+    match crate::access::foreign_owner(&entries, &me) {
+        Some(owner) => {
+            Err(PortError::PermissionDenied { service: "the robot's services".into(), owner: Box::new(owner) })
+        }
+        None => Ok(()),
+    }
+}
+
 impl RobotServices {
     /// Creates a node named `node_name` and opens (or creates) the robot's services.
     pub fn open(node_name: &str, robot: &str) -> Result<RobotServices, PortError> {
-        crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+        use iceoryx2::service::port_factory::PortFactory as _;
+        check_robot(robot)?;
         cleanup_dead_nodes();
-        let name: NodeName = node_name.try_into().map_err(|e| err(node_name, e))?;
-        let node = NodeBuilder::new()
-            .name(&name)
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Ipc>()
-            .map_err(|e| err(node_name, e))?;
-        let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
-        let state_name = service_name(&mut buf, robot, Channel::State).to_string();
-        let command_name = service_name(&mut buf, robot, Channel::Command).to_string();
-        let sn: ServiceName = state_name.as_str().try_into().map_err(|e| err(&state_name, e))?;
-        let cn: ServiceName = command_name.as_str().try_into().map_err(|e| err(&command_name, e))?;
-        let state = node
-            .service_builder(&sn)
-            .publish_subscribe::<JointState>()
-            .max_publishers(qos::STATE_MAX_PUBLISHERS)
-            .max_subscribers(qos::STATE_MAX_SUBSCRIBERS)
-            .max_nodes(qos::MAX_NODES)
-            .history_size(0)
-            .subscriber_max_buffer_size(qos::STATE_BUFFER)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| err(&state_name, e))?;
-        let state_event = node
-            .service_builder(&sn)
-            .event()
-            .max_nodes(qos::MAX_NODES)
-            .open_or_create()
-            .map_err(|e| err(&state_name, e))?;
-        let command = node
-            .service_builder(&cn)
-            .publish_subscribe::<TorqueCommand>()
-            .max_publishers(qos::COMMAND_MAX_PUBLISHERS)
-            .max_subscribers(qos::COMMAND_MAX_SUBSCRIBERS)
-            .max_nodes(qos::MAX_NODES)
-            .history_size(0)
-            .subscriber_max_buffer_size(qos::COMMAND_BUFFER)
-            .enable_safe_overflow(true)
-            .open_or_create()
-            .map_err(|e| err(&command_name, e))?;
-        let command_event = node
-            .service_builder(&cn)
-            .event()
-            .max_nodes(qos::MAX_NODES)
-            .open_or_create()
-            .map_err(|e| err(&command_name, e))?;
+        let node = supervisor_node(node_name)?;
+        let (state, state_event) = open_channel::<JointState>(
+            &node,
+            robot,
+            Channel::State,
+            ChannelQos {
+                max_publishers: qos::STATE_MAX_PUBLISHERS,
+                max_subscribers: qos::STATE_MAX_SUBSCRIBERS,
+                buffer: qos::STATE_BUFFER,
+            },
+        )?;
+        let (command, command_event) = open_channel::<TorqueCommand>(
+            &node,
+            robot,
+            Channel::Command,
+            ChannelQos {
+                max_publishers: qos::COMMAND_MAX_PUBLISHERS,
+                max_subscribers: qos::COMMAND_MAX_SUBSCRIBERS,
+                buffer: qos::COMMAND_BUFFER,
+            },
+        )?;
+        foreign_services(&[
+            state.service_hash().as_str(),
+            state_event.service_hash().as_str(),
+            command.service_hash().as_str(),
+            command_event.service_hash().as_str(),
+        ])?;
         Ok(RobotServices { node, state, state_event, command, command_event, robot: robot.to_string() })
     }
 
@@ -155,11 +244,7 @@ impl RobotServices {
                     // A crashed holder is only detected once its node is cleaned up.
                     cleanup_dead_nodes();
                     if start.elapsed() >= timeout {
-                        return Err(PortError {
-                            service: name,
-                            message: "another process already publishes here (only one may)".into(),
-                            already_driven: true,
-                        });
+                        return Err(PortError::AlreadyDriven { service: name });
                     }
                     std::thread::sleep(Duration::from_millis(20));
                 }
@@ -174,7 +259,7 @@ impl RobotServices {
         self.single_publisher(Channel::State, timeout, || self.state.publisher_builder().create())
     }
     /// The command publisher (the controller's side). A second controller of the same robot
-    /// gets `PortError { already_driven: true, .. }`.
+    /// gets [`PortError::AlreadyDriven`].
     pub fn command_publisher(&self, timeout: Duration) -> Result<CommandPublisher, PortError> {
         self.single_publisher(Channel::Command, timeout, || self.command.publisher_builder().create())
     }
@@ -331,7 +416,10 @@ fn open_pubsub<T: std::fmt::Debug + iceoryx2::prelude::ZeroCopySend>(
             Role::Daemon => " (a service of this name with other settings exists: another host's robot of the same name, mirrored by the tunnel? robot names must be unique across a site)",
             Role::Client => "",
         };
-        PortError { service: name.to_string(), message: format!("{e:?}{hint}"), already_driven: false }
+        match err(name, e) {
+            PortError::Open { service, reason } => PortError::Open { service, reason: format!("{reason}{hint}") },
+            other => other,
+        }
     })
 }
 
@@ -341,7 +429,7 @@ pub fn open_status(
     robot: &str,
     role: Role,
 ) -> Result<publish_subscribe::PortFactory<Ipc, crate::DaemonStatus, ()>, PortError> {
-    crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+    check_robot(robot)?;
     let mut buf = [0u8; crate::SERVICE_NAME_BYTES];
     let name = service_name(&mut buf, robot, Channel::Status).to_string();
     open_pubsub(node, &name, role, status_qos::<crate::DaemonStatus>)
@@ -381,7 +469,7 @@ impl SupervisorServices {
 
     /// Opens the three services for `role`.
     pub fn open_as(node_name: &str, robot: &str, role: Role) -> Result<SupervisorServices, PortError> {
-        crate::validate_robot_name(robot).map_err(|m| err(robot, format!("robot name: {m}")))?;
+        check_robot(robot)?;
         let node = supervisor_node(node_name)?;
         let status = open_status(&node, robot, role)?;
         let mut buf = [0u8; crate::SERVICE_NAME_BYTES];

@@ -2,10 +2,11 @@
 //! joints' armature, damping and frictionloss, by the unit coordinates of
 //! [`rmc_dynamics::uncertainty`]) and the scenario's friction coefficients.
 use crate::friction::Friction;
+use crate::plant::PlantError;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rmc_config::{DrawMode, Scenario, corner_coordinates};
-use rmc_dynamics::{Model, ModelError};
+use rmc_dynamics::Model;
 
 /// The true parameters of one plant.
 #[derive(Clone, Debug)]
@@ -19,7 +20,7 @@ pub struct TrueParameters {
 }
 
 /// Draws Θ and the friction per `[plant.draw]`, seeded by `seed` (uniform mode).
-pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, ModelError> {
+pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, PlantError> {
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
     let k = s.psi.dimension();
     let d = &s.plant().draw;
@@ -29,7 +30,7 @@ pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, M
         DrawMode::Nominal => (vec![0.5; k], Some(0.0)),
         DrawMode::Corner => {
             let c = d.corner.as_deref().unwrap_or("upper");
-            let u = corner_coordinates(c, k).ok_or_else(|| ModelError::new("plant.draw.corner", "a valid corner"))?;
+            let u = corner_coordinates(c, k).ok_or_else(|| PlantError::BadCorner { corner: c.to_string() })?;
             (
                 u,
                 Some(if c == "lower" {

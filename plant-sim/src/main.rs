@@ -119,6 +119,9 @@ fn main() -> ExitCode {
     }
 }
 
+/// The run: checks the arguments, makes the plant, opens the ports, waits for a controller,
+/// plays the loop and reports. `Ok` carries the exit code of an orderly end (0; 3 robot
+/// already played; 4 no controller; 5 controller lost).
 fn run(args: Args) -> Result<ExitCode> {
     if !(args.give_up_s > 0.0 && args.give_up_s.is_finite()) {
         return Err(anyhow!("--give-up-s: expected a positive number of seconds, got {}", args.give_up_s));
@@ -130,70 +133,24 @@ fn run(args: Args) -> Result<ExitCode> {
     if !(args.duration > 0.0 && args.duration.is_finite()) {
         return Err(anyhow!("--duration: expected a positive number of seconds, got {}", args.duration));
     }
-    let mut scenario = match &args.config {
-        Some(p) => Scenario::load(p)?,
-        None => Scenario::default_scenario(),
-    };
-    if let Some(r) = &args.robot {
-        rmc_ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
-        scenario.file.robot.name = r.clone();
-    }
-    let seed = args.seed.unwrap_or(scenario.plant().seed);
+    let (scenario, seed) = scenario(&args)?;
     let plant = Plant::from_scenario(&scenario, seed).map_err(|e| anyhow!("{}: {e}", scenario.origin))?;
-    let mut faults = Faults { drop: args.drop_state.clone(), nan: args.nan_state.clone(), ..Default::default() };
-    for d in &args.delay_torque {
-        let (s, v) = seq_value("--delay-torque", d)?;
-        faults.delay_us.insert(s, v);
-    }
-    for f in &args.freeze {
-        let (s, v) = seq_value("--freeze", f)?;
-        faults.freeze_ms.insert(s, v);
-    }
-
-    rmc_ipc_types::ports::quiet_iceoryx_logs();
+    let faults = faults(&args)?;
     let robot = scenario.robot().to_string();
-    let services = rmc_ipc_types::ports::RobotServices::open(&format!("rmc-sim-{robot}"), &robot)?;
-    let state_pub = match services.state_publisher(Duration::from_secs(2)) {
-        Ok(p) => p,
-        Err(e) if e.already_driven => {
-            eprintln!("rmc-sim: another plant already publishes rmc/{robot}/state; stop it or use --robot");
-            return Ok(ExitCode::from(3));
-        }
-        Err(e) => return Err(e.into()),
+    let Some(Ports { services, state_pub, state_notifier, cmd_sub, cmd_listener }) = open_ports(&robot)? else {
+        eprintln!("rmc-sim: another plant already publishes rmc/{robot}/state; stop it or use --robot");
+        return Ok(ExitCode::from(3));
     };
-    let state_notifier = services.state_notifier()?;
-    let cmd_sub = services.command_subscriber()?;
-    let cmd_listener = services.command_listener()?;
-
     let stop = Arc::new(AtomicBool::new(false));
     let report = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone()).context("installing the signal handlers")?;
     }
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, report.clone())?;
-
-    let n = plant.dof();
     let recorder = match &args.record {
-        Some(dir) => {
-            let t = plant.truth();
-            let theta = json!({
-                "robot": robot,
-                "seed": seed,
-                "joints": t.model.joint_names(),
-                "theta": t.model.parameters(),
-                "theta_layout": "per body [m, m cx, m cy, m cz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz] about the body origin, then the payload in the last body's frame",
-                "unit_coordinates": t.u,
-                "link_masses_kg": t.model.links().iter().map(|l| l.mass).collect::<Vec<_>>(),
-                "payload_mass_kg": t.model.payload().mass,
-                "friction": {"viscous": t.friction.viscous, "coulomb": t.friction.coulomb, "smoothing": t.friction.smoothing},
-            });
-            std::fs::create_dir_all(dir).with_context(|| format!("--record {}", dir.display()))?;
-            std::fs::write(dir.join("theta.json"), serde_json::to_string_pretty(&theta)?)?;
-            Some(Recorder::start(dir, n, &robot, &t.model.joint_names())?)
-        }
+        Some(dir) => Some(start_recording(dir, &plant, &robot, seed)?),
         None => None,
     };
-
     let req = rmc_rt::RealtimeRequest { fifo_priority: args.fifo, cpu: args.cpu, lock_memory: args.fifo.is_some() };
     let grant = rmc_rt::request_realtime(&req);
     for r in &grant.refusals {
@@ -211,7 +168,7 @@ fn run(args: Args) -> Result<ExitCode> {
         stats: Stats::default(),
         recorder,
         faults,
-        stop: stop.clone(),
+        stop,
         report,
         duration_s: args.duration,
         deadline_ns: (scenario.deadline_s * 1e9).round() as u64,
@@ -225,25 +182,126 @@ fn run(args: Args) -> Result<ExitCode> {
     };
     if !args.quiet {
         eprintln!(
-            "rmc-sim: robot '{robot}' ({}, {n} joints), {:?} mode, {:?} wait, period {} µs, deadline {} µs, seed {seed}; {grant}",
+            "rmc-sim: robot '{robot}' ({}, {} joints), {:?} mode, {:?} wait, period {} µs, deadline {} µs, seed {seed}; {grant}",
             sim.plant.true_model().name(),
+            sim.plant.dof(),
             args.mode,
             args.wait,
             p.period_s * 1e6,
             scenario.deadline_s * 1e6,
         );
     }
-    if !sim.wait_for_controller(args.connect_timeout.map(Duration::from_secs_f64)) {
-        if stop.load(std::sync::atomic::Ordering::Relaxed) {
-            eprintln!("rmc-sim: stopped before a controller connected");
-            return Ok(ExitCode::SUCCESS);
-        }
-        eprintln!("rmc-sim: no controller connected to rmc/{robot}/command within --connect-timeout");
-        return Ok(ExitCode::from(4));
+    if let Some(code) = await_controller(&sim, &args, &robot) {
+        return Ok(code);
     }
+    let played = play(&mut sim, args.mode)?;
+    let mut summary = summary(&sim, &args, &scenario, seed, &played);
+    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals});
+    summary["rt_budget"] = json!(budget.map(|b| b.describe()));
+    finish(&sim, &args, summary, played)
+}
+
+/// Waits for a controller (up to `--connect-timeout`); the exit code when none came: 0 when a
+/// signal stopped the wait, 4 after the timeout.
+fn await_controller(sim: &Sim, args: &Args, robot: &str) -> Option<ExitCode> {
+    if sim.wait_for_controller(args.connect_timeout.map(Duration::from_secs_f64)) {
+        return None;
+    }
+    if sim.stop.load(std::sync::atomic::Ordering::Relaxed) {
+        eprintln!("rmc-sim: stopped before a controller connected");
+        return Some(ExitCode::SUCCESS);
+    }
+    eprintln!("rmc-sim: no controller connected to rmc/{robot}/command within --connect-timeout");
+    Some(ExitCode::from(4))
+}
+
+/// The plant's side of a robot's services.
+struct Ports {
+    services: rmc_ipc_types::ports::RobotServices,
+    state_pub: rmc_ipc_types::ports::StatePublisher,
+    state_notifier: iceoryx2::port::notifier::Notifier<rmc_ipc_types::ports::Ipc>,
+    cmd_sub: rmc_ipc_types::ports::CommandSubscriber,
+    cmd_listener: iceoryx2::port::listener::Listener<rmc_ipc_types::ports::Ipc>,
+}
+
+/// Opens the plant's ports of `robot`; `None` when another plant already publishes its state
+/// (the state service has one publisher). Another user's shared memory, or any other failure
+/// of iceoryx2, is an error that says so ([`rmc_ipc_types::ports::PortError`]).
+fn open_ports(robot: &str) -> Result<Option<Ports>> {
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
+    let services = rmc_ipc_types::ports::RobotServices::open(&format!("rmc-sim-{robot}"), robot)?;
+    let state_pub = match services.state_publisher(Duration::from_secs(2)) {
+        Ok(p) => p,
+        Err(rmc_ipc_types::ports::PortError::AlreadyDriven { .. }) => return Ok(None),
+        Err(e) => return Err(e.into()),
+    };
+    let (state_notifier, cmd_sub, cmd_listener) =
+        (services.state_notifier()?, services.command_subscriber()?, services.command_listener()?);
+    Ok(Some(Ports { services, state_pub, state_notifier, cmd_sub, cmd_listener }))
+}
+
+/// The scenario (`--config` or the built-in one, `--robot` applied) and the seed of every draw
+/// (`--seed`, else `plant.seed`).
+fn scenario(args: &Args) -> Result<(Scenario, u64)> {
+    let mut scenario = match &args.config {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default_scenario(),
+    };
+    if let Some(r) = &args.robot {
+        rmc_ipc_types::validate_robot_name(r).map_err(|m| anyhow!("--robot {r}: expected {m}"))?;
+        scenario.file.robot.name = r.clone();
+    }
+    let seed = args.seed.unwrap_or(scenario.plant().seed);
+    Ok((scenario, seed))
+}
+
+/// The injected faults of the command line.
+fn faults(args: &Args) -> Result<Faults> {
+    let mut faults = Faults { drop: args.drop_state.clone(), nan: args.nan_state.clone(), ..Default::default() };
+    for d in &args.delay_torque {
+        let (s, v) = seq_value("--delay-torque", d)?;
+        faults.delay_us.insert(s, v);
+    }
+    for f in &args.freeze {
+        let (s, v) = seq_value("--freeze", f)?;
+        faults.freeze_ms.insert(s, v);
+    }
+    Ok(faults)
+}
+
+/// `--record DIR`: writes the true Θ (`theta.json`) and starts the ground-truth recorder.
+fn start_recording(dir: &std::path::Path, plant: &Plant, robot: &str, seed: u64) -> Result<Recorder> {
+    let t = plant.truth();
+    let theta = json!({
+        "robot": robot,
+        "seed": seed,
+        "joints": t.model.joint_names(),
+        "theta": t.model.parameters(),
+        "theta_layout": "per body [m, m cx, m cy, m cz, Ixx, Ixy, Ixz, Iyy, Iyz, Izz] about the body origin, then the payload in the last body's frame",
+        "unit_coordinates": t.u,
+        "link_masses_kg": t.model.links().iter().map(|l| l.mass).collect::<Vec<_>>(),
+        "payload_mass_kg": t.model.payload().mass,
+        "friction": {"viscous": t.friction.viscous, "coulomb": t.friction.coulomb, "smoothing": t.friction.smoothing},
+    });
+    std::fs::create_dir_all(dir).with_context(|| format!("--record {}", dir.display()))?;
+    std::fs::write(dir.join("theta.json"), serde_json::to_string_pretty(&theta)?)?;
+    Recorder::start(dir, plant.dof(), robot, &t.model.joint_names())
+}
+
+/// What a played run left: how it ended, its wall time (s), the loop's allocations and the
+/// rows recorded.
+struct Played {
+    end: LockstepEnd,
+    wall_s: f64,
+    loop_allocations: u64,
+    rows: Option<u64>,
+}
+
+/// Plays the loop of `mode` to its end and closes the recording.
+fn play(sim: &mut Sim, mode: Mode) -> Result<Played> {
     let wall = std::time::Instant::now();
     let alloc0 = rmc_rt::alloc::thread_allocations();
-    let end = match args.mode {
+    let end = match mode {
         Mode::Lockstep => sim.run_lockstep(),
         Mode::Realtime => {
             sim.run_realtime();
@@ -256,25 +314,35 @@ fn run(args: Args) -> Result<ExitCode> {
         Some(r) => Some(r.finish()?),
         None => None,
     };
+    Ok(Played { end, wall_s, loop_allocations, rows })
+}
+
+/// The run's summary (`sim-summary.json`, `--json`), but for the real-time grant.
+fn summary(sim: &Sim, args: &Args, scenario: &Scenario, seed: u64, played: &Played) -> serde_json::Value {
+    let p = scenario.plant();
     let mut summary = sim.stats.to_json();
-    summary["robot"] = json!(robot);
+    summary["robot"] = json!(scenario.robot());
     summary["mode"] = json!(format!("{:?}", args.mode).to_lowercase());
     summary["wait"] = json!(format!("{:?}", args.wait).to_lowercase());
-    summary["rt_budget"] = json!(budget.map(|b| b.describe()));
     summary["seed"] = json!(seed);
-    summary["joints"] = json!(n);
+    summary["joints"] = json!(sim.plant.dof());
     summary["period_us"] = json!(p.period_s * 1e6);
     summary["deadline_us"] = json!(scenario.deadline_s * 1e6);
     summary["plant_time_s"] = json!(sim.plant.time());
-    summary["wall_s"] = json!(wall_s);
-    summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / wall_s.max(1e-9));
+    summary["wall_s"] = json!(played.wall_s);
+    summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / played.wall_s.max(1e-9));
     summary["saturated_periods"] = json!(sim.plant.saturations());
-    summary["allocations_per_cycle"] = json!(loop_allocations as f64 / sim.stats.cycles.max(1) as f64);
-    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals});
-    if let Some(rows) = rows {
+    summary["allocations_per_cycle"] = json!(played.loop_allocations as f64 / sim.stats.cycles.max(1) as f64);
+    if let Some(rows) = played.rows {
         summary["recorded_rows"] = json!(rows);
     }
-    let code = match end {
+    summary
+}
+
+/// Says how the run ended (exit 5 when the controller was lost), writes the summary and the
+/// distributions where asked, and prints the summary.
+fn finish(sim: &Sim, args: &Args, mut summary: serde_json::Value, played: Played) -> Result<ExitCode> {
+    let code = match played.end {
         LockstepEnd::Done => {
             summary["ended"] = json!("done");
             ExitCode::SUCCESS
@@ -309,8 +377,8 @@ fn run(args: Args) -> Result<ExitCode> {
         println!(
             "plant time {:.3} s in {:.3} s wall ({:.0} cycles/s)",
             sim.plant.time(),
-            wall_s,
-            sim.stats.cycles as f64 / wall_s.max(1e-9)
+            played.wall_s,
+            sim.stats.cycles as f64 / played.wall_s.max(1e-9)
         );
     }
     Ok(code)

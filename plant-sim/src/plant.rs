@@ -7,20 +7,21 @@ use rand_chacha::ChaCha8Rng;
 use rmc_config::{MissPolicy, Scenario};
 use rmc_dynamics::{JointVector, Model, ModelError, Workspace, forward_dynamics, joint_vector};
 
-/// Why a plant could not be made.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlantError(pub String);
-
-impl std::fmt::Display for PlantError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(&self.0)
-    }
-}
-impl std::error::Error for PlantError {}
-impl From<ModelError> for PlantError {
-    fn from(e: ModelError) -> Self {
-        PlantError(e.to_string())
-    }
+/// Why a plant could not be made from a scenario.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlantError {
+    /// `[plant.draw] corner` names no corner of Ψ (`lower`, `upper`, or one 0/1 digit per unit
+    /// coordinate).
+    #[error("plant.draw.corner: expected lower, upper or one 0/1 digit per unit coordinate, got {corner:?}")]
+    BadCorner {
+        /// The name given.
+        corner: String,
+    },
+    /// The true parameters Θ = Ψ(u) at the drawn unit coordinates `u` are not a valid model
+    /// (wrong number of coordinates for an explicit draw, a parameter outside its range, …).
+    #[error(transparent)]
+    Model(#[from] ModelError),
 }
 
 /// The true, uncertain manipulator.

@@ -144,14 +144,84 @@ fn padded(lo: f64, hi: f64, log: bool) -> (f64, f64) {
     }
 }
 
+/// Clips the segment `a`–`b` to the box `[x.0, x.1] × [y.0, y.1]` (Liang–Barsky): with
+/// `p(t) = a + t (b − a)`, keeps `t ∈ [t₀, t₁] ⊆ [0, 1]` where every coordinate is inside, and
+/// returns `(p(t₀), p(t₁))`, or `None` when the segment misses the box.
+fn clip_segment(a: (f64, f64), b: (f64, f64), x: (f64, f64), y: (f64, f64)) -> Option<((f64, f64), (f64, f64))> {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    // Each (p, q): the segment is inside the half-plane where t·p ≤ q.
+    for (p, q) in [(-dx, a.0 - x.0), (dx, x.1 - a.0), (-dy, a.1 - y.0), (dy, y.1 - a.1)] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return None;
+            }
+        } else if p < 0.0 {
+            t0 = t0.max(q / p);
+        } else {
+            t1 = t1.min(q / p);
+        }
+    }
+    (t0 <= t1).then_some(((a.0 + t0 * dx, a.1 + t0 * dy), (a.0 + t1 * dx, a.1 + t1 * dy)))
+}
+
+/// The parts of the polyline `points` inside the plot area `x × y` (on a log y axis, clipped
+/// where it is drawn straight: in log₁₀ y), each part a polyline of its own. Points that are
+/// not finite (or not positive on a log axis) break the line. This is what keeps a series that
+/// leaves its panel's range from being drawn over the neighbouring panels: plotters maps such
+/// points outside the plot area and draws them there.
+pub fn clip_to_area(points: &[(f64, f64)], x: (f64, f64), y: (f64, f64), log: bool) -> Vec<Vec<(f64, f64)>> {
+    type Map = fn(f64) -> f64;
+    let (to, from): (Map, Map) = if log { (f64::log10, |v| 10f64.powf(v)) } else { (|v| v, |v| v) };
+    let ok = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log || p.1 > 0.0);
+    let yb = (to(y.0), to(y.1));
+    let mut parts: Vec<Vec<(f64, f64)>> = Vec::new();
+    let mut current: Vec<(f64, f64)> = Vec::new();
+    let mut flush = |current: &mut Vec<(f64, f64)>| {
+        if !current.is_empty() {
+            parts.push(std::mem::take(current));
+        }
+    };
+    for w in points.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        if !(ok(&a) && ok(&b)) {
+            flush(&mut current);
+            continue;
+        }
+        match clip_segment((a.0, to(a.1)), (b.0, to(b.1)), x, yb) {
+            Some((p, q)) => {
+                let (p, q) = ((p.0, from(p.1)), (q.0, from(q.1)));
+                if current.last() != Some(&p) {
+                    flush(&mut current);
+                    current.push(p);
+                }
+                current.push(q);
+            }
+            None => flush(&mut current),
+        }
+    }
+    if let [p] = points
+        && ok(p)
+        && (x.0..=x.1).contains(&p.0)
+        && (y.0..=y.1).contains(&p.1)
+    {
+        current.push(*p);
+    }
+    flush(&mut current);
+    parts
+}
+
 fn err<E: std::fmt::Display>(path: &Path) -> impl Fn(E) -> anyhow::Error + '_ {
     move |e| anyhow!("{}: drawing failed: {e}", path.display())
 }
 
+/// Draws `c` into `area` over `x × y_box` (`y` is `y_box` as plotters' axis: linear or log);
+/// every series is clipped to that box ([`clip_to_area`]).
 fn draw_chart<DB, Y>(
     area: &DrawingArea<DB, plotters::coord::Shift>,
     c: &Chart,
     x: (f64, f64),
+    y_box: (f64, f64),
     y: Y,
 ) -> Result<(), String>
 where
@@ -179,10 +249,10 @@ where
     for s in &c.series {
         let col = color(s.color);
         let width = if s.bold { 3 } else { 2 };
-        let pts = decimate(&s.points, MAX_POINTS);
-        let pts = pts.into_iter().filter(|p| p.1.is_finite() && (!log || p.1 > 0.0));
+        let parts = clip_to_area(&decimate(&s.points, MAX_POINTS), x, y_box, log);
+        let style = col.stroke_width(width);
         chart
-            .draw_series(LineSeries::new(pts, col.stroke_width(width)))
+            .draw_series(parts.into_iter().map(|part| PathElement::new(part, style)))
             .map_err(|e| e.to_string())?
             .label(s.label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], col.stroke_width(3)));
@@ -211,8 +281,8 @@ fn chart_ranges(c: &Chart) -> ((f64, f64), (f64, f64)) {
 fn draw_into<DB: DrawingBackend>(area: &DrawingArea<DB, plotters::coord::Shift>, c: &Chart) -> Result<(), String> {
     let (x, y) = chart_ranges(c);
     match c.y_scale {
-        Scale::Linear => draw_chart(area, c, x, y.0..y.1),
-        Scale::Log => draw_chart(area, c, x, (y.0..y.1).log_scale()),
+        Scale::Linear => draw_chart(area, c, x, y, y.0..y.1),
+        Scale::Log => draw_chart(area, c, x, y, (y.0..y.1).log_scale()),
     }
 }
 
@@ -397,6 +467,62 @@ mod tests {
         assert_eq!(e.len(), 31);
         assert!((e[0] - 1.0).abs() < 1e-12 && (e[30] - 1000.0).abs() < 1e-9);
         assert!(e.windows(2).all(|w| w[1] > w[0]));
+    }
+
+    #[test]
+    fn segments_are_clipped_to_the_box() {
+        let b = ((0.0, 10.0), (-1.0, 1.0));
+        assert_eq!(clip_segment((0.0, 0.0), (1.0, 0.5), b.0, b.1), Some(((0.0, 0.0), (1.0, 0.5))));
+        assert_eq!(clip_segment((0.0, 0.0), (2.0, 2.0), b.0, b.1), Some(((0.0, 0.0), (1.0, 1.0))));
+        assert_eq!(clip_segment((1.0, 5.0), (2.0, 6.0), b.0, b.1), None);
+        // Out above, back in: two parts, each ending on the edge.
+        let pts = [(0.0, 0.0), (1.0, 3.0), (2.0, 0.0), (3.0, 0.5)];
+        let parts = clip_to_area(&pts, b.0, b.1, false);
+        assert_eq!(parts.len(), 2, "{parts:?}");
+        assert_eq!(parts[0], vec![(0.0, 0.0), (1.0 / 3.0, 1.0)]);
+        assert_eq!(parts[1], vec![(5.0 / 3.0, 1.0), (2.0, 0.0), (3.0, 0.5)]);
+        // A NaN breaks the line; on a log axis so does a non-positive value.
+        assert_eq!(clip_to_area(&[(0.0, 0.0), (1.0, f64::NAN), (2.0, 0.0), (3.0, 0.0)], b.0, b.1, false).len(), 1);
+        let log = clip_to_area(&[(0.0, 0.1), (1.0, 1000.0)], b.0, (0.01, 10.0), true);
+        assert_eq!(log.len(), 1);
+        assert!((log[0][1].0 - 0.5).abs() < 1e-12 && (log[0][1].1 - 10.0).abs() < 1e-9, "{log:?}");
+    }
+
+    /// A series far outside its panel's y-range (±12 where the axis shows ±1) leaves no pixel
+    /// of its colour outside its panel's plot area.
+    #[test]
+    fn a_series_outside_its_range_stays_in_its_panel() {
+        fonts();
+        let (w, h) = (600u32, 600u32);
+        let mut buf = vec![255u8; (w * h * 3) as usize];
+        let pts: Vec<(f64, f64)> = (0..2000).map(|i| (i as f64 * 1e-2, 12.0 * (i as f64 * 0.05).sin())).collect();
+        let c = Chart {
+            title: "τ".into(),
+            x_label: "t (s)".into(),
+            y_label: "N·m".into(),
+            y_scale: Scale::Linear,
+            series: vec![Series::new("", pts, 1)],
+        };
+        let bottom_row;
+        {
+            let root = BitMapBackend::with_buffer(&mut buf, (w, h)).into_drawing_area();
+            let halves = root.split_evenly((2, 1));
+            let x = (0.0, 20.0);
+            draw_chart(&halves[0], &c, x, (-1.0, 1.0), -1.0..1.0).unwrap();
+            draw_chart(&halves[1], &Chart { series: vec![], ..c.clone() }, x, (-1.0, 1.0), -1.0..1.0).unwrap();
+            bottom_row = halves[0].get_pixel_range().1.end as u32;
+            root.present().unwrap();
+        }
+        let red = color(1);
+        let is_red = |x: u32, y: u32| {
+            let i = ((y * w + x) * 3) as usize;
+            (buf[i], buf[i + 1], buf[i + 2]) == (red.0, red.1, red.2)
+        };
+        let red_rows: Vec<u32> = (0..h).filter(|&y| (0..w).any(|x| is_red(x, y))).collect();
+        assert!(!red_rows.is_empty(), "the series is drawn");
+        assert!(red_rows.iter().all(|&y| y < bottom_row), "red below the top panel: rows {:?}", red_rows.last());
+        // And inside the top panel, within its plot area: the caption (22 px + margins) above.
+        assert!(red_rows[0] > 30, "red in the caption: row {}", red_rows[0]);
     }
 
     #[test]

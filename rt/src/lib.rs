@@ -102,6 +102,52 @@ impl fmt::Display for RealtimeGrant {
     }
 }
 
+/// Why a real-time request was not granted.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RtError {
+    /// The OS refused the call `what` (`sched_setaffinity`, `pthread_setschedparam`, …) for
+    /// the reason `source` (its errno: `EPERM` without the capability, `EINVAL`, …).
+    #[error("{what}: {source}")]
+    Refused {
+        /// The system call or file.
+        what: &'static str,
+        /// The OS's reason.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The CPU index is not one of this machine's.
+    #[error("CPU {cpu} does not exist ({online} CPUs online)")]
+    BadCpu {
+        /// The CPU asked for.
+        cpu: usize,
+        /// CPUs online (`sysconf(_SC_NPROCESSORS_ONLN)`).
+        online: usize,
+    },
+    /// The SCHED_FIFO priority is outside what the OS accepts.
+    #[error("priority {priority} is not valid for SCHED_FIFO ({reason})")]
+    BadPriority {
+        /// The priority asked for.
+        priority: u8,
+        /// The accepted range or the library's reason.
+        reason: String,
+    },
+}
+
+impl RtError {
+    /// The calling thread's last OS error, refused in `what`.
+    fn last_os(what: &'static str) -> RtError {
+        RtError::Refused { what, source: std::io::Error::last_os_error() }
+    }
+}
+
+/// CPUs online (`sysconf(_SC_NPROCESSORS_ONLN)`), at least 1.
+pub fn cpus_online() -> usize {
+    // SAFETY: plain libc query without pointers.
+    let n = unsafe { libc::sysconf(libc::_SC_NPROCESSORS_ONLN) };
+    if n > 0 { n as usize } else { 1 }
+}
+
 fn errno_text() -> String {
     std::io::Error::last_os_error().to_string()
 }
@@ -140,26 +186,30 @@ pub fn request_realtime(req: &RealtimeRequest) -> RealtimeGrant {
 
 /// Asks the kernel's PM QoS for a CPU wake-up latency of 0 µs for as long as this process
 /// lives (writes 0 to `/dev/cpu_dma_latency` and keeps the file open), so that an idle CPU does
-/// not sink into a deep C-state between cycles. Idempotent.
-pub fn hold_cpu_dma_latency_zero() -> Result<(), String> {
+/// not sink into a deep C-state between cycles. Idempotent (the first outcome is kept).
+pub fn hold_cpu_dma_latency_zero() -> Result<(), RtError> {
     use std::io::Write;
-    static HELD: std::sync::OnceLock<Result<std::fs::File, String>> = std::sync::OnceLock::new();
-    HELD.get_or_init(|| {
-        let mut f = std::fs::OpenOptions::new()
-            .write(true)
-            .open("/dev/cpu_dma_latency")
-            .map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
-        f.write_all(&0i32.to_ne_bytes()).map_err(|e| format!("/dev/cpu_dma_latency: {e}"))?;
+    // The error is kept as its errno (an io::Error is not Clone) and rebuilt per call.
+    static HELD: std::sync::OnceLock<Result<std::fs::File, (std::io::ErrorKind, Option<i32>)>> =
+        std::sync::OnceLock::new();
+    let held = HELD.get_or_init(|| {
+        let keep = |e: std::io::Error| (e.kind(), e.raw_os_error());
+        let mut f = std::fs::OpenOptions::new().write(true).open("/dev/cpu_dma_latency").map_err(keep)?;
+        f.write_all(&0i32.to_ne_bytes()).map_err(keep)?;
         Ok(f)
-    })
-    .as_ref()
-    .map(|_| ())
-    .map_err(Clone::clone)
+    });
+    match held {
+        Ok(_) => Ok(()),
+        Err((kind, errno)) => Err(RtError::Refused {
+            what: "/dev/cpu_dma_latency",
+            source: errno.map_or_else(|| std::io::Error::from(*kind), std::io::Error::from_raw_os_error),
+        }),
+    }
 }
 
 /// Keeps the calling thread (and the threads it spawns from now on) off `cpu`, so that a
 /// control thread pinned there has its CPU to itself. A no-op with fewer than two CPUs.
-pub fn avoid_cpu(cpu: usize) -> Result<(), String> {
+pub fn avoid_cpu(cpu: usize) -> Result<(), RtError> {
     let count = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
     if count < 2 {
         return Ok(());
@@ -168,49 +218,62 @@ pub fn avoid_cpu(cpu: usize) -> Result<(), String> {
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         if libc::sched_getaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
-            return Err(errno_text());
+            return Err(RtError::last_os("sched_getaffinity"));
         }
         libc::CPU_CLR(cpu.min(libc::CPU_SETSIZE as usize - 1), &mut set);
         if libc::CPU_COUNT(&set) == 0 {
             return Ok(());
         }
         if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(errno_text());
+            return Err(RtError::last_os("sched_setaffinity"));
         }
     }
     Ok(())
 }
 
-/// Pins the calling thread to `cpu`.
-pub fn pin_to_cpu(cpu: usize) -> Result<(), String> {
-    let count = std::thread::available_parallelism().map(|n| n.get()).unwrap_or(1);
+/// Pins the calling thread to `cpu`. A CPU the kernel does not know (`EINVAL` for an index
+/// past the online CPUs) is [`RtError::BadCpu`].
+pub fn pin_to_cpu(cpu: usize) -> Result<(), RtError> {
+    let online = cpus_online();
     if cpu >= libc::CPU_SETSIZE as usize {
-        return Err(format!("CPU {cpu} does not exist ({count} CPUs)"));
+        return Err(RtError::BadCpu { cpu, online });
     }
     // SAFETY: cpu_set_t is plain data; CPU_SET indexes within CPU_SETSIZE (checked above).
     unsafe {
         let mut set: libc::cpu_set_t = std::mem::zeroed();
         libc::CPU_SET(cpu, &mut set);
         if libc::sched_setaffinity(0, std::mem::size_of::<libc::cpu_set_t>(), &set) != 0 {
-            return Err(errno_text());
+            let e = RtError::last_os("sched_setaffinity");
+            if cpu >= online
+                && matches!(&e, RtError::Refused { source, .. } if source.raw_os_error() == Some(libc::EINVAL))
+            {
+                return Err(RtError::BadCpu { cpu, online });
+            }
+            return Err(e);
         }
     }
     Ok(())
 }
 
 /// Switches the calling thread to SCHED_FIFO at `priority`.
-pub fn set_fifo(priority: u8) -> Result<(), String> {
+pub fn set_fifo(priority: u8) -> Result<(), RtError> {
     use thread_priority::{
-        RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
+        Error, RealtimeThreadSchedulePolicy, ThreadPriority, ThreadPriorityValue, ThreadSchedulePolicy,
         set_thread_priority_and_policy, thread_native_id,
     };
-    let value = ThreadPriorityValue::try_from(priority).map_err(|e| format!("priority {priority}: {e:?}"))?;
+    let value = ThreadPriorityValue::try_from(priority)
+        .map_err(|reason| RtError::BadPriority { priority, reason: reason.to_string() })?;
     set_thread_priority_and_policy(
         thread_native_id(),
         ThreadPriority::Crossplatform(value),
         ThreadSchedulePolicy::Realtime(RealtimeThreadSchedulePolicy::Fifo),
     )
-    .map_err(|e| format!("{e:?}"))
+    .map_err(|e| match e {
+        Error::OS(errno) => {
+            RtError::Refused { what: "pthread_setschedparam", source: std::io::Error::from_raw_os_error(errno) }
+        }
+        other => RtError::BadPriority { priority, reason: other.to_string() },
+    })
 }
 
 /// The calling thread's SCHED_FIFO priority, if it runs under SCHED_FIFO.
@@ -278,5 +341,17 @@ mod tests {
         assert_eq!(g.cpu, None);
         assert!(g.refusals[0].contains("CPU 100000"));
         prefault_stack(64 * 1024);
+    }
+
+    #[test]
+    fn refusals_are_typed() {
+        let e = std::thread::spawn(|| pin_to_cpu(100_000)).join().unwrap().unwrap_err();
+        assert!(matches!(e, RtError::BadCpu { cpu: 100_000, online } if online == cpus_online()), "{e:?}");
+        assert!(e.to_string().starts_with("CPU 100000 does not exist ("), "{e}");
+        let e = std::thread::spawn(|| set_fifo(200)).join().unwrap().unwrap_err();
+        assert!(matches!(e, RtError::BadPriority { priority: 200, .. }), "{e:?}");
+        let refused =
+            RtError::Refused { what: "pthread_setschedparam", source: std::io::Error::from_raw_os_error(libc::EPERM) };
+        assert_eq!(refused.to_string(), "pthread_setschedparam: Operation not permitted (os error 1)");
     }
 }

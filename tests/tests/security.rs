@@ -70,6 +70,7 @@ fn another_user_can_neither_read_states_nor_publish_torques() {
         .wait(Duration::from_secs(30));
         let err = String::from_utf8_lossy(&intruder.stderr);
         assert!(!intruder.status.success(), "the intruder ran: {err}");
+        assert!(err.contains("belongs to user root (uid 0)") && err.contains("sudo -u root"), "told whose: {err}");
         let out = plant.wait(Duration::from_secs(30));
         assert_eq!(
             out.status.code(),

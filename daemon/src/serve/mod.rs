@@ -320,7 +320,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             };
             let cmd_pub = match services.command_publisher(Duration::from_secs(2)) {
                 Ok(p) => p,
-                Err(e) if e.already_driven => {
+                Err(rmc_ipc_types::ports::PortError::AlreadyDriven { .. }) => {
                     let _ = ready_tx.send(Err((3, format!("another controller already drives robot '{robot_rt}' (rmc/{robot_rt}/command has its one publisher); stop it first"))));
                     return None;
                 }

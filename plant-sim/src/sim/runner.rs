@@ -243,8 +243,7 @@ impl Sim {
     /// rest together), and all at once when it owes more than [`LOCKSTEP_REST_CAP_NS`].
     pub fn run_lockstep(&mut self) -> LockstepEnd {
         let mut end = LockstepEnd::Done;
-        let tty = std::io::stderr().is_terminal();
-        let mut last = Instant::now();
+        let mut last = (Instant::now(), std::io::stderr().is_terminal());
         let mut k = 0u64;
         let spin = self.wait == PlantWait::Spin;
         let polled = if spin { state_flags::ANSWER_POLLED } else { 0 };
@@ -253,66 +252,19 @@ impl Sim {
             if let Some(ms) = self.faults.freeze_ms.get(&k) {
                 std::thread::sleep(Duration::from_millis(*ms));
             }
-            let mut answer = Answer::default();
-            let mut flags = polled;
             if self.faults.drop.contains(&k) {
                 self.stats.dropped += 1;
             } else {
-                self.publish(k, flags);
+                self.publish(k, polled);
             }
             self.stats.cycles += 1;
-            let first_sent = now_ns();
-            let mut sent_at = first_sent;
-            if spin {
-                loop {
-                    self.drain(k, &mut answer);
-                    if answer.tau.is_some() || self.stop.load(Ordering::Relaxed) {
-                        break;
-                    }
-                    let t = now_ns();
-                    let waited = t - sent_at;
-                    if waited > LOCKSTEP_LATE_NS && ledger.debt_at(t) > 0.0 {
-                        ledger.rest_begins(t);
-                        rmc_rt::sleep_until_ns(t + LOCKSTEP_REST_PIECE_NS);
-                        ledger.rest_ends(now_ns());
-                    }
-                    if t - first_sent >= self.give_up_ns {
-                        end = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
-                        break;
-                    }
-                    if waited >= self.resend_ns {
-                        self.stats.resends += 1;
-                        flags = polled | state_flags::RESEND;
-                        self.publish(k, flags);
-                        sent_at = now_ns();
-                    }
-                    if waited > 1_000_000 {
-                        self.progress(&mut last, tty);
-                    }
-                    std::hint::spin_loop();
-                }
+            let (answer, lost) = if spin {
+                self.lockstep_spin_wait(k, &mut ledger, &mut last)
             } else {
-                let spin_end = first_sent + self.spin_ns;
-                while answer.tau.is_none() && now_ns() < spin_end {
-                    self.drain(k, &mut answer);
-                    std::hint::spin_loop();
-                }
-                while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
-                    rmc_ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
-                    self.drain(k, &mut answer);
-                    let t = now_ns();
-                    if answer.tau.is_none() && t - first_sent >= self.give_up_ns {
-                        end = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
-                        break;
-                    }
-                    if answer.tau.is_none() && t - sent_at >= self.resend_ns {
-                        self.stats.resends += 1;
-                        flags = state_flags::RESEND;
-                        self.publish(k, flags);
-                        sent_at = now_ns();
-                    }
-                    self.progress(&mut last, tty);
-                }
+                self.lockstep_block_wait(k, &mut last)
+            };
+            if let Some(lost) = lost {
+                end = lost;
             }
             if answer.tau.is_none() {
                 break; // stopped while waiting, or given up
@@ -329,10 +281,10 @@ impl Sim {
             }
             k += 1;
             if k % 1024 == 0 {
-                self.progress(&mut last, tty);
+                self.progress(&mut last.0, last.1);
             }
         }
-        if tty && !self.quiet {
+        if last.1 && !self.quiet {
             eprintln!();
         }
         let (rests, rested) = ledger.rests();
@@ -340,6 +292,77 @@ impl Sim {
         self.stats.rest_ns = rested;
         self.end_of_run(k);
         end
+    }
+
+    /// Lockstep, spin wait for the answer to `k` (published just now): polls; while the answer
+    /// is later than [`LOCKSTEP_LATE_NS`] and rest is owed, rests in pieces; resends every
+    /// `resend_ns`; gives up after `give_up_ns` (the second value says how the controller was
+    /// lost). `last`: the progress line's clock and whether stderr is a terminal.
+    fn lockstep_spin_wait(
+        &mut self,
+        k: u64,
+        ledger: &mut rmc_rt::budget::SpinLedger,
+        last: &mut (Instant, bool),
+    ) -> (Answer, Option<LockstepEnd>) {
+        let mut answer = Answer::default();
+        let first_sent = now_ns();
+        let mut sent_at = first_sent;
+        loop {
+            self.drain(k, &mut answer);
+            if answer.tau.is_some() || self.stop.load(Ordering::Relaxed) {
+                return (answer, None);
+            }
+            let t = now_ns();
+            let waited = t - sent_at;
+            if waited > LOCKSTEP_LATE_NS && ledger.debt_at(t) > 0.0 {
+                ledger.rest_begins(t);
+                rmc_rt::sleep_until_ns(t + LOCKSTEP_REST_PIECE_NS);
+                ledger.rest_ends(now_ns());
+            }
+            if t - first_sent >= self.give_up_ns {
+                let lost = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
+                return (answer, Some(lost));
+            }
+            if waited >= self.resend_ns {
+                self.stats.resends += 1;
+                self.publish(k, state_flags::ANSWER_POLLED | state_flags::RESEND);
+                sent_at = now_ns();
+            }
+            if waited > 1_000_000 {
+                self.progress(&mut last.0, last.1);
+            }
+            std::hint::spin_loop();
+        }
+    }
+
+    /// Lockstep, blocking wait for the answer to `k` (published just now): polls `spin_ns`,
+    /// then blocks on the command event in 20 ms slices, resending every `resend_ns` and giving
+    /// up after `give_up_ns`, as [`Sim::lockstep_spin_wait`].
+    fn lockstep_block_wait(&mut self, k: u64, last: &mut (Instant, bool)) -> (Answer, Option<LockstepEnd>) {
+        let mut answer = Answer::default();
+        let first_sent = now_ns();
+        let mut sent_at = first_sent;
+        let spin_end = first_sent + self.spin_ns;
+        while answer.tau.is_none() && now_ns() < spin_end {
+            self.drain(k, &mut answer);
+            std::hint::spin_loop();
+        }
+        while answer.tau.is_none() && !self.stop.load(Ordering::Relaxed) {
+            rmc_ipc_types::ports::wait_event_until(&self.cmd_listener, now_ns() + 20_000_000);
+            self.drain(k, &mut answer);
+            let t = now_ns();
+            if answer.tau.is_none() && t - first_sent >= self.give_up_ns {
+                let lost = LockstepEnd::ControllerLost { seq: k, connected: self.services.command_publishers() > 0 };
+                return (answer, Some(lost));
+            }
+            if answer.tau.is_none() && t - sent_at >= self.resend_ns {
+                self.stats.resends += 1;
+                self.publish(k, state_flags::RESEND);
+                sent_at = now_ns();
+            }
+            self.progress(&mut last.0, last.1);
+        }
+        (answer, None)
     }
 
     /// Real time: state k at `t0 + kP`, its torque accepted until `+ D`; a miss applies the
@@ -351,28 +374,15 @@ impl Sim {
         let t0 = now_ns() + 1_000_000;
         let mut k = 0u64;
         let mut frozen_until = 0u64;
-        let spin = self.wait == PlantWait::Spin;
-        let flags = if spin { state_flags::ANSWER_POLLED } else { 0 };
         while !self.done() {
             let t_k = t0 + k * period_ns;
-            if spin {
-                // A fieldbus master's cycle start: wake a little early and spin to the tick, so
-                // that the state goes out at t_k, not a wake-up late.
-                rmc_rt::sleep_until_ns(t_k.saturating_sub(self.wake_early_ns));
-                while now_ns() < t_k {
-                    std::hint::spin_loop();
-                }
-            } else {
-                rmc_rt::sleep_until_ns(t_k);
-            }
-            let woke = now_ns();
+            let woke = self.wait_for_tick(t_k);
             self.stats.wake.saturating_record(woke.saturating_sub(t_k).max(1));
             // The plant itself woke a whole period late (a host stall): the robot kept moving
             // on the miss torque through the lost periods, which are counted as the plant's
             // overruns (not the controller's misses), and the schedule goes on from now.
             if woke >= t_k + period_ns && !self.done() {
-                let lost = (woke - t_k) / period_ns;
-                for _ in 0..lost {
+                for _ in 0..(woke - t_k) / period_ns {
                     let hold = self.plant.miss_torque();
                     self.plant.step(&hold);
                     self.stats.overruns += 1;
@@ -386,49 +396,21 @@ impl Sim {
             }
             if t_k < frozen_until {
                 self.stats.frozen += 1;
-                let mut a = Answer::default();
-                self.drain(k, &mut a);
+                self.drain(k, &mut Answer::default());
                 let hold = self.plant.miss_torque();
                 self.plant.step(&hold);
                 k += 1;
                 continue;
             }
-            let mut answer = Answer::default();
             self.stats.cycles += 1;
-            if self.faults.drop.contains(&k) {
+            let answer = if self.faults.drop.contains(&k) {
                 self.stats.dropped += 1;
                 rmc_rt::sleep_until_ns(t_k + self.deadline_ns);
                 self.drain(k, &mut Answer::default());
+                Answer::default()
             } else {
-                let stamp = self.publish(k, flags);
-                let deadline = t_k + self.deadline_ns;
-                let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
-                // The spinning plant polls until the deadline: it promised (ANSWER_POLLED).
-                let spin_end = if spin { deadline } else { stamp + self.spin_ns };
-                loop {
-                    let now = now_ns();
-                    if now >= visible {
-                        self.drain(k, &mut answer);
-                        if answer.tau.is_some() {
-                            break;
-                        }
-                    }
-                    if now >= deadline {
-                        break;
-                    }
-                    if now < spin_end && now >= visible {
-                        std::hint::spin_loop();
-                        continue;
-                    }
-                    let until = if now < visible { visible.min(deadline) } else { deadline };
-                    if spin {
-                        // Only a delayed torque path (fault injection) gets here.
-                        rmc_rt::sleep_until_ns(until);
-                    } else {
-                        rmc_ipc_types::ports::wait_event_until(&self.cmd_listener, until);
-                    }
-                }
-            }
+                self.realtime_exchange(k, t_k)
+            };
             self.step_and_record(k, answer, false);
             k += 1;
             self.progress(&mut last, tty);
@@ -437,5 +419,56 @@ impl Sim {
             eprintln!();
         }
         self.end_of_run(k);
+    }
+
+    /// Sleeps until the period's start `t_k` (the spin wait, as a fieldbus master's cycle
+    /// start, wakes `wake_early_ns` before it and spins to it, so that the state goes out at
+    /// `t_k`, not a wake-up late); returns when it woke (ns).
+    fn wait_for_tick(&self, t_k: u64) -> u64 {
+        if self.wait == PlantWait::Spin {
+            rmc_rt::sleep_until_ns(t_k.saturating_sub(self.wake_early_ns));
+            while now_ns() < t_k {
+                std::hint::spin_loop();
+            }
+        } else {
+            rmc_rt::sleep_until_ns(t_k);
+        }
+        now_ns()
+    }
+
+    /// Real time, period `k` starting at `t_k`: publishes the state and waits for its torque
+    /// until the deadline `t_k + D` (seen only `delay_us` after publishing under that fault):
+    /// polls `spin_ns` (the spin wait: until the deadline, as its ANSWER_POLLED flag promised),
+    /// then blocks on the command event.
+    fn realtime_exchange(&mut self, k: u64, t_k: u64) -> Answer {
+        let spin = self.wait == PlantWait::Spin;
+        let mut answer = Answer::default();
+        let stamp = self.publish(k, if spin { state_flags::ANSWER_POLLED } else { 0 });
+        let deadline = t_k + self.deadline_ns;
+        let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
+        let spin_end = if spin { deadline } else { stamp + self.spin_ns };
+        loop {
+            let now = now_ns();
+            if now >= visible {
+                self.drain(k, &mut answer);
+                if answer.tau.is_some() {
+                    return answer;
+                }
+            }
+            if now >= deadline {
+                return answer;
+            }
+            if now < spin_end && now >= visible {
+                std::hint::spin_loop();
+                continue;
+            }
+            let until = if now < visible { visible.min(deadline) } else { deadline };
+            if spin {
+                // Only a delayed torque path (fault injection) gets here.
+                rmc_rt::sleep_until_ns(until);
+            } else {
+                rmc_ipc_types::ports::wait_event_until(&self.cmd_listener, until);
+            }
+        }
     }
 }

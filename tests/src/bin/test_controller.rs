@@ -72,7 +72,7 @@ fn run() -> Result<ExitCode> {
     let svc = RobotServices::open(&format!("rmc-test-controller-{}", std::process::id()), &a.robot)?;
     let publisher = match svc.command_publisher(Duration::from_secs_f64(a.claim_timeout)) {
         Ok(p) => p,
-        Err(e) if e.already_driven => {
+        Err(e @ rmc_ipc_types::ports::PortError::AlreadyDriven { .. }) => {
             eprintln!("rmc-test-controller: refused: {e}");
             return Ok(ExitCode::from(3));
         }
