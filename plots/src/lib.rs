@@ -162,7 +162,17 @@ fn clip_segment(a: (f64, f64), b: (f64, f64), x: (f64, f64), y: (f64, f64)) -> O
             t1 = t1.min(q / p);
         }
     }
-    (t0 <= t1).then_some(((a.0 + t0 * dx, a.1 + t0 * dy), (a.0 + t1 * dx, a.1 + t1 * dy)))
+    // The ends inside the box stay bit-exact, so that consecutive segments still join.
+    let at = |t: f64| {
+        if t == 0.0 {
+            a
+        } else if t == 1.0 {
+            b
+        } else {
+            (a.0 + t * dx, a.1 + t * dy)
+        }
+    };
+    (t0 <= t1).then(|| (at(t0), at(t1)))
 }
 
 /// The parts of the polyline `points` inside the plot area `x × y` (on a log y axis, clipped
@@ -479,8 +489,16 @@ mod tests {
         let pts = [(0.0, 0.0), (1.0, 3.0), (2.0, 0.0), (3.0, 0.5)];
         let parts = clip_to_area(&pts, b.0, b.1, false);
         assert_eq!(parts.len(), 2, "{parts:?}");
-        assert_eq!(parts[0], vec![(0.0, 0.0), (1.0 / 3.0, 1.0)]);
-        assert_eq!(parts[1], vec![(5.0 / 3.0, 1.0), (2.0, 0.0), (3.0, 0.5)]);
+        let close = |got: &[(f64, f64)], want: &[(f64, f64)]| {
+            got.len() == want.len() && got.iter().zip(want).all(|(g, w)| (g.0 - w.0).abs() + (g.1 - w.1).abs() < 1e-12)
+        };
+        assert!(close(&parts[0], &[(0.0, 0.0), (1.0 / 3.0, 1.0)]), "{parts:?}");
+        assert!(close(&parts[1], &[(5.0 / 3.0, 1.0), (2.0, 0.0), (3.0, 0.5)]), "{parts:?}");
+        // Inside all along: one part, the points themselves.
+        let inside: Vec<(f64, f64)> = (0..50).map(|i| (i as f64 * 0.2, (i as f64 * 0.3).sin() * 0.9)).collect();
+        assert_eq!(clip_to_area(&inside, b.0, b.1, false), vec![inside.clone()]);
+        let pos: Vec<(f64, f64)> = inside.iter().map(|p| (p.0, p.1 + 1.0)).collect();
+        assert_eq!(clip_to_area(&pos, b.0, (0.01, 10.0), true).len(), 1, "log: one part");
         // A NaN breaks the line; on a log axis so does a non-positive value.
         assert_eq!(clip_to_area(&[(0.0, 0.0), (1.0, f64::NAN), (2.0, 0.0), (3.0, 0.0)], b.0, b.1, false).len(), 1);
         let log = clip_to_area(&[(0.0, 0.1), (1.0, 1000.0)], b.0, (0.01, 10.0), true);
