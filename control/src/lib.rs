@@ -7,6 +7,7 @@
 pub mod certificate;
 pub mod effort;
 pub mod feedforward;
+pub mod friction;
 pub mod gains;
 pub mod laws;
 pub mod trajectory;

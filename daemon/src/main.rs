@@ -19,10 +19,6 @@ struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Plant and daemon as two processes over shared memory, in real time; a report with pictures.
-    Demo(cli::demo::DemoArgs),
-    /// The pair for a long time at the scenario's rate: every cycle accounted, memory at start and end.
-    Soak(cli::soak::SoakArgs),
     /// Inspect a robot model: joints, M(q), C(q, q̇), G(q), inverse and forward dynamics.
     Model(cli::model::ModelArgs),
     /// The certificate of Theorem 1: ρ, c, d, γ, ε, the ultimate bounds, verdict, gain suggestion.
@@ -33,12 +29,19 @@ enum Command {
     Status(cli::status::StatusArgs),
     /// Change a running daemon's state: activate, deactivate, reset.
     Ctl(cli::status::CtlArgs),
-    /// Monte Carlo check of the certificate: many plants from Ψ, in-process, a table per law.
-    Campaign(cli::campaign::CampaignArgs),
     /// A recording (cycles.mcap, truth.mcap) as CSV for spreadsheets.
     Export(cli::export::ExportArgs),
     /// The fleet view across hosts: iceoryx2's Zenoh tunnel, bridging the robots' status (read-only).
     Tunnel(cli::tunnel::TunnelArgs),
+    /// Moved to `rmc demo` (package rmc-harness).
+    #[command(hide = true)]
+    Demo(cli::moved::MovedArgs),
+    /// Moved to `rmc soak` (package rmc-harness).
+    #[command(hide = true)]
+    Soak(cli::moved::MovedArgs),
+    /// Moved to `rmc campaign` (package rmc-harness).
+    #[command(hide = true)]
+    Campaign(cli::moved::MovedArgs),
 }
 
 /// A check that ran and failed exits 1 with `why`; an error goes on to the usual exit 2.
@@ -54,6 +57,12 @@ fn verdict(r: anyhow::Result<bool>, why: &str) -> Option<ExitCode> {
             Some(ExitCode::from(2))
         }
     }
+}
+
+/// An old subcommand of the harness: the new command, exit 2.
+fn moved(sub: &str) -> ExitCode {
+    rmcd::log_error!("{}", cli::moved::message(sub));
+    ExitCode::from(2)
 }
 
 fn main() -> ExitCode {
@@ -78,24 +87,9 @@ fn main() -> ExitCode {
             Ok(code) => return ExitCode::from(code),
             Err(e) => Err(e),
         },
-        Command::Soak(args) => {
-            match verdict(cli::soak::run(&args), "the soak lost cycles, faulted or grew in memory (see its account)") {
-                Some(code) => return code,
-                None => Ok(()),
-            }
-        }
-        Command::Demo(args) => {
-            match verdict(cli::demo::run(&args), "a run left the certified envelope or faulted (see the report)") {
-                Some(code) => return code,
-                None => Ok(()),
-            }
-        }
-        Command::Campaign(args) => {
-            match verdict(cli::campaign::run(&args), "the tracking error left the certified envelope") {
-                Some(code) => return code,
-                None => Ok(()),
-            }
-        }
+        Command::Demo(_) => return moved("demo"),
+        Command::Soak(_) => return moved("soak"),
+        Command::Campaign(_) => return moved("campaign"),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,6 +6,7 @@ use rmc_control::certificate::design::{self, StartErrors, TubeRun};
 use rmc_control::certificate::quantities::TubeSetup;
 use rmc_control::certificate::tube::PlantBounds;
 use rmc_control::certificate::{self, Certificate, ModelBounds, Summary};
+use rmc_control::friction::FrictionBox;
 use rmc_control::{
     Adaptive, ComputedTorque, Controller, FeedforwardTable, Gains, PaperLaw, PdGravity, Reference, SlotineLi,
     Trajectory,
@@ -71,6 +72,18 @@ pub fn trajectory(s: &Scenario) -> Result<Trajectory> {
     };
     tr.check_against(&s.model).map_err(err)?;
     Ok(tr)
+}
+
+/// The scenario's declared friction (its terms and the joints' boxes in Ψ), whose bounds the
+/// certificates take.
+pub fn friction_box(s: &Scenario) -> FrictionBox<'_> {
+    let n = s.model.dof().min(s.psi.joints.len());
+    FrictionBox {
+        joints: &s.psi.joints[..n],
+        viscous: s.viscous.as_ref().map(|(b, r)| (b.as_slice(), *r)),
+        coulomb: s.coulomb.as_ref().map(|(c, r, _)| (c.as_slice(), *r)),
+        gaz_phi1: s.gaz.as_ref().map(|([p1, _, _], r)| (p1.as_slice(), *r)),
+    }
 }
 
 /// The controller's nominal model Θ0: the midpoint of Ψ.
@@ -154,7 +167,7 @@ pub fn certified_span(traj: &Trajectory) -> (f64, bool, &'static str) {
 /// the daemon's velocity fault thresholds.
 pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
     let n = s.model.dof();
-    let (f0, f1) = rmc_plant_sim::friction_bound_per_joint(s);
+    let (f0, f1) = friction_box(s).bound_per_joint();
     let delta = (0..n)
         .map(|i| {
             let terms = s.disturbance_constant[i].abs()
@@ -336,7 +349,7 @@ pub fn certificates(s: &Scenario, o: CertOptions) -> Result<Certificates> {
     let dt = s.plant().period_s;
     let mb = paper_model_bounds(s, &nominal, &traj, o.paper_budget, o.progress)?;
     let tb = traj.bounds();
-    let (f0, f1) = rmc_plant_sim::friction_bound(s);
+    let (f0, f1) = friction_box(s).bound();
     let d = certificate::disturbance_constants(f0, f1, s.disturbance_bound, tb.b1);
     let g = gains(s);
     let (e0, es0) = initial_errors(s, &traj);
@@ -385,4 +398,28 @@ pub fn initial_errors(s: &Scenario, traj: &Trajectory) -> (f64, f64) {
         es2 += (ed + s.mu[i] * e).powi(2);
     }
     (e2.sqrt(), es2.sqrt())
+}
+
+/// One certificate's summary as JSON (the shape of `rmcd bound --json`'s `certificates`).
+pub fn summary_json(c: &Summary) -> serde_json::Value {
+    let num = |x: f64| if x.is_finite() { serde_json::json!(x) } else { serde_json::Value::Null };
+    serde_json::json!({
+        "name": c.name,
+        "feasible": c.feasible,
+        "guaranteed": c.guaranteed,
+        "e_bound": num(c.e_bound),
+        "es_bound": num(c.es_bound),
+        "sampled_data": c.sampled_data,
+        "torque_limits_ok": c.torque_limits_ok,
+        "tube_radius": c.tube_radius,
+        "notes": c.notes,
+    })
+}
+
+/// Parses a law name (`paper`, `pd-gravity`, …), with an error that lists the laws.
+pub fn law(name: &str) -> Result<LawName> {
+    let v = serde_json::Value::String(name.trim().to_string());
+    serde_json::from_value(v).map_err(|_| {
+        anyhow!("unknown law '{name}': expected paper, pd-gravity, pd-feedforward, computed-torque, slotine-li, sliding-mode or adaptive")
+    })
 }

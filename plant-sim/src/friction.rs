@@ -1,6 +1,7 @@
 //! Joint friction: the model's joint damping and frictionloss (MuJoCo's passive damping and
-//! dry friction), and the scenario's viscous, smooth Coulomb and Gaz's sigmoid model.
-use rmc_config::Scenario;
+//! dry friction), and the scenario's viscous, smooth Coulomb and Gaz's sigmoid model. Its bounds
+//! over the declared box, for the certificate, are the control side's
+//! (`rmc_control::friction::FrictionBox`).
 use rmc_dynamics::JointVector;
 
 /// The true friction coefficients of a plant.
@@ -51,45 +52,4 @@ impl Friction {
         }
         t
     }
-}
-
-/// Per-joint bounds of the friction torque over the declared box:
-/// `|τ_f,i(q̇)| ≤ f0_i + f1_i |q̇_i|` with `f1_i = b_i (1 + r_b) + d_i^hi` and
-/// `f0_i = f_c,i (1 + r_c) + f_l,i^hi + φ1_i (1 + r_φ)` (each sigmoid term lies within ±φ1;
-/// `d_i^hi`, `f_l,i^hi` the tops of the joint's damping and frictionloss intervals in Ψ).
-/// Returns `(f0 N·m, f1 N·m·s/rad)`, one entry per joint.
-pub fn friction_bound_per_joint(s: &Scenario) -> (Vec<f64>, Vec<f64>) {
-    let n = s.model.dof();
-    let mut f0 = vec![0.0; n];
-    let mut f1 = vec![0.0; n];
-    for (i, j) in s.psi.joints.iter().enumerate().take(n) {
-        f1[i] = s.viscous.as_ref().map_or(0.0, |(b, r)| b[i] * (1.0 + r)) + j.damping.1;
-        f0[i] = s.coulomb.as_ref().map_or(0.0, |(c, r, _)| c[i] * (1.0 + r)) + j.frictionloss.1;
-        if let Some(([p1, _, _], r)) = &s.gaz {
-            f0[i] += p1[i] * (1.0 + r);
-        }
-    }
-    (f0, f1)
-}
-
-/// Bounds of the friction torque over the declared box: `‖τ_f(q̇)‖ ≤ f0 + f1 ‖q̇‖` with
-/// `f1 = max_i (b_i (1 + r_b) + d_i^hi)` and
-/// `f0 = ‖(f_c,i (1 + r_c) + f_l,i^hi)_i‖ + ‖φ1 (1 + r_φ)‖` (each sigmoid term lies within ±φ1;
-/// `d_i^hi`, `f_l,i^hi` the tops of the joints' damping and frictionloss intervals in Ψ, zero
-/// for a model without them). Returns `(f0 N·m, f1 N·m·s/rad)`.
-pub fn friction_bound(s: &Scenario) -> (f64, f64) {
-    let n = s.model.dof();
-    let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let mut viscous = vec![0.0; n];
-    let mut dry = vec![0.0; n];
-    for (i, j) in s.psi.joints.iter().enumerate().take(n) {
-        viscous[i] = s.viscous.as_ref().map_or(0.0, |(b, r)| b[i] * (1.0 + r)) + j.damping.1;
-        dry[i] = s.coulomb.as_ref().map_or(0.0, |(c, r, _)| c[i] * (1.0 + r)) + j.frictionloss.1;
-    }
-    let f1 = viscous.iter().fold(0.0f64, |m, x| m.max(*x));
-    let mut f0 = norm(&dry);
-    if let Some(([p1, _, _], r)) = &s.gaz {
-        f0 += norm(&p1.iter().map(|x| x * (1.0 + r)).collect::<Vec<_>>());
-    }
-    (f0, f1)
 }

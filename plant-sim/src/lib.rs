@@ -9,9 +9,8 @@ pub mod disturbance;
 pub mod draw;
 pub mod friction;
 pub mod plant;
-pub mod truth;
 
 pub use disturbance::Disturbance;
 pub use draw::{TrueParameters, draw_true_parameters};
-pub use friction::{Friction, friction_bound, friction_bound_per_joint};
+pub use friction::Friction;
 pub use plant::{Plant, PlantError};

@@ -1,10 +1,21 @@
 //! The plant applies the model's joint damping and frictionloss (and the armature through M):
 //! an unforced damped joint loses its speed and energy at the rate `−d q̇²`, a joint with dry
 //! friction decelerates at `f / (I + a)` and stops; uncertain coefficients are drawn from Ψ and
-//! bounded by `friction_bound`.
+//! bounded by `rmc_control::friction::FrictionBox`.
 use rmc_config::Scenario;
-use rmc_plant_sim::{Plant, friction_bound, friction_bound_per_joint};
+use rmc_control::friction::FrictionBox;
+use rmc_plant_sim::Plant;
 use std::path::PathBuf;
+
+/// The scenario's declared friction, as the daemon's certificate takes it.
+fn friction_box(s: &Scenario) -> FrictionBox<'_> {
+    FrictionBox {
+        joints: &s.psi.joints,
+        viscous: s.viscous.as_ref().map(|(b, r)| (b.as_slice(), *r)),
+        coulomb: s.coulomb.as_ref().map(|(c, r, _)| (c.as_slice(), *r)),
+        gaz_phi1: s.gaz.as_ref().map(|([p1, _, _], r)| (p1.as_slice(), *r)),
+    }
+}
 
 /// A one-joint arm turning about the vertical (no gravity torque): a point-like rod of inertia
 /// `I = 0.2` kg·m² about the axis, with the given joint dynamics.
@@ -102,9 +113,9 @@ fn uncertain_joint_dynamics_are_drawn_and_bounded() {
     assert!((plant.friction().frictionloss[0] - 0.25).abs() < 1e-12);
     assert!((plant.true_model().armature()[0] - 0.12).abs() < 1e-12);
     // The bounds cover the box's top: f1 = 1.0·1.1 + 0.6, f0 = 0.25.
-    let (f0, f1) = friction_bound(&s);
+    let (f0, f1) = friction_box(&s).bound();
     assert!((f1 - 1.7).abs() < 1e-12 && (f0 - 0.25).abs() < 1e-12, "({f0}, {f1})");
-    let (f0s, f1s) = friction_bound_per_joint(&s);
+    let (f0s, f1s) = friction_box(&s).bound_per_joint();
     assert_eq!((f0s.len(), f1s.len()), (1, 1));
     assert!((f1s[0] - 1.7).abs() < 1e-12 && (f0s[0] - 0.25).abs() < 1e-12);
     // And the plant's friction torque stays inside them at the top corner.

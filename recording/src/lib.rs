@@ -11,6 +11,7 @@
 pub mod cdr;
 pub mod csv;
 mod mcap_file;
+pub mod truth;
 
 pub use mcap_file::{McapRead, McapWriter, monotonic_to_unix_offset_ns, read_mcap, schema_of};
 

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 ///
 /// `cargo test --workspace` builds every binary before running tests, but a run of a single test
 /// binary (`cargo test -p rmc-tests --test reliability`) builds only what that binary needs, so the
-/// `rmcd`, `rmc-sim` and helpers it starts could be stale. The first call in a test process
+/// `rmcd`, `rmc-sim`, `rmc` and helpers it starts could be stale. The first call in a test process
 /// therefore runs `cargo build` of the binaries (the same profile, a no-op when fresh), once, so
 /// a stale binary is never tested.
 pub fn bin(name: &str) -> PathBuf {
@@ -35,6 +35,8 @@ fn build_binaries_once(profile_dir: &std::path::Path) {
             "rmcd",
             "-p",
             "rmc-plant-sim",
+            "-p",
+            "rmc-harness",
             "-p",
             "rmc-tests",
             "-p",

@@ -1,4 +1,4 @@
-//! `rmcd demo` end to end: two real processes, the report, the pictures, and files that agree
+//! `rmc demo` end to end: two real processes, the report, the pictures, and files that agree
 //! with each other.
 use rmc_tests::{Guard, assert_answers_agree, bin, scenario_text_with};
 use serde_json::Value;
@@ -48,7 +48,7 @@ fn rms_from_csv(path: &Path) -> (f64, usize) {
 fn the_default_demo_writes_a_report_whose_files_agree() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let out = tmp("default");
-    let run = Guard::spawn(Command::new(bin("rmcd")).args(["demo", "--duration", "4", "--json", "--out"]).arg(&out))
+    let run = Guard::spawn(Command::new(bin("rmc")).args(["demo", "--duration", "4", "--json", "--out"]).arg(&out))
         .wait(Duration::from_secs(120));
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "exit {:?}\n{stderr}", run.status);
@@ -133,7 +133,7 @@ fn compare_runs_each_law_and_overlays_the_errors() {
     let _g = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let out = tmp("compare");
     let run = Guard::spawn(
-        Command::new(bin("rmcd"))
+        Command::new(bin("rmc"))
             .args(["demo", "--duration", "2", "--quiet", "--compare", "paper,pd-gravity", "--out"])
             .arg(&out),
     )
@@ -174,7 +174,7 @@ fn periodic_trigger_at_10_khz_answers_nearly_every_state() {
     let scenario = scenario.to_str().unwrap().to_string();
     for wait in ["hybrid", "block"] {
         let out = tmp(&format!("periodic-{wait}"));
-        let run = Guard::spawn(Command::new(bin("rmcd")).args([
+        let run = Guard::spawn(Command::new(bin("rmc")).args([
             "demo",
             "--config",
             &scenario,
@@ -208,13 +208,13 @@ fn periodic_trigger_at_10_khz_answers_nearly_every_state() {
 
 #[test]
 fn bad_arguments_are_clear_errors() {
-    let o = Command::new(bin("rmcd")).args(["demo", "--compare", "paper,warp-drive"]).output().unwrap();
+    let o = Command::new(bin("rmc")).args(["demo", "--compare", "paper,warp-drive"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("unknown law 'warp-drive'"));
-    let o = Command::new(bin("rmcd")).args(["demo", "--duration", "-1"]).output().unwrap();
+    let o = Command::new(bin("rmc")).args(["demo", "--duration", "-1"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--duration"));
-    let o = Command::new(bin("rmcd")).args(["demo", "--config", "/no/such.toml"]).output().unwrap();
+    let o = Command::new(bin("rmc")).args(["demo", "--config", "/no/such.toml"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/no/such.toml"));
 }

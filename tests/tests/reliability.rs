@@ -270,7 +270,7 @@ fn a_short_soak_accounts_for_every_cycle() {
     // The miss rate is a property of the host (and of this debug build beside others); the
     // verdict's miss limit is tested in soak.rs. Here: every state accounted on both sides.
     let out = Guard::spawn(
-        Command::new(bin("rmcd"))
+        Command::new(bin("rmc"))
             .args(["soak", "--duration", &secs, "--json", "--max-miss-rate", "1", "--config"])
             .arg(&cfg)
             .arg("--out")

@@ -10,7 +10,7 @@ use clap::{Parser, Subcommand};
 use hdrhistogram::Histogram;
 use rmc_benches::floors::{self, FloorRun, PingWait, Wait};
 use rmc_benches::{cyclictest, scaling};
-use rmcd::demo::pair::{self, PairOptions, PairOutcome};
+use rmc_harness::demo::pair::{self, PairOptions, PairOutcome};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};

@@ -81,7 +81,7 @@ pub fn tube_json(t: &TubeRun, hold_s: f64) -> Value {
 }
 
 fn summary_json(s: &Summary) -> Value {
-    rmcd::demo::report::summary_json(s)
+    rmcd::setup::summary_json(s)
 }
 
 /// The design for the sampled loop, within `[controller.design]`'s limits.

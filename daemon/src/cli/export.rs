@@ -34,8 +34,8 @@ pub fn to_csv(bytes: &[u8], origin: &str) -> Result<(String, Option<String>)> {
         let cut =
             (rec.torn > 0).then(|| format!("cut short after {} messages (its writer was killed)", rec.rows.len()));
         Ok((out, cut))
-    } else if schema == rmc_plant_sim::truth::SPEC.schema {
-        let spec = &rmc_plant_sim::truth::SPEC;
+    } else if schema == rmc_recording::truth::SPEC.schema {
+        let spec = &rmc_recording::truth::SPEC;
         let m = rmc_recording::read_mcap(bytes, spec, origin)?;
         let n = m.rows.first().map_or(0, |(_, v)| v[3].joints().len());
         out += &rmc_recording::csv::header(spec, n);
@@ -65,7 +65,7 @@ pub fn to_csv(bytes: &[u8], origin: &str) -> Result<(String, Option<String>)> {
         bail!(
             "{origin}: schema {schema}: expected {} (rmcd serve's cycles.mcap) or {} (rmc-sim's truth.mcap)",
             rmcd::record::SPEC.schema,
-            rmc_plant_sim::truth::SPEC.schema
+            rmc_recording::truth::SPEC.schema
         )
     }
 }

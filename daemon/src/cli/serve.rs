@@ -77,7 +77,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
             "spin" => WaitStrategy::Spin,
             _ => WaitStrategy::Hybrid,
         }),
-        law: a.law.as_deref().map(super::campaign::law).transpose()?,
+        law: a.law.as_deref().map(rmcd::setup::law).transpose()?,
         robot: a.robot.clone(),
         duration: a.duration,
         out: a.out.clone(),

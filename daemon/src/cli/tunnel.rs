@@ -64,8 +64,8 @@ pub fn run(a: &TunnelArgs) -> Result<()> {
     let bin = match &a.bin {
         Some(b) if b.is_file() => b.clone(),
         Some(b) => bail!("--bin {}: no such file", b.display()),
-        None => rmcd::demo::pair::find_binary(TUNNEL_BIN)
-            .map_err(|_| anyhow!("{TUNNEL_BIN} not found next to rmcd nor on PATH; install it: {INSTALL}"))?,
+        None => rmcd::sibling::find_binary(TUNNEL_BIN)
+            .ok_or_else(|| anyhow!("{TUNNEL_BIN} not found next to rmcd nor on PATH; install it: {INSTALL}"))?,
     };
     let args = tunnel_args(a);
     if a.dry_run {

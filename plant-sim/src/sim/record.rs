@@ -1,9 +1,9 @@
 //! Ground-truth recording: `truth.csv` and `truth.mcap` (one record per period, fields in
-//! [`rmc_plant_sim::truth`]) and `theta.json`, written by a writer thread fed through a bounded
+//! [`rmc_recording::truth`]) and `theta.json`, written by a writer thread fed through a bounded
 //! channel. The MCAP chunk is finished and written through every second, so a killed plant
 //! leaves a file readable up to its last second.
 use anyhow::{Context, Result};
-use rmc_plant_sim::truth::{CSV_FILE, MCAP_FILE, SPEC};
+use rmc_recording::truth::{CSV_FILE, MCAP_FILE, SPEC};
 use rmc_recording::{McapWriter, Value};
 use std::collections::BTreeMap;
 use std::io::Write;
@@ -30,7 +30,7 @@ pub struct Row {
 }
 
 impl Row {
-    /// The row's values for `n` joints, in the order of [`rmc_plant_sim::truth::FIELDS`].
+    /// The row's values for `n` joints, in the order of [`rmc_recording::truth::FIELDS`].
     fn values(&self, n: usize) -> [Value<'_>; 6] {
         [
             Value::F64(self.t),

@@ -23,23 +23,23 @@ pub struct Cycles {
 }
 
 impl Cycles {
-    /// Parses `cycles.csv` ([`crate::record::parse_csv`]); `origin` names the file in errors. A
+    /// Parses `cycles.csv` ([`rmcd::record::parse_csv`]); `origin` names the file in errors. A
     /// torn last line (the writer was killed mid-record: no newline, or a CRC that does not
     /// match) is dropped and counted in the second value.
     pub fn parse(text: &str, origin: &str) -> Result<(Cycles, usize)> {
-        let rec = crate::record::parse_csv(text, origin)?;
+        let rec = rmcd::record::parse_csv(text, origin)?;
         Ok((Cycles::from_record(&rec), rec.torn))
     }
 
-    /// Parses `cycles.mcap` ([`crate::record::parse_mcap`]); a file cut short (its writer was
+    /// Parses `cycles.mcap` ([`rmcd::record::parse_mcap`]); a file cut short (its writer was
     /// killed) counts 1 in the second value, its unfinished last chunk lost.
     pub fn parse_mcap(bytes: &[u8], origin: &str) -> Result<(Cycles, usize)> {
-        let rec = crate::record::parse_mcap(bytes, origin)?;
+        let rec = rmcd::record::parse_mcap(bytes, origin)?;
         Ok((Cycles::from_record(&rec), rec.torn))
     }
 
     /// The columns of a parsed record.
-    pub fn from_record(rec: &crate::record::CsvRecord) -> Cycles {
+    pub fn from_record(rec: &rmcd::record::CsvRecord) -> Cycles {
         let n = rec.n;
         let mut c = Cycles { n, ..Default::default() };
         for r in &rec.rows {
@@ -269,8 +269,8 @@ mod tests {
         let (c, _) = Cycles::parse(&csv(&rows), "x.csv").unwrap();
         let path = std::env::temp_dir().join(format!("rmc-analysis-{}.mcap", std::process::id()));
         let meta = std::collections::BTreeMap::from([("joints".to_string(), "2".to_string())]);
-        let mut w = rmc_recording::McapWriter::create(&path, &crate::record::SPEC, "arm0", &meta).unwrap();
-        let rec = crate::record::parse_csv(&csv(&rows), "x.csv").unwrap();
+        let mut w = rmc_recording::McapWriter::create(&path, &rmcd::record::SPEC, "arm0", &meta).unwrap();
+        let rec = rmcd::record::parse_csv(&csv(&rows), "x.csv").unwrap();
         for r in &rec.rows {
             w.write(&r.values(2), w.unix_ns(r.stamp_ns)).unwrap();
         }

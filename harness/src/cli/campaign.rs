@@ -1,11 +1,11 @@
-//! `rmcd campaign`: the Monte Carlo check of the certificate, in-process, with a table per law.
+//! `rmc campaign`: the Monte Carlo check of the certificate, in-process, with a table per law.
 use anyhow::{Result, anyhow};
 use clap::Args;
 use rmc_config::{LawName, Scenario};
 use serde_json::json;
 use std::path::PathBuf;
 
-/// Arguments of `rmcd campaign`.
+/// Arguments of `rmc campaign`.
 #[derive(Debug, Args)]
 pub struct CampaignArgs {
     /// Scenario file; default: the built-in scenario.
@@ -34,15 +34,10 @@ pub struct CampaignArgs {
     pub json: bool,
 }
 
-/// Parses a law name.
-pub fn law(name: &str) -> Result<LawName> {
-    let v = serde_json::Value::String(name.trim().to_string());
-    serde_json::from_value(v).map_err(|_| {
-        anyhow!("unknown law '{name}': expected paper, pd-gravity, pd-feedforward, computed-torque, slotine-li, sliding-mode or adaptive")
-    })
-}
+/// Parses a law name (the daemon's parser, so that `rmcd serve --law` and `rmc` agree).
+pub use rmcd::setup::law;
 
-/// Runs `rmcd campaign`.
+/// Runs `rmc campaign`.
 pub fn run(a: &CampaignArgs) -> Result<bool> {
     if !(a.duration > 0.0 && a.duration.is_finite()) {
         return Err(anyhow!("--duration: expected a positive number of seconds, got {}", a.duration));
@@ -61,11 +56,11 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
         return Err(anyhow!("--settle: expected seconds in [0, --duration = {}), got {settle}", a.duration));
     }
     let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default())?;
-    let env = rmcd::campaign::envelope(&certs);
-    let checked_law = laws.iter().any(|l| rmcd::campaign::certified(*l));
+    let env = rmc_harness::campaign::envelope(&certs);
+    let checked_law = laws.iter().any(|l| rmc_harness::campaign::certified(*l));
     eprintln!(
         "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz{}; {}",
-        rmcd::campaign::plant_labels(&s, a.plants).len(),
+        rmc_harness::campaign::plant_labels(&s, a.plants).len(),
         a.plants,
         laws.len(),
         a.duration,
@@ -81,7 +76,7 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
                 "no certificate holds for the scenario's gains: no envelope check (`rmcd bound` says why)".to_string(),
         }
     );
-    let opts = rmcd::campaign::CampaignOptions {
+    let opts = rmc_harness::campaign::CampaignOptions {
         plants: a.plants,
         duration_s: a.duration,
         settle_s: settle,
@@ -89,7 +84,7 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
         equal_torque: a.equal_torque,
         progress: true,
     };
-    let res = rmcd::campaign::run(&s, &laws, &opts)?;
+    let res = rmc_harness::campaign::run(&s, &laws, &opts)?;
     if a.json {
         let v: Vec<_> = res
             .iter()

@@ -3,7 +3,6 @@ use super::analysis::{Cycles, Tracking};
 use super::pair::PairOutcome;
 use anyhow::{Context, Result};
 use rmc_config::Scenario;
-use rmc_control::certificate::Summary;
 use rmc_control::effort::Effort;
 use rmc_dynamics::JointKind;
 use rmc_plots::{Bin, Chart, Distribution, Scale, Series};
@@ -19,7 +18,7 @@ pub struct Run<'a> {
     /// The scenario.
     pub scenario: &'a Scenario,
     /// The certificates of the scenario's paper-law gains.
-    pub certs: &'a crate::setup::Certificates,
+    pub certs: &'a rmcd::setup::Certificates,
     /// Whether this run is checked against a certificate's envelope (the paper's law, and a
     /// feasible certificate).
     pub certified: bool,
@@ -67,7 +66,7 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
     let (serve, sim) = (&r.pair.serve, &r.pair.sim);
     let best = r.certs.best();
     let cert_ok = best.is_some();
-    let g = crate::setup::gains(r.scenario);
+    let g = rmcd::setup::gains(r.scenario);
     let e = r.effort;
     json!({
         "law": r.law,
@@ -90,7 +89,7 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
             "gains": {"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu)},
             "notes": best.map(|b| b.notes.clone()).unwrap_or_default(),
         },
-        "certificates": r.certs.summaries.iter().map(summary_json).collect::<Vec<_>>(),
+        "certificates": r.certs.summaries.iter().map(rmcd::setup::summary_json).collect::<Vec<_>>(),
         "e_bound": if r.certified { json!(best.map(|b| b.e_bound)) } else { Value::Null },
         "effort": {
             "saturated_fraction": e.saturated,
@@ -130,22 +129,6 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
         "page_faults_per_cycle": serve["page_faults_per_cycle"],
         "units": {"error": "rad (m for prismatic joints)", "torque": "N·m (N)", "latency": "µs", "time": "s"},
         "out": dir.display().to_string(),
-    })
-}
-
-/// One certificate's summary as JSON (the shape of `rmcd bound --json`'s `certificates`).
-pub fn summary_json(c: &Summary) -> Value {
-    let num = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
-    json!({
-        "name": c.name,
-        "feasible": c.feasible,
-        "guaranteed": c.guaranteed,
-        "e_bound": num(c.e_bound),
-        "es_bound": num(c.es_bound),
-        "sampled_data": c.sampled_data,
-        "torque_limits_ok": c.torque_limits_ok,
-        "tube_radius": c.tube_radius,
-        "notes": c.notes,
     })
 }
 

@@ -4,13 +4,13 @@
 //! law's torque is measured for chatter and saturation after settling (rmc_control::effort).
 //! With equal torque, each baseline's feedback gains are scaled until its peak torque on the
 //! nominal plant matches the certified law's, so that the error comparison is fair.
-use crate::setup;
 use anyhow::Result;
 use rmc_config::{DrawMode, LawName, Scenario};
 use rmc_control::Gains;
 use rmc_control::certificate::Envelope;
 use rmc_control::effort::{Effort, EffortMeter};
 use rmc_plant_sim::Plant;
+use rmcd::setup;
 use std::io::Write;
 use std::sync::atomic::{AtomicUsize, Ordering};
 

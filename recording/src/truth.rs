@@ -1,7 +1,7 @@
 //! The plant's ground truth, one record per period (`rmc-sim --record DIR`: `truth.csv` and
 //! `truth.mcap`): the one definition of its fields and units, which the writer (`rmc-sim`) and
-//! the readers (`rmcd export`, the tests) share through [`recording`].
-use rmc_recording::{Field, Kind, Spec};
+//! the readers (`rmcd export`, the tests) share from here, the recording format crate.
+use crate::{Field, Kind, Spec};
 
 /// The file names in a `--record` folder.
 pub const CSV_FILE: &str = "truth.csv";

@@ -1,11 +1,11 @@
-//! `rmcd demo`: plant and daemon as two processes, a report at the end.
+//! `rmc demo`: plant and daemon as two processes, a report at the end.
 use anyhow::{Result, anyhow};
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// Arguments of `rmcd demo`.
+/// Arguments of `rmc demo`.
 #[derive(Debug, Args)]
 pub struct DemoArgs {
     /// Scenario file; default: the built-in scenario (`rmc-sim --print-default-config`).
@@ -43,7 +43,7 @@ pub struct DemoArgs {
     pub allow_insecure_config: bool,
 }
 
-/// Runs `rmcd demo`; Ok(false) when a run left the envelope or faulted.
+/// Runs `rmc demo`; Ok(false) when a run left the envelope or faulted.
 pub fn run(a: &DemoArgs) -> Result<bool> {
     let compare = a
         .compare
@@ -63,7 +63,7 @@ pub fn run(a: &DemoArgs) -> Result<bool> {
     if let Some(t) = &a.trigger {
         serve_args.extend(["--trigger".to_string(), t.clone()]);
     }
-    let opts = rmcd::demo::DemoOptions {
+    let opts = rmc_harness::demo::DemoOptions {
         config: a.config.clone(),
         duration_s: a.duration,
         out: a.out.clone(),
@@ -77,7 +77,7 @@ pub fn run(a: &DemoArgs) -> Result<bool> {
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone())?;
     }
-    let out = rmcd::demo::run_demo(&opts, stop)?;
+    let out = rmc_harness::demo::run_demo(&opts, stop)?;
     if a.json {
         println!("{}", out.summary);
     } else {

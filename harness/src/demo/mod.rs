@@ -1,4 +1,4 @@
-//! `rmcd demo`: the plant (`rmc-sim`) and the daemon (`rmcd serve`) as two processes over
+//! `rmc demo`: the plant (`rmc-sim`) and the daemon (`rmcd serve`) as two processes over
 //! iceoryx2, run in real time on a scenario, then a report with pictures.
 //!
 //! `pair` runs the two processes; `analysis` turns the daemon's per-cycle record into
@@ -15,7 +15,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// Options of `rmcd demo`.
+/// Options of `rmc demo`.
 #[derive(Debug, Clone)]
 pub struct DemoOptions {
     /// Scenario file (none: the built-in default).
@@ -36,7 +36,7 @@ pub struct DemoOptions {
     pub no_plots: bool,
 }
 
-/// What `rmcd demo` produced.
+/// What `rmc demo` produced.
 #[derive(Debug)]
 pub struct DemoOutcome {
     /// `summary.json` of the top folder.
@@ -55,7 +55,7 @@ pub fn law_arg(l: LawName) -> String {
 fn one_run(
     o: &DemoOptions,
     s: &Scenario,
-    certs: &crate::setup::Certificates,
+    certs: &rmcd::setup::Certificates,
     law: LawName,
     dir: &Path,
     label: &str,
@@ -70,7 +70,7 @@ fn one_run(
         ..pair::PairOptions::new(&format!("demo-{}", std::process::id()), &law_arg(law), o.duration_s, dir, period)
     };
     let outcome = pair::run_pair(&pair_opts, label, stop)?;
-    let mcap_path = dir.join("serve").join(crate::record::MCAP_FILE);
+    let mcap_path = dir.join("serve").join(rmcd::record::MCAP_FILE);
     let bytes = std::fs::read(&mcap_path).with_context(|| format!("reading {}", mcap_path.display()))?;
     let (cycles, torn) = analysis::Cycles::parse_mcap(&bytes, &mcap_path.display().to_string())?;
     // The envelope of the best feasible certificate, for the paper's law only (the baselines
@@ -110,11 +110,11 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         None => Scenario::default_scenario(),
     };
     pair::find_binary("rmc-sim")?;
-    crate::serve::check_config_ownership(&s, o.serve_args.iter().any(|a| a == "--allow-insecure-config"))?;
+    rmcd::serve::check_config_ownership(&s, o.serve_args.iter().any(|a| a == "--allow-insecure-config"))?;
     std::fs::create_dir_all(&o.out).with_context(|| format!("--out {}", o.out.display()))?;
     if !o.quiet {
         eprintln!(
-            "rmcd demo: {} on {} — {} s of plant time at {:.0} Hz per run; output in {}",
+            "rmc demo: {} on {} — {} s of plant time at {:.0} Hz per run; output in {}",
             s.origin,
             s.model.name(),
             o.duration_s,
@@ -123,9 +123,9 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         );
     }
     if !o.quiet {
-        eprintln!("rmcd demo: certifying the gains (Theorem 1 and the sampled-data tube certificate) …");
+        eprintln!("rmc demo: certifying the gains (Theorem 1 and the sampled-data tube certificate) …");
     }
-    let certs = crate::setup::certificates(&s, crate::setup::CertOptions::default())?;
+    let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default())?;
     let laws: Vec<LawName> = if o.compare.is_empty() { vec![s.controller().law] } else { o.compare.clone() };
     let mut runs = Vec::new();
     for (i, &law) in laws.iter().enumerate() {

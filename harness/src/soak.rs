@@ -1,4 +1,4 @@
-//! `rmcd soak`: the pair (rmc-sim + rmcd serve) for a long time at the scenario's rate, then an
+//! `rmc soak`: the pair (rmc-sim + rmcd serve) for a long time at the scenario's rate, then an
 //! account of every cycle and of the memory at start and end.
 use crate::demo::pair::{self, PairOptions};
 use anyhow::{Result, anyhow};
@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// Options of `rmcd soak`.
+/// Options of `rmc soak`.
 #[derive(Debug, Clone)]
 pub struct SoakOptions {
     /// Scenario (none: the built-in default).
@@ -105,7 +105,7 @@ pub fn soak(o: &SoakOptions, stop: Arc<AtomicBool>) -> Result<(Value, bool)> {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default_scenario(),
     };
-    crate::serve::check_config_ownership(&s, false)?;
+    rmcd::serve::check_config_ownership(&s, false)?;
     std::fs::create_dir_all(&o.out)?;
     let mut p =
         PairOptions::new(&format!("soak-{}", std::process::id()), "paper", o.duration_s, &o.out, s.plant().period_s);

@@ -37,7 +37,7 @@ pub struct PairOptions {
     pub mode: String,
     /// Extra arguments for rmc-sim.
     pub sim_args: Vec<String>,
-    /// The rmcd binary (none: the running executable, which is rmcd when the demo runs).
+    /// The rmcd binary (none: `rmcd` next to the running `rmc`, else on `PATH`).
     pub rmcd: Option<PathBuf>,
     /// CPU for the plant (none: CPU 0 when there are two or more).
     pub sim_cpu: Option<usize>,
@@ -98,27 +98,13 @@ pub struct PairOutcome {
     pub sim_rss_kb: (u64, u64, u64),
 }
 
-/// Finds a sibling binary of the running `rmcd` (same target folder), else on `PATH`.
+/// Finds a sibling binary of the running `rmc` (same target folder), else on `PATH`.
 pub fn find_binary(name: &str) -> Result<PathBuf> {
-    if let Ok(me) = std::env::current_exe()
-        && let Some(dir) = me.parent()
-    {
-        let p = dir.join(name);
-        if p.is_file() {
-            return Ok(p);
-        }
-    }
-    if let Some(path) = std::env::var_os("PATH") {
-        for d in std::env::split_paths(&path) {
-            let p = d.join(name);
-            if p.is_file() {
-                return Ok(p);
-            }
-        }
-    }
-    bail!(
-        "{name} not found next to rmcd nor on PATH; build both binaries: `cargo build --release -p rmcd -p rmc-plant-sim` (then run ./target/release/rmcd demo)"
-    )
+    rmcd::sibling::find_binary(name).ok_or_else(|| {
+        anyhow!(
+            "{name} not found next to rmc nor on PATH; build the three binaries: `cargo build --release -p rmcd -p rmc-plant-sim -p rmc-harness` (then run ./target/release/rmc demo)"
+        )
+    })
 }
 
 /// Kills (SIGKILL) the children still running when dropped: an error in the demo never leaves
@@ -184,7 +170,7 @@ fn progress_line(label: &str, done_s: f64, total_s: f64, st: Option<&DaemonStatu
 pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<PairOutcome> {
     let rmcd = match &o.rmcd {
         Some(p) => p.clone(),
-        None => std::env::current_exe().context("locating rmcd itself")?,
+        None => find_binary("rmcd")?,
     };
     let sim_bin = find_binary("rmc-sim")?;
     let serve_dir = o.dir.join("serve");

@@ -1,11 +1,11 @@
-//! `rmcd soak`: the pair for a long time, every cycle accounted, memory at start and end.
+//! `rmc soak`: the pair for a long time, every cycle accounted, memory at start and end.
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-/// Arguments of `rmcd soak`.
+/// Arguments of `rmc soak`.
 #[derive(Debug, Args)]
 pub struct SoakArgs {
     /// Scenario file; default: the built-in scenario (1 kHz).
@@ -25,24 +25,24 @@ pub struct SoakArgs {
     pub quiet: bool,
     /// The verdict fails when more than this fraction of the states published miss their
     /// deadline (0.001: one in a thousand).
-    #[arg(long, default_value_t = rmcd::soak::DEFAULT_MAX_MISS_RATE, value_name = "FRACTION")]
+    #[arg(long, default_value_t = rmc_harness::soak::DEFAULT_MAX_MISS_RATE, value_name = "FRACTION")]
     pub max_miss_rate: f64,
 }
 
-/// Runs `rmcd soak`; Ok(false) when a cycle is unaccounted, a fault happened or memory grew.
+/// Runs `rmc soak`; Ok(false) when a cycle is unaccounted, a fault happened or memory grew.
 pub fn run(a: &SoakArgs) -> Result<bool> {
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {
         signal_hook::flag::register(sig, stop.clone())?;
     }
-    let o = rmcd::soak::SoakOptions {
+    let o = rmc_harness::soak::SoakOptions {
         config: a.config.clone(),
         duration_s: a.duration,
         out: a.out.clone(),
         quiet: a.quiet || a.json,
         max_miss_rate: a.max_miss_rate,
     };
-    let (acc, ok) = rmcd::soak::soak(&o, stop)?;
+    let (acc, ok) = rmc_harness::soak::soak(&o, stop)?;
     if a.json {
         println!("{acc}");
     } else {

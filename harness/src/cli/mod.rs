@@ -1,0 +1,4 @@
+//! Subcommands of `rmc`, one module each.
+pub mod campaign;
+pub mod demo;
+pub mod soak;

@@ -1,0 +1,99 @@
+//! The Monte Carlo campaign (`rmc campaign`): the certified example stays in its envelope, an
+//! envelope far too tight is violated, and equal-torque scaling matches the paper law's peak.
+use rmc_config::{LawName, Scenario};
+use std::path::Path;
+use std::process::Command;
+
+fn example(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../examples").join(name)
+}
+
+#[test]
+fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
+    let s = Scenario::load(&example("slotine-li.toml")).unwrap();
+    let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default()).unwrap();
+    let (name, env) = rmc_harness::campaign::envelope(&certs).expect("the example is certified");
+    assert_eq!(name, "paper");
+    // Small N in the test; `rmc campaign --plants 200` for the full campaign.
+    let o = rmc_harness::campaign::CampaignOptions {
+        plants: 4,
+        duration_s: 1.0,
+        settle_s: 0.5,
+        envelope: Some(&env),
+        equal_torque: false,
+        progress: false,
+    };
+    let res = rmc_harness::campaign::run(&s, &[LawName::Paper, LawName::PdGravity], &o).unwrap();
+    let r = &res[0];
+    assert_eq!(r.runs.len(), 4 + 2 + 2 * 3, "4 draws + lower, upper + each of 2 bodies and the payload high/low");
+    assert!(r.checked && !res[1].checked, "only the certified law is held to the envelope");
+    assert_eq!(r.violations(), 0, "worst ratio {}", r.worst_ratio());
+    assert!(r.worst_ratio() > 0.0 && r.worst_ratio() < 1.0);
+    assert!(r.worst_settled() < env.ultimate());
+    assert!(r.mean_rms_error() > 0.0 && r.peak_torque() > 0.0);
+    // Chatter and saturation are measured for every run (slotine-li's k_a = 300 amplifies the
+    // sensor noise into a jittery torque at 10 kHz: counted, whatever it is).
+    assert_eq!(r.runs.iter().filter(|x| x.effort.cycles > 0).count(), r.runs.len());
+    assert_eq!((res[1].violations(), res[1].worst_ratio()), (0, 0.0), "a baseline is not checked");
+    // An envelope far too tight is violated: the check can fail.
+    let mut tight = env;
+    if let rmc_control::certificate::Envelope::Paper { v_f, v0, .. } = &mut tight {
+        *v_f *= 1e-8;
+        *v0 *= 1e-8;
+    }
+    let o = rmc_harness::campaign::CampaignOptions { plants: 1, envelope: Some(&tight), ..o };
+    assert!(rmc_harness::campaign::run(&s, &[LawName::Paper], &o).unwrap()[0].violations() > 0);
+}
+
+#[test]
+fn the_default_scenario_runs_smooth_and_inside_its_envelope() {
+    let s = Scenario::default_scenario();
+    let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default()).unwrap();
+    let (_, env) = rmc_harness::campaign::envelope(&certs).expect("the default scenario is certified");
+    let o = rmc_harness::campaign::CampaignOptions {
+        plants: 1,
+        duration_s: 3.0,
+        settle_s: 1.0,
+        envelope: Some(&env),
+        equal_torque: false,
+        progress: false,
+    };
+    let r = &rmc_harness::campaign::run(&s, &[LawName::Paper], &o).unwrap()[0];
+    assert_eq!(r.violations(), 0);
+    assert_eq!((r.chattering_runs(), r.saturating_runs()), (0, 0), "worst flip rate {}", r.worst_flip_rate());
+}
+
+#[test]
+fn equal_torque_scales_a_baseline_to_the_paper_laws_peak() {
+    let s = Scenario::load(&example("slotine-li.toml")).unwrap();
+    let (d, settle) = (0.5, 0.25);
+    let f = rmc_harness::campaign::equal_torque_scale(&s, LawName::PdGravity, d, settle).unwrap();
+    assert!(f > 1e-3 && f < 1e3, "{f}");
+    let g = rmcd::setup::gains(&s);
+    let peak = |law, g| {
+        let mut c = s.clone();
+        c.file.plant.draw.mode = rmc_config::DrawMode::Nominal;
+        let mut p = rmc_plant_sim::Plant::from_scenario(&c, s.plant().seed).unwrap();
+        rmc_harness::campaign::run_one(&s, &mut p, law, g, None, d, settle).unwrap().peak_torque
+    };
+    let want = peak(LawName::Paper, g);
+    let got = peak(LawName::PdGravity, rmc_harness::campaign::scaled(LawName::PdGravity, g, f));
+    assert!((got - want).abs() <= 0.05 * want, "pd-gravity ×{f}: peak {got} N·m vs the paper law's {want} N·m");
+}
+
+#[test]
+fn campaign_cli_prints_a_table_per_law() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rmc"))
+        .args(["campaign", "--plants", "1", "--duration", "0.3", "--laws", "paper,pd-gravity,adaptive", "--config"])
+        .arg(example("slotine-li.toml"))
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = String::from_utf8_lossy(&out.stdout);
+    for l in ["paper", "pd-gravity", "adaptive", "RMS ‖e‖ (rad)", "violations", "chatter", "saturate"] {
+        assert!(s.contains(l), "{s}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_rmc")).args(["campaign", "--laws", "magic"]).output().unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("unknown law 'magic'"));
+}
