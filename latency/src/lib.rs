@@ -2,7 +2,8 @@
 //! bounds (recording never allocates), percentile summaries in µs, and HdrHistogram's `.hgrm`
 //! percentile-distribution text format, written and read back.
 use hdrhistogram::Histogram;
-use serde_json::{Value, json};
+pub use rmc_summary::Percentiles;
+use serde_json::Value;
 use std::fmt::Write as _;
 
 /// Largest value a histogram holds (ns): 60 s. Larger values saturate.
@@ -14,23 +15,28 @@ pub fn histogram() -> Histogram<u64> {
 }
 
 /// Percentiles in µs of a histogram of ns: `count`, `min`, `p50`, `p90`, `p99`, `p999`,
-/// `p9999`, `max`, `mean` (only `count` when empty).
-pub fn percentiles_us(h: &Histogram<u64>) -> Value {
+/// `p9999`, `max`, `mean` (only `count` when empty), as the summaries carry them.
+pub fn percentiles(h: &Histogram<u64>) -> Percentiles {
     if h.is_empty() {
-        return json!({"count": 0});
+        return Percentiles::default();
     }
-    let us = |v: u64| v as f64 / 1000.0;
-    json!({
-        "count": h.len(),
-        "min": us(h.min()),
-        "p50": us(h.value_at_quantile(0.5)),
-        "p90": us(h.value_at_quantile(0.9)),
-        "p99": us(h.value_at_quantile(0.99)),
-        "p999": us(h.value_at_quantile(0.999)),
-        "p9999": us(h.value_at_quantile(0.9999)),
-        "max": us(h.max()),
-        "mean": h.mean() / 1000.0,
-    })
+    let us = |v: u64| Some(v as f64 / 1000.0);
+    Percentiles {
+        count: h.len(),
+        min: us(h.min()),
+        p50: us(h.value_at_quantile(0.5)),
+        p90: us(h.value_at_quantile(0.9)),
+        p99: us(h.value_at_quantile(0.99)),
+        p999: us(h.value_at_quantile(0.999)),
+        p9999: us(h.value_at_quantile(0.9999)),
+        max: us(h.max()),
+        mean: Some(h.mean() / 1000.0),
+    }
+}
+
+/// [`percentiles`] as JSON.
+pub fn percentiles_us(h: &Histogram<u64>) -> Value {
+    serde_json::to_value(percentiles(h)).unwrap_or(Value::Null)
 }
 
 /// The percentile distribution in HdrHistogram's `.hgrm` text format (values in µs), which

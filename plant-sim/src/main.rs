@@ -256,27 +256,36 @@ fn run(args: Args) -> Result<ExitCode> {
         Some(r) => Some(r.finish()?),
         None => None,
     };
-    let mut summary = sim.stats.to_json();
-    summary["robot"] = json!(robot);
-    summary["mode"] = json!(format!("{:?}", args.mode).to_lowercase());
-    summary["wait"] = json!(format!("{:?}", args.wait).to_lowercase());
-    summary["rt_budget"] = json!(budget.map(|b| b.describe()));
-    summary["seed"] = json!(seed);
-    summary["joints"] = json!(n);
-    summary["period_us"] = json!(p.period_s * 1e6);
-    summary["deadline_us"] = json!(scenario.deadline_s * 1e6);
-    summary["plant_time_s"] = json!(sim.plant.time());
-    summary["wall_s"] = json!(wall_s);
-    summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / wall_s.max(1e-9));
-    summary["saturated_periods"] = json!(sim.plant.saturations());
-    summary["allocations_per_cycle"] = json!(loop_allocations as f64 / sim.stats.cycles.max(1) as f64);
-    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals});
-    if let Some(rows) = rows {
-        summary["recorded_rows"] = json!(rows);
-    }
+    let mut summary = rmc_summary::SimSummary {
+        robot: robot.clone(),
+        mode: format!("{:?}", args.mode).to_lowercase(),
+        wait: format!("{:?}", args.wait).to_lowercase(),
+        rt_budget: budget.map(|b| b.describe()),
+        seed,
+        joints: n,
+        period_us: p.period_s * 1e6,
+        deadline_us: scenario.deadline_s * 1e6,
+        plant_time_s: sim.plant.time(),
+        wall_s,
+        cycles_per_s: sim.stats.cycles as f64 / wall_s.max(1e-9),
+        saturated_periods: sim.plant.saturations(),
+        allocations_per_cycle: loop_allocations as f64 / sim.stats.cycles.max(1) as f64,
+        realtime: rmc_summary::SimRealtime {
+            granted: grant.complete(&req),
+            grant: rmc_summary::Realtime {
+                fifo_priority: grant.fifo_priority,
+                cpu: grant.cpu,
+                memory_locked: grant.memory_locked,
+                cpu_dma_latency_zero: grant.cpu_dma_latency_zero,
+                refusals: grant.refusals.clone(),
+            },
+        },
+        recorded_rows: rows,
+        ..sim.stats.to_summary()
+    };
     let code = match end {
         LockstepEnd::Done => {
-            summary["ended"] = json!("done");
+            summary.ended = "done".into();
             ExitCode::SUCCESS
         }
         LockstepEnd::ControllerLost { seq, connected } => {
@@ -289,7 +298,7 @@ fn run(args: Args) -> Result<ExitCode> {
                 "rmc-sim: no answer to seq {seq} for {} s ({why}): giving up (--give-up-s), exit 5",
                 args.give_up_s
             );
-            summary["ended"] = json!(if connected { "controller silent" } else { "controller gone" });
+            summary.ended = if connected { "controller silent" } else { "controller gone" }.into();
             ExitCode::from(5)
         }
     };
@@ -303,7 +312,7 @@ fn run(args: Args) -> Result<ExitCode> {
         std::fs::write(dir.join("sim-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     if args.json {
-        println!("{summary}");
+        println!("{}", serde_json::to_string(&summary)?);
     } else {
         print!("{}", sim.stats.to_text());
         println!(

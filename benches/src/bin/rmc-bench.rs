@@ -723,14 +723,14 @@ fn bench(a: &Args) -> Result<()> {
         };
         let physics_ns = scaling::plant_cycle_ns(&s, 2000, if quick { 5 } else { 15 }).map_err(|e| anyhow!("{e}"))?;
         let o = ctx.rmc(&format!("lockstep-{name}"), cfg, "lockstep", &["--wait", "spin"], "spin", duration)?;
-        let r = o.sim["cycles_per_s"].as_f64().unwrap_or(0.0);
+        let r = o.sim_json()["cycles_per_s"].as_f64().unwrap_or(0.0);
         let cycle_ns = 1e9 / r.max(1e-9);
         let floor_cycle_ns = 1e9 / floor_rate.max(1e-9);
         let ceiling = 1e9 / (physics_ns + floor_cycle_ns);
-        let rest_share =
-            o.sim["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3 / o.sim["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
-        let daemon_rest_share = o.serve["wait_outcomes"]["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3
-            / o.sim["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
+        let rest_share = o.sim_json()["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3
+            / o.sim_json()["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
+        let daemon_rest_share = o.serve_json()["wait_outcomes"]["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3
+            / o.sim_json()["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
         let _ = writeln!(
             text,
             "{:<34} {:>12.0} cycles/s  (target ≥ {target_rate:.0}; ×{:.2} of the floor's round trips/s)",
@@ -799,7 +799,7 @@ fn bench(a: &Args) -> Result<()> {
             for (i, o) in outs.iter().enumerate() {
                 let path = a.out.join(format!("runs/pairs{k}-{i}/plant/rtt.hgrm"));
                 merge_hgrm(&mut h, &path);
-                misses += o.sim["misses"].as_u64().unwrap_or(0);
+                misses += o.sim_json()["misses"].as_u64().unwrap_or(0);
             }
             let v = json!({"pairs": k, "rtt_us": pct(&h), "misses": misses});
             let _ = writeln!(
@@ -939,8 +939,8 @@ fn bench(a: &Args) -> Result<()> {
         let _ = writeln!(
             text,
             "\nQ8 the same {w} s window at 1 kHz: rmc misses {} of {} states; cyclictest (CPU {cpu}, SCHED_FIFO {prio}) wake-ups later than 800 µs: {stalls} of {}",
-            o.sim["misses"],
-            o.sim["cycles"],
+            o.sim_json()["misses"],
+            o.sim_json()["cycles"],
             c.latency.len()
         );
         summary["window"] = json!({"seconds": w, "rmc": run_json(&o), "cyclictest_latency_us": pct(&c.latency), "cyclictest_over_deadline": stalls});
@@ -1028,36 +1028,36 @@ fn merge_hgrm(h: &mut Histogram<u64>, path: &Path) {
 
 /// The figures of one rmc run that the tables use.
 fn run_json(o: &PairOutcome) -> Value {
-    let m = &o.serve["metrics"];
+    let m = &o.serve_json()["metrics"];
     json!({
-        "rtt_us": o.sim["rtt_us"],
+        "rtt_us": o.sim_json()["rtt_us"],
         "response_us": m["response_us"],
         "phases_us": {
             "state_age": m["state_age_us"], "compute": m["compute_us"], "send": m["send_us"],
             "notify": m["notify_us"], "bookkeeping": m["bookkeeping_us"], "response": m["response_us"],
         },
-        "notifies_skipped": o.serve["notifies_skipped"],
-        "wait_outcomes": o.serve["wait_outcomes"],
-        "stalls": o.serve["stalls"],
-        "rt_budget": o.serve["rt_budget"],
-        "plant_wait": o.sim["wait"],
-        "plant_wall_s": o.sim["wall_s"],
-        "plant_budget_rests": o.sim["budget_rests"],
+        "notifies_skipped": o.serve_json()["notifies_skipped"],
+        "wait_outcomes": o.serve_json()["wait_outcomes"],
+        "stalls": o.serve_json()["stalls"],
+        "rt_budget": o.serve_json()["rt_budget"],
+        "plant_wait": o.sim_json()["wait"],
+        "plant_wall_s": o.sim_json()["wall_s"],
+        "plant_budget_rests": o.sim_json()["budget_rests"],
         "compute_us": m["compute_us"],
         "wake_lateness_us": m["wake_lateness_us"],
-        "plant_wake_lateness_us": o.sim["wake_lateness_us"],
-        "misses": o.sim["misses"],
-        "late": o.sim["late"],
-        "plant_cycles": o.sim["cycles"],
-        "plant_overruns": o.sim["plant_overruns"],
-        "cycles_per_s": o.sim["cycles_per_s"],
-        "daemon_cycles": o.serve["cycles"],
-        "daemon_misses": o.serve["deadline_misses"],
-        "faults": o.serve["faults"],
-        "realtime_granted": o.serve["realtime_granted"].as_bool().unwrap_or(false) && o.sim["realtime"]["granted"].as_bool().unwrap_or(false),
-        "page_faults_per_cycle": o.serve["page_faults_per_cycle"],
-        "allocations_per_cycle": o.serve["allocations"]["steady_state_per_cycle"],
-        "sim_allocations_per_cycle": o.sim["allocations_per_cycle"],
+        "plant_wake_lateness_us": o.sim_json()["wake_lateness_us"],
+        "misses": o.sim_json()["misses"],
+        "late": o.sim_json()["late"],
+        "plant_cycles": o.sim_json()["cycles"],
+        "plant_overruns": o.sim_json()["plant_overruns"],
+        "cycles_per_s": o.sim_json()["cycles_per_s"],
+        "daemon_cycles": o.serve_json()["cycles"],
+        "daemon_misses": o.serve_json()["deadline_misses"],
+        "faults": o.serve_json()["faults"],
+        "realtime_granted": o.serve_json()["realtime_granted"].as_bool().unwrap_or(false) && o.sim_json()["realtime"]["granted"].as_bool().unwrap_or(false),
+        "page_faults_per_cycle": o.serve_json()["page_faults_per_cycle"],
+        "allocations_per_cycle": o.serve_json()["allocations"]["steady_state_per_cycle"],
+        "sim_allocations_per_cycle": o.sim_json()["allocations_per_cycle"],
         "rss_kb": {"rmcd": [o.serve_rss_kb.0, o.serve_rss_kb.1, o.serve_rss_kb.2], "rmc_sim": [o.sim_rss_kb.0, o.sim_rss_kb.1, o.sim_rss_kb.2]},
     })
 }

@@ -15,7 +15,7 @@ pub mod rt_loop;
 pub mod safety;
 
 use anyhow::{Context, Result, anyhow};
-use metrics::{Metrics, NAMES, hgrm, percentiles_us};
+use metrics::{Metrics, NAMES, hgrm};
 use rmc_config::{LawName, Scenario, Trigger, WaitStrategy};
 use rt_loop::{ControlLoop, Counters, LoopConfig, Shared};
 use serde_json::{Value, json};
@@ -217,14 +217,19 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let (envelope, certificate_json) = if matches!(law_name, LawName::Paper) {
         let certs = crate::setup::certificates(&s, crate::setup::CertOptions::default())?;
         let json = match certs.best() {
-            Some(b) => {
-                json!({"name": b.name, "e_bound_rad": b.e_bound, "guaranteed": b.guaranteed, "sampled_data": b.sampled_data, "envelope_margin": safety.envelope_margin})
-            }
-            None => json!({"name": null, "note": "no certificate is feasible for these gains: no envelope check"}),
+            Some(b) => rmc_summary::CertificateRef {
+                name: Some(b.name.to_string()),
+                e_bound_rad: Some(b.e_bound),
+                guaranteed: Some(b.guaranteed),
+                sampled_data: Some(b.sampled_data),
+                envelope_margin: Some(safety.envelope_margin),
+                note: None,
+            },
+            None => rmc_summary::CertificateRef::none("no certificate is feasible for these gains: no envelope check"),
         };
         (envelope_check(&s, &certs, safety.envelope_margin), json)
     } else {
-        (None, json!({"name": null, "note": "the certificates cover the paper's law only: no envelope check"}))
+        (None, rmc_summary::CertificateRef::none("the certificates cover the paper's law only: no envelope check"))
     };
     let kd = per_joint(&s, "safety.damping", &safety.damping, &s.miss_damping)?;
     let tau_limit = per_joint(&s, "safety.torque_limit", &safety.torque_limit, &s.torque_limit)?;
@@ -629,94 +634,111 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     }
     let lifecycle = ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize];
     let cause = safety::FaultCause::from_u32(shared.cause.load(Ordering::Relaxed));
-    let mut metrics_json = serde_json::Map::new();
-    for (i, name) in NAMES.iter().enumerate() {
-        metrics_json.insert(format!("{name}_us"), percentiles_us(&total.h[i]));
-    }
-    let cycles = counters.cycles.max(1) as f64;
-    let summary = json!({
-        "robot": robot,
-        "law": serde_json::to_value(law_name)?,
-        "trigger": format!("{:?}", timing.trigger).to_lowercase(),
-        "wait": format!("{:?}", timing.wait).to_lowercase(),
-        "period_us": p.period_s * 1e6,
-        "deadline_us": s.deadline_s * 1e6,
-        "cycles": counters.cycles,
-        "active_cycles": counters.active_cycles,
-        "deadline_misses": counters.misses,
-        "faults": counters.faults,
-        "state": lifecycle,
-        "fault_cause": cause.text(),
-        "skipped_states": counters.skipped,
-        "plant_runs_ended": counters.plant_runs_ended,
-        "new_runs": counters.new_runs,
-        "duplicate_states": counters.duplicates,
-        "replayed_states": counters.replays,
-        "unknown_flag_states": counters.unknown_flags,
-        "future_stamp_states": counters.future_stamps,
-        "seq_gaps": counters.seq_gaps,
-        "periods_skipped": counters.periods_skipped,
-        "periodic_waited_for_state": counters.waited_for_state,
-        "stale_recoveries": counters.recoveries,
-        "allocations": {
-            "control_thread_total": counters.allocations,
-            "steady_state_cycles": counters.steady_cycles,
-            "steady_state_per_cycle": if counters.steady_cycles > 0 { json!(counters.steady_allocations as f64 / counters.steady_cycles as f64) } else { Value::Null },
-            "note": "counted by rmcd's allocator on the control thread from the 100th cycle on; iceoryx2 0.10's publisher allocates once per sample sent (its loan), the law and the loop nothing",
-        },
-        "invalid_states": counters.invalid,
-        "shaped_cycles": counters.shaped,
-        "envelope_checks": counters.envelope_checks,
-        "envelope_uncovered_starts": counters.uncovered_starts,
-        "certificate": certificate_json,
-        "uncertified_cycles": counters.uncertified,
-        "records_dropped": counters.records_dropped,
-        "control_requests": {
-            "local": control_tally.local.load(Ordering::Relaxed),
-            "remote_forwarded": control_tally.remote_forwarded.load(Ordering::Relaxed),
-            "remote_refused": control_tally.remote_refused.load(Ordering::Relaxed),
-            "remote_control_enabled": remote_control,
-        },
-        "page_faults_per_cycle": (counters.minor_faults + counters.major_faults) as f64 / cycles,
-        "page_faults": {"minor": counters.minor_faults, "major": counters.major_faults},
-        "metrics": Value::Object(metrics_json),
-        "realtime_granted": granted,
-        "rt_budget": budget.map(|b| json!({
-            "sched_rt_runtime_us": b.runtime_us,
-            "sched_rt_period_us": b.period_us,
-            "kernel_share": b.kernel_share(),
-            "busy_fraction": if timing.dedicated_core { 1.0 } else { b.busy_fraction() },
-            "unlimited": b.unlimited(),
-            "text": b.describe(),
-        })),
-        "dedicated_core": {"on": timing.dedicated_core, "cpu": cpu, "isolcpus": isolation.isolated, "nohz_full": isolation.nohz_full},
-        "wait_outcomes": {
-            "found_at_once": counters.found_at_once,
-            "found_spinning": counters.found_spinning,
-            "found_blocked": counters.found_blocked,
-            "budget_rests": counters.budget_rests,
-            "budget_rest_ms": counters.budget_rest_ns as f64 * 1e-6,
-        },
-        "notifies_skipped": counters.notifies_skipped,
-        "stalls": {
-            "threshold_ms": rt_loop::STALL_NS as f64 * 1e-6,
-            "spin_gaps": counters.spin_stalls,
-            "longest_spin_gap_ms": counters.longest_spin_stall_ns as f64 * 1e-6,
-            "responses_over": total.h[metrics::id::RESPONSE].count_between(rt_loop::STALL_NS, u64::MAX),
-        },
-        "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals},
+    let metrics = rmc_summary::ServeMetrics::from_fn(|name| {
+        NAMES.iter().position(|n| *n == name).map(|i| rmc_latency::percentiles(&total.h[i])).unwrap_or_default()
     });
+    let cycles = counters.cycles.max(1) as f64;
     let rows = match writer {
         Some(w) => Some(w.join().map_err(|_| anyhow!("the record writer panicked"))??),
         None => None,
     };
-    let mut summary = summary;
-    if let Some(r) = rows {
-        summary["recorded_cycles"] = json!(r);
-    }
-    if let Some(h) = &fault_history {
-        summary["fault_last_states"] = json!(h.iter().filter(|r| r.stamp_ns > 0).map(|r| json!({"seq": r.seq, "state": r.state, "q": &r.q[..n_joints], "qd": &r.qd[..n_joints], "tau": &r.tau[..n_joints]})).collect::<Vec<_>>());
-    }
+    let summary = rmc_summary::ServeSummary {
+        robot: robot.to_string(),
+        law: serde_json::to_value(law_name)?.as_str().unwrap_or_default().to_string(),
+        trigger: format!("{:?}", timing.trigger).to_lowercase(),
+        wait: format!("{:?}", timing.wait).to_lowercase(),
+        period_us: p.period_s * 1e6,
+        deadline_us: s.deadline_s * 1e6,
+        cycles: counters.cycles,
+        active_cycles: counters.active_cycles,
+        deadline_misses: counters.misses,
+        faults: counters.faults,
+        state: lifecycle.to_string(),
+        fault_cause: cause.text().to_string(),
+        skipped_states: counters.skipped,
+        plant_runs_ended: counters.plant_runs_ended,
+        new_runs: counters.new_runs,
+        duplicate_states: counters.duplicates,
+        replayed_states: counters.replays,
+        unknown_flag_states: counters.unknown_flags,
+        future_stamp_states: counters.future_stamps,
+        seq_gaps: counters.seq_gaps,
+        periods_skipped: counters.periods_skipped,
+        periodic_waited_for_state: counters.waited_for_state,
+        stale_recoveries: counters.recoveries,
+        allocations: rmc_summary::Allocations {
+            control_thread_total: counters.allocations,
+            steady_state_cycles: counters.steady_cycles,
+            steady_state_per_cycle: (counters.steady_cycles > 0)
+                .then(|| counters.steady_allocations as f64 / counters.steady_cycles as f64),
+            note: "counted by rmcd's allocator on the control thread from the 100th cycle on; iceoryx2 0.10's publisher allocates once per sample sent (its loan), the law and the loop nothing".into(),
+        },
+        invalid_states: counters.invalid,
+        shaped_cycles: counters.shaped,
+        envelope_checks: counters.envelope_checks,
+        envelope_uncovered_starts: counters.uncovered_starts,
+        certificate: certificate_json,
+        uncertified_cycles: counters.uncertified,
+        records_dropped: counters.records_dropped,
+        control_requests: rmc_summary::ControlRequests {
+            local: control_tally.local.load(Ordering::Relaxed),
+            remote_forwarded: control_tally.remote_forwarded.load(Ordering::Relaxed),
+            remote_refused: control_tally.remote_refused.load(Ordering::Relaxed),
+            remote_control_enabled: remote_control,
+        },
+        page_faults_per_cycle: (counters.minor_faults + counters.major_faults) as f64 / cycles,
+        page_faults: rmc_summary::PageFaults { minor: counters.minor_faults, major: counters.major_faults },
+        metrics,
+        realtime_granted: granted,
+        rt_budget: budget.map(|b| rmc_summary::RtBudgetSummary {
+            sched_rt_runtime_us: b.runtime_us,
+            sched_rt_period_us: b.period_us,
+            kernel_share: b.kernel_share(),
+            busy_fraction: if timing.dedicated_core { 1.0 } else { b.busy_fraction() },
+            unlimited: b.unlimited(),
+            text: b.describe(),
+        }),
+        dedicated_core: rmc_summary::DedicatedCore {
+            on: timing.dedicated_core,
+            cpu,
+            isolcpus: isolation.isolated,
+            nohz_full: isolation.nohz_full,
+        },
+        wait_outcomes: rmc_summary::WaitOutcomes {
+            found_at_once: counters.found_at_once,
+            found_spinning: counters.found_spinning,
+            found_blocked: counters.found_blocked,
+            budget_rests: counters.budget_rests,
+            budget_rest_ms: counters.budget_rest_ns as f64 * 1e-6,
+        },
+        notifies_skipped: counters.notifies_skipped,
+        stalls: rmc_summary::Stalls {
+            threshold_ms: rt_loop::STALL_NS as f64 * 1e-6,
+            spin_gaps: counters.spin_stalls,
+            longest_spin_gap_ms: counters.longest_spin_stall_ns as f64 * 1e-6,
+            responses_over: total.h[metrics::id::RESPONSE].count_between(rt_loop::STALL_NS, u64::MAX),
+        },
+        realtime: rmc_summary::Realtime {
+            fifo_priority: grant.fifo_priority,
+            cpu: grant.cpu,
+            memory_locked: grant.memory_locked,
+            cpu_dma_latency_zero: grant.cpu_dma_latency_zero,
+            refusals: grant.refusals.clone(),
+        },
+        recorded_cycles: rows,
+        fault_last_states: fault_history.as_ref().map(|h| {
+            h.iter()
+                .filter(|r| r.stamp_ns > 0)
+                .map(|r| rmc_summary::FaultState {
+                    seq: r.seq,
+                    state: r.state,
+                    q: r.q[..n_joints].to_vec(),
+                    qd: r.qd[..n_joints].to_vec(),
+                    tau: r.tau[..n_joints].to_vec(),
+                })
+                .collect()
+        }),
+    };
     if let Some(dir) = &opts.out {
         std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
         for (i, name) in NAMES.iter().enumerate() {
@@ -724,7 +746,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         }
         std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
-    Ok(ServeReport { summary, code: 0 })
+    Ok(ServeReport { summary: serde_json::to_value(&summary)?, code: 0 })
 }
 
 /// This host's identity for the status: its boot id (`/proc/sys/kernel/random/boot_id` as 16

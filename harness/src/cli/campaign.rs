@@ -2,7 +2,6 @@
 use anyhow::{Result, anyhow};
 use clap::Args;
 use rmc_config::{LawName, Scenario};
-use serde_json::json;
 use std::path::PathBuf;
 
 /// Arguments of `rmc campaign`.
@@ -36,6 +35,41 @@ pub struct CampaignArgs {
 
 /// Parses a law name (the daemon's parser, so that `rmcd serve --law` and `rmc` agree).
 pub use rmcd::setup::law;
+
+/// `x` where it is finite (JSON writes the others as `null`).
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The campaign's results as [`rmc_summary::CampaignSummary`] (`--json`).
+fn campaign_summary(
+    res: &[rmc_harness::campaign::LawSummary],
+    env: Option<&(&'static str, rmc_control::certificate::Envelope)>,
+    equal_torque: bool,
+) -> rmc_summary::CampaignSummary {
+    let law = |r: &rmc_harness::campaign::LawSummary| rmc_summary::CampaignLaw {
+        law: r.law.clone(),
+        plants: r.runs.len(),
+        gain_scale: r.gain_scale,
+        envelope_checked: r.checked,
+        rms_error_rad: finite(r.mean_rms_error()),
+        max_error_settled_rad: finite(r.worst_settled()),
+        peak_torque_nm: finite(r.peak_torque()),
+        rms_torque_nm: finite(r.mean_rms_torque()),
+        envelope_violations: r.checked.then(|| r.violations()),
+        worst_ratio_to_envelope: if r.checked { finite(r.worst_ratio()) } else { None },
+        chattering_runs: r.chattering_runs(),
+        saturating_runs: r.saturating_runs(),
+        worst_flip_rate: finite(r.worst_flip_rate()),
+        worst_saturated_fraction: finite(r.worst_saturated()),
+    };
+    rmc_summary::CampaignSummary {
+        certificate: env.map(|(n, _)| n.to_string()),
+        e_bound_rad: env.and_then(|(_, e)| finite(e.ultimate())),
+        equal_torque,
+        laws: res.iter().map(law).collect(),
+    }
+}
 
 /// Runs `rmc campaign`.
 pub fn run(a: &CampaignArgs) -> Result<bool> {
@@ -86,14 +120,7 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     };
     let res = rmc_harness::campaign::run(&s, &laws, &opts)?;
     if a.json {
-        let v: Vec<_> = res
-            .iter()
-            .map(|r| json!({"law": r.law, "plants": r.runs.len(), "gain_scale": r.gain_scale, "envelope_checked": r.checked, "rms_error_rad": r.mean_rms_error(), "max_error_settled_rad": r.worst_settled(), "peak_torque_nm": r.peak_torque(), "rms_torque_nm": r.mean_rms_torque(), "envelope_violations": r.checked.then(|| r.violations()), "worst_ratio_to_envelope": r.checked.then(|| r.worst_ratio()), "chattering_runs": r.chattering_runs(), "saturating_runs": r.saturating_runs(), "worst_flip_rate": r.worst_flip_rate(), "worst_saturated_fraction": r.worst_saturated()}))
-            .collect();
-        println!(
-            "{}",
-            json!({"certificate": env.as_ref().map(|(n, _)| *n), "e_bound_rad": env.as_ref().map(|(_, e)| e.ultimate()), "equal_torque": a.equal_torque, "laws": v})
-        );
+        println!("{}", serde_json::to_string(&campaign_summary(&res, env.as_ref(), a.equal_torque))?);
     } else {
         println!(
             "{:<16} {:>7} {:>8} {:>14} {:>18} {:>14} {:>14} {:>11} {:>10} {:>9} {:>9}",

@@ -42,48 +42,55 @@ pub fn run(a: &SoakArgs) -> Result<bool> {
         quiet: a.quiet || a.json,
         max_miss_rate: a.max_miss_rate,
     };
-    let (acc, ok) = rmc_harness::soak::soak(&o, stop)?;
+    let acc = rmc_harness::soak::soak(&o, stop)?;
     if a.json {
-        println!("{acc}");
+        println!("{}", serde_json::to_string(&acc)?);
     } else {
-        let f = |v: &serde_json::Value| v.as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
-        println!(
-            "soak {} s: {} states published, {} answered in time, {} misses ({:.3} %, limit {:.3} %), {} late; every cycle accounted: {}; the daemon's {} answers agree: {}; faults {}",
-            a.duration,
-            acc["states_published"],
-            acc["answered_in_time"],
-            acc["misses"],
-            acc["miss_rate"].as_f64().unwrap_or(f64::NAN) * 100.0,
-            a.max_miss_rate * 100.0,
-            acc["late_answers"],
-            acc["every_cycle_accounted"],
-            acc["daemon_cycles"],
-            acc["daemon_answers_agree"],
-            acc["faults"]
-        );
-        println!(
-            "response p50 {} µs, p99 {} µs, p99.99 {} µs, max {} µs; round trip p99 {} µs, max {} µs",
-            f(&acc["response_us"]["p50"]),
-            f(&acc["response_us"]["p99"]),
-            f(&acc["response_us"]["p9999"]),
-            f(&acc["response_us"]["max"]),
-            f(&acc["rtt_us"]["p99"]),
-            f(&acc["rtt_us"]["max"])
-        );
-        let m = &acc["rss_kb"];
-        println!(
-            "resident memory: rmcd {} → {} kB ({:+} kB), rmc-sim {} → {} kB ({:+} kB); no growth: {}; page faults/cycle {}, allocations/cycle {}",
-            m["rmcd"]["start"],
-            m["rmcd"]["end"],
-            m["rmcd"]["growth"].as_i64().unwrap_or(0),
-            m["rmc_sim"]["start"],
-            m["rmc_sim"]["end"],
-            m["rmc_sim"]["growth"].as_i64().unwrap_or(0),
-            acc["no_memory_growth"],
-            acc["page_faults_per_cycle"],
-            acc["allocations_per_cycle"]
-        );
-        println!("files: {}/soak-summary.json, serve/, plant/", a.out.display());
+        print_account(&acc, a);
     }
-    Ok(ok)
+    Ok(acc.ok)
+}
+
+/// The account in three lines for a person, and where the files are.
+fn print_account(acc: &rmc_summary::SoakSummary, a: &SoakArgs) {
+    let f = |v: Option<f64>| v.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into());
+    let null = |v: Option<f64>| v.map_or_else(|| "null".to_string(), |x| x.to_string());
+    println!(
+        "soak {} s: {} states published, {} answered in time, {} misses ({:.3} %, limit {:.3} %), {} late; every cycle accounted: {}; the daemon's {} answers agree: {}; faults {}",
+        a.duration,
+        acc.states_published,
+        acc.answered_in_time,
+        acc.misses,
+        acc.miss_rate.unwrap_or(f64::NAN) * 100.0,
+        a.max_miss_rate * 100.0,
+        acc.late_answers,
+        acc.every_cycle_accounted,
+        acc.daemon_cycles,
+        acc.daemon_answers_agree,
+        acc.faults
+    );
+    let (r, t) = (&acc.response_us, &acc.rtt_us);
+    println!(
+        "response p50 {} µs, p99 {} µs, p99.99 {} µs, max {} µs; round trip p99 {} µs, max {} µs",
+        f(r.p50),
+        f(r.p99),
+        f(r.p9999),
+        f(r.max),
+        f(t.p99),
+        f(t.max)
+    );
+    let m = &acc.rss_kb;
+    println!(
+        "resident memory: rmcd {} → {} kB ({:+} kB), rmc-sim {} → {} kB ({:+} kB); no growth: {}; page faults/cycle {}, allocations/cycle {}",
+        m.rmcd.start,
+        m.rmcd.end,
+        m.rmcd.growth,
+        m.rmc_sim.start,
+        m.rmc_sim.end,
+        m.rmc_sim.growth,
+        acc.no_memory_growth,
+        acc.page_faults_per_cycle,
+        null(acc.allocations_per_cycle)
+    );
+    println!("files: {}/soak-summary.json, serve/, plant/", a.out.display());
 }

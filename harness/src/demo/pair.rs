@@ -4,6 +4,7 @@
 use anyhow::{Context, Result, anyhow, bail};
 use rmc_ipc_types::DaemonStatus;
 use rmc_ipc_types::ports::SupervisorServices;
+use rmc_summary::{ServeSummary, SimSummary};
 use serde_json::Value;
 use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
@@ -84,9 +85,9 @@ pub fn memory_kb(pid: u32) -> Option<(u64, u64)> {
 #[derive(Debug, Clone)]
 pub struct PairOutcome {
     /// `serve-summary.json` of the daemon.
-    pub serve: Value,
+    pub serve: ServeSummary,
     /// `sim-summary.json` of the plant.
-    pub sim: Value,
+    pub sim: SimSummary,
     /// The run was cut short by SIGINT/SIGTERM of the demo.
     pub interrupted: bool,
     /// Wall time of the run (s).
@@ -136,7 +137,20 @@ fn log_tail(path: &Path) -> String {
     if tail.is_empty() { String::new() } else { format!("; its log ({}):\n  {tail}", path.display()) }
 }
 
-fn read_json(path: &Path) -> Result<Value> {
+impl PairOutcome {
+    /// The daemon's summary as JSON (for reports that pass parts of it on).
+    pub fn serve_json(&self) -> Value {
+        serde_json::to_value(&self.serve).unwrap_or(Value::Null)
+    }
+
+    /// The plant's summary as JSON.
+    pub fn sim_json(&self) -> Value {
+        serde_json::to_value(&self.sim).unwrap_or(Value::Null)
+    }
+}
+
+/// A summary file of one of the processes.
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Result<T> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("{}: not the JSON summary expected", path.display()))
 }

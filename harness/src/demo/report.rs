@@ -6,6 +6,7 @@ use rmc_config::Scenario;
 use rmc_control::effort::Effort;
 use rmc_dynamics::JointKind;
 use rmc_plots::{Bin, Chart, Distribution, Scale, Series};
+use rmc_summary::{Percentiles, Realtime};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -47,17 +48,9 @@ fn units(s: &Scenario) -> Vec<(&'static str, &'static str)> {
         .collect()
 }
 
-fn pick(v: &Value) -> Value {
-    json!({
-        "p50": v["p50"], "p99": v["p99"], "p999": v["p999"], "p9999": v["p9999"], "max": v["max"],
-        "count": v["count"],
-    })
-}
-
-/// Whether a process got all it asked for: rmc-sim says so in `realtime.granted`, rmcd in its
-/// top-level `realtime_granted`.
-fn granted(v: &Value) -> bool {
-    v["realtime"]["granted"].as_bool().or_else(|| v["realtime_granted"].as_bool()).unwrap_or(false)
+/// The percentiles the demo's summary carries: p50, p99, p999, p9999, max and the count.
+fn pick(v: &Percentiles) -> Value {
+    json!({"p50": v.p50, "p99": v.p99, "p999": v.p999, "p9999": v.p9999, "max": v.max, "count": v.count})
 }
 
 /// `summary.json` of one run.
@@ -111,22 +104,22 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
         "worst_envelope_ratio": if t.envelope.is_empty() { Value::Null } else { json!(t.worst_envelope_ratio) },
         "torque_peak": t.torque_peak,
         "torque_rms": t.torque_rms,
-        "cycles": serve["cycles"],
+        "cycles": serve.cycles,
         "active_cycles": t.active_cycles,
         "recorded_cycles": r.cycles.len(),
         "torn_records": r.torn,
-        "plant_cycles": sim["cycles"],
-        "deadline_misses": sim["misses"],
-        "late_answers": sim["late"],
-        "daemon_deadline_misses": serve["deadline_misses"],
-        "plant_overruns": sim["plant_overruns"],
-        "faults": serve["faults"],
-        "fault_cause": serve["fault_cause"],
-        "rtt_us": pick(&sim["rtt_us"]),
-        "response_us": pick(&serve["metrics"]["response_us"]),
-        "realtime_granted": granted(serve) && granted(sim),
-        "realtime": {"rmcd": serve["realtime"], "rmc_sim": sim["realtime"]},
-        "page_faults_per_cycle": serve["page_faults_per_cycle"],
+        "plant_cycles": sim.cycles,
+        "deadline_misses": sim.misses,
+        "late_answers": sim.late,
+        "daemon_deadline_misses": serve.deadline_misses,
+        "plant_overruns": sim.plant_overruns,
+        "faults": serve.faults,
+        "fault_cause": serve.fault_cause,
+        "rtt_us": pick(&sim.rtt_us),
+        "response_us": pick(&serve.metrics.response_us),
+        "realtime_granted": serve.realtime_granted && sim.realtime.granted,
+        "realtime": {"rmcd": serve.realtime, "rmc_sim": sim.realtime},
+        "page_faults_per_cycle": serve.page_faults_per_cycle,
         "units": {"error": "rad (m for prismatic joints)", "torque": "N·m (N)", "latency": "µs", "time": "s"},
         "out": dir.display().to_string(),
     })
@@ -321,22 +314,24 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
             fmt_us(&v["max"])
         );
     }
-    let rt = |summary: &Value| {
-        let v = &summary["realtime"];
-        let g = if granted(summary) { "granted" } else { "NOT fully granted" };
-        let refusals: Vec<String> = v["refusals"]
-            .as_array()
-            .map(|a| a.iter().filter_map(|x| x.as_str().map(String::from)).collect())
-            .unwrap_or_default();
+    let rt = |v: &Realtime, granted: bool| {
+        let g = if granted { "granted" } else { "NOT fully granted" };
+        let or_null = |x: Option<String>| x.unwrap_or_else(|| "null".into());
         format!(
             "SCHED_FIFO {}, CPU {}, memory locked {} — {g}{}",
-            v["fifo_priority"],
-            v["cpu"],
-            v["memory_locked"],
-            if refusals.is_empty() { String::new() } else { format!(" ({})", refusals.join("; ")) }
+            or_null(v.fifo_priority.map(|p| p.to_string())),
+            or_null(v.cpu.map(|c| c.to_string())),
+            v.memory_locked,
+            if v.refusals.is_empty() { String::new() } else { format!(" ({})", v.refusals.join("; ")) }
         )
     };
-    let _ = writeln!(m, "\nReal-time scheduling: rmcd {}; rmc-sim {}.", rt(&r.pair.serve), rt(&r.pair.sim));
+    let (serve, sim) = (&r.pair.serve, &r.pair.sim);
+    let _ = writeln!(
+        m,
+        "\nReal-time scheduling: rmcd {}; rmc-sim {}.",
+        rt(&serve.realtime, serve.realtime_granted),
+        rt(&sim.realtime.grant, sim.realtime.granted)
+    );
     m += "\n## Files\n\n";
     for (f, what) in [
         ("error.png", "‖e(t)‖ against the certified envelope (log scale)"),

@@ -1,6 +1,6 @@
 //! What the plant measures, as a robot would: round trips, misses, late and odd answers.
 use hdrhistogram::Histogram;
-use serde_json::{Value, json};
+use rmc_summary::SimSummary;
 
 /// Counters and histograms of one run.
 #[derive(Debug)]
@@ -60,25 +60,27 @@ impl Default for Stats {
 }
 
 impl Stats {
-    /// The counters as JSON.
-    pub fn to_json(&self) -> Value {
-        json!({
-            "cycles": self.cycles,
-            "answered": self.answered,
-            "misses": self.misses,
-            "late": self.late,
-            "out_of_order": self.out_of_order,
-            "invalid": self.invalid,
-            "resends": self.resends,
-            "dropped_states": self.dropped,
-            "frozen_periods": self.frozen,
-            "plant_overruns": self.overruns,
-            "record_dropped": self.record_dropped,
-            "budget_rests": self.rests,
-            "budget_rest_ms": self.rest_ns as f64 * 1e-6,
-            "rtt_us": rmc_latency::percentiles_us(&self.rtt),
-            "wake_lateness_us": rmc_latency::percentiles_us(&self.wake),
-        })
+    /// The counters as the plant's summary ([`SimSummary`]); the run's other fields (robot,
+    /// mode, times, grant) are left at their defaults for the caller to fill.
+    pub fn to_summary(&self) -> SimSummary {
+        SimSummary {
+            cycles: self.cycles,
+            answered: self.answered,
+            misses: self.misses,
+            late: self.late,
+            out_of_order: self.out_of_order,
+            invalid: self.invalid,
+            resends: self.resends,
+            dropped_states: self.dropped,
+            frozen_periods: self.frozen,
+            plant_overruns: self.overruns,
+            record_dropped: self.record_dropped,
+            budget_rests: self.rests,
+            budget_rest_ms: self.rest_ns as f64 * 1e-6,
+            rtt_us: rmc_latency::percentiles(&self.rtt),
+            wake_lateness_us: rmc_latency::percentiles(&self.wake),
+            ..SimSummary::default()
+        }
     }
 
     /// A few lines for a person.

@@ -1,0 +1,116 @@
+//! The summaries that cross process and file boundaries, one serde struct each, shared by the
+//! writer and every reader so that a key cannot be misspelt on one side only:
+//! - [`ServeSummary`]: `rmcd serve --out DIR` → `DIR/serve-summary.json`;
+//! - [`SimSummary`]: `rmc-sim --summary FILE`;
+//! - [`SoakSummary`]: `rmc soak` → `soak-summary.json` (and `--json`);
+//! - [`CampaignSummary`]: `rmc campaign --json`.
+//!
+//! The JSON keys are the documented ones (README); a value that is not finite is written as
+//! `null` (serde_json's rule for `f64`), hence the `Option<f64>` where a reader must expect it.
+//! Depends on serde only, so that every end (daemon, plant, harness, tests) can use it.
+use serde::{Deserialize, Serialize};
+
+mod serve;
+mod sim;
+mod soak;
+
+pub use serve::{
+    Allocations, CertificateRef, ControlRequests, DedicatedCore, FaultState, PageFaults, RtBudgetSummary, ServeMetrics,
+    ServeSummary, Stalls, WaitOutcomes,
+};
+pub use sim::{SimRealtime, SimSummary};
+pub use soak::{Rss, RssKb, SoakSummary};
+
+/// Latency percentiles in µs of one histogram (`rmc_latency::percentiles_us`); an empty
+/// histogram has its `count` (0) only.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Percentiles {
+    /// Samples.
+    pub count: u64,
+    /// Smallest (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    /// Median (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p50: Option<f64>,
+    /// 90th percentile (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p90: Option<f64>,
+    /// 99th percentile (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p99: Option<f64>,
+    /// 99.9th percentile (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p999: Option<f64>,
+    /// 99.99th percentile (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p9999: Option<f64>,
+    /// Largest (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
+    /// Mean (µs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mean: Option<f64>,
+}
+
+/// What the OS granted a process (`rmc_rt::Grant`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Realtime {
+    /// SCHED_FIFO priority granted, if any.
+    pub fifo_priority: Option<u8>,
+    /// CPU pinned to, if any.
+    pub cpu: Option<usize>,
+    /// `mlockall` granted.
+    pub memory_locked: bool,
+    /// `/dev/cpu_dma_latency` held at 0.
+    pub cpu_dma_latency_zero: bool,
+    /// What was refused, one sentence each.
+    pub refusals: Vec<String>,
+}
+
+/// One law's row of [`CampaignSummary`] (errors in rad, torques in N·m; a value that is not
+/// finite reads as `None`).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CampaignLaw {
+    /// Law name (`paper`, `pd-gravity`, …).
+    pub law: String,
+    /// Runs (plants drawn, corners included).
+    pub plants: usize,
+    /// The feedback-gain scale of `--equal-torque` (1 otherwise).
+    pub gain_scale: f64,
+    /// Whether the law is held to the certified envelope.
+    pub envelope_checked: bool,
+    /// Mean over the runs of the RMS ‖e‖ after settling (rad).
+    pub rms_error_rad: Option<f64>,
+    /// Largest ‖e‖ after settling (rad).
+    pub max_error_settled_rad: Option<f64>,
+    /// Largest |τ_i| (N·m).
+    pub peak_torque_nm: Option<f64>,
+    /// Mean of the runs' RMS torque (N·m).
+    pub rms_torque_nm: Option<f64>,
+    /// Runs that left the envelope (checked laws only).
+    pub envelope_violations: Option<u64>,
+    /// Largest ‖e(t)‖ / envelope(t) (checked laws only).
+    pub worst_ratio_to_envelope: Option<f64>,
+    /// Runs whose torque chatters.
+    pub chattering_runs: usize,
+    /// Runs that saturate.
+    pub saturating_runs: usize,
+    /// Largest sign-flip rate of the torque.
+    pub worst_flip_rate: Option<f64>,
+    /// Largest fraction of cycles at the torque limit.
+    pub worst_saturated_fraction: Option<f64>,
+}
+
+/// `rmc campaign --json`: the certificate checked, and one row per law.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct CampaignSummary {
+    /// The certificate whose envelope is checked (none: not certified).
+    pub certificate: Option<String>,
+    /// Its ultimate bound on ‖e‖ (rad).
+    pub e_bound_rad: Option<f64>,
+    /// `--equal-torque`.
+    pub equal_torque: bool,
+    /// One row per law.
+    pub laws: Vec<CampaignLaw>,
+}
