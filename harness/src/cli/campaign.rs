@@ -122,46 +122,51 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     if a.json {
         println!("{}", serde_json::to_string(&campaign_summary(&res, env.as_ref(), a.equal_torque))?);
     } else {
-        println!(
-            "{:<16} {:>7} {:>8} {:>14} {:>18} {:>14} {:>14} {:>11} {:>10} {:>9} {:>9}",
-            "law",
-            "plants",
-            "gain ×",
-            "RMS ‖e‖ (rad)",
-            "max ‖e‖ settled",
-            "peak τ (N·m)",
-            "RMS τ (N·m)",
-            "violations",
-            "max e/env",
-            "chatter",
-            "saturate"
-        );
-        for r in &res {
-            let (v, w) = if r.checked {
-                (r.violations().to_string(), format!("{:.2e}", r.worst_ratio()))
-            } else {
-                ("—".to_string(), "—".to_string())
-            };
-            println!(
-                "{:<16} {:>7} {:>8.3} {:>14.6} {:>18.6} {:>14.3} {:>14.3} {:>11} {:>10} {:>9} {:>9}",
-                r.law,
-                r.runs.len(),
-                r.gain_scale,
-                r.mean_rms_error(),
-                r.worst_settled(),
-                r.peak_torque(),
-                r.mean_rms_torque(),
-                v,
-                w,
-                format!("{}/{}", r.chattering_runs(), r.runs.len()),
-                format!("{}/{}", r.saturating_runs(), r.runs.len())
-            );
-        }
-        println!(
-            "violations: samples of the certified law outside its envelope (— : not checked: a baseline, or no certificate); chatter/saturate: runs whose torque after {} s flips its increment on > 20 % of cycles / sits at a limit on > 1 % (joint by joint); gain ×: the factor on the feedback gains (--equal-torque)",
-            settle
-        );
+        print_table(&res, settle);
     }
     // The exit code judges the certified law against its envelope only.
     Ok(res.iter().filter(|r| r.checked).all(|r| r.violations() == 0))
+}
+
+/// The campaign as a table for a person: one row per law, and what the columns mean.
+fn print_table(res: &[rmc_harness::campaign::LawSummary], settle: f64) {
+    println!(
+        "{:<16} {:>7} {:>8} {:>14} {:>18} {:>14} {:>14} {:>11} {:>10} {:>9} {:>9}",
+        "law",
+        "plants",
+        "gain ×",
+        "RMS ‖e‖ (rad)",
+        "max ‖e‖ settled",
+        "peak τ (N·m)",
+        "RMS τ (N·m)",
+        "violations",
+        "max e/env",
+        "chatter",
+        "saturate"
+    );
+    for r in res {
+        let (v, w) = if r.checked {
+            (r.violations().to_string(), format!("{:.2e}", r.worst_ratio()))
+        } else {
+            ("—".to_string(), "—".to_string())
+        };
+        println!(
+            "{:<16} {:>7} {:>8.3} {:>14.6} {:>18.6} {:>14.3} {:>14.3} {:>11} {:>10} {:>9} {:>9}",
+            r.law,
+            r.runs.len(),
+            r.gain_scale,
+            r.mean_rms_error(),
+            r.worst_settled(),
+            r.peak_torque(),
+            r.mean_rms_torque(),
+            v,
+            w,
+            format!("{}/{}", r.chattering_runs(), r.runs.len()),
+            format!("{}/{}", r.saturating_runs(), r.runs.len())
+        );
+    }
+    println!(
+        "violations: samples of the certified law outside its envelope (— : not checked: a baseline, or no certificate); chatter/saturate: runs whose torque after {} s flips its increment on > 20 % of cycles / sits at a limit on > 1 % (joint by joint); gain ×: the factor on the feedback gains (--equal-torque)",
+        settle
+    );
 }

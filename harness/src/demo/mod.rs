@@ -151,12 +151,31 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         return Ok(DemoOutcome { summary: sum, report: md, ok });
     }
     // The comparison: a table, an overlaid error plot, and every run's summary.
+    let md = comparison_table(o, &s, &certs, &runs);
+    if !o.no_plots {
+        compare_plot(o, &s, &certs, &runs)?;
+    }
+    let summary = json!({
+        "laws": runs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(),
+        "runs": runs.iter().map(|r| (r.0.clone(), r.1.clone())).collect::<serde_json::Map<_, _>>(),
+    });
+    std::fs::write(o.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    std::fs::write(o.out.join("report.md"), &md)?;
+    Ok(DemoOutcome { summary, report: md, ok })
+}
+
+/// One run of the demo: its law's name, its `summary.json`, its report and its tracking.
+type RunOutcome = (String, Value, String, analysis::Tracking);
+
+/// The comparison's report: the scenario, one row per law (errors, torques, effort, envelope,
+/// misses, latency), the certificate and where the pictures are.
+fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certificates, runs: &[RunOutcome]) -> String {
     let mut md = format!("# rmc demo — {} laws compared on {}\n\n", runs.len(), s.model.name());
-    md += &report::scenario_paragraph(&s, "each of the laws below", o.duration_s, None);
+    md += &report::scenario_paragraph(s, "each of the laws below", o.duration_s, None);
     md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | chatter / saturation | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let max_of =
         |v: &Value| v.as_array().map(|a| a.iter().filter_map(Value::as_f64).fold(0.0, f64::max)).unwrap_or(f64::NAN);
-    for (name, sum, _, _) in &runs {
+    for (name, sum, _, _) in runs {
         let _ = writeln!(
             md,
             "| {name} | {:.3e} | {:.3e} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.1} |",
@@ -197,40 +216,36 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
         o.out.display(),
         o.out.display()
     );
-    if !o.no_plots {
-        let mut series: Vec<rmc_plots::Series> = runs
-            .iter()
-            .enumerate()
-            .map(|(i, (name, _, _, t))| {
-                rmc_plots::Series::new(name.clone(), t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), i)
-            })
-            .collect();
-        if let Some((_, _, _, t)) = runs.iter().find(|r| !r.3.envelope.is_empty()) {
-            series.push(
-                rmc_plots::Series::new(
-                    format!("certified envelope ({})", certs.best().map_or("none", |b| b.name)),
-                    t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
-                    runs.len(),
-                )
-                .bold(),
-            );
-        }
-        rmc_plots::chart(
-            &o.out.join("compare_error.png"),
-            &rmc_plots::Chart {
-                title: format!("tracking error by law — {}", s.model.name()),
-                x_label: "t since activation (s)".into(),
-                y_label: "‖e‖ (rad)".into(),
-                y_scale: rmc_plots::Scale::Log,
-                series,
-            },
-        )?;
+    md
+}
+
+/// `compare_error.png`: every law's ‖e(t)‖ overlaid, with the certified envelope.
+fn compare_plot(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certificates, runs: &[RunOutcome]) -> Result<()> {
+    let mut series: Vec<rmc_plots::Series> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, (name, _, _, t))| {
+            rmc_plots::Series::new(name.clone(), t.t.iter().copied().zip(t.e_norm.iter().copied()).collect(), i)
+        })
+        .collect();
+    if let Some((_, _, _, t)) = runs.iter().find(|r| !r.3.envelope.is_empty()) {
+        series.push(
+            rmc_plots::Series::new(
+                format!("certified envelope ({})", certs.best().map_or("none", |b| b.name)),
+                t.t.iter().copied().zip(t.envelope.iter().copied()).collect(),
+                runs.len(),
+            )
+            .bold(),
+        );
     }
-    let summary = json!({
-        "laws": runs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(),
-        "runs": runs.iter().map(|r| (r.0.clone(), r.1.clone())).collect::<serde_json::Map<_, _>>(),
-    });
-    std::fs::write(o.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
-    std::fs::write(o.out.join("report.md"), &md)?;
-    Ok(DemoOutcome { summary, report: md, ok })
+    rmc_plots::chart(
+        &o.out.join("compare_error.png"),
+        &rmc_plots::Chart {
+            title: format!("tracking error by law — {}", s.model.name()),
+            x_label: "t since activation (s)".into(),
+            y_label: "‖e‖ (rad)".into(),
+            y_scale: rmc_plots::Scale::Log,
+            series,
+        },
+    )
 }

@@ -180,7 +180,8 @@ fn progress_line(label: &str, done_s: f64, total_s: f64, st: Option<&DaemonStatu
 }
 
 /// Runs the pair once and returns both summaries. `stop` (SIGINT/SIGTERM of the demo) ends the
-/// run early, still cleanly.
+/// run early, still cleanly: the daemon starts first and says READY=1, then the plant; the
+/// plant's end stops the daemon (SIGTERM), and both summaries are read back.
 pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<PairOutcome> {
     let rmcd = match &o.rmcd {
         Some(p) => p.clone(),
@@ -198,17 +199,64 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
     let serve_log = serve_dir.join("rmcd.log");
     let sim_log = plant_dir.join("rmc-sim.log");
     let file = |p: &Path| std::fs::File::create(p).with_context(|| format!("creating {}", p.display()));
+    let (mut serve, mut sim) = commands(o, &rmcd, &sim_bin, &serve_dir, &plant_dir);
+    let mut children = Children(Vec::new());
+    let start = Instant::now();
+    // The daemon says READY=1 (sd_notify, as to systemd) once its law, certificate and ports are
+    // up; the plant starts then, so a slow start (a 7-joint certificate in a debug build) never
+    // races the plant's connect timeout.
+    let notify_path = serve_dir.join("notify.sock");
+    let notify = std::os::unix::net::UnixDatagram::bind(&notify_path)
+        .with_context(|| format!("creating {}", notify_path.display()))?;
+    notify.set_read_timeout(Some(Duration::from_millis(100)))?;
+    serve.env("NOTIFY_SOCKET", &notify_path).env_remove("WATCHDOG_USEC");
+    let daemon = serve
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(file(&serve_log)?)
+        .spawn()
+        .with_context(|| format!("starting {}", rmcd.display()))?;
+    children.0.push(("rmcd serve", daemon));
+    wait_ready(&mut children, &notify, o, label, start, stop, &serve_log)?;
+    drop(notify);
+    let _ = std::fs::remove_file(&notify_path);
+    let plant = sim
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(file(&sim_log)?)
+        .spawn()
+        .with_context(|| format!("starting {}", sim_bin.display()))?;
+    children.0.push(("rmc-sim", plant));
+    let w = watch(&mut children, o, label, stop, &serve_log)?;
+    let serve_code = stop_daemon(&mut children, &serve_log)?;
+    if w.tty {
+        eprintln!();
+    }
+    let wall_s = start.elapsed().as_secs_f64();
+    check_exits(o, w.sim_code, w.interrupted, serve_code, &serve_log, &sim_log)?;
+    Ok(PairOutcome {
+        serve: read_json(&serve_dir.join("serve-summary.json"))?,
+        sim: read_json(&plant_dir.join("sim-summary.json"))?,
+        interrupted: w.interrupted,
+        wall_s,
+        serve_rss_kb: w.serve_mem,
+        sim_rss_kb: w.sim_mem,
+    })
+}
 
-    let mut serve = Command::new(&rmcd);
-    serve.arg("serve").args(["--robot", &o.robot, "--law", &o.law, "--quiet"]).arg("--out").arg(&serve_dir);
+/// The two command lines: `rmcd serve` and `rmc-sim`, with the options' robot, law, duration,
+/// recording, scenario, seed, CPUs and extra arguments.
+fn commands(o: &PairOptions, rmcd: &Path, sim_bin: &Path, serve_dir: &Path, plant_dir: &Path) -> (Command, Command) {
+    let mut serve = Command::new(rmcd);
+    serve.arg("serve").args(["--robot", &o.robot, "--law", &o.law, "--quiet"]).arg("--out").arg(serve_dir);
     serve.args(&o.serve_args);
-    let mut sim = Command::new(&sim_bin);
+    let mut sim = Command::new(sim_bin);
     sim.args(["--robot", &o.robot, "--mode", &o.mode, "--quiet", "--connect-timeout", "60"])
         .args(["--duration", &o.duration_s.to_string()])
         .arg("--summary")
         .arg(plant_dir.join("sim-summary.json"));
     if o.record {
-        sim.arg("--record").arg(&plant_dir);
+        sim.arg("--record").arg(plant_dir);
     } else {
         serve.arg("--no-record");
     }
@@ -233,24 +281,19 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
         None => {}
     }
     sim.args(&o.sim_args);
+    (serve, sim)
+}
 
-    let mut children = Children(Vec::new());
-    let start = Instant::now();
-    // The daemon says READY=1 (sd_notify, as to systemd) once its law, certificate and ports are
-    // up; the plant starts then, so a slow start (a 7-joint certificate in a debug build) never
-    // races the plant's connect timeout.
-    let notify_path = serve_dir.join("notify.sock");
-    let notify = std::os::unix::net::UnixDatagram::bind(&notify_path)
-        .with_context(|| format!("creating {}", notify_path.display()))?;
-    notify.set_read_timeout(Some(Duration::from_millis(100)))?;
-    serve.env("NOTIFY_SOCKET", &notify_path).env_remove("WATCHDOG_USEC");
-    let daemon = serve
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(file(&serve_log)?)
-        .spawn()
-        .with_context(|| format!("starting {}", rmcd.display()))?;
-    children.0.push(("rmcd serve", daemon));
+/// Waits for the daemon's READY=1 on `notify`; an error when it ends first or `stop` is set.
+fn wait_ready(
+    children: &mut Children,
+    notify: &std::os::unix::net::UnixDatagram,
+    o: &PairOptions,
+    label: &str,
+    start: Instant,
+    stop: &Arc<AtomicBool>,
+    serve_log: &Path,
+) -> Result<()> {
     let mut buf = [0u8; 512];
     let mut told = false;
     loop {
@@ -260,7 +303,7 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
             break;
         }
         if let Some(status) = children.0[0].1.try_wait()? {
-            bail!("rmcd serve ended before it was ready (exit status {status}){}", log_tail(&serve_log));
+            bail!("rmcd serve ended before it was ready (exit status {status}){}", log_tail(serve_log));
         }
         if stop.load(Ordering::Relaxed) {
             bail!("interrupted while rmcd serve was starting");
@@ -272,16 +315,27 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
             told = true;
         }
     }
-    drop(notify);
-    let _ = std::fs::remove_file(&notify_path);
-    let plant = sim
-        .stdin(Stdio::null())
-        .stdout(Stdio::null())
-        .stderr(file(&sim_log)?)
-        .spawn()
-        .with_context(|| format!("starting {}", sim_bin.display()))?;
-    children.0.push(("rmc-sim", plant));
+    Ok(())
+}
 
+/// What the supervision of the running pair saw.
+struct Watched {
+    sim_code: std::process::ExitStatus,
+    interrupted: bool,
+    serve_mem: (u64, u64, u64),
+    sim_mem: (u64, u64, u64),
+    tty: bool,
+}
+
+/// Supervises the pair until the plant ends: forwards `stop` to the plant (SIGTERM), follows the
+/// daemon's status for the progress line, samples both processes' memory.
+fn watch(
+    children: &mut Children,
+    o: &PairOptions,
+    label: &str,
+    stop: &Arc<AtomicBool>,
+    serve_log: &Path,
+) -> Result<Watched> {
     rmc_ipc_types::ports::quiet_iceoryx_logs();
     let sup = SupervisorServices::open(&format!("rmcd-demo-{}", std::process::id()), &o.robot)?;
     let status_sub = sup.status.subscriber_builder().create().map_err(|e| anyhow!("rmc/{}/status: {e:?}", o.robot))?;
@@ -310,7 +364,7 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
             break;
         }
         if let Some(status) = children.0[0].1.try_wait()? {
-            bail!("rmcd serve ended before the plant (exit status {status}){}", log_tail(&serve_log));
+            bail!("rmcd serve ended before the plant (exit status {status}){}", log_tail(serve_log));
         }
         while let Ok(Some(s)) = status_sub.receive() {
             last_status = Some(*s);
@@ -332,44 +386,49 @@ pub fn run_pair(o: &PairOptions, label: &str, stop: &Arc<AtomicBool>) -> Result<
         }
         std::thread::sleep(Duration::from_millis(20));
     }
-    // The plant is done: stop the daemon now (before it calls the silence a stale-state fault).
+    let sim_code = sim_code.expect("loop ends with the plant's status");
+    Ok(Watched { sim_code, interrupted, serve_mem, sim_mem, tty })
+}
+
+/// Stops the daemon (SIGTERM) now that the plant is done, before it calls the silence a
+/// stale-state fault; its exit status, or an error after 15 s.
+fn stop_daemon(children: &mut Children, serve_log: &Path) -> Result<std::process::ExitStatus> {
     signal(&children.0[0].1, libc::SIGTERM);
     let deadline = Instant::now() + Duration::from_secs(15);
-    let serve_code = loop {
+    let code = loop {
         if let Some(s) = children.0[0].1.try_wait()? {
             break s;
         }
         if Instant::now() > deadline {
-            bail!("rmcd serve did not stop within 15 s of SIGTERM{}", log_tail(&serve_log));
+            bail!("rmcd serve did not stop within 15 s of SIGTERM{}", log_tail(serve_log));
         }
         std::thread::sleep(Duration::from_millis(10));
     };
-    if tty {
-        eprintln!();
-    }
-    let wall_s = start.elapsed().as_secs_f64();
-    let sim_code = sim_code.expect("loop ends with the plant's status");
+    Ok(code)
+}
+
+/// An error naming the process that failed, with its log's tail (an interrupted plant's exit
+/// is not a failure).
+fn check_exits(
+    o: &PairOptions,
+    sim_code: std::process::ExitStatus,
+    interrupted: bool,
+    serve_code: std::process::ExitStatus,
+    serve_log: &Path,
+    sim_log: &Path,
+) -> Result<()> {
     if !sim_code.success() && !interrupted {
         let why = match sim_code.code() {
             Some(4) => " — no controller connected within 60 s".to_string(),
             Some(3) => format!(" — another plant already publishes rmc/{}/state", o.robot),
             _ => String::new(),
         };
-        bail!("rmc-sim failed (exit status {sim_code}){why}{}", log_tail(&sim_log));
+        bail!("rmc-sim failed (exit status {sim_code}){why}{}", log_tail(sim_log));
     }
     if !serve_code.success() {
-        bail!("rmcd serve failed (exit status {serve_code}){}", log_tail(&serve_log));
+        bail!("rmcd serve failed (exit status {serve_code}){}", log_tail(serve_log));
     }
-    let serve_summary = read_json(&serve_dir.join("serve-summary.json"))?;
-    let sim_summary = read_json(&plant_dir.join("sim-summary.json"))?;
-    Ok(PairOutcome {
-        serve: serve_summary,
-        sim: sim_summary,
-        interrupted,
-        wall_s,
-        serve_rss_kb: serve_mem,
-        sim_rss_kb: sim_mem,
-    })
+    Ok(())
 }
 
 #[cfg(test)]

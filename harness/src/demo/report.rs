@@ -203,11 +203,35 @@ fn fmt_us(v: &Value) -> String {
 
 /// `report.md` of one run.
 pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
-    let t = r.tracking;
     let s = r.scenario;
-    let u = units(s);
     let mut m = format!("# rmc demo — law `{}` on {}\n\n", r.law, s.model.name());
     m += &scenario_paragraph(s, r.law, r.duration_s, theta);
+    m += &certificates_section(r);
+    m += &tracking_section(r);
+    m += &timing_section(r, sum);
+    m += "\n## Files\n\n";
+    for (f, what) in [
+        ("error.png", "‖e(t)‖ against the certified envelope (log scale)"),
+        ("joints.png", "q and q_d per joint"),
+        ("torques.png", "τ per joint"),
+        ("latency.png", "response-time and round-trip percentile distributions"),
+        ("response_histogram.png", "histogram of response times"),
+        ("summary.json", "every figure above"),
+        ("serve/cycles.csv", "every cycle as the daemon saw it"),
+        ("serve/*.hgrm, serve/intervals.hlog", "the daemon's HdrHistogram distributions and interval log"),
+        ("serve/serve-summary.json, serve/rmcd.log", "the daemon's summary and log"),
+        ("plant/truth.csv, plant/theta.json", "ground truth: the true state and the true Θ"),
+        ("plant/rtt.hgrm, plant/sim-summary.json, plant/rmc-sim.log", "the plant's round trips, summary and log"),
+    ] {
+        let _ = writeln!(m, "- `{}/{f}` — {what}", sum["out"].as_str().unwrap_or("."));
+    }
+    m
+}
+
+/// The report's certificates: one row per certificate, which envelope this run is checked
+/// against, and their notes.
+fn certificates_section(r: &Run) -> String {
+    let mut m = String::new();
     m += "\n\n## Certificates of the paper's law with these gains\n\n";
     m += "| certificate | verdict | ultimate ‖e‖ (rad) | ultimate ‖e_s‖ (rad/s) | sampled loop inside | torque limits inside |\n|---|---|---|---|---|---|\n";
     for c in &r.certs.summaries {
@@ -252,6 +276,15 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
             let _ = writeln!(m, "\nNote ({}): {w}.", c.name);
         }
     }
+    m
+}
+
+/// The report's tracking: RMS and settled max |e| per joint, peak and RMS τ, the effort
+/// verdict and the envelope checks.
+fn tracking_section(r: &Run) -> String {
+    let (t, s) = (r.tracking, r.scenario);
+    let u = units(s);
+    let mut m = String::new();
     let _ = writeln!(m, "\n## Tracking ({} active cycles; \"settled\" = t ≥ {:.2} s)\n", t.active_cycles, t.settle_s);
     m += "| joint | RMS e | max \\|e\\| settled | peak τ | RMS τ |\n|---|---|---|---|---|\n";
     for (i, name) in s.model.joint_names().iter().enumerate() {
@@ -283,6 +316,14 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
             t.worst_envelope_ratio
         );
     }
+    m
+}
+
+/// The report's timing: cycles, misses and faults, the latency percentiles and the real-time
+/// grants of both processes.
+fn timing_section(r: &Run, sum: &Value) -> String {
+    let s = r.scenario;
+    let mut m = String::new();
     m += "\n## Timing\n\n";
     let _ = writeln!(
         m,
@@ -332,22 +373,6 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
         rt(&serve.realtime, serve.realtime_granted),
         rt(&sim.realtime.grant, sim.realtime.granted)
     );
-    m += "\n## Files\n\n";
-    for (f, what) in [
-        ("error.png", "‖e(t)‖ against the certified envelope (log scale)"),
-        ("joints.png", "q and q_d per joint"),
-        ("torques.png", "τ per joint"),
-        ("latency.png", "response-time and round-trip percentile distributions"),
-        ("response_histogram.png", "histogram of response times"),
-        ("summary.json", "every figure above"),
-        ("serve/cycles.csv", "every cycle as the daemon saw it"),
-        ("serve/*.hgrm, serve/intervals.hlog", "the daemon's HdrHistogram distributions and interval log"),
-        ("serve/serve-summary.json, serve/rmcd.log", "the daemon's summary and log"),
-        ("plant/truth.csv, plant/theta.json", "ground truth: the true state and the true Θ"),
-        ("plant/rtt.hgrm, plant/sim-summary.json, plant/rmc-sim.log", "the plant's round trips, summary and log"),
-    ] {
-        let _ = writeln!(m, "- `{}/{f}` — {what}", sum["out"].as_str().unwrap_or("."));
-    }
     m
 }
 
