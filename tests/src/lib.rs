@@ -1,5 +1,6 @@
 //! Helpers of the integration tests: find the workspace's binaries, run them with a time
 //! limit, and give each test its own robot name so that tests can run in parallel.
+pub use rmc_summary::{ServeSummary, SimSummary, SoakSummary};
 use std::path::PathBuf;
 use std::process::{Child, Command, Output, Stdio};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -208,27 +209,30 @@ impl Drop for NotifySocket {
     }
 }
 
-fn count(v: &serde_json::Value, k: &str) -> u64 {
-    v[k].as_u64().unwrap_or_else(|| panic!("{k} missing in {v}"))
+/// `v` read as the summary type `T` (the one the writer fills), or a panic naming `what`.
+pub fn typed<T: serde::de::DeserializeOwned>(v: &serde_json::Value, what: &str) -> T {
+    serde_json::from_value(v.clone()).unwrap_or_else(|e| panic!("{what} does not read as its summary type: {e}\n{v}"))
 }
 
 /// Checks the daemon's answers against what the plant received, each counted on its own side:
 /// every state `rmcd` answered (its `cycles`) reached `rmc-sim` in time (`answered`), late
 /// (`late`, discarded) or as a second answer to a resent state (`out_of_order`), except at most
-/// the answer to the last state, which may come after the plant has stopped listening. Returns
-/// the plant's `(answered, late, misses, cycles)` for the caller's report.
+/// the answer to the last state, which may come after the plant has stopped listening. Both
+/// summaries must read as their types ([`SimSummary`], [`ServeSummary`]). Returns the plant's
+/// `(answered, late, misses, cycles)` for the caller's report.
 pub fn assert_answers_agree(plant: &serde_json::Value, daemon: &serde_json::Value) -> (u64, u64, u64, u64) {
-    let (answered, late, ooo) = (count(plant, "answered"), count(plant, "late"), count(plant, "out_of_order"));
-    let (misses, published) = (count(plant, "misses"), count(plant, "cycles"));
-    let served = count(daemon, "cycles");
+    let p: SimSummary = typed(plant, "the plant's summary");
+    let d: ServeSummary = typed(daemon, "the daemon's summary");
+    let (answered, late, ooo) = (p.answered, p.late, p.out_of_order);
+    let served = d.cycles;
     let received = answered + late + ooo;
     assert!(
         received <= served && served <= received + 1,
         "the daemon answered {served} states; the plant received {answered} in time + {late} late + {ooo} repeated = {received}\nplant: {plant}\ndaemon: {daemon}"
     );
-    assert!(answered <= published, "{plant}");
-    assert_eq!(count(plant, "invalid"), 0, "the plant never received a malformed command: {plant}");
-    (answered, late, misses, published)
+    assert!(answered <= p.cycles, "{plant}");
+    assert_eq!(p.invalid, 0, "the plant never received a malformed command: {plant}");
+    (answered, late, p.misses, p.cycles)
 }
 
 /// The status of `robot` from `rmcd status --json`, if a fresh one comes within 1 s.

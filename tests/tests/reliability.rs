@@ -280,12 +280,11 @@ fn a_short_soak_accounts_for_every_cycle() {
     let acc: Value =
         serde_json::from_slice(&out.stdout).unwrap_or_else(|_| panic!("{}", String::from_utf8_lossy(&out.stderr)));
     assert!(out.status.success(), "{acc}");
-    assert_eq!(acc["every_cycle_accounted"], true, "{acc}");
-    assert_eq!(acc["daemon_answers_agree"], true, "{acc}");
-    assert_eq!(acc["no_memory_growth"], true, "{acc}");
-    assert_eq!(acc["faults"], 0, "{acc}");
-    assert!(n(&acc, "states_published") >= 900 * secs.parse::<u64>().unwrap(), "{acc}");
-    assert!(acc["miss_rate"].as_f64().is_some() && acc["max_miss_rate"] == 1.0, "{acc}");
+    let a: rmc_tests::SoakSummary = rmc_tests::typed(&acc, "the soak's account");
+    assert!(a.every_cycle_accounted && a.daemon_answers_agree && a.no_memory_growth, "{acc}");
+    assert_eq!(a.faults, 0, "{acc}");
+    assert!(a.states_published >= 900 * secs.parse::<u64>().unwrap(), "{acc}");
+    assert!(a.miss_rate.is_some() && a.max_miss_rate == 1.0, "{acc}");
     eprintln!("soak {secs} s: {acc}");
     let _ = std::fs::remove_dir_all(&dir);
 }
