@@ -6,7 +6,8 @@
 //! `cycles.csv`: a header line, then one line per cycle:
 //! `seq,stamp_ns,state,q1..qn,qd1..qdn,q_des1..q_desn,tau1..taun,state_age_ns,compute_ns,publish_ns,response_ns,crc32`.
 //! Units: rad (or m), rad/s (or m/s), N·m (or N), ns. `state` is the lifecycle (0 inactive,
-//! 1 active, 2 fault); `q_des` is `NaN` where the law was not active (no desired state then).
+//! 1 active, 2 fault); `q_des` is `NaN` (CSV: the text `NaN`) in every cycle whose lifecycle was
+//! not active, inactive or fault: the control loop fills it from the law only while active.
 //! `crc32` is the CRC-32 (IEEE) of the line's bytes before its last comma, in 8 hex digits. A
 //! writer killed mid-record leaves a last line without its newline; a cut inside a number could
 //! still parse as a shorter number, so a line counts only with its newline **and** its CRC: a
@@ -29,7 +30,7 @@ pub struct CycleRecord {
     pub q: [f64; MAX_JOINTS],
     /// Measured q̇ (rad/s or m/s).
     pub qd: [f64; MAX_JOINTS],
-    /// Desired q_d (rad or m); NaN when the law was not active.
+    /// Desired q_d (rad or m); NaN in a cycle that was not active (inactive or fault).
     pub q_des: [f64; MAX_JOINTS],
     /// τ sent (N·m or N).
     pub tau: [f64; MAX_JOINTS],
