@@ -114,3 +114,43 @@ pub struct CampaignSummary {
     /// One row per law.
     pub laws: Vec<CampaignLaw>,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_empty_histogram_has_its_count_only_and_a_full_one_reads_back() {
+        assert_eq!(serde_json::to_string(&Percentiles::default()).unwrap(), r#"{"count":0}"#);
+        let p = Percentiles { count: 3, p50: Some(1.5), max: Some(4.0), ..Default::default() };
+        let back: Percentiles = serde_json::from_str(&serde_json::to_string(&p).unwrap()).unwrap();
+        assert_eq!(back, p);
+    }
+
+    #[test]
+    fn the_serve_summary_keeps_its_keys_and_omits_what_it_lacks() {
+        let s = ServeSummary { cycles: 7, certificate: CertificateRef::none("no envelope"), ..Default::default() };
+        let v: serde_json::Value = serde_json::to_value(&s).unwrap();
+        assert_eq!(v["cycles"], 7);
+        assert_eq!(v["metrics"]["response_us"]["count"], 0);
+        assert!(v["certificate"]["name"].is_null() && v["certificate"]["note"] == "no envelope");
+        assert!(v.get("recorded_cycles").is_none() && v.get("fault_last_states").is_none());
+        assert!(v["allocations"]["steady_state_per_cycle"].is_null());
+        let back: ServeSummary = serde_json::from_value(v).unwrap();
+        assert_eq!(back, s);
+    }
+
+    #[test]
+    fn the_plant_summary_flattens_its_grant() {
+        let s = SimSummary {
+            realtime: SimRealtime { granted: true, grant: Realtime { fifo_priority: Some(70), ..Default::default() } },
+            ..Default::default()
+        };
+        let v = serde_json::to_value(&s).unwrap();
+        assert_eq!(
+            (v["realtime"]["granted"].clone(), v["realtime"]["fifo_priority"].clone()),
+            (true.into(), 70.into())
+        );
+        assert_eq!(serde_json::from_value::<SimSummary>(v).unwrap(), s);
+    }
+}
