@@ -195,9 +195,17 @@ fn run(args: Args) -> Result<ExitCode> {
         return Ok(code);
     }
     let played = play(&mut sim, args.mode)?;
-    let mut summary = summary(&sim, &args, &scenario, seed, &played);
-    summary["realtime"] = json!({"granted": grant.complete(&req), "fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals});
-    summary["rt_budget"] = json!(budget.map(|b| b.describe()));
+    let realtime = rmc_summary::SimRealtime {
+        granted: grant.complete(&req),
+        grant: rmc_summary::Realtime {
+            fifo_priority: grant.fifo_priority,
+            cpu: grant.cpu,
+            memory_locked: grant.memory_locked,
+            cpu_dma_latency_zero: grant.cpu_dma_latency_zero,
+            refusals: grant.refusals.clone(),
+        },
+    };
+    let summary = summary(&sim, &args, &scenario, seed, &played, realtime, budget.map(|b| b.describe()));
     finish(&sim, &args, summary, played)
 }
 
@@ -317,34 +325,44 @@ fn play(sim: &mut Sim, mode: Mode) -> Result<Played> {
     Ok(Played { end, wall_s, loop_allocations, rows })
 }
 
-/// The run's summary (`sim-summary.json`, `--json`), but for the real-time grant.
-fn summary(sim: &Sim, args: &Args, scenario: &Scenario, seed: u64, played: &Played) -> serde_json::Value {
+/// The run's summary (`sim-summary.json`, `--json`): the counters of [`Stats`], the run's
+/// settings and rates, and the real-time grant.
+fn summary(
+    sim: &Sim,
+    args: &Args,
+    scenario: &Scenario,
+    seed: u64,
+    played: &Played,
+    realtime: rmc_summary::SimRealtime,
+    rt_budget: Option<String>,
+) -> rmc_summary::SimSummary {
     let p = scenario.plant();
-    let mut summary = sim.stats.to_json();
-    summary["robot"] = json!(scenario.robot());
-    summary["mode"] = json!(format!("{:?}", args.mode).to_lowercase());
-    summary["wait"] = json!(format!("{:?}", args.wait).to_lowercase());
-    summary["seed"] = json!(seed);
-    summary["joints"] = json!(sim.plant.dof());
-    summary["period_us"] = json!(p.period_s * 1e6);
-    summary["deadline_us"] = json!(scenario.deadline_s * 1e6);
-    summary["plant_time_s"] = json!(sim.plant.time());
-    summary["wall_s"] = json!(played.wall_s);
-    summary["cycles_per_s"] = json!(sim.stats.cycles as f64 / played.wall_s.max(1e-9));
-    summary["saturated_periods"] = json!(sim.plant.saturations());
-    summary["allocations_per_cycle"] = json!(played.loop_allocations as f64 / sim.stats.cycles.max(1) as f64);
-    if let Some(rows) = played.rows {
-        summary["recorded_rows"] = json!(rows);
+    rmc_summary::SimSummary {
+        robot: scenario.robot().to_string(),
+        mode: format!("{:?}", args.mode).to_lowercase(),
+        wait: format!("{:?}", args.wait).to_lowercase(),
+        rt_budget,
+        seed,
+        joints: sim.plant.dof(),
+        period_us: p.period_s * 1e6,
+        deadline_us: scenario.deadline_s * 1e6,
+        plant_time_s: sim.plant.time(),
+        wall_s: played.wall_s,
+        cycles_per_s: sim.stats.cycles as f64 / played.wall_s.max(1e-9),
+        saturated_periods: sim.plant.saturations(),
+        allocations_per_cycle: played.loop_allocations as f64 / sim.stats.cycles.max(1) as f64,
+        realtime,
+        recorded_rows: played.rows,
+        ..sim.stats.to_summary()
     }
-    summary
 }
 
 /// Says how the run ended (exit 5 when the controller was lost), writes the summary and the
 /// distributions where asked, and prints the summary.
-fn finish(sim: &Sim, args: &Args, mut summary: serde_json::Value, played: Played) -> Result<ExitCode> {
+fn finish(sim: &Sim, args: &Args, mut summary: rmc_summary::SimSummary, played: Played) -> Result<ExitCode> {
     let code = match played.end {
         LockstepEnd::Done => {
-            summary["ended"] = json!("done");
+            summary.ended = "done".into();
             ExitCode::SUCCESS
         }
         LockstepEnd::ControllerLost { seq, connected } => {
@@ -357,7 +375,7 @@ fn finish(sim: &Sim, args: &Args, mut summary: serde_json::Value, played: Played
                 "rmc-sim: no answer to seq {seq} for {} s ({why}): giving up (--give-up-s), exit 5",
                 args.give_up_s
             );
-            summary["ended"] = json!(if connected { "controller silent" } else { "controller gone" });
+            summary.ended = if connected { "controller silent" } else { "controller gone" }.into();
             ExitCode::from(5)
         }
     };
@@ -371,7 +389,7 @@ fn finish(sim: &Sim, args: &Args, mut summary: serde_json::Value, played: Played
         std::fs::write(dir.join("sim-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
     if args.json {
-        println!("{summary}");
+        println!("{}", serde_json::to_string(&summary)?);
     } else {
         print!("{}", sim.stats.to_text());
         println!(

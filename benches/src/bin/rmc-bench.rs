@@ -14,7 +14,7 @@ use rmc_benches::summary::{
     PairsRun, Percentiles, PhysicalFloor, RateSummary, Ratios, RunFigures, Stalls, Target, Window,
 };
 use rmc_benches::{cyclictest, scaling};
-use rmcd::demo::pair::{self, PairOptions, PairOutcome};
+use rmc_harness::demo::pair::{self, PairOptions, PairOutcome};
 use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -961,8 +961,8 @@ impl Bench {
         let cycle_ns = 1e9 / r.max(1e-9);
         let floor_cycle_ns = 1e9 / floor_rate.max(1e-9);
         let ceiling = 1e9 / (physics_ns + floor_cycle_ns);
-        let wall = o.sim["wall_s"].as_f64().unwrap_or(1.0).max(1e-9);
-        let rest_share = o.sim["budget_rest_ms"].as_f64().unwrap_or(0.0) * 1e-3 / wall;
+        let wall = o.sim.wall_s.max(1e-9);
+        let rest_share = o.sim.budget_rest_ms * 1e-3 / wall;
         let daemon_rest_share = run.wait_outcomes.budget_rest_ms * 1e-3 / wall;
         let _ = writeln!(
             self.text,
@@ -1043,7 +1043,7 @@ impl Bench {
             let mut misses = 0;
             for (i, o) in outs.iter().enumerate() {
                 merge_hgrm(&mut h, &self.ctx.out.join(format!("runs/pairs{k}-{i}/plant/rtt.hgrm")));
-                misses += o.sim["misses"].as_u64().unwrap_or(0);
+                misses += o.sim.misses;
             }
             let v = PairsRun { pairs: k, rtt_us: pct(&h), misses };
             let text = &mut self.text;
@@ -1176,8 +1176,8 @@ impl Bench {
         let _ = writeln!(
             self.text,
             "\nQ8 the same {w} s window at 1 kHz: rmc misses {} of {} states; cyclictest (CPU {cpu}, SCHED_FIFO {prio}) wake-ups later than 800 µs: {stalls} of {}",
-            o.sim["misses"],
-            o.sim["cycles"],
+            o.sim.misses,
+            o.sim.cycles,
             c.latency.len()
         );
         Ok(Some(Window {
@@ -1288,7 +1288,8 @@ fn merge_hgrm(h: &mut Histogram<u64>, path: &Path) {
 /// The figures of one rmc run that the tables use, read from rmcd's and rmc-sim's summaries
 /// (absent figures read as zero or empty).
 fn run_figures(o: &PairOutcome) -> RunFigures {
-    let (serve, sim) = (&o.serve, &o.sim);
+    let (serve, sim) = (o.serve_json(), o.sim_json());
+    let (serve, sim) = (&serve, &sim);
     let m = &serve["metrics"];
     let p = |v: &Value| Percentiles::from_value(v);
     let u = |v: &Value| v.as_u64().unwrap_or(0);

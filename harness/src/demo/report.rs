@@ -3,10 +3,10 @@ use super::analysis::{Cycles, Tracking};
 use super::pair::PairOutcome;
 use anyhow::{Context, Result};
 use rmc_config::Scenario;
-use rmc_control::certificate::Summary;
 use rmc_control::effort::Effort;
 use rmc_dynamics::JointKind;
 use rmc_plots::{Bin, Chart, Distribution, Scale, Series};
+use rmc_summary::{Percentiles, Realtime};
 use serde_json::{Value, json};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -19,7 +19,7 @@ pub struct Run<'a> {
     /// The scenario.
     pub scenario: &'a Scenario,
     /// The certificates of the scenario's paper-law gains.
-    pub certs: &'a crate::setup::Certificates,
+    pub certs: &'a rmcd::setup::Certificates,
     /// Whether this run is checked against a certificate's envelope (the paper's law, and a
     /// feasible certificate).
     pub certified: bool,
@@ -48,17 +48,9 @@ fn units(s: &Scenario) -> Vec<(&'static str, &'static str)> {
         .collect()
 }
 
-fn pick(v: &Value) -> Value {
-    json!({
-        "p50": v["p50"], "p99": v["p99"], "p999": v["p999"], "p9999": v["p9999"], "max": v["max"],
-        "count": v["count"],
-    })
-}
-
-/// Whether a process got all it asked for: rmc-sim says so in `realtime.granted`, rmcd in its
-/// top-level `realtime_granted`.
-fn granted(v: &Value) -> bool {
-    v["realtime"]["granted"].as_bool().or_else(|| v["realtime_granted"].as_bool()).unwrap_or(false)
+/// The percentiles the demo's summary carries: p50, p99, p999, p9999, max and the count.
+fn pick(v: &Percentiles) -> Value {
+    json!({"p50": v.p50, "p99": v.p99, "p999": v.p999, "p9999": v.p9999, "max": v.max, "count": v.count})
 }
 
 /// `summary.json` of one run.
@@ -67,7 +59,7 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
     let (serve, sim) = (&r.pair.serve, &r.pair.sim);
     let best = r.certs.best();
     let cert_ok = best.is_some();
-    let g = crate::setup::gains(r.scenario);
+    let g = rmcd::setup::gains(r.scenario);
     let e = r.effort;
     json!({
         "law": r.law,
@@ -90,7 +82,7 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
             "gains": {"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu)},
             "notes": best.map(|b| b.notes.clone()).unwrap_or_default(),
         },
-        "certificates": r.certs.summaries.iter().map(summary_json).collect::<Vec<_>>(),
+        "certificates": r.certs.summaries.iter().map(rmcd::setup::summary_json).collect::<Vec<_>>(),
         "e_bound": if r.certified { json!(best.map(|b| b.e_bound)) } else { Value::Null },
         "effort": {
             "saturated_fraction": e.saturated,
@@ -112,40 +104,24 @@ pub fn summary(r: &Run, dir: &Path) -> Value {
         "worst_envelope_ratio": if t.envelope.is_empty() { Value::Null } else { json!(t.worst_envelope_ratio) },
         "torque_peak": t.torque_peak,
         "torque_rms": t.torque_rms,
-        "cycles": serve["cycles"],
+        "cycles": serve.cycles,
         "active_cycles": t.active_cycles,
         "recorded_cycles": r.cycles.len(),
         "torn_records": r.torn,
-        "plant_cycles": sim["cycles"],
-        "deadline_misses": sim["misses"],
-        "late_answers": sim["late"],
-        "daemon_deadline_misses": serve["deadline_misses"],
-        "plant_overruns": sim["plant_overruns"],
-        "faults": serve["faults"],
-        "fault_cause": serve["fault_cause"],
-        "rtt_us": pick(&sim["rtt_us"]),
-        "response_us": pick(&serve["metrics"]["response_us"]),
-        "realtime_granted": granted(serve) && granted(sim),
-        "realtime": {"rmcd": serve["realtime"], "rmc_sim": sim["realtime"]},
-        "page_faults_per_cycle": serve["page_faults_per_cycle"],
+        "plant_cycles": sim.cycles,
+        "deadline_misses": sim.misses,
+        "late_answers": sim.late,
+        "daemon_deadline_misses": serve.deadline_misses,
+        "plant_overruns": sim.plant_overruns,
+        "faults": serve.faults,
+        "fault_cause": serve.fault_cause,
+        "rtt_us": pick(&sim.rtt_us),
+        "response_us": pick(&serve.metrics.response_us),
+        "realtime_granted": serve.realtime_granted && sim.realtime.granted,
+        "realtime": {"rmcd": serve.realtime, "rmc_sim": sim.realtime},
+        "page_faults_per_cycle": serve.page_faults_per_cycle,
         "units": {"error": "rad (m for prismatic joints)", "torque": "N·m (N)", "latency": "µs", "time": "s"},
         "out": dir.display().to_string(),
-    })
-}
-
-/// One certificate's summary as JSON (the shape of `rmcd bound --json`'s `certificates`).
-pub fn summary_json(c: &Summary) -> Value {
-    let num = |x: f64| if x.is_finite() { json!(x) } else { Value::Null };
-    json!({
-        "name": c.name,
-        "feasible": c.feasible,
-        "guaranteed": c.guaranteed,
-        "e_bound": num(c.e_bound),
-        "es_bound": num(c.es_bound),
-        "sampled_data": c.sampled_data,
-        "torque_limits_ok": c.torque_limits_ok,
-        "tube_radius": c.tube_radius,
-        "notes": c.notes,
     })
 }
 
@@ -227,11 +203,35 @@ fn fmt_us(v: &Value) -> String {
 
 /// `report.md` of one run.
 pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
-    let t = r.tracking;
     let s = r.scenario;
-    let u = units(s);
     let mut m = format!("# rmc demo — law `{}` on {}\n\n", r.law, s.model.name());
     m += &scenario_paragraph(s, r.law, r.duration_s, theta);
+    m += &certificates_section(r);
+    m += &tracking_section(r);
+    m += &timing_section(r, sum);
+    m += "\n## Files\n\n";
+    for (f, what) in [
+        ("error.png", "‖e(t)‖ against the certified envelope (log scale)"),
+        ("joints.png", "q and q_d per joint"),
+        ("torques.png", "τ per joint"),
+        ("latency.png", "response-time and round-trip percentile distributions"),
+        ("response_histogram.png", "histogram of response times"),
+        ("summary.json", "every figure above"),
+        ("serve/cycles.csv", "every cycle as the daemon saw it"),
+        ("serve/*.hgrm, serve/intervals.hlog", "the daemon's HdrHistogram distributions and interval log"),
+        ("serve/serve-summary.json, serve/rmcd.log", "the daemon's summary and log"),
+        ("plant/truth.csv, plant/theta.json", "ground truth: the true state and the true Θ"),
+        ("plant/rtt.hgrm, plant/sim-summary.json, plant/rmc-sim.log", "the plant's round trips, summary and log"),
+    ] {
+        let _ = writeln!(m, "- `{}/{f}` — {what}", sum["out"].as_str().unwrap_or("."));
+    }
+    m
+}
+
+/// The report's certificates: one row per certificate, which envelope this run is checked
+/// against, and their notes.
+fn certificates_section(r: &Run) -> String {
+    let mut m = String::new();
     m += "\n\n## Certificates of the paper's law with these gains\n\n";
     m += "| certificate | verdict | ultimate ‖e‖ (rad) | ultimate ‖e_s‖ (rad/s) | sampled loop inside | torque limits inside |\n|---|---|---|---|---|---|\n";
     for c in &r.certs.summaries {
@@ -276,6 +276,15 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
             let _ = writeln!(m, "\nNote ({}): {w}.", c.name);
         }
     }
+    m
+}
+
+/// The report's tracking: RMS and settled max |e| per joint, peak and RMS τ, the effort
+/// verdict and the envelope checks.
+fn tracking_section(r: &Run) -> String {
+    let (t, s) = (r.tracking, r.scenario);
+    let u = units(s);
+    let mut m = String::new();
     let _ = writeln!(m, "\n## Tracking ({} active cycles; \"settled\" = t ≥ {:.2} s)\n", t.active_cycles, t.settle_s);
     m += "| joint | RMS e | max \\|e\\| settled | peak τ | RMS τ |\n|---|---|---|---|---|\n";
     for (i, name) in s.model.joint_names().iter().enumerate() {
@@ -307,6 +316,14 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
             t.worst_envelope_ratio
         );
     }
+    m
+}
+
+/// The report's timing: cycles, misses and faults, the latency percentiles and the real-time
+/// grants of both processes.
+fn timing_section(r: &Run, sum: &Value) -> String {
+    let s = r.scenario;
+    let mut m = String::new();
     m += "\n## Timing\n\n";
     let _ = writeln!(
         m,
@@ -338,38 +355,24 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
             fmt_us(&v["max"])
         );
     }
-    let rt = |summary: &Value| {
-        let v = &summary["realtime"];
-        let g = if granted(summary) { "granted" } else { "NOT fully granted" };
-        let refusals: Vec<String> = v["refusals"]
-            .as_array()
-            .map(|a| a.iter().filter_map(|x| x.as_str().map(String::from)).collect())
-            .unwrap_or_default();
+    let rt = |v: &Realtime, granted: bool| {
+        let g = if granted { "granted" } else { "NOT fully granted" };
+        let or_null = |x: Option<String>| x.unwrap_or_else(|| "null".into());
         format!(
             "SCHED_FIFO {}, CPU {}, memory locked {} — {g}{}",
-            v["fifo_priority"],
-            v["cpu"],
-            v["memory_locked"],
-            if refusals.is_empty() { String::new() } else { format!(" ({})", refusals.join("; ")) }
+            or_null(v.fifo_priority.map(|p| p.to_string())),
+            or_null(v.cpu.map(|c| c.to_string())),
+            v.memory_locked,
+            if v.refusals.is_empty() { String::new() } else { format!(" ({})", v.refusals.join("; ")) }
         )
     };
-    let _ = writeln!(m, "\nReal-time scheduling: rmcd {}; rmc-sim {}.", rt(&r.pair.serve), rt(&r.pair.sim));
-    m += "\n## Files\n\n";
-    for (f, what) in [
-        ("error.png", "‖e(t)‖ against the certified envelope (log scale)"),
-        ("joints.png", "q and q_d per joint"),
-        ("torques.png", "τ per joint"),
-        ("latency.png", "response-time and round-trip percentile distributions"),
-        ("response_histogram.png", "histogram of response times"),
-        ("summary.json", "every figure above"),
-        ("serve/cycles.csv", "every cycle as the daemon saw it"),
-        ("serve/*.hgrm, serve/intervals.hlog", "the daemon's HdrHistogram distributions and interval log"),
-        ("serve/serve-summary.json, serve/rmcd.log", "the daemon's summary and log"),
-        ("plant/truth.csv, plant/theta.json", "ground truth: the true state and the true Θ"),
-        ("plant/rtt.hgrm, plant/sim-summary.json, plant/rmc-sim.log", "the plant's round trips, summary and log"),
-    ] {
-        let _ = writeln!(m, "- `{}/{f}` — {what}", sum["out"].as_str().unwrap_or("."));
-    }
+    let (serve, sim) = (&r.pair.serve, &r.pair.sim);
+    let _ = writeln!(
+        m,
+        "\nReal-time scheduling: rmcd {}; rmc-sim {}.",
+        rt(&serve.realtime, serve.realtime_granted),
+        rt(&sim.realtime.grant, sim.realtime.granted)
+    );
     m
 }
 

@@ -1,0 +1,172 @@
+//! `rmc campaign`: the Monte Carlo check of the certificate, in-process, with a table per law.
+use anyhow::{Result, anyhow};
+use clap::Args;
+use rmc_config::{LawName, Scenario};
+use std::path::PathBuf;
+
+/// Arguments of `rmc campaign`.
+#[derive(Debug, Args)]
+pub struct CampaignArgs {
+    /// Scenario file; default: the built-in scenario.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Plants drawn uniformly from Ψ (the corners that matter are added: all low, all high, and
+    /// each body and the payload high against the rest low, and the reverse).
+    #[arg(long, default_value_t = 200)]
+    pub plants: usize,
+    /// Simulated time per run (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    /// "After settling" starts here (s); default: 1 s, or half the duration when shorter.
+    #[arg(long)]
+    pub settle: Option<f64>,
+    /// Laws to run, comma-separated (paper, pd-gravity, pd-feedforward, computed-torque,
+    /// slotine-li, sliding-mode, adaptive); default: the scenario's.
+    #[arg(long, value_delimiter = ',')]
+    pub laws: Vec<String>,
+    /// Scale each baseline's feedback gains so that its peak torque on the nominal plant matches
+    /// the paper law's, then compare (a fair comparison: the same torque for every law).
+    #[arg(long)]
+    pub equal_torque: bool,
+    /// Print one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Parses a law name (the daemon's parser, so that `rmcd serve --law` and `rmc` agree).
+pub use rmcd::setup::law;
+
+/// `x` where it is finite (JSON writes the others as `null`).
+fn finite(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+/// The campaign's results as [`rmc_summary::CampaignSummary`] (`--json`).
+fn campaign_summary(
+    res: &[rmc_harness::campaign::LawSummary],
+    env: Option<&(&'static str, rmc_control::certificate::Envelope)>,
+    equal_torque: bool,
+) -> rmc_summary::CampaignSummary {
+    let law = |r: &rmc_harness::campaign::LawSummary| rmc_summary::CampaignLaw {
+        law: r.law.clone(),
+        plants: r.runs.len(),
+        gain_scale: r.gain_scale,
+        envelope_checked: r.checked,
+        rms_error_rad: finite(r.mean_rms_error()),
+        max_error_settled_rad: finite(r.worst_settled()),
+        peak_torque_nm: finite(r.peak_torque()),
+        rms_torque_nm: finite(r.mean_rms_torque()),
+        envelope_violations: r.checked.then(|| r.violations()),
+        worst_ratio_to_envelope: if r.checked { finite(r.worst_ratio()) } else { None },
+        chattering_runs: r.chattering_runs(),
+        saturating_runs: r.saturating_runs(),
+        worst_flip_rate: finite(r.worst_flip_rate()),
+        worst_saturated_fraction: finite(r.worst_saturated()),
+    };
+    rmc_summary::CampaignSummary {
+        certificate: env.map(|(n, _)| n.to_string()),
+        e_bound_rad: env.and_then(|(_, e)| finite(e.ultimate())),
+        equal_torque,
+        laws: res.iter().map(law).collect(),
+    }
+}
+
+/// Runs `rmc campaign`.
+pub fn run(a: &CampaignArgs) -> Result<bool> {
+    if !(a.duration > 0.0 && a.duration.is_finite()) {
+        return Err(anyhow!("--duration: expected a positive number of seconds, got {}", a.duration));
+    }
+    let s = match &a.config {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default_scenario(),
+    };
+    let laws: Vec<LawName> = if a.laws.is_empty() {
+        vec![s.controller().law]
+    } else {
+        a.laws.iter().map(|l| law(l)).collect::<Result<_>>()?
+    };
+    let settle = a.settle.unwrap_or(1.0f64.min(0.5 * a.duration));
+    if !(settle >= 0.0 && settle < a.duration) {
+        return Err(anyhow!("--settle: expected seconds in [0, --duration = {}), got {settle}", a.duration));
+    }
+    let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default())?;
+    let env = rmc_harness::campaign::envelope(&certs);
+    let checked_law = laws.iter().any(|l| rmc_harness::campaign::certified(*l));
+    eprintln!(
+        "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz{}; {}",
+        rmc_harness::campaign::plant_labels(&s, a.plants).len(),
+        a.plants,
+        laws.len(),
+        a.duration,
+        1.0 / s.plant().period_s,
+        if a.equal_torque { ", baselines at the paper law's peak torque" } else { "" },
+        match (&env, checked_law) {
+            (Some((name, e)), true) => format!(
+                "the paper law is checked against the {name} certificate's envelope (‖e‖ ≤ {:.4} rad ultimately)",
+                e.ultimate()
+            ),
+            (Some(_), false) => "no certified law among these: no envelope check".to_string(),
+            (None, _) =>
+                "no certificate holds for the scenario's gains: no envelope check (`rmcd bound` says why)".to_string(),
+        }
+    );
+    let opts = rmc_harness::campaign::CampaignOptions {
+        plants: a.plants,
+        duration_s: a.duration,
+        settle_s: settle,
+        envelope: env.as_ref().map(|(_, e)| e),
+        equal_torque: a.equal_torque,
+        progress: true,
+    };
+    let res = rmc_harness::campaign::run(&s, &laws, &opts)?;
+    if a.json {
+        println!("{}", serde_json::to_string(&campaign_summary(&res, env.as_ref(), a.equal_torque))?);
+    } else {
+        print_table(&res, settle);
+    }
+    // The exit code judges the certified law against its envelope only.
+    Ok(res.iter().filter(|r| r.checked).all(|r| r.violations() == 0))
+}
+
+/// The campaign as a table for a person: one row per law, and what the columns mean.
+fn print_table(res: &[rmc_harness::campaign::LawSummary], settle: f64) {
+    println!(
+        "{:<16} {:>7} {:>8} {:>14} {:>18} {:>14} {:>14} {:>11} {:>10} {:>9} {:>9}",
+        "law",
+        "plants",
+        "gain ×",
+        "RMS ‖e‖ (rad)",
+        "max ‖e‖ settled",
+        "peak τ (N·m)",
+        "RMS τ (N·m)",
+        "violations",
+        "max e/env",
+        "chatter",
+        "saturate"
+    );
+    for r in res {
+        let (v, w) = if r.checked {
+            (r.violations().to_string(), format!("{:.2e}", r.worst_ratio()))
+        } else {
+            ("—".to_string(), "—".to_string())
+        };
+        println!(
+            "{:<16} {:>7} {:>8.3} {:>14.6} {:>18.6} {:>14.3} {:>14.3} {:>11} {:>10} {:>9} {:>9}",
+            r.law,
+            r.runs.len(),
+            r.gain_scale,
+            r.mean_rms_error(),
+            r.worst_settled(),
+            r.peak_torque(),
+            r.mean_rms_torque(),
+            v,
+            w,
+            format!("{}/{}", r.chattering_runs(), r.runs.len()),
+            format!("{}/{}", r.saturating_runs(), r.runs.len())
+        );
+    }
+    println!(
+        "violations: samples of the certified law outside its envelope (— : not checked: a baseline, or no certificate); chatter/saturate: runs whose torque after {} s flips its increment on > 20 % of cycles / sits at a limit on > 1 % (joint by joint); gain ×: the factor on the feedback gains (--equal-torque)",
+        settle
+    );
+}
