@@ -56,6 +56,30 @@ impl Errors {
     }
 }
 
+/// The tracking error's norm `‖e‖ = ‖q − q_d‖ = √Σ_i (q_i − q_d,i)²` over the joints given
+/// (the slices' common length).
+#[inline]
+pub fn error_norm(q: &[f64], q_d: &[f64]) -> f64 {
+    let mut e2 = 0.0;
+    for (a, b) in q.iter().zip(q_d) {
+        let e = a - b;
+        e2 += e * e;
+    }
+    e2.sqrt()
+}
+
+/// The norms `(‖e‖, ‖e_s‖)` of the tracking error `e = q − q_d` and of the sliding vector
+/// `e_s = ė + Λe` (`Λ = diag(μ_i)`, `ė = q̇ − q̇_d`): `‖e‖ = √Σ e_i²`,
+/// `‖e_s‖ = √Σ (ė_i + μ_i e_i)²`, over the joints given (the slices' common length).
+pub fn error_norms(q: &[f64], qd: &[f64], q_d: &[f64], qd_d: &[f64], mu: &[f64]) -> (f64, f64) {
+    let mut es2 = 0.0;
+    for i in 0..q.len().min(qd.len()).min(q_d.len()).min(qd_d.len()).min(mu.len()) {
+        let e = q[i] - q_d[i];
+        es2 += (qd[i] - qd_d[i] + mu[i] * e).powi(2);
+    }
+    (error_norm(q, q_d), es2.sqrt())
+}
+
 fn zero_tail(mut v: JointVector, n: usize) -> JointVector {
     for x in v.iter_mut().skip(n) {
         *x = 0.0;

@@ -372,17 +372,16 @@ pub fn certificate(s: &Scenario) -> Result<(ModelBounds, Certificate, Trajectory
     Ok((c.paper_bounds, c.paper, c.traj))
 }
 
-/// ‖e(0)‖ and ‖e_s(0)‖ from the plant's initial state and the trajectory at t = 0.
+/// ‖e(0)‖ and ‖e_s(0)‖ from the plant's initial state and the trajectory at t = 0
+/// ([`rmc_control::laws::error_norms`]).
 pub fn initial_errors(s: &Scenario, traj: &Trajectory) -> (f64, f64) {
     let d = traj.sample(0.0);
     let n = s.model.dof();
-    let mut e2 = 0.0;
-    let mut es2 = 0.0;
-    for i in 0..n {
-        let e = s.initial_q[i] - d.q[i];
-        let ed = s.initial_qd[i] - d.qd[i];
-        e2 += e * e;
-        es2 += (ed + s.mu[i] * e).powi(2);
-    }
-    (e2.sqrt(), es2.sqrt())
+    rmc_control::laws::error_norms(
+        &s.initial_q[..n],
+        &s.initial_qd[..n],
+        &d.q.as_slice()[..n],
+        &d.qd.as_slice()[..n],
+        &s.mu[..n],
+    )
 }

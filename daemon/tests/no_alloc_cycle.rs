@@ -5,7 +5,7 @@
 use rmc_config::{LawName, Scenario};
 use rmc_ipc_types::ports::RobotServices;
 use rmc_ipc_types::{JointState, MAX_JOINTS, state_flags};
-use rmcd::serve::rt_loop::{ControlLoop, LoopConfig, Shared};
+use rmcd::serve::rt_loop::{ControlLoop, LoopConfig, Ports, Shared};
 use std::sync::Arc;
 use std::sync::atomic::Ordering;
 use std::sync::mpsc::sync_channel;
@@ -38,12 +38,7 @@ fn cycle_allocations(wait: rmc_config::WaitStrategy, flags: u32, tag: &str) {
     let (ready_tx, ready_rx) = sync_channel(1);
     let h = std::thread::spawn(move || {
         let svc = RobotServices::open(&format!("rmcd-{r2}"), &r2).unwrap();
-        let ports = (
-            svc.state_subscriber().unwrap(),
-            svc.state_listener().unwrap(),
-            svc.command_publisher(Duration::from_secs(1)).unwrap(),
-            svc.command_notifier().unwrap(),
-        );
+        let ports = Ports::open(&svc, svc.command_publisher(Duration::from_secs(1)).unwrap()).unwrap();
         let law = rmcd::setup::controller(&s2, LawName::Paper, 10.0).unwrap();
         let nominal = rmcd::setup::nominal_model(&s2).unwrap();
         let cfg = LoopConfig {

@@ -1,7 +1,11 @@
 //! `rmcd serve`: run the daemon.
+//!
+//! The string choices (`--trigger`, `--wait`, `--law`) are clap [`ValueEnum`]s mirroring the
+//! scenario's enums (rmc-config does not depend on clap), so a bad value is clap's error with
+//! the possible values listed.
 use anyhow::Result;
-use clap::Args;
-use rmc_config::{Trigger, WaitStrategy};
+use clap::{Args, ValueEnum};
+use rmc_config::{LawName, Trigger, WaitStrategy};
 use std::path::PathBuf;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
@@ -12,15 +16,15 @@ pub struct ServeArgs {
     /// Scenario file; default: the built-in scenario.
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
-    /// event: answer each state as it arrives; periodic: own absolute-time clock.
-    #[arg(long, value_parser = ["event", "periodic"])]
-    pub trigger: Option<String>,
-    /// block | spin | hybrid.
-    #[arg(long, value_parser = ["block", "spin", "hybrid"])]
-    pub wait: Option<String>,
+    /// What starts a cycle (overrides [timing] trigger).
+    #[arg(long, value_enum)]
+    pub trigger: Option<TriggerArg>,
+    /// How the control thread waits (overrides [timing] wait).
+    #[arg(long, value_enum)]
+    pub wait: Option<WaitArg>,
     /// Control law (overrides [controller] law).
-    #[arg(long)]
-    pub law: Option<String>,
+    #[arg(long, value_enum)]
+    pub law: Option<LawArg>,
     /// Robot name (overrides robot.name).
     #[arg(long)]
     pub robot: Option<String>,
@@ -62,6 +66,78 @@ pub struct ServeArgs {
     pub dedicated_core: bool,
 }
 
+/// `--trigger`: [`Trigger`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TriggerArg {
+    /// Answer each state as it arrives (the plant is the clock).
+    Event,
+    /// The daemon's own absolute-time clock; each cycle reads the newest state.
+    Periodic,
+}
+
+impl From<TriggerArg> for Trigger {
+    fn from(t: TriggerArg) -> Trigger {
+        match t {
+            TriggerArg::Event => Trigger::Event,
+            TriggerArg::Periodic => Trigger::Periodic,
+        }
+    }
+}
+
+/// `--wait`: [`WaitStrategy`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum WaitArg {
+    /// Block on the state's event (or the clock).
+    Block,
+    /// Busy-poll, in windows bounded by one period.
+    Spin,
+    /// Sleep until just before the expected arrival, spin a bounded window, then block.
+    Hybrid,
+}
+
+impl From<WaitArg> for WaitStrategy {
+    fn from(w: WaitArg) -> WaitStrategy {
+        match w {
+            WaitArg::Block => WaitStrategy::Block,
+            WaitArg::Spin => WaitStrategy::Spin,
+            WaitArg::Hybrid => WaitStrategy::Hybrid,
+        }
+    }
+}
+
+/// `--law`: [`LawName`] (the same kebab-case names as the scenario's `[controller] law`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LawArg {
+    /// The paper's law: nominal feedforward on the desired trajectory, PD on e_s, −k_c‖e‖² e_s.
+    Paper,
+    /// PD on e_s plus nominal gravity G0(q).
+    PdGravity,
+    /// The paper's law with k_c = 0.
+    PdFeedforward,
+    /// Computed torque with the nominal model.
+    ComputedTorque,
+    /// Slotine–Li passivity-based law with fixed nominal parameters.
+    SlotineLi,
+    /// Sliding mode with a boundary layer.
+    SlidingMode,
+    /// Adaptive Slotine–Li (regressor, projection onto Ψ).
+    Adaptive,
+}
+
+impl From<LawArg> for LawName {
+    fn from(l: LawArg) -> LawName {
+        match l {
+            LawArg::Paper => LawName::Paper,
+            LawArg::PdGravity => LawName::PdGravity,
+            LawArg::PdFeedforward => LawName::PdFeedforward,
+            LawArg::ComputedTorque => LawName::ComputedTorque,
+            LawArg::SlotineLi => LawName::SlotineLi,
+            LawArg::SlidingMode => LawName::SlidingMode,
+            LawArg::Adaptive => LawName::Adaptive,
+        }
+    }
+}
+
 /// Runs `rmcd serve`; returns the exit code.
 pub fn run(a: &ServeArgs) -> Result<u8> {
     if let Some(d) = a.duration
@@ -71,13 +147,9 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
     }
     let opts = rmcd::serve::ServeOptions {
         config: a.config.clone(),
-        trigger: a.trigger.as_deref().map(|t| if t == "periodic" { Trigger::Periodic } else { Trigger::Event }),
-        wait: a.wait.as_deref().map(|w| match w {
-            "block" => WaitStrategy::Block,
-            "spin" => WaitStrategy::Spin,
-            _ => WaitStrategy::Hybrid,
-        }),
-        law: a.law.as_deref().map(super::campaign::law).transpose()?,
+        trigger: a.trigger.map(Trigger::from),
+        wait: a.wait.map(WaitStrategy::from),
+        law: a.law.map(LawName::from),
         robot: a.robot.clone(),
         duration: a.duration,
         out: a.out.clone(),

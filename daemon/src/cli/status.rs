@@ -9,6 +9,8 @@ use anyhow::{Result, anyhow};
 use clap::{Args, ValueEnum};
 use rmc_ipc_types::ports::{Role, SupervisorServices, open_status, robots_with_status, supervisor_node};
 use rmc_ipc_types::{ControlRequest, DaemonStatus};
+use rmcd::serve::rt_loop::Request;
+use rmcd::serve::safety::Lifecycle;
 use serde_json::{Value, json};
 use std::time::{Duration, Instant};
 
@@ -56,7 +58,30 @@ pub struct CtlArgs {
     pub remote: bool,
 }
 
-const STATES: [&str; 3] = ["inactive", "active", "fault"];
+/// The name of a status's lifecycle number ([`Lifecycle::from_u32`]).
+fn state_name(state: u32) -> &'static str {
+    Lifecycle::from_u32(state).name()
+}
+
+impl From<CtlCommand> for Request {
+    fn from(c: CtlCommand) -> Request {
+        match c {
+            CtlCommand::Activate => Request::Activate,
+            CtlCommand::Deactivate => Request::Deactivate,
+            CtlCommand::Reset => Request::Reset,
+        }
+    }
+}
+
+impl CtlCommand {
+    /// The state the daemon is in once the request took effect.
+    fn target(self) -> Lifecycle {
+        match self {
+            CtlCommand::Activate => Lifecycle::Active,
+            CtlCommand::Deactivate | CtlCommand::Reset => Lifecycle::Inactive,
+        }
+    }
+}
 
 fn node() -> Result<iceoryx2::node::Node<rmc_ipc_types::ports::Ipc>> {
     rmc_ipc_types::ports::quiet_iceoryx_logs();
@@ -179,7 +204,7 @@ fn status_json(robot: &str, r: &Reading) -> Value {
     let us = |v: u64| v as f64 / 1000.0;
     json!({
         "robot": robot, "host": s.host_name(), "local": r.local, "fresh": r.fresh,
-        "state": STATES[s.state.min(2) as usize],
+        "state": state_name(s.state),
         "fault_cause": rmcd::serve::safety::FaultCause::from_u32(s.fault_cause).text(), "cycles": s.cycles,
         "deadline_misses": s.deadline_misses, "faults": s.faults, "last_seq": s.last_seq,
         "response_us": {"p50": us(s.response_ns[0]), "p99": us(s.response_ns[1]), "p999": us(s.response_ns[2]), "max": us(s.response_ns[3])},
@@ -200,7 +225,7 @@ pub fn run_status(a: &StatusArgs) -> Result<bool> {
     let r = read_status(&a.robot, a.timeout)?;
     let s = &r.status;
     let us = |v: u64| v as f64 / 1000.0;
-    let state = STATES[s.state.min(2) as usize];
+    let state = state_name(s.state);
     let cause = rmcd::serve::safety::FaultCause::from_u32(s.fault_cause).text();
     if a.json {
         println!("{}", status_json(&a.robot, &r));
@@ -236,7 +261,7 @@ pub fn run_status(a: &StatusArgs) -> Result<bool> {
 fn table_line(robot: &str, r: &Reading) -> String {
     let s = &r.status;
     let e = |x: f64| if x.is_finite() { format!("{x:.2e}") } else { "-".into() };
-    let state = if r.fresh { STATES[s.state.min(2) as usize].to_string() } else { "gone".to_string() };
+    let state = if r.fresh { state_name(s.state).to_string() } else { "gone".to_string() };
     format!(
         "{robot:<24} {:<16} {state:<9} {:>10} {:>7} {:>6} {:>9} {:>9} {:>9.1} {:<3} {:>7}",
         s.host_name(),
@@ -315,11 +340,8 @@ fn applies(command: CtlCommand, state: u32) -> std::result::Result<bool, &'stati
 /// does not apply or would be refused, said why.
 pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
     let now = read_status(&a.robot, 2.0)?;
-    let (code, want) = match a.command {
-        CtlCommand::Activate => (1, 1),
-        CtlCommand::Deactivate => (2, 0),
-        CtlCommand::Reset => (3, 0),
-    };
+    let code = Request::from(a.command).as_u32();
+    let want = a.command.target();
     if !now.local && !a.remote {
         rmcd::log_error!(
             "robot '{}' runs on host {}: a request from here goes with `rmcd ctl --remote` (and its daemon must allow it)",
@@ -339,11 +361,11 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
     match applies(a.command, now.status.state) {
         Ok(true) => {}
         Ok(false) => {
-            println!("robot {}: {} (already)", a.robot, STATES[want as usize]);
+            println!("robot {}: {} (already)", a.robot, want.name());
             return Ok(true);
         }
         Err(why) => {
-            rmcd::log_error!("robot '{}' is {}: {why}", a.robot, STATES[now.status.state.min(2) as usize]);
+            rmcd::log_error!("robot '{}' is {}: {why}", a.robot, state_name(now.status.state));
             return Ok(false);
         }
     }
@@ -373,8 +395,8 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
             sent += 1;
         }
         while let Ok(Some(s)) = sub.receive() {
-            if s.stamp_ns > seen_stamp && s.state == want {
-                println!("robot {}: {}", a.robot, STATES[want as usize]);
+            if s.stamp_ns > seen_stamp && s.state == want as u32 {
+                println!("robot {}: {}", a.robot, want.name());
                 return Ok(true);
             }
             seen_stamp = seen_stamp.max(s.stamp_ns);
@@ -384,7 +406,7 @@ pub fn run_ctl(a: &CtlArgs) -> Result<bool> {
     Err(anyhow!(
         "robot '{}' did not reach '{}' within {} s (the daemon answers requests only while states flow: is the plant running?)",
         a.robot,
-        STATES[want as usize],
+        want.name(),
         limit.as_secs()
     ))
 }

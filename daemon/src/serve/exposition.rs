@@ -41,7 +41,8 @@ pub const BUCKETS_NS: [u64; 17] = [
     1_000_000_000,
 ];
 
-/// The Prometheus names (before `_seconds`) of [`super::metrics::NAMES`], and their help.
+/// The Prometheus names (before `_seconds`) of the first six [`super::metrics::Metric`]s (state
+/// age to period jitter, in index order), and their help.
 pub const HISTOGRAMS: [(&str, &str); 6] = [
     ("rmc_state_age", "State publish (the plant's CLOCK_MONOTONIC stamp) to the control thread's wake-up."),
     ("rmc_compute_time", "Wake-up to the torque stamped: the law, the safety checks and the output shaping."),
@@ -59,11 +60,11 @@ pub const HISTOGRAMS: [(&str, &str); 6] = [
 #[derive(Debug, Clone, Default)]
 pub struct Histograms {
     /// Per metric, per bucket (the last one above the last bound).
-    pub buckets: [[u64; BUCKETS_NS.len() + 1]; 6],
+    pub buckets: [[u64; BUCKETS_NS.len() + 1]; HISTOGRAMS.len()],
     /// Exact sums (ns).
-    pub sum_ns: [u64; 6],
+    pub sum_ns: [u64; HISTOGRAMS.len()],
     /// Counts.
-    pub count: [u64; 6],
+    pub count: [u64; HISTOGRAMS.len()],
 }
 
 impl Histograms {
@@ -72,7 +73,7 @@ impl Histograms {
     /// digits, so a value within 0.1 % below a bound can land in the next bucket, never one
     /// above a bound in a lower one).
     pub fn add(&mut self, m: &Metrics) {
-        for i in 0..6 {
+        for i in 0..HISTOGRAMS.len() {
             for v in m.h[i].iter_recorded() {
                 let x = v.value_iterated_to();
                 let b = BUCKETS_NS.iter().position(|&le| x <= le).unwrap_or(BUCKETS_NS.len());
@@ -152,12 +153,12 @@ fn gauge<N: prometheus_client::encoding::EncodeGaugeValue>(
     g.encode(enc.encode_descriptor(name, help, unit, g.metric_type())?)
 }
 
-impl Collector for Exporter {
-    fn encode(&self, mut enc: DescriptorEncoder) -> std::fmt::Result {
+impl Exporter {
+    /// The control thread's counters: cycles, misses, faults, screened states, shaping, records, plant runs.
+    fn encode_counters(&self, e: &mut DescriptorEncoder) -> std::fmt::Result {
         let r = Ordering::Relaxed;
         let sh = &self.shared;
-        let t = &sh.tallies;
-        let e = &mut enc;
+        let t = &self.shared.tallies;
         counter(e, "rmc_cycles", "State samples answered, one control cycle each.", sh.cycles.load(r))?;
         counter(e, "rmc_active_cycles", "Cycles answered with the control law active.", t.active_cycles.load(r))?;
         counter(
@@ -207,6 +208,12 @@ impl Collector for Exporter {
             t.plant_runs_ended.load(r),
         )?;
         counter(e, "rmc_stale_recoveries", "Stale-state faults cleared by a new plant run.", t.recoveries.load(r))?;
+        Ok(())
+    }
+
+    /// The lifecycle requests, by origin and outcome.
+    fn encode_requests(&self, e: &mut DescriptorEncoder) -> std::fmt::Result {
+        let r = Ordering::Relaxed;
         {
             let c = ConstCounter::new(0u64);
             let mut m = e.encode_descriptor(
@@ -224,6 +231,13 @@ impl Collector for Exporter {
                 ConstCounter::new(v.load(r)).encode(m.encode_family(&[("origin", origin), ("outcome", outcome)])?)?;
             }
         }
+        Ok(())
+    }
+
+    /// The lifecycle, the fault cause, the tracking error and its envelope, the last seq.
+    fn encode_state(&self, e: &mut DescriptorEncoder) -> std::fmt::Result {
+        let r = Ordering::Relaxed;
+        let sh = &self.shared;
         gauge(
             e,
             "rmc_lifecycle_state",
@@ -254,6 +268,11 @@ impl Collector for Exporter {
             f(&sh.envelope),
         )?;
         gauge(e, "rmc_last_seq", "Seq of the last state answered.", None, sh.last_seq.load(r) as i64)?;
+        Ok(())
+    }
+
+    /// What does not change while the daemon runs: the real-time grant, the timing, the build.
+    fn encode_fixed(&self, e: &mut DescriptorEncoder) -> std::fmt::Result {
         let fx = &self.fixed;
         gauge(
             e,
@@ -302,6 +321,11 @@ impl Collector for Exporter {
                 ("wait", fx.wait.as_str()),
             ])?)?;
         }
+        Ok(())
+    }
+
+    /// The cumulative histograms of [`HISTOGRAMS`] (seconds).
+    fn encode_histograms(&self, e: &mut DescriptorEncoder) -> std::fmt::Result {
         let h = self.histograms.lock().map(|g| g.clone()).unwrap_or_default();
         for (i, (name, help)) in HISTOGRAMS.iter().enumerate() {
             let mut m = e.encode_descriptor(name, help, Some(&Unit::Seconds), MetricType::Histogram)?;
@@ -314,6 +338,17 @@ impl Collector for Exporter {
             m.encode_histogram::<NoLabelSet>(h.sum_ns[i] as f64 / 1e9, h.count[i], &buckets, None)?;
         }
         Ok(())
+    }
+}
+
+impl Collector for Exporter {
+    fn encode(&self, mut enc: DescriptorEncoder) -> std::fmt::Result {
+        let e = &mut enc;
+        self.encode_counters(e)?;
+        self.encode_requests(e)?;
+        self.encode_state(e)?;
+        self.encode_fixed(e)?;
+        self.encode_histograms(e)
     }
 }
 
@@ -344,6 +379,7 @@ pub fn render(reg: &Registry, accept: Option<&str>) -> (&'static str, String) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::serve::metrics::Metric;
 
     fn exporter() -> Exporter {
         let shared = Arc::new(Shared::default());
@@ -354,7 +390,7 @@ mod tests {
         shared.tallies.duplicates.store(7, Ordering::Relaxed);
         let mut m = Metrics::default();
         for v in [500, 1_000, 1_001, 30_000, 2_000_000_000] {
-            m.record(3, v);
+            m.record(Metric::Response, v);
         }
         let mut h = Histograms::default();
         h.add(&m);
@@ -383,7 +419,7 @@ mod tests {
     fn buckets_take_each_value_at_its_bound() {
         let mut m = Metrics::default();
         for v in [1_000, 2_400, 2_600, 999_999_999_999] {
-            m.record(0, v);
+            m.record(Metric::StateAge, v);
         }
         let mut h = Histograms::default();
         h.add(&m);

@@ -12,30 +12,53 @@
 use hdrhistogram::Histogram;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-/// The metrics of the control loop, all in ns.
-pub const NAMES: [&str; 9] =
+/// The metrics of the control loop, all in ns, in [`Metric`] order.
+pub const NAMES: [&str; Metric::COUNT] =
     ["state_age", "compute", "publish", "response", "wake_lateness", "period_jitter", "send", "notify", "bookkeeping"];
 
-/// Indexes into [`NAMES`] and [`Metrics::h`].
-pub mod id {
+/// One metric of the control loop: an index into [`NAMES`] and [`Metrics::h`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+pub enum Metric {
     /// State publication → the control thread has it.
-    pub const STATE_AGE: usize = 0;
+    StateAge = 0,
     /// Has the state → the command is stamped.
-    pub const COMPUTE: usize = 1;
+    Compute = 1,
     /// Stamped → sent and notified (`send + notify`).
-    pub const PUBLISH: usize = 2;
+    Publish = 2,
     /// State publication → command sent and notified.
-    pub const RESPONSE: usize = 3;
+    Response = 3,
     /// Periodic trigger: wake-up lateness against the clock.
-    pub const WAKE_LATENESS: usize = 4;
+    WakeLateness = 4,
     /// Periodic trigger: period jitter between wake-ups.
-    pub const PERIOD_JITTER: usize = 5;
+    PeriodJitter = 5,
     /// iceoryx2's loan + copy + delivery of the command.
-    pub const SEND: usize = 6;
+    Send = 6,
     /// The command event's notification (when the plant does not poll).
-    pub const NOTIFY: usize = 7;
+    Notify = 7,
     /// After the command is out: metrics, history, record ring.
-    pub const BOOKKEEPING: usize = 8;
+    Bookkeeping = 8,
+}
+
+impl Metric {
+    /// How many metrics there are.
+    pub const COUNT: usize = 9;
+    /// Every metric, in index order.
+    pub const ALL: [Metric; Metric::COUNT] = [
+        Metric::StateAge,
+        Metric::Compute,
+        Metric::Publish,
+        Metric::Response,
+        Metric::WakeLateness,
+        Metric::PeriodJitter,
+        Metric::Send,
+        Metric::Notify,
+        Metric::Bookkeeping,
+    ];
+    /// Its name in files and summaries (`response` → `response.hgrm`, `response_us`).
+    pub fn name(self) -> &'static str {
+        NAMES[self as usize]
+    }
 }
 
 /// One set of histograms.
@@ -55,11 +78,16 @@ impl Default for Metrics {
 }
 
 impl Metrics {
-    /// Records `v` ns into metric `i` (saturating at the bounds, no allocation).
+    /// Records `v` ns (at least 1) into metric `m` (saturating at the bounds, no allocation).
     #[inline]
-    pub fn record(&mut self, i: usize, v: u64) {
+    pub fn record(&mut self, m: Metric, v: u64) {
+        let i = m as usize;
         self.h[i].saturating_record(v.max(1));
         self.sum_ns[i] = self.sum_ns[i].saturating_add(v.max(1));
+    }
+    /// The histogram of metric `m`.
+    pub fn get(&self, m: Metric) -> &Histogram<u64> {
+        &self.h[m as usize]
     }
     /// Adds another set.
     pub fn add(&mut self, o: &Metrics) {

@@ -26,7 +26,7 @@ use std::sync::mpsc::sync_channel;
 use std::time::Duration;
 
 /// What the control thread returns: its counters, the last metrics, the fault history.
-type ControlOutcome = (Counters, Box<Metrics>, Option<Box<[rt_loop::CycleRecord; 16]>>);
+type ControlOutcome = (Counters, Box<Metrics>, Option<Box<rt_loop::History>>);
 
 /// Options of `rmcd serve` beyond the scenario.
 #[derive(Debug, Clone, Default)]
@@ -329,8 +329,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                     return None;
                 }
             };
-            let ports = (|| Ok::<_, rmc_ipc_types::ports::PortError>((services.state_subscriber()?, services.state_listener()?, cmd_pub, services.command_notifier()?)))();
-            let ports = match ports {
+            let ports = match rt_loop::Ports::open(&services, cmd_pub) {
                 Ok(p) => p,
                 Err(e) => {
                     let _ = ready_tx.send(Err((2, e.to_string())));
@@ -513,7 +512,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         if last_status.elapsed() >= Duration::from_secs(1) {
             let st = format!(
                 "state {}, {} cycles, {} deadline misses, {} faults",
-                ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize],
+                shared.lifecycle().name(),
                 shared.cycles.load(Ordering::Relaxed),
                 shared.misses.load(Ordering::Relaxed),
                 shared.faults.load(Ordering::Relaxed)
@@ -523,12 +522,12 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         }
         while let Ok(Some(r)) = control_sub.receive() {
             control_tally.local.fetch_add(1, Ordering::Relaxed);
-            shared.request.store(r.command, Ordering::Release);
+            shared.post(rt_loop::Request::from_u32(r.command));
         }
         while let Ok(Some(r)) = remote_sub.receive() {
             if remote_control {
                 control_tally.remote_forwarded.fetch_add(1, Ordering::Relaxed);
-                shared.request.store(r.command, Ordering::Release);
+                shared.post(rt_loop::Request::from_u32(r.command));
             } else {
                 let refused = control_tally.remote_refused.fetch_add(1, Ordering::Relaxed) + 1;
                 if refused.is_power_of_two() {
@@ -539,7 +538,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             }
         }
         if last_status_pub.elapsed() >= Duration::from_millis(100) {
-            let r = &total.h[3];
+            let r = total.get(metrics::Metric::Response);
             let q = |x: f64| if r.is_empty() { 0 } else { r.value_at_quantile(x) };
             let msg = rmc_ipc_types::DaemonStatus {
                 stamp_ns: rmc_rt::now_ns(),
@@ -596,7 +595,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
                     shared.cycles.load(Ordering::Relaxed),
                     beat - last_beat,
                     shared.misses.load(Ordering::Relaxed),
-                    ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize]
+                    shared.lifecycle().name()
                 );
             }
             last_beat = beat;
@@ -627,7 +626,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     while let Ok(m) = full_rx.try_recv() {
         total.add(&m);
     }
-    let lifecycle = ["inactive", "active", "fault"][shared.lifecycle.load(Ordering::Relaxed).min(2) as usize];
+    let lifecycle = shared.lifecycle().name();
     let cause = safety::FaultCause::from_u32(shared.cause.load(Ordering::Relaxed));
     let mut metrics_json = serde_json::Map::new();
     for (i, name) in NAMES.iter().enumerate() {
@@ -702,7 +701,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             "threshold_ms": rt_loop::STALL_NS as f64 * 1e-6,
             "spin_gaps": counters.spin_stalls,
             "longest_spin_gap_ms": counters.longest_spin_stall_ns as f64 * 1e-6,
-            "responses_over": total.h[metrics::id::RESPONSE].count_between(rt_loop::STALL_NS, u64::MAX),
+            "responses_over": total.get(metrics::Metric::Response).count_between(rt_loop::STALL_NS, u64::MAX),
         },
         "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals},
     });

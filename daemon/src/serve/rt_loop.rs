@@ -1,9 +1,23 @@
 //! The control thread: wait for (or clock) a state, compute, shape, publish, measure.
 //!
-//! Real-time rules (DESIGN.md): every buffer exists before the first cycle; a cycle makes no
-//! heap allocation, takes no lock shared with other threads, logs nothing and does no syscall
-//! but the wait and iceoryx2's send/receive/notify. Metrics leave through a bounded channel
-//! swap; requests arrive through an atomic mailbox.
+//! **Real-time rules** (DESIGN.md): every buffer exists before the first cycle
+//! ([`ControlLoop::new`]); a cycle makes no heap allocation, takes no lock shared with other
+//! threads, logs nothing, does no syscall but the wait and iceoryx2's send/receive/notify, and
+//! never panics on input. Metrics leave through a bounded channel swap, records through a
+//! bounded ring, counters through relaxed atomics ([`Shared`]); requests arrive through an
+//! atomic mailbox ([`Request`]).
+//!
+//! **One cycle** ([`ControlLoop::run`], then [`ControlLoop::answer`]), in this order:
+//!
+//! | phase | function | what |
+//! |---|---|---|
+//! | 0 wait | `wait_state` / `wait_period` | the next state (event), or the clock's tick and the newest state (periodic) |
+//! | 1 screen | `take_in`, `screen_values` | seq, stamp, flags ([`Intake`]: new run, end of run, duplicates, replays); joint count and finiteness |
+//! | 2 lifecycle | `update_lifecycle` | requests, autostart, envelope start, joint limits → [`Lifecycle`] |
+//! | 3 torque | `compute_torque` | the law and the envelope check while active, else the safe torque |
+//! | 4 shape | `shape_and_limit` | torque limit and rate limit |
+//! | 5 publish | `publish` | iceoryx2 send, then the notification (left out when the plant polls) |
+//! | 6 account | `account` | metrics, history and record ring, deadline misses, status atomics, heartbeat |
 //!
 //! The spin waits stay inside the kernel's real-time budget ([`rmc_rt::budget`]): before a spin the
 //! thread rests (sleeps) what its [`SpinLedger`] says it owes, so that it is never throttled in
@@ -13,7 +27,7 @@
 use super::envelope::EnvelopeCheck;
 use super::expect;
 use super::intake::{Intake, Verdict};
-use super::metrics::{Metrics, id};
+use super::metrics::{Metric, Metrics};
 use super::phase::PhaseLock;
 use super::safety::{FaultCause, Lifecycle, Limits, safe_torque, shape};
 pub use crate::record::CycleRecord;
@@ -22,7 +36,7 @@ use iceoryx2::port::notifier::Notifier;
 use rmc_config::{SafeTorque, Trigger, WaitStrategy};
 use rmc_control::Controller;
 use rmc_dynamics::{JointVector, Model, Workspace, joint_vector};
-use rmc_ipc_types::ports::{CommandPublisher, Ipc, StateSubscriber, wait_event_until};
+use rmc_ipc_types::ports::{CommandPublisher, Ipc, PortError, RobotServices, StateSubscriber, wait_event_until};
 use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, command_status, state_flags};
 use rmc_rt::budget::SpinLedger;
 use rmc_rt::now_ns;
@@ -30,16 +44,142 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicU32, AtomicU64, Ordering};
 use std::sync::mpsc::{Receiver, SyncSender};
 
-/// Requests from other threads (`rmcd ctl`, signals), one at a time.
-pub mod request {
+/// A request from another thread (`rmcd ctl`, signals), one at a time, through the
+/// [`Shared::request`] mailbox (as its `u32`; the wire's `ControlRequest::command`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Request {
     /// Nothing pending.
-    pub const NONE: u32 = 0;
-    /// Start the law.
-    pub const ACTIVATE: u32 = 1;
-    /// Back to the safe torque.
-    pub const DEACTIVATE: u32 = 2;
-    /// Leave fault.
-    pub const RESET: u32 = 3;
+    None = 0,
+    /// Start the law (from inactive).
+    Activate = 1,
+    /// Back to the safe torque (from active).
+    Deactivate = 2,
+    /// Leave fault (to inactive).
+    Reset = 3,
+}
+
+impl Request {
+    /// From its number; an unknown number is no request.
+    pub fn from_u32(v: u32) -> Request {
+        match v {
+            1 => Request::Activate,
+            2 => Request::Deactivate,
+            3 => Request::Reset,
+            _ => Request::None,
+        }
+    }
+    /// Its number (the mailbox's and the wire's).
+    pub fn as_u32(self) -> u32 {
+        self as u32
+    }
+}
+
+/// How many cycles the fault report keeps (the last ones before the first fault).
+pub const HISTORY: usize = 16;
+
+/// The last [`HISTORY`] cycles.
+pub type History = [CycleRecord; HISTORY];
+
+/// The control thread's iceoryx2 ports: states in (with their event), commands out (with
+/// theirs).
+pub struct Ports {
+    /// `rmc/<robot>/state` samples.
+    pub state_sub: StateSubscriber,
+    /// The state's event: a new state was published.
+    pub state_listener: Listener<Ipc>,
+    /// `rmc/<robot>/command`, the one publisher.
+    pub cmd_pub: CommandPublisher,
+    /// The command's event.
+    pub cmd_notifier: Notifier<Ipc>,
+}
+
+impl std::fmt::Debug for Ports {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Ports").finish_non_exhaustive()
+    }
+}
+
+impl Ports {
+    /// The state subscriber and listener and the command notifier of `services`, around the
+    /// command publisher already taken (its error says whether another controller drives).
+    pub fn open(services: &RobotServices, cmd_pub: CommandPublisher) -> Result<Ports, PortError> {
+        Ok(Ports {
+            state_sub: services.state_subscriber()?,
+            state_listener: services.state_listener()?,
+            cmd_pub,
+            cmd_notifier: services.command_notifier()?,
+        })
+    }
+}
+
+/// A state's measured values as the cycle uses them (phase 1).
+struct Measured {
+    /// Positions (zeros when invalid).
+    q: JointVector,
+    /// Velocities (zeros when invalid).
+    qd: JointVector,
+    /// The joint count matched and every value was finite.
+    valid: bool,
+}
+
+/// What phase 5 sent, and when (ns, CLOCK_MONOTONIC).
+struct Sent {
+    /// The torque as sent (zero beyond the joints).
+    tau: [f64; MAX_JOINTS],
+    /// The command stamped, just before the send.
+    stamped: u64,
+    /// iceoryx2's send returned.
+    sent: u64,
+    /// Sent and notified (`sent` when the plant polls).
+    published: u64,
+    /// The event was notified.
+    notified: bool,
+}
+
+/// The run's pacing between cycles.
+struct Pace {
+    /// When the run started (ns).
+    start: u64,
+    /// Periodic trigger: the next wake-up (ns).
+    next_wake: u64,
+    /// A state was answered in this plant run (silence after it is stale).
+    had_state: bool,
+    /// After a stop request: leave at this time (ns).
+    stop_by: Option<u64>,
+}
+
+/// The control thread's allocation and page-fault counts at the start of the run.
+struct RunMarks {
+    minor: u64,
+    major: u64,
+    allocations: u64,
+}
+
+impl RunMarks {
+    fn take() -> RunMarks {
+        let (minor, major) = rmc_rt::thread_page_faults();
+        RunMarks { minor, major, allocations: rmc_rt::alloc::thread_allocations() }
+    }
+    /// Writes what the run added (allocations in all and from `steady` = (allocations,
+    /// cycles) at the 100th cycle on; page faults) into `c`.
+    fn settle(&self, c: &mut Counters, steady: Option<(u64, u64)>) {
+        let alloc1 = rmc_rt::alloc::thread_allocations();
+        c.allocations = alloc1 - self.allocations;
+        if let Some((a, cycles)) = steady {
+            c.steady_allocations = alloc1 - a;
+            c.steady_cycles = c.cycles - cycles;
+        }
+        let (min1, maj1) = rmc_rt::thread_page_faults();
+        c.minor_faults = min1 - self.minor;
+        c.major_faults = maj1 - self.major;
+    }
+}
+
+/// Whether the first `n` entries of `v` are all finite.
+#[inline]
+fn all_finite(v: &JointVector, n: usize) -> bool {
+    v.as_slice()[..n].iter().all(|x| x.is_finite())
 }
 
 /// What [`ControlLoop::take_in`] made of a received state.
@@ -62,7 +202,7 @@ pub struct Shared {
     pub alive: AtomicU64,
     /// Stop after the current cycle.
     pub stop: AtomicBool,
-    /// A pending [`request`].
+    /// A pending [`Request`], as its `u32` ([`Shared::post`]).
     pub request: AtomicU32,
     /// [`Lifecycle`] as u32.
     pub lifecycle: AtomicU32,
@@ -82,6 +222,17 @@ pub struct Shared {
     pub envelope: AtomicU64,
     /// The [`Counters`] the metrics endpoint shows, republished by relaxed stores.
     pub tallies: super::metrics::Tallies,
+}
+
+impl Shared {
+    /// Leaves `r` in the mailbox (a later request replaces one not yet taken).
+    pub fn post(&self, r: Request) {
+        self.request.store(r.as_u32(), Ordering::Release);
+    }
+    /// The current [`Lifecycle`].
+    pub fn lifecycle(&self) -> Lifecycle {
+        Lifecycle::from_u32(self.lifecycle.load(Ordering::Relaxed))
+    }
 }
 
 /// Counters the loop keeps for the summary.
@@ -211,20 +362,17 @@ pub struct ControlLoop {
     pub ws: Workspace,
     pub limits: Limits,
     pub n: usize,
-    pub state_sub: StateSubscriber,
-    pub state_listener: Listener<Ipc>,
-    pub cmd_pub: CommandPublisher,
-    pub cmd_notifier: Notifier<Ipc>,
+    pub ports: Ports,
     pub shared: Arc<Shared>,
     pub metrics: Box<Metrics>,
     pub full_tx: SyncSender<Box<Metrics>>,
     pub spare_rx: Receiver<Box<Metrics>>,
     /// Per-cycle records to the writer thread (bounded, preallocated; a full ring is counted).
     pub records: Option<SyncSender<CycleRecord>>,
-    /// The last 16 cycles, for the fault report.
-    pub history: [CycleRecord; 16],
+    /// The last [`HISTORY`] cycles, for the fault report (slot `seq mod HISTORY`).
+    pub history: History,
     /// The history at the first fault (seq order oldest first), taken once.
-    pub fault_history: Option<Box<[CycleRecord; 16]>>,
+    pub fault_history: Option<Box<History>>,
     pending_fault_snapshot: bool,
     pub counters: Counters,
     lifecycle: Lifecycle,
@@ -269,7 +417,7 @@ impl ControlLoop {
         cfg: LoopConfig,
         law: Box<dyn Controller>,
         nominal: Model,
-        ports: (StateSubscriber, Listener<Ipc>, CommandPublisher, Notifier<Ipc>),
+        ports: Ports,
         shared: Arc<Shared>,
         full_tx: SyncSender<Box<Metrics>>,
         spare_rx: Receiver<Box<Metrics>>,
@@ -281,17 +429,14 @@ impl ControlLoop {
             law,
             nominal,
             ws: Workspace::new(),
-            state_sub: ports.0,
-            state_listener: ports.1,
-            cmd_pub: ports.2,
-            cmd_notifier: ports.3,
+            ports,
             shared,
             metrics: Box::default(),
             full_tx,
             spare_rx,
             records: None,
-            history: [CycleRecord::default(); 16],
-            fault_history: Some(Box::new([CycleRecord::default(); 16])),
+            history: [CycleRecord::default(); HISTORY],
+            fault_history: Some(Box::new([CycleRecord::default(); HISTORY])),
             pending_fault_snapshot: false,
             counters: Counters::default(),
             lifecycle: Lifecycle::Inactive,
@@ -317,6 +462,8 @@ impl ControlLoop {
         }
     }
 
+    /// Enters lifecycle `l` (published to [`Shared`]). Entering fault counts it, records
+    /// `cause` and, at the first fault, snapshots the history; inactive clears the cause.
     fn enter(&mut self, l: Lifecycle, cause: FaultCause) {
         if l == Lifecycle::Fault && self.lifecycle != Lifecycle::Fault {
             if self.counters.faults == 0 {
@@ -419,7 +566,7 @@ impl ControlLoop {
     #[inline]
     fn newest(&mut self) -> Option<(JointState, u128)> {
         let mut got: Option<(JointState, u128)> = None;
-        while let Ok(Some(s)) = self.state_sub.receive() {
+        while let Ok(Some(s)) = self.ports.state_sub.receive() {
             if got.is_some() {
                 self.counters.skipped += 1;
             }
@@ -484,7 +631,7 @@ impl ControlLoop {
         self.ledger.rest_begins(now_ns());
         let mut got = None;
         while now_ns() < stale_at {
-            wait_event_until(&self.state_listener, stale_at.min(now_ns() + 100_000_000));
+            wait_event_until(&self.ports.state_listener, stale_at.min(now_ns() + 100_000_000));
             if let Some(s) = self.newest() {
                 self.counters.found_blocked += 1;
                 got = Some(s);
@@ -519,18 +666,22 @@ impl ControlLoop {
         }
     }
 
+    /// Applies the pending [`Request`] (if it fits the lifecycle: activate from inactive,
+    /// deactivate from active, reset from fault), then autostart: the first time the daemon
+    /// is inactive with `autostart`, the law starts. An activation starts the trajectory at
+    /// sample `seq`.
     fn handle_requests(&mut self, seq: u64) {
-        match self.shared.request.swap(request::NONE, Ordering::AcqRel) {
-            request::ACTIVATE if self.lifecycle == Lifecycle::Inactive => {
+        match Request::from_u32(self.shared.request.swap(Request::None.as_u32(), Ordering::AcqRel)) {
+            Request::Activate if self.lifecycle == Lifecycle::Inactive => {
                 self.seq0 = seq;
                 self.law.reset();
                 self.ever_active = true;
                 self.enter(Lifecycle::Active, FaultCause::None);
             }
-            request::DEACTIVATE if self.lifecycle == Lifecycle::Active => {
+            Request::Deactivate if self.lifecycle == Lifecycle::Active => {
                 self.enter(Lifecycle::Inactive, FaultCause::None)
             }
-            request::RESET if self.lifecycle == Lifecycle::Fault => {
+            Request::Reset if self.lifecycle == Lifecycle::Fault => {
                 self.consecutive = 0;
                 self.enter(Lifecycle::Inactive, FaultCause::None);
             }
@@ -543,86 +694,140 @@ impl ControlLoop {
         }
     }
 
-    /// One cycle for state `s` woken at `t_wake`.
+    /// One cycle for state `s` woken at `t_wake`, phase by phase (the module doc's order).
     #[inline]
     fn answer(&mut self, s: &JointState, t_wake: u64) {
+        self.metrics.record(Metric::StateAge, t_wake.saturating_sub(s.stamp_ns));
+        let m = self.screen_values(s);
+        self.update_lifecycle(s.seq, &m);
+        let (tau, q_des) = self.compute_torque(s.seq, &m);
+        let (tau, shaped) = self.shape_and_limit(tau);
+        let sent = self.publish(s, &tau, shaped);
+        self.account(s, &sent, q_des.as_ref(), t_wake);
+    }
+
+    /// Phase 1b, the values (the seq, stamp and flags were screened by [`Self::take_in`]): the
+    /// joint count and finiteness ([`JointState::validate`]). An invalid state reads as zeros
+    /// and is counted.
+    #[inline]
+    fn screen_values(&mut self, s: &JointState) -> Measured {
         let n = self.n;
-        self.metrics.record(id::STATE_AGE, t_wake.saturating_sub(s.stamp_ns));
-        let valid = s.validate(n).is_ok();
-        let (q, qd) = if valid {
-            (joint_vector(&s.q[..n]), joint_vector(&s.qd[..n]))
+        if s.validate(n).is_ok() {
+            Measured { q: joint_vector(&s.q[..n]), qd: joint_vector(&s.qd[..n]), valid: true }
         } else {
             self.counters.invalid += 1;
-            (JointVector::zeros(), JointVector::zeros())
-        };
-        let was_active = self.lifecycle == Lifecycle::Active;
-        self.handle_requests(s.seq);
-        if !was_active && self.lifecycle == Lifecycle::Active && valid {
-            // The law takes over now, from whatever state the plant is in: the envelope starts
-            // from the errors actually present, not from the scenario's initial state.
-            let d = self.law.desired(0);
-            if let Some(env) = self.cfg.envelope.as_mut() {
-                env.start(&(q - d.q), &(qd - d.qd));
-                // Outside the certificate's level: the envelope claims nothing for this
-                // activation. Counted here (no logging on the control thread); the summary
-                // reports it.
-                if !env.covered() {
-                    self.counters.uncovered_starts += 1;
-                }
-            }
+            Measured { q: JointVector::zeros(), qd: JointVector::zeros(), valid: false }
         }
-        if !valid {
+    }
+
+    /// Phase 2, the lifecycle: requests and autostart ([`Self::handle_requests`]); a new
+    /// activation starts the envelope from the errors present; an invalid state or a joint
+    /// beyond its limits faults.
+    #[inline]
+    fn update_lifecycle(&mut self, seq: u64, m: &Measured) {
+        let was_active = self.lifecycle == Lifecycle::Active;
+        self.handle_requests(seq);
+        if !was_active && self.lifecycle == Lifecycle::Active && m.valid {
+            self.start_envelope(m);
+        }
+        if !m.valid {
             self.enter(Lifecycle::Fault, FaultCause::InvalidState);
-        } else if let Some(c) = self.limits.check(&q, &qd) {
+        } else if let Some(c) = self.limits.check(&m.q, &m.qd) {
             self.enter(Lifecycle::Fault, c);
         }
-        // The desired state of this cycle, evaluated once, when the envelope check or the
-        // recording needs it.
-        let mut q_des: Option<JointVector> = None;
-        let mut tau = if self.lifecycle == Lifecycle::Active {
-            let k = s.seq.saturating_sub(self.seq0);
-            let t = self.law.torque(k, &q, &qd);
+    }
+
+    /// The law takes over now, from whatever state the plant is in: the envelope starts from
+    /// the errors actually present `(q − q_d(0), q̇ − q̇_d(0))`, not from the scenario's
+    /// initial state.
+    fn start_envelope(&mut self, m: &Measured) {
+        let d = self.law.desired(0);
+        if let Some(env) = self.cfg.envelope.as_mut() {
+            env.start(&(m.q - d.q), &(m.qd - d.qd));
+            // Outside the certificate's level: the envelope claims nothing for this
+            // activation. Counted here (no logging on the control thread); the summary
+            // reports it.
+            if !env.covered() {
+                self.counters.uncovered_starts += 1;
+            }
+        }
+    }
+
+    /// Phase 3, the torque: the law's at sample `k = seq − seq0` while active (with the
+    /// envelope check; a non-finite torque faults), else — or once this cycle faulted — the
+    /// safe torque (zero where even that is not finite). Returns the torque and, when the
+    /// envelope or the recording needs it, the desired position `q_d(k)`.
+    #[inline]
+    fn compute_torque(&mut self, seq: u64, m: &Measured) -> (JointVector, Option<JointVector>) {
+        let mut q_des = None;
+        let mut tau = JointVector::zeros();
+        if self.lifecycle == Lifecycle::Active {
+            let k = seq.saturating_sub(self.seq0);
+            tau = self.law.torque(k, &m.q, &m.qd);
             if self.cfg.envelope.is_some() || self.records.is_some() {
                 q_des = Some(self.law.desired(k).q);
             }
-            if let (Some(check), Some(d)) = (&self.cfg.envelope, &q_des) {
-                let e = (0..n).map(|i| (q[i] - d[i]).powi(2)).sum::<f64>().sqrt();
-                let t = k as f64 * self.cfg.period_ns as f64 * 1e-9;
-                self.shared.e_norm.store(e.to_bits(), Ordering::Relaxed);
-                // An uncovered start has no envelope (NaN, as before any activation).
-                let bound = if check.covered() { check.bound(t) } else { f64::NAN };
-                self.shared.envelope.store(bound.to_bits(), Ordering::Relaxed);
-                if check.covered() {
-                    self.counters.envelope_checks += 1;
-                }
-                // A measured error that is not a number is outside the envelope too; an
-                // uncovered start never faults on it.
-                if check.exceeded(e, t) {
-                    self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
-                }
+            if let Some(d) = &q_des {
+                self.check_envelope(k, &m.q, d);
             }
-            if t.as_slice()[..n].iter().any(|x| !x.is_finite()) {
+            if !all_finite(&tau, self.n) {
                 self.enter(Lifecycle::Fault, FaultCause::NonFiniteTorque);
             }
-            t
-        } else {
-            JointVector::zeros()
-        };
+        }
         if self.lifecycle != Lifecycle::Active {
-            tau = safe_torque(self.cfg.safe, &self.nominal, &mut self.ws, &self.cfg.kd, &q, &qd);
+            tau = safe_torque(self.cfg.safe, &self.nominal, &mut self.ws, &self.cfg.kd, &m.q, &m.qd);
             // Last resort: a safe torque of absurd states that overflowed is no torque.
-            if tau.as_slice()[..n].iter().any(|x| !x.is_finite()) {
+            if !all_finite(&tau, self.n) {
                 tau = JointVector::zeros();
             }
         } else {
             self.counters.active_cycles += 1;
         }
+        (tau, q_des)
+    }
+
+    /// The envelope check at sample `k` (time `t = kP`): publishes `‖e‖ = ‖q − q_d‖` and the
+    /// bound (NaN for an uncovered start), counts the check, and faults when `‖e‖` is above
+    /// the envelope (or not a number). No envelope: nothing.
+    #[inline]
+    fn check_envelope(&mut self, k: u64, q: &JointVector, q_d: &JointVector) {
+        let Some(check) = &self.cfg.envelope else { return };
+        let n = self.n;
+        let e = rmc_control::laws::error_norm(&q.as_slice()[..n], &q_d.as_slice()[..n]);
+        let t = k as f64 * self.cfg.period_ns as f64 * 1e-9;
+        self.shared.e_norm.store(e.to_bits(), Ordering::Relaxed);
+        // An uncovered start has no envelope (NaN, as before any activation).
+        let bound = if check.covered() { check.bound(t) } else { f64::NAN };
+        self.shared.envelope.store(bound.to_bits(), Ordering::Relaxed);
+        if check.covered() {
+            self.counters.envelope_checks += 1;
+        }
+        // A measured error that is not a number is outside the envelope too; an uncovered
+        // start never faults on it.
+        if check.exceeded(e, t) {
+            self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
+        }
+    }
+
+    /// Phase 4, shape and limit ([`shape`]): saturation at the torque limit and the rate limit
+    /// against the last torque over one period. Returns the torque sent and whether it was cut.
+    #[inline]
+    fn shape_and_limit(&mut self, mut tau: JointVector) -> (JointVector, bool) {
         let dt = self.cfg.period_ns as f64 * 1e-9;
-        let shaped = shape(&mut tau, &self.last_tau, &self.cfg.tau_limit, self.cfg.rate.as_ref(), dt, n);
+        let shaped = shape(&mut tau, &self.last_tau, &self.cfg.tau_limit, self.cfg.rate.as_ref(), dt, self.n);
         if shaped {
             self.counters.shaped += 1;
         }
         self.last_tau = tau;
+        (tau, shaped)
+    }
+
+    /// Phase 5, publish: the command answering `s` (its seq and stamp, the lifecycle's status
+    /// bits), stamped just before iceoryx2's send; then the event's notification, left out
+    /// for a plant that polls ([`state_flags::ANSWER_POLLED`]).
+    #[inline]
+    fn publish(&mut self, s: &JointState, tau: &JointVector, shaped: bool) -> Sent {
+        let n = self.n;
         let status = match self.lifecycle {
             Lifecycle::Active => command_status::ACTIVE,
             Lifecycle::Inactive => command_status::SAFE,
@@ -637,26 +842,60 @@ impl ControlLoop {
             tau: [0.0; MAX_JOINTS],
         };
         cmd.tau[..n].copy_from_slice(&tau.as_slice()[..n]);
-        let t_c = now_ns();
-        cmd.stamp_ns = t_c;
-        let _ = self.cmd_pub.send_copy(cmd);
-        let t_s = now_ns();
+        let stamped = now_ns();
+        cmd.stamp_ns = stamped;
+        let _ = self.ports.cmd_pub.send_copy(cmd);
+        let sent = now_ns();
         // A plant that polls for its answer needs no event: leave out the notification (a
         // syscall, and the interrupt that wakes a plant blocked on it).
-        let t_p = if s.flags & state_flags::ANSWER_POLLED != 0 {
+        let polled = s.flags & state_flags::ANSWER_POLLED != 0;
+        let published = if polled {
             self.counters.notifies_skipped += 1;
-            t_s
+            sent
         } else {
-            let _ = self.cmd_notifier.notify();
-            let t = now_ns();
-            self.metrics.record(id::NOTIFY, t - t_s);
-            t
+            let _ = self.ports.cmd_notifier.notify();
+            now_ns()
         };
-        self.metrics.record(id::COMPUTE, t_c - t_wake);
-        self.metrics.record(id::SEND, t_s - t_c);
-        self.metrics.record(id::PUBLISH, t_p - t_c);
-        let response = t_p.saturating_sub(s.stamp_ns);
-        self.metrics.record(id::RESPONSE, response);
+        Sent { tau: cmd.tau, stamped, sent, published, notified: !polled }
+    }
+
+    /// Phase 6, account: the timing metrics, the record (history and ring), the deadline,
+    /// the atomics others read (status, heartbeat), and the metrics hand-over once a second.
+    #[inline]
+    fn account(&mut self, s: &JointState, out: &Sent, q_des: Option<&JointVector>, t_wake: u64) {
+        let response = out.published.saturating_sub(s.stamp_ns);
+        if out.notified {
+            self.metrics.record(Metric::Notify, out.published - out.sent);
+        }
+        self.metrics.record(Metric::Compute, out.stamped - t_wake);
+        self.metrics.record(Metric::Send, out.sent - out.stamped);
+        self.metrics.record(Metric::Publish, out.published - out.stamped);
+        self.metrics.record(Metric::Response, response);
+        let timing_ns =
+            [t_wake.saturating_sub(s.stamp_ns), out.stamped - t_wake, out.published - out.stamped, response];
+        self.keep_record(s, out, q_des, timing_ns);
+        self.count_deadline(response);
+        self.counters.cycles += 1;
+        self.reaction = expect::reaction(s.stamp_ns, self.last_sent);
+        self.last_sent = out.stamped;
+        self.last_answered_at = out.published;
+        self.last_stamp = s.stamp_ns;
+        self.last_seq = Some(s.seq);
+        self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
+        self.shared.tallies.publish(&self.counters);
+        self.shared.last_seq.store(s.seq, Ordering::Relaxed);
+        self.shared.heartbeat.fetch_add(1, Ordering::Release);
+        self.metrics.record(Metric::Bookkeeping, now_ns().saturating_sub(out.published));
+        if out.published > self.last_swap + 1_000_000_000 {
+            self.swap_metrics(out.published);
+        }
+    }
+
+    /// The cycle's record: into the history (slot `seq mod HISTORY`; the fault report's
+    /// snapshot when a fault is pending) and onto the writer's ring (a full ring is counted).
+    #[inline]
+    fn keep_record(&mut self, s: &JointState, out: &Sent, q_des: Option<&JointVector>, timing_ns: [u64; 4]) {
+        let n = self.n;
         let mut rec = CycleRecord {
             seq: s.seq,
             stamp_ns: s.stamp_ns,
@@ -664,13 +903,13 @@ impl ControlLoop {
             q: s.q,
             qd: s.qd,
             q_des: [f64::NAN; MAX_JOINTS],
-            tau: cmd.tau,
-            timing_ns: [t_wake.saturating_sub(s.stamp_ns), t_c - t_wake, t_p - t_c, response],
+            tau: out.tau,
+            timing_ns,
         };
-        if let Some(d) = &q_des {
+        if let Some(d) = q_des {
             rec.q_des[..n].copy_from_slice(&d.as_slice()[..n]);
         }
-        self.history[(s.seq % 16) as usize] = rec;
+        self.history[(s.seq % HISTORY as u64) as usize] = rec;
         if self.pending_fault_snapshot {
             self.snapshot_history(Some(s.seq));
             self.pending_fault_snapshot = false;
@@ -680,34 +919,26 @@ impl ControlLoop {
         {
             self.counters.records_dropped += 1;
         }
-        if response > self.cfg.deadline_ns {
-            self.counters.misses += 1;
-            self.shared.misses.fetch_add(1, Ordering::Relaxed);
-            self.consecutive += 1;
-            // More misses in a row than the certificate covers, with the law on: this cycle
-            // is outside the certificate's claim (counted; the envelope check goes on).
-            if self.consecutive > self.cfg.certified_misses && self.lifecycle == Lifecycle::Active {
-                self.counters.uncertified += 1;
-            }
-            if self.consecutive >= self.cfg.max_misses && self.lifecycle == Lifecycle::Active {
-                self.enter(Lifecycle::Fault, FaultCause::DeadlineMisses);
-            }
-        } else {
+    }
+
+    /// The deadline: a response above it is a miss; with the law on, more misses in a row than
+    /// the certificate covers are uncertified cycles, and `max_misses` in a row fault.
+    #[inline]
+    fn count_deadline(&mut self, response: u64) {
+        if response <= self.cfg.deadline_ns {
             self.consecutive = 0;
+            return;
         }
-        self.counters.cycles += 1;
-        self.reaction = expect::reaction(s.stamp_ns, self.last_sent);
-        self.last_sent = t_c;
-        self.last_answered_at = t_p;
-        self.last_stamp = s.stamp_ns;
-        self.last_seq = Some(s.seq);
-        self.shared.cycles.store(self.counters.cycles, Ordering::Relaxed);
-        self.shared.tallies.publish(&self.counters);
-        self.shared.last_seq.store(s.seq, Ordering::Relaxed);
-        self.shared.heartbeat.fetch_add(1, Ordering::Release);
-        self.metrics.record(id::BOOKKEEPING, now_ns().saturating_sub(t_p));
-        if t_p > self.last_swap + 1_000_000_000 {
-            self.swap_metrics(t_p);
+        self.counters.misses += 1;
+        self.shared.misses.fetch_add(1, Ordering::Relaxed);
+        self.consecutive += 1;
+        // More misses in a row than the certificate covers, with the law on: this cycle is
+        // outside the certificate's claim (counted; the envelope check goes on).
+        if self.consecutive > self.cfg.certified_misses && self.lifecycle == Lifecycle::Active {
+            self.counters.uncertified += 1;
+        }
+        if self.consecutive >= self.cfg.max_misses && self.lifecycle == Lifecycle::Active {
+            self.enter(Lifecycle::Fault, FaultCause::DeadlineMisses);
         }
     }
 
@@ -727,12 +958,12 @@ impl ControlLoop {
         self.last_swap = now;
     }
 
-    /// Copies the last 16 cycles, oldest first, into the preallocated fault report.
+    /// Copies the last [`HISTORY`] cycles, oldest first, into the preallocated fault report.
     fn snapshot_history(&mut self, newest: Option<u64>) {
         let next = newest.map_or(0, |q| q + 1);
         if let Some(h) = self.fault_history.as_mut() {
             for (i, slot) in h.iter_mut().enumerate() {
-                *slot = self.history[((next + i as u64) % 16) as usize];
+                *slot = self.history[((next + i as u64) % HISTORY as u64) as usize];
             }
         }
     }
@@ -747,186 +978,213 @@ impl ControlLoop {
         self.law.reset();
     }
 
-    /// Runs until stopped (or `duration`); returns the counters.
+    /// Runs until stopped (or `duration`); returns the counters. Each turn of the loop is one
+    /// cycle: [`Self::event_cycle`] or [`Self::periodic_cycle`], after the checks that end the
+    /// loop ([`Self::stop_due`], [`Self::out_of_time`]).
     pub fn run(&mut self) -> Counters {
-        let (min0, maj0) = rmc_rt::thread_page_faults();
-        let alloc0 = rmc_rt::alloc::thread_allocations();
-        let mut steady_mark: Option<(u64, u64)> = None;
+        let marks = RunMarks::take();
         let start = now_ns();
         self.last_swap = start;
-        let mut had_state = false;
-        let p = self.cfg.period_ns;
-        let mut next_wake = start + p;
+        let mut pace = Pace { start, next_wake: start + self.cfg.period_ns, had_state: false, stop_by: None };
         if self.cfg.trigger == Trigger::Periodic {
-            // Phase: wake a lead after the plant publishes (same CLOCK_MONOTONIC, same period;
-            // `phase.rs`), locked from the first state on; without a plant the clock just runs.
-            let until = start + 100 * self.cfg.period_ns.max(1_000_000);
-            while now_ns() < until && !self.shared.stop.load(Ordering::Relaxed) {
-                wait_event_until(&self.state_listener, (now_ns() + 10_000_000).min(until));
-                if let Some((s, origin)) = self.newest() {
-                    let woke = now_ns();
-                    if self.take_in(&s, origin, woke) != Taken::Answer {
-                        continue;
-                    }
-                    had_state = true;
-                    self.phase.observe(s.seq, s.stamp_ns);
-                    self.answer(&s, woke);
-                    // Within half a period of `now + p`, so in the future.
-                    next_wake = self.phase.align(now_ns() + p);
-                    break;
-                }
-            }
+            self.lock_phase(&mut pace);
         }
-        let mut stop_by: Option<u64> = None;
+        let mut steady_mark: Option<(u64, u64)> = None;
         loop {
-            // SIGTERM/SIGINT: go to the safe torque and keep answering for a few periods, so
-            // that the robot's last commands are safe ones, then leave.
-            if self.shared.stop.load(Ordering::Relaxed) {
-                let now = now_ns();
-                match stop_by {
-                    None => {
-                        if self.lifecycle == Lifecycle::Active {
-                            self.enter(Lifecycle::Inactive, FaultCause::None);
-                        }
-                        self.cfg.autostart = false;
-                        stop_by = Some(now + (5 * self.cfg.period_ns).max(5_000_000));
-                    }
-                    Some(t) if now >= t => break,
-                    Some(_) => {}
-                }
+            if self.stop_due(&mut pace) {
+                break;
             }
             self.shared.alive.fetch_add(1, Ordering::Release);
             if steady_mark.is_none() && self.counters.cycles >= 100 {
                 steady_mark = Some((rmc_rt::alloc::thread_allocations(), self.counters.cycles));
             }
-            if let Some(st) = self.cfg.stall_after_ns
-                && now_ns() > start + st
-            {
-                // Injected hang: no cycles, no heartbeat, until stopped.
-                while !self.shared.stop.load(Ordering::Relaxed) {
-                    std::thread::sleep(std::time::Duration::from_millis(10));
-                }
-                break;
-            }
-            if let Some(d) = self.cfg.duration_ns
-                && now_ns() > start + d
-            {
+            if self.out_of_time(&pace) {
                 break;
             }
             match self.cfg.trigger {
-                Trigger::Event => match self.wait_state() {
-                    Some((s, origin)) => {
-                        let t_wake = now_ns();
-                        match self.take_in(&s, origin, t_wake) {
-                            Taken::Answer => {
-                                had_state = true;
-                                self.answer(&s, t_wake);
-                            }
-                            Taken::EndOfRun => had_state = false,
-                            Taken::Ignored => self.stale_while_ignoring(t_wake),
-                        }
+                Trigger::Event => self.event_cycle(&mut pace),
+                Trigger::Periodic => self.periodic_cycle(&mut pace),
+            }
+        }
+        marks.settle(&mut self.counters, steady_mark);
+        self.counters
+    }
+
+    /// Periodic trigger, before the first cycle: wake a lead after the plant publishes (same
+    /// CLOCK_MONOTONIC, same period; `phase.rs`), locked from the first state on (answered);
+    /// without a plant (100 periods, at least 100 ms) the clock just runs.
+    fn lock_phase(&mut self, pace: &mut Pace) {
+        let p = self.cfg.period_ns;
+        let until = pace.start + 100 * p.max(1_000_000);
+        while now_ns() < until && !self.shared.stop.load(Ordering::Relaxed) {
+            wait_event_until(&self.ports.state_listener, (now_ns() + 10_000_000).min(until));
+            if let Some((s, origin)) = self.newest() {
+                let woke = now_ns();
+                if self.take_in(&s, origin, woke) != Taken::Answer {
+                    continue;
+                }
+                pace.had_state = true;
+                self.phase.observe(s.seq, s.stamp_ns);
+                self.answer(&s, woke);
+                // Within half a period of `now + p`, so in the future.
+                pace.next_wake = self.phase.align(now_ns() + p);
+                break;
+            }
+        }
+    }
+
+    /// Whether a stop request (SIGTERM/SIGINT) has run its course: at the request the law goes
+    /// to the safe torque and autostart is off; the loop keeps answering for 5 periods (at
+    /// least 5 ms), so that the robot's last commands are safe ones, then leaves.
+    fn stop_due(&mut self, pace: &mut Pace) -> bool {
+        if !self.shared.stop.load(Ordering::Relaxed) {
+            return false;
+        }
+        let now = now_ns();
+        match pace.stop_by {
+            None => {
+                if self.lifecycle == Lifecycle::Active {
+                    self.enter(Lifecycle::Inactive, FaultCause::None);
+                }
+                self.cfg.autostart = false;
+                pace.stop_by = Some(now + (5 * self.cfg.period_ns).max(5_000_000));
+                false
+            }
+            Some(t) => now >= t,
+        }
+    }
+
+    /// Whether the run is over by time: past `duration`, or at the injected stall, which hangs
+    /// here (no cycles, no heartbeat) until stopped.
+    fn out_of_time(&self, pace: &Pace) -> bool {
+        if let Some(st) = self.cfg.stall_after_ns
+            && now_ns() > pace.start + st
+        {
+            while !self.shared.stop.load(Ordering::Relaxed) {
+                std::thread::sleep(std::time::Duration::from_millis(10));
+            }
+            return true;
+        }
+        self.cfg.duration_ns.is_some_and(|d| now_ns() > pace.start + d)
+    }
+
+    /// Event trigger, one cycle: the next state ([`Self::wait_state`]), screened, answered;
+    /// none before the stale deadline (after a first state, not stopping) faults as stale.
+    fn event_cycle(&mut self, pace: &mut Pace) {
+        match self.wait_state() {
+            Some((s, origin)) => {
+                let t_wake = now_ns();
+                match self.take_in(&s, origin, t_wake) {
+                    Taken::Answer => {
+                        pace.had_state = true;
+                        self.answer(&s, t_wake);
                     }
-                    None => {
-                        if had_state && self.lifecycle != Lifecycle::Fault && !self.shared.stop.load(Ordering::Relaxed)
-                        {
-                            self.enter(Lifecycle::Fault, FaultCause::StaleState);
-                        }
-                    }
-                },
-                Trigger::Periodic => {
-                    let t_k = next_wake;
-                    let now = now_ns();
-                    self.ledger.rest_begins(now);
-                    match self.cfg.wait {
-                        WaitStrategy::Block => rmc_rt::sleep_until_ns(t_k),
-                        WaitStrategy::Spin | WaitStrategy::Hybrid => {
-                            let early = if self.cfg.dedicated_core {
-                                u64::MAX
-                            } else if self.cfg.wait == WaitStrategy::Hybrid {
-                                self.cfg.early_ns
-                            } else {
-                                self.cfg.spin_ns
-                            };
-                            // The budget's rest first (a spin window of most of the period
-                            // would otherwise be throttled); it may make this wake-up late.
-                            let natural = t_k.saturating_sub(early);
-                            let rest_end = now.saturating_add(self.ledger.rest_before(now, t_k));
-                            if rest_end > natural.max(now) {
-                                self.counters.budget_rests += 1;
-                                self.counters.budget_rest_ns += rest_end - natural.max(now);
-                            }
-                            rmc_rt::sleep_until_ns(natural.max(rest_end));
-                            self.ledger.rest_ends(now_ns());
-                            while now_ns() < t_k {
-                                std::hint::spin_loop();
-                            }
-                        }
-                    }
-                    self.ledger.rest_ends(now_ns());
-                    let woke = now_ns();
-                    self.metrics.record(id::WAKE_LATENESS, woke.saturating_sub(t_k));
-                    // Woken a whole period late or more (a host stall): skip the lost periods
-                    // instead of running them back to back, late, and count them.
-                    let mut nominal = t_k + p;
-                    if woke >= t_k + p {
-                        let lost = (woke - t_k) / p;
-                        nominal += lost * p;
-                        self.counters.periods_skipped += lost;
-                    }
-                    if self.last_wake > 0 {
-                        let p = woke - self.last_wake;
-                        self.metrics.record(id::PERIOD_JITTER, p.abs_diff(self.cfg.period_ns));
-                    }
-                    self.last_wake = woke;
-                    let mut got = self.newest();
-                    if got.is_none() && had_state {
-                        // The plant's state is late against our clock (its own wake-ups jitter):
-                        // wait for it up to half a period. The phase stays where the lock has
-                        // it; following late states would drift the clock past the deadline.
-                        self.counters.waited_for_state += 1;
-                        let until = t_k + p / 2;
-                        self.ledger.rest_begins(now_ns());
-                        while got.is_none() && now_ns() < until {
-                            wait_event_until(&self.state_listener, until);
-                            got = self.newest();
-                        }
-                        self.ledger.rest_ends(now_ns());
-                    }
-                    let taken = got.map(|(s, origin)| (s, self.take_in(&s, origin, now_ns())));
-                    if let Some((s, Taken::Answer)) = &taken {
-                        self.phase.observe(s.seq, s.stamp_ns);
-                    }
-                    // The next wake-up: a period on, at the phase the lock has found (within half
-                    // a period of `nominal`, so after this one).
-                    next_wake = self.phase.align(nominal);
-                    match taken {
-                        Some((s, Taken::Answer)) => {
-                            had_state = true;
-                            self.answer(&s, woke);
-                        }
-                        Some((_, Taken::EndOfRun)) => had_state = false,
-                        _ => {
-                            if had_state
-                                && self.lifecycle != Lifecycle::Fault
-                                && woke.saturating_sub(self.last_stamp) > self.cfg.stale_ns
-                            {
-                                self.enter(Lifecycle::Fault, FaultCause::StaleState);
-                            }
-                        }
-                    }
+                    Taken::EndOfRun => pace.had_state = false,
+                    Taken::Ignored => self.stale_while_ignoring(t_wake),
+                }
+            }
+            None => {
+                if pace.had_state && self.lifecycle != Lifecycle::Fault && !self.shared.stop.load(Ordering::Relaxed) {
+                    self.enter(Lifecycle::Fault, FaultCause::StaleState);
                 }
             }
         }
-        let alloc1 = rmc_rt::alloc::thread_allocations();
-        self.counters.allocations = alloc1 - alloc0;
-        if let Some((a, c)) = steady_mark {
-            self.counters.steady_allocations = alloc1 - a;
-            self.counters.steady_cycles = self.counters.cycles - c;
+    }
+
+    /// Periodic trigger, one cycle: wake at `t_k` ([`Self::wait_period`]), skip the periods a
+    /// host stall lost, take the newest state (waiting up to half a period for a late one),
+    /// lock the phase on it and answer it; no state for longer than the stale limit faults.
+    fn periodic_cycle(&mut self, pace: &mut Pace) {
+        let p = self.cfg.period_ns;
+        let t_k = pace.next_wake;
+        let woke = self.wait_period(t_k);
+        self.metrics.record(Metric::WakeLateness, woke.saturating_sub(t_k));
+        // Woken a whole period late or more (a host stall): skip the lost periods instead of
+        // running them back to back, late, and count them.
+        let mut nominal = t_k + p;
+        if woke >= t_k + p {
+            let lost = (woke - t_k) / p;
+            nominal += lost * p;
+            self.counters.periods_skipped += lost;
         }
-        let (min1, maj1) = rmc_rt::thread_page_faults();
-        self.counters.minor_faults = min1 - min0;
-        self.counters.major_faults = maj1 - maj0;
-        self.counters
+        if self.last_wake > 0 {
+            self.metrics.record(Metric::PeriodJitter, (woke - self.last_wake).abs_diff(p));
+        }
+        self.last_wake = woke;
+        let got = self.state_of_period(t_k, pace.had_state);
+        let taken = got.map(|(s, origin)| (s, self.take_in(&s, origin, now_ns())));
+        if let Some((s, Taken::Answer)) = &taken {
+            self.phase.observe(s.seq, s.stamp_ns);
+        }
+        // The next wake-up: a period on, at the phase the lock has found (within half a period
+        // of `nominal`, so after this one).
+        pace.next_wake = self.phase.align(nominal);
+        match taken {
+            Some((s, Taken::Answer)) => {
+                pace.had_state = true;
+                self.answer(&s, woke);
+            }
+            Some((_, Taken::EndOfRun)) => pace.had_state = false,
+            _ => {
+                if pace.had_state
+                    && self.lifecycle != Lifecycle::Fault
+                    && woke.saturating_sub(self.last_stamp) > self.cfg.stale_ns
+                {
+                    self.enter(Lifecycle::Fault, FaultCause::StaleState);
+                }
+            }
+        }
+    }
+
+    /// Periodic trigger: sleeps (block) or rests and spins (spin, hybrid) until `t_k`; returns
+    /// the wake-up time. The budget's rest comes first (a spin window of most of the period
+    /// would otherwise be throttled); it may make this wake-up late.
+    fn wait_period(&mut self, t_k: u64) -> u64 {
+        let now = now_ns();
+        self.ledger.rest_begins(now);
+        match self.cfg.wait {
+            WaitStrategy::Block => rmc_rt::sleep_until_ns(t_k),
+            WaitStrategy::Spin | WaitStrategy::Hybrid => {
+                let early = if self.cfg.dedicated_core {
+                    u64::MAX
+                } else if self.cfg.wait == WaitStrategy::Hybrid {
+                    self.cfg.early_ns
+                } else {
+                    self.cfg.spin_ns
+                };
+                let natural = t_k.saturating_sub(early);
+                let rest_end = now.saturating_add(self.ledger.rest_before(now, t_k));
+                if rest_end > natural.max(now) {
+                    self.counters.budget_rests += 1;
+                    self.counters.budget_rest_ns += rest_end - natural.max(now);
+                }
+                rmc_rt::sleep_until_ns(natural.max(rest_end));
+                self.ledger.rest_ends(now_ns());
+                while now_ns() < t_k {
+                    std::hint::spin_loop();
+                }
+            }
+        }
+        self.ledger.rest_ends(now_ns());
+        now_ns()
+    }
+
+    /// Periodic trigger: the newest state; none yet after a first one (the plant's own
+    /// wake-ups jitter), wait for it up to half a period past `t_k`. The phase stays where the
+    /// lock has it; following late states would drift the clock past the deadline.
+    fn state_of_period(&mut self, t_k: u64, had_state: bool) -> Option<(JointState, u128)> {
+        let mut got = self.newest();
+        if got.is_none() && had_state {
+            self.counters.waited_for_state += 1;
+            let until = t_k + self.cfg.period_ns / 2;
+            self.ledger.rest_begins(now_ns());
+            while got.is_none() && now_ns() < until {
+                wait_event_until(&self.ports.state_listener, until);
+                got = self.newest();
+            }
+            self.ledger.rest_ends(now_ns());
+        }
+        got
     }
 
     /// The current (unsent) metrics.

@@ -14,6 +14,28 @@ pub enum Lifecycle {
     Fault = 2,
 }
 
+impl Lifecycle {
+    /// Every state, in number order.
+    pub const ALL: [Lifecycle; 3] = [Lifecycle::Inactive, Lifecycle::Active, Lifecycle::Fault];
+    /// Its name where people read it (status, summaries, logs): `inactive`, `active`, `fault`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lifecycle::Inactive => "inactive",
+            Lifecycle::Active => "active",
+            Lifecycle::Fault => "fault",
+        }
+    }
+    /// From its number (as in the status message and [`super::rt_loop::Shared::lifecycle`]);
+    /// a number past the last state reads as `Fault`.
+    pub fn from_u32(v: u32) -> Lifecycle {
+        match v {
+            0 => Lifecycle::Inactive,
+            1 => Lifecycle::Active,
+            _ => Lifecycle::Fault,
+        }
+    }
+}
+
 /// Why the daemon went to fault.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u32)]
