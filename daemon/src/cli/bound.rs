@@ -174,6 +174,9 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     Ok(())
 }
 
+/// The text report: the header ([`print_header`]), Theorem 1 ([`print_paper`]), the
+/// sampled-data tube ([`print_tube`]), the verdict and the suggested gains
+/// ([`print_suggestion`]), and the time taken.
 fn print_text(
     s: &Scenario,
     certs: &Certificates,
@@ -182,6 +185,32 @@ fn print_text(
     target: Option<f64>,
     elapsed: f64,
 ) {
+    print_header(s, certs);
+    print_paper(certs);
+    println!(
+        "\n[sampled-tube] the sampled-data tube certificate (DERIVATION.md: tube around q_d, hold h inside, torque limits and noise inside)"
+    );
+    match &certs.tube {
+        Err(e) => println!("  could not be computed: {e}"),
+        Ok(t) => print_tube(t, certs, s),
+    }
+    match best {
+        Some(b) => println!(
+            "\nverdict: {} — the daemon, the campaign and the demo check against `{}`: ‖e‖ ≤ {} rad ultimately",
+            if b.guaranteed { "CERTIFIED, GUARANTEED" } else { "CERTIFIED (estimated model bounds)" },
+            b.name,
+            f(b.e_bound)
+        ),
+        None => {
+            println!("\nverdict: INFEASIBLE — no certificate holds for these gains: no envelope check in the daemon")
+        }
+    }
+    print_suggestion(suggestion, target, certs);
+    println!("\n({elapsed:.2} s)");
+}
+
+/// The scenario, its gains (`k_a`, `k_c`, `μ`), the loop's timing and the trajectory bounds.
+fn print_header(s: &Scenario, certs: &Certificates) {
     let cert = &certs.paper;
     let g = setup::gains(s);
     let p = s.plant();
@@ -207,7 +236,11 @@ fn print_text(
         f(cert.b[2]),
         certs.span
     );
+}
 
+/// Theorem 1: the model bounds ρ, the coefficients c, d, ε, γ, `V_f`, the verdict and the ultimate bounds.
+fn print_paper(certs: &Certificates) {
+    let cert = &certs.paper;
     println!("\n[paper] Theorem 1 (continuous time, global model bounds)");
     println!("  model bounds     ({})", certs.paper_bounds.method);
     println!("    ρ11 = {} kg·m²   sup‖M(q;Θ) − M0(q_d;Θ0)‖", f(cert.rho[0]));
@@ -250,25 +283,11 @@ fn print_text(
     for w in &cert.warnings {
         println!("  warning: {w}");
     }
+}
 
-    println!(
-        "\n[sampled-tube] the sampled-data tube certificate (DERIVATION.md: tube around q_d, hold h inside, torque limits and noise inside)"
-    );
-    match &certs.tube {
-        Err(e) => println!("  could not be computed: {e}"),
-        Ok(t) => print_tube(t, certs, s),
-    }
-    match best {
-        Some(b) => println!(
-            "\nverdict: {} — the daemon, the campaign and the demo check against `{}`: ‖e‖ ≤ {} rad ultimately",
-            if b.guaranteed { "CERTIFIED, GUARANTEED" } else { "CERTIFIED (estimated model bounds)" },
-            b.name,
-            f(b.e_bound)
-        ),
-        None => {
-            println!("\nverdict: INFEASIBLE — no certificate holds for these gains: no envelope check in the daemon")
-        }
-    }
+/// The gain design's outcome: the suggested `[controller]` gains and their bound against the
+/// target, or why none hold, and what limits the certificate.
+fn print_suggestion(suggestion: Option<&Result<TubeRun>>, target: Option<f64>, certs: &Certificates) {
     match suggestion {
         Some(Ok(d)) => {
             let c = &d.certificate;
@@ -295,7 +314,6 @@ fn print_text(
         Some(Err(e)) => println!("\nthe gain design failed: {e}"),
         None => {}
     }
-    println!("\n({elapsed:.2} s)");
 }
 
 fn print_tube(t: &TubeRun, certs: &Certificates, s: &Scenario) {

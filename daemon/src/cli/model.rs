@@ -110,8 +110,26 @@ fn print_vector(title: &str, v: &JointVector, n: usize) {
     println!("{title}\n  [{}]", row.join(" "));
 }
 
-/// Runs `rmcd model`.
+/// Runs `rmcd model`: loads the model ([`load`]), reads the state ([`Point::of`]), evaluates
+/// the dynamics there ([`Dynamics::at`]) and prints them (JSON or text).
 pub fn run(args: &ModelArgs) -> Result<()> {
+    let model = load(args)?;
+    if args.export_toml {
+        print!("{}", toml_model::to_toml(&model));
+        return Ok(());
+    }
+    let point = Point::of(args, &model)?;
+    let d = Dynamics::at(&model, &point);
+    if args.json {
+        print_json(&model, &d);
+    } else {
+        print_text(&model, &point.q, &d);
+    }
+    Ok(())
+}
+
+/// The model the arguments name, with `--gravity` and `--armature` applied.
+fn load(args: &ModelArgs) -> Result<Model> {
     let mut model: Model = args.source()?.load()?;
     if let Some(g) = &args.gravity {
         let g = parse::numbers("--gravity", g)?;
@@ -128,66 +146,122 @@ pub fn run(args: &ModelArgs) -> Result<()> {
             anyhow::anyhow!("--armature: {what}")
         })?;
     }
-    if args.export_toml {
-        print!("{}", toml_model::to_toml(&model));
-        return Ok(());
-    }
-    let n = model.dof();
-    let vector = |option: &str, text: &Option<String>| -> Result<Option<JointVector>> {
-        match text {
-            None => Ok(None),
-            Some(t) => Ok(Some(model.check_len(option, &parse::numbers(option, t)?)?)),
-        }
-    };
-    let q = match (&args.keyframe, vector("--q", &args.q)?) {
-        (Some(k), _) => match model.keyframe(k) {
-            Some(q) => joint_vector(q),
-            None => {
-                let names: Vec<&str> = model.keyframes().iter().map(|(n, _)| n.as_str()).collect();
-                if names.is_empty() {
-                    bail!("--keyframe {k}: the model has no keyframes (MJCF <keyframe> only)")
-                }
-                bail!("--keyframe {k}: expected one of the model's keyframes {}", names.join(", "))
+    Ok(model)
+}
+
+/// The state asked for: `q` (or a keyframe's), `q̇` (default zeros), and optionally `q̈`
+/// (inverse dynamics) and `τ` (forward dynamics).
+struct Point {
+    q: JointVector,
+    qd: JointVector,
+    qdd: Option<JointVector>,
+    tau: Option<JointVector>,
+}
+
+impl Point {
+    /// From `--q`/`--keyframe`, `--qd`, `--qdd`, `--tau`, each checked against the joint count.
+    fn of(args: &ModelArgs, model: &Model) -> Result<Point> {
+        let vector = |option: &str, text: &Option<String>| -> Result<Option<JointVector>> {
+            match text {
+                None => Ok(None),
+                Some(t) => Ok(Some(model.check_len(option, &parse::numbers(option, t)?)?)),
             }
-        },
-        (None, Some(q)) => q,
-        (None, None) => bail!("--q is required"),
-    };
-    let qd = vector("--qd", &args.qd)?.unwrap_or_else(JointVector::zeros);
-    let qdd = vector("--qdd", &args.qdd)?;
-    let tau_in = vector("--tau", &args.tau)?;
-
-    let mut ws = Workspace::new();
-    let mut m = JointMatrix::zeros();
-    let mut c = JointMatrix::zeros();
-    crba(&model, &mut ws, &q, &mut m);
-    coriolis_matrix(&model, &mut ws, &q, &qd, &mut c);
-    let g = gravity(&model, &mut ws, &q);
-    let tau = qdd.map(|a| rnea(&model, &mut ws, &q, &qd, &a));
-    let acc = tau_in.map(|t| forward_dynamics(&model, &mut ws, &q, &qd, &t));
-    let eig = m.view((0, 0), (n, n)).clone_owned().symmetric_eigenvalues();
-    let sigma = (eig.min(), eig.max());
-
-    if args.json {
-        let mut obj = json!({
-            "joints": model.joint_names(),
-            "armature": entries(model.armature(), n),
-            "damping": model.damping(),
-            "frictionloss": model.frictionloss(),
-            "M": rows(&m, n),
-            "sigma_M": [sigma.0, sigma.1],
-            "C": rows(&c, n),
-            "G": entries(&g, n),
-        });
-        if let Some(t) = &tau {
-            obj["tau"] = json!(entries(t, n));
-        }
-        if let Some(a) = &acc {
-            obj["qdd"] = json!(entries(a, n));
-        }
-        println!("{obj}");
-        return Ok(());
+        };
+        let q = match (&args.keyframe, vector("--q", &args.q)?) {
+            (Some(k), _) => match model.keyframe(k) {
+                Some(q) => joint_vector(q),
+                None => {
+                    let names: Vec<&str> = model.keyframes().iter().map(|(n, _)| n.as_str()).collect();
+                    if names.is_empty() {
+                        bail!("--keyframe {k}: the model has no keyframes (MJCF <keyframe> only)")
+                    }
+                    bail!("--keyframe {k}: expected one of the model's keyframes {}", names.join(", "))
+                }
+            },
+            (None, Some(q)) => q,
+            (None, None) => bail!("--q is required"),
+        };
+        let qd = vector("--qd", &args.qd)?.unwrap_or_else(JointVector::zeros);
+        Ok(Point { q, qd, qdd: vector("--qdd", &args.qdd)?, tau: vector("--tau", &args.tau)? })
     }
+}
+
+/// The dynamics at a [`Point`]: `M(q)` (CRBA), `C(q, q̇)` (Christoffel), `G(q)`, σmin/σmax of
+/// `M`, and on request `τ = M q̈ + C q̇ + G` (RNEA) and `q̈ = M⁻¹ (τ − C q̇ − G)`.
+struct Dynamics {
+    m: JointMatrix,
+    c: JointMatrix,
+    g: JointVector,
+    sigma: (f64, f64),
+    tau: Option<JointVector>,
+    acc: Option<JointVector>,
+}
+
+impl Dynamics {
+    fn at(model: &Model, p: &Point) -> Dynamics {
+        let n = model.dof();
+        let mut ws = Workspace::new();
+        let mut m = JointMatrix::zeros();
+        let mut c = JointMatrix::zeros();
+        crba(model, &mut ws, &p.q, &mut m);
+        coriolis_matrix(model, &mut ws, &p.q, &p.qd, &mut c);
+        let g = gravity(model, &mut ws, &p.q);
+        let tau = p.qdd.map(|a| rnea(model, &mut ws, &p.q, &p.qd, &a));
+        let acc = p.tau.map(|t| forward_dynamics(model, &mut ws, &p.q, &p.qd, &t));
+        let eig = m.view((0, 0), (n, n)).clone_owned().symmetric_eigenvalues();
+        Dynamics { m, c, g, sigma: (eig.min(), eig.max()), tau, acc }
+    }
+}
+
+/// One JSON object: joints, armature, damping, frictionloss, M, sigma_M, C, G (tau, qdd).
+fn print_json(model: &Model, d: &Dynamics) {
+    let n = model.dof();
+    let mut obj = json!({
+        "joints": model.joint_names(),
+        "armature": entries(model.armature(), n),
+        "damping": model.damping(),
+        "frictionloss": model.frictionloss(),
+        "M": rows(&d.m, n),
+        "sigma_M": [d.sigma.0, d.sigma.1],
+        "C": rows(&d.c, n),
+        "G": entries(&d.g, n),
+    });
+    if let Some(t) = &d.tau {
+        obj["tau"] = json!(entries(t, n));
+    }
+    if let Some(a) = &d.acc {
+        obj["qdd"] = json!(entries(a, n));
+    }
+    println!("{obj}");
+}
+
+/// The text report: the model's header and joints ([`print_joints`]), then M, C, G (τ, q̈)
+/// with their units.
+fn print_text(model: &Model, q: &JointVector, d: &Dynamics) {
+    let n = model.dof();
+    print_joints(model, q);
+    let revolute = model.joints().iter().all(|j| j.kind == JointKind::Revolute);
+    let [um, uc, ut, ua] = if revolute {
+        ["kg·m²", "kg·m²/s", "N·m", "rad/s²"]
+    } else {
+        ["kg·m², kg·m or kg by joint pair", "kg·m²/s, kg·m/s or kg/s", "N·m or N", "rad/s² or m/s²"]
+    };
+    print_matrix(&format!("M(q) ({um}), armature included:"), &d.m, n);
+    println!("  σmin(M) = {:.6}, σmax(M) = {:.6} ({um})", d.sigma.0, d.sigma.1);
+    print_matrix(&format!("C(q, q̇), Christoffel ({uc}):"), &d.c, n);
+    print_vector(&format!("G(q) ({ut}):"), &d.g, n);
+    if let Some(t) = &d.tau {
+        print_vector(&format!("τ = M q̈ + C q̇ + G ({ut}):"), t, n);
+    }
+    if let Some(a) = &d.acc {
+        print_vector(&format!("q̈ = M⁻¹ (τ − C q̇ − G) ({ua}):"), a, n);
+    }
+}
+
+/// The model's name, base and tip, moving mass and gravity; each joint with its kind, axis,
+/// position `q`, limits and (when set) armature, damping and friction loss.
+fn print_joints(model: &Model, q: &JointVector) {
+    let n = model.dof();
     let total_mass: f64 = (0..n).map(|i| model.body(i).mass).sum();
     println!(
         "model {} — {n} joints, base '{}', tip '{}', moving mass {total_mass:.4} kg, gravity [{}] m/s²",
@@ -220,21 +294,4 @@ pub fn run(args: &ModelArgs) -> Result<()> {
             );
         }
     }
-    let revolute = model.joints().iter().all(|j| j.kind == JointKind::Revolute);
-    let [um, uc, ut, ua] = if revolute {
-        ["kg·m²", "kg·m²/s", "N·m", "rad/s²"]
-    } else {
-        ["kg·m², kg·m or kg by joint pair", "kg·m²/s, kg·m/s or kg/s", "N·m or N", "rad/s² or m/s²"]
-    };
-    print_matrix(&format!("M(q) ({um}), armature included:"), &m, n);
-    println!("  σmin(M) = {:.6}, σmax(M) = {:.6} ({um})", sigma.0, sigma.1);
-    print_matrix(&format!("C(q, q̇), Christoffel ({uc}):"), &c, n);
-    print_vector(&format!("G(q) ({ut}):"), &g, n);
-    if let Some(t) = &tau {
-        print_vector(&format!("τ = M q̈ + C q̇ + G ({ut}):"), t, n);
-    }
-    if let Some(a) = &acc {
-        print_vector(&format!("q̈ = M⁻¹ (τ − C q̇ − G) ({ua}):"), a, n);
-    }
-    Ok(())
 }

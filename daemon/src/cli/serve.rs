@@ -190,3 +190,27 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
     }
     Ok(0)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{LawArg, TriggerArg, WaitArg};
+    use clap::ValueEnum;
+    use rmc_config::{LawName, Trigger, WaitStrategy};
+
+    /// The command line's names are the scenario's (serde) names of the same choice.
+    #[test]
+    fn choices_are_spelled_as_in_the_scenario() {
+        fn name<T: ValueEnum>(v: &T) -> serde_json::Value {
+            v.to_possible_value().map(|p| p.get_name().to_string()).into()
+        }
+        for a in LawArg::value_variants() {
+            assert_eq!(serde_json::to_value(LawName::from(*a)).unwrap(), name(a));
+        }
+        for a in TriggerArg::value_variants() {
+            assert_eq!(serde_json::to_value(Trigger::from(*a)).unwrap(), name(a));
+        }
+        for a in WaitArg::value_variants() {
+            assert_eq!(serde_json::to_value(WaitStrategy::from(*a)).unwrap(), name(a));
+        }
+    }
+}

@@ -158,7 +158,74 @@ pub fn check_config_ownership(s: &Scenario, allow: bool) -> Result<()> {
 }
 
 /// Runs the daemon until stopped; `stop` may be set by the caller (signal handlers).
+///
+/// The steps, in order: [`prepare`] (scenario, overrides, output folder, metrics address),
+/// [`build_loop`] (memory lock, law, certificate, the loop's configuration), [`start`] (the
+/// recording writer, the control thread, its start-up verdict), [`announce`], the
+/// [`Supervisor`] (systemd, status, requests, metrics, until the control thread ends), and
+/// [`finish`] (the summary and the `--out` files).
 pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<ServeReport> {
+    let mut setup = prepare(opts)?;
+    let built = build_loop(&setup, opts)?;
+    let certificate_json = built.certificate_json.clone();
+    let run = match start(&setup, built, opts)? {
+        Started::Running(r) => r,
+        Started::Refused(report) => return Ok(report),
+    };
+    let isolation = announce(&setup, &run, opts);
+    if setup.timing.require_realtime && !run.granted {
+        run.shared.stop.store(true, Ordering::Relaxed);
+        let _ = run.handle.join();
+        return Err(anyhow!("timing.require_realtime = true and the OS refused: {}", run.grant.refusals.join("; ")));
+    }
+    let metrics_server = setup.metrics_server.take();
+    let mut sup = Supervisor::open(&setup, &run, metrics_server)?;
+    // The interval log: every second, each metric's histogram of that second, tagged, in
+    // HdrHistogram's interval-log format (V2, deflate, base64), written as it comes.
+    let mut hlog_file = match &opts.out {
+        Some(dir) => Some(
+            std::fs::File::create(dir.join("intervals.hlog")).with_context(|| format!("--out {}", dir.display()))?,
+        ),
+        None => None,
+    };
+    let mut serializer = hdrhistogram::serialization::V2DeflateSerializer::new();
+    let mut intervals = Intervals::begin(hlog_file.as_mut(), &mut serializer, &setup.robot)?;
+    sup.run(&run, &stop, &mut intervals, opts.quiet);
+    if let Some(h) = sup.metrics_handle.take() {
+        h.stop();
+    }
+    let (counters, rest, fault_history) = run
+        .handle
+        .join()
+        .map_err(|_| anyhow!("the control thread panicked"))?
+        .ok_or_else(|| anyhow!("the control thread stopped early"))?;
+    intervals.write(&rest);
+    drop(intervals);
+    let mut total = std::mem::take(&mut sup.total);
+    total.add(&rest);
+    while let Ok(m) = run.full_rx.try_recv() {
+        total.add(&m);
+    }
+    let ends =
+        RunEnds { counters, total, fault_history, certificate_json, isolation, writer: run.writer, cpu: run.cpu };
+    finish(&setup, &run.shared, &run.grant, run.granted, &sup, ends, opts)
+}
+
+/// What `serve` settled before anything runs: the scenario with the command line's
+/// overrides, the real-time budget, the law, the bound metrics address.
+struct Setup {
+    s: Scenario,
+    robot: String,
+    timing: rmc_config::TimingSection,
+    budget: Option<rmc_rt::budget::RtBudget>,
+    law_name: LawName,
+    metrics_server: Option<http::MetricsServer>,
+}
+
+/// Loads the scenario and applies the options (robot, timing overrides); checks the files'
+/// ownership as root; creates the output folder and binds the metrics address, so that
+/// either failing is a start-up error naming it.
+fn prepare(opts: &ServeOptions) -> Result<Setup> {
     let mut s = match &opts.config {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default_scenario(),
@@ -202,39 +269,76 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     };
     let budget = rt_budget(&timing)?;
     let law_name = opts.law.unwrap_or(s.controller().law);
-    let p = s.plant().clone();
-    let safety = s.file.safety.clone();
+    Ok(Setup { robot: s.robot().to_string(), s, timing, budget, law_name, metrics_server })
+}
 
-    // Memory first: everything allocated from here on is locked (MCL_FUTURE).
-    let want_fifo = timing.priority > 0;
+/// The control loop's parts, built on the main thread (in locked memory).
+struct Built {
+    cfg: LoopConfig,
+    law: Box<dyn rmc_control::Controller>,
+    nominal: rmc_dynamics::Model,
+    certificate_json: Value,
+    /// The memory lock's outcome (mlockall, asked first).
+    lock: rmc_rt::RealtimeGrant,
+    /// What the control thread asks for (SCHED_FIFO, its CPU).
+    req: rmc_rt::RealtimeRequest,
+    cpu: usize,
+}
+
+/// Locks memory (everything allocated from here on is locked, MCL_FUTURE), builds the law,
+/// the nominal model and the certified envelope, and the loop's configuration; picks the
+/// control thread's CPU (the last one by default).
+fn build_loop(setup: &Setup, opts: &ServeOptions) -> Result<Built> {
+    let (s, timing) = (&setup.s, &setup.timing);
     let lock = rmc_rt::request_realtime(&rmc_rt::RealtimeRequest { fifo_priority: None, cpu: None, lock_memory: true });
-
     let horizon = opts.duration.unwrap_or(600.0) + 1.0;
-    let law = crate::setup::controller(&s, law_name, horizon)?;
-    let nominal = crate::setup::nominal_model(&s)?;
-    // The certified envelope: the best feasible certificate of the paper's law (baselines are not
-    // covered by it).
-    let (envelope, certificate_json) = if matches!(law_name, LawName::Paper) {
-        let certs = crate::setup::certificates(&s, crate::setup::CertOptions::default())?;
-        let json = match certs.best() {
-            Some(b) => {
-                json!({"name": b.name, "e_bound_rad": b.e_bound, "guaranteed": b.guaranteed, "sampled_data": b.sampled_data, "envelope_margin": safety.envelope_margin})
-            }
-            None => json!({"name": null, "note": "no certificate is feasible for these gains: no envelope check"}),
-        };
-        (envelope_check(&s, &certs, safety.envelope_margin), json)
-    } else {
-        (None, json!({"name": null, "note": "the certificates cover the paper's law only: no envelope check"}))
+    let law = crate::setup::controller(s, setup.law_name, horizon)?;
+    let nominal = crate::setup::nominal_model(s)?;
+    let (envelope, certificate_json) = certified_envelope(s, setup.law_name)?;
+    let cfg = loop_config(setup, envelope, opts)?;
+    let cpu = timing.cpu.unwrap_or_else(|| std::thread::available_parallelism().map(|c| c.get() - 1).unwrap_or(0));
+    let req = rmc_rt::RealtimeRequest {
+        fifo_priority: (timing.priority > 0).then_some(timing.priority),
+        cpu: Some(cpu),
+        lock_memory: true,
     };
-    let kd = per_joint(&s, "safety.damping", &safety.damping, &s.miss_damping)?;
-    let tau_limit = per_joint(&s, "safety.torque_limit", &safety.torque_limit, &s.torque_limit)?;
+    Ok(Built { cfg, law, nominal, certificate_json, lock, req, cpu })
+}
+
+/// The certified envelope: the best feasible certificate of the paper's law (baselines are not
+/// covered by it), and its description for the summary.
+fn certified_envelope(s: &Scenario, law_name: LawName) -> Result<(Option<envelope::EnvelopeCheck>, Value)> {
+    let margin = s.file.safety.envelope_margin;
+    if !matches!(law_name, LawName::Paper) {
+        return Ok((
+            None,
+            json!({"name": null, "note": "the certificates cover the paper's law only: no envelope check"}),
+        ));
+    }
+    let certs = crate::setup::certificates(s, crate::setup::CertOptions::default())?;
+    let json = match certs.best() {
+        Some(b) => {
+            json!({"name": b.name, "e_bound_rad": b.e_bound, "guaranteed": b.guaranteed, "sampled_data": b.sampled_data, "envelope_margin": margin})
+        }
+        None => json!({"name": null, "note": "no certificate is feasible for these gains: no envelope check"}),
+    };
+    Ok((envelope_check(s, &certs, margin), json))
+}
+
+/// The loop's fixed configuration from the scenario's timing and safety sections and the
+/// options (duration, injected stall); periods and deadlines in ns.
+fn loop_config(setup: &Setup, envelope: Option<envelope::EnvelopeCheck>, opts: &ServeOptions) -> Result<LoopConfig> {
+    let (s, timing) = (&setup.s, &setup.timing);
+    let safety = &s.file.safety;
+    let kd = per_joint(s, "safety.damping", &safety.damping, &s.miss_damping)?;
+    let tau_limit = per_joint(s, "safety.torque_limit", &safety.torque_limit, &s.torque_limit)?;
     let rate = match &safety.torque_rate_limit {
         Some(v) => Some(rmc_dynamics::joint_vector(&s.per_joint("safety.torque_rate_limit", v)?)),
         None => None,
     };
-    let period_ns = (p.period_s * 1e9).round() as u64;
-    let (spin_ns, early_ns) = hybrid_windows(&timing, period_ns, opts.quiet);
-    let cfg = LoopConfig {
+    let period_ns = (s.plant().period_s * 1e9).round() as u64;
+    let (spin_ns, early_ns) = hybrid_windows(timing, period_ns, opts.quiet);
+    Ok(LoopConfig {
         trigger: timing.trigger,
         wait: timing.wait,
         period_ns,
@@ -252,18 +356,99 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         certified_misses: s.controller().design.misses,
         duration_ns: opts.duration.map(|d| (d * 1e9) as u64),
         stall_after_ns: opts.stall_after.map(|d| (d * 1e9) as u64),
-        busy_fraction: budget.map_or(1.0, |b| b.busy_fraction()),
+        busy_fraction: setup.budget.map_or(1.0, |b| b.busy_fraction()),
         dedicated_core: timing.dedicated_core,
-    };
-    let robot = s.robot().to_string();
-    let n_joints = s.model.dof();
-    let cpu = timing.cpu.unwrap_or_else(|| std::thread::available_parallelism().map(|c| c.get() - 1).unwrap_or(0));
-    let req = rmc_rt::RealtimeRequest {
-        fifo_priority: want_fifo.then_some(timing.priority),
-        cpu: Some(cpu),
-        lock_memory: true,
-    };
+    })
+}
 
+/// Why the control thread did not start: the exit code (2 a port failed, 3 another controller
+/// drives the robot) and the message.
+type StartFailure = (u8, String);
+
+/// What the control thread needs, moved into it.
+struct ControlStart {
+    built: Built,
+    robot: String,
+    shared: Arc<Shared>,
+    full_tx: std::sync::mpsc::SyncSender<Box<Metrics>>,
+    spare_rx: std::sync::mpsc::Receiver<Box<Metrics>>,
+    records: Option<std::sync::mpsc::SyncSender<rt_loop::CycleRecord>>,
+    ready: std::sync::mpsc::SyncSender<Result<rmc_rt::RealtimeGrant, StartFailure>>,
+}
+
+/// The control thread's life: real-time grant (pinning, SCHED_FIFO), the robot's ports, the
+/// loop (prefaulted stack, warmed up), then its outcome. A port that cannot be had is said
+/// through `ready` (code 3: another controller already drives the robot) and ends it.
+fn control_thread(c: ControlStart) -> Option<ControlOutcome> {
+    let ControlStart { built, robot: robot_rt, shared: sh, full_tx, spare_rx, records: records_tx, ready: ready_tx } =
+        c;
+    let Built { cfg, law, nominal, lock, req, .. } = built;
+    let mut grant = rmc_rt::request_realtime(&rmc_rt::RealtimeRequest { lock_memory: false, ..req });
+    grant.memory_locked = lock.memory_locked;
+    grant.refusals.extend(lock.refusals.iter().cloned());
+    rmc_ipc_types::ports::quiet_iceoryx_logs();
+    let services = match rmc_ipc_types::ports::RobotServices::open(&format!("rmcd-{robot_rt}"), &robot_rt) {
+        Ok(s) => s,
+        Err(e) => {
+            let _ = ready_tx.send(Err((2, e.to_string())));
+            return None;
+        }
+    };
+    let cmd_pub = match services.command_publisher(Duration::from_secs(2)) {
+        Ok(p) => p,
+        Err(e) if e.already_driven => {
+            let _ = ready_tx.send(Err((3, format!("another controller already drives robot '{robot_rt}' (rmc/{robot_rt}/command has its one publisher); stop it first"))));
+            return None;
+        }
+        Err(e) => {
+            let _ = ready_tx.send(Err((2, e.to_string())));
+            return None;
+        }
+    };
+    let ports = match rt_loop::Ports::open(&services, cmd_pub) {
+        Ok(p) => p,
+        Err(e) => {
+            let _ = ready_tx.send(Err((2, e.to_string())));
+            return None;
+        }
+    };
+    let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
+    lp.records = records_tx;
+    rmc_rt::prefault_stack(512 * 1024);
+    lp.warm_up();
+    let _ = ready_tx.send(Ok(grant));
+    let counters = lp.run();
+    let m = lp.take_metrics();
+    let fault = (counters.faults > 0).then(|| lp.fault_history.take()).flatten();
+    drop(lp);
+    drop(services);
+    Some((counters, m, fault))
+}
+
+/// The running control thread and what the main thread keeps of it.
+struct Running {
+    shared: Arc<Shared>,
+    handle: std::thread::JoinHandle<Option<ControlOutcome>>,
+    writer: Option<std::thread::JoinHandle<Result<u64>>>,
+    full_rx: std::sync::mpsc::Receiver<Box<Metrics>>,
+    spare_tx: std::sync::mpsc::SyncSender<Box<Metrics>>,
+    grant: rmc_rt::RealtimeGrant,
+    granted: bool,
+    cpu: usize,
+}
+
+/// How [`start`] ended.
+enum Started {
+    Running(Running),
+    /// Another controller drives the robot: exit code 3, said.
+    Refused(ServeReport),
+}
+
+/// Keeps the other threads off the control CPU, makes the shared atomics and the metrics'
+/// double buffer, starts the recording writer and the control thread, and waits for the
+/// control thread's start-up verdict.
+fn start(setup: &Setup, built: Built, opts: &ServeOptions) -> Result<Started> {
+    let (cpu, req) = (built.cpu, built.req);
     // The control thread gets its CPU to itself: this thread, the recording writer, the
     // metrics and status work it spawns stay on the others (the control thread pins itself).
     if let Err(e) = rmc_rt::avoid_cpu(cpu)
@@ -277,99 +462,81 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     let (full_tx, full_rx) = sync_channel::<Box<Metrics>>(1);
     let (spare_tx, spare_rx) = sync_channel::<Box<Metrics>>(1);
     let _ = spare_tx.send(Box::default());
-    let (ready_tx, ready_rx) = sync_channel::<Result<rmc_rt::RealtimeGrant, (u8, String)>>(1);
-    // Per-cycle recording: a bounded ring (64 Ki records, preallocated) drained by a writer
-    // thread that never blocks on it (it polls), so the control thread never meets a lock. Both
-    // files are created here: a file that cannot be made is a start-up error.
-    let (records_tx, writer) = match opts.out.as_ref().filter(|_| !opts.no_record) {
-        Some(dir) => {
-            let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
-            let extra = std::collections::BTreeMap::from([
-                ("joints".to_string(), n_joints.to_string()),
-                ("joint_names".to_string(), s.model.joint_names().join(",")),
-                ("law".to_string(), serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string()),
-                ("period_s".to_string(), format!("{:?}", p.period_s)),
-                ("deadline_s".to_string(), format!("{:?}", s.deadline_s)),
-                ("writer".to_string(), concat!("rmcd serve ", env!("CARGO_PKG_VERSION")).to_string()),
-            ]);
-            let files = RecordFiles::create(dir, n_joints, &robot, &extra)?;
-            let stop_w = shared.clone();
-            let w = std::thread::Builder::new()
-                .name("rmcd-record".into())
-                .spawn(move || write_records(files, n_joints, rx, stop_w))?;
-            (Some(tx), Some(w))
-        }
-        None => (None, None),
+    let (ready_tx, ready_rx) = sync_channel::<Result<rmc_rt::RealtimeGrant, StartFailure>>(1);
+    let (records, writer) = start_recorder(setup, opts, &shared)?;
+    let c = ControlStart {
+        built,
+        robot: setup.robot.clone(),
+        shared: shared.clone(),
+        full_tx,
+        spare_rx,
+        records,
+        ready: ready_tx,
     };
-    let sh = shared.clone();
-    let robot_rt = robot.clone();
     let handle = std::thread::Builder::new()
         .name("rmcd-control".into())
         .stack_size(4 << 20)
-        .spawn(move || -> Option<ControlOutcome> {
-            let mut grant = rmc_rt::request_realtime(&rmc_rt::RealtimeRequest { lock_memory: false, ..req });
-            grant.memory_locked = lock.memory_locked;
-            grant.refusals.extend(lock.refusals.iter().cloned());
-            rmc_ipc_types::ports::quiet_iceoryx_logs();
-            let services = match rmc_ipc_types::ports::RobotServices::open(&format!("rmcd-{robot_rt}"), &robot_rt) {
-                Ok(s) => s,
-                Err(e) => {
-                    let _ = ready_tx.send(Err((2, e.to_string())));
-                    return None;
-                }
-            };
-            let cmd_pub = match services.command_publisher(Duration::from_secs(2)) {
-                Ok(p) => p,
-                Err(e) if e.already_driven => {
-                    let _ = ready_tx.send(Err((3, format!("another controller already drives robot '{robot_rt}' (rmc/{robot_rt}/command has its one publisher); stop it first"))));
-                    return None;
-                }
-                Err(e) => {
-                    let _ = ready_tx.send(Err((2, e.to_string())));
-                    return None;
-                }
-            };
-            let ports = match rt_loop::Ports::open(&services, cmd_pub) {
-                Ok(p) => p,
-                Err(e) => {
-                    let _ = ready_tx.send(Err((2, e.to_string())));
-                    return None;
-                }
-            };
-            let mut lp = ControlLoop::new(cfg, law, nominal, ports, sh, full_tx, spare_rx);
-            lp.records = records_tx;
-            rmc_rt::prefault_stack(512 * 1024);
-            lp.warm_up();
-            let _ = ready_tx.send(Ok(grant));
-            let counters = lp.run();
-            let m = lp.take_metrics();
-            let fault = (counters.faults > 0).then(|| lp.fault_history.take()).flatten();
-            drop(lp);
-            drop(services);
-            Some((counters, m, fault))
-        })
+        .spawn(move || control_thread(c))
         .context("spawning the control thread")?;
-
     let grant = match ready_rx.recv() {
         Ok(Ok(g)) => g,
         Ok(Err((code, msg))) => {
             let _ = handle.join();
             if code == 3 {
                 crate::log_error!("{msg}");
-                return Ok(ServeReport { summary: json!({"error": msg}), code: 3 });
+                return Ok(Started::Refused(ServeReport { summary: json!({"error": msg}), code: 3 }));
             }
             return Err(anyhow!(msg));
         }
         Err(_) => return Err(anyhow!("the control thread died while starting")),
     };
     let granted = grant.complete(&req);
+    Ok(Started::Running(Running { shared, handle, writer, full_rx, spare_tx, grant, granted, cpu }))
+}
+
+/// The recording writer, with `--out` and without `--no-record`: a bounded ring (64 Ki
+/// records, preallocated) drained by a writer thread that never blocks on it (it polls), so
+/// the control thread never meets a lock. Both files are created here: a file that cannot be
+/// made is a start-up error.
+#[allow(clippy::type_complexity)]
+fn start_recorder(
+    setup: &Setup,
+    opts: &ServeOptions,
+    shared: &Arc<Shared>,
+) -> Result<(Option<std::sync::mpsc::SyncSender<rt_loop::CycleRecord>>, Option<std::thread::JoinHandle<Result<u64>>>)> {
+    let (s, robot, law_name) = (&setup.s, &setup.robot, setup.law_name);
+    let p = s.plant();
+    let n_joints = s.model.dof();
+    let Some(dir) = opts.out.as_ref().filter(|_| !opts.no_record) else { return Ok((None, None)) };
+    let (tx, rx) = sync_channel::<rt_loop::CycleRecord>(65536);
+    let extra = std::collections::BTreeMap::from([
+        ("joints".to_string(), n_joints.to_string()),
+        ("joint_names".to_string(), s.model.joint_names().join(",")),
+        ("law".to_string(), serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string()),
+        ("period_s".to_string(), format!("{:?}", p.period_s)),
+        ("deadline_s".to_string(), format!("{:?}", s.deadline_s)),
+        ("writer".to_string(), concat!("rmcd serve ", env!("CARGO_PKG_VERSION")).to_string()),
+    ]);
+    let files = RecordFiles::create(dir, n_joints, robot, &extra)?;
+    let stop_w = shared.clone();
+    let w = std::thread::Builder::new()
+        .name("rmcd-record".into())
+        .spawn(move || write_records(files, n_joints, rx, stop_w))?;
+    Ok((Some(tx), Some(w)))
+}
+
+/// Says what runs (law, trigger, wait, period, deadline, the control thread's grant), what the
+/// OS refused, the real-time budget, and a dedicated core that is not isolated. Returns the
+/// control CPU's isolation.
+fn announce(setup: &Setup, run: &Running, opts: &ServeOptions) -> rmc_rt::budget::CpuIsolation {
+    let (s, robot, timing, cpu, grant) = (&setup.s, &setup.robot, &setup.timing, run.cpu, &run.grant);
     if !opts.quiet {
         crate::log_info!(
             "serving robot '{robot}' with the {} law, {:?} trigger, {:?} wait, period {} µs, deadline {} µs; control thread: {grant}",
-            serde_json::to_value(law_name)?.as_str().unwrap_or("?"),
+            law_text(setup.law_name),
             timing.trigger,
             timing.wait,
-            p.period_s * 1e6,
+            s.plant().period_s * 1e6,
             s.deadline_s * 1e6
         );
     }
@@ -378,7 +545,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
     }
     let isolation = rmc_rt::budget::CpuIsolation::of(cpu);
     if !opts.quiet {
-        match budget {
+        match setup.budget {
             Some(b) => crate::log_info!("real-time budget: {b}"),
             None => crate::log_info!("real-time budget: unknown (no /proc/sys/kernel/sched_rt_runtime_us)"),
         }
@@ -390,242 +557,396 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
             );
         }
     }
-    if timing.require_realtime && !granted {
-        shared.stop.store(true, Ordering::Relaxed);
-        let _ = handle.join();
-        return Err(anyhow!("timing.require_realtime = true and the OS refused: {}", grant.refusals.join("; ")));
+    isolation
+}
+
+/// The law's name as the scenario spells it (`paper`, `pd-gravity`, …).
+fn law_text(law: LawName) -> String {
+    serde_json::to_value(law).ok().and_then(|v| v.as_str().map(str::to_string)).unwrap_or_else(|| "?".into())
+}
+
+/// The interval log (`intervals.hlog`, with `--out`): each hand-over of metrics as one interval
+/// per metric, tagged with its name.
+struct Intervals<'a, 'b> {
+    log: Option<
+        hdrhistogram::serialization::interval_log::IntervalLogWriter<
+            'a,
+            'b,
+            std::fs::File,
+            hdrhistogram::serialization::V2DeflateSerializer,
+        >,
+    >,
+    tags: Vec<hdrhistogram::serialization::interval_log::Tag<'static>>,
+    started: std::time::Instant,
+    last: std::time::Instant,
+}
+
+impl<'a, 'b> Intervals<'a, 'b> {
+    /// Writes the log's header (a comment naming the metrics, the start and base time).
+    fn begin(
+        file: Option<&'a mut std::fs::File>,
+        serializer: &'b mut hdrhistogram::serialization::V2DeflateSerializer,
+        robot: &str,
+    ) -> Result<Intervals<'a, 'b>> {
+        let epoch = std::time::SystemTime::now();
+        let log = match file {
+            Some(f) => Some(
+                hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder::new()
+                    .add_comment(&format!(
+                        "rmcd serve, robot {robot}: per-second histograms of {} (ns)",
+                        NAMES.join(", ")
+                    ))
+                    .with_start_time(epoch)
+                    .with_base_time(epoch)
+                    .begin_log_with(f, serializer)?,
+            ),
+            None => None,
+        };
+        let tags = NAMES.into_iter().filter_map(hdrhistogram::serialization::interval_log::Tag::new).collect();
+        let now = std::time::Instant::now();
+        Ok(Intervals { log, tags, started: now, last: now })
     }
 
-    // systemd: WATCHDOG only while the loop is alive and deadlines hold (READY below, once the
-    // status, control and metrics services are up too).
-    let started_ns = rmc_rt::now_ns();
-    // As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another process.
-    let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
-    let pid_ok =
-        std::env::var("WATCHDOG_PID").ok().and_then(|v| v.parse::<u32>().ok()).is_none_or(|p| p == std::process::id());
-    let watchdog = wd_usec > 0 && pid_ok;
-    let ping_every = Duration::from_micros((wd_usec / 2).max(1000));
-    let mut last_ping = std::time::Instant::now();
-    let mut last_alive = shared.alive.load(Ordering::Acquire);
-    let mut last_status = std::time::Instant::now();
-
-    // Status (10 Hz) and lifecycle requests go through iceoryx2 services of their own, handled
-    // here, never in the control thread's memory except through the atomic mailbox.
-    let sup = rmc_ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
-    let status_pub = sup.status.publisher_builder().create().map_err(|e| anyhow!("rmc/{robot}/status: {e:?}"))?;
-    let control_sub = sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
-    // Requests from other hosts arrive on a service of their own (the only control service the
-    // tunnel bridges): forwarded only with `[service] remote_control = true`, else refused.
-    let remote_sub =
-        sup.remote_control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/remote-control: {e:?}"))?;
-    let remote_control = s.file.service.remote_control;
-    let control_tally = Arc::new(exposition::ControlTally::default());
-    let (boot_id, host) = host_identity();
-    let mut last_status_pub = std::time::Instant::now();
-
-    // Prometheus metrics: a thread of its own, fed by the atomics and by the histograms this
-    // thread accumulates below.
-    let histograms = Arc::new(std::sync::Mutex::new(exposition::Histograms::default()));
-    let metrics_handle = match metrics_server {
-        Some(server) => {
-            let exporter = exposition::Exporter {
-                shared: shared.clone(),
-                histograms: histograms.clone(),
-                control: control_tally.clone(),
-                fixed: exposition::Static {
-                    law: serde_json::to_value(law_name)?.as_str().unwrap_or("?").to_string(),
-                    trigger: format!("{:?}", timing.trigger).to_lowercase(),
-                    wait: format!("{:?}", timing.wait).to_lowercase(),
-                    period_s: p.period_s,
-                    deadline_s: s.deadline_s,
-                    fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
-                    cpu: grant.cpu.map_or(-1, |c| c as i64),
-                    memory_locked: grant.memory_locked,
-                    realtime_granted: granted,
-                    start_time_s: std::time::SystemTime::now()
-                        .duration_since(std::time::UNIX_EPOCH)
-                        .map_or(0.0, |d| d.as_secs_f64()),
-                    remote_control,
-                },
-            };
-            let reg = exposition::registry(&robot, exporter);
-            let addr = server.local_addr();
-            let h = server.spawn(Arc::new(move |accept: Option<&str>| exposition::render(&reg, accept)))?;
-            crate::log_info!("metrics on http://{addr}/metrics");
-            if !addr.ip().is_loopback() {
-                crate::log_notice!(
-                    "metrics listen on {addr}, beyond this host's loopback: anyone who reaches it can read them (read-only)"
-                );
+    /// One interval, from the last one until now, of every metric that has values.
+    fn write(&mut self, m: &Metrics) {
+        let now = std::time::Instant::now();
+        if let Some(log) = self.log.as_mut() {
+            let start = self.last.duration_since(self.started);
+            let dur = now.duration_since(self.last);
+            for (h, tag) in m.h.iter().zip(&self.tags) {
+                if !h.is_empty() {
+                    let _ = log.write_histogram(h, start, dur, Some(*tag));
+                }
             }
-            Some(h)
         }
-        None => None,
-    };
-    // systemd: READY once the ports are up, the control thread runs and status, control and
-    // metrics are served.
-    let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
+        self.last = now;
+    }
+}
 
-    // The interval log: every second, each metric's histogram of that second, tagged, in
-    // HdrHistogram's interval-log format (V2, deflate, base64), written as it comes.
-    let mut hlog_file = match &opts.out {
-        Some(dir) => Some(
-            std::fs::File::create(dir.join("intervals.hlog")).with_context(|| format!("--out {}", dir.display()))?,
-        ),
-        None => None,
-    };
-    let mut serializer = hdrhistogram::serialization::V2DeflateSerializer::new();
-    let epoch = std::time::SystemTime::now();
-    let mut hlog = match hlog_file.as_mut() {
-        Some(f) => Some(
-            hdrhistogram::serialization::interval_log::IntervalLogWriterBuilder::new()
-                .add_comment(&format!("rmcd serve, robot {robot}: per-second histograms of {} (ns)", NAMES.join(", ")))
-                .with_start_time(epoch)
-                .with_base_time(epoch)
-                .begin_log_with(f, &mut serializer)?,
-        ),
-        None => None,
-    };
-    let tags: Vec<hdrhistogram::serialization::interval_log::Tag> =
-        NAMES.iter().filter_map(|n| hdrhistogram::serialization::interval_log::Tag::new(n)).collect();
-    let mut last_interval = std::time::Instant::now();
+/// The main thread while the control thread runs: systemd (watchdog, status), the status
+/// service (10 Hz), lifecycle requests into the mailbox, the metrics hand-over (into the
+/// totals, the interval log and the Prometheus histograms) and progress lines.
+struct Supervisor {
+    /// As sd_watchdog_enabled(3): WATCHDOG_USEC enables it, unless WATCHDOG_PID names another
+    /// process.
+    watchdog: bool,
+    ping_every: Duration,
+    last_ping: std::time::Instant,
+    last_alive: u64,
+    last_status: std::time::Instant,
+    last_status_pub: std::time::Instant,
+    started_ns: u64,
+    status_pub: iceoryx2::port::publisher::Publisher<rmc_ipc_types::ports::Ipc, rmc_ipc_types::DaemonStatus, ()>,
+    control_sub: iceoryx2::port::subscriber::Subscriber<rmc_ipc_types::ports::Ipc, rmc_ipc_types::ControlRequest, ()>,
+    remote_sub: iceoryx2::port::subscriber::Subscriber<rmc_ipc_types::ports::Ipc, rmc_ipc_types::ControlRequest, ()>,
+    remote_control: bool,
+    control_tally: Arc<exposition::ControlTally>,
+    boot_id: [u8; 16],
+    host: [u8; rmc_ipc_types::HOST_NAME_BYTES],
+    histograms: Arc<std::sync::Mutex<exposition::Histograms>>,
+    metrics_handle: Option<http::ServerHandle>,
+    robot: String,
+    joint_count: u32,
+    /// Every hand-over so far.
+    total: Metrics,
+    _services: rmc_ipc_types::ports::SupervisorServices,
+}
 
-    // Supervisor: metrics hand-over, progress, stop.
-    let mut total = Metrics::default();
-    let started = std::time::Instant::now();
-    let mut last_beat = 0;
-    loop {
-        if stop.load(Ordering::Relaxed) {
-            shared.stop.store(true, Ordering::Relaxed);
-        }
-        if handle.is_finished() {
-            break;
-        }
-        if watchdog && last_ping.elapsed() >= ping_every {
-            let alive = shared.alive.load(Ordering::Acquire);
-            let deadlines_hold = shared.cause.load(Ordering::Relaxed) != safety::FaultCause::DeadlineMisses as u32;
-            if alive != last_alive && deadlines_hold {
-                let _ = notify("WATCHDOG=1\n");
-            }
-            last_alive = alive;
-            last_ping = std::time::Instant::now();
-        }
-        if last_status.elapsed() >= Duration::from_secs(1) {
-            let st = format!(
-                "state {}, {} cycles, {} deadline misses, {} faults",
-                shared.lifecycle().name(),
-                shared.cycles.load(Ordering::Relaxed),
-                shared.misses.load(Ordering::Relaxed),
-                shared.faults.load(Ordering::Relaxed)
+impl Supervisor {
+    /// Opens the status, control and remote-control services, starts the metrics endpoint, and
+    /// says READY to systemd.
+    fn open(setup: &Setup, run: &Running, metrics_server: Option<http::MetricsServer>) -> Result<Supervisor> {
+        let robot = setup.robot.clone();
+        let wd_usec: u64 = std::env::var("WATCHDOG_USEC").ok().and_then(|v| v.parse().ok()).unwrap_or(0);
+        let pid_ok = std::env::var("WATCHDOG_PID")
+            .ok()
+            .and_then(|v| v.parse::<u32>().ok())
+            .is_none_or(|p| p == std::process::id());
+        // Status (10 Hz) and lifecycle requests go through iceoryx2 services of their own,
+        // handled here, never in the control thread's memory except through the atomic mailbox.
+        let sup = rmc_ipc_types::ports::SupervisorServices::open(&format!("rmcd-{robot}-supervisor"), &robot)?;
+        let status_pub = sup.status.publisher_builder().create().map_err(|e| anyhow!("rmc/{robot}/status: {e:?}"))?;
+        let control_sub =
+            sup.control.subscriber_builder().create().map_err(|e| anyhow!("rmc/{robot}/control: {e:?}"))?;
+        // Requests from other hosts arrive on a service of their own (the only control service
+        // the tunnel bridges): forwarded only with `[service] remote_control = true`, else refused.
+        let remote_sub = sup
+            .remote_control
+            .subscriber_builder()
+            .create()
+            .map_err(|e| anyhow!("rmc/{robot}/remote-control: {e:?}"))?;
+        let control_tally = Arc::new(exposition::ControlTally::default());
+        let histograms = Arc::new(std::sync::Mutex::new(exposition::Histograms::default()));
+        let (boot_id, host) = host_identity();
+        let mut me = Supervisor {
+            watchdog: wd_usec > 0 && pid_ok,
+            ping_every: Duration::from_micros((wd_usec / 2).max(1000)),
+            last_ping: std::time::Instant::now(),
+            last_alive: run.shared.alive.load(Ordering::Acquire),
+            last_status: std::time::Instant::now(),
+            last_status_pub: std::time::Instant::now(),
+            started_ns: rmc_rt::now_ns(),
+            status_pub,
+            control_sub,
+            remote_sub,
+            remote_control: setup.s.file.service.remote_control,
+            control_tally,
+            boot_id,
+            host,
+            histograms,
+            metrics_handle: None,
+            robot: robot.clone(),
+            joint_count: setup.s.model.dof() as u32,
+            total: Metrics::default(),
+            _services: sup,
+        };
+        me.metrics_handle = match metrics_server {
+            Some(server) => Some(me.start_metrics(server, setup, run)?),
+            None => None,
+        };
+        // systemd: READY once the ports are up, the control thread runs and status, control
+        // and metrics are served.
+        let _ = notify(&format!("READY=1\nSTATUS=serving robot {robot}\n"));
+        Ok(me)
+    }
+
+    /// Prometheus metrics, with an address: a thread of its own, fed by the atomics and by the
+    /// histograms this thread accumulates.
+    fn start_metrics(&self, server: http::MetricsServer, setup: &Setup, run: &Running) -> Result<http::ServerHandle> {
+        let (s, timing, grant) = (&setup.s, &setup.timing, &run.grant);
+        let exporter = exposition::Exporter {
+            shared: run.shared.clone(),
+            histograms: self.histograms.clone(),
+            control: self.control_tally.clone(),
+            fixed: exposition::Static {
+                law: law_text(setup.law_name),
+                trigger: format!("{:?}", timing.trigger).to_lowercase(),
+                wait: format!("{:?}", timing.wait).to_lowercase(),
+                period_s: s.plant().period_s,
+                deadline_s: s.deadline_s,
+                fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
+                cpu: grant.cpu.map_or(-1, |c| c as i64),
+                memory_locked: grant.memory_locked,
+                realtime_granted: run.granted,
+                start_time_s: std::time::SystemTime::now()
+                    .duration_since(std::time::UNIX_EPOCH)
+                    .map_or(0.0, |d| d.as_secs_f64()),
+                remote_control: self.remote_control,
+            },
+        };
+        let reg = exposition::registry(&self.robot, exporter);
+        let addr = server.local_addr();
+        let h = server.spawn(Arc::new(move |accept: Option<&str>| exposition::render(&reg, accept)))?;
+        crate::log_info!("metrics on http://{addr}/metrics");
+        if !addr.ip().is_loopback() {
+            crate::log_notice!(
+                "metrics listen on {addr}, beyond this host's loopback: anyone who reaches it can read them (read-only)"
             );
-            let _ = notify(&format!("STATUS={st}\n"));
-            last_status = std::time::Instant::now();
         }
-        while let Ok(Some(r)) = control_sub.receive() {
-            control_tally.local.fetch_add(1, Ordering::Relaxed);
+        Ok(h)
+    }
+
+    /// Supervises until the control thread ends (a stop, the duration, or an error): passes
+    /// `stop` on, and each turn pings the watchdog, updates systemd's status, forwards requests,
+    /// publishes the status and takes the metrics handed over (waiting up to 100 ms for them).
+    fn run(&mut self, run: &Running, stop: &std::sync::atomic::AtomicBool, intervals: &mut Intervals, quiet: bool) {
+        let shared = &run.shared;
+        let started = std::time::Instant::now();
+        let mut last_beat = 0;
+        loop {
+            if stop.load(Ordering::Relaxed) {
+                shared.stop.store(true, Ordering::Relaxed);
+            }
+            if run.handle.is_finished() {
+                break;
+            }
+            self.ping_watchdog(shared);
+            self.systemd_status(shared);
+            self.forward_requests(shared);
+            if self.last_status_pub.elapsed() >= Duration::from_millis(100) {
+                self.publish_status(run);
+                self.last_status_pub = std::time::Instant::now();
+            }
+            let wait = if self.watchdog {
+                self.ping_every.min(Duration::from_millis(100))
+            } else {
+                Duration::from_millis(100)
+            };
+            if let Ok(mut m) = run.full_rx.recv_timeout(wait) {
+                intervals.write(&m);
+                self.total.add(&m);
+                if self.metrics_handle.is_some()
+                    && let Ok(mut h) = self.histograms.lock()
+                {
+                    h.add(&m);
+                }
+                m.reset();
+                let _ = run.spare_tx.try_send(m);
+                let beat = shared.heartbeat.load(Ordering::Acquire);
+                if !quiet {
+                    crate::log_info!(
+                        "{:.0} s, {} cycles (+{}), {} misses, state {}",
+                        started.elapsed().as_secs_f64(),
+                        shared.cycles.load(Ordering::Relaxed),
+                        beat - last_beat,
+                        shared.misses.load(Ordering::Relaxed),
+                        shared.lifecycle().name()
+                    );
+                }
+                last_beat = beat;
+            }
+        }
+    }
+
+    /// systemd's WATCHDOG=1, every half watchdog period, only while the loop is alive and
+    /// deadlines hold.
+    fn ping_watchdog(&mut self, shared: &Shared) {
+        if !self.watchdog || self.last_ping.elapsed() < self.ping_every {
+            return;
+        }
+        let alive = shared.alive.load(Ordering::Acquire);
+        let deadlines_hold = shared.cause.load(Ordering::Relaxed) != safety::FaultCause::DeadlineMisses as u32;
+        if alive != self.last_alive && deadlines_hold {
+            let _ = notify("WATCHDOG=1\n");
+        }
+        self.last_alive = alive;
+        self.last_ping = std::time::Instant::now();
+    }
+
+    /// systemd's STATUS= line, once a second: state, cycles, misses, faults.
+    fn systemd_status(&mut self, shared: &Shared) {
+        if self.last_status.elapsed() < Duration::from_secs(1) {
+            return;
+        }
+        let st = format!(
+            "state {}, {} cycles, {} deadline misses, {} faults",
+            shared.lifecycle().name(),
+            shared.cycles.load(Ordering::Relaxed),
+            shared.misses.load(Ordering::Relaxed),
+            shared.faults.load(Ordering::Relaxed)
+        );
+        let _ = notify(&format!("STATUS={st}\n"));
+        self.last_status = std::time::Instant::now();
+    }
+
+    /// Local requests into the mailbox; remote ones too with `[service] remote_control =
+    /// true`, else refused (warned at the 1st, 2nd, 4th, … refusal).
+    fn forward_requests(&mut self, shared: &Shared) {
+        while let Ok(Some(r)) = self.control_sub.receive() {
+            self.control_tally.local.fetch_add(1, Ordering::Relaxed);
             shared.post(rt_loop::Request::from_u32(r.command));
         }
-        while let Ok(Some(r)) = remote_sub.receive() {
-            if remote_control {
-                control_tally.remote_forwarded.fetch_add(1, Ordering::Relaxed);
+        while let Ok(Some(r)) = self.remote_sub.receive() {
+            if self.remote_control {
+                self.control_tally.remote_forwarded.fetch_add(1, Ordering::Relaxed);
                 shared.post(rt_loop::Request::from_u32(r.command));
             } else {
-                let refused = control_tally.remote_refused.fetch_add(1, Ordering::Relaxed) + 1;
+                let refused = self.control_tally.remote_refused.fetch_add(1, Ordering::Relaxed) + 1;
                 if refused.is_power_of_two() {
                     crate::log_warn!(
-                        "refused a lifecycle request from another host (rmc/{robot}/remote-control; {refused} so far): remote control needs [service] remote_control = true"
+                        "refused a lifecycle request from another host (rmc/{}/remote-control; {refused} so far): remote control needs [service] remote_control = true",
+                        self.robot
                     );
                 }
             }
         }
-        if last_status_pub.elapsed() >= Duration::from_millis(100) {
-            let r = total.get(metrics::Metric::Response);
-            let q = |x: f64| if r.is_empty() { 0 } else { r.value_at_quantile(x) };
-            let msg = rmc_ipc_types::DaemonStatus {
-                stamp_ns: rmc_rt::now_ns(),
-                cycles: shared.cycles.load(Ordering::Relaxed),
-                deadline_misses: shared.misses.load(Ordering::Relaxed),
-                faults: shared.faults.load(Ordering::Relaxed),
-                last_seq: shared.last_seq.load(Ordering::Relaxed),
-                response_ns: [q(0.5), q(0.99), q(0.999), r.max()],
-                e_norm: f64::from_bits(shared.e_norm.load(Ordering::Relaxed)),
-                envelope: f64::from_bits(shared.envelope.load(Ordering::Relaxed)),
-                state: shared.lifecycle.load(Ordering::Relaxed),
-                fault_cause: shared.cause.load(Ordering::Relaxed),
-                fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
-                cpu: grant.cpu.map_or(-1, |c| c as i32),
-                realtime_granted: granted as u32,
-                joint_count: s.model.dof() as u32,
-                pid: std::process::id(),
-                reserved: 0,
-                started_ns,
-                boot_id,
-                host,
-                remote_control: remote_control as u32,
-                remote_refused: control_tally.remote_refused.load(Ordering::Relaxed).min(u32::MAX as u64) as u32,
-            };
-            let _ = status_pub.send_copy(msg);
-            last_status_pub = std::time::Instant::now();
+    }
+
+    /// The [`rmc_ipc_types::DaemonStatus`] on `rmc/<robot>/status`.
+    fn publish_status(&self, run: &Running) {
+        let (shared, grant) = (&run.shared, &run.grant);
+        let r = self.total.get(metrics::Metric::Response);
+        let q = |x: f64| if r.is_empty() { 0 } else { r.value_at_quantile(x) };
+        let msg = rmc_ipc_types::DaemonStatus {
+            stamp_ns: rmc_rt::now_ns(),
+            cycles: shared.cycles.load(Ordering::Relaxed),
+            deadline_misses: shared.misses.load(Ordering::Relaxed),
+            faults: shared.faults.load(Ordering::Relaxed),
+            last_seq: shared.last_seq.load(Ordering::Relaxed),
+            response_ns: [q(0.5), q(0.99), q(0.999), r.max()],
+            e_norm: f64::from_bits(shared.e_norm.load(Ordering::Relaxed)),
+            envelope: f64::from_bits(shared.envelope.load(Ordering::Relaxed)),
+            state: shared.lifecycle.load(Ordering::Relaxed),
+            fault_cause: shared.cause.load(Ordering::Relaxed),
+            fifo_priority: grant.fifo_priority.unwrap_or(0) as u32,
+            cpu: grant.cpu.map_or(-1, |c| c as i32),
+            realtime_granted: run.granted as u32,
+            joint_count: self.joint_count,
+            pid: std::process::id(),
+            reserved: 0,
+            started_ns: self.started_ns,
+            boot_id: self.boot_id,
+            host: self.host,
+            remote_control: self.remote_control as u32,
+            remote_refused: self.control_tally.remote_refused.load(Ordering::Relaxed).min(u32::MAX as u64) as u32,
+        };
+        let _ = self.status_pub.send_copy(msg);
+    }
+}
+
+/// What the run left: the control thread's counters, every metric, the fault history, the
+/// certificate's description, the CPU's isolation, the recording writer.
+struct RunEnds {
+    counters: Counters,
+    total: Metrics,
+    fault_history: Option<Box<rt_loop::History>>,
+    certificate_json: Value,
+    isolation: rmc_rt::budget::CpuIsolation,
+    writer: Option<std::thread::JoinHandle<Result<u64>>>,
+    /// The control thread's CPU (as asked).
+    cpu: usize,
+}
+
+/// The summary (`serve-summary.json`) and, with `--out`, the files: every metric's `.hgrm`
+/// and the summary.
+fn finish(
+    setup: &Setup,
+    shared: &Shared,
+    grant: &rmc_rt::RealtimeGrant,
+    granted: bool,
+    sup: &Supervisor,
+    ends: RunEnds,
+    opts: &ServeOptions,
+) -> Result<ServeReport> {
+    let summary = summary_json(setup, shared, grant, granted, sup, &ends)?;
+    let n_joints = setup.s.model.dof();
+    let RunEnds { total, fault_history, writer, .. } = ends;
+    let rows = match writer {
+        Some(w) => Some(w.join().map_err(|_| anyhow!("the record writer panicked"))??),
+        None => None,
+    };
+    let mut summary = summary;
+    if let Some(r) = rows {
+        summary["recorded_cycles"] = json!(r);
+    }
+    if let Some(h) = &fault_history {
+        summary["fault_last_states"] = json!(h.iter().filter(|r| r.stamp_ns > 0).map(|r| json!({"seq": r.seq, "state": r.state, "q": &r.q[..n_joints], "qd": &r.qd[..n_joints], "tau": &r.tau[..n_joints]})).collect::<Vec<_>>());
+    }
+    if let Some(dir) = &opts.out {
+        std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
+        for (i, name) in NAMES.iter().enumerate() {
+            std::fs::write(dir.join(format!("{name}.hgrm")), hgrm(&total.h[i]))?;
         }
-        let wait = if watchdog { ping_every.min(Duration::from_millis(100)) } else { Duration::from_millis(100) };
-        if let Ok(mut m) = full_rx.recv_timeout(wait) {
-            let now = std::time::Instant::now();
-            if let Some(log) = hlog.as_mut() {
-                let start = last_interval.duration_since(started);
-                let dur = now.duration_since(last_interval);
-                for (h, tag) in m.h.iter().zip(&tags) {
-                    if !h.is_empty() {
-                        let _ = log.write_histogram(h, start, dur, Some(*tag));
-                    }
-                }
-            }
-            last_interval = now;
-            total.add(&m);
-            if metrics_handle.is_some()
-                && let Ok(mut h) = histograms.lock()
-            {
-                h.add(&m);
-            }
-            m.reset();
-            let _ = spare_tx.try_send(m);
-            let beat = shared.heartbeat.load(Ordering::Acquire);
-            if !opts.quiet {
-                crate::log_info!(
-                    "{:.0} s, {} cycles (+{}), {} misses, state {}",
-                    started.elapsed().as_secs_f64(),
-                    shared.cycles.load(Ordering::Relaxed),
-                    beat - last_beat,
-                    shared.misses.load(Ordering::Relaxed),
-                    shared.lifecycle().name()
-                );
-            }
-            last_beat = beat;
-        }
+        std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
     }
-    if let Some(h) = metrics_handle {
-        h.stop();
-    }
-    let (counters, rest, fault_history) = handle
-        .join()
-        .map_err(|_| anyhow!("the control thread panicked"))?
-        .ok_or_else(|| anyhow!("the control thread stopped early"))?;
-    if let Some(log) = hlog.as_mut() {
-        let now = std::time::Instant::now();
-        for (h, tag) in rest.h.iter().zip(&tags) {
-            if !h.is_empty() {
-                let _ = log.write_histogram(
-                    h,
-                    last_interval.duration_since(started),
-                    now.duration_since(last_interval),
-                    Some(*tag),
-                );
-            }
-        }
-    }
-    drop(hlog);
-    total.add(&rest);
-    while let Ok(m) = full_rx.try_recv() {
-        total.add(&m);
-    }
+    Ok(ServeReport { summary, code: 0 })
+}
+
+/// The run's summary as JSON, built here in one piece. Longer than 80 lines: it is one
+/// literal, a line per field.
+fn summary_json(
+    setup: &Setup,
+    shared: &Shared,
+    grant: &rmc_rt::RealtimeGrant,
+    granted: bool,
+    sup: &Supervisor,
+    ends: &RunEnds,
+) -> Result<Value> {
+    let (s, robot, law_name, timing, budget) = (&setup.s, &setup.robot, setup.law_name, &setup.timing, setup.budget);
+    let p = s.plant();
+    let RunEnds { counters, total, certificate_json, isolation, cpu, .. } = ends;
+    let (cpu, isolation) = (*cpu, *isolation);
+    let (control_tally, remote_control) = (&sup.control_tally, sup.remote_control);
     let lifecycle = shared.lifecycle().name();
     let cause = safety::FaultCause::from_u32(shared.cause.load(Ordering::Relaxed));
     let mut metrics_json = serde_json::Map::new();
@@ -705,25 +1026,7 @@ pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> R
         },
         "realtime": {"fifo_priority": grant.fifo_priority, "cpu": grant.cpu, "memory_locked": grant.memory_locked, "cpu_dma_latency_zero": grant.cpu_dma_latency_zero, "refusals": grant.refusals},
     });
-    let rows = match writer {
-        Some(w) => Some(w.join().map_err(|_| anyhow!("the record writer panicked"))??),
-        None => None,
-    };
-    let mut summary = summary;
-    if let Some(r) = rows {
-        summary["recorded_cycles"] = json!(r);
-    }
-    if let Some(h) = &fault_history {
-        summary["fault_last_states"] = json!(h.iter().filter(|r| r.stamp_ns > 0).map(|r| json!({"seq": r.seq, "state": r.state, "q": &r.q[..n_joints], "qd": &r.qd[..n_joints], "tau": &r.tau[..n_joints]})).collect::<Vec<_>>());
-    }
-    if let Some(dir) = &opts.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("--out {}", dir.display()))?;
-        for (i, name) in NAMES.iter().enumerate() {
-            std::fs::write(dir.join(format!("{name}.hgrm")), hgrm(&total.h[i]))?;
-        }
-        std::fs::write(dir.join("serve-summary.json"), serde_json::to_string_pretty(&summary)?)?;
-    }
-    Ok(ServeReport { summary, code: 0 })
+    Ok(summary)
 }
 
 /// This host's identity for the status: its boot id (`/proc/sys/kernel/random/boot_id` as 16
