@@ -159,11 +159,11 @@ pub fn check_config_ownership(s: &Scenario, allow: bool) -> Result<()> {
 
 /// Runs the daemon until stopped; `stop` may be set by the caller (signal handlers).
 ///
-/// The steps, in order: [`prepare`] (scenario, overrides, output folder, metrics address),
-/// [`build_loop`] (memory lock, law, certificate, the loop's configuration), [`start`] (the
-/// recording writer, the control thread, its start-up verdict), [`announce`], the
-/// [`Supervisor`] (systemd, status, requests, metrics, until the control thread ends), and
-/// [`finish`] (the summary and the `--out` files).
+/// The steps, in order: `prepare` (scenario, overrides, output folder, metrics address),
+/// `build_loop` (memory lock, law, certificate, the loop's configuration), `start` (the
+/// recording writer, the control thread, its start-up verdict), `announce`, the
+/// `Supervisor` (systemd, status, requests, metrics, until the control thread ends), and
+/// `finish` (the summary and the `--out` files).
 pub fn serve(opts: &ServeOptions, stop: Arc<std::sync::atomic::AtomicBool>) -> Result<ServeReport> {
     let mut setup = prepare(opts)?;
     let built = build_loop(&setup, opts)?;

@@ -7,7 +7,7 @@
 //! bounded ring, counters through relaxed atomics ([`Shared`]); requests arrive through an
 //! atomic mailbox ([`Request`]).
 //!
-//! **One cycle** ([`ControlLoop::run`], then [`ControlLoop::answer`]), in this order:
+//! **One cycle** ([`ControlLoop::run`], then its `answer`), in this order:
 //!
 //! | phase | function | what |
 //! |---|---|---|
@@ -979,8 +979,8 @@ impl ControlLoop {
     }
 
     /// Runs until stopped (or `duration`); returns the counters. Each turn of the loop is one
-    /// cycle: [`Self::event_cycle`] or [`Self::periodic_cycle`], after the checks that end the
-    /// loop ([`Self::stop_due`], [`Self::out_of_time`]).
+    /// cycle: `event_cycle` or `periodic_cycle`, after the checks that end the
+    /// loop (`stop_due`, `out_of_time`).
     pub fn run(&mut self) -> Counters {
         let marks = RunMarks::take();
         let start = now_ns();

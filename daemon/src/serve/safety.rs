@@ -25,7 +25,7 @@ impl Lifecycle {
             Lifecycle::Fault => "fault",
         }
     }
-    /// From its number (as in the status message and [`super::rt_loop::Shared::lifecycle`]);
+    /// From its number (as in the status message and the `lifecycle` of [`super::rt_loop::Shared`]);
     /// a number past the last state reads as `Fault`.
     pub fn from_u32(v: u32) -> Lifecycle {
         match v {
