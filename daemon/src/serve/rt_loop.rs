@@ -1192,3 +1192,35 @@ impl ControlLoop {
         std::mem::take(&mut self.metrics)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::metrics::{Metric, NAMES};
+    use super::super::safety::Lifecycle;
+    use super::Request;
+
+    #[test]
+    fn requests_keep_their_numbers_and_unknown_ones_are_none() {
+        for r in [Request::None, Request::Activate, Request::Deactivate, Request::Reset] {
+            assert_eq!(Request::from_u32(r.as_u32()), r);
+        }
+        assert_eq!(Request::Activate.as_u32(), 1, "the wire's ControlRequest::command: 1 activate");
+        assert_eq!(Request::Reset.as_u32(), 3);
+        assert_eq!(Request::from_u32(99), Request::None);
+    }
+
+    #[test]
+    fn states_and_metrics_are_named_in_one_place() {
+        let names: Vec<&str> = Lifecycle::ALL.iter().map(|l| l.name()).collect();
+        assert_eq!(names, ["inactive", "active", "fault"]);
+        for l in Lifecycle::ALL {
+            assert_eq!(Lifecycle::from_u32(l as u32), l);
+        }
+        assert_eq!(Lifecycle::from_u32(7), Lifecycle::Fault, "past the last state reads as fault");
+        for (i, m) in Metric::ALL.iter().enumerate() {
+            assert_eq!(*m as usize, i);
+            assert_eq!(m.name(), NAMES[i]);
+        }
+        assert_eq!(Metric::Response.name(), "response");
+    }
+}
