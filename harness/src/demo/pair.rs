@@ -165,7 +165,7 @@ fn progress_line(label: &str, done_s: f64, total_s: f64, st: Option<&DaemonStatu
     match st {
         None => s += "  waiting for the daemon (certificate, ports)…",
         Some(st) => {
-            let state = ["inactive", "active", "fault"].get(st.state as usize).copied().unwrap_or("?");
+            let state = rmcd::serve::safety::Lifecycle::ALL.get(st.state as usize).map_or("?", |l| l.name());
             s += &format!("  cycles {}  misses {}  {state}", st.cycles, st.deadline_misses);
             if st.e_norm.is_finite() {
                 s += &format!("  ‖e‖ {:.2e} rad", st.e_norm);
