@@ -169,7 +169,7 @@ fn open_channel<T: fmt::Debug + ZeroCopySend>(
 /// For a root process: whether the robot's services were created by another user, whose
 /// processes could not open the `rw-------` files root creates next to them (root's ports
 /// would never connect). The static files are `<root>/services/<prefix><hash>.service`.
-fn foreign_services(hashes: &[&str]) -> Result<(), PortError> {
+fn foreign_services(robot: &str, hashes: &[&str]) -> Result<(), PortError> {
     let me = crate::access::Identity::current();
     if me.uid != 0 {
         return Ok(());
@@ -180,9 +180,7 @@ fn foreign_services(hashes: &[&str]) -> Result<(), PortError> {
         .filter_map(|h| crate::access::Entry::of(&root.join("services").join(format!("{prefix}{h}.service"))))
         .collect();
     match crate::access::foreign_owner(&entries, &me) {
-        Some(owner) => {
-            Err(PortError::PermissionDenied { service: "the robot's services".into(), owner: Box::new(owner) })
-        }
+        Some(owner) => Err(PortError::PermissionDenied { service: format!("rmc/{robot}"), owner: Box::new(owner) }),
         None => Ok(()),
     }
 }
@@ -214,12 +212,15 @@ impl RobotServices {
                 buffer: qos::COMMAND_BUFFER,
             },
         )?;
-        foreign_services(&[
-            state.service_hash().as_str(),
-            state_event.service_hash().as_str(),
-            command.service_hash().as_str(),
-            command_event.service_hash().as_str(),
-        ])?;
+        foreign_services(
+            robot,
+            &[
+                state.service_hash().as_str(),
+                state_event.service_hash().as_str(),
+                command.service_hash().as_str(),
+                command_event.service_hash().as_str(),
+            ],
+        )?;
         Ok(RobotServices { node, state, state_event, command, command_event, robot: robot.to_string() })
     }
 
