@@ -366,14 +366,19 @@ pub fn percentiles(path: &Path, title: &str, y_label: &str, dists: &[Distributio
         .map_err(err(path))?;
     for (i, d) in dists.iter().enumerate() {
         let col = color(i);
+        // Clipped to the plot area in (log₁₀ x, log₁₀ y), where the lines are straight: a
+        // quantile past 99.9999 % lies right of the axis's last decade.
         let pts: Vec<(f64, f64)> = d
             .points
             .iter()
             .filter(|p| p.0 < 1.0 && p.1 > 0.0 && p.1.is_finite())
-            .map(|p| (1.0 / (1.0 - p.0), p.1))
+            .map(|p| ((1.0 / (1.0 - p.0)).log10(), p.1))
             .collect();
+        let parts = clip_to_area(&pts, (0.0, x_hi.log10()), (ylo, yhi), true);
+        let style = col.stroke_width(2);
+        let unlog = |part: Vec<(f64, f64)>| part.into_iter().map(|(x, y)| (10f64.powf(x), y)).collect::<Vec<_>>();
         chart
-            .draw_series(LineSeries::new(pts, col.stroke_width(2)))
+            .draw_series(parts.into_iter().map(|part| PathElement::new(unlog(part), style)))
             .map_err(err(path))?
             .label(d.label.clone())
             .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], col.stroke_width(3)));
