@@ -113,6 +113,7 @@ fn another_users_shared_memory_is_named() {
     let other = rmc_ipc_types::access::user_name(OTHER_UID).unwrap_or_else(|| format!("#{OTHER_UID}"));
     let base = std::env::temp_dir().join(format!("rmc-foreign-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&base);
+    let _cleanup = Cleanup(base.clone());
     let robot = format!("foreign{}", std::process::id());
 
     // Root holds the robot: the other user is told whose memory it is.
@@ -133,5 +134,24 @@ fn another_users_shared_memory_is_named() {
     // One user on both sides: no complaint.
     let d = domain(&base, "s");
     assert_eq!(meet(&d, None, None, &robot), "OPENED");
-    let _ = std::fs::remove_dir_all(&base);
+}
+
+/// Removes the test's folder and what its three domains leave in `/dev/shm` (iceoryx2 keeps a
+/// 16-byte `global_mgmt` segment per prefix), also when an assertion failed. No process of
+/// those domains is left by then.
+struct Cleanup(PathBuf);
+
+impl Drop for Cleanup {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+        let prefix = format!("rmcf{}", std::process::id());
+        if let Ok(rd) = std::fs::read_dir("/dev/shm") {
+            for e in rd.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.strip_prefix(&prefix).is_some_and(|r| r.starts_with(['r', 'u', 's'])) {
+                    let _ = std::fs::remove_file(e.path());
+                }
+            }
+        }
+    }
 }
