@@ -3,17 +3,23 @@
 //! - [`ServeSummary`]: `rmcd serve --out DIR` → `DIR/serve-summary.json`;
 //! - [`SimSummary`]: `rmc-sim --summary FILE`;
 //! - [`SoakSummary`]: `rmc soak` → `soak-summary.json` (and `--json`);
-//! - [`CampaignSummary`]: `rmc campaign --json`.
+//! - [`CampaignSummary`]: `rmc campaign --json`;
+//! - [`DemoSummary`], [`DemoComparison`] ([`DemoFile`], either): `rmc demo` → `summary.json`.
 //!
 //! The JSON keys are the documented ones (README); a value that is not finite is written as
 //! `null` (serde_json's rule for `f64`), hence the `Option<f64>` where a reader must expect it.
 //! Depends on serde only, so that every end (daemon, plant, harness, tests) can use it.
 use serde::{Deserialize, Serialize};
 
+mod demo;
 mod serve;
 mod sim;
 mod soak;
 
+pub use demo::{
+    CertificateSummary, DemoCertificate, DemoComparison, DemoEffort, DemoFile, DemoLatency, DemoRealtime, DemoSummary,
+    Gains, Units,
+};
 pub use serve::{
     Allocations, CertificateRef, ControlRequests, DedicatedCore, FaultState, PageFaults, RtBudgetSummary, ServeMetrics,
     ServeSummary, Stalls, WaitOutcomes,

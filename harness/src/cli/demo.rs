@@ -79,7 +79,7 @@ pub fn run(a: &DemoArgs) -> Result<bool> {
     }
     let out = rmc_harness::demo::run_demo(&opts, stop)?;
     if a.json {
-        println!("{}", out.summary);
+        println!("{}", serde_json::to_string(&out.summary)?);
     } else {
         println!("{}", out.report);
     }

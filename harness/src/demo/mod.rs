@@ -9,7 +9,7 @@ pub mod report;
 
 use anyhow::{Context, Result, anyhow};
 use rmc_config::{LawName, Scenario};
-use serde_json::{Value, json};
+use rmc_summary::{DemoComparison, DemoFile, DemoSummary};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -40,7 +40,7 @@ pub struct DemoOptions {
 #[derive(Debug)]
 pub struct DemoOutcome {
     /// `summary.json` of the top folder.
-    pub summary: Value,
+    pub summary: DemoFile,
     /// The report, as printed.
     pub report: String,
     /// No run left the certified envelope, and none failed to keep up (faults).
@@ -60,7 +60,7 @@ fn one_run(
     dir: &Path,
     label: &str,
     stop: &Arc<AtomicBool>,
-) -> Result<(Value, String, analysis::Tracking)> {
+) -> Result<(DemoSummary, String, analysis::Tracking)> {
     let period = s.plant().period_s;
     let pair_opts = pair::PairOptions {
         config: o.config.clone(),
@@ -142,22 +142,20 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
     // A run is fine without envelope violations and faults; the certified law's run also
     // without chatter or saturation (a limit cycle is never good tracking).
     let ok = runs.iter().all(|(_, sum, _, _)| {
-        sum["envelope_violations"].as_u64() == Some(0)
-            && sum["faults"].as_u64() == Some(0)
-            && (sum["certificate"]["applies_to_this_law"] != true || sum["effort"]["smooth"] == true)
+        sum.envelope_violations == 0 && sum.faults == 0 && (!sum.certificate.applies_to_this_law || sum.effort.smooth)
     });
     if runs.len() == 1 && o.compare.is_empty() {
         let (_, sum, md, _) = runs.pop().expect("one run");
-        return Ok(DemoOutcome { summary: sum, report: md, ok });
+        return Ok(DemoOutcome { summary: DemoFile::One(Box::new(sum)), report: md, ok });
     }
     // The comparison: a table, an overlaid error plot, and every run's summary.
     let md = comparison_table(o, &s, &certs, &runs);
     if !o.no_plots {
         compare_plot(o, &s, &certs, &runs)?;
     }
-    let summary = json!({
-        "laws": runs.iter().map(|r| r.0.clone()).collect::<Vec<_>>(),
-        "runs": runs.iter().map(|r| (r.0.clone(), r.1.clone())).collect::<serde_json::Map<_, _>>(),
+    let summary = DemoFile::Compare(DemoComparison {
+        laws: runs.iter().map(|r| r.0.clone()).collect(),
+        runs: runs.iter().map(|r| (r.0.clone(), r.1.clone())).collect(),
     });
     std::fs::write(o.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
     std::fs::write(o.out.join("report.md"), &md)?;
@@ -165,7 +163,7 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
 }
 
 /// One run of the demo: its law's name, its `summary.json`, its report and its tracking.
-type RunOutcome = (String, Value, String, analysis::Tracking);
+type RunOutcome = (String, DemoSummary, String, analysis::Tracking);
 
 /// The comparison's report: the scenario, one row per law (errors, torques, effort, envelope,
 /// misses, latency), the certificate and where the pictures are.
@@ -173,29 +171,20 @@ fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certific
     let mut md = format!("# rmc demo — {} laws compared on {}\n\n", runs.len(), s.model.name());
     md += &report::scenario_paragraph(s, "each of the laws below", o.duration_s, None);
     md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | chatter / saturation | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|---|\n";
-    let max_of =
-        |v: &Value| v.as_array().map(|a| a.iter().filter_map(Value::as_f64).fold(0.0, f64::max)).unwrap_or(f64::NAN);
+    let max_of = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
     for (name, sum, _, _) in runs {
         let _ = writeln!(
             md,
             "| {name} | {:.3e} | {:.3e} | {:.2} | {:.2} | {} | {} | {} | {:.1} | {:.1} |",
-            sum["rms_error"].as_f64().unwrap_or(f64::NAN),
-            sum["max_error_settled"].as_f64().unwrap_or(f64::NAN),
-            max_of(&sum["torque_peak"]),
-            max_of(&sum["torque_rms"]),
-            if sum["effort"]["smooth"] == true {
-                "smooth".to_string()
-            } else {
-                sum["effort"]["verdict"].as_str().unwrap_or("?").to_string()
-            },
-            if sum["envelope_checks"].as_u64().unwrap_or(0) > 0 {
-                sum["envelope_violations"].to_string()
-            } else {
-                "not certified".into()
-            },
-            sum["deadline_misses"],
-            sum["response_us"]["p99"].as_f64().unwrap_or(f64::NAN),
-            sum["rtt_us"]["p99"].as_f64().unwrap_or(f64::NAN),
+            sum.rms_error,
+            sum.max_error_settled,
+            max_of(&sum.torque_peak),
+            max_of(&sum.torque_rms),
+            if sum.effort.smooth { "smooth" } else { &sum.effort.verdict },
+            if sum.envelope_checks > 0 { sum.envelope_violations.to_string() } else { "not certified".into() },
+            sum.deadline_misses,
+            sum.response_us.p99.unwrap_or(f64::NAN),
+            sum.rtt_us.p99.unwrap_or(f64::NAN),
         );
     }
     match certs.best() {

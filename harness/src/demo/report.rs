@@ -6,8 +6,10 @@ use rmc_config::Scenario;
 use rmc_control::effort::Effort;
 use rmc_dynamics::JointKind;
 use rmc_plots::{Bin, Chart, Distribution, Scale, Series};
-use rmc_summary::{Percentiles, Realtime};
-use serde_json::{Value, json};
+use rmc_summary::{
+    CertificateSummary, DemoCertificate, DemoEffort, DemoLatency, DemoRealtime, DemoSummary, Gains, Realtime, Units,
+};
+use serde_json::Value;
 use std::fmt::Write as _;
 use std::path::Path;
 
@@ -48,81 +50,100 @@ fn units(s: &Scenario) -> Vec<(&'static str, &'static str)> {
         .collect()
 }
 
-/// The percentiles the demo's summary carries: p50, p99, p999, p9999, max and the count.
-fn pick(v: &Percentiles) -> Value {
-    json!({"p50": v.p50, "p99": v.p99, "p999": v.p999, "p9999": v.p9999, "max": v.max, "count": v.count})
+/// The certificate a run is judged by: the best feasible one, with the scenario's gains.
+fn certificate(r: &Run) -> DemoCertificate {
+    let best = r.certs.best();
+    let g = rmcd::setup::gains(r.scenario);
+    DemoCertificate {
+        name: best.map(|b| b.name.to_string()),
+        feasible: best.is_some(),
+        guaranteed: best.is_some_and(|b| b.guaranteed),
+        sampled_data: best.is_some_and(|b| b.sampled_data),
+        applies_to_this_law: r.certified,
+        e_bound_rad: best.map(|b| b.e_bound),
+        es_bound_rad_per_s: best.map(|b| b.es_bound),
+        gains: Gains { k_a: g.list(&g.k_a), k_c: g.list(&g.k_c), mu: g.list(&g.mu) },
+        notes: best.map(|b| b.notes.clone()).unwrap_or_default(),
+    }
+}
+
+/// One certificate tried, its bounds `None` where not finite.
+fn certificate_summary(c: &rmc_control::certificate::Summary) -> CertificateSummary {
+    let num = |x: f64| x.is_finite().then_some(x);
+    CertificateSummary {
+        name: c.name.to_string(),
+        feasible: c.feasible,
+        guaranteed: c.guaranteed,
+        e_bound: num(c.e_bound),
+        es_bound: num(c.es_bound),
+        sampled_data: c.sampled_data,
+        torque_limits_ok: c.torque_limits_ok,
+        tube_radius: c.tube_radius.clone(),
+        notes: c.notes.clone(),
+    }
+}
+
+/// Chatter and saturation after settling, joints 1-based.
+fn effort(e: &Effort) -> DemoEffort {
+    DemoEffort {
+        saturated_fraction: e.saturated.clone(),
+        increment_flip_rate: e.flip_rate.clone(),
+        chattering_joints: e.chattering().iter().map(|i| i + 1).collect(),
+        saturating_joints: e.saturating().iter().map(|i| i + 1).collect(),
+        smooth: e.smooth(),
+        verdict: e.verdict(),
+        cycles: e.cycles,
+    }
 }
 
 /// `summary.json` of one run.
-pub fn summary(r: &Run, dir: &Path) -> Value {
+pub fn summary(r: &Run, dir: &Path) -> DemoSummary {
     let t = r.tracking;
     let (serve, sim) = (&r.pair.serve, &r.pair.sim);
-    let best = r.certs.best();
-    let cert_ok = best.is_some();
-    let g = rmcd::setup::gains(r.scenario);
-    let e = r.effort;
-    json!({
-        "law": r.law,
-        "scenario": r.scenario.origin,
-        "robot_model": r.scenario.model.name(),
-        "joints": r.scenario.model.joint_names(),
-        "duration_s": r.duration_s,
-        "wall_s": r.pair.wall_s,
-        "interrupted": r.pair.interrupted,
-        "period_us": r.scenario.plant().period_s * 1e6,
-        "deadline_us": r.scenario.deadline_s * 1e6,
-        "certificate": {
-            "name": best.map(|b| b.name),
-            "feasible": cert_ok,
-            "guaranteed": best.is_some_and(|b| b.guaranteed),
-            "sampled_data": best.is_some_and(|b| b.sampled_data),
-            "applies_to_this_law": r.certified,
-            "e_bound_rad": best.map(|b| b.e_bound),
-            "es_bound_rad_per_s": best.map(|b| b.es_bound),
-            "gains": {"k_a": g.list(&g.k_a), "k_c": g.list(&g.k_c), "mu": g.list(&g.mu)},
-            "notes": best.map(|b| b.notes.clone()).unwrap_or_default(),
-        },
-        "certificates": r.certs.summaries.iter().map(rmcd::setup::summary_json).collect::<Vec<_>>(),
-        "e_bound": if r.certified { json!(best.map(|b| b.e_bound)) } else { Value::Null },
-        "effort": {
-            "saturated_fraction": e.saturated,
-            "increment_flip_rate": e.flip_rate,
-            "chattering_joints": e.chattering().iter().map(|i| i + 1).collect::<Vec<_>>(),
-            "saturating_joints": e.saturating().iter().map(|i| i + 1).collect::<Vec<_>>(),
-            "smooth": e.smooth(),
-            "verdict": e.verdict(),
-            "cycles": e.cycles,
-        },
-        "rms_error": t.rms,
-        "rms_error_per_joint": t.rms_per_joint,
-        "max_error_settled": t.max_settled,
-        "max_error_settled_per_joint": t.max_settled_per_joint,
-        "max_error": t.max,
-        "settle_s": t.settle_s,
-        "envelope_violations": t.envelope_violations,
-        "envelope_checks": t.envelope.len(),
-        "worst_envelope_ratio": if t.envelope.is_empty() { Value::Null } else { json!(t.worst_envelope_ratio) },
-        "torque_peak": t.torque_peak,
-        "torque_rms": t.torque_rms,
-        "cycles": serve.cycles,
-        "active_cycles": t.active_cycles,
-        "recorded_cycles": r.cycles.len(),
-        "torn_records": r.torn,
-        "plant_cycles": sim.cycles,
-        "deadline_misses": sim.misses,
-        "late_answers": sim.late,
-        "daemon_deadline_misses": serve.deadline_misses,
-        "plant_overruns": sim.plant_overruns,
-        "faults": serve.faults,
-        "fault_cause": serve.fault_cause,
-        "rtt_us": pick(&sim.rtt_us),
-        "response_us": pick(&serve.metrics.response_us),
-        "realtime_granted": serve.realtime_granted && sim.realtime.granted,
-        "realtime": {"rmcd": serve.realtime, "rmc_sim": sim.realtime},
-        "page_faults_per_cycle": serve.page_faults_per_cycle,
-        "units": {"error": "rad (m for prismatic joints)", "torque": "N·m (N)", "latency": "µs", "time": "s"},
-        "out": dir.display().to_string(),
-    })
+    DemoSummary {
+        law: r.law.to_string(),
+        scenario: r.scenario.origin.clone(),
+        robot_model: r.scenario.model.name().to_string(),
+        joints: r.scenario.model.joint_names().iter().map(|n| n.to_string()).collect(),
+        duration_s: r.duration_s,
+        wall_s: r.pair.wall_s,
+        interrupted: r.pair.interrupted,
+        period_us: r.scenario.plant().period_s * 1e6,
+        deadline_us: r.scenario.deadline_s * 1e6,
+        certificate: certificate(r),
+        certificates: r.certs.summaries.iter().map(certificate_summary).collect(),
+        e_bound: if r.certified { r.certs.best().map(|b| b.e_bound) } else { None },
+        effort: effort(r.effort),
+        rms_error: t.rms,
+        rms_error_per_joint: t.rms_per_joint.clone(),
+        max_error_settled: t.max_settled,
+        max_error_settled_per_joint: t.max_settled_per_joint.clone(),
+        max_error: t.max,
+        settle_s: t.settle_s,
+        envelope_violations: t.envelope_violations,
+        envelope_checks: t.envelope.len(),
+        worst_envelope_ratio: if t.envelope.is_empty() { None } else { Some(t.worst_envelope_ratio) },
+        torque_peak: t.torque_peak.clone(),
+        torque_rms: t.torque_rms.clone(),
+        cycles: serve.cycles,
+        active_cycles: t.active_cycles,
+        recorded_cycles: r.cycles.len(),
+        torn_records: r.torn,
+        plant_cycles: sim.cycles,
+        deadline_misses: sim.misses,
+        late_answers: sim.late,
+        daemon_deadline_misses: serve.deadline_misses,
+        plant_overruns: sim.plant_overruns,
+        faults: serve.faults,
+        fault_cause: serve.fault_cause.clone(),
+        rtt_us: DemoLatency::from(&sim.rtt_us),
+        response_us: DemoLatency::from(&serve.metrics.response_us),
+        realtime_granted: serve.realtime_granted && sim.realtime.granted,
+        realtime: DemoRealtime { rmcd: serve.realtime.clone(), rmc_sim: sim.realtime.clone() },
+        page_faults_per_cycle: serve.page_faults_per_cycle,
+        units: Units::default(),
+        out: dir.display().to_string(),
+    }
 }
 
 fn list(v: &[f64], digits: usize) -> String {
@@ -197,12 +218,12 @@ pub fn scenario_paragraph(s: &Scenario, law: &str, duration_s: f64, theta: Optio
     out
 }
 
-fn fmt_us(v: &Value) -> String {
-    v.as_f64().map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into())
+fn fmt_us(v: Option<f64>) -> String {
+    v.map(|x| format!("{x:.1}")).unwrap_or_else(|| "–".into())
 }
 
 /// `report.md` of one run.
-pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
+pub fn markdown(r: &Run, sum: &DemoSummary, theta: Option<&Value>) -> String {
     let s = r.scenario;
     let mut m = format!("# rmc demo — law `{}` on {}\n\n", r.law, s.model.name());
     m += &scenario_paragraph(s, r.law, r.duration_s, theta);
@@ -223,7 +244,7 @@ pub fn markdown(r: &Run, sum: &Value, theta: Option<&Value>) -> String {
         ("plant/truth.csv, plant/theta.json", "ground truth: the true state and the true Θ"),
         ("plant/rtt.hgrm, plant/sim-summary.json, plant/rmc-sim.log", "the plant's round trips, summary and log"),
     ] {
-        let _ = writeln!(m, "- `{}/{f}` — {what}", sum["out"].as_str().unwrap_or("."));
+        let _ = writeln!(m, "- `{}/{f}` — {what}", sum.out);
     }
     m
 }
@@ -321,38 +342,37 @@ fn tracking_section(r: &Run) -> String {
 
 /// The report's timing: cycles, misses and faults, the latency percentiles and the real-time
 /// grants of both processes.
-fn timing_section(r: &Run, sum: &Value) -> String {
+fn timing_section(r: &Run, sum: &DemoSummary) -> String {
     let s = r.scenario;
     let mut m = String::new();
     m += "\n## Timing\n\n";
     let _ = writeln!(
         m,
         "Cycles: {} answered by rmcd of {} states published by the plant; deadline misses {} (plant side: no valid torque \
-         within {:.0} µs), late answers {}, daemon-side misses {}, plant overruns (host stalls) {}; faults {}{}.\n",
-        sum["cycles"],
-        sum["plant_cycles"],
-        sum["deadline_misses"],
+         within {:.0} µs), late answers {}, daemon-side misses {}, plant overruns (host stalls) {}; faults {} ({}).\n",
+        sum.cycles,
+        sum.plant_cycles,
+        sum.deadline_misses,
         s.deadline_s * 1e6,
-        sum["late_answers"],
-        sum["daemon_deadline_misses"],
-        sum["plant_overruns"],
-        sum["faults"],
-        sum["fault_cause"].as_str().map(|c| format!(" ({c})")).unwrap_or_default()
+        sum.late_answers,
+        sum.daemon_deadline_misses,
+        sum.plant_overruns,
+        sum.faults,
+        sum.fault_cause
     );
     m += "| µs | p50 | p99 | p99.9 | p99.99 | max |\n|---|---|---|---|---|---|\n";
-    for (name, key) in [
-        ("response (rmcd: state publish → torque publish)", "response_us"),
-        ("round trip (rmc-sim: state publish → torque receipt)", "rtt_us"),
+    for (name, v) in [
+        ("response (rmcd: state publish → torque publish)", &sum.response_us),
+        ("round trip (rmc-sim: state publish → torque receipt)", &sum.rtt_us),
     ] {
-        let v = &sum[key];
         let _ = writeln!(
             m,
             "| {name} | {} | {} | {} | {} | {} |",
-            fmt_us(&v["p50"]),
-            fmt_us(&v["p99"]),
-            fmt_us(&v["p999"]),
-            fmt_us(&v["p9999"]),
-            fmt_us(&v["max"])
+            fmt_us(v.p50),
+            fmt_us(v.p99),
+            fmt_us(v.p999),
+            fmt_us(v.p9999),
+            fmt_us(v.max)
         );
     }
     let rt = |v: &Realtime, granted: bool| {
@@ -459,7 +479,7 @@ pub fn pictures(r: &Run, dir: &Path) -> Result<()> {
 }
 
 /// Writes `summary.json`, `report.md` and the pictures of one run; returns (summary, markdown).
-pub fn write_run(r: &Run, dir: &Path, plots_too: bool) -> Result<(Value, String)> {
+pub fn write_run(r: &Run, dir: &Path, plots_too: bool) -> Result<(DemoSummary, String)> {
     let theta: Option<Value> =
         std::fs::read_to_string(dir.join("plant/theta.json")).ok().and_then(|t| serde_json::from_str(&t).ok());
     let sum = summary(r, dir);
