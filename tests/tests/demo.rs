@@ -1,5 +1,6 @@
 //! `rmc demo` end to end: two real processes, the report, the pictures, and files that agree
 //! with each other.
+use rmc_summary::{DemoComparison, DemoSummary};
 use rmc_tests::{Guard, assert_answers_agree, bin, scenario_text_with};
 use serde_json::Value;
 use std::path::Path;
@@ -18,6 +19,11 @@ fn tmp(tag: &str) -> std::path::PathBuf {
 fn json(path: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// `summary.json` (or another demo summary) as its type.
+fn typed<T: serde::de::DeserializeOwned>(path: &Path) -> T {
+    serde_json::from_value(json(path)).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
 fn is_png(path: &Path) -> bool {
@@ -52,29 +58,25 @@ fn the_default_demo_writes_a_report_whose_files_agree() {
         .wait(Duration::from_secs(120));
     let stderr = String::from_utf8_lossy(&run.stderr);
     assert!(run.status.success(), "exit {:?}\n{stderr}", run.status);
-    let printed: Value = serde_json::from_slice(&run.stdout).expect("--json prints summary.json");
-    let sum = json(&out.join("summary.json"));
+    let printed: DemoSummary = serde_json::from_slice(&run.stdout).expect("--json prints summary.json");
+    let sum: DemoSummary = typed(&out.join("summary.json"));
     assert_eq!(printed, sum);
 
-    // The keys a user scripts against.
-    for k in [
-        "rms_error",
-        "max_error_settled",
-        "e_bound",
-        "envelope_violations",
-        "cycles",
-        "deadline_misses",
-        "realtime_granted",
+    // The figures a user scripts against (the type has every key; these are numbers).
+    assert!(sum.rms_error.is_finite() && sum.max_error_settled.is_finite(), "{sum:?}");
+    for (k, v) in [
+        ("p50", sum.rtt_us.p50),
+        ("p99", sum.rtt_us.p99),
+        ("p999", sum.rtt_us.p999),
+        ("p9999", sum.rtt_us.p9999),
+        ("max", sum.rtt_us.max),
     ] {
-        assert!(!sum[k].is_null(), "summary.json lacks {k}: {sum}");
-    }
-    for k in ["p50", "p99", "p999", "p9999", "max"] {
-        assert!(sum["rtt_us"][k].as_f64().is_some_and(|v| v > 0.0), "rtt_us.{k}: {}", sum["rtt_us"]);
+        assert!(v.is_some_and(|v| v > 0.0), "rtt_us.{k}: {:?}", sum.rtt_us);
     }
     // The default scenario is certified, and the run stays inside its envelope.
-    assert!(sum["certificate"]["feasible"].as_bool().unwrap() && sum["certificate"]["guaranteed"].as_bool().unwrap());
-    assert_eq!(sum["envelope_violations"], 0, "{sum}");
-    assert!(sum["max_error_settled"].as_f64().unwrap() <= sum["e_bound"].as_f64().unwrap());
+    assert!(sum.certificate.feasible && sum.certificate.guaranteed);
+    assert_eq!(sum.envelope_violations, 0, "{sum:?}");
+    assert!(sum.max_error_settled <= sum.e_bound.expect("a certified run has e_bound"));
 
     // Every file is there.
     for f in ["report.md", "error.png", "joints.png", "torques.png", "latency.png", "response_histogram.png"] {
@@ -98,28 +100,28 @@ fn the_default_demo_writes_a_report_whose_files_agree() {
     // The files agree with each other.
     let serve = json(&out.join("serve/serve-summary.json"));
     let sim = json(&out.join("plant/sim-summary.json"));
-    assert_eq!(sum["cycles"], serve["cycles"]);
-    assert_eq!(sum["deadline_misses"], sim["misses"]);
-    assert_eq!(sum["rtt_us"]["p99"], sim["rtt_us"]["p99"]);
+    assert_eq!(Some(sum.cycles), serve["cycles"].as_u64());
+    assert_eq!(Some(sum.deadline_misses), sim["misses"].as_u64());
+    assert_eq!(sum.rtt_us.p99, sim["rtt_us"]["p99"].as_f64());
     let (rms, rows) = rms_from_csv(&out.join("serve/cycles.csv"));
-    assert_eq!(sum["recorded_cycles"].as_u64().unwrap() as usize, rows);
+    assert_eq!(sum.recorded_cycles, rows);
     assert_eq!(serve["recorded_cycles"].as_u64().unwrap() as usize, rows);
-    let rms_sum = sum["rms_error"].as_f64().unwrap();
+    let rms_sum = sum.rms_error;
     assert!((rms - rms_sum).abs() <= 1e-12 * rms.max(1.0), "{rms} vs {rms_sum}");
     // The plant played 4 s at 1 kHz: every period published (a cycle) or lost to a stall of the
     // plant itself (an overrun); every answer the daemon sent reached the plant.
-    let periods = sum["plant_cycles"].as_u64().unwrap() + sum["plant_overruns"].as_u64().unwrap();
-    assert!((3999..=4001).contains(&periods), "{periods} periods in 4 s at 1 kHz: {sum}");
+    let periods = sum.plant_cycles + sum.plant_overruns;
+    assert!((3999..=4001).contains(&periods), "{periods} periods in 4 s at 1 kHz: {sum:?}");
     assert_answers_agree(&sim, &serve);
 
     // The report says the same, with units.
     let md = std::fs::read_to_string(out.join("report.md")).unwrap();
     for want in [
         format!("{rms_sum:.3e} rad"),
-        format!("**{} violations**", sum["envelope_violations"]),
+        format!("**{} violations**", sum.envelope_violations),
         "GUARANTEED".to_string(),
         "| µs | p50 | p99 | p99.9 | p99.99 | max |".to_string(),
-        format!("{:.1}", sum["rtt_us"]["p50"].as_f64().unwrap()),
+        format!("{:.1}", sum.rtt_us.p50.unwrap()),
         "Real-time scheduling: rmcd".to_string(),
         "N·m".to_string(),
     ] {
@@ -141,14 +143,14 @@ fn compare_runs_each_law_and_overlays_the_errors() {
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(run.status.success(), "exit {:?}\n{stdout}\n{}", run.status, String::from_utf8_lossy(&run.stderr));
     assert!(is_png(&out.join("compare_error.png")));
-    let sum = json(&out.join("summary.json"));
-    assert_eq!(sum["laws"], serde_json::json!(["paper", "pd-gravity"]));
+    let sum: DemoComparison = typed(&out.join("summary.json"));
+    assert_eq!(sum.laws, ["paper", "pd-gravity"]);
     for law in ["paper", "pd-gravity"] {
-        let s = json(&out.join(law).join("summary.json"));
-        assert_eq!(s["law"], law);
-        assert_eq!(sum["runs"][law], s, "the top summary carries each run's");
+        let s: DemoSummary = typed(&out.join(law).join("summary.json"));
+        assert_eq!(s.law, law);
+        assert_eq!(sum.runs[law], s, "the top summary carries each run's");
         assert!(out.join(law).join("report.md").exists() && is_png(&out.join(law).join("error.png")));
-        let row = format!("| {law} | {:.3e} |", s["rms_error"].as_f64().unwrap());
+        let row = format!("| {law} | {:.3e} |", s.rms_error);
         assert!(stdout.contains(&row), "{row} in\n{stdout}");
     }
     // The baseline is not covered by the certificate: no envelope checks, said as such.
@@ -192,14 +194,14 @@ fn periodic_trigger_at_10_khz_answers_nearly_every_state() {
         ]))
         .wait(Duration::from_secs(120));
         assert!(run.status.success(), "{wait}: exit {:?}\n{}", run.status, String::from_utf8_lossy(&run.stderr));
-        let s: Value = serde_json::from_slice(&run.stdout).unwrap();
+        let s: DemoSummary = serde_json::from_slice(&run.stdout).unwrap();
         let serve = json(&out.join("serve/serve-summary.json"));
         let sim = json(&out.join("plant/sim-summary.json"));
         let (answered, _, misses, published) = assert_answers_agree(&sim, &serve);
         let periods = published + sim["plant_overruns"].as_u64().unwrap();
-        assert!((29_999..=30_001).contains(&periods), "{wait}: 3 s at 10 kHz: {s}");
-        assert!(answered > 0, "{wait}: {s}");
-        assert_eq!(s["faults"], 0, "{wait}: {s}");
+        assert!((29_999..=30_001).contains(&periods), "{wait}: 3 s at 10 kHz: {s:?}");
+        assert!(answered > 0, "{wait}: {s:?}");
+        assert_eq!(s.faults, 0, "{wait}: {s:?}");
         assert_eq!(serve["trigger"], "periodic");
         eprintln!("periodic {wait} at 10 kHz: {answered} of {published} answered in time, {misses} misses");
         let _ = std::fs::remove_dir_all(&out);
