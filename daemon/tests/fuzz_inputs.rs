@@ -159,7 +159,9 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
                 }
             }
         }
-        assert!(t0.elapsed() < Duration::from_secs(10), "case {case} took {:?}", t0.elapsed());
+        // A hang detector, not a speed figure: a case (its certificate included) takes well
+        // under a second idle, but a debug build on a loaded 2-vCPU guest once took 10.4 s.
+        assert!(t0.elapsed() < Duration::from_secs(60), "case {case} took {:?} (a hang?)", t0.elapsed());
     }
     assert!(ok > 100 && rejected > 1000, "both outcomes exercised: {ok} accepted, {rejected} rejected");
     assert!(built_ok[1] >= 20, "certificates were computed: {built_ok:?}");

@@ -11,8 +11,15 @@ use std::time::{Duration, Instant};
 /// `cargo test --workspace` builds every binary before running tests, but a run of a single test
 /// binary (`cargo test -p rmc-tests --test reliability`) builds only what that binary needs, so the
 /// `rmcd`, `rmc-sim`, `rmc` and helpers it starts could be stale. The first call in a test process
-/// therefore runs `cargo build` of the binaries (the same profile, a no-op when fresh), once, so
-/// a stale binary is never tested.
+/// therefore runs `cargo test --workspace --no-run` (the same profile), once, so a stale binary is
+/// never tested.
+///
+/// Why that command and not `cargo build --bins -p …`: `cargo test --workspace` resolves features
+/// across the whole workspace with its dev-dependencies (`rand/os_rng`, `bitflags/std`, …), a
+/// `cargo build` of a few packages without them, so the latter rebuilt iceoryx2 and everything
+/// above it a second time (minutes in CI) after every `cargo test --workspace`. The same command
+/// as the suite's own is a no-op (under a second) when it already ran; after a single-binary run
+/// it builds the workspace's tests once.
 pub fn bin(name: &str) -> PathBuf {
     let exe = std::env::current_exe().expect("current exe");
     let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>").to_path_buf();
@@ -28,22 +35,7 @@ fn build_binaries_once(profile_dir: &std::path::Path) {
         let cargo = std::env::var_os("CARGO").unwrap_or_else(|| "cargo".into());
         let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
         let mut c = Command::new(cargo);
-        c.args([
-            "build",
-            "--quiet",
-            "--bins",
-            "-p",
-            "rmcd",
-            "-p",
-            "rmc-plant-sim",
-            "-p",
-            "rmc-harness",
-            "-p",
-            "rmc-tests",
-            "-p",
-            "rmc-benches",
-        ])
-        .args(["--manifest-path", manifest]);
+        c.args(["test", "--workspace", "--no-run", "--quiet"]).args(["--manifest-path", manifest]);
         if profile_dir.file_name().is_some_and(|p| p == "release") {
             c.arg("--release");
         }
