@@ -9,12 +9,16 @@ with Pinocchio's figures of the same run, the README's table of rmc against Pino
 table with Pinocchio's time in brackets and the ratio rmc / Pinocchio per algorithm, and checks
 the target (every ratio ≤ 0.8). ``--readme FILE``: also writes that table into FILE between the
 lines ``<!-- rmc-vs-pinocchio:start -->`` and ``<!-- rmc-vs-pinocchio:end -->``.
-``benches/dynamics_vs_pinocchio.sh`` runs both benchmarks back to back and then this.
+``--since EPOCH``: refuse criterion results older than that (the same run, not an old one).
+``--started``, ``--load-start``, ``--command``: the run's start (UTC), load average and command,
+for the note under the table. ``benches/dynamics_vs_pinocchio.sh`` runs both benchmarks back
+to back and then this with all of them.
 """
 import argparse
 import json
 import os
 import platform
+import subprocess
 import sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -34,7 +38,7 @@ COLUMNS = [
 ]
 
 
-def criterion(groups):
+def criterion(groups, since=None):
     rows, cols = {}, []
     if not os.path.isdir(ROOT):
         sys.exit(f"criterion_table.py: {ROOT} not found: run `cargo bench -p rmc-benches --bench dynamics` first")
@@ -49,6 +53,8 @@ def criterion(groups):
                 est = os.path.join(path, param, "new", "estimates.json")
                 if not os.path.exists(est):
                     continue
+                if since is not None and os.path.getmtime(est) < since:
+                    sys.exit(f"criterion_table.py: {est} is older than this run (--since): not the same run")
                 with open(est) as f:
                     rows.setdefault(group, {})[bench] = json.load(f)["median"]["point_estimate"]
                 if bench not in cols:
@@ -65,6 +71,17 @@ def cpu_model():
     except OSError:
         pass
     return platform.processor() or "?"
+
+
+def rustc():
+    try:
+        return subprocess.run(["rustc", "--version"], capture_output=True, text=True, check=True).stdout.split(" (")[0]
+    except (OSError, subprocess.CalledProcessError):
+        return "rustc ?"
+
+
+def missed(ratios):
+    return [f"{m} {b} ×{q:.2f}" for m, r in ratios.items() for b, q in r.items() if q > TARGET]
 
 
 def comparison(rows, pin):
@@ -97,8 +114,12 @@ def main():
     ap.add_argument("groups", nargs="*", help="criterion groups to print (default: all)")
     ap.add_argument("--pinocchio", help="pinocchio.json of benches/pinocchio/run.sh (the same run)")
     ap.add_argument("--readme", help="write the rmc-vs-Pinocchio table into this file between its markers")
+    ap.add_argument("--since", type=float, help="epoch seconds: criterion results must be newer")
+    ap.add_argument("--started", help="the run's start, for the note")
+    ap.add_argument("--load-start", help="the load average when the run started, for the note")
+    ap.add_argument("--command", help="the command of the run, for the note")
     a = ap.parse_args()
-    rows, cols = criterion(a.groups)
+    rows, cols = criterion(a.groups, a.since)
     print("| model | " + " | ".join(cols) + " |")
     print("|---" * (len(cols) + 1) + "|")
     for group, vals in rows.items():
@@ -112,11 +133,21 @@ def main():
         pin = json.load(f)
     table, worst, ratios = comparison(rows, pin)
     met = worst <= TARGET
+    load_end = open("/proc/loadavg").read().split()[:3] if os.path.exists("/proc/loadavg") else ["?"]
     note = (
-        f"Median ns per call, one run on {cpu_model()}: rmc (criterion) and, in brackets, Pinocchio "
-        f"{pin.get('pinocchio', '?')} (C++ header-only, g++ {pin.get('compiler', '?')} -O3 -march=native, "
-        f"benches/pinocchio/) with the ratio rmc / Pinocchio. Worst ratio ×{worst:.2f}: target ≤ ×{TARGET} "
-        f"{'met' if met else 'MISSED'}."
+        f"Median ns per call, rmc (criterion) and, in brackets, Pinocchio {pin.get('pinocchio', '?')} with the "
+        f"ratio rmc / Pinocchio; worst ratio ×{worst:.2f}, target ≤ ×{TARGET} {'met' if met else 'MISSED'}"
+        + ("" if met else f" ({', '.join(missed(ratios))})")
+        + ". One run"
+        + (f" started {a.started}" if a.started else "")
+        + f" on {cpu_model()}, {os.cpu_count()} vCPUs, load average {a.load_start or '?'} at the start and "
+        f"{' '.join(load_end)} at the end (the guest is shared: expect 10–20 % from run to run). "
+        f"rmc: {rustc()}, cargo's bench profile (opt-level 3, thin LTO, 4 codegen units; no target-cpu, "
+        f"CRBA picks its AVX2 + FMA kernel at run time). Pinocchio: header-only, {pin.get('compiler', '?')} "
+        f"`{pin.get('flags', '?')}`, the wheel's headers (benches/pinocchio/). Both at the same state "
+        f"(`rmc_benches::bench_state`) on the same arms (checked equal in M, C, g, RNEA and ABA to 1e-9 first); "
+        f"Pinocchio's CRBA fills M's upper triangle, rmc's both."
+        + (f" Command: `{a.command}`." if a.command else "")
     )
     print("\nrmc against Pinocchio, same run\n")
     print("\n".join(table))

@@ -144,6 +144,17 @@ static inline void keep(const T &x) {
   asm volatile("" : : "g"(&x) : "memory");
 }
 
+// The input as criterion's black_box leaves it: the compiler must assume it changed.
+template <typename T>
+static inline const T &opaque(T &x) {
+  asm volatile("" : "+m"(x) : : "memory");
+  return x;
+}
+
+#ifndef RMC_PIN_FLAGS
+#define RMC_PIN_FLAGS "?"
+#endif
+
 int main(int argc, char **argv) {
   if (argc < 3) {
     std::fprintf(stderr, "usage: %s MODEL_DIR OUT_JSON [MEASURE_SECONDS]\n", argv[0]);
@@ -154,7 +165,8 @@ int main(int argc, char **argv) {
   const char *names[] = {"slotine-li-2link", "ur5", "panda"};
   std::ostringstream json;
   json << "{\n \"generator\": \"benches/pinocchio/bench.cpp\",\n \"pinocchio\": \"" << PINOCCHIO_VERSION
-       << "\",\n \"compiler\": \"" << __VERSION__ << "\",\n \"unit\": \"ns per call, median over batches\",\n"
+       << "\",\n \"compiler\": \"g++ " << __VERSION__ << "\",\n \"flags\": \"" << RMC_PIN_FLAGS
+       << "\",\n \"unit\": \"ns per call, median over batches\",\n"
        << " \"models\": {";
   bool first = true;
   for (const char *name : names) {
@@ -184,11 +196,13 @@ int main(int argc, char **argv) {
     }
     Vec q = l.q, qd = l.qd, qdd = l.qdd;
     std::fprintf(stderr, "bench: %s (%d joints), rebuilt model checked (%.1e); timing ...\n", name, model.nv, worst);
-    double t_rnea = median_ns([&] { keep(pin::rnea(model, data, q, qd, qdd)); }, seconds);
-    double t_crba = median_ns([&] { keep(pin::crba(model, data, q)); }, seconds);
-    double t_cor = median_ns([&] { keep(pin::computeCoriolisMatrix(model, data, q, qd)); }, seconds);
-    double t_grav = median_ns([&] { keep(pin::computeGeneralizedGravity(model, data, q)); }, seconds);
-    double t_aba = median_ns([&] { keep(pin::aba(model, data, q, qd, tau)); }, seconds);
+    // Pinocchio's defaults: crba and aba in Convention::LOCAL; crba fills M's upper triangle
+    // only (rmc's crba fills both), computeCoriolisMatrix the whole C.
+    double t_rnea = median_ns([&] { keep(pin::rnea(model, data, opaque(q), opaque(qd), opaque(qdd))); }, seconds);
+    double t_crba = median_ns([&] { keep(pin::crba(model, data, opaque(q))); }, seconds);
+    double t_cor = median_ns([&] { keep(pin::computeCoriolisMatrix(model, data, opaque(q), opaque(qd))); }, seconds);
+    double t_grav = median_ns([&] { keep(pin::computeGeneralizedGravity(model, data, opaque(q))); }, seconds);
+    double t_aba = median_ns([&] { keep(pin::aba(model, data, opaque(q), opaque(qd), opaque(tau))); }, seconds);
     std::fprintf(stderr, "bench: %s: rnea %.0f, crba %.0f, coriolis %.0f, gravity %.0f, aba %.0f ns\n", name, t_rnea,
                  t_crba, t_cor, t_grav, t_aba);
     json << (first ? "" : ",") << "\n  \"" << name << "\": {\"joints\": " << model.nv << ", \"rnea\": " << t_rnea

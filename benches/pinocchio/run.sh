@@ -9,7 +9,10 @@
 # exports rmc's models and benchmark state (cargo example `bench_models`), builds Pinocchio's
 # models of the same arms and checks them against rmc's (models.py), then compiles bench.cpp
 # header-only with g++ -O3 -march=native and runs it. $RMC_PIN_SECONDS: seconds of measurement
-# per algorithm (default 2, criterion's). Not part of CI: a benchmark, not a test.
+# per algorithm (default 2, criterion's). RMC_PIN_BUILD_ONLY=1: install and compile, no run.
+# Idempotent: the venv and the binary are reused while bench.cpp, the flags and g++ are the
+# same. The first install (~500 MB, pin 4.1.0 and its cmeel deps) took 20 s here; the compile
+# takes ~3.5 min of CPU (14 min on the loaded 2-vCPU guest). Not part of CI: a benchmark, not a test.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"
@@ -31,17 +34,28 @@ for d in "$prefix/include/pinocchio" "$prefix/include/eigen3" "$prefix/include/b
     [ -d "$d" ] || { echo "run.sh: $d missing: the pin / cmeel-eigen wheels did not install their headers" >&2; exit 2; }
 done
 
+# Header-only: the algorithms are compiled here, for this CPU, with these flags (the strictest
+# Pinocchio: faster than the wheel's libpinocchio_default.so, which is built for any x86-64).
+flags="-std=c++17 -O3 -march=native -DNDEBUG"
+defs="-DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12"
+bin="$out/bench"
+stamp="$(g++ --version | head -1) $flags $defs $prefix $(sha256sum "$here/bench.cpp" | cut -c1-16)"
+if [ ! -x "$bin" ] || [ "$(cat "$bin.stamp" 2>/dev/null)" != "$stamp" ]; then
+    echo "run.sh: compiling bench.cpp against Pinocchio's headers (g++ $flags; ~4 min of CPU, warnings in $out/bench-build.log) ..." >&2
+    rm -f "$bin" "$bin.stamp"
+    # shellcheck disable=SC2086
+    if ! g++ $flags $defs -DRMC_PIN_FLAGS="\"$flags\"" -I"$prefix/include" -I"$prefix/include/eigen3" \
+        "$here/bench.cpp" -o "$bin" > "$out/bench-build.log" 2>&1; then
+        grep -m 20 "error" "$out/bench-build.log" >&2 || tail -20 "$out/bench-build.log" >&2
+        exit 1
+    fi
+    echo "$stamp" > "$bin.stamp"
+fi
+[ -z "${RMC_PIN_BUILD_ONLY:-}" ] || exit 0
+
 echo "run.sh: rmc's models and benchmark state ..." >&2
 (cd "$repo" && cargo run --quiet --release -p rmc-benches --example bench_models) > "$out/rmc-models.json"
 "$venv/bin/python" "$here/models.py" "$out/rmc-models.json" "$out"
 
-bin="$out/bench"
-if [ ! -x "$bin" ] || [ "$here/bench.cpp" -nt "$bin" ]; then
-    echo "run.sh: compiling bench.cpp against Pinocchio's headers (g++ -O3 -march=native, ~2 min) ..." >&2
-    g++ -std=c++17 -O3 -march=native -DNDEBUG \
-        -DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 \
-        -DBOOST_MPL_CFG_NO_PREPROCESSED_HEADERS -DBOOST_FUSION_INVOKE_MAX_ARITY=12 \
-        -I"$prefix/include" -I"$prefix/include/eigen3" "$here/bench.cpp" -o "$bin"
-fi
 "$bin" "$out" "$out/pinocchio.json" "$seconds"
 echo "run.sh: wrote $out/pinocchio.json" >&2
