@@ -20,6 +20,7 @@ import os
 import platform
 import subprocess
 import sys
+import textwrap
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.join(HERE, "..", "target", "criterion")
@@ -78,6 +79,15 @@ def rustc():
         return subprocess.run(["rustc", "--version"], capture_output=True, text=True, check=True).stdout.split(" (")[0]
     except (OSError, subprocess.CalledProcessError):
         return "rustc ?"
+
+
+def loaded(load_start, load_end):
+    """Whether the 1-minute load average exceeded the vCPU count at the start or the end."""
+    try:
+        ones = [float(load_end[0])] + ([float(load_start.split()[0])] if load_start else [])
+    except (ValueError, IndexError):
+        return False
+    return max(ones) > (os.cpu_count() or 1)
 
 
 def missed(ratios):
@@ -141,8 +151,15 @@ def main():
         + ". One run"
         + (f" started {a.started}" if a.started else "")
         + f" on {cpu_model()}, {os.cpu_count()} vCPUs, load average {a.load_start or '?'} at the start and "
-        f"{' '.join(load_end)} at the end (the guest is shared: expect 10–20 % from run to run). "
-        f"rmc: {rustc()}, cargo's bench profile (opt-level 3, thin LTO, 4 codegen units; no target-cpu, "
+        f"{' '.join(load_end)} at the end"
+        + (
+            " — more runnable work than vCPUs: other jobs shared the CPUs, and the figures vary far more "
+            "than the 10–20 % of an idle guest (both sides are timed the same way, so equally exposed, "
+            "but not at the same moment). "
+            if loaded(a.load_start, load_end)
+            else " (expect 10–20 % from run to run on this guest). "
+        )
+        + f"rmc: {rustc()}, cargo's bench profile (opt-level 3, thin LTO, 4 codegen units; no target-cpu, "
         f"CRBA picks its AVX2 + FMA kernel at run time). Pinocchio: header-only, {pin.get('compiler', '?')} "
         f"`{pin.get('flags', '?')}`, the wheel's headers (benches/pinocchio/). Both at the same state "
         f"(`rmc_benches::bench_state`) on the same arms (checked equal in M, C, g, RNEA and ABA to 1e-9 first); "
@@ -160,7 +177,7 @@ def main():
         head, rest = text.split(START, 1)
         _, tail = rest.split(END, 1)
         with open(a.readme, "w") as f:
-            f.write(head + START + "\n" + "\n".join(table) + "\n\n" + note + "\n" + END + tail)
+            f.write(head + START + "\n" + "\n".join(table) + "\n\n" + textwrap.fill(note, 96) + "\n" + END + tail)
         print(f"\nwrote the table into {a.readme}")
     with open(os.path.join(os.path.dirname(os.path.abspath(a.pinocchio)), "rmc-vs-pinocchio.json"), "w") as f:
         json.dump({"ratios": ratios, "worst": worst, "target": TARGET, "met": met}, f, indent=1)

@@ -14,23 +14,24 @@
 # algorithm misses the target (rmc ≤ 0.8 × Pinocchio), after the table is written.
 #
 # Idempotent: Pinocchio (PyPI `pin`) is installed into a venv once ($RMC_PIN_VENV, default
-# /tmp/rmc-pinocchio-venv, ~500 MB, ~20 s) and bench.cpp compiled once (~3.5 min of CPU);
+# /tmp/rmc-pinocchio-venv, ~500 MB, ~20 s) and bench.cpp compiled once (~2.5 min of CPU);
 # later runs reuse both and overwrite out/pinocchio/ and the README table. The measurement
-# itself takes ~2.5 min (criterion ~1.5, Pinocchio ~0.5). Run it on an otherwise idle machine:
+# itself takes ~2 min (criterion ~1.3, Pinocchio ~0.6). Run it on an otherwise idle machine:
 # the two sides are timed one after the other, so a load that changes between them skews the
 # ratio.
 set -euo pipefail
 repo="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$repo"
 command="benches/dynamics_vs_pinocchio.sh${1:+ $1}"
-since="$(date +%s)"
-started="$(date -u '+%Y-%m-%d %H:%M UTC')"
-load_start="$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo '?')"
 # Both builds first, so that the two measurements follow each other with nothing in between.
 echo "[0/3] builds: cargo bench --no-run, Pinocchio's venv and bench.cpp ..." >&2
 cargo bench -p rmc-benches --bench dynamics --no-run >&2
 RMC_PIN_BUILD_ONLY=1 benches/pinocchio/run.sh out/pinocchio
 (cargo build --quiet --release -p rmc-benches --example bench_models) >&2
+# The run starts here: the load now, and criterion's results must be newer than this.
+since="$(date +%s)"
+started="$(date -u '+%Y-%m-%d %H:%M UTC')"
+load_start="$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo '?')"
 echo "[1/3] criterion: cargo bench -p rmc-benches --bench dynamics -- '^(slotine-li-2link|ur5|panda)/' ..." >&2
 cargo bench -p rmc-benches --bench dynamics -- '^(slotine-li-2link|ur5|panda)/' >&2
 echo "[2/3] Pinocchio: benches/pinocchio/run.sh ..." >&2

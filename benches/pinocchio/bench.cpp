@@ -1,8 +1,8 @@
 // Pinocchio's side of the dynamics comparison: times RNEA, CRBA, the Coriolis matrix, gravity
 // and ABA on the arms `models.py` wrote (the same arms as rmc's built-in models, checked there
-// against rmc at the benchmark state), the way criterion times rmc's: median over batches of
-// the mean ns per call, after a warm-up, at the benchmark state, the inputs opaque to the
-// optimiser.
+// against rmc at the benchmark state), the way criterion times rmc's (its warm-up, linear
+// sampling and median, re-implemented in median_ns), at the benchmark state, the inputs opaque
+// to the optimiser.
 //
 //     bench MODEL_DIR OUT_JSON [MEASURE_SECONDS]
 //
@@ -116,26 +116,36 @@ static double differs(const Eigen::MatrixXd &got, const std::vector<double> &wan
   return worst / scale;
 }
 
+// Criterion's measurement (0.5.x, as benches/dynamics.rs configures it: warm-up 0.5 s,
+// measurement `seconds`, 100 samples, linear sampling), so that both sides are timed the same
+// way — and are equally exposed to preemption on a loaded machine, which lengthens long
+// samples more than short ones: warm up with doubling batches until 0.5 s have passed, then
+// sample k = 1..100 times d·k calls, d chosen for ~`seconds` in all; the result is the median
+// of the samples' ns per call (criterion's `median` point estimate).
 template <typename F>
 static double median_ns(F &&f, double seconds) {
   using clock = std::chrono::steady_clock;
-  // Warm-up, and the calls per batch for ~2 ms batches.
-  auto t0 = clock::now();
-  long calls = 0;
-  while (std::chrono::duration<double>(clock::now() - t0).count() < 0.2) {
-    f();
-    ++calls;
+  auto since = [](clock::time_point t) { return std::chrono::duration<double, std::nano>(clock::now() - t).count(); };
+  double warm_ns = 0.0;
+  long warm_calls = 0;
+  for (long n = 1; warm_ns < 0.5e9; n *= 2) {
+    auto t = clock::now();
+    for (long i = 0; i < n; ++i) f();
+    warm_ns += since(t);
+    warm_calls += n;
   }
-  long per_batch = std::max(1L, calls / 100);
-  std::vector<double> batches;
-  auto start = clock::now();
-  while (std::chrono::duration<double>(clock::now() - start).count() < seconds || batches.size() < 20) {
-    auto b = clock::now();
-    for (long i = 0; i < per_batch; ++i) f();
-    batches.push_back(std::chrono::duration<double, std::nano>(clock::now() - b).count() / per_batch);
+  const long samples = 100;
+  double per_call = warm_ns / static_cast<double>(warm_calls);
+  long d = std::max(1L, static_cast<long>(std::ceil(seconds * 1e9 / (per_call * samples * (samples + 1) / 2))));
+  std::vector<double> avg;
+  for (long k = 1; k <= samples; ++k) {
+    long n = d * k;
+    auto t = clock::now();
+    for (long i = 0; i < n; ++i) f();
+    avg.push_back(since(t) / static_cast<double>(n));
   }
-  std::sort(batches.begin(), batches.end());
-  return batches[batches.size() / 2];
+  std::sort(avg.begin(), avg.end());
+  return 0.5 * (avg[samples / 2 - 1] + avg[samples / 2]);
 }
 
 // Keeps a result alive without a store the compiler could drop.
@@ -166,7 +176,7 @@ int main(int argc, char **argv) {
   std::ostringstream json;
   json << "{\n \"generator\": \"benches/pinocchio/bench.cpp\",\n \"pinocchio\": \"" << PINOCCHIO_VERSION
        << "\",\n \"compiler\": \"g++ " << __VERSION__ << "\",\n \"flags\": \"" << RMC_PIN_FLAGS
-       << "\",\n \"unit\": \"ns per call, median over batches\",\n"
+       << "\",\n \"unit\": \"ns per call, median of 100 criterion-style linear samples\",\n"
        << " \"models\": {";
   bool first = true;
   for (const char *name : names) {

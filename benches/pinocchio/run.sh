@@ -12,7 +12,7 @@
 # per algorithm (default 2, criterion's). RMC_PIN_BUILD_ONLY=1: install and compile, no run.
 # Idempotent: the venv and the binary are reused while bench.cpp, the flags and g++ are the
 # same. The first install (~500 MB, pin 4.1.0 and its cmeel deps) took 20 s here; the compile
-# takes ~3.5 min of CPU (14 min on the loaded 2-vCPU guest). Not part of CI: a benchmark, not a test.
+# takes ~2.5 min of CPU (4 to 14 min on the loaded 2-vCPU guest). Not part of CI: a benchmark, not a test.
 set -euo pipefail
 here="$(cd "$(dirname "${BASH_SOURCE[0]}")" && pwd)"
 repo="$(cd "$here/../.." && pwd)"
@@ -41,7 +41,7 @@ defs="-DBOOST_MPL_LIMIT_LIST_SIZE=30 -DBOOST_MPL_LIMIT_VECTOR_SIZE=30 -DBOOST_MP
 bin="$out/bench"
 stamp="$(g++ --version | head -1) $flags $defs $prefix $(sha256sum "$here/bench.cpp" | cut -c1-16)"
 if [ ! -x "$bin" ] || [ "$(cat "$bin.stamp" 2>/dev/null)" != "$stamp" ]; then
-    echo "run.sh: compiling bench.cpp against Pinocchio's headers (g++ $flags; ~4 min of CPU, warnings in $out/bench-build.log) ..." >&2
+    echo "run.sh: compiling bench.cpp against Pinocchio's headers (g++ $flags; ~2.5 min of CPU, warnings in $out/bench-build.log) ..." >&2
     rm -f "$bin" "$bin.stamp"
     # shellcheck disable=SC2086
     if ! g++ $flags $defs -DRMC_PIN_FLAGS="\"$flags\"" -I"$prefix/include" -I"$prefix/include/eigen3" \
