@@ -177,7 +177,7 @@ def main():
         head, rest = text.split(START, 1)
         _, tail = rest.split(END, 1)
         with open(a.readme, "w") as f:
-            f.write(head + START + "\n" + "\n".join(table) + "\n\n" + textwrap.fill(note, 96) + "\n" + END + tail)
+            f.write(head + START + "\n" + "\n".join(table) + "\n\n" + textwrap.fill(note, 96, break_on_hyphens=False) + "\n" + END + tail)
         print(f"\nwrote the table into {a.readme}")
     with open(os.path.join(os.path.dirname(os.path.abspath(a.pinocchio)), "rmc-vs-pinocchio.json"), "w") as f:
         json.dump({"ratios": ratios, "worst": worst, "target": TARGET, "met": met}, f, indent=1)
