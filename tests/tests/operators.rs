@@ -547,18 +547,16 @@ fn tunnel_bin() -> Option<std::path::PathBuf> {
     std::env::split_paths(&std::env::var_os("PATH")?).map(|d| d.join("iox2-link-tunnel-zenoh")).find(|p| p.is_file())
 }
 
+/// Needs iceoryx2's tunnel binary (~400 crates to build, longer than CI's budget allows beside
+/// the suite), so it is `#[ignore]`d — listed as ignored in every run, never a silent pass — and
+/// run where the tunnel is installed:
+/// `cargo test -p rmc-tests --test operators -- --ignored tunnel`.
 #[test]
+#[ignore = "needs iox2-link-tunnel-zenoh (cargo install --locked iceoryx2-integrations-zenoh-link-tunnel-cli@0.10.0); run with --ignored"]
 fn the_tunnel_carries_status_between_two_iceoryx2_domains() {
-    let Some(tunnel) = tunnel_bin() else {
-        // Written to the process's stderr itself, not through eprintln! (which the test harness
-        // captures and hides for a passing test): the summary shows that this could not run.
-        use std::io::Write;
-        let _ = writeln!(
-            std::io::stderr(),
-            "test the_tunnel_carries_status_between_two_iceoryx2_domains ... SKIPPED: iox2-link-tunnel-zenoh is not installed (cargo install --locked iceoryx2-integrations-zenoh-link-tunnel-cli@0.10.0, or set RMC_TUNNEL_BIN)"
-        );
-        return;
-    };
+    let tunnel = tunnel_bin().expect(
+        "iox2-link-tunnel-zenoh is not installed: cargo install --locked iceoryx2-integrations-zenoh-link-tunnel-cli@0.10.0, or set RMC_TUNNEL_BIN",
+    );
     let _s = serial();
     // Host B: a second iceoryx2 domain on this machine (own prefix and root), through its own
     // config file in the working folder; the two tunnels meet over Zenoh on loopback only

@@ -194,31 +194,38 @@ pub fn floor_hessian(
 
 /// The second-order Taylor term `S2 = ½ Σ_{k,l} H_kl ρ_k ρ_l` (entrywise) for half-widths `ρ`
 /// around the expansion point, with `H` from [`floor_hessian`] on a box containing every point
-/// between the expansion point and the box it is used for.
+/// between the expansion point and the box it is used for. Rounded upward (interval sums), so
+/// `S2` bounds the exact sum.
 pub fn floor_second_order(h: &[Vec<DMatrix<f64>>], rho: &[f64]) -> DMatrix<f64> {
     let n = rho.len();
-    let mut s2 = DMatrix::zeros(n, n);
-    for (k, row) in h.iter().enumerate() {
-        for (l, hkl) in row.iter().enumerate() {
-            s2 += hkl * (0.5 * rho[k] * rho[l] * (1.0 + 1e-12));
+    let half = Interval::point(0.5);
+    DMatrix::from_fn(n, n, |i, j| {
+        let mut acc = Interval::ZERO;
+        for (k, row) in h.iter().enumerate() {
+            for (l, hkl) in row.iter().enumerate() {
+                acc += half * Interval::point(hkl[(i, j)]) * Interval::point(rho[k]) * Interval::point(rho[l]);
+            }
         }
-    }
-    s2
+        acc.hi()
+    })
 }
 
 /// A lower bound of the mass matrix over a tube box `B`, for every plant of Ψ: `M ⪰ M_floor ⪰
-/// F_lo := F_c − s D` (DERIVATION.md §8). `M_floor` is a second-order Taylor model around the
-/// box's midpoint `q_m`: `M_floor(q) = F_c + Σ_k A_k e_k + ½ Σ_{k,l} ∂_k∂_l M_floor(ξ) e_k e_l`,
-/// `e = q − q_m`, `|e_k| ≤ ρ_k`, with `F_c = M_floor(q_m)` and `A_k = C_k + C_kᵀ` at the point
-/// (tight), and only the second derivatives over the box (`S2` from [`floor_second_order`]).
-/// With `D = diag(F_c)` and the scaling `S = D^(−½)` (so a light joint is not judged by a heavy
-/// one's radius), `s = s_1 + ‖S (R_c + S2) S‖₂`, where `R_c` is the rounding radius of `F_c` and
-/// `s_1 = −min_e λ_min(Σ_k S A_k S e_k)`: `λ_min` of a matrix affine in `e` is concave, so its
-/// minimum over the box is at a vertex — for up to [`VERTEX_JOINTS`] joints all `2ⁿ` vertices are
-/// evaluated (verified eigenvalue bounds of interval matrices), exact for the linear part; past
-/// that, Weyl's `‖Σ_k |S A_k S| ρ_k‖₂`. Returns the bounds of `M⁻¹` that `F_lo` and the
-/// armature give ([`InverseBound`]), or `None` when neither bounds `M` away from singular.
-/// (`M⁻¹` being positive definite, `|(M⁻¹)_ij| ≤ √(m̂_i m̂_j)`.)
+/// F_lo := M_floor(q_m) − s S⁻²` (DERIVATION.md §8). `M_floor` is a second-order Taylor model
+/// around the box's midpoint `q_m`: `M_floor(q) = M_floor(q_m) + Σ_k A_k e_k + R2`,
+/// `e = q − q_m`, `|e_k| ≤ ρ_k` (`ρ_k` the box's rounded-up radius), `A_k = C_k + C_kᵀ` at the
+/// point, `|R2| ≤ S2` (only the second derivatives over the box, [`floor_second_order`]). With
+/// the scaling `S = diag(x)`, `x_i ≈ M_floor(q_m)_ii^(−½)` (any positive floats: the argument
+/// holds for every `S`, so a light joint is not judged by a heavy one's radius),
+/// `s = s_1 + ‖S S2 S‖₂`, `s_1 = −min_e λ_min(Σ_k S A_k S e_k)`: `λ_min` of a matrix affine in
+/// `e` is concave, so its minimum over the box is at a vertex — for up to [`VERTEX_JOINTS`]
+/// joints all `2ⁿ` vertices are evaluated (verified eigenvalue bounds of interval matrices);
+/// past that, Weyl's `‖Σ_k |S A_k S| ρ_k‖₂`. Then `S(Σ A_k e_k + R2)S ⪰ −s I`, i.e. `M_floor(q)
+/// ⪰ M_floor(q_m) − s S⁻²`. Every step that is claimed as a bound is outward-rounded: `M_floor(q_m)`
+/// and `A_k` are interval enclosures, `s` is rounded up, and `F_lo` is returned as the interval
+/// matrix `[M_floor(q_m)] − s S⁻²` that contains the exact lower bound. Returns the bounds of
+/// `M⁻¹` that `F_lo` and the armature give ([`InverseBound::of_floor_box`]), or `None` when
+/// neither bounds `M` away from singular.
 #[allow(clippy::type_complexity)]
 pub fn floor_lower(
     model: &Model,
@@ -229,20 +236,23 @@ pub fn floor_lower(
 ) -> Result<Option<InverseBound>, QuantityError> {
     let n = model.dof();
     let qm: Vec<Interval> = tube.iter().map(|x| Interval::point(x.mid())).collect();
-    let rho: Vec<f64> = tube.iter().map(|x| x.rad() * (1.0 + 1e-12) + (x.mid().abs() * 1e-16)).collect();
+    // `x.rad()` is rounded up: the box lies inside `[mid − rad, mid + rad]`.
+    let rho: Vec<f64> = tube.iter().map(|x| x.rad()).collect();
     let s2 = floor_second_order(hess, &rho);
     let m = mass_matrix(model, &qm, floor).map_err(qerr)?;
     let ck = christoffel(model, &qm, floor).map_err(qerr)?;
     let fc = rmc_enclosure::midpoint(&m);
     let x: Vec<f64> = (0..n).map(|i| 1.0 / fc[(i, i)].max(1e-300).sqrt()).collect();
-    let scale = |a: &DMatrix<f64>| DMatrix::from_fn(n, n, |i, j| a[(i, j)] * x[i] * x[j] * (1.0 + 1e-12));
-    let rest = rmc_enclosure::nonneg_spectral_upper(&scale(&(rmc_enclosure::radius(&m) + &s2)));
-    // ∂_k M scaled, as interval matrices.
+    let xi = |i: usize| Interval::point(x[i]);
+    // ‖S S2 S‖₂ (S2 ≥ 0, entries rounded up).
+    let ss2s = DMatrix::from_fn(n, n, |i, j| (xi(i) * Interval::point(s2[(i, j)]) * xi(j)).hi());
+    let rest = rmc_enclosure::nonneg_spectral_upper(&ss2s);
+    // S ∂_k M S, as interval matrices.
     let ak: Vec<IMatrix> = ck
         .iter()
         .map(|c| {
             let a = c + c.transpose();
-            IMatrix::from_fn(n, n, |i, j| a[(i, j)] * Interval::point(x[i]) * Interval::point(x[j]))
+            IMatrix::from_fn(n, n, |i, j| a[(i, j)] * xi(i) * xi(j))
         })
         .collect();
     let s1 = if n <= VERTEX_JOINTS {
@@ -257,23 +267,32 @@ pub fn floor_lower(
         }
         worst
     } else {
-        let mut r = DMatrix::zeros(n, n);
-        for (k, a) in ak.iter().enumerate() {
-            r += mag(a) * rho[k];
-        }
+        let r = DMatrix::from_fn(n, n, |i, j| {
+            ak.iter()
+                .enumerate()
+                .fold(Interval::ZERO, |acc, (k, a)| acc + Interval::point(a[(i, j)].mag()) * Interval::point(rho[k]))
+                .hi()
+        });
         rmc_enclosure::nonneg_spectral_upper(&r)
     };
-    let shift = (s1 + rest) * (1.0 + 1e-12);
-    let flo = DMatrix::from_fn(n, n, |i, j| fc[(i, j)] - if i == j { shift / (x[i] * x[i]) } else { 0.0 });
-    let flo = (&flo + flo.transpose()) * 0.5;
-    Ok(InverseBound::of_floors(&flo, armature_lo))
+    let shift = Interval::point(s1) + Interval::point(rest);
+    let flo =
+        IMatrix::from_fn(
+            n,
+            n,
+            |i, j| {
+                if i == j { m[(i, i)] - Interval::point(shift.hi()) / xi(i).sqr() } else { m[(i, j)] }
+            },
+        );
+    Ok(InverseBound::of_floor_box(&flo, armature_lo))
 }
 
-/// Bounds of `M⁻¹` from lower bounds of `M`: with `M ⪰ F` (the Taylor floor) and `M ⪰ A =
-/// diag(armature)` (the links' part is positive semi-definite), `M ⪰ F_t = t F + (1 − t) A` for
-/// every `t ∈ [0, 1]`, so `M⁻¹ ⪯ F_t⁻¹` for each. Each `(F_t⁻¹)_ii` bounds `(M⁻¹)_ii` (the
-/// smallest is kept, `1/a_i` among them), one `F_t⁻¹` is kept as the matrix bound `𝒩` (the one
-/// of least coupling relative to its diagonal), `λ_min(M) ≥ max_t λ_min(F_t)`.
+/// Bounds of `M⁻¹` from lower bounds of `M`: with `M ⪰ F` (the Taylor floor, any symmetric
+/// matrix of the interval matrix `[F]`) and `M ⪰ A = diag(armature)` (the links' part is positive
+/// semi-definite), `M ⪰ F_t = t F + t' A` for every `t, t' ≥ 0` with `t + t' ≤ 1` (`M ⪰ 0`), so
+/// `M⁻¹ ⪯ F_t⁻¹` for each positive definite `F_t`. Each `(F_t⁻¹)_ii` bounds `(M⁻¹)_ii` (the
+/// smallest is kept, `1/a_i` among them), one `F_t⁻¹` bound is kept as the matrix bound `𝒩` (the
+/// one of least coupling relative to its diagonal), `λ_min(M) ≥ max_t λ_min(F_t)`.
 #[derive(Clone, Debug)]
 pub struct InverseBound {
     /// A lower bound of `λ_min(M)`.
@@ -284,43 +303,93 @@ pub struct InverseBound {
     pub n_psd: DMatrix<f64>,
 }
 
+/// A verified upper bound of the inverse of every symmetric positive definite matrix of an
+/// interval matrix `[F]`, in the Loewner order, with a verified lower bound of `λ_min`:
+/// `(σ, 𝒩)` with `σ ≤ λ_min(F)` and `𝒩 ⪰ F⁻¹` for every symmetric `F ∈ [F]`, or `None` when
+/// positive definiteness or the residual bound cannot be verified.
+///
+/// `σ` is [`rmc_enclosure::symmetric_eigen_bounds`]' lower bound (Weyl plus an interval
+/// Cholesky), required `> 0`. `X` is the floating-point inverse of the midpoint, made exactly
+/// symmetric; `[R] := I − [F] X` in interval arithmetic and `r ≥ ‖R‖₂` for every `R ∈ [R]`
+/// ([`rmc_enclosure::spectral_norm_upper`]), required `< 1`. Then for the true `F`: `F X = I − R`,
+/// `F⁻¹ = X (I − R)⁻¹`, `F⁻¹ − X = X R (I − R)⁻¹`, so `‖F⁻¹ − X‖₂ ≤ ‖X‖₂ r / (1 − r) =: ε`
+/// (rounded up), and since `F⁻¹ − X` is symmetric, `F⁻¹ ⪯ X + ε I =: 𝒩` (diagonal rounded up).
+pub fn verified_inverse_upper(f: &IMatrix) -> Option<(f64, DMatrix<f64>)> {
+    let n = f.nrows();
+    if n == 0 || f.ncols() != n || f.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let sigma = rmc_enclosure::symmetric_eigen_bounds(f).min_lower;
+    if !(sigma > 0.0) {
+        return None;
+    }
+    let fc = rmc_enclosure::midpoint(f);
+    let fc = (&fc + fc.transpose()) * 0.5;
+    let x = fc.cholesky()?.inverse();
+    // Exactly symmetric: ½(a + b) is commutative in floating point.
+    let x = (&x + x.transpose()) * 0.5;
+    if x.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let r = IMatrix::from_fn(n, n, |i, j| {
+        let mut e = if i == j { Interval::ONE } else { Interval::ZERO };
+        for k in 0..n {
+            e -= f[(i, k)].mul_f(x[(k, j)]);
+        }
+        e
+    });
+    let rn = rmc_enclosure::spectral_norm_upper(&r);
+    if !(rn < 1.0) {
+        return None;
+    }
+    let xn = rmc_enclosure::spectral_norm_upper(&x.map(Interval::point));
+    let eps = (Interval::point(xn) * Interval::point(rn) / (Interval::ONE - Interval::point(rn))).hi();
+    if !eps.is_finite() {
+        return None;
+    }
+    let upper = DMatrix::from_fn(n, n, |i, j| {
+        if i == j { (Interval::point(x[(i, i)]) + Interval::point(eps)).hi() } else { x[(i, j)] }
+    });
+    Some((sigma, upper))
+}
+
 impl InverseBound {
-    /// From the Taylor floor `F` (possibly not positive definite) and the armature's lower
-    /// bounds; `None` when no `F_t` is positive definite.
-    pub fn of_floors(f: &DMatrix<f64>, armature_lo: &[f64]) -> Option<InverseBound> {
+    /// From the Taylor floor `[F]` (an interval matrix holding a lower bound of `M`, possibly
+    /// not positive definite) and the armature's lower bounds; `None` when no `F_t` is verified
+    /// positive definite. Every bound comes from [`verified_inverse_upper`]; the diagonal is also
+    /// tightened by [`rmc_enclosure::inverse_magnitude_upper`] (`(F⁻¹)_ii ≤ |F⁻¹|_ii`).
+    pub fn of_floor_box(f: &IMatrix, armature_lo: &[f64]) -> Option<InverseBound> {
         let n = f.nrows();
-        let a = DMatrix::from_fn(
-            n,
-            n,
-            |i, j| if i == j { armature_lo.get(i).copied().unwrap_or(0.0).max(0.0) } else { 0.0 },
-        );
-        let mut cands: Vec<(DMatrix<f64>, f64)> = Vec::new();
+        let arm = |i: usize| Interval::point(armature_lo.get(i).copied().unwrap_or(0.0).max(0.0));
+        let mut cands: Vec<(DMatrix<f64>, f64, Vec<f64>)> = Vec::new();
         for t in [1.0, 0.9, 0.75, 0.5, 0.25, 0.1, 0.0] {
-            let ft = f * t + &a * (1.0 - t);
-            let ft = (&ft + ft.transpose()) * 0.5;
-            if let Some(c) = ft.clone().cholesky() {
-                // The computed inverse with a relative margin on the diagonal (rounding).
-                let inv = c.inverse();
-                let big = inv.iter().fold(0.0f64, |m, x| m.max(x.abs()));
-                let inv = &inv + DMatrix::identity(n, n) * (1e-9 * big);
-                let sigma = ft.symmetric_eigenvalues().min() * (1.0 - 1e-9);
-                cands.push((inv, sigma));
+            // t' ≤ 1 − t exactly (rounded down), so t + t' ≤ 1.
+            let t2 = (Interval::ONE - Interval::point(t)).lo().max(0.0);
+            let ft = IMatrix::from_fn(n, n, |i, j| {
+                let a = if i == j { arm(i).mul_f(t2) } else { Interval::ZERO };
+                f[(i, j)].mul_f(t) + a
+            });
+            if let Some((sigma, upper)) = verified_inverse_upper(&ft) {
+                let mag = rmc_enclosure::inverse_magnitude_upper(&ft);
+                let diag: Vec<f64> =
+                    (0..n).map(|i| mag.as_ref().map_or(upper[(i, i)], |y| y[(i, i)].min(upper[(i, i)]))).collect();
+                cands.push((upper, sigma, diag));
             }
         }
         if cands.is_empty() {
             return None;
         }
         let m_hat: Vec<f64> =
-            (0..n).map(|i| cands.iter().map(|(c, _)| c[(i, i)]).fold(f64::INFINITY, f64::min)).collect();
-        let sigma_min = cands.iter().map(|(_, s)| *s).fold(f64::NEG_INFINITY, f64::max);
-        // Least coupling: λmax of |F_t⁻¹| scaled by the kept diagonal.
+            (0..n).map(|i| cands.iter().map(|(_, _, d)| d[i]).fold(f64::INFINITY, f64::min)).collect();
+        let sigma_min = cands.iter().map(|(_, s, _)| *s).fold(f64::NEG_INFINITY, f64::max);
+        // Least coupling: λmax of |F_t⁻¹| scaled by the kept diagonal (a choice, not a claim).
         let coupling = |c: &DMatrix<f64>| {
             let m = DMatrix::from_fn(n, n, |i, j| c[(i, j)].abs() / (m_hat[i] * m_hat[j]).sqrt());
             m.symmetric_eigenvalues().max()
         };
         let n_psd = cands
             .iter()
-            .map(|(c, _)| (coupling(c), c))
+            .map(|(c, _, _)| (coupling(c), c))
             .min_by(|x, y| x.0.total_cmp(&y.0))
             .map(|(_, c)| c.clone())
             .expect("one candidate");
@@ -365,7 +434,9 @@ fn segment(
         ))
     })?;
     acc.sigma_min = ib.sigma_min;
-    acc.m_inv = DMatrix::from_fn(n, n, |i, j| (ib.m_hat[i] * ib.m_hat[j]).sqrt());
+    // √(m̂_i m̂_j), rounded up.
+    acc.m_inv =
+        DMatrix::from_fn(n, n, |i, j| (Interval::point(ib.m_hat[i]) * Interval::point(ib.m_hat[j])).sqrt().hi());
     acc.m_inv_psd = ib.n_psd.abs();
     // The nominal along the trajectory.
     let m0 = mass_matrix(model, &qd_box, th0).map_err(qerr)?;
@@ -602,4 +673,134 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
             start.elapsed().as_secs_f64()
         ),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A small deterministic generator (xorshift), uniform in [−1, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    fn point(f: &DMatrix<f64>) -> IMatrix {
+        f.map(Interval::point)
+    }
+
+    /// `F = L D Lᵀ` with `L` unit lower triangular with integer entries up to `big`: `F` and
+    /// `F⁻¹` are exact in floating point, and `F` is ill-conditioned (condition ~ big^(2n)).
+    fn unimodular(n: usize, big: f64, rng: &mut Rng) -> (DMatrix<f64>, DMatrix<f64>) {
+        let l = DMatrix::from_fn(n, n, |i, j| {
+            if i == j {
+                1.0
+            } else if i > j {
+                (rng.next() * big).round()
+            } else {
+                0.0
+            }
+        });
+        // L⁻¹ by forward substitution, exact in integers.
+        let mut li = DMatrix::<f64>::identity(n, n);
+        for i in 0..n {
+            for j in 0..i {
+                let s: f64 = (j..i).map(|k| l[(i, k)] * li[(k, j)]).sum();
+                li[(i, j)] = -s;
+            }
+        }
+        // D = diag(d) with d_i ∈ {2, ½, 8}: the Cholesky factor has √2 in it (rounded), while F =
+        // L D Lᵀ and F⁻¹ = L⁻ᵀ D⁻¹ L⁻¹ stay dyadic, exact in floating point.
+        let d: Vec<f64> = (0..n).map(|_| [2.0, 0.5, 8.0][((rng.next() + 1.0) * 1.5) as usize % 3]).collect();
+        let dm = DMatrix::from_fn(n, n, |i, j| if i == j { d[i] } else { 0.0 });
+        let di = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 / d[i] } else { 0.0 });
+        (&l * dm * l.transpose(), li.transpose() * di * &li)
+    }
+
+    #[test]
+    fn the_inverse_bound_holds_on_ill_conditioned_exact_matrices() {
+        // The previous bound (the floating-point Cholesky inverse plus 10⁻⁹ of its largest
+        // entry) is below the exact diagonal of F⁻¹ on 194 of these 399 matrices (measured when
+        // it was replaced); the verified one must never be.
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut checked = 0;
+        for case in 0..400 {
+            let n = 2 + case % 4;
+            let (f, finv) = unimodular(n, 100.0, &mut rng);
+            if f.iter().chain(finv.iter()).any(|x| x.abs() > 2f64.powi(50)) {
+                continue;
+            }
+            let Some((sigma, upper)) = verified_inverse_upper(&point(&f)) else { continue };
+            checked += 1;
+            for i in 0..n {
+                assert!(
+                    upper[(i, i)] >= finv[(i, i)],
+                    "case {case}: 𝒩_ii {} < (F⁻¹)_ii {}",
+                    upper[(i, i)],
+                    finv[(i, i)]
+                );
+            }
+            assert!(sigma > 0.0 && sigma <= f.clone().symmetric_eigenvalues().min() * (1.0 + 1e-9), "case {case}");
+        }
+        assert!(checked >= 200, "the verification succeeds on most such matrices: {checked}");
+    }
+
+    #[test]
+    fn the_inverse_bound_is_a_loewner_bound_over_an_interval_matrix_and_tight() {
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for case in 0..300 {
+            let n = 1 + case % 7;
+            let b = DMatrix::from_fn(n, n, |_, _| rng.next());
+            let c = &b * b.transpose() + DMatrix::identity(n, n) * (0.05 + rng.next().abs());
+            let rad = 1e-3 * (1.0 + rng.next());
+            let fbox = c.map(|x| Interval::centered(x, rad * x.abs().max(0.1)));
+            let (sigma, upper) = verified_inverse_upper(&fbox).expect("well-conditioned: verified");
+            // Random symmetric members of the box: 𝒩 − F⁻¹ ⪰ 0, λ_min(F) ≥ σ.
+            for _ in 0..5 {
+                let mut f = c.clone();
+                for i in 0..n {
+                    for j in 0..=i {
+                        let w = fbox[(i, j)].rad() * rng.next() * 0.999;
+                        f[(i, j)] = c[(i, j)] + w;
+                        f[(j, i)] = c[(i, j)] + w;
+                    }
+                }
+                let finv = f.clone().try_inverse().unwrap();
+                let gap = (&upper - &finv).symmetric_eigenvalues().min();
+                let scale = upper.norm();
+                assert!(gap >= -1e-12 * scale, "case {case}: λ_min(𝒩 − F⁻¹) = {gap}");
+                assert!(sigma <= f.symmetric_eigenvalues().min() + 1e-12, "case {case}");
+            }
+            // Tight for a point matrix: within 10⁻⁸ of the inverse's diagonal.
+            let (_, pu) = verified_inverse_upper(&point(&c)).unwrap();
+            let ci = c.clone().try_inverse().unwrap();
+            for i in 0..n {
+                assert!(
+                    (pu[(i, i)] - ci[(i, i)]).abs()
+                        <= 1e-8 * ci[(i, i)].abs().max(1e-300) * (1.0 + ci.norm() / ci[(i, i)]),
+                    "case {case}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn the_floor_blend_bounds_the_inverse_with_armature() {
+        // [F] not positive definite (a singular link part), armature 0.1: only the blends with
+        // the armature are; m̂ is at most 1/a and at least the true inverse's diagonal.
+        let f = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+        let ib = InverseBound::of_floor_box(&point(&f), &[0.1, 0.1]).expect("the armature bounds it");
+        let m = &f + DMatrix::identity(2, 2) * 0.1;
+        let mi = m.clone().try_inverse().unwrap();
+        for i in 0..2 {
+            assert!(ib.m_hat[i] >= mi[(i, i)] && ib.m_hat[i] <= 10.0 * (1.0 + 1e-12), "{:?}", ib.m_hat);
+        }
+        assert!(ib.sigma_min > 0.0 && ib.sigma_min <= 0.1 * (1.0 + 1e-12));
+        assert!(InverseBound::of_floor_box(&point(&f), &[0.0, 0.0]).is_none(), "singular, no armature: no bound");
+    }
 }
