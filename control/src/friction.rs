@@ -42,6 +42,20 @@ impl FrictionBox<'_> {
         (f0, f1)
     }
 
+    /// The smallest viscous slope per joint, `s_i := b_i (1 − r_b) + d_i^lo` (DERIVATION.md
+    /// (3.8)): every plant of the box has the friction `τ_f,i = c_i q̇_i + τ_dry,i(q̇)` with the
+    /// viscous coefficient `c_i = b_i f + d_i ∈ [s_i, f1_i]` (`f ∈ [1 − r_b, 1 + r_b]`,
+    /// `d_i ∈ [d_i^lo, d_i^hi]`) and a dry part (Coulomb, frictionloss, Gaz's sigmoid) bounded by
+    /// `f0_i` of [`Self::bound_per_joint`]; only this lower bound of `c_i` is credited as
+    /// dissipation.
+    pub fn viscous_slope_lower(&self) -> Vec<f64> {
+        self.joints
+            .iter()
+            .enumerate()
+            .map(|(i, j)| self.viscous.map_or(0.0, |(b, r)| (b[i] * (1.0 - r)).min(b[i] * (1.0 + r))) + j.damping.0)
+            .collect()
+    }
+
     /// Bounds of the friction torque: `‖τ_f(q̇)‖ ≤ f0 + f1 ‖q̇‖` with
     /// `f1 = max_i (b_i (1 + r_b) + d_i^hi)` and
     /// `f0 = ‖(f_c,i (1 + r_c) + f_l,i^hi)_i‖ + ‖φ1 (1 + r_φ)‖` (each sigmoid term lies within
@@ -55,5 +69,51 @@ impl FrictionBox<'_> {
             f0 += norm(&mut p1.iter().map(|x| x * (1.0 + r)));
         }
         (f0, f1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A plant's friction torque on one joint as `rmc-sim` applies it: viscous + damping, smooth
+    /// Coulomb + frictionloss, Gaz's sigmoid (zero at rest).
+    fn torque(b: f64, fc: f64, (p1, p2, p3): (f64, f64, f64), v: f64) -> f64 {
+        b * v + fc * (v / 0.01).tanh() + p1 / (1.0 + (-p2 * (v + p3)).exp()) - p1 / (1.0 + (-p2 * p3).exp())
+    }
+
+    /// DERIVATION.md (3.8): `e_s·(−τ_f(ė_r + e_s)) ≤ |e_s|(f0 + f1|ė_r|) − s e_s²`, checked on a
+    /// grid for the corners of the box, and shown to fail when the credited slope exceeds the
+    /// smallest viscous coefficient.
+    #[test]
+    fn the_viscous_friction_dissipates_at_its_smallest_slope() {
+        let joints = [JointBox { armature: (0.0, 0.0), damping: (0.5, 1.0), frictionloss: (0.0, 0.1) }];
+        let (visc, coul, p1) = ([2.0], [0.3], [0.6]);
+        let fb = FrictionBox {
+            joints: &joints,
+            viscous: Some((&visc, 0.2)),
+            coulomb: Some((&coul, 0.2)),
+            gaz_phi1: Some((&p1, 0.2)),
+        };
+        let s = fb.viscous_slope_lower()[0];
+        assert!((s - (2.0 * 0.8 + 0.5)).abs() < 1e-12, "{s}");
+        let (f0, f1) = fb.bound_per_joint();
+        let grid: Vec<f64> = (-40..=40).map(|k| k as f64 * 0.05).collect();
+        // The corners of the box; a decreasing (Stribeck-like) sigmoid is covered as well: the
+        // dry part only needs its bound f0.
+        let corners = [(0.8, 0.5, 0.0, 8.0), (1.2, 1.0, 0.1, 8.0), (0.8, 1.0, 0.0, -8.0), (1.2, 0.5, 0.1, -8.0)];
+        let holds = |s: f64, f: f64, d: f64, fl: f64, p2: f64| {
+            let tf = |v: f64| torque(2.0 * f + d, 0.3 * f + fl, (0.6 * f, p2, 0.03), v);
+            grid.iter().all(|&er| {
+                grid.iter().all(|&es| -es * tf(er + es) <= es.abs() * (f0[0] + f1[0] * er.abs()) - s * es * es + 1e-12)
+            })
+        };
+        for &(f, d, fl, p2) in &corners {
+            assert!(holds(s, f, d, fl, p2), "corner {f} {d} {fl} {p2}");
+        }
+        // Crediting more than the smallest coefficient (the top, f1) fails at the bottom corner.
+        assert!(!holds(f1[0], 0.8, 0.5, 0.0, 8.0));
+        // A viscous range past 100 %: the coefficient may be negative, and so is the credit.
+        assert!(FrictionBox { viscous: Some((&visc, 1.5)), ..fb }.viscous_slope_lower()[0] < 0.0);
     }
 }

@@ -10,6 +10,11 @@ fn main() -> anyhow::Result<()> {
     };
     let kappa: f64 = args.get(2).and_then(|x| x.parse().ok()).unwrap_or(0.2);
     let mu: f64 = args.get(3).and_then(|x| x.parse().ok()).unwrap_or(5.0);
+    // RMC_KC: override k_c (one value for every joint); RMC_START0: a start on the trajectory.
+    let k_c: Vec<f64> = match std::env::var("RMC_KC").ok().and_then(|x| x.parse::<f64>().ok()) {
+        Some(k) => vec![k; s.model.dof()],
+        None => s.k_c.clone(),
+    };
     let traj = rmcd::setup::trajectory(&s)?;
     let nominal = rmcd::setup::nominal_model(&s)?;
     let pb = rmcd::setup::plant_bounds(&s)?;
@@ -32,10 +37,15 @@ fn main() -> anyhow::Result<()> {
     println!("f0 {:?} f1 {:?} delta {:?}", pb.f0, pb.f1, pb.delta);
     let g = DiagGains {
         k_a: (0..n).map(|i| kappa / (q.m_inv[(i, i)] * hold)).collect(),
-        k_c: s.k_c.clone(),
+        k_c: k_c.clone(),
         mu: vec![mu; n],
     };
-    let se = rmcd::setup::start_errors(&s, &traj);
+    let mut se = rmcd::setup::start_errors(&s, &traj);
+    if std::env::var("RMC_START0").is_ok() {
+        se.e.iter_mut().for_each(|x| *x = 0.0);
+        se.ed.iter_mut().for_each(|x| *x = 0.0);
+    }
+    println!("start e {:?} ed {:?}", se.e, se.ed);
     let c = design::best_weights(&q, &pb, hold, &g, &se);
     println!("gains {:?}\nweights {:?}", c.gains, c.weights);
     println!("a0 {:?}\nl0 {:?}\na_bar {:?} kappa {}", c.a0, c.l0, c.a_bar, c.kappa);
@@ -44,13 +54,15 @@ fn main() -> anyhow::Result<()> {
         "gamma {} eta {} beta {} lambda {} c {} e_bound {} feasible {}",
         c.gamma, c.eta, c.beta, c.lambda, c.c_level, c.e_bound, c.feasible
     );
+    println!("torque_peak {:?} tau_max {:?} a_lim {:?}", c.torque_peak, pb.tau_max, c.a_lim);
+    println!("v_f {} v0 {} q_margin {}", c.envelope.v_f, c.envelope.v0, c.q_margin);
     println!("reasons {:#?}", c.reasons);
     let lim =
-        Limits { k_a_max: s.design_max[0].clone(), mu_max: s.design_max[2].clone(), k_c: s.k_c.clone(), scalar: false };
+        Limits { k_a_max: s.design_max[0].clone(), mu_max: s.design_max[2].clone(), k_c: k_c.clone(), scalar: false };
     let d = design::design_gains(&q, &pb, hold, &se, &lim);
     println!(
-        "design: gains {:?} e_bound {} feasible {} gamma {} eta {}\n{:#?}",
-        d.gains, d.e_bound, d.feasible, d.gamma, d.eta, d.reasons
+        "design: gains {:?} e_bound {} feasible {} gamma {} eta {} kappa {} c {} v_f {}\ntorque_peak {:?}\na_bar {:?}\nl0 {:?}\n{:#?}",
+        d.gains, d.e_bound, d.feasible, d.gamma, d.eta, d.kappa, d.c_level, d.envelope.v_f, d.torque_peak, d.a_bar, d.l0, d.reasons
     );
     Ok(())
 }

@@ -183,9 +183,11 @@ pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
         None => s.torque_limit.clone(),
     };
     let nominal = nominal_model(s)?;
+    let friction_slope = friction_box(s).viscous_slope_lower();
     Ok(PlantBounds {
         f0,
         f1,
+        friction_slope,
         delta,
         n_q: vec![sensor.position_noise + 0.5 * sensor.encoder_step; n],
         n_v: vec![sensor.velocity_noise; n],

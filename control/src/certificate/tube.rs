@@ -73,6 +73,10 @@ pub struct PlantBounds {
     pub f0: Vec<f64>,
     /// See `f0`.
     pub f1: Vec<f64>,
+    /// `s_i`: the smallest viscous coefficient of the box (`τ_f,i = c_i q̇_i + τ_dry,i`,
+    /// `c_i ∈ [s_i, f1_i]`, `|τ_dry,i| ≤ f0_i`; `FrictionBox::viscous_slope_lower`): the
+    /// dissipation credited in `V̇` (DERIVATION.md (3.8)). Zeros credit nothing.
+    pub friction_slope: Vec<f64>,
     /// `|τ_d,i| ≤ δ_i` (N·m).
     pub delta: Vec<f64>,
     /// Position noise `|ν_q,i| ≤ n_q,i` (rad), quantization included.
@@ -307,6 +311,9 @@ struct Pieces {
     a0: DVector<f64>,
     a1: DMatrix<f64>,
     a2: DMatrix<f64>,
+    /// `A2^V = A2 − F1 − diag(s)` (3.8): the `|e_s|`-coefficient of `e_sᵀℓ'` in `V̇`, the
+    /// friction's `+F1` of `A2` replaced by its credited dissipation `−diag(s)`.
+    a2_v: DMatrix<f64>,
     /// `ℓ0` (5.3): the constant part of the rest of the rate equation.
     l0: DVector<f64>,
     /// `L = [A2 + C̄_q, A1]` (n × 2n), `|ℓ| ≤ ℓ0 + L x + √(pV) g_ℓ`.
@@ -371,6 +378,9 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     let a0 = vecd(&q.p_id) + vecd(&pb.f0) + &f1 * vecd(&q.qd_bar) + vecd(&pb.delta);
     let a1 = &q.l_id + &q.d_m * &lam * &lam + &q.d_c * &lam + &q.b_c * &lam + &rmat * &lam + &f1 * &lam;
     let a2 = &q.d_m * &lam + &q.b_c + &rmat + &f1;
+    // (3.8): e_sᵀW6 ≤ uᵀ(f0 + F1 b̄1 + δ) + uᵀF1Λv − uᵀ diag(s) u, the viscous part's smallest
+    // coefficient credited: in V̇ the |e_s|-coefficient is A2 − F1 − diag(s) (not A2).
+    let a2_v = &a2 - &f1 - diag(&pb.friction_slope);
     // §4: noise, the held feedforward, the robust term's share of the held feedback.
     let n_s = vecd(&pb.n_v) + &lam * vecd(&pb.n_q);
     let k_bar = DVector::from_fn(n, |i, _| g.k_a[i] + (rho + nq_norm).powi(2) * g.k_c[i]);
@@ -419,7 +429,7 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         None => a_lim.clone(),
     };
     let l0 = l0_of(&a_bar);
-    Pieces { a0, a1, a2, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
+    Pieces { a0, a1, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
 }
 
 /// `λ_min(S Q S)` with `S = diag(Q)^(−½)`: how far a symmetric matrix is from positive
@@ -541,13 +551,13 @@ struct Level {
     margin: f64,
 }
 
-/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
-/// (5.7), 2n × 2n.
+/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
+/// (5.7), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
 fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMatrix<f64>) -> DMatrix<f64> {
     let n = pc.a1.nrows();
     let b = &w.b;
     let mut qt = DMatrix::zeros(2 * n, 2 * n);
-    let a2s = (&pc.a2 + pc.a2.transpose()) * 0.5;
+    let a2s = (&pc.a2_v + pc.a2_v.transpose()) * 0.5;
     for i in 0..n {
         for j in 0..n {
             let kd = if i == j { g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
@@ -909,6 +919,7 @@ mod tests {
         PlantBounds {
             f0: vec![0.05; n],
             f1: vec![0.0; n],
+            friction_slope: vec![0.0; n],
             delta: vec![0.02; n],
             n_q: vec![1e-5; n],
             n_v: vec![1e-4; n],
@@ -1062,6 +1073,26 @@ mod tests {
                 assert!(c.a_bar[i] < c.a_lim[i]);
             }
         }
+    }
+
+    #[test]
+    fn the_viscous_frictions_smallest_slope_is_credited_in_the_decrease() {
+        // (3.8): A2^V = A2 − F1 − diag(s). A viscous friction of slope in [2.4, 3] against
+        // k_a = 4: without the credit its +F1 in A2 leaves no decrease; crediting s makes it one.
+        let q = quantities(1, H);
+        let mut pb = plant(1);
+        pb.f1 = vec![3.0];
+        let g = gains(1, 4.0, 0.0, 5.0);
+        let w = weights(&g);
+        let plain = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(!plain.decreasing, "{:?}", plain.reasons);
+        pb.friction_slope = vec![2.4];
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3);
+        assert!((pc.a2_v[(0, 0)] - (pc.a2[(0, 0)] - 3.0 - 2.4)).abs() < 1e-12);
+        let credited = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(credited.decreasing && credited.gamma > plain.gamma, "{:?}", credited.reasons);
+        // The bound of |ℓ| (the rate of e_s, ā) keeps the whole F1: the reported A2 is unchanged.
+        assert_eq!(credited.a2, plain.a2);
     }
 
     #[test]
