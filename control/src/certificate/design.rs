@@ -68,22 +68,24 @@ pub fn best_weights(
 ) -> TubeCertificate {
     let n = q.n;
     let start = se.start(&g.mu);
-    let make = |p: [f64; 6]| Weights {
+    // p[6]: the split (w_0, w_x, w_g) ∝ (1, p[6], 2) of (5.5); p[6] = 1 is (¼, ¼, ½).
+    let make = |p: [f64; 7]| Weights {
         b: (0..n).map(|i| (p[0] * g.k_a[i] * g.mu[i]).max(1e-9)).collect(),
         d_a: (0..n).map(|i| (p[1] * g.k_a[i]).max(1e-12)).collect(),
         d_g: (0..n).map(|i| (p[2] * g.k_a[i]).max(1e-12)).collect(),
         z0: p[3],
         zeta: p[4],
         xi: p[5],
+        ell_split: [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])],
     };
-    let eval = |p: [f64; 6]| tube::assemble(q, pb, hold, g, &make(p), &start);
-    let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0];
+    let eval = |p: [f64; 7]| tube::assemble(q, pb, hold, g, &make(p), &start);
+    let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0];
     let mut best = eval(best_p);
     for beta in [0.5, 1.0, 1.8] {
         for ta in [0.15, 0.4] {
             for tg in [0.05, 0.2] {
                 for z0 in [1.5, 3.0, 6.0] {
-                    let p = [beta, ta, tg, z0, 1.0, 1.0];
+                    let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0];
                     let c = eval(p);
                     if score(&c) < score(&best) {
                         best = c;
@@ -97,7 +99,7 @@ pub fn best_weights(
     let mut step = 1.5f64;
     for _ in 0..6 {
         let mut improved = false;
-        for k in 0..6 {
+        for k in 0..7 {
             for f in [step, 1.0 / step] {
                 let mut p = best_p;
                 p[k] *= f;

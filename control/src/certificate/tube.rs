@@ -120,6 +120,19 @@ pub struct Weights {
     pub zeta: f64,
     /// `ξ > 0`: the split of `(z − e_s)ᵀK_a(z − e_s)`.
     pub xi: f64,
+    /// `(w_0, w_x, w_g) > 0`, `w_0 + w_x + w_g ≤ 1` (normalized when larger): the split of
+    /// `|ℓ|ᵀD_N|ℓ| ≤ ℓ0ᵀD_Nℓ0/w_0 + xᵀLᵀD_NLx/w_x + pU g_ℓᵀD_Ng_ℓ/w_g` (5.5); `(¼, ¼, ½)`
+    /// was the fixed choice.
+    pub ell_split: [f64; 3],
+}
+
+impl Weights {
+    /// `(1/w_0, 1/w_x, 1/w_g)` of (5.5) after normalizing `w_0 + w_x + w_g ≤ 1`; infinite for a
+    /// weight that is not positive.
+    fn ell_factors(&self) -> [f64; 3] {
+        let s = self.ell_split.iter().sum::<f64>().max(1.0);
+        self.ell_split.map(|w| if w > 0.0 { s / w } else { f64::INFINITY })
+    }
 }
 
 /// The errors at the start, per joint: `|e(t0)|` (rad) and `|e_s(t0)|` (rad/s).
@@ -554,6 +567,7 @@ struct Level {
 /// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
 /// (5.7), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
 fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMatrix<f64>) -> DMatrix<f64> {
+    let fx = w.ell_factors()[1];
     let n = pc.a1.nrows();
     let b = &w.b;
     let mut qt = DMatrix::zeros(2 * n, 2 * n);
@@ -569,7 +583,7 @@ fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMa
         qt[(n + i, n + i)] = b[i] * g.mu[i];
     }
     let lnl = pc.l_mat.transpose() * dn * &pc.l_mat;
-    qt - lnl * (4.0 * kl)
+    qt - lnl * (fx * kl)
 }
 
 /// The inputs of the chain that do not change with the level.
@@ -609,10 +623,11 @@ impl Chain<'_> {
         };
         let margin = if cw.is_finite() { unit_diagonal_min_eigenvalue(&qt) } else { -1e3 - hd.psi };
         let (gl, l0, dn) = (&pc.g_l, &pc.l0, &hd.dn);
+        let [f0, _, fg] = w.ell_factors();
         let eta =
-            0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + 2.0 * kl * (gl.transpose() * dn * gl)[(0, 0)];
+            0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + fg * kl * (gl.transpose() * dn * gl)[(0, 0)];
         let beta =
-            0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + 4.0 * kl * (l0.transpose() * dn * l0)[(0, 0)];
+            0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + f0 * kl * (l0.transpose() * dn * l0)[(0, 0)];
         let rate = gamma.min(gamma_w.max(0.0));
         // The remaining window terms (the held feedforward, the robust term) refer to the state the
         // acting torque was computed from: a window of h.
@@ -942,6 +957,7 @@ mod tests {
             z0: 3.0,
             zeta: 1.0,
             xi: 1.0,
+            ell_split: [0.25, 0.25, 0.5],
         }
     }
 
@@ -1073,6 +1089,28 @@ mod tests {
                 assert!(c.a_bar[i] < c.a_lim[i]);
             }
         }
+    }
+
+    #[test]
+    fn the_split_of_the_rate_bound_is_normalized() {
+        // (5.5): (a + b + c)² ≤ a²/w_0 + b²/w_x + c²/w_g needs w_0 + w_x + w_g ≤ 1. At a = b = c
+        // the split (½, ½, ½) taken as it stands would give 6a² < 9a²; normalized, 9a².
+        let w = |s: [f64; 3]| Weights { b: vec![], d_a: vec![], d_g: vec![], z0: 1.0, zeta: 1.0, xi: 1.0, ell_split: s };
+        let lhs = 9.0f64;
+        let raw: f64 = [0.5, 0.5, 0.5].iter().map(|x| 1.0 / x).sum();
+        assert!(raw < lhs, "the unnormalized split is violated");
+        let f = w([0.5, 0.5, 0.5]).ell_factors();
+        assert!(f.iter().sum::<f64>() >= lhs - 1e-12, "{f:?}");
+        assert_eq!(w([0.25, 0.25, 0.5]).ell_factors(), [4.0, 4.0, 2.0]);
+        // Any split with sum ≤ 1 bounds (a + b + c)² for nonnegative a, b, c.
+        for s in [[0.1, 0.8, 0.1], [0.6, 0.2, 0.2], [0.2, 0.3, 0.4]] {
+            let f = w(s).ell_factors();
+            for (a, b, c) in [(1.0, 0.0, 0.0), (0.3, 2.0, 0.5), (1.0, 1.0, 1.0), (0.0, 0.1, 5.0)] {
+                let l: f64 = a + b + c;
+                assert!(l * l <= f[0] * a * a + f[1] * b * b + f[2] * c * c + 1e-12, "{s:?} {a} {b} {c}");
+            }
+        }
+        assert!(w([0.0, 0.5, 0.5]).ell_factors()[0].is_infinite());
     }
 
     #[test]
