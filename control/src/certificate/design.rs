@@ -69,7 +69,8 @@ pub fn best_weights(
     let n = q.n;
     let start = se.start(&g.mu);
     // p[6]: the split (w_0, w_x, w_g) ∝ (1, p[6], 2) of (5.5); p[6] = 1 is (¼, ¼, ½).
-    let make = |p: [f64; 7]| Weights {
+    // p[7], p[8]: z2, ζ' of the absorbed feedforward (4.7)–(5.8), when `absorb`.
+    let make = |p: [f64; 9], absorb: bool| Weights {
         b: (0..n).map(|i| (p[0] * g.k_a[i] * g.mu[i]).max(1e-9)).collect(),
         d_a: (0..n).map(|i| (p[1] * g.k_a[i]).max(1e-12)).collect(),
         d_g: (0..n).map(|i| (p[2] * g.k_a[i]).max(1e-12)).collect(),
@@ -77,36 +78,43 @@ pub fn best_weights(
         zeta: p[4],
         xi: p[5],
         ell_split: [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])],
+        ff_absorb: absorb.then_some((p[7], p[8])),
     };
-    let eval = |p: [f64; 7]| tube::assemble(q, pb, hold, g, &make(p), &start);
-    let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0];
-    let mut best = eval(best_p);
-    for beta in [0.5, 1.0, 1.8] {
-        for ta in [0.15, 0.4] {
-            for tg in [0.05, 0.2] {
-                for z0 in [1.5, 3.0, 6.0] {
-                    let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0];
-                    let c = eval(p);
-                    if score(&c) < score(&best) {
-                        best = c;
-                        best_p = p;
+    let eval = |p: [f64; 9], absorb: bool| tube::assemble(q, pb, hold, g, &make(p, absorb), &start);
+    let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 3.0, 4.0];
+    let mut absorb = false;
+    let mut best = eval(best_p, absorb);
+    // The grid in both treatments of the held feedforward; the refinement in the better one.
+    for ab in [false, true] {
+        for beta in [0.5, 1.0, 1.8] {
+            for ta in [0.15, 0.4] {
+                for tg in [0.05, 0.2] {
+                    for z0 in [1.5, 3.0, 6.0] {
+                        let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0, 3.0, 4.0];
+                        let c = eval(p, ab);
+                        if score(&c) < score(&best) {
+                            best = c;
+                            best_p = p;
+                            absorb = ab;
+                        }
                     }
                 }
             }
         }
     }
+    let dims = if absorb { 9 } else { 7 };
     // Coordinate refinement on the log scale.
     let mut step = 1.5f64;
     for _ in 0..6 {
         let mut improved = false;
-        for k in 0..7 {
+        for k in 0..dims {
             for f in [step, 1.0 / step] {
                 let mut p = best_p;
                 p[k] *= f;
                 if (k == 1 || k == 2) && p[k] >= 1.9 {
                     continue; // D_a + D_g must leave room in K_a − ½(D_a + D_g)
                 }
-                let c = eval(p);
+                let c = eval(p, absorb);
                 if score(&c) < score(&best) {
                     best = c;
                     best_p = p;

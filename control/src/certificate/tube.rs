@@ -124,6 +124,10 @@ pub struct Weights {
     /// `|ℓ|ᵀD_N|ℓ| ≤ ℓ0ᵀD_Nℓ0/w_0 + xᵀLᵀD_NLx/w_x + pU g_ℓᵀD_Ng_ℓ/w_g` (5.5); `(¼, ¼, ½)`
     /// was the fixed choice.
     pub ell_split: [f64; 3],
+    /// `Some((z2, ζ'))`, both `> 0`: the held feedforward's `M0(t)Λz` is absorbed by the
+    /// functional (DERIVATION.md (4.7)–(5.8)) instead of bounded with `ā`; `None`: the bound
+    /// `M̄0Λhā` of (4.4).
+    pub ff_absorb: Option<(f64, f64)>,
 }
 
 impl Weights {
@@ -368,7 +372,7 @@ fn neumann(g: &DMatrix<f64>, x: &DVector<f64>) -> Option<DVector<f64>> {
     Some(acc.map(|v| v * (1.0 + 1e-12) + 1e-300 + tail * (1.0 + 1e-12)))
 }
 
-fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64) -> Pieces {
+fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64, absorb: bool) -> Pieces {
     let n = q.n;
     let lam = diag(&g.mu);
     let ka = diag(&g.k_a);
@@ -403,7 +407,12 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     for k in 0..n {
         c_q += &q.c_k[k] * v_bar[k];
     }
-    let e_edot = &q.omega_m * &lam + &q.c0_bar * &lam * h;
+    // (4.4); absorbed (4.7): the held ė's M0(t)Λ(e(t) − e_k) part joins the window, M̄0Λ²h.
+    let e_edot = if absorb {
+        &q.omega_m * &lam + &q.c0_bar * &lam * h + &q.m0_bar * &lam * &lam * h
+    } else {
+        &q.omega_m * &lam + &q.c0_bar * &lam * h
+    };
     let e_e = &q.omega_c * &lam;
     // (5.3): ℓ' = w + ε_ff − K_a ν_s − K_c‖ẽ‖²ẽ_s (the rest of M ė_s + C e_s beside
     // −K_a e_s + K_a z), |ℓ'| ≤ ℓ0 + A2|e_s| + A1|e| + √(pV) g_ℓ; and ℓ = ℓ' − C e_s.
@@ -441,7 +450,8 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         Some(x) => x.zip_map(&a_lim, f64::min),
         None => a_lim.clone(),
     };
-    let l0 = l0_of(&a_bar);
+    // Absorbed (4.7): no M̄0Λhā in ℓ0 (ā is still the bound of (4.5), for the report and the start).
+    let l0 = if absorb { l0_of(&zero) } else { l0_of(&a_bar) };
     Pieces { a0, a1, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
 }
 
@@ -511,6 +521,9 @@ struct Hold {
     psi: f64,
     /// `D_N = diag(row sums of 𝒩̄)`.
     dn: DMatrix<f64>,
+    /// Absorbed feedforward (4.7)–(5.8): `D_F = diag_i(Σ_j A_ij a_j/k̄_j)`, `A = M̄0Λ`,
+    /// `a_j = Σ_i A_ij` (zeros when not absorbed).
+    d_f: DVector<f64>,
 }
 
 /// The hold (4.6): `θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹)` bounds `λmax(M^(−½)K̄ M^(−½))` on the tube
@@ -526,9 +539,23 @@ fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &We
     let kn = &ksq * &q.m_inv_psd * &ksq;
     let theta = ((&kn + kn.transpose()) * 0.5).symmetric_eigenvalues().max().max(0.0) * (1.0 + 1e-9);
     let kappa = hold_s * theta;
-    let psi = kappa * kappa * (1.0 + w.zeta) * (1.0 + 1.0 / w.xi);
     let d_n = DVector::from_fn(n, |i, _| q.m_inv_psd.row(i).sum());
-    Hold { theta, kappa, psi, dn: DMatrix::from_diagonal(&d_n) }
+    // (5.8): ψ = κ²(1 + ζ)(1 + 1/ξ) + κh(1 + 1/ζ)(1 + ζ')ν with the absorbed feedforward.
+    // ν = max_j (Σ_l H_jl)/k̄_j, H = ΛM̄0ᵀ𝒩̄M̄0Λ.
+    let (d_f, psi_f) = match w.ff_absorb {
+        Some((_, zp)) => {
+            let lam = diag(&g.mu);
+            let a = &q.m0_bar * &lam;
+            let col: Vec<f64> = (0..n).map(|j| a.column(j).sum()).collect();
+            let d_f = DVector::from_fn(n, |i, _| (0..n).map(|j| a[(i, j)] * col[j] / k_bar0[j]).sum::<f64>());
+            let hm = a.transpose() * &q.m_inv_psd * &a;
+            let nu = (0..n).map(|j| hm.row(j).sum() / k_bar0[j]).fold(0.0f64, f64::max);
+            (d_f, kappa * hold_s * (1.0 + 1.0 / w.zeta) * (1.0 + zp) * nu)
+        }
+        None => (DVector::zeros(n), 0.0),
+    };
+    let psi = kappa * kappa * (1.0 + w.zeta) * (1.0 + 1.0 / w.xi) + psi_f;
+    Hold { theta, kappa, psi, dn: DMatrix::from_diagonal(&d_n), d_f }
 }
 
 /// `V̄0 = ½ e_s(t0)ᵀ M̂ e_s(t0) + ½ Σ b_i e_i(t0)²` (§6 "The start").
@@ -566,15 +593,22 @@ struct Level {
 
 /// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
 /// (5.7), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
-fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMatrix<f64>) -> DMatrix<f64> {
+fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hold) -> DMatrix<f64> {
     let fx = w.ell_factors()[1];
+    let dn = &hd.dn;
+    // (5.8): the absorbed feedforward's Young share, D_F/(2 z2), on the u-block.
+    let z2 = w.ff_absorb.map_or(f64::INFINITY, |(z2, _)| z2);
     let n = pc.a1.nrows();
     let b = &w.b;
     let mut qt = DMatrix::zeros(2 * n, 2 * n);
     let a2s = (&pc.a2_v + pc.a2_v.transpose()) * 0.5;
     for i in 0..n {
         for j in 0..n {
-            let kd = if i == j { g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
+            let kd = if i == j {
+                g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] - hd.d_f[i] / (2.0 * z2)
+            } else {
+                0.0
+            };
             qt[(i, j)] = kd - a2s[(i, j)];
             let off = -0.5 * (pc.a1[(i, j)] + if i == j { b[i] } else { 0.0 });
             qt[(i, n + j)] = off;
@@ -610,12 +644,14 @@ impl Chain<'_> {
         let n = q.n;
         let (z0, zeta, xi, theta) = (w.z0, w.zeta, w.xi, hd.theta);
         let c_p = c * (1.0 + 1e-6);
-        let pc = pieces(q, pb, hold_s, g, &w.b, c_p);
+        let pc = pieces(q, pb, hold_s, g, &w.b, c_p, w.ff_absorb.is_some());
         let denom = (-gamma_w * hold_s).exp() - hd.psi;
-        let cw = if denom > 0.0 { z0 * hold_s / 2.0 / denom } else { f64::INFINITY };
+        // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
+        let (z2, zp_inv) = w.ff_absorb.map_or((0.0, 0.0), |(z2, zp)| (z2, 1.0 / zp));
+        let cw = if denom > 0.0 { (z0 + z2) * hold_s / 2.0 / denom } else { f64::INFINITY };
         let damp = 1.0 / (2.0 * z0) + cw * hold_s * theta * theta * (1.0 + zeta) * (1.0 + xi);
-        let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta);
-        let qt = q_tilde(&pc, g, w, damp, kl, &hd.dn);
+        let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta) * (1.0 + zp_inv);
+        let qt = q_tilde(&pc, g, w, damp, kl, hd);
         let gamma = if cw.is_finite() {
             min_generalized_eigenvalue(&qt, p_bar).unwrap_or(f64::NEG_INFINITY)
         } else {
@@ -958,6 +994,7 @@ mod tests {
             zeta: 1.0,
             xi: 1.0,
             ell_split: [0.25, 0.25, 0.5],
+            ff_absorb: None,
         }
     }
 
@@ -1008,7 +1045,7 @@ mod tests {
         assert!(c.envelope.v0 > c.envelope.v_f && c.c_level == c.envelope.v0);
         // Accepted only with max(V̄0, V_f) ≤ c, no slack above it.
         assert!(c.envelope.v0.max(c.envelope.v_f) <= c.c_level);
-        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6));
+        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6), false);
         for i in 0..2 {
             assert!(above.a_bar[i] < above.a_lim[i], "the law-based ā is the one that binds");
             assert!(c.a_bar[i] >= above.a_bar[i], "ā = {} below ā(c') = {}", c.a_bar[i], above.a_bar[i]);
@@ -1092,10 +1129,65 @@ mod tests {
     }
 
     #[test]
+    fn the_absorbed_feedforward_young_bound_holds_and_is_tight_enough() {
+        // (5.9): uᵀA|z| ≤ (1/2z2) uᵀD_F u + (z2/2) zᵀK̄z, D_F = diag_i(Σ_j A_ij a_j/k̄_j),
+        // a_j = Σ_i A_ij, for nonnegative A, u, |z|; half of D_F is not enough.
+        let a = DMatrix::from_row_slice(2, 2, &[3.0, 0.5, 0.4, 0.3]);
+        let kb = [80.0, 6.0];
+        let col: Vec<f64> = (0..2).map(|j| a.column(j).sum()).collect();
+        let d_f: Vec<f64> = (0..2).map(|i| (0..2).map(|j| a[(i, j)] * col[j] / kb[j]).sum()).collect();
+        let mut violated_half = false;
+        for z2 in [0.1, 1.0, 7.0] {
+            for (u0, u1, z0, z1) in [(1.0, 0.0, 1.0, 0.0), (0.2, 1.0, 0.7, 0.05), (1.0, 1.0, 1.0, 1.0), (0.0, 2.0, 0.0, 3.0)] {
+                let (u, z) = ([u0, u1], [z0, z1]);
+                let lhs: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * a[(i, j)] * z[j]).sum::<f64>()).sum();
+                let qz: f64 = (0..2).map(|j| kb[j] * z[j] * z[j]).sum();
+                let rhs = |f: f64| (0..2).map(|i| f * d_f[i] * u[i] * u[i]).sum::<f64>() / (2.0 * z2) + z2 / 2.0 * qz;
+                assert!(lhs <= rhs(1.0) + 1e-12, "z2 {z2} u {u:?} z {z:?}: {lhs} > {}", rhs(1.0));
+                // The optimal z for this u makes the half D_F fail.
+                let zs: Vec<f64> = (0..2).map(|j| (0..2).map(|i| u[i] * a[(i, j)]).sum::<f64>() / (z2 * kb[j])).collect();
+                let lhs_s: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * a[(i, j)] * zs[j]).sum::<f64>()).sum();
+                let qs: f64 = (0..2).map(|j| kb[j] * zs[j] * zs[j]).sum();
+                let half = (0..2).map(|i| 0.5 * d_f[i] * u[i] * u[i]).sum::<f64>() / (2.0 * z2) + z2 / 2.0 * qs;
+                violated_half |= lhs_s > half + 1e-12;
+            }
+        }
+        assert!(violated_half, "half of D_F should not bound the product");
+        // In the certificate: ℓ0 loses M̄0Λhā, the window gains M̄0Λ²h, the functional's ψ grows.
+        let mut q = quantities(1, H);
+        q.m0_bar = DMatrix::from_diagonal_element(1, 1, 50.0);
+        let mut pb = plant(1);
+        pb.tau_max = vec![1e30];
+        let g = gains(1, 20.0, 0.0, 5.0);
+        let mut w = weights(&g);
+        let old = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(!old.consistent, "the fixture of a_level_that_never_settles_is_not_consistent");
+        w.ff_absorb = Some((3.0, 4.0));
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, true);
+        let pc0 = pieces(&q, &pb, H, &g, &w.b, 1e-3, false);
+        assert!(pc.l0[0] < pc0.l0[0] && pc.g_l[0] > pc0.g_l[0]);
+        let hd = hold(&q, &pb, H, &g, &w);
+        let mut w0 = w.clone();
+        w0.ff_absorb = None;
+        assert!(hd.psi > hold(&q, &pb, H, &g, &w0).psi && hd.d_f[0] > 0.0);
+        let new = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(new.l0[0] < old.l0[0], "{} vs {}", new.l0[0], old.l0[0]);
+    }
+
+    #[test]
     fn the_split_of_the_rate_bound_is_normalized() {
         // (5.5): (a + b + c)² ≤ a²/w_0 + b²/w_x + c²/w_g needs w_0 + w_x + w_g ≤ 1. At a = b = c
         // the split (½, ½, ½) taken as it stands would give 6a² < 9a²; normalized, 9a².
-        let w = |s: [f64; 3]| Weights { b: vec![], d_a: vec![], d_g: vec![], z0: 1.0, zeta: 1.0, xi: 1.0, ell_split: s };
+        let w = |s: [f64; 3]| Weights {
+            b: vec![],
+            d_a: vec![],
+            d_g: vec![],
+            z0: 1.0,
+            zeta: 1.0,
+            xi: 1.0,
+            ell_split: s,
+            ff_absorb: None,
+        };
         let lhs = 9.0f64;
         let raw: f64 = [0.5, 0.5, 0.5].iter().map(|x| 1.0 / x).sum();
         assert!(raw < lhs, "the unnormalized split is violated");
@@ -1125,7 +1217,7 @@ mod tests {
         let plain = assemble(&q, &pb, H, &g, &w, &at_rest(1));
         assert!(!plain.decreasing, "{:?}", plain.reasons);
         pb.friction_slope = vec![2.4];
-        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3);
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, false);
         assert!((pc.a2_v[(0, 0)] - (pc.a2[(0, 0)] - 3.0 - 2.4)).abs() < 1e-12);
         let credited = assemble(&q, &pb, H, &g, &w, &at_rest(1));
         assert!(credited.decreasing && credited.gamma > plain.gamma, "{:?}", credited.reasons);
