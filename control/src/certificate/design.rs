@@ -81,52 +81,52 @@ pub fn best_weights(
         ff_absorb: absorb.then_some((p[7], p[8])),
     };
     let eval = |p: [f64; 9], absorb: bool| tube::assemble(q, pb, hold, g, &make(p, absorb), &start);
-    let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 3.0, 4.0];
-    let mut absorb = false;
-    let mut best = eval(best_p, absorb);
-    // The grid in both treatments of the held feedforward; the refinement in the better one.
-    for ab in [false, true] {
+    // Each treatment of the held feedforward (ā in ℓ0, or absorbed): a grid, then coordinate
+    // refinement on the log scale; the better certificate of the two.
+    let search = |absorb: bool| {
+        let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 3.0, 4.0];
+        let mut best = eval(best_p, absorb);
         for beta in [0.5, 1.0, 1.8] {
             for ta in [0.15, 0.4] {
                 for tg in [0.05, 0.2] {
                     for z0 in [1.5, 3.0, 6.0] {
                         let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0, 3.0, 4.0];
-                        let c = eval(p, ab);
+                        let c = eval(p, absorb);
                         if score(&c) < score(&best) {
                             best = c;
                             best_p = p;
-                            absorb = ab;
                         }
                     }
                 }
             }
         }
-    }
-    let dims = if absorb { 9 } else { 7 };
-    // Coordinate refinement on the log scale.
-    let mut step = 1.5f64;
-    for _ in 0..6 {
-        let mut improved = false;
-        for k in 0..dims {
-            for f in [step, 1.0 / step] {
-                let mut p = best_p;
-                p[k] *= f;
-                if (k == 1 || k == 2) && p[k] >= 1.9 {
-                    continue; // D_a + D_g must leave room in K_a − ½(D_a + D_g)
-                }
-                let c = eval(p, absorb);
-                if score(&c) < score(&best) {
-                    best = c;
-                    best_p = p;
-                    improved = true;
+        let dims = if absorb { 9 } else { 7 };
+        let mut step = 1.5f64;
+        for _ in 0..6 {
+            let mut improved = false;
+            for k in 0..dims {
+                for f in [step, 1.0 / step] {
+                    let mut p = best_p;
+                    p[k] *= f;
+                    if (k == 1 || k == 2) && p[k] >= 1.9 {
+                        continue; // D_a + D_g must leave room in K_a − ½(D_a + D_g)
+                    }
+                    let c = eval(p, absorb);
+                    if score(&c) < score(&best) {
+                        best = c;
+                        best_p = p;
+                        improved = true;
+                    }
                 }
             }
+            if !improved {
+                step = step.sqrt();
+            }
         }
-        if !improved {
-            step = step.sqrt();
-        }
-    }
-    best
+        best
+    };
+    let (a, b) = (search(false), search(true));
+    if score(&b) < score(&a) { b } else { a }
 }
 
 /// The gains `k_a,i = κ_i m_i / h` (`m_i = 1/N̄_ii`), `μ_i`, with the limits.
