@@ -62,7 +62,18 @@ fn main() -> anyhow::Result<()> {
     let d = design::design_gains(&q, &pb, hold, &se, &lim);
     println!(
         "design: gains {:?} e_bound {} feasible {} gamma {} eta {} kappa {} c {} v_f {}\ntorque_peak {:?}\na_bar {:?}\nl0 {:?}\n{:#?}",
-        d.gains, d.e_bound, d.feasible, d.gamma, d.eta, d.kappa, d.c_level, d.envelope.v_f, d.torque_peak, d.a_bar, d.l0, d.reasons
+        d.gains,
+        d.e_bound,
+        d.feasible,
+        d.gamma,
+        d.eta,
+        d.kappa,
+        d.c_level,
+        d.envelope.v_f,
+        d.torque_peak,
+        d.a_bar,
+        d.l0,
+        d.reasons
     );
     Ok(())
 }

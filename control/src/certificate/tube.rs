@@ -1138,14 +1138,17 @@ mod tests {
         let d_f: Vec<f64> = (0..2).map(|i| (0..2).map(|j| a[(i, j)] * col[j] / kb[j]).sum()).collect();
         let mut violated_half = false;
         for z2 in [0.1, 1.0, 7.0] {
-            for (u0, u1, z0, z1) in [(1.0, 0.0, 1.0, 0.0), (0.2, 1.0, 0.7, 0.05), (1.0, 1.0, 1.0, 1.0), (0.0, 2.0, 0.0, 3.0)] {
+            for (u0, u1, z0, z1) in
+                [(1.0, 0.0, 1.0, 0.0), (0.2, 1.0, 0.7, 0.05), (1.0, 1.0, 1.0, 1.0), (0.0, 2.0, 0.0, 3.0)]
+            {
                 let (u, z) = ([u0, u1], [z0, z1]);
                 let lhs: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * a[(i, j)] * z[j]).sum::<f64>()).sum();
                 let qz: f64 = (0..2).map(|j| kb[j] * z[j] * z[j]).sum();
                 let rhs = |f: f64| (0..2).map(|i| f * d_f[i] * u[i] * u[i]).sum::<f64>() / (2.0 * z2) + z2 / 2.0 * qz;
                 assert!(lhs <= rhs(1.0) + 1e-12, "z2 {z2} u {u:?} z {z:?}: {lhs} > {}", rhs(1.0));
                 // The optimal z for this u makes the half D_F fail.
-                let zs: Vec<f64> = (0..2).map(|j| (0..2).map(|i| u[i] * a[(i, j)]).sum::<f64>() / (z2 * kb[j])).collect();
+                let zs: Vec<f64> =
+                    (0..2).map(|j| (0..2).map(|i| u[i] * a[(i, j)]).sum::<f64>() / (z2 * kb[j])).collect();
                 let lhs_s: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * a[(i, j)] * zs[j]).sum::<f64>()).sum();
                 let qs: f64 = (0..2).map(|j| kb[j] * zs[j] * zs[j]).sum();
                 let half = (0..2).map(|i| 0.5 * d_f[i] * u[i] * u[i]).sum::<f64>() / (2.0 * z2) + z2 / 2.0 * qs;
