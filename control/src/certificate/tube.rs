@@ -73,6 +73,10 @@ pub struct PlantBounds {
     pub f0: Vec<f64>,
     /// See `f0`.
     pub f1: Vec<f64>,
+    /// `s_i`: the smallest viscous coefficient of the box (`τ_f,i = c_i q̇_i + τ_dry,i`,
+    /// `c_i ∈ [s_i, f1_i]`, `|τ_dry,i| ≤ f0_i`; `FrictionBox::viscous_slope_lower`): the
+    /// dissipation credited in `V̇` (DERIVATION.md (3.8)). Zeros credit nothing.
+    pub friction_slope: Vec<f64>,
     /// `|τ_d,i| ≤ δ_i` (N·m).
     pub delta: Vec<f64>,
     /// Position noise `|ν_q,i| ≤ n_q,i` (rad), quantization included.
@@ -116,6 +120,23 @@ pub struct Weights {
     pub zeta: f64,
     /// `ξ > 0`: the split of `(z − e_s)ᵀK_a(z − e_s)`.
     pub xi: f64,
+    /// `(w_0, w_x, w_g) > 0`, `w_0 + w_x + w_g ≤ 1` (normalized when larger): the split of
+    /// `|ℓ|ᵀD_N|ℓ| ≤ ℓ0ᵀD_Nℓ0/w_0 + xᵀLᵀD_NLx/w_x + pU g_ℓᵀD_Ng_ℓ/w_g` (5.5); `(¼, ¼, ½)`
+    /// was the fixed choice.
+    pub ell_split: [f64; 3],
+    /// `Some((z2, ζ'))`, both `> 0`: the held feedforward's `M0(t)Λz` is absorbed by the
+    /// functional (DERIVATION.md (4.7)–(5.8)) instead of bounded with `ā`; `None`: the bound
+    /// `M̄0Λhā` of (4.4).
+    pub ff_absorb: Option<(f64, f64)>,
+}
+
+impl Weights {
+    /// `(1/w_0, 1/w_x, 1/w_g)` of (5.5) after normalizing `w_0 + w_x + w_g ≤ 1`; infinite for a
+    /// weight that is not positive.
+    fn ell_factors(&self) -> [f64; 3] {
+        let s = self.ell_split.iter().sum::<f64>().max(1.0);
+        self.ell_split.map(|w| if w > 0.0 { s / w } else { f64::INFINITY })
+    }
 }
 
 /// The errors at the start, per joint: `|e(t0)|` (rad) and `|e_s(t0)|` (rad/s).
@@ -307,6 +328,9 @@ struct Pieces {
     a0: DVector<f64>,
     a1: DMatrix<f64>,
     a2: DMatrix<f64>,
+    /// `A2^V = A2 − F1 − diag(s)` (3.8): the `|e_s|`-coefficient of `e_sᵀℓ'` in `V̇`, the
+    /// friction's `+F1` of `A2` replaced by its credited dissipation `−diag(s)`.
+    a2_v: DMatrix<f64>,
     /// `ℓ0` (5.3): the constant part of the rest of the rate equation.
     l0: DVector<f64>,
     /// `L = [A2 + C̄_q, A1]` (n × 2n), `|ℓ| ≤ ℓ0 + L x + √(pV) g_ℓ`.
@@ -348,7 +372,7 @@ fn neumann(g: &DMatrix<f64>, x: &DVector<f64>) -> Option<DVector<f64>> {
     Some(acc.map(|v| v * (1.0 + 1e-12) + 1e-300 + tail * (1.0 + 1e-12)))
 }
 
-fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64) -> Pieces {
+fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64, absorb: bool) -> Pieces {
     let n = q.n;
     let lam = diag(&g.mu);
     let ka = diag(&g.k_a);
@@ -371,6 +395,9 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     let a0 = vecd(&q.p_id) + vecd(&pb.f0) + &f1 * vecd(&q.qd_bar) + vecd(&pb.delta);
     let a1 = &q.l_id + &q.d_m * &lam * &lam + &q.d_c * &lam + &q.b_c * &lam + &rmat * &lam + &f1 * &lam;
     let a2 = &q.d_m * &lam + &q.b_c + &rmat + &f1;
+    // (3.8): e_sᵀW6 ≤ uᵀ(f0 + F1 b̄1 + δ) + uᵀF1Λv − uᵀ diag(s) u, the viscous part's smallest
+    // coefficient credited: in V̇ the |e_s|-coefficient is A2 − F1 − diag(s) (not A2).
+    let a2_v = &a2 - &f1 - diag(&pb.friction_slope);
     // §4: noise, the held feedforward, the robust term's share of the held feedback.
     let n_s = vecd(&pb.n_v) + &lam * vecd(&pb.n_q);
     let k_bar = DVector::from_fn(n, |i, _| g.k_a[i] + (rho + nq_norm).powi(2) * g.k_c[i]);
@@ -380,7 +407,12 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     for k in 0..n {
         c_q += &q.c_k[k] * v_bar[k];
     }
-    let e_edot = &q.omega_m * &lam + &q.c0_bar * &lam * h;
+    // (4.4); absorbed (4.7): the held ė's M0(t)Λ(e(t) − e_k) part joins the window, M̄0Λ²h.
+    let e_edot = if absorb {
+        &q.omega_m * &lam + &q.c0_bar * &lam * h + &q.m0_bar * &lam * &lam * h
+    } else {
+        &q.omega_m * &lam + &q.c0_bar * &lam * h
+    };
     let e_e = &q.omega_c * &lam;
     // (5.3): ℓ' = w + ε_ff − K_a ν_s − K_c‖ẽ‖²ẽ_s (the rest of M ė_s + C e_s beside
     // −K_a e_s + K_a z), |ℓ'| ≤ ℓ0 + A2|e_s| + A1|e| + √(pV) g_ℓ; and ℓ = ℓ' − C e_s.
@@ -418,8 +450,9 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         Some(x) => x.zip_map(&a_lim, f64::min),
         None => a_lim.clone(),
     };
-    let l0 = l0_of(&a_bar);
-    Pieces { a0, a1, a2, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
+    // Absorbed (4.7): no M̄0Λhā in ℓ0 (ā is still the bound of (4.5), for the report and the start).
+    let l0 = if absorb { l0_of(&zero) } else { l0_of(&a_bar) };
+    Pieces { a0, a1, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
 }
 
 /// `λ_min(S Q S)` with `S = diag(Q)^(−½)`: how far a symmetric matrix is from positive
@@ -488,6 +521,9 @@ struct Hold {
     psi: f64,
     /// `D_N = diag(row sums of 𝒩̄)`.
     dn: DMatrix<f64>,
+    /// Absorbed feedforward (4.7)–(5.8): `D_F = diag_i(Σ_j A_ij a_j/k̄_j)`, `A = M̄0Λ`,
+    /// `a_j = Σ_i A_ij` (zeros when not absorbed).
+    d_f: DVector<f64>,
 }
 
 /// The hold (4.6): `θ = λmax(K̄^½ 𝒩̄ K̄^½)(1 + 10⁻⁹)` bounds `λmax(M^(−½)K̄ M^(−½))` on the tube
@@ -503,9 +539,23 @@ fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &We
     let kn = &ksq * &q.m_inv_psd * &ksq;
     let theta = ((&kn + kn.transpose()) * 0.5).symmetric_eigenvalues().max().max(0.0) * (1.0 + 1e-9);
     let kappa = hold_s * theta;
-    let psi = kappa * kappa * (1.0 + w.zeta) * (1.0 + 1.0 / w.xi);
     let d_n = DVector::from_fn(n, |i, _| q.m_inv_psd.row(i).sum());
-    Hold { theta, kappa, psi, dn: DMatrix::from_diagonal(&d_n) }
+    // (5.8): ψ = κ²(1 + ζ)(1 + 1/ξ) + κh(1 + 1/ζ)(1 + ζ')ν with the absorbed feedforward.
+    // ν = max_j (Σ_l H_jl)/k̄_j, H = ΛM̄0ᵀ𝒩̄M̄0Λ.
+    let (d_f, psi_f) = match w.ff_absorb {
+        Some((_, zp)) => {
+            let lam = diag(&g.mu);
+            let a = &q.m0_bar * &lam;
+            let col: Vec<f64> = (0..n).map(|j| a.column(j).sum()).collect();
+            let d_f = DVector::from_fn(n, |i, _| (0..n).map(|j| a[(i, j)] * col[j] / k_bar0[j]).sum::<f64>());
+            let hm = a.transpose() * &q.m_inv_psd * &a;
+            let nu = (0..n).map(|j| hm.row(j).sum() / k_bar0[j]).fold(0.0f64, f64::max);
+            (d_f, kappa * hold_s * (1.0 + 1.0 / w.zeta) * (1.0 + zp) * nu)
+        }
+        None => (DVector::zeros(n), 0.0),
+    };
+    let psi = kappa * kappa * (1.0 + w.zeta) * (1.0 + 1.0 / w.xi) + psi_f;
+    Hold { theta, kappa, psi, dn: DMatrix::from_diagonal(&d_n), d_f }
 }
 
 /// `V̄0 = ½ e_s(t0)ᵀ M̂ e_s(t0) + ½ Σ b_i e_i(t0)²` (§6 "The start").
@@ -541,16 +591,24 @@ struct Level {
     margin: f64,
 }
 
-/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
-/// (5.7), 2n × 2n.
-fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMatrix<f64>) -> DMatrix<f64> {
+/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
+/// (5.7), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
+fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hold) -> DMatrix<f64> {
+    let fx = w.ell_factors()[1];
+    let dn = &hd.dn;
+    // (5.8): the absorbed feedforward's Young share, D_F/(2 z2), on the u-block.
+    let z2 = w.ff_absorb.map_or(f64::INFINITY, |(z2, _)| z2);
     let n = pc.a1.nrows();
     let b = &w.b;
     let mut qt = DMatrix::zeros(2 * n, 2 * n);
-    let a2s = (&pc.a2 + pc.a2.transpose()) * 0.5;
+    let a2s = (&pc.a2_v + pc.a2_v.transpose()) * 0.5;
     for i in 0..n {
         for j in 0..n {
-            let kd = if i == j { g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] } else { 0.0 };
+            let kd = if i == j {
+                g.k_a[i] - damp * pc.k_bar[i] - 0.5 * w.d_a[i] - 0.5 * w.d_g[i] - hd.d_f[i] / (2.0 * z2)
+            } else {
+                0.0
+            };
             qt[(i, j)] = kd - a2s[(i, j)];
             let off = -0.5 * (pc.a1[(i, j)] + if i == j { b[i] } else { 0.0 });
             qt[(i, n + j)] = off;
@@ -559,7 +617,7 @@ fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, dn: &DMa
         qt[(n + i, n + i)] = b[i] * g.mu[i];
     }
     let lnl = pc.l_mat.transpose() * dn * &pc.l_mat;
-    qt - lnl * (4.0 * kl)
+    qt - lnl * (fx * kl)
 }
 
 /// The inputs of the chain that do not change with the level.
@@ -586,12 +644,14 @@ impl Chain<'_> {
         let n = q.n;
         let (z0, zeta, xi, theta) = (w.z0, w.zeta, w.xi, hd.theta);
         let c_p = c * (1.0 + 1e-6);
-        let pc = pieces(q, pb, hold_s, g, &w.b, c_p);
+        let pc = pieces(q, pb, hold_s, g, &w.b, c_p, w.ff_absorb.is_some());
         let denom = (-gamma_w * hold_s).exp() - hd.psi;
-        let cw = if denom > 0.0 { z0 * hold_s / 2.0 / denom } else { f64::INFINITY };
+        // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
+        let (z2, zp_inv) = w.ff_absorb.map_or((0.0, 0.0), |(z2, zp)| (z2, 1.0 / zp));
+        let cw = if denom > 0.0 { (z0 + z2) * hold_s / 2.0 / denom } else { f64::INFINITY };
         let damp = 1.0 / (2.0 * z0) + cw * hold_s * theta * theta * (1.0 + zeta) * (1.0 + xi);
-        let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta);
-        let qt = q_tilde(&pc, g, w, damp, kl, &hd.dn);
+        let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta) * (1.0 + zp_inv);
+        let qt = q_tilde(&pc, g, w, damp, kl, hd);
         let gamma = if cw.is_finite() {
             min_generalized_eigenvalue(&qt, p_bar).unwrap_or(f64::NEG_INFINITY)
         } else {
@@ -599,10 +659,11 @@ impl Chain<'_> {
         };
         let margin = if cw.is_finite() { unit_diagonal_min_eigenvalue(&qt) } else { -1e3 - hd.psi };
         let (gl, l0, dn) = (&pc.g_l, &pc.l0, &hd.dn);
+        let [f0, _, fg] = w.ell_factors();
         let eta =
-            0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + 2.0 * kl * (gl.transpose() * dn * gl)[(0, 0)];
+            0.5 * (0..n).map(|i| gl[i] * gl[i] / w.d_g[i]).sum::<f64>() + fg * kl * (gl.transpose() * dn * gl)[(0, 0)];
         let beta =
-            0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + 4.0 * kl * (l0.transpose() * dn * l0)[(0, 0)];
+            0.5 * (0..n).map(|i| l0[i] * l0[i] / w.d_a[i]).sum::<f64>() + f0 * kl * (l0.transpose() * dn * l0)[(0, 0)];
         let rate = gamma.min(gamma_w.max(0.0));
         // The remaining window terms (the held feedforward, the robust term) refer to the state the
         // acting torque was computed from: a window of h.
@@ -909,6 +970,7 @@ mod tests {
         PlantBounds {
             f0: vec![0.05; n],
             f1: vec![0.0; n],
+            friction_slope: vec![0.0; n],
             delta: vec![0.02; n],
             n_q: vec![1e-5; n],
             n_v: vec![1e-4; n],
@@ -931,6 +993,8 @@ mod tests {
             z0: 3.0,
             zeta: 1.0,
             xi: 1.0,
+            ell_split: [0.25, 0.25, 0.5],
+            ff_absorb: None,
         }
     }
 
@@ -981,7 +1045,7 @@ mod tests {
         assert!(c.envelope.v0 > c.envelope.v_f && c.c_level == c.envelope.v0);
         // Accepted only with max(V̄0, V_f) ≤ c, no slack above it.
         assert!(c.envelope.v0.max(c.envelope.v_f) <= c.c_level);
-        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6));
+        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6), false);
         for i in 0..2 {
             assert!(above.a_bar[i] < above.a_lim[i], "the law-based ā is the one that binds");
             assert!(c.a_bar[i] >= above.a_bar[i], "ā = {} below ā(c') = {}", c.a_bar[i], above.a_bar[i]);
@@ -1062,6 +1126,106 @@ mod tests {
                 assert!(c.a_bar[i] < c.a_lim[i]);
             }
         }
+    }
+
+    #[test]
+    fn the_absorbed_feedforward_young_bound_holds_and_is_tight_enough() {
+        // (5.9): uᵀA|z| ≤ (1/2z2) uᵀD_F u + (z2/2) zᵀK̄z, D_F = diag_i(Σ_j A_ij a_j/k̄_j),
+        // a_j = Σ_i A_ij, for nonnegative A, u, |z|; half of D_F is not enough.
+        let a = DMatrix::from_row_slice(2, 2, &[3.0, 0.5, 0.4, 0.3]);
+        let kb = [80.0, 6.0];
+        let col: Vec<f64> = (0..2).map(|j| a.column(j).sum()).collect();
+        let d_f: Vec<f64> = (0..2).map(|i| (0..2).map(|j| a[(i, j)] * col[j] / kb[j]).sum()).collect();
+        let mut violated_half = false;
+        for z2 in [0.1, 1.0, 7.0] {
+            for (u0, u1, z0, z1) in
+                [(1.0, 0.0, 1.0, 0.0), (0.2, 1.0, 0.7, 0.05), (1.0, 1.0, 1.0, 1.0), (0.0, 2.0, 0.0, 3.0)]
+            {
+                let (u, z) = ([u0, u1], [z0, z1]);
+                let lhs: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * a[(i, j)] * z[j]).sum::<f64>()).sum();
+                let qz: f64 = (0..2).map(|j| kb[j] * z[j] * z[j]).sum();
+                let rhs = |f: f64| (0..2).map(|i| f * d_f[i] * u[i] * u[i]).sum::<f64>() / (2.0 * z2) + z2 / 2.0 * qz;
+                assert!(lhs <= rhs(1.0) + 1e-12, "z2 {z2} u {u:?} z {z:?}: {lhs} > {}", rhs(1.0));
+                // The optimal z for this u makes the half D_F fail.
+                let zs: Vec<f64> =
+                    (0..2).map(|j| (0..2).map(|i| u[i] * a[(i, j)]).sum::<f64>() / (z2 * kb[j])).collect();
+                let lhs_s: f64 = (0..2).map(|i| (0..2).map(|j| u[i] * a[(i, j)] * zs[j]).sum::<f64>()).sum();
+                let qs: f64 = (0..2).map(|j| kb[j] * zs[j] * zs[j]).sum();
+                let half = (0..2).map(|i| 0.5 * d_f[i] * u[i] * u[i]).sum::<f64>() / (2.0 * z2) + z2 / 2.0 * qs;
+                violated_half |= lhs_s > half + 1e-12;
+            }
+        }
+        assert!(violated_half, "half of D_F should not bound the product");
+        // In the certificate: ℓ0 loses M̄0Λhā, the window gains M̄0Λ²h, the functional's ψ grows.
+        let mut q = quantities(1, H);
+        q.m0_bar = DMatrix::from_diagonal_element(1, 1, 50.0);
+        let mut pb = plant(1);
+        pb.tau_max = vec![1e30];
+        let g = gains(1, 20.0, 0.0, 5.0);
+        let mut w = weights(&g);
+        let old = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(!old.consistent, "the fixture of a_level_that_never_settles_is_not_consistent");
+        w.ff_absorb = Some((3.0, 4.0));
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, true);
+        let pc0 = pieces(&q, &pb, H, &g, &w.b, 1e-3, false);
+        assert!(pc.l0[0] < pc0.l0[0] && pc.g_l[0] > pc0.g_l[0]);
+        let hd = hold(&q, &pb, H, &g, &w);
+        let mut w0 = w.clone();
+        w0.ff_absorb = None;
+        assert!(hd.psi > hold(&q, &pb, H, &g, &w0).psi && hd.d_f[0] > 0.0);
+        let new = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(new.l0[0] < old.l0[0], "{} vs {}", new.l0[0], old.l0[0]);
+    }
+
+    #[test]
+    fn the_split_of_the_rate_bound_is_normalized() {
+        // (5.5): (a + b + c)² ≤ a²/w_0 + b²/w_x + c²/w_g needs w_0 + w_x + w_g ≤ 1. At a = b = c
+        // the split (½, ½, ½) taken as it stands would give 6a² < 9a²; normalized, 9a².
+        let w = |s: [f64; 3]| Weights {
+            b: vec![],
+            d_a: vec![],
+            d_g: vec![],
+            z0: 1.0,
+            zeta: 1.0,
+            xi: 1.0,
+            ell_split: s,
+            ff_absorb: None,
+        };
+        let lhs = 9.0f64;
+        let raw: f64 = [0.5, 0.5, 0.5].iter().map(|x| 1.0 / x).sum();
+        assert!(raw < lhs, "the unnormalized split is violated");
+        let f = w([0.5, 0.5, 0.5]).ell_factors();
+        assert!(f.iter().sum::<f64>() >= lhs - 1e-12, "{f:?}");
+        assert_eq!(w([0.25, 0.25, 0.5]).ell_factors(), [4.0, 4.0, 2.0]);
+        // Any split with sum ≤ 1 bounds (a + b + c)² for nonnegative a, b, c.
+        for s in [[0.1, 0.8, 0.1], [0.6, 0.2, 0.2], [0.2, 0.3, 0.4]] {
+            let f = w(s).ell_factors();
+            for (a, b, c) in [(1.0, 0.0, 0.0), (0.3, 2.0, 0.5), (1.0, 1.0, 1.0), (0.0, 0.1, 5.0)] {
+                let l: f64 = a + b + c;
+                assert!(l * l <= f[0] * a * a + f[1] * b * b + f[2] * c * c + 1e-12, "{s:?} {a} {b} {c}");
+            }
+        }
+        assert!(w([0.0, 0.5, 0.5]).ell_factors()[0].is_infinite());
+    }
+
+    #[test]
+    fn the_viscous_frictions_smallest_slope_is_credited_in_the_decrease() {
+        // (3.8): A2^V = A2 − F1 − diag(s). A viscous friction of slope in [2.4, 3] against
+        // k_a = 4: without the credit its +F1 in A2 leaves no decrease; crediting s makes it one.
+        let q = quantities(1, H);
+        let mut pb = plant(1);
+        pb.f1 = vec![3.0];
+        let g = gains(1, 4.0, 0.0, 5.0);
+        let w = weights(&g);
+        let plain = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(!plain.decreasing, "{:?}", plain.reasons);
+        pb.friction_slope = vec![2.4];
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, false);
+        assert!((pc.a2_v[(0, 0)] - (pc.a2[(0, 0)] - 3.0 - 2.4)).abs() < 1e-12);
+        let credited = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!(credited.decreasing && credited.gamma > plain.gamma, "{:?}", credited.reasons);
+        // The bound of |ℓ| (the rate of e_s, ā) keeps the whole F1: the reported A2 is unchanged.
+        assert_eq!(credited.a2, plain.a2);
     }
 
     #[test]
