@@ -114,7 +114,7 @@ pub struct Weights {
     pub d_a: Vec<f64>,
     /// `d_g,i`.
     pub d_g: Vec<f64>,
-    /// `z0 > 0`: `e_sᵀK_a z ≤ (1/2z0) e_sᵀK_a e_s + (z0/2) zᵀK_a z`.
+    /// `z0 > 0`: `e_sᵀK_R z ≤ (1/2z0) e_sᵀK̄ e_s + (z0/2) zᵀK̄ z`.
     pub z0: f64,
     /// `ζ > 0`: the split of `(K_a(z − e_s) + ℓ)ᵀ𝒩(…)`.
     pub zeta: f64,
@@ -131,6 +131,15 @@ pub struct Weights {
 }
 
 impl Weights {
+    /// Every free weight positive and finite: `b`, `D_a`, `D_g`, `z0`, `ζ`, `ξ`, the split of
+    /// (5.5) and, when the feedforward is absorbed, `z2`, `ζ'`.
+    pub fn positive(&self) -> bool {
+        let ok = |x: f64| x > 0.0 && x.is_finite();
+        self.b.iter().chain(&self.d_a).chain(&self.d_g).all(|x| ok(*x))
+            && [self.z0, self.zeta, self.xi].into_iter().all(ok)
+            && self.ell_split.into_iter().all(ok)
+            && self.ff_absorb.is_none_or(|(z2, zp)| ok(z2) && ok(zp))
+    }
     /// `(1/w_0, 1/w_x, 1/w_g)` of (5.5) after normalizing `w_0 + w_x + w_g ≤ 1`; infinite for a
     /// weight that is not positive.
     fn ell_factors(&self) -> [f64; 3] {
@@ -591,8 +600,8 @@ struct Level {
     margin: f64,
 }
 
-/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − 4 k_ℓ Lᵀ D_N L`
-/// (5.7), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
+/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − (k_ℓ/w_x) Lᵀ D_N L`
+/// (5.7) with the split of (5.5), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
 fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hold) -> DMatrix<f64> {
     let fx = w.ell_factors()[1];
     let dn = &hd.dn;
@@ -637,7 +646,8 @@ impl Chain<'_> {
     /// The constants at level `c` with the functional's decay weight `γ_W`: the pieces at
     /// `c' = c(1 + 10⁻⁶)`; (5.6) `c_W = z0 h / 2 / (e^(−γ_W h) − ψ)`, `damp = 1/(2z0) + c_W h θ²(1 +
     /// ζ)(1 + ξ)`, `k_ℓ = c_W h θ(1 + 1/ζ)`; `Q̃` (5.7) and `γ` (§6 "The decay"); (5.7)
-    /// `η = ½ Σ g_ℓ,i²/d_g,i + 2k_ℓ g_ℓᵀD_N g_ℓ`, `β = ½ Σ ℓ0,i²/d_a,i + 4k_ℓ ℓ0ᵀD_N ℓ0`; the decay
+    /// `η = ½ Σ g_ℓ,i²/d_g,i + (k_ℓ/w_g) g_ℓᵀD_N g_ℓ`, `β = ½ Σ ℓ0,i²/d_a,i + (k_ℓ/w_0) ℓ0ᵀD_N ℓ0`
+    /// (the split of (5.5); `(¼, ¼, ½)` gives the `4k_ℓ`, `2k_ℓ` of the text); the decay
     /// `α` of (6.1) at the rate `min(γ, γ_W)` and `V_f = β/λ_p` (§6 "Rate and ultimate level").
     fn at_level(&self, c: f64, gamma_w: f64) -> Level {
         let Chain { q, pb, hold_s, g, w, ref hd, ref p_bar } = *self;
@@ -876,10 +886,16 @@ pub fn assemble(
     let chain = Chain { q, pb, hold_s, g, w, hd: hold(q, pb, hold_s, g, w), p_bar: p_bar(&mhat, b) };
     let lv = chain.settle_level(v0);
     let hd = chain.hd;
-    let decreasing = lv.lambda > 0.0 && lv.alpha_ok && lv.v_f.is_finite();
+    // The proof needs every free weight positive (§5); the search only makes positive ones, a
+    // caller of the API might not.
+    let weights_ok = w.positive();
+    let decreasing = weights_ok && lv.lambda > 0.0 && lv.alpha_ok && lv.v_f.is_finite();
     // Against the level the last constants were computed for (not a level raised after them).
     let consistent = v0.max(lv.v_f) <= lv.c;
     let mut reasons: Vec<String> = decrease_reason(&lv, &hd, hold_s, consistent).into_iter().collect();
+    if !weights_ok {
+        reasons.push(format!("a free weight of the proof is not positive and finite (§5): {w:?}"));
+    }
     let window_ok = q.h >= hold_s;
     if !window_ok {
         reasons.push(format!(
@@ -1010,6 +1026,24 @@ mod tests {
         let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
         assert!(c.feasible, "{:?}", c.reasons);
         assert!(c.consistent && c.window_ok && c.envelope.covered);
+    }
+
+    #[test]
+    fn a_weight_that_is_not_positive_voids_the_certificate() {
+        // A negative z2 would add D_F/(2|z2|) with the wrong sign and shrink c_W; a zero split
+        // weight would make its factor infinite: the proof needs them positive (§5).
+        let (q, pb, g) = (quantities(2, H), plant(2), gains(2, 20.0, 0.0, 5.0));
+        let bad = [
+            Weights { z0: -3.0, ..weights(&g) },
+            Weights { ff_absorb: Some((-1.0, 1.0)), ..weights(&g) },
+            Weights { ell_split: [0.0, 0.5, 0.5], ..weights(&g) },
+            Weights { zeta: f64::NAN, ..weights(&g) },
+        ];
+        for w in bad {
+            let c = assemble(&q, &pb, H, &g, &w, &at_rest(2));
+            assert!(!c.feasible && !c.decreasing, "{w:?}");
+            assert!(c.reasons.iter().any(|r| r.contains("not positive")), "{:?}", c.reasons);
+        }
     }
 
     #[test]
