@@ -616,6 +616,18 @@ fn the_tunnel_carries_status_between_two_iceoryx2_domains() {
         assert!(t.elapsed() < Duration::from_secs(60), "host B never saw {robot} through the tunnel: {all}");
         std::thread::sleep(Duration::from_millis(500));
     };
+    // What the tunnel costs, for the operator's note (printed with --nocapture).
+    let rss = |pid: u32| {
+        std::fs::read_to_string(format!("/proc/{pid}/status")).ok().and_then(|s| {
+            s.lines().find(|l| l.starts_with("VmRSS:")).map(|l| l.trim_start_matches("VmRSS:").trim().to_string())
+        })
+    };
+    eprintln!(
+        "tunnel: host B listed {robot} {:.1} s after the tunnels started; tunnel RSS {:?} (A), {:?} (B)",
+        t.elapsed().as_secs_f64(),
+        rss(ta.id()),
+        rss(tb.id())
+    );
     assert_eq!((seen["state"].clone(), seen["pid"].as_u64()), ("active".into(), Some(d.guard.id() as u64)), "{seen}");
     // A lifecycle request from host B, over remote-control (the daemon opted in).
     let o = in_b(&["ctl", "deactivate", "--remote", "--robot", &robot]);
