@@ -107,6 +107,7 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
     let mut rng = Rng(0x5eed_1234_abcd_ef01);
     let (mut ok, mut rejected) = (0, 0);
     let mut built_ok = [0usize; 2];
+    let mut cert_errors = 0usize;
     let start = Instant::now();
     for case in 0..3000 {
         let bases = scenario_texts();
@@ -137,12 +138,12 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
                         rmc_plant_sim::Plant::from_scenario(&s, 1).map(|_| ()).map_err(|e| e.to_string()),
                         rmcd::setup::controller(&s, LawName::Paper, 2.0).map(|_| ()).map_err(|e| format!("{e:#}")),
                         rmcd::setup::nominal_model(&s).map(|_| ()).map_err(|e| format!("{e:#}")),
-                        // A certificate takes up to seconds: every 15th accepted case, spread
-                        // over all the bases, gets one.
-                        if ok % 15 == 1 && s.model.dof() <= 2 {
+                        // A certificate (both of them) takes about 2 s in a debug build: every
+                        // 20th accepted case of at most 2 joints gets one.
+                        if ok % 20 == 1 && s.model.dof() <= 2 {
                             rmcd::setup::certificate(&s).map(|_| ()).map_err(|e| format!("{e:#}"))
                         } else {
-                            Ok(())
+                            Err(String::new())
                         },
                     ]
                 }));
@@ -151,10 +152,17 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
                 for (what, r) in ["plant", "law", "nominal model", "certificate"].iter().zip(results) {
                     match r {
                         Ok(()) => built_ok[usize::from(*what == "certificate")] += 1,
-                        Err(m) => assert!(
-                            m.starts_with("fuzz.toml"),
-                            "case {case} ({name}): the {what} failed without naming the file: {m}\n{text}"
-                        ),
+                        // Not attempted (the empty message stands for a skipped certificate).
+                        Err(m) if m.is_empty() && *what == "certificate" => {}
+                        Err(m) => {
+                            if *what == "certificate" {
+                                cert_errors += 1;
+                            }
+                            assert!(
+                                m.starts_with("fuzz.toml"),
+                                "case {case} ({name}): the {what} failed without naming the file: {m}\n{text}"
+                            )
+                        }
                     }
                 }
             }
@@ -164,9 +172,10 @@ fn mutated_scenarios_never_panic_and_errors_name_the_file() {
         assert!(t0.elapsed() < Duration::from_secs(60), "case {case} took {:?} (a hang?)", t0.elapsed());
     }
     assert!(ok > 100 && rejected > 1000, "both outcomes exercised: {ok} accepted, {rejected} rejected");
-    assert!(built_ok[1] >= 20, "certificates were computed: {built_ok:?}");
+    // Only certificates actually computed count (before, a skipped one counted as built).
+    assert!(built_ok[1] >= 10, "certificates were computed: {built_ok:?}, {cert_errors} refused");
     eprintln!(
-        "3000 mutated scenarios: {ok} accepted and built ({} parts built, {} certificates), {rejected} rejected with a message, {:?}",
+        "3000 mutated scenarios: {ok} accepted and built ({} parts built, {} certificates computed, {cert_errors} refused with a message), {rejected} rejected with a message, {:?}",
         built_ok[0],
         built_ok[1],
         start.elapsed()
