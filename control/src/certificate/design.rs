@@ -35,7 +35,10 @@ pub struct Limits {
     pub k_a_max: Vec<f64>,
     /// Largest μ_i.
     pub mu_max: Vec<f64>,
-    /// The robust term's gains, kept as given (the tube certificate gives them no credit).
+    /// The scenario's robust term's gains (reported; the design does not use them: the tube
+    /// certificate gives `k_c` no credit while it enlarges `K̄`, hence `κ`, the hold's share
+    /// `damp·K̄`, `ℓ0` (through `K_c n_s`) and the torque on the certified set, so the design
+    /// chooses `k_c = 0`).
     pub k_c: Vec<f64>,
     /// One gain for every joint (the paper's scalar law) instead of one per joint.
     pub scalar: bool,
@@ -134,7 +137,7 @@ fn gains_of(q: &TubeQuantities, hold: f64, kappa: &[f64], mu: &[f64], lim: &Limi
     let n = q.n;
     DiagGains {
         k_a: (0..n).map(|i| (kappa[i] / (q.m_inv[(i, i)] * hold)).min(lim.k_a_max[i])).collect(),
-        k_c: lim.k_c.clone(),
+        k_c: vec![0.0; lim.k_c.len()],
         mu: (0..n).map(|i| mu[i].min(lim.mu_max[i])).collect(),
     }
 }
@@ -310,11 +313,19 @@ pub fn run(
             best = Some(TubeRun { certificate: c, quantities: q, radii_tried: Vec::new() });
         }
         let same = next.iter().zip(&r).all(|(a, b)| (a / b - 1.0).abs() < 0.05);
-        // Without a decrease the certified set says nothing about the tube it needs.
-        if same || !c_decreasing || !reach.iter().all(|x| x.is_finite()) {
+        let reach_known = c_decreasing && reach.iter().all(|x| x.is_finite());
+        if reach_known {
+            if same {
+                break;
+            }
+            r = next;
+        } else if matches!(goal, Goal::Design(_)) && r.iter().all(|x| *x * 0.5 >= 1e-4) {
+            // Without a decrease the certified set says nothing about the tube it needs; a
+            // design then tries a smaller tube (its couplings, `A1`, `A2`, `L`, shrink with it).
+            r.iter_mut().for_each(|x| *x *= 0.5);
+        } else {
             break;
         }
-        r = next;
     }
     let mut b = best.expect("one round");
     b.radii_tried = tried;
