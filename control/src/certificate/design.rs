@@ -35,10 +35,10 @@ pub struct Limits {
     pub k_a_max: Vec<f64>,
     /// Largest μ_i.
     pub mu_max: Vec<f64>,
-    /// The scenario's robust term's gains (reported; the design does not use them: the tube
-    /// certificate gives `k_c` no credit while it enlarges `K̄`, hence `κ`, the hold's share
-    /// `damp·K̄`, `ℓ0` (through `K_c n_s`) and the torque on the certified set, so the design
-    /// chooses `k_c = 0`).
+    /// The robust term's gains, kept as given: the law stays the paper's (`k_c > 0`), though
+    /// the tube certificate gives `k_c` no credit while it enlarges `K̄`, hence `κ`, the hold's
+    /// share `damp·K̄`, `ℓ0` (through `K_c n_s`) and the torque on the certified set — a
+    /// smaller `k_c` in the scenario certifies better.
     pub k_c: Vec<f64>,
     /// One gain for every joint (the paper's scalar law) instead of one per joint.
     pub scalar: bool,
@@ -137,7 +137,7 @@ fn gains_of(q: &TubeQuantities, hold: f64, kappa: &[f64], mu: &[f64], lim: &Limi
     let n = q.n;
     DiagGains {
         k_a: (0..n).map(|i| (kappa[i] / (q.m_inv[(i, i)] * hold)).min(lim.k_a_max[i])).collect(),
-        k_c: vec![0.0; lim.k_c.len()],
+        k_c: lim.k_c.clone(),
         mu: (0..n).map(|i| mu[i].min(lim.mu_max[i])).collect(),
     }
 }
