@@ -35,7 +35,7 @@ pub use boxes::{
 pub use chain::{Chain, Params};
 pub use interval::Interval;
 pub use linalg::{
-    EigenBounds, inverse_magnitude_upper, is_positive_definite, nonneg_spectral_upper, spectral_norm_upper,
-    symmetric_eigen_bounds, vector_norm_upper,
+    EigenBounds, inverse_loewner_upper, inverse_magnitude_upper, is_positive_definite, nonneg_spectral_upper,
+    spectral_norm_upper, symmetric_eigen_bounds, vector_norm_upper,
 };
 pub use scalar::{Dual, Scalar};

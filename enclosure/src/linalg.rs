@@ -253,13 +253,7 @@ pub fn inverse_magnitude_upper(a: &IMatrix) -> Option<DMatrix<f64>> {
     if x.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let f = DMatrix::from_fn(n, n, |i, j| {
-        let mut e = if i == j { Interval::ONE } else { Interval::ZERO };
-        for k in 0..n {
-            e -= s[(k, j)].mul_f(x[(i, k)]);
-        }
-        e.mag()
-    });
+    let f = identity_minus_product(&x, &s).map(|e| e.mag());
     let phi = (0..n).map(|i| (0..n).fold(0.0, |acc, j| add_up(acc, f[(i, j)]))).fold(0.0, f64::max);
     if !(phi < 1.0) {
         return None;
@@ -280,6 +274,63 @@ pub fn inverse_magnitude_upper(a: &IMatrix) -> Option<DMatrix<f64>> {
         });
     }
     Some(DMatrix::from_fn(n, n, |i, j| y[(i, j)].min(y[(j, i)])))
+}
+
+/// `I − X [A]` in interval arithmetic: it contains `I − X A` for every `A` of the box (the
+/// residual of an approximate inverse `X`).
+fn identity_minus_product(x: &DMatrix<f64>, a: &IMatrix) -> IMatrix {
+    let n = a.nrows();
+    DMatrix::from_fn(n, n, |i, j| {
+        let mut e = if i == j { Interval::ONE } else { Interval::ZERO };
+        for k in 0..n {
+            e -= a[(k, j)].mul_f(x[(i, k)]);
+        }
+        e
+    })
+}
+
+/// A verified upper bound of the inverse of every symmetric positive definite matrix of an
+/// interval matrix `[F]`, in the Loewner order, with a verified lower bound of `λ_min`:
+/// `(σ, 𝒩)` with `σ ≤ λ_min(F)` and `𝒩 ⪰ F⁻¹` for every symmetric `F ∈ [F]`, or `None` when
+/// positive definiteness or the residual bound cannot be verified.
+///
+/// `σ` is [`symmetric_eigen_bounds`]' lower bound (Weyl plus an interval
+/// Cholesky), required `> 0`. `X` is the floating-point inverse of the midpoint, made exactly
+/// symmetric; `[R] := I − X [F]` in interval arithmetic ([`identity_minus_product`]) and `r ≥ ‖R‖₂` for every `R ∈ [R]`
+/// ([`spectral_norm_upper`]), required `< 1`. Then for the true `F`: `X F = I − R`,
+/// `F⁻¹ = (I − R)⁻¹ X`, `F⁻¹ − X = (I − R)⁻¹ R X`, so `‖F⁻¹ − X‖₂ ≤ ‖X‖₂ r / (1 − r) =: ε`
+/// (rounded up), and since `F⁻¹ − X` is symmetric, `F⁻¹ ⪯ X + ε I =: 𝒩` (diagonal rounded up).
+pub fn inverse_loewner_upper(f: &IMatrix) -> Option<(f64, DMatrix<f64>)> {
+    let n = f.nrows();
+    if n == 0 || f.ncols() != n || f.iter().any(|x| !x.is_finite()) {
+        return None;
+    }
+    let sigma = symmetric_eigen_bounds(f).min_lower;
+    if !(sigma > 0.0) {
+        return None;
+    }
+    let fc = f.map(|v| v.mid());
+    let fc = (&fc + fc.transpose()) * 0.5;
+    let x = fc.cholesky()?.inverse();
+    // Exactly symmetric: ½(a + b) is commutative in floating point.
+    let x = (&x + x.transpose()) * 0.5;
+    if x.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    let r = identity_minus_product(&x, &symmetrised(f));
+    let rn = spectral_norm_upper(&r);
+    if !(rn < 1.0) {
+        return None;
+    }
+    let xn = spectral_norm_upper(&x.map(Interval::point));
+    let eps = (Interval::point(xn) * Interval::point(rn) / (Interval::ONE - Interval::point(rn))).hi();
+    if !eps.is_finite() {
+        return None;
+    }
+    let upper = DMatrix::from_fn(n, n, |i, j| {
+        if i == j { (Interval::point(x[(i, i)]) + Interval::point(eps)).hi() } else { x[(i, j)] }
+    });
+    Some((sigma, upper))
 }
 
 #[cfg(test)]
@@ -368,5 +419,115 @@ mod tests {
         assert!(inverse_magnitude_upper(&inflate(&b, 2.0)).is_none());
         assert!(!is_positive_definite(&inflate(&a, 0.0)));
         assert!(is_positive_definite(&inflate(&b, 0.1)));
+    }
+
+    /// A small deterministic generator (xorshift), uniform in [−1, 1).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+    }
+
+    fn point(f: &DMatrix<f64>) -> IMatrix {
+        f.map(Interval::point)
+    }
+
+    /// `F = L D Lᵀ` with `L` unit lower triangular with integer entries up to `big`: `F` and
+    /// `F⁻¹` are exact in floating point, and `F` is ill-conditioned (condition ~ big^(2n)).
+    fn unimodular(n: usize, big: f64, rng: &mut Rng) -> (DMatrix<f64>, DMatrix<f64>) {
+        let l = DMatrix::from_fn(n, n, |i, j| {
+            if i == j {
+                1.0
+            } else if i > j {
+                (rng.next() * big).round()
+            } else {
+                0.0
+            }
+        });
+        // L⁻¹ by forward substitution, exact in integers.
+        let mut li = DMatrix::<f64>::identity(n, n);
+        for i in 0..n {
+            for j in 0..i {
+                let s: f64 = (j..i).map(|k| l[(i, k)] * li[(k, j)]).sum();
+                li[(i, j)] = -s;
+            }
+        }
+        // D = diag(d) with d_i ∈ {2, ½, 8}: the Cholesky factor has √2 in it (rounded), while F =
+        // L D Lᵀ and F⁻¹ = L⁻ᵀ D⁻¹ L⁻¹ stay dyadic, exact in floating point.
+        let d: Vec<f64> = (0..n).map(|_| [2.0, 0.5, 8.0][((rng.next() + 1.0) * 1.5) as usize % 3]).collect();
+        let dm = DMatrix::from_fn(n, n, |i, j| if i == j { d[i] } else { 0.0 });
+        let di = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 / d[i] } else { 0.0 });
+        (&l * dm * l.transpose(), li.transpose() * di * &li)
+    }
+
+    #[test]
+    fn the_inverse_bound_holds_on_ill_conditioned_exact_matrices() {
+        // The previous bound (the floating-point Cholesky inverse plus 10⁻⁹ of its largest
+        // entry) is below the exact diagonal of F⁻¹ on 194 of these 399 matrices (measured when
+        // it was replaced); the verified one must never be.
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15);
+        let mut checked = 0;
+        for case in 0..400 {
+            let n = 2 + case % 4;
+            let (f, finv) = unimodular(n, 100.0, &mut rng);
+            if f.iter().chain(finv.iter()).any(|x| x.abs() > 2f64.powi(50)) {
+                continue;
+            }
+            let Some((sigma, upper)) = inverse_loewner_upper(&point(&f)) else { continue };
+            checked += 1;
+            for i in 0..n {
+                assert!(
+                    upper[(i, i)] >= finv[(i, i)],
+                    "case {case}: 𝒩_ii {} < (F⁻¹)_ii {}",
+                    upper[(i, i)],
+                    finv[(i, i)]
+                );
+            }
+            assert!(sigma > 0.0 && sigma <= f.clone().symmetric_eigenvalues().min() * (1.0 + 1e-9), "case {case}");
+        }
+        assert!(checked >= 200, "the verification succeeds on most such matrices: {checked}");
+    }
+
+    #[test]
+    fn the_inverse_bound_is_a_loewner_bound_over_an_interval_matrix_and_tight() {
+        let mut rng = Rng(0x2545_f491_4f6c_dd1d);
+        for case in 0..300 {
+            let n = 1 + case % 7;
+            let b = DMatrix::from_fn(n, n, |_, _| rng.next());
+            let c = &b * b.transpose() + DMatrix::identity(n, n) * (0.05 + rng.next().abs());
+            let rad = 1e-3 * (1.0 + rng.next());
+            let fbox = c.map(|x| Interval::centered(x, rad * x.abs().max(0.1)));
+            let (sigma, upper) = inverse_loewner_upper(&fbox).expect("well-conditioned: verified");
+            // Random symmetric members of the box: 𝒩 − F⁻¹ ⪰ 0, λ_min(F) ≥ σ.
+            for _ in 0..5 {
+                let mut f = c.clone();
+                for i in 0..n {
+                    for j in 0..=i {
+                        let w = fbox[(i, j)].rad() * rng.next() * 0.999;
+                        f[(i, j)] = c[(i, j)] + w;
+                        f[(j, i)] = c[(i, j)] + w;
+                    }
+                }
+                let finv = f.clone().try_inverse().unwrap();
+                let gap = (&upper - &finv).symmetric_eigenvalues().min();
+                let scale = upper.norm();
+                assert!(gap >= -1e-12 * scale, "case {case}: λ_min(𝒩 − F⁻¹) = {gap}");
+                assert!(sigma <= f.symmetric_eigenvalues().min() + 1e-12, "case {case}");
+            }
+            // Tight for a point matrix: within 10⁻⁸ of the inverse's diagonal.
+            let (_, pu) = inverse_loewner_upper(&point(&c)).unwrap();
+            let ci = c.clone().try_inverse().unwrap();
+            for i in 0..n {
+                assert!(
+                    (pu[(i, i)] - ci[(i, i)]).abs()
+                        <= 1e-8 * ci[(i, i)].abs().max(1e-300) * (1.0 + ci.norm() / ci[(i, i)]),
+                    "case {case}"
+                );
+            }
+        }
     }
 }
