@@ -336,8 +336,15 @@ pub fn tube_setup<'a>(
         // it while quantities fail, and re-sizes it to what the certificate reaches).
         r: vec![s.controller().design.e_bound.unwrap_or(0.05).clamp(1e-3, 0.5) * 2.0; s.model.dof()],
         progress,
+        refine_tol: REFINE_TOL,
+        refine_budget: REFINE_BUDGET,
     }
 }
+
+/// The tube refinement's tolerance against the sampled supremum (DERIVATION.md §8).
+pub const REFINE_TOL: f64 = 0.05;
+/// The tube refinement's wall-time budget per quantity and tube radius.
+pub const REFINE_BUDGET: std::time::Duration = std::time::Duration::from_millis(400);
 
 /// The tube's time segment for a span: at most ~800 segments, at least one control period.
 pub fn tube_segment(s: &Scenario, span: f64) -> f64 {

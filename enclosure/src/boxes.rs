@@ -270,6 +270,45 @@ pub fn inverse_dynamics_jacobian_q(
     }))
 }
 
+/// The mean-value (centred) form of the q-Jacobian of the inverse dynamics over the box,
+/// intersected with the natural one: `J(Q) ⊆ J(q_c) + Σ_l ∂J/∂q_l(Q) (Q_l − q_c,l)` per entry
+/// (`q_c` the midpoint; `J(q_c)` with the boxes of `q̇`, `q̈`; the second derivatives
+/// `∂²τ_i/∂q_k∂q_l` over the box from duals of duals). Its overestimation shrinks like the square
+/// of the box width; it costs one second-order dual evaluation.
+pub fn inverse_dynamics_jacobian_q_centered(
+    model: &Model,
+    q: &[Interval],
+    qd: &[Interval],
+    qdd: &[Interval],
+    theta: &ThetaBox,
+    gravity: Gravity,
+) -> Result<IMatrix, EnclosureError> {
+    let n = model.dof();
+    check("q", q, n)?;
+    check("qd", qd, n)?;
+    check("qdd", qdd, n)?;
+    check_theta(model, theta)?;
+    let chain = Chain::new(model);
+    let g = gravity == Gravity::On;
+    let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
+    let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
+    Ok(with_duals!(n, D => {
+        let at_c = chain::inverse_dynamics(&chain, &seeded::<D>(&qc), &constants::<D>(qd), &constants::<D>(qdd), theta, g)?;
+        let q2: Vec<Dual<Dual<Interval, D>, D>> =
+            q.iter().enumerate().map(|(i, &x)| Dual::variable(Dual::variable(x, i), i)).collect();
+        let c2 = |x: &[Interval]| -> Vec<Dual<Dual<Interval, D>, D>> { x.iter().map(|&v| Dual::constant(Dual::constant(v))).collect() };
+        let tau = chain::inverse_dynamics(&chain, &q2, &c2(qd), &c2(qdd), theta, g)?;
+        DMatrix::from_fn(n, n, |i, k| {
+            let e = &tau[i].d[k];
+            let mut mv = at_c[i].d[k];
+            for l in 0..n {
+                mv += e.d[l] * dq[l];
+            }
+            mv.intersect_or_self(e.v)
+        })
+    }))
+}
+
 /// Enclosure of `∂τ/∂q̇` of the inverse dynamics over the box (`J[i][k] = ∂τ_i/∂q̇_k`).
 pub fn inverse_dynamics_jacobian_qd(
     model: &Model,

@@ -12,6 +12,7 @@
 //! campaign and the demo check against.
 pub mod paper;
 pub mod quantities;
+pub mod refine;
 pub mod tube;
 
 pub use paper::*;

@@ -11,6 +11,7 @@
 //! `C(q, q̇_d)`, `G`; along the trajectory the nominal `ID0`, `M0`, `C0`, and their
 //! oscillations over any window of length `h` (widths of their enclosures over time boxes of
 //! `2h`: both values of any pair `t, t'` with `|t − t'| ≤ h` lie in one such box).
+use super::refine::{self, Cell, CellBoxes, RefineOptions, Refinement};
 use super::tube::TubeQuantities;
 use crate::trajectory::Trajectory;
 use nalgebra::{DMatrix, DVector};
@@ -18,7 +19,8 @@ use rayon::prelude::*;
 use rmc_dynamics::{Gravity, Model};
 use rmc_enclosure::{
     IMatrix, IVector, Interval, ThetaBox, christoffel, coriolis, gravity, inverse_dynamics,
-    inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
+    inverse_dynamics_jacobian_q, inverse_dynamics_jacobian_q_centered, mag, mag_vector, mass_matrix,
+    mass_matrix_centered,
 };
 use std::time::Instant;
 
@@ -80,6 +82,10 @@ pub struct TubeSetup<'a> {
     pub r: Vec<f64>,
     /// Print a progress line to stderr.
     pub progress: bool,
+    /// The refinement's relative tolerance against the sampled supremum (DERIVATION.md §8).
+    pub refine_tol: f64,
+    /// The refinement's wall-time budget per quantity.
+    pub refine_budget: std::time::Duration,
 }
 
 /// Why the quantities could not be computed.
@@ -471,7 +477,7 @@ impl Progress {
     /// One more box of kind `what` done.
     fn tick(&self, what: &str) {
         let d = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
-        if self.on && (d % 50 == 0 || d == self.total) {
+        if self.on && (d % 50 == 0 || d == self.total) && d <= self.total {
             eprint!(
                 "\rcertificate: enclosing the tube ({what}) {d}/{total} boxes, {:.1} s   ",
                 self.start.elapsed().as_secs_f64(),
@@ -500,27 +506,51 @@ fn floor_hessians(s: &TubeSetup, sg: Segments) -> Result<Vec<Vec<Vec<DMatrix<f64
         .collect()
 }
 
-/// `L_ID = sup |∂ID/∂q|` over the tube with `q̇_d`, `q̈_d` and the hull, on merged segments of 5
-/// (valid for every box inside each), in parallel; the entrywise maximum.
-fn lipschitz(s: &TubeSetup, sg: Segments, hull: &ThetaBox, p: &Progress) -> Result<DMatrix<f64>, QuantityError> {
+/// Chains of up to this many joints take the centred form of the Lipschitz matrix. Past it the
+/// second-order duals cost `n²` times more and, on tube-sized boxes, the centred form of a long
+/// chain is no tighter than the natural one (both lose the dependency between the joints'
+/// rotations: `tests/convergence.rs` in `enclosure` measures the natural form of the Panda's M
+/// at 23× the true range on any box, the centred one at 2.1× only on boxes of ±0.01 rad).
+const CENTRED_JOINTS: usize = 4;
+
+/// `L_ID = sup |∂ID/∂q|` over the tube with `q̇_d`, `q̈_d` and the hull: the interval
+/// q-Jacobian on merged segments of 5, each cell then refined by bisection ([`refine::sup`],
+/// DERIVATION.md §8 "Refinement") until within `s.refine_tol` of the sampled supremum or the
+/// budget ends; the entrywise maximum over the cells.
+fn lipschitz(
+    s: &TubeSetup,
+    sg: Segments,
+    hull: &ThetaBox,
+    p: &Progress,
+) -> Result<(DMatrix<f64>, Refinement), QuantityError> {
     let n = s.model.dof();
-    (0..sg.segs.div_ceil(5))
-        .into_par_iter()
-        .map(|j| -> Result<DMatrix<f64>, QuantityError> {
+    let off: Vec<Interval> = s.r.iter().map(|r| Interval::symmetric(*r)).collect();
+    let start: Vec<Cell> = (0..sg.segs.div_ceil(5))
+        .map(|j| {
             let (a, b) = sg.merged(5, j);
-            let [qd_box, v_box, a_box] = s.traj.enclose(a, b);
-            let tube = tube_box(s, &qd_box);
-            let jac = inverse_dynamics_jacobian_q(s.model, &tube, &v_box, &a_box, hull, Gravity::On).map_err(qerr)?;
-            p.tick("Lipschitz");
-            Ok(mag(&jac))
+            Cell { a, b, off: off.clone() }
         })
-        .try_reduce(
-            || DMatrix::zeros(n, n),
-            |mut a, b| {
-                emax(&mut a, &b);
-                Ok(a)
-            },
-        )
+        .collect();
+    // The enclosure: the centred form (intersected with the natural one) up to
+    // [`CENTRED_JOINTS`] joints, else the natural one; at a cell's centre
+    // (a point) the first-order duals give the Jacobian itself.
+    let upper = |b: &CellBoxes| -> Result<Vec<f64>, QuantityError> {
+        let jac = if n <= CENTRED_JOINTS {
+            inverse_dynamics_jacobian_q_centered(s.model, &b[0], &b[1], &b[2], hull, Gravity::On)
+        } else {
+            inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On)
+        }
+        .map_err(qerr)?;
+        p.tick("Lipschitz");
+        Ok(mag(&jac).as_slice().to_vec())
+    };
+    let lower = |b: &CellBoxes| -> Result<Vec<f64>, QuantityError> {
+        let jac = inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On).map_err(qerr)?;
+        Ok(mag(&jac).as_slice().to_vec())
+    };
+    let o = RefineOptions { tol: s.refine_tol, budget: s.refine_budget, rows: n };
+    let (v, info) = refine::sup(s.traj, start, upper, lower, o)?;
+    Ok((DMatrix::from_column_slice(n, n, &v), info))
 }
 
 /// `ω_φ, ω_M, ω_C`: the oscillations over windows of h, as the entrywise maxima of the
@@ -583,7 +613,7 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
             r
         })
         .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
-    let l_id = lipschitz(s, sg, &hull, &progress)?;
+    let (l_id, l_id_refine) = lipschitz(s, sg, &hull, &progress)?;
     let ((omega_phi, omega_m, omega_c), osc_n) = oscillations(s, span, &th0, &progress)?;
     let ext = s.traj.joint_extrema();
     if s.progress {
@@ -617,11 +647,13 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         h: s.hold,
         guaranteed: true,
         method: format!(
-            "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, {} merged boxes for the Lipschitz matrix, {osc_n} windows of 2h for the oscillations; {:.2} s",
+            "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, the Lipschitz matrix on {} cells refined by bisection ({}), {osc_n} windows of 2h for the oscillations; {:.2} s",
             segment_s * 1e3,
-            segs.div_ceil(5),
+            l_id_refine.cells,
+            l_id_refine.describe(s.refine_tol),
             start.elapsed().as_secs_f64()
         ),
+        refined: vec![("l_id", l_id_refine)],
     })
 }
 

@@ -64,6 +64,9 @@ pub struct TubeQuantities {
     pub guaranteed: bool,
     /// How they were obtained.
     pub method: String,
+    /// The quantities refined by adaptive bisection ([`super::refine`]) and how each search
+    /// ended (converged within the tolerance of the sampled supremum, or the budget ended).
+    pub refined: Vec<(&'static str, super::refine::Refinement)>,
 }
 
 /// The plant's declared bounds, per joint.
@@ -979,6 +982,7 @@ mod tests {
             h,
             guaranteed: true,
             method: "test".into(),
+            refined: Vec::new(),
         }
     }
 
