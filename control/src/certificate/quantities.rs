@@ -531,11 +531,12 @@ fn lipschitz(
             Cell { a, b, off: off.clone() }
         })
         .collect();
-    // The enclosure: the centred form (intersected with the natural one) up to
-    // [`CENTRED_JOINTS`] joints, else the natural one; at a cell's centre
+    // The enclosure: the natural form on the starting cells; on the cells of a bisection the
+    // centred form (intersected with the natural one) up to [`CENTRED_JOINTS`] joints, else the
+    // natural one; at a cell's centre
     // (a point) the first-order duals give the Jacobian itself.
-    let upper = |b: &CellBoxes| -> Result<Vec<f64>, QuantityError> {
-        let jac = if n <= CENTRED_JOINTS {
+    let upper = |b: &CellBoxes, refined: bool| -> Result<Vec<f64>, QuantityError> {
+        let jac = if refined && n <= CENTRED_JOINTS {
             inverse_dynamics_jacobian_q_centered(s.model, &b[0], &b[1], &b[2], hull, Gravity::On)
         } else {
             inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On)
