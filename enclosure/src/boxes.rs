@@ -89,6 +89,21 @@ fn check_theta(model: &Model, theta: &ThetaBox) -> Result<(), EnclosureError> {
     Ok(())
 }
 
+/// The lengths of a state `(q, q̇, q̈)` and of the Θ box.
+fn check_state(
+    model: &Model,
+    q: &[Interval],
+    qd: &[Interval],
+    qdd: &[Interval],
+    theta: &ThetaBox,
+) -> Result<(), EnclosureError> {
+    let n = model.dof();
+    check("q", q, n)?;
+    check("qd", qd, n)?;
+    check("qdd", qdd, n)?;
+    check_theta(model, theta)
+}
+
 impl ThetaBox {
     /// The box `[lo, hi]` in the layout of `rmc_dynamics::Model::parameters`: 10 per body, then
     /// optionally 10 for the payload in the last body's frame (added to the last body), then
@@ -203,11 +218,7 @@ pub fn inverse_dynamics(
     theta: &ThetaBox,
     gravity: Gravity,
 ) -> Result<IVector, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check("qd", qd, n)?;
-    check("qdd", qdd, n)?;
-    check_theta(model, theta)?;
+    check_state(model, q, qd, qdd, theta)?;
     let tau = chain::inverse_dynamics(&Chain::new(model), q, qd, qdd, theta, gravity == Gravity::On)?;
     Ok(DVector::from_vec(tau))
 }
@@ -259,10 +270,7 @@ pub fn inverse_dynamics_jacobian_q(
     gravity: Gravity,
 ) -> Result<IMatrix, EnclosureError> {
     let n = model.dof();
-    check("q", q, n)?;
-    check("qd", qd, n)?;
-    check("qdd", qdd, n)?;
-    check_theta(model, theta)?;
+    check_state(model, q, qd, qdd, theta)?;
     let chain = Chain::new(model);
     Ok(with_duals!(n, D => {
         let tau = chain::inverse_dynamics(&chain, &seeded::<D>(q), &constants::<D>(qd), &constants::<D>(qdd), theta, gravity == Gravity::On)?;
@@ -285,10 +293,7 @@ pub fn inverse_dynamics_jacobian_q_centered(
     gravity: Gravity,
 ) -> Result<IMatrix, EnclosureError> {
     let n = model.dof();
-    check("q", q, n)?;
-    check("qd", qd, n)?;
-    check("qdd", qdd, n)?;
-    check_theta(model, theta)?;
+    check_state(model, q, qd, qdd, theta)?;
     let chain = Chain::new(model);
     let g = gravity == Gravity::On;
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
@@ -339,10 +344,7 @@ pub fn inverse_dynamics_jacobian_qd(
     gravity: Gravity,
 ) -> Result<IMatrix, EnclosureError> {
     let n = model.dof();
-    check("q", q, n)?;
-    check("qd", qd, n)?;
-    check("qdd", qdd, n)?;
-    check_theta(model, theta)?;
+    check_state(model, q, qd, qdd, theta)?;
     let chain = Chain::new(model);
     Ok(with_duals!(n, D => {
         let tau = chain::inverse_dynamics(&chain, &constants::<D>(q), &seeded::<D>(qd), &constants::<D>(qdd), theta, gravity == Gravity::On)?;
