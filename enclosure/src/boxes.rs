@@ -278,62 +278,6 @@ pub fn inverse_dynamics_jacobian_q(
     }))
 }
 
-/// The mean-value (centred) form of the q-Jacobian of the inverse dynamics over the box,
-/// intersected with the natural one: `J(Q) ⊆ J(q_c) + Σ_l ∂J/∂q_l(Q) (Q_l − q_c,l)` per entry
-/// (`q_c` the midpoint; `J(q_c)` with the boxes of `q̇`, `q̈`; the second derivatives
-/// `∂²τ_i/∂q_k∂q_l` over the box from duals of duals). Its overestimation shrinks like the square
-/// of the box width; it costs one second-order dual evaluation. Up to 4 joints; past that the
-/// natural form (second-order duals of long chains cost n² and lose to the wrapping anyway).
-pub fn inverse_dynamics_jacobian_q_centered(
-    model: &Model,
-    q: &[Interval],
-    qd: &[Interval],
-    qdd: &[Interval],
-    theta: &ThetaBox,
-    gravity: Gravity,
-) -> Result<IMatrix, EnclosureError> {
-    let n = model.dof();
-    check_state(model, q, qd, qdd, theta)?;
-    let chain = Chain::new(model);
-    let g = gravity == Gravity::On;
-    let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
-    let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
-    // Two instances only (2 and 4 partials): the nested type has D² entries and each instance
-    // costs compile time; longer chains take the natural form.
-    macro_rules! centred {
-        ($d:expr) => {{
-            const D: usize = $d;
-            let at_c = chain::inverse_dynamics(
-                &chain,
-                &seeded::<D>(&qc),
-                &constants::<D>(qd),
-                &constants::<D>(qdd),
-                theta,
-                g,
-            )?;
-            let q2: Vec<Dual<Dual<Interval, D>, D>> =
-                q.iter().enumerate().map(|(i, &x)| Dual::variable(Dual::variable(x, i), i)).collect();
-            let c2 = |x: &[Interval]| -> Vec<Dual<Dual<Interval, D>, D>> {
-                x.iter().map(|&v| Dual::constant(Dual::constant(v))).collect()
-            };
-            let tau = chain::inverse_dynamics(&chain, &q2, &c2(qd), &c2(qdd), theta, g)?;
-            DMatrix::from_fn(n, n, |i, k| {
-                let e = &tau[i].d[k];
-                let mut mv = at_c[i].d[k];
-                for l in 0..n {
-                    mv += e.d[l] * dq[l];
-                }
-                mv.intersect_or_self(e.v)
-            })
-        }};
-    }
-    match n {
-        0..=2 => Ok(centred!(2)),
-        3..=4 => Ok(centred!(4)),
-        _ => inverse_dynamics_jacobian_q(model, q, qd, qdd, theta, gravity),
-    }
-}
-
 /// Enclosure of `∂τ/∂q̇` of the inverse dynamics over the box (`J[i][k] = ∂τ_i/∂q̇_k`).
 pub fn inverse_dynamics_jacobian_qd(
     model: &Model,

@@ -29,8 +29,8 @@ pub use bnb::{BoundResult, SearchOptions, Split, maximize, minimize};
 pub use boxes::{
     EnclosureError, IMatrix, IVector, ThetaBox, box_around, christoffel, christoffel_centered, christoffel_jacobian_q,
     coriolis, gravity, gravity_centered, gravity_jacobian_q, inverse_dynamics, inverse_dynamics_jacobian_q,
-    inverse_dynamics_jacobian_q_centered, inverse_dynamics_jacobian_qd, mag, mag_vector, mass_matrix,
-    mass_matrix_centered, mass_matrix_jacobian_q, midpoint, point_box, radius,
+    inverse_dynamics_jacobian_qd, mag, mag_vector, mass_matrix, mass_matrix_centered, mass_matrix_jacobian_q, midpoint,
+    point_box, radius,
 };
 pub use chain::{Chain, Params};
 pub use interval::Interval;

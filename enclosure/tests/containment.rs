@@ -107,7 +107,6 @@ fn jacobian_enclosures_contain_the_derivatives() {
             let qdb = random_box(&mut rng, n, 2.0, 0.2);
             let qddb = random_box(&mut rng, n, 2.0, 0.2);
             let jq = inverse_dynamics_jacobian_q(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
-            let jqc = inverse_dynamics_jacobian_q_centered(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
             let jqd = inverse_dynamics_jacobian_qd(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
             let jg = gravity_jacobian_q(&model, &qb, &theta).unwrap();
             let jm = mass_matrix_jacobian_q(&model, &qb, &theta).unwrap();
@@ -139,7 +138,6 @@ fn jacobian_enclosures_contain_the_derivatives() {
                         assert!((dq[i].d[0] - fdq[i]).abs() <= 1e-6 * scale, "{} ∂τ{i}/∂q{k}", model.name());
                         assert!((dqd[i].d[0] - fdqd[i]).abs() <= 1e-6 * scale, "{} ∂τ{i}/∂q̇{k}", model.name());
                         assert!(dist(jq[(i, k)], dq[i].d[0]) <= 1e-12 * scale, "{} Jq {i}{k}", model.name());
-                        assert!(dist(jqc[(i, k)], dq[i].d[0]) <= 1e-12 * scale, "{} Jq centred {i}{k}", model.name());
                         assert!(dist(jqd[(i, k)], dqd[i].d[0]) <= 1e-12 * scale, "{} Jqd {i}{k}", model.name());
                         assert!(dist(jg[(i, k)], dg[i].d[0]) <= 1e-12 * scale, "{} JG {i}{k}", model.name());
                         for j in 0..n {

@@ -4,7 +4,6 @@
 //! over a small box is `Σ_k |∂M_ij/∂q_k| · 2r` to first order (∂M from the f64 dual at the centre).
 mod common;
 use common::*;
-use rmc_dynamics::Gravity;
 use rmc_enclosure::chain::{self, Chain, Params};
 use rmc_enclosure::*;
 
@@ -60,62 +59,4 @@ fn widths_shrink_linearly_and_the_centred_form_tends_to_the_true_range() {
             model.name()
         );
     }
-}
-
-/// The same for the q-Jacobian of the inverse dynamics (the Lipschitz matrix of the tube
-/// certificate): the centred form's width tends to the true range `Σ_l |∂²τ_i/∂q_k∂q_l| · 2r`
-/// (second derivatives from f64 duals of duals at the centre), its excess falls ≥ 5× per decade.
-#[test]
-fn the_centred_jacobian_tends_to_the_true_range() {
-    let mut rng = Rng(43);
-    let mut list = models(&mut rng, 6);
-    list.truncate(10);
-    let mut checked = 0;
-    for model in list {
-        let n = model.dof();
-        let chain = Chain::new(&model);
-        let theta = ThetaBox::of_model(&model);
-        let th = Params::<f64>::of_model(&model);
-        if n > 4 {
-            continue; // the centred form is for chains of up to 4 joints
-        }
-        let qc = rng.vec(n, -2.0, 2.0);
-        let (v, a) = (rng.vec(n, -1.0, 1.0), rng.vec(n, -1.0, 1.0));
-        let q2: Vec<Dual<Dual<f64, 4>, 4>> =
-            qc.iter().enumerate().map(|(i, &x)| Dual::variable(Dual::variable(x, i), i)).collect();
-        let cst = |x: &[f64]| -> Vec<Dual<Dual<f64, 4>, 4>> {
-            x.iter().map(|&y| Dual::constant(Dual::constant(y))).collect()
-        };
-        let tau = chain::inverse_dynamics(&chain, &q2, &cst(&v), &cst(&a), &th, true).unwrap();
-        // slope[(i, k)] = Σ_l |∂²τ_i/∂q_k∂q_l| · 2 (the first-order range per unit radius).
-        let slope: Vec<f64> = (0..n)
-            .flat_map(|i| (0..n).map(|k| (0..n).map(|l| tau[i].d[k].d[l].abs()).sum::<f64>() * 2.0).collect::<Vec<_>>())
-            .collect();
-        let smax = slope.iter().fold(0.0f64, |x, y| x.max(*y));
-        if smax < 1e-6 {
-            continue;
-        }
-        let pt = |x: &[f64]| -> Vec<Interval> { x.iter().map(|&y| Interval::point(y)).collect() };
-        let mut ratio_c = Vec::new();
-        for r in [1e-2, 1e-3, 1e-4] {
-            let qb = box_around(&qc, &vec![r; n]);
-            let jc = inverse_dynamics_jacobian_q_centered(&model, &qb, &pt(&v), &pt(&a), &theta, Gravity::On).unwrap();
-            let mut rc = 0.0f64;
-            for i in 0..n {
-                for k in 0..n {
-                    let s = slope[i * n + k];
-                    if s > 1e-3 * smax {
-                        rc = rc.max(jc[(i, k)].width() / (s * r));
-                    }
-                }
-            }
-            ratio_c.push(rc);
-        }
-        eprintln!("{} ({n}): centred Jacobian width/true range {ratio_c:.3?}", model.name());
-        for k in 1..3 {
-            assert!(ratio_c[k] - 1.0 <= 0.2 * (ratio_c[k - 1] - 1.0) + 2e-3, "{}: {ratio_c:?}", model.name());
-        }
-        checked += 1;
-    }
-    assert!(checked >= 3, "{checked} models checked");
 }

@@ -19,8 +19,7 @@ use rayon::prelude::*;
 use rmc_dynamics::{Gravity, Model};
 use rmc_enclosure::{
     IMatrix, IVector, Interval, ThetaBox, christoffel, coriolis, gravity, inverse_dynamics,
-    inverse_dynamics_jacobian_q, inverse_dynamics_jacobian_q_centered, mag, mag_vector, mass_matrix,
-    mass_matrix_centered,
+    inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
 };
 use std::time::Instant;
 
@@ -506,13 +505,6 @@ fn floor_hessians(s: &TubeSetup, sg: Segments) -> Result<Vec<Vec<Vec<DMatrix<f64
         .collect()
 }
 
-/// Chains of up to this many joints take the centred form of the Lipschitz matrix. Past it the
-/// second-order duals cost `n²` times more and, on tube-sized boxes, the centred form of a long
-/// chain is no tighter than the natural one (both lose the dependency between the joints'
-/// rotations: `tests/convergence.rs` in `enclosure` measures the natural form of the Panda's M
-/// at 23× the true range on any box, the centred one at 2.1× only on boxes of ±0.01 rad).
-const CENTRED_JOINTS: usize = 4;
-
 /// `L_ID = sup |∂ID/∂q|` over the tube with `q̇_d`, `q̈_d` and the hull: the interval
 /// q-Jacobian on merged segments of 5, each cell then refined by bisection ([`refine::sup`],
 /// DERIVATION.md §8 "Refinement") until within `s.refine_tol` of the sampled supremum or the
@@ -531,17 +523,11 @@ fn lipschitz(
             Cell { a, b, off: off.clone() }
         })
         .collect();
-    // The enclosure: the natural form on the starting cells; on the cells of a bisection the
-    // centred form (intersected with the natural one) up to [`CENTRED_JOINTS`] joints, else the
-    // natural one; at a cell's centre
-    // (a point) the first-order duals give the Jacobian itself.
-    let upper = |b: &CellBoxes, refined: bool| -> Result<Vec<f64>, QuantityError> {
-        let jac = if refined && n <= CENTRED_JOINTS {
-            inverse_dynamics_jacobian_q_centered(s.model, &b[0], &b[1], &b[2], hull, Gravity::On)
-        } else {
-            inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On)
-        }
-        .map_err(qerr)?;
+    // The enclosure: the natural interval form of the q-Jacobian on every cell (a mean-value
+    // form with duals of duals was tighter on 2 joints but cost minutes of release compile
+    // time); at a cell's centre (a point) the same duals give the Jacobian itself.
+    let upper = |b: &CellBoxes, _refined: bool| -> Result<Vec<f64>, QuantityError> {
+        let jac = inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On).map_err(qerr)?;
         p.tick("Lipschitz");
         Ok(mag(&jac).as_slice().to_vec())
     };
