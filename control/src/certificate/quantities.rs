@@ -523,20 +523,19 @@ fn lipschitz(
             Cell { a, b, off: off.clone() }
         })
         .collect();
-    // The enclosure: the natural interval form of the q-Jacobian on every cell (a mean-value
-    // form with duals of duals was tighter on 2 joints but cost minutes of release compile
-    // time); at a cell's centre (a point) the same duals give the Jacobian itself.
-    let upper = |b: &CellBoxes, _refined: bool| -> Result<Vec<f64>, QuantityError> {
+    // The natural interval form of the q-Jacobian, over a cell (the enclosure) and at its
+    // centre (a point: the Jacobian itself). (A mean-value form with duals of duals was tighter
+    // on 2 joints but cost minutes of release compile time.)
+    let jacobian = |b: &CellBoxes| -> Result<Vec<f64>, QuantityError> {
         let jac = inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On).map_err(qerr)?;
-        p.tick("Lipschitz");
         Ok(mag(&jac).as_slice().to_vec())
     };
-    let lower = |b: &CellBoxes| -> Result<Vec<f64>, QuantityError> {
-        let jac = inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On).map_err(qerr)?;
-        Ok(mag(&jac).as_slice().to_vec())
+    let upper = |b: &CellBoxes| {
+        p.tick("Lipschitz");
+        jacobian(b)
     };
     let o = RefineOptions { tol: s.refine_tol, budget: s.refine_budget, rows: n };
-    let (v, info) = refine::sup(s.traj, start, upper, lower, o)?;
+    let (v, info) = refine::sup(s.traj, start, upper, jacobian, o)?;
     Ok((DMatrix::from_column_slice(n, n, &v), info))
 }
 

@@ -124,9 +124,8 @@ struct Evaluated {
 }
 
 /// The entrywise supremum of `|F|` over the cells `start` (which must cover the domain), by
-/// adaptive bisection (module doc). `upper(boxes, refined)` returns an enclosure of `|F|` over a
-/// cell's boxes, flattened (`refined`: the cell comes from a bisection, so that the starting
-/// cells may take a cheaper form and the costlier one is paid only within the budget); `lower(point)` returns `|F|` at a cell's centre (point boxes: the sampled
+/// adaptive bisection (module doc). `upper(boxes)` returns an enclosure of `|F|` over a cell's
+/// boxes, flattened; `lower(point)` returns `|F|` at a cell's centre (point boxes: the sampled
 /// value, which may use a cheaper evaluation); both must return the same length every time.
 /// Returns the bound and how the search ended.
 pub fn sup<F, G, E>(
@@ -137,15 +136,15 @@ pub fn sup<F, G, E>(
     o: RefineOptions,
 ) -> Result<(Vec<f64>, Refinement), E>
 where
-    F: Fn(&CellBoxes, bool) -> Result<Vec<f64>, E> + Sync,
+    F: Fn(&CellBoxes) -> Result<Vec<f64>, E> + Sync,
     G: Fn(&CellBoxes) -> Result<Vec<f64>, E> + Sync,
     E: Send,
 {
     let t0 = Instant::now();
-    let eval = |(c, refined): (Cell, bool)| -> Result<(Evaluated, Vec<f64>), E> {
+    let eval = |c: Cell| -> Result<(Evaluated, Vec<f64>), E> {
         let b = c.boxes(traj);
         let qd_width = b[0].iter().zip(&c.off).map(|(q, o)| (q.hi() - q.lo()) - (o.hi() - o.lo())).fold(0.0, f64::max);
-        let up = upper(&b, refined)?;
+        let up = upper(&b)?;
         let lo = lower(&c.centre(traj))?;
         Ok((Evaluated { cell: c, upper: up, qd_width }, lo))
     };
@@ -153,9 +152,8 @@ where
     let mut lb: Vec<f64> = Vec::new();
     let mut ub: Vec<f64> = Vec::new();
     let mut open: Vec<Evaluated> = Vec::new();
-    let mut batch: Vec<(Cell, bool)> = start.into_iter().map(|c| (c, false)).collect();
+    let mut batch = start;
     let mut per_cell = 0.0f64;
-    let mut first_split = true;
     loop {
         let tb = Instant::now();
         let n_batch = batch.len();
@@ -197,13 +195,7 @@ where
         }
         // Split the worst first, as many as the budget allows (two evaluations per child).
         let left = o.budget.as_secs_f64() - t0.elapsed().as_secs_f64();
-        // The first split's cells may cost more than the starting ones (`refined`): at most 32
-        // of them, then the measured cost decides.
-        let mut affordable = if per_cell > 0.0 { (left / (4.0 * per_cell)).floor() as usize } else { unsettled.len() };
-        if first_split {
-            affordable = affordable.min(32);
-            first_split = false;
-        }
+        let affordable = if per_cell > 0.0 { (left / (4.0 * per_cell)).floor() as usize } else { unsettled.len() };
         if affordable == 0 {
             for (_, ev) in &unsettled {
                 fold(&mut ub, &ev.upper);
@@ -214,7 +206,7 @@ where
         batch = Vec::new();
         for (i, (_, ev)) in unsettled.into_iter().enumerate() {
             if i < affordable {
-                batch.extend(ev.cell.bisect(ev.qd_width).map(|c| (c, true)));
+                batch.extend(ev.cell.bisect(ev.qd_width));
             } else {
                 open.push(ev);
             }
@@ -276,22 +268,11 @@ mod tests {
         };
         let start: Vec<Cell> =
             (0..4).map(|j| Cell { a: j as f64, b: j as f64 + 1.0, off: vec![Interval::symmetric(r); 2] }).collect();
-        let coarse = sup(
-            &traj,
-            start.clone(),
-            |b: &CellBoxes, _| f(b),
-            f,
-            RefineOptions { tol: 10.0, budget: Duration::from_secs(5), rows: 2 },
-        )
-        .unwrap();
-        let (ub, info) = sup(
-            &traj,
-            start,
-            |b: &CellBoxes, _| f(b),
-            f,
-            RefineOptions { tol: 0.01, budget: Duration::from_secs(20), rows: 2 },
-        )
-        .unwrap();
+        let coarse =
+            sup(&traj, start.clone(), f, f, RefineOptions { tol: 10.0, budget: Duration::from_secs(5), rows: 2 })
+                .unwrap();
+        let (ub, info) =
+            sup(&traj, start, f, f, RefineOptions { tol: 0.01, budget: Duration::from_secs(20), rows: 2 }).unwrap();
         assert!(info.converged, "{info:?}");
         assert!(info.ratio <= 1.0 + 0.011, "{info:?}");
         assert!(ub[0] < coarse.0[0] && ub[1] < coarse.0[1], "refined {ub:?} vs coarse {:?}", coarse.0);
@@ -319,14 +300,8 @@ mod tests {
         let traj = sinusoid();
         let f = |b: &CellBoxes| -> Result<Vec<f64>, ()> { Ok(vec![(b[0][0].sin() * b[0][1].cos()).mag()]) };
         let start = vec![Cell { a: 0.0, b: 4.0, off: vec![Interval::symmetric(0.5); 2] }];
-        let (ub, info) = sup(
-            &traj,
-            start,
-            |b: &CellBoxes, _| f(b),
-            f,
-            RefineOptions { tol: 1e-9, budget: Duration::from_millis(30), rows: 1 },
-        )
-        .unwrap();
+        let (ub, info) =
+            sup(&traj, start, f, f, RefineOptions { tol: 1e-9, budget: Duration::from_millis(30), rows: 1 }).unwrap();
         assert!(!info.converged);
         assert!(info.ratio > 1.0);
         // sup |sin(q0) cos(q1)| over the reachable set is below 1: the bound is at least the
