@@ -19,9 +19,14 @@ fn main() -> anyhow::Result<()> {
     let nominal = rmcd::setup::nominal_model(&s)?;
     let pb = rmcd::setup::plant_bounds(&s)?;
     let hold = rmcd::setup::hold_s(&s)?;
-    let st = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let mut st = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    // RMC_ESTIMATE=k: sampled quantities (k states per segment); RMC_R: the tube radius.
+    st.estimate = std::env::var("RMC_ESTIMATE").ok().and_then(|x| x.parse().ok());
+    if let Some(r) = std::env::var("RMC_R").ok().and_then(|x| x.parse::<f64>().ok()) {
+        st.r = vec![r; s.model.dof()];
+    }
     let (span, _, _) = rmcd::setup::certified_span(&traj);
-    let q = rmc_control::certificate::quantities::guaranteed(&st, rmcd::setup::tube_segment(&s, span))?;
+    let q = rmc_control::certificate::quantities::compute(&st, rmcd::setup::tube_segment(&s, span))?;
     let n = q.n;
     println!("m_inv diag {:?}", (0..n).map(|i| q.m_inv[(i, i)]).collect::<Vec<_>>());
     println!(
@@ -34,6 +39,14 @@ fn main() -> anyhow::Result<()> {
         q.d_m.as_slice(),
         q.b_c.as_slice()
     );
+    let rows = |name: &str, m: &nalgebra::DMatrix<f64>| {
+        println!("{name} row sums {:?}", m.row_iter().map(|r| (r.sum() * 100.0).round() / 100.0).collect::<Vec<_>>())
+    };
+    rows("L_ID", &q.l_id);
+    rows("D_M", &q.d_m);
+    rows("D_C", &q.d_c);
+    rows("B_C", &q.b_c);
+    rows("M_bar", &q.m_bar);
     println!("f0 {:?} f1 {:?} delta {:?}", pb.f0, pb.f1, pb.delta);
     let g = DiagGains {
         k_a: (0..n).map(|i| kappa / (q.m_inv[(i, i)] * hold)).collect(),

@@ -338,6 +338,7 @@ pub fn tube_setup<'a>(
         progress,
         refine_tol: REFINE_TOL,
         refine_budget: REFINE_BUDGET,
+        estimate: None,
     }
 }
 
@@ -345,6 +346,9 @@ pub fn tube_setup<'a>(
 pub const REFINE_TOL: f64 = 0.05;
 /// The tube refinement's wall-time budget per quantity and tube radius.
 pub const REFINE_BUDGET: std::time::Duration = std::time::Duration::from_millis(400);
+
+/// Sampled states per tube segment of an estimate (`rmcd bound --estimate`).
+pub const ESTIMATE_SAMPLES: usize = 4;
 
 /// The tube's time segment for a span: at most ~800 segments, at least one control period.
 pub fn tube_segment(s: &Scenario, span: f64) -> f64 {

@@ -106,3 +106,50 @@ fn kelly_quantities_enclose_random_plants_of_the_box_in_the_tube() {
 fn panda_quantities_enclose_random_plants_of_the_box_in_the_tube() {
     check_scenario("examples/panda.toml", 120);
 }
+
+/// `rmcd bound --estimate`'s quantities (sampled along the tube, exact over the hull of Ψ at
+/// each state) lie inside the guaranteed ones entry by entry — they are values the enclosures
+/// must contain — and say that they are an estimate.
+#[test]
+fn the_estimate_lies_inside_the_guaranteed_quantities() {
+    let file = format!("{}/../examples/kelly.toml", env!("CARGO_MANIFEST_DIR"));
+    let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
+    let traj = rmcd::setup::trajectory(&s).unwrap();
+    let nominal = rmcd::setup::nominal_model(&s).unwrap();
+    let hold = rmcd::setup::hold_s(&s).unwrap();
+    let mut setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    // One second of the trajectory, in 40 segments: enough to compare, cheap in a debug build.
+    setup.span = 1.0;
+    setup.periodic = false;
+    setup.refine_budget = std::time::Duration::from_millis(100);
+    let g = quantities::compute(&setup, 0.025).unwrap();
+    setup.estimate = Some(4);
+    let e = quantities::compute(&setup, 0.025).unwrap();
+    assert!(g.guaranteed && !e.guaranteed, "{} / {}", g.method, e.method);
+    assert!(e.method.starts_with("ESTIMATE, not a proof"), "{}", e.method);
+    let n = g.n;
+    let le = |what: &str, a: f64, b: f64| assert!(a <= b, "{what}: estimate {a} > guaranteed {b}");
+    assert!(e.sigma_min >= g.sigma_min, "σmin: estimate {} < guaranteed {}", e.sigma_min, g.sigma_min);
+    for i in 0..n {
+        le("p_id", e.p_id[i], g.p_id[i]);
+        le("g_bar", e.g_bar[i], g.g_bar[i]);
+        le("phi_bar", e.phi_bar[i], g.phi_bar[i]);
+        for j in 0..n {
+            for (what, a, b) in [
+                ("L_ID", &e.l_id, &g.l_id),
+                ("D_M", &e.d_m, &g.d_m),
+                ("D_C", &e.d_c, &g.d_c),
+                ("B_C", &e.b_c, &g.b_c),
+                ("M̄", &e.m_bar, &g.m_bar),
+                ("M⁻¹", &e.m_inv, &g.m_inv),
+            ] {
+                le(&format!("{what}[{i},{j}]"), a[(i, j)], b[(i, j)]);
+            }
+            for k in 0..n {
+                le(&format!("C_{k}[{i},{j}]"), e.c_k[k][(i, j)], g.c_k[k][(i, j)]);
+            }
+        }
+    }
+    // Not vacuous: the samples see the gravity stiffness and the mismatch.
+    assert!(e.l_id.max() > 0.3 * g.l_id.max() && e.d_m.max() > 0.3 * g.d_m.max(), "{:?} / {:?}", e.l_id, g.l_id);
+}

@@ -2,7 +2,7 @@
 //! weights (`B`, `D_a`, `D_g`) for given gains, the gains themselves, and the tube radius.
 //!
 //! Everything here calls [`tube::assemble`], which is cheap; the model quantities are computed
-//! once per tube radius ([`quantities::guaranteed`]), and the radius is then shrunk to the
+//! once per tube radius ([`quantities::compute`]), and the radius is then shrunk to the
 //! certified set and the quantities recomputed while that lowers the bound.
 use super::quantities::{self, QuantityError, TubeSetup};
 use super::tube::{self, DiagGains, PlantBounds, Start, TubeCertificate, TubeQuantities, Weights};
@@ -281,7 +281,7 @@ pub fn run(
     while round < rounds.max(1) {
         let s = TubeSetup { r: r.clone(), ..setup.clone() };
         tried.push(r.clone());
-        let q = match quantities::guaranteed(&s, segment_s) {
+        let q = match quantities::compute(&s, segment_s) {
             Ok(q) => q,
             // A tube too wide for the enclosures (the mass matrix's floor not bounded away from
             // singular): halve it, a few times, before giving up.

@@ -85,6 +85,9 @@ pub struct TubeSetup<'a> {
     pub refine_tol: f64,
     /// The refinement's wall-time budget per quantity.
     pub refine_budget: std::time::Duration,
+    /// `None`: guaranteed enclosures ([`guaranteed`]). `Some(k)`: an estimate from `k` sampled
+    /// states per tube segment ([`sampled`]) — not a proof.
+    pub estimate: Option<usize>,
 }
 
 /// Why the quantities could not be computed.
@@ -260,7 +263,10 @@ pub fn floor_lower(
             IMatrix::from_fn(n, n, |i, j| a[(i, j)] * xi(i) * xi(j))
         })
         .collect();
-    let s1 = if n <= VERTEX_JOINTS {
+    let s1 = if rho.iter().all(|r| *r == 0.0) {
+        // A point: the affine part vanishes.
+        0.0
+    } else if n <= VERTEX_JOINTS {
         let mut worst = 0.0f64;
         for v in 0..(1usize << n) {
             let mut xs = IMatrix::from_element(n, n, Interval::ZERO);
@@ -370,20 +376,37 @@ fn segment(
     t1: f64,
     hess: &[Vec<DMatrix<f64>>],
 ) -> Result<Acc, QuantityError> {
+    let [qd_box, v_box, a_box] = s.traj.enclose(t0, t1);
+    let tube = tube_box(s, &qd_box);
+    on_boxes(s, hull, delta, th0, [&qd_box, &v_box, &a_box], &tube, hess, (t0, t1))
+}
+
+/// The quantities of [`segment`] for given boxes: `(q_d, q̇_d, q̈_d)` over the segment and the
+/// tube box `tube ⊇ q_d + [−r, r]` (point boxes for [`sampled`]); `span` names the time span in
+/// errors.
+#[allow(clippy::too_many_arguments)]
+fn on_boxes(
+    s: &TubeSetup,
+    hull: &ThetaBox,
+    delta: &ThetaBox,
+    th0: &ThetaBox,
+    [qd_box, v_box, a_box]: [&[Interval]; 3],
+    tube: &[Interval],
+    hess: &[Vec<DMatrix<f64>>],
+    (t0, t1): (f64, f64),
+) -> Result<Acc, QuantityError> {
     let model = s.model;
     let n = model.dof();
-    let [qd_box, v_box, a_box] = s.traj.enclose(t0, t1);
-    let tube: Vec<Interval> = qd_box.iter().zip(&s.r).map(|(x, r)| *x + Interval::symmetric(*r)).collect();
     let mut acc = Acc::new(n);
     // Parametric part at q_d: ID(q_d; Θ − Θ0), exact in Θ (linear).
-    let p = inverse_dynamics(model, &qd_box, &v_box, &a_box, delta, Gravity::On).map_err(qerr)?;
+    let p = inverse_dynamics(model, qd_box, v_box, a_box, delta, Gravity::On).map_err(qerr)?;
     acc.p_id = mag_vector(&p).iter().cloned().collect();
     // M over the tube and the hull of Ψ (centred form), entrywise: linear in Θ.
-    let m = mass_matrix_centered(model, &tube, hull).map_err(qerr)?;
+    let m = mass_matrix_centered(model, tube, hull).map_err(qerr)?;
     acc.m_bar = mag(&m);
     // The physical floor over the tube (a second-order Taylor model): see [`floor_lower`].
     let arm: Vec<f64> = (0..n).map(|i| s.theta_hull.0[10 * (n + 1) + i]).collect();
-    let ib = floor_lower(s.model, &s.floor, &tube, hess, &arm)?.ok_or_else(|| {
+    let ib = floor_lower(s.model, &s.floor, tube, hess, &arm)?.ok_or_else(|| {
         QuantityError(format!(
             "the mass matrix's physical floor is not bounded away from singular on the tube at t ∈ [{t0:.3}, {t1:.3}] s (a tube too wide for the enclosure, or a body without rotational inertia or mass bound)"
         ))
@@ -394,17 +417,17 @@ fn segment(
         DMatrix::from_fn(n, n, |i, j| (Interval::point(ib.m_hat[i]) * Interval::point(ib.m_hat[j])).sqrt().hi());
     acc.m_inv_psd = ib.n_psd.abs();
     // The nominal along the trajectory.
-    let m0 = mass_matrix(model, &qd_box, th0).map_err(qerr)?;
+    let m0 = mass_matrix(model, qd_box, th0).map_err(qerr)?;
     acc.m0_bar = mag(&m0);
-    let c0 = coriolis(model, &qd_box, &v_box, th0).map_err(qerr)?;
+    let c0 = coriolis(model, qd_box, v_box, th0).map_err(qerr)?;
     acc.c0_bar = mag(&c0);
-    let phi = inverse_dynamics(model, &qd_box, &v_box, &a_box, th0, Gravity::On).map_err(qerr)?;
+    let phi = inverse_dynamics(model, qd_box, v_box, a_box, th0, Gravity::On).map_err(qerr)?;
     acc.phi_bar = mag_vector(&phi).iter().cloned().collect();
     // D_M = |M(q;Θ) − M0(q_d;Θ0)|: the direct difference of the enclosures, or the split
     // |M(q_d;Θ − Θ0)| + Σ_k |C_k + C_kᵀ| r_k (∂M/∂q_k = C_k + C_kᵀ), whichever is smaller.
     let direct = mag(&(&m - &m0));
-    let pm = mag(&mass_matrix(model, &qd_box, delta).map_err(qerr)?);
-    let ck = christoffel(model, &tube, hull).map_err(qerr)?;
+    let pm = mag(&mass_matrix(model, qd_box, delta).map_err(qerr)?);
+    let ck = christoffel(model, tube, hull).map_err(qerr)?;
     let mut split = pm;
     for (k, c) in ck.iter().enumerate() {
         let dk = mag(&(c + c.transpose()));
@@ -413,10 +436,10 @@ fn segment(
     }
     acc.d_m = direct.zip_map(&split, f64::min);
     // C(q, q̇_d; Θ) over the tube and its difference from C0(q_d, q̇_d; Θ0).
-    let c = coriolis(model, &tube, &v_box, hull).map_err(qerr)?;
+    let c = coriolis(model, tube, v_box, hull).map_err(qerr)?;
     acc.b_c = mag(&c);
     acc.d_c = mag(&(&c - &c0));
-    acc.g_bar = mag_vector(&gravity(model, &tube, hull).map_err(qerr)?).iter().cloned().collect();
+    acc.g_bar = mag_vector(&gravity(model, tube, hull).map_err(qerr)?).iter().cloned().collect();
     Ok(acc)
 }
 
@@ -601,13 +624,30 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
     let (l_id, l_id_refine) = lipschitz(s, sg, &hull, &progress)?;
     let ((omega_phi, omega_m, omega_c), osc_n) = oscillations(s, span, &th0, &progress)?;
-    let ext = s.traj.joint_extrema();
     if s.progress {
         eprintln!();
     }
+    let method = format!(
+        "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, the Lipschitz matrix on {} cells refined by bisection ({}), {osc_n} windows of 2h for the oscillations; {:.2} s",
+        segment_s * 1e3,
+        l_id_refine.cells,
+        l_id_refine.describe(s.refine_tol),
+        start.elapsed().as_secs_f64()
+    );
+    let mut q = finish(s, acc, l_id, (omega_phi, omega_m, omega_c), method);
+    q.refined = vec![("l_id", l_id_refine)];
+    Ok(q)
+}
+
+/// The quantities from their parts, with the trajectory's extrema; `guaranteed` as
+/// [`TubeSetup::estimate`] says.
+fn finish(s: &TubeSetup, acc: Acc, l_id: DMatrix<f64>, osc: Oscillation, method: String) -> TubeQuantities {
+    let n = s.model.dof();
+    let (omega_phi, omega_m, omega_c) = osc;
+    let ext = s.traj.joint_extrema();
     let mut omega_phi_v = vec![0.0; n];
     vmax(&mut omega_phi_v, &omega_phi);
-    Ok(TubeQuantities {
+    TubeQuantities {
         n,
         r: s.r.clone(),
         p_id: acc.p_id,
@@ -631,16 +671,102 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         qdd_bar: ext.iter().map(|e| e[2]).collect(),
         q_range: ext.iter().map(|e| (e[3], e[4])).collect(),
         h: s.hold,
-        guaranteed: true,
-        method: format!(
-            "guaranteed: interval enclosures (outward rounding) over {segs} tube boxes of {:.0} ms × the hull of Ψ, the Lipschitz matrix on {} cells refined by bisection ({}), {osc_n} windows of 2h for the oscillations; {:.2} s",
-            segment_s * 1e3,
-            l_id_refine.cells,
-            l_id_refine.describe(s.refine_tol),
-            start.elapsed().as_secs_f64()
-        ),
-        refined: vec![("l_id", l_id_refine)],
-    })
+        guaranteed: s.estimate.is_none(),
+        method,
+        refined: Vec::new(),
+    }
+}
+
+/// The quantities as [`TubeSetup::estimate`] asks: [`guaranteed`] or [`sampled`].
+pub fn compute(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
+    match s.estimate {
+        None => guaranteed(s, segment_s),
+        Some(k) => sampled(s, segment_s, k),
+    }
+}
+
+/// SplitMix64: the sampler's deterministic stream (no dependency for a few random numbers).
+fn splitmix(x: &mut u64) -> f64 {
+    *x = x.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *x;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+}
+
+/// An **estimate, not a proof**: the quantities of [`guaranteed`] with every supremum over the
+/// tube replaced by the largest value at `k` sampled states per tube segment (the segment's
+/// start on `q_d`, then random times with offsets at random corners of `[−r, r]` and, every
+/// other one, uniform inside it; deterministic). At a state the quantities are still exact over
+/// the hull of Ψ (they are linear in Θ), so the estimate is what enclosures that lost nothing
+/// to the dependency problem in `q` would give at best: the gap between it and the guaranteed
+/// certificate is the enclosures' cost, and an estimate that fails says tighter enclosures
+/// cannot help. The oscillations over windows of `h` (along `q_d` only) and the extrema stay as
+/// in [`guaranteed`].
+pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities, QuantityError> {
+    let start = Instant::now();
+    let n = s.model.dof();
+    if s.r.len() != n || s.r.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
+        return Err(QuantityError(format!("tube radii: {n} positive numbers, got {:?}", s.r)));
+    }
+    let hull = widened_hull(s)?;
+    let th0 = ThetaBox::of_model(s.nominal);
+    let delta = hull.minus(&th0);
+    let span = s.span.max(segment_s);
+    let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
+    let sg = Segments { segs, segment_s };
+    let k = k.max(1);
+    let total = segs + (span / (2.0 * s.hold)).ceil() as usize;
+    let progress = Progress { start, done: std::sync::atomic::AtomicUsize::new(0), total, on: s.progress };
+    let zero_hess = vec![vec![DMatrix::zeros(n, n); n]; n];
+    let pt = |v: &rmc_dynamics::JointVector| -> Vec<Interval> { (0..n).map(|i| Interval::point(v[i])).collect() };
+    let (acc, l_id) = (0..segs)
+        .into_par_iter()
+        .map(|j| {
+            let (a, b) = sg.at(j);
+            let mut rng = 0x5A3D_0000_0000_0000u64 ^ (j as u64).wrapping_mul(0x2545_F491_4F6C_DD1D);
+            let mut acc = Acc::new(n);
+            let mut l = DMatrix::zeros(n, n);
+            for i in 0..k {
+                let t = if i == 0 { a } else { a + (b - a) * splitmix(&mut rng) };
+                let d = s.traj.sample(t);
+                let off: Vec<f64> = (0..n)
+                    .map(|m| {
+                        let u = splitmix(&mut rng);
+                        match i {
+                            0 => 0.0,
+                            _ if i % 2 == 1 => s.r[m] * if u < 0.5 { -1.0 } else { 1.0 },
+                            _ => s.r[m] * (2.0 * u - 1.0),
+                        }
+                    })
+                    .collect();
+                let (qd, v, acc_d) = (pt(&d.q), pt(&d.qd), pt(&d.qdd));
+                let q: Vec<Interval> = (0..n).map(|m| Interval::point(d.q[m] + off[m])).collect();
+                acc = acc.merge(on_boxes(s, &hull, &delta, &th0, [&qd, &v, &acc_d], &q, &zero_hess, (t, t))?);
+                let jac = inverse_dynamics_jacobian_q(s.model, &q, &v, &acc_d, &hull, Gravity::On).map_err(qerr)?;
+                emax(&mut l, &mag(&jac));
+            }
+            progress.tick("sampled model");
+            Ok((acc, l))
+        })
+        .try_reduce(
+            || (Acc::new(n), DMatrix::zeros(n, n)),
+            |(a, mut l), (b, l2)| {
+                emax(&mut l, &l2);
+                Ok((a.merge(b), l))
+            },
+        )?;
+    let (osc, osc_n) = oscillations(s, span, &th0, &progress)?;
+    if s.progress {
+        eprintln!();
+    }
+    let method = format!(
+        "ESTIMATE, not a proof: the largest values at {} sampled states ({k} per tube segment of {:.0} ms: random times, corners and interior points of the tube), each exact over the hull of Ψ; {osc_n} windows of 2h for the oscillations (enclosures); {:.2} s",
+        segs * k,
+        segment_s * 1e3,
+        start.elapsed().as_secs_f64()
+    );
+    Ok(finish(s, acc, l_id, osc, method))
 }
 
 #[cfg(test)]

@@ -28,6 +28,12 @@ pub struct BoundArgs {
     /// no `[controller.design] e_bound` is asked for.
     #[arg(long)]
     pub design: bool,
+    /// Also compute the sampled-data certificate (and the design, when one is made) on model
+    /// quantities sampled along the tube instead of enclosed: an estimate, not a proof — what
+    /// tight enclosures could give at best. Printed beside the others, key `estimate` in the
+    /// JSON; the daemon never checks against it.
+    #[arg(long)]
+    pub estimate: bool,
 }
 
 fn f(v: f64) -> String {
@@ -85,8 +91,10 @@ fn summary_json(s: &Summary) -> Value {
     rmcd::setup::summary_json(s)
 }
 
-/// The design for the sampled loop, within `[controller.design]`'s limits.
-fn designed(s: &Scenario, certs: &Certificates) -> Result<TubeRun> {
+/// The design for the sampled loop, within `[controller.design]`'s limits (`design`), or the
+/// sampled-data certificate of the scenario's gains; on sampled model quantities (an estimate)
+/// when `estimate` is set ([`setup::ESTIMATE_SAMPLES`] per tube segment).
+fn tube_run(s: &Scenario, certs: &Certificates, design: bool, estimate: bool) -> Result<TubeRun> {
     let traj = &certs.traj;
     let nominal = setup::nominal_model(s)?;
     let c = s.controller();
@@ -96,21 +104,38 @@ fn designed(s: &Scenario, certs: &Certificates) -> Result<TubeRun> {
         k_c: s.k_c.clone(),
         scalar: !c.design.per_joint,
     };
-    let st = setup::tube_setup(s, &nominal, traj, certs.hold_s, false);
+    let g = setup::gains(s);
+    let mut st = setup::tube_setup(s, &nominal, traj, certs.hold_s, false);
+    if estimate {
+        st.estimate = Some(setup::ESTIMATE_SAMPLES);
+    }
     let se = setup::start_errors(s, traj);
     let (span, _, _) = setup::certified_span(traj);
-    design::run(
-        &st,
-        &certs.plant_bounds,
-        certs.hold_s,
-        &se,
-        Goal::Design(&lim),
-        st.r.clone(),
-        3,
-        setup::tube_segment(s, span),
-    )
-    .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
+    let goal = if design { Goal::Design(&lim) } else { Goal::Certify(&g) };
+    design::run(&st, &certs.plant_bounds, certs.hold_s, &se, goal, st.r.clone(), 3, setup::tube_segment(s, span))
+        .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
 }
+
+/// The suggestion's JSON object.
+fn suggestion_json(d: &Result<TubeRun>, target: Option<f64>, certs: &Certificates) -> Value {
+    match d {
+        Ok(d) => {
+            let dc = &d.certificate;
+            json!({
+                "certificate": "sampled-tube", "feasible": dc.feasible, "guaranteed": d.quantities.guaranteed && dc.feasible,
+                "k_a": dc.gains.k_a, "k_c": dc.gains.k_c, "mu": dc.gains.mu,
+                "e_bound": num(dc.e_bound), "es_bound": num(dc.es_bound), "e_bound_per_joint": dc.e_bound_per_joint,
+                "meets_target": target.map(|t| dc.feasible && dc.e_bound <= t),
+                "limited_by": design::limiting(dc, &certs.plant_bounds),
+            })
+        }
+        Err(e) => json!({"error": e.to_string()}),
+    }
+}
+
+/// The certificate of the scenario's gains and the design (when made) on sampled model
+/// quantities: `(certificate, design)`.
+type Estimate = (Result<TubeRun>, Option<Result<TubeRun>>);
 
 /// Runs `rmcd bound`.
 pub fn run(args: &BoundArgs) -> Result<()> {
@@ -124,7 +149,10 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     let best = certs.best().cloned();
     let target = c.design.e_bound;
     let want_design = args.design || target.is_some() || best.is_none();
-    let suggestion = if want_design { Some(designed(&s, &certs)) } else { None };
+    let suggestion = if want_design { Some(tube_run(&s, &certs, true, false)) } else { None };
+    let estimate: Option<Estimate> = args
+        .estimate
+        .then(|| (tube_run(&s, &certs, false, true), want_design.then(|| tube_run(&s, &certs, true, true))));
     let elapsed = t0.elapsed().as_secs_f64();
     let cert = &certs.paper;
     let g = setup::gains(&s);
@@ -156,22 +184,42 @@ pub fn run(args: &BoundArgs) -> Result<()> {
         v["certificates"] = json!(list_v);
         v["span"] = json!(certs.span);
         v["elapsed_s"] = json!(elapsed);
-        if let Some(Ok(d)) = &suggestion {
-            let dc = &d.certificate;
-            v["suggestion"] = json!({
-                "certificate": "sampled-tube", "feasible": dc.feasible, "guaranteed": d.quantities.guaranteed && dc.feasible,
-                "k_a": dc.gains.k_a, "k_c": dc.gains.k_c, "mu": dc.gains.mu,
-                "e_bound": num(dc.e_bound), "es_bound": num(dc.es_bound), "e_bound_per_joint": dc.e_bound_per_joint,
-                "meets_target": target.map(|t| dc.feasible && dc.e_bound <= t),
-                "limited_by": design::limiting(dc, &certs.plant_bounds),
-            });
-        } else if let Some(Err(e)) = &suggestion {
-            v["suggestion"] = json!({"error": e.to_string()});
+        if let Some(d) = &suggestion {
+            v["suggestion"] = suggestion_json(d, target, &certs);
+        }
+        if let Some((c, d)) = &estimate {
+            let cert = match c {
+                Ok(t) => {
+                    let mut x = summary_json(&Summary::of_tube(
+                        &t.certificate,
+                        &t.quantities,
+                        design::limiting(&t.certificate, &certs.plant_bounds),
+                    ));
+                    x["constants"] = tube_json(t, certs.hold_s);
+                    x
+                }
+                Err(e) => json!({"feasible": false, "guaranteed": false, "error": e.to_string()}),
+            };
+            v["estimate"] =
+                json!({"certificate": cert, "suggestion": d.as_ref().map(|d| suggestion_json(d, target, &certs))});
         }
         println!("{v}");
         return Ok(());
     }
     print_text(&s, &certs, best.as_ref(), suggestion.as_ref(), target, elapsed);
+    if let Some((c, d)) = &estimate {
+        println!(
+            "\n[sampled-tube, ESTIMATE] the same certificate on model quantities sampled along the tube — not a proof: what enclosures without overestimation could give at best"
+        );
+        match c {
+            Err(e) => println!("  could not be computed: {e}"),
+            Ok(t) => print_tube(t, &certs, &s),
+        }
+        if d.is_some() {
+            print!("\n(on sampled model quantities, an estimate)");
+        }
+        print_suggestion(d.as_ref(), target, &certs);
+    }
     Ok(())
 }
 
