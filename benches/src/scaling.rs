@@ -42,17 +42,46 @@ pub fn time_ns(per_batch: usize, batches: usize, mut f: impl FnMut(usize) -> f64
     v[v.len() / 2]
 }
 
-/// The plant's own share of a lockstep cycle (ns, median): `Plant::step` (RK4 over one period
+/// The plant's own share of a lockstep cycle (ns, medians): `Plant::step` (RK4 over one period
 /// with the scenario's substeps) and `Plant::measure` (the sensor model), in process, on the
-/// scenario's seeded plant with a held torque — what `rmc-sim` computes between an answer and
-/// its next state, without the IPC.
-pub fn plant_cycle_ns(s: &rmc_config::Scenario, per_batch: usize, batches: usize) -> Result<f64, String> {
+/// scenario's seeded plant with a held torque — what `rmc-sim` computes per cycle, without the
+/// IPC — and the part of it that `Plant::prepare` does while the controller computes.
+#[derive(Debug, Clone, Copy)]
+pub struct PlantCycle {
+    /// `step` + `measure`, prepared inside (ns).
+    pub whole_ns: f64,
+    /// `prepare` alone (ns, a clock read included): off the critical path in rmc-sim.
+    pub prepare_ns: f64,
+}
+
+impl PlantCycle {
+    /// What is left between an answer and the next state: `whole − prepare` (ns).
+    pub fn critical_ns(&self) -> f64 {
+        (self.whole_ns - self.prepare_ns).max(0.0)
+    }
+}
+
+/// [`PlantCycle`] of a scenario.
+pub fn plant_cycle_ns(s: &rmc_config::Scenario, per_batch: usize, batches: usize) -> Result<PlantCycle, String> {
     let mut plant = rmc_plant_sim::Plant::from_scenario(s, s.plant().seed).map_err(|e| e.to_string())?;
     let tau = rmc_dynamics::JointVector::zeros();
-    Ok(time_ns(per_batch, batches, |_| {
+    let whole_ns = time_ns(per_batch, batches, |_| {
         plant.step(black_box(&tau));
         plant.measure().0[0]
-    }))
+    });
+    let mut prepare = Vec::with_capacity(batches);
+    for _ in 0..batches {
+        let mut ns = 0u128;
+        for _ in 0..per_batch {
+            let t = Instant::now();
+            plant.prepare();
+            ns += t.elapsed().as_nanos();
+            plant.step(black_box(&tau));
+        }
+        prepare.push(ns as f64 / per_batch as f64);
+    }
+    prepare.sort_by(f64::total_cmp);
+    Ok(PlantCycle { whole_ns, prepare_ns: prepare[prepare.len() / 2] })
 }
 
 /// One row of the scaling table (ns per call).

@@ -500,8 +500,12 @@ pub struct LockstepRun {
     pub ratio_to_floor: f64,
     /// One cycle (µs).
     pub cycle_us: f64,
-    /// The plant's physics alone per cycle (µs).
+    /// The plant's physics per cycle on the critical path (µs): `step` + `measure` less what
+    /// `prepare` does while the controller computes.
     pub physics_us: f64,
+    /// The plant's `prepare` per cycle (µs), overlapped with the controller.
+    #[serde(default)]
+    pub prepare_us: f64,
     /// Plant substeps per period.
     pub substeps: u32,
     /// `1 / (physics + floor round trip)`.

@@ -2,7 +2,7 @@
 
 use crate::crba::crba;
 use crate::kinematics::joint_transforms;
-use crate::model::{JointMatrix, JointVector, Model};
+use crate::model::{JointMatrix, JointVector, MAX_JOINTS, Model};
 use crate::rnea::bias;
 use crate::spatial::{Force, Motion};
 use crate::workspace::Workspace;
@@ -116,37 +116,140 @@ fn try_forward_dynamics_cholesky(
 /// lower triangle of `a` with `L` (`A = L Lᵀ`) and `b` with `x`. Returns `false` (leaving
 /// garbage) if `A` is not positive definite.
 pub fn cholesky_solve_in_place(a: &mut JointMatrix, n: usize, b: &mut JointVector) -> bool {
+    if !cholesky_factor_in_place(a, n) {
+        return false;
+    }
+    cholesky_solve_factored(a, n, b);
+    true
+}
+
+/// Overwrites the lower triangle of the top-left n×n block of symmetric `a` with `L`,
+/// `A = L Lᵀ`. Returns `false` (leaving garbage) if `A` is not positive definite.
+/// `L_jj = √(A_jj − Σ_{k<j} L_jk²)`, `L_ij = (A_ij − Σ_{k<j} L_ik L_jk) / L_jj` (`i > j`), the
+/// sums taken in the order `k = 0, 1, …` — column by column (left-looking), so that the inner
+/// loops run down contiguous columns of the column-major storage.
+#[inline]
+pub fn cholesky_factor_in_place(a: &mut JointMatrix, n: usize) -> bool {
+    const S: usize = MAX_JOINTS;
+    let n = n.min(S);
+    let x = a.as_mut_slice();
     for j in 0..n {
-        let mut d = a[(j, j)];
+        let (left, right) = x.split_at_mut(j * S);
+        let col_j = &mut right[j..n];
         for k in 0..j {
-            d -= a[(j, k)] * a[(j, k)];
+            let col_k = &left[k * S + j..k * S + n];
+            let l_jk = col_k[0];
+            for (c, l) in col_j.iter_mut().zip(col_k) {
+                *c -= l * l_jk;
+            }
         }
+        let d = col_j[0];
         if !(d > 0.0) {
             return false;
         }
         let d = d.sqrt();
-        a[(j, j)] = d;
-        for i in (j + 1)..n {
-            let mut s = a[(i, j)];
-            for k in 0..j {
-                s -= a[(i, k)] * a[(j, k)];
-            }
-            a[(i, j)] = s / d;
+        col_j[0] = d;
+        for c in &mut col_j[1..] {
+            *c /= d;
         }
-    }
-    for i in 0..n {
-        let mut s = b[i];
-        for k in 0..i {
-            s -= a[(i, k)] * b[k];
-        }
-        b[i] = s / a[(i, i)];
-    }
-    for i in (0..n).rev() {
-        let mut s = b[i];
-        for k in (i + 1)..n {
-            s -= a[(k, i)] * b[k];
-        }
-        b[i] = s / a[(i, i)];
     }
     true
+}
+
+/// Solves `L Lᵀ x = b` in place (`b` becomes `x`) with `L` from [`cholesky_factor_in_place`]:
+/// `y_i = (b_i − Σ_{k<i} L_ik y_k) / L_ii`, then `x_i = (y_i − Σ_{k>i} L_ki x_k) / L_ii`, each
+/// sum in increasing `k` — by columns of `L` (contiguous in memory).
+#[inline]
+pub fn cholesky_solve_factored(a: &JointMatrix, n: usize, b: &mut JointVector) {
+    const S: usize = MAX_JOINTS;
+    let n = n.min(S);
+    let x = a.as_slice();
+    let b = &mut b.as_mut_slice()[..n];
+    for k in 0..n {
+        let col = &x[k * S..k * S + n];
+        b[k] /= col[k];
+        let y = b[k];
+        for (bi, l) in b[k + 1..].iter_mut().zip(&col[k + 1..]) {
+            *bi -= l * y;
+        }
+    }
+    for i in (0..n).rev() {
+        let col = &x[i * S..i * S + n];
+        let mut s = b[i];
+        for (l, bk) in col[i + 1..].iter().zip(&b[i + 1..]) {
+            s -= l * bk;
+        }
+        b[i] = s / col[i];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The textbook (row-oriented) Cholesky solve the column-oriented one replaced.
+    fn reference(a: &mut JointMatrix, n: usize, b: &mut JointVector) -> bool {
+        for j in 0..n {
+            let mut d = a[(j, j)];
+            for k in 0..j {
+                d -= a[(j, k)] * a[(j, k)];
+            }
+            if !(d > 0.0) {
+                return false;
+            }
+            let d = d.sqrt();
+            a[(j, j)] = d;
+            for i in (j + 1)..n {
+                let mut s = a[(i, j)];
+                for k in 0..j {
+                    s -= a[(i, k)] * a[(j, k)];
+                }
+                a[(i, j)] = s / d;
+            }
+        }
+        for i in 0..n {
+            let mut s = b[i];
+            for k in 0..i {
+                s -= a[(i, k)] * b[k];
+            }
+            b[i] = s / a[(i, i)];
+        }
+        for i in (0..n).rev() {
+            let mut s = b[i];
+            for k in (i + 1)..n {
+                s -= a[(k, i)] * b[k];
+            }
+            b[i] = s / a[(i, i)];
+        }
+        true
+    }
+
+    #[test]
+    fn the_column_cholesky_equals_the_textbook_one_bit_for_bit() {
+        let mut x = 0x0123_4567_89AB_CDEFu64;
+        let mut u = || {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        for n in 1..=MAX_JOINTS {
+            for _ in 0..20 {
+                let g = JointMatrix::from_fn(|_, _| u());
+                let a = g * g.transpose() + JointMatrix::identity() * 0.01;
+                let b = JointVector::from_fn(|_, _| u());
+                let (mut a1, mut b1, mut a2, mut b2) = (a, b, a, b);
+                assert!(cholesky_solve_in_place(&mut a1, n, &mut b1));
+                assert!(reference(&mut a2, n, &mut b2));
+                for i in 0..n {
+                    assert_eq!(b1[i].to_bits(), b2[i].to_bits(), "n = {n}, x[{i}]");
+                    for j in 0..=i {
+                        assert_eq!(a1[(i, j)].to_bits(), a2[(i, j)].to_bits(), "n = {n}, L[{i},{j}]");
+                    }
+                }
+            }
+        }
+        // Not positive definite: both say so.
+        let mut a = JointMatrix::identity();
+        a[(1, 1)] = -1.0;
+        assert!(!cholesky_solve_in_place(&mut a, 2, &mut JointVector::zeros()));
+    }
 }

@@ -65,7 +65,7 @@ pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, P
         friction.coulomb = c.iter().map(|x| x * factor(*r)).collect();
     }
     if let Some(([p1, p2, p3], r)) = &s.gaz {
-        friction.gaz = Some([p1.iter().map(|x| x * factor(*r)).collect(), p2.clone(), p3.clone()]);
+        friction.set_gaz([p1.iter().map(|x| x * factor(*r)).collect(), p2.clone(), p3.clone()]);
     }
     Ok(TrueParameters { model, u, friction })
 }

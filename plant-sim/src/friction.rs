@@ -17,8 +17,10 @@ pub struct Friction {
     pub frictionloss: Vec<f64>,
     /// Velocity scale ε of the smooth sign (rad/s), for the Coulomb and frictionloss terms.
     pub smoothing: f64,
-    /// Gaz's (φ1, φ2, φ3) per joint, if modelled.
-    pub gaz: Option<[Vec<f64>; 3]>,
+    /// Gaz's (φ1, φ2, φ3) per joint, if modelled ([`Friction::set_gaz`]).
+    gaz: Option<[Vec<f64>; 3]>,
+    /// Gaz's torque at rest per joint, `φ1/(1+e^(−φ2 φ3))`, computed once.
+    gaz_at_rest: Vec<f64>,
 }
 
 impl Friction {
@@ -31,7 +33,20 @@ impl Friction {
             frictionloss: vec![0.0; n],
             smoothing: 0.01,
             gaz: None,
+            gaz_at_rest: vec![0.0; n],
         }
+    }
+
+    /// Gaz's sigmoid model with `(φ1, φ2, φ3)` per joint.
+    pub fn set_gaz(&mut self, phi: [Vec<f64>; 3]) {
+        let [p1, p2, p3] = &phi;
+        self.gaz_at_rest = (0..p1.len()).map(|i| p1[i] / (1.0 + (-p2[i] * p3[i]).exp())).collect();
+        self.gaz = Some(phi);
+    }
+
+    /// Gaz's (φ1, φ2, φ3) per joint, if modelled.
+    pub fn gaz(&self) -> Option<&[Vec<f64>; 3]> {
+        self.gaz.as_ref()
     }
 
     /// The friction torque (opposing the motion: the plant applies `−τ_f`)
@@ -44,10 +59,12 @@ impl Friction {
         let mut t = JointVector::zeros();
         for i in 0..self.viscous.len() {
             let v = qd[i];
+            let dry = self.coulomb[i] + self.frictionloss[i];
+            // (A joint without dry friction skips its tanh: the same torque, exactly.)
             t[i] = (self.viscous[i] + self.damping[i]) * v
-                + (self.coulomb[i] + self.frictionloss[i]) * (v / self.smoothing).tanh();
+                + if dry != 0.0 { dry * (v / self.smoothing).tanh() } else { 0.0 };
             if let Some([p1, p2, p3]) = &self.gaz {
-                t[i] += p1[i] / (1.0 + (-p2[i] * (v + p3[i])).exp()) - p1[i] / (1.0 + (-p2[i] * p3[i]).exp());
+                t[i] += p1[i] / (1.0 + (-p2[i] * (v + p3[i])).exp()) - self.gaz_at_rest[i];
             }
         }
         t

@@ -5,7 +5,10 @@ use crate::friction::Friction;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rmc_config::{MissPolicy, Scenario};
-use rmc_dynamics::{JointVector, Model, ModelError, Workspace, forward_dynamics, joint_vector};
+use rmc_dynamics::forward::{cholesky_factor_in_place, cholesky_solve_factored};
+use rmc_dynamics::{
+    JointMatrix, JointVector, Model, ModelError, Workspace, bias, crba, forward_dynamics, joint_vector,
+};
 
 /// Why a plant could not be made from a scenario.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -22,6 +25,18 @@ pub enum PlantError {
     /// (wrong number of coordinates for an explicit draw, a parameter outside its range, …).
     #[error(transparent)]
     Model(#[from] ModelError),
+}
+
+/// The torque-independent part of the first RK4 stage of a period, `q̈ = M(q)⁻¹((τ − T_u) − b)`
+/// at the period's start: `L` (`M = L Lᵀ`), `b = C q̇ + G` and `T_u` ([`Plant::prepare`]).
+#[derive(Debug, Clone)]
+struct Stage1 {
+    /// `L` (lower triangle of the top-left block).
+    l: JointMatrix,
+    /// `M` is positive definite and `l` holds its factor (else the stage runs as unprepared).
+    l_ok: bool,
+    b: JointVector,
+    tu: JointVector,
 }
 
 /// The true, uncertain manipulator.
@@ -46,6 +61,10 @@ pub struct Plant {
     sensor_rng: ChaCha8Rng,
     last_applied: JointVector,
     saturations: u64,
+    /// The next period's first stage ([`Plant::prepare`]).
+    stage1: Stage1,
+    /// The next period's disturbance sample is drawn and `stage1` prepared.
+    prepared: bool,
 }
 
 impl Plant {
@@ -72,6 +91,8 @@ impl Plant {
             sensor_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5E75_0000_0000_0002),
             last_applied: JointVector::zeros(),
             saturations: 0,
+            stage1: Stage1 { l: JointMatrix::zeros(), l_ok: false, b: JointVector::zeros(), tu: JointVector::zeros() },
+            prepared: false,
             truth,
             ws: Workspace::new(),
         })
@@ -165,10 +186,11 @@ impl Plant {
         if saturated {
             self.saturations += 1;
         }
-        self.disturbance.next_period();
+        self.prepare();
+        self.prepared = false;
         let h = self.period / self.substeps as f64;
-        for _ in 0..self.substeps {
-            self.rk4(&applied, h);
+        for i in 0..self.substeps {
+            self.rk4(&applied, h, i == 0);
         }
         self.steps += 1;
         // Re-derive t from the step count so that long runs do not accumulate rounding.
@@ -177,14 +199,43 @@ impl Plant {
         applied
     }
 
+    /// Does the work of the next [`Plant::step`] that does not need its torque — the period's
+    /// disturbance sample, and `M`'s factorisation, `b` and `T_u` at the current state for the
+    /// first RK4 stage — so that a caller waiting for the torque can do it meanwhile (rmc-sim
+    /// calls it right after publishing a state). `step` then gives exactly (bit for bit) what it
+    /// gives without it; it prepares itself when not prepared. Idempotent until the next step.
+    pub fn prepare(&mut self) {
+        if self.prepared {
+            return;
+        }
+        self.disturbance.next_period();
+        let (q, qd) = (self.q, self.qd);
+        let st = &mut self.stage1;
+        st.tu = self.truth.friction.torque(&qd) + self.disturbance.at(self.t);
+        let model = &self.truth.model;
+        crba(model, &mut self.ws, &q, &mut st.l);
+        st.b = bias(model, &mut self.ws, &q, &qd);
+        st.l_ok = cholesky_factor_in_place(&mut st.l, model.dof());
+        self.prepared = true;
+    }
+
     fn accel(&mut self, t: f64, q: &JointVector, qd: &JointVector, tau: &JointVector) -> JointVector {
         let tu = self.truth.friction.torque(qd) + self.disturbance.at(t);
         forward_dynamics(&self.truth.model, &mut self.ws, q, qd, &(tau - tu))
     }
 
-    fn rk4(&mut self, tau: &JointVector, h: f64) {
+    /// One RK4 step of `h`; `first`: the period's first, whose first stage is prepared.
+    fn rk4(&mut self, tau: &JointVector, h: f64, first: bool) {
         let (q0, v0, t0) = (self.q, self.qd, self.t);
-        let a1 = self.accel(t0, &q0, &v0, tau);
+        let a1 = if first && self.stage1.l_ok {
+            // The same operations as `accel`, in the same order: `(τ − T_u) − b`, then solve.
+            let st = &self.stage1;
+            let mut rhs = (tau - st.tu) - st.b;
+            cholesky_solve_factored(&st.l, self.truth.model.dof(), &mut rhs);
+            rhs
+        } else {
+            self.accel(t0, &q0, &v0, tau)
+        };
         let (q2, v2) = (q0 + v0 * (h / 2.0), v0 + a1 * (h / 2.0));
         let a2 = self.accel(t0 + h / 2.0, &q2, &v2, tau);
         let (q3, v3) = (q0 + v2 * (h / 2.0), v0 + a2 * (h / 2.0));
@@ -194,5 +245,37 @@ impl Plant {
         self.q = q0 + (v0 + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
         self.qd = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
         self.t = t0 + h;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Steps two plants of one scenario with the same torques, one prepared before each step
+    /// (as rmc-sim does while it waits) and one not: the states are equal bit for bit.
+    fn prepared_steps_are_exact(s: &Scenario) {
+        let (mut a, mut b) = (Plant::from_scenario(s, 7).unwrap(), Plant::from_scenario(s, 7).unwrap());
+        let mut x = 0x1234_5678_9ABC_DEF0u64;
+        for k in 0..300 {
+            let mut tau = JointVector::zeros();
+            for i in 0..a.dof() {
+                x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                tau[i] = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 20.0;
+            }
+            a.prepare();
+            a.prepare(); // idempotent
+            assert_eq!(a.step(&tau), b.step(&tau), "applied torque at step {k}");
+            assert_eq!(a.state(), b.state(), "state at step {k}");
+            assert_eq!(a.measure(), b.measure(), "measurement at step {k}");
+        }
+        assert!(a.state().1.norm() > 0.0, "the plant moved");
+    }
+
+    #[test]
+    fn a_prepared_step_equals_an_unprepared_one_bit_for_bit() {
+        prepared_steps_are_exact(&Scenario::default_scenario());
+        let panda = format!("{}/../examples/panda.toml", env!("CARGO_MANIFEST_DIR"));
+        prepared_steps_are_exact(&Scenario::load(std::path::Path::new(&panda)).unwrap());
     }
 }

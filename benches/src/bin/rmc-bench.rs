@@ -947,7 +947,8 @@ impl Bench {
             None => rmc_config::Scenario::default_scenario(),
         };
         let batches = if self.plan.quick { 5 } else { 15 };
-        let physics_ns = scaling::plant_cycle_ns(&s, 2000, batches).map_err(|e| anyhow!("{e}"))?;
+        let pc = scaling::plant_cycle_ns(&s, 2000, batches).map_err(|e| anyhow!("{e}"))?;
+        let physics_ns = pc.critical_ns();
         let o = self.ctx.rmc(
             &format!("lockstep-{name}"),
             cfg,
@@ -973,11 +974,12 @@ impl Bench {
         );
         let _ = writeln!(
             self.text,
-            "{:<34} cycle {:.2} µs = plant physics {:.2} µs (Plant::step + measure, {} substeps, in process) + floor round trip {:.2} µs + the rest {:.2} µs (rests for the budget: plant {:.1} %, daemon {:.1} % of the time); ceiling with this physics {:.0} cycles/s",
+            "{:<34} cycle {:.2} µs = plant physics {:.2} µs (Plant::step + measure, {} substeps, in process, less the {:.2} µs of Plant::prepare done while rmcd computes) + floor round trip {:.2} µs + the rest {:.2} µs (rests for the budget: plant {:.1} %, daemon {:.1} % of the time); ceiling with this physics {:.0} cycles/s",
             "",
             cycle_ns * 1e-3,
             physics_ns * 1e-3,
             s.plant().substeps,
+            pc.prepare_ns * 1e-3,
             floor_cycle_ns * 1e-3,
             (cycle_ns - physics_ns - floor_cycle_ns) * 1e-3,
             100.0 * rest_share,
@@ -996,6 +998,7 @@ impl Bench {
             ratio_to_floor: r / floor_rate,
             cycle_us: cycle_ns * 1e-3,
             physics_us: physics_ns * 1e-3,
+            prepare_us: pc.prepare_ns * 1e-3,
             substeps: s.plant().substeps,
             ceiling_with_physics_cycles_per_s: ceiling,
             plant_rest_share: rest_share,

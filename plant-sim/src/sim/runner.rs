@@ -258,6 +258,8 @@ impl Sim {
                 self.publish(k, polled);
             }
             self.stats.cycles += 1;
+            // The next step's torque-independent work, while the controller computes.
+            self.plant.prepare();
             let (answer, lost) = if spin {
                 self.lockstep_spin_wait(k, &mut ledger, &mut last)
             } else {
@@ -444,6 +446,8 @@ impl Sim {
         let spin = self.wait == PlantWait::Spin;
         let mut answer = Answer::default();
         let stamp = self.publish(k, if spin { state_flags::ANSWER_POLLED } else { 0 });
+        // The next step's torque-independent work, while the controller computes.
+        self.plant.prepare();
         let deadline = t_k + self.deadline_ns;
         let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
         let spin_end = if spin { deadline } else { stamp + self.spin_ns };
