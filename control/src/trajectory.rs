@@ -273,25 +273,31 @@ impl Trajectory {
     }
 
     /// Per-joint suprema of |q_d,i|, |q̇_d,i|, |q̈_d,i| and the extremes (min, max) of q_d,i,
-    /// exact: closed forms for sinusoids and quintics, per-segment critical points for splines.
+    /// guaranteed (outward-rounded upper bounds of the suprema, lower and upper bounds of the
+    /// extremes): the closed forms of sinusoids (`|o| + A`, `Aω`, `Aω²`, `o ± A`) and quintics
+    /// (`15/8 |Δ|/T`, `10/√3 |Δ|/T²`, the end points) evaluated in interval arithmetic; per spline
+    /// segment, [`cubic_extrema`] (bisection with interval Horner to a relative `10⁻⁹`).
     pub fn joint_extrema(&self) -> Vec<[f64; 5]> {
         let n = self.dof();
+        let c = Interval::point;
         let mut out = vec![[0.0, 0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY]; n];
         match self {
             Trajectory::Sinusoid { offset, amplitude, omega, .. } => {
                 for i in 0..n {
-                    let a = amplitude[i].abs();
-                    out[i] = [offset[i].abs() + a, a * omega[i], a * omega[i] * omega[i], offset[i] - a, offset[i] + a];
+                    let (o, a, w) = (c(offset[i]), c(amplitude[i]).abs(), c(omega[i]));
+                    out[i] = [(o.abs() + a).hi(), (a * w).hi(), (a * w * w).hi(), (o - a).lo(), (o + a).hi()];
                 }
             }
             Trajectory::Quintic { waypoints, durations } => {
                 for (k, tt) in durations.iter().enumerate() {
+                    let t = c(*tt);
                     for i in 0..n {
                         let (a, b) = (waypoints[k][i], waypoints[k + 1][i]);
+                        let d = (c(b) - c(a)).abs();
                         let o = &mut out[i];
                         o[0] = o[0].max(a.abs()).max(b.abs());
-                        o[1] = o[1].max((b - a).abs() * 15.0 / 8.0 / tt);
-                        o[2] = o[2].max((b - a).abs() * 10.0 / 3f64.sqrt() / (tt * tt));
+                        o[1] = o[1].max((d * c(15.0) / c(8.0) / t).hi());
+                        o[2] = o[2].max((d * c(10.0) / c(3.0).sqrt() / (t * t)).hi());
                         o[3] = o[3].min(a).min(b);
                         o[4] = o[4].max(a).max(b);
                     }
@@ -299,34 +305,15 @@ impl Trajectory {
             }
             Trajectory::Spline { times, segments } => {
                 for (s, seg) in segments.iter().enumerate() {
-                    let h = times[s + 1] - times[s];
-                    for (i, [a, b, c, d]) in seg.coef.iter().enumerate() {
-                        let q = |x: f64| a + x * (b + x * (c + x * d));
-                        let v = |x: f64| b + x * (2.0 * c + 3.0 * d * x);
-                        let acc = |x: f64| 2.0 * c + 6.0 * d * x;
-                        let mut xs = vec![0.0, h];
-                        // Roots of q' (quadratic): critical points of q.
-                        let (qa, qb, qc) = (3.0 * d, 2.0 * c, *b);
-                        if qa.abs() > 1e-300 {
-                            let disc = qb * qb - 4.0 * qa * qc;
-                            if disc >= 0.0 {
-                                xs.push((-qb + disc.sqrt()) / (2.0 * qa));
-                                xs.push((-qb - disc.sqrt()) / (2.0 * qa));
-                            }
-                        } else if qb.abs() > 1e-300 {
-                            xs.push(-qc / qb);
-                        }
-                        if d.abs() > 1e-300 {
-                            xs.push(-c / (3.0 * d)); // vertex of q'
-                        }
+                    let h = c(times[s + 1]) - c(times[s]);
+                    for (i, coef) in seg.coef.iter().enumerate() {
+                        let e = cubic_extrema(coef, h);
                         let o = &mut out[i];
-                        for x in xs.into_iter().filter(|x| (0.0..=h).contains(x)) {
-                            o[0] = o[0].max(q(x).abs());
-                            o[1] = o[1].max(v(x).abs());
-                            o[3] = o[3].min(q(x));
-                            o[4] = o[4].max(q(x));
-                        }
-                        o[2] = o[2].max(acc(0.0).abs()).max(acc(h).abs());
+                        o[0] = o[0].max(e[0]);
+                        o[1] = o[1].max(e[1]);
+                        o[2] = o[2].max(e[2]);
+                        o[3] = o[3].min(e[3]);
+                        o[4] = o[4].max(e[4]);
                     }
                 }
             }
@@ -505,10 +492,60 @@ fn enclose_cubic(seg: &CubicSegment, n: usize, (a, b): (f64, f64), t0: f64, t1: 
     let (mut q, mut qd, mut qdd) = (vec![Interval::ZERO; n], vec![Interval::ZERO; n], vec![Interval::ZERO; n]);
     for (i, [ca, cb, cc, cd]) in seg.coef.iter().enumerate() {
         q[i] = c(*ca) + tau * (c(*cb) + tau * (c(*cc) + tau * c(*cd)));
-        qd[i] = c(*cb) + tau * (c(2.0 * cc) + c(3.0 * cd) * tau);
-        qdd[i] = c(2.0 * cc) + c(6.0 * cd) * tau;
+        qd[i] = c(*cb) + tau * (c(2.0 * cc) + c(3.0) * c(*cd) * tau);
+        qdd[i] = c(2.0 * cc) + c(6.0) * c(*cd) * tau;
     }
     [q, qd, qdd]
+}
+
+/// Guaranteed extrema of one cubic `q(x) = a + bx + cx² + dx³` over `x ∈ [0, h]` (`h` an
+/// enclosure of the segment's length): `[sup|q|, sup|q'|, sup|q''|, min q, max q]` (the first
+/// three and the last rounded up, the fourth down). `q''` is affine: its ends. `q` and `q'`: a
+/// branch and bound over sub-intervals of `[0, h]` — the interval Horner enclosure of each
+/// (valid for every `x` in it), the value at its midpoint (a point, reached), and a sub-interval
+/// whose enclosure exceeds the best point value by more than `10⁻⁹` of it (or `10⁻¹⁵` of the
+/// function's scale) is bisected; the bound is the largest enclosure over the final cover, so it
+/// is an upper bound whenever the search stops (at most 4096 sub-intervals per function).
+pub fn cubic_extrema(&[a, b, cc, d]: &[f64; 4], h: Interval) -> [f64; 5] {
+    let c = Interval::point;
+    let x0 = Interval::hull_of(0.0, h.hi());
+    let q = |x: Interval| c(a) + x * (c(b) + x * (c(cc) + x * c(d)));
+    let v = |x: Interval| c(b) + x * (c(2.0) * c(cc) + c(3.0) * c(d) * x);
+    let acc = |x: Interval| c(2.0) * c(cc) + c(6.0) * c(d) * x;
+    // sup over x ∈ [0, h] of f(x), rounded up: `f` an interval extension, `df` one of f'; each
+    // piece `X` encloses f by the natural form ∩ the mean-value form `f(m) + f'(X)(X − m)`
+    // (second order near a maximum, where f' ≈ 0).
+    let sup = |f: &dyn Fn(Interval) -> Interval, df: &dyn Fn(Interval) -> Interval| -> f64 {
+        let enclose = |x: Interval| {
+            let m = c(x.mid());
+            let mv = f(m) + df(x) * (x - m);
+            f(x).intersect_or_self(mv)
+        };
+        let scale = f(x0).mag();
+        let mut best = f(c(0.0)).lo().max(f(c(h.lo())).lo());
+        let mut work = vec![x0];
+        let mut bound = f64::NEG_INFINITY;
+        let mut pieces = 0;
+        while let Some(x) = work.pop() {
+            let y = enclose(x);
+            best = best.max(f(c(x.mid())).lo());
+            let tol = 1e-9 * best.abs().max(1e-6 * scale).max(1e-300);
+            if y.hi() <= best + tol || pieces >= 4096 || x.width() <= 1e-12 * h.hi().max(1e-300) {
+                bound = bound.max(y.hi());
+            } else {
+                let (l, r) = x.bisect();
+                work.push(l);
+                work.push(r);
+                pieces += 1;
+            }
+        }
+        bound.max(best)
+    };
+    let qmax = sup(&q, &v);
+    let qmin = -sup(&|x| -q(x), &|x| -v(x));
+    let vmax = sup(&v, &acc).max(sup(&|x| -v(x), &|x| -acc(x)));
+    let amax = acc(x0).mag();
+    [qmax.max(-qmin), vmax, amax, qmin, qmax]
 }
 
 /// Parses a trajectory CSV: a header, then `t, q_1..q_n` (a natural cubic spline is fitted) or

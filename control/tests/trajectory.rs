@@ -91,3 +91,50 @@ fn limits_lengths_and_files_are_checked() {
     // A periodic sinusoid knows its period.
     assert_eq!(Trajectory::slotine_li().period(10.0), Some(1.0));
 }
+
+/// `cubic_extrema` bounds every value of a cubic over its segment (dense samples, exact
+/// arithmetic being out of reach: the samples must not exceed the bounds) and is tight (within
+/// 10⁻⁶ of the sampled extremes, which lie within ~h²/N² of the true ones).
+#[test]
+fn cubic_extrema_bound_the_segment_and_are_tight() {
+    let mut x = 0xC0B1_C000_0000_0001u64;
+    let mut u = || {
+        x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for _ in 0..200 {
+        let coef = [u(), 3.0 * u(), 5.0 * u(), 4.0 * u()];
+        let h = 0.2 + u().abs() * 1.5;
+        let e = rmc_control::trajectory::cubic_extrema(&coef, rmc_enclosure::Interval::point(h));
+        let [a, b, c, d] = coef;
+        let mut m = [0.0f64, 0.0, 0.0, f64::INFINITY, f64::NEG_INFINITY];
+        for k in 0..=100_000 {
+            let t = h * k as f64 / 100_000.0;
+            let q = a + t * (b + t * (c + t * d));
+            let v = b + t * (2.0 * c + 3.0 * d * t);
+            let w = 2.0 * c + 6.0 * d * t;
+            m = [m[0].max(q.abs()), m[1].max(v.abs()), m[2].max(w.abs()), m[3].min(q), m[4].max(q)];
+        }
+        for (k, (bound, sampled)) in e.iter().zip(&m).enumerate() {
+            let ok = if k == 3 { bound <= sampled } else { bound >= sampled };
+            assert!(ok, "entry {k}: bound {bound} vs sampled {sampled} ({coef:?}, h = {h})");
+            assert!((bound - sampled).abs() <= 1e-6 * (1.0 + sampled.abs()), "entry {k}: {bound} vs {sampled}");
+        }
+    }
+}
+
+/// The closed forms of sinusoids, outward-rounded: never below the f64 closed forms, and
+/// within a few ulps of them.
+#[test]
+fn sinusoid_extrema_are_the_closed_forms_rounded_outward() {
+    let t = Trajectory::slotine_li();
+    let Trajectory::Sinusoid { offset, amplitude, omega, .. } = &t else { panic!("a sinusoid") };
+    for (i, e) in t.joint_extrema().iter().enumerate() {
+        let a = amplitude[i].abs();
+        let f64_forms = [offset[i].abs() + a, a * omega[i], a * omega[i] * omega[i]];
+        for k in 0..3 {
+            assert!(e[k] >= f64_forms[k] && e[k] <= f64_forms[k] * (1.0 + 1e-14), "{k}: {} vs {}", e[k], f64_forms[k]);
+        }
+        assert!(e[3] <= offset[i] - a && e[4] >= offset[i] + a);
+    }
+}
