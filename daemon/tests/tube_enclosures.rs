@@ -153,3 +153,41 @@ fn the_estimate_lies_inside_the_guaranteed_quantities() {
     // Not vacuous: the samples see the gravity stiffness and the mismatch.
     assert!(e.l_id.max() > 0.3 * g.l_id.max() && e.d_m.max() > 0.3 * g.d_m.max(), "{:?} / {:?}", e.l_id, g.l_id);
 }
+
+/// The physical floor of Ψ (an interval Θ box around the exact floor, `physical_floor`) is
+/// narrow, and its mass matrix lies below every plant's: `M(q;Θ) − M(q;Θ_floor) ⪰ 0` for random
+/// plants of the box (corners as often as interiors) at random configurations.
+#[test]
+fn the_physical_floor_is_below_every_plant_of_the_box() {
+    for path in ["examples/kelly.toml", "examples/panda.toml"] {
+        let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
+        let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
+        let floor = quantities::physical_floor(&s.model, &s.psi).unwrap();
+        let n = s.model.dof();
+        let mut rnd = Lcg(0xF100_0001);
+        let mut ws = Workspace::new();
+        let mut m = JointMatrix::zeros();
+        let mut worst = f64::INFINITY;
+        for _ in 0..300 {
+            let mut u = || {
+                let x = rnd.next();
+                if x < 0.4 { f64::from(u8::from(x < 0.2)) } else { rnd.next() }
+            };
+            let theta_u: Vec<f64> = (0..s.psi.dimension()).map(|_| u()).collect();
+            let plant = s.psi.at(&s.model, &theta_u).unwrap();
+            let q: Vec<f64> = (0..n).map(|_| (rnd.next() * 2.0 - 1.0) * 3.0).collect();
+            crba(&plant, &mut ws, &joint_vector(&q), &mut m);
+            let qi: Vec<rmc_enclosure::Interval> = q.iter().map(|x| rmc_enclosure::Interval::point(*x)).collect();
+            let mf = rmc_enclosure::mass_matrix(&s.model, &qi, &floor).unwrap();
+            for x in mf.iter() {
+                assert!(x.width() <= 1e-9 * (1.0 + x.mag()), "{path}: the floor's M is not narrow: {x:?}");
+            }
+            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)] - mf[(i, j)].mid());
+            let scale = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
+            let lmin = d.symmetric_eigenvalues().min();
+            worst = worst.min(lmin / scale);
+            assert!(lmin >= -1e-9 * scale, "{path}: λmin(M − M_floor) = {lmin} at q = {q:?}");
+        }
+        eprintln!("{path}: smallest λmin(M − M_floor)/max M_ii over the samples {worst:.3e}");
+    }
+}

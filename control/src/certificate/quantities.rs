@@ -33,27 +33,54 @@ use std::time::Instant;
 /// a point mass `m_lo (1 − 1/t)` at `c0` plus the rotational inertia
 /// `s_lo I_c − m_hi (t − 1) ‖δ‖²_max I` (positive semi-definite by the choice of `t`). The
 /// payload adds a positive semi-definite term (left out unless its mass is bounded away from
-/// 0); the armature its lower bound. Returns the floor as a degenerate Θ box.
+/// 0); the armature its lower bound. Any `t > 1` gives a valid floor (it is chosen in floating
+/// point); the floor's parameters for that `t` — the point mass, its first moment and the
+/// inertia about the body origin `Ī = I_rot + m_pt [c0]×[c0]×ᵀ` — are evaluated in interval
+/// arithmetic, so the returned Θ box contains the exact floor (DERIVATION.md §8).
 pub fn physical_floor(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
-    use rmc_dynamics::{Inertia, Mat3, Vec3};
     let n = model.dof();
-    let mut theta = vec![0.0; 10 * (n + 1) + n];
+    let c = Interval::point;
+    let mut lo = vec![0.0; 10 * (n + 1) + n];
+    let mut hi = lo.clone();
     for (i, b) in psi.bodies.iter().enumerate().take(n) {
-        let ic = b.inertia_com * b.inertia_scale.0.max(0.0);
-        let lam = ic.symmetric_eigenvalues().min().max(0.0);
-        let d2 = 3.0 * b.com_half * b.com_half;
+        let s_lo = c(b.inertia_scale.0.max(0.0));
+        let lam = (b.inertia_com * b.inertia_scale.0.max(0.0)).symmetric_eigenvalues().min().max(0.0);
+        let d2f = 3.0 * b.com_half * b.com_half;
         // The largest t that keeps the rotational part ⪰ 0, capped (t = 20: 95 % of the mass).
-        let t = if d2 * b.mass.1 > 0.0 { (1.0 + 0.9 * lam / (b.mass.1 * d2)).min(20.0) } else { 20.0 };
-        let m_pt = b.mass.0 * (1.0 - 1.0 / t);
-        let rot = ic - Mat3::identity() * (b.mass.1 * (t - 1.0) * d2);
-        let body =
-            Inertia::from_com(m_pt, &b.com_center, &Mat3::zeros()) + Inertia { mass: 0.0, h: Vec3::zeros(), ibar: rot };
-        theta[10 * i..10 * i + 10].copy_from_slice(&body.to_parameters());
+        let t = if d2f * b.mass.1 > 0.0 { (1.0 + 0.9 * lam / (b.mass.1 * d2f)).min(20.0) } else { 20.0 };
+        let t = c(t);
+        let d2 = c(3.0) * c(b.com_half).sqr();
+        let m_pt = c(b.mass.0) * (Interval::ONE - Interval::ONE / t);
+        let shrink = c(b.mass.1) * (t - Interval::ONE) * d2;
+        let x = [c(b.com_center.x), c(b.com_center.y), c(b.com_center.z)];
+        // I_rot = s_lo I_c − m_hi (t − 1) ‖δ‖²_max 1, then + m_pt (‖c0‖² 1 − c0 c0ᵀ).
+        let ibar = |r: usize, k: usize| {
+            let rot = s_lo * c(b.inertia_com[(r, k)]) - if r == k { shrink } else { Interval::ZERO };
+            let cc = if r == k { x[(r + 1) % 3].sqr() + x[(r + 2) % 3].sqr() } else { -(x[r] * x[k]) };
+            rot + m_pt * cc
+        };
+        let p = [
+            m_pt,
+            m_pt * x[0],
+            m_pt * x[1],
+            m_pt * x[2],
+            ibar(0, 0),
+            ibar(0, 1),
+            ibar(0, 2),
+            ibar(1, 1),
+            ibar(1, 2),
+            ibar(2, 2),
+        ];
+        for (k, v) in p.iter().enumerate() {
+            lo[10 * i + k] = v.lo();
+            hi[10 * i + k] = v.hi();
+        }
     }
     for (i, j) in psi.joints.iter().enumerate().take(n) {
-        theta[10 * (n + 1) + i] = j.armature.0.max(0.0);
+        lo[10 * (n + 1) + i] = j.armature.0.max(0.0);
+        hi[10 * (n + 1) + i] = j.armature.0.max(0.0);
     }
-    ThetaBox::from_point(model, &theta).map_err(qerr)
+    ThetaBox::from_bounds(model, &lo, &hi).map_err(qerr)
 }
 
 /// What the quantities are computed for.
@@ -85,6 +112,9 @@ pub struct TubeSetup<'a> {
     pub refine_tol: f64,
     /// The refinement's wall-time budget per quantity.
     pub refine_budget: std::time::Duration,
+    /// The refinement's cell budget per quantity (the bound is reproducible where it ends the
+    /// search before the wall-time budget).
+    pub refine_cells: usize,
     /// `None`: guaranteed enclosures ([`guaranteed`]). `Some(k)`: an estimate from `k` sampled
     /// states per tube segment ([`sampled`]) — not a proof.
     pub estimate: Option<usize>,
@@ -557,7 +587,7 @@ fn lipschitz(
         p.tick("Lipschitz");
         jacobian(b)
     };
-    let o = RefineOptions { tol: s.refine_tol, budget: s.refine_budget, rows: n };
+    let o = RefineOptions { tol: s.refine_tol, budget: s.refine_budget, max_cells: s.refine_cells, rows: n };
     let (v, info) = refine::sup(s.traj, start, upper, jacobian, o)?;
     Ok((DMatrix::from_column_slice(n, n, &v), info))
 }

@@ -11,7 +11,7 @@
 //! `upper` is within `tol` of `LB` (relative to the entry, or to `tol ×` the largest `LB` of its
 //! row, for entries near zero); the others are bisected along their widest dimension (time,
 //! measured by the width of `q_d([a, b])`, or an offset coordinate) and evaluated again, until
-//! every cell is settled or the time budget ends — then the bound is still valid, only looser,
+//! every cell is settled or the cell or time budget ends — then the bound is still valid, only looser,
 //! and [`Refinement::converged`] is false.
 //!
 //! Bisection shares floating-point end points (`[lo, m]`, `[m, hi]`), so the children cover
@@ -89,6 +89,9 @@ pub struct Refinement {
     pub cells: usize,
     /// Wall time (s).
     pub elapsed_s: f64,
+    /// Not converged: the cell budget ended the search (`true`: reproducible, the same on every
+    /// machine) or the wall-time budget did (`false`: a faster machine gets further).
+    pub by_cells: bool,
 }
 
 impl Refinement {
@@ -98,8 +101,11 @@ impl Refinement {
             format!("within {:.0} % of the sampled supremum, {:.2} s", tol * 100.0, self.elapsed_s)
         } else {
             format!(
-                "budget of the refinement ended at {:.2} s: up to {:.2}× the sampled supremum, a valid but looser bound",
-                self.elapsed_s, self.ratio
+                "the refinement's {} ended at {} cells, {:.2} s: up to {:.2}× the sampled supremum, a valid but looser bound",
+                if self.by_cells { "cell budget" } else { "time budget" },
+                self.cells,
+                self.elapsed_s,
+                self.ratio
             )
         }
     }
@@ -112,6 +118,9 @@ pub struct RefineOptions {
     pub tol: f64,
     /// Wall-time budget.
     pub budget: Duration,
+    /// Cell budget: at most this many cells are evaluated (the search is then deterministic
+    /// where it ends before the wall-time budget).
+    pub max_cells: usize,
     /// Rows of the flattened matrix (column-major): the near-zero floor of an entry is
     /// `tol ×` the largest `LB` of its row.
     pub rows: usize,
@@ -195,12 +204,16 @@ where
         }
         // Split the worst first, as many as the budget allows (two evaluations per child).
         let left = o.budget.as_secs_f64() - t0.elapsed().as_secs_f64();
-        let affordable = if per_cell > 0.0 { (left / (4.0 * per_cell)).floor() as usize } else { unsettled.len() };
+        let by_time = if per_cell > 0.0 { (left / (4.0 * per_cell)).floor() as usize } else { unsettled.len() };
+        let by_cells = o.max_cells.saturating_sub(cells) / 2;
+        let affordable = by_time.min(by_cells);
         if affordable == 0 {
             for (_, ev) in &unsettled {
                 fold(&mut ub, &ev.upper);
             }
-            return Ok((ub.clone(), finish(&ub, &lb, &floor, false, cells, t0)));
+            let mut r = finish(&ub, &lb, &floor, false, cells, t0);
+            r.by_cells = by_cells <= by_time;
+            return Ok((ub.clone(), r));
         }
         unsettled.sort_by(|a, b| b.0.total_cmp(&a.0));
         batch = Vec::new();
@@ -238,7 +251,7 @@ fn finish(ub: &[f64], lb: &[f64], floor: &[f64], converged: bool, cells: usize, 
         .filter(|((_, l), fl)| **l > **fl && **l > 0.0)
         .map(|((u, l), _)| u / l)
         .fold(1.0, f64::max);
-    Refinement { converged, ratio, cells, elapsed_s: t0.elapsed().as_secs_f64() }
+    Refinement { converged, ratio, cells, elapsed_s: t0.elapsed().as_secs_f64(), by_cells: false }
 }
 
 #[cfg(test)]
@@ -268,11 +281,22 @@ mod tests {
         };
         let start: Vec<Cell> =
             (0..4).map(|j| Cell { a: j as f64, b: j as f64 + 1.0, off: vec![Interval::symmetric(r); 2] }).collect();
-        let coarse =
-            sup(&traj, start.clone(), f, f, RefineOptions { tol: 10.0, budget: Duration::from_secs(5), rows: 2 })
-                .unwrap();
-        let (ub, info) =
-            sup(&traj, start, f, f, RefineOptions { tol: 0.01, budget: Duration::from_secs(20), rows: 2 }).unwrap();
+        let coarse = sup(
+            &traj,
+            start.clone(),
+            f,
+            f,
+            RefineOptions { tol: 10.0, budget: Duration::from_secs(5), max_cells: usize::MAX, rows: 2 },
+        )
+        .unwrap();
+        let (ub, info) = sup(
+            &traj,
+            start,
+            f,
+            f,
+            RefineOptions { tol: 0.01, budget: Duration::from_secs(20), max_cells: usize::MAX, rows: 2 },
+        )
+        .unwrap();
         assert!(info.converged, "{info:?}");
         assert!(info.ratio <= 1.0 + 0.011, "{info:?}");
         assert!(ub[0] < coarse.0[0] && ub[1] < coarse.0[1], "refined {ub:?} vs coarse {:?}", coarse.0);
@@ -300,8 +324,14 @@ mod tests {
         let traj = sinusoid();
         let f = |b: &CellBoxes| -> Result<Vec<f64>, ()> { Ok(vec![(b[0][0].sin() * b[0][1].cos()).mag()]) };
         let start = vec![Cell { a: 0.0, b: 4.0, off: vec![Interval::symmetric(0.5); 2] }];
-        let (ub, info) =
-            sup(&traj, start, f, f, RefineOptions { tol: 1e-9, budget: Duration::from_millis(30), rows: 1 }).unwrap();
+        let (ub, info) = sup(
+            &traj,
+            start,
+            f,
+            f,
+            RefineOptions { tol: 1e-9, budget: Duration::from_millis(30), max_cells: usize::MAX, rows: 1 },
+        )
+        .unwrap();
         assert!(!info.converged);
         assert!(info.ratio > 1.0);
         // sup |sin(q0) cos(q1)| over the reachable set is below 1: the bound is at least the
