@@ -523,6 +523,8 @@ struct Progress {
     done: std::sync::atomic::AtomicUsize,
     total: usize,
     on: bool,
+    /// An estimate ([`sampled`]): says "sampling", not "enclosing".
+    sampled: bool,
 }
 
 impl Progress {
@@ -531,7 +533,8 @@ impl Progress {
         let d = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
         if self.on && (d % 50 == 0 || d == self.total) && d <= self.total {
             eprint!(
-                "\rcertificate: enclosing the tube ({what}) {d}/{total} boxes, {:.1} s   ",
+                "\rcertificate: {} the tube ({what}) {d}/{total} boxes, {:.1} s   ",
+                if self.sampled { "sampling" } else { "enclosing" },
                 self.start.elapsed().as_secs_f64(),
                 total = self.total
             );
@@ -641,7 +644,13 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
     let sg = Segments { segs, segment_s };
     let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
-    let progress = Progress { start, done: std::sync::atomic::AtomicUsize::new(0), total, on: s.progress };
+    let progress = Progress {
+        start,
+        done: std::sync::atomic::AtomicUsize::new(0),
+        total,
+        on: s.progress,
+        sampled: s.estimate.is_some(),
+    };
     let hess = floor_hessians(s, sg)?;
     let acc = (0..segs)
         .into_par_iter()
@@ -747,7 +756,13 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
     let sg = Segments { segs, segment_s };
     let k = k.max(1);
     let total = segs + (span / (2.0 * s.hold)).ceil() as usize;
-    let progress = Progress { start, done: std::sync::atomic::AtomicUsize::new(0), total, on: s.progress };
+    let progress = Progress {
+        start,
+        done: std::sync::atomic::AtomicUsize::new(0),
+        total,
+        on: s.progress,
+        sampled: s.estimate.is_some(),
+    };
     let zero_hess = vec![vec![DMatrix::zeros(n, n); n]; n];
     let pt = |v: &rmc_dynamics::JointVector| -> Vec<Interval> { (0..n).map(|i| Interval::point(v[i])).collect() };
     let (acc, l_id) = (0..segs)

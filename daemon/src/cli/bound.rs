@@ -94,7 +94,7 @@ fn summary_json(s: &Summary) -> Value {
 /// The design for the sampled loop, within `[controller.design]`'s limits (`design`), or the
 /// sampled-data certificate of the scenario's gains; on sampled model quantities (an estimate)
 /// when `estimate` is set ([`setup::ESTIMATE_SAMPLES`] per tube segment).
-fn tube_run(s: &Scenario, certs: &Certificates, design: bool, estimate: bool) -> Result<TubeRun> {
+fn tube_run(s: &Scenario, certs: &Certificates, design: bool, estimate: bool, progress: bool) -> Result<TubeRun> {
     let traj = &certs.traj;
     let nominal = setup::nominal_model(s)?;
     let c = s.controller();
@@ -105,7 +105,7 @@ fn tube_run(s: &Scenario, certs: &Certificates, design: bool, estimate: bool) ->
         scalar: !c.design.per_joint,
     };
     let g = setup::gains(s);
-    let mut st = setup::tube_setup(s, &nominal, traj, certs.hold_s, false);
+    let mut st = setup::tube_setup(s, &nominal, traj, certs.hold_s, progress);
     if estimate {
         st.estimate = Some(setup::ESTIMATE_SAMPLES);
     }
@@ -149,10 +149,11 @@ pub fn run(args: &BoundArgs) -> Result<()> {
     let best = certs.best().cloned();
     let target = c.design.e_bound;
     let want_design = args.design || target.is_some() || best.is_none();
-    let suggestion = if want_design { Some(tube_run(&s, &certs, true, false)) } else { None };
-    let estimate: Option<Estimate> = args
-        .estimate
-        .then(|| (tube_run(&s, &certs, false, true), want_design.then(|| tube_run(&s, &certs, true, true))));
+    let progress = !args.json;
+    let suggestion = if want_design { Some(tube_run(&s, &certs, true, false, progress)) } else { None };
+    let estimate: Option<Estimate> = args.estimate.then(|| {
+        (tube_run(&s, &certs, false, true, progress), want_design.then(|| tube_run(&s, &certs, true, true, progress)))
+    });
     let elapsed = t0.elapsed().as_secs_f64();
     let cert = &certs.paper;
     let g = setup::gains(&s);
