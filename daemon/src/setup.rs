@@ -347,11 +347,11 @@ pub fn tube_setup<'a>(
 pub const REFINE_TOL: f64 = 0.05;
 /// The tube refinement's wall-time budget per quantity and tube radius: a cap for slow
 /// machines, debug builds and many joints; [`REFINE_CELLS`] ends the search first where it can.
-pub const REFINE_BUDGET: std::time::Duration = std::time::Duration::from_millis(600);
+pub const REFINE_BUDGET: std::time::Duration = std::time::Duration::from_millis(400);
 /// The tube refinement's cell budget per quantity and tube radius: where it ends the search
-/// (before [`REFINE_BUDGET`]) the certificate is the same on every machine (~0.4 s for 2
+/// (before [`REFINE_BUDGET`]) the certificate is the same on every machine (~0.3 s for 2
 /// joints on this 2-vCPU guest).
-pub const REFINE_CELLS: usize = 4000;
+pub const REFINE_CELLS: usize = 3000;
 
 /// Sampled states per tube segment of an estimate (`rmcd bound --estimate`).
 pub const ESTIMATE_SAMPLES: usize = 4;
