@@ -65,6 +65,9 @@ pub struct Plant {
     stage1: Stage1,
     /// The next period's disturbance sample is drawn and `stage1` prepared.
     prepared: bool,
+    /// Tests: the first stage as before `prepare` existed (`accel`), to compare against.
+    #[cfg(test)]
+    reference_stage1: bool,
 }
 
 impl Plant {
@@ -93,6 +96,8 @@ impl Plant {
             saturations: 0,
             stage1: Stage1 { l: JointMatrix::zeros(), l_ok: false, b: JointVector::zeros(), tu: JointVector::zeros() },
             prepared: false,
+            #[cfg(test)]
+            reference_stage1: false,
             truth,
             ws: Workspace::new(),
         })
@@ -227,6 +232,8 @@ impl Plant {
     /// One RK4 step of `h`; `first`: the period's first, whose first stage is prepared.
     fn rk4(&mut self, tau: &JointVector, h: f64, first: bool) {
         let (q0, v0, t0) = (self.q, self.qd, self.t);
+        #[cfg(test)]
+        let first = first && !self.reference_stage1;
         let a1 = if first && self.stage1.l_ok {
             // The same operations as `accel`, in the same order: `(τ − T_u) − b`, then solve.
             let st = &self.stage1;
@@ -252,10 +259,12 @@ impl Plant {
 mod tests {
     use super::*;
 
-    /// Steps two plants of one scenario with the same torques, one prepared before each step
-    /// (as rmc-sim does while it waits) and one not: the states are equal bit for bit.
+    /// Steps two plants of one scenario with the same torques: one prepared before each step
+    /// (as rmc-sim does while it waits), one whose first stage runs as it did before `prepare`
+    /// existed (`accel`: forward dynamics from scratch): the states are equal bit for bit.
     fn prepared_steps_are_exact(s: &Scenario) {
         let (mut a, mut b) = (Plant::from_scenario(s, 7).unwrap(), Plant::from_scenario(s, 7).unwrap());
+        b.reference_stage1 = true;
         let mut x = 0x1234_5678_9ABC_DEF0u64;
         for k in 0..300 {
             let mut tau = JointVector::zeros();
