@@ -624,15 +624,19 @@ fn oscillations(s: &TubeSetup, span: f64, th0: &ThetaBox, p: &Progress) -> Resul
     Ok((osc, osc_n))
 }
 
-/// Computes the quantities (DERIVATION.md §8), guaranteed: interval enclosures throughout.
-/// Segments of `segment_s` seconds (tube terms, [`segment`], merged by [`FLOOR_MERGE`] for the
-/// floor's second derivatives), merged segments of 5 for the Lipschitz matrix ([`lipschitz`]),
-/// windows of `2h` every `h` for the oscillations ([`oscillations`]); the suprema over them
-/// entry by entry, and the trajectory's extrema.
-pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
-    let start = Instant::now();
-    let model = s.model;
-    let n = model.dof();
+/// What [`guaranteed`] and [`sampled`] share: the widened hull of Ψ, Θ0, the mismatch box
+/// `Θ − Θ0`, the span covered and its segments.
+struct Common {
+    hull: ThetaBox,
+    th0: ThetaBox,
+    delta: ThetaBox,
+    span: f64,
+    sg: Segments,
+}
+
+/// [`Common`] of a setup, after checking the tube radii.
+fn common(s: &TubeSetup, segment_s: f64) -> Result<Common, QuantityError> {
+    let n = s.model.dof();
     if s.r.len() != n || s.r.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
         return Err(QuantityError(format!("tube radii: {n} positive numbers, got {:?}", s.r)));
     }
@@ -642,7 +646,19 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     let span = s.span.max(segment_s);
     // A finite trajectory: one more segment past its end, where it rests at its last point.
     let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
-    let sg = Segments { segs, segment_s };
+    Ok(Common { hull, th0, delta, span, sg: Segments { segs, segment_s } })
+}
+
+/// Computes the quantities (DERIVATION.md §8), guaranteed: interval enclosures throughout.
+/// Segments of `segment_s` seconds (tube terms, [`segment`], merged by [`FLOOR_MERGE`] for the
+/// floor's second derivatives), merged segments of 5 for the Lipschitz matrix ([`lipschitz`]),
+/// windows of `2h` every `h` for the oscillations ([`oscillations`]); the suprema over them
+/// entry by entry, and the trajectory's extrema.
+pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
+    let start = Instant::now();
+    let n = s.model.dof();
+    let Common { hull, th0, delta, span, sg } = common(s, segment_s)?;
+    let segs = sg.segs;
     let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
     let progress = Progress {
         start,
@@ -745,15 +761,8 @@ fn splitmix(x: &mut u64) -> f64 {
 pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities, QuantityError> {
     let start = Instant::now();
     let n = s.model.dof();
-    if s.r.len() != n || s.r.iter().any(|r| !(*r > 0.0 && r.is_finite())) {
-        return Err(QuantityError(format!("tube radii: {n} positive numbers, got {:?}", s.r)));
-    }
-    let hull = widened_hull(s)?;
-    let th0 = ThetaBox::of_model(s.nominal);
-    let delta = hull.minus(&th0);
-    let span = s.span.max(segment_s);
-    let segs = (span / segment_s).ceil().max(1.0) as usize + usize::from(!s.periodic);
-    let sg = Segments { segs, segment_s };
+    let Common { hull, th0, delta, span, sg } = common(s, segment_s)?;
+    let segs = sg.segs;
     let k = k.max(1);
     let total = segs + (span / (2.0 * s.hold)).ceil() as usize;
     let progress = Progress {
