@@ -528,6 +528,16 @@ struct Progress {
 }
 
 impl Progress {
+    /// Nothing done yet of `total` boxes, printing as `s` asks.
+    fn new(s: &TubeSetup, start: Instant, total: usize) -> Progress {
+        Progress {
+            start,
+            done: std::sync::atomic::AtomicUsize::new(0),
+            total,
+            on: s.progress,
+            sampled: s.estimate.is_some(),
+        }
+    }
     /// One more box of kind `what` done.
     fn tick(&self, what: &str) {
         let d = self.done.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
@@ -660,13 +670,7 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     let Common { hull, th0, delta, span, sg } = common(s, segment_s)?;
     let segs = sg.segs;
     let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
-    let progress = Progress {
-        start,
-        done: std::sync::atomic::AtomicUsize::new(0),
-        total,
-        on: s.progress,
-        sampled: s.estimate.is_some(),
-    };
+    let progress = Progress::new(s, start, total);
     let hess = floor_hessians(s, sg)?;
     let acc = (0..segs)
         .into_par_iter()
@@ -765,13 +769,7 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
     let segs = sg.segs;
     let k = k.max(1);
     let total = segs + (span / (2.0 * s.hold)).ceil() as usize;
-    let progress = Progress {
-        start,
-        done: std::sync::atomic::AtomicUsize::new(0),
-        total,
-        on: s.progress,
-        sampled: s.estimate.is_some(),
-    };
+    let progress = Progress::new(s, start, total);
     let zero_hess = vec![vec![DMatrix::zeros(n, n); n]; n];
     let pt = |v: &rmc_dynamics::JointVector| -> Vec<Interval> { (0..n).map(|i| Interval::point(v[i])).collect() };
     let (acc, l_id) = (0..segs)
