@@ -134,6 +134,12 @@ fn the_estimate_lies_inside_the_guaranteed_quantities() {
         le("p_id", e.p_id[i], g.p_id[i]);
         le("g_bar", e.g_bar[i], g.g_bar[i]);
         le("phi_bar", e.phi_bar[i], g.phi_bar[i]);
+        // The own stiffness's signed range: the sampled one inside the guaranteed one.
+        let ((elo, ehi), (glo, ghi)) = (e.l_id_diag[i], g.l_id_diag[i]);
+        le("l_id_diag lo", glo, elo);
+        le("l_id_diag hi", ehi, ghi);
+        le("l_id_diag hi ≤ L_ii", ghi, g.l_id[(i, i)]);
+        le("−L_ii ≤ l_id_diag lo", -g.l_id[(i, i)], glo);
         for j in 0..n {
             for (what, a, b) in [
                 ("L_ID", &e.l_id, &g.l_id),
@@ -152,6 +158,9 @@ fn the_estimate_lies_inside_the_guaranteed_quantities() {
     }
     // Not vacuous: the samples see the gravity stiffness and the mismatch.
     assert!(e.l_id.max() > 0.3 * g.l_id.max() && e.d_m.max() > 0.3 * g.d_m.max(), "{:?} / {:?}", e.l_id, g.l_id);
+    // The shoulder hangs under gravity along this trajectory: its own stiffness is positive on
+    // the whole tube, and the enclosure keeps that sign (what (3.1s) credits).
+    assert!(g.l_id_diag[0].0 > 0.0, "{:?}", g.l_id_diag);
 }
 
 /// The physical floor of Ψ (an interval Θ box around the exact floor, `physical_floor`) is

@@ -72,28 +72,30 @@ pub fn best_weights(
     let n = q.n;
     let start = se.start(&g.mu);
     // p[6]: the split (w_0, w_x, w_g) ∝ (1, p[6], 2) of (5.5); p[6] = 1 is (¼, ¼, ½).
-    // p[7], p[8]: z2, ζ' of the absorbed feedforward (4.7)–(5.8), when `absorb`.
-    let make = |p: [f64; 9], absorb: bool| Weights {
-        b: (0..n).map(|i| (p[0] * g.k_a[i] * g.mu[i]).max(1e-9)).collect(),
+    // p[7]: the share of a joint's stabilizing own stiffness (lo_i > 0 of `l_id_diag`) added to
+    // b_i, where the cross term (3.1s) takes it with its sign.
+    // p[8], p[9]: z2, ζ' of the absorbed feedforward (4.7)–(5.8), when `absorb`.
+    let make = |p: [f64; 10], absorb: bool| Weights {
+        b: (0..n).map(|i| (p[0] * g.k_a[i] * g.mu[i] + p[7] * q.l_id_diag[i].0.max(0.0)).max(1e-9)).collect(),
         d_a: (0..n).map(|i| (p[1] * g.k_a[i]).max(1e-12)).collect(),
         d_g: (0..n).map(|i| (p[2] * g.k_a[i]).max(1e-12)).collect(),
         z0: p[3],
         zeta: p[4],
         xi: p[5],
         ell_split: [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])],
-        ff_absorb: absorb.then_some((p[7], p[8])),
+        ff_absorb: absorb.then_some((p[8], p[9])),
     };
-    let eval = |p: [f64; 9], absorb: bool| tube::assemble(q, pb, hold, g, &make(p, absorb), &start);
+    let eval = |p: [f64; 10], absorb: bool| tube::assemble(q, pb, hold, g, &make(p, absorb), &start);
     // Each treatment of the held feedforward (ā in ℓ0, or absorbed): a grid, then coordinate
     // refinement on the log scale; the better certificate of the two.
     let search = |absorb: bool| {
-        let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 3.0, 4.0];
+        let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
         let mut best = eval(best_p, absorb);
         for beta in [0.5, 1.0, 1.8] {
             for ta in [0.15, 0.4] {
                 for tg in [0.05, 0.2] {
                     for z0 in [1.5, 3.0, 6.0] {
-                        let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0, 3.0, 4.0];
+                        let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
                         let c = eval(p, absorb);
                         if score(&c) < score(&best) {
                             best = c;
@@ -103,7 +105,7 @@ pub fn best_weights(
                 }
             }
         }
-        let dims = if absorb { 9 } else { 7 };
+        let dims = if absorb { 10 } else { 8 };
         let mut step = 1.5f64;
         for _ in 0..6 {
             let mut improved = false;

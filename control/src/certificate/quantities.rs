@@ -148,6 +148,13 @@ fn vmax(acc: &mut [f64], v: &DVector<f64>) {
 }
 
 /// Entrywise width of an interval matrix (an upper bound: rounded up).
+/// Widen the signed ranges `(lo, hi)` by the diagonal of an interval matrix.
+fn widen(ld: &mut [(f64, f64)], a: &IMatrix) {
+    for (i, x) in ld.iter_mut().enumerate() {
+        *x = (x.0.min(a[(i, i)].lo()), x.1.max(a[(i, i)].hi()));
+    }
+}
+
 fn width(a: &IMatrix) -> DMatrix<f64> {
     a.map(|x| x.width())
 }
@@ -580,7 +587,7 @@ fn lipschitz(
     sg: Segments,
     hull: &ThetaBox,
     p: &Progress,
-) -> Result<(DMatrix<f64>, Refinement), QuantityError> {
+) -> Result<(DMatrix<f64>, Vec<(f64, f64)>, Refinement), QuantityError> {
     let n = s.model.dof();
     let off: Vec<Interval> = s.r.iter().map(|r| Interval::symmetric(*r)).collect();
     let start: Vec<Cell> = (0..sg.segs.div_ceil(5))
@@ -592,17 +599,29 @@ fn lipschitz(
     // The natural interval form of the q-Jacobian, over a cell (the enclosure) and at its
     // centre (a point: the Jacobian itself). (A mean-value form with duals of duals was tighter
     // on 2 joints but cost minutes of release compile time.)
+    // Past the n² magnitudes, carried along (not refined for themselves): `sup ∂ID_i/∂q_i` and
+    // `sup(−∂ID_i/∂q_i)`, the signed range of each joint's own stiffness over the same cover.
     let jacobian = |b: &CellBoxes| -> Result<Vec<f64>, QuantityError> {
         let jac = inverse_dynamics_jacobian_q(s.model, &b[0], &b[1], &b[2], hull, Gravity::On).map_err(qerr)?;
-        Ok(mag(&jac).as_slice().to_vec())
+        let mut v = mag(&jac).as_slice().to_vec();
+        v.extend((0..n).map(|i| jac[(i, i)].hi()));
+        v.extend((0..n).map(|i| -jac[(i, i)].lo()));
+        Ok(v)
     };
     let upper = |b: &CellBoxes| {
         p.tick("Lipschitz");
         jacobian(b)
     };
-    let o = RefineOptions { tol: s.refine_tol, budget: s.refine_budget, max_cells: s.refine_cells, rows: n };
+    let o = RefineOptions {
+        tol: s.refine_tol,
+        budget: s.refine_budget,
+        max_cells: s.refine_cells,
+        rows: n,
+        tracked: n * n,
+    };
     let (v, info) = refine::sup(s.traj, start, upper, jacobian, o)?;
-    Ok((DMatrix::from_column_slice(n, n, &v), info))
+    let diag = (0..n).map(|i| (-v[n * n + n + i], v[n * n + i])).collect();
+    Ok((DMatrix::from_column_slice(n, n, &v[..n * n]), diag, info))
 }
 
 /// `ω_φ, ω_M, ω_C`: the oscillations over windows of h, as the entrywise maxima of the
@@ -681,7 +700,7 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
             r
         })
         .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
-    let (l_id, l_id_refine) = lipschitz(s, sg, &hull, &progress)?;
+    let (l_id, l_id_diag, l_id_refine) = lipschitz(s, sg, &hull, &progress)?;
     let ((omega_phi, omega_m, omega_c), osc_n) = oscillations(s, span, &th0, &progress)?;
     if s.progress {
         eprintln!();
@@ -693,14 +712,21 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         l_id_refine.describe(s.refine_tol),
         start.elapsed().as_secs_f64()
     );
-    let mut q = finish(s, acc, l_id, (omega_phi, omega_m, omega_c), method);
+    let mut q = finish(s, acc, (l_id, l_id_diag), (omega_phi, omega_m, omega_c), method);
     q.refined = vec![("l_id", l_id_refine)];
     Ok(q)
 }
 
 /// The quantities from their parts, with the trajectory's extrema; `guaranteed` as
 /// [`TubeSetup::estimate`] says.
-fn finish(s: &TubeSetup, acc: Acc, l_id: DMatrix<f64>, osc: Oscillation, method: String) -> TubeQuantities {
+fn finish(
+    s: &TubeSetup,
+    acc: Acc,
+    l_id: (DMatrix<f64>, Vec<(f64, f64)>),
+    osc: Oscillation,
+    method: String,
+) -> TubeQuantities {
+    let (l_id, l_id_diag) = l_id;
     let n = s.model.dof();
     let (omega_phi, omega_m, omega_c) = osc;
     let ext = s.traj.joint_extrema();
@@ -711,6 +737,7 @@ fn finish(s: &TubeSetup, acc: Acc, l_id: DMatrix<f64>, osc: Oscillation, method:
         r: s.r.clone(),
         p_id: acc.p_id,
         l_id,
+        l_id_diag,
         d_m: acc.d_m,
         d_c: acc.d_c,
         b_c: acc.b_c,
@@ -772,13 +799,14 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
     let progress = Progress::new(s, start, total);
     let zero_hess = vec![vec![DMatrix::zeros(n, n); n]; n];
     let pt = |v: &rmc_dynamics::JointVector| -> Vec<Interval> { (0..n).map(|i| Interval::point(v[i])).collect() };
-    let (acc, l_id) = (0..segs)
+    let (acc, l_id, l_diag) = (0..segs)
         .into_par_iter()
         .map(|j| {
             let (a, b) = sg.at(j);
             let mut rng = 0x5A3D_0000_0000_0000u64 ^ (j as u64).wrapping_mul(0x2545_F491_4F6C_DD1D);
             let mut acc = Acc::new(n);
             let mut l = DMatrix::zeros(n, n);
+            let mut ld = vec![(f64::INFINITY, f64::NEG_INFINITY); n];
             for i in 0..k {
                 let t = if i == 0 { a } else { a + (b - a) * splitmix(&mut rng) };
                 let d = s.traj.sample(t);
@@ -797,15 +825,19 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
                 acc = acc.merge(on_boxes(s, &hull, &delta, &th0, [&qd, &v, &acc_d], &q, &zero_hess, (t, t))?);
                 let jac = inverse_dynamics_jacobian_q(s.model, &q, &v, &acc_d, &hull, Gravity::On).map_err(qerr)?;
                 emax(&mut l, &mag(&jac));
+                widen(&mut ld, &jac);
             }
             progress.tick("sampled model");
-            Ok((acc, l))
+            Ok((acc, l, ld))
         })
         .try_reduce(
-            || (Acc::new(n), DMatrix::zeros(n, n)),
-            |(a, mut l), (b, l2)| {
+            || (Acc::new(n), DMatrix::zeros(n, n), vec![(f64::INFINITY, f64::NEG_INFINITY); n]),
+            |(a, mut l, mut ld), (b, l2, ld2)| {
                 emax(&mut l, &l2);
-                Ok((a.merge(b), l))
+                for (x, y) in ld.iter_mut().zip(ld2) {
+                    *x = (x.0.min(y.0), x.1.max(y.1));
+                }
+                Ok((a.merge(b), l, ld))
             },
         )?;
     let (osc, osc_n) = oscillations(s, span, &th0, &progress)?;
@@ -818,7 +850,7 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
         segment_s * 1e3,
         start.elapsed().as_secs_f64()
     );
-    Ok(finish(s, acc, l_id, osc, method))
+    Ok(finish(s, acc, (l_id, l_diag), osc, method))
 }
 
 #[cfg(test)]

@@ -124,6 +124,11 @@ pub struct RefineOptions {
     /// Rows of the flattened matrix (column-major): the near-zero floor of an entry is
     /// `tol ×` the largest `LB` of its row.
     pub rows: usize,
+    /// The first `tracked` entries drive the search (`usize::MAX`: all). Entries past them are
+    /// carried along, signed, and folded by their maximum over the same covering cells: upper
+    /// bounds of further quantities over the cells the search ends with (e.g. `sup F_ii` and
+    /// `sup(−F_ii)`, a signed range), not refined for themselves.
+    pub tracked: usize,
 }
 
 struct Evaluated {
@@ -136,7 +141,9 @@ struct Evaluated {
 /// adaptive bisection (module doc). `upper(boxes)` returns an enclosure of `|F|` over a cell's
 /// boxes, flattened; `lower(point)` returns `|F|` at a cell's centre (point boxes: the sampled
 /// value, which may use a cheaper evaluation); both must return the same length every time.
-/// Returns the bound and how the search ended.
+/// Entries past [`RefineOptions::tracked`] are any upper bounds (signed) over the cell, folded
+/// by their maximum over the final cover without steering the search. Returns the bound and how
+/// the search ended.
 pub fn sup<F, G, E>(
     traj: &Trajectory,
     start: Vec<Cell>,
@@ -173,8 +180,8 @@ where
         }
         for (ev, lo) in done {
             if lb.is_empty() {
-                lb = vec![0.0; lo.len()];
-                ub = vec![0.0; lo.len()];
+                lb = vec![f64::NEG_INFINITY; lo.len()];
+                ub = vec![f64::NEG_INFINITY; lo.len()];
             }
             for (l, x) in lb.iter_mut().zip(&lo) {
                 *l = l.max(*x);
@@ -182,9 +189,11 @@ where
             open.push(ev);
         }
         // Settle what is within the tolerance of the sampled value; fold it into the bound.
-        let floor = row_floors(&lb, o.rows, o.tol);
+        let tracked = o.tracked.min(lb.len());
+        let floor = row_floors(&lb[..tracked], o.rows, o.tol);
         let excess = |u: &[f64]| -> f64 {
-            u.iter()
+            u[..tracked]
+                .iter()
                 .zip(&lb)
                 .zip(&floor)
                 .map(|((u, l), fl)| (u - l) / (o.tol * l.max(*fl)).max(f64::MIN_POSITIVE))
@@ -200,7 +209,7 @@ where
             }
         }
         if unsettled.is_empty() {
-            return Ok((ub.clone(), finish(&ub, &lb, &floor, true, cells, t0)));
+            return Ok((ub.clone(), finish(&ub[..tracked], &lb, &floor, true, cells, t0)));
         }
         // Split the worst first, as many as the budget allows (two evaluations per child).
         let left = o.budget.as_secs_f64() - t0.elapsed().as_secs_f64();
@@ -211,7 +220,7 @@ where
             for (_, ev) in &unsettled {
                 fold(&mut ub, &ev.upper);
             }
-            let mut r = finish(&ub, &lb, &floor, false, cells, t0);
+            let mut r = finish(&ub[..tracked], &lb, &floor, false, cells, t0);
             r.by_cells = by_cells <= by_time;
             return Ok((ub.clone(), r));
         }
@@ -286,7 +295,13 @@ mod tests {
             start.clone(),
             f,
             f,
-            RefineOptions { tol: 10.0, budget: Duration::from_secs(5), max_cells: usize::MAX, rows: 2 },
+            RefineOptions {
+                tol: 10.0,
+                budget: Duration::from_secs(5),
+                max_cells: usize::MAX,
+                rows: 2,
+                tracked: usize::MAX,
+            },
         )
         .unwrap();
         let (ub, info) = sup(
@@ -294,7 +309,13 @@ mod tests {
             start,
             f,
             f,
-            RefineOptions { tol: 0.01, budget: Duration::from_secs(20), max_cells: usize::MAX, rows: 2 },
+            RefineOptions {
+                tol: 0.01,
+                budget: Duration::from_secs(20),
+                max_cells: usize::MAX,
+                rows: 2,
+                tracked: usize::MAX,
+            },
         )
         .unwrap();
         assert!(info.converged, "{info:?}");
@@ -329,7 +350,13 @@ mod tests {
             start,
             f,
             f,
-            RefineOptions { tol: 1e-9, budget: Duration::from_millis(30), max_cells: usize::MAX, rows: 1 },
+            RefineOptions {
+                tol: 1e-9,
+                budget: Duration::from_millis(30),
+                max_cells: usize::MAX,
+                rows: 1,
+                tracked: usize::MAX,
+            },
         )
         .unwrap();
         assert!(!info.converged);
@@ -343,5 +370,53 @@ mod tests {
             best = best.max((d.q[0].sin() * d.q[1].cos()).abs());
         }
         assert!(ub[0] >= best && ub[0].is_finite(), "{} vs {best}", ub[0]);
+    }
+
+    /// Entries past `tracked` ride along signed: `sup F` and `sup(−F)` over the cells the search
+    /// ends with bound every sampled `F` from both sides, lie within the unrefined enclosure
+    /// (the refined end strictly), and a positive `F` keeps a positive lower end.
+    #[test]
+    fn carried_entries_bound_a_signed_range_over_the_final_cells() {
+        let traj = sinusoid();
+        let r = 0.2;
+        // F = 2 + cos(q0) q1 − 0.3 q1²: positive on the tube (|q1| ≤ 1.2).
+        let signed =
+            |b: &CellBoxes| b[0][1] * b[0][0].cos() - b[0][1].sqr() * Interval::point(0.3) + Interval::point(2.0);
+        let f = |b: &CellBoxes| -> Result<Vec<f64>, ()> {
+            let x = signed(b);
+            Ok(vec![x.mag(), x.hi(), -x.lo()])
+        };
+        let start: Vec<Cell> =
+            (0..4).map(|j| Cell { a: j as f64, b: j as f64 + 1.0, off: vec![Interval::symmetric(r); 2] }).collect();
+        let o =
+            RefineOptions { tol: 0.01, budget: Duration::from_secs(20), max_cells: usize::MAX, rows: 1, tracked: 1 };
+        let (ub, info) = sup(&traj, start.clone(), f, f, o).unwrap();
+        let coarse = start.iter().map(|c| signed(&c.boxes(&traj))).fold(None, |acc: Option<(f64, f64)>, x| {
+            Some(acc.map_or((x.lo(), x.hi()), |(l, h)| (l.min(x.lo()), h.max(x.hi()))))
+        });
+        let (lo, hi) = (-ub[2], ub[1]);
+        let (clo, chi) = coarse.unwrap();
+        assert!(info.converged, "{info:?}");
+        // The search refines |F|, i.e. the upper end here: it tightens; the lower end is as the
+        // final cover gives it, never looser than the coarse one, and keeps its sign.
+        assert!(
+            lo > 0.0 && lo >= clo && hi < chi && hi <= ub[0],
+            "refined [{lo}, {hi}] vs coarse [{clo}, {chi}], |F| ≤ {}",
+            ub[0]
+        );
+        let mut seed = 11u64;
+        let mut rnd = || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for _ in 0..5000 {
+            let t = 4.0 * rnd();
+            let d = traj.sample(t);
+            let (q0, q1) = (d.q[0] + r * (2.0 * rnd() - 1.0), d.q[1] + r * (2.0 * rnd() - 1.0));
+            let v = 2.0 + q0.cos() * q1 - 0.3 * q1 * q1;
+            assert!(lo <= v && v <= hi, "sample {v} outside [{lo}, {hi}]");
+        }
     }
 }

@@ -21,6 +21,11 @@ pub struct TubeQuantities {
     pub p_id: Vec<f64>,
     /// `L_ID`: `|∂ID/∂q|` with velocity `q̇_d`, acceleration `q̈_d` (N·m/rad).
     pub l_id: DMatrix<f64>,
+    /// The signed range `[lo_i, hi_i]` of the diagonal `∂ID_i/∂q_i` over the same set
+    /// (N·m/rad; `−L_ID,ii ≤ lo_i ≤ hi_i ≤ L_ID,ii`): the stiffness joint i's own error meets,
+    /// with its sign, in the cross term of `V̇` (DERIVATION.md (3.1s)). `(−L_ii, L_ii)` credits
+    /// nothing.
+    pub l_id_diag: Vec<(f64, f64)>,
     /// `D_M`: `|M(q;Θ) − M0(q_d;Θ0)|` (kg·m²).
     pub d_m: DMatrix<f64>,
     /// `D_C`: `|C(q, q̇_d;Θ) − C0(q_d, q̇_d;Θ0)|` (N·m·s/rad).
@@ -284,6 +289,9 @@ pub struct TubeCertificate {
     pub l0: Vec<f64>,
     /// `A1` (3.7), N·m/rad.
     pub a1: DMatrix<f64>,
+    /// `X`, the cross block of `V̇` (`uᵀXv`, (3.1s)): `A1 + B` with each joint's own stiffness
+    /// taken with its sign against `b_i`, N·m/rad.
+    pub cross: DMatrix<f64>,
     /// `A2` (3.7), N·m·s/rad.
     pub a2: DMatrix<f64>,
     /// `L = [A2 + C̄_q, A1]` (5.3).
@@ -339,6 +347,8 @@ fn m_hat(m_bar: &DMatrix<f64>) -> DMatrix<f64> {
 struct Pieces {
     a0: DVector<f64>,
     a1: DMatrix<f64>,
+    /// `A1` without `L_ID` (the cross block's diagonal (3.1s) adds the signed stiffness).
+    a1_rest: DMatrix<f64>,
     a2: DMatrix<f64>,
     /// `A2^V = A2 − F1 − diag(s)` (3.8): the `|e_s|`-coefficient of `e_sᵀℓ'` in `V̇`, the
     /// friction's `+F1` of `A2` replaced by its credited dissipation `−diag(s)`.
@@ -405,7 +415,9 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     }
     // (3.7)
     let a0 = vecd(&q.p_id) + vecd(&pb.f0) + &f1 * vecd(&q.qd_bar) + vecd(&pb.delta);
-    let a1 = &q.l_id + &q.d_m * &lam * &lam + &q.d_c * &lam + &q.b_c * &lam + &rmat * &lam + &f1 * &lam;
+    // A1 without L_ID, kept for the cross block's diagonal (3.1s).
+    let a1_rest = &q.d_m * &lam * &lam + &q.d_c * &lam + &q.b_c * &lam + &rmat * &lam + &f1 * &lam;
+    let a1 = &q.l_id + &a1_rest;
     let a2 = &q.d_m * &lam + &q.b_c + &rmat + &f1;
     // (3.8): e_sᵀW6 ≤ uᵀ(f0 + F1 b̄1 + δ) + uᵀF1Λv − uᵀ diag(s) u, the viscous part's smallest
     // coefficient credited: in V̇ the |e_s|-coefficient is A2 − F1 − diag(s) (not A2).
@@ -464,7 +476,7 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     };
     // Absorbed (4.7): no M̄0Λhā in ℓ0 (ā is still the bound of (4.5), for the report and the start).
     let l0 = if absorb { l0_of(&zero) } else { l0_of(&a_bar) };
-    Pieces { a0, a1, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
+    Pieces { a0, a1, a1_rest, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
 }
 
 /// `λ_min(S Q S)` with `S = diag(Q)^(−½)`: how far a symmetric matrix is from positive
@@ -603,9 +615,26 @@ struct Level {
     margin: f64,
 }
 
-/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½(A1 + B)], [·, BΛ]] − (k_ℓ/w_x) Lᵀ D_N L`
-/// (5.7) with the split of (5.5), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's dissipation).
-fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hold) -> DMatrix<f64> {
+/// The coefficient matrix `X` of the cross term `e_sᵀ(B e + W) ≤ uᵀ X v` of `V̇` (DERIVATION.md
+/// (3.1s), (5.7)): `A1` off the diagonal; on it `A1_ii − L_ID,ii + max(|b_i − lo_i|, |b_i −
+/// hi_i|)`, the joint's own stiffness `∂ID_i/∂q_i ∈ [lo_i, hi_i]` taken with its sign against
+/// `B`'s `b_i` (with `[lo, hi] = [−L_ii, L_ii]` this is `A1 + B`).
+fn cross_block(a1: &DMatrix<f64>, a1_rest: &DMatrix<f64>, q: &TubeQuantities, b: &[f64]) -> DMatrix<f64> {
+    let mut x = a1.clone();
+    for i in 0..q.n {
+        // Both bounds hold: the range within [−L_ii, L_ii].
+        let l = q.l_id[(i, i)];
+        let (lo, hi) = (q.l_id_diag[i].0.max(-l), q.l_id_diag[i].1.min(l));
+        let own = (b[i] - lo).abs().max((b[i] - hi).abs());
+        x[(i, i)] = a1_rest[(i, i)] + own;
+    }
+    x
+}
+
+/// `Q̃ = [[K_a − damp·K̄ − ½(D_a + D_g) − sym(A2^V), −½X], [·, BΛ]] − (k_ℓ/w_x) Lᵀ D_N L`
+/// (5.7) with the split of (5.5), 2n × 2n (`A2^V` of (3.8): `A2` less the monotone friction's
+/// dissipation; `X` the cross block of [`cross_block`], `A1 + B` without the stiffness's sign).
+fn q_tilde(q: &TubeQuantities, pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hold) -> DMatrix<f64> {
     let fx = w.ell_factors()[1];
     let dn = &hd.dn;
     // (5.8): the absorbed feedforward's Young share, D_F/(2 z2), on the u-block.
@@ -614,6 +643,7 @@ fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hol
     let b = &w.b;
     let mut qt = DMatrix::zeros(2 * n, 2 * n);
     let a2s = (&pc.a2_v + pc.a2_v.transpose()) * 0.5;
+    let x = cross_block(&pc.a1, &pc.a1_rest, q, b);
     for i in 0..n {
         for j in 0..n {
             let kd = if i == j {
@@ -622,7 +652,7 @@ fn q_tilde(pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hol
                 0.0
             };
             qt[(i, j)] = kd - a2s[(i, j)];
-            let off = -0.5 * (pc.a1[(i, j)] + if i == j { b[i] } else { 0.0 });
+            let off = -0.5 * x[(i, j)];
             qt[(i, n + j)] = off;
             qt[(n + j, i)] = off;
         }
@@ -664,7 +694,7 @@ impl Chain<'_> {
         let cw = if denom > 0.0 { (z0 + z2) * hold_s / 2.0 / denom } else { f64::INFINITY };
         let damp = 1.0 / (2.0 * z0) + cw * hold_s * theta * theta * (1.0 + zeta) * (1.0 + xi);
         let kl = cw * hold_s * theta * (1.0 + 1.0 / zeta) * (1.0 + zp_inv);
-        let qt = q_tilde(&pc, g, w, damp, kl, hd);
+        let qt = q_tilde(q, &pc, g, w, damp, kl, hd);
         let gamma = if cw.is_finite() {
             min_generalized_eigenvalue(&qt, p_bar).unwrap_or(f64::NEG_INFINITY)
         } else {
@@ -938,6 +968,7 @@ pub fn assemble(
         torque_peak: peak.iter().cloned().collect(),
         a0: pc.a0.iter().cloned().collect(),
         l0: pc.l0.iter().cloned().collect(),
+        cross: cross_block(&pc.a1, &pc.a1_rest, q, b),
         a1: pc.a1,
         a2: pc.a2,
         l_mat: pc.l_mat,
@@ -961,6 +992,7 @@ mod tests {
             r: vec![0.2; n],
             p_id: vec![0.05; n],
             l_id: d(0.1),
+            l_id_diag: vec![(-0.1, 0.1); n],
             d_m: d(0.05),
             d_c: d(0.01),
             b_c: d(0.01),
@@ -1030,6 +1062,42 @@ mod tests {
         let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
         assert!(c.feasible, "{:?}", c.reasons);
         assert!(c.consistent && c.window_ok && c.envelope.covered);
+    }
+
+    /// (3.1s): a joint's own stiffness `∂ID_i/∂q_i ∈ [lo, hi]` meets `b_i` with its sign in the
+    /// cross term. Unsigned (`[−L, L]`) the cross block is `A1 + B` exactly, the bound without
+    /// the credit; a stabilizing range (`lo > 0`, as a joint hanging under gravity has) with
+    /// `b` near it shrinks the block and gives a decrease the unsigned bound cannot give; a
+    /// destabilizing range (`hi < 0`) gives `b + |lo|`, no better than the unsigned bound.
+    #[test]
+    fn a_joints_own_stiffness_is_credited_with_its_sign() {
+        let mut q = quantities(1, H);
+        q.l_id = DMatrix::from_diagonal_element(1, 1, 60.0);
+        q.l_id_diag = vec![(-60.0, 60.0)];
+        let (pb, g) = (plant(1), gains(1, 8.0, 0.0, 2.0));
+        let mut w = weights(&g);
+        w.b = vec![50.0];
+        let unsigned = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!((unsigned.cross[(0, 0)] - (unsigned.a1[(0, 0)] + 50.0)).abs() < 1e-12, "{}", unsigned.cross);
+        assert!(!unsigned.decreasing, "{:?}", unsigned.reasons);
+        q.l_id_diag = vec![(40.0, 60.0)];
+        let signed = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        // X = A1 − L + max(|50 − 40|, |50 − 60|) = A1 − 60 + 10.
+        assert!((signed.cross[(0, 0)] - (signed.a1[(0, 0)] - 50.0)).abs() < 1e-12, "{}", signed.cross);
+        assert!(signed.decreasing && signed.gamma > unsigned.gamma, "{:?}", signed.reasons);
+        q.l_id_diag = vec![(-60.0, -40.0)];
+        let adverse = assemble(&q, &pb, H, &g, &w, &at_rest(1));
+        assert!((adverse.cross[(0, 0)] - (adverse.a1[(0, 0)] + 50.0)).abs() < 1e-12);
+        assert!(!adverse.decreasing);
+        // The inequality itself: e_s (b − J) e ≤ |e_s| max(|b − lo|, |b − hi|) |e| for J ∈ [lo, hi].
+        let (lo, hi, b) = (40.0f64, 60.0f64, 50.0f64);
+        let x = (b - lo).abs().max((b - hi).abs());
+        for k in 0..1000 {
+            let t = k as f64 / 999.0;
+            let j = lo + (hi - lo) * t;
+            let (es, e) = ((t * 7.3).sin(), (t * 3.1).cos());
+            assert!(es * (b - j) * e <= es.abs() * x * e.abs() + 1e-12);
+        }
     }
 
     #[test]
