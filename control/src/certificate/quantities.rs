@@ -587,7 +587,7 @@ fn lipschitz(
     sg: Segments,
     hull: &ThetaBox,
     p: &Progress,
-) -> Result<(DMatrix<f64>, Vec<(f64, f64)>, Refinement), QuantityError> {
+) -> Result<(Stiffness, Refinement), QuantityError> {
     let n = s.model.dof();
     let off: Vec<Interval> = s.r.iter().map(|r| Interval::symmetric(*r)).collect();
     let start: Vec<Cell> = (0..sg.segs.div_ceil(5))
@@ -621,7 +621,7 @@ fn lipschitz(
     };
     let (v, info) = refine::sup(s.traj, start, upper, jacobian, o)?;
     let diag = (0..n).map(|i| (-v[n * n + n + i], v[n * n + i])).collect();
-    Ok((DMatrix::from_column_slice(n, n, &v[..n * n]), diag, info))
+    Ok(((DMatrix::from_column_slice(n, n, &v[..n * n]), diag), info))
 }
 
 /// `ω_φ, ω_M, ω_C`: the oscillations over windows of h, as the entrywise maxima of the
@@ -700,7 +700,7 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
             r
         })
         .try_reduce(|| Acc::new(n), |a, b| Ok(a.merge(b)))?;
-    let (l_id, l_id_diag, l_id_refine) = lipschitz(s, sg, &hull, &progress)?;
+    let (l_id, l_id_refine) = lipschitz(s, sg, &hull, &progress)?;
     let ((omega_phi, omega_m, omega_c), osc_n) = oscillations(s, span, &th0, &progress)?;
     if s.progress {
         eprintln!();
@@ -712,7 +712,7 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
         l_id_refine.describe(s.refine_tol),
         start.elapsed().as_secs_f64()
     );
-    let mut q = finish(s, acc, (l_id, l_id_diag), (omega_phi, omega_m, omega_c), method);
+    let mut q = finish(s, acc, l_id, (omega_phi, omega_m, omega_c), method);
     q.refined = vec![("l_id", l_id_refine)];
     Ok(q)
 }
