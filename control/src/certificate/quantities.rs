@@ -717,15 +717,12 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     Ok(q)
 }
 
+/// `L_ID` and the signed range of its diagonal `(lo_i, hi_i)`.
+type Stiffness = (DMatrix<f64>, Vec<(f64, f64)>);
+
 /// The quantities from their parts, with the trajectory's extrema; `guaranteed` as
 /// [`TubeSetup::estimate`] says.
-fn finish(
-    s: &TubeSetup,
-    acc: Acc,
-    l_id: (DMatrix<f64>, Vec<(f64, f64)>),
-    osc: Oscillation,
-    method: String,
-) -> TubeQuantities {
+fn finish(s: &TubeSetup, acc: Acc, l_id: Stiffness, osc: Oscillation, method: String) -> TubeQuantities {
     let (l_id, l_id_diag) = l_id;
     let n = s.model.dof();
     let (omega_phi, omega_m, omega_c) = osc;
