@@ -33,13 +33,41 @@ pub struct EnvelopeCheck {
     /// `μ_i` of the law (for `e_s = ė + Λe`).
     pub mu: JointVector,
     /// `ā_i`: an a-priori bound of the acceleration error before the law's torques act (rad/s²;
-    /// the certificate's torque-limit bound `a_lim`; zero for Theorem 1's continuous-time
-    /// envelope).
+    /// [`start_accel`]: the certificate's torque-limit bound `a_lim` at the plant's own torque
+    /// limit; zero for Theorem 1's continuous-time envelope).
     pub accel: JointVector,
     /// `L = D + 2h` (s; zero for Theorem 1's).
     pub lead_s: f64,
     /// Joints.
     pub n: usize,
+}
+
+/// `ā_start`: the acceleration-error bound before the law's torques act (DERIVATION.md §6 "The
+/// start", case 2). The certificate's `ā_lim = N̄(τ_max + …) + b̄2` is formed with `τ_max`, the
+/// smaller of the daemon's and the plant's limits; before the law acts only the plant's own
+/// limit `τ_plant ≥ τ_max` bounds the torque in force, and `ā_lim` is affine in `τ_max` with the
+/// non-negative `N̄ ≥ |M⁻¹|`, so
+///
+///     ā_start = ā_lim + N̄ (τ_plant − τ_max),
+///
+/// evaluated in outward-rounded interval arithmetic (the upper end). `n_bar` is `N̄` row-major
+/// (`n × n`). Infinite where a limit is not finite.
+pub fn start_accel(a_lim: &[f64], n_bar: &nalgebra::DMatrix<f64>, tau_plant: &[f64], tau_max: &[f64]) -> Vec<f64> {
+    use rmc_enclosure::Interval;
+    let n = a_lim.len();
+    (0..n)
+        .map(|i| {
+            let mut acc = Interval::point(a_lim[i]);
+            for j in 0..n {
+                let gap = Interval::point(tau_plant[j]) - Interval::point(tau_max[j]);
+                if !gap.is_finite() {
+                    return f64::INFINITY;
+                }
+                acc = acc + Interval::point(n_bar[(i, j)]) * Interval::hull_of(0.0, gap.hi().max(0.0));
+            }
+            acc.hi()
+        })
+        .collect()
 }
 
 impl EnvelopeCheck {
@@ -126,6 +154,26 @@ mod tests {
             lead_s: lead,
             n: 2,
         }
+    }
+
+    /// The start's acceleration bound is `ā_lim` at the plant's limit: equal where the daemon's
+    /// limit is the plant's, larger by `N̄ (τ_plant − τ_max)` where the daemon clamps below it,
+    /// infinite where the plant has no finite limit.
+    #[test]
+    fn the_start_acceleration_takes_the_plants_own_torque_limit() {
+        let n_bar = nalgebra::DMatrix::from_row_slice(2, 2, &[2.0, 0.5, 0.5, 4.0]);
+        let a_lim = [30.0, 40.0];
+        let same = start_accel(&a_lim, &n_bar, &[10.0, 5.0], &[10.0, 5.0]);
+        assert!(
+            same[0] >= 30.0 && same[0] <= 30.0 * (1.0 + 1e-14) && same[1] >= 40.0 && same[1] <= 40.0 * (1.0 + 1e-14),
+            "{same:?}"
+        );
+        let a = start_accel(&a_lim, &n_bar, &[20.0, 5.0], &[10.0, 5.0]);
+        // Row 0: 30 + 2·10; row 1: 40 + 0.5·10; rounded up, never below.
+        assert!(a[0] >= 50.0 && a[0] <= 50.0 * (1.0 + 1e-14), "{a:?}");
+        assert!(a[1] >= 45.0 && a[1] <= 45.0 * (1.0 + 1e-14), "{a:?}");
+        let inf = start_accel(&a_lim, &n_bar, &[f64::INFINITY, 5.0], &[10.0, 5.0]);
+        assert!(inf.iter().all(|x| x.is_infinite()), "{inf:?}");
     }
 
     #[test]

@@ -91,10 +91,12 @@ pub fn envelope_check(
     let n = s.model.dof();
     let pb = &certs.plant_bounds;
     // Before the law's torques act (over L = D + 2h) only the torque-limit bound of the
-    // acceleration error holds, not the law-based part of the certificate's ā.
+    // acceleration error holds, not the law-based part of the certificate's ā — and only the
+    // plant's own limit bounds the torque in force then, not the daemon's clamp.
     let (accel, lead) = match (&best.envelope, &certs.tube) {
         (rmc_control::certificate::Envelope::Tube(_), Ok(t)) => {
-            (rmc_dynamics::joint_vector(&t.certificate.a_lim), s.deadline_s + 2.0 * certs.hold_s)
+            let a = envelope::start_accel(&t.certificate.a_lim, &t.quantities.m_inv, &s.torque_limit, &pb.tau_max);
+            (rmc_dynamics::joint_vector(&a), s.deadline_s + 2.0 * certs.hold_s)
         }
         _ => (rmc_dynamics::JointVector::zeros(), 0.0),
     };
