@@ -33,6 +33,19 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
     for c in v["certificates"].as_array().unwrap() {
         assert!(c["feasible"].is_boolean() && c["notes"].is_array(), "{c}");
     }
+    // The tube's constants carry the cross block X next to A1, and the own stiffness's signed
+    // range inside [−L_ii, L_ii]: X_ii = A1_ii − L_ii + max(|b_i − lo_i|, |b_i − hi_i|) ≤ A1_ii + b_i.
+    let tube = &v["certificates"][1]["constants"];
+    let (a1, x, b) = (&tube["A1"], &tube["X"], &tube["weights"]["b"]);
+    let diag = tube["quantities"]["l_id_diag"].as_array().unwrap();
+    assert_eq!(diag.len(), 2, "{tube}");
+    for (i, r) in diag.iter().enumerate() {
+        let (lo, hi) = (r[0].as_f64().unwrap(), r[1].as_f64().unwrap());
+        assert!(lo <= hi, "{r}");
+        let (xi, ai, bi) = (x[i][i].as_f64().unwrap(), a1[i][i].as_f64().unwrap(), b[i].as_f64().unwrap());
+        assert!(xi <= ai + bi * (1.0 + 1e-12) && xi > 0.0, "X_ii = {xi}, A1_ii + b_i = {}", ai + bi);
+        assert_eq!(x[i][1 - i], a1[i][1 - i], "off the diagonal X is A1");
+    }
     // The suggestion either meets [controller.design] e_bound or says what limits it.
     let sg = &v["suggestion"];
     assert_eq!(sg["k_a"].as_array().unwrap().len(), 2, "{sg}");
