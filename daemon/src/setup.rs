@@ -338,20 +338,29 @@ pub fn tube_setup<'a>(
         progress,
         refine_tol: REFINE_TOL,
         refine_budget: REFINE_BUDGET,
-        refine_cells: REFINE_CELLS,
+        refine_cells: refine_cells(s.model.dof()),
         estimate: None,
     }
 }
 
 /// The tube refinement's tolerance against the sampled supremum (DERIVATION.md §8).
 pub const REFINE_TOL: f64 = 0.05;
-/// The tube refinement's wall-time budget per quantity and tube radius: a cap for slow
-/// machines, debug builds and many joints; [`REFINE_CELLS`] ends the search first where it can.
-pub const REFINE_BUDGET: std::time::Duration = std::time::Duration::from_millis(400);
-/// The tube refinement's cell budget per quantity and tube radius: where it ends the search
-/// (before [`REFINE_BUDGET`]) the certificate is the same on every machine (~0.3 s for 2
-/// joints on this 2-vCPU guest).
+/// The tube refinement's wall-time budget per quantity and tube radius: a failsafe for a
+/// machine several times slower or busier than this guest; [`refine_cells`] ends the search
+/// long before it, so that the certificate does not depend on the machine or its load.
+pub const REFINE_BUDGET: std::time::Duration = std::time::Duration::from_millis(2000);
+/// The tube refinement's cell budget for 2 joints, per quantity and tube radius (~0.3 s on
+/// this 2-vCPU guest).
 pub const REFINE_CELLS: usize = 3000;
+
+/// The cell budget for `n` joints: [`REFINE_CELLS`] `· min(1, (2/n)²)` (a cell's Jacobian
+/// enclosure costs ~n² to n³ more with the joints: 333 cells for 6, 244 for 7, ~0.6–0.9 s). The
+/// search ends on it (before [`REFINE_BUDGET`]) on this guest even under a few times its load:
+/// the same certificate on every machine (`ended_by: "cell budget"` in the JSON).
+pub fn refine_cells(n: usize) -> usize {
+    let scale = (2.0 / n.max(1) as f64).powi(2).min(1.0);
+    ((REFINE_CELLS as f64) * scale).round() as usize
+}
 
 /// Sampled states per tube segment of an estimate (`rmcd bound --estimate`).
 pub const ESTIMATE_SAMPLES: usize = 4;
