@@ -63,7 +63,7 @@ pub fn start_accel(a_lim: &[f64], n_bar: &nalgebra::DMatrix<f64>, tau_plant: &[f
                 if !gap.is_finite() {
                     return f64::INFINITY;
                 }
-                acc = acc + Interval::point(n_bar[(i, j)]) * Interval::hull_of(0.0, gap.hi().max(0.0));
+                acc += Interval::point(n_bar[(i, j)]) * Interval::hull_of(0.0, gap.hi().max(0.0));
             }
             acc.hi()
         })
