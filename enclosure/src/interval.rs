@@ -9,6 +9,10 @@
 //! moved down and the largest up: `min_i pred(p_i) = pred(min_i p_i)`, since
 //! `pred` is monotone.
 //!
+//! `exp` is monotone: the C library's value at each endpoint, widened by `4 ulp` (relative
+//! `2⁻⁵⁰`) plus four of the smallest subnormal, then moved one float outward (glibc documents
+//! less than 1 ulp for `exp`; a test checks 20 000 arguments against a double-double reference).
+//!
 //! `sin` and `cos` of an endpoint come from the C library; glibc documents at most 1 ulp of
 //! error on x86-64 and a test here checks 20 000 arguments against a double-double reference.
 //! Each such value is widened by `4 ulp + 2⁻⁶⁰` (relative `2⁻⁵⁰` plus an absolute floor, so
@@ -79,6 +83,13 @@ fn max2(a: f64, b: f64) -> f64 {
 #[inline]
 fn trig_slack(s: f64) -> f64 {
     s.abs() * (1.0 / (1u64 << 50) as f64) + 1.0 / (1u64 << 60) as f64
+}
+
+/// Error allowance of a C-library `exp` value `v ≥ 0`: 4 ulp (relative `2⁻⁵⁰`) plus `4·2⁻¹⁰⁷⁴`
+/// (the ulp of a subnormal result).
+#[inline]
+fn exp_slack(v: f64) -> f64 {
+    v * (1.0 / (1u64 << 50) as f64) + 4.0 * ETA
 }
 
 /// Whether a point `offset + k·period` (k integer) may lie in `[lo, hi]`.
@@ -236,6 +247,24 @@ impl Interval {
     pub fn mul_f(self, c: f64) -> Interval {
         let (a, b) = (self.lo * c, self.hi * c);
         if c >= 0.0 { Interval { lo: down(a), hi: up(b) } } else { Interval { lo: down(b), hi: up(a) } }
+    }
+    /// `{e^x}` (see the module doc): `[0, ·]` from a lower end `−∞`, `[·, ∞]` from an upper
+    /// end past the overflow threshold.
+    pub fn exp(self) -> Interval {
+        let lo = if self.lo == f64::NEG_INFINITY {
+            0.0
+        } else {
+            // A value that overflowed to ∞ is at least the largest float less its allowance.
+            let v = self.lo.exp().min(f64::MAX);
+            down(v - exp_slack(v)).max(0.0)
+        };
+        let hi = if self.hi == f64::INFINITY {
+            f64::INFINITY
+        } else {
+            let v = self.hi.exp();
+            if v.is_finite() { up(v + exp_slack(v)) } else { f64::INFINITY }
+        };
+        Interval { lo, hi }
     }
     /// `{sin x}` (see the module doc).
     pub fn sin(self) -> Interval {
@@ -516,6 +545,74 @@ mod tests {
         assert!(Interval::hull_of(pio2 + 1e-6, pio2 + 0.1).sin().hi() < 1.0 - 1e-13);
         assert!(Interval::hull_of(0.1, 0.2).sin().width() < 0.1);
         assert_eq!(Interval::hull_of(-10.0, 10.0).sin(), Interval::new(-1.0, 1.0).unwrap());
+    }
+
+    /// `e^x` in double-double: `x = k ln 2 + r` in double-double, Taylor in `r` (`|r| ≤ 0.35`),
+    /// then `2^k` (exact). For `|x| ≤ 700`, so that `2^k` is a normal float.
+    fn dd_exp(x: f64) -> (f64, f64) {
+        // ln 2 = LN2_HI + LN2_LO (+ 6e-34).
+        const LN2_HI: f64 = core::f64::consts::LN_2;
+        const LN2_LO: f64 = 2.3190468138462996e-17;
+        let k = (x / LN2_HI).round();
+        let (p, pe) = two_prod(k, LN2_HI);
+        let (r, re) = two_sum(x, -p);
+        let (r, r_lo) = two_sum(r, re - pe - k * LN2_LO);
+        let mul = |(a, ae): (f64, f64), (b, be): (f64, f64)| {
+            let (p, e) = two_prod(a, b);
+            two_sum(p, e + a * be + ae * b)
+        };
+        let add = |(a, ae): (f64, f64), (b, be): (f64, f64)| {
+            let (s, e) = two_sum(a, b);
+            two_sum(s, e + ae + be)
+        };
+        let div = |(a, ae): (f64, f64), d: f64| {
+            let q = a / d;
+            let (p, e) = two_prod(q, d);
+            two_sum(q, (((a - p) - e) + ae) / d)
+        };
+        let (mut sum, mut term) = ((0.0, 0.0), (1.0, 0.0));
+        for n in 1..40 {
+            sum = add(sum, term);
+            term = div(mul(term, (r, r_lo)), n as f64);
+        }
+        let scale = 2f64.powi(k as i32);
+        (sum.0 * scale, sum.1 * scale)
+    }
+
+    #[test]
+    fn exp_contains_the_exact_value_and_the_c_library_is_within_the_allowance() {
+        let mut r = Lcg(5);
+        for i in 0..20_000 {
+            let x = match i % 4 {
+                0 => r.range(-700.0, 700.0),
+                1 => r.range(-1.0, 1.0),
+                2 => r.range(-1e-6, 1e-6),
+                _ => r.range(-40.0, 40.0),
+            };
+            let e = dd_exp(x);
+            assert!((x.exp() - e.0).abs() <= exp_slack(e.0) / 4.0, "exp {x}: {} vs {e:?}", x.exp());
+            let iv = Interval::point(x).exp();
+            assert!(dd_inside(iv, e), "{iv:?} for e^{x} = {e:?}");
+            assert!(iv.width() <= 1e-14 * e.0, "{iv:?}");
+            // Wide intervals: monotone, the end points' values.
+            let y = r.interval(1.0 + x.abs().min(300.0));
+            let ey = y.exp();
+            for k in 0..=4 {
+                let a = y.lo + (y.hi - y.lo) * k as f64 / 4.0;
+                if a.abs() <= 700.0 {
+                    assert!(dd_inside(ey, dd_exp(a)), "{ey:?} at {a}");
+                }
+            }
+        }
+        assert!(Interval::point(0.0).exp().contains(1.0));
+        // The extremes: no NaN, a lower end of 0 below the subnormals, ∞ above the floats.
+        let huge = Interval::new(-1e308, 1e308).unwrap().exp();
+        assert_eq!((huge.lo(), huge.hi()), (0.0, f64::INFINITY));
+        let big = Interval::point(710.0).exp();
+        assert!(big.lo() > 1e308 && big.hi() == f64::INFINITY);
+        let tiny = Interval::point(-744.0).exp();
+        assert!(tiny.lo() >= 0.0 && tiny.hi() > 0.0 && tiny.hi() < 1e-320);
+        assert_eq!(Interval::new(f64::NEG_INFINITY, 0.0).unwrap().exp().lo(), 0.0);
     }
 
     #[test]
