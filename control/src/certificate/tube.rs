@@ -10,12 +10,12 @@
 //!
 //! **Floating point** (DERIVATION.md §6 "Floating point"). Every claim holds in exact arithmetic
 //! for the f64 inputs: the chains of non-negative bounds (`a0` … `ā`, `ℓ0`, `L`, `g_ℓ`, `β`, `η`,
-//! `V_f`, the reach, the torque peak, the envelope) are rounded upward step by step ([`add_up`],
-//! [`mul_up`], …), the expressions with a difference (`c_W`'s denominator, `λ_p`, `Q̃`) are
-//! interval enclosures ([`Interval`], with [`Interval::exp`]), `θ` is a verified eigenvalue bound
-//! ([`symmetric_eigen_bounds`]) and `γ` is verified by an interval Cholesky of `Q̃ − γP̄`
-//! ([`verified_gamma`]). The search quantities that claim nothing (`q_margin`, the level's and
-//! `γ_W`'s iteration) stay in plain floating point.
+//! `V_f`, the reach, the torque peak, the envelope) are rounded upward step by step (`add_up`,
+//! `mul_up`, …), their dot products raised by a forward-error bound (`nonneg_bounds`); the
+//! expressions with a difference (`c_W`'s denominator, `λ_p`, `Q̃`) are interval enclosures
+//! ([`Interval`], with [`Interval::exp`]); `θ` and `γ` are verified by an interval Cholesky
+//! (`verified_gamma`). The search quantities that claim nothing (`q_margin`, the level's and
+//! `γ_W`'s iteration, the bisection for `α`) stay in plain floating point.
 use nalgebra::{DMatrix, DVector};
 use rmc_enclosure::{IMatrix, Interval, is_positive_definite, symmetric_eigen_bounds};
 
@@ -421,20 +421,46 @@ fn sum_up(terms: impl IntoIterator<Item = f64>) -> f64 {
     terms.into_iter().fold(0.0, add_up)
 }
 
-/// `A B` for non-negative `A`, `B`, rounded up entrywise.
-fn mm_up(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
-    DMatrix::from_fn(a.nrows(), b.ncols(), |i, j| sum_up((0..a.ncols()).map(|k| mul_up(a[(i, k)], b[(k, j)]))))
+/// Bounds `[lo, hi]` of the exact value of a formula of non-negative floats evaluated in
+/// round-to-nearest to `s`, every term of which went through at most `k` roundings (products
+/// and the sums after them): `[s(1 − ε), s(1 + ε)]`, `ε = 2(k + 1)u`, `u = 2⁻⁵³`, rounded outward.
+/// Without underflow, `s = Σ t_j (1 + θ_j)` with `|θ_j| ≤ γ_k = ku/(1 − ku)` (Higham, *Accuracy
+/// and Stability of Numerical Algorithms*, Lemma 3.1; every `t_j ≥ 0`), so the exact `Σ t_j` lies
+/// within `s/(1 ± γ_k)`, inside `s(1 ± 2ku)` for `ku ≤ ¼`; a product that underflows adds at most
+/// `2⁻¹⁰⁷⁵` absolutely (a sum none), less than `2u·s` for `s ≥ 2⁻⁹⁰⁰` — the extra `2u`. `None`
+/// below `2⁻⁹⁰⁰` (zero included) or past `k = 2⁴⁰`: the caller rounds each step instead.
+#[inline]
+fn nonneg_bounds(s: f64, k: usize) -> Option<(f64, f64)> {
+    /// `2⁻⁹⁰⁰`.
+    const TINY: f64 = f64::from_bits(123 << 52);
+    if !(s >= TINY && s.is_finite() && k < (1 << 40)) {
+        return None;
+    }
+    let eps = (k as f64 + 1.0) * (1.0 / (1u64 << 52) as f64);
+    Some(((s * (1.0 - eps)).next_down(), (s * (1.0 + eps)).next_up()))
 }
 
-/// `A x` for non-negative `A`, `x`, rounded up.
+/// `A B` for non-negative `A`, `B`, an upper bound entrywise.
+fn mm_up(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
+    DMatrix::from_fn(a.nrows(), b.ncols(), |i, j| row_up(a, i, |k| b[(k, j)]))
+}
+
+/// `A x` for non-negative `A`, `x`, an upper bound.
 fn mv_up(a: &DMatrix<f64>, x: &DVector<f64>) -> DVector<f64> {
     DVector::from_fn(a.nrows(), |i, _| row_up(a, i, |k| x[k]))
 }
 
-/// `Σ_k a_ik x(k)` for non-negative entries, rounded up.
+/// `Σ_k a_ik x(k)` for non-negative entries, an upper bound: the dot product in round-to-nearest
+/// raised by its forward-error bound ([`nonneg_bounds`]; each term one product and at most
+/// `ncols − 1` sums), or, near underflow, every step rounded up.
 #[inline]
 fn row_up(a: &DMatrix<f64>, i: usize, x: impl Fn(usize) -> f64) -> f64 {
-    (0..a.ncols()).fold(0.0, |s, k| add_up(s, mul_up(a[(i, k)], x(k))))
+    let m = a.ncols();
+    let s = (0..m).fold(0.0, |s, k| s + a[(i, k)] * x(k));
+    match nonneg_bounds(s, m) {
+        Some((_, hi)) => hi,
+        None => (0..m).fold(0.0, |s, k| add_up(s, mul_up(a[(i, k)], x(k)))),
+    }
 }
 
 /// `A diag(d)` (column `j` times `d_j`), rounded up.
@@ -606,7 +632,13 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
     let (k_bar, rho_t2) = k_bar(q, pb, g);
     let v_bar: Vec<f64> = (0..n).map(|i| add_up(q.qd_bar[i], e_dot[i])).collect();
-    let c_q = DMatrix::from_fn(n, n, |i, j| sum_up((0..n).map(|k| mul_up(q.c_k[k][(i, j)], v_bar[k]))));
+    let c_q = DMatrix::from_fn(n, n, |i, j| {
+        let s = (0..n).fold(0.0, |s, k| s + q.c_k[k][(i, j)] * v_bar[k]);
+        match nonneg_bounds(s, n) {
+            Some((_, hi)) => hi,
+            None => sum_up((0..n).map(|k| mul_up(q.c_k[k][(i, j)], v_bar[k]))),
+        }
+    });
     // (4.4); absorbed (4.7): the held ė's M0(t)Λ(e(t) − e_k) part joins the window, M̄0Λ²h.
     let m0_l = cols_up(&q.m0_bar, mu);
     let e_edot = DMatrix::from_fn(n, n, |i, j| {
@@ -759,8 +791,10 @@ fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &We
     let ks: Vec<Interval> = kb.iter().map(|k| Interval::point(*k).sqrt()).collect();
     let neg_kn = IMatrix::from_fn(n, n, |i, j| -(ks[i] * ks[j] * Interval::point(nb[(i, j)])));
     let t = if neg_kn.iter().all(|x| x.is_finite()) {
-        let (mid, id) = (neg_kn.map(|x| x.mid()), DMatrix::<f64>::identity(n, n));
-        -verified_gamma(&neg_kn, &id, min_generalized_eigenvalue(&mid, &id))
+        let mid = neg_kn.map(|x| x.mid());
+        let scale = mid.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+        let est = (scale.is_finite()).then(|| (mid.symmetric_eigenvalues().min(), scale));
+        -verified_gamma(&neg_kn, &DMatrix::identity(n, n), est)
     } else {
         f64::INFINITY
     };
@@ -849,16 +883,23 @@ fn q_tilde(q: &TubeQuantities, pc: &Pieces, g: &DiagGains, w: &Weights, damp: f6
     let p = Interval::point;
     let n = pc.a1.nrows();
     let x = cross_block(&pc.a1, &pc.a1_rest, q, &w.b);
-    // (k_ℓ/w_x) LᵀD_N L.
+    // (k_ℓ/w_x) LᵀD_N L = c Σ_k D_N,k (row k of L)ᵀ(row k of L), enclosed once per pair i ≤ j.
     let c = p(w.ell_factors()[1]) * p(kl);
     let l = &pc.l_mat;
-    let lnl = |i: usize, j: usize| {
-        let mut s = Interval::ZERO;
-        for k in 0..n {
-            s += p(l[(k, i)]) * p(l[(k, j)]) * p(hd.dn[k]);
+    let dl = DMatrix::from_fn(n, 2 * n, |k, j| hd.dn[k] * l[(k, j)]);
+    let mut lnl = IMatrix::from_element(2 * n, 2 * n, Interval::ZERO);
+    for i in 0..2 * n {
+        for j in i..2 * n {
+            // Each term two products, then at most n − 1 sums ([`nonneg_bounds`]).
+            let s = (0..n).fold(0.0, |s, k| s + l[(k, i)] * dl[(k, j)]);
+            let e = match nonneg_bounds(s, n + 1) {
+                Some((lo, hi)) => Interval::new(lo, hi).unwrap_or(Interval::ENTIRE),
+                None => (0..n).fold(Interval::ZERO, |s, k| s + p(l[(k, i)]) * p(l[(k, j)]) * p(hd.dn[k])),
+            };
+            lnl[(i, j)] = e * c;
+            lnl[(j, i)] = lnl[(i, j)];
         }
-        s * c
-    };
+    }
     IMatrix::from_fn(2 * n, 2 * n, |i, j| {
         let block = if i < n && j < n {
             let a2s = (p(pc.a2_v[(i, j)]) + p(pc.a2_v[(j, i)])).mul_f(0.5);
@@ -881,7 +922,7 @@ fn q_tilde(q: &TubeQuantities, pc: &Pieces, g: &DiagGains, w: &Weights, damp: f6
         } else {
             Interval::ZERO
         };
-        block - lnl(i, j)
+        block - lnl[(i, j)]
     })
 }
 
@@ -1874,6 +1915,30 @@ mod tests {
         assert_eq!((add_up(0.25, 0.75), sub_down(1.0, 0.5), div_up(1.0, 0.25), half_up(3.0)), (1.0, 0.5, 4.0, 1.5));
         assert_eq!(mul_up(0.0, f64::INFINITY), 0.0);
         assert_eq!(half_up(f64::from_bits(3)), f64::from_bits(2));
+        // The forward-error bounds of a round-to-nearest sum of products of non-negative floats
+        // (two or three factors a term), across magnitudes down to the underflow guard.
+        let mut checked = 0;
+        for case in 0..4000 {
+            let m = 1 + case % 15;
+            let mag = |r: &mut Lcg| r.range(0.0, 1.0) * 2f64.powi(r.range(-300.0, 300.0) as i32);
+            let a: Vec<f64> = (0..m).map(|_| mag(&mut r)).collect();
+            let b: Vec<f64> = (0..m).map(|_| mag(&mut r)).collect();
+            let c: Vec<f64> = (0..m).map(|_| if case % 2 == 0 { 1.0 } else { r.range(0.0, 4.0) }).collect();
+            let s = (0..m).fold(0.0, |s, k| s + a[k] * (b[k] * c[k]));
+            let Some((lo, hi)) = nonneg_bounds(s, if case % 2 == 0 { m } else { m + 1 }) else {
+                continue;
+            };
+            let exact: Vec<f64> =
+                (0..m).flat_map(|k| exact_product(&[a[k]], &<[f64; 2]>::from(two_prod(b[k], c[k])))).collect();
+            let minus = |v: f64| exact.iter().map(|t| -t).chain([v]).collect::<Vec<f64>>();
+            // (Products below 2⁻¹⁰²² make two_prod inexact: those terms are far below s here.)
+            if (0..m).all(|k| a[k] * b[k] * c[k] == 0.0 || a[k] * b[k] * c[k] > 1e-290) {
+                assert!(exact_sign(&minus(lo)) != Greater && exact_sign(&minus(hi)) != Less, "case {case}");
+                checked += 1;
+            }
+        }
+        assert!(checked > 3000, "{checked}");
+        assert!(nonneg_bounds(0.0, 3).is_none() && nonneg_bounds(1e-280, 3).is_none());
         // The matrix products: every entry at least the exact Σ_k a_ik b_kj.
         for _ in 0..200 {
             let a = DMatrix::from_fn(3, 3, |_, _| r.range(0.0, 10.0));
