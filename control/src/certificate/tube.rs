@@ -781,8 +781,9 @@ struct Hold {
 /// `D_N = diag(row sums of 𝒩̄)` majorises the quadratic form of `𝒩̄` on nonnegative vectors.
 /// `K̄ = K_a + (ρ + ‖n_q‖)²K_c` (4.3) bounds the held gain `K_R = K_a + K_c‖ẽ_k‖²` the hold's
 /// `z` enters with (the robust term's share included). `𝒩̄` is taken symmetrised by the smaller
-/// of each pair (`|𝒩_j|` is symmetric and below both); `θ` is the verified upper bound of
-/// [`symmetric_eigen_bounds`] on `K̄^½𝒩̄K̄^½` enclosed; the rest rounded up.
+/// of each pair (`|𝒩_j|` is symmetric and below both); `θ` is the floating-point `λmax` of
+/// `K̄^½𝒩̄K̄^½` (enclosed) raised until `θI − K̄^½𝒩̄K̄^½ ≻ 0` is verified ([`verified_gamma`] on
+/// its negative); the rest rounded up.
 fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &Weights) -> Hold {
     let n = q.n;
     let (kb, _) = k_bar(q, pb, g);
