@@ -1498,6 +1498,10 @@ mod tests {
         (quantities(2, H), plant(2), H, g.clone(), weights(&g), start)
     }
 
+    /// Prints [`outputs`] of every [`case`] as the rows of [`ROUND_TO_NEAREST`] and
+    /// [`WITH_MARGINS`] (`inf` to be written `f64::INFINITY`): run on the assembly of commit
+    /// 444a237, with and without its margins, it made those tables
+    /// (`cargo test -p rmc-control --lib print_the_family -- --ignored --nocapture`).
     #[test]
     #[ignore]
     fn print_the_family() {
@@ -1513,6 +1517,7 @@ mod tests {
         println!("feasible {fe} / {FAMILY}");
     }
 
+    /// The cases compared with the round-to-nearest assembly: the fixture twice, 48 random ones.
     const FAMILY: u64 = 50;
 
     #[test]
