@@ -19,11 +19,19 @@ pub struct StartErrors {
 }
 
 impl StartErrors {
-    /// `|e(0)|`, `|e_s(0)|` for the diagonal `Λ`.
+    /// `|e(0)|`, `|e_s(0)|` for the diagonal `Λ`: `|ė(0) + Λe(0)|` in outward-rounded interval
+    /// arithmetic (its magnitude, an upper bound: `assemble` takes the `Start` as exact).
     pub fn start(&self, mu: &[f64]) -> Start {
+        use rmc_enclosure::Interval;
         Start {
             e: self.e.iter().map(|x| x.abs()).collect(),
-            es: self.ed.iter().zip(&self.e).zip(mu).map(|((d, e), m)| (d + m * e).abs()).collect(),
+            es: self
+                .ed
+                .iter()
+                .zip(&self.e)
+                .zip(mu)
+                .map(|((d, e), m)| (Interval::point(*d) + Interval::point(*m) * Interval::point(*e)).mag())
+                .collect(),
         }
     }
 }

@@ -78,17 +78,21 @@ impl EnvelopeCheck {
     /// start"). Then [`EnvelopeCheck::covered`] says whether the certificate covers this start.
     /// Allocation-free.
     pub fn start(&mut self, e: &JointVector, ed: &JointVector) {
+        use rmc_enclosure::Interval;
         let n = self.n.min(MAX_JOINTS);
         let (mut ev, mut esv, mut rate) = ([0.0; MAX_JOINTS], [0.0; MAX_JOINTS], [0.0; MAX_JOINTS]);
-        let l = self.lead_s;
+        // Outward-rounded (every quantity is non-negative: the upper ends bound the exact values).
+        let p = Interval::point;
+        let l = p(self.lead_s);
         for i in 0..n {
-            let e0 = e[i].abs() + self.noise_q[i];
-            let ed0 = ed[i].abs() + self.noise_v[i];
-            let ed1 = ed0 + self.accel[i] * l;
-            let e1 = e0 + ed0 * l + 0.5 * self.accel[i] * l * l;
-            ev[i] = e1;
-            esv[i] = ed1 + self.mu[i] * e1;
-            rate[i] = self.accel[i] + self.mu[i] * ed1;
+            let (a, mu) = (p(self.accel[i]), p(self.mu[i]));
+            let e0 = p(e[i].abs()) + p(self.noise_q[i]);
+            let ed0 = p(ed[i].abs()) + p(self.noise_v[i]);
+            let ed1 = ed0 + a * l;
+            let e1 = e0 + ed0 * l + p(0.5) * a * l * l;
+            ev[i] = e1.hi();
+            esv[i] = (ed1 + mu * e1).hi();
+            rate[i] = (a + mu * ed1).hi();
         }
         self.envelope.set_start(&ev[..n], &esv[..n], &rate[..n]);
     }
