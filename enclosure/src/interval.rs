@@ -377,6 +377,20 @@ impl From<f64> for Interval {
     }
 }
 
+/// `a + b = s + e` exactly, `s = fl(a + b)` (Knuth's TwoSum; finite operands): an error-free
+/// transformation, for exact decisions in tests and references.
+pub fn two_sum(a: f64, b: f64) -> (f64, f64) {
+    let s = a + b;
+    let bb = s - a;
+    (s, (a - (s - bb)) + (b - bb))
+}
+
+/// `a b = p + e` exactly, `p = fl(a b)` (a fused multiply-add; no underflow).
+pub fn two_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    (p, a.mul_add(b, -p))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -398,16 +412,6 @@ mod tests {
         }
     }
 
-    /// Double-double `a ∘ b` as `(s, e)` with `s + e` exact.
-    fn two_sum(a: f64, b: f64) -> (f64, f64) {
-        let s = a + b;
-        let bb = s - a;
-        (s, (a - (s - bb)) + (b - bb))
-    }
-    fn two_prod(a: f64, b: f64) -> (f64, f64) {
-        let p = a * b;
-        (p, a.mul_add(b, -p))
-    }
     /// `lo ≤ s + e ≤ hi` decided exactly for a double-double.
     fn dd_inside(iv: Interval, (s, e): (f64, f64)) -> bool {
         let lo_ok = iv.lo < s || (iv.lo == s && e >= 0.0);
@@ -458,6 +462,22 @@ mod tests {
         }
     }
 
+    /// Double-double product, sum, and quotient by a float (`(hi, lo)` pairs).
+    fn mul((a, ae): (f64, f64), (b, be): (f64, f64)) -> (f64, f64) {
+        let (p, e) = two_prod(a, b);
+        two_sum(p, e + a * be + ae * b)
+    }
+    fn add((a, ae): (f64, f64), (b, be): (f64, f64)) -> (f64, f64) {
+        let (s, e) = two_sum(a, b);
+        two_sum(s, e + ae + be)
+    }
+    /// The remainder of the leading quotient is exact.
+    fn div((a, ae): (f64, f64), d: f64) -> (f64, f64) {
+        let q = a / d;
+        let (p, e) = two_prod(q, d);
+        two_sum(q, (((a - p) - e) + ae) / d)
+    }
+
     /// sin and cos of `x` in double-double: reduction by 2π in double-double, then Taylor.
     fn dd_sin_cos(x: f64) -> (f64, f64) {
         // 2π = TP_HI + TP_LO (+ 1e-32).
@@ -469,20 +489,6 @@ mod tests {
         let r_lo = re - pe - k * TP_LO;
         let (r, r_lo) = two_sum(r, r_lo);
         // Taylor in double-double arithmetic (|r| ≤ π): 40 terms.
-        let mul = |(a, ae): (f64, f64), (b, be): (f64, f64)| {
-            let (p, e) = two_prod(a, b);
-            two_sum(p, e + a * be + ae * b)
-        };
-        let add = |(a, ae): (f64, f64), (b, be): (f64, f64)| {
-            let (s, e) = two_sum(a, b);
-            two_sum(s, e + ae + be)
-        };
-        // (a, ae) / d in double-double: the remainder of the leading quotient is exact.
-        let div = |(a, ae): (f64, f64), d: f64| {
-            let q = a / d;
-            let (p, e) = two_prod(q, d);
-            two_sum(q, (((a - p) - e) + ae) / d)
-        };
         let rr = (r, r_lo);
         let r2 = mul(rr, rr);
         let (mut sin, mut cos) = ((0.0, 0.0), (0.0, 0.0));
@@ -557,19 +563,6 @@ mod tests {
         let (p, pe) = two_prod(k, LN2_HI);
         let (r, re) = two_sum(x, -p);
         let (r, r_lo) = two_sum(r, re - pe - k * LN2_LO);
-        let mul = |(a, ae): (f64, f64), (b, be): (f64, f64)| {
-            let (p, e) = two_prod(a, b);
-            two_sum(p, e + a * be + ae * b)
-        };
-        let add = |(a, ae): (f64, f64), (b, be): (f64, f64)| {
-            let (s, e) = two_sum(a, b);
-            two_sum(s, e + ae + be)
-        };
-        let div = |(a, ae): (f64, f64), d: f64| {
-            let q = a / d;
-            let (p, e) = two_prod(q, d);
-            two_sum(q, (((a - p) - e) + ae) / d)
-        };
         let (mut sum, mut term) = ((0.0, 0.0), (1.0, 0.0));
         for n in 1..40 {
             sum = add(sum, term);

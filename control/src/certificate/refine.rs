@@ -267,6 +267,16 @@ fn finish(ub: &[f64], lb: &[f64], floor: &[f64], converged: bool, cells: usize, 
 mod tests {
     use super::*;
 
+    /// Uniform samples in `[0, 1)` (xorshift64).
+    fn xorshift(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
     fn sinusoid() -> Trajectory {
         Trajectory::Sinusoid {
             offset: vec![0.0, 0.0],
@@ -322,13 +332,7 @@ mod tests {
         assert!(info.ratio <= 1.0 + 0.011, "{info:?}");
         assert!(ub[0] < coarse.0[0] && ub[1] < coarse.0[1], "refined {ub:?} vs coarse {:?}", coarse.0);
         // Every sampled state lies inside the bound.
-        let mut seed = 7u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(7);
         for _ in 0..5000 {
             let t = 4.0 * rnd();
             let d = traj.sample(t);
@@ -404,13 +408,7 @@ mod tests {
             "refined [{lo}, {hi}] vs coarse [{clo}, {chi}], |F| ≤ {}",
             ub[0]
         );
-        let mut seed = 11u64;
-        let mut rnd = || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rnd = xorshift(11);
         for _ in 0..5000 {
             let t = 4.0 * rnd();
             let d = traj.sample(t);

@@ -1844,18 +1844,7 @@ mod tests {
 
     // ---- Floating point: the claims hold in exact arithmetic ----------------------------------
 
-    /// `a + b = s + e` exactly (Knuth's TwoSum).
-    fn two_sum(a: f64, b: f64) -> (f64, f64) {
-        let s = a + b;
-        let bb = s - a;
-        (s, (a - (s - bb)) + (b - bb))
-    }
-
-    /// `a b = p + e` exactly (no underflow).
-    fn two_prod(a: f64, b: f64) -> (f64, f64) {
-        let p = a * b;
-        (p, a.mul_add(b, -p))
-    }
+    use rmc_enclosure::interval::{two_prod, two_sum};
 
     /// The sign of the exact sum of the floats: Shewchuk's grow-expansion keeps the partial sums
     /// as a non-overlapping expansion (increasing magnitudes), whose last non-zero component
