@@ -48,7 +48,9 @@ pub struct EnvelopeCheck {
 /// limit `τ_plant ≥ τ_max` bounds the torque in force, and `ā_lim` is affine in `τ_max` with the
 /// non-negative `N̄ ≥ |M⁻¹|`, so
 ///
-///     ā_start = ā_lim + N̄ (τ_plant − τ_max),
+/// ```text
+/// ā_start = ā_lim + N̄ (τ_plant − τ_max),
+/// ```
 ///
 /// evaluated in outward-rounded interval arithmetic (the upper end). `n_bar` is `N̄` row-major
 /// (`n × n`). Infinite where a limit is not finite.
