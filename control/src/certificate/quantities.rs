@@ -148,10 +148,10 @@ fn vmax(acc: &mut [f64], v: &DVector<f64>) {
 }
 
 /// Entrywise width of an interval matrix (an upper bound: rounded up).
-/// Widen the signed ranges `(lo, hi)` by the diagonal of an interval matrix.
-fn widen(ld: &mut [(f64, f64)], a: &IMatrix) {
-    for (i, x) in ld.iter_mut().enumerate() {
-        *x = (x.0.min(a[(i, i)].lo()), x.1.max(a[(i, i)].hi()));
+/// Widen the signed ranges `(lo, hi)` by others, entry by entry.
+fn widen(ld: &mut [(f64, f64)], by: impl IntoIterator<Item = (f64, f64)>) {
+    for (x, y) in ld.iter_mut().zip(by) {
+        *x = (x.0.min(y.0), x.1.max(y.1));
     }
 }
 
@@ -822,7 +822,7 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
                 acc = acc.merge(on_boxes(s, &hull, &delta, &th0, [&qd, &v, &acc_d], &q, &zero_hess, (t, t))?);
                 let jac = inverse_dynamics_jacobian_q(s.model, &q, &v, &acc_d, &hull, Gravity::On).map_err(qerr)?;
                 emax(&mut l, &mag(&jac));
-                widen(&mut ld, &jac);
+                widen(&mut ld, (0..n).map(|i| (jac[(i, i)].lo(), jac[(i, i)].hi())));
             }
             progress.tick("sampled model");
             Ok((acc, l, ld))
@@ -831,9 +831,7 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
             || (Acc::new(n), DMatrix::zeros(n, n), vec![(f64::INFINITY, f64::NEG_INFINITY); n]),
             |(a, mut l, mut ld), (b, l2, ld2)| {
                 emax(&mut l, &l2);
-                for (x, y) in ld.iter_mut().zip(ld2) {
-                    *x = (x.0.min(y.0), x.1.max(y.1));
-                }
+                widen(&mut ld, ld2);
                 Ok((a.merge(b), l, ld))
             },
         )?;
