@@ -340,6 +340,7 @@ pub fn tube_setup<'a>(
         refine_budget: REFINE_BUDGET,
         refine_cells: refine_cells(s.model.dof()),
         estimate: None,
+        oscillations: Default::default(),
     }
 }
 

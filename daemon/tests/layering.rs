@@ -35,8 +35,24 @@ fn normal_closure(meta: &Value, root: &str) -> BTreeSet<String> {
 #[test]
 fn rmcd_links_neither_the_simulator_nor_the_plots() {
     let manifest = concat!(env!("CARGO_MANIFEST_DIR"), "/../Cargo.toml");
+    // What rmcd links on this machine's platform: the graph filtered to the host, which also
+    // needs only the packages a build here has downloaded (offline, the whole graph would need
+    // every platform's, e.g. Android's, which a fresh machine does not have).
+    let rustc = std::env::var("RUSTC").unwrap_or_else(|_| "rustc".into());
+    let vv = Command::new(&rustc).arg("-vV").output().expect("run rustc -vV");
+    let vv = String::from_utf8_lossy(&vv.stdout);
+    let host = vv.lines().find_map(|l| l.strip_prefix("host: ")).expect("rustc -vV names the host").trim().to_string();
     let out = Command::new(env!("CARGO"))
-        .args(["metadata", "--format-version", "1", "--offline", "--manifest-path", manifest])
+        .args([
+            "metadata",
+            "--format-version",
+            "1",
+            "--offline",
+            "--filter-platform",
+            &host,
+            "--manifest-path",
+            manifest,
+        ])
         .output()
         .expect("run cargo metadata");
     assert!(out.status.success(), "cargo metadata: {}", String::from_utf8_lossy(&out.stderr));

@@ -14,12 +14,18 @@ impl Lcg {
     }
 }
 
-fn check_scenario(path: &str, samples: usize) {
+/// A scenario of the repository (path from its root) with its trajectory, nominal model and hold.
+fn scenario(path: &str) -> (rmc_config::Scenario, rmc_control::trajectory::Trajectory, Model, f64) {
     let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
     let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
     let traj = rmcd::setup::trajectory(&s).unwrap();
     let nominal = rmcd::setup::nominal_model(&s).unwrap();
     let hold = rmcd::setup::hold_s(&s).unwrap();
+    (s, traj, nominal, hold)
+}
+
+fn check_scenario(path: &str, samples: usize) {
+    let (s, traj, nominal, hold) = scenario(path);
     let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
     let q = quantities::guaranteed(&setup, rmcd::setup::tube_segment(&s, setup.span)).unwrap();
     assert!(q.guaranteed, "{path}: {}", q.method);
@@ -112,11 +118,7 @@ fn panda_quantities_enclose_random_plants_of_the_box_in_the_tube() {
 /// must contain — and say that they are an estimate.
 #[test]
 fn the_estimate_lies_inside_the_guaranteed_quantities() {
-    let file = format!("{}/../examples/kelly.toml", env!("CARGO_MANIFEST_DIR"));
-    let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
-    let traj = rmcd::setup::trajectory(&s).unwrap();
-    let nominal = rmcd::setup::nominal_model(&s).unwrap();
-    let hold = rmcd::setup::hold_s(&s).unwrap();
+    let (s, traj, nominal, hold) = scenario("examples/kelly.toml");
     let mut setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
     // One second of the trajectory, in 40 segments: enough to compare, cheap in a debug build.
     setup.span = 1.0;
@@ -199,4 +201,36 @@ fn the_physical_floor_is_below_every_plant_of_the_box() {
         }
         eprintln!("{path}: smallest λmin(M − M_floor)/max M_ii over the samples {worst:.3e}");
     }
+}
+
+/// The oscillations over windows of `h` are computed once per trajectory, span and `h` and
+/// shared by the setup's clones (the design's tube rounds): a clone with another tube gets the
+/// same ones, a clone with another `h` its own.
+#[test]
+fn the_oscillations_are_shared_by_tube_rounds_and_recomputed_for_another_hold() {
+    let (s, traj, nominal, hold) = scenario("examples/kelly.toml");
+    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let seg = rmcd::setup::tube_segment(&s, setup.span);
+    let first = quantities::guaranteed(&setup, seg).unwrap();
+    let narrow = quantities::TubeSetup { r: setup.r.iter().map(|r| r / 2.0).collect(), ..setup.clone() };
+    let second = quantities::guaranteed(&narrow, seg).unwrap();
+    assert_eq!(
+        (&first.omega_phi, &first.omega_m, &first.omega_c),
+        (&second.omega_phi, &second.omega_m, &second.omega_c)
+    );
+    // A fresh setup computes them anew: the same values.
+    let fresh = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let fresh = quantities::TubeSetup { r: narrow.r.clone(), ..fresh };
+    assert_eq!(second.omega_m, quantities::guaranteed(&fresh, seg).unwrap().omega_m);
+    // Twice the hold: windows twice as long, so larger oscillations, not the cached ones.
+    let longer = quantities::TubeSetup { hold: 2.0 * hold, ..setup.clone() };
+    let third = quantities::guaranteed(&longer, seg).unwrap();
+    assert_eq!(third.h, 2.0 * hold);
+    assert!(third.omega_m.iter().zip(first.omega_m.iter()).all(|(a, b)| a >= b));
+    assert!(
+        third.omega_phi.iter().zip(&first.omega_phi).any(|(a, b)| a > b),
+        "{:?} {:?}",
+        third.omega_phi,
+        first.omega_phi
+    );
 }

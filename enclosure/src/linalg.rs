@@ -195,6 +195,71 @@ pub fn symmetric_eigen_bounds(a: &IMatrix) -> EigenBounds {
     EigenBounds { min_lower: (lo - rn).next_down(), max_upper: (hi + rn).next_up() }
 }
 
+/// A lower bound of `λmin(Σ_k e_k A_k)` over the box `|e_k| ≤ ρ_k` and every symmetric matrix
+/// of the interval matrices `A_k` (`ρ_k ≥ 0`; one `ρ` per matrix, at most 20 of them). `λmin` of
+/// a matrix affine in `e` is concave, so its minimum over the box is at a vertex `e_k = ±ρ_k`.
+/// With `A_k = C_k + E_k`, `C_k` the (exactly symmetric) midpoint of the symmetrised enclosure and
+/// `|E_k| ≤ R_k`, every vertex matrix is `X_v + E`, `X_v := fl(Σ_k ±ρ_k C_k)` (floating point)
+/// and `|E| ≤ R := Σ_k ρ_k R_k + 2(m + 1)u Σ_k ρ_k |C_k|` (`m` the number of matrices: the
+/// rounding of the products and the sum; rounded up) — one radius for every vertex — so
+/// `λmin ≥ min_v μ_v − ‖R‖₂` (Weyl; `‖R‖₂` by [`nonneg_spectral_upper`]), `μ_v` the verified lower
+/// bound of `λmin(X_v)` (its floating-point estimate lowered until an interval Cholesky of
+/// `X_v − μ_v I` succeeds). The same bound as [`symmetric_eigen_bounds`] of every vertex's
+/// interval matrix, at a fraction of the cost (one eigenvalue estimate and one Cholesky per
+/// vertex). `−∞` for non-finite input, mismatched sizes or more than 20 matrices.
+pub fn vertex_min_eigen_lower(a: &[IMatrix], rho: &[f64]) -> f64 {
+    let m = a.len();
+    let n = a.first().map_or(0, |x| x.nrows());
+    if m == 0 || m > 20 || rho.len() != m || rho.iter().any(|r| !(*r >= 0.0 && r.is_finite())) {
+        return f64::NEG_INFINITY;
+    }
+    if a.iter().any(|x| x.nrows() != n || x.ncols() != n || x.iter().any(|y| !y.is_finite())) {
+        return f64::NEG_INFINITY;
+    }
+    let mut c = Vec::with_capacity(m);
+    let mut r = DMatrix::<f64>::zeros(n, n);
+    let mut mag = DMatrix::<f64>::zeros(n, n);
+    for (k, ak) in a.iter().enumerate() {
+        let s = symmetrised(ak);
+        let ck = DMatrix::from_fn(n, n, |i, j| if i <= j { s[(i, j)].mid() } else { s[(j, i)].mid() });
+        let dev = |x: Interval, c: f64| (x.hi() - c).next_up().max((c - x.lo()).next_up()).max(0.0);
+        for i in 0..n {
+            for j in 0..n {
+                let rk = dev(s[(i, j)], ck[(i, j)]).max(dev(s[(j, i)], ck[(i, j)]));
+                r[(i, j)] = add_up(r[(i, j)], mul_up(rk, rho[k]));
+                mag[(i, j)] = add_up(mag[(i, j)], mul_up(ck[(i, j)].abs(), rho[k]));
+            }
+        }
+        c.push(ck);
+    }
+    // 2(m + 1)u, u = 2⁻⁵³, written upward (exact: a small integer times a power of two).
+    let gamma = (2.0 * (m as f64 + 1.0)) * f64::EPSILON * 0.5;
+    let rtot = r.zip_map(&mag, |x, y| add_up(x, mul_up(gamma, y)));
+    let rn = nonneg_spectral_upper(&rtot);
+    if !rn.is_finite() {
+        return f64::NEG_INFINITY;
+    }
+    let mut worst = f64::INFINITY;
+    let mut x = DMatrix::<f64>::zeros(n, n);
+    for v in 0..(1usize << m) {
+        x.fill(0.0);
+        for (k, ck) in c.iter().enumerate() {
+            let e = if v >> k & 1 == 1 { rho[k] } else { -rho[k] };
+            for j in 0..n {
+                for i in 0..n {
+                    x[(i, j)] += ck[(i, j)] * e;
+                }
+            }
+        }
+        let ev = x.clone().symmetric_eigenvalues();
+        if ev.iter().any(|y| !y.is_finite()) {
+            return f64::NEG_INFINITY;
+        }
+        worst = worst.min(verified_shift(&x, ev.min(), 1.0));
+    }
+    (worst - rn).next_down()
+}
+
 /// Upper bound of `‖A‖₂` over every matrix of the interval matrix: the smaller of
 /// `‖ |A| ‖₂` (monotonicity of the spectral norm on non-negative matrices) and
 /// `‖A_c‖₂ + ‖R‖₂`, with `‖A_c‖₂² = λmax(A_cᵀA_c)` bounded by [`symmetric_eigen_bounds`] of
@@ -352,6 +417,89 @@ mod tests {
             let (i, j) = if i <= j { (i, j) } else { (j, i) };
             Interval::centered(a[(i, j)], r * (1.0 + ((i * 7 + j * 3) % 5) as f64) / 5.0)
         })
+    }
+
+    /// Random symmetric matrices (not definite), inflated to interval matrices.
+    fn random_symmetric(n: usize, r: f64, seed: &mut u64) -> IMatrix {
+        let b = DMatrix::from_fn(n, n, |_, _| 2.0 * lcg(seed) - 1.0);
+        inflate(&(&b + b.transpose()), r)
+    }
+
+    #[test]
+    fn the_vertex_bound_lies_below_every_member_of_the_box_and_matches_the_vertexwise_bounds() {
+        let mut seed = 11;
+        for trial in 0..60 {
+            let n = 1 + trial % 7;
+            let m = 1 + trial % 5;
+            let r = if trial % 3 == 0 { 0.0 } else { 0.01 * lcg(&mut seed) };
+            let a: Vec<IMatrix> = (0..m).map(|_| random_symmetric(n, r, &mut seed)).collect();
+            let rho: Vec<f64> =
+                (0..m).map(|k| if trial % 4 == 1 && k == 0 { 0.0 } else { 0.05 + lcg(&mut seed) }).collect();
+            let lo = vertex_min_eigen_lower(&a, &rho);
+            assert!(lo.is_finite(), "trial {trial}");
+            // Every member: a point e of the box, a symmetric matrix of each enclosure.
+            for _ in 0..200 {
+                // A corner of the box as often as an interior point.
+                let e: Vec<f64> = rho
+                    .iter()
+                    .map(|r| {
+                        let t = 2.0 * lcg(&mut seed) - 1.0;
+                        r * if lcg(&mut seed) < 0.5 { t.signum() } else { t }
+                    })
+                    .collect();
+                let members: Vec<DMatrix<f64>> = a
+                    .iter()
+                    .map(|ak| {
+                        let mut x = DMatrix::zeros(n, n);
+                        for i in 0..n {
+                            for j in i..n {
+                                let y = ak[(i, j)];
+                                x[(i, j)] = y.lo() + lcg(&mut seed) * (y.hi() - y.lo());
+                                x[(j, i)] = x[(i, j)];
+                            }
+                        }
+                        x
+                    })
+                    .collect();
+                let x = members.iter().zip(&e).fold(DMatrix::zeros(n, n), |s, (mk, ek)| s + mk * *ek);
+                let lmin = x.symmetric_eigenvalues().min();
+                assert!(lo <= lmin + 1e-12 * (1.0 + lmin.abs()), "trial {trial}: {lo} > {lmin}");
+            }
+            // The vertex-wise interval eigenvalue bounds, as `floor_lower` used to compute them.
+            let mut old = f64::INFINITY;
+            for v in 0..(1usize << m) {
+                let mut xs = IMatrix::from_element(n, n, Interval::ZERO);
+                for (k, ak) in a.iter().enumerate() {
+                    let e = Interval::point(if v >> k & 1 == 1 { rho[k] } else { -rho[k] });
+                    xs += ak.map(|y| y * e);
+                }
+                old = old.min(symmetric_eigen_bounds(&xs).min_lower);
+            }
+            let scale =
+                a.iter().zip(&rho).map(|(ak, r)| ak.iter().fold(0.0f64, |s, x| s.max(x.mag())) * r).sum::<f64>();
+            assert!(
+                (lo - old).abs() <= 1e-9 * scale * n as f64 + 2.0 * r * scale + 1e-150,
+                "trial {trial}: {lo} vs {old}"
+            );
+            // The minimum is reached at a vertex: the bound is tight for point matrices.
+            if r == 0.0 {
+                let exact = (0..(1usize << m))
+                    .map(|v| {
+                        let x = DMatrix::from_fn(n, n, |i, j| {
+                            (0..m)
+                                .map(|k| if v >> k & 1 == 1 { rho[k] } else { -rho[k] } * a[k][(i, j)].mid())
+                                .sum::<f64>()
+                        });
+                        x.symmetric_eigenvalues().min()
+                    })
+                    .fold(f64::INFINITY, f64::min);
+                assert!(lo <= exact && exact - lo <= 1e-10 * (1.0 + scale), "trial {trial}: {lo:e} vs {exact:e}");
+            }
+        }
+        assert_eq!(vertex_min_eigen_lower(&[], &[]), f64::NEG_INFINITY);
+        let one = IMatrix::from_element(2, 2, Interval::ONE);
+        assert_eq!(vertex_min_eigen_lower(std::slice::from_ref(&one), &[f64::NAN]), f64::NEG_INFINITY);
+        assert_eq!(vertex_min_eigen_lower(&[one], &[1.0, 2.0]), f64::NEG_INFINITY);
     }
 
     #[test]

@@ -7,6 +7,7 @@
 use super::quantities::{self, QuantityError, TubeSetup};
 use super::tube::{self, DiagGains, PlantBounds, Start, TubeCertificate, TubeQuantities, Weights};
 use crate::gains::Gains;
+use rayon::prelude::*;
 
 /// The errors at the start, per joint: `e(0)` and `ė(0)` (signed; `e_s(0) = ė(0) + Λe(0)`
 /// depends on the gains).
@@ -93,7 +94,8 @@ pub fn best_weights(
         ell_split: [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])],
         ff_absorb: absorb.then_some((p[8], p[9])),
     };
-    let eval = |p: [f64; 10], absorb: bool| tube::assemble(q, pb, hold, g, &make(p, absorb), &start);
+    // The search only counts the reasons; the kept certificate is explained at the end.
+    let eval = |p: [f64; 10], absorb: bool| tube::assemble_quiet(q, pb, hold, g, &make(p, absorb), &start);
     // Each treatment of the held feedforward (ā in ℓ0, or absorbed): a grid, then coordinate
     // refinement on the log scale; the better certificate of the two.
     let search = |absorb: bool| {
@@ -136,10 +138,12 @@ pub fn best_weights(
                 step = step.sqrt();
             }
         }
-        best
+        (best, best_p)
     };
-    let (a, b) = (search(false), search(true));
-    if score(&b) < score(&a) { b } else { a }
+    // The two treatments are independent searches: one per core.
+    let (a, b) = rayon::join(|| search(false), || search(true));
+    let (p, absorb) = if score(&b.0) < score(&a.0) { (b.1, true) } else { (a.1, false) };
+    tube::assemble(q, pb, hold, g, &make(p, absorb), &start)
 }
 
 /// The gains `k_a,i = κ_i m_i / h` (`m_i = 1/N̄_ii`), `μ_i`, with the limits.
@@ -201,15 +205,19 @@ pub fn design_gains(
     let eval = |kappa: &[f64], mu: &[f64]| best_weights(q, pb, hold, &gains_of(q, hold, kappa, mu, lim), se);
     let (mut bk, mut bm) = (vec![0.1; n], vec![5.0; n]);
     let mut best = eval(&bk, &bm);
-    for kappa in [0.02, 0.05, 0.1, 0.18, 0.3, 0.45] {
-        for mu in [1.0, 2.5, 5.0, 10.0, 20.0, 40.0] {
-            let (k, m) = (vec![kappa; n], vec![mu; n]);
-            let c = eval(&k, &m);
-            if score(&c) < score(&best) {
-                best = c;
-                bk = k;
-                bm = m;
-            }
+    // The grid's points are independent: evaluated in parallel, then taken in order (the same
+    // choice as one after the other).
+    let grid: Vec<(f64, f64)> = [0.02, 0.05, 0.1, 0.18, 0.3, 0.45]
+        .into_iter()
+        .flat_map(|k| [1.0, 2.5, 5.0, 10.0, 20.0, 40.0].map(|m| (k, m)))
+        .collect();
+    let evaluated: Vec<TubeCertificate> =
+        grid.par_iter().map(|&(kappa, mu)| eval(&vec![kappa; n], &vec![mu; n])).collect();
+    for (&(kappa, mu), c) in grid.iter().zip(evaluated) {
+        if score(&c) < score(&best) {
+            best = c;
+            bk = vec![kappa; n];
+            bm = vec![mu; n];
         }
     }
     let joints: Vec<Vec<usize>> = if lim.scalar { vec![(0..n).collect()] } else { (0..n).map(|i| vec![i]).collect() };
@@ -218,7 +226,7 @@ pub fn design_gains(
         let mut improved = false;
         for group in &joints {
             for which in 0..2 {
-                for f in [step, 1.0 / step] {
+                let moved = |f: f64| {
                     let (mut k, mut m) = (bk.clone(), bm.clone());
                     for &i in group {
                         if which == 0 {
@@ -227,12 +235,20 @@ pub fn design_gains(
                             m[i] *= f;
                         }
                     }
-                    let c = eval(&k, &m);
+                    (k, m)
+                };
+                // Up, then down, from the same point; both evaluated at once. When up is taken,
+                // down from there is the point before, which is worse: only one is ever taken, as
+                // one after the other would.
+                let (up, down) = (moved(step), moved(1.0 / step));
+                let (cu, cd) = rayon::join(|| eval(&up.0, &up.1), || eval(&down.0, &down.1));
+                for (c, (k, m)) in [(cu, up), (cd, down)] {
                     if score(&c) < score(&best) {
                         best = c;
                         bk = k;
                         bm = m;
                         improved = true;
+                        break;
                     }
                 }
             }

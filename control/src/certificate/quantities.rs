@@ -118,6 +118,72 @@ pub struct TubeSetup<'a> {
     /// `None`: guaranteed enclosures ([`guaranteed`]). `Some(k)`: an estimate from `k` sampled
     /// states per tube segment ([`sampled`]) — not a proof.
     pub estimate: Option<usize>,
+    /// The oscillations over windows of `h` depend on the trajectory, the nominal model, the span
+    /// and `h`, not on the tube: computed once and shared by the setup's clones (the design's
+    /// tube rounds; `Default` for a new setup).
+    pub oscillations: OscillationCache,
+}
+
+/// A cache of [`oscillations`] shared by clones of a [`TubeSetup`], keyed by what they depend
+/// on — the model, the nominal model and the trajectory (compared by value), the span,
+/// periodicity and `h` — so a clone with another `h` or trajectory recomputes them.
+#[derive(Clone, Debug, Default)]
+pub struct OscillationCache(std::sync::Arc<std::sync::Mutex<Option<OscillationEntry>>>);
+
+#[derive(Clone, Debug)]
+struct OscillationEntry {
+    key: OscillationKey,
+    osc: Oscillation,
+    windows: usize,
+}
+
+/// What the oscillations depend on.
+#[derive(Clone, Debug, PartialEq)]
+struct OscillationKey {
+    model: Model,
+    nominal: Model,
+    traj: Trajectory,
+    span: f64,
+    periodic: bool,
+    hold: f64,
+}
+
+impl OscillationCache {
+    fn key(s: &TubeSetup, span: f64) -> OscillationKey {
+        OscillationKey {
+            model: s.model.clone(),
+            nominal: s.nominal.clone(),
+            traj: s.traj.clone(),
+            span,
+            periodic: s.periodic,
+            hold: s.hold,
+        }
+    }
+
+    /// The cached oscillations and their window count, when they were computed for this setup.
+    fn get(&self, s: &TubeSetup, span: f64) -> Option<(Oscillation, usize)> {
+        let g = self.0.lock().ok()?;
+        let e = g.as_ref()?;
+        let k = &e.key;
+        let same = k.span.to_bits() == span.to_bits()
+            && k.hold.to_bits() == s.hold.to_bits()
+            && k.periodic == s.periodic
+            && k.traj == *s.traj
+            && k.nominal == *s.nominal
+            && k.model == *s.model;
+        same.then(|| (e.osc.clone(), e.windows))
+    }
+
+    fn put(&self, s: &TubeSetup, span: f64, osc: &Oscillation, windows: usize) {
+        if let Ok(mut g) = self.0.lock() {
+            *g = Some(OscillationEntry { key: Self::key(s, span), osc: osc.clone(), windows });
+        }
+    }
+
+    /// The progress ticks [`oscillations`] will give: none when they are cached for this setup.
+    fn ticks(&self, s: &TubeSetup, span: f64) -> usize {
+        if self.get(s, span).is_some() { 0 } else { (span / (2.0 * s.hold)).ceil() as usize }
+    }
 }
 
 /// Why the quantities could not be computed.
@@ -304,16 +370,9 @@ pub fn floor_lower(
         // A point: the affine part vanishes.
         0.0
     } else if n <= VERTEX_JOINTS {
-        let mut worst = 0.0f64;
-        for v in 0..(1usize << n) {
-            let mut xs = IMatrix::from_element(n, n, Interval::ZERO);
-            for (k, a) in ak.iter().enumerate() {
-                let e = Interval::point(if v >> k & 1 == 1 { rho[k] } else { -rho[k] });
-                xs += a.map(|y| y * e);
-            }
-            worst = worst.max(-rmc_enclosure::symmetric_eigen_bounds(&xs).min_lower);
-        }
-        worst
+        // λmin of the affine Σ_k e_k S A_k S is concave: its minimum over the box is at a vertex
+        // (all 2ⁿ, one shared radius; `vertex_min_eigen_lower`).
+        (-rmc_enclosure::vertex_min_eigen_lower(&ak, &rho)).max(0.0)
     } else {
         let r = DMatrix::from_fn(n, n, |i, j| {
             ak.iter()
@@ -627,6 +686,20 @@ fn lipschitz(
 /// `ω_φ, ω_M, ω_C`: the oscillations over windows of h, as the entrywise maxima of the
 /// [`oscillation`]s over the time boxes `[jh, jh + 2h]`, `j < ⌈span/h⌉`, in parallel.
 fn oscillations(s: &TubeSetup, span: f64, th0: &ThetaBox, p: &Progress) -> Result<(Oscillation, usize), QuantityError> {
+    if let Some(r) = s.oscillations.get(s, span) {
+        return Ok(r);
+    }
+    let r = oscillations_of(s, span, th0, p)?;
+    s.oscillations.put(s, span, &r.0, r.1);
+    Ok(r)
+}
+
+fn oscillations_of(
+    s: &TubeSetup,
+    span: f64,
+    th0: &ThetaBox,
+    p: &Progress,
+) -> Result<(Oscillation, usize), QuantityError> {
     let n = s.model.dof();
     let osc_n = (span / s.hold).ceil().max(1.0) as usize;
     let osc = (0..osc_n)
@@ -688,7 +761,7 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     let n = s.model.dof();
     let Common { hull, th0, delta, span, sg } = common(s, segment_s)?;
     let segs = sg.segs;
-    let total = segs + segs.div_ceil(5) + (span / (2.0 * s.hold)).ceil() as usize;
+    let total = segs + segs.div_ceil(5) + s.oscillations.ticks(s, span);
     let progress = Progress::new(s, start, total);
     let hess = floor_hessians(s, sg)?;
     let acc = (0..segs)
@@ -792,7 +865,7 @@ pub fn sampled(s: &TubeSetup, segment_s: f64, k: usize) -> Result<TubeQuantities
     let Common { hull, th0, delta, span, sg } = common(s, segment_s)?;
     let segs = sg.segs;
     let k = k.max(1);
-    let total = segs + (span / (2.0 * s.hold)).ceil() as usize;
+    let total = segs + s.oscillations.ticks(s, span);
     let progress = Progress::new(s, start, total);
     let zero_hess = vec![vec![DMatrix::zeros(n, n); n]; n];
     let pt = |v: &rmc_dynamics::JointVector| -> Vec<Interval> { (0..n).map(|i| Interval::point(v[i])).collect() };

@@ -1041,28 +1041,26 @@ impl Chain<'_> {
 
 /// Why the decrease fails, if it does: the first of a hold too long for the functional
 /// (`c_W` infinite), `λ_1 ≤ 0`, no decay rate, an infinite `V_f`, an inconsistent level.
-fn decrease_reason(lv: &Level, hd: &Hold, hold_s: f64, consistent: bool) -> Option<String> {
+fn decrease_reason(lv: &Level, hd: &Hold, hold_s: f64, consistent: bool, reasons: &mut Reasons) {
     let (kappa, psi, gamma, eta, lambda) = (hd.kappa, hd.psi, lv.gamma, lv.eta, lv.lambda);
     if !lv.cw.is_finite() {
-        Some(format!(
+        reasons.add(|| format!(
             "the hold is too long for these gains: κ = h·λmax(K̄^½ M⁻¹ K̄^½) = {kappa:.3} (h = {:.2} ms) leaves no room for the functional (κ²(1 + ζ)(1 + 1/ξ) = {psi:.3} ≥ 1): lower k_a on the light joints",
             hold_s * 1e3
-        ))
+        ));
     } else if !(lambda > 0.0) {
-        Some(format!(
+        reasons.add(|| format!(
             "no Lyapunov decrease: γ − η = {gamma:.4} − {eta:.4} = {lambda:.4} ≤ 0 (γ: the gains against the couplings A1, A2 and the hold's share of K_a at κ = {kappa:.3}; η: the window terms)"
-        ))
+        ));
     } else if !lv.alpha_ok {
-        Some(format!(
+        reasons.add(|| format!(
             "no decay rate: no α with 0 < α < λ_p = min(γ, γ_W) − e^(αh)η (γ = {gamma:.4}, η = {eta:.4}, h = {:.2} ms)",
             hold_s * 1e3
-        ))
+        ));
     } else if !lv.v_f.is_finite() {
-        Some("no Lyapunov decrease: the ultimate level V_f is not finite".into())
+        reasons.add(|| "no Lyapunov decrease: the ultimate level V_f is not finite".into());
     } else if !consistent {
-        Some("the bounds grow faster than the level they are computed at (no consistent level)".into())
-    } else {
-        None
+        reasons.add(|| "the bounds grow faster than the level they are computed at (no consistent level)".into());
     }
 }
 
@@ -1083,19 +1081,35 @@ fn ultimate_bounds(q: &TubeQuantities, b: &[f64], v_f: f64) -> (f64, f64, Vec<f6
     (b_min, e_bound, e_bound_per_joint, es_bound)
 }
 
+/// The reasons a certificate fails, or what the user should know: formatted only when
+/// `explain` (the search assembles thousands of candidates and only counts them, [`assemble_quiet`]);
+/// otherwise every reason is an empty string, so the count is the same.
+struct Reasons {
+    explain: bool,
+    list: Vec<String>,
+}
+
+impl Reasons {
+    fn add(&mut self, text: impl FnOnce() -> String) {
+        self.list.push(if self.explain { text() } else { String::new() });
+    }
+}
+
 /// §7 tube invariance: the certified set `{V ≤ c'}` reaches `|e_i| ≤ √c' ê_i ≤ r_i`
 /// (`sc ≥ √c'`, the reach rounded up). Pushes a reason per joint that leaves the tube.
-fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Vec<String>) -> bool {
+fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Reasons) -> bool {
     let mut tube_ok = true;
     for i in 0..q.n {
         let reach = mul_up(sc, pc.e_hat[i]);
         if !(reach <= q.r[i]) {
             tube_ok = false;
-            reasons.push(format!(
-                "joint {}: the certified set reaches |e| = {reach:.4} rad, outside the tube of {:.4} rad",
-                i + 1,
-                q.r[i]
-            ));
+            reasons.add(|| {
+                format!(
+                    "joint {}: the certified set reaches |e| = {reach:.4} rad, outside the tube of {:.4} rad",
+                    i + 1,
+                    q.r[i]
+                )
+            });
         }
     }
     tube_ok
@@ -1110,7 +1124,7 @@ fn torque_check(
     mu: &[f64],
     pc: &Pieces,
     sc: f64,
-    reasons: &mut Vec<String>,
+    reasons: &mut Reasons,
 ) -> (DVector<f64>, bool) {
     let n = q.n;
     let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
@@ -1123,17 +1137,19 @@ fn torque_check(
     });
     let mut torque_limits_ok = !pb.rate_limited;
     if pb.rate_limited {
-        reasons.push("a torque-rate limit is configured: the certificate does not cover it".into());
+        reasons.add(|| "a torque-rate limit is configured: the certificate does not cover it".into());
     }
     for i in 0..n {
         if !(peak[i] <= pb.tau_max[i]) {
             torque_limits_ok = false;
-            reasons.push(format!(
-                "joint {}: the law may ask for {:.2} N·m on the certified set, over the {:.2} N·m limit",
-                i + 1,
-                peak[i],
-                pb.tau_max[i]
-            ));
+            reasons.add(|| {
+                format!(
+                    "joint {}: the law may ask for {:.2} N·m on the certified set, over the {:.2} N·m limit",
+                    i + 1,
+                    peak[i],
+                    pb.tau_max[i]
+                )
+            });
         }
     }
     (peak, torque_limits_ok)
@@ -1142,7 +1158,7 @@ fn torque_check(
 /// §7 joint and velocity limits: the tube `[min q_d − r, max q_d + r]` (its ends rounded
 /// outward) within the position limits, and `b̄1 + ē + n_v` (rounded up) below the daemon's
 /// velocity fault threshold. Pushes the reasons.
-fn limits_check(q: &TubeQuantities, pb: &PlantBounds, e_dot: &DVector<f64>, reasons: &mut Vec<String>) -> bool {
+fn limits_check(q: &TubeQuantities, pb: &PlantBounds, e_dot: &DVector<f64>, reasons: &mut Reasons) -> bool {
     let mut limits_ok = true;
     for i in 0..q.n {
         if let Some((lo, hi)) = pb.position_limits.get(i).copied().flatten() {
@@ -1150,20 +1166,24 @@ fn limits_check(q: &TubeQuantities, pb: &PlantBounds, e_dot: &DVector<f64>, reas
             let (low, high) = (sub_down(a, q.r[i]), add_up(z, q.r[i]));
             if !(low >= lo && high <= hi) {
                 limits_ok = false;
-                reasons.push(format!(
-                    "joint {}: the tube [{low:.3}, {high:.3}] rad leaves the position limits [{lo:.3}, {hi:.3}] rad",
-                    i + 1,
-                ));
+                reasons.add(|| {
+                    format!(
+                        "joint {}: the tube [{low:.3}, {high:.3}] rad leaves the position limits [{lo:.3}, {hi:.3}] rad",
+                        i + 1,
+                    )
+                });
             }
         }
         let v = add_up(add_up(q.qd_bar[i], e_dot[i]), pb.n_v[i]);
         if !(v < pb.velocity_fault.get(i).copied().unwrap_or(f64::INFINITY)) {
             limits_ok = false;
-            reasons.push(format!(
-                "joint {}: the velocity may reach {v:.3} rad/s on the certified set, the daemon's fault threshold is {:.3}",
-                i + 1,
-                pb.velocity_fault[i]
-            ));
+            reasons.add(|| {
+                format!(
+                    "joint {}: the velocity may reach {v:.3} rad/s on the certified set, the daemon's fault threshold is {:.3}",
+                    i + 1,
+                    pb.velocity_fault[i]
+                )
+            });
         }
     }
     limits_ok
@@ -1208,6 +1228,33 @@ pub fn assemble(
     w: &Weights,
     start: &Start,
 ) -> TubeCertificate {
+    assemble_explained(q, pb, hold_s, g, w, start, true)
+}
+
+/// [`assemble`] without the text of the reasons: `reasons` holds one empty string per reason
+/// (the count is the same), every number and verdict is the same. For searches that assemble
+/// thousands of candidates and explain only the one they keep (formatting was ~6 % of
+/// `rmcd bound`'s time on the Panda, by perf).
+pub fn assemble_quiet(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    hold_s: f64,
+    g: &DiagGains,
+    w: &Weights,
+    start: &Start,
+) -> TubeCertificate {
+    assemble_explained(q, pb, hold_s, g, w, start, false)
+}
+
+fn assemble_explained(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    hold_s: f64,
+    g: &DiagGains,
+    w: &Weights,
+    start: &Start,
+    explain: bool,
+) -> TubeCertificate {
     let b = &w.b;
     let mhat = m_hat(&q.m_bar);
     let v0 = start_value(start, &mhat, b);
@@ -1221,26 +1268,30 @@ pub fn assemble(
     let decreasing = weights_ok && gains_ok && lv.lambda > 0.0 && lv.alpha_ok && lv.v_f.is_finite();
     // Against the level the last constants were computed for (not a level raised after them).
     let consistent = v0.max(lv.v_f) <= lv.c;
-    let mut reasons: Vec<String> = decrease_reason(&lv, &hd, hold_s, consistent).into_iter().collect();
+    let mut reasons = Reasons { explain, list: Vec::new() };
+    decrease_reason(&lv, &hd, hold_s, consistent, &mut reasons);
     if !weights_ok {
-        reasons.push(format!("a free weight of the proof is not positive and finite (§5): {w:?}"));
+        reasons.add(|| format!("a free weight of the proof is not positive and finite (§5): {w:?}"));
     }
     if !gains_ok {
-        reasons.push(format!("the gains are not those of the law (k_a, μ > 0, k_c ≥ 0, finite; §1): {g:?}"));
+        reasons.add(|| format!("the gains are not those of the law (k_a, μ > 0, k_c ≥ 0, finite; §1): {g:?}"));
     }
     let window_ok = q.h >= hold_s;
     if !window_ok {
-        reasons.push(format!(
-            "the model quantities' oscillations were taken over windows of {:.3} ms, shorter than the hold h = {:.3} ms (§8): recompute them for this loop",
-            q.h * 1e3,
-            hold_s * 1e3
-        ));
+        reasons.add(|| {
+            format!(
+                "the model quantities' oscillations were taken over windows of {:.3} ms, shorter than the hold h = {:.3} ms (§8): recompute them for this loop",
+                q.h * 1e3,
+                hold_s * 1e3
+            )
+        });
     }
     let (b_min, e_bound, e_bound_per_joint, es_bound) = ultimate_bounds(q, b, lv.v_f);
     let sc = sqrt_up(lv.c_p);
     let tube_ok = tube_check(q, &lv.pc, sc, &mut reasons);
     let (peak, torque_limits_ok) = torque_check(q, pb, &g.mu, &lv.pc, sc, &mut reasons);
     let limits_ok = limits_check(q, pb, &lv.pc.e_dot, &mut reasons);
+    let reasons = reasons.list;
     let envelope = envelope(&lv, v0, b, b_min, &mhat, hold_s);
     let Level { c, pc, gamma, eta, beta, lambda, margin, .. } = lv;
     TubeCertificate {
@@ -1562,6 +1613,26 @@ mod tests {
             let (es, e) = ((t * 7.3).sin(), (t * 3.1).cos());
             assert!(es * (b - j) * e <= es.abs() * x * e.abs() + 1e-12);
         }
+    }
+
+    #[test]
+    fn a_quiet_assembly_is_the_explained_one_without_the_text() {
+        // The family has feasible and failing cases (tube, torque, decrease, level).
+        let mut failing = 0;
+        for k in 0..48 {
+            let (q, pb, h, g, w, s) = case(k);
+            let loud = assemble(&q, &pb, h, &g, &w, &s);
+            let quiet = assemble_quiet(&q, &pb, h, &g, &w, &s);
+            assert_eq!(loud.reasons.len(), quiet.reasons.len(), "case {k}");
+            assert!(loud.reasons.iter().all(|r| !r.is_empty()) && quiet.reasons.iter().all(|r| r.is_empty()));
+            failing += usize::from(!loud.reasons.is_empty());
+            assert_eq!(
+                TubeCertificate { reasons: vec![], ..loud },
+                TubeCertificate { reasons: vec![], ..quiet },
+                "case {k}"
+            );
+        }
+        assert!(failing > 0, "no case with a reason");
     }
 
     #[test]
