@@ -4,9 +4,8 @@ use crate::crba::crba;
 use crate::kinematics::joint_transforms;
 use crate::model::{JointMatrix, JointVector, MAX_JOINTS, Model};
 use crate::rnea::bias;
-use crate::spatial::{Force, Motion};
+use crate::spatial::{Motion, SpatialInertia};
 use crate::workspace::Workspace;
-use nalgebra::Matrix6;
 
 /// Forward dynamics by the method the benchmarks find faster: CRBA + Cholesky (median ns per
 /// call, CRBA + Cholesky against ABA, `cargo bench -p rmc-benches --bench dynamics`: UR5
@@ -49,25 +48,24 @@ pub fn forward_dynamics_aba(
         ws.v[i] = v;
         ws.w[i] = v.cross_motion(&vj); // c_i
         let inertia = model.body(i);
-        ws.m6[i] = inertia.to_matrix();
+        ws.ia[i] = SpatialInertia::from_rigid(inertia);
         ws.f[i] = v.cross_force(&inertia.apply(&v)); // pᴬ_i
         v_parent = v;
     }
     for i in (0..n).rev() {
-        let s6 = ws.s[i].to_vector6();
-        let u6 = ws.m6[i] * s6;
-        let d = s6.dot(&u6) + model.armature()[i];
-        let u = tau[i] - ws.s[i].dot(&ws.f[i]);
-        ws.u[i] = Force::from_vector6(&u6);
+        let s = ws.s[i];
+        let u6 = ws.ia[i].apply(&s);
+        let d = s.dot(&u6) + model.armature()[i];
+        let u = tau[i] - s.dot(&ws.f[i]);
+        ws.u[i] = u6;
         ws.d[i] = d;
         ws.uu[i] = u;
         if i > 0 {
-            let ia: Matrix6<f64> = ws.m6[i] - u6 * u6.transpose() / d;
-            let pa = ws.f[i].to_vector6() + ia * ws.w[i].to_vector6() + u6 * (u / d);
-            let x = ws.x[i].to_matrix();
-            let add = x.transpose() * ia * x;
-            ws.m6[i - 1] += add;
-            let fp = ws.x[i].inverse_apply_force(&Force::from_vector6(&pa));
+            let ia = ws.ia[i].downdate(&u6, d);
+            let pa = ws.f[i] + ia.apply(&ws.w[i]) + u6 * (u / d);
+            let add = ia.expressed_in_parent(&ws.x[i]);
+            ws.ia[i - 1] += add;
+            let fp = ws.x[i].inverse_apply_force(&pa);
             ws.f[i - 1] += fp;
         }
     }

@@ -50,7 +50,7 @@ pub use model::{
 };
 pub use regressor::regressor;
 pub use rnea::{Gravity, bias, gravity, modified_rnea, rnea};
-pub use spatial::{Force, Inertia, Mat3, Motion, Transform, Vec3};
+pub use spatial::{Force, Inertia, Mat3, Motion, SpatialInertia, Transform, Vec3};
 pub use uncertainty::{BodyBox, JointBox, ParameterBox, PayloadBox};
 pub use urdf::UrdfOptions;
 pub use workspace::Workspace;

@@ -429,6 +429,135 @@ impl AddAssign for Inertia {
     }
 }
 
+/// `[a]× M`, written out: column `j` is `a × M_·j`.
+#[inline(always)]
+pub fn skew_mul(a: &Vec3, m: &Mat3) -> Mat3 {
+    let mut out = Mat3::zeros();
+    for j in 0..3 {
+        let (x, y, z) = (m[(0, j)], m[(1, j)], m[(2, j)]);
+        out[(0, j)] = a.y * z - a.z * y;
+        out[(1, j)] = a.z * x - a.x * z;
+        out[(2, j)] = a.x * y - a.y * x;
+    }
+    out
+}
+
+/// `M [a]×`, written out: row `i` is `M_i· × a`.
+#[inline(always)]
+fn mul_skew(m: &Mat3, a: &Vec3) -> Mat3 {
+    let mut out = Mat3::zeros();
+    for i in 0..3 {
+        let (x, y, z) = (m[(i, 0)], m[(i, 1)], m[(i, 2)]);
+        out[(i, 0)] = y * a.z - z * a.y;
+        out[(i, 1)] = z * a.x - x * a.z;
+        out[(i, 2)] = x * a.y - y * a.x;
+    }
+    out
+}
+
+/// `Eᵀ A E`, written out.
+#[inline(always)]
+fn congruence(e: &Mat3, a: &Mat3) -> Mat3 {
+    let t = mul_mm(a, e);
+    let mut out = Mat3::zeros();
+    for i in 0..3 {
+        for j in 0..3 {
+            out[(i, j)] = e[(0, i)] * t[(0, j)] + e[(1, i)] * t[(1, j)] + e[(2, i)] * t[(2, j)];
+        }
+    }
+    out
+}
+
+/// A symmetric spatial inertia in block form, `Iᴬ = [[A, B], [Bᵀ, C]]` (`A`, `C` symmetric),
+/// acting on motion vectors: `Iᴬ (ω, v) = (A ω + B v, Bᵀ ω + C v)`. The articulated-body
+/// inertias of ABA are of this form; a rigid body's is `A = Ī`, `B = [h]×`, `C = m 1`.
+/// Kept in 3×3 blocks so that the change of frame costs three congruences and three skew
+/// products instead of two dense 6×6 products.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpatialInertia {
+    /// The angular–angular block `A`.
+    pub a: Mat3,
+    /// The angular–linear block `B`.
+    pub b: Mat3,
+    /// The linear–linear block `C`.
+    pub c: Mat3,
+}
+
+impl SpatialInertia {
+    /// The zero matrix.
+    pub const ZERO: SpatialInertia = SpatialInertia {
+        a: Mat3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        b: Mat3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+        c: Mat3::new(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0),
+    };
+
+    /// A rigid body's: `A = Ī`, `B = [h]×`, `C = m 1`.
+    #[inline]
+    pub fn from_rigid(i: &Inertia) -> SpatialInertia {
+        SpatialInertia { a: i.ibar, b: skew(&i.h), c: Mat3::from_diagonal_element(i.mass) }
+    }
+
+    /// `Iᴬ m = (A ω + B v, Bᵀ ω + C v)`.
+    #[inline]
+    pub fn apply(&self, m: &Motion) -> Force {
+        Force {
+            ang: mul_mv(&self.a, &m.ang) + mul_mv(&self.b, &m.lin),
+            lin: mul_mtv(&self.b, &m.ang) + mul_mv(&self.c, &m.lin),
+        }
+    }
+
+    /// The rank-one downdate `Iᴬ − U Uᵀ / d` (ABA's `Iᵃ = Iᴬ − U D⁻¹ Uᵀ`), `U = (n, f)`:
+    /// `A − n nᵀ/d`, `B − n fᵀ/d`, `C − f fᵀ/d`.
+    #[inline]
+    pub fn downdate(&self, u: &Force, d: f64) -> SpatialInertia {
+        let (n, f) = (&u.ang, &u.lin);
+        let mut out = *self;
+        for j in 0..3 {
+            let (nj, fj) = (n[j] / d, f[j] / d);
+            for i in 0..3 {
+                out.a[(i, j)] -= n[i] * nj;
+                out.b[(i, j)] -= n[i] * fj;
+                out.c[(i, j)] -= f[i] * fj;
+            }
+        }
+        out
+    }
+
+    /// The inertia expressed in the parent frame, `Xᵀ Iᴬ X` with `X = ᴮX_A = [[E, 0], [−E[r]×, E]]`:
+    /// with `A' = EᵀAE`, `B' = EᵀBE`, `C' = EᵀCE`,
+    /// `B'' = B' + [r]× C'`, `A'' = A' + [r]× B'ᵀ − B'' [r]×`, `C'' = C'`
+    /// (`X = diag(E, E) [[1, 0], [−[r]×, 1]]`, and `[r]×ᵀ = −[r]×`).
+    #[inline]
+    pub fn expressed_in_parent(&self, x: &Transform) -> SpatialInertia {
+        let (e, r) = (&x.rot, &x.trans);
+        let a1 = congruence(e, &self.a);
+        let b1 = congruence(e, &self.b);
+        let c1 = congruence(e, &self.c);
+        let b2 = b1 + skew_mul(r, &c1);
+        let a2 = a1 + skew_mul(r, &b1.transpose()) - mul_skew(&b2, r);
+        SpatialInertia { a: a2, b: b2, c: c1 }
+    }
+
+    /// The 6×6 matrix `[[A, B], [Bᵀ, C]]`.
+    pub fn to_matrix(&self) -> Matrix6<f64> {
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&self.a);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&self.b);
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&self.b.transpose());
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&self.c);
+        m
+    }
+}
+
+impl AddAssign for SpatialInertia {
+    #[inline]
+    fn add_assign(&mut self, o: SpatialInertia) {
+        self.a += o.a;
+        self.b += o.b;
+        self.c += o.c;
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -471,6 +600,29 @@ mod tests {
         let m = Motion::new(Vec3::new(1.0, 2.0, -0.5), Vec3::new(-0.3, 0.7, 0.2));
         assert!((i.apply(&m).to_vector6() - i.to_matrix() * m.to_vector6()).norm() < 1e-12);
         assert!((Inertia::from_parameters(&i.to_parameters()).to_matrix() - i.to_matrix()).norm() < 1e-15);
+    }
+
+    #[test]
+    fn the_block_spatial_inertia_matches_its_6x6_matrix() {
+        let x = x();
+        let i = Inertia::from_com(
+            2.5,
+            &Vec3::new(0.1, 0.05, -0.2),
+            &Mat3::new(0.3, 0.01, 0.0, 0.01, 0.2, 0.02, 0.0, 0.02, 0.25),
+        );
+        let si = SpatialInertia::from_rigid(&i);
+        assert!((si.to_matrix() - i.to_matrix()).norm() < 1e-15);
+        let u = Force::new(Vec3::new(0.4, -1.0, 2.0), Vec3::new(3.0, 0.5, -0.1));
+        let ia = si.downdate(&u, 7.0);
+        let dense = i.to_matrix() - u.to_vector6() * u.to_vector6().transpose() / 7.0;
+        assert!((ia.to_matrix() - dense).norm() < 1e-14);
+        let m = Motion::new(Vec3::new(1.0, 2.0, -0.5), Vec3::new(-0.3, 0.7, 0.2));
+        assert!((ia.apply(&m).to_vector6() - dense * m.to_vector6()).norm() < 1e-13);
+        let xm = x.to_matrix();
+        let expect = xm.transpose() * dense * xm;
+        assert!((ia.expressed_in_parent(&x).to_matrix() - expect).norm() < 1e-12 * expect.norm());
+        // A rigid body's agrees with the rigid change of frame.
+        assert!((si.expressed_in_parent(&x).to_matrix() - i.expressed_in_parent(&x).to_matrix()).norm() < 1e-12);
     }
 
     #[test]

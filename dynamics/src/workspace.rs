@@ -1,8 +1,7 @@
 //! Scratch buffers for the algorithms: allocated once, reused by every call.
 
 use crate::model::{JointMatrix, MAX_JOINTS};
-use crate::spatial::{Force, Inertia, Motion, Transform};
-use nalgebra::Matrix6;
+use crate::spatial::{Force, Inertia, Mat3, Motion, SpatialInertia, Transform, Vec3};
 
 /// Per-call scratch space for every algorithm of this crate, sized for [`MAX_JOINTS`].
 /// One workspace serves any model; create it once (about 20 KiB) and keep it, so the calls
@@ -19,8 +18,11 @@ pub struct Workspace {
     pub(crate) a: [Motion; MAX_JOINTS],
     pub(crate) f: [Force; MAX_JOINTS],
     pub(crate) ic: [Inertia; MAX_JOINTS],
-    pub(crate) m6: [Matrix6<f64>; MAX_JOINTS],
-    pub(crate) b6: [Matrix6<f64>; MAX_JOINTS],
+    /// ABA's articulated-body inertias `Iᴬ_i`.
+    pub(crate) ia: [SpatialInertia; MAX_JOINTS],
+    /// The Coriolis matrix's composite body terms: the block `B₁₁` and the force `f`.
+    pub(crate) b11: [Mat3; MAX_JOINTS],
+    pub(crate) bf: [Vec3; MAX_JOINTS],
     pub(crate) u: [Force; MAX_JOINTS],
     pub(crate) d: [f64; MAX_JOINTS],
     pub(crate) uu: [f64; MAX_JOINTS],
@@ -47,8 +49,9 @@ impl Workspace {
             a: [Motion::zero(); MAX_JOINTS],
             f: [Force::zero(); MAX_JOINTS],
             ic: [Inertia::zero(); MAX_JOINTS],
-            m6: [Matrix6::zeros(); MAX_JOINTS],
-            b6: [Matrix6::zeros(); MAX_JOINTS],
+            ia: [SpatialInertia::ZERO; MAX_JOINTS],
+            b11: [Mat3::zeros(); MAX_JOINTS],
+            bf: [Vec3::zeros(); MAX_JOINTS],
             u: [Force::zero(); MAX_JOINTS],
             d: [0.0; MAX_JOINTS],
             uu: [0.0; MAX_JOINTS],
