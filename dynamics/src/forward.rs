@@ -7,12 +7,11 @@ use crate::rnea::bias;
 use crate::spatial::{Motion, SpatialInertia};
 use crate::workspace::Workspace;
 
-/// Forward dynamics by the method the benchmarks find faster: CRBA + Cholesky (median ns per
-/// call, CRBA + Cholesky against ABA, `cargo bench -p rmc-benches --bench dynamics`: UR5
-/// 661/898, Panda 770/1064, the 2-link arm a tie at 236/234; `rmc-bench`'s scaling table has
-/// it faster on every synthetic chain up to 16 joints, 2215/2587 ns there). Should the
-/// factorisation fail (`M` not positive definite, which no physically consistent model gives),
-/// the answer comes from ABA.
+/// Forward dynamics by the method the benchmarks find faster: ABA with block articulated
+/// inertias (median ns per call, ABA against CRBA + Cholesky, `benches/dynamics_vs_pinocchio.sh`
+/// on 2026-12-23: 2-link 287/313, UR5 848/891, Panda 998/1055; before the block form, ABA was
+/// the slower, 425/362 on the 2-link arm). A singular `M` (no physically consistent model
+/// gives one) divides by zero in both methods: the answer is then not finite.
 #[inline]
 pub fn forward_dynamics(
     model: &Model,
@@ -21,10 +20,7 @@ pub fn forward_dynamics(
     qd: &JointVector,
     tau: &JointVector,
 ) -> JointVector {
-    match try_forward_dynamics_cholesky(model, ws, q, qd, tau) {
-        Some(qdd) => qdd,
-        None => forward_dynamics_aba(model, ws, q, qd, tau),
-    }
+    forward_dynamics_aba(model, ws, q, qd, tau)
 }
 
 /// Articulated-body algorithm (Featherstone table 7.1), serial chain, 1-DOF joints:
@@ -82,7 +78,7 @@ pub fn forward_dynamics_aba(
 
 /// Forward dynamics by CRBA and an in-place Cholesky factorisation `M = L Lᵀ`:
 /// `q̈ = L⁻ᵀ L⁻¹ (τ − b)`, `b = C q̇ + G` from RNEA with `q̈ = 0`. (Not a number where `M` is
-/// not positive definite; [`forward_dynamics`] falls back to ABA there.)
+/// not positive definite.)
 pub fn forward_dynamics_cholesky(
     model: &Model,
     ws: &mut Workspace,
@@ -90,24 +86,13 @@ pub fn forward_dynamics_cholesky(
     qd: &JointVector,
     tau: &JointVector,
 ) -> JointVector {
-    try_forward_dynamics_cholesky(model, ws, q, qd, tau).unwrap_or_else(|| JointVector::repeat(f64::NAN))
-}
-
-/// [`forward_dynamics_cholesky`], `None` where `M` is not positive definite.
-fn try_forward_dynamics_cholesky(
-    model: &Model,
-    ws: &mut Workspace,
-    q: &JointVector,
-    qd: &JointVector,
-    tau: &JointVector,
-) -> Option<JointVector> {
     let mut m = ws.mm;
     crba(model, ws, q, &mut m);
     let b = bias(model, ws, q, qd);
     let mut rhs = tau - b;
     let ok = cholesky_solve_in_place(&mut m, model.dof(), &mut rhs);
     ws.mm = m;
-    ok.then_some(rhs)
+    if ok { rhs } else { JointVector::repeat(f64::NAN) }
 }
 
 /// Solves `A x = b` for symmetric positive-definite `A` (top-left n×n block), overwriting the

@@ -7,7 +7,8 @@ use rand_chacha::ChaCha8Rng;
 use rmc_config::{MissPolicy, Scenario};
 use rmc_dynamics::forward::{cholesky_factor_in_place, cholesky_solve_factored};
 use rmc_dynamics::{
-    JointMatrix, JointVector, Model, ModelError, Workspace, bias, crba, forward_dynamics, joint_vector,
+    JointMatrix, JointVector, Model, ModelError, Workspace, bias, crba, forward_dynamics, forward_dynamics_cholesky,
+    joint_vector,
 };
 
 /// Why a plant could not be made from a scenario.
@@ -224,14 +225,26 @@ impl Plant {
         self.prepared = true;
     }
 
-    fn accel(&mut self, t: f64, q: &JointVector, qd: &JointVector, tau: &JointVector) -> JointVector {
+    /// `q̈ = M⁻¹ (τ − T_u − b)`: by ABA ([`forward_dynamics`], the faster), or for the
+    /// period's first stage by CRBA + Cholesky, the method of [`Plant::prepare`] (so that a
+    /// prepared stage and an unprepared one agree bit for bit; ABA where `M` is not positive
+    /// definite).
+    fn accel(&mut self, t: f64, q: &JointVector, qd: &JointVector, tau: &JointVector, first: bool) -> JointVector {
         let tu = self.truth.friction.torque(qd) + self.disturbance.at(t);
-        forward_dynamics(&self.truth.model, &mut self.ws, q, qd, &(tau - tu))
+        let rhs = tau - tu;
+        if first {
+            let a = forward_dynamics_cholesky(&self.truth.model, &mut self.ws, q, qd, &rhs);
+            if a.iter().all(|x| x.is_finite()) {
+                return a;
+            }
+        }
+        forward_dynamics(&self.truth.model, &mut self.ws, q, qd, &rhs)
     }
 
     /// One RK4 step of `h`; `first`: the period's first, whose first stage is prepared.
     fn rk4(&mut self, tau: &JointVector, h: f64, first: bool) {
         let (q0, v0, t0) = (self.q, self.qd, self.t);
+        let period_start = first;
         #[cfg(test)]
         let first = first && !self.reference_stage1;
         let a1 = if first && self.stage1.l_ok {
@@ -241,14 +254,14 @@ impl Plant {
             cholesky_solve_factored(&st.l, self.truth.model.dof(), &mut rhs);
             rhs
         } else {
-            self.accel(t0, &q0, &v0, tau)
+            self.accel(t0, &q0, &v0, tau, period_start)
         };
         let (q2, v2) = (q0 + v0 * (h / 2.0), v0 + a1 * (h / 2.0));
-        let a2 = self.accel(t0 + h / 2.0, &q2, &v2, tau);
+        let a2 = self.accel(t0 + h / 2.0, &q2, &v2, tau, false);
         let (q3, v3) = (q0 + v2 * (h / 2.0), v0 + a2 * (h / 2.0));
-        let a3 = self.accel(t0 + h / 2.0, &q3, &v3, tau);
+        let a3 = self.accel(t0 + h / 2.0, &q3, &v3, tau, false);
         let (q4, v4) = (q0 + v3 * h, v0 + a3 * h);
-        let a4 = self.accel(t0 + h, &q4, &v4, tau);
+        let a4 = self.accel(t0 + h, &q4, &v4, tau, false);
         self.q = q0 + (v0 + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
         self.qd = v0 + (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
         self.t = t0 + h;
