@@ -99,12 +99,7 @@ mod tests {
     #[test]
     fn the_closed_form_body_term_is_the_6x6_one() {
         let x = Transform::from_pose(&rpy(0.3, -0.2, 1.1), &Vec3::new(0.1, -0.4, 0.25));
-        let inertia = Inertia::from_com(
-            2.5,
-            &Vec3::new(0.1, 0.05, -0.2),
-            &Mat3::new(0.3, 0.01, 0.0, 0.01, 0.2, 0.02, 0.0, 0.02, 0.25),
-        )
-        .expressed_in_parent(&x);
+        let inertia = crate::spatial::tests::body().expressed_in_parent(&x);
         let v = Motion::new(Vec3::new(0.2, -1.0, 0.4), Vec3::new(1.5, 0.1, -0.7));
         let p: Matrix6<f64> = v.cross_force_matrix() * inertia.to_matrix();
         let dense = (p + p.transpose() + inertia.apply(&v).cross_bar_matrix()) * 0.5;

@@ -559,11 +559,20 @@ impl AddAssign for SpatialInertia {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn x() -> Transform {
         Transform::from_pose(&rpy(0.3, -0.2, 1.1), &Vec3::new(0.1, -0.4, 0.25))
+    }
+
+    /// A body with an off-origin centre of mass and a full inertia tensor.
+    pub(crate) fn body() -> Inertia {
+        Inertia::from_com(
+            2.5,
+            &Vec3::new(0.1, 0.05, -0.2),
+            &Mat3::new(0.3, 0.01, 0.0, 0.01, 0.2, 0.02, 0.0, 0.02, 0.25),
+        )
     }
 
     #[test]
@@ -588,11 +597,7 @@ mod tests {
     #[test]
     fn inertia_change_of_frame_is_a_congruence() {
         let x = x();
-        let i = Inertia::from_com(
-            2.5,
-            &Vec3::new(0.1, 0.05, -0.2),
-            &Mat3::new(0.3, 0.01, 0.0, 0.01, 0.2, 0.02, 0.0, 0.02, 0.25),
-        );
+        let i = body();
         let ia = i.expressed_in_parent(&x);
         let xm = x.to_matrix();
         let expect = xm.transpose() * i.to_matrix() * xm;
@@ -605,11 +610,7 @@ mod tests {
     #[test]
     fn the_block_spatial_inertia_matches_its_6x6_matrix() {
         let x = x();
-        let i = Inertia::from_com(
-            2.5,
-            &Vec3::new(0.1, 0.05, -0.2),
-            &Mat3::new(0.3, 0.01, 0.0, 0.01, 0.2, 0.02, 0.0, 0.02, 0.25),
-        );
+        let i = body();
         let si = SpatialInertia::from_rigid(&i);
         assert!((si.to_matrix() - i.to_matrix()).norm() < 1e-15);
         let u = Force::new(Vec3::new(0.4, -1.0, 2.0), Vec3::new(3.0, 0.5, -0.1));
