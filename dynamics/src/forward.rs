@@ -9,9 +9,10 @@ use crate::workspace::Workspace;
 
 /// Forward dynamics by the method the benchmarks find faster: ABA with block articulated
 /// inertias (median ns per call, ABA against CRBA + Cholesky, `benches/dynamics_vs_pinocchio.sh`
-/// on 2026-12-23: 2-link 287/313, UR5 848/891, Panda 998/1055; before the block form, ABA was
-/// the slower, 425/362 on the 2-link arm). A singular `M` (no physically consistent model
-/// gives one) divides by zero in both methods: the answer is then not finite.
+/// on 2026-12-23: 2-link 287/313, UR5 848/891, Panda 998/1055; with dense 6×6 products, in
+/// the same session, ABA was the slower on the UR5 and the Panda, 1196/895 and 1383/1064). A
+/// singular `M` (no physically consistent model gives one) divides by zero in both methods: the
+/// answer is then not finite.
 #[inline]
 pub fn forward_dynamics(
     model: &Model,
