@@ -70,6 +70,13 @@ fn main() -> anyhow::Result<()> {
     println!("torque_peak {:?} tau_max {:?} a_lim {:?}", c.torque_peak, pb.tau_max, c.a_lim);
     println!("v_f {} v0 {} q_margin {}", c.envelope.v_f, c.envelope.v0, c.q_margin);
     println!("reasons {:#?}", c.reasons);
+    // The same weights with the other treatment of the held feedforward's window (4.8).
+    let w2 = rmc_control::certificate::tube::Weights { ff_current: !c.weights.ff_current, ..c.weights.clone() };
+    let c2 = rmc_control::certificate::tube::assemble(&q, &pb, hold, &g, &w2, &se.start(&g.mu));
+    println!(
+        "ff_current = {}: gamma {} eta {} lambda {} q_margin {} e_bound {} feasible {} reasons {:?}",
+        w2.ff_current, c2.gamma, c2.eta, c2.lambda, c2.q_margin, c2.e_bound, c2.feasible, c2.reasons
+    );
     let lim =
         Limits { k_a_max: s.design_max[0].clone(), mu_max: s.design_max[2].clone(), k_c: k_c.clone(), scalar: false };
     let d = design::design_gains(&q, &pb, hold, &se, &lim);

@@ -84,7 +84,7 @@ pub fn best_weights(
     // p[7]: the share of a joint's stabilizing own stiffness (lo_i > 0 of `l_id_diag`) added to
     // b_i, where the cross term (3.1s) takes it with its sign.
     // p[8], p[9]: z2, ζ' of the absorbed feedforward (4.7)–(5.8), when `absorb`.
-    let make = |p: [f64; 10], absorb: bool| Weights {
+    let make = |p: [f64; 10], (absorb, current): (bool, bool)| Weights {
         b: (0..n).map(|i| (p[0] * g.k_a[i] * g.mu[i] + p[7] * q.l_id_diag[i].0.max(0.0)).max(1e-9)).collect(),
         d_a: (0..n).map(|i| (p[1] * g.k_a[i]).max(1e-12)).collect(),
         d_g: (0..n).map(|i| (p[2] * g.k_a[i]).max(1e-12)).collect(),
@@ -93,20 +93,24 @@ pub fn best_weights(
         xi: p[5],
         ell_split: [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])],
         ff_absorb: absorb.then_some((p[8], p[9])),
+        ff_current: current,
     };
     // The search only counts the reasons; the kept certificate is explained at the end.
-    let eval = |p: [f64; 10], absorb: bool| tube::assemble_quiet(q, pb, hold, g, &make(p, absorb), &start);
-    // Each treatment of the held feedforward (ā in ℓ0, or absorbed): a grid, then coordinate
-    // refinement on the log scale; the better certificate of the two.
-    let search = |absorb: bool| {
+    let eval = |p: [f64; 10], t: (bool, bool)| tube::assemble_quiet(q, pb, hold, g, &make(p, t), &start);
+    // Each treatment of the held feedforward (ā in ℓ0, or absorbed; over the window, or at the
+    // current state): a grid, then coordinate refinement on the log scale; the best certificate
+    // of the four. At the current state `D_g` (p[2]) is unused: not searched.
+    let search = |t: (bool, bool)| {
+        let (absorb, current) = t;
         let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
-        let mut best = eval(best_p, absorb);
+        let mut best = eval(best_p, t);
+        let tgs: &[f64] = if current { &[0.2] } else { &[0.05, 0.2] };
         for beta in [0.5, 1.0, 1.8] {
             for ta in [0.15, 0.4] {
-                for tg in [0.05, 0.2] {
+                for &tg in tgs {
                     for z0 in [1.5, 3.0, 6.0] {
                         let p = [beta, ta, tg, z0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
-                        let c = eval(p, absorb);
+                        let c = eval(p, t);
                         if score(&c) < score(&best) {
                             best = c;
                             best_p = p;
@@ -119,14 +123,14 @@ pub fn best_weights(
         let mut step = 1.5f64;
         for _ in 0..6 {
             let mut improved = false;
-            for k in 0..dims {
+            for k in (0..dims).filter(|k| !(current && *k == 2)) {
                 for f in [step, 1.0 / step] {
                     let mut p = best_p;
                     p[k] *= f;
                     if (k == 1 || k == 2) && p[k] >= 1.9 {
                         continue; // D_a + D_g must leave room in K_a − ½(D_a + D_g)
                     }
-                    let c = eval(p, absorb);
+                    let c = eval(p, t);
                     if score(&c) < score(&best) {
                         best = c;
                         best_p = p;
@@ -138,12 +142,15 @@ pub fn best_weights(
                 step = step.sqrt();
             }
         }
-        (best, best_p)
+        (best, best_p, t)
     };
-    // The two treatments are independent searches: one per core.
-    let (a, b) = rayon::join(|| search(false), || search(true));
-    let (p, absorb) = if score(&b.0) < score(&a.0) { (b.1, true) } else { (a.1, false) };
-    tube::assemble(q, pb, hold, g, &make(p, absorb), &start)
+    // The treatments are independent searches, in parallel; ties go to the earlier one.
+    let ((a, b), (c, d)) = rayon::join(
+        || rayon::join(|| search((false, false)), || search((true, false))),
+        || rayon::join(|| search((false, true)), || search((true, true))),
+    );
+    let best = [a, b, c, d].into_iter().reduce(|x, y| if score(&y.0) < score(&x.0) { y } else { x }).expect("four");
+    tube::assemble(q, pb, hold, g, &make(best.1, best.2), &start)
 }
 
 /// The gains `k_a,i = κ_i m_i / h` (`m_i = 1/N̄_ii`), `μ_i`, with the limits.

@@ -146,6 +146,10 @@ pub struct Weights {
     /// functional (DERIVATION.md (4.7)–(5.8)) instead of bounded with `ā`; `None`: the bound
     /// `M̄0Λhā` of (4.4).
     pub ff_absorb: Option<(f64, f64)>,
+    /// `true`: the held feedforward's state-dependent error at the current state (DERIVATION.md
+    /// (4.8): into `A1`, `A2` and `ℓ0` with `ā`; no window term, `η = 0`, `D_g` unused); `false`:
+    /// over the window of `h` (the window hypothesis, `g_ℓ`, `η`).
+    pub ff_current: bool,
 }
 
 impl Weights {
@@ -591,7 +595,8 @@ fn k_bar(q: &TubeQuantities, pb: &PlantBounds, g: &DiagGains) -> (Vec<f64>, f64)
     ((0..q.n).map(|i| add_up(g.k_a[i], mul_up(rho_t2, g.k_c[i]))).collect(), rho_t2)
 }
 
-fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64, absorb: bool) -> Pieces {
+fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64, ff: FfTreatment) -> Pieces {
+    let absorb = ff.absorb;
     let n = q.n;
     let (mu, f1) = (&g.mu, &pb.f1);
     let sc = sqrt_up(c);
@@ -691,7 +696,71 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     } else {
         DVector::from_fn(n, |i, _| add_up(l0_rest[i], mul_up(row_up(&m0_l, i, |k| a_bar[k]), h)))
     };
+    if !ff.current {
+        return Pieces { a0, a1, a1_rest, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim };
+    }
+    // (4.8) The held feedforward at the current state: every window state of (4.4)/(4.7) written
+    // as the state at t less its change over [t_k, t] (|ė_k| ≤ |ė| + hā, |e_k − e| ≤ h|ė| + ½h²ā,
+    // |ė| ≤ |e_s| + Λ|e|): no window term (g_ℓ = 0, so η = 0), F_ė joins A2, F_ėΛ + F_e joins A1,
+    // and H_a ā joins ℓ0 — ā the bound of (4.5) just formed (from the window form, valid on the
+    // certified set whichever form V̇ uses).
+    let HeldAtCurrent { f_edot, f_e, h_a } = held_ff_at_current_state(q, mu, h, absorb);
+    let a2 = a2.zip_map(&f_edot, add_up);
+    let a2_v = a2_v.zip_map(&f_edot, add_up);
+    let a1_rest = DMatrix::from_fn(n, n, |i, j| sum_up([a1_rest[(i, j)], mul_up(f_edot[(i, j)], mu[j]), f_e[(i, j)]]));
+    let a1 = q.l_id.zip_map(&a1_rest, add_up);
+    let l_mat = DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
+    let l0 = DVector::from_fn(n, |i, _| add_up(l0[i], row_up(&h_a, i, |k| a_bar[k])));
+    let g_l = DVector::zeros(n);
     Pieces { a0, a1, a1_rest, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
+}
+
+/// The coefficients of (4.8), rounded up: the state-dependent part of the held feedforward's
+/// error at the current state, `|ε_ff − ε_ff,const| ≤ F_ė|ė(t)| + F_e|e(t)| + H_a ā` with
+/// `F_ė = ω_MΛ + C̄0Λh + ω_CΛh (+ M̄0Λ²h absorbed)`, `F_e = ω_CΛ`,
+/// `H_a = ω_MΛh + (C̄0Λ + ω_CΛ)h²/2 (+ M̄0Λ²h²/2 absorbed)` — beside the constant part
+/// `ε0' = ω_φ + M̄0Λn_v + C̄0Λn_q` and, not absorbed, `M̄0Λhā`; absorbed, less `M0(t)Λz`.
+struct HeldAtCurrent {
+    f_edot: DMatrix<f64>,
+    f_e: DMatrix<f64>,
+    h_a: DMatrix<f64>,
+}
+
+fn held_ff_at_current_state(q: &TubeQuantities, mu: &[f64], h: f64, absorb: bool) -> HeldAtCurrent {
+    let n = q.n;
+    let hh = mul_up(0.5, mul_up(h, h));
+    let m0_l = cols_up(&q.m0_bar, mu);
+    let f_edot = DMatrix::from_fn(n, n, |i, j| {
+        let m = mu[j];
+        let held = if absorb { mul_up(mul_up(m0_l[(i, j)], m), h) } else { 0.0 };
+        sum_up([
+            mul_up(q.omega_m[(i, j)], m),
+            mul_up(mul_up(q.c0_bar[(i, j)], m), h),
+            mul_up(mul_up(q.omega_c[(i, j)], m), h),
+            held,
+        ])
+    });
+    let f_e = DMatrix::from_fn(n, n, |i, j| mul_up(q.omega_c[(i, j)], mu[j]));
+    let h_a = DMatrix::from_fn(n, n, |i, j| {
+        let m = mu[j];
+        let held = if absorb { mul_up(mul_up(m0_l[(i, j)], m), hh) } else { 0.0 };
+        sum_up([
+            mul_up(mul_up(q.omega_m[(i, j)], m), h),
+            mul_up(mul_up(q.c0_bar[(i, j)], m), hh),
+            mul_up(mul_up(q.omega_c[(i, j)], m), hh),
+            held,
+        ])
+    });
+    HeldAtCurrent { f_edot, f_e, h_a }
+}
+
+/// How the held feedforward's error `ε_ff` (4.2) enters: `absorb` its `M0(t)Λz` into the
+/// functional (4.7) or bound it with `ā` (4.4); `current`: its state-dependent rest at the
+/// current state (4.8), or over the window (Razumikhin, `g_ℓ`).
+#[derive(Clone, Copy, Debug)]
+struct FfTreatment {
+    absorb: bool,
+    current: bool,
 }
 
 /// `λ_min(S Q S)` with `S = diag(Q)^(−½)`: how far a symmetric matrix is from positive
@@ -910,7 +979,9 @@ fn q_tilde(q: &TubeQuantities, pc: &Pieces, g: &DiagGains, w: &Weights, damp: f6
                     Some((z2, _)) => p(hd.d_f[i]) / p(2.0 * z2),
                     None => Interval::ZERO,
                 };
-                p(g.k_a[i]) - p(damp) * p(pc.k_bar[i]) - (p(w.d_a[i]) + p(w.d_g[i])).mul_f(0.5) - ff - a2s
+                // (4.8): no window term, no Young step for it, no D_g.
+                let d_g = if w.ff_current { Interval::ZERO } else { p(w.d_g[i]) };
+                p(g.k_a[i]) - p(damp) * p(pc.k_bar[i]) - (p(w.d_a[i]) + d_g).mul_f(0.5) - ff - a2s
             } else {
                 -a2s
             }
@@ -954,7 +1025,7 @@ impl Chain<'_> {
         let p = Interval::point;
         let (z0, zeta, xi) = (w.z0, w.zeta, w.xi);
         let c_p = (c * (1.0 + 1e-6)).max(c.next_up());
-        let pc = pieces(q, pb, hold_s, g, &w.b, c_p, w.ff_absorb.is_some());
+        let pc = pieces(q, pb, hold_s, g, &w.b, c_p, FfTreatment { absorb: w.ff_absorb.is_some(), current: w.ff_current });
         // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
         let (z2, zp_inv) =
             w.ff_absorb.map_or((Interval::ZERO, Interval::ZERO), |(z2, zp)| (p(z2), Interval::ONE / p(zp)));
@@ -1397,6 +1468,7 @@ mod tests {
             xi: 1.0,
             ell_split: [0.25, 0.25, 0.5],
             ff_absorb: None,
+            ff_current: false,
         }
     }
 
@@ -1498,6 +1570,7 @@ mod tests {
             xi: r.range(0.3, 3.0),
             ell_split: [r.range(0.1, 0.5), r.range(0.1, 0.5), r.range(0.1, 0.6)],
             ff_absorb: if r.unit() < 0.5 { Some((r.range(0.5, 5.0), r.range(1.0, 10.0))) } else { None },
+            ff_current: false,
         };
         let start = if r.unit() < 0.5 {
             at_rest(n)
@@ -1577,6 +1650,27 @@ mod tests {
         let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
         assert!(c.feasible, "{:?}", c.reasons);
         assert!(c.consistent && c.window_ok && c.envelope.covered);
+    }
+
+    /// (4.8): the held feedforward at the current state leaves no window term (`η = 0`, no
+    /// `D_g` in `Q̃`); its couplings and constant are the window form's plus the current-state
+    /// coefficients (never less), and on the fixture, whose window terms are a real share of
+    /// the decay, it certifies a smaller bound.
+    #[test]
+    fn the_feedforward_at_the_current_state_has_no_window_term() {
+        let (mut q, pb, g) = (quantities(2, H), plant(2), gains(2, 20.0, 0.0, 5.0));
+        q.omega_m = DMatrix::from_element(2, 2, 0.1);
+        q.omega_c = DMatrix::from_element(2, 2, 0.1);
+        let window = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
+        let current = assemble(&q, &pb, H, &g, &Weights { ff_current: true, ..weights(&g) }, &at_rest(2));
+        assert!(window.eta > 0.05 * window.gamma, "η {} γ {}", window.eta, window.gamma);
+        assert_eq!(current.eta, 0.0);
+        for (c, w) in [(&current.a1, &window.a1), (&current.a2, &window.a2)] {
+            assert!(c.iter().zip(w.iter()).all(|(c, w)| c >= w) && c != w);
+        }
+        assert!(current.l0.iter().zip(&window.l0).all(|(c, w)| c > w));
+        assert!(current.feasible && window.feasible, "{:?} {:?}", current.reasons, window.reasons);
+        assert!(current.e_bound < window.e_bound, "{} vs {}", current.e_bound, window.e_bound);
     }
 
     /// (3.1s): a joint's own stiffness `∂ID_i/∂q_i ∈ [lo, hi]` meets `b_i` with its sign in the
@@ -1708,7 +1802,7 @@ mod tests {
         assert!(c.envelope.v0 > c.envelope.v_f && c.c_level == c.envelope.v0);
         // Accepted only with max(V̄0, V_f) ≤ c, no slack above it.
         assert!(c.envelope.v0.max(c.envelope.v_f) <= c.c_level);
-        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6), false);
+        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6), FfTreatment { absorb: false, current: false });
         for i in 0..2 {
             assert!(above.a_bar[i] < above.a_lim[i], "the law-based ā is the one that binds");
             assert!(c.a_bar[i] >= above.a_bar[i], "ā = {} below ā(c') = {}", c.a_bar[i], above.a_bar[i]);
@@ -1829,8 +1923,8 @@ mod tests {
         let old = assemble(&q, &pb, H, &g, &w, &at_rest(1));
         assert!(!old.consistent, "the fixture of a_level_that_never_settles_is_not_consistent");
         w.ff_absorb = Some((3.0, 4.0));
-        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, true);
-        let pc0 = pieces(&q, &pb, H, &g, &w.b, 1e-3, false);
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, FfTreatment { absorb: true, current: false });
+        let pc0 = pieces(&q, &pb, H, &g, &w.b, 1e-3, FfTreatment { absorb: false, current: false });
         assert!(pc.l0[0] < pc0.l0[0] && pc.g_l[0] > pc0.g_l[0]);
         let hd = hold(&q, &pb, H, &g, &w);
         let mut w0 = w.clone();
@@ -1838,6 +1932,49 @@ mod tests {
         assert!(hd.psi > hold(&q, &pb, H, &g, &w0).psi && hd.d_f[0] > 0.0);
         let new = assemble(&q, &pb, H, &g, &w, &at_rest(1));
         assert!(new.l0[0] < old.l0[0], "{} vs {}", new.l0[0], old.l0[0]);
+    }
+
+    /// (4.8) on closed-form signals: one joint with `M0(t) = 2 + ½ sin 3t`, `C0(t) = 0.7 cos 2t`
+    /// along the trajectory and an error `e(t) = a sin(ωt + 0.3)` (so `|ë| ≤ aω² =: ā`); at
+    /// every sample time `t_k` and every `t ∈ [t_k, t_k + h]`, the state-dependent part of the
+    /// held feedforward's error, `−[M0(t_k)Λė_k − M0(t)Λė(t)] − [C0(t_k)Λe_k − C0(t)Λe(t)]`
+    /// (absorbed: less `M0(t)Λz`, `z = e_s(t) − e_s,k`), lies within the current-state bound
+    /// `F_ė|ė(t)| + F_e|e(t)| + H_a ā` (not absorbed: plus `M̄0Λhā`), which comes within 2× of it
+    /// somewhere (measured: 0.998 and 0.872 of it).
+    #[test]
+    fn the_held_feedforward_at_the_current_state_bounds_its_error() {
+        let (h, mu, a, w) = (1.2e-3, 5.0, 0.05, 40.0);
+        let m0 = |t: f64| 2.0 + 0.5 * (3.0 * t).sin();
+        let c0 = |t: f64| 0.7 * (2.0 * t).cos();
+        let e = |t: f64| a * (w * t + 0.3).sin();
+        let ed = |t: f64| a * w * (w * t + 0.3).cos();
+        let a_bar = a * w * w;
+        let mut q = quantities(1, h);
+        // Suprema and oscillations over windows of h (|d/dt M0| ≤ 1.5, |d/dt C0| ≤ 1.4).
+        q.m0_bar = DMatrix::from_element(1, 1, 2.5);
+        q.c0_bar = DMatrix::from_element(1, 1, 0.7);
+        q.omega_m = DMatrix::from_element(1, 1, 1.5 * h);
+        q.omega_c = DMatrix::from_element(1, 1, 1.4 * h);
+        for absorb in [false, true] {
+            let hc = held_ff_at_current_state(&q, &[mu], h, absorb);
+            let mut worst = 0.0f64;
+            for k in 0..4000 {
+                let tk = k as f64 * 0.37e-3;
+                for frac in [0.0, 0.2, 0.5, 0.8, 1.0] {
+                    let t = tk + frac * h;
+                    let mut s = -(m0(tk) * mu * ed(tk) - m0(t) * mu * ed(t)) - (c0(tk) * mu * e(tk) - c0(t) * mu * e(t));
+                    if absorb {
+                        s -= m0(t) * mu * ((ed(t) + mu * e(t)) - (ed(tk) + mu * e(tk)));
+                    }
+                    let held = if absorb { 0.0 } else { 2.5 * mu * h * a_bar };
+                    let bound = held + hc.f_edot[(0, 0)] * ed(t).abs() + hc.f_e[(0, 0)] * e(t).abs() + hc.h_a[(0, 0)] * a_bar;
+                    assert!(s.abs() <= bound * (1.0 + 1e-9), "absorb {absorb}, t_k {tk}, t {t}: |{s}| > {bound}");
+                    worst = worst.max(s.abs() / bound);
+                }
+            }
+            println!("absorb {absorb}: worst |ε|/bound = {worst:.3}");
+            assert!(worst > 0.5, "absorb {absorb}: the bound is {:.1}× the largest error", 1.0 / worst);
+        }
     }
 
     #[test]
@@ -1853,6 +1990,7 @@ mod tests {
             xi: 1.0,
             ell_split: s,
             ff_absorb: None,
+            ff_current: false,
         };
         let lhs = 9.0f64;
         let raw: f64 = [0.5, 0.5, 0.5].iter().map(|x| 1.0 / x).sum();
@@ -1883,7 +2021,7 @@ mod tests {
         let plain = assemble(&q, &pb, H, &g, &w, &at_rest(1));
         assert!(!plain.decreasing, "{:?}", plain.reasons);
         pb.friction_slope = vec![2.4];
-        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, false);
+        let pc = pieces(&q, &pb, H, &g, &w.b, 1e-3, FfTreatment { absorb: false, current: false });
         assert!((pc.a2_v[(0, 0)] - (pc.a2[(0, 0)] - 3.0 - 2.4)).abs() < 1e-12);
         let credited = assemble(&q, &pb, H, &g, &w, &at_rest(1));
         assert!(credited.decreasing && credited.gamma > plain.gamma, "{:?}", credited.reasons);

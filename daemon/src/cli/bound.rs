@@ -78,7 +78,7 @@ pub fn tube_json(t: &TubeRun, hold_s: f64) -> Value {
         "level_c": c.c_level, "hold_s": hold_s, "torque_peak": c.torque_peak,
         "a0": c.a0, "l0": c.l0, "A1": m(&c.a1), "X": m(&c.cross), "A2": m(&c.a2), "L": m(&c.l_mat), "kappa": c.kappa,
         "a_bar": c.a_bar,
-        "weights": {"b": c.weights.b, "d_a": c.weights.d_a, "d_g": c.weights.d_g, "z0": c.weights.z0, "zeta": c.weights.zeta, "xi": c.weights.xi, "ell_split": c.weights.ell_split, "ff_absorb": c.weights.ff_absorb},
+        "weights": {"b": c.weights.b, "d_a": c.weights.d_a, "d_g": c.weights.d_g, "z0": c.weights.z0, "zeta": c.weights.zeta, "xi": c.weights.xi, "ell_split": c.weights.ell_split, "ff_absorb": c.weights.ff_absorb, "ff_current": c.weights.ff_current},
         "gains": {"k_a": c.gains.k_a, "k_c": c.gains.k_c, "mu": c.gains.mu},
         "quantities": {"method": q.method, "guaranteed": q.guaranteed, "sigma_min": q.sigma_min, "p_id": q.p_id, "l_id_diag": q.l_id_diag, "phi_bar": q.phi_bar, "omega_phi": q.omega_phi,
             "refined": q.refined.iter().map(|(name, r)| serde_json::json!({"quantity": name, "converged": r.converged, "ratio_to_sampled": r.ratio, "cells": r.cells, "elapsed_s": r.elapsed_s, "ended_by": if r.converged { "tolerance" } else if r.by_cells { "cell budget" } else { "time budget" }})).collect::<Vec<_>>()},
