@@ -144,12 +144,13 @@ pub fn best_weights(
         }
         (best, best_p, t)
     };
-    // The treatments are independent searches, in parallel; ties go to the earlier one.
-    let ((a, b), (c, d)) = rayon::join(
-        || rayon::join(|| search((false, false)), || search((true, false))),
-        || rayon::join(|| search((false, true)), || search((true, true))),
-    );
-    let best = [a, b, c, d].into_iter().reduce(|x, y| if score(&y.0) < score(&x.0) { y } else { x }).expect("four");
+    // The treatments are independent searches, in parallel; ties go to the earlier one. The
+    // current-state form (4.8) is searched absorbed only: not absorbed it was the best of four in
+    // 168 of the 697 weight searches of the built-in, Kelly and Slotine–Li designs, never with a
+    // feasible certificate, and a fourth search adds a third to the wall time on two cores.
+    let ((a, b), c) =
+        rayon::join(|| rayon::join(|| search((false, false)), || search((true, false))), || search((true, true)));
+    let best = [a, b, c].into_iter().reduce(|x, y| if score(&y.0) < score(&x.0) { y } else { x }).expect("three");
     tube::assemble(q, pb, hold, g, &make(best.1, best.2), &start)
 }
 
