@@ -204,8 +204,8 @@ fn the_physical_floor_is_below_every_plant_of_the_box() {
 }
 
 /// The oscillations over windows of `h` are computed once per trajectory, span and `h` and
-/// shared by the setup's clones (the design's tube rounds): a clone with another tube gets the
-/// same ones, a clone with another `h` its own.
+/// shared by the setups of the process (the certificate's, the design's and their tube rounds):
+/// a clone with another tube gets the same ones, a clone with another `h` its own.
 #[test]
 fn the_oscillations_are_shared_by_tube_rounds_and_recomputed_for_another_hold() {
     let (s, traj, nominal, hold) = scenario("examples/kelly.toml");
@@ -218,7 +218,7 @@ fn the_oscillations_are_shared_by_tube_rounds_and_recomputed_for_another_hold() 
         (&first.omega_phi, &first.omega_m, &first.omega_c),
         (&second.omega_phi, &second.omega_m, &second.omega_c)
     );
-    // A fresh setup computes them anew: the same values.
+    // A fresh setup (as the design builds beside the certificate) gets the same values.
     let fresh = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
     let fresh = quantities::TubeSetup { r: narrow.r.clone(), ..fresh };
     assert_eq!(second.omega_m, quantities::guaranteed(&fresh, seg).unwrap().omega_m);
@@ -233,4 +233,30 @@ fn the_oscillations_are_shared_by_tube_rounds_and_recomputed_for_another_hold() 
         third.omega_phi,
         first.omega_phi
     );
+}
+
+/// `rmcd bound`'s design reuses the certificate's quantities for its first tube
+/// (`design::run_reusing`): with them it gives exactly the certificate computed anew; doctored
+/// quantities of the same radius are taken (so reuse happens), those of another radius are not.
+#[test]
+fn reused_quantities_are_taken_only_for_their_own_tube() {
+    use rmc_control::certificate::design;
+    let (s, traj, nominal, hold) = scenario("examples/kelly.toml");
+    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let seg = rmcd::setup::tube_segment(&s, setup.span);
+    let (pb, se, g) =
+        (rmcd::setup::plant_bounds(&s).unwrap(), rmcd::setup::start_errors(&s, &traj), rmcd::setup::gains(&s));
+    let run = |known: Option<&rmc_control::certificate::tube::TubeQuantities>| {
+        let r0 = setup.r.clone();
+        let t = design::run_reusing(&setup, &pb, hold, &se, design::Goal::Certify(&g), r0, 1, seg, known).unwrap();
+        format!("{:?}", t.certificate)
+    };
+    let fresh = run(None);
+    let known = quantities::guaranteed(&setup, seg).unwrap();
+    assert_eq!(run(Some(&known)), fresh);
+    let mut doctored = known.clone();
+    doctored.p_id.iter_mut().for_each(|p| *p *= 3.0);
+    assert_ne!(run(Some(&doctored)), fresh, "quantities of the same tube are reused");
+    doctored.r.iter_mut().for_each(|r| *r *= 0.5);
+    assert_eq!(run(Some(&doctored)), fresh, "quantities of another tube are not");
 }

@@ -119,6 +119,12 @@ pub fn best_weights(
                 }
             }
         }
+        // The current-state form only pays where the window terms are what limits: where the
+        // grid leaves `Q̃` with a non-positive diagonal entry (`q_margin < −1`, a gain far below
+        // its couplings) it is not refined — the window searches are, and win.
+        if current && best.q_margin < -1.0 {
+            return (best, best_p, t);
+        }
         let dims = if absorb { 10 } else { 8 };
         let mut step = 1.5f64;
         for _ in 0..6 {
@@ -297,6 +303,7 @@ pub struct TubeRun {
 /// The tube certificate of `goal`: quantities for a tube of radius `r0`, the weights (and, to
 /// design, the gains), then the tube shrunk (or widened) to the certified set's reach and
 /// everything recomputed, up to `rounds` times, keeping the best certificate.
+#[allow(clippy::too_many_arguments)]
 pub fn run(
     setup: &TubeSetup,
     pb: &PlantBounds,
@@ -307,6 +314,24 @@ pub fn run(
     rounds: usize,
     segment_s: f64,
 ) -> Result<TubeRun, QuantityError> {
+    run_reusing(setup, pb, hold, se, goal, r0, rounds, segment_s, None)
+}
+
+/// [`run`], taking the quantities of a tube already computed for the same setup and segment
+/// (`known`, e.g. the certificate's before the design) instead of recomputing them when a
+/// round's radius is the one they were computed for.
+#[allow(clippy::too_many_arguments)]
+pub fn run_reusing(
+    setup: &TubeSetup,
+    pb: &PlantBounds,
+    hold: f64,
+    se: &StartErrors,
+    goal: Goal,
+    r0: Vec<f64>,
+    rounds: usize,
+    segment_s: f64,
+    known: Option<&TubeQuantities>,
+) -> Result<TubeRun, QuantityError> {
     let mut r = r0;
     let mut best: Option<TubeRun> = None;
     let mut tried = Vec::new();
@@ -315,7 +340,11 @@ pub fn run(
     while round < rounds.max(1) {
         let s = TubeSetup { r: r.clone(), ..setup.clone() };
         tried.push(r.clone());
-        let q = match quantities::compute(&s, segment_s) {
+        // (The caller vouches for the setup and the segment; the radius, the hold and the kind
+        // of quantities are checked.)
+        let reuse =
+            known.filter(|k| k.r == r && k.h == setup.hold && k.guaranteed == setup.estimate.is_none()).cloned();
+        let q = match reuse.map_or_else(|| quantities::compute(&s, segment_s), Ok) {
             Ok(q) => q,
             // A tube too wide for the enclosures (the mass matrix's floor not bounded away from
             // singular): halve it, a few times, before giving up.

@@ -18,8 +18,8 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use rmc_dynamics::{Gravity, Model};
 use rmc_enclosure::{
-    IMatrix, IVector, Interval, ThetaBox, christoffel, coriolis, gravity, inverse_dynamics,
-    inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
+    IMatrix, IVector, Interval, ThetaBox, christoffel, christoffel_centered, coriolis, gravity_centered,
+    inverse_dynamics, inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
 };
 use std::time::Instant;
 
@@ -124,11 +124,20 @@ pub struct TubeSetup<'a> {
     pub oscillations: OscillationCache,
 }
 
-/// A cache of [`oscillations`] shared by clones of a [`TubeSetup`], keyed by what they depend
-/// on — the model, the nominal model and the trajectory (compared by value), the span,
-/// periodicity and `h` — so a clone with another `h` or trajectory recomputes them.
-#[derive(Clone, Debug, Default)]
+/// A cache of [`oscillations`] shared by every [`TubeSetup`] of the process (the certificate's and
+/// the design's, and their clones), keyed by what they depend on — the model, the nominal model
+/// and the trajectory (compared by value), the span, periodicity and `h` — so a setup with another
+/// `h` or trajectory recomputes them (one entry: the last computed).
+#[derive(Clone, Debug)]
 pub struct OscillationCache(std::sync::Arc<std::sync::Mutex<Option<OscillationEntry>>>);
+
+impl Default for OscillationCache {
+    fn default() -> Self {
+        type Shared = std::sync::Arc<std::sync::Mutex<Option<OscillationEntry>>>;
+        static SHARED: std::sync::OnceLock<Shared> = std::sync::OnceLock::new();
+        Self(SHARED.get_or_init(Default::default).clone())
+    }
+}
 
 #[derive(Clone, Debug)]
 struct OscillationEntry {
@@ -523,7 +532,9 @@ fn on_boxes(
     // |M(q_d;Θ − Θ0)| + Σ_k |C_k + C_kᵀ| r_k (∂M/∂q_k = C_k + C_kᵀ), whichever is smaller.
     let direct = mag(&(&m - &m0));
     let pm = mag(&mass_matrix(model, qd_box, delta).map_err(qerr)?);
-    let ck = christoffel(model, tube, hull).map_err(qerr)?;
+    // The Christoffel matrices over the tube in the mean-value form (intersected with the
+    // natural one: never wider).
+    let ck = christoffel_centered(model, tube, hull).map_err(qerr)?;
     let mut split = pm;
     for (k, c) in ck.iter().enumerate() {
         let dk = mag(&(c + c.transpose()));
@@ -532,10 +543,16 @@ fn on_boxes(
     }
     acc.d_m = direct.zip_map(&split, f64::min);
     // C(q, q̇_d; Θ) over the tube and its difference from C0(q_d, q̇_d; Θ0).
-    let c = coriolis(model, tube, v_box, hull).map_err(qerr)?;
+    // C(q, v) = Σ_k v_k C_k(q) (DERIVATION.md §1) from the centred C_k, intersected with the
+    // natural enclosure of C over the tube.
+    let natural = coriolis(model, tube, v_box, hull).map_err(qerr)?;
+    let c = IMatrix::from_fn(n, n, |i, j| {
+        let sum = (0..n).fold(Interval::ZERO, |acc, k| acc + v_box[k] * ck[k][(i, j)]);
+        sum.intersect_or_self(natural[(i, j)])
+    });
     acc.b_c = mag(&c);
     acc.d_c = mag(&(&c - &c0));
-    acc.g_bar = mag_vector(&gravity(model, tube, hull).map_err(qerr)?).iter().cloned().collect();
+    acc.g_bar = mag_vector(&gravity_centered(model, tube, hull).map_err(qerr)?).iter().cloned().collect();
     Ok(acc)
 }
 

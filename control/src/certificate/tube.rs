@@ -1025,7 +1025,8 @@ impl Chain<'_> {
         let p = Interval::point;
         let (z0, zeta, xi) = (w.z0, w.zeta, w.xi);
         let c_p = (c * (1.0 + 1e-6)).max(c.next_up());
-        let pc = pieces(q, pb, hold_s, g, &w.b, c_p, FfTreatment { absorb: w.ff_absorb.is_some(), current: w.ff_current });
+        let pc =
+            pieces(q, pb, hold_s, g, &w.b, c_p, FfTreatment { absorb: w.ff_absorb.is_some(), current: w.ff_current });
         // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
         let (z2, zp_inv) =
             w.ff_absorb.map_or((Interval::ZERO, Interval::ZERO), |(z2, zp)| (p(z2), Interval::ONE / p(zp)));
@@ -1802,7 +1803,8 @@ mod tests {
         assert!(c.envelope.v0 > c.envelope.v_f && c.c_level == c.envelope.v0);
         // Accepted only with max(V̄0, V_f) ≤ c, no slack above it.
         assert!(c.envelope.v0.max(c.envelope.v_f) <= c.c_level);
-        let above = pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6), FfTreatment { absorb: false, current: false });
+        let above =
+            pieces(&q, &pb, H, &g, &w.b, c.c_level * (1.0 + 1e-6), FfTreatment { absorb: false, current: false });
         for i in 0..2 {
             assert!(above.a_bar[i] < above.a_lim[i], "the law-based ā is the one that binds");
             assert!(c.a_bar[i] >= above.a_bar[i], "ā = {} below ā(c') = {}", c.a_bar[i], above.a_bar[i]);
@@ -1962,12 +1964,14 @@ mod tests {
                 let tk = k as f64 * 0.37e-3;
                 for frac in [0.0, 0.2, 0.5, 0.8, 1.0] {
                     let t = tk + frac * h;
-                    let mut s = -(m0(tk) * mu * ed(tk) - m0(t) * mu * ed(t)) - (c0(tk) * mu * e(tk) - c0(t) * mu * e(t));
+                    let mut s =
+                        -(m0(tk) * mu * ed(tk) - m0(t) * mu * ed(t)) - (c0(tk) * mu * e(tk) - c0(t) * mu * e(t));
                     if absorb {
                         s -= m0(t) * mu * ((ed(t) + mu * e(t)) - (ed(tk) + mu * e(tk)));
                     }
                     let held = if absorb { 0.0 } else { 2.5 * mu * h * a_bar };
-                    let bound = held + hc.f_edot[(0, 0)] * ed(t).abs() + hc.f_e[(0, 0)] * e(t).abs() + hc.h_a[(0, 0)] * a_bar;
+                    let bound =
+                        held + hc.f_edot[(0, 0)] * ed(t).abs() + hc.f_e[(0, 0)] * e(t).abs() + hc.h_a[(0, 0)] * a_bar;
                     assert!(s.abs() <= bound * (1.0 + 1e-9), "absorb {absorb}, t_k {tk}, t {t}: |{s}| > {bound}");
                     worst = worst.max(s.abs() / bound);
                 }

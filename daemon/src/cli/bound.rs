@@ -112,7 +112,11 @@ fn tube_run(s: &Scenario, certs: &Certificates, design: bool, estimate: bool, pr
     let se = setup::start_errors(s, traj);
     let (span, _, _) = setup::certified_span(traj);
     let goal = if design { Goal::Design(&lim) } else { Goal::Certify(&g) };
-    design::run(&st, &certs.plant_bounds, certs.hold_s, &se, goal, st.r.clone(), 3, setup::tube_segment(s, span))
+    // The certificate's first tube is this one (same setup and segment): its quantities are
+    // reused, not recomputed.
+    let known = certs.tube.as_ref().ok().map(|t| &t.quantities);
+    let r0 = st.r.clone();
+    design::run_reusing(&st, &certs.plant_bounds, certs.hold_s, &se, goal, r0, 3, setup::tube_segment(s, span), known)
         .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
 }
 
