@@ -389,7 +389,7 @@ pub fn certificates(s: &Scenario, o: CertOptions) -> Result<Certificates> {
     let setup = tube_setup(s, &nominal, &traj, hold, o.progress);
     let se = start_errors(s, &traj);
     let tube =
-        design::run(&setup, &pb, hold, &se, design::Goal::Certify(&g), setup.r.clone(), 3, tube_segment(s, span))
+        design::run(&setup, &pb, hold, &se, design::Goal::Certify(&g), setup.r.clone(), 3, tube_segment(s, span), None)
             .map_err(|e| format!("{}: {e}", s.origin));
     let mut summaries = vec![Summary::of_paper(&paper)];
     if let Ok(t) = &tube {

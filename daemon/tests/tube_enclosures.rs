@@ -236,7 +236,7 @@ fn the_oscillations_are_shared_by_tube_rounds_and_recomputed_for_another_hold() 
 }
 
 /// `rmcd bound`'s design reuses the certificate's quantities for its first tube
-/// (`design::run_reusing`): with them it gives exactly the certificate computed anew; doctored
+/// (`design::run`'s `known`): with them it gives exactly the certificate computed anew; doctored
 /// quantities of the same radius are taken (so reuse happens), those of another radius are not.
 #[test]
 fn reused_quantities_are_taken_only_for_their_own_tube() {
@@ -248,7 +248,7 @@ fn reused_quantities_are_taken_only_for_their_own_tube() {
         (rmcd::setup::plant_bounds(&s).unwrap(), rmcd::setup::start_errors(&s, &traj), rmcd::setup::gains(&s));
     let run = |known: Option<&rmc_control::certificate::tube::TubeQuantities>| {
         let r0 = setup.r.clone();
-        let t = design::run_reusing(&setup, &pb, hold, &se, design::Goal::Certify(&g), r0, 1, seg, known).unwrap();
+        let t = design::run(&setup, &pb, hold, &se, design::Goal::Certify(&g), r0, 1, seg, known).unwrap();
         format!("{:?}", t.certificate)
     };
     let fresh = run(None);

@@ -302,26 +302,12 @@ pub struct TubeRun {
 
 /// The tube certificate of `goal`: quantities for a tube of radius `r0`, the weights (and, to
 /// design, the gains), then the tube shrunk (or widened) to the certified set's reach and
-/// everything recomputed, up to `rounds` times, keeping the best certificate.
+/// everything recomputed, up to `rounds` times, keeping the best certificate. `known`: the
+/// quantities of a tube already computed for the same setup and segment (e.g. the certificate's,
+/// before the design), taken instead of recomputing them for a round of the radius they were
+/// computed for.
 #[allow(clippy::too_many_arguments)]
 pub fn run(
-    setup: &TubeSetup,
-    pb: &PlantBounds,
-    hold: f64,
-    se: &StartErrors,
-    goal: Goal,
-    r0: Vec<f64>,
-    rounds: usize,
-    segment_s: f64,
-) -> Result<TubeRun, QuantityError> {
-    run_reusing(setup, pb, hold, se, goal, r0, rounds, segment_s, None)
-}
-
-/// [`run`], taking the quantities of a tube already computed for the same setup and segment
-/// (`known`, e.g. the certificate's before the design) instead of recomputing them when a
-/// round's radius is the one they were computed for.
-#[allow(clippy::too_many_arguments)]
-pub fn run_reusing(
     setup: &TubeSetup,
     pb: &PlantBounds,
     hold: f64,

@@ -116,7 +116,7 @@ fn tube_run(s: &Scenario, certs: &Certificates, design: bool, estimate: bool, pr
     // reused, not recomputed.
     let known = certs.tube.as_ref().ok().map(|t| &t.quantities);
     let r0 = st.r.clone();
-    design::run_reusing(&st, &certs.plant_bounds, certs.hold_s, &se, goal, r0, 3, setup::tube_segment(s, span), known)
+    design::run(&st, &certs.plant_bounds, certs.hold_s, &se, goal, r0, 3, setup::tube_segment(s, span), known)
         .map_err(|e| anyhow::anyhow!("{}: {e}", s.origin))
 }
 
