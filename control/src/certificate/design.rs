@@ -91,7 +91,13 @@ pub fn best_weights(
         z0: p[3],
         zeta: p[4],
         xi: p[5],
-        ell_split: [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])],
+        // At the current state (4.8) there is no window term for `w_g` to weigh: (5.5)'s budget
+        // goes to `w_0, w_x` (∝ 1, p[6]).
+        ell_split: if current {
+            [1.0 / (1.0 + p[6]), p[6] / (1.0 + p[6]), 1e-9]
+        } else {
+            [1.0 / (3.0 + p[6]), p[6] / (3.0 + p[6]), 2.0 / (3.0 + p[6])]
+        },
         ff_absorb: absorb.then_some((p[8], p[9])),
         ff_current: current,
     };

@@ -1055,7 +1055,8 @@ impl Chain<'_> {
             let dn = sum_up((0..n).map(|i| mul_up(hd.dn[i], mul_up(v[i], v[i]))));
             add_up(mul_up(0.5, young), mul_up(mul_up(f, kl), dn))
         };
-        let eta = form(&pc.g_l, &w.d_g, fg);
+        // (4.8): no window term, η = 0 exactly (whatever w_g is).
+        let eta = if w.ff_current { 0.0 } else { form(&pc.g_l, &w.d_g, fg) };
         let beta = form(&pc.l0, &w.d_a, f0);
         let rate = gamma.min(gamma_w.max(0.0));
         // The remaining window terms (the held feedforward, the robust term) refer to the state the
