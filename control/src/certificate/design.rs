@@ -105,7 +105,7 @@ pub fn best_weights(
     let eval = |p: [f64; 10], t: (bool, bool)| tube::assemble_quiet(q, pb, hold, g, &make(p, t), &start);
     // Each treatment of the held feedforward (ā in ℓ0, or absorbed; over the window, or at the
     // current state): a grid, then coordinate refinement on the log scale; the best certificate
-    // of the four. At the current state `D_g` (p[2]) is unused: not searched.
+    // of the three below. At the current state `D_g` (p[2]) is unused: not searched.
     let search = |t: (bool, bool)| {
         let (absorb, current) = t;
         let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
