@@ -62,7 +62,10 @@ fn check_scenario(path: &str, samples: usize) {
         let id0 = rnea(&nominal, &mut ws, &d.q, &d.qd, &d.qdd);
         for i in 0..n {
             let ctx = format!("{path} t={t:.3} q={qv:?} i={i}");
-            assert!(g[i].abs() <= q.g_bar[i], "{ctx}: |G| = {} > Ḡ = {}", g[i].abs(), q.g_bar[i]);
+            // The f64 reference carries its own rounding (a joint whose axis is parallel to
+            // gravity has G = 0 exactly, enclosed as such, and ~1e-17 in f64).
+            let g_tol = 1e-12 * (1.0 + g.amax());
+            assert!(g[i].abs() <= q.g_bar[i] + g_tol, "{ctx}: |G| = {} > Ḡ = {}", g[i].abs(), q.g_bar[i]);
             assert!(id0[i].abs() <= q.phi_bar[i] * (1.0 + 1e-12), "{ctx}: |ID0| > φ̄");
             assert!(d.qd[i].abs() <= q.qd_bar[i] * (1.0 + 1e-12) && d.qdd[i].abs() <= q.qdd_bar[i] * (1.0 + 1e-12));
             assert!(

@@ -7,6 +7,7 @@
 //! `mass_matrix(model, q, &theta.minus_point(&theta0))` encloses the mismatch
 //! `M(q;Θ) − M(q;Θ0)` directly.
 
+use crate::affine::Affine;
 use crate::chain::{self, Chain, P, Params};
 use crate::interval::Interval;
 use crate::scalar::Dual;
@@ -399,6 +400,80 @@ pub fn gravity_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> Resu
             }
             mv.intersect_or_self(g[i].v)
         })
+    }))
+}
+
+fn affine_seeds<const D: usize>(q: &[Interval]) -> Vec<Affine<D>> {
+    q.iter().enumerate().map(|(i, &x)| Affine::variable(x, i)).collect()
+}
+
+fn affine_constants<const D: usize>(q: &[Interval]) -> Vec<Affine<D>> {
+    q.iter().map(|&x| Affine::from_interval(x)).collect()
+}
+
+/// The affine-arithmetic enclosure of M over the box ([`crate::affine`]: every joint
+/// coordinate a noise symbol), intersected with the natural one: on boxes of a few tenths of a
+/// radian over 6–7 joints it is several times tighter than the interval and the centred forms,
+/// which lose the correlations of the chain's rotations.
+pub fn mass_matrix_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IMatrix, EnclosureError> {
+    let n = model.dof();
+    check("q", q, n)?;
+    check_theta(model, theta)?;
+    let chain = Chain::new(model);
+    let natural = chain::mass_matrix(&chain, q, theta)?;
+    Ok(with_duals!(n, D => {
+        let m = chain::mass_matrix(&chain, &affine_seeds::<D>(q), theta)?;
+        DMatrix::from_fn(n, n, |i, j| m[i * n + j].to_interval().intersect_or_self(natural[i * n + j]))
+    }))
+}
+
+/// The affine enclosures of every `C_k`, intersected with the natural ones (see
+/// [`mass_matrix_affine`]).
+pub fn christoffel_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<Vec<IMatrix>, EnclosureError> {
+    let n = model.dof();
+    check("q", q, n)?;
+    check_theta(model, theta)?;
+    let chain = Chain::new(model);
+    let natural = chain::christoffel(&chain, q, theta)?;
+    Ok(with_duals!(n, D => {
+        let c = chain::christoffel(&chain, &affine_seeds::<D>(q), theta)?;
+        c.iter().zip(&natural).map(|(cm, nm)| DMatrix::from_fn(n, n, |i, j| {
+            cm[i * n + j].to_interval().intersect_or_self(nm[i * n + j])
+        })).collect()
+    }))
+}
+
+/// The affine enclosure of G, intersected with the natural one (see [`mass_matrix_affine`]).
+pub fn gravity_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IVector, EnclosureError> {
+    let n = model.dof();
+    check("q", q, n)?;
+    check_theta(model, theta)?;
+    let chain = Chain::new(model);
+    let natural = chain::gravity(&chain, q, theta)?;
+    Ok(with_duals!(n, D => {
+        let g = chain::gravity(&chain, &affine_seeds::<D>(q), theta)?;
+        DVector::from_fn(n, |i, _| g[i].to_interval().intersect_or_self(natural[i]))
+    }))
+}
+
+/// The affine enclosure of the inverse dynamics (q the noise symbols; q̇ and q̈ enter as
+/// intervals), intersected with the natural one (see [`mass_matrix_affine`]).
+pub fn inverse_dynamics_affine(
+    model: &Model,
+    q: &[Interval],
+    qd: &[Interval],
+    qdd: &[Interval],
+    theta: &ThetaBox,
+    gravity: Gravity,
+) -> Result<IVector, EnclosureError> {
+    check_state(model, q, qd, qdd, theta)?;
+    let n = model.dof();
+    let chain = Chain::new(model);
+    let on = gravity == Gravity::On;
+    let natural = chain::inverse_dynamics(&chain, q, qd, qdd, theta, on)?;
+    Ok(with_duals!(n, D => {
+        let tau = chain::inverse_dynamics(&chain, &affine_seeds::<D>(q), &affine_constants::<D>(qd), &affine_constants::<D>(qdd), theta, on)?;
+        DVector::from_fn(n, |i, _| tau[i].to_interval().intersect_or_self(natural[i]))
     }))
 }
 

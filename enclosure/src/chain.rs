@@ -20,9 +20,11 @@
 //!   Echeandia & Wensing (2021) with `q̇ = e_m`, `x = e_j`: for `m ≤ j`,
 //!   `C_m[i][j] = ½ Σ_{k ≥ max(i,j)} [K(s_i, s_m×s_j) − K(s_m×s_i, s_j) − K(s_j×s_i, s_m)]·θ_k`
 //!   (all in frame k), and `C_j[i][m] = C_m[i][j]` (`C(q,u)w = C(q,w)u`).
-//! * `G_i = Σ_{k ≥ i} K(s_i⁽ᵏ⁾, a_k)·θ_k` with `a_k = ᵏX_0 (0, −g)`.
+//! * `G_i` in body i's own frame: see [`gravity`] (the chain's frames, `Σ_{k ≥ i} K(s_i⁽ᵏ⁾, a_k)·θ_k`
+//!   with `a_k = ᵏX_0 (0, −g)`, give the same value but multiply two turned vectors: a wider
+//!   enclosure).
 //! * RNEA: `v_k = X_k v_{k−1} + S_k q̇_k`, `a_k = X_k a_{k−1} + S_k q̈_k + v_k × S_k q̇_k`
-//!   (`a_0 = −g` or 0), `τ_i = Σ_{k ≥ i} [K(s_i, a_k) + K(−v_k × s_i, v_k)]·θ_k + a_i q̈_i`
+//!   (`a_0 = 0`, gravity added as [`gravity`]), `τ_i = Σ_{k ≥ i} [K(s_i, a_k) + K(−v_k × s_i, v_k)]·θ_k + a_i q̈_i`
 //!   (the body force `I a + v ×* I v` paired with `s_i`, using `u·(v ×* f) = −(v × u)·f`).
 //!
 //! The model's numbers (axes, joint origins, gravity) are floats and are taken as exact: the
@@ -225,37 +227,46 @@ impl Chain {
     #[inline(always)]
     fn transport<S: Scalar>(&self, i: usize, q: S, sc: (S, S), m: &Mot<S>) -> Mot<S> {
         let j = &self.joints[i];
-        // X_T: ω₁ = E_T ω, v₁ = E_T (v − r_T × ω).
-        let w = mul_const(&j.e_t, &m.ang);
-        let v = mul_const(&j.e_t, &sub3(&m.lin, &cross_const(&j.r_t, &m.ang)));
+        // X_T: ω₁ = E_T ω, v₁ = E_T (v − r_T × ω); then X_J: revolute Rot(a, q)ᵀ on both
+        // ([`Chain::rotate`]), prismatic the translation by a q: v' = v₁ − (a q) × ω₁.
+        let lever = sub3(&m.lin, &cross_const(&j.r_t, &m.ang));
+        let w = self.rotate(i, sc, &m.ang);
+        let v = self.rotate(i, sc, &lever);
         if j.revolute {
-            // X_J = Rot(a, q)ᵀ: x ↦ c x − s (a × x) + (1 − c)(a·x) a.
-            let (s, c) = sc;
-            let rot = |x: &V3<S>| -> V3<S> {
-                match j.plane {
-                    Some((p, r)) => {
-                        let mut out = *x;
-                        out[p] = c * x[p] + s * x[r];
-                        out[r] = c * x[r] - s * x[p];
-                        out
-                    }
-                    None => {
-                        let ax = cross_const(&j.axis, x);
-                        let ad = x[0].mul_f(j.axis[0]) + x[1].mul_f(j.axis[1]) + x[2].mul_f(j.axis[2]);
-                        let t = (S::from_f64(1.0) - c) * ad;
-                        [
-                            c * x[0] - s * ax[0] + t.mul_f(j.axis[0]),
-                            c * x[1] - s * ax[1] + t.mul_f(j.axis[1]),
-                            c * x[2] - s * ax[2] + t.mul_f(j.axis[2]),
-                        ]
-                    }
-                }
-            };
-            Mot { ang: rot(&w), lin: rot(&v) }
+            Mot { ang: w, lin: v }
         } else {
-            // X_J = translation by a q: v' = v − (a q) × ω.
             let aw = cross_const(&j.axis, &w);
             Mot { ang: w, lin: [v[0] - q * aw[0], v[1] - q * aw[1], v[2] - q * aw[2]] }
+        }
+    }
+
+    /// A free vector (no moment arm) carried from the parent's coordinates into body i's: the
+    /// rotation of `ⁱX_λ`, `x ↦ Rot(a, q)ᵀ E_T x` (`E_T x` for a prismatic joint).
+    #[inline(always)]
+    fn rotate<S: Scalar>(&self, i: usize, sc: (S, S), x: &V3<S>) -> V3<S> {
+        let j = &self.joints[i];
+        let w = mul_const(&j.e_t, x);
+        if !j.revolute {
+            return w;
+        }
+        let (s, c) = sc;
+        match j.plane {
+            Some((p, r)) => {
+                let mut out = w;
+                out[p] = c * w[p] + s * w[r];
+                out[r] = c * w[r] - s * w[p];
+                out
+            }
+            None => {
+                let ax = cross_const(&j.axis, &w);
+                let ad = w[0].mul_f(j.axis[0]) + w[1].mul_f(j.axis[1]) + w[2].mul_f(j.axis[2]);
+                let t = (S::from_f64(1.0) - c) * ad;
+                [
+                    c * w[0] - s * ax[0] + t.mul_f(j.axis[0]),
+                    c * w[1] - s * ax[1] + t.mul_f(j.axis[1]),
+                    c * w[2] - s * ax[2] + t.mul_f(j.axis[2]),
+                ]
+            }
         }
     }
 
@@ -442,17 +453,56 @@ pub fn coriolis<S: Scalar>(
     Ok(c)
 }
 
-/// `G(q; Θ)`.
+/// `G(q; Θ)`, each joint's row in its own frame (so that structure the chain's frames would
+/// blur survives interval arithmetic: a joint whose axis is parallel to gravity gets an exact 0).
+///
+/// With `g⁽ⁱ⁾` the gravity vector in body i's coordinates, `ⁱp_k` body k's origin and `ⁱR_k` its
+/// orientation seen from body i, `h_k = m_k c_k` (body k's frame):
+/// revolute `G_i = Σ_{k ≥ i} (m_k ⁱp_k + ⁱR_k h_k)·w_i` with `w_i := a_i × g⁽ⁱ⁾` (the torque about
+/// the axis of the subtree's weight, `−a_i·Σ (c_k − o_i) × m_k g`); prismatic
+/// `G_i = −(a_i·g⁽ⁱ⁾) Σ_{k ≥ i} m_k`. In regressor form the coefficient of `m_k` is
+/// `s_k := ⁱp_k·w_i` and that of `h_k` is `u_k := ᵏR_i w_i`, carried outward one joint at a
+/// time: `u_{k+1} = ᵏ⁺¹R_k u_k`, `s_{k+1} = s_k + u_k·r_T,k+1 (+ (u_{k+1}·a_{k+1}) q_{k+1}`
+/// for a prismatic joint k+1), `s_i = 0`, `u_i = w_i`: every coefficient is one vector turned
+/// through the joints, never a product of two turned vectors. The rotational inertia has no
+/// coefficient.
 pub fn gravity<S: Scalar>(chain: &Chain, q: &[S], theta: &Params<S::Base>) -> Result<Vec<S>, EnclosureError> {
     check_lengths(chain, &[("q", q)], Some(theta))?;
     let n = chain.dof();
     let sc = chain.sin_cos(q);
-    let sub = chain.subspaces(q, &sc);
-    let ag = chain.gravity_accelerations(q, &sc);
+    // g⁽ⁱ⁾: the gravity vector carried into every body's coordinates.
+    let mut gv: V3<S> = chain.gravity.map(S::from_f64);
+    let g_in: Vec<V3<S>> = (0..n)
+        .map(|i| {
+            gv = chain.rotate(i, sc[i], &gv);
+            gv
+        })
+        .collect();
     let mut g = vec![S::zero(); n];
-    for k in 0..n {
-        for i in 0..=k {
-            g[i] += dot_theta(&k_coeffs(&sub[k][i], &ag[k]), &theta.bodies[k]);
+    for i in 0..n {
+        let a = chain.joints[i].axis;
+        if !chain.joints[i].revolute {
+            let ag = -(g_in[i][0].mul_f(a[0]) + g_in[i][1].mul_f(a[1]) + g_in[i][2].mul_f(a[2]));
+            for k in i..n {
+                g[i] += ag.mul_base(theta.bodies[k][0]);
+            }
+            continue;
+        }
+        let mut u: V3<S> = cross_const(&a, &g_in[i]);
+        let mut s = S::zero();
+        for k in i..n {
+            let th = &theta.bodies[k];
+            g[i] += (s.mul_base(th[0]) + u[0].mul_base(th[1])) + (u[1].mul_base(th[2]) + u[2].mul_base(th[3]));
+            if k + 1 < n {
+                let jn = &chain.joints[k + 1];
+                let r = jn.r_t;
+                s += (u[0].mul_f(r[0]) + u[1].mul_f(r[1])) + u[2].mul_f(r[2]);
+                u = chain.rotate(k + 1, sc[k + 1], &u);
+                if !jn.revolute {
+                    let ua = (u[0].mul_f(jn.axis[0]) + u[1].mul_f(jn.axis[1])) + u[2].mul_f(jn.axis[2]);
+                    s += ua * q[k + 1];
+                }
+            }
         }
     }
     Ok(g)
@@ -473,12 +523,15 @@ pub fn inverse_dynamics<S: Scalar>(
     let sc = chain.sin_cos(q);
     let sub = chain.subspaces(q, &sc);
     let mut v = Mot::zero();
-    let mut a = if with_gravity {
-        Mot { ang: [S::zero(); 3], lin: chain.gravity.map(|g| S::from_f64(-g)) }
+    // Gravity is not the base's acceleration here (the classic `a_0 = −g`) but [`gravity`]'s
+    // joint-frame form, added at the end: the same value, a tighter enclosure.
+    let mut a = Mot::zero();
+    let mut tau: Vec<S> = if with_gravity {
+        let g = gravity(chain, q, theta)?;
+        (0..n).map(|i| qdd[i].mul_base(theta.armature[i]) + g[i]).collect()
     } else {
-        Mot::zero()
+        (0..n).map(|i| qdd[i].mul_base(theta.armature[i])).collect()
     };
-    let mut tau: Vec<S> = (0..n).map(|i| qdd[i].mul_base(theta.armature[i])).collect();
     for k in 0..n {
         let s = chain.subspace::<S>(k);
         let vj = s.scale(qd[k]);

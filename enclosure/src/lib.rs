@@ -5,6 +5,8 @@
 //! * [`interval`]: the interval type ([`Interval`], outward rounded `+ − × ÷ √ sqr sin cos`).
 //! * [`scalar`]: the [`Scalar`] trait the algorithms are written over (`f64`, [`Interval`],
 //!   forward-mode [`Dual`] for Jacobians).
+//! * [`affine`]: affine arithmetic ([`Affine`]: the joint coordinates as shared noise symbols,
+//!   rigorous rounding), the tighter enclosure of M, `C_k` and G over wide boxes.
 //! * [`chain`]: M, the Christoffel `C_k`, C, G and the inverse dynamics in regressor form,
 //!   generic over [`Scalar`] (Θ enters linearly, once per output, so an interval Θ box costs no
 //!   dependency overestimation and non-physical boxes `Θ − Θ0` enclose mismatches directly).
@@ -17,6 +19,7 @@
 //!
 //! See `README.md` beside this crate for the choice of interval arithmetic and the figures.
 
+pub mod affine;
 pub mod bnb;
 pub mod boxes;
 pub mod chain;
@@ -25,12 +28,13 @@ pub mod linalg;
 pub mod scalar;
 pub mod theorem1;
 
+pub use affine::Affine;
 pub use bnb::{BoundResult, SearchOptions, Split, maximize, minimize};
 pub use boxes::{
-    EnclosureError, IMatrix, IVector, ThetaBox, box_around, christoffel, christoffel_centered, christoffel_jacobian_q,
-    coriolis, gravity, gravity_centered, gravity_jacobian_q, inverse_dynamics, inverse_dynamics_jacobian_q,
-    inverse_dynamics_jacobian_qd, mag, mag_vector, mass_matrix, mass_matrix_centered, mass_matrix_jacobian_q, midpoint,
-    point_box, radius,
+    EnclosureError, IMatrix, IVector, ThetaBox, box_around, christoffel, christoffel_affine, christoffel_centered,
+    christoffel_jacobian_q, coriolis, gravity, gravity_affine, gravity_centered, gravity_jacobian_q, inverse_dynamics,
+    inverse_dynamics_affine, inverse_dynamics_jacobian_q, inverse_dynamics_jacobian_qd, mag, mag_vector, mass_matrix,
+    mass_matrix_affine, mass_matrix_centered, mass_matrix_jacobian_q, midpoint, point_box, radius,
 };
 pub use chain::{Chain, Params};
 pub use interval::Interval;

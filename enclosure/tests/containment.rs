@@ -45,6 +45,14 @@ fn sampled_states_and_plants_lie_inside_the_enclosures() {
             let gc = gravity_centered(&model, &qb, &theta).unwrap();
             let tau = inverse_dynamics(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
             let cor = coriolis(&model, &qb, &qdb, &theta).unwrap();
+            // The affine forms (each intersected with the natural one, so the raw affine
+            // enclosure is checked through `ma` etc. only where it is the tighter: that is where
+            // an error would show).
+            let ma = mass_matrix_affine(&model, &qb, &theta).unwrap();
+            let dma = mass_matrix_affine(&model, &qb, &mismatch).unwrap();
+            let ca = christoffel_affine(&model, &qb, &theta).unwrap();
+            let ga = gravity_affine(&model, &qb, &theta).unwrap();
+            let taua = inverse_dynamics_affine(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
             for _ in 0..30 {
                 let u: Vec<f64> = (0..psi.dimension()).map(|_| rng.unit()).collect();
                 let plant = psi.at(&model, &u).unwrap();
@@ -59,20 +67,25 @@ fn sampled_states_and_plants_lie_inside_the_enclosures() {
                     for j in 0..n {
                         assert!(dist(m[(i, j)], m_ref[(i, j)]) <= tol, "{} M{i}{j}", model.name());
                         assert!(dist(mc[(i, j)], m_ref[(i, j)]) <= tol, "{} Mc{i}{j}", model.name());
+                        assert!(dist(ma[(i, j)], m_ref[(i, j)]) <= tol, "{} Ma{i}{j}", model.name());
                         let dm = m_ref[(i, j)] - m_nom[(i, j)];
                         assert!(dist(dmm[(i, j)], dm) <= tol, "{} ΔM{i}{j} {:?} {dm}", model.name(), dmm[(i, j)]);
+                        assert!(dist(dma[(i, j)], dm) <= tol, "{} ΔMa{i}{j} {:?} {dm}", model.name(), dma[(i, j)]);
                         let mut cq = 0.0;
                         for k in 0..n {
                             assert!(dist(c[k][(i, j)], c_ref[k][(i, j)]) <= tol, "{} C{k}", model.name());
                             assert!(dist(cc[k][(i, j)], c_ref[k][(i, j)]) <= tol, "{} Cc{k}", model.name());
+                            assert!(dist(ca[k][(i, j)], c_ref[k][(i, j)]) <= tol, "{} Ca{k}", model.name());
                             cq += c_ref[k][(i, j)] * qd[k];
                         }
                         assert!(dist(cor[(i, j)], cq) <= tol * (1.0 + half), "{} C(q,q̇)", model.name());
                     }
                     let gs = 1e-12 * (1.0 + g_ref.iter().fold(0.0f64, |a, b| a.max(b.abs())));
                     assert!(dist(g[i], g_ref[i]) <= gs && dist(gc[i], g_ref[i]) <= gs, "{} G{i}", model.name());
+                    assert!(dist(ga[i], g_ref[i]) <= gs, "{} Ga{i}", model.name());
                     let ts = 1e-12 * (1.0 + tau_ref.iter().fold(0.0f64, |a, b| a.max(b.abs())));
                     assert!(dist(tau[i], tau_ref[i]) <= ts, "{} τ{i} {:?} {}", model.name(), tau[i], tau_ref[i]);
+                    assert!(dist(taua[i], tau_ref[i]) <= ts, "{} τa{i} {:?} {}", model.name(), taua[i], tau_ref[i]);
                 }
                 states += 1;
             }
@@ -240,4 +253,49 @@ fn armature_adds_to_the_diagonal_and_to_the_torque() {
             }
         }
     }
+}
+
+/// The chain algorithms in affine arithmetic, without the intersection with the natural form
+/// that the `*_affine` functions apply: M, every `C_k` and G contain the values at sampled
+/// states and plants, on boxes from 0.01 to 1 rad.
+#[test]
+fn raw_affine_chain_enclosures_contain_the_values() {
+    let mut rng = Rng(33);
+    let mut states = 0usize;
+    for model in models(&mut rng, 16) {
+        let n = model.dof();
+        let chain = Chain::new(&model);
+        let (psi, theta) = theta_of(&model);
+        for half in [0.01, 0.1, 0.3, 1.0] {
+            let qb = random_box(&mut rng, n, 3.0, half);
+            let qa: Vec<Affine<{ rmc_dynamics::MAX_JOINTS }>> =
+                qb.iter().enumerate().map(|(i, &x)| Affine::variable(x, i)).collect();
+            let m = chain::mass_matrix(&chain, &qa, &theta).unwrap();
+            let c = chain::christoffel(&chain, &qa, &theta).unwrap();
+            let g = chain::gravity(&chain, &qa, &theta).unwrap();
+            for _ in 0..20 {
+                let u: Vec<f64> = (0..psi.dimension()).map(|_| rng.unit()).collect();
+                let plant = psi.at(&model, &u).unwrap();
+                let q = rng.in_box(&qb);
+                let (m_ref, c_ref, g_ref) = reference(&plant, &q);
+                let tol = 1e-12 * (1.0 + m_ref.abs().max());
+                let gs = 1e-12 * (1.0 + g_ref.iter().fold(0.0f64, |a, b| a.max(b.abs())));
+                for i in 0..n {
+                    assert!(dist(g[i].to_interval(), g_ref[i]) <= gs, "{} G{i}", model.name());
+                    for j in 0..n {
+                        assert!(dist(m[i * n + j].to_interval(), m_ref[(i, j)]) <= tol, "{} M{i}{j}", model.name());
+                        for k in 0..n {
+                            assert!(
+                                dist(c[k][i * n + j].to_interval(), c_ref[k][(i, j)]) <= tol,
+                                "{} C{k}",
+                                model.name()
+                            );
+                        }
+                    }
+                }
+                states += 1;
+            }
+        }
+    }
+    assert!(states >= 1000, "{states}");
 }

@@ -347,8 +347,14 @@ fn status_and_ctl_drive_the_lifecycle_through_iceoryx2() {
     let robot = unique_robot("ctl");
     let cfg = scenario_with("ctl", &[NO_MISS_FAULT]);
     let d = daemon(&robot, &["--config", cfg.to_str().unwrap(), "--duration", "120"]);
-    // A NaN state at seq 8000 (8 s in): an invalid-state fault, which only `reset` clears.
-    let _p = sim(&robot, &["--mode", "realtime", "--duration", "60", "--nan-state", "8000"]);
+    // NaN states from seq 12000 (12 s in) for 50 ms: an invalid-state fault, which only `reset`
+    // clears. The daemon answers the newest state (a stalled cycle skips the ones in between),
+    // so on a loaded host a single NaN state can go unseen: 50 of them cannot. The lifecycle
+    // commands that change the state come after the fault.
+    let nan: Vec<String> = (12000..12050).flat_map(|k| ["--nan-state".to_string(), k.to_string()]).collect();
+    let mut sim_args = vec!["--mode", "realtime", "--duration", "60"];
+    sim_args.extend(nan.iter().map(String::as_str));
+    let _p = sim(&robot, &sim_args);
     until_state(&robot, d.id(), "active", Duration::from_secs(60)).expect("active");
     std::thread::sleep(Duration::from_millis(1500)); // the status's percentiles fill once a second
     let rmcd = |args: &[&str]| Command::new(bin("rmcd")).args(args).args(["--robot", &robot]).output().unwrap();
@@ -363,17 +369,18 @@ fn status_and_ctl_drive_the_lifecycle_through_iceoryx2() {
     assert_eq!(v["pid"], d.id(), "{v}");
     assert!(v["cycles"].as_u64().unwrap() > 0);
     assert!(v["response_us"]["p50"].as_f64().unwrap() > 0.0);
-    said(&rmcd(&["ctl", "deactivate"]), "inactive");
-    said(&rmcd(&["ctl", "activate"]), "active");
     // `reset` is refused (no effect) while not in fault.
     assert_eq!(rmcd(&["ctl", "reset"]).status.code(), Some(1), "reset outside a fault does nothing");
     until_state(&robot, d.id(), "fault", Duration::from_secs(60)).expect("the NaN state faults");
     said(&rmcd(&["ctl", "reset"]), "inactive");
     said(&rmcd(&["ctl", "activate"]), "active");
+    said(&rmcd(&["ctl", "deactivate"]), "inactive");
+    said(&rmcd(&["ctl", "activate"]), "active");
     d.signal(15);
     let ds = json_of(&d.wait(Duration::from_secs(60)));
     assert_eq!(ds["faults"], 1, "{ds}");
-    assert_eq!(ds["invalid_states"], 1, "{ds}");
+    let invalid = ds["invalid_states"].as_u64().unwrap();
+    assert!((1..=50).contains(&invalid), "the NaN states seen, none after them: {ds}");
     assert!(ds["active_cycles"].as_u64().unwrap() < ds["cycles"].as_u64().unwrap(), "some cycles were safe: {ds}");
     let none =
         Command::new(bin("rmcd")).args(["status", "--robot", "nobody-here", "--timeout", "0.3"]).output().unwrap();

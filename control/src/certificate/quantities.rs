@@ -18,8 +18,8 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use rmc_dynamics::{Gravity, Model};
 use rmc_enclosure::{
-    IMatrix, IVector, Interval, ThetaBox, christoffel, christoffel_centered, coriolis, gravity_centered,
-    inverse_dynamics, inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_centered,
+    IMatrix, IVector, Interval, ThetaBox, christoffel, christoffel_affine, coriolis, gravity_affine, inverse_dynamics,
+    inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_affine, mass_matrix_centered,
 };
 use std::time::Instant;
 
@@ -506,8 +506,9 @@ fn on_boxes(
     // Parametric part at q_d: ID(q_d; Θ − Θ0), exact in Θ (linear).
     let p = inverse_dynamics(model, qd_box, v_box, a_box, delta, Gravity::On).map_err(qerr)?;
     acc.p_id = mag_vector(&p).iter().cloned().collect();
-    // M over the tube and the hull of Ψ (centred form), entrywise: linear in Θ.
-    let m = mass_matrix_centered(model, tube, hull).map_err(qerr)?;
+    // M over the tube and the hull of Ψ (affine form, the joint coordinates its noise symbols;
+    // intersected with the natural one), entrywise: linear in Θ.
+    let m = mass_matrix_affine(model, tube, hull).map_err(qerr)?;
     acc.m_bar = mag(&m);
     // The physical floor over the tube (a second-order Taylor model): see [`floor_lower`].
     let arm: Vec<f64> = (0..n).map(|i| s.theta_hull.0[10 * (n + 1) + i]).collect();
@@ -532,9 +533,9 @@ fn on_boxes(
     // |M(q_d;Θ − Θ0)| + Σ_k |C_k + C_kᵀ| r_k (∂M/∂q_k = C_k + C_kᵀ), whichever is smaller.
     let direct = mag(&(&m - &m0));
     let pm = mag(&mass_matrix(model, qd_box, delta).map_err(qerr)?);
-    // The Christoffel matrices over the tube in the mean-value form (intersected with the
-    // natural one: never wider).
-    let ck = christoffel_centered(model, tube, hull).map_err(qerr)?;
+    // The Christoffel matrices over the tube in the affine form (intersected with the natural
+    // one: never wider).
+    let ck = christoffel_affine(model, tube, hull).map_err(qerr)?;
     let mut split = pm;
     for (k, c) in ck.iter().enumerate() {
         let dk = mag(&(c + c.transpose()));
@@ -543,7 +544,7 @@ fn on_boxes(
     }
     acc.d_m = direct.zip_map(&split, f64::min);
     // C(q, q̇_d; Θ) over the tube and its difference from C0(q_d, q̇_d; Θ0).
-    // C(q, v) = Σ_k v_k C_k(q) (DERIVATION.md §1) from the centred C_k, intersected with the
+    // C(q, v) = Σ_k v_k C_k(q) (DERIVATION.md §1) from the affine C_k, intersected with the
     // natural enclosure of C over the tube.
     let natural = coriolis(model, tube, v_box, hull).map_err(qerr)?;
     let c = IMatrix::from_fn(n, n, |i, j| {
@@ -552,7 +553,7 @@ fn on_boxes(
     });
     acc.b_c = mag(&c);
     acc.d_c = mag(&(&c - &c0));
-    acc.g_bar = mag_vector(&gravity_centered(model, tube, hull).map_err(qerr)?).iter().cloned().collect();
+    acc.g_bar = mag_vector(&gravity_affine(model, tube, hull).map_err(qerr)?).iter().cloned().collect();
     Ok(acc)
 }
 
