@@ -231,12 +231,8 @@ impl<const N: usize> Scalar for Affine<N> {
 mod tests {
     use super::*;
 
-    struct Lcg(u64);
+    use crate::interval::tests::Lcg;
     impl Lcg {
-        fn unit(&mut self) -> f64 {
-            self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
-        }
         fn sym(&mut self) -> f64 {
             2.0 * self.unit() - 1.0
         }

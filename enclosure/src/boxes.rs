@@ -299,19 +299,13 @@ pub fn inverse_dynamics_jacobian_qd(
 
 /// Enclosure of `∂G/∂q` over the box (`J[i][k] = ∂G_i/∂q_k`).
 pub fn gravity_jacobian_q(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IMatrix, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     Ok(with_duals!(n, D => jacobian_of(n, &chain::gravity(&chain, &seeded::<D>(q), theta)?)))
 }
 
 /// Enclosures of `∂M/∂q_k`, `k = 0..n`, over the box.
 pub fn mass_matrix_jacobian_q(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<Vec<IMatrix>, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     Ok(with_duals!(n, D => {
         let m = chain::mass_matrix(&chain, &seeded::<D>(q), theta)?;
         (0..n).map(|k| DMatrix::from_fn(n, n, |i, j| m[i * n + j].d[k])).collect()
@@ -324,14 +318,19 @@ pub fn christoffel_jacobian_q(
     q: &[Interval],
     theta: &ThetaBox,
 ) -> Result<Vec<Vec<IMatrix>>, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     Ok(with_duals!(n, D => {
         let c = chain::christoffel(&chain, &seeded::<D>(q), theta)?;
         c.iter().map(|cm| (0..n).map(|k| DMatrix::from_fn(n, n, |i, j| cm[i * n + j].d[k])).collect()).collect()
     }))
+}
+
+/// The checks of a configuration box and a Θ box, and the chain: `(n, chain)`.
+fn checked_chain(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<(usize, Chain), EnclosureError> {
+    let n = model.dof();
+    check("q", q, n)?;
+    check_theta(model, theta)?;
+    Ok((n, Chain::new(model)))
 }
 
 /// The mean-value (centred) form of M over the box, intersected with the natural one:
@@ -339,10 +338,7 @@ pub fn christoffel_jacobian_q(
 /// midpoint). Its overestimation shrinks like the square of the box width, the natural form's
 /// only like the width; it costs one dual evaluation.
 pub fn mass_matrix_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IMatrix, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
     let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
     let at_c = chain::mass_matrix(&chain, &qc, theta)?;
@@ -362,10 +358,7 @@ pub fn mass_matrix_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> 
 /// The mean-value form of every `C_k` intersected with the natural one (see
 /// [`mass_matrix_centered`]).
 pub fn christoffel_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<Vec<IMatrix>, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
     let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
     let at_c = chain::christoffel(&chain, &qc, theta)?;
@@ -384,10 +377,7 @@ pub fn christoffel_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> 
 
 /// The mean-value form of G intersected with the natural one (see [`mass_matrix_centered`]).
 pub fn gravity_centered(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IVector, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     let qc: Vec<Interval> = q.iter().map(|x| Interval::point(x.mid())).collect();
     let dq: Vec<Interval> = q.iter().zip(&qc).map(|(x, c)| *x - *c).collect();
     let at_c = chain::gravity(&chain, &qc, theta)?;
@@ -416,10 +406,7 @@ fn affine_constants<const D: usize>(q: &[Interval]) -> Vec<Affine<D>> {
 /// radian over 6–7 joints it is several times tighter than the interval and the centred forms,
 /// which lose the correlations of the chain's rotations.
 pub fn mass_matrix_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IMatrix, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     let natural = chain::mass_matrix(&chain, q, theta)?;
     Ok(with_duals!(n, D => {
         let m = chain::mass_matrix(&chain, &affine_seeds::<D>(q), theta)?;
@@ -430,10 +417,7 @@ pub fn mass_matrix_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Re
 /// The affine enclosures of every `C_k`, intersected with the natural ones (see
 /// [`mass_matrix_affine`]).
 pub fn christoffel_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<Vec<IMatrix>, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     let natural = chain::christoffel(&chain, q, theta)?;
     Ok(with_duals!(n, D => {
         let c = chain::christoffel(&chain, &affine_seeds::<D>(q), theta)?;
@@ -445,10 +429,7 @@ pub fn christoffel_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Re
 
 /// The affine enclosure of G, intersected with the natural one (see [`mass_matrix_affine`]).
 pub fn gravity_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IVector, EnclosureError> {
-    let n = model.dof();
-    check("q", q, n)?;
-    check_theta(model, theta)?;
-    let chain = Chain::new(model);
+    let (n, chain) = checked_chain(model, q, theta)?;
     let natural = chain::gravity(&chain, q, theta)?;
     Ok(with_duals!(n, D => {
         let g = chain::gravity(&chain, &affine_seeds::<D>(q), theta)?;
