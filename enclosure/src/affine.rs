@@ -79,19 +79,6 @@ impl<const N: usize> Affine<N> {
         let r = self.radius();
         Interval::centered(self.c, r)
     }
-    /// The centre.
-    pub fn center(&self) -> f64 {
-        self.c
-    }
-    /// `c + Σ a_i ε_i`'s coefficients and the remainder, for tests.
-    pub fn parts(&self) -> (f64, [f64; N], f64) {
-        (self.c, self.a, self.e)
-    }
-    /// The value at a point `ε` of the symbols with the remainder's point `t ∈ [−1, 1]`: the
-    /// real value lies within rounding of it (tests).
-    pub fn at(&self, eps: &[f64; N], t: f64) -> f64 {
-        self.c + self.a.iter().zip(eps).map(|(a, x)| a * x).sum::<f64>() + self.e * t
-    }
     /// `k · self` for a float `k`.
     #[inline(always)]
     fn scaled(self, k: f64) -> Self {
