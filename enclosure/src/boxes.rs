@@ -404,7 +404,7 @@ fn affine_constants<const D: usize>(q: &[Interval]) -> Vec<Affine<D>> {
 /// The affine-arithmetic enclosure of M over the box ([`crate::affine`]: every joint
 /// coordinate a noise symbol), intersected with the natural one. The interval and centred forms
 /// lose the correlations of the chain's rotations: on the Panda's 0.1 rad tube the affine `M̄`
-/// and `D_M` row sums are 1.1–1.6× smaller than the centred form's, `D_C` 1.7–2.1×
+/// and `D_M` row sums are 1.0–1.6× smaller than the centred form's, `D_C` 1.7–2.1×
 /// (DERIVATION.md §8), at less cost.
 pub fn mass_matrix_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<IMatrix, EnclosureError> {
     let (n, chain) = checked_chain(model, q, theta)?;
