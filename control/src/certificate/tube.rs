@@ -1189,8 +1189,13 @@ fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Reasons) -
 }
 
 /// §7 torque limits: the peak torque of the law on `{V ≤ c'}` (`sc ≥ √c'`), per joint,
-/// `φ̄ + M̄0 Λ(ē + n_v) + C̄0 Λ(√c' ê + n_q) + K̄(√c' ŝ + n_s)`, `n_s = n_v + Λ n_q`, rounded up,
-/// against `τ_max` (and no rate limit). Pushes the reasons; returns the peak and the verdict.
+/// `φ̄_i + ν_i + min(ℓ1_i, ℓ2_i)`: the noise `ν = M̄0Λn_v + C̄0Λn_q + K̄n_s` (`n_s = n_v + Λn_q`),
+/// and the part linear in the state, `g_sᵀe_s + g_eᵀe` with `|g_s,j| ≤ ḡ_s,j := M̄0_ij μ_j + δ_ij
+/// K̄_i`, `|g_e,j| ≤ ḡ_e,j := M̄0_ij μ_j² + C̄0_ij μ_j`, bounded by the level set's extents one
+/// by one, `ℓ1_i = √c' (Σ_j ḡ_s,j ŝ_j + Σ_j ḡ_e,j ê_j)`, or at once by its support function,
+/// `ℓ2_i = √c' √(min(S1, S2) + Σ_j (ḡ_e,j ê_j)²)`, `S1 = (Σ_j ḡ_s,j ŝ_j)²`, `S2 = 2 ḡ_sᵀ𝒩̄ḡ_s`
+/// (DERIVATION.md §7); rounded up, against `τ_max` (and no rate limit). Pushes the reasons;
+/// returns the peak and the verdict.
 fn torque_check(
     q: &TubeQuantities,
     pb: &PlantBounds,
@@ -1204,10 +1209,33 @@ fn torque_check(
     let rate = DVector::from_fn(n, |i, _| add_up(pc.e_dot[i], pb.n_v[i]));
     let err = DVector::from_fn(n, |i, _| add_up(mul_up(pc.e_hat[i], sc), pb.n_q[i]));
     let ff = mv_up(&cols_up(&q.m0_bar, mu), &rate).zip_map(&mv_up(&cols_up(&q.c0_bar, mu), &err), add_up);
-    let peak = DVector::from_fn(n, |i, _| {
+    let l1 = DVector::from_fn(n, |i, _| {
         let fb = mul_up(pc.k_bar[i], add_up(mul_up(sc, pc.s_hat[i]), n_s[i]));
         add_up(add_up(q.phi_bar[i], ff[i]), fb)
     });
+    let noise = DVector::from_fn(n, |i, _| {
+        sum_up([
+            row_up(&q.m0_bar, i, |j| mul_up(mu[j], pb.n_v[j])),
+            row_up(&q.c0_bar, i, |j| mul_up(mu[j], pb.n_q[j])),
+            mul_up(pc.k_bar[i], n_s[i]),
+        ])
+    });
+    let n_bar = DMatrix::from_fn(n, n, |j, k| q.m_inv_psd[(j, k)].abs().max(q.m_inv_psd[(k, j)].abs()));
+    let l2 = DVector::from_fn(n, |i, _| {
+        let gs: Vec<f64> =
+            (0..n).map(|j| add_up(mul_up(q.m0_bar[(i, j)], mu[j]), if i == j { pc.k_bar[i] } else { 0.0 })).collect();
+        let ge =
+            (0..n).map(|j| add_up(mul_up(mul_up(q.m0_bar[(i, j)], mu[j]), mu[j]), mul_up(q.c0_bar[(i, j)], mu[j])));
+        let s1 = sum_up((0..n).map(|j| mul_up(gs[j], pc.s_hat[j])));
+        let s1 = mul_up(s1, s1);
+        let s2 = mul_up(2.0, sum_up((0..n).map(|j| mul_up(gs[j], row_up(&n_bar, j, |k| gs[k])))));
+        let se = sum_up(ge.enumerate().map(|(j, g)| {
+            let x = mul_up(g, pc.e_hat[j]);
+            mul_up(x, x)
+        }));
+        add_up(add_up(q.phi_bar[i], noise[i]), mul_up(sc, sqrt_up(add_up(s1.min(s2), se))))
+    });
+    let peak = l1.zip_map(&l2, f64::min);
     let mut torque_limits_ok = !pb.rate_limited;
     if pb.rate_limited {
         reasons.add(|| "a torque-rate limit is configured: the certificate does not cover it".into());
@@ -1580,6 +1608,87 @@ mod tests {
             Start { e: (0..n).map(|_| r.range(0.0, 0.02)).collect(), es: (0..n).map(|_| r.range(0.0, 0.1)).collect() }
         };
         (q, pb, h, g, w, start)
+    }
+
+    /// §7's torque peak at the worst state of the level set: for `M = 𝒩⁻¹` (so `M⁻¹ ⪯ 𝒩̄` and
+    /// `(M⁻¹)_ii ≤ m̂_i`), coefficients `M0`, `C0` of either sign within `M̄0`, `C̄0`, the held
+    /// gain at `K̄`, the noise and `φ` at their bounds with the worst signs, the law's torque
+    /// `φ + g_sᵀe_s + g_eᵀe + ν` at the maximiser of the linear part on `{½e_sᵀMe_s + ½eᵀBe ≤ c}`
+    /// (`x* ∝ (M⁻¹g_s, B⁻¹g_e)`) stays below `torque_check`'s peak, which is at most the
+    /// extent-by-extent bound and, with couplings, below it.
+    #[test]
+    fn the_torque_peak_bounds_the_law_at_the_worst_state_of_the_level_set() {
+        let mut strictly_below = 0;
+        for k in 0..300u64 {
+            let (mut q, pb, h, g, w, _) = family(k);
+            let n = q.n;
+            let mut r = Lcg(0xc0ffee + k);
+            // A positive definite 𝒩 with the family's diagonal: M := 𝒩⁻¹.
+            let diag: Vec<f64> = (0..n).map(|i| q.m_inv[(i, i)]).collect();
+            let dmin = diag.iter().cloned().fold(f64::INFINITY, f64::min);
+            let mut nn = DMatrix::from_diagonal(&DVector::from_vec(diag.clone()));
+            for i in 0..n {
+                for j in 0..i {
+                    let v = r.range(-0.9, 0.9) * dmin / n as f64;
+                    nn[(i, j)] = v;
+                    nn[(j, i)] = v;
+                }
+            }
+            q.m_inv_psd = nn.clone();
+            let c = r.range(1e-4, 1e-1);
+            let pc = pieces(&q, &pb, h, &g, &w.b, c, FfTreatment { absorb: false, current: false });
+            let sc = c.sqrt().next_up();
+            let mut reasons = Reasons { explain: false, list: Vec::new() };
+            let (peak, _) = torque_check(&q, &pb, &g.mu, &pc, sc, &mut reasons);
+            let mu = &g.mu;
+            for i in 0..n {
+                let sign = |r: &mut Lcg| if r.unit() < 0.5 { -1.0 } else { 1.0 };
+                let m0: Vec<f64> =
+                    (0..n).map(|j| q.m0_bar[(i, j)] * if k % 2 == 0 { 1.0 } else { sign(&mut r) }).collect();
+                let c0: Vec<f64> = (0..n).map(|j| q.c0_bar[(i, j)] * sign(&mut r)).collect();
+                // τ_i − φ_i − ν_i = −Σ_j (M0_ij μ_j + δ_ij K̄_i) e_s,j + Σ_j (M0_ij μ_j² − C0_ij μ_j) e_j.
+                let gs = DVector::from_fn(n, |j, _| -(m0[j] * mu[j] + if i == j { pc.k_bar[i] } else { 0.0 }));
+                let ge = DVector::from_fn(n, |j, _| m0[j] * mu[j] * mu[j] - c0[j] * mu[j]);
+                let quad = (gs.transpose() * &nn * &gs)[(0, 0)] + (0..n).map(|j| ge[j] * ge[j] / w.b[j]).sum::<f64>();
+                let linear = (2.0 * c * quad).sqrt();
+                // The maximiser really lies on the level set and attains the value.
+                let es = &nn * &gs * ((2.0 * c).sqrt() / quad.sqrt());
+                let e = DVector::from_fn(n, |j, _| ge[j] / w.b[j] * ((2.0 * c).sqrt() / quad.sqrt()));
+                let m = nn.clone().try_inverse().expect("𝒩 is positive definite");
+                let v =
+                    0.5 * (es.transpose() * &m * &es)[(0, 0)] + 0.5 * (0..n).map(|j| w.b[j] * e[j] * e[j]).sum::<f64>();
+                assert!(v <= c * (1.0 + 1e-9), "case {k}: the maximiser lies on the level set ({v} vs {c})");
+                assert!((gs.dot(&es) + ge.dot(&e) - linear).abs() <= 1e-9 * (1.0 + linear), "case {k}");
+                let n_s: Vec<f64> = (0..n).map(|j| pb.n_v[j] + mu[j] * pb.n_q[j]).collect();
+                let noise: f64 = (0..n)
+                    .map(|j| q.m0_bar[(i, j)] * mu[j] * pb.n_v[j] + q.c0_bar[(i, j)] * mu[j] * pb.n_q[j])
+                    .sum::<f64>()
+                    + pc.k_bar[i] * n_s[i];
+                let tau = q.phi_bar[i] + noise + linear;
+                assert!(tau <= peak[i], "case {k}, joint {i}: the law asks {tau} above the peak {}", peak[i]);
+                // The extent-by-extent bound (the form before the support function).
+                let l1 = q.phi_bar[i]
+                    + noise
+                    + sc * ((0..n)
+                        .map(|j| (q.m0_bar[(i, j)] * mu[j] + if i == j { pc.k_bar[i] } else { 0.0 }) * pc.s_hat[j])
+                        .sum::<f64>()
+                        + (0..n)
+                            .map(|j| (q.m0_bar[(i, j)] * mu[j] * mu[j] + q.c0_bar[(i, j)] * mu[j]) * pc.e_hat[j])
+                            .sum::<f64>());
+                assert!(
+                    peak[i] <= l1 * (1.0 + 1e-12),
+                    "case {k}, joint {i}: {} above the extent-by-extent {l1}",
+                    peak[i]
+                );
+                if peak[i] < 0.99 * l1 {
+                    strictly_below += 1;
+                }
+            }
+        }
+        assert!(
+            strictly_below > 100,
+            "the support function tightens the peak ({strictly_below} joints 1 % or more below)"
+        );
     }
 
     /// The outputs compared with the round-to-nearest assembly's: the verdicts as bits
@@ -2471,8 +2580,23 @@ mod tests {
             let (q, pb, h, g, w, s) = case(k);
             let (bits, v) = outputs(&assemble(&q, &pb, h, &g, &w, &s));
             let ((rn_bits, rn), (old_bits, old)) = (ROUND_TO_NEAREST[k as usize], WITH_MARGINS[k as usize]);
-            assert!(bits == rn_bits && bits == old_bits, "case {k}: verdicts {bits:b} vs {rn_bits:b}, {old_bits:b}");
+            // The tighter torque peak (7.1) may turn `torque_limits_ok` (bit 4), and with it
+            // `feasible` (bit 0), from false to true; never the other way, and nothing else.
+            let freed = (1 << 4) | 1;
+            for t in [rn_bits, old_bits] {
+                assert!(
+                    bits & !freed == t & !freed && bits & t == t,
+                    "case {k}: verdicts {bits:b} vs {rn_bits:b}, {old_bits:b}"
+                );
+            }
             for i in 0..14 {
+                if i == 12 {
+                    // The torque peak is now the smaller of the extent-by-extent bound (the one
+                    // the tables hold) and the support function's (7.1): never above them.
+                    assert!(v[i] <= rn[i] * (1.0 + 1e-9), "case {k}: torque {} above {} round-to-nearest", v[i], rn[i]);
+                    assert!(v[i] <= old[i] * (1.0 + 1e-6), "case {k}: torque {} above {} before", v[i], old[i]);
+                    continue;
+                }
                 assert!(close(v[i], rn[i], 1e-9), "case {k}: {} = {} vs {} round-to-nearest", names[i], v[i], rn[i]);
                 assert!(close(v[i], old[i], 1e-6), "case {k}: {} = {} vs {} before", names[i], v[i], old[i]);
             }
