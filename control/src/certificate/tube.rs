@@ -1188,14 +1188,14 @@ fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Reasons) -
     tube_ok
 }
 
-/// §7 torque limits: the peak torque of the law on `{V ≤ c'}` (`sc ≥ √c'`), per joint,
-/// `φ̄_i + ν_i + min(ℓ1_i, ℓ2_i)`: the noise `ν = M̄0Λn_v + C̄0Λn_q + K̄n_s` (`n_s = n_v + Λn_q`),
-/// and the part linear in the state, `g_sᵀe_s + g_eᵀe` with `|g_s,j| ≤ ḡ_s,j := M̄0_ij μ_j + δ_ij
-/// K̄_i`, `|g_e,j| ≤ ḡ_e,j := M̄0_ij μ_j² + C̄0_ij μ_j`, bounded by the level set's extents one
-/// by one, `ℓ1_i = √c' (Σ_j ḡ_s,j ŝ_j + Σ_j ḡ_e,j ê_j)`, or at once by its support function,
-/// `ℓ2_i = √c' √(min(S1, S2) + Σ_j (ḡ_e,j ê_j)²)`, `S1 = (Σ_j ḡ_s,j ŝ_j)²`, `S2 = 2 ḡ_sᵀ𝒩̄ḡ_s`
-/// (DERIVATION.md §7); rounded up, against `τ_max` (and no rate limit). Pushes the reasons;
-/// returns the peak and the verdict.
+/// §7 torque limits (7.1): the peak torque of the law on `{V ≤ c'}` (`sc ≥ √c'`), per joint,
+/// `φ̄_i + ν_i + √c' √(min(S1, S2) + Σ_j (ḡ_e,j ê_j)²)`: the noise `ν = M̄0Λn_v + C̄0Λn_q + K̄n_s`
+/// (`n_s = n_v + Λn_q`), and the part linear in the state, `g_sᵀe_s + g_eᵀe` with `|g_s,j| ≤
+/// ḡ_s,j := M̄0_ij μ_j + δ_ij K̄_i`, `|g_e,j| ≤ ḡ_e,j := M̄0_ij μ_j² + C̄0_ij μ_j`, bounded by the
+/// level set's support function, `S1 = (Σ_j ḡ_s,j ŝ_j)²`, `S2 = 2 ḡ_sᵀ𝒩̄ḡ_s` (DERIVATION.md §7;
+/// never above the extents taken one by one, `√c' (Σ_j ḡ_s,j ŝ_j + Σ_j ḡ_e,j ê_j)`); rounded
+/// up, against `τ_max` (and no rate limit). Pushes the reasons; returns the peak and the
+/// verdict.
 fn torque_check(
     q: &TubeQuantities,
     pb: &PlantBounds,
@@ -1206,22 +1206,13 @@ fn torque_check(
 ) -> (DVector<f64>, bool) {
     let n = q.n;
     let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
-    let rate = DVector::from_fn(n, |i, _| add_up(pc.e_dot[i], pb.n_v[i]));
-    let err = DVector::from_fn(n, |i, _| add_up(mul_up(pc.e_hat[i], sc), pb.n_q[i]));
-    let ff = mv_up(&cols_up(&q.m0_bar, mu), &rate).zip_map(&mv_up(&cols_up(&q.c0_bar, mu), &err), add_up);
-    let l1 = DVector::from_fn(n, |i, _| {
-        let fb = mul_up(pc.k_bar[i], add_up(mul_up(sc, pc.s_hat[i]), n_s[i]));
-        add_up(add_up(q.phi_bar[i], ff[i]), fb)
-    });
-    let noise = DVector::from_fn(n, |i, _| {
-        sum_up([
+    let n_bar = DMatrix::from_fn(n, n, |j, k| q.m_inv_psd[(j, k)].abs().max(q.m_inv_psd[(k, j)].abs()));
+    let peak = DVector::from_fn(n, |i, _| {
+        let noise = sum_up([
             row_up(&q.m0_bar, i, |j| mul_up(mu[j], pb.n_v[j])),
             row_up(&q.c0_bar, i, |j| mul_up(mu[j], pb.n_q[j])),
             mul_up(pc.k_bar[i], n_s[i]),
-        ])
-    });
-    let n_bar = DMatrix::from_fn(n, n, |j, k| q.m_inv_psd[(j, k)].abs().max(q.m_inv_psd[(k, j)].abs()));
-    let l2 = DVector::from_fn(n, |i, _| {
+        ]);
         let gs: Vec<f64> =
             (0..n).map(|j| add_up(mul_up(q.m0_bar[(i, j)], mu[j]), if i == j { pc.k_bar[i] } else { 0.0 })).collect();
         let ge =
@@ -1233,9 +1224,8 @@ fn torque_check(
             let x = mul_up(g, pc.e_hat[j]);
             mul_up(x, x)
         }));
-        add_up(add_up(q.phi_bar[i], noise[i]), mul_up(sc, sqrt_up(add_up(s1.min(s2), se))))
+        add_up(add_up(q.phi_bar[i], noise), mul_up(sc, sqrt_up(add_up(s1.min(s2), se))))
     });
-    let peak = l1.zip_map(&l2, f64::min);
     let mut torque_limits_ok = !pb.rate_limited;
     if pb.rate_limited {
         reasons.add(|| "a torque-rate limit is configured: the certificate does not cover it".into());
