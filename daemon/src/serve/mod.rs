@@ -479,7 +479,7 @@ fn start(setup: &Setup, built: Built, opts: &ServeOptions) -> Result<Started> {
     let (spare_tx, spare_rx) = sync_channel::<Box<Metrics>>(1);
     let _ = spare_tx.send(Box::default());
     let (ready_tx, ready_rx) = sync_channel::<Result<rmc_rt::RealtimeGrant, StartFailure>>(1);
-    let (records, writer) = start_recorder(setup, opts, &shared)?;
+    let (records, writer) = start_recorder(setup, opts)?;
     let c = ControlStart {
         built,
         robot: setup.robot.clone(),
@@ -520,7 +520,6 @@ fn start(setup: &Setup, built: Built, opts: &ServeOptions) -> Result<Started> {
 fn start_recorder(
     setup: &Setup,
     opts: &ServeOptions,
-    shared: &Arc<Shared>,
 ) -> Result<(Option<std::sync::mpsc::SyncSender<rt_loop::CycleRecord>>, Option<std::thread::JoinHandle<Result<u64>>>)> {
     let (s, robot, law_name) = (&setup.s, &setup.robot, setup.law_name);
     let p = s.plant();
@@ -536,10 +535,7 @@ fn start_recorder(
         ("writer".to_string(), concat!("rmcd serve ", env!("CARGO_PKG_VERSION")).to_string()),
     ]);
     let files = RecordFiles::create(dir, n_joints, robot, &extra)?;
-    let stop_w = shared.clone();
-    let w = std::thread::Builder::new()
-        .name("rmcd-record".into())
-        .spawn(move || write_records(files, n_joints, rx, stop_w))?;
+    let w = std::thread::Builder::new().name("rmcd-record".into()).spawn(move || write_records(files, n_joints, rx))?;
     Ok((Some(tx), Some(w)))
 }
 
@@ -1151,12 +1147,7 @@ fn rt_budget(timing: &rmc_config::TimingSection) -> Result<Option<rmc_rt::budget
 /// every second (so a `kill -9` loses at most the last second of MCAP). Drains what is left
 /// once the control thread has stopped, then finishes the MCAP file (summary, footer). Returns
 /// the rows written.
-fn write_records(
-    mut f: RecordFiles,
-    n: usize,
-    rx: std::sync::mpsc::Receiver<rt_loop::CycleRecord>,
-    shared: Arc<Shared>,
-) -> Result<u64> {
+fn write_records(mut f: RecordFiles, n: usize, rx: std::sync::mpsc::Receiver<rt_loop::CycleRecord>) -> Result<u64> {
     use std::io::Write;
     let mut rows = 0u64;
     let mut line = String::with_capacity(64 * (4 * n + 8));
@@ -1172,10 +1163,10 @@ fn write_records(
             rows += 1;
         }
         f.mcap.flush_if_due(Duration::from_secs(1))?;
+        // Only the control thread's end (its sender dropped) ends the recording: `stop` is set
+        // before its last cycles, whose records would otherwise be counted and not written.
         if !got {
-            if shared.stop.load(Ordering::Relaxed)
-                || matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Disconnected))
-            {
+            if matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Disconnected)) {
                 break;
             }
             std::thread::sleep(Duration::from_millis(5));
@@ -1221,6 +1212,30 @@ fn hybrid_windows(timing: &rmc_config::TimingSection, period_ns: u64, quiet: boo
 mod tests {
     use super::hybrid_windows;
     use rmc_config::{TimingSection, WaitStrategy};
+
+    /// The recording ends when the control thread drops its sender, not before: records sent
+    /// after pauses longer than the writer's poll, and the last one just before the sender is
+    /// dropped, are all written (the serve test once saw 999 rows for 1000 cycles when the
+    /// writer stopped on the stop flag while the control thread ran its last cycle).
+    #[test]
+    fn the_writer_keeps_every_record_until_the_sender_is_dropped() {
+        let dir = std::env::temp_dir().join(format!("rmc-writer-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files = super::RecordFiles::create(&dir, 2, "writer-test", &Default::default()).unwrap();
+        let (tx, rx) = std::sync::mpsc::sync_channel::<crate::record::CycleRecord>(16);
+        let w = std::thread::spawn(move || super::write_records(files, 2, rx));
+        for seq in 0..6u64 {
+            if seq % 2 == 0 {
+                std::thread::sleep(std::time::Duration::from_millis(30)); // the writer idles
+            }
+            tx.send(crate::record::CycleRecord { seq, stamp_ns: seq + 1, ..Default::default() }).unwrap();
+        }
+        drop(tx);
+        assert_eq!(w.join().unwrap().unwrap(), 6);
+        let csv = std::fs::read_to_string(dir.join("cycles.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 7, "a header and six rows: {csv}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn hybrid_spin_windows_fit_the_period() {
