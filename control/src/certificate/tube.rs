@@ -2581,8 +2581,8 @@ mod tests {
             }
             for i in 0..14 {
                 if i == 12 {
-                    // The torque peak is now the smaller of the extent-by-extent bound (the one
-                    // the tables hold) and the support function's (7.1): never above them.
+                    // The torque peak is now the support function's (7.1), never above the
+                    // extent-by-extent bound the tables hold.
                     assert!(v[i] <= rn[i] * (1.0 + 1e-9), "case {k}: torque {} above {} round-to-nearest", v[i], rn[i]);
                     assert!(v[i] <= old[i] * (1.0 + 1e-6), "case {k}: torque {} above {} before", v[i], old[i]);
                     continue;

@@ -1144,41 +1144,34 @@ fn rt_budget(timing: &rmc_config::TimingSection) -> Result<Option<rmc_rt::budget
 
 /// The writer of `cycles.csv` and `cycles.mcap` ([`crate::record`]): polls the ring (never
 /// blocks on it); the CSV is flushed every 64 KiB, the MCAP chunk finished and written through
-/// every second (so a `kill -9` loses at most the last second of MCAP). Drains what is left
-/// once the control thread has stopped, then finishes the MCAP file (summary, footer). Returns
-/// the rows written.
+/// every second (so a `kill -9` loses at most the last second of MCAP). Runs until the control
+/// thread has dropped its sender and every record is written, then finishes the MCAP file
+/// (summary, footer). Returns the rows written.
 fn write_records(mut f: RecordFiles, n: usize, rx: std::sync::mpsc::Receiver<rt_loop::CycleRecord>) -> Result<u64> {
     use std::io::Write;
+    use std::sync::mpsc::TryRecvError;
     let mut rows = 0u64;
     let mut line = String::with_capacity(64 * (4 * n + 8));
+    // Only the control thread's end (its sender dropped: `Disconnected`, which comes once the
+    // channel is empty) ends the recording. `stop` is set before its last cycles, and a check
+    // by a second `try_recv` would consume a record that arrived meanwhile.
     loop {
-        let mut got = false;
-        while let Ok(r) = rx.try_recv() {
-            got = true;
-            line.clear();
-            crate::record::format_csv_line(&r, n, &mut line);
-            f.csv.write_all(line.as_bytes())?;
-            let t = f.mcap.unix_ns(r.stamp_ns);
-            f.mcap.write(&r.values(n), t)?;
-            rows += 1;
-        }
-        f.mcap.flush_if_due(Duration::from_secs(1))?;
-        // Only the control thread's end (its sender dropped) ends the recording: `stop` is set
-        // before its last cycles, whose records would otherwise be counted and not written.
-        if !got {
-            if matches!(rx.try_recv(), Err(std::sync::mpsc::TryRecvError::Disconnected)) {
-                break;
+        match rx.try_recv() {
+            Ok(r) => {
+                line.clear();
+                crate::record::format_csv_line(&r, n, &mut line);
+                f.csv.write_all(line.as_bytes())?;
+                let t = f.mcap.unix_ns(r.stamp_ns);
+                f.mcap.write(&r.values(n), t)?;
+                rows += 1;
+                f.mcap.flush_if_due(Duration::from_secs(1))?;
             }
-            std::thread::sleep(Duration::from_millis(5));
+            Err(TryRecvError::Empty) => {
+                f.mcap.flush_if_due(Duration::from_secs(1))?;
+                std::thread::sleep(Duration::from_millis(5));
+            }
+            Err(TryRecvError::Disconnected) => break,
         }
-    }
-    while let Ok(r) = rx.try_recv() {
-        line.clear();
-        crate::record::format_csv_line(&r, n, &mut line);
-        f.csv.write_all(line.as_bytes())?;
-        let t = f.mcap.unix_ns(r.stamp_ns);
-        f.mcap.write(&r.values(n), t)?;
-        rows += 1;
     }
     f.csv.flush()?;
     f.mcap.finish()?;
