@@ -1009,6 +1009,9 @@ struct Chain<'a> {
     hd: Hold,
     /// `P̄` of `V ≤ xᵀP̄x`.
     p_bar: DMatrix<f64>,
+    /// A search's candidate ([`assemble_quiet`]): `γ` is not verified where the midpoint `Q̃`
+    /// is not positive definite (it cannot decrease there).
+    quiet: bool,
 }
 
 impl Chain<'_> {
@@ -1020,7 +1023,7 @@ impl Chain<'_> {
     /// `4k_ℓ`, `2k_ℓ` of the text), rounded up; the decay `α` of (6.1) at the rate `min(γ, γ_W)`
     /// and `V_f = β/λ_p` (§6 "Rate and ultimate level").
     fn at_level(&self, c: f64, gamma_w: f64) -> Level {
-        let Chain { q, pb, hold_s, g, w, ref hd, ref p_bar } = *self;
+        let Chain { q, pb, hold_s, g, w, ref hd, ref p_bar, .. } = *self;
         let n = q.n;
         let p = Interval::point;
         let (z0, zeta, xi) = (w.z0, w.zeta, w.xi);
@@ -1045,7 +1048,16 @@ impl Chain<'_> {
             cw.is_finite().then(|| q_tilde(q, &pc, g, w, damp, kl, hd)).filter(|m| m.iter().all(|x| x.is_finite()));
         let (gamma, margin) = if let Some(qt) = qt {
             let mid = qt.map(|x| x.mid());
-            (verified_gamma(&qt, p_bar, min_generalized_eigenvalue(&mid, p_bar)), unit_diagonal_min_eigenvalue(&mid))
+            let margin = unit_diagonal_min_eigenvalue(&mid);
+            // A search's candidate whose midpoint `Q̃` is not positive definite has `γ ≤ 0`
+            // (`γ` is at most the pencil's smallest eigenvalue at the midpoint): no decrease
+            // whatever its value, and the search's score reads `q_margin` there. Its `γ` is not
+            // verified (−∞); an explained certificate always verifies it.
+            if self.quiet && !(margin > 0.0) {
+                (f64::NEG_INFINITY, margin)
+            } else {
+                (verified_gamma(&qt, p_bar, min_generalized_eigenvalue(&mid, p_bar)), margin)
+            }
         } else {
             (f64::NEG_INFINITY, -1e3 - hd.psi)
         };
@@ -1323,7 +1335,9 @@ pub fn assemble(
 }
 
 /// [`assemble`] without the text of the reasons: `reasons` holds one empty string per reason
-/// (the count is the same), every number and verdict is the same. For searches that assemble
+/// (the count is the same), every verdict and every number the search reads is the same; where
+/// the midpoint `Q̃` is not positive definite (`q_margin ≤ 0`, no decrease possible) `γ` and
+/// `λ` are `−∞` instead of a verified negative bound. For searches that assemble
 /// thousands of candidates and explain only the one they keep (formatting was ~6 % of
 /// `rmcd bound`'s time on the Panda, by perf).
 pub fn assemble_quiet(
@@ -1349,7 +1363,7 @@ fn assemble_explained(
     let b = &w.b;
     let mhat = m_hat(&q.m_bar);
     let v0 = start_value(start, &mhat, b);
-    let chain = Chain { q, pb, hold_s, g, w, hd: hold(q, pb, hold_s, g, w), p_bar: p_bar(&mhat, b) };
+    let chain = Chain { q, pb, hold_s, g, w, hd: hold(q, pb, hold_s, g, w), p_bar: p_bar(&mhat, b), quiet: !explain };
     let lv = chain.settle_level(v0);
     let hd = chain.hd;
     // The proof needs every free weight positive (§5) and the gains of §1; the search only makes
@@ -1812,8 +1826,9 @@ mod tests {
 
     #[test]
     fn a_quiet_assembly_is_the_explained_one_without_the_text() {
-        // The family has feasible and failing cases (tube, torque, decrease, level).
-        let mut failing = 0;
+        // The family has feasible and failing cases (tube, torque, decrease, level), some with
+        // a midpoint Q̃ that is not positive definite, where the quiet γ is not verified.
+        let (mut failing, mut not_pd) = (0, 0);
         for k in 0..48 {
             let (q, pb, h, g, w, s) = case(k);
             let loud = assemble(&q, &pb, h, &g, &w, &s);
@@ -1821,6 +1836,15 @@ mod tests {
             assert_eq!(loud.reasons.len(), quiet.reasons.len(), "case {k}");
             assert!(loud.reasons.iter().all(|r| !r.is_empty()) && quiet.reasons.iter().all(|r| r.is_empty()));
             failing += usize::from(!loud.reasons.is_empty());
+            let quiet = if loud.q_margin > 0.0 {
+                quiet
+            } else {
+                // No decrease either way: the verified γ is not positive, the quiet one −∞.
+                not_pd += 1;
+                assert!(loud.gamma <= 0.0 && !loud.decreasing && !loud.feasible, "case {k}: {}", loud.gamma);
+                assert!(quiet.gamma == f64::NEG_INFINITY && quiet.lambda == f64::NEG_INFINITY, "case {k}");
+                TubeCertificate { gamma: loud.gamma, lambda: loud.lambda, ..quiet }
+            };
             assert_eq!(
                 TubeCertificate { reasons: vec![], ..loud },
                 TubeCertificate { reasons: vec![], ..quiet },
@@ -1828,6 +1852,7 @@ mod tests {
             );
         }
         assert!(failing > 0, "no case with a reason");
+        assert!(not_pd > 0 && not_pd < 48, "cases with Q̃ not positive definite: {not_pd} of 48");
     }
 
     #[test]
