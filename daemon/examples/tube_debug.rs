@@ -79,7 +79,7 @@ fn main() -> anyhow::Result<()> {
     );
     let lim =
         Limits { k_a_max: s.design_max[0].clone(), mu_max: s.design_max[2].clone(), k_c: k_c.clone(), scalar: false };
-    let d = design::design_gains(&q, &pb, hold, &se, &lim);
+    let d = design::design_gains(&q, &pb, hold, &se, &lim, true);
     println!(
         "design: gains {:?} e_bound {} feasible {} gamma {} eta {} kappa {} c {} v_f {}\ntorque_peak {:?}\na_bar {:?}\nl0 {:?}\n{:#?}",
         d.gains,

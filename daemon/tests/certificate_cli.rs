@@ -16,6 +16,7 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
         .output()
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("designing gains"), "no progress lines with --json");
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in ["rho", "c", "d", "gamma"] {
         assert_eq!(v[k].as_array().unwrap().len(), 4, "{k}");
@@ -65,6 +66,14 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
         s.contains("ρ14") && s.contains("N·m") && s.contains("verdict: INFEASIBLE") && s.contains("raise k_a"),
         "{s}"
     );
+    // A long run shows progress on stderr — the enclosures and the design's sweeps, with the
+    // best certificate so far — and only in text mode (the JSON run above prints none).
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        e.contains("enclosing the tube") && e.contains("designing gains on the") && e.contains("refinement sweep 1"),
+        "{e}"
+    );
+    assert!(e.contains("no decrease (γ − η =") || e.contains("best ‖e‖ ≤"), "{e}");
     // A bad file is a clear error.
     let out = Command::new(env!("CARGO_BIN_EXE_rmcd")).args(["bound", "--config", "/no/such.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

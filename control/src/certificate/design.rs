@@ -211,17 +211,41 @@ pub fn limiting(c: &TubeCertificate, pb: &PlantBounds) -> Vec<String> {
     out
 }
 
+/// How far a design has come, for its progress line: the best certificate so far in words.
+fn standing(c: &TubeCertificate) -> String {
+    if c.feasible {
+        format!("best ‖e‖ ≤ {:.4} rad", c.e_bound)
+    } else if c.decreasing {
+        format!("best decreasing, ‖e‖ ≤ {:.4} rad, a check fails", c.e_bound)
+    } else {
+        format!("best: no decrease (γ − η = {:.3} 1/s)", c.lambda)
+    }
+}
+
 /// Designs gains for the quantities: per joint (or one scalar each when `lim.scalar`), the
 /// smallest ultimate bound among feasible certificates. A grid over `κ` (the joints' common
-/// `k_a h / M`) and `μ`, then per-joint coordinate refinement.
+/// `k_a h / M`) and `μ`, then per-joint coordinate refinement. With `progress`, a line on
+/// stderr after the grid and after each refinement sweep.
 pub fn design_gains(
     q: &TubeQuantities,
     pb: &PlantBounds,
     hold: f64,
     se: &StartErrors,
     lim: &Limits,
+    progress: bool,
 ) -> TubeCertificate {
     let n = q.n;
+    let start = std::time::Instant::now();
+    let r = q.r.iter().cloned().fold(0.0, f64::max);
+    let say = |what: &str, best: &TubeCertificate| {
+        if progress {
+            eprint!(
+                "\rcertificate: designing gains on the {r:.4} rad tube: {what}, {}, {:.1} s   ",
+                standing(best),
+                start.elapsed().as_secs_f64()
+            );
+        }
+    };
     let eval = |kappa: &[f64], mu: &[f64]| best_weights(q, pb, hold, &gains_of(q, hold, kappa, mu, lim), se);
     let (mut bk, mut bm) = (vec![0.1; n], vec![5.0; n]);
     let mut best = eval(&bk, &bm);
@@ -240,9 +264,10 @@ pub fn design_gains(
             bm = vec![mu; n];
         }
     }
+    say(&format!("grid of {} done", grid.len()), &best);
     let joints: Vec<Vec<usize>> = if lim.scalar { vec![(0..n).collect()] } else { (0..n).map(|i| vec![i]).collect() };
     let mut step = 1.6f64;
-    for _ in 0..5 {
+    for sweep in 1..=5 {
         let mut improved = false;
         for group in &joints {
             for which in 0..2 {
@@ -273,12 +298,16 @@ pub fn design_gains(
                 }
             }
         }
+        say(&format!("refinement sweep {sweep} of at most 5"), &best);
         if !improved {
             step = step.sqrt();
             if step < 1.05 {
                 break;
             }
         }
+    }
+    if progress {
+        eprintln!();
     }
     best
 }
@@ -357,7 +386,7 @@ pub fn run(
                 let dg = DiagGains { k_a: g.list(&g.k_a), k_c: g.list(&g.k_c), mu: g.list(&g.mu) };
                 best_weights(&q, pb, hold, &dg, se)
             }
-            Goal::Design(lim) => design_gains(&q, pb, hold, se, lim),
+            Goal::Design(lim) => design_gains(&q, pb, hold, se, lim, setup.progress),
         };
         // The reach of the certified set: what the next tube must contain.
         let reach: Vec<f64> = (0..q.n).map(|i| (2.0 * c.c_level * (1.0 + 1e-6) / c.weights.b[i]).sqrt()).collect();
