@@ -211,6 +211,9 @@ pub fn limiting(c: &TubeCertificate, pb: &PlantBounds) -> Vec<String> {
     out
 }
 
+/// Sweeps of [`design_gains`]' coordinate refinement at most.
+const SWEEPS: usize = 5;
+
 /// How far a design has come, for its progress line: the best certificate so far in words.
 fn standing(c: &TubeCertificate) -> String {
     if c.feasible {
@@ -267,7 +270,7 @@ pub fn design_gains(
     say(&format!("grid of {} done", grid.len()), &best);
     let joints: Vec<Vec<usize>> = if lim.scalar { vec![(0..n).collect()] } else { (0..n).map(|i| vec![i]).collect() };
     let mut step = 1.6f64;
-    for sweep in 1..=5 {
+    for sweep in 1..=SWEEPS {
         let mut improved = false;
         for group in &joints {
             for which in 0..2 {
@@ -298,7 +301,7 @@ pub fn design_gains(
                 }
             }
         }
-        say(&format!("refinement sweep {sweep} of at most 5"), &best);
+        say(&format!("refinement sweep {sweep} of at most {SWEEPS}"), &best);
         if !improved {
             step = step.sqrt();
             if step < 1.05 {
