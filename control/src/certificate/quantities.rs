@@ -642,15 +642,21 @@ fn tube_box(s: &TubeSetup, qd_box: &[Interval]) -> Vec<Interval> {
 }
 
 /// The floor's second derivatives ([`floor_hessian`]) on merged boxes of [`FLOOR_MERGE`]
-/// segments, in parallel.
-fn floor_hessians(s: &TubeSetup, sg: Segments) -> Result<Vec<Vec<Vec<DMatrix<f64>>>>, QuantityError> {
+/// segments, in parallel, one progress tick each.
+fn floor_hessians(
+    s: &TubeSetup,
+    sg: Segments,
+    progress: &Progress,
+) -> Result<Vec<Vec<Vec<DMatrix<f64>>>>, QuantityError> {
     let fm = FLOOR_MERGE;
     (0..sg.segs.div_ceil(fm))
         .into_par_iter()
         .map(|j| {
             let (a, b) = sg.merged(fm, j);
             let [qd_box, _, _] = s.traj.enclose(a, b);
-            floor_hessian(s.model, &s.floor, &tube_box(s, &qd_box))
+            let h = floor_hessian(s.model, &s.floor, &tube_box(s, &qd_box));
+            progress.tick("floor");
+            h
         })
         .collect()
 }
@@ -779,9 +785,9 @@ pub fn guaranteed(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, Quant
     let n = s.model.dof();
     let Common { hull, th0, delta, span, sg } = common(s, segment_s)?;
     let segs = sg.segs;
-    let total = segs + segs.div_ceil(5) + s.oscillations.ticks(s, span);
+    let total = segs.div_ceil(FLOOR_MERGE) + segs + segs.div_ceil(5) + s.oscillations.ticks(s, span);
     let progress = Progress::new(s, start, total);
-    let hess = floor_hessians(s, sg)?;
+    let hess = floor_hessians(s, sg, &progress)?;
     let acc = (0..segs)
         .into_par_iter()
         .map(|j| {
