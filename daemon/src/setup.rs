@@ -328,6 +328,8 @@ pub fn tube_setup<'a>(
         nominal,
         floor: rmc_control::certificate::quantities::physical_floor(&s.model, &s.psi)
             .unwrap_or_else(|_| rmc_enclosure::ThetaBox::of_model(nominal)),
+        // (The ceiling has no such fallback: without it the bounds that need it are not formed.)
+        ceiling: rmc_control::certificate::quantities::physical_ceiling(&s.model, &s.psi).ok(),
         traj,
         span,
         periodic,

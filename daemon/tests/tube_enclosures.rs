@@ -24,9 +24,13 @@ fn scenario(path: &str) -> (rmc_config::Scenario, rmc_control::trajectory::Traje
     (s, traj, nominal, hold)
 }
 
-fn check_scenario(path: &str, samples: usize) {
+/// `r`: the tube's half-width on every joint, when not the setup's own.
+fn check_scenario(path: &str, samples: usize, r: Option<f64>) -> rmc_control::certificate::tube::TubeQuantities {
     let (s, traj, nominal, hold) = scenario(path);
-    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let mut setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    if let Some(r) = r {
+        setup.r = vec![r; s.model.dof()];
+    }
     let q = quantities::guaranteed(&setup, rmcd::setup::tube_segment(&s, setup.span)).unwrap();
     assert!(q.guaranteed, "{path}: {}", q.method);
     assert!(q.h >= hold, "{path}: oscillations over {} s, the hold is {hold} s", q.h);
@@ -104,16 +108,40 @@ fn check_scenario(path: &str, samples: usize) {
     // Not vacuous: the samples reach a fair share of the bounds (an enclosure a thousand times
     // too wide would certify nothing useful).
     assert!(worst[2] > 0.05 && worst[5] > 0.05, "{path}: {worst:?}");
+    q
 }
 
 #[test]
 fn kelly_quantities_enclose_random_plants_of_the_box_in_the_tube() {
-    check_scenario("config/default-scenario.toml", 400);
+    check_scenario("config/default-scenario.toml", 400, None);
 }
 
+/// On the setup's own tube, and on a 0.02 rad one where the Loewner sandwich of `M⁻¹` between
+/// the ceiling's and the floor's inverses forms on every box (DERIVATION.md §8), so that the
+/// samples also check the `|M⁻¹|` it gives.
 #[test]
 fn panda_quantities_enclose_random_plants_of_the_box_in_the_tube() {
-    check_scenario("examples/panda.toml", 120);
+    check_scenario("examples/panda.toml", 120, None);
+    check_scenario("examples/panda.toml", 60, Some(0.02));
+}
+
+/// The sandwich of `M⁻¹` (DERIVATION.md §8) only ever lowers the floor's `|M⁻¹|`, and on the
+/// built-in scenario it does: the same quantities without a ceiling are entrywise above.
+#[test]
+fn the_ceiling_tightens_the_inverse_inertia_bound() {
+    let (s, traj, nominal, hold) = scenario("config/default-scenario.toml");
+    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    assert!(setup.ceiling.is_some());
+    let seg = rmcd::setup::tube_segment(&s, setup.span);
+    let with = quantities::guaranteed(&setup, seg).unwrap();
+    let without = quantities::guaranteed(&quantities::TubeSetup { ceiling: None, ..setup.clone() }, seg).unwrap();
+    let n = with.n;
+    for i in 0..n {
+        for j in 0..n {
+            assert!(with.m_inv[(i, j)] <= without.m_inv[(i, j)], "{i},{j}: {} > {}", with.m_inv, without.m_inv);
+        }
+    }
+    assert!(with.m_inv[(1, 1)] < 0.999 * without.m_inv[(1, 1)], "{} / {}", with.m_inv, without.m_inv);
 }
 
 /// `rmcd bound --estimate`'s quantities (sampled along the tube, exact over the hull of Ψ at
@@ -203,6 +231,47 @@ fn the_physical_floor_is_below_every_plant_of_the_box() {
             assert!(lmin >= -1e-9 * scale, "{path}: λmin(M − M_floor) = {lmin} at q = {q:?}");
         }
         eprintln!("{path}: smallest λmin(M − M_floor)/max M_ii over the samples {worst:.3e}");
+    }
+}
+
+/// The physical ceiling of Ψ (`physical_ceiling`, DERIVATION.md §13) is narrow, and its mass
+/// matrix lies above every plant's: `M(q;Θ_ceil) − M(q;Θ) ⪰ 0` for random plants of the box
+/// (corners as often as interiors, the payload's included) at random configurations; and it is
+/// not vacuous: within a few tens of percent of the heaviest plant on the diagonal.
+#[test]
+fn the_physical_ceiling_is_above_every_plant_of_the_box() {
+    for path in ["examples/kelly.toml", "examples/panda.toml", "examples/ur5.toml"] {
+        let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
+        let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
+        let ceil = quantities::physical_ceiling(&s.model, &s.psi).unwrap();
+        let n = s.model.dof();
+        let mut rnd = Lcg(0xCE11_0001);
+        let mut ws = Workspace::new();
+        let mut m = JointMatrix::zeros();
+        let (mut worst, mut reach) = (f64::INFINITY, 0.0f64);
+        for _ in 0..300 {
+            let mut u = || {
+                let x = rnd.next();
+                if x < 0.4 { f64::from(u8::from(x < 0.2)) } else { rnd.next() }
+            };
+            let theta_u: Vec<f64> = (0..s.psi.dimension()).map(|_| u()).collect();
+            let plant = s.psi.at(&s.model, &theta_u).unwrap();
+            let q: Vec<f64> = (0..n).map(|_| (rnd.next() * 2.0 - 1.0) * 3.0).collect();
+            crba(&plant, &mut ws, &joint_vector(&q), &mut m);
+            let qi: Vec<rmc_enclosure::Interval> = q.iter().map(|x| rmc_enclosure::Interval::point(*x)).collect();
+            let mc = rmc_enclosure::mass_matrix(&s.model, &qi, &ceil).unwrap();
+            for x in mc.iter() {
+                assert!(x.width() <= 1e-9 * (1.0 + x.mag()), "{path}: the ceiling's M is not narrow: {x:?}");
+            }
+            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| mc[(i, j)].mid() - m[(i, j)]);
+            let scale = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
+            let lmin = d.symmetric_eigenvalues().min();
+            worst = worst.min(lmin / scale);
+            assert!(lmin >= -1e-9 * scale, "{path}: λmin(M_ceil − M) = {lmin} at q = {q:?}");
+            reach = reach.max((0..n).map(|i| m[(i, i)] / mc[(i, i)].mid()).fold(0.0, f64::max));
+        }
+        eprintln!("{path}: smallest λmin(M_ceil − M)/max M_ii {worst:.3e}; largest M_ii/M_ceil,ii {reach:.3}");
+        assert!(reach > 0.7, "{path}: the ceiling is far above every plant: {reach}");
     }
 }
 

@@ -39,7 +39,7 @@ pub use boxes::{
 pub use chain::{Chain, Params};
 pub use interval::Interval;
 pub use linalg::{
-    EigenBounds, inverse_loewner_upper, inverse_magnitude_upper, is_positive_definite, nonneg_spectral_upper,
-    spectral_norm_upper, symmetric_eigen_bounds, vector_norm_upper, vertex_min_eigen_lower,
+    EigenBounds, inverse_enclosure, inverse_loewner_upper, inverse_magnitude_upper, is_positive_definite,
+    nonneg_spectral_upper, spectral_norm_upper, symmetric_eigen_bounds, vector_norm_upper, vertex_min_eigen_lower,
 };
 pub use scalar::{Dual, Scalar};

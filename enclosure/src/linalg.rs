@@ -308,6 +308,26 @@ pub fn vector_norm_upper(v: &IVector) -> f64 {
 /// so `min(Y, Yᵀ)` is returned. This is the Neumann bound
 /// `(I − |A_c⁻¹| R)⁻¹ |A_c⁻¹|` with the midpoint inverse's own error folded into `F`.
 pub fn inverse_magnitude_upper(a: &IMatrix) -> Option<DMatrix<f64>> {
+    inverse_residual_bound(a).map(|(_, _, y)| y)
+}
+
+/// An interval enclosure of `A⁻¹` for every symmetric matrix `A` of the interval matrix, or
+/// `None` as [`inverse_magnitude_upper`]. With `X`, `F ≥ |I − X A|` and `Y ≥ |A⁻¹|` of that
+/// function: `A⁻¹ = (XA)⁻¹X = X + E A⁻¹` (`E = I − XA`), so `|A⁻¹ − X| ≤ F Y` entrywise and
+/// `A⁻¹ ∈ X ± F Y` (the radius rounded up, the ends outward): its diagonal's lower ends bound
+/// `(A⁻¹)_ii` from below.
+pub fn inverse_enclosure(a: &IMatrix) -> Option<IMatrix> {
+    let (x, f, y) = inverse_residual_bound(a)?;
+    let n = x.nrows();
+    Some(DMatrix::from_fn(n, n, |i, j| {
+        let rad = (0..n).fold(0.0, |acc, k| add_up(acc, mul_up(f[(i, k)], y[(k, j)])));
+        Interval::point(x[(i, j)]) + Interval::new(-rad, rad).expect("a non-negative radius")
+    }))
+}
+
+/// `(X, F, Y)` of [`inverse_magnitude_upper`]: the midpoint inverse, the residual's magnitude
+/// bound and the bound `Y ≥ |A⁻¹|`.
+fn inverse_residual_bound(a: &IMatrix) -> Option<(DMatrix<f64>, DMatrix<f64>, DMatrix<f64>)> {
     let n = a.nrows();
     if n == 0 || a.ncols() != n || a.iter().any(|x| !x.is_finite()) {
         return None;
@@ -338,7 +358,8 @@ pub fn inverse_magnitude_upper(a: &IMatrix) -> Option<DMatrix<f64>> {
             acc
         });
     }
-    Some(DMatrix::from_fn(n, n, |i, j| y[(i, j)].min(y[(j, i)])))
+    let y = DMatrix::from_fn(n, n, |i, j| y[(i, j)].min(y[(j, i)]));
+    Some((x, f, y))
 }
 
 /// `I − X [A]` in interval arithmetic: it contains `I − X A` for every `A` of the box (the
@@ -423,6 +444,53 @@ mod tests {
     fn random_symmetric(n: usize, r: f64, seed: &mut u64) -> IMatrix {
         let b = DMatrix::from_fn(n, n, |_, _| 2.0 * lcg(seed) - 1.0);
         inflate(&(&b + b.transpose()), r)
+    }
+
+    /// `inverse_enclosure` contains the inverse of every symmetric member of the box (random
+    /// members, the corners' sign patterns as often as interiors), its diagonal's lower ends
+    /// lie below the members', and it agrees with `inverse_magnitude_upper`'s magnitude bound.
+    #[test]
+    fn the_inverse_enclosure_contains_every_members_inverse() {
+        let mut seed = 23;
+        let mut formed = 0;
+        for trial in 0..80 {
+            let n = 1 + trial % 7;
+            let c = random_spd(n, &mut seed);
+            let r = 0.002 * (1 + trial % 5) as f64;
+            let a = inflate(&c, r);
+            let Some(inv) = inverse_enclosure(&a) else { continue };
+            formed += 1;
+            let mag = inverse_magnitude_upper(&a).unwrap();
+            for _ in 0..30 {
+                let m = DMatrix::from_fn(n, n, |i, j| {
+                    let (i, j) = if i <= j { (i, j) } else { (j, i) };
+                    let x = a[(i, j)];
+                    let u = lcg(&mut seed);
+                    if u < 0.3 {
+                        if u < 0.15 { x.lo() } else { x.hi() }
+                    } else {
+                        x.lo() + (x.hi() - x.lo()) * lcg(&mut seed)
+                    }
+                });
+                let Some(mi) = m.clone().try_inverse() else { continue };
+                for i in 0..n {
+                    for j in 0..n {
+                        let e = inv[(i, j)];
+                        let tol = 1e-9 * (1.0 + mi[(i, j)].abs());
+                        assert!(
+                            e.lo() - tol <= mi[(i, j)] && mi[(i, j)] <= e.hi() + tol,
+                            "trial {trial}: {e:?} ∌ {}",
+                            mi[(i, j)]
+                        );
+                        assert!(mi[(i, j)].abs() <= mag[(i, j)] + tol);
+                    }
+                }
+            }
+        }
+        assert!(formed >= 60, "the enclosure formed on {formed} of 80 narrow boxes");
+        // A box that contains a singular matrix has none.
+        let sing = DMatrix::from_row_slice(2, 2, &[1.0, 1.0, 1.0, 1.0]);
+        assert!(inverse_enclosure(&inflate(&sing, 0.01)).is_none());
     }
 
     #[test]

@@ -83,6 +83,92 @@ pub fn physical_floor(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result
     ThetaBox::from_bounds(model, &lo, &hi).map_err(qerr)
 }
 
+/// The ceiling's parameters of one rigid body whose mass lies in `mass`, centre of mass in
+/// `c0 ± half` (each axis) and inertia about the centre of mass `scale_hi · ic` at most: a
+/// point mass `m_hi (1 + τ)` at `c0` with the rotational inertia `s_hi I_c + m_hi (1 + 1/τ)
+/// 3 half² 1` about it (DERIVATION.md §13), as `(m, m c0, Ī)` about the body origin, enclosed.
+fn ceiling_body(
+    mass_hi: f64,
+    c0: &rmc_dynamics::Vec3,
+    half: f64,
+    ic: &rmc_dynamics::Mat3,
+    scale_hi: f64,
+) -> [Interval; 10] {
+    let c = Interval::point;
+    let norm_c0 = c0.norm();
+    // τ balances the two shares (m τ ‖c0‖² against m 3 half²/τ); any τ > 0 is valid.
+    let tau = if half > 0.0 { ((3.0f64).sqrt() * half / norm_c0.max(1e-3)).clamp(1e-3, 1.0) } else { 0.0 };
+    let m_pt = c(mass_hi) * (Interval::ONE + c(tau));
+    let grow = if half > 0.0 {
+        c(mass_hi) * (Interval::ONE + Interval::ONE / c(tau)) * c(3.0) * c(half).sqr()
+    } else {
+        Interval::ZERO
+    };
+    let x = [c(c0.x), c(c0.y), c(c0.z)];
+    let ibar = |r: usize, k: usize| {
+        let rot = c(scale_hi.max(0.0)) * c(ic[(r, k)]) + if r == k { grow } else { Interval::ZERO };
+        let cc = if r == k { x[(r + 1) % 3].sqr() + x[(r + 2) % 3].sqr() } else { -(x[r] * x[k]) };
+        rot + m_pt * cc
+    };
+    [
+        m_pt,
+        m_pt * x[0],
+        m_pt * x[1],
+        m_pt * x[2],
+        ibar(0, 0),
+        ibar(0, 1),
+        ibar(0, 2),
+        ibar(1, 1),
+        ibar(1, 2),
+        ibar(2, 2),
+    ]
+}
+
+/// A physical upper bound of the mass matrix over Ψ: `M(q;Θ) ⪯ M(q;Θ_ceil)` for every physical
+/// Θ ∈ Ψ (DERIVATION.md §13), the counterpart of [`physical_floor`]. Per body, with `c = c0 + δ`,
+/// `‖v + ω×c‖² ≤ (1 + τ)‖v + ω×c0‖² + (1 + 1/τ)‖δ‖²‖ω‖²` (`τ > 0`), so its kinetic energy is at
+/// most that of a point mass `m_hi (1 + τ)` at `c0` plus the rotational inertia `s_hi I_c +
+/// m_hi (1 + 1/τ) ‖δ‖²_max 1`; the payload (a sphere, `I_c = ⅖ m r² 1`) likewise, expressed in the
+/// tip body's frame; the armature its upper end. Every body's kinetic energy being at most its
+/// ceiling's for every joint velocity, so is the sum's: `q̇ᵀM q̇ ≤ q̇ᵀM_ceil q̇`. The returned Θ box
+/// contains the exact ceiling (interval arithmetic; the payload's transform, in floating point,
+/// widened by `10⁻¹²` of its largest parameter).
+pub fn physical_ceiling(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
+    let n = model.dof();
+    let mut lo = vec![0.0; 10 * (n + 1) + n];
+    let mut hi = lo.clone();
+    for (i, b) in psi.bodies.iter().enumerate().take(n) {
+        let p = ceiling_body(b.mass.1, &b.com_center, b.com_half, &b.inertia_com, b.inertia_scale.1);
+        for (k, v) in p.iter().enumerate() {
+            lo[10 * i + k] = v.lo();
+            hi[10 * i + k] = v.hi();
+        }
+    }
+    if let Some(pl) = &psi.payload {
+        let ic = rmc_dynamics::Mat3::identity() * (0.4 * pl.radius * pl.radius);
+        let p = ceiling_body(pl.mass.1, &pl.com_center, pl.com_half, &ic, pl.mass.1);
+        let mut tip = [0.0; 10];
+        for (k, v) in p.iter().enumerate() {
+            tip[k] = v.hi();
+        }
+        let inparent =
+            rmc_dynamics::Inertia::from_parameters(&tip).expressed_in_parent(model.tip_transform()).to_parameters();
+        // The enclosure's own width (a few ulps) and the transform's rounding, both far below this.
+        let width = p.iter().fold(0.0f64, |m, v| m.max(v.width()));
+        let scale = inparent.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let pad = 1e-12 * scale + 4.0 * width + 1e-300;
+        for (k, v) in inparent.iter().enumerate() {
+            lo[10 * n + k] = v - pad;
+            hi[10 * n + k] = v + pad;
+        }
+    }
+    for (i, j) in psi.joints.iter().enumerate().take(n) {
+        lo[10 * (n + 1) + i] = j.armature.1.max(0.0);
+        hi[10 * (n + 1) + i] = j.armature.1.max(0.0);
+    }
+    ThetaBox::from_bounds(model, &lo, &hi).map_err(qerr)
+}
+
 /// What the quantities are computed for.
 #[derive(Clone, Debug)]
 pub struct TubeSetup<'a> {
@@ -95,6 +181,9 @@ pub struct TubeSetup<'a> {
     pub nominal: &'a Model,
     /// [`physical_floor`] of Ψ.
     pub floor: ThetaBox,
+    /// [`physical_ceiling`] of Ψ (`None` when it could not be formed: the bounds of `M⁻¹` that
+    /// need it fall back to the floor's).
+    pub ceiling: Option<ThetaBox>,
     /// The desired trajectory.
     pub traj: &'a Trajectory,
     /// The time span the suprema cover: one period of a periodic trajectory, the whole of a
@@ -463,6 +552,25 @@ impl InverseBound {
     }
 }
 
+/// A bound of `|N|`, `N = M⁻¹`, from enclosures `[U] ∋ M_floor(q)⁻¹` and `[L] ∋ M_ceil(q)⁻¹` over a
+/// box of `q` (DERIVATION.md §8 "The sandwich of M⁻¹"): `L(q) ⪯ N ⪯ U(q)` at the same `q`, so
+/// `N_ii ≤ hi([U]_ii)`, and as the positive semi-definite `N − L` and `U − N` have their
+/// off-diagonal entries bounded by the geometric mean of their diagonals, both at most
+/// `g_i := hi([U]_ii) − lo([L]_ii)`: `|N_ij| ≤ min(|L|_ij, |U|_ij) + √(g_i g_j)`. Rounded up.
+pub fn inverse_sandwich(u: &IMatrix, l: &IMatrix) -> DMatrix<f64> {
+    let n = u.nrows();
+    let gap: Vec<f64> =
+        (0..n).map(|i| (Interval::point(u[(i, i)].hi()) - Interval::point(l[(i, i)].lo())).hi().max(0.0)).collect();
+    DMatrix::from_fn(n, n, |i, j| {
+        if i == j {
+            u[(i, i)].hi().max(0.0)
+        } else {
+            let g = (Interval::point(gap[i]) * Interval::point(gap[j])).sqrt();
+            (Interval::point(l[(i, j)].mag().min(u[(i, j)].mag())) + g).hi()
+        }
+    })
+}
+
 /// Tube segments per box the floor's second derivatives are enclosed on.
 pub const FLOOR_MERGE: usize = 1;
 
@@ -522,6 +630,19 @@ fn on_boxes(
     acc.m_inv =
         DMatrix::from_fn(n, n, |i, j| (Interval::point(ib.m_hat[i]) * Interval::point(ib.m_hat[j])).sqrt().hi());
     acc.m_inv_psd = ib.n_psd.abs();
+    // The Loewner sandwich M_ceil(q)⁻¹ ⪯ M(q;Θ)⁻¹ ⪯ M_floor(q)⁻¹ with both inverses enclosed
+    // over the tube box (DERIVATION.md §8 "The sandwich of M⁻¹"): a tighter |M⁻¹| where both
+    // enclosures form (the box narrow enough to invert), the floor's bounds elsewhere.
+    if let Some(ceil) = &s.ceiling {
+        let u = rmc_enclosure::inverse_enclosure(&mass_matrix_affine(model, tube, &s.floor).map_err(qerr)?);
+        let l = match &u {
+            Some(_) => rmc_enclosure::inverse_enclosure(&mass_matrix_affine(model, tube, ceil).map_err(qerr)?),
+            None => None,
+        };
+        if let (Some(u), Some(l)) = (u, l) {
+            acc.m_inv = acc.m_inv.zip_map(&inverse_sandwich(&u, &l), f64::min);
+        }
+    }
     // The nominal along the trajectory.
     let m0 = mass_matrix(model, qd_box, th0).map_err(qerr)?;
     acc.m0_bar = mag(&m0);
