@@ -319,17 +319,18 @@ pub fn tube_setup<'a>(
     hold: f64,
     progress: bool,
 ) -> TubeSetup<'a> {
-    // (A floor that cannot be formed falls back to Θ0, which is then flagged by the
-    // quantities: the floor of Ψ always forms for a validated scenario.)
+    // The floor of Ψ forms for every validated scenario; should it not, the armature alone is a
+    // floor too (weaker: `M ⪰ diag(armature)`), and only a model the validation rejects could
+    // fail both (then Θ0 stands in, and no ceiling is formed, so the sandwich of M⁻¹ is not).
+    use rmc_control::certificate::quantities::{armature_floor, physical_ceiling, physical_floor};
     let (span, periodic, _) = certified_span(traj);
+    let floor = physical_floor(&s.model, &s.psi).or_else(|_| armature_floor(&s.model, &s.psi)).ok();
     TubeSetup {
         model: &s.model,
         theta_hull: s.psi.theta_interval(&s.model),
         nominal,
-        floor: rmc_control::certificate::quantities::physical_floor(&s.model, &s.psi)
-            .unwrap_or_else(|_| rmc_enclosure::ThetaBox::of_model(nominal)),
-        // (The ceiling has no such fallback: without it the bounds that need it are not formed.)
-        ceiling: rmc_control::certificate::quantities::physical_ceiling(&s.model, &s.psi).ok(),
+        ceiling: floor.as_ref().and_then(|_| physical_ceiling(&s.model, &s.psi).ok()),
+        floor: floor.unwrap_or_else(|| rmc_enclosure::ThetaBox::of_model(nominal)),
         traj,
         span,
         periodic,

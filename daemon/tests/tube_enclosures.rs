@@ -117,31 +117,43 @@ fn kelly_quantities_enclose_random_plants_of_the_box_in_the_tube() {
 }
 
 /// On the setup's own tube, and on a 0.02 rad one where the Loewner sandwich of `M⁻¹` between
-/// the ceiling's and the floor's inverses forms on every box (DERIVATION.md §8), so that the
-/// samples also check the `|M⁻¹|` it gives.
+/// the ceiling's and the floor's inverses forms (DERIVATION.md §8; that it lowers the bound there
+/// is `the_ceiling_tightens_the_inverse_inertia_bound`), so that the samples also check the
+/// `|M⁻¹|` it gives.
 #[test]
 fn panda_quantities_enclose_random_plants_of_the_box_in_the_tube() {
     check_scenario("examples/panda.toml", 120, None);
     check_scenario("examples/panda.toml", 60, Some(0.02));
 }
 
-/// The sandwich of `M⁻¹` (DERIVATION.md §8) only ever lowers the floor's `|M⁻¹|`, and on the
-/// built-in scenario it does: the same quantities without a ceiling are entrywise above.
+/// The sandwich of `M⁻¹` (DERIVATION.md §8) lowers the floor's `|M⁻¹|` where it forms: on the
+/// built-in scenario's own tube and on the Panda's 0.02 rad one, the same quantities without a
+/// ceiling have a larger bound on joint 2 (and none smaller anywhere).
 #[test]
 fn the_ceiling_tightens_the_inverse_inertia_bound() {
-    let (s, traj, nominal, hold) = scenario("config/default-scenario.toml");
-    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
-    assert!(setup.ceiling.is_some());
-    let seg = rmcd::setup::tube_segment(&s, setup.span);
-    let with = quantities::guaranteed(&setup, seg).unwrap();
-    let without = quantities::guaranteed(&quantities::TubeSetup { ceiling: None, ..setup.clone() }, seg).unwrap();
-    let n = with.n;
-    for i in 0..n {
-        for j in 0..n {
-            assert!(with.m_inv[(i, j)] <= without.m_inv[(i, j)], "{i},{j}: {} > {}", with.m_inv, without.m_inv);
+    for (path, r) in [("config/default-scenario.toml", None), ("examples/panda.toml", Some(0.02))] {
+        let (s, traj, nominal, hold) = scenario(path);
+        let mut setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+        if let Some(r) = r {
+            setup.r = vec![r; s.model.dof()];
         }
+        assert!(setup.ceiling.is_some(), "{path}");
+        let seg = rmcd::setup::tube_segment(&s, setup.span);
+        let with = quantities::guaranteed(&setup, seg).unwrap();
+        let without = quantities::guaranteed(&quantities::TubeSetup { ceiling: None, ..setup.clone() }, seg).unwrap();
+        let n = with.n;
+        for i in 0..n {
+            for j in 0..n {
+                assert!(
+                    with.m_inv[(i, j)] <= without.m_inv[(i, j)],
+                    "{path} {i},{j}: {} > {}",
+                    with.m_inv,
+                    without.m_inv
+                );
+            }
+        }
+        assert!(with.m_inv[(1, 1)] < 0.995 * without.m_inv[(1, 1)], "{path}: {} / {}", with.m_inv, without.m_inv);
     }
-    assert!(with.m_inv[(1, 1)] < 0.999 * without.m_inv[(1, 1)], "{} / {}", with.m_inv, without.m_inv);
 }
 
 /// `rmcd bound --estimate`'s quantities (sampled along the tube, exact over the hull of Ψ at
@@ -196,80 +208,82 @@ fn the_estimate_lies_inside_the_guaranteed_quantities() {
     assert!(g.l_id_diag[0].0 > 0.0, "{:?}", g.l_id_diag);
 }
 
+/// `f(q, M(q;Θ), the bound's M at q)` for 300 random plants of the scenario's box (corners as
+/// often as interiors) at random configurations, with `bound` the Θ box of a floor or a ceiling
+/// (checked narrow: a few ulps).
+fn for_random_plants(
+    (path, s): (&str, &rmc_config::Scenario),
+    seed: u64,
+    bound: &rmc_enclosure::ThetaBox,
+    mut f: impl FnMut(&[f64], &JointMatrix, &nalgebra::DMatrix<f64>),
+) {
+    let n = s.model.dof();
+    let mut rnd = Lcg(seed);
+    let mut ws = Workspace::new();
+    let mut m = JointMatrix::zeros();
+    for _ in 0..300 {
+        let mut u = || {
+            let x = rnd.next();
+            if x < 0.4 { f64::from(u8::from(x < 0.2)) } else { rnd.next() }
+        };
+        let theta_u: Vec<f64> = (0..s.psi.dimension()).map(|_| u()).collect();
+        let plant = s.psi.at(&s.model, &theta_u).unwrap();
+        let q: Vec<f64> = (0..n).map(|_| (rnd.next() * 2.0 - 1.0) * 3.0).collect();
+        crba(&plant, &mut ws, &joint_vector(&q), &mut m);
+        let qi: Vec<rmc_enclosure::Interval> = q.iter().map(|x| rmc_enclosure::Interval::point(*x)).collect();
+        let mb = rmc_enclosure::mass_matrix(&s.model, &qi, bound).unwrap();
+        for x in mb.iter() {
+            assert!(x.width() <= 1e-9 * (1.0 + x.mag()), "{path}: the bound's M is not narrow: {x:?}");
+        }
+        f(&q, &m, &mb.map(|x| x.mid()));
+    }
+}
+
+fn scenario_psi(path: &str) -> rmc_config::Scenario {
+    let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
+    rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap()
+}
+
 /// The physical floor of Ψ (an interval Θ box around the exact floor, `physical_floor`) is
 /// narrow, and its mass matrix lies below every plant's: `M(q;Θ) − M(q;Θ_floor) ⪰ 0` for random
 /// plants of the box (corners as often as interiors) at random configurations.
 #[test]
 fn the_physical_floor_is_below_every_plant_of_the_box() {
     for path in ["examples/kelly.toml", "examples/panda.toml"] {
-        let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
-        let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
+        let s = scenario_psi(path);
         let floor = quantities::physical_floor(&s.model, &s.psi).unwrap();
         let n = s.model.dof();
-        let mut rnd = Lcg(0xF100_0001);
-        let mut ws = Workspace::new();
-        let mut m = JointMatrix::zeros();
         let mut worst = f64::INFINITY;
-        for _ in 0..300 {
-            let mut u = || {
-                let x = rnd.next();
-                if x < 0.4 { f64::from(u8::from(x < 0.2)) } else { rnd.next() }
-            };
-            let theta_u: Vec<f64> = (0..s.psi.dimension()).map(|_| u()).collect();
-            let plant = s.psi.at(&s.model, &theta_u).unwrap();
-            let q: Vec<f64> = (0..n).map(|_| (rnd.next() * 2.0 - 1.0) * 3.0).collect();
-            crba(&plant, &mut ws, &joint_vector(&q), &mut m);
-            let qi: Vec<rmc_enclosure::Interval> = q.iter().map(|x| rmc_enclosure::Interval::point(*x)).collect();
-            let mf = rmc_enclosure::mass_matrix(&s.model, &qi, &floor).unwrap();
-            for x in mf.iter() {
-                assert!(x.width() <= 1e-9 * (1.0 + x.mag()), "{path}: the floor's M is not narrow: {x:?}");
-            }
-            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)] - mf[(i, j)].mid());
+        for_random_plants((path, &s), 0xF100_0001, &floor, |q, m, mf| {
+            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)] - mf[(i, j)]);
             let scale = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
             let lmin = d.symmetric_eigenvalues().min();
             worst = worst.min(lmin / scale);
             assert!(lmin >= -1e-9 * scale, "{path}: λmin(M − M_floor) = {lmin} at q = {q:?}");
-        }
+        });
         eprintln!("{path}: smallest λmin(M − M_floor)/max M_ii over the samples {worst:.3e}");
     }
 }
 
-/// The physical ceiling of Ψ (`physical_ceiling`, DERIVATION.md §13) is narrow, and its mass
+/// The physical ceiling of Ψ (`physical_ceiling`, DERIVATION.md §8) is narrow, and its mass
 /// matrix lies above every plant's: `M(q;Θ_ceil) − M(q;Θ) ⪰ 0` for random plants of the box
 /// (corners as often as interiors, the payload's included) at random configurations; and it is
 /// not vacuous: within a few tens of percent of the heaviest plant on the diagonal.
 #[test]
 fn the_physical_ceiling_is_above_every_plant_of_the_box() {
     for path in ["examples/kelly.toml", "examples/panda.toml", "examples/ur5.toml"] {
-        let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
-        let s = rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap();
+        let s = scenario_psi(path);
         let ceil = quantities::physical_ceiling(&s.model, &s.psi).unwrap();
         let n = s.model.dof();
-        let mut rnd = Lcg(0xCE11_0001);
-        let mut ws = Workspace::new();
-        let mut m = JointMatrix::zeros();
         let (mut worst, mut reach) = (f64::INFINITY, 0.0f64);
-        for _ in 0..300 {
-            let mut u = || {
-                let x = rnd.next();
-                if x < 0.4 { f64::from(u8::from(x < 0.2)) } else { rnd.next() }
-            };
-            let theta_u: Vec<f64> = (0..s.psi.dimension()).map(|_| u()).collect();
-            let plant = s.psi.at(&s.model, &theta_u).unwrap();
-            let q: Vec<f64> = (0..n).map(|_| (rnd.next() * 2.0 - 1.0) * 3.0).collect();
-            crba(&plant, &mut ws, &joint_vector(&q), &mut m);
-            let qi: Vec<rmc_enclosure::Interval> = q.iter().map(|x| rmc_enclosure::Interval::point(*x)).collect();
-            let mc = rmc_enclosure::mass_matrix(&s.model, &qi, &ceil).unwrap();
-            for x in mc.iter() {
-                assert!(x.width() <= 1e-9 * (1.0 + x.mag()), "{path}: the ceiling's M is not narrow: {x:?}");
-            }
-            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| mc[(i, j)].mid() - m[(i, j)]);
+        for_random_plants((path, &s), 0xCE11_0001, &ceil, |q, m, mc| {
+            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| mc[(i, j)] - m[(i, j)]);
             let scale = (0..n).map(|i| m[(i, i)]).fold(0.0, f64::max);
             let lmin = d.symmetric_eigenvalues().min();
             worst = worst.min(lmin / scale);
             assert!(lmin >= -1e-9 * scale, "{path}: λmin(M_ceil − M) = {lmin} at q = {q:?}");
-            reach = reach.max((0..n).map(|i| m[(i, i)] / mc[(i, i)].mid()).fold(0.0, f64::max));
-        }
+            reach = reach.max((0..n).map(|i| m[(i, i)] / mc[(i, i)]).fold(0.0, f64::max));
+        });
         eprintln!("{path}: smallest λmin(M_ceil − M)/max M_ii {worst:.3e}; largest M_ii/M_ceil,ii {reach:.3}");
         assert!(reach > 0.7, "{path}: the ceiling is far above every plant: {reach}");
     }
@@ -314,7 +328,10 @@ fn the_oscillations_are_shared_by_tube_rounds_and_recomputed_for_another_hold() 
 fn reused_quantities_are_taken_only_for_their_own_tube() {
     use rmc_control::certificate::design;
     let (s, traj, nominal, hold) = scenario("examples/kelly.toml");
-    let setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    let mut setup = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+    // The refinement's cell budget, not its wall-time failsafe, ends every search (as on an idle
+    // machine): a loaded test host must not make two computations of the same tube differ.
+    setup.refine_budget = std::time::Duration::from_secs(600);
     let seg = rmcd::setup::tube_segment(&s, setup.span);
     let (pb, se, g) =
         (rmcd::setup::plant_bounds(&s).unwrap(), rmcd::setup::start_errors(&s, &traj), rmcd::setup::gains(&s));

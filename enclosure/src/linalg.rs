@@ -447,8 +447,8 @@ mod tests {
     }
 
     /// `inverse_enclosure` contains the inverse of every symmetric member of the box (random
-    /// members, the corners' sign patterns as often as interiors), its diagonal's lower ends
-    /// lie below the members', and it agrees with `inverse_magnitude_upper`'s magnitude bound.
+    /// members, corner values as often as interiors), which also lie within
+    /// `inverse_magnitude_upper`'s bound; on a point box it is a few ulps wide (not vacuous).
     #[test]
     fn the_inverse_enclosure_contains_every_members_inverse() {
         let mut seed = 23;
@@ -456,10 +456,17 @@ mod tests {
         for trial in 0..80 {
             let n = 1 + trial % 7;
             let c = random_spd(n, &mut seed);
-            let r = 0.002 * (1 + trial % 5) as f64;
+            let r = if trial % 6 == 0 { 0.0 } else { 0.002 * (1 + trial % 5) as f64 };
             let a = inflate(&c, r);
             let Some(inv) = inverse_enclosure(&a) else { continue };
             formed += 1;
+            if r == 0.0 {
+                let x = c.clone().try_inverse().unwrap();
+                let scale = x.amax();
+                for (e, v) in inv.iter().zip(x.iter()) {
+                    assert!(e.width() <= 1e-9 * scale && e.contains(*v), "trial {trial}: {e:?} at a point, {v}");
+                }
+            }
             let mag = inverse_magnitude_upper(&a).unwrap();
             for _ in 0..30 {
                 let m = DMatrix::from_fn(n, n, |i, j| {

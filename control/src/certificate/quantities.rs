@@ -52,25 +52,10 @@ pub fn physical_floor(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result
         let d2 = c(3.0) * c(b.com_half).sqr();
         let m_pt = c(b.mass.0) * (Interval::ONE - Interval::ONE / t);
         let shrink = c(b.mass.1) * (t - Interval::ONE) * d2;
-        let x = [c(b.com_center.x), c(b.com_center.y), c(b.com_center.z)];
-        // I_rot = s_lo I_c − m_hi (t − 1) ‖δ‖²_max 1, then + m_pt (‖c0‖² 1 − c0 c0ᵀ).
-        let ibar = |r: usize, k: usize| {
-            let rot = s_lo * c(b.inertia_com[(r, k)]) - if r == k { shrink } else { Interval::ZERO };
-            let cc = if r == k { x[(r + 1) % 3].sqr() + x[(r + 2) % 3].sqr() } else { -(x[r] * x[k]) };
-            rot + m_pt * cc
-        };
-        let p = [
-            m_pt,
-            m_pt * x[0],
-            m_pt * x[1],
-            m_pt * x[2],
-            ibar(0, 0),
-            ibar(0, 1),
-            ibar(0, 2),
-            ibar(1, 1),
-            ibar(1, 2),
-            ibar(2, 2),
-        ];
+        // I_rot = s_lo I_c − m_hi (t − 1) ‖δ‖²_max 1 about c0.
+        let p = point_mass_parameters(m_pt, &b.com_center, |r, k| {
+            s_lo * c(b.inertia_com[(r, k)]) - if r == k { shrink } else { Interval::ZERO }
+        });
         for (k, v) in p.iter().enumerate() {
             lo[10 * i + k] = v.lo();
             hi[10 * i + k] = v.hi();
@@ -83,10 +68,22 @@ pub fn physical_floor(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result
     ThetaBox::from_bounds(model, &lo, &hi).map_err(qerr)
 }
 
+/// The weakest floor: massless links, the armature at its lower end (`M(q;Θ) ⪰ diag(a_lo)`, the
+/// links' part being positive semi-definite), for when [`physical_floor`] cannot be formed.
+pub fn armature_floor(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
+    let n = model.dof();
+    let mut lo = vec![0.0; 10 * (n + 1) + n];
+    for (i, j) in psi.joints.iter().enumerate().take(n) {
+        lo[10 * (n + 1) + i] = j.armature.0.max(0.0);
+    }
+    ThetaBox::from_bounds(model, &lo, &lo).map_err(qerr)
+}
+
 /// The ceiling's parameters of one rigid body whose mass lies in `mass`, centre of mass in
 /// `c0 ± half` (each axis) and inertia about the centre of mass `scale_hi · ic` at most: a
 /// point mass `m_hi (1 + τ)` at `c0` with the rotational inertia `s_hi I_c + m_hi (1 + 1/τ)
-/// 3 half² 1` about it (DERIVATION.md §13), as `(m, m c0, Ī)` about the body origin, enclosed.
+/// 3 half² 1` about it (DERIVATION.md §8 "The sandwich of M⁻¹"), as `(m, m c0, Ī)` about the
+/// body origin, enclosed.
 fn ceiling_body(
     mass_hi: f64,
     c0: &rmc_dynamics::Vec3,
@@ -96,7 +93,7 @@ fn ceiling_body(
 ) -> [Interval; 10] {
     let c = Interval::point;
     let norm_c0 = c0.norm();
-    // τ balances the two shares (m τ ‖c0‖² against m 3 half²/τ); any τ > 0 is valid.
+    // τ balances the two shares (m τ ‖c0‖² against 3 m half²/τ); any τ > 0 is valid.
     let tau = if half > 0.0 { ((3.0f64).sqrt() * half / norm_c0.max(1e-3)).clamp(1e-3, 1.0) } else { 0.0 };
     let m_pt = c(mass_hi) * (Interval::ONE + c(tau));
     let grow = if half > 0.0 {
@@ -104,28 +101,30 @@ fn ceiling_body(
     } else {
         Interval::ZERO
     };
+    point_mass_parameters(m_pt, c0, |r, k| {
+        c(scale_hi.max(0.0)) * c(ic[(r, k)]) + if r == k { grow } else { Interval::ZERO }
+    })
+}
+
+/// The ten inertial parameters `(m, m c0, Ī)` about the body origin of a point mass `m` at `c0`
+/// with the rotational inertia `rot(r, k)` about `c0`: `Ī = I_rot + m (‖c0‖² 1 − c0 c0ᵀ)`
+/// (parallel axes), in interval arithmetic.
+fn point_mass_parameters(
+    m: Interval,
+    c0: &rmc_dynamics::Vec3,
+    rot: impl Fn(usize, usize) -> Interval,
+) -> [Interval; 10] {
+    let c = Interval::point;
     let x = [c(c0.x), c(c0.y), c(c0.z)];
     let ibar = |r: usize, k: usize| {
-        let rot = c(scale_hi.max(0.0)) * c(ic[(r, k)]) + if r == k { grow } else { Interval::ZERO };
         let cc = if r == k { x[(r + 1) % 3].sqr() + x[(r + 2) % 3].sqr() } else { -(x[r] * x[k]) };
-        rot + m_pt * cc
+        rot(r, k) + m * cc
     };
-    [
-        m_pt,
-        m_pt * x[0],
-        m_pt * x[1],
-        m_pt * x[2],
-        ibar(0, 0),
-        ibar(0, 1),
-        ibar(0, 2),
-        ibar(1, 1),
-        ibar(1, 2),
-        ibar(2, 2),
-    ]
+    [m, m * x[0], m * x[1], m * x[2], ibar(0, 0), ibar(0, 1), ibar(0, 2), ibar(1, 1), ibar(1, 2), ibar(2, 2)]
 }
 
 /// A physical upper bound of the mass matrix over Ψ: `M(q;Θ) ⪯ M(q;Θ_ceil)` for every physical
-/// Θ ∈ Ψ (DERIVATION.md §13), the counterpart of [`physical_floor`]. Per body, with `c = c0 + δ`,
+/// Θ ∈ Ψ (DERIVATION.md §8 "The sandwich of M⁻¹"), the counterpart of [`physical_floor`]. Per body, with `c = c0 + δ`,
 /// `‖v + ω×c‖² ≤ (1 + τ)‖v + ω×c0‖² + (1 + 1/τ)‖δ‖²‖ω‖²` (`τ > 0`), so its kinetic energy is at
 /// most that of a point mass `m_hi (1 + τ)` at `c0` plus the rotational inertia `s_hi I_c +
 /// m_hi (1 + 1/τ) ‖δ‖²_max 1`; the payload (a sphere, `I_c = ⅖ m r² 1`) likewise, expressed in the
@@ -153,10 +152,14 @@ pub fn physical_ceiling(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Resu
         }
         let inparent =
             rmc_dynamics::Inertia::from_parameters(&tip).expressed_in_parent(model.tip_transform()).to_parameters();
-        // The enclosure's own width (a few ulps) and the transform's rounding, both far below this.
+        // The transform is linear in the parameters with coefficients up to (1 + ‖r‖)² (the
+        // parallel-axis terms of the tip offset r): the enclosure's width (taken at its upper
+        // end) and the floating-point products and sums (a few ulps of the same magnitudes)
+        // grow by at most that, which 10⁻¹² of it covers with a wide margin.
         let width = p.iter().fold(0.0f64, |m, v| m.max(v.width()));
-        let scale = inparent.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        let pad = 1e-12 * scale + 4.0 * width + 1e-300;
+        let big = tip.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        let amp = (1.0 + model.tip_transform().trans.norm()).powi(2);
+        let pad = (1e-12 * big + 16.0 * width) * 10.0 * amp + 1e-300;
         for (k, v) in inparent.iter().enumerate() {
             lo[10 * n + k] = v - pad;
             hi[10 * n + k] = v + pad;
@@ -640,7 +643,11 @@ fn on_boxes(
             None => None,
         };
         if let (Some(u), Some(l)) = (u, l) {
-            acc.m_inv = acc.m_inv.zip_map(&inverse_sandwich(&u, &l), f64::min);
+            let m = acc.m_inv.zip_map(&inverse_sandwich(&u, &l), f64::min);
+            // |N_ij| ≤ √(N_ii N_jj) with the (possibly lowered) diagonal, rounded up.
+            acc.m_inv = DMatrix::from_fn(n, n, |i, j| {
+                m[(i, j)].min((Interval::point(m[(i, i)]) * Interval::point(m[(j, j)])).sqrt().hi())
+            });
         }
     }
     // The nominal along the trajectory.
