@@ -262,6 +262,13 @@ fn the_physical_floor_is_below_every_plant_of_the_box() {
             assert!(lmin >= -1e-9 * scale, "{path}: λmin(M − M_floor) = {lmin} at q = {q:?}");
         });
         eprintln!("{path}: smallest λmin(M − M_floor)/max M_ii over the samples {worst:.3e}");
+        // The fallback floor (the armature alone) is below every plant too.
+        let arm = quantities::armature_floor(&s.model, &s.psi).unwrap();
+        for_random_plants((path, &s), 0xA4A0_0001, &arm, |q, m, ma| {
+            let d = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)] - ma[(i, j)]);
+            let lmin = d.symmetric_eigenvalues().min();
+            assert!(lmin >= -1e-9 * m.amax(), "{path}: λmin(M − M_armature) = {lmin} at q = {q:?}");
+        });
     }
 }
 

@@ -124,14 +124,15 @@ fn point_mass_parameters(
 }
 
 /// A physical upper bound of the mass matrix over Ψ: `M(q;Θ) ⪯ M(q;Θ_ceil)` for every physical
-/// Θ ∈ Ψ (DERIVATION.md §8 "The sandwich of M⁻¹"), the counterpart of [`physical_floor`]. Per body, with `c = c0 + δ`,
+/// Θ ∈ Ψ (DERIVATION.md §8 "The sandwich of M⁻¹"), the counterpart of [`physical_floor`]. Per
+/// body, with `c = c0 + δ`,
 /// `‖v + ω×c‖² ≤ (1 + τ)‖v + ω×c0‖² + (1 + 1/τ)‖δ‖²‖ω‖²` (`τ > 0`), so its kinetic energy is at
 /// most that of a point mass `m_hi (1 + τ)` at `c0` plus the rotational inertia `s_hi I_c +
 /// m_hi (1 + 1/τ) ‖δ‖²_max 1`; the payload (a sphere, `I_c = ⅖ m r² 1`) likewise, expressed in the
 /// tip body's frame; the armature its upper end. Every body's kinetic energy being at most its
 /// ceiling's for every joint velocity, so is the sum's: `q̇ᵀM q̇ ≤ q̇ᵀM_ceil q̇`. The returned Θ box
 /// contains the exact ceiling (interval arithmetic; the payload's transform, in floating point,
-/// widened by `10⁻¹²` of its largest parameter).
+/// widened by `10⁻¹¹ (1 + ‖r‖)²` of its largest parameter, `r` the tip's offset).
 pub fn physical_ceiling(model: &Model, psi: &rmc_dynamics::ParameterBox) -> Result<ThetaBox, QuantityError> {
     let n = model.dof();
     let mut lo = vec![0.0; 10 * (n + 1) + n];
