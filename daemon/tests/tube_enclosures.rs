@@ -239,18 +239,13 @@ fn for_random_plants(
     }
 }
 
-fn scenario_psi(path: &str) -> rmc_config::Scenario {
-    let file = format!("{}/../{path}", env!("CARGO_MANIFEST_DIR"));
-    rmc_config::Scenario::load(std::path::Path::new(&file)).unwrap()
-}
-
 /// The physical floor of Ψ (an interval Θ box around the exact floor, `physical_floor`) is
 /// narrow, and its mass matrix lies below every plant's: `M(q;Θ) − M(q;Θ_floor) ⪰ 0` for random
 /// plants of the box (corners as often as interiors) at random configurations.
 #[test]
 fn the_physical_floor_is_below_every_plant_of_the_box() {
     for path in ["examples/kelly.toml", "examples/panda.toml"] {
-        let s = scenario_psi(path);
+        let s = scenario(path).0;
         let floor = quantities::physical_floor(&s.model, &s.psi).unwrap();
         let n = s.model.dof();
         let mut worst = f64::INFINITY;
@@ -279,7 +274,7 @@ fn the_physical_floor_is_below_every_plant_of_the_box() {
 #[test]
 fn the_physical_ceiling_is_above_every_plant_of_the_box() {
     for path in ["examples/kelly.toml", "examples/panda.toml", "examples/ur5.toml"] {
-        let s = scenario_psi(path);
+        let s = scenario(path).0;
         let ceil = quantities::physical_ceiling(&s.model, &s.psi).unwrap();
         let n = s.model.dof();
         let (mut worst, mut reach) = (f64::INFINITY, 0.0f64);
