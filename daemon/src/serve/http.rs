@@ -59,6 +59,8 @@ pub struct MetricsServer {
 pub struct ServerHandle {
     stop: Arc<AtomicBool>,
     join: Option<JoinHandle<()>>,
+    /// Connections being served now (each has a thread).
+    active: Arc<AtomicUsize>,
     /// The address it listens on.
     pub addr: SocketAddr,
 }
@@ -79,17 +81,24 @@ impl MetricsServer {
     /// Serves `render` on a thread of its own until stopped.
     pub fn spawn(self, render: Arc<Render>) -> Result<ServerHandle> {
         let stop = Arc::new(AtomicBool::new(false));
-        let st = stop.clone();
+        let active = Arc::new(AtomicUsize::new(0));
+        let (st, ac) = (stop.clone(), active.clone());
         let addr = self.addr;
         let join = std::thread::Builder::new()
             .name("rmcd-metrics".into())
-            .spawn(move || accept_loop(self.listener, render, st))
+            .spawn(move || accept_loop(self.listener, render, st, ac))
             .context("spawning the metrics thread")?;
-        Ok(ServerHandle { stop, join: Some(join), addr })
+        Ok(ServerHandle { stop, join: Some(join), active, addr })
     }
 }
 
 impl ServerHandle {
+    /// Connections being served at this moment (at most [`MAX_CONNECTIONS`]); a connection
+    /// counts until its thread has closed it, a little after its client read the response.
+    pub fn connections(&self) -> usize {
+        self.active.load(Ordering::Acquire)
+    }
+
     /// Stops accepting and waits for the accepting thread (connections in flight finish on
     /// their own, bounded by the timeouts).
     pub fn stop(mut self) {
@@ -113,8 +122,7 @@ fn readable(l: &TcpListener, ms: i32) -> bool {
     unsafe { libc::poll(&mut pfd, 1, ms) > 0 }
 }
 
-fn accept_loop(listener: TcpListener, render: Arc<Render>, stop: Arc<AtomicBool>) {
-    let active = Arc::new(AtomicUsize::new(0));
+fn accept_loop(listener: TcpListener, render: Arc<Render>, stop: Arc<AtomicBool>, active: Arc<AtomicUsize>) {
     while !stop.load(Ordering::Relaxed) {
         if !readable(&listener, 200) {
             continue;
@@ -280,6 +288,15 @@ mod tests {
         out
     }
 
+    /// Waits (up to a minute: a loaded CI machine) until the server's connection count passes `ok`.
+    fn wait_for(h: &ServerHandle, ok: impl Fn(usize) -> bool, what: &str) {
+        let t = Instant::now();
+        while !ok(h.connections()) {
+            assert!(t.elapsed() < Duration::from_secs(60), "{what}: {} connections", h.connections());
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+
     #[test]
     fn a_silent_client_does_not_block_a_scrape_and_floods_get_503() {
         let server = MetricsServer::bind("127.0.0.1:0".parse().unwrap(), "--metrics").unwrap();
@@ -291,9 +308,12 @@ mod tests {
         assert!(r.starts_with("HTTP/1.1 200 OK\r\n") && r.ends_with("\r\n\r\nok 1\n"), "{r}");
         assert!(t.elapsed() < HEAD_TIMEOUT, "the second client did not wait for the first");
         assert!(get(addr, b"GET /x HTTP/1.1\r\n\r\n").starts_with("HTTP/1.1 404 "));
+        // The two answered connections count until their threads end (a little after their
+        // clients read the response; a loaded machine can take a while): wait for the silent one alone.
+        wait_for(&h, |n| n == 1, "only the silent client is served");
         // More silent clients than the server serves at once: the excess gets 503 at once.
         let hold: Vec<TcpStream> = (0..MAX_CONNECTIONS + 2).map(|_| TcpStream::connect(addr).unwrap()).collect();
-        std::thread::sleep(Duration::from_millis(300));
+        wait_for(&h, |n| n == MAX_CONNECTIONS, "the server is full");
         let r = get(addr, b"GET /metrics HTTP/1.1\r\n\r\n");
         assert!(r.starts_with("HTTP/1.1 503 "), "{r}");
         drop(hold);
