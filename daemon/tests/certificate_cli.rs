@@ -73,7 +73,10 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
         e.contains("enclosing the tube") && e.contains("designing gains on the") && e.contains("refinement sweep 1"),
         "{e}"
     );
-    assert!(e.contains("no decrease (γ − η =") || e.contains("best ‖e‖ ≤"), "{e}");
+    assert!(
+        e.contains("no decrease (γ − η =") || e.contains("Q̃ not positive definite") || e.contains("best ‖e‖ ≤"),
+        "{e}"
+    );
     // A bad file is a clear error.
     let out = Command::new(env!("CARGO_BIN_EXE_rmcd")).args(["bound", "--config", "/no/such.toml"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));

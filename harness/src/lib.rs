@@ -6,4 +6,5 @@
 
 pub mod campaign;
 pub mod demo;
+pub mod integrator;
 pub mod soak;

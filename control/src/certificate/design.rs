@@ -220,8 +220,15 @@ fn standing(c: &TubeCertificate) -> String {
         format!("best ‖e‖ ≤ {:.4} rad", c.e_bound)
     } else if c.decreasing {
         format!("best decreasing, ‖e‖ ≤ {:.4} rad, a check fails", c.e_bound)
+    } else if c.q_margin > 0.0 {
+        // The search orders these by the rate relative to the form's, (γ − η)/|γ| ([`score`]).
+        format!(
+            "best: no decrease (γ − η = {:.3} 1/s, {:.3} of |γ|)",
+            c.lambda,
+            (c.lambda / c.gamma.abs().max(1e-300)).max(-1.0)
+        )
     } else {
-        format!("best: no decrease (γ − η = {:.3} 1/s)", c.lambda)
+        format!("best: Q̃ not positive definite (λ_min of unit-diagonal Q̃ {:.3})", c.q_margin)
     }
 }
 
