@@ -7,16 +7,14 @@ use anyhow::Result;
 use rmc_config::{LawName, Scenario};
 use rmcd::setup;
 
+/// The true joint positions (rad) and velocities (rad/s) after each period.
+pub type States = Vec<(Vec<f64>, Vec<f64>)>;
+
 /// The true state `(q, q̇)` after each period of `seconds` of the scenario's closed loop (the
 /// paper law with the scenario's gains) on the campaign's plant `label`
 /// ([`crate::campaign::plant_labels`]), the plant stepped with `substeps` RK4 substeps; and the
 /// mean plant step (s per period).
-pub fn closed_loop_states(
-    s: &Scenario,
-    label: &str,
-    substeps: u32,
-    seconds: f64,
-) -> Result<(Vec<(Vec<f64>, Vec<f64>)>, f64)> {
+pub fn closed_loop_states(s: &Scenario, label: &str, substeps: u32, seconds: f64) -> Result<(States, f64)> {
     let mut c = s.clone();
     c.file.plant.substeps = substeps;
     let mut plant = crate::campaign::make_plant(&c, label)?;
@@ -39,7 +37,7 @@ pub fn closed_loop_states(
 
 /// The largest `|q − q_ref|` (rad) and `|q̇ − q̇_ref|` (rad/s) over two runs of
 /// [`closed_loop_states`], any joint, any sample; infinite where either is not finite.
-pub fn largest_difference(x: &[(Vec<f64>, Vec<f64>)], reference: &[(Vec<f64>, Vec<f64>)]) -> (f64, f64) {
+pub fn largest_difference(x: &States, reference: &States) -> (f64, f64) {
     let (mut dq, mut dv) = (0.0f64, 0.0f64);
     let worst = |m: f64, a: f64, b: f64| if (a - b).is_finite() { m.max((a - b).abs()) } else { f64::INFINITY };
     for ((q, v), (qr, vr)) in x.iter().zip(reference) {
