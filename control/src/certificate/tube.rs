@@ -950,7 +950,49 @@ fn cross_block(a1: &DMatrix<f64>, a1_rest: &DMatrix<f64>, q: &TubeQuantities, b:
 /// dissipation; `X` the cross block of [`cross_block`], `A1 + B` without the stiffness's sign),
 /// enclosed entry by entry in interval arithmetic: it contains the exact `Q̃` of these floats.
 fn q_tilde(q: &TubeQuantities, pc: &Pieces, g: &DiagGains, w: &Weights, damp: f64, kl: f64, hd: &Hold) -> IMatrix {
+    q_tilde_terms(q, pc, g, w, damp, kl, hd, Terms::ALL)
+}
+
+/// The groups of terms of `Q̃` (5.7), for [`q_tilde_terms`]: the gains' own (`K_a`, `BΛ`), the
+/// hold's (`damp·K̄` and `(k_ℓ/w_x) LᵀD_N L`), the weights of the split (`½(D_a + D_g)` and the
+/// absorbed feedforward's share), the couplings `sym(A2^V)` and the cross block `X`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Terms {
+    gains: bool,
+    hold: bool,
+    weights: bool,
+    a2: bool,
+    cross: bool,
+}
+
+impl Terms {
+    const ALL: Terms = Terms { gains: true, hold: true, weights: true, a2: true, cross: true };
+    const NONE: Terms = Terms { gains: false, hold: false, weights: false, a2: false, cross: false };
+    /// One group alone, with its name in [`Chain::deficit`]'s split.
+    const EACH: [(&'static str, Terms); 5] = [
+        ("gains (K_a, BΛ)", Terms { gains: true, ..Terms::NONE }),
+        ("hold (damp·K̄, k_ℓ LᵀD_N L)", Terms { hold: true, ..Terms::NONE }),
+        ("split weights (D_a, D_g, feedforward)", Terms { weights: true, ..Terms::NONE }),
+        ("couplings A2", Terms { a2: true, ..Terms::NONE }),
+        ("cross block X (A1 + B)", Terms { cross: true, ..Terms::NONE }),
+    ];
+}
+
+/// [`q_tilde`] with only the groups `t` (the others zero): with [`Terms::ALL`] the same
+/// operations on the same floats (zero intervals are added exactly), so the same enclosure.
+#[allow(clippy::too_many_arguments)]
+fn q_tilde_terms(
+    q: &TubeQuantities,
+    pc: &Pieces,
+    g: &DiagGains,
+    w: &Weights,
+    damp: f64,
+    kl: f64,
+    hd: &Hold,
+    t: Terms,
+) -> IMatrix {
     let p = Interval::point;
+    let on = |b: bool, x: Interval| if b { x } else { Interval::ZERO };
     let n = pc.a1.nrows();
     let x = cross_block(&pc.a1, &pc.a1_rest, q, &w.b);
     // (k_ℓ/w_x) LᵀD_N L = c Σ_k D_N,k (row k of L)ᵀ(row k of L), enclosed once per pair i ≤ j.
@@ -981,20 +1023,24 @@ fn q_tilde(q: &TubeQuantities, pc: &Pieces, g: &DiagGains, w: &Weights, damp: f6
                 };
                 // (4.8): no window term, no Young step for it, no D_g.
                 let d_g = if w.ff_current { Interval::ZERO } else { p(w.d_g[i]) };
-                p(g.k_a[i]) - p(damp) * p(pc.k_bar[i]) - (p(w.d_a[i]) + d_g).mul_f(0.5) - ff - a2s
+                on(t.gains, p(g.k_a[i]))
+                    - on(t.hold, p(damp) * p(pc.k_bar[i]))
+                    - on(t.weights, (p(w.d_a[i]) + d_g).mul_f(0.5))
+                    - on(t.weights, ff)
+                    - on(t.a2, a2s)
             } else {
-                -a2s
+                -on(t.a2, a2s)
             }
         } else if i < n {
-            -p(x[(i, j - n)]).mul_f(0.5)
+            -on(t.cross, p(x[(i, j - n)]).mul_f(0.5))
         } else if j < n {
-            -p(x[(j, i - n)]).mul_f(0.5)
+            -on(t.cross, p(x[(j, i - n)]).mul_f(0.5))
         } else if i == j {
-            p(w.b[i - n]) * p(g.mu[i - n])
+            on(t.gains, p(w.b[i - n]) * p(g.mu[i - n]))
         } else {
             Interval::ZERO
         };
-        block - lnl[(i, j)]
+        block - on(t.hold, lnl[(i, j)])
     })
 }
 
@@ -1026,24 +1072,15 @@ impl Chain<'_> {
         let Chain { q, pb, hold_s, g, w, ref hd, ref p_bar, .. } = *self;
         let n = q.n;
         let p = Interval::point;
-        let (z0, zeta, xi) = (w.z0, w.zeta, w.xi);
+        let z0 = w.z0;
         let c_p = (c * (1.0 + 1e-6)).max(c.next_up());
         let pc =
             pieces(q, pb, hold_s, g, &w.b, c_p, FfTreatment { absorb: w.ff_absorb.is_some(), current: w.ff_current });
         // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
-        let (z2, zp_inv) =
-            w.ff_absorb.map_or((Interval::ZERO, Interval::ZERO), |(z2, zp)| (p(z2), Interval::ONE / p(zp)));
+        let z2 = w.ff_absorb.map_or(Interval::ZERO, |(z2, _)| p(z2));
         let denom = (-p(gamma_w).mul_f(hold_s)).exp() - p(hd.psi);
         let cw = if denom.lo() > 0.0 { ((p(z0) + z2).mul_f(hold_s).mul_f(0.5) / denom).hi() } else { f64::INFINITY };
-        let (damp, kl) = if cw.is_finite() {
-            let (cwh, th) = (p(cw).mul_f(hold_s), p(hd.theta));
-            let damp =
-                Interval::ONE / p(2.0 * z0) + cwh * th.sqr() * (Interval::ONE + p(zeta)) * (Interval::ONE + p(xi));
-            let kl = cwh * th * (Interval::ONE + Interval::ONE / p(zeta)) * (Interval::ONE + zp_inv);
-            (damp.hi(), kl.hi())
-        } else {
-            (f64::INFINITY, f64::INFINITY)
-        };
+        let (damp, kl) = self.damp_kl(cw);
         let qt =
             cw.is_finite().then(|| q_tilde(q, &pc, g, w, damp, kl, hd)).filter(|m| m.iter().all(|x| x.is_finite()));
         let (gamma, margin) = if let Some(qt) = qt {
@@ -1092,6 +1129,68 @@ impl Chain<'_> {
             v_f,
             margin,
         }
+    }
+
+    /// `damp = 1/(2z0) + c_W h θ²(1 + ζ)(1 + ξ)` and `k_ℓ = c_W h θ(1 + 1/ζ)(1 + 1/ζ')` (5.6),
+    /// enclosed, the upper ends; infinite where `c_W` is.
+    fn damp_kl(&self, cw: f64) -> (f64, f64) {
+        let (w, hd, p) = (self.w, &self.hd, Interval::point);
+        if !cw.is_finite() {
+            return (f64::INFINITY, f64::INFINITY);
+        }
+        let zp_inv = w.ff_absorb.map_or(Interval::ZERO, |(_, zp)| Interval::ONE / p(zp));
+        let (cwh, th) = (p(cw).mul_f(self.hold_s), p(hd.theta));
+        let damp =
+            Interval::ONE / p(2.0 * w.z0) + cwh * th.sqr() * (Interval::ONE + p(w.zeta)) * (Interval::ONE + p(w.xi));
+        let kl = cwh * th * (Interval::ONE + Interval::ONE / p(w.zeta)) * (Interval::ONE + zp_inv);
+        (damp.hi(), kl.hi())
+    }
+
+    /// What the margin of `Q̃` (5.7) at this level is made of, in words, in floating point at the
+    /// enclosure's midpoint (no claim). Where a diagonal entry is not positive: the worst
+    /// one, split by the groups of [`Terms`]. Else, with `S = diag(Q̃)^(−½)` and `v` the unit
+    /// eigenvector of `λ_min(S Q̃ S)`, `u = S v` splits `λ_min = Σ_groups uᵀ Q̃_group u`, and `v`'s
+    /// largest entries name the coordinates (`e_s,i`, `e_i`) it lives on. `None` where `Q̃` is
+    /// not finite.
+    fn deficit(&self, lv: &Level) -> Option<String> {
+        let (damp, kl) = self.damp_kl(lv.cw);
+        let (q, g, w, hd) = (self.q, self.g, self.w, &self.hd);
+        let mid = |t: Terms| q_tilde_terms(q, &lv.pc, g, w, damp, kl, hd, t).map(|x| x.mid());
+        let all = mid(Terms::ALL);
+        let m = all.nrows();
+        if !all.iter().all(|x| x.is_finite()) {
+            return None;
+        }
+        let name = |i: usize| if i < q.n { format!("e_s,{}", i + 1) } else { format!("e_{}", i - q.n + 1) };
+        let split = |f: &dyn Fn(&DMatrix<f64>) -> f64| {
+            Terms::EACH.iter().map(|(n, t)| format!("{:+.4} {n}", f(&mid(*t)))).collect::<Vec<_>>().join(" ")
+        };
+        let worst = (0..m).min_by(|&a, &b| all[(a, a)].total_cmp(&all[(b, b)]))?;
+        if !(all[(worst, worst)] > 0.0) {
+            let unit = if worst < q.n { "N·m·s/rad" } else { "J/rad²·s" };
+            return Some(format!(
+                "Q̃'s diagonal at {} is {:.4e} {unit} = {}: this joint's own gain does not pay for its own terms",
+                name(worst),
+                all[(worst, worst)],
+                split(&|x: &DMatrix<f64>| x[(worst, worst)])
+            ));
+        }
+        let s: Vec<f64> = (0..m).map(|i| 1.0 / all[(i, i)].sqrt()).collect();
+        let scaled = DMatrix::from_fn(m, m, |i, j| 0.5 * (all[(i, j)] + all[(j, i)]) * s[i] * s[j]);
+        let eig = scaled.symmetric_eigen();
+        let k = (0..m).min_by(|&a, &b| eig.eigenvalues[a].total_cmp(&eig.eigenvalues[b]))?;
+        let v = eig.eigenvectors.column(k).into_owned();
+        let u = DVector::from_fn(m, |i, _| v[i] * s[i]);
+        let mut on: Vec<usize> = (0..m).collect();
+        on.sort_by(|&a, &b| (v[b] * v[b]).total_cmp(&(v[a] * v[a])));
+        let on: Vec<String> =
+            on.iter().take(4).map(|&i| format!("{} ({:.0} %)", name(i), 100.0 * v[i] * v[i])).collect();
+        Some(format!(
+            "λ_min of the unit-diagonal Q̃ = {:.4} = {}; its eigenvector lies on {}",
+            eig.eigenvalues[k],
+            split(&|x: &DMatrix<f64>| u.dot(&(x * &u))),
+            on.join(", ")
+        ))
     }
 
     /// The level `c` (§6 "The level"): from `c = max(V̄0, 10⁻¹²)`, first the functional's weight
@@ -1365,6 +1464,9 @@ fn assemble_explained(
     let v0 = start_value(start, &mhat, b);
     let chain = Chain { q, pb, hold_s, g, w, hd: hold(q, pb, hold_s, g, w), p_bar: p_bar(&mhat, b), quiet: !explain };
     let lv = chain.settle_level(v0);
+    // Without a decrease (and with room for the functional), what Q̃'s margin is made of, in words.
+    let short = !(lv.lambda > 0.0) && lv.cw.is_finite();
+    let deficit = (explain && short).then(|| chain.deficit(&lv)).flatten();
     let hd = chain.hd;
     // The proof needs every free weight positive (§5) and the gains of §1; the search only makes
     // such ones, a caller of the API might not.
@@ -1375,6 +1477,12 @@ fn assemble_explained(
     let consistent = v0.max(lv.v_f) <= lv.c;
     let mut reasons = Reasons { explain, list: Vec::new() };
     decrease_reason(&lv, &hd, hold_s, consistent, &mut reasons);
+    if short {
+        reasons.add(|| {
+            let d = deficit.unwrap_or_else(|| "Q̃ is not finite".into());
+            format!("what Q̃'s margin is made of (floating point, at the midpoint): {d}")
+        });
+    }
     if !weights_ok {
         reasons.add(|| format!("a free weight of the proof is not positive and finite (§5): {w:?}"));
     }
@@ -1758,6 +1866,43 @@ mod tests {
 
     /// The cases compared with the round-to-nearest assembly: the fixture twice, 48 random ones.
     const FAMILY: u64 = 50;
+
+    /// `Q̃`'s groups of terms ([`Terms`]) add up to `Q̃` (so the split that `deficit` reports is
+    /// exact up to rounding), and every certificate of the family without a decrease says what
+    /// `Q̃`'s margin is made of.
+    #[test]
+    fn q_tildes_groups_add_up_and_a_failing_decrease_says_where() {
+        let (mut said, mut compared) = (0, 0);
+        for k in 0..FAMILY {
+            let (q, pb, h, g, w, start) = case(k);
+            let mhat = m_hat(&q.m_bar);
+            let hd = hold(&q, &pb, h, &g, &w);
+            let chain = Chain { q: &q, pb: &pb, hold_s: h, g: &g, w: &w, hd, p_bar: p_bar(&mhat, &w.b), quiet: false };
+            let lv = chain.settle_level(start_value(&start, &mhat, &w.b));
+            if lv.cw.is_finite() {
+                let (damp, kl) = chain.damp_kl(lv.cw);
+                let part = |t: Terms| q_tilde_terms(&q, &lv.pc, &g, &w, damp, kl, &chain.hd, t).map(|x| x.mid());
+                let all = q_tilde(&q, &lv.pc, &g, &w, damp, kl, &chain.hd).map(|x| x.mid());
+                assert_eq!(part(Terms::ALL), all);
+                let sum = Terms::EACH.iter().fold(all.map(|_| 0.0), |s, (_, t)| s + part(*t));
+                let scale = all.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+                for (a, b) in all.iter().zip(sum.iter()) {
+                    assert!((a - b).abs() <= 1e-12 * scale, "case {k}: {a} vs {b}");
+                }
+                compared += 1;
+            }
+            let c = assemble(&q, &pb, h, &g, &w, &start);
+            if !(c.lambda > 0.0) && lv.cw.is_finite() {
+                assert!(
+                    c.reasons.iter().any(|r| r.contains("what Q̃'s margin is made of")),
+                    "case {k}: {:?}",
+                    c.reasons
+                );
+                said += 1;
+            }
+        }
+        assert!(compared > 10 && said > 0, "compared {compared}, said {said}");
+    }
 
     #[test]
     fn the_fixture_is_feasible() {
