@@ -265,6 +265,16 @@ pub fn run(s: &Scenario, laws: &[LawName], o: &CampaignOptions) -> Result<Vec<La
     let labels = plant_labels(s, o.plants);
     let count = labels.len();
     let total = count * laws.len();
+    // A substep too coarse for a plant's friction (RK4 near its stability limit): said once.
+    let mut coarse = Vec::new();
+    for label in &labels {
+        if let Some(w) = make_plant(s, label)?.substep_warning() {
+            coarse.push((label, w));
+        }
+    }
+    if let Some((label, w)) = coarse.first() {
+        eprintln!("campaign: warning: {} of {count} plants (first: {label}): {w}", coarse.len());
+    }
     let done = AtomicUsize::new(0);
     let mut summaries = Vec::new();
     for &law in laws {

@@ -69,4 +69,17 @@ impl Friction {
         }
         t
     }
+
+    /// The largest slope `∂τ_f,i/∂q̇_i` over all velocities, per joint (N·m·s/rad):
+    /// `b_i + d_i + (f_c,i + f_l,i)/ε + φ1 φ2/4` (`tanh` is steepest at 0, with slope 1; the
+    /// sigmoid `1/(1+e^(−x))` at 0, with slope ¼). It is what makes the joint's equation stiff.
+    pub fn max_slope(&self) -> Vec<f64> {
+        (0..self.viscous.len())
+            .map(|i| {
+                let dry = self.coulomb[i] + self.frictionloss[i];
+                let gaz = self.gaz.as_ref().map_or(0.0, |[p1, p2, _]| (p1[i] * p2[i]).abs() / 4.0);
+                self.viscous[i] + self.damping[i] + if dry != 0.0 { dry / self.smoothing } else { 0.0 } + gaz
+            })
+            .collect()
+    }
 }

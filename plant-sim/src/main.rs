@@ -134,7 +134,10 @@ fn run(args: Args) -> Result<ExitCode> {
         return Err(anyhow!("--duration: expected a positive number of seconds, got {}", args.duration));
     }
     let (scenario, seed) = scenario(&args)?;
-    let plant = Plant::from_scenario(&scenario, seed).map_err(|e| anyhow!("{}: {e}", scenario.origin))?;
+    let mut plant = Plant::from_scenario(&scenario, seed).map_err(|e| anyhow!("{}: {e}", scenario.origin))?;
+    if let Some(w) = plant.substep_warning() {
+        eprintln!("rmc-sim: warning: {}: {w}", scenario.origin);
+    }
     let faults = faults(&args)?;
     let robot = scenario.robot().to_string();
     let Some(Ports { services, state_pub, state_notifier, cmd_sub, cmd_listener }) = open_ports(&robot)? else {

@@ -150,6 +150,42 @@ impl Plant {
         self.truth.friction.torque(qd) + self.disturbance.at(t)
     }
 
+    /// The stiffest rate of the joints' friction at the current configuration (1/s): the largest
+    /// `λ` of `D x = λ M(q) x` with `D = diag(∂τ_f,i/∂q̇_i)` at its steepest
+    /// ([`Friction::max_slope`]) — the fastest decay `q̈ = −M⁻¹D q̇` the plant's equation can have
+    /// near rest. RK4 with a step `h` is stable on it for `hλ < 2.78`.
+    /// Infinite where `M(q)` is not positive definite.
+    pub fn friction_stiffness(&mut self) -> f64 {
+        let n = self.n;
+        let mut m = JointMatrix::zeros();
+        crba(&self.truth.model, &mut self.ws, &self.q, &mut m);
+        let d = self.truth.friction.max_slope();
+        let m = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)]);
+        let Some(chol) = m.cholesky() else { return f64::INFINITY };
+        let l_inv = chol.l().try_inverse().unwrap_or_else(|| nalgebra::DMatrix::from_element(n, n, f64::NAN));
+        let a = &l_inv * nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d)) * l_inv.transpose();
+        let lambda = a.symmetric_eigenvalues().max();
+        if lambda.is_finite() { lambda.max(0.0) } else { f64::INFINITY }
+    }
+
+    /// A warning when the RK4 substep `h = period/substeps` comes near RK4's stability limit on
+    /// [`Plant::friction_stiffness`] (`hλ > 2`; unstable above 2.78), with the substeps that
+    /// would give `hλ ≤ 1`. (Below it the error is what `rmc_harness::integrator` measures:
+    /// `kelly.toml`'s `hλ = 1.26` at one substep costs 3·10⁻⁷ rad against 64 substeps.)
+    pub fn substep_warning(&mut self) -> Option<String> {
+        let lambda = self.friction_stiffness();
+        let h = self.period / self.substeps as f64;
+        (h * lambda > 2.0).then(|| {
+            let need = (self.period * lambda).ceil().min(1000.0);
+            format!(
+                "plant.substeps = {}: the RK4 step h = {:.3e} s against the friction's stiffest rate λ = {lambda:.4e} 1/s at q(0) gives hλ = {:.2} (RK4 is unstable above 2.78): use substeps ≥ {need} (hλ ≤ 1) or a wider Coulomb smoothing",
+                self.substeps,
+                h,
+                h * lambda
+            )
+        })
+    }
+
     /// What the sensors report: positions quantized by the encoder step, then uniform noise on
     /// both (seeded).
     pub fn measure(&mut self) -> (JointVector, JointVector) {
@@ -292,6 +328,36 @@ mod tests {
             assert_eq!(a.measure(), b.measure(), "measurement at step {k}");
         }
         assert!(a.state().1.norm() > 0.0, "the plant moved");
+    }
+
+    /// The friction's stiffest rate lies between `max_i D_i/M_ii` (the Rayleigh quotient at a
+    /// joint's own direction) and `max D/λ_min(M)`; the shipped scenarios' RK4 steps are well
+    /// inside it (no warning); a Coulomb smoothing of 10⁻⁵ rad/s at one substep is warned of, and
+    /// the substeps the warning names silence it.
+    #[test]
+    fn a_substep_too_coarse_for_the_friction_is_warned_of() {
+        let root = format!("{}/..", env!("CARGO_MANIFEST_DIR"));
+        for f in ["config/default-scenario.toml", "examples/kelly.toml", "examples/panda.toml", "examples/ur5.toml"] {
+            let s = Scenario::load(std::path::Path::new(&format!("{root}/{f}"))).unwrap();
+            let mut p = Plant::from_scenario(&s, 1).unwrap();
+            let lambda = p.friction_stiffness();
+            let (n, d) = (p.dof(), p.friction().max_slope());
+            let mut m = JointMatrix::zeros();
+            crba(&p.truth.model, &mut p.ws, &p.q, &mut m);
+            let own = (0..n).map(|i| d[i] / m[(i, i)]).fold(0.0, f64::max);
+            let mm = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)]);
+            let upper = d.iter().cloned().fold(0.0, f64::max) / mm.symmetric_eigenvalues().min();
+            assert!(own * (1.0 - 1e-9) <= lambda && lambda <= upper * (1.0 + 1e-9), "{f}: {own} ≤ {lambda} ≤ {upper}");
+            assert!(lambda > 0.0, "{f}: the scenario has friction");
+            assert_eq!(p.substep_warning(), None, "{f}: λ = {lambda} 1/s");
+        }
+        let mut s = Scenario::default_scenario();
+        s.friction_smoothing = 1e-5;
+        let w = Plant::from_scenario(&s, 1).unwrap().substep_warning().expect("a warning");
+        assert!(w.starts_with("plant.substeps = 1: ") && w.contains("use substeps ≥ "), "{w}");
+        let need: u32 = w.split("use substeps ≥ ").nth(1).unwrap().split(' ').next().unwrap().parse().unwrap();
+        s.file.plant.substeps = need;
+        assert_eq!(Plant::from_scenario(&s, 1).unwrap().substep_warning(), None, "{need} substeps");
     }
 
     #[test]
