@@ -29,7 +29,9 @@ pub enum PlantError {
 }
 
 /// The torque-independent part of the first RK4 stage of a period, `q̈ = M(q)⁻¹((τ − T_u) − b)`
-/// at the period's start: `L` (`M = L Lᵀ`), `b = C q̇ + G` and `T_u` ([`Plant::prepare`]).
+/// at the period's start: `L` (`M = L Lᵀ`), `b = C q̇ + G` and `T_u` ([`Plant::prepare`]); and
+/// of the second, whose configuration `q₂ = q + q̇ h/2` does not depend on the torque (its
+/// velocity does): `L₂` with `M(q₂) = L₂ L₂ᵀ`.
 #[derive(Debug, Clone)]
 struct Stage1 {
     /// `L` (lower triangle of the top-left block).
@@ -38,6 +40,10 @@ struct Stage1 {
     l_ok: bool,
     b: JointVector,
     tu: JointVector,
+    /// `L₂`, the factor of `M(q₂)` for the second stage.
+    l2: JointMatrix,
+    /// `M(q₂)` is positive definite and `l2` holds its factor.
+    l2_ok: bool,
 }
 
 /// The true, uncertain manipulator.
@@ -95,7 +101,14 @@ impl Plant {
             sensor_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5E75_0000_0000_0002),
             last_applied: JointVector::zeros(),
             saturations: 0,
-            stage1: Stage1 { l: JointMatrix::zeros(), l_ok: false, b: JointVector::zeros(), tu: JointVector::zeros() },
+            stage1: Stage1 {
+                l: JointMatrix::zeros(),
+                l_ok: false,
+                b: JointVector::zeros(),
+                tu: JointVector::zeros(),
+                l2: JointMatrix::zeros(),
+                l2_ok: false,
+            },
             prepared: false,
             #[cfg(test)]
             reference_stage1: false,
@@ -242,8 +255,8 @@ impl Plant {
     }
 
     /// Does the work of the next [`Plant::step`] that does not need its torque — the period's
-    /// disturbance sample, and `M`'s factorisation, `b` and `T_u` at the current state for the
-    /// first RK4 stage — so that a caller waiting for the torque can do it meanwhile (rmc-sim
+    /// disturbance sample, `M`'s factorisation, `b` and `T_u` at the current state for the
+    /// first RK4 stage, and `M`'s factorisation at the second stage's configuration — so that a caller waiting for the torque can do it meanwhile (rmc-sim
     /// calls it right after publishing a state). `step` then gives exactly (bit for bit) what it
     /// gives without it; it prepares itself when not prepared. Idempotent until the next step.
     pub fn prepare(&mut self) {
@@ -258,11 +271,16 @@ impl Plant {
         crba(model, &mut self.ws, &q, &mut st.l);
         st.b = bias(model, &mut self.ws, &q, &qd);
         st.l_ok = cholesky_factor_in_place(&mut st.l, model.dof());
+        // The second stage's configuration, as `rk4` forms it (the same floats).
+        let h = self.period / self.substeps as f64;
+        let q2 = q + qd * (h / 2.0);
+        crba(model, &mut self.ws, &q2, &mut st.l2);
+        st.l2_ok = cholesky_factor_in_place(&mut st.l2, model.dof());
         self.prepared = true;
     }
 
     /// `q̈ = M⁻¹ (τ − T_u − b)`: by ABA ([`forward_dynamics`], the faster), or for the
-    /// period's first stage by CRBA + Cholesky, the method of [`Plant::prepare`] (so that a
+    /// period's first two stages by CRBA + Cholesky, the method of [`Plant::prepare`] (so that a
     /// prepared stage and an unprepared one agree bit for bit; ABA where `M` is not positive
     /// definite).
     fn accel(&mut self, t: f64, q: &JointVector, qd: &JointVector, tau: &JointVector, first: bool) -> JointVector {
@@ -277,7 +295,7 @@ impl Plant {
         forward_dynamics(&self.truth.model, &mut self.ws, q, qd, &rhs)
     }
 
-    /// One RK4 step of `h`; `first`: the period's first, whose first stage is prepared.
+    /// One RK4 step of `h`; `first`: the period's first, whose first two stages are prepared.
     fn rk4(&mut self, tau: &JointVector, h: f64, first: bool) {
         let (q0, v0, t0) = (self.q, self.qd, self.t);
         let period_start = first;
@@ -293,7 +311,16 @@ impl Plant {
             self.accel(t0, &q0, &v0, tau, period_start)
         };
         let (q2, v2) = (q0 + v0 * (h / 2.0), v0 + a1 * (h / 2.0));
-        let a2 = self.accel(t0 + h / 2.0, &q2, &v2, tau, false);
+        let a2 = if first && self.stage1.l2_ok {
+            // `accel`'s CRBA + Cholesky operations, in its order, with `M(q₂)` factored ahead.
+            let tu = self.truth.friction.torque(&v2) + self.disturbance.at(t0 + h / 2.0);
+            let rhs = tau - tu;
+            let mut rhs = rhs - bias(&self.truth.model, &mut self.ws, &q2, &v2);
+            cholesky_solve_factored(&self.stage1.l2, self.truth.model.dof(), &mut rhs);
+            rhs
+        } else {
+            self.accel(t0 + h / 2.0, &q2, &v2, tau, period_start)
+        };
         let (q3, v3) = (q0 + v2 * (h / 2.0), v0 + a2 * (h / 2.0));
         let a3 = self.accel(t0 + h / 2.0, &q3, &v3, tau, false);
         let (q4, v4) = (q0 + v3 * h, v0 + a3 * h);
