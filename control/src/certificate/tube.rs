@@ -1185,8 +1185,11 @@ impl Chain<'_> {
         on.sort_by(|&a, &b| (v[b] * v[b]).total_cmp(&(v[a] * v[a])));
         let on: Vec<String> =
             on.iter().take(4).map(|&i| format!("{} ({:.0} %)", name(i), 100.0 * v[i] * v[i])).collect();
+        // The cross block's share that is `V`'s own `e_sᵀBe` (from `ė = −Λe + e_s`: `−b_i u_i u_{n+i}`,
+        // both off-diagonal blocks), the rest being the model's `A1` and the stiffness's sign.
+        let own_b = -(0..q.n).map(|i| w.b[i] * u[i] * u[q.n + i]).sum::<f64>();
         Some(format!(
-            "λ_min of the unit-diagonal Q̃ = {:.4} = {}; its eigenvector lies on {}",
+            "λ_min of the unit-diagonal Q̃ = {:.4} = {} (of the cross block, {own_b:+.4} is V's own e_sᵀBe); its eigenvector lies on {}",
             eig.eigenvalues[k],
             split(&|x: &DMatrix<f64>| u.dot(&(x * &u))),
             on.join(", ")
