@@ -33,7 +33,7 @@ pub enum PlantError {
 /// of the second, whose configuration `q₂ = q + q̇ h/2` does not depend on the torque (its
 /// velocity does): `L₂` with `M(q₂) = L₂ L₂ᵀ`.
 #[derive(Debug, Clone)]
-struct Stage1 {
+struct PreparedStages {
     /// `L` (lower triangle of the top-left block).
     l: JointMatrix,
     /// `M` is positive definite and `l` holds its factor (else the stage runs as unprepared).
@@ -68,13 +68,13 @@ pub struct Plant {
     sensor_rng: ChaCha8Rng,
     last_applied: JointVector,
     saturations: u64,
-    /// The next period's first stage ([`Plant::prepare`]).
-    stage1: Stage1,
-    /// The next period's disturbance sample is drawn and `stage1` prepared.
+    /// The next period's first two RK4 stages, their torque-independent part ([`Plant::prepare`]).
+    stages: PreparedStages,
+    /// The next period's disturbance sample is drawn and `stages` prepared.
     prepared: bool,
-    /// Tests: the first stage as before `prepare` existed (`accel`), to compare against.
+    /// Tests: the prepared stages computed from scratch (`accel`), to compare against.
     #[cfg(test)]
-    reference_stage1: bool,
+    reference_stages: bool,
 }
 
 impl Plant {
@@ -101,7 +101,7 @@ impl Plant {
             sensor_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5E75_0000_0000_0002),
             last_applied: JointVector::zeros(),
             saturations: 0,
-            stage1: Stage1 {
+            stages: PreparedStages {
                 l: JointMatrix::zeros(),
                 l_ok: false,
                 b: JointVector::zeros(),
@@ -111,7 +111,7 @@ impl Plant {
             },
             prepared: false,
             #[cfg(test)]
-            reference_stage1: false,
+            reference_stages: false,
             truth,
             ws: Workspace::new(),
         })
@@ -265,7 +265,7 @@ impl Plant {
         }
         self.disturbance.next_period();
         let (q, qd) = (self.q, self.qd);
-        let st = &mut self.stage1;
+        let st = &mut self.stages;
         st.tu = self.truth.friction.torque(&qd) + self.disturbance.at(self.t);
         let model = &self.truth.model;
         crba(model, &mut self.ws, &q, &mut st.l);
@@ -300,10 +300,10 @@ impl Plant {
         let (q0, v0, t0) = (self.q, self.qd, self.t);
         let period_start = first;
         #[cfg(test)]
-        let first = first && !self.reference_stage1;
-        let a1 = if first && self.stage1.l_ok {
+        let first = first && !self.reference_stages;
+        let a1 = if first && self.stages.l_ok {
             // The same operations as `accel`, in the same order: `(τ − T_u) − b`, then solve.
-            let st = &self.stage1;
+            let st = &self.stages;
             let mut rhs = (tau - st.tu) - st.b;
             cholesky_solve_factored(&st.l, self.truth.model.dof(), &mut rhs);
             rhs
@@ -311,12 +311,12 @@ impl Plant {
             self.accel(t0, &q0, &v0, tau, period_start)
         };
         let (q2, v2) = (q0 + v0 * (h / 2.0), v0 + a1 * (h / 2.0));
-        let a2 = if first && self.stage1.l2_ok {
+        let a2 = if first && self.stages.l2_ok {
             // `accel`'s CRBA + Cholesky operations, in its order, with `M(q₂)` factored ahead.
             let tu = self.truth.friction.torque(&v2) + self.disturbance.at(t0 + h / 2.0);
             let rhs = tau - tu;
             let mut rhs = rhs - bias(&self.truth.model, &mut self.ws, &q2, &v2);
-            cholesky_solve_factored(&self.stage1.l2, self.truth.model.dof(), &mut rhs);
+            cholesky_solve_factored(&self.stages.l2, self.truth.model.dof(), &mut rhs);
             rhs
         } else {
             self.accel(t0 + h / 2.0, &q2, &v2, tau, period_start)
@@ -336,11 +336,11 @@ mod tests {
     use super::*;
 
     /// Steps two plants of one scenario with the same torques: one prepared before each step
-    /// (as rmc-sim does while it waits), one whose first stage runs as it did before `prepare`
-    /// existed (`accel`: forward dynamics from scratch): the states are equal bit for bit.
+    /// (as rmc-sim does while it waits), one whose prepared stages run from scratch (`accel`:
+    /// CRBA + Cholesky at the stage's own state): the states are equal bit for bit.
     fn prepared_steps_are_exact(s: &Scenario) {
         let (mut a, mut b) = (Plant::from_scenario(s, 7).unwrap(), Plant::from_scenario(s, 7).unwrap());
-        b.reference_stage1 = true;
+        b.reference_stages = true;
         let mut x = 0x1234_5678_9ABC_DEF0u64;
         for k in 0..300 {
             let mut tau = JointVector::zeros();
