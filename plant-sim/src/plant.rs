@@ -175,9 +175,10 @@ impl Plant {
         let d = self.truth.friction.max_slope();
         let m = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)]);
         let Some(chol) = m.cholesky() else { return f64::INFINITY };
-        let l_inv = chol.l().try_inverse().unwrap_or_else(|| nalgebra::DMatrix::from_element(n, n, f64::NAN));
-        let a = &l_inv * nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d)) * l_inv.transpose();
-        let lambda = a.symmetric_eigenvalues().max();
+        // λ(M⁻¹D) = λ(B Bᵀ) with B = L⁻¹ D^½ (M = L Lᵀ).
+        let d_half = nalgebra::DMatrix::from_diagonal(&nalgebra::DVector::from_iterator(n, d.iter().map(|x| x.sqrt())));
+        let Some(b) = chol.l().solve_lower_triangular(&d_half) else { return f64::INFINITY };
+        let lambda = (&b * b.transpose()).symmetric_eigenvalues().max();
         if lambda.is_finite() { lambda.max(0.0) } else { f64::INFINITY }
     }
 
@@ -256,8 +257,9 @@ impl Plant {
 
     /// Does the work of the next [`Plant::step`] that does not need its torque — the period's
     /// disturbance sample, `M`'s factorisation, `b` and `T_u` at the current state for the
-    /// first RK4 stage, and `M`'s factorisation at the second stage's configuration — so that a caller waiting for the torque can do it meanwhile (rmc-sim
-    /// calls it right after publishing a state). `step` then gives exactly (bit for bit) what it
+    /// first RK4 stage, and `M`'s factorisation at the second stage's configuration — so that a
+    /// caller waiting for the torque can do it meanwhile (rmc-sim calls it right after
+    /// publishing a state). `step` then gives exactly (bit for bit) what it
     /// gives without it; it prepares itself when not prepared. Idempotent until the next step.
     pub fn prepare(&mut self) {
         if self.prepared {

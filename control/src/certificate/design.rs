@@ -62,10 +62,16 @@ fn score(c: &TubeCertificate) -> f64 {
         1e6 + c.e_bound.min(1e6) + 1e3 * c.reasons.len() as f64
     } else if c.q_margin > 0.0 {
         // Q̃ ≻ 0 but the window terms win: climb the rate, relative to the form's.
-        1e8 - 1e6 * (c.lambda / c.gamma.abs().max(1e-300)).max(-1.0)
+        1e8 - 1e6 * relative_rate(c)
     } else {
         1e9 - 1e6 * c.q_margin.max(-1e3)
     }
+}
+
+/// `(γ − η)/|γ|`, at least −1: the rate relative to the form's, what [`score`] climbs while `Q̃ ≻ 0`
+/// but the window terms win.
+fn relative_rate(c: &TubeCertificate) -> f64 {
+    (c.lambda / c.gamma.abs().max(1e-300)).max(-1.0)
 }
 
 /// The weights `b_i = β k_a,i μ_i`, `d_a = θ_a K_a`, `d_g = θ_g K_a` and the hold's split
@@ -221,12 +227,8 @@ fn standing(c: &TubeCertificate) -> String {
     } else if c.decreasing {
         format!("best decreasing, ‖e‖ ≤ {:.4} rad, a check fails", c.e_bound)
     } else if c.q_margin > 0.0 {
-        // The search orders these by the rate relative to the form's, (γ − η)/|γ| ([`score`]).
-        format!(
-            "best: no decrease (γ − η = {:.3} 1/s, {:.3} of |γ|)",
-            c.lambda,
-            (c.lambda / c.gamma.abs().max(1e-300)).max(-1.0)
-        )
+        // The search orders these by the rate relative to the form's ([`score`]).
+        format!("best: no decrease (γ − η = {:.3} 1/s, {:.3} of |γ|)", c.lambda, relative_rate(c))
     } else {
         format!("best: Q̃ not positive definite (λ_min of unit-diagonal Q̃ {:.3})", c.q_margin)
     }
