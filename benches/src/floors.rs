@@ -14,7 +14,7 @@ use anyhow::{Context, Result, anyhow};
 use hdrhistogram::Histogram;
 use rmc_ipc_types::ports::{RobotServices, wait_event_until};
 use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
-use rmc_rt::budget::{RtBudget, SpinLedger};
+use rmc_rt::budget::{RtBudget, SpinLedger, lockstep};
 use rmc_rt::now_ns;
 use std::os::unix::net::UnixDatagram;
 use std::path::Path;
@@ -83,8 +83,7 @@ pub fn pong(robot: &str, wait: Wait, period_ns: u64) -> Result<()> {
     };
     // rmcd's real-time budget: rest what is owed before a spin.
     let f = RtBudget::read().map_or(1.0, |b| b.busy_fraction());
-    let min_rest = if period_ns == 0 { 50_000 } else { (period_ns / 4).min(50_000) };
-    let mut ledger = SpinLedger::new(f, min_rest, now_ns());
+    let mut ledger = SpinLedger::new(f, rmc_rt::budget::min_rest_ns(period_ns), now_ns());
     loop {
         let now = now_ns();
         if now > last_seen + 10_000_000_000 {
@@ -194,7 +193,8 @@ pub fn ping(
     let end = start + (duration_s * 1e9) as u64;
     let mut k = 0u64;
     let t0 = start + 1_000_000;
-    let mut ledger = SpinLedger::new(RtBudget::read().map_or(1.0, |b| b.busy_fraction()), 50_000, start);
+    let mut ledger =
+        SpinLedger::new(RtBudget::read().map_or(1.0, |b| b.busy_fraction()), rmc_rt::budget::min_rest_ns(0), start);
     let polls = how == PingWait::Spin || period_ns == 0;
     loop {
         let t_k = if period_ns > 0 { t0 + k * period_ns } else { now_ns() };
@@ -283,8 +283,8 @@ struct AnswerWait {
 
 /// Awaits the answer to one state until `w.deadline`: `drain` takes every command received
 /// and says whether the answer was among them; between drains the ping spins (lockstep:
-/// resting 20 µs within the budget while an answer is more than 10 µs late, as rmc-sim's
-/// lockstep spin does) or `block`s on the listener until the deadline. Whether it came.
+/// resting in pieces within the budget while an answer is late, by [`lockstep`]'s constants, as
+/// rmc-sim's lockstep spin does) or `block`s on the listener until the deadline. Whether it came.
 #[inline]
 fn await_answer(
     w: &AnswerWait,
@@ -299,9 +299,9 @@ fn await_answer(
             return answered;
         }
         if w.polls {
-            if w.lockstep && now - w.stamp > 10_000 && ledger.debt_at(now) > 0.0 {
+            if w.lockstep && now - w.stamp > lockstep::LATE_NS && ledger.debt_at(now) > 0.0 {
                 ledger.rest_begins(now);
-                rmc_rt::sleep_until_ns(now + 20_000);
+                rmc_rt::sleep_until_ns(now + lockstep::REST_PIECE_NS);
                 ledger.rest_ends(now_ns());
             }
             std::hint::spin_loop();
@@ -312,11 +312,11 @@ fn await_answer(
 }
 
 /// Lockstep: after a round trip, rests off the debt to the real-time budget once it passes
-/// 200 µs of spinning (for `debt / fraction` ns).
+/// [`lockstep::REST_CAP_NS`] (for `debt / fraction` ns), as rmc-sim does.
 #[inline]
 fn lockstep_rest(ledger: &mut SpinLedger) {
     let now = now_ns();
-    if ledger.debt_at(now) > 200_000.0 {
+    if ledger.debt_at(now) > lockstep::REST_CAP_NS as f64 {
         ledger.rest_begins(now);
         rmc_rt::sleep_until_ns(now + (ledger.debt_at(now) / ledger.fraction()) as u64);
         ledger.rest_ends(now_ns());

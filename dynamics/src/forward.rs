@@ -141,17 +141,23 @@ pub fn cholesky_factor_in_place(a: &mut JointMatrix, n: usize) -> bool {
 }
 
 /// Solves `L Lᵀ x = b` in place (`b` becomes `x`) with `L` from [`cholesky_factor_in_place`]:
-/// `y_i = (b_i − Σ_{k<i} L_ik y_k) / L_ii`, then `x_i = (y_i − Σ_{k>i} L_ki x_k) / L_ii`, each
-/// sum in increasing `k` — by columns of `L` (contiguous in memory).
+/// `y_i = (b_i − Σ_{k<i} L_ik y_k) · d_i`, then `x_i = (y_i − Σ_{k>i} L_ki x_k) · d_i`, with
+/// `d_i = 1/L_ii` formed first (independent of `b`, so the divisions run beside the dependent
+/// chain of substitutions instead of on it), each sum in increasing `k` — by columns of `L`
+/// (contiguous in memory).
 #[inline]
 pub fn cholesky_solve_factored(a: &JointMatrix, n: usize, b: &mut JointVector) {
     const S: usize = MAX_JOINTS;
     let n = n.min(S);
     let x = a.as_slice();
+    let mut d = [0.0f64; S];
+    for (k, dk) in d[..n].iter_mut().enumerate() {
+        *dk = 1.0 / x[k * S + k];
+    }
     let b = &mut b.as_mut_slice()[..n];
     for k in 0..n {
         let col = &x[k * S..k * S + n];
-        b[k] /= col[k];
+        b[k] *= d[k];
         let y = b[k];
         for (bi, l) in b[k + 1..].iter_mut().zip(&col[k + 1..]) {
             *bi -= l * y;
@@ -163,7 +169,7 @@ pub fn cholesky_solve_factored(a: &JointMatrix, n: usize, b: &mut JointVector) {
         for (l, bk) in col[i + 1..].iter().zip(&b[i + 1..]) {
             s -= l * bk;
         }
-        b[i] = s / col[i];
+        b[i] = s * d[i];
     }
 }
 
@@ -171,7 +177,8 @@ pub fn cholesky_solve_factored(a: &JointMatrix, n: usize, b: &mut JointVector) {
 mod tests {
     use super::*;
 
-    /// The textbook (row-oriented) Cholesky solve the column-oriented one replaced.
+    /// The textbook (row-oriented) Cholesky solve the column-oriented one replaced (the
+    /// substitutions multiply by `1/L_ii`, as the column-oriented one does).
     fn reference(a: &mut JointMatrix, n: usize, b: &mut JointVector) -> bool {
         for j in 0..n {
             let mut d = a[(j, j)];
@@ -196,14 +203,14 @@ mod tests {
             for k in 0..i {
                 s -= a[(i, k)] * b[k];
             }
-            b[i] = s / a[(i, i)];
+            b[i] = s * (1.0 / a[(i, i)]);
         }
         for i in (0..n).rev() {
             let mut s = b[i];
             for k in (i + 1)..n {
                 s -= a[(k, i)] * b[k];
             }
-            b[i] = s / a[(i, i)];
+            b[i] = s * (1.0 / a[(i, i)]);
         }
         true
     }

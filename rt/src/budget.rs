@@ -23,6 +23,41 @@ use std::fmt;
 /// accounting granularity (a tick).
 pub const MARGIN: f64 = 0.05;
 
+/// The shortest rest a spinning thread takes (ns), unless a quarter of its period is shorter
+/// ([`min_rest_ns`]): rests owed below it are deferred and paid together. Few long rests rather
+/// than many short ones, because in lockstep either side's rest stalls the other, and each rest
+/// costs the other side its [`lockstep::LATE_NS`] of spinning before it rests along and the
+/// overshoot of its last sleep: with 50 µs rests the Panda's lockstep lost about 16 % of its
+/// wall time to rests where 10 % is owed (`rmc-bench --quick`, 2026-12-24: 132k–144k cycles/s;
+/// 146k–159k with 200 µs).
+pub const MIN_REST_NS: u64 = 200_000;
+
+/// The shortest rest at period `period_ns` (0: lockstep, no period): [`MIN_REST_NS`], at most a
+/// quarter of the period (a rest is taken right after an answer, so it ends well before the
+/// next state is due).
+pub fn min_rest_ns(period_ns: u64) -> u64 {
+    if period_ns == 0 { MIN_REST_NS } else { (period_ns / 4).min(MIN_REST_NS) }
+}
+
+/// How the two sides of a lockstep pair (the plant and its controller, each spinning on its
+/// CPU for the other's message) rest together: the side that waits longer than [`LATE_NS`]
+/// for the other finds it resting (or slow) and rests with it, in sleeps of [`REST_PIECE_NS`],
+/// while it owes rest; what it still owes past [`REST_CAP_NS`] it rests at once. rmc-sim's
+/// lockstep and `rmc-bench`'s physical floor use these, so that the floor rests as rmc does.
+pub mod lockstep {
+    /// An answer later than this (ns) finds the other side resting or slow (a lockstep round
+    /// trip takes 1–3 µs on the development guest).
+    pub const LATE_NS: u64 = 5_000;
+    /// The sleeps of a side that rests with the other (ns).
+    pub const REST_PIECE_NS: u64 = 20_000;
+    /// Owing more rest than this (ns), a side rests at once.
+    pub const REST_CAP_NS: u64 = 400_000;
+    // A late answer is shorter than a piece, a piece than a rest; and a side rests along with
+    // the other (up to a whole rest) before it rests alone.
+    const _: () = assert!(LATE_NS < REST_PIECE_NS && REST_PIECE_NS < super::MIN_REST_NS);
+    const _: () = assert!(REST_CAP_NS > super::MIN_REST_NS);
+}
+
 /// The kernel's real-time bandwidth limit (`/proc/sys/kernel/sched_rt_*`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RtBudget {
@@ -213,6 +248,13 @@ mod tests {
 
     const MS: u64 = 1_000_000;
     const US: u64 = 1_000;
+
+    #[test]
+    fn rests_are_long_but_end_well_inside_a_period() {
+        assert_eq!(min_rest_ns(0), MIN_REST_NS, "lockstep: no period to fit");
+        assert_eq!(min_rest_ns(MS), MIN_REST_NS, "1 kHz: 200 µs, under a quarter period");
+        assert_eq!(min_rest_ns(100 * US), 25 * US, "10 kHz: a quarter period");
+    }
 
     #[test]
     fn the_default_limit_allows_ninety_percent() {

@@ -347,10 +347,10 @@ pub struct LoopConfig {
 }
 
 impl LoopConfig {
-    /// The shortest rest the budget takes (ns): 50 µs, at most a quarter of the period;
-    /// shorter ones are deferred and paid together.
+    /// The shortest rest the budget takes (ns): [`rmc_rt::budget::min_rest_ns`] of the period
+    /// (200 µs, at most a quarter of it); shorter ones are deferred and paid together.
     pub fn min_rest_ns(&self) -> u64 {
-        if self.period_ns == 0 { 50_000 } else { (self.period_ns / 4).min(50_000) }
+        rmc_rt::budget::min_rest_ns(self.period_ns)
     }
 }
 

@@ -11,6 +11,7 @@ use iceoryx2::port::notifier::Notifier;
 use rmc_dynamics::JointVector;
 use rmc_ipc_types::ports::{CommandSubscriber, Ipc, RobotServices, StatePublisher};
 use rmc_ipc_types::{JointState, MAX_JOINTS, TorqueCommand, state_flags};
+use rmc_rt::budget::lockstep;
 use rmc_rt::now_ns;
 use std::io::IsTerminal;
 use std::sync::Arc;
@@ -68,16 +69,6 @@ pub struct Sim {
     /// Spin wait in lockstep: the busy share to keep within (the real-time budget's).
     pub busy_fraction: f64,
 }
-
-/// Lockstep spin: an answer later than this (ns) finds the controller resting or slow, and
-/// the plant rests with it, in pieces of [`LOCKSTEP_REST_PIECE_NS`], while it owes rest.
-pub const LOCKSTEP_LATE_NS: u64 = 10_000;
-/// See [`LOCKSTEP_LATE_NS`].
-pub const LOCKSTEP_REST_PIECE_NS: u64 = 20_000;
-/// Lockstep spin: the shortest rest the budget asks for (ns).
-pub const LOCKSTEP_REST_NS: u64 = 50_000;
-/// Lockstep spin: owing more rest than this (ns), the plant rests at once.
-pub const LOCKSTEP_REST_CAP_NS: u64 = 200_000;
 
 /// How a lockstep run ended.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -240,14 +231,14 @@ impl Sim {
     ///
     /// The spin wait polls for every answer; it rests (sleeps) within the real-time budget,
     /// in short pieces while an answer is late (the controller resting or slow, so that the two
-    /// rest together), and all at once when it owes more than [`LOCKSTEP_REST_CAP_NS`].
+    /// rest together), and all at once when it owes more than [`lockstep::REST_CAP_NS`].
     pub fn run_lockstep(&mut self) -> LockstepEnd {
         let mut end = LockstepEnd::Done;
         let mut last = (Instant::now(), std::io::stderr().is_terminal());
         let mut k = 0u64;
         let spin = self.wait == PlantWait::Spin;
         let polled = if spin { state_flags::ANSWER_POLLED } else { 0 };
-        let mut ledger = rmc_rt::budget::SpinLedger::new(self.busy_fraction, LOCKSTEP_REST_NS, now_ns());
+        let mut ledger = rmc_rt::budget::SpinLedger::new(self.busy_fraction, rmc_rt::budget::min_rest_ns(0), now_ns());
         while !self.done() {
             if let Some(ms) = self.faults.freeze_ms.get(&k) {
                 std::thread::sleep(Duration::from_millis(*ms));
@@ -275,7 +266,7 @@ impl Sim {
             if spin {
                 // Owing too much (the controller did not rest enough with us): rest now.
                 let t = now_ns();
-                if ledger.debt_at(t) > LOCKSTEP_REST_CAP_NS as f64 {
+                if ledger.debt_at(t) > lockstep::REST_CAP_NS as f64 {
                     ledger.rest_begins(t);
                     rmc_rt::sleep_until_ns(t + (ledger.debt_at(t) / ledger.fraction()) as u64);
                     ledger.rest_ends(now_ns());
@@ -297,7 +288,7 @@ impl Sim {
     }
 
     /// Lockstep, spin wait for the answer to `k` (published just now): polls; while the answer
-    /// is later than [`LOCKSTEP_LATE_NS`] and rest is owed, rests in pieces; resends every
+    /// is later than [`lockstep::LATE_NS`] and rest is owed, rests in pieces; resends every
     /// `resend_ns`; gives up after `give_up_ns` (the second value says how the controller was
     /// lost). `last`: the progress line's clock and whether stderr is a terminal.
     fn lockstep_spin_wait(
@@ -316,9 +307,9 @@ impl Sim {
             }
             let t = now_ns();
             let waited = t - sent_at;
-            if waited > LOCKSTEP_LATE_NS && ledger.debt_at(t) > 0.0 {
+            if waited > lockstep::LATE_NS && ledger.debt_at(t) > 0.0 {
                 ledger.rest_begins(t);
-                rmc_rt::sleep_until_ns(t + LOCKSTEP_REST_PIECE_NS);
+                rmc_rt::sleep_until_ns(t + lockstep::REST_PIECE_NS);
                 ledger.rest_ends(now_ns());
             }
             if t - first_sent >= self.give_up_ns {
