@@ -28,8 +28,8 @@ pub const MARGIN: f64 = 0.05;
 /// than many short ones, because in lockstep either side's rest stalls the other, and each rest
 /// costs the other side its [`lockstep::LATE_NS`] of spinning before it rests along and the
 /// overshoot of its last sleep: with 50 µs rests the Panda's lockstep lost about 16 % of its
-/// wall time to rests where 10 % is owed (`rmc-bench --quick`, 2026-12-24: 132k–144k cycles/s;
-/// 146k–159k with 200 µs).
+/// wall time to rests where 10 % is owed (`rmc-bench --quick`, 2026-12-24: 130k–144k cycles/s;
+/// 145k–159k with 200 µs).
 pub const MIN_REST_NS: u64 = 200_000;
 
 /// The shortest rest at period `period_ns` (0: lockstep, no period): [`MIN_REST_NS`], at most a
@@ -40,10 +40,13 @@ pub fn min_rest_ns(period_ns: u64) -> u64 {
 }
 
 /// How the two sides of a lockstep pair (the plant and its controller, each spinning on its
-/// CPU for the other's message) rest together: the side that waits longer than [`LATE_NS`]
-/// for the other finds it resting (or slow) and rests with it, in sleeps of [`REST_PIECE_NS`],
-/// while it owes rest; what it still owes past [`REST_CAP_NS`] it rests at once. rmc-sim's
-/// lockstep and `rmc-bench`'s physical floor use these, so that the floor rests as rmc does.
+/// CPU for the other's message) rest together. The controller (rmcd, the floor's pong) rests on
+/// its own ledger, in rests of [`MIN_REST_NS`]; the plant (rmc-sim, the floor's ping), waiting
+/// longer than [`LATE_NS`] for an answer, finds the controller resting (or slow) and rests with
+/// it, in sleeps of [`REST_PIECE_NS`], while it owes rest; what it still owes past
+/// [`REST_CAP_NS`] it rests at once — and then the controller, past its spin window, blocks on
+/// the state's event, which its ledger counts as rest too. The floor uses the same constants,
+/// so that it rests as rmc does.
 pub mod lockstep {
     /// An answer later than this (ns) finds the other side resting or slow (a lockstep round
     /// trip takes 1–3 µs on the development guest).
