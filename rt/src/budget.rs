@@ -40,13 +40,14 @@ pub fn min_rest_ns(period_ns: u64) -> u64 {
 }
 
 /// How the two sides of a lockstep pair (the plant and its controller, each spinning on its
-/// CPU for the other's message) rest together. The controller (rmcd, the floor's pong) rests on
-/// its own ledger, in rests of [`MIN_REST_NS`]; the plant (rmc-sim, the floor's ping), waiting
-/// longer than [`LATE_NS`] for an answer, finds the controller resting (or slow) and rests with
-/// it, in sleeps of [`REST_PIECE_NS`], while it owes rest; what it still owes past
-/// [`REST_CAP_NS`] it rests at once — and then the controller, past its spin window, blocks on
-/// the state's event, which its ledger counts as rest too. The floor uses the same constants,
-/// so that it rests as rmc does.
+/// CPU for the other's message) rest together. The controller (rmcd, the floor's pong) rests
+/// on its own ledger, in rests of [`MIN_REST_NS`]; the plant (rmc-sim, the floor's ping),
+/// waiting longer than [`LATE_NS`](lockstep::LATE_NS) for an answer, finds the controller
+/// resting (or slow) and rests with it, in sleeps of [`REST_PIECE_NS`](lockstep::REST_PIECE_NS),
+/// while it owes rest; what it still owes past [`REST_CAP_NS`](lockstep::REST_CAP_NS) it rests
+/// at once — and then the controller, past its spin window, blocks on the state's event, which
+/// its ledger counts as rest too. The floor uses the same constants, so that it rests as rmc
+/// does.
 pub mod lockstep {
     /// An answer later than this (ns) finds the other side resting or slow (a lockstep round
     /// trip takes 1–3 µs on the development guest).
