@@ -27,7 +27,7 @@ pub const MARGIN: f64 = 0.05;
 /// ([`min_rest_ns`]): rests owed below it are deferred and paid together. Few long rests rather
 /// than many short ones, because in lockstep either side's rest stalls the other, and each rest
 /// costs the other side its [`lockstep::LATE_NS`] of spinning before it rests along and the
-/// overshoot of its last sleep: with 50 µs rests the Panda's lockstep lost about 16 % of its
+/// overshoot of its last sleep: with 50 µs rests the Panda's lockstep lost an estimated 16 % of its
 /// wall time to rests where 10 % is owed (`rmc-bench --quick`, 2026-12-24: 130k–144k cycles/s;
 /// 145k–159k with 200 µs).
 pub const MIN_REST_NS: u64 = 200_000;
