@@ -4,7 +4,7 @@
 //! `plant_profile`'s critical path is made of (a prepared step: two solves, one bias, two ABAs,
 //! three friction evaluations).
 //! `cargo run --release -p rmc-benches --example piece_times -- [scenario.toml]`
-use rmc_dynamics::forward::{cholesky_factor_in_place, cholesky_solve_factored};
+use rmc_dynamics::forward::{cholesky_factor_in_place, cholesky_solve_factored, forward_dynamics_aba_dense};
 use rmc_dynamics::{JointMatrix, JointVector, Workspace, bias, crba, forward_dynamics, forward_dynamics_cholesky};
 use std::hint::black_box;
 use std::time::Instant;
@@ -39,6 +39,7 @@ fn main() {
     let tau = JointVector::repeat(1.0);
     let mut mm = JointMatrix::zeros();
     time("ABA", || forward_dynamics(&m, &mut ws, black_box(&q), &qd, &tau)[0]);
+    time("ABA, dense transforms", || forward_dynamics_aba_dense(&m, &mut ws, black_box(&q), &qd, &tau)[0]);
     time("bias (RNEA, q̈ = 0)", || bias(&m, &mut ws, black_box(&q), &qd)[0]);
     time("CRBA", || {
         crba(&m, &mut ws, black_box(&q), &mut mm);

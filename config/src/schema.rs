@@ -83,6 +83,12 @@ pub struct TimingSection {
     /// Hybrid: wake this long before the expected arrival (µs).
     #[serde(default = "default_early_us")]
     pub wake_early_us: u64,
+    /// Spin and hybrid: this long before the expected state (µs), run the law's answer path
+    /// on the last state and keep nothing, so that its code and data are in the caches when
+    /// the state arrives after the idle part of the period; 0: never. Not in lockstep (the
+    /// state follows the command at once).
+    #[serde(default = "default_warm_us")]
+    pub warm_us: u64,
     /// CPU of the control thread (default: the last CPU).
     #[serde(default)]
     pub cpu: Option<usize>,
@@ -105,6 +111,9 @@ fn default_spin_us() -> u64 {
 fn default_early_us() -> u64 {
     100
 }
+fn default_warm_us() -> u64 {
+    20
+}
 fn default_priority() -> u8 {
     80
 }
@@ -116,6 +125,7 @@ impl Default for TimingSection {
             wait: WaitStrategy::Hybrid,
             spin_us: default_spin_us(),
             wake_early_us: default_early_us(),
+            warm_us: default_warm_us(),
             cpu: None,
             priority: default_priority(),
             require_realtime: false,

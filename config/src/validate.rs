@@ -767,6 +767,12 @@ impl Ctx<'_> {
                 "a dedicated core spins the whole period: it needs wait = \"spin\"".to_string(),
             ));
         }
+        if tm.warm_us as f64 >= period_s * 1e6 {
+            return Err(self.err(
+                "timing.warm_us",
+                format!("a warm-up lead shorter than the period ({} µs), got {}", period_s * 1e6, tm.warm_us),
+            ));
+        }
         if tm.spin_us as f64 > period_s * 1e6 {
             return Err(self.err(
                 "timing.spin_us",

@@ -60,6 +60,9 @@ fn errors_name_file_line_and_key() {
     assert!(e.contains("s.toml:2:1: robot.name"), "{e}");
     let e = load("[robot]\nurdf = \"missing.urdf\"\n").unwrap_err();
     assert!(e.contains("robot:") && e.contains("missing.urdf"), "{e}");
+    let e = load(&format!("{base}[timing]\nwarm_us = 1000\n")).unwrap_err();
+    assert!(e.contains("timing.warm_us") && e.contains("shorter than the period (1000 µs), got 1000"), "{e}");
+    assert_eq!(load(&format!("{base}[timing]\nwarm_us = 0\n")).unwrap().file.timing.warm_us, 0);
     let e = load("[robot\n").unwrap_err();
     assert!(e.starts_with("s.toml:1:"), "{e}");
     let e = Scenario::load(Path::new("/no/such/scenario.toml")).unwrap_err().to_string();

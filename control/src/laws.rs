@@ -18,6 +18,13 @@ pub trait Controller: Send {
     fn desired(&mut self, k: u64) -> Desired;
     /// Forgets any internal state (adaptive estimates).
     fn reset(&mut self) {}
+    /// Runs the answer's path for sample `k` at `(q, q̇)` and keeps nothing, so that its code
+    /// and data are in the caches when the state arrives (rmcd calls it while it waits for an
+    /// expected state). A law with internal state overrides it to leave that state alone.
+    fn warm(&mut self, k: u64, q: &JointVector, qd: &JointVector) {
+        std::hint::black_box(self.desired(k));
+        std::hint::black_box(self.torque(k, q, qd));
+    }
 }
 
 /// Where the reference comes from.
@@ -312,6 +319,10 @@ impl Controller for Adaptive {
     }
     fn reset(&mut self) {
         self.theta.copy_from_slice(&self.theta0);
+    }
+    /// Only the reference: the torque would move the estimate `Θ̂`.
+    fn warm(&mut self, k: u64, _q: &JointVector, _qd: &JointVector) {
+        std::hint::black_box(self.reference.at(k));
     }
     fn torque(&mut self, k: u64, q: &JointVector, qd: &JointVector) -> JointVector {
         let d = self.desired(k);

@@ -119,3 +119,27 @@ fn the_paper_law_is_feedforward_minus_robust_feedback() {
     let expect = ff - er.es * (25.0 + 300.0 * er.e.norm_squared());
     assert!((law.torque(42, &q, &qd) - expect).abs().max() < 1e-12);
 }
+
+/// `warm` leaves every law as it was (the adaptive law's estimate included) and allocates
+/// nothing: the torques with a warm between each pair equal those without, bit for bit.
+#[test]
+fn warming_a_law_changes_nothing_it_answers_and_allocates_nothing() {
+    for name in ["kelly-2link", "panda"] {
+        let model = builtin(name).unwrap();
+        let n = model.dof();
+        let plain = all_laws(&model, 0.001);
+        let warmed = all_laws(&model, 0.001);
+        for (mut a, mut b) in plain.into_iter().zip(warmed) {
+            for k in 0..100u64 {
+                let q = joint_vector(&(0..n).map(|i| 0.2 + 0.01 * (k as f64 + i as f64).sin()).collect::<Vec<_>>());
+                let qd =
+                    joint_vector(&(0..n).map(|i| -0.1 + 0.02 * (0.7 * k as f64 + i as f64).cos()).collect::<Vec<_>>());
+                let before = allocs();
+                b.warm(k + 1, &(q * 1.5), &(qd * -2.0));
+                assert_eq!(allocs() - before, 0, "{} on {name}: warm allocates", a.name());
+                let (ta, tb) = (a.torque(k, &q, &qd), b.torque(k, &q, &qd));
+                assert_eq!(ta, tb, "{} on {name}, sample {k}", a.name());
+            }
+        }
+    }
+}

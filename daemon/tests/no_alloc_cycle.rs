@@ -48,6 +48,7 @@ fn cycle_allocations(wait: rmc_config::WaitStrategy, flags: u32, tag: &str) {
             deadline_ns: 800_000,
             spin_ns: 50_000,
             early_ns: 0,
+            warm_ns: 20_000,
             stale_ns: 2_000_000_000,
             max_misses: 1_000_000,
             certified_misses: u32::MAX,

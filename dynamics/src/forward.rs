@@ -1,10 +1,11 @@
 //! Forward dynamics `q̈ = M(q)⁻¹ (τ − C(q, q̇) q̇ − G(q))`, two ways.
 
+use crate::aligned::{AlignedJoint, Shape, aligned_dispatch};
 use crate::crba::crba;
 use crate::kinematics::joint_transforms;
 use crate::model::{JointMatrix, JointVector, MAX_JOINTS, Model};
 use crate::rnea::bias;
-use crate::spatial::{Motion, SpatialInertia};
+use crate::spatial::{Force, Motion, SpatialInertia, Vec3};
 use crate::workspace::Workspace;
 
 /// Forward dynamics by the method the benchmarks find faster: ABA with block articulated
@@ -30,6 +31,21 @@ pub fn forward_dynamics(
 /// `Iᴬ_λ += Xᵀ (Iᴬ_i − U_i U_iᵀ / D_i) X`, `pᴬ_λ += Xᵀ (pᴬ_i + Iᵃ c_i + U_i u_i / D_i)`, then
 /// `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) / D_i`, `a_i += S_i q̈_i` (`a_0 = −g`).
 pub fn forward_dynamics_aba(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    tau: &JointVector,
+) -> JointVector {
+    match model.aligned_joints() {
+        Some(aligned) => aba_aligned(model, aligned, ws, q, qd, tau),
+        None => forward_dynamics_aba_dense(model, ws, q, qd, tau),
+    }
+}
+
+/// [`forward_dynamics_aba`] with dense joint transforms, whatever the joints' structure (the
+/// reference the aligned path is tested and timed against).
+pub fn forward_dynamics_aba_dense(
     model: &Model,
     ws: &mut Workspace,
     q: &JointVector,
@@ -75,6 +91,128 @@ pub fn forward_dynamics_aba(
         a_parent = a + ws.s[i] * qi;
     }
     qdd
+}
+
+/// ABA as [`forward_dynamics_aba`], for a chain whose every joint is [`AlignedJoint`]: each
+/// change of frame is a plane rotation and a signed permutation, `S_i = e_axis` picks a column
+/// (`U_i = Iᴬ_i e_axis`, `D_i = Iᴬ_i[axis][axis] + a_i`, `u_i = τ_i − pᴬ_i[axis]`), and the
+/// joint's `(sin q_i, cos q_i)` is formed once for both passes.
+fn aba_aligned(
+    model: &Model,
+    aligned: &[AlignedJoint],
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    tau: &JointVector,
+) -> JointVector {
+    let n = model.dof();
+    let joints = model.joints();
+    let mut v_parent = Motion::zero();
+    for i in 0..n {
+        let sc = crate::trig::sin_cos(q[i]);
+        ws.sc[i] = sc;
+        v_parent = aligned_dispatch!(
+            aligned[i],
+            aba_velocity(ws, i, sc, &joints[i].origin.trans, &aligned[i].sign, &v_parent, qd[i], model.body(i))
+        );
+    }
+    for i in (0..n).rev() {
+        aligned_dispatch!(
+            aligned[i],
+            aba_articulate(ws, i, &joints[i].origin.trans, &aligned[i].sign, tau[i], model.armature()[i])
+        );
+    }
+    let mut qdd = JointVector::zeros();
+    let mut a_parent = Motion { ang: Default::default(), lin: -model.gravity() };
+    for i in 0..n {
+        let (qi, a) = aligned_dispatch!(
+            aligned[i],
+            aba_acceleration(ws, i, &joints[i].origin.trans, &aligned[i].sign, &a_parent)
+        );
+        qdd[i] = qi;
+        a_parent = a;
+    }
+    qdd
+}
+
+/// ABA's first pass at an aligned joint: `v_i = X_i v_λ + e_K q̇_i`, `c_i = v_i × e_K q̇_i`,
+/// `Iᴬ_i = I_i`, `pᴬ_i = v_i ×* I_i v_i`; returns `v_i`.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn aba_velocity<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: usize, const P2: usize>(
+    ws: &mut Workspace,
+    i: usize,
+    (s, c): (f64, f64),
+    r: &Vec3,
+    sign: &[f64; 3],
+    v_parent: &Motion,
+    qd: f64,
+    inertia: &crate::spatial::Inertia,
+) -> Motion {
+    let mut v = Shape::<A, B, K, P0, P1, P2>::apply_motion(sign, s, c, r, v_parent);
+    v.ang[K] += qd;
+    let mut vj = Motion::zero();
+    vj.ang[K] = qd;
+    ws.w[i] = v.cross_motion(&vj);
+    ws.ia[i] = SpatialInertia::from_rigid(inertia);
+    ws.f[i] = v.cross_force(&inertia.apply(&v));
+    v
+}
+
+/// ABA's second pass at an aligned joint: `U_i = Iᴬ_i e_K`, `D_i = U_i[K] + a_i`,
+/// `u_i = τ_i − pᴬ_i[K]`, and the articulated inertia and bias force passed to the parent.
+#[inline(always)]
+fn aba_articulate<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: usize, const P2: usize>(
+    ws: &mut Workspace,
+    i: usize,
+    r: &Vec3,
+    sign: &[f64; 3],
+    tau: f64,
+    armature: f64,
+) {
+    let ia = &ws.ia[i];
+    let u6 = Force {
+        ang: Vec3::new(ia.a[(0, K)], ia.a[(1, K)], ia.a[(2, K)]),
+        lin: Vec3::new(ia.b[(K, 0)], ia.b[(K, 1)], ia.b[(K, 2)]),
+    };
+    let d = ia.a[(K, K)] + armature;
+    let u = tau - ws.f[i].ang[K];
+    ws.u[i] = u6;
+    ws.d[i] = d;
+    ws.uu[i] = u;
+    if i > 0 {
+        let (s, c) = ws.sc[i];
+        let ia = ws.ia[i].downdate(&u6, d);
+        let pa = ws.f[i] + ia.apply(&ws.w[i]) + u6 * (u / d);
+        let add = ia.expressed_in_parent_with(r, |y| Shape::<A, B, K, P0, P1, P2>::congruence(sign, s, c, y));
+        ws.ia[i - 1] += add;
+        let fp = Shape::<A, B, K, P0, P1, P2>::inverse_apply_force(sign, s, c, r, &pa);
+        ws.f[i - 1] += fp;
+    }
+}
+
+/// ABA's third pass at an aligned joint: `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) / D_i`;
+/// returns `(q̈_i, a_i + e_K q̈_i)`.
+#[inline(always)]
+fn aba_acceleration<
+    const A: usize,
+    const B: usize,
+    const K: usize,
+    const P0: usize,
+    const P1: usize,
+    const P2: usize,
+>(
+    ws: &Workspace,
+    i: usize,
+    r: &Vec3,
+    sign: &[f64; 3],
+    a_parent: &Motion,
+) -> (f64, Motion) {
+    let (s, c) = ws.sc[i];
+    let mut a = Shape::<A, B, K, P0, P1, P2>::apply_motion(sign, s, c, r, a_parent) + ws.w[i];
+    let qi = (ws.uu[i] - a.dot(&ws.u[i])) / ws.d[i];
+    a.ang[K] += qi;
+    (qi, a)
 }
 
 /// Forward dynamics by CRBA and an in-place Cholesky factorisation `M = L Lᵀ`:
@@ -242,5 +380,67 @@ mod tests {
         let mut a = JointMatrix::identity();
         a[(1, 1)] = -1.0;
         assert!(!cholesky_solve_in_place(&mut a, 2, &mut JointVector::zeros()));
+    }
+}
+
+#[cfg(test)]
+mod aligned_tests {
+    use super::*;
+    use crate::builtin::{BUILTIN_NAMES, builtin};
+    use crate::spatial::{Mat3, rpy};
+
+    /// Every built-in arm but the classic UR5 takes the aligned path, and it agrees with the dense ABA to rounding
+    /// over a spread of states, payloads included.
+    #[test]
+    fn the_aligned_aba_equals_the_dense_one_on_every_builtin() {
+        let mut ws = Workspace::new();
+        for name in BUILTIN_NAMES {
+            let model = builtin(name).unwrap();
+            // The classic UR5's URDF turns its frames by rpy 1.570796325, 4.9e-12 rad from π/2:
+            // kept as written (no right angle), so it takes the dense path.
+            assert_eq!(model.aligned_joints().is_some(), *name != "ur5", "{name}");
+            let n = model.dof();
+            for k in 0..20 {
+                let (mut q, mut qd, mut tau) = (JointVector::zeros(), JointVector::zeros(), JointVector::zeros());
+                for i in 0..n {
+                    let x = (k * 7 + i * 3) as f64;
+                    q[i] = 3.0 * (0.37 * x).sin();
+                    qd[i] = 2.0 * (0.91 * x + 1.0).cos();
+                    tau[i] = 5.0 * (1.3 * x + 2.0).sin();
+                }
+                let fast = forward_dynamics(&model, &mut ws, &q, &qd, &tau);
+                let dense = forward_dynamics_aba_dense(&model, &mut ws, &q, &qd, &tau);
+                let scale = 1.0 + dense.amax();
+                assert!((fast - dense).amax() <= 1e-11 * scale, "{name}, state {k}: {fast} against {dense}");
+            }
+        }
+    }
+
+    /// A joint about a skew axis, or a tree rotation that is no right angle, sends the whole
+    /// chain down the dense path.
+    #[test]
+    fn a_chain_with_one_unaligned_joint_takes_the_dense_path() {
+        let model = builtin("kelly-2link").unwrap();
+        let mut segments: Vec<crate::Segment> = model
+            .joints()
+            .iter()
+            .zip(model.links())
+            .map(|(j, l)| crate::Segment {
+                joint: j.name.clone(),
+                kind: crate::SegmentJoint::Revolute(j.axis),
+                origin: j.origin,
+                link: j.link.clone(),
+                inertia: *l,
+                limits: j.limits,
+                dynamics: j.dynamics,
+            })
+            .collect();
+        let rebuilt = Model::from_segments("k", "base", &segments, model.gravity()).unwrap();
+        assert!(rebuilt.aligned_joints().is_some());
+        segments[1].origin.rot = rpy(0.2, 0.0, 0.0);
+        assert!(Model::from_segments("k", "base", &segments, model.gravity()).unwrap().aligned_joints().is_none());
+        segments[1].origin.rot = Mat3::identity();
+        segments[1].kind = crate::SegmentJoint::Revolute(crate::Vec3::new(0.0, 0.6, 0.8));
+        assert!(Model::from_segments("k", "base", &segments, model.gravity()).unwrap().aligned_joints().is_none());
     }
 }

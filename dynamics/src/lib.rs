@@ -18,6 +18,7 @@
 //! assert!(tau[0] > 0.0);
 //! ```
 
+pub mod aligned;
 pub mod builtin;
 pub mod coriolis;
 pub mod crba;

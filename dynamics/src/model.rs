@@ -4,6 +4,7 @@
 //! and frictionloss ([`JointDynamics`]). Several consecutive joints may move the same link (an
 //! MJCF body with several joints): the bodies between them are massless frames.
 
+use crate::aligned::{AlignedJoint, snap_signed_permutation};
 use crate::error::ModelError;
 use crate::spatial::{Inertia, Mat3, Motion, Transform, Vec3, axis_angle, cross, mul_mm, mul_mtv};
 use nalgebra::{SMatrix, SVector};
@@ -246,6 +247,8 @@ pub struct Model {
     tip: Transform,
     gravity: Vec3,
     keyframes: Vec<(String, Vec<f64>)>,
+    /// Every joint's [`AlignedJoint`] structure, when all of them have it (ABA's fast path).
+    aligned: Option<Vec<AlignedJoint>>,
 }
 
 /// Checks one segment (a physical inertia, a finite origin) and returns its joint's unit
@@ -317,7 +320,11 @@ impl Model {
         for s in segments {
             let axis = segment_axis(s)?;
             // The frame of this segment's link, relative to the current body frame.
-            let link_in_body = s.origin.compose(&pending);
+            let mut link_in_body = s.origin.compose(&pending);
+            // A right-angle frame is exactly one: its rotation's rounding (10⁻¹⁶) is dropped.
+            if let Some(p) = snap_signed_permutation(&link_in_body.rot) {
+                link_in_body.rot = p;
+            }
             match (s.kind, axis) {
                 (SegmentJoint::Fixed, _) | (_, None) => {
                     if let Some(last) = links.last_mut() {
@@ -350,6 +357,13 @@ impl Model {
         check_chain(&joints, &links, &gravity)?;
         let bodies = links.clone();
         let armature = joint_vector(&joints.iter().map(|j| j.dynamics.armature).collect::<Vec<_>>());
+        let aligned = joints
+            .iter()
+            .map(|j| match j.kind {
+                JointKind::Revolute => AlignedJoint::detect(&j.axis, &j.origin.rot),
+                JointKind::Prismatic => None,
+            })
+            .collect::<Option<Vec<_>>>();
         Ok(Model {
             name: name.to_string(),
             base_link: base_link.to_string(),
@@ -362,9 +376,16 @@ impl Model {
             tip: pending,
             gravity,
             keyframes: Vec::new(),
+            aligned,
         })
     }
 
+    /// Every joint's frame structure when all are revolute about a coordinate axis with a
+    /// right-angle tree rotation ([`crate::aligned`]); `None` otherwise.
+    #[inline]
+    pub fn aligned_joints(&self) -> Option<&[AlignedJoint]> {
+        self.aligned.as_deref()
+    }
     /// Model name.
     pub fn name(&self) -> &str {
         &self.name

@@ -529,10 +529,17 @@ impl SpatialInertia {
     /// (`X = diag(E, E) [[1, 0], [−[r]×, 1]]`, and `[r]×ᵀ = −[r]×`).
     #[inline]
     pub fn expressed_in_parent(&self, x: &Transform) -> SpatialInertia {
-        let (e, r) = (&x.rot, &x.trans);
-        let a1 = congruence(e, &self.a);
-        let b1 = congruence(e, &self.b);
-        let c1 = congruence(e, &self.c);
+        let e = &x.rot;
+        self.expressed_in_parent_with(&x.trans, |y| congruence(e, y))
+    }
+
+    /// [`Self::expressed_in_parent`] with the rotation's congruence `Y ↦ EᵀYE` given as a
+    /// function (a structured rotation, [`crate::aligned::AlignedJoint::congruence`]).
+    #[inline(always)]
+    pub fn expressed_in_parent_with(&self, r: &Vec3, congruence: impl Fn(&Mat3) -> Mat3) -> SpatialInertia {
+        let a1 = congruence(&self.a);
+        let b1 = congruence(&self.b);
+        let c1 = congruence(&self.c);
         let b2 = b1 + skew_mul(r, &c1);
         let a2 = a1 + skew_mul(r, &b1.transpose()) - mul_skew(&b2, r);
         SpatialInertia { a: a2, b: b2, c: c1 }

@@ -26,6 +26,8 @@ pub struct Workspace {
     pub(crate) u: [Force; MAX_JOINTS],
     pub(crate) d: [f64; MAX_JOINTS],
     pub(crate) uu: [f64; MAX_JOINTS],
+    /// `(sin q_i, cos q_i)` of the aligned ABA's two passes.
+    pub(crate) sc: [(f64, f64); MAX_JOINTS],
     pub(crate) mm: JointMatrix,
     /// Bodies in body 1's frame, for the vector [`crate::crba`].
     pub(crate) lane_bodies: [crate::crba::LaneBody; MAX_JOINTS],
@@ -55,6 +57,7 @@ impl Workspace {
             u: [Force::zero(); MAX_JOINTS],
             d: [0.0; MAX_JOINTS],
             uu: [0.0; MAX_JOINTS],
+            sc: [(0.0, 1.0); MAX_JOINTS],
             mm: JointMatrix::zeros(),
             lane_bodies: [crate::crba::LaneBody::ZERO; MAX_JOINTS],
         }

@@ -253,6 +253,9 @@ pub struct WaitOutcomes {
     pub found_spinning: u64,
     /// Found after blocking.
     pub found_blocked: u64,
+    /// Runs of the law's answer path before an expected state (`[timing] warm_us`).
+    #[serde(default)]
+    pub warm_ups: u64,
     /// Rests for the kernel's real-time budget.
     pub budget_rests: u64,
     /// Their total (ms).

@@ -22,6 +22,10 @@ pub struct ServeArgs {
     /// How the control thread waits (overrides [timing] wait).
     #[arg(long, value_enum)]
     pub wait: Option<WaitArg>,
+    /// Warm the law's answer path this long before each expected state (µs; 0: never;
+    /// overrides [timing] warm_us).
+    #[arg(long, value_name = "US")]
+    pub warm_us: Option<u64>,
     /// Control law (overrides [controller] law).
     #[arg(long, value_enum)]
     pub law: Option<LawArg>,
@@ -161,6 +165,7 @@ pub fn run(a: &ServeArgs) -> Result<u8> {
         no_record: a.no_record,
         metrics: a.metrics.clone(),
         dedicated_core: a.dedicated_core,
+        warm_us: a.warm_us,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

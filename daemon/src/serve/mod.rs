@@ -61,6 +61,8 @@ pub struct ServeOptions {
     pub metrics: Option<String>,
     /// Override `[timing] dedicated_core` (with `wait = spin`).
     pub dedicated_core: bool,
+    /// Override `[timing] warm_us`.
+    pub warm_us: Option<u64>,
 }
 
 /// What a run produced.
@@ -267,6 +269,9 @@ fn prepare(opts: &ServeOptions) -> Result<Setup> {
             t.priority = p;
         }
         t.dedicated_core |= opts.dedicated_core;
+        if let Some(w) = opts.warm_us {
+            t.warm_us = w;
+        }
         t
     };
     let budget = rt_budget(&timing)?;
@@ -353,6 +358,7 @@ fn loop_config(setup: &Setup, envelope: Option<envelope::EnvelopeCheck>, opts: &
         deadline_ns: (s.deadline_s * 1e9).round() as u64,
         spin_ns,
         early_ns,
+        warm_ns: (timing.warm_us * 1000).min(period_ns.saturating_sub(1)),
         stale_ns: period_ns * safety.stale_periods as u64,
         max_misses: safety.max_consecutive_misses,
         autostart: safety.autostart,
@@ -1026,6 +1032,7 @@ fn summary(
             found_at_once: counters.found_at_once,
             found_spinning: counters.found_spinning,
             found_blocked: counters.found_blocked,
+            warm_ups: counters.warm_ups,
             budget_rests: counters.budget_rests,
             budget_rest_ms: counters.budget_rest_ns as f64 * 1e-6,
         },

@@ -300,6 +300,8 @@ pub struct Counters {
     pub found_spinning: u64,
     /// States found after blocking on the event (or after the stale deadline's wait).
     pub found_blocked: u64,
+    /// Warm runs of the law's answer path before an expected state ([`LoopConfig::warm_ns`]).
+    pub warm_ups: u64,
     /// Rests (sleeps) the real-time budget asked for, and their total (ns).
     pub budget_rests: u64,
     /// Total time of those rests (ns).
@@ -324,6 +326,8 @@ pub struct LoopConfig {
     pub deadline_ns: u64,
     pub spin_ns: u64,
     pub early_ns: u64,
+    /// How long before an expected state the law's answer path is warmed (ns; 0: never).
+    pub warm_ns: u64,
     pub stale_ns: u64,
     pub max_misses: u32,
     pub autostart: bool,
@@ -379,6 +383,9 @@ pub struct ControlLoop {
     ever_active: bool,
     seq0: u64,
     last_tau: JointVector,
+    /// The last valid measured state, for [`Self::warm_before`].
+    last_q: JointVector,
+    last_qd: JointVector,
     consecutive: u32,
     last_stamp: u64,
     /// When the last command was stamped, just before it went out (ns; 0 none yet).
@@ -443,6 +450,8 @@ impl ControlLoop {
             ever_active: false,
             seq0: 0,
             last_tau: JointVector::zeros(),
+            last_q: JointVector::zeros(),
+            last_qd: JointVector::zeros(),
             consecutive: 0,
             last_stamp: 0,
             last_sent: 0,
@@ -622,6 +631,10 @@ impl ControlLoop {
                     rmc_rt::sleep_until_ns(wake.min(stale_at));
                     self.ledger.rest_ends(now_ns());
                 }
+                if let Some(s) = self.warm_before(expected, spin_end) {
+                    self.counters.found_spinning += 1;
+                    return Some(s);
+                }
                 if let Some(s) = self.spin_until(spin_end) {
                     self.counters.found_spinning += 1;
                     return Some(s);
@@ -640,6 +653,26 @@ impl ControlLoop {
         }
         self.ledger.rest_ends(now_ns());
         got
+    }
+
+    /// While active, with the state due at `expected` more than [`LoopConfig::warm_ns`] from
+    /// now: spins until `warm_ns` before it (returning a state that comes earlier), then runs
+    /// the law's answer path for the next sample on the last measured state and keeps nothing
+    /// ([`Controller::warm`]), so that the answer finds its code and data in the caches after
+    /// the idle part of the period. Lockstep (the state follows the command at once) never
+    /// has the lead.
+    fn warm_before(&mut self, expected: u64, spin_end: u64) -> Option<(JointState, u128)> {
+        let warm_at = expected.saturating_sub(self.cfg.warm_ns).min(spin_end);
+        if self.cfg.warm_ns == 0 || self.lifecycle != Lifecycle::Active || warm_at <= now_ns() {
+            return None;
+        }
+        if let Some(s) = self.spin_until(warm_at) {
+            return Some(s);
+        }
+        let k = self.last_seq.map_or(0, |s| (s + 1).saturating_sub(self.seq0));
+        self.law.warm(k, &self.last_q, &self.last_qd);
+        self.counters.warm_ups += 1;
+        None
     }
 
     /// Polls for a state until `end` (at least once), counting the gaps of this loop longer
@@ -699,6 +732,9 @@ impl ControlLoop {
     fn answer(&mut self, s: &JointState, t_wake: u64) {
         self.metrics.record(Metric::StateAge, t_wake.saturating_sub(s.stamp_ns));
         let m = self.screen_values(s);
+        if m.valid {
+            (self.last_q, self.last_qd) = (m.q, m.qd);
+        }
         self.update_lifecycle(s.seq, &m);
         let (tau, q_des) = self.compute_torque(s.seq, &m);
         let (tau, shaped) = self.shape_and_limit(tau);
