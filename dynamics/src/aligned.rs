@@ -40,37 +40,24 @@ pub fn snap_signed_permutation(e: &Mat3) -> Option<Mat3> {
     (rows == [1; 3] && cols == [1; 3]).then_some(out)
 }
 
-/// `aligned_dispatch!(joint, Shape::f(args…))` calls `Shape::<A, B, K, P0, P1, P2>::f(args…)`
-/// for the joint's structure (an expression of type [`AlignedJoint`]); `aligned_dispatch!(joint,
-/// f(args…))` calls the free function `f::<A, B, K, P0, P1, P2>(args…)`.
+/// `aligned_dispatch!(joint, Shape::f(args…))` calls `Shape::<A, B, K>::f(args…)` for the
+/// joint's plane (an expression of type [`AlignedJoint`]); `aligned_dispatch!(joint, f(args…))`
+/// calls the free function `f::<A, B, K>(args…)`.
 macro_rules! aligned_dispatch {
     ($j:expr, Shape::$f:ident($($arg:expr),* $(,)?)) => {
-        aligned_dispatch!(@arms $j, |A, B, K, P0, P1, P2| $crate::aligned::Shape::<A, B, K, P0, P1, P2>::$f($($arg),*))
+        aligned_dispatch!(@match $j, |A, B, K| $crate::aligned::Shape::<A, B, K>::$f($($arg),*))
     };
     ($j:expr, $f:ident($($arg:expr),* $(,)?)) => {
-        aligned_dispatch!(@arms $j, |A, B, K, P0, P1, P2| $f::<A, B, K, P0, P1, P2>($($arg),*))
+        aligned_dispatch!(@match $j, |A, B, K| $f::<A, B, K>($($arg),*))
     };
-    (@arms $j:expr, |$a:ident, $b:ident, $k:ident, $p0:ident, $p1:ident, $p2:ident| $call:expr) => {
-        aligned_dispatch!(@planes $j, $call, [$a, $b, $k, $p0, $p1, $p2])
-    };
-    (@planes $j:expr, $call:expr, [$($names:ident),*]) => {{
+    (@match $j:expr, |$a:ident, $b:ident, $k:ident| $call:expr) => {{
         let j: &$crate::aligned::AlignedJoint = &$j;
-        aligned_dispatch!(@match j, $call, [$($names),*],
-            (0, 1, 2), (1, 2, 0), (2, 0, 1))
-    }};
-    (@match $j:ident, $call:expr, [$a:ident, $b:ident, $k:ident, $p0:ident, $p1:ident, $p2:ident], $(($pa:literal, $pb:literal, $pk:literal)),*) => {
-        match ($j.plane.0, $j.perm) {
-            $(
-                ($pa, [0, 1, 2]) => { const $a: usize = $pa; const $b: usize = $pb; const $k: usize = $pk; const $p0: usize = 0; const $p1: usize = 1; const $p2: usize = 2; $call }
-                ($pa, [0, 2, 1]) => { const $a: usize = $pa; const $b: usize = $pb; const $k: usize = $pk; const $p0: usize = 0; const $p1: usize = 2; const $p2: usize = 1; $call }
-                ($pa, [1, 0, 2]) => { const $a: usize = $pa; const $b: usize = $pb; const $k: usize = $pk; const $p0: usize = 1; const $p1: usize = 0; const $p2: usize = 2; $call }
-                ($pa, [1, 2, 0]) => { const $a: usize = $pa; const $b: usize = $pb; const $k: usize = $pk; const $p0: usize = 1; const $p1: usize = 2; const $p2: usize = 0; $call }
-                ($pa, [2, 0, 1]) => { const $a: usize = $pa; const $b: usize = $pb; const $k: usize = $pk; const $p0: usize = 2; const $p1: usize = 0; const $p2: usize = 1; $call }
-                ($pa, [2, 1, 0]) => { const $a: usize = $pa; const $b: usize = $pb; const $k: usize = $pk; const $p0: usize = 2; const $p1: usize = 1; const $p2: usize = 0; $call }
-            )*
-            _ => unreachable!("an AlignedJoint's plane and permutation are checked when it is made"),
+        match j.plane.0 {
+            0 => { const $a: usize = 0; const $b: usize = 1; const $k: usize = 2; $call }
+            1 => { const $a: usize = 1; const $b: usize = 2; const $k: usize = 0; $call }
+            _ => { const $a: usize = 2; const $b: usize = 0; const $k: usize = 1; $call }
         }
-    };
+    }};
 }
 pub(crate) use aligned_dispatch;
 
@@ -86,6 +73,10 @@ pub struct AlignedJoint {
     pub perm: [usize; 3],
     /// `σ_k`, the sign of that entry.
     pub sign: [f64; 3],
+    /// `π⁻¹`: column `j` of `E_T` has its `±1` at row `inv[j]`.
+    pub inv: [usize; 3],
+    /// `σ_π⁻¹(j)`, that entry's sign.
+    pub inv_sign: [f64; 3],
 }
 
 impl AlignedJoint {
@@ -102,59 +93,63 @@ impl AlignedJoint {
             perm[k] = j;
             sign[k] = e_t[(k, j)];
         }
-        Some(AlignedJoint { plane, axis: 3 - plane.0 - plane.1, perm, sign })
+        let (mut inv, mut inv_sign) = ([0usize; 3], [0.0; 3]);
+        for k in 0..3 {
+            inv[perm[k]] = k;
+            inv_sign[perm[k]] = sign[k];
+        }
+        if inv_sign.contains(&0.0) {
+            return None;
+        }
+        Some(AlignedJoint { plane, axis: 3 - plane.0 - plane.1, perm, sign, inv, inv_sign })
     }
 
     /// `E y = R_J (E_T y)` for `(sin q, cos q) = (s, c)`.
     #[inline]
     pub fn rotate(&self, s: f64, c: f64, y: &Vec3) -> Vec3 {
-        aligned_dispatch!(self, Shape::rotate(&self.sign, s, c, y))
+        aligned_dispatch!(self, Shape::rotate(self, s, c, y))
     }
 
     /// `Eᵀ y = E_Tᵀ (R_Jᵀ y)`.
     #[inline]
     pub fn rotate_back(&self, s: f64, c: f64, y: &Vec3) -> Vec3 {
-        aligned_dispatch!(self, Shape::rotate_back(&self.sign, s, c, y))
+        aligned_dispatch!(self, Shape::rotate_back(self, s, c, y))
     }
 
     /// `Eᵀ Y E = E_Tᵀ (R_Jᵀ Y R_J) E_T`.
     #[inline]
     pub fn congruence(&self, s: f64, c: f64, y: &Mat3) -> Mat3 {
-        aligned_dispatch!(self, Shape::congruence(&self.sign, s, c, y))
+        aligned_dispatch!(self, Shape::congruence(self, s, c, y))
     }
 
     /// `ⁱX_λ m`: `ω' = E ω`, `v' = E (v − r × ω)` ([`crate::Transform::apply_motion`]).
     #[inline]
     pub fn apply_motion(&self, s: f64, c: f64, r: &Vec3, m: &Motion) -> Motion {
-        aligned_dispatch!(self, Shape::apply_motion(&self.sign, s, c, r, m))
+        aligned_dispatch!(self, Shape::apply_motion(self, s, c, r, m))
     }
 
     /// `ⁱX_λᵀ f` (a force back to the parent): `f' = Eᵀ f`, `n' = Eᵀ n + r × f'`
     /// ([`crate::Transform::inverse_apply_force`]).
     #[inline]
     pub fn inverse_apply_force(&self, s: f64, c: f64, r: &Vec3, f: &Force) -> Force {
-        aligned_dispatch!(self, Shape::inverse_apply_force(&self.sign, s, c, r, f))
+        aligned_dispatch!(self, Shape::inverse_apply_force(self, s, c, r, f))
     }
 }
 
-/// One [`AlignedJoint`] structure at compile time: the plane `(A, B)`, the axis `K` and the
-/// permutation `π = (P0, P1, P2)`, so that every index is a constant (with run-time indices the
-/// structured products measured slower than the dense ones: 1.45–1.75 µs against 1.0 µs for the
-/// Panda's ABA). The signs stay values.
+/// An [`AlignedJoint`]'s plane `(A, B)` and axis `K` at compile time, so that the plane
+/// rotation's indices are constants; the permutation is read as gathers (loads at run-time
+/// indices, stores at constant ones). With every index at run time the structured products
+/// measured slower than the dense ones (Panda ABA 1.45–1.75 µs against 1.0 µs); with the
+/// permutation at compile time too (18 shapes) as fast as this on the Panda but 5 % slower than
+/// the dense ABA on the UR5e, whose joints use more shapes (more code).
 #[derive(Debug)]
-pub struct Shape<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: usize, const P2: usize>;
+pub struct Shape<const A: usize, const B: usize, const K: usize>;
 
-impl<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: usize, const P2: usize>
-    Shape<A, B, K, P0, P1, P2>
-{
-    /// The joint axis `K`.
-    pub const AXIS: usize = K;
-    const P: [usize; 3] = [P0, P1, P2];
-
+impl<const A: usize, const B: usize, const K: usize> Shape<A, B, K> {
     /// `E y = R_J (E_T y)`.
     #[inline(always)]
-    pub fn rotate(sign: &[f64; 3], s: f64, c: f64, y: &Vec3) -> Vec3 {
-        let mut t = Vec3::new(sign[0] * y[P0], sign[1] * y[P1], sign[2] * y[P2]);
+    pub fn rotate(j: &AlignedJoint, s: f64, c: f64, y: &Vec3) -> Vec3 {
+        let mut t = Vec3::new(j.sign[0] * y[j.perm[0]], j.sign[1] * y[j.perm[1]], j.sign[2] * y[j.perm[2]]);
         let (ta, tb) = (t[A], t[B]);
         t[A] = c * ta + s * tb;
         t[B] = c * tb - s * ta;
@@ -163,20 +158,16 @@ impl<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: 
 
     /// `Eᵀ y = E_Tᵀ (R_Jᵀ y)`.
     #[inline(always)]
-    pub fn rotate_back(sign: &[f64; 3], s: f64, c: f64, y: &Vec3) -> Vec3 {
+    pub fn rotate_back(j: &AlignedJoint, s: f64, c: f64, y: &Vec3) -> Vec3 {
         let mut u = *y;
         u[A] = c * y[A] - s * y[B];
         u[B] = s * y[A] + c * y[B];
-        let mut out = Vec3::zeros();
-        for k in 0..3 {
-            out[Self::P[k]] = sign[k] * u[k];
-        }
-        out
+        Vec3::new(j.inv_sign[0] * u[j.inv[0]], j.inv_sign[1] * u[j.inv[1]], j.inv_sign[2] * u[j.inv[2]])
     }
 
-    /// `Eᵀ Y E = E_Tᵀ (R_Jᵀ Y R_J) E_T`.
+    /// `Eᵀ Y E = E_Tᵀ (R_Jᵀ Y R_J) E_T`: `(E_Tᵀ Z E_T)[i][l] = σ_π⁻¹(i) σ_π⁻¹(l) Z[π⁻¹(i)][π⁻¹(l)]`.
     #[inline(always)]
-    pub fn congruence(sign: &[f64; 3], s: f64, c: f64, y: &Mat3) -> Mat3 {
+    pub fn congruence(j: &AlignedJoint, s: f64, c: f64, y: &Mat3) -> Mat3 {
         // W = Y R_J: columns A, B mixed.
         let mut w = *y;
         for i in 0..3 {
@@ -186,15 +177,15 @@ impl<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: 
         }
         // Z = R_Jᵀ W: rows A, B mixed.
         let mut z = w;
-        for j in 0..3 {
-            let (wa, wb) = (w[(A, j)], w[(B, j)]);
-            z[(A, j)] = c * wa - s * wb;
-            z[(B, j)] = s * wa + c * wb;
+        for l in 0..3 {
+            let (wa, wb) = (w[(A, l)], w[(B, l)]);
+            z[(A, l)] = c * wa - s * wb;
+            z[(B, l)] = s * wa + c * wb;
         }
         let mut out = Mat3::zeros();
-        for k in 0..3 {
+        for i in 0..3 {
             for l in 0..3 {
-                out[(Self::P[k], Self::P[l])] = sign[k] * sign[l] * z[(k, l)];
+                out[(i, l)] = j.inv_sign[i] * j.inv_sign[l] * z[(j.inv[i], j.inv[l])];
             }
         }
         out
@@ -202,15 +193,15 @@ impl<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: 
 
     /// `ⁱX_λ m`.
     #[inline(always)]
-    pub fn apply_motion(sign: &[f64; 3], s: f64, c: f64, r: &Vec3, m: &Motion) -> Motion {
-        Motion { ang: Self::rotate(sign, s, c, &m.ang), lin: Self::rotate(sign, s, c, &(m.lin - cross(r, &m.ang))) }
+    pub fn apply_motion(j: &AlignedJoint, s: f64, c: f64, r: &Vec3, m: &Motion) -> Motion {
+        Motion { ang: Self::rotate(j, s, c, &m.ang), lin: Self::rotate(j, s, c, &(m.lin - cross(r, &m.ang))) }
     }
 
     /// `ⁱX_λᵀ f`.
     #[inline(always)]
-    pub fn inverse_apply_force(sign: &[f64; 3], s: f64, c: f64, r: &Vec3, f: &Force) -> Force {
-        let lin = Self::rotate_back(sign, s, c, &f.lin);
-        Force { ang: Self::rotate_back(sign, s, c, &f.ang) + cross(r, &lin), lin }
+    pub fn inverse_apply_force(j: &AlignedJoint, s: f64, c: f64, r: &Vec3, f: &Force) -> Force {
+        let lin = Self::rotate_back(j, s, c, &f.lin);
+        Force { ang: Self::rotate_back(j, s, c, &f.ang) + cross(r, &lin), lin }
     }
 }
 

@@ -11,7 +11,10 @@ use crate::workspace::Workspace;
 /// Forward dynamics by the method the benchmarks find faster: ABA with block articulated
 /// inertias (median ns per call, ABA against CRBA + Cholesky, `benches/dynamics_vs_pinocchio.sh`
 /// on 2026-12-23: 2-link 287/313, UR5 848/891, Panda 998/1055; with dense 6×6 products, in
-/// the same session, ABA was the slower on the UR5 and the Panda, 1196/895 and 1383/1064). A
+/// the same session, ABA was the slower on the UR5 and the Panda, 1196/895 and 1383/1064).
+/// Chains of [`AlignedJoint`]s (every shipped arm but the classic UR5) take [`aba_aligned`]:
+/// best of 30 batches, `piece_times` example, 2026-12-24, aligned against dense transforms,
+/// Panda 911–934 / 991–1050 ns, UR5e 801–809 / 873 ns, Kelly 220–306 / 288–389 ns. A
 /// singular `M` (no physically consistent model gives one) divides by zero in both methods: the
 /// answer is then not finite.
 #[inline]
@@ -113,22 +116,20 @@ fn aba_aligned(
         ws.sc[i] = sc;
         v_parent = aligned_dispatch!(
             aligned[i],
-            aba_velocity(ws, i, sc, &joints[i].origin.trans, &aligned[i].sign, &v_parent, qd[i], model.body(i))
+            aba_velocity(ws, i, sc, &joints[i].origin.trans, &aligned[i], &v_parent, qd[i], model.body(i))
         );
     }
     for i in (0..n).rev() {
         aligned_dispatch!(
             aligned[i],
-            aba_articulate(ws, i, &joints[i].origin.trans, &aligned[i].sign, tau[i], model.armature()[i])
+            aba_articulate(ws, i, &joints[i].origin.trans, &aligned[i], tau[i], model.armature()[i])
         );
     }
     let mut qdd = JointVector::zeros();
     let mut a_parent = Motion { ang: Default::default(), lin: -model.gravity() };
     for i in 0..n {
-        let (qi, a) = aligned_dispatch!(
-            aligned[i],
-            aba_acceleration(ws, i, &joints[i].origin.trans, &aligned[i].sign, &a_parent)
-        );
+        let (qi, a) =
+            aligned_dispatch!(aligned[i], aba_acceleration(ws, i, &joints[i].origin.trans, &aligned[i], &a_parent));
         qdd[i] = qi;
         a_parent = a;
     }
@@ -139,17 +140,17 @@ fn aba_aligned(
 /// `Iᴬ_i = I_i`, `pᴬ_i = v_i ×* I_i v_i`; returns `v_i`.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn aba_velocity<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: usize, const P2: usize>(
+fn aba_velocity<const A: usize, const B: usize, const K: usize>(
     ws: &mut Workspace,
     i: usize,
     (s, c): (f64, f64),
     r: &Vec3,
-    sign: &[f64; 3],
+    aj: &AlignedJoint,
     v_parent: &Motion,
     qd: f64,
     inertia: &crate::spatial::Inertia,
 ) -> Motion {
-    let mut v = Shape::<A, B, K, P0, P1, P2>::apply_motion(sign, s, c, r, v_parent);
+    let mut v = Shape::<A, B, K>::apply_motion(aj, s, c, r, v_parent);
     v.ang[K] += qd;
     let mut vj = Motion::zero();
     vj.ang[K] = qd;
@@ -162,11 +163,11 @@ fn aba_velocity<const A: usize, const B: usize, const K: usize, const P0: usize,
 /// ABA's second pass at an aligned joint: `U_i = Iᴬ_i e_K`, `D_i = U_i[K] + a_i`,
 /// `u_i = τ_i − pᴬ_i[K]`, and the articulated inertia and bias force passed to the parent.
 #[inline(always)]
-fn aba_articulate<const A: usize, const B: usize, const K: usize, const P0: usize, const P1: usize, const P2: usize>(
+fn aba_articulate<const A: usize, const B: usize, const K: usize>(
     ws: &mut Workspace,
     i: usize,
     r: &Vec3,
-    sign: &[f64; 3],
+    aj: &AlignedJoint,
     tau: f64,
     armature: f64,
 ) {
@@ -184,9 +185,9 @@ fn aba_articulate<const A: usize, const B: usize, const K: usize, const P0: usiz
         let (s, c) = ws.sc[i];
         let ia = ws.ia[i].downdate(&u6, d);
         let pa = ws.f[i] + ia.apply(&ws.w[i]) + u6 * (u / d);
-        let add = ia.expressed_in_parent_with(r, |y| Shape::<A, B, K, P0, P1, P2>::congruence(sign, s, c, y));
+        let add = ia.expressed_in_parent_with(r, |y| Shape::<A, B, K>::congruence(aj, s, c, y));
         ws.ia[i - 1] += add;
-        let fp = Shape::<A, B, K, P0, P1, P2>::inverse_apply_force(sign, s, c, r, &pa);
+        let fp = Shape::<A, B, K>::inverse_apply_force(aj, s, c, r, &pa);
         ws.f[i - 1] += fp;
     }
 }
@@ -194,22 +195,15 @@ fn aba_articulate<const A: usize, const B: usize, const K: usize, const P0: usiz
 /// ABA's third pass at an aligned joint: `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) / D_i`;
 /// returns `(q̈_i, a_i + e_K q̈_i)`.
 #[inline(always)]
-fn aba_acceleration<
-    const A: usize,
-    const B: usize,
-    const K: usize,
-    const P0: usize,
-    const P1: usize,
-    const P2: usize,
->(
+fn aba_acceleration<const A: usize, const B: usize, const K: usize>(
     ws: &Workspace,
     i: usize,
     r: &Vec3,
-    sign: &[f64; 3],
+    aj: &AlignedJoint,
     a_parent: &Motion,
 ) -> (f64, Motion) {
     let (s, c) = ws.sc[i];
-    let mut a = Shape::<A, B, K, P0, P1, P2>::apply_motion(sign, s, c, r, a_parent) + ws.w[i];
+    let mut a = Shape::<A, B, K>::apply_motion(aj, s, c, r, a_parent) + ws.w[i];
     let qi = (ws.uu[i] - a.dot(&ws.u[i])) / ws.d[i];
     a.ang[K] += qi;
     (qi, a)
