@@ -12,7 +12,7 @@ use crate::workspace::Workspace;
 /// inertias (median ns per call, ABA against CRBA + Cholesky, `benches/dynamics_vs_pinocchio.sh`
 /// on 2026-12-23: 2-link 287/313, UR5 848/891, Panda 998/1055; with dense 6×6 products, in
 /// the same session, ABA was the slower on the UR5 and the Panda, 1196/895 and 1383/1064).
-/// Chains of [`AlignedJoint`]s (every shipped arm but the classic UR5) take [`aba_aligned`]:
+/// Chains of [`AlignedJoint`]s (every shipped arm but the classic UR5) take the aligned path:
 /// best of 30 batches, `piece_times` example, 2026-12-24, aligned against dense transforms,
 /// Panda 911–934 / 991–1050 ns, UR5e 801–809 / 873 ns, Kelly 220–306 / 288–389 ns. A
 /// singular `M` (no physically consistent model gives one) divides by zero in both methods: the
