@@ -83,10 +83,10 @@ pub struct TimingSection {
     /// Hybrid: wake this long before the expected arrival (µs).
     #[serde(default = "default_early_us")]
     pub wake_early_us: u64,
-    /// Spin and hybrid: this long before the expected state (µs), run the law's answer path
-    /// on the last state and keep nothing, so that its code and data are in the caches when
-    /// the state arrives after the idle part of the period; 0: never. Not in lockstep (the
-    /// state follows the command at once).
+    /// Spin and hybrid waits: this long before the expected state or the periodic trigger's tick
+    /// (µs), run the law's answer path on the last state and keep nothing, so that its code and
+    /// data are in the caches when the state arrives after the idle part of the period; 0: never.
+    /// Not in lockstep (the state follows the command at once).
     #[serde(default = "default_warm_us")]
     pub warm_us: u64,
     /// CPU of the control thread (default: the last CPU).

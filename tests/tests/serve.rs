@@ -59,6 +59,15 @@ fn full_run(trigger: &str, wait: &str, plant_wait: &str) {
     // A polling plant's answers go out without the event; a blocking plant's with it.
     let skipped = if plant_wait == "spin" { ds["cycles"].as_u64().unwrap() } else { 0 };
     assert_eq!(ds["notifies_skipped"], skipped, "{ds}");
+    // Spin and hybrid waits warm the law before the states of a real-time plant (2000 of
+    // them, each due most of a period after the last answer) or the periodic trigger's clock;
+    // blocking never does.
+    let warm_ups = ds["wait_outcomes"]["warm_ups"].as_u64().unwrap();
+    if wait != "block" {
+        assert!(warm_ups > 0, "{trigger}/{wait}: no warm-up: {ds}");
+    } else {
+        assert_eq!(warm_ups, 0, "{trigger}/{wait}: {ds}");
+    }
     assert_eq!(ps["wait"], plant_wait);
     assert_eq!(ds["page_faults"]["major"], 0);
     // The plant's end was announced (END_OF_RUN): the daemon went inactive, not to a fault.

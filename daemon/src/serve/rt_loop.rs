@@ -669,10 +669,16 @@ impl ControlLoop {
         if let Some(s) = self.spin_until(warm_at) {
             return Some(s);
         }
+        self.warm_law();
+        None
+    }
+
+    /// The law's answer path for the next sample on the last measured state, nothing kept
+    /// ([`Controller::warm`]), counted.
+    fn warm_law(&mut self) {
         let k = self.last_seq.map_or(0, |s| (s + 1).saturating_sub(self.seq0));
         self.law.warm(k, &self.last_q, &self.last_qd);
         self.counters.warm_ups += 1;
-        None
     }
 
     /// Polls for a state until `end` (at least once), counting the gaps of this loop longer
@@ -1174,7 +1180,8 @@ impl ControlLoop {
 
     /// Periodic trigger: sleeps (block) or rests and spins (spin, hybrid) until `t_k`; returns
     /// the wake-up time. The budget's rest comes first (a spin window of most of the period
-    /// would otherwise be throttled); it may make this wake-up late.
+    /// would otherwise be throttled); it may make this wake-up late. While active, a spin that
+    /// starts more than [`LoopConfig::warm_ns`] before `t_k` warms the law at that lead.
     fn wait_period(&mut self, t_k: u64) -> u64 {
         let now = now_ns();
         self.ledger.rest_begins(now);
@@ -1196,6 +1203,13 @@ impl ControlLoop {
                 }
                 rmc_rt::sleep_until_ns(natural.max(rest_end));
                 self.ledger.rest_ends(now_ns());
+                let warm_at = t_k.saturating_sub(self.cfg.warm_ns);
+                if self.cfg.warm_ns > 0 && self.lifecycle == Lifecycle::Active && now_ns() < warm_at {
+                    while now_ns() < warm_at {
+                        std::hint::spin_loop();
+                    }
+                    self.warm_law();
+                }
                 while now_ns() < t_k {
                     std::hint::spin_loop();
                 }
