@@ -1,6 +1,7 @@
 //! The pieces of the plant's RK4 step, each timed alone on a scenario's true model (best of 30
-//! batches of 2000 calls, ns): ABA, the bias `C q̇ + G` by RNEA, CRBA, CRBA + Cholesky, the
-//! Cholesky solve, forward dynamics by CRBA + Cholesky, and the friction torque — what
+//! batches of 2000 calls, ns): ABA (and beside it ABA with dense transforms, the reference of
+//! the aligned path, `rmc_dynamics::aligned`), the bias `C q̇ + G` by RNEA, CRBA, CRBA +
+//! Cholesky, the Cholesky solve, forward dynamics by CRBA + Cholesky, and the friction torque — what
 //! `plant_profile`'s critical path is made of (a prepared step: two solves, one bias, two ABAs,
 //! three friction evaluations).
 //! `cargo run --release -p rmc-benches --example piece_times -- [scenario.toml]`
