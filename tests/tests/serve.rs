@@ -273,6 +273,11 @@ fn a_bad_scenario_is_rejected_with_a_clear_error() {
     assert_eq!(out.status.code(), Some(2));
     let e = String::from_utf8_lossy(&out.stderr);
     assert!(e.contains("bad.toml:4:") && e.contains("timing.trigger"), "{e}");
+    // A command-line override is checked as the file's key is.
+    let out = Command::new(bin("rmcd")).args(["serve", "--warm-us", "1000", "--duration", "1"]).output().unwrap();
+    assert!(!out.status.success());
+    let e = String::from_utf8_lossy(&out.stderr);
+    assert!(e.contains("--warm-us 1000: expected a lead shorter than the period (1000 µs)"), "{e}");
 }
 
 /// The times of the `WATCHDOG=1` messages among `msgs`.

@@ -270,6 +270,10 @@ fn prepare(opts: &ServeOptions) -> Result<Setup> {
         }
         t.dedicated_core |= opts.dedicated_core;
         if let Some(w) = opts.warm_us {
+            let period_us = s.plant().period_s * 1e6;
+            if w as f64 >= period_us {
+                return Err(anyhow!("--warm-us {w}: expected a lead shorter than the period ({period_us} µs)"));
+            }
             t.warm_us = w;
         }
         t
@@ -358,7 +362,7 @@ fn loop_config(setup: &Setup, envelope: Option<envelope::EnvelopeCheck>, opts: &
         deadline_ns: (s.deadline_s * 1e9).round() as u64,
         spin_ns,
         early_ns,
-        warm_ns: (timing.warm_us * 1000).min(period_ns.saturating_sub(1)),
+        warm_ns: timing.warm_us * 1000,
         stale_ns: period_ns * safety.stale_periods as u64,
         max_misses: safety.max_consecutive_misses,
         autostart: safety.autostart,
