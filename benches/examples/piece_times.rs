@@ -1,12 +1,16 @@
 //! The pieces of the plant's RK4 step, each timed alone on a scenario's true model (best of 30
 //! batches of 2000 calls, ns): ABA (and beside it ABA with dense transforms, the reference of
-//! the aligned path, `rmc_dynamics::aligned`), the bias `C q̇ + G` by RNEA, CRBA, CRBA +
+//! the aligned path, `rmc_dynamics::aligned`), the bias `C q̇ + G` by RNEA and gravity (each
+//! beside its dense-transform reference too), CRBA, CRBA +
 //! Cholesky, the Cholesky solve, forward dynamics by CRBA + Cholesky, and the friction torque — what
 //! `plant_profile`'s critical path is made of (a prepared step: two solves, one bias, two ABAs,
 //! three friction evaluations).
 //! `cargo run --release -p rmc-benches --example piece_times -- [scenario.toml]`
 use rmc_dynamics::forward::{cholesky_factor_in_place, cholesky_solve_factored, forward_dynamics_aba_dense};
-use rmc_dynamics::{JointMatrix, JointVector, Workspace, bias, crba, forward_dynamics, forward_dynamics_cholesky};
+use rmc_dynamics::{
+    JointMatrix, JointVector, Workspace, bias, crba, forward_dynamics, forward_dynamics_cholesky, gravity, gravity_dense,
+    rnea_dense,
+};
 use std::hint::black_box;
 use std::time::Instant;
 
@@ -42,6 +46,10 @@ fn main() {
     time("ABA", || forward_dynamics(&m, &mut ws, black_box(&q), &qd, &tau)[0]);
     time("ABA, dense transforms", || forward_dynamics_aba_dense(&m, &mut ws, black_box(&q), &qd, &tau)[0]);
     time("bias (RNEA, q̈ = 0)", || bias(&m, &mut ws, black_box(&q), &qd)[0]);
+    let zero = JointVector::zeros();
+    time("bias, dense transforms", || rnea_dense(&m, &mut ws, black_box(&q), &qd, &zero)[0]);
+    time("gravity", || gravity(&m, &mut ws, black_box(&q))[0]);
+    time("gravity, dense transforms", || gravity_dense(&m, &mut ws, black_box(&q))[0]);
     time("CRBA", || {
         crba(&m, &mut ws, black_box(&q), &mut mm);
         mm[(0, 0)]

@@ -337,6 +337,8 @@ pub struct RunFigures {
     pub plant_wake_lateness_us: Percentiles,
     /// States without a torque by the deadline.
     pub misses: u64,
+    /// Of those, states the plant itself sent late (less than 10 µs before the deadline).
+    pub misses_late_state: u64,
     /// Torques after the deadline.
     pub late: u64,
     /// States the plant sent.
@@ -465,6 +467,11 @@ pub struct MissShare {
     pub states: u64,
     /// `100 misses / states` (NaN, written null, without states).
     pub percent: Option<f64>,
+    /// Of the misses, states the plant sent less than 10 µs before their deadline (its own
+    /// wake-up late: the host's stall of the plant's CPU).
+    pub plant_late_states: u64,
+    /// `100 (misses − plant_late_states) / states`: the controller's share.
+    pub controller_percent: Option<f64>,
 }
 
 /// The host's wake-ups later than the deadline.

@@ -177,14 +177,16 @@ fn aba_articulate<const A: usize, const B: usize, const K: usize>(
         lin: Vec3::new(ia.b[(K, 0)], ia.b[(K, 1)], ia.b[(K, 2)]),
     };
     let d = ia.a[(K, K)] + armature;
+    let d_inv = 1.0 / d;
     let u = tau - ws.f[i].ang[K];
     ws.u[i] = u6;
     ws.d[i] = d;
+    ws.d_inv[i] = d_inv;
     ws.uu[i] = u;
     if i > 0 {
         let (s, c) = ws.sc[i];
-        let ia = ws.ia[i].downdate(&u6, d);
-        let pa = ws.f[i] + ia.apply(&ws.w[i]) + u6 * (u / d);
+        let ia = ws.ia[i].downdate_by_reciprocal(&u6, d_inv);
+        let pa = ws.f[i] + ia.apply(&ws.w[i]) + u6 * (u * d_inv);
         let add = ia.expressed_in_parent_with(r, |y| Shape::<A, B, K>::congruence(aj, s, c, y));
         ws.ia[i - 1] += add;
         let fp = Shape::<A, B, K>::inverse_apply_force(aj, s, c, r, &pa);
@@ -192,7 +194,7 @@ fn aba_articulate<const A: usize, const B: usize, const K: usize>(
     }
 }
 
-/// ABA's third pass at an aligned joint: `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) / D_i`;
+/// ABA's third pass at an aligned joint: `a_i = X_i a_λ + c_i`, `q̈_i = (u_i − U_iᵀ a_i) D_i⁻¹`;
 /// returns `(q̈_i, a_i + e_K q̈_i)`.
 #[inline(always)]
 fn aba_acceleration<const A: usize, const B: usize, const K: usize>(
@@ -204,7 +206,7 @@ fn aba_acceleration<const A: usize, const B: usize, const K: usize>(
 ) -> (f64, Motion) {
     let (s, c) = ws.sc[i];
     let mut a = Shape::<A, B, K>::apply_motion(aj, s, c, r, a_parent) + ws.w[i];
-    let qi = (ws.uu[i] - a.dot(&ws.u[i])) / ws.d[i];
+    let qi = (ws.uu[i] - a.dot(&ws.u[i])) * ws.d_inv[i];
     a.ang[K] += qi;
     (qi, a)
 }

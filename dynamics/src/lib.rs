@@ -50,7 +50,7 @@ pub use model::{
     PARAMS_PER_BODY, Segment, SegmentJoint, joint_vector,
 };
 pub use regressor::regressor;
-pub use rnea::{Gravity, bias, gravity, modified_rnea, rnea};
+pub use rnea::{Gravity, bias, gravity, gravity_dense, modified_rnea, rnea, rnea_dense};
 pub use spatial::{Force, Inertia, Mat3, Motion, SpatialInertia, Transform, Vec3};
 pub use uncertainty::{BodyBox, JointBox, ParameterBox, PayloadBox};
 pub use urdf::UrdfOptions;

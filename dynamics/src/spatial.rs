@@ -523,6 +523,23 @@ impl SpatialInertia {
         out
     }
 
+    /// [`Self::downdate`] given `1/d`: `A − n nᵀ/d`, `B − n fᵀ/d`, `C − f fᵀ/d` with one
+    /// division for all (ABA's aligned path forms `1/D_i` once for its three uses).
+    #[inline]
+    pub fn downdate_by_reciprocal(&self, u: &Force, d_inv: f64) -> SpatialInertia {
+        let (n, f) = (&u.ang, &u.lin);
+        let (ns, fs) = (n * d_inv, f * d_inv);
+        let mut out = *self;
+        for j in 0..3 {
+            for i in 0..3 {
+                out.a[(i, j)] -= n[i] * ns[j];
+                out.b[(i, j)] -= n[i] * fs[j];
+                out.c[(i, j)] -= f[i] * fs[j];
+            }
+        }
+        out
+    }
+
     /// The inertia expressed in the parent frame, `Xᵀ Iᴬ X` with `X = ᴮX_A = [[E, 0], [−E[r]×, E]]`:
     /// with `A' = EᵀAE`, `B' = EᵀBE`, `C' = EᵀCE`,
     /// `B'' = B' + [r]× C'`, `A'' = A' + [r]× B'ᵀ − B'' [r]×`, `C'' = C'`

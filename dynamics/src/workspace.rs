@@ -25,6 +25,8 @@ pub struct Workspace {
     pub(crate) bf: [Vec3; MAX_JOINTS],
     pub(crate) u: [Force; MAX_JOINTS],
     pub(crate) d: [f64; MAX_JOINTS],
+    /// `1/D_i`, which the aligned ABA multiplies by on its last pass (no division on its chain).
+    pub(crate) d_inv: [f64; MAX_JOINTS],
     pub(crate) uu: [f64; MAX_JOINTS],
     /// `(sin q_i, cos q_i)` of the aligned ABA's two passes.
     pub(crate) sc: [(f64, f64); MAX_JOINTS],
@@ -56,6 +58,7 @@ impl Workspace {
             bf: [Vec3::zeros(); MAX_JOINTS],
             u: [Force::zero(); MAX_JOINTS],
             d: [0.0; MAX_JOINTS],
+            d_inv: [0.0; MAX_JOINTS],
             uu: [0.0; MAX_JOINTS],
             sc: [(0.0, 1.0); MAX_JOINTS],
             mm: JointMatrix::zeros(),

@@ -85,7 +85,8 @@ struct Args {
     /// Run the loop under SCHED_FIFO at this priority (a refusal is a warning).
     #[arg(long, value_name = "PRIO")]
     fifo: Option<u8>,
-    /// Pin the loop to this CPU.
+    /// Pin the loop to this CPU, and the recorder's thread with it (so that rmc-sim leaves the
+    /// other CPUs, the controller's, alone).
     #[arg(long, value_name = "CPU")]
     cpu: Option<usize>,
     /// Fault injection: do not publish state SEQ (repeatable).
@@ -150,6 +151,15 @@ fn run(args: Args) -> Result<ExitCode> {
         signal_hook::flag::register(sig, stop.clone()).context("installing the signal handlers")?;
     }
     signal_hook::flag::register(signal_hook::consts::SIGUSR1, report.clone())?;
+    // The recorder (spawned next) inherits the loop's CPU: rmc-sim's threads keep to it, and
+    // the controller's CPU sees none of them (a writer thread queued there behind a spinning
+    // SCHED_FIFO controller waits for the kernel's fair server, which then preempts the
+    // controller), as rmcd keeps its own helpers off its control CPU.
+    if let Some(cpu) = args.cpu
+        && let Err(e) = rmc_rt::pin_to_cpu(cpu)
+    {
+        eprintln!("rmc-sim: warning: keeping the recorder on CPU {cpu}: {e}");
+    }
     let recorder = match &args.record {
         Some(dir) => Some(start_recording(dir, &plant, &robot, seed)?),
         None => None,

@@ -22,6 +22,11 @@ pub struct SimSummary {
     pub answered: u64,
     /// Deadline misses.
     pub misses: u64,
+    /// Of those, misses of states the plant itself published late: less than
+    /// `LATE_STATE_WINDOW_US` (10 µs) before the deadline, by its own wake-up's lateness (a
+    /// host stall on the plant's CPU), not the controller's.
+    #[serde(default)]
+    pub misses_late_state: u64,
     /// Answers after the deadline.
     pub late: u64,
     /// Answers to an older state than the last.

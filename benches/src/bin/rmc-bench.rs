@@ -874,7 +874,12 @@ impl Bench {
         });
         let text = &mut self.text;
         *text += &format!(
-            "\nQ1d misses at {rate:.0} Hz (plant side: states without a torque by the {deadline_us} µs deadline), against the host's wake-ups later than the deadline (cyclictest, same CPU, priority and period, the same bench run)\n"
+            "\nQ1d misses at {rate:.0} Hz (plant side: states without a torque by the {deadline_us} µs deadline), against the host's wake-ups later than the deadline (cyclictest, same CPU, priority and period, the same bench run); of the misses, those of states the plant itself sent less than 10 µs before the deadline (its wake-up late on its own CPU, as its wake-up lateness shows) and the controller's\n"
+        );
+        let _ = writeln!(
+            text,
+            "{:<34} {:>8}    {:>8}  {:>9}  {:>16}  {:>14}  {:>17}",
+            "", "misses", "states", "share", "plant sent late", "controller's", "plant woke p99.9"
         );
         if let Some((m, n)) = host {
             let _ =
@@ -886,9 +891,29 @@ impl Bench {
         }
         let mut misses = summary::Misses::default();
         for (name, v) in rows {
-            let (m, n) = (v.misses, v.plant_cycles);
-            let _ = writeln!(text, "{:<34} {:>8} of {:>8}  {:>7.3} %", name, m, n, share(m, n));
-            misses.runs.insert(name, MissShare { misses: m, states: n, percent: finite(share(m, n)) });
+            let (m, n, l) = (v.misses, v.plant_cycles, v.misses_late_state.min(v.misses));
+            let woke = v.plant_wake_lateness_us.p999.map_or("—".to_string(), |x| format!("{x:.1} µs"));
+            let _ = writeln!(
+                text,
+                "{:<34} {:>8} of {:>8}  {:>7.3} %  {:>16}  {:>12.3} %  {:>17}",
+                name,
+                m,
+                n,
+                share(m, n),
+                l,
+                share(m - l, n),
+                woke
+            );
+            misses.runs.insert(
+                name,
+                MissShare {
+                    misses: m,
+                    states: n,
+                    percent: finite(share(m, n)),
+                    plant_late_states: l,
+                    controller_percent: finite(share(m - l, n)),
+                },
+            );
         }
         misses.host_cyclictest_over_deadline =
             host.map(|(m, n)| summary::HostShare { samples: m, of: n, percent: finite(share(m, n)) });
@@ -898,10 +923,19 @@ impl Bench {
                 ("10 kHz event/spin, spinning plant: misses ≤ 0.1 %", &rs.rmc_spinning_plant["spin"]),
             ] {
                 let x = share(v.misses, v.plant_cycles);
+                let late = v.misses_late_state.min(v.misses);
+                let ours = share(v.misses - late, v.plant_cycles);
                 let h = host
                     .map(|(m, n)| format!("; host (cyclictest over {deadline_us} µs) {:.3} %", share(m, n)))
                     .unwrap_or_default();
-                self.targets.push(target_of(name.into(), x <= 0.1, format!("{x:.3} %{h}")));
+                self.targets.push(target_of(
+                    name.into(),
+                    x <= 0.1,
+                    format!(
+                        "{x:.3} % (the plant's own late states {:.3} %, the controller's {ours:.3} %){h}",
+                        share(late, v.plant_cycles)
+                    ),
+                ));
             }
         }
         rs.misses = misses;
@@ -1322,6 +1356,7 @@ fn run_figures(o: &PairOutcome) -> RunFigures {
         wake_lateness_us: p(&m["wake_lateness_us"]),
         plant_wake_lateness_us: p(&sim["wake_lateness_us"]),
         misses: u(&sim["misses"]),
+        misses_late_state: u(&sim["misses_late_state"]),
         late: u(&sim["late"]),
         plant_cycles: u(&sim["cycles"]),
         plant_overruns: u(&sim["plant_overruns"]),

@@ -95,6 +95,8 @@ impl std::fmt::Debug for Sim {
 #[derive(Debug, Default, Clone, Copy)]
 struct Answer {
     tau: Option<JointVector>,
+    /// The state went out less than [`super::stats::LATE_STATE_WINDOW_NS`] before its deadline.
+    late_state: bool,
 }
 
 impl Sim {
@@ -162,6 +164,7 @@ impl Sim {
             Some(t) => t,
             None => {
                 self.stats.misses += 1;
+                self.stats.misses_late_state += u64::from(answer.late_state);
                 self.plant.miss_torque()
             }
         };
@@ -440,6 +443,7 @@ impl Sim {
         // The next step's torque-independent work, while the controller computes.
         self.plant.prepare();
         let deadline = t_k + self.deadline_ns;
+        answer.late_state = deadline.saturating_sub(stamp) < super::stats::LATE_STATE_WINDOW_NS;
         let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
         let spin_end = if spin { deadline } else { stamp + self.spin_ns };
         loop {

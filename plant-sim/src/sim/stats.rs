@@ -2,6 +2,12 @@
 use hdrhistogram::Histogram;
 use rmc_summary::SimSummary;
 
+/// A state published less than this before its deadline (ns) leaves the controller less
+/// than the 10 µs that `rmc-bench` asks of rmcd's response at p99: its miss is counted as the
+/// plant's own lateness ([`Stats::misses_late_state`]), the host's stall of the plant's CPU
+/// (the plant wakes by the clock, like a fieldbus master), not the controller's.
+pub const LATE_STATE_WINDOW_NS: u64 = 10_000;
+
 /// Counters and histograms of one run.
 #[derive(Debug)]
 pub struct Stats {
@@ -11,6 +17,9 @@ pub struct Stats {
     pub answered: u64,
     /// States with no valid answer by the deadline (the miss policy was applied).
     pub misses: u64,
+    /// Of those, states the plant published less than [`LATE_STATE_WINDOW_NS`] before their
+    /// deadline (its own wake-up came late): the controller had less than that for its answer.
+    pub misses_late_state: u64,
     /// Answers that came after their deadline (discarded).
     pub late: u64,
     /// Answers to a seq not yet published, or a second answer to one already answered.
@@ -43,6 +52,7 @@ impl Default for Stats {
             cycles: 0,
             answered: 0,
             misses: 0,
+            misses_late_state: 0,
             late: 0,
             out_of_order: 0,
             invalid: 0,
@@ -67,6 +77,7 @@ impl Stats {
             cycles: self.cycles,
             answered: self.answered,
             misses: self.misses,
+            misses_late_state: self.misses_late_state,
             late: self.late,
             out_of_order: self.out_of_order,
             invalid: self.invalid,
@@ -87,10 +98,11 @@ impl Stats {
     pub fn to_text(&self) -> String {
         let p = |h: &Histogram<u64>, q: f64| h.value_at_quantile(q) as f64 / 1000.0;
         let mut s = format!(
-            "cycles {} | answered {} | misses {} | late {} | out of order {} | invalid {} | resends {} | dropped {} | frozen {} | plant overruns {}\n",
+            "cycles {} | answered {} | misses {} ({} of states the plant sent late) | late {} | out of order {} | invalid {} | resends {} | dropped {} | frozen {} | plant overruns {}\n",
             self.cycles,
             self.answered,
             self.misses,
+            self.misses_late_state,
             self.late,
             self.out_of_order,
             self.invalid,
