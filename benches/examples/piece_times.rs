@@ -8,8 +8,8 @@
 //! `cargo run --release -p rmc-benches --example piece_times -- [scenario.toml]`
 use rmc_dynamics::forward::{cholesky_factor_in_place, cholesky_solve_factored, forward_dynamics_aba_dense};
 use rmc_dynamics::{
-    JointMatrix, JointVector, Workspace, bias, crba, forward_dynamics, forward_dynamics_cholesky, gravity, gravity_dense,
-    rnea_dense,
+    JointMatrix, JointVector, Workspace, bias, crba, forward_dynamics, forward_dynamics_cholesky, gravity,
+    gravity_dense, rnea_dense,
 };
 use std::hint::black_box;
 use std::time::Instant;

@@ -47,6 +47,13 @@ fn quick_bench_measures_rmc_against_its_floors() {
         Cyclictest::Skipped(why) => assert!(why.contains("skipped"), "{why}"),
     }
     assert!(r.rmc_periodic["hybrid"].wake_lateness_us.p99.is_some());
+    // Every run's misses, split into the plant's own late states and the controller's share.
+    assert!(!r.misses.runs.is_empty());
+    for (name, m) in &r.misses.runs {
+        assert!(m.states >= 500 && m.plant_late_states <= m.misses, "{name}: {m:?}");
+        let ours = 100.0 * (m.misses - m.plant_late_states) as f64 / m.states as f64;
+        assert!((m.controller_percent.unwrap() - ours).abs() < 1e-9, "{name}: {m:?}");
+    }
     for m in ["kelly-2link", "panda"] {
         assert!(s.lockstep.rmc[m].cycles_per_s > 1000.0);
     }
@@ -59,7 +66,14 @@ fn quick_bench_measures_rmc_against_its_floors() {
     }
     let png = std::fs::read(out.join("latency.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
-    for t in ["Q0 the physical floor", "Q1 round trip", "/ blocking-plant floor", "/ physical floor", "Targets"] {
+    for t in [
+        "Q0 the physical floor",
+        "Q1 round trip",
+        "/ blocking-plant floor",
+        "/ physical floor",
+        "plant sent late",
+        "Targets",
+    ] {
         assert!(stdout.contains(t), "{t}: {stdout}");
     }
     let _ = std::fs::remove_dir_all(&out);

@@ -60,7 +60,13 @@ pub fn rnea(model: &Model, ws: &mut Workspace, q: &JointVector, qd: &JointVector
 
 /// [`rnea`] with dense joint transforms `ⁱX_λ` for every chain (the path of a chain whose
 /// frames are not aligned; kept public to measure and test the aligned one against).
-pub fn rnea_dense(model: &Model, ws: &mut Workspace, q: &JointVector, qd: &JointVector, qdd: &JointVector) -> JointVector {
+pub fn rnea_dense(
+    model: &Model,
+    ws: &mut Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    qdd: &JointVector,
+) -> JointVector {
     joint_transforms(model, ws, q);
     let mut v_parent = Motion::zero();
     let mut a_parent = base_acceleration(model, Gravity::On);
@@ -110,8 +116,10 @@ pub fn modified_rnea(
                 let sc = crate::trig::sin_cos(q[i]);
                 ws.sc[i] = sc;
                 let r = &joints[i].origin.trans;
-                parent =
-                    aligned_dispatch!(aligned[i], modified_forward_step(sc, r, &aligned[i], &parent, (qd[i], x[i], y[i])));
+                parent = aligned_dispatch!(
+                    aligned[i],
+                    modified_forward_step(sc, r, &aligned[i], &parent, (qd[i], x[i], y[i]))
+                );
                 body(ws, i, &parent);
             }
             backward_aligned(model, aligned, ws, Some(y))
@@ -239,7 +247,10 @@ fn rnea_aligned<const VEL: bool>(
                 rnea_forward_step(ws, i, sc, r, &aligned[i], (&v_parent, &a_parent), (qd[i], y), model.body(i))
             );
         } else {
-            a_parent = aligned_dispatch!(aligned[i], gravity_forward_step(ws, i, sc, r, &aligned[i], &a_parent, y, model.body(i)));
+            a_parent = aligned_dispatch!(
+                aligned[i],
+                gravity_forward_step(ws, i, sc, r, &aligned[i], &a_parent, y, model.body(i))
+            );
         }
     }
     backward_aligned(model, aligned, ws, qdd)

@@ -47,7 +47,7 @@ fn lockstep_pairs_every_state_with_its_torque() {
     let s = json_of(&out);
     assert_eq!(s["cycles"], 1000);
     assert_eq!(s["answered"], 1000);
-    for k in ["misses", "late", "out_of_order", "invalid", "resends"] {
+    for k in ["misses", "misses_late_state", "late", "out_of_order", "invalid", "resends"] {
         assert_eq!(s[k], 0, "{k}: {s}");
     }
     assert_eq!(s["rtt_us"]["count"], 1000);
@@ -106,6 +106,7 @@ fn realtime_accounts_for_every_cycle_and_counts_faults() {
     assert_eq!(n("cycles") + n("plant_overruns"), 1000, "every period is published or lost to a host stall: {s}");
     assert_eq!(n("answered") + n("misses"), n("cycles"), "every cycle is answered or missed: {s}");
     assert!(n("misses") >= 5, "skip, late, wrong seq, NaN and the dropped state each miss: {s}");
+    assert!(n("misses_late_state") <= n("misses"), "the plant's own late states are some of the misses: {s}");
     assert!(n("late") >= 1, "the delayed answer is counted late: {s}");
     assert!(n("out_of_order") >= 1, "{s}");
     assert!(n("invalid") >= 1, "{s}");

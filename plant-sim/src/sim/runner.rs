@@ -443,7 +443,7 @@ impl Sim {
         // The next step's torque-independent work, while the controller computes.
         self.plant.prepare();
         let deadline = t_k + self.deadline_ns;
-        answer.late_state = deadline.saturating_sub(stamp) < super::stats::LATE_STATE_WINDOW_NS;
+        answer.late_state = super::stats::is_late_state(stamp, deadline);
         let visible = stamp + self.faults.delay_us.get(&k).copied().unwrap_or(0) * 1000;
         let spin_end = if spin { deadline } else { stamp + self.spin_ns };
         loop {

@@ -8,6 +8,12 @@ use rmc_summary::SimSummary;
 /// (the plant wakes by the clock, like a fieldbus master), not the controller's.
 pub const LATE_STATE_WINDOW_NS: u64 = 10_000;
 
+/// Whether a state published at `stamp_ns` for a deadline at `deadline_ns` went out late: less
+/// than [`LATE_STATE_WINDOW_NS`] before the deadline (or after it).
+pub fn is_late_state(stamp_ns: u64, deadline_ns: u64) -> bool {
+    deadline_ns.saturating_sub(stamp_ns) < LATE_STATE_WINDOW_NS
+}
+
 /// Counters and histograms of one run.
 #[derive(Debug)]
 pub struct Stats {
@@ -132,5 +138,24 @@ impl Stats {
             s += &format!("WARNING: {} records could not be written\n", self.record_dropped);
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_state_is_late_when_it_leaves_less_than_the_window() {
+        let d = 1_000_000;
+        assert!(!is_late_state(0, d), "a state on time");
+        assert!(!is_late_state(d - LATE_STATE_WINDOW_NS, d), "exactly the window left");
+        assert!(is_late_state(d - LATE_STATE_WINDOW_NS + 1, d));
+        assert!(is_late_state(d, d) && is_late_state(d + 5, d), "at or past the deadline");
+        let mut s = Stats { misses: 3, misses_late_state: 2, ..Stats::default() };
+        s.cycles = 10;
+        let sum = s.to_summary();
+        assert_eq!((sum.misses, sum.misses_late_state), (3, 2));
+        assert!(s.to_text().contains("misses 3 (2 of states the plant sent late)"), "{}", s.to_text());
     }
 }
