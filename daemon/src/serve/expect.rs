@@ -17,16 +17,26 @@ pub fn reaction(state_stamp_ns: u64, last_command_ns: u64) -> Option<u64> {
 }
 
 /// The time (ns) the next state is expected: `now` when nothing is known yet, our last command
-/// plus the plant's reaction where that reaction is under `period / 4`, else the last state's
-/// stamp plus a period. Saturating: a hostile stamp cannot overflow it.
+/// plus the plant's reaction where that reaction is under `period / 4`, else `periodic` — the
+/// plant's next earliest publication after the last state ([`super::phase::PhaseLock::next_after`],
+/// so that a state the plant published late does not make its successor expected late), or,
+/// without it, the last state's stamp plus a period. Saturating: a hostile stamp cannot overflow
+/// it.
 #[inline]
-pub fn next_state_at(now: u64, last_stamp: u64, last_command_ns: u64, reaction: Option<u64>, period_ns: u64) -> u64 {
+pub fn next_state_at(
+    now: u64,
+    last_stamp: u64,
+    last_command_ns: u64,
+    reaction: Option<u64>,
+    period_ns: u64,
+    periodic: Option<u64>,
+) -> u64 {
     if last_stamp == 0 {
         return now;
     }
     match reaction {
         Some(r) if r < period_ns / 4 => last_command_ns.saturating_add(r),
-        _ => last_stamp.saturating_add(period_ns),
+        _ => periodic.unwrap_or_else(|| last_stamp.saturating_add(period_ns)),
     }
 }
 
@@ -42,7 +52,7 @@ mod tests {
         // one is expected 4 µs after our next command, not a period after the state.
         let r = reaction(10_004_000, 10_000_000);
         assert_eq!(r, Some(4_000));
-        assert_eq!(next_state_at(10_010_000, 10_004_000, 10_009_000, r, P), 10_013_000);
+        assert_eq!(next_state_at(10_010_000, 10_004_000, 10_009_000, r, P, None), 10_013_000);
     }
 
     #[test]
@@ -50,25 +60,35 @@ mod tests {
         // The plant's state comes 990 µs after our command (its next period): a period on.
         let r = reaction(11_000_000, 10_010_000);
         assert_eq!(r, Some(990_000));
-        assert_eq!(next_state_at(11_000_100, 11_000_000, 11_000_050, r, P), 12_000_000);
+        assert_eq!(next_state_at(11_000_100, 11_000_000, 11_000_050, r, P, None), 12_000_000);
         // A state stamped before our command (we answered late): unknown, a period on.
         assert_eq!(reaction(10_000_000, 10_000_500), None);
-        assert_eq!(next_state_at(10_001_000, 10_000_000, 10_000_500, None, P), 11_000_000);
+        assert_eq!(next_state_at(10_001_000, 10_000_000, 10_000_500, None, P, None), 11_000_000);
         // Nothing sent yet, nothing known: now.
         assert_eq!(reaction(5, 0), None);
-        assert_eq!(next_state_at(42, 0, 0, None, P), 42);
+        assert_eq!(next_state_at(42, 0, 0, None, P, None), 42);
+    }
+
+    #[test]
+    fn a_real_time_plant_is_expected_at_its_next_earliest_phase_when_known() {
+        // The last state 35 µs late; the phase lock says the next is due 65 µs after it.
+        let r = reaction(11_035_000, 10_010_000);
+        assert_eq!(next_state_at(11_035_100, 11_035_000, 11_035_050, r, P, Some(12_000_000)), 12_000_000);
+        // A lockstep plant keeps its reaction rule whatever the lock says.
+        let r = reaction(10_004_000, 10_000_000);
+        assert_eq!(next_state_at(10_010_000, 10_004_000, 10_009_000, r, P, Some(11_000_000)), 10_013_000);
     }
 
     #[test]
     fn the_quarter_period_is_the_boundary() {
-        assert_eq!(next_state_at(0, 1, 100, Some(P / 4 - 1), P), 100 + P / 4 - 1);
-        assert_eq!(next_state_at(0, 1, 100, Some(P / 4), P), 1 + P);
+        assert_eq!(next_state_at(0, 1, 100, Some(P / 4 - 1), P, None), 100 + P / 4 - 1);
+        assert_eq!(next_state_at(0, 1, 100, Some(P / 4), P, None), 1 + P);
     }
 
     #[test]
     fn hostile_stamps_saturate() {
-        assert_eq!(next_state_at(0, u64::MAX - 3, 0, None, P), u64::MAX);
-        assert_eq!(next_state_at(0, 7, u64::MAX - 1, Some(10), P), u64::MAX);
+        assert_eq!(next_state_at(0, u64::MAX - 3, 0, None, P, None), u64::MAX);
+        assert_eq!(next_state_at(0, 7, u64::MAX - 1, Some(10), P, None), u64::MAX);
         assert_eq!(reaction(u64::MAX, 1), Some(u64::MAX - 1));
     }
 }

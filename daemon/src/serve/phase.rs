@@ -57,6 +57,19 @@ impl PhaseLock {
         self.len = (self.len + 1).min(WINDOW);
     }
 
+    /// The event trigger's expectation: the first time after `last_stamp` (in
+    /// `(last_stamp, last_stamp + P]`) at the plant's earliest publication phase — when the
+    /// next state comes if it is as early as the plant's earliest; `None` before any state.
+    /// A state published late does not make the next one expected late: its successor's tick
+    /// is a period after its own tick, not after its late stamp. The interval is one period
+    /// long, so the answer is unique.
+    #[inline]
+    pub fn next_after(&self, last_stamp: u64) -> Option<u64> {
+        let earliest = self.offsets[..self.len].iter().copied().min()?;
+        let r = earliest.wrapping_sub(last_stamp as i64).rem_euclid(self.period) as u64;
+        Some(last_stamp.saturating_add(if r == 0 { self.period as u64 } else { r }))
+    }
+
     /// The wake-up time closest to `nominal` (within half a period) that sits `lead` after
     /// the plant's earliest publication phase; `nominal` itself before any state.
     #[inline]
@@ -87,6 +100,28 @@ mod tests {
             assert_eq!((t - T0) % P, 21_000, "nominal {nominal} → {t}");
             assert!(t.abs_diff(nominal) <= P / 2);
         }
+    }
+
+    #[test]
+    fn the_next_state_is_expected_at_the_next_earliest_phase() {
+        let mut lock = PhaseLock::new(P, 20_000);
+        assert_eq!(lock.next_after(T0), None, "nothing known yet");
+        // Ticks at T0 + seq P, publications 2–60 µs late.
+        for (seq, late) in [(0u64, 60_000u64), (1, 2_000), (2, 35_000), (3, 5_000)] {
+            lock.observe(seq, T0 + seq * P + late);
+        }
+        // After an on-time state (seq 1, 2 µs late), the next is expected a period on.
+        assert_eq!(lock.next_after(T0 + P + 2_000), Some(T0 + 2 * P + 2_000));
+        // After a state 35 µs late (seq 2), the next is still expected at its tick + 2 µs,
+        // 65 µs after that late stamp, not a whole period after it.
+        assert_eq!(lock.next_after(T0 + 2 * P + 35_000), Some(T0 + 3 * P + 2_000));
+        // After one nearly a period late, within the period that follows it (never at or
+        // before the stamp itself).
+        let late = T0 + 3 * P + 99_000;
+        assert_eq!(lock.next_after(late), Some(T0 + 4 * P + 2_000));
+        assert_eq!(lock.next_after(T0 + 4 * P + 2_000), Some(T0 + 5 * P + 2_000), "exactly at the phase: a period on");
+        lock.reset();
+        assert_eq!(lock.next_after(T0), None, "a new run forgets the phase");
     }
 
     #[test]

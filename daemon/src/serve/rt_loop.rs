@@ -606,7 +606,8 @@ impl ControlLoop {
                 // answers our commands (lockstep), its reaction after our last command
                 // (`expect.rs`).
                 let p = self.cfg.period_ns;
-                let expected = expect::next_state_at(now, self.last_stamp, self.last_sent, self.reaction, p);
+                let periodic = self.phase.next_after(self.last_stamp);
+                let expected = expect::next_state_at(now, self.last_stamp, self.last_sent, self.reaction, p, periodic);
                 // The spin window: up to `spin` past the expected arrival (at most a period),
                 // never past the stale deadline (a hostile stamp cannot make this spin forever);
                 // a dedicated core spins until the stale deadline.
@@ -1119,6 +1120,9 @@ impl ControlLoop {
                 match self.take_in(&s, origin, t_wake) {
                     Taken::Answer => {
                         pace.had_state = true;
+                        // The plant's publication phase, for the next expectation (a state
+                        // published late does not move it).
+                        self.phase.observe(s.seq, s.stamp_ns);
                         self.answer(&s, t_wake);
                     }
                     Taken::EndOfRun => pace.had_state = false,
