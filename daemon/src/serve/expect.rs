@@ -1,11 +1,14 @@
 //! When the event trigger's spin and hybrid waits expect the next state.
 //!
-//! A real-time plant publishes a period after its last state. A lockstep plant publishes a few
-//! µs after it has our torque: expecting its state a period on would put the control thread to
-//! sleep while the state arrives (at 1 kHz that capped a lockstep run near 1,100 cycles/s). The
-//! plant's **reaction** — its next stamp minus the stamp of our last command — tells the two
-//! apart: under a quarter of a period, the plant answers our commands and its next state is
-//! expected that long after our latest command; otherwise a period after its last state. The
+//! A real-time plant publishes once a period, at its tick plus its wake-up's lateness. A
+//! lockstep plant publishes a few µs after it has our torque: expecting its state a period on
+//! would put the control thread to sleep while the state arrives (at 1 kHz that capped a
+//! lockstep run near 1,100 cycles/s). The plant's **reaction** — its next stamp minus the stamp
+//! of our last command — tells the two apart: under a quarter of a period, the plant answers
+//! our commands and its next state is expected that long after our latest command; otherwise
+//! at the plant's next tick after its last state (its earliest publication phase,
+//! [`super::phase::PhaseLock::next_after`]; a period after the last stamp while no phase is
+//! known), so that a state published late does not make the next one expected late. The
 //! reaction is the plant's own time, whatever this thread did, so the rule cannot feed on our
 //! own sleeps.
 

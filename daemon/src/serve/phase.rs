@@ -1,5 +1,6 @@
-//! The periodic trigger's phase lock: where in the period the daemon's own clock wakes,
-//! relative to the plant's publications.
+//! The plant's publication phase: where in the period the periodic trigger's own clock wakes
+//! ([`PhaseLock::align`]), and when the event trigger expects the next state
+//! ([`PhaseLock::next_after`]).
 //!
 //! Plant and daemon share `CLOCK_MONOTONIC` and the period, so only the phase has to be found.
 //! A state's stamp is its publication time: the plant's tick `T₀ + seq·P` plus that tick's

@@ -402,7 +402,8 @@ pub struct ControlLoop {
     last_answered_at: u64,
     last_wake: u64,
     last_swap: u64,
-    /// Periodic trigger: the clock's phase against the plant's publications.
+    /// The plant's publication phase: the periodic trigger's clock locks to it, the event
+    /// trigger's spin and hybrid waits expect the next state by it.
     phase: PhaseLock,
     /// The real-time budget's account of this thread's busy time.
     ledger: SpinLedger,
