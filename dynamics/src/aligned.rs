@@ -205,6 +205,21 @@ impl<const A: usize, const B: usize, const K: usize> Shape<A, B, K> {
     }
 }
 
+/// `k`-th state of a deterministic spread for `n` joints, `(q, q̇, third)` (the third a torque
+/// or an acceleration): the states the aligned paths are checked on against the dense ones.
+#[cfg(test)]
+pub(crate) fn spread_state(n: usize, k: usize) -> (crate::JointVector, crate::JointVector, crate::JointVector) {
+    let (mut q, mut qd, mut third) =
+        (crate::JointVector::zeros(), crate::JointVector::zeros(), crate::JointVector::zeros());
+    for i in 0..n {
+        let x = (k * 7 + i * 3) as f64;
+        q[i] = 3.0 * (0.37 * x).sin();
+        qd[i] = 2.0 * (0.91 * x + 1.0).cos();
+        third[i] = 5.0 * (1.3 * x + 2.0).sin();
+    }
+    (q, qd, third)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

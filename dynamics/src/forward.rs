@@ -397,13 +397,7 @@ mod aligned_tests {
             assert_eq!(model.aligned_joints().is_some(), *name != "ur5", "{name}");
             let n = model.dof();
             for k in 0..20 {
-                let (mut q, mut qd, mut tau) = (JointVector::zeros(), JointVector::zeros(), JointVector::zeros());
-                for i in 0..n {
-                    let x = (k * 7 + i * 3) as f64;
-                    q[i] = 3.0 * (0.37 * x).sin();
-                    qd[i] = 2.0 * (0.91 * x + 1.0).cos();
-                    tau[i] = 5.0 * (1.3 * x + 2.0).sin();
-                }
+                let (q, qd, tau) = crate::aligned::spread_state(n, k);
                 let fast = forward_dynamics(&model, &mut ws, &q, &qd, &tau);
                 let dense = forward_dynamics_aba_dense(&model, &mut ws, &q, &qd, &tau);
                 let scale = 1.0 + dense.amax();

@@ -354,13 +354,7 @@ mod aligned_tests {
             let model = builtin(name).unwrap();
             let n = model.dof();
             for k in 0..20 {
-                let (mut q, mut qd, mut qdd) = (JointVector::zeros(), JointVector::zeros(), JointVector::zeros());
-                for i in 0..n {
-                    let x = (k * 7 + i * 3) as f64;
-                    q[i] = 3.0 * (0.37 * x).sin();
-                    qd[i] = 2.0 * (0.91 * x + 1.0).cos();
-                    qdd[i] = 5.0 * (1.3 * x + 2.0).sin();
-                }
+                let (q, qd, qdd) = crate::aligned::spread_state(n, k);
                 let pairs = [
                     ("rnea", rnea(&model, &mut ws, &q, &qd, &qdd), rnea_dense(&model, &mut ws, &q, &qd, &qdd)),
                     (
