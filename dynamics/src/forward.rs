@@ -180,7 +180,6 @@ fn aba_articulate<const A: usize, const B: usize, const K: usize>(
     let d_inv = 1.0 / d;
     let u = tau - ws.f[i].ang[K];
     ws.u[i] = u6;
-    ws.d[i] = d;
     ws.d_inv[i] = d_inv;
     ws.uu[i] = u;
     if i > 0 {

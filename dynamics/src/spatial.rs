@@ -510,17 +510,7 @@ impl SpatialInertia {
     /// `A − n nᵀ/d`, `B − n fᵀ/d`, `C − f fᵀ/d`.
     #[inline]
     pub fn downdate(&self, u: &Force, d: f64) -> SpatialInertia {
-        let (n, f) = (&u.ang, &u.lin);
-        let mut out = *self;
-        for j in 0..3 {
-            let (nj, fj) = (n[j] / d, f[j] / d);
-            for i in 0..3 {
-                out.a[(i, j)] -= n[i] * nj;
-                out.b[(i, j)] -= n[i] * fj;
-                out.c[(i, j)] -= f[i] * fj;
-            }
-        }
-        out
+        self.downdate_by_reciprocal(u, 1.0 / d)
     }
 
     /// [`Self::downdate`] given `1/d`: `A − n nᵀ/d`, `B − n fᵀ/d`, `C − f fᵀ/d` with one
