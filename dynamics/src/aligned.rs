@@ -191,6 +191,14 @@ impl<const A: usize, const B: usize, const K: usize> Shape<A, B, K> {
         out
     }
 
+    /// `m × (e_K x)`: a motion crossed with the joint's own motion `S x` (`S = e_K`, angular).
+    #[inline(always)]
+    pub fn cross_joint(m: &Motion, x: f64) -> Motion {
+        let mut sx = Motion::zero();
+        sx.ang[K] = x;
+        m.cross_motion(&sx)
+    }
+
     /// `ⁱX_λ m`.
     #[inline(always)]
     pub fn apply_motion(j: &AlignedJoint, s: f64, c: f64, r: &Vec3, m: &Motion) -> Motion {

@@ -152,9 +152,7 @@ fn aba_velocity<const A: usize, const B: usize, const K: usize>(
 ) -> Motion {
     let mut v = Shape::<A, B, K>::apply_motion(aj, s, c, r, v_parent);
     v.ang[K] += qd;
-    let mut vj = Motion::zero();
-    vj.ang[K] = qd;
-    ws.w[i] = v.cross_motion(&vj);
+    ws.w[i] = Shape::<A, B, K>::cross_joint(&v, qd);
     ws.ia[i] = SpatialInertia::from_rigid(inertia);
     ws.f[i] = v.cross_force(&inertia.apply(&v));
     v

@@ -145,9 +145,7 @@ fn modified_forward_step<const A: usize, const B: usize, const K: usize>(
     v.ang[K] += qd;
     let mut w = Shape::<A, B, K>::apply_motion(aj, s, c, r, &parent.w);
     w.ang[K] += x;
-    let mut sx = Motion::zero();
-    sx.ang[K] = x;
-    let mut a = Shape::<A, B, K>::apply_motion(aj, s, c, r, &parent.a) + v.cross_motion(&sx);
+    let mut a = Shape::<A, B, K>::apply_motion(aj, s, c, r, &parent.a) + Shape::<A, B, K>::cross_joint(&v, x);
     a.ang[K] += y;
     BodyMotion { v, w, a }
 }
@@ -294,9 +292,7 @@ fn rnea_forward_step<const A: usize, const B: usize, const K: usize>(
 ) -> (Motion, Motion) {
     let mut v = Shape::<A, B, K>::apply_motion(aj, s, c, r, v_parent);
     v.ang[K] += qd;
-    let mut vj = Motion::zero();
-    vj.ang[K] = qd;
-    let mut a = Shape::<A, B, K>::apply_motion(aj, s, c, r, a_parent) + v.cross_motion(&vj);
+    let mut a = Shape::<A, B, K>::apply_motion(aj, s, c, r, a_parent) + Shape::<A, B, K>::cross_joint(&v, qd);
     a.ang[K] += qdd;
     ws.f[i] = inertia.apply(&a) + v.cross_force(&inertia.apply(&v));
     (v, a)
