@@ -418,14 +418,40 @@ pub fn mass_matrix_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Re
 /// The affine enclosures of every `C_k`, intersected with the natural ones (see
 /// [`mass_matrix_affine`]).
 pub fn christoffel_affine(model: &Model, q: &[Interval], theta: &ThetaBox) -> Result<Vec<IMatrix>, EnclosureError> {
+    Ok(christoffel_affine_and_natural(model, q, theta)?.0)
+}
+
+/// [`christoffel_affine`] and the natural enclosures it was intersected with (those of
+/// [`christoffel`]), from one evaluation of each: a caller that needs both (the natural
+/// `C(q, q̇) = Σ_k q̇_k C_k` too) does not evaluate the natural recursion twice.
+#[allow(clippy::type_complexity)]
+pub fn christoffel_affine_and_natural(
+    model: &Model,
+    q: &[Interval],
+    theta: &ThetaBox,
+) -> Result<(Vec<IMatrix>, Vec<IMatrix>), EnclosureError> {
     let (n, chain) = checked_chain(model, q, theta)?;
     let natural = chain::christoffel(&chain, q, theta)?;
-    Ok(with_duals!(n, D => {
+    let affine = with_duals!(n, D => {
         let c = chain::christoffel(&chain, &affine_seeds::<D>(q), theta)?;
         c.iter().zip(&natural).map(|(cm, nm)| DMatrix::from_fn(n, n, |i, j| {
             cm[i * n + j].to_interval().intersect_or_self(nm[i * n + j])
-        })).collect()
-    }))
+        })).collect::<Vec<IMatrix>>()
+    });
+    Ok((affine, natural.into_iter().map(|m| matrix(n, m)).collect()))
+}
+
+/// `C(q, q̇) = Σ_k q̇_k C_k` from enclosures of the `C_k` (as [`coriolis`] forms it from the
+/// natural ones: the same operations in the same order, so the same enclosure).
+pub fn coriolis_of(ck: &[IMatrix], qd: &[Interval]) -> IMatrix {
+    let n = qd.len();
+    let mut c = IMatrix::from_element(n, n, Interval::ZERO);
+    for (cm, v) in ck.iter().zip(qd) {
+        for (dst, src) in c.iter_mut().zip(cm.iter()) {
+            *dst += *src * *v;
+        }
+    }
+    c
 }
 
 /// The affine enclosure of G, intersected with the natural one (see [`mass_matrix_affine`]).

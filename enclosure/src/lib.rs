@@ -31,10 +31,11 @@ pub mod theorem1;
 pub use affine::Affine;
 pub use bnb::{BoundResult, SearchOptions, Split, maximize, minimize};
 pub use boxes::{
-    EnclosureError, IMatrix, IVector, ThetaBox, box_around, christoffel, christoffel_affine, christoffel_centered,
-    christoffel_jacobian_q, coriolis, gravity, gravity_affine, gravity_centered, gravity_jacobian_q, inverse_dynamics,
-    inverse_dynamics_affine, inverse_dynamics_jacobian_q, inverse_dynamics_jacobian_qd, mag, mag_vector, mass_matrix,
-    mass_matrix_affine, mass_matrix_centered, mass_matrix_jacobian_q, midpoint, point_box, radius,
+    EnclosureError, IMatrix, IVector, ThetaBox, box_around, christoffel, christoffel_affine,
+    christoffel_affine_and_natural, christoffel_centered, christoffel_jacobian_q, coriolis, coriolis_of, gravity,
+    gravity_affine, gravity_centered, gravity_jacobian_q, inverse_dynamics, inverse_dynamics_affine,
+    inverse_dynamics_jacobian_q, inverse_dynamics_jacobian_qd, mag, mag_vector, mass_matrix, mass_matrix_affine,
+    mass_matrix_centered, mass_matrix_jacobian_q, midpoint, point_box, radius,
 };
 pub use chain::{Chain, Params};
 pub use interval::Interval;

@@ -51,6 +51,11 @@ fn sampled_states_and_plants_lie_inside_the_enclosures() {
             let ma = mass_matrix_affine(&model, &qb, &theta).unwrap();
             let dma = mass_matrix_affine(&model, &qb, &mismatch).unwrap();
             let ca = christoffel_affine(&model, &qb, &theta).unwrap();
+            // The pair evaluated at once is the two evaluated apart, bit for bit, and C(q, q̇)
+            // formed from the natural C_k is `coriolis`'s enclosure.
+            let (ca2, cn) = christoffel_affine_and_natural(&model, &qb, &theta).unwrap();
+            assert_eq!((&ca2, &cn), (&ca, &c), "{}", model.name());
+            assert_eq!(coriolis_of(&cn, &qdb), coriolis(&model, &qb, &qdb, &theta).unwrap(), "{}", model.name());
             let ga = gravity_affine(&model, &qb, &theta).unwrap();
             let taua = inverse_dynamics_affine(&model, &qb, &qdb, &qddb, &theta, Gravity::On).unwrap();
             for _ in 0..30 {

@@ -18,8 +18,9 @@ use nalgebra::{DMatrix, DVector};
 use rayon::prelude::*;
 use rmc_dynamics::{Gravity, Model};
 use rmc_enclosure::{
-    IMatrix, IVector, Interval, ThetaBox, christoffel, christoffel_affine, coriolis, gravity_affine, inverse_dynamics,
-    inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_affine, mass_matrix_centered,
+    IMatrix, IVector, Interval, ThetaBox, christoffel, christoffel_affine_and_natural, coriolis, coriolis_of,
+    gravity_affine, inverse_dynamics, inverse_dynamics_jacobian_q, mag, mag_vector, mass_matrix, mass_matrix_affine,
+    mass_matrix_centered,
 };
 use std::time::Instant;
 
@@ -664,7 +665,7 @@ fn on_boxes(
     let pm = mag(&mass_matrix(model, qd_box, delta).map_err(qerr)?);
     // The Christoffel matrices over the tube in the affine form (intersected with the natural
     // one: never wider).
-    let ck = christoffel_affine(model, tube, hull).map_err(qerr)?;
+    let (ck, ck_natural) = christoffel_affine_and_natural(model, tube, hull).map_err(qerr)?;
     let mut split = pm;
     for (k, c) in ck.iter().enumerate() {
         let dk = mag(&(c + c.transpose()));
@@ -675,7 +676,7 @@ fn on_boxes(
     // C(q, q̇_d; Θ) over the tube and its difference from C0(q_d, q̇_d; Θ0).
     // C(q, v) = Σ_k v_k C_k(q) (DERIVATION.md §1) from the affine C_k, intersected with the
     // natural enclosure of C over the tube.
-    let natural = coriolis(model, tube, v_box, hull).map_err(qerr)?;
+    let natural = coriolis_of(&ck_natural, v_box);
     let c = IMatrix::from_fn(n, n, |i, j| {
         let sum = (0..n).fold(Interval::ZERO, |acc, k| acc + v_box[k] * ck[k][(i, j)]);
         sum.intersect_or_self(natural[(i, j)])
