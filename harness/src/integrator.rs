@@ -54,7 +54,7 @@ mod tests {
     //! The shipped scenarios' `plant.substeps` resolve their closed loops: against 16 substeps,
     //! on the lowest and highest corners of Ψ and one draw, 1 s of the loop differs by less than
     //! 1 µrad in position and 1 mrad/s in velocity (the scenarios' own figures, from the example
-    //! `integrator_error`, are 3·10⁻⁷ rad and below; a count of a 20-bit encoder is 6 µrad).
+    //! `integrator_error`, are 9·10⁻⁷ rad and below; a count of a 20-bit encoder is 6 µrad).
     use super::*;
     use std::path::Path;
 

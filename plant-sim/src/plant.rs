@@ -185,7 +185,8 @@ impl Plant {
     /// A warning when the RK4 substep `h = period/substeps` comes near RK4's stability limit on
     /// [`Plant::friction_stiffness`] (`hλ > 2`; unstable above 2.78), with the substeps that
     /// would give `hλ ≤ 1`. (Below it the error is what `rmc_harness::integrator` measures:
-    /// `kelly.toml`'s `hλ = 1.26` at one substep costs 3·10⁻⁷ rad against 64 substeps.)
+    /// `kelly.toml`'s `hλ = 1.26` at one substep costs 9·10⁻⁷ rad against 64 substeps, with the
+    /// feedback's own stiffness at its gains included.)
     pub fn substep_warning(&mut self) -> Option<String> {
         let lambda = self.friction_stiffness();
         let h = self.period / self.substeps as f64;
