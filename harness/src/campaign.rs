@@ -23,6 +23,8 @@ pub struct RunResult {
     pub max_error_settled: f64,
     /// Peak |τ_i| (N·m).
     pub peak_torque: f64,
+    /// The largest `|τ_i| / τ_max,i` over the run and the joints (the start's transient included).
+    pub peak_to_limit: f64,
     /// RMS of ‖τ‖ (N·m).
     pub rms_torque: f64,
     /// Samples where ‖e(t)‖ exceeded the envelope.
@@ -137,6 +139,7 @@ pub fn run_one(
     let mut meter = EffortMeter::new(&limits, n);
     let steps = (duration_s / dt).round() as u64;
     let (mut se, mut st, mut peak, mut maxs, mut viol, mut worst) = (0.0, 0.0, 0.0f64, 0.0f64, 0u64, 0.0f64);
+    let mut peak_to_limit = 0.0f64;
     for k in 0..steps {
         let t = k as f64 * dt;
         let (q, qd) = plant.measure();
@@ -155,6 +158,7 @@ pub fn run_one(
         se += e * e;
         st += (0..n).map(|i| applied[i] * applied[i]).sum::<f64>();
         peak = (0..n).fold(peak, |m, i| m.max(applied[i].abs()));
+        peak_to_limit = (0..n).fold(peak_to_limit, |m, i| m.max(applied[i].abs() / limits[i]));
         if t >= settle_s {
             maxs = maxs.max(if e.is_finite() { e } else { f64::INFINITY });
             meter.push(&tau);
@@ -165,6 +169,7 @@ pub fn run_one(
         rms_error: (se / m).sqrt(),
         max_error_settled: maxs,
         peak_torque: peak,
+        peak_to_limit,
         rms_torque: (st / m).sqrt(),
         violations: viol,
         worst_ratio: worst,
@@ -242,6 +247,46 @@ pub fn make_plant(s: &Scenario, label: &str) -> Result<Plant> {
     }
 }
 
+/// Runs `law` with `gains` on the plants of `labels` ([`make_plant`]) for `(duration_s,
+/// settle_s)`, on two worker threads, calling `done` after each run; the results in the order
+/// of the labels' two interleaved halves (every even label, then every odd one).
+pub fn run_plants(
+    s: &Scenario,
+    labels: &[String],
+    law: LawName,
+    gains: Gains,
+    envelope: Option<&Envelope>,
+    (duration_s, settle_s): (f64, f64),
+    done: &(dyn Fn() + Sync),
+) -> Result<Vec<RunResult>> {
+    let chunks: [Vec<&String>; 2] = [labels.iter().step_by(2).collect(), labels.iter().skip(1).step_by(2).collect()];
+    let results: Vec<Result<Vec<RunResult>>> = std::thread::scope(|scope| {
+        let handles: Vec<_> = chunks
+            .into_iter()
+            .map(|chunk| {
+                scope.spawn(move || {
+                    let mut out = Vec::new();
+                    for label in chunk {
+                        let mut p = make_plant(s, label)?;
+                        out.push(run_one(s, &mut p, law, gains, envelope, duration_s, settle_s)?);
+                        done();
+                    }
+                    Ok(out)
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a campaign worker panicked"))))
+            .collect()
+    });
+    let mut runs = Vec::new();
+    for r in results {
+        runs.extend(r?);
+    }
+    Ok(runs)
+}
+
 /// How the campaign runs.
 #[derive(Clone, Copy, Debug)]
 pub struct CampaignOptions<'a> {
@@ -288,37 +333,13 @@ pub fn run(s: &Scenario, laws: &[LawName], o: &CampaignOptions) -> Result<Vec<La
         };
         let gains = scaled(law, setup::gains(s), scale);
         let envelope = if certified(law) { o.envelope } else { None };
-        let chunks: [Vec<&String>; 2] =
-            [labels.iter().step_by(2).collect(), labels.iter().skip(1).step_by(2).collect()];
-        let results: Vec<Result<Vec<RunResult>>> = std::thread::scope(|scope| {
-            let handles: Vec<_> = chunks
-                .into_iter()
-                .map(|chunk| {
-                    let done = &done;
-                    scope.spawn(move || {
-                        let mut out = Vec::new();
-                        for label in chunk {
-                            let mut p = make_plant(s, label)?;
-                            out.push(run_one(s, &mut p, law, gains, envelope, o.duration_s, o.settle_s)?);
-                            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
-                            if o.progress && (k * 50 / total != (k - 1) * 50 / total || k == total) {
-                                eprint!("\rcampaign: {k}/{total} runs ({count} plants × {} laws)   ", laws.len());
-                                let _ = std::io::stderr().flush();
-                            }
-                        }
-                        Ok(out)
-                    })
-                })
-                .collect();
-            handles
-                .into_iter()
-                .map(|h| h.join().unwrap_or_else(|_| Err(anyhow::anyhow!("a campaign worker panicked"))))
-                .collect()
-        });
-        let mut runs = Vec::new();
-        for r in results {
-            runs.extend(r?);
-        }
+        let runs = run_plants(s, &labels, law, gains, envelope, (o.duration_s, o.settle_s), &|| {
+            let k = done.fetch_add(1, Ordering::Relaxed) + 1;
+            if o.progress && (k * 50 / total != (k - 1) * 50 / total || k == total) {
+                eprint!("\rcampaign: {k}/{total} runs ({count} plants × {} laws)   ", laws.len());
+                let _ = std::io::stderr().flush();
+            }
+        })?;
         let name = serde_json::to_value(law).ok().and_then(|v| v.as_str().map(String::from)).unwrap_or_default();
         summaries.push(LawSummary { law: name, checked: envelope.is_some(), gain_scale: scale, runs });
     }

@@ -8,3 +8,4 @@ pub mod campaign;
 pub mod demo;
 pub mod integrator;
 pub mod soak;
+pub mod tune;

@@ -1,4 +1,4 @@
-//! `rmc`: the harness around rmcd and rmc-sim (demo, campaign, soak).
+//! `rmc`: the harness around rmcd and rmc-sim (demo, campaign, soak, tune).
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
@@ -20,6 +20,8 @@ enum Command {
     Soak(cli::soak::SoakArgs),
     /// Monte Carlo check of the certificate: many plants from Ψ, in-process, a table per law.
     Campaign(cli::campaign::CampaignArgs),
+    /// Per-joint gains by measurement where no certificate holds: a search on plants from Ψ, not a proof.
+    Tune(cli::tune::TuneArgs),
 }
 
 /// A check that ran and failed exits 1 with `why`; an error exits 2.
@@ -46,5 +48,6 @@ fn main() -> ExitCode {
             verdict(cli::demo::run(&args), "a run left the certified envelope or faulted (see the report)")
         }
         Command::Campaign(args) => verdict(cli::campaign::run(&args), "the tracking error left the certified envelope"),
+        Command::Tune(args) => verdict(cli::tune::run(&args), "the tuned gains chattered or saturated on some plant"),
     }
 }

@@ -97,3 +97,67 @@ fn campaign_cli_prints_a_table_per_law() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown law 'magic'"));
 }
+
+/// `rmc tune` prints both gain sets with units, the check on other plants and `[controller]`
+/// lines that load as a scenario's gains; bad arguments are named.
+#[test]
+fn tune_cli_prints_gains_that_load_and_names_bad_arguments() {
+    let out = Command::new(env!("CARGO_BIN_EXE_rmc"))
+        .args(["tune", "--plants", "0", "--duration", "1.5", "--settle", "0.5", "--sweeps", "1", "--validate", "1"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let s = String::from_utf8_lossy(&out.stdout);
+    for l in ["scenario's gains", "tuned gains", "N·m·s/rad", "rad", "check: ", "capped at"] {
+        assert!(s.contains(l), "{l}: {s}");
+    }
+    assert!(String::from_utf8_lossy(&out.stderr).contains("NOT a proof"));
+    // The printed lines replace the built-in scenario's gains and load.
+    let tail = &s[s.find("[controller]").expect("[controller] lines")..];
+    let k_a = tail.lines().find(|l| l.starts_with("k_a = ")).unwrap().to_string();
+    let mu = tail.lines().find(|l| l.starts_with("mu = ")).unwrap().to_string();
+    let dir = std::env::temp_dir().join(format!("rmc-tune-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    // The built-in scenario is config/default-scenario.toml.
+    let base =
+        std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../config/default-scenario.toml")).unwrap();
+    let edited: String = base
+        .lines()
+        .map(|l| {
+            if l.starts_with("k_a = ") {
+                k_a.clone()
+            } else if l.starts_with("mu = ") {
+                mu.clone()
+            } else {
+                l.to_string()
+            }
+        })
+        .collect::<Vec<_>>()
+        .join("\n");
+    let f = dir.join("tuned.toml");
+    std::fs::write(&f, edited).unwrap();
+    let s2 = Scenario::load(&f).unwrap();
+    let want: Vec<f64> = k_a["k_a = ".len()..]
+        .trim_matches(|c| c == '[' || c == ']')
+        .split(',')
+        .map(|x| x.trim().parse().unwrap())
+        .collect();
+    assert_eq!(s2.k_a.len(), want.len());
+    for (a, b) in s2.k_a.iter().zip(&want) {
+        assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{a} vs {b}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    for (args, what) in [
+        (vec!["tune", "--max-flip", "0"], "--max-flip: expected a percentage in (0, 100]"),
+        (vec!["tune", "--sweeps", "0"], "--sweeps: expected at least 1"),
+        (vec!["tune", "--duration", "1", "--settle", "2"], "settling time in [0, duration)"),
+    ] {
+        let out = Command::new(env!("CARGO_BIN_EXE_rmc")).args(&args).output().unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains(what),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+}

@@ -2,3 +2,4 @@
 pub mod campaign;
 pub mod demo;
 pub mod soak;
+pub mod tune;

@@ -1,0 +1,133 @@
+//! `rmc tune`: gains by measurement where no certificate holds ([`rmc_harness::tune`]), then a
+//! campaign on the tuned gains and the TOML lines to paste.
+use anyhow::{Result, anyhow};
+use clap::Args;
+use rmc_config::Scenario;
+use rmc_harness::tune::{self, TuneOptions};
+use std::path::PathBuf;
+
+/// Arguments of `rmc tune`.
+#[derive(Debug, Args)]
+pub struct TuneArgs {
+    /// Scenario file; default: the built-in scenario.
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Uniform draws from Ψ the search runs on, beside Ψ's corners.
+    #[arg(long, default_value_t = 4)]
+    pub plants: usize,
+    /// Simulated time per run (s).
+    #[arg(long, default_value_t = 5.0)]
+    pub duration: f64,
+    /// "Settled" from here (s).
+    #[arg(long, default_value_t = 1.0)]
+    pub settle: f64,
+    /// Sweeps of the coordinate search at most.
+    #[arg(long, default_value_t = 4)]
+    pub sweeps: usize,
+    /// The largest torque-increment flip rate (%) a tuned gain set may show on any joint and plant
+    /// (the campaign flags chatter above 20 %).
+    #[arg(long, default_value_t = 5.0)]
+    pub max_flip: f64,
+    /// Uniform draws of the campaign that checks the tuned gains afterwards (0: none).
+    #[arg(long, default_value_t = 100)]
+    pub validate: usize,
+}
+
+fn list(v: &[f64]) -> String {
+    format!("[{}]", v.iter().map(|x| format!("{x:.4}")).collect::<Vec<_>>().join(", "))
+}
+
+/// Runs `rmc tune`: succeeds when the tuned gains are smooth on every plant of the search and of
+/// the check.
+pub fn run(a: &TuneArgs) -> Result<bool> {
+    if !(a.max_flip > 0.0 && a.max_flip <= 100.0) {
+        return Err(anyhow!("--max-flip: expected a percentage in (0, 100], got {}", a.max_flip));
+    }
+    if a.sweeps == 0 {
+        return Err(anyhow!("--sweeps: expected at least 1"));
+    }
+    let s = match &a.config {
+        Some(p) => Scenario::load(p)?,
+        None => Scenario::default_scenario(),
+    };
+    let o = TuneOptions {
+        plants: a.plants,
+        duration_s: a.duration,
+        settle_s: a.settle,
+        sweeps: a.sweeps,
+        max_flip_rate: a.max_flip / 100.0,
+        progress: true,
+    };
+    let name = a.config.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "the built-in scenario".into());
+    eprintln!(
+        "tune: {name}, law {:?}: per-joint k_a and μ by measurement on {} plants of Ψ ({} uniform draws + corners), {} s each at {} Hz, smooth with a margin (flip rate ≤ {} % after {} s, torque below 99.5 % of the limits throughout); NOT a proof",
+        s.controller().law,
+        rmc_harness::campaign::plant_labels(&s, a.plants).len(),
+        a.plants,
+        a.duration,
+        1.0 / s.plant().period_s,
+        a.max_flip,
+        a.settle
+    );
+    let t = tune::tune(&s, &o)?;
+    let n = t.best.gains.n;
+    let v = |x: &rmc_dynamics::JointVector| x.iter().take(n).copied().collect::<Vec<f64>>();
+    println!(
+        "search: {} gain sets on {} plants; k_a capped at {} N·m·s/rad (k_a,i·h·max (M0⁻¹)_ii ≤ {}, h = {:.2} ms: the torque's worst age)",
+        t.evaluations,
+        t.plants,
+        list(&t.k_a_caps),
+        tune::KAPPA_MAX,
+        1e3 * rmcd::setup::hold_s(&s)?
+    );
+    println!(
+        "  scenario's gains  k_a = {} N·m·s/rad, μ = {} 1/s: {}",
+        list(&v(&t.start.gains.k_a)),
+        list(&v(&t.start.gains.mu)),
+        tune::describe(&t.start)
+    );
+    println!(
+        "  tuned gains       k_a = {} N·m·s/rad, μ = {} 1/s: {}",
+        list(&v(&t.best.gains.k_a)),
+        list(&v(&t.best.gains.mu)),
+        tune::describe(&t.best)
+    );
+    let mut smooth = t.best.smooth;
+    if a.validate > 0 {
+        let mut c = s.clone();
+        c.k_a = v(&t.best.gains.k_a);
+        c.mu = v(&t.best.gains.mu);
+        let opts = rmc_harness::campaign::CampaignOptions {
+            plants: a.validate,
+            duration_s: 2.0 * a.duration,
+            settle_s: a.settle,
+            envelope: None,
+            equal_torque: false,
+            progress: true,
+        };
+        eprintln!("tune: checking the tuned gains on other plants ({} uniform draws + corners)", a.validate);
+        let r = rmc_harness::campaign::run(&c, &[c.controller().law], &opts)?;
+        let r = &r[0];
+        println!(
+            "check: {} plants, {} s each: worst settled ‖e‖ {:.3e} rad, RMS ‖e‖ {:.3e} rad, peak τ {:.2} N·m, worst flip rate {:.1} %, chatter {}/{}, saturate {}/{}",
+            r.runs.len(),
+            2.0 * a.duration,
+            r.worst_settled(),
+            r.mean_rms_error(),
+            r.peak_torque(),
+            100.0 * r.worst_flip_rate(),
+            r.chattering_runs(),
+            r.runs.len(),
+            r.saturating_runs(),
+            r.runs.len()
+        );
+        smooth &= r.chattering_runs() == 0 && r.saturating_runs() == 0;
+    }
+    println!("\n[controller]   # tuned by `rmc tune` (measured, not certified)");
+    println!("k_a = {}", list(&v(&t.best.gains.k_a)));
+    println!("mu = {}", list(&v(&t.best.gains.mu)));
+    if !t.best.smooth {
+        eprintln!("tune: no gains found that are smooth with the margin on every plant of the search");
+    }
+    Ok(smooth)
+}

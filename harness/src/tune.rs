@@ -1,0 +1,262 @@
+//! Gains by measurement, where no certificate holds (`rmc tune`): a coordinate search over the
+//! law's per-joint `k_a,i` and `μ_i` (`k_c` stays as configured) that minimises the worst
+//! settled `‖e‖` over a set of plants from Ψ — its corners and a few uniform draws, run in
+//! process as the campaign runs them ([`campaign::run_plants`]) — among the gains whose torque is
+//! smooth on every one of those plants with a margin below the campaign's flags: no joint's
+//! torque-increment flip rate above [`TuneOptions::max_flip_rate`] (the chatter flag is
+//! [`CHATTER_RATE`]), and the torque below 99.5 % of every joint's limit throughout, the start's
+//! transient included ([`PEAK_TO_LIMIT`]). Each `k_a,i` is capped where the held torque would
+//! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = P + D` the
+//! torque's worst age (`rmcd::setup::hold_s`) and `n_i` the largest `(M0(q_d)⁻¹)_ii` of the
+//! nominal model along the trajectory (the campaign applies each torque at once, so the search
+//! alone would not see the daemon's latency). **Not a proof**: the result
+//! is what those plants did, with the torque acting over `[t_k, t_{k+1})` (the campaign's hold,
+//! no answer latency), and is to be checked on more plants (`rmc tune` runs a campaign on the
+//! tuned gains) and in the real loop (`rmc demo`).
+//!
+//! The search: every parameter on a log scale, starting from the scenario's gains; a sweep tries
+//! each parameter up and down by the current factor (`k_a,1 … k_a,n`, then `μ_1 … μ_n`) and keeps
+//! a move that lowers the score; a sweep without a move takes the square root of the factor
+//! (2 → 1.41 → 1.19 …), and the search ends after `sweeps` sweeps or below a factor of 1.05. The
+//! score of a candidate is its worst settled `‖e‖` (rad) when it is smooth with the margin, and
+//! `10⁶ ×` (1 + its excess flip rate + its excess peak over [`PEAK_TO_LIMIT`]) otherwise, so
+//! that a start that chatters climbs towards smooth gains first.
+use crate::campaign::{self, RunResult};
+use anyhow::{Result, anyhow};
+use rmc_config::{LawName, Scenario};
+use rmc_control::Gains;
+use rmc_control::effort::CHATTER_RATE;
+use std::io::Write;
+
+/// The largest `|τ_i| / τ_max,i` a tuned gain set may reach on any plant at any time (the
+/// effort meter's "at the limit" is 99.5 %).
+pub const PEAK_TO_LIMIT: f64 = 0.995;
+
+/// The cap on a joint's `k_a,i h n_i` (a scalar loop `ẋ = −a x(t − h)` is stable for `a h <
+/// π/2`; a third of that leaves room for the couplings and the uncertain inertia).
+pub const KAPPA_MAX: f64 = 0.5;
+
+/// `KAPPA_MAX / (h n_i)` per joint: the cap on `k_a,i` (see the module).
+pub fn k_a_caps(s: &Scenario) -> Result<Vec<f64>> {
+    let traj = rmcd::setup::trajectory(s)?;
+    let nominal = rmcd::setup::nominal_model(s)?;
+    let h = rmcd::setup::hold_s(s)?;
+    let (span, _, _) = rmcd::setup::certified_span(&traj);
+    let n = nominal.dof();
+    let (mut ws, mut m) = (rmc_dynamics::Workspace::new(), rmc_dynamics::JointMatrix::zeros());
+    let mut inv_diag = vec![0.0f64; n];
+    let samples = 400;
+    for k in 0..=samples {
+        let d = traj.sample(span * k as f64 / samples as f64);
+        rmc_dynamics::crba(&nominal, &mut ws, &d.q, &mut m);
+        let mi = nalgebra::DMatrix::from_fn(n, n, |i, j| m[(i, j)])
+            .try_inverse()
+            .ok_or_else(|| anyhow!("tune: the nominal mass matrix is singular on the trajectory"))?;
+        for (i, x) in inv_diag.iter_mut().enumerate() {
+            *x = x.max(mi[(i, i)]);
+        }
+    }
+    Ok(inv_diag.iter().map(|ni| KAPPA_MAX / (h * ni)).collect())
+}
+
+/// How the search runs.
+#[derive(Clone, Copy, Debug)]
+pub struct TuneOptions {
+    /// Uniform draws beside Ψ's corners ([`campaign::plant_labels`]).
+    pub plants: usize,
+    /// Simulated time per run (s).
+    pub duration_s: f64,
+    /// "Settled" from here (s).
+    pub settle_s: f64,
+    /// Sweeps at most.
+    pub sweeps: usize,
+    /// The largest torque-increment flip rate a tuned gain set may show on any joint and plant
+    /// (a fraction of cycles; default a quarter of [`CHATTER_RATE`]).
+    pub max_flip_rate: f64,
+    /// A progress line on stderr.
+    pub progress: bool,
+}
+
+impl Default for TuneOptions {
+    fn default() -> Self {
+        TuneOptions {
+            plants: 4,
+            duration_s: 5.0,
+            settle_s: 1.0,
+            sweeps: 4,
+            max_flip_rate: 0.25 * CHATTER_RATE,
+            progress: false,
+        }
+    }
+}
+
+/// One evaluated gain set.
+#[derive(Clone, Debug)]
+pub struct Candidate {
+    /// The gains.
+    pub gains: Gains,
+    /// Worst settled `‖e‖` over the plants (rad).
+    pub worst_settled: f64,
+    /// Largest flip rate of any joint on any plant.
+    pub worst_flip_rate: f64,
+    /// Largest `|τ_i| / τ_max,i` on any plant at any time.
+    pub worst_peak_to_limit: f64,
+    /// Smooth with the margin on every plant, and finite.
+    pub smooth: bool,
+    /// The search's score (lower is better; see the module).
+    pub score: f64,
+}
+
+/// The search's result.
+#[derive(Clone, Debug)]
+pub struct Tuned {
+    /// The scenario's gains, evaluated.
+    pub start: Candidate,
+    /// The best gains found.
+    pub best: Candidate,
+    /// Gain sets evaluated.
+    pub evaluations: usize,
+    /// The cap on each `k_a,i` ([`k_a_caps`]), N·m·s/rad.
+    pub k_a_caps: Vec<f64>,
+    /// Plants each was run on.
+    pub plants: usize,
+}
+
+/// Evaluates `gains` on the plants of `labels`.
+pub fn evaluate(s: &Scenario, labels: &[String], law: LawName, gains: Gains, o: &TuneOptions) -> Result<Candidate> {
+    let runs: Vec<RunResult> = campaign::run_plants(s, labels, law, gains, None, (o.duration_s, o.settle_s), &|| {})?;
+    let worst_settled = runs.iter().map(|r| r.max_error_settled).fold(0.0, f64::max);
+    let worst_flip_rate = runs.iter().flat_map(|r| r.effort.flip_rate.iter().copied()).fold(0.0, f64::max);
+    let worst_peak_to_limit = runs.iter().map(|r| r.peak_to_limit).fold(0.0, f64::max);
+    let finite = runs.iter().all(|r| r.max_error_settled.is_finite());
+    let smooth = finite && worst_flip_rate <= o.max_flip_rate && worst_peak_to_limit < PEAK_TO_LIMIT;
+    let score = if smooth {
+        worst_settled
+    } else if !finite {
+        f64::INFINITY
+    } else {
+        1e6 * (1.0 + (worst_flip_rate - o.max_flip_rate).max(0.0) + (worst_peak_to_limit - PEAK_TO_LIMIT).max(0.0))
+    };
+    Ok(Candidate { gains, worst_settled, worst_flip_rate, worst_peak_to_limit, smooth, score })
+}
+
+/// `g` with parameter `p` multiplied by `f`: `p < n` is `k_a,p`, `n ≤ p < 2n` is `μ_{p−n}`;
+/// capped by the scenario's `[controller.design]` limits (`k_a_max`, `mu_max`) and `k_a` by
+/// `caps` ([`k_a_caps`]).
+fn moved(s: &Scenario, caps: &[f64], g: Gains, p: usize, f: f64) -> Gains {
+    let mut g = g;
+    let n = g.n;
+    if p < n {
+        g.k_a[p] = (g.k_a[p] * f).min(s.design_max[0][p]).min(caps[p].max(g.k_a[p]));
+    } else {
+        g.mu[p - n] = (g.mu[p - n] * f).min(s.design_max[2][p - n]);
+    }
+    g
+}
+
+/// Runs the search (see the module) for the scenario's law, from its gains.
+pub fn tune(s: &Scenario, o: &TuneOptions) -> Result<Tuned> {
+    if !(o.duration_s > 0.0 && o.duration_s.is_finite() && o.settle_s >= 0.0 && o.settle_s < o.duration_s) {
+        return Err(anyhow!(
+            "tune: expected a positive duration and a settling time in [0, duration), got {} s and {} s",
+            o.duration_s,
+            o.settle_s
+        ));
+    }
+    let law = s.controller().law;
+    let labels = campaign::plant_labels(s, o.plants);
+    let caps = k_a_caps(s)?;
+    let start = evaluate(s, &labels, law, rmcd::setup::gains(s), o)?;
+    let n = start.gains.n;
+    let mut best = start.clone();
+    let (mut evaluations, mut factor) = (1usize, 2.0f64);
+    for sweep in 1..=o.sweeps {
+        let mut moved_any = false;
+        for p in 0..2 * n {
+            for f in [factor, 1.0 / factor] {
+                let g = moved(s, &caps, best.gains, p, f);
+                if g == best.gains {
+                    continue;
+                }
+                let c = evaluate(s, &labels, law, g, o)?;
+                evaluations += 1;
+                if c.score < best.score {
+                    best = c;
+                    moved_any = true;
+                    break;
+                }
+            }
+            if o.progress {
+                eprint!(
+                    "\rtune: sweep {sweep} of at most {}, parameter {}/{}, factor {factor:.3}, {evaluations} gain sets on {} plants; best: {}   ",
+                    o.sweeps,
+                    p + 1,
+                    2 * n,
+                    labels.len(),
+                    describe(&best)
+                );
+                let _ = std::io::stderr().flush();
+            }
+        }
+        if !moved_any {
+            factor = factor.sqrt();
+            if factor < 1.05 {
+                break;
+            }
+        }
+    }
+    if o.progress {
+        eprintln!();
+    }
+    Ok(Tuned { start, best, evaluations, k_a_caps: caps, plants: labels.len() })
+}
+
+/// A candidate in words, with units.
+pub fn describe(c: &Candidate) -> String {
+    format!(
+        "worst settled ‖e‖ {:.3e} rad, worst flip rate {:.1} %, peak torque {:.0} % of a limit{}",
+        c.worst_settled,
+        100.0 * c.worst_flip_rate,
+        100.0 * c.worst_peak_to_limit,
+        if c.smooth { "" } else { " (not smooth with the margin)" }
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// On the built-in scenario the search never ends worse than it started, ends smooth, and
+    /// moves the gains (its own gains are not the best the plants allow).
+    #[test]
+    fn the_search_improves_on_the_scenarios_gains_and_stays_smooth() {
+        let s = Scenario::default_scenario();
+        let o = TuneOptions { plants: 1, duration_s: 1.5, settle_s: 0.5, sweeps: 2, ..TuneOptions::default() };
+        let t = tune(&s, &o).unwrap();
+        assert!(t.start.smooth, "{}", describe(&t.start));
+        assert!(t.best.smooth && t.best.score <= t.start.score, "{} / {}", describe(&t.best), describe(&t.start));
+        assert!(t.best.worst_settled < t.start.worst_settled, "{} / {}", describe(&t.best), describe(&t.start));
+        assert_ne!(t.best.gains, t.start.gains);
+        assert!(t.evaluations > 1 && t.plants > 1);
+        // Every gain stays within [controller.design]'s limits and the hold's cap.
+        for i in 0..t.best.gains.n {
+            let k = t.best.gains.k_a[i];
+            assert!(k <= s.design_max[0][i] && t.best.gains.mu[i] <= s.design_max[2][i]);
+            assert!(k <= t.k_a_caps[i].max(t.start.gains.k_a[i]), "{k} > {}", t.k_a_caps[i]);
+        }
+    }
+
+    /// A chattering start scores above every smooth candidate, and the margin is what decides.
+    #[test]
+    fn a_chattering_candidate_is_not_smooth() {
+        let s = Scenario::default_scenario();
+        let labels = campaign::plant_labels(&s, 0);
+        let o = TuneOptions { duration_s: 1.5, settle_s: 0.5, ..TuneOptions::default() };
+        let g = rmcd::setup::gains(&s);
+        let ok = evaluate(&s, &labels[..2], s.controller().law, g, &o).unwrap();
+        assert!(ok.smooth && ok.score < 1.0, "{}", describe(&ok));
+        let strict = TuneOptions { max_flip_rate: -1.0, ..o };
+        let c = evaluate(&s, &labels[..2], s.controller().law, g, &strict).unwrap();
+        assert!(!c.smooth && c.score > 1e6, "{}", describe(&c));
+    }
+}
