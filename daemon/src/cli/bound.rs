@@ -364,6 +364,11 @@ fn print_suggestion(suggestion: Option<&Result<TubeRun>>, target: Option<f64>, c
             for w in design::limiting(c, &certs.plant_bounds) {
                 println!("  what limits it: {w}");
             }
+            if !c.feasible {
+                println!(
+                    "  gains by measurement instead (plants from Ψ, smooth torque; not a proof): `rmc tune --config FILE`"
+                );
+            }
         }
         Some(Err(e)) => println!("\nthe gain design failed: {e}"),
         None => {}
