@@ -445,6 +445,7 @@ pub fn christoffel_affine_and_natural(
 /// natural ones: the same operations in the same order, so the same enclosure).
 pub fn coriolis_of(ck: &[IMatrix], qd: &[Interval]) -> IMatrix {
     let n = qd.len();
+    debug_assert_eq!(ck.len(), n, "one C_k per joint velocity");
     let mut c = IMatrix::from_element(n, n, Interval::ZERO);
     for (cm, v) in ck.iter().zip(qd) {
         for (dst, src) in c.iter_mut().zip(cm.iter()) {

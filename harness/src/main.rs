@@ -48,6 +48,9 @@ fn main() -> ExitCode {
             verdict(cli::demo::run(&args), "a run left the certified envelope or faulted (see the report)")
         }
         Command::Campaign(args) => verdict(cli::campaign::run(&args), "the tracking error left the certified envelope"),
-        Command::Tune(args) => verdict(cli::tune::run(&args), "the tuned gains chattered or saturated on some plant"),
+        Command::Tune(args) => verdict(
+            cli::tune::run(&args),
+            "the tuned gains were not smooth with the margin on the search's plants, or chattered or saturated in the check",
+        ),
     }
 }

@@ -6,18 +6,20 @@
 //! torque-increment flip rate above [`TuneOptions::max_flip_rate`] (the chatter flag is
 //! [`CHATTER_RATE`]), and the torque below 99.5 % of every joint's limit throughout, the start's
 //! transient included ([`PEAK_TO_LIMIT`]). Each `k_a,i` is capped where the held torque would
-//! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = P + D` the
-//! torque's worst age (`rmcd::setup::hold_s`) and `n_i` the largest `(M0(q_d)⁻¹)_ii` of the
+//! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = (m + 1)P + D`
+//! the torque's worst age (`rmcd::setup::hold_s`, `m` the covered misses in a row) and `n_i` the largest `(M0(q_d)⁻¹)_ii` of the
 //! nominal model along the trajectory (the campaign applies each torque at once, so the search
 //! alone would not see the daemon's latency). **Not a proof**: the result
 //! is what those plants did, with the torque acting over `[t_k, t_{k+1})` (the campaign's hold,
-//! no answer latency), and is to be checked on more plants (`rmc tune` runs a campaign on the
-//! tuned gains) and in the real loop (`rmc demo`).
+//! no answer latency), and is to be checked on more plants (`rmc tune` runs the tuned gains on
+//! Ψ's corners again and on draws the search did not see, [`check_labels`]) and in the real loop
+//! (`rmc demo`).
 //!
 //! The search: every parameter on a log scale, starting from the scenario's gains; a sweep tries
 //! each parameter up and down by the current factor (`k_a,1 … k_a,n`, then `μ_1 … μ_n`) and keeps
 //! a move that lowers the score; a sweep without a move takes the square root of the factor
-//! (2 → 1.41 → 1.19 …), and the search ends after `sweeps` sweeps or below a factor of 1.05. The
+//! (2 → 1.41 → 1.19 → 1.09 → 1.04), and the search ends after `sweeps` sweeps (default 4) or
+//! once the factor falls below 1.05 (four sweeps without a move). The
 //! score of a candidate is its worst settled `‖e‖` (rad) when it is smooth with the margin, and
 //! `10⁶ ×` (1 + its excess flip rate + its excess peak over [`PEAK_TO_LIMIT`]) otherwise, so
 //! that a start that chatters climbs towards smooth gains first.
@@ -154,6 +156,15 @@ fn moved(s: &Scenario, caps: &[f64], g: Gains, p: usize, f: f64) -> Gains {
     g
 }
 
+/// The plants of the check after a search on `searched` uniform draws: Ψ's corners (the cases
+/// that matter, again) and `draws` uniform draws with seeds the search did not use
+/// (`searched + 1 ..= searched + draws`).
+pub fn check_labels(s: &Scenario, searched: usize, draws: usize) -> Vec<String> {
+    let mut v = campaign::plant_labels(s, 0);
+    v.extend((searched + 1..=searched + draws).map(|i| format!("seed {i}")));
+    v
+}
+
 /// Runs the search (see the module) for the scenario's law, from its gains.
 pub fn tune(s: &Scenario, o: &TuneOptions) -> Result<Tuned> {
     if !(o.duration_s > 0.0 && o.duration_s.is_finite() && o.settle_s >= 0.0 && o.settle_s < o.duration_s) {
@@ -227,7 +238,9 @@ mod tests {
     use super::*;
 
     /// On the built-in scenario the search never ends worse than it started, ends smooth, and
-    /// moves the gains (its own gains are not the best the plants allow).
+    /// moves the gains: its own gains (certified, soft) are far from the best the plants allow
+    /// (4.9·10⁻³ rad against 1.2·10⁻⁴ after a full search in release), so two short sweeps
+    /// improve on them strictly — a measured claim about this scenario.
     #[test]
     fn the_search_improves_on_the_scenarios_gains_and_stays_smooth() {
         let s = Scenario::default_scenario();
@@ -246,17 +259,32 @@ mod tests {
         }
     }
 
-    /// A chattering start scores above every smooth candidate, and the margin is what decides.
+    /// A gain set whose torque reaches a limit is not smooth and scores above every smooth one;
+    /// so is one over the flip-rate margin; and the check's plants are the corners and new draws.
     #[test]
-    fn a_chattering_candidate_is_not_smooth() {
+    fn gains_at_a_limit_or_over_the_margin_are_not_smooth() {
         let s = Scenario::default_scenario();
         let labels = campaign::plant_labels(&s, 0);
         let o = TuneOptions { duration_s: 1.5, settle_s: 0.5, ..TuneOptions::default() };
+        let law = s.controller().law;
         let g = rmcd::setup::gains(&s);
-        let ok = evaluate(&s, &labels[..2], s.controller().law, g, &o).unwrap();
+        let ok = evaluate(&s, &labels[..2], law, g, &o).unwrap();
         assert!(ok.smooth && ok.score < 1.0, "{}", describe(&ok));
+        // Thirty times the feedback: the start's transient drives the torque to the limits.
+        let mut hard = g;
+        for i in 0..g.n {
+            hard.k_a[i] *= 30.0;
+        }
+        let c = evaluate(&s, &labels[..2], law, hard, &o).unwrap();
+        assert!(!c.smooth && c.worst_peak_to_limit >= PEAK_TO_LIMIT && c.score > 1e6, "{}", describe(&c));
+        // A margin no torque meets.
         let strict = TuneOptions { max_flip_rate: -1.0, ..o };
-        let c = evaluate(&s, &labels[..2], s.controller().law, g, &strict).unwrap();
+        let c = evaluate(&s, &labels[..2], law, g, &strict).unwrap();
         assert!(!c.smooth && c.score > 1e6, "{}", describe(&c));
+        // The check runs the corners again and draws the search did not see.
+        let check = check_labels(&s, 4, 3);
+        let corners = labels.iter().filter(|l| l.starts_with("corner ")).count();
+        assert_eq!(check.len(), corners + 3);
+        assert_eq!(&check[corners..], ["seed 5", "seed 6", "seed 7"]);
     }
 }

@@ -108,7 +108,7 @@ fn tune_cli_prints_gains_that_load_and_names_bad_arguments() {
         .unwrap();
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let s = String::from_utf8_lossy(&out.stdout);
-    for l in ["scenario's gains", "tuned gains", "N·m·s/rad", "rad", "check: ", "capped at"] {
+    for l in ["scenario's gains", "tuned gains", "N·m·s/rad", " rad,", "check: ", "capped at"] {
         assert!(s.contains(l), "{l}: {s}");
     }
     assert!(String::from_utf8_lossy(&out.stderr).contains("NOT a proof"));
@@ -137,20 +137,22 @@ fn tune_cli_prints_gains_that_load_and_names_bad_arguments() {
     let f = dir.join("tuned.toml");
     std::fs::write(&f, edited).unwrap();
     let s2 = Scenario::load(&f).unwrap();
-    let want: Vec<f64> = k_a["k_a = ".len()..]
-        .trim_matches(|c| c == '[' || c == ']')
-        .split(',')
-        .map(|x| x.trim().parse().unwrap())
-        .collect();
-    assert_eq!(s2.k_a.len(), want.len());
-    for (a, b) in s2.k_a.iter().zip(&want) {
-        assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{a} vs {b}");
+    let parse = |line: &str, key: &str| -> Vec<f64> {
+        line[key.len()..].trim_matches(|c| c == '[' || c == ']').split(',').map(|x| x.trim().parse().unwrap()).collect()
+    };
+    for (got, line, key) in [(&s2.k_a, &k_a, "k_a = "), (&s2.mu, &mu, "mu = ")] {
+        let want = parse(line, key);
+        assert_eq!(got.len(), want.len(), "{key}");
+        for (a, b) in got.iter().zip(&want) {
+            assert!((a - b).abs() <= 1e-4 * b.abs().max(1.0), "{key}{a} vs {b}");
+        }
     }
     let _ = std::fs::remove_dir_all(&dir);
     for (args, what) in [
         (vec!["tune", "--max-flip", "0"], "--max-flip: expected a percentage in (0, 100]"),
         (vec!["tune", "--sweeps", "0"], "--sweeps: expected at least 1"),
-        (vec!["tune", "--duration", "1", "--settle", "2"], "settling time in [0, duration)"),
+        (vec!["tune", "--duration", "1", "--settle", "2"], "--settle: expected seconds in [0, --duration = 1)"),
+        (vec!["tune", "--duration", "0"], "--duration: expected a positive number of seconds"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_rmc")).args(&args).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");

@@ -46,6 +46,12 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
     if a.sweeps == 0 {
         return Err(anyhow!("--sweeps: expected at least 1"));
     }
+    if !(a.duration > 0.0 && a.duration.is_finite()) {
+        return Err(anyhow!("--duration: expected a positive number of seconds, got {}", a.duration));
+    }
+    if !(a.settle >= 0.0 && a.settle < a.duration) {
+        return Err(anyhow!("--settle: expected seconds in [0, --duration = {}), got {}", a.duration, a.settle));
+    }
     let s = match &a.config {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default_scenario(),
@@ -97,17 +103,24 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
         let mut c = s.clone();
         c.k_a = v(&t.best.gains.k_a);
         c.mu = v(&t.best.gains.mu);
-        let opts = rmc_harness::campaign::CampaignOptions {
-            plants: a.validate,
-            duration_s: 2.0 * a.duration,
-            settle_s: a.settle,
-            envelope: None,
-            equal_torque: false,
-            progress: true,
-        };
-        eprintln!("tune: checking the tuned gains on other plants ({} uniform draws + corners)", a.validate);
-        let r = rmc_harness::campaign::run(&c, &[c.controller().law], &opts)?;
-        let r = &r[0];
+        let labels = tune::check_labels(&c, a.plants, a.validate);
+        eprintln!(
+            "tune: checking the tuned gains for {} s on Ψ's corners again and {} draws the search did not see (seeds {}–{})",
+            2.0 * a.duration,
+            a.validate,
+            a.plants + 1,
+            a.plants + a.validate
+        );
+        let runs = rmc_harness::campaign::run_plants(
+            &c,
+            &labels,
+            c.controller().law,
+            rmcd::setup::gains(&c),
+            None,
+            (2.0 * a.duration, a.settle),
+            &|| {},
+        )?;
+        let r = &rmc_harness::campaign::LawSummary { law: String::new(), checked: false, gain_scale: 1.0, runs };
         println!(
             "check: {} plants, {} s each: worst settled ‖e‖ {:.3e} rad, RMS ‖e‖ {:.3e} rad, peak τ {:.2} N·m, worst flip rate {:.1} %, chatter {}/{}, saturate {}/{}",
             r.runs.len(),
