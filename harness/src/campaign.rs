@@ -85,6 +85,10 @@ impl LawSummary {
     pub fn worst_flip_rate(&self) -> f64 {
         self.runs.iter().flat_map(|r| r.effort.flip_rate.iter().copied()).fold(0.0, f64::max)
     }
+    /// The largest `|τ_i| / τ_max,i` of any joint in any run, at any time.
+    pub fn worst_peak_to_limit(&self) -> f64 {
+        self.runs.iter().map(|r| r.peak_to_limit).fold(0.0, f64::max)
+    }
     /// The largest fraction of cycles at a limit of any joint in any run.
     pub fn worst_saturated(&self) -> f64 {
         self.runs.iter().flat_map(|r| r.effort.saturated.iter().copied()).fold(0.0, f64::max)

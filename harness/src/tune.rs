@@ -7,10 +7,10 @@
 //! [`CHATTER_RATE`]), and the torque below 99.5 % of every joint's limit throughout, the start's
 //! transient included ([`PEAK_TO_LIMIT`]). Each `k_a,i` is capped where the held torque would
 //! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = (m + 1)P + D`
-//! the torque's worst age (`rmcd::setup::hold_s`, `m` the covered misses in a row) and `n_i` the largest `(M0(q_d)⁻¹)_ii` of the
-//! nominal model along the trajectory (the campaign applies each torque at once, so the search
-//! alone would not see the daemon's latency). **Not a proof**: the result
-//! is what those plants did, with the torque acting over `[t_k, t_{k+1})` (the campaign's hold,
+//! the torque's worst age (`rmcd::setup::hold_s`, `m` the covered misses in a row) and `n_i`
+//! the largest `(M0(q_d)⁻¹)_ii` of the nominal model along the trajectory (the campaign applies
+//! each torque at once, so the search alone would not see the daemon's latency). **Not a
+//! proof**: the result is what those plants did, with the torque acting over `[t_k, t_{k+1})` (the campaign's hold,
 //! no answer latency), and is to be checked on more plants (`rmc tune` runs the tuned gains on
 //! Ψ's corners again and on draws the search did not see, [`check_labels`]) and in the real loop
 //! (`rmc demo`).
@@ -23,7 +23,7 @@
 //! score of a candidate is its worst settled `‖e‖` (rad) when it is smooth with the margin, and
 //! `10⁶ ×` (1 + its excess flip rate + its excess peak over [`PEAK_TO_LIMIT`]) otherwise, so
 //! that a start that chatters climbs towards smooth gains first.
-use crate::campaign::{self, RunResult};
+use crate::campaign::{self, LawSummary};
 use anyhow::{Result, anyhow};
 use rmc_config::{LawName, Scenario};
 use rmc_control::Gains;
@@ -126,11 +126,12 @@ pub struct Tuned {
 
 /// Evaluates `gains` on the plants of `labels`.
 pub fn evaluate(s: &Scenario, labels: &[String], law: LawName, gains: Gains, o: &TuneOptions) -> Result<Candidate> {
-    let runs: Vec<RunResult> = campaign::run_plants(s, labels, law, gains, None, (o.duration_s, o.settle_s), &|| {})?;
-    let worst_settled = runs.iter().map(|r| r.max_error_settled).fold(0.0, f64::max);
-    let worst_flip_rate = runs.iter().flat_map(|r| r.effort.flip_rate.iter().copied()).fold(0.0, f64::max);
-    let worst_peak_to_limit = runs.iter().map(|r| r.peak_to_limit).fold(0.0, f64::max);
-    let finite = runs.iter().all(|r| r.max_error_settled.is_finite());
+    let runs = campaign::run_plants(s, labels, law, gains, None, (o.duration_s, o.settle_s), &|| {})?;
+    let r = LawSummary { law: String::new(), checked: false, gain_scale: 1.0, runs };
+    let (worst_settled, worst_flip_rate, worst_peak_to_limit) =
+        (r.worst_settled(), r.worst_flip_rate(), r.worst_peak_to_limit());
+    // A run that blew up reports an infinite settled error (`campaign::run_one`).
+    let finite = worst_settled.is_finite();
     let smooth = finite && worst_flip_rate <= o.max_flip_rate && worst_peak_to_limit < PEAK_TO_LIMIT;
     let score = if smooth {
         worst_settled
