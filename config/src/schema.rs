@@ -530,6 +530,13 @@ pub struct PlantSection {
     /// Deadline D ≤ P after each state's publication (s); default P.
     #[serde(default)]
     pub deadline_s: Option<f64>,
+    /// The arm's own actuation delay δ_a (s): a torque takes effect at the joints δ_a after the
+    /// controller's answer reaches the plant (the drive's bus and current loop), on top of the
+    /// controller's response; 0 to 16 periods, default 0. The plant keeps the torques in flight
+    /// and switches to each at its time; the sampled-data certificate adds δ_a to the torque's
+    /// worst age `h`.
+    #[serde(default)]
+    pub actuation_delay_s: f64,
     /// Integrator.
     #[serde(default)]
     pub integrator: Integrator,
@@ -594,6 +601,7 @@ impl Default for PlantSection {
         Self {
             period_s: default_period(),
             deadline_s: None,
+            actuation_delay_s: 0.0,
             integrator: Integrator::Rk4,
             substeps: default_substeps(),
             miss_policy: MissPolicy::Hold,

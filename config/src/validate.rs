@@ -416,6 +416,7 @@ impl Ctx<'_> {
                 self.err("plant.deadline_s", format!("0 < deadline ≤ period_s = {} s, got {deadline_s} s", p.period_s))
             );
         }
+        self.in_range("plant.actuation_delay_s", p.actuation_delay_s, 0.0, 16.0 * p.period_s, " s (0 to 16 periods)")?;
         if !(1..=1000).contains(&p.substeps) {
             return Err(self.err("plant.substeps", format!("1 to 1000 substeps per period, got {}", p.substeps)));
         }

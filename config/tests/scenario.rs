@@ -22,6 +22,7 @@ fn the_default_scenario_is_valid_and_complete() {
     assert_eq!(minimal.plant().substeps, 4);
     assert_eq!(minimal.deadline_s, 0.001);
     assert_eq!(minimal.torque_limit, vec![f64::INFINITY; 2]);
+    assert_eq!((minimal.plant().actuation_delay_s, s.plant().actuation_delay_s), (0.0, 0.0));
     // Round trip through serde keeps everything.
     let file: ScenarioFile = toml::from_str(DEFAULT_SCENARIO).unwrap();
     assert_eq!(toml::from_str::<ScenarioFile>(&toml::to_string(&file).unwrap()).unwrap(), file);
@@ -38,6 +39,11 @@ fn errors_name_file_line_and_key() {
     assert!(e.starts_with("s.toml:4:1: plant.period_s:") && e.contains("got -1"), "{e}");
     let e = load(&format!("{base}deadline_s = 0.002\n")).unwrap_err();
     assert!(e.contains("s.toml:5:1: plant.deadline_s") && e.contains("≤ period_s"), "{e}");
+    for bad in ["-0.0001", "0.017", "nan"] {
+        let e = load(&format!("{base}actuation_delay_s = {bad}\n")).unwrap_err();
+        assert!(e.contains("s.toml:5:1: plant.actuation_delay_s") && e.contains("0 to 16 periods"), "{bad}: {e}");
+    }
+    assert_eq!(load(&format!("{base}actuation_delay_s = 0.016\n")).unwrap().plant().actuation_delay_s, 0.016);
     let e = load(&format!("{base}initial_q = [0.1, 0.2, 0.3]\n")).unwrap_err();
     assert!(e.contains("plant.initial_q") && e.contains("2 values (one per joint)"), "{e}");
     let e = load(&format!("{base}torque_limit = [10, -1]\n")).unwrap_err();

@@ -202,9 +202,11 @@ pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
     })
 }
 
-/// The torque's worst age in the loop, `h = (m + 1) P + D`, with `m` the deadline misses in a
-/// row the certificate covers (`[controller.design] misses`; only with the plant's `hold`
-/// miss policy, under which a missed period keeps the previous torque).
+/// The torque's worst age in the loop, `h = (m + 1) P + D + δ_a`, with `m` the deadline misses
+/// in a row the certificate covers (`[controller.design] misses`; only with the plant's `hold`
+/// miss policy, under which a missed period keeps the previous torque) and `δ_a` the arm's
+/// actuation delay (`plant.actuation_delay_s`: the torque answering the state of `t_k` acts
+/// from at most `t_k + D + δ_a` until the next one does).
 pub fn hold_s(s: &Scenario) -> Result<f64> {
     let p = s.plant();
     let m = s.controller().design.misses;
@@ -214,7 +216,7 @@ pub fn hold_s(s: &Scenario) -> Result<f64> {
             s.origin
         ));
     }
-    Ok((m as f64 + 1.0) * p.period_s + s.deadline_s)
+    Ok((m as f64 + 1.0) * p.period_s + s.deadline_s + p.actuation_delay_s)
 }
 
 /// `q(0) − q_d(0)` and `q̇(0) − q̇_d(0)` per joint.

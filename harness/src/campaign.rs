@@ -237,6 +237,23 @@ pub fn plant_labels(s: &Scenario, n: usize) -> Vec<String> {
     v
 }
 
+/// The scenario the in-process runs step when the controller's answer takes `response_us` (µs)
+/// after each state: `s` with it added to the arm's actuation delay (`plant.actuation_delay_s`),
+/// so that every torque acts that much later ([`Plant::step_after`]). Only the plants and laws
+/// of the runs use it; the certificate stays the scenario's (its hold covers responses up to
+/// the deadline `D`). `response_us` must lie in `[0, D]`: a later answer is a miss.
+pub fn with_response(s: &Scenario, response_us: f64) -> Result<Scenario> {
+    let d_us = s.deadline_s * 1e6;
+    if !(response_us >= 0.0 && response_us <= d_us) {
+        return Err(anyhow::anyhow!(
+            "--response-us: expected the controller's response in [0, D = {d_us:.0}] µs (an answer after the deadline is a miss), got {response_us}"
+        ));
+    }
+    let mut c = s.clone();
+    c.file.plant.actuation_delay_s += response_us * 1e-6;
+    Ok(c)
+}
+
 /// The plant of a label of [`plant_labels`].
 pub fn make_plant(s: &Scenario, label: &str) -> Result<Plant> {
     let mut c = s.clone();

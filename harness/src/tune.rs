@@ -8,10 +8,10 @@
 //! transient included ([`PEAK_TO_LIMIT`]). Each `k_a,i` is capped where the held torque would
 //! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = (m + 1)P + D`
 //! the torque's worst age (`rmcd::setup::hold_s`, `m` the covered misses in a row) and `n_i`
-//! the largest `(M0(q_d)⁻¹)_ii` of the nominal model along the trajectory (the campaign applies
-//! each torque at once, so the search alone would not see the daemon's latency). **Not a
-//! proof**: the result is what those plants did, with the torque acting over `[t_k, t_{k+1})` (the campaign's hold,
-//! no answer latency), and is to be checked on more plants (`rmc tune` runs the tuned gains on
+//! the largest `(M0(q_d)⁻¹)_ii` of the nominal model along the trajectory (the runs apply each
+//! torque at the sample plus the arm's actuation delay, and `response_us` later when given:
+//! a fixed response, not the daemon's worst case in every cycle). **Not a
+//! proof**: the result is what those plants did, each torque held until the next acts, and is to be checked on more plants (`rmc tune` runs the tuned gains on
 //! Ψ's corners again and on draws the search did not see, [`check_labels`]) and in the real loop
 //! (`rmc demo`).
 //!
@@ -75,6 +75,10 @@ pub struct TuneOptions {
     /// The largest torque-increment flip rate a tuned gain set may show on any joint and plant
     /// (a fraction of cycles; default a quarter of [`CHATTER_RATE`]).
     pub max_flip_rate: f64,
+    /// The controller's response after each state (µs): every torque acts that much later in
+    /// the runs ([`campaign::with_response`]); 0 applies it at the sample (plus the arm's
+    /// actuation delay).
+    pub response_us: f64,
     /// A progress line on stderr.
     pub progress: bool,
 }
@@ -87,6 +91,7 @@ impl Default for TuneOptions {
             settle_s: 1.0,
             sweeps: 4,
             max_flip_rate: 0.25 * CHATTER_RATE,
+            response_us: 0.0,
             progress: false,
         }
     }
@@ -178,7 +183,10 @@ pub fn tune(s: &Scenario, o: &TuneOptions) -> Result<Tuned> {
     let law = s.controller().law;
     let labels = campaign::plant_labels(s, o.plants);
     let caps = k_a_caps(s)?;
-    let start = evaluate(s, &labels, law, rmcd::setup::gains(s), o)?;
+    // The runs' plants apply each torque `response_us` late; the caps and limits are the
+    // scenario's.
+    let sim = campaign::with_response(s, o.response_us)?;
+    let start = evaluate(&sim, &labels, law, rmcd::setup::gains(s), o)?;
     let n = start.gains.n;
     let mut best = start.clone();
     let (mut evaluations, mut factor) = (1usize, 2.0f64);
@@ -190,7 +198,7 @@ pub fn tune(s: &Scenario, o: &TuneOptions) -> Result<Tuned> {
                 if g == best.gains {
                     continue;
                 }
-                let c = evaluate(s, &labels, law, g, o)?;
+                let c = evaluate(&sim, &labels, law, g, o)?;
                 evaluations += 1;
                 if c.score < best.score {
                     best = c;

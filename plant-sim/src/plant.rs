@@ -46,6 +46,46 @@ struct PreparedStages {
     l2_ok: bool,
 }
 
+/// The most torques in flight at once: an actuation delay of up to 16 periods
+/// (`plant.actuation_delay_s`, validated) plus the controller's response.
+const IN_FLIGHT: usize = 20;
+
+/// Torques sent but not yet acting ([`Plant::step_after`]): `(t_on, τ)` in the order they take
+/// effect, a fixed ring (no allocation per period).
+#[derive(Debug, Clone)]
+struct InFlight {
+    buf: [(f64, JointVector); IN_FLIGHT],
+    head: usize,
+    len: usize,
+}
+
+impl InFlight {
+    fn new() -> Self {
+        Self { buf: [(0.0, JointVector::zeros()); IN_FLIGHT], head: 0, len: 0 }
+    }
+    fn front(&self) -> Option<&(f64, JointVector)> {
+        (self.len > 0).then(|| &self.buf[self.head])
+    }
+    fn pop(&mut self) -> Option<(f64, JointVector)> {
+        let x = self.front().copied()?;
+        self.head = (self.head + 1) % IN_FLIGHT;
+        self.len -= 1;
+        Some(x)
+    }
+    /// Queues `tau` to act from `t_on`. A torque sent later that takes effect no later than
+    /// one still in flight supersedes it (the drive applies the newest command); when the ring is
+    /// full the oldest is applied early (cannot happen within the validated delays).
+    fn push(&mut self, t_on: f64, tau: JointVector) -> Option<(f64, JointVector)> {
+        while self.len > 0 && self.buf[(self.head + self.len - 1) % IN_FLIGHT].0 >= t_on {
+            self.len -= 1;
+        }
+        let early = if self.len == IN_FLIGHT { self.pop() } else { None };
+        self.buf[(self.head + self.len) % IN_FLIGHT] = (t_on, tau);
+        self.len += 1;
+        early
+    }
+}
+
 /// The true, uncertain manipulator.
 #[derive(Debug)]
 pub struct Plant {
@@ -67,6 +107,12 @@ pub struct Plant {
     encoder_step: f64,
     sensor_rng: ChaCha8Rng,
     last_applied: JointVector,
+    /// The torque acting at the joints now (with a delay, an earlier period's).
+    in_force: JointVector,
+    /// Torques sent and not yet acting.
+    in_flight: InFlight,
+    /// `plant.actuation_delay_s` (s).
+    actuation_delay: f64,
     saturations: u64,
     /// The next period's first two RK4 stages, their torque-independent part ([`Plant::prepare`]).
     stages: PreparedStages,
@@ -100,6 +146,9 @@ impl Plant {
             encoder_step: p.sensor.encoder_step,
             sensor_rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5E75_0000_0000_0002),
             last_applied: JointVector::zeros(),
+            in_force: JointVector::zeros(),
+            in_flight: InFlight::new(),
+            actuation_delay: p.actuation_delay_s,
             saturations: 0,
             stages: PreparedStages {
                 l: JointMatrix::zeros(),
@@ -229,9 +278,22 @@ impl Plant {
     }
 
     /// Steps `M q̈ + C q̇ + G + T_u = T` over one period with `T` held (RK4, `substeps`
-    /// substeps). `T` is clipped to the actuator limits whatever it is (NaN becomes 0), like
-    /// robot firmware. Returns the torque actually applied.
+    /// substeps), `T` acting from the period's start plus the plant's actuation delay
+    /// ([`Plant::step_after`] with no response time). `T` is clipped to the actuator limits
+    /// whatever it is (NaN becomes 0), like robot firmware. Returns the torque actually applied.
     pub fn step(&mut self, tau: &JointVector) -> JointVector {
+        self.step_after(tau, 0.0)
+    }
+
+    /// Steps one period `[t, t + P)`, the torque `T` (clipped, as [`Plant::step`]) taking effect
+    /// at `t + response_s + δ_a` (`δ_a` = `plant.actuation_delay_s`): until then the torque in
+    /// force is the previous one (or whichever earlier torque's time has come). With no delay
+    /// at all this is the period's torque held over the whole period, as it always was (bit for
+    /// bit). An RK4 substep that a switch falls inside is split at the switch. `response_s`:
+    /// the controller's answer time after the state (rmc-sim in real time passes the measured
+    /// one; lockstep and the in-process runs pass a fixed figure or 0); negative or NaN counts
+    /// as 0.
+    pub fn step_after(&mut self, tau: &JointVector, response_s: f64) -> JointVector {
         let mut applied = JointVector::zeros();
         let mut saturated = false;
         for i in 0..self.n {
@@ -246,14 +308,58 @@ impl Plant {
         self.prepare();
         self.prepared = false;
         let h = self.period / self.substeps as f64;
-        for i in 0..self.substeps {
-            self.rk4(&applied, h, i == 0);
+        let delay = self.actuation_delay + if response_s > 0.0 { response_s } else { 0.0 };
+        if delay <= 0.0 && self.in_flight.len == 0 {
+            self.in_force = applied;
+            for i in 0..self.substeps {
+                self.rk4(&applied, h, i == 0, i == 0);
+            }
+        } else {
+            let t0 = self.t;
+            if let Some((_, early)) = self.in_flight.push(t0 + delay, applied) {
+                self.in_force = early;
+            }
+            for i in 0..self.substeps {
+                // The substep [a, b), split at every switch inside it.
+                let (mut a, b) = (t0 + i as f64 * h, t0 + (i + 1) as f64 * h);
+                let (mut first, mut split) = (i == 0, false);
+                loop {
+                    while let Some(&(t_on, x)) = self.in_flight.front() {
+                        if t_on > a {
+                            break;
+                        }
+                        self.in_force = x;
+                        self.in_flight.pop();
+                    }
+                    let end = match self.in_flight.front() {
+                        Some(&(t_on, _)) if t_on < b => t_on,
+                        _ => b,
+                    };
+                    let tau_now = self.in_force;
+                    // A whole substep is a step of exactly `h` (as without a delay), for which
+                    // the second stage is prepared; a split one, its two pieces.
+                    let whole = !split && end >= b;
+                    self.rk4(&tau_now, if whole { h } else { end - a }, first, first && whole);
+                    first = false;
+                    split = true;
+                    if end >= b {
+                        break;
+                    }
+                    a = end;
+                }
+            }
         }
         self.steps += 1;
         // Re-derive t from the step count so that long runs do not accumulate rounding.
         self.t = self.steps as f64 * self.period;
         self.last_applied = applied;
         applied
+    }
+
+    /// The torque acting at the joints now (N·m): the last one sent unless the plant has an
+    /// actuation delay or the controller's response was passed ([`Plant::step_after`]).
+    pub fn torque_in_force(&self) -> &JointVector {
+        &self.in_force
     }
 
     /// Does the work of the next [`Plant::step`] that does not need its torque — the period's
@@ -298,12 +404,13 @@ impl Plant {
         forward_dynamics(&self.truth.model, &mut self.ws, q, qd, &rhs)
     }
 
-    /// One RK4 step of `h`; `first`: the period's first, whose first two stages are prepared.
-    fn rk4(&mut self, tau: &JointVector, h: f64, first: bool) {
+    /// One RK4 step of `h`; `first`: the period's first, whose first stage is prepared;
+    /// `second`: its second stage is prepared too (a step of the period's substep length).
+    fn rk4(&mut self, tau: &JointVector, h: f64, first: bool, second: bool) {
         let (q0, v0, t0) = (self.q, self.qd, self.t);
         let period_start = first;
         #[cfg(test)]
-        let first = first && !self.reference_stages;
+        let (first, second) = (first && !self.reference_stages, second && !self.reference_stages);
         let a1 = if first && self.stages.l_ok {
             // The same operations as `accel`, in the same order: `(τ − T_u) − b`, then solve.
             let st = &self.stages;
@@ -314,7 +421,7 @@ impl Plant {
             self.accel(t0, &q0, &v0, tau, period_start)
         };
         let (q2, v2) = (q0 + v0 * (h / 2.0), v0 + a1 * (h / 2.0));
-        let a2 = if first && self.stages.l2_ok {
+        let a2 = if second && self.stages.l2_ok {
             // `accel`'s CRBA + Cholesky operations, in its order, with `M(q₂)` factored ahead.
             let tu = self.truth.friction.torque(&v2) + self.disturbance.at(t0 + h / 2.0);
             let rhs = tau - tu;
@@ -395,5 +502,95 @@ mod tests {
         prepared_steps_are_exact(&Scenario::default_scenario());
         let panda = format!("{}/../examples/panda.toml", env!("CARGO_MANIFEST_DIR"));
         prepared_steps_are_exact(&Scenario::load(std::path::Path::new(&panda)).unwrap());
+    }
+
+    /// A pseudo-random torque sequence (N·m), the same for every plant of a test.
+    fn torques(n: usize, count: usize) -> Vec<JointVector> {
+        let mut x = 0x0DDB_A11C_0FFE_E123u64;
+        (0..count)
+            .map(|_| {
+                let mut tau = JointVector::zeros();
+                for i in 0..n {
+                    x = x.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    tau[i] = ((x >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 10.0;
+                }
+                tau
+            })
+            .collect()
+    }
+
+    fn max_state_gap(a: &Plant, b: &Plant) -> f64 {
+        let ((qa, va), (qb, vb)) = (a.state(), b.state());
+        (qa - qb).amax().max((va - vb).amax())
+    }
+
+    /// An actuation delay of one period is the previous period's torque: the delayed plant fed
+    /// `τ_k` moves as an undelayed one fed `τ_{k−1}` (zero first), to rounding; and the
+    /// torque in force is the one sent a period before.
+    #[test]
+    fn a_delay_of_one_period_applies_the_previous_torque() {
+        let mut s = Scenario::default_scenario();
+        let p = s.plant().period_s;
+        let taus = torques(2, 400);
+        let plain = Plant::from_scenario(&s, 3).unwrap();
+        s.file.plant.actuation_delay_s = p;
+        let (mut a, mut b) = (Plant::from_scenario(&s, 3).unwrap(), plain);
+        let mut prev = JointVector::zeros();
+        for (k, tau) in taus.iter().enumerate() {
+            a.step(tau);
+            b.step(&prev);
+            assert!(max_state_gap(&a, &b) < 1e-9, "step {k}: {}", max_state_gap(&a, &b));
+            assert_eq!(a.torque_in_force(), &prev, "step {k}");
+            prev = *tau;
+        }
+        assert!(a.state().1.norm() > 1e-2, "the arm moved: {}", a.state().1.norm());
+    }
+
+    /// A switch inside an RK4 substep (one substep, the torque acting half a period late) is
+    /// integrated as a switch at a substep's boundary (two substeps): the same steps of `P/2`,
+    /// so the same states to rounding; and the delay is not nothing (it differs from no delay).
+    #[test]
+    fn a_switch_inside_a_substep_is_split_there() {
+        let mut s = Scenario::default_scenario();
+        s.file.plant.substeps = 1;
+        s.file.plant.actuation_delay_s = 0.5 * s.plant().period_s;
+        let mut split = Plant::from_scenario(&s, 5).unwrap();
+        s.file.plant.substeps = 2;
+        let mut aligned = Plant::from_scenario(&s, 5).unwrap();
+        s.file.plant.actuation_delay_s = 0.0;
+        let mut undelayed = Plant::from_scenario(&s, 5).unwrap();
+        for (k, tau) in torques(2, 400).iter().enumerate() {
+            split.step(tau);
+            aligned.step(tau);
+            undelayed.step(tau);
+            assert!(max_state_gap(&split, &aligned) < 1e-12, "step {k}: {}", max_state_gap(&split, &aligned));
+        }
+        assert!(max_state_gap(&aligned, &undelayed) > 1e-6, "half a period of delay changes the motion");
+    }
+
+    /// The controller's response passed to `step_after` and the arm's actuation delay are the
+    /// same delay (bit for bit), they add up, and with neither the step is `step`'s.
+    #[test]
+    fn a_response_and_an_actuation_delay_add_up() {
+        let mut s = Scenario::default_scenario();
+        let p = s.plant().period_s;
+        let mut by_response = Plant::from_scenario(&s, 2).unwrap();
+        let mut plain = Plant::from_scenario(&s, 2).unwrap();
+        let mut plain_after = Plant::from_scenario(&s, 2).unwrap();
+        s.file.plant.actuation_delay_s = 0.3 * p;
+        let mut both = Plant::from_scenario(&s, 2).unwrap();
+        s.file.plant.actuation_delay_s = 0.7 * p;
+        let mut by_delay = Plant::from_scenario(&s, 2).unwrap();
+        for tau in &torques(2, 300) {
+            by_response.step_after(tau, 0.7 * p);
+            both.step_after(tau, 0.7 * p - 0.3 * p);
+            by_delay.step(tau);
+            plain.step(tau);
+            plain_after.step_after(tau, -1.0);
+        }
+        assert_eq!(by_response.state(), by_delay.state());
+        assert!(max_state_gap(&both, &by_delay) < 1e-12, "{}", max_state_gap(&both, &by_delay));
+        assert_eq!(plain.state(), plain_after.state(), "a negative response counts as none");
+        assert!(max_state_gap(&plain, &by_delay) > 1e-6);
     }
 }

@@ -117,6 +117,9 @@ pub struct CampaignSummary {
     pub e_bound_rad: Option<f64>,
     /// `--equal-torque`.
     pub equal_torque: bool,
+    /// How long after its state each torque acts in the runs (µs): the arm's actuation delay
+    /// plus `--response-us`.
+    pub torque_delay_us: f64,
     /// One row per law.
     pub laws: Vec<CampaignLaw>,
 }

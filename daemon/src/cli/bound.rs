@@ -277,9 +277,10 @@ fn print_header(s: &Scenario, certs: &Certificates) {
         if g.is_scalar() { " (scalar: the paper's law)" } else { " (per joint)" }
     );
     println!(
-        "  loop             period P = {:.0} µs, deadline D = {:.0} µs, the torque's worst age h = {:.0} µs ({} missed deadlines in a row covered)",
+        "  loop             period P = {:.0} µs, deadline D = {:.0} µs, actuation delay δ_a = {:.0} µs, the torque's worst age h = {:.0} µs ({} missed deadlines in a row covered)",
         p.period_s * 1e6,
         s.deadline_s * 1e6,
+        p.actuation_delay_s * 1e6,
         certs.hold_s * 1e6,
         s.controller().design.misses
     );

@@ -28,6 +28,11 @@ pub struct CampaignArgs {
     /// the paper law's, then compare (a fair comparison: the same torque for every law).
     #[arg(long)]
     pub equal_torque: bool,
+    /// The controller's response after each state (µs, 0 to the deadline D): every torque acts
+    /// this much later (on top of `plant.actuation_delay_s`); the envelope stays the
+    /// certificate's, whose hold covers any response up to D.
+    #[arg(long, default_value_t = 0.0)]
+    pub response_us: f64,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -46,6 +51,7 @@ fn campaign_summary(
     res: &[rmc_harness::campaign::LawSummary],
     env: Option<&(&'static str, rmc_control::certificate::Envelope)>,
     equal_torque: bool,
+    torque_delay_us: f64,
 ) -> rmc_summary::CampaignSummary {
     let law = |r: &rmc_harness::campaign::LawSummary| rmc_summary::CampaignLaw {
         law: r.law.clone(),
@@ -67,6 +73,7 @@ fn campaign_summary(
         certificate: env.map(|(n, _)| n.to_string()),
         e_bound_rad: env.and_then(|(_, e)| finite(e.ultimate())),
         equal_torque,
+        torque_delay_us,
         laws: res.iter().map(law).collect(),
     }
 }
@@ -89,16 +96,18 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     if !(settle >= 0.0 && settle < a.duration) {
         return Err(anyhow!("--settle: expected seconds in [0, --duration = {}), got {settle}", a.duration));
     }
+    let sim = rmc_harness::campaign::with_response(&s, a.response_us)?;
     let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default())?;
     let env = rmc_harness::campaign::envelope(&certs);
     let checked_law = laws.iter().any(|l| rmc_harness::campaign::certified(*l));
     eprintln!(
-        "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz{}; {}",
+        "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz, each torque acting {:.0} µs after its state{}; {}",
         rmc_harness::campaign::plant_labels(&s, a.plants).len(),
         a.plants,
         laws.len(),
         a.duration,
         1.0 / s.plant().period_s,
+        sim.plant().actuation_delay_s * 1e6,
         if a.equal_torque { ", baselines at the paper law's peak torque" } else { "" },
         match (&env, checked_law) {
             (Some((name, e)), true) => format!(
@@ -118,9 +127,17 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
         equal_torque: a.equal_torque,
         progress: true,
     };
-    let res = rmc_harness::campaign::run(&s, &laws, &opts)?;
+    let res = rmc_harness::campaign::run(&sim, &laws, &opts)?;
     if a.json {
-        println!("{}", serde_json::to_string(&campaign_summary(&res, env.as_ref(), a.equal_torque))?);
+        println!(
+            "{}",
+            serde_json::to_string(&campaign_summary(
+                &res,
+                env.as_ref(),
+                a.equal_torque,
+                sim.plant().actuation_delay_s * 1e6
+            ))?
+        );
     } else {
         print_table(&res, settle);
     }

@@ -31,6 +31,10 @@ pub struct TuneArgs {
     /// Uniform draws of the campaign that checks the tuned gains afterwards (0: none).
     #[arg(long, default_value_t = 100)]
     pub validate: usize,
+    /// The controller's response after each state (µs, 0 to the deadline D): every torque of the
+    /// search and of the check acts this much later (on top of `plant.actuation_delay_s`).
+    #[arg(long, default_value_t = 0.0)]
+    pub response_us: f64,
 }
 
 fn list(v: &[f64]) -> String {
@@ -62,16 +66,19 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
         settle_s: a.settle,
         sweeps: a.sweeps,
         max_flip_rate: a.max_flip / 100.0,
+        response_us: a.response_us,
         progress: true,
     };
+    let sim = rmc_harness::campaign::with_response(&s, a.response_us)?;
     let name = a.config.as_ref().map(|p| p.display().to_string()).unwrap_or_else(|| "the built-in scenario".into());
     eprintln!(
-        "tune: {name}, law {:?}: per-joint k_a and μ by measurement on {} plants of Ψ ({} uniform draws + corners), {} s each at {} Hz, smooth with a margin (flip rate ≤ {} % after {} s, torque below 99.5 % of the limits throughout); NOT a proof",
+        "tune: {name}, law {:?}: per-joint k_a and μ by measurement on {} plants of Ψ ({} uniform draws + corners), {} s each at {} Hz, each torque acting {:.0} µs after its state, smooth with a margin (flip rate ≤ {} % after {} s, torque below 99.5 % of the limits throughout); NOT a proof",
         s.controller().law,
         rmc_harness::campaign::plant_labels(&s, a.plants).len(),
         a.plants,
         a.duration,
         1.0 / s.plant().period_s,
+        sim.plant().actuation_delay_s * 1e6,
         a.max_flip,
         a.settle
     );
@@ -100,7 +107,7 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
     );
     let mut smooth = t.best.smooth;
     if a.validate > 0 {
-        let mut c = s.clone();
+        let mut c = sim.clone();
         c.k_a = v(&t.best.gains.k_a);
         c.mu = v(&t.best.gains.mu);
         let labels = tune::check_labels(&c, a.plants, a.validate);

@@ -97,6 +97,8 @@ struct Answer {
     tau: Option<JointVector>,
     /// The state went out less than [`super::stats::LATE_STATE_WINDOW_NS`] before its deadline.
     late_state: bool,
+    /// From the state's stamp to the answer's arrival (ns), when answered.
+    response_ns: u64,
 }
 
 impl Sim {
@@ -146,8 +148,9 @@ impl Sim {
                     self.stats.out_of_order += 1;
                 } else {
                     answer.tau = Some(rmc_dynamics::joint_vector(&c.tau[..n]));
+                    answer.response_ns = recv.saturating_sub(c.state_stamp_ns);
                     self.stats.answered += 1;
-                    self.stats.rtt.saturating_record(recv.saturating_sub(c.state_stamp_ns).max(1));
+                    self.stats.rtt.saturating_record(answer.response_ns.max(1));
                 }
             } else if c.seq < k {
                 self.stats.late += 1;
@@ -157,7 +160,12 @@ impl Sim {
         }
     }
 
-    fn step_and_record(&mut self, k: u64, answer: Answer, blocking_record: bool) {
+    /// Steps the period with the answer's torque (or the miss policy's). `realtime`: the torque
+    /// takes effect the measured response after the state (plus the arm's actuation delay), as
+    /// on the robot; in lockstep plant time does not run with the clock, so only the actuation
+    /// delay applies. Lockstep records blocking (nothing lost), real time never blocks.
+    fn step_and_record(&mut self, k: u64, answer: Answer, realtime: bool) {
+        let blocking_record = !realtime;
         let (q, qd) = self.plant.state();
         let t = self.plant.time();
         let tau = match answer.tau {
@@ -168,7 +176,8 @@ impl Sim {
                 self.plant.miss_torque()
             }
         };
-        let applied = self.plant.step(&tau);
+        let response_s = if realtime && answer.tau.is_some() { answer.response_ns as f64 * 1e-9 } else { 0.0 };
+        let applied = self.plant.step_after(&tau, response_s);
         if let Some(r) = &self.recorder {
             let mut row =
                 Row { t, seq: k, q: [0.0; 16], qd: [0.0; 16], tau: [0.0; 16], answered: answer.tau.is_some() };
@@ -265,7 +274,7 @@ impl Sim {
             if answer.tau.is_none() {
                 break; // stopped while waiting, or given up
             }
-            self.step_and_record(k, answer, true);
+            self.step_and_record(k, answer, false);
             if spin {
                 // Owing too much (the controller did not rest enough with us): rest now.
                 let t = now_ns();
@@ -407,7 +416,7 @@ impl Sim {
             } else {
                 self.realtime_exchange(k, t_k)
             };
-            self.step_and_record(k, answer, false);
+            self.step_and_record(k, answer, true);
             k += 1;
             self.progress(&mut last, tty);
         }
