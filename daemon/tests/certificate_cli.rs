@@ -82,3 +82,16 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("/no/such.toml"));
 }
+
+/// The torque's worst age grows by the arm's actuation delay: `h = (m + 1)P + D + δ_a`
+/// (DERIVATION.md (4.1)).
+#[test]
+fn the_hold_includes_the_actuation_delay() {
+    let mut s = rmc_config::Scenario::default_scenario();
+    let (p, d) = (s.plant().period_s, s.deadline_s);
+    assert_eq!(rmcd::setup::hold_s(&s).unwrap(), p + d);
+    s.file.plant.actuation_delay_s = 0.25 * p;
+    assert_eq!(rmcd::setup::hold_s(&s).unwrap(), p + d + 0.25 * p);
+    s.file.controller.design.misses = 1;
+    assert_eq!(rmcd::setup::hold_s(&s).unwrap(), 2.0 * p + d + 0.25 * p);
+}

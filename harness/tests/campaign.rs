@@ -96,6 +96,47 @@ fn campaign_cli_prints_a_table_per_law() {
     let out = Command::new(env!("CARGO_BIN_EXE_rmc")).args(["campaign", "--laws", "magic"]).output().unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown law 'magic'"));
+    // A response past the deadline (800 µs here) is a miss, not a response.
+    for bad in ["900", "-1", "nan"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_rmc"))
+            .args(["campaign", &format!("--response-us={bad}")])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{bad}");
+        let e = String::from_utf8_lossy(&out.stderr);
+        assert!(e.contains("--response-us: expected the controller's response in [0, D = 800] µs"), "{bad}: {e}");
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_rmc"))
+        .args(["campaign", "--plants", "0", "--duration", "0.3", "--response-us", "500", "--json"])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["torque_delay_us"].as_f64(), Some(500.0), "{v}");
+}
+
+/// The controller's response in the in-process runs delays every torque: the same plant and
+/// gains track differently with the deadline's response than with none, and a response that
+/// the scenario's actuation delay already holds gives the same runs.
+#[test]
+fn a_response_delays_the_campaigns_torques() {
+    let s = Scenario::default_scenario();
+    let run = |sc: &Scenario| {
+        let mut p = rmc_harness::campaign::make_plant(sc, "corner lower").unwrap();
+        let g = rmcd::setup::gains(sc);
+        rmc_harness::campaign::run_one(sc, &mut p, sc.controller().law, g, None, 1.0, 0.5).unwrap()
+    };
+    let none = run(&rmc_harness::campaign::with_response(&s, 0.0).unwrap());
+    let late = run(&rmc_harness::campaign::with_response(&s, 800.0).unwrap());
+    assert!(
+        (none.rms_error - late.rms_error).abs() > 1e-9 * none.rms_error,
+        "{} vs {} rad",
+        none.rms_error,
+        late.rms_error
+    );
+    let mut delayed = s.clone();
+    delayed.file.plant.actuation_delay_s = 800e-6;
+    assert_eq!(run(&delayed).rms_error, late.rms_error);
+    assert!(rmc_harness::campaign::with_response(&s, 801.0).is_err());
 }
 
 /// `rmc tune` prints both gain sets with units, the check on other plants and `[controller]`
@@ -153,6 +194,7 @@ fn tune_cli_prints_gains_that_load_and_names_bad_arguments() {
         (vec!["tune", "--sweeps", "0"], "--sweeps: expected at least 1"),
         (vec!["tune", "--duration", "1", "--settle", "2"], "--settle: expected seconds in [0, --duration = 1)"),
         (vec!["tune", "--duration", "0"], "--duration: expected a positive number of seconds"),
+        (vec!["tune", "--response-us", "801"], "--response-us: expected the controller's response in [0, D = 800] µs"),
     ] {
         let out = Command::new(env!("CARGO_BIN_EXE_rmc")).args(&args).output().unwrap();
         assert_eq!(out.status.code(), Some(2), "{args:?}");

@@ -159,14 +159,19 @@ pub fn scenario_paragraph(s: &Scenario, law: &str, duration_s: f64, theta: Optio
     let g = s.model.gravity();
     let mut out = format!(
         "**{}** ({} joints: {names}; gravity [{:.2}, {:.2}, {:.2}] m/s²), {duration_s} s of plant time at {:.0} Hz \
-         (deadline {:.0} µs). ",
+         (deadline {:.0} µs; each torque acts at its measured arrival{}). ",
         s.model.name(),
         s.model.dof(),
         g[0],
         g[1],
         g[2],
         1.0 / p.period_s,
-        s.deadline_s * 1e6
+        s.deadline_s * 1e6,
+        if p.actuation_delay_s > 0.0 {
+            format!(" plus the arm's actuation delay of {:.0} µs", p.actuation_delay_s * 1e6)
+        } else {
+            String::new()
+        }
     );
     let u = &p.uncertainty;
     out += &format!(
