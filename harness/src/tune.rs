@@ -231,6 +231,113 @@ pub fn tune(s: &Scenario, o: &TuneOptions) -> Result<Tuned> {
     Ok(Tuned { start, best, evaluations, k_a_caps: caps, plants: labels.len() })
 }
 
+/// How much extra delay a gain set takes ([`delay_margin`]).
+#[derive(Clone, Debug)]
+pub struct DelayMargin {
+    /// The largest extra actuation delay tried at which the gains still passed (s): no run
+    /// flagged by the campaign (chatter, saturation) and the worst settled `‖e‖` within
+    /// [`MARGIN_ERROR_GROWTH`]× its value without it. 0 when even the smallest step failed.
+    pub passed_s: f64,
+    /// The smallest extra delay that failed, with what the plants did there (none: every delay
+    /// up to [`MARGIN_MAX_PERIODS`] periods passed).
+    pub failed: Option<(f64, MarginRun)>,
+    /// Gain sets run.
+    pub evaluations: usize,
+}
+
+/// What the plants did at one delay of [`delay_margin`].
+#[derive(Clone, Debug)]
+pub struct MarginRun {
+    /// Worst settled `‖e‖` (rad).
+    pub worst_settled: f64,
+    /// Runs flagged as chattering / saturating, of `runs`.
+    pub chattering: usize,
+    /// See `chattering`.
+    pub saturating: usize,
+    /// Plants run.
+    pub runs: usize,
+}
+
+impl MarginRun {
+    /// In words, with units.
+    pub fn describe(&self) -> String {
+        format!(
+            "worst settled ‖e‖ {:.3e} rad, chatter {}/{}, saturate {}/{}",
+            self.worst_settled, self.chattering, self.runs, self.saturating, self.runs
+        )
+    }
+}
+
+/// The growth of the worst settled `‖e‖` that [`delay_margin`] still calls passing.
+pub const MARGIN_ERROR_GROWTH: f64 = 2.0;
+
+/// The longest extra delay [`delay_margin`] tries, in periods (`plant.actuation_delay_s`'s
+/// own limit).
+pub const MARGIN_MAX_PERIODS: f64 = 16.0;
+
+/// The delay margin of `gains` on the plants of `labels`: the extra actuation delay, on top of
+/// the scenario's (and `o.response_us`), that the loop takes before a run is flagged by the
+/// campaign's own criteria (chatter, saturation: [`LawSummary::chattering_runs`],
+/// [`LawSummary::saturating_runs`]) or its worst settled `‖e‖` grows past
+/// [`MARGIN_ERROR_GROWTH`]× `base_settled` (rad, its value without the extra delay). Delays
+/// `P/4 · 2^j` up to [`MARGIN_MAX_PERIODS`]` P` until one fails, then three bisections between
+/// the last pass and the first failure: the loop on these plants passed at `passed_s` and
+/// failed at `failed` (a measurement on them, not a bound).
+pub fn delay_margin(
+    s: &Scenario,
+    labels: &[String],
+    gains: Gains,
+    base_settled: f64,
+    o: &TuneOptions,
+) -> Result<DelayMargin> {
+    let law = s.controller().law;
+    let sim = campaign::with_response(s, o.response_us)?;
+    let p = s.plant().period_s;
+    let mut evaluations = 0usize;
+    let mut at = |d: f64| -> Result<(bool, MarginRun)> {
+        let mut c = sim.clone();
+        c.file.plant.actuation_delay_s += d;
+        let runs = campaign::run_plants(&c, labels, law, gains, None, (o.duration_s, o.settle_s), &|| {})?;
+        let r = LawSummary { law: String::new(), checked: false, gain_scale: 1.0, runs };
+        evaluations += 1;
+        let m = MarginRun {
+            worst_settled: r.worst_settled(),
+            chattering: r.chattering_runs(),
+            saturating: r.saturating_runs(),
+            runs: r.runs.len(),
+        };
+        let pass = m.worst_settled.is_finite()
+            && m.chattering == 0
+            && m.saturating == 0
+            && m.worst_settled <= MARGIN_ERROR_GROWTH * base_settled;
+        Ok((pass, m))
+    };
+    let (mut lo, mut hi) = (0.0f64, None::<(f64, MarginRun)>);
+    let mut d = 0.25 * p;
+    while d <= MARGIN_MAX_PERIODS * p * (1.0 + 1e-12) {
+        let (pass, r) = at(d)?;
+        if !pass {
+            hi = Some((d, r));
+            break;
+        }
+        lo = d;
+        d *= 2.0;
+    }
+    if let Some((mut h, mut hr)) = hi {
+        for _ in 0..3 {
+            let mid = 0.5 * (lo + h);
+            let (pass, r) = at(mid)?;
+            if pass {
+                lo = mid;
+            } else {
+                (h, hr) = (mid, r);
+            }
+        }
+        hi = Some((h, hr));
+    }
+    Ok(DelayMargin { passed_s: lo, failed: hi, evaluations })
+}
+
 /// A candidate in words, with units.
 pub fn describe(c: &Candidate) -> String {
     format!(
@@ -295,5 +402,49 @@ mod tests {
         let corners = labels.iter().filter(|l| l.starts_with("corner ")).count();
         assert_eq!(check.len(), corners + 3);
         assert_eq!(&check[corners..], ["seed 5", "seed 6", "seed 7"]);
+    }
+
+    /// The delay margin brackets what the plants do: the delay it passed passes when run again,
+    /// the one it failed fails, and a stiffer loop (the tuned gains of the built-in scenario,
+    /// k_a = [400, 34] N·m·s/rad, μ = 50 1/s) takes less delay than the scenario's soft one.
+    #[test]
+    fn the_delay_margin_brackets_the_first_failure_and_shrinks_with_stiffness() {
+        let s = Scenario::default_scenario();
+        let labels = campaign::plant_labels(&s, 0)[..2].to_vec();
+        let o = TuneOptions { duration_s: 1.5, settle_s: 0.5, ..TuneOptions::default() };
+        let law = s.controller().law;
+        let soft = rmcd::setup::gains(&s);
+        let mut stiff = soft;
+        stiff.k_a[0] = 400.0;
+        stiff.k_a[1] = 34.0;
+        stiff.mu[0] = 50.0;
+        stiff.mu[1] = 50.0;
+        let mut margins = Vec::new();
+        for g in [soft, stiff] {
+            let base = evaluate(&s, &labels, law, g, &o).unwrap();
+            assert!(base.smooth, "{}", describe(&base));
+            let m = delay_margin(&s, &labels, g, base.worst_settled, &o).unwrap();
+            let again = |d: f64| {
+                let mut c = s.clone();
+                c.file.plant.actuation_delay_s = d;
+                let runs = campaign::run_plants(&c, &labels, law, g, None, (o.duration_s, o.settle_s), &|| {}).unwrap();
+                let r = LawSummary { law: String::new(), checked: false, gain_scale: 1.0, runs };
+                r.chattering_runs() == 0
+                    && r.saturating_runs() == 0
+                    && r.worst_settled() <= MARGIN_ERROR_GROWTH * base.worst_settled
+            };
+            assert!(m.passed_s >= 0.25 * s.plant().period_s && again(m.passed_s), "{m:?}");
+            if let Some((d, c)) = &m.failed {
+                assert!(*d > m.passed_s && *d <= MARGIN_MAX_PERIODS * s.plant().period_s, "{m:?}");
+                assert!(
+                    c.chattering + c.saturating > 0 || c.worst_settled > MARGIN_ERROR_GROWTH * base.worst_settled,
+                    "{}",
+                    c.describe()
+                );
+                assert!(!again(*d));
+            }
+            margins.push(m.passed_s);
+        }
+        assert!(margins[1] < margins[0], "stiff {} s against soft {} s", margins[1], margins[0]);
     }
 }

@@ -35,6 +35,10 @@ pub struct TuneArgs {
     /// search and of the check acts this much later (on top of `plant.actuation_delay_s`).
     #[arg(long, default_value_t = 0.0)]
     pub response_us: f64,
+    /// Skip the delay margin: how much extra actuation delay the tuned gains take on the
+    /// search's plants before a run chatters or saturates or their error doubles.
+    #[arg(long)]
+    pub no_delay_margin: bool,
 }
 
 fn list(v: &[f64]) -> String {
@@ -142,6 +146,28 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
             r.runs.len()
         );
         smooth &= r.chattering_runs() == 0 && r.saturating_runs() == 0;
+    }
+    if !a.no_delay_margin && t.best.smooth {
+        let labels = rmc_harness::campaign::plant_labels(&s, a.plants);
+        eprintln!(
+            "tune: the delay margin of the tuned gains: extra actuation delays from {:.0} µs up to {} periods on the search's {} plants",
+            250.0 * s.plant().period_s * 1e3,
+            tune::MARGIN_MAX_PERIODS,
+            labels.len()
+        );
+        let m = tune::delay_margin(&s, &labels, t.best.gains, t.best.worst_settled, &o)?;
+        let why = match &m.failed {
+            None => {
+                format!("every extra delay up to {:.2} ms passed", tune::MARGIN_MAX_PERIODS * s.plant().period_s * 1e3)
+            }
+            Some((d, c)) => format!("at {:.3} ms: {}", d * 1e3, c.describe()),
+        };
+        println!(
+            "delay margin: {:.3} ms of extra actuation delay keeps the tuned gains unflagged (no chatter, no saturation) and within {}× their settled ‖e‖ ({why}); {} gain sets on the search's plants: a measurement, not a bound",
+            m.passed_s * 1e3,
+            tune::MARGIN_ERROR_GROWTH,
+            m.evaluations
+        );
     }
     println!("\n[controller]   # tuned by `rmc tune` (measured, not certified)");
     println!("k_a = {}", list(&v(&t.best.gains.k_a)));
