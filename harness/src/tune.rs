@@ -275,7 +275,7 @@ pub const MARGIN_ERROR_GROWTH: f64 = 2.0;
 /// own limit).
 pub const MARGIN_MAX_PERIODS: f64 = 16.0;
 
-/// The delay margin of `gains` on the plants of `labels`: the extra actuation delay, on top of
+/// The delay margin of `law` with `gains` on the plants of `labels`: the extra actuation delay, on top of
 /// the scenario's (and `o.response_us`), that the loop takes before a run is flagged by the
 /// campaign's own criteria (chatter, saturation: [`LawSummary::chattering_runs`],
 /// [`LawSummary::saturating_runs`]) or its worst settled `‖e‖` grows past
@@ -286,11 +286,10 @@ pub const MARGIN_MAX_PERIODS: f64 = 16.0;
 pub fn delay_margin(
     s: &Scenario,
     labels: &[String],
-    gains: Gains,
+    (law, gains): (LawName, Gains),
     base_settled: f64,
     o: &TuneOptions,
 ) -> Result<DelayMargin> {
-    let law = s.controller().law;
     let sim = campaign::with_response(s, o.response_us)?;
     let p = s.plant().period_s;
     let mut evaluations = 0usize;
@@ -423,7 +422,7 @@ mod tests {
         for g in [soft, stiff] {
             let base = evaluate(&s, &labels, law, g, &o).unwrap();
             assert!(base.smooth, "{}", describe(&base));
-            let m = delay_margin(&s, &labels, g, base.worst_settled, &o).unwrap();
+            let m = delay_margin(&s, &labels, (law, g), base.worst_settled, &o).unwrap();
             let again = |d: f64| {
                 let mut c = s.clone();
                 c.file.plant.actuation_delay_s = d;

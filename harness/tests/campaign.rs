@@ -112,6 +112,16 @@ fn campaign_cli_prints_a_table_per_law() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["torque_delay_us"].as_f64(), Some(500.0), "{v}");
+    assert!(v["laws"][0]["delay_margin_ms"].is_null(), "not measured unless asked: {v}");
+    let out = Command::new(env!("CARGO_BIN_EXE_rmc"))
+        .args(["campaign", "--plants", "0", "--duration", "0.6", "--delay-margin", "--json"])
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let m = v["laws"][0]["delay_margin_ms"].as_f64().expect("a delay margin");
+    // The built-in loop takes at least the first step (P/4) and at most the 16 periods tried.
+    assert!((0.25..=16.0).contains(&m), "{m} ms");
 }
 
 /// The controller's response in the in-process runs delays every torque: the same plant and

@@ -106,6 +106,9 @@ pub struct CampaignLaw {
     pub worst_flip_rate: Option<f64>,
     /// Largest fraction of cycles at the torque limit.
     pub worst_saturated_fraction: Option<f64>,
+    /// `--delay-margin`: the extra actuation delay (ms) the law's gains took on these plants
+    /// before a run chattered or saturated or the worst settled ‖e‖ doubled (none: not measured).
+    pub delay_margin_ms: Option<f64>,
 }
 
 /// `rmc campaign --json`: the certificate checked, and one row per law.

@@ -33,6 +33,11 @@ pub struct CampaignArgs {
     /// certificate's, whose hold covers any response up to D.
     #[arg(long, default_value_t = 0.0)]
     pub response_us: f64,
+    /// Also measure each law's delay margin on the same plants: the extra actuation delay its
+    /// gains take before a run chatters or saturates or its worst settled ‖e‖ doubles (about 8
+    /// more campaigns per law).
+    #[arg(long)]
+    pub delay_margin: bool,
     /// Print one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -68,6 +73,7 @@ fn campaign_summary(
         saturating_runs: r.saturating_runs(),
         worst_flip_rate: finite(r.worst_flip_rate()),
         worst_saturated_fraction: finite(r.worst_saturated()),
+        delay_margin_ms: None,
     };
     rmc_summary::CampaignSummary {
         certificate: env.map(|(n, _)| n.to_string()),
@@ -128,21 +134,72 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
         progress: true,
     };
     let res = rmc_harness::campaign::run(&sim, &laws, &opts)?;
+    let margins = if a.delay_margin { Some(delay_margins(&s, a, &laws, &res, settle)?) } else { None };
     if a.json {
-        println!(
-            "{}",
-            serde_json::to_string(&campaign_summary(
-                &res,
-                env.as_ref(),
-                a.equal_torque,
-                sim.plant().actuation_delay_s * 1e6
-            ))?
-        );
+        let mut v = campaign_summary(&res, env.as_ref(), a.equal_torque, sim.plant().actuation_delay_s * 1e6);
+        if let Some(m) = &margins {
+            for (row, m) in v.laws.iter_mut().zip(m) {
+                row.delay_margin_ms = Some(m.passed_s * 1e3);
+            }
+        }
+        println!("{}", serde_json::to_string(&v)?);
     } else {
         print_table(&res, settle);
+        if let Some(m) = &margins {
+            print_margins(&res, m);
+        }
     }
     // The exit code judges the certified law against its envelope only.
     Ok(res.iter().filter(|r| r.checked).all(|r| r.violations() == 0))
+}
+
+/// Each law's delay margin ([`rmc_harness::tune::delay_margin`]) on the campaign's plants, with
+/// the gains it ran (scaled under `--equal-torque`) and its worst settled ‖e‖ as the base.
+fn delay_margins(
+    s: &Scenario,
+    a: &CampaignArgs,
+    laws: &[LawName],
+    res: &[rmc_harness::campaign::LawSummary],
+    settle: f64,
+) -> Result<Vec<rmc_harness::tune::DelayMargin>> {
+    let labels = rmc_harness::campaign::plant_labels(s, a.plants);
+    let o = rmc_harness::tune::TuneOptions {
+        duration_s: a.duration,
+        settle_s: settle,
+        response_us: a.response_us,
+        ..Default::default()
+    };
+    laws.iter()
+        .zip(res)
+        .map(|(&law, r)| {
+            eprintln!(
+                "campaign: {}: delay margin, extra actuation delays from {:.0} µs up to {} periods on {} plants",
+                r.law,
+                250.0 * s.plant().period_s * 1e3,
+                rmc_harness::tune::MARGIN_MAX_PERIODS,
+                labels.len()
+            );
+            let g = rmc_harness::campaign::scaled(law, rmcd::setup::gains(s), r.gain_scale);
+            rmc_harness::tune::delay_margin(s, &labels, (law, g), r.worst_settled(), &o)
+        })
+        .collect()
+}
+
+/// The delay margins under the table, one line per law.
+fn print_margins(res: &[rmc_harness::campaign::LawSummary], m: &[rmc_harness::tune::DelayMargin]) {
+    for (r, m) in res.iter().zip(m) {
+        let why = match &m.failed {
+            None => "every extra delay tried passed".to_string(),
+            Some((d, c)) => format!("fails at {:.3} ms: {}", d * 1e3, c.describe()),
+        };
+        println!(
+            "delay margin {:<16} {:.3} ms of extra actuation delay: no chatter, no saturation, settled ‖e‖ within {}× ({why}; {} campaigns, measured, not a bound)",
+            r.law,
+            m.passed_s * 1e3,
+            rmc_harness::tune::MARGIN_ERROR_GROWTH,
+            m.evaluations
+        );
+    }
 }
 
 /// The campaign as a table for a person: one row per law, and what the columns mean.

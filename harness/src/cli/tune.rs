@@ -155,7 +155,7 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
             tune::MARGIN_MAX_PERIODS,
             labels.len()
         );
-        let m = tune::delay_margin(&s, &labels, t.best.gains, t.best.worst_settled, &o)?;
+        let m = tune::delay_margin(&s, &labels, (s.controller().law, t.best.gains), t.best.worst_settled, &o)?;
         let why = match &m.failed {
             None => {
                 format!("every extra delay up to {:.2} ms passed", tune::MARGIN_MAX_PERIODS * s.plant().period_s * 1e3)
