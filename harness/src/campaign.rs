@@ -95,10 +95,77 @@ impl LawSummary {
     }
 }
 
-/// The envelope the campaign checks the certified law against: the best feasible certificate's
-/// (its start is the scenario's, which every plant of the campaign shares), or none.
-pub fn envelope(certs: &setup::Certificates) -> Option<(&'static str, Envelope)> {
-    certs.best().map(|b| (b.name, b.envelope))
+/// A certificate's envelope as a run is checked against it: `‖e(t)‖ ≤ envelope.bound(t − lead_s)`
+/// (the envelope's clock starts `lead_s` after the law's first state; before, its start value).
+#[derive(Clone, Copy, Debug)]
+pub struct RunEnvelope {
+    /// The envelope, re-based on the start where `lead_s > 0`.
+    pub envelope: Envelope,
+    /// The lead `L` (s).
+    pub lead_s: f64,
+}
+
+impl RunEnvelope {
+    /// The bound on `‖e(t)‖` (rad) at `t` (s) after the first state.
+    pub fn bound(&self, t: f64) -> f64 {
+        self.envelope.bound((t - self.lead_s).max(0.0))
+    }
+    /// The ultimate bound (rad).
+    pub fn ultimate(&self) -> f64 {
+        self.envelope.ultimate()
+    }
+}
+
+/// What the certified law's runs are checked against ([`envelope`]).
+// Made once per campaign and copied into the runs by reference: its size does not matter.
+#[allow(clippy::large_enum_variant)]
+#[derive(Clone, Copy, Debug)]
+pub enum CertifiedEnvelope {
+    /// No certificate holds for the scenario's gains.
+    None,
+    /// The best certificate (named) does not cover the start with the torque delayed.
+    Uncovered(&'static str),
+    /// The best certificate's envelope (named).
+    Check(&'static str, RunEnvelope),
+}
+
+impl CertifiedEnvelope {
+    /// The envelope to check, if any.
+    pub fn run_envelope(&self) -> Option<&RunEnvelope> {
+        match self {
+            CertifiedEnvelope::Check(_, e) => Some(e),
+            _ => None,
+        }
+    }
+}
+
+/// The envelope the certified law's runs are checked against: the best feasible certificate's.
+/// Its start is the scenario's, which every plant of the campaign shares. `delayed`: the first
+/// torque acts after the first state (an actuation delay, a response: rmc-sim in real time
+/// always). Then the sampled-data certificate's start is its case 3 (DERIVATION.md §6 "The
+/// start"; [`rmcd::serve::envelope_check_delayed_start`]): the scenario's start errors
+/// widened over the lead `L = h` at the certificate's `ā_lim`, the clock started at `L`,
+/// which may leave the start uncovered. Without a delay the torque acts from the first state
+/// (case 1) and the envelope is the certificate's as computed.
+pub fn envelope(s: &Scenario, certs: &setup::Certificates, delayed: bool) -> CertifiedEnvelope {
+    let Some(b) = certs.best() else { return CertifiedEnvelope::None };
+    if !delayed || !matches!(b.envelope, Envelope::Tube(_)) {
+        return CertifiedEnvelope::Check(b.name, RunEnvelope { envelope: b.envelope, lead_s: 0.0 });
+    }
+    let Some(mut c) = rmcd::serve::envelope_check_delayed_start(s, certs) else { return CertifiedEnvelope::None };
+    let se = setup::start_errors(s, &certs.traj);
+    c.start(&rmc_dynamics::joint_vector(&se.e), &rmc_dynamics::joint_vector(&se.ed));
+    if c.covered() {
+        CertifiedEnvelope::Check(b.name, RunEnvelope { envelope: c.envelope, lead_s: c.lead_s })
+    } else {
+        CertifiedEnvelope::Uncovered(b.name)
+    }
+}
+
+/// Whether the runs of `s` apply a torque later than the state it answers (an actuation delay,
+/// or a response added by [`with_response`]).
+pub fn delayed(s: &Scenario) -> bool {
+    s.plant().actuation_delay_s > 0.0
 }
 
 /// The law a certificate covers: the paper's law with the scenario's gains.
@@ -132,7 +199,7 @@ pub fn run_one(
     plant: &mut Plant,
     law: LawName,
     gains: Gains,
-    envelope: Option<&Envelope>,
+    envelope: Option<&RunEnvelope>,
     duration_s: f64,
     settle_s: f64,
 ) -> Result<RunResult> {
@@ -244,7 +311,8 @@ pub fn plant_labels(s: &Scenario, n: usize) -> Vec<String> {
 /// the deadline `D`). `response_us` must lie in `[0, D]`: a later answer is a miss.
 pub fn with_response(s: &Scenario, response_us: f64) -> Result<Scenario> {
     let d_us = s.deadline_s * 1e6;
-    if !(response_us >= 0.0 && response_us <= d_us) {
+    // In µs as the user writes them: 800 is within D = 0.0008 s (800 · 1e-6 is not exactly it).
+    if !(response_us >= 0.0 && response_us <= d_us * (1.0 + 1e-12)) {
         return Err(anyhow::anyhow!(
             "--response-us: expected the controller's response in [0, D = {d_us:.0}] µs (an answer after the deadline is a miss), got {response_us}"
         ));
@@ -276,7 +344,7 @@ pub fn run_plants(
     labels: &[String],
     law: LawName,
     gains: Gains,
-    envelope: Option<&Envelope>,
+    envelope: Option<&RunEnvelope>,
     (duration_s, settle_s): (f64, f64),
     done: &(dyn Fn() + Sync),
 ) -> Result<Vec<RunResult>> {
@@ -318,7 +386,7 @@ pub struct CampaignOptions<'a> {
     /// "After settling" from here (s).
     pub settle_s: f64,
     /// The certified law's envelope (none: no check).
-    pub envelope: Option<&'a Envelope>,
+    pub envelope: Option<&'a RunEnvelope>,
     /// Scale each baseline's feedback to the certified law's peak torque ([`equal_torque_scale`]).
     pub equal_torque: bool,
     /// A progress line on stderr.

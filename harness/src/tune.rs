@@ -6,8 +6,9 @@
 //! torque-increment flip rate above [`TuneOptions::max_flip_rate`] (the chatter flag is
 //! [`CHATTER_RATE`]), and the torque below 99.5 % of every joint's limit throughout, the start's
 //! transient included ([`PEAK_TO_LIMIT`]). Each `k_a,i` is capped where the held torque would
-//! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = (m + 1)P + D`
-//! the torque's worst age (`rmcd::setup::hold_s`, `m` the covered misses in a row) and `n_i`
+//! make the joint's own loop fragile, `k_a,i h n_i ≤` [`KAPPA_MAX`], with `h = (m + 1)P + D + δ_a`
+//! the torque's worst age (`rmcd::setup::hold_s`, `m` the covered misses in a row, `δ_a` the
+//! arm's actuation delay) and `n_i`
 //! the largest `(M0(q_d)⁻¹)_ii` of the nominal model along the trajectory (the runs apply each
 //! torque at the sample plus the arm's actuation delay, and `response_us` later when given:
 //! a fixed response, not the daemon's worst case in every cycle). **Not a
@@ -236,7 +237,8 @@ pub fn tune(s: &Scenario, o: &TuneOptions) -> Result<Tuned> {
 pub struct DelayMargin {
     /// The largest extra actuation delay tried at which the gains still passed (s): no run
     /// flagged by the campaign (chatter, saturation) and the worst settled `‖e‖` within
-    /// [`MARGIN_ERROR_GROWTH`]× its value without it. 0 when even the smallest step failed.
+    /// [`MARGIN_ERROR_GROWTH`]× its value without it. When the first step `P/4` fails the
+    /// bisections try `P/8 … P/32`; 0 when those fail too.
     pub passed_s: f64,
     /// The smallest extra delay that failed, with what the plants did there (none: every delay
     /// up to [`MARGIN_MAX_PERIODS`] periods passed).
@@ -311,9 +313,22 @@ pub fn delay_margin(
             && m.worst_settled <= MARGIN_ERROR_GROWTH * base_settled;
         Ok((pass, m))
     };
-    let (mut lo, mut hi) = (0.0f64, None::<(f64, MarginRun)>);
-    let mut d = 0.25 * p;
-    while d <= MARGIN_MAX_PERIODS * p * (1.0 + 1e-12) {
+    let (lo, hi) = bracket(0.25 * p, MARGIN_MAX_PERIODS * p, &mut at)?;
+    Ok(DelayMargin { passed_s: lo, failed: hi, evaluations })
+}
+
+/// The bracket of [`delay_margin`] for a predicate `at(d) → (pass, what)`: `d = first · 2^j`
+/// up to `max` until one fails, then three bisections between the last pass (0 before any) and
+/// the first failure. Returns the largest delay that passed (0: none) and the smallest that
+/// failed (none: every delay tried passed).
+pub fn bracket<T>(
+    first: f64,
+    max: f64,
+    at: &mut dyn FnMut(f64) -> Result<(bool, T)>,
+) -> Result<(f64, Option<(f64, T)>)> {
+    let (mut lo, mut hi) = (0.0f64, None::<(f64, T)>);
+    let mut d = first;
+    while d <= max * (1.0 + 1e-12) {
         let (pass, r) = at(d)?;
         if !pass {
             hi = Some((d, r));
@@ -334,7 +349,7 @@ pub fn delay_margin(
         }
         hi = Some((h, hr));
     }
-    Ok(DelayMargin { passed_s: lo, failed: hi, evaluations })
+    Ok((lo, hi))
 }
 
 /// A candidate in words, with units.
@@ -432,9 +447,12 @@ mod tests {
                     && r.saturating_runs() == 0
                     && r.worst_settled() <= MARGIN_ERROR_GROWTH * base.worst_settled
             };
+            // The margin is what the plants do: a run at it passes, one at the failure fails
+            // (the same runs, from a scenario that carries the delay itself).
             assert!(m.passed_s >= 0.25 * s.plant().period_s && again(m.passed_s), "{m:?}");
             if let Some((d, c)) = &m.failed {
                 assert!(*d > m.passed_s && *d <= MARGIN_MAX_PERIODS * s.plant().period_s, "{m:?}");
+                assert!(*d - m.passed_s <= 0.125 * *d, "the bracket is an eighth of a step: {m:?}");
                 assert!(
                     c.chattering + c.saturating > 0 || c.worst_settled > MARGIN_ERROR_GROWTH * base.worst_settled,
                     "{}",
@@ -445,5 +463,25 @@ mod tests {
             margins.push(m.passed_s);
         }
         assert!(margins[1] < margins[0], "stiff {} s against soft {} s", margins[1], margins[0]);
+    }
+
+    /// The bracket on a known threshold: it passes below 1.3 and fails at and above it, so the
+    /// doublings from 0.25 pass 0.25, 0.5, 1.0 and fail 2.0, and three bisections leave
+    /// `[1.25, 1.375]` (1/8 of the failing step) after 7 evaluations; every delay passing gives
+    /// the last grid point and no failure; the first step failing leaves `[0, first/8]`.
+    #[test]
+    fn the_bracket_narrows_to_an_eighth_of_the_failing_step() {
+        let mut calls = Vec::new();
+        let mut at = |d: f64| -> Result<(bool, f64)> {
+            calls.push(d);
+            Ok((d < 1.3, d))
+        };
+        let (lo, hi) = bracket(0.25, 16.0, &mut at).unwrap();
+        assert_eq!((lo, hi), (1.25, Some((1.375, 1.375))));
+        assert_eq!(calls, [0.25, 0.5, 1.0, 2.0, 1.5, 1.25, 1.375]);
+        let (lo, hi) = bracket(0.25, 16.0, &mut |_| Ok((true, ()))).unwrap();
+        assert_eq!((lo, hi.is_none()), (16.0, true));
+        let (lo, hi) = bracket(0.25, 16.0, &mut |_| Ok((false, ()))).unwrap();
+        assert_eq!((lo, hi.map(|x| x.0)), (0.0, Some(0.03125)));
     }
 }

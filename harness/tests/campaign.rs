@@ -12,7 +12,10 @@ fn example(name: &str) -> std::path::PathBuf {
 fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
     let s = Scenario::load(&example("slotine-li.toml")).unwrap();
     let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default()).unwrap();
-    let (name, env) = rmc_harness::campaign::envelope(&certs).expect("the example is certified");
+    let (name, env) = match rmc_harness::campaign::envelope(&s, &certs, false) {
+        rmc_harness::campaign::CertifiedEnvelope::Check(n, e) => (n, e),
+        other => panic!("the example is certified: {other:?}"),
+    };
     assert_eq!(name, "paper");
     // Small N in the test; `rmc campaign --plants 200` for the full campaign.
     let o = rmc_harness::campaign::CampaignOptions {
@@ -37,7 +40,7 @@ fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
     assert_eq!((res[1].violations(), res[1].worst_ratio()), (0, 0.0), "a baseline is not checked");
     // An envelope far too tight is violated: the check can fail.
     let mut tight = env;
-    if let rmc_control::certificate::Envelope::Paper { v_f, v0, .. } = &mut tight {
+    if let rmc_control::certificate::Envelope::Paper { v_f, v0, .. } = &mut tight.envelope {
         *v_f *= 1e-8;
         *v0 *= 1e-8;
     }
@@ -49,7 +52,9 @@ fn monte_carlo_campaign_never_leaves_the_certified_envelope() {
 fn the_default_scenario_runs_smooth_and_inside_its_envelope() {
     let s = Scenario::default_scenario();
     let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default()).unwrap();
-    let (_, env) = rmc_harness::campaign::envelope(&certs).expect("the default scenario is certified");
+    let env =
+        *rmc_harness::campaign::envelope(&s, &certs, false).run_envelope().expect("the default scenario is certified");
+    assert_eq!(env.lead_s, 0.0, "no delay: the torque acts from the first state");
     let o = rmc_harness::campaign::CampaignOptions {
         plants: 1,
         duration_s: 3.0,
@@ -61,6 +66,54 @@ fn the_default_scenario_runs_smooth_and_inside_its_envelope() {
     let r = &rmc_harness::campaign::run(&s, &[LawName::Paper], &o).unwrap()[0];
     assert_eq!(r.violations(), 0);
     assert_eq!((r.chattering_runs(), r.saturating_runs()), (0, 0), "worst flip rate {}", r.worst_flip_rate());
+    // Every torque 800 µs late (the deadline): the start is the certificate's delayed case
+    // (DERIVATION.md §6, case 3). This scenario's level set is its start's (it starts at rest,
+    // off the trajectory's velocity), so any widening of the start leaves it: not covered, and
+    // the campaign then checks no envelope rather than a wrong one.
+    let late = rmc_harness::campaign::with_response(&s, 800.0).unwrap();
+    assert!(rmc_harness::campaign::delayed(&late) && !rmc_harness::campaign::delayed(&s));
+    assert!(
+        matches!(
+            rmc_harness::campaign::envelope(&late, &certs, true),
+            rmc_harness::campaign::CertifiedEnvelope::Uncovered(_)
+        ),
+        "the default start is the level set's own"
+    );
+}
+
+/// Started on the trajectory (the level set is the ultimate one's), the certificate covers a
+/// start whose torque acts late: its clock starts `L = h − P` after the first state, its start
+/// value widened; the runs with every torque at the deadline stay inside it.
+#[test]
+fn a_start_on_the_trajectory_is_covered_with_the_torque_delayed() {
+    let mut s = Scenario::default_scenario();
+    let traj = rmcd::setup::trajectory(&s).unwrap();
+    let d = traj.sample(0.0);
+    s.initial_q = (0..2).map(|i| d.q[i]).collect();
+    s.initial_qd = (0..2).map(|i| d.qd[i]).collect();
+    let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default()).unwrap();
+    let now = *rmc_harness::campaign::envelope(&s, &certs, false).run_envelope().expect("certified");
+    let late = rmc_harness::campaign::with_response(&s, 800.0).unwrap();
+    let delayed = rmc_harness::campaign::envelope(&late, &certs, true);
+    let env = *delayed.run_envelope().unwrap_or_else(|| panic!("covered: {delayed:?}"));
+    assert_eq!(env.lead_s, certs.hold_s - s.plant().period_s);
+    assert!(
+        env.bound(0.0) >= now.bound(0.0) && env.ultimate() == now.ultimate(),
+        "{} {}",
+        env.bound(0.0),
+        now.bound(0.0)
+    );
+    let o = rmc_harness::campaign::CampaignOptions {
+        plants: 1,
+        duration_s: 2.0,
+        settle_s: 1.0,
+        envelope: Some(&env),
+        equal_torque: false,
+        progress: false,
+    };
+    let r = &rmc_harness::campaign::run(&late, &[LawName::Paper], &o).unwrap()[0];
+    assert_eq!(r.violations(), 0, "worst ratio {}", r.worst_ratio());
+    assert!(r.worst_ratio() > 0.0 && r.worst_ratio() < 1.0);
 }
 
 #[test]

@@ -101,6 +101,13 @@ struct Args {
     /// Fault injection: freeze (publish nothing) for MS ms from state SEQ.
     #[arg(long, value_name = "SEQ:MS")]
     freeze: Vec<String>,
+    /// Real time: each torque takes effect when it arrived (the period's physics runs the
+    /// previous torque until then; a miss takes effect at the deadline), as on the robot.
+    /// Default: from the period's start, which is what the sampled-data certificate's envelope
+    /// for a start at the first state assumes (with it the envelope's start is the delayed one,
+    /// DERIVATION.md §6, and may not be covered).
+    #[arg(long)]
+    torque_at_arrival: bool,
     /// No progress lines on stderr.
     #[arg(long)]
     quiet: bool,
@@ -126,6 +133,9 @@ fn main() -> ExitCode {
 fn run(args: Args) -> Result<ExitCode> {
     if !(args.give_up_s > 0.0 && args.give_up_s.is_finite()) {
         return Err(anyhow!("--give-up-s: expected a positive number of seconds, got {}", args.give_up_s));
+    }
+    if args.torque_at_arrival && args.mode == Mode::Lockstep {
+        return Err(anyhow!("--torque-at-arrival: real time only (in lockstep plant time does not follow the clock)"));
     }
     if args.print_default_config {
         print!("{}", rmc_config::DEFAULT_SCENARIO);
@@ -192,6 +202,7 @@ fn run(args: Args) -> Result<ExitCode> {
         resend_ns: args.resend_ms * 1_000_000,
         give_up_ns: (args.give_up_s * 1e9) as u64,
         quiet: args.quiet,
+        torque_at_arrival: args.torque_at_arrival,
     };
     if !args.quiet {
         eprintln!(

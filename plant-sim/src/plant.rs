@@ -46,9 +46,10 @@ struct PreparedStages {
     l2_ok: bool,
 }
 
-/// The most torques in flight at once: an actuation delay of up to 16 periods
-/// (`plant.actuation_delay_s`, validated) plus the controller's response.
-const IN_FLIGHT: usize = 20;
+/// The most torques in flight at once: a delay of up to 39 periods. The validated
+/// `plant.actuation_delay_s` (≤ 16 P), a response (clamped to ≤ P) and the delay margin's extra
+/// delay (≤ 16 P, `rmc_harness::tune::delay_margin`) stay within 33 P.
+const IN_FLIGHT: usize = 40;
 
 /// Torques sent but not yet acting ([`Plant::step_after`]): `(t_on, τ)` in the order they take
 /// effect, a fixed ring (no allocation per period).
@@ -74,11 +75,13 @@ impl InFlight {
     }
     /// Queues `tau` to act from `t_on`. A torque sent later that takes effect no later than
     /// one still in flight supersedes it (the drive applies the newest command); when the ring is
-    /// full the oldest is applied early (cannot happen within the validated delays).
+    /// full the oldest is returned to be applied early (cannot happen within the delays of
+    /// [`IN_FLIGHT`]; a debug build asserts it).
     fn push(&mut self, t_on: f64, tau: JointVector) -> Option<(f64, JointVector)> {
         while self.len > 0 && self.buf[(self.head + self.len - 1) % IN_FLIGHT].0 >= t_on {
             self.len -= 1;
         }
+        debug_assert!(self.len < IN_FLIGHT, "more than {IN_FLIGHT} torques in flight");
         let early = if self.len == IN_FLIGHT { self.pop() } else { None };
         self.buf[(self.head + self.len) % IN_FLIGHT] = (t_on, tau);
         self.len += 1;
@@ -198,7 +201,8 @@ impl Plant {
     pub fn state(&self) -> (JointVector, JointVector) {
         (self.q, self.qd)
     }
-    /// The torque applied during the last period (after the actuator limits).
+    /// The torque sent in the last period (after the actuator limits); with a delay it acts
+    /// from its time on ([`Plant::torque_in_force`]).
     pub fn last_applied(&self) -> &JointVector {
         &self.last_applied
     }
@@ -280,7 +284,8 @@ impl Plant {
     /// Steps `M q̈ + C q̇ + G + T_u = T` over one period with `T` held (RK4, `substeps`
     /// substeps), `T` acting from the period's start plus the plant's actuation delay
     /// ([`Plant::step_after`] with no response time). `T` is clipped to the actuator limits
-    /// whatever it is (NaN becomes 0), like robot firmware. Returns the torque actually applied.
+    /// whatever it is (NaN becomes 0), like robot firmware. Returns the clipped torque, which
+    /// acts from its time on ([`Plant::torque_in_force`]: with no delay, over this period).
     pub fn step(&mut self, tau: &JointVector) -> JointVector {
         self.step_after(tau, 0.0)
     }
@@ -289,10 +294,11 @@ impl Plant {
     /// at `t + response_s + δ_a` (`δ_a` = `plant.actuation_delay_s`): until then the torque in
     /// force is the previous one (or whichever earlier torque's time has come). With no delay
     /// at all this is the period's torque held over the whole period, as it always was (bit for
-    /// bit). An RK4 substep that a switch falls inside is split at the switch. `response_s`:
-    /// the controller's answer time after the state (rmc-sim in real time passes the measured
-    /// one; lockstep and the in-process runs pass a fixed figure or 0); negative or NaN counts
-    /// as 0.
+    /// bit). An RK4 substep that a switch falls inside is split at the switch; a switch within
+    /// `10⁻⁹ h` of a substep's ends is taken at that end (so that a delay of whole periods or
+    /// substeps steps exactly as the undelayed plant fed the earlier torques). `response_s`:
+    /// the controller's answer time after the state (rmc-sim `--torque-at-arrival` passes the
+    /// measured one); negative or NaN counts as 0, and more than a period as a period.
     pub fn step_after(&mut self, tau: &JointVector, response_s: f64) -> JointVector {
         let mut applied = JointVector::zeros();
         let mut saturated = false;
@@ -308,7 +314,8 @@ impl Plant {
         self.prepare();
         self.prepared = false;
         let h = self.period / self.substeps as f64;
-        let delay = self.actuation_delay + if response_s > 0.0 { response_s } else { 0.0 };
+        let delay = self.actuation_delay + if response_s > 0.0 { response_s.min(self.period) } else { 0.0 };
+        let eps = 1e-9 * h;
         if delay <= 0.0 && self.in_flight.len == 0 {
             self.in_force = applied;
             for i in 0..self.substeps {
@@ -325,14 +332,14 @@ impl Plant {
                 let (mut first, mut split) = (i == 0, false);
                 loop {
                     while let Some(&(t_on, x)) = self.in_flight.front() {
-                        if t_on > a {
+                        if t_on > a + eps {
                             break;
                         }
                         self.in_force = x;
                         self.in_flight.pop();
                     }
                     let end = match self.in_flight.front() {
-                        Some(&(t_on, _)) if t_on < b => t_on,
+                        Some(&(t_on, _)) if t_on < b - eps => t_on,
                         _ => b,
                     };
                     let tau_now = self.in_force;
@@ -525,8 +532,9 @@ mod tests {
     }
 
     /// An actuation delay of one period is the previous period's torque: the delayed plant fed
-    /// `τ_k` moves as an undelayed one fed `τ_{k−1}` (zero first), to rounding; and the
-    /// torque in force is the one sent a period before.
+    /// `τ_k` moves as an undelayed one fed `τ_{k−1}` (zero first), bit for bit (the switch at
+    /// the period's start is taken there, not an ulp later); and the torque in force is the one
+    /// sent a period before.
     #[test]
     fn a_delay_of_one_period_applies_the_previous_torque() {
         let mut s = Scenario::default_scenario();
@@ -539,7 +547,7 @@ mod tests {
         for (k, tau) in taus.iter().enumerate() {
             a.step(tau);
             b.step(&prev);
-            assert!(max_state_gap(&a, &b) < 1e-9, "step {k}: {}", max_state_gap(&a, &b));
+            assert_eq!(a.state(), b.state(), "step {k}");
             assert_eq!(a.torque_in_force(), &prev, "step {k}");
             prev = *tau;
         }
@@ -592,5 +600,38 @@ mod tests {
         assert!(max_state_gap(&both, &by_delay) < 1e-12, "{}", max_state_gap(&both, &by_delay));
         assert_eq!(plain.state(), plain_after.state(), "a negative response counts as none");
         assert!(max_state_gap(&plain, &by_delay) > 1e-6);
+    }
+
+    /// A torque sent later that acts no later supersedes those still in flight; the rest keep
+    /// their order.
+    #[test]
+    fn a_later_torque_that_acts_sooner_supersedes() {
+        let v = |x: f64| JointVector::from_element(x);
+        let mut f = InFlight::new();
+        assert!(f.push(1.0, v(1.0)).is_none() && f.push(2.0, v(2.0)).is_none() && f.push(3.0, v(3.0)).is_none());
+        assert!(f.push(1.5, v(4.0)).is_none());
+        assert_eq!(f.len, 2);
+        assert_eq!(f.pop(), Some((1.0, v(1.0))));
+        assert_eq!(f.pop(), Some((1.5, v(4.0))));
+        assert_eq!(f.pop(), None);
+    }
+
+    /// Three periods of actuation delay keep three torques in flight: the plant moves as one
+    /// fed `τ_{k−3}`, bit for bit, on the 7-joint Panda with its own substeps.
+    #[test]
+    fn several_torques_in_flight_keep_their_order() {
+        let panda = format!("{}/../examples/panda.toml", env!("CARGO_MANIFEST_DIR"));
+        let mut s = Scenario::load(std::path::Path::new(&panda)).unwrap();
+        let p = s.plant().period_s;
+        let mut b = Plant::from_scenario(&s, 4).unwrap();
+        s.file.plant.actuation_delay_s = 3.0 * p;
+        let mut a = Plant::from_scenario(&s, 4).unwrap();
+        let taus = torques(7, 200);
+        for k in 0..taus.len() {
+            a.step(&taus[k]);
+            b.step(&if k >= 3 { taus[k - 3] } else { JointVector::zeros() });
+            assert_eq!(a.state(), b.state(), "step {k}");
+            assert_eq!(a.in_flight.len, (k + 1).min(3), "step {k}");
+        }
     }
 }

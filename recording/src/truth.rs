@@ -29,7 +29,7 @@ pub const FIELDS: [Field; 6] = [
         name: "tau",
         kind: Kind::Joints,
         unit: "N*m|N",
-        doc: "torque (force) applied over the period, after the plant's limits and miss policy",
+        doc: "torque (force) sent in the period, after the plant's limits and miss policy (with an actuation delay or --torque-at-arrival it acts from its time on)",
     },
 ];
 

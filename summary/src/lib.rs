@@ -121,7 +121,8 @@ pub struct CampaignSummary {
     /// `--equal-torque`.
     pub equal_torque: bool,
     /// How long after its state each torque acts in the runs (µs): the arm's actuation delay
-    /// plus `--response-us`.
+    /// plus `--response-us` (absent from older files: 0).
+    #[serde(default)]
     pub torque_delay_us: f64,
     /// One row per law.
     pub laws: Vec<CampaignLaw>,

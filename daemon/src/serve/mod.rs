@@ -114,6 +114,44 @@ pub fn envelope_check(
     })
 }
 
+/// The envelope check for a plant that starts with no torque in force and applies the law's
+/// first torque late — the in-process campaign with a torque delay, and rmc-sim in real time,
+/// where each torque acts at its measured response plus the arm's actuation delay
+/// (DERIVATION.md §6 "The start", case 3). Until the first law torque acts, at the latest at
+/// `t_a + L`, `L = mP + D + δ_a = h − P`, the torque in force is zero (the plant's initial
+/// torque; a missed answer holds it or applies zero), so the acceleration error is bounded by
+/// the certificate's `ā_lim` at zero torque, `ā_0 = ā_lim − N̄ τ_max` (outward rounded); with
+/// the `damp` miss policy, by the plant's own limit ([`envelope::start_accel`]). Theorem 1's
+/// envelope is returned as [`envelope_check`] gives it (it does not model the sampling). The
+/// caller re-bases it with [`envelope::EnvelopeCheck::start`].
+pub fn envelope_check_delayed_start(
+    s: &Scenario,
+    certs: &crate::setup::Certificates,
+) -> Option<envelope::EnvelopeCheck> {
+    use rmc_enclosure::Interval;
+    let mut c = envelope_check(s, certs, 0.0)?;
+    if let (rmc_control::certificate::Envelope::Tube(_), Ok(t)) = (&c.envelope, &certs.tube) {
+        let (a_lim, n_bar, tau_max) = (&t.certificate.a_lim, &t.quantities.m_inv, &certs.plant_bounds.tau_max);
+        let n = a_lim.len();
+        let a: Vec<f64> = if s.plant().miss_policy == rmc_config::MissPolicy::Damp {
+            envelope::start_accel(a_lim, n_bar, &s.torque_limit, tau_max)
+        } else {
+            (0..n)
+                .map(|i| {
+                    let mut acc = Interval::point(a_lim[i]);
+                    for j in 0..n {
+                        acc -= Interval::point(n_bar[(i, j)]) * Interval::point(tau_max[j]);
+                    }
+                    if acc.hi().is_nan() { f64::INFINITY } else { acc.hi().max(0.0) }
+                })
+                .collect()
+        };
+        c.accel = rmc_dynamics::joint_vector(&a);
+        c.lead_s = certs.hold_s - s.plant().period_s;
+    }
+    Some(c)
+}
+
 /// Sends one sd_notify message to `$NOTIFY_SOCKET` without ever blocking: a supervisor that
 /// stops reading (its queue is full) loses messages, it never stalls the daemon (the
 /// `sd-notify` crate's send blocks: a test that stopped reading hung rmcd's SIGTERM). Returns

@@ -54,7 +54,7 @@ fn finite(x: f64) -> Option<f64> {
 /// The campaign's results as [`rmc_summary::CampaignSummary`] (`--json`).
 fn campaign_summary(
     res: &[rmc_harness::campaign::LawSummary],
-    env: Option<&(&'static str, rmc_control::certificate::Envelope)>,
+    env: Option<(&'static str, &rmc_harness::campaign::RunEnvelope)>,
     equal_torque: bool,
     torque_delay_us: f64,
 ) -> rmc_summary::CampaignSummary {
@@ -104,7 +104,12 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     }
     let sim = rmc_harness::campaign::with_response(&s, a.response_us)?;
     let certs = rmcd::setup::certificates(&s, rmcd::setup::CertOptions::default())?;
-    let env = rmc_harness::campaign::envelope(&certs);
+    use rmc_harness::campaign::CertifiedEnvelope;
+    let cert_env = rmc_harness::campaign::envelope(&sim, &certs, rmc_harness::campaign::delayed(&sim));
+    let env = match &cert_env {
+        CertifiedEnvelope::Check(name, e) => Some((*name, e)),
+        _ => None,
+    };
     let checked_law = laws.iter().any(|l| rmc_harness::campaign::certified(*l));
     eprintln!(
         "campaign: {} plants ({} uniform draws + corners of Ψ) × {} laws, {} s each at {} Hz, each torque acting {:.0} µs after its state{}; {}",
@@ -115,28 +120,36 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
         1.0 / s.plant().period_s,
         sim.plant().actuation_delay_s * 1e6,
         if a.equal_torque { ", baselines at the paper law's peak torque" } else { "" },
-        match (&env, checked_law) {
-            (Some((name, e)), true) => format!(
-                "the paper law is checked against the {name} certificate's envelope (‖e‖ ≤ {:.4} rad ultimately)",
-                e.ultimate()
+        match (&cert_env, checked_law) {
+            (CertifiedEnvelope::Check(name, e), true) => format!(
+                "the paper law is checked against the {name} certificate's envelope (‖e‖ ≤ {:.4} rad ultimately{})",
+                e.ultimate(),
+                if e.lead_s > 0.0 {
+                    format!("; the torque delayed, its clock starts {:.2} ms after the first state", e.lead_s * 1e3)
+                } else {
+                    String::new()
+                }
             ),
-            (Some(_), false) => "no certified law among these: no envelope check".to_string(),
-            (None, _) =>
+            (CertifiedEnvelope::Uncovered(name), true) => format!(
+                "the {name} certificate does not cover this start with the torque delayed (the start's errors widened over the hold exceed its level set): no envelope check"
+            ),
+            (CertifiedEnvelope::None, _) =>
                 "no certificate holds for the scenario's gains: no envelope check (`rmcd bound` says why)".to_string(),
+            (_, false) => "no certified law among these: no envelope check".to_string(),
         }
     );
     let opts = rmc_harness::campaign::CampaignOptions {
         plants: a.plants,
         duration_s: a.duration,
         settle_s: settle,
-        envelope: env.as_ref().map(|(_, e)| e),
+        envelope: env.map(|(_, e)| e),
         equal_torque: a.equal_torque,
         progress: true,
     };
     let res = rmc_harness::campaign::run(&sim, &laws, &opts)?;
     let margins = if a.delay_margin { Some(delay_margins(&s, a, &laws, &res, settle)?) } else { None };
     if a.json {
-        let mut v = campaign_summary(&res, env.as_ref(), a.equal_torque, sim.plant().actuation_delay_s * 1e6);
+        let mut v = campaign_summary(&res, env, a.equal_torque, s.plant().actuation_delay_s * 1e6 + a.response_us);
         if let Some(m) = &margins {
             for (row, m) in v.laws.iter_mut().zip(m) {
                 row.delay_margin_ms = Some(m.passed_s * 1e3);
@@ -173,7 +186,7 @@ fn delay_margins(
         .zip(res)
         .map(|(&law, r)| {
             eprintln!(
-                "campaign: {}: delay margin, extra actuation delays from {:.0} µs up to {} periods on {} plants",
+                "campaign: {}: delay margin, extra actuation delays from {:.0} µs (down to an eighth of it if that fails) up to {} periods on {} plants",
                 r.law,
                 250.0 * s.plant().period_s * 1e3,
                 rmc_harness::tune::MARGIN_MAX_PERIODS,

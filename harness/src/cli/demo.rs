@@ -41,6 +41,10 @@ pub struct DemoArgs {
     /// Passed to `rmcd serve`: run as root although the scenario can be changed by others.
     #[arg(long)]
     pub allow_insecure_config: bool,
+    /// Passed to `rmc-sim`: each torque takes effect when it arrived, so the daemon's latency
+    /// acts on the motion (the envelope's start is then the certificate's delayed one).
+    #[arg(long)]
+    pub torque_at_arrival: bool,
 }
 
 /// Runs `rmc demo`; Ok(false) when a run left the envelope or faulted.
@@ -72,6 +76,7 @@ pub fn run(a: &DemoArgs) -> Result<bool> {
         serve_args,
         quiet: a.quiet || a.json,
         no_plots: a.no_plots,
+        torque_at_arrival: a.torque_at_arrival,
     };
     let stop = Arc::new(AtomicBool::new(false));
     for sig in [signal_hook::consts::SIGINT, signal_hook::consts::SIGTERM] {

@@ -150,7 +150,7 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
     if !a.no_delay_margin && t.best.smooth {
         let labels = rmc_harness::campaign::plant_labels(&s, a.plants);
         eprintln!(
-            "tune: the delay margin of the tuned gains: extra actuation delays from {:.0} µs up to {} periods on the search's {} plants",
+            "tune: the delay margin of the tuned gains: extra actuation delays from {:.0} µs (down to an eighth of it if that fails) up to {} periods on the search's {} plants",
             250.0 * s.plant().period_s * 1e3,
             tune::MARGIN_MAX_PERIODS,
             labels.len()

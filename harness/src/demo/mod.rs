@@ -34,6 +34,9 @@ pub struct DemoOptions {
     pub quiet: bool,
     /// Skip the pictures.
     pub no_plots: bool,
+    /// rmc-sim applies each torque when it arrived (`rmc-sim --torque-at-arrival`), not from
+    /// the period's start.
+    pub torque_at_arrival: bool,
 }
 
 /// What `rmc demo` produced.
@@ -67,6 +70,7 @@ fn one_run(
         serve_args: o.serve_args.clone(),
         seed: o.seed,
         quiet: o.quiet,
+        sim_args: if o.torque_at_arrival { vec!["--torque-at-arrival".into()] } else { Vec::new() },
         ..pair::PairOptions::new(&format!("demo-{}", std::process::id()), &law_arg(law), o.duration_s, dir, period)
     };
     let outcome = pair::run_pair(&pair_opts, label, stop)?;
@@ -74,13 +78,17 @@ fn one_run(
     let bytes = std::fs::read(&mcap_path).with_context(|| format!("reading {}", mcap_path.display()))?;
     let (cycles, torn) = analysis::Cycles::parse_mcap(&bytes, &mcap_path.display().to_string())?;
     // The envelope of the best feasible certificate, for the paper's law only (the baselines
-    // are not covered); none when no certificate is feasible.
+    // are not covered); none when no certificate is feasible. Where the first torque acts after
+    // the first state (an actuation delay; rmc-sim applying each torque at its arrival) the
+    // sampled-data certificate's start is its delayed case (DERIVATION.md §6), maybe uncovered.
     let best = certs.best();
-    let certified = law == LawName::Paper && best.is_some();
-    let env_fn = |t: f64| best.map_or(f64::NAN, |b| b.envelope.bound(t));
+    let run_env = crate::campaign::envelope(s, certs, o.torque_at_arrival || crate::campaign::delayed(s));
+    let checkable = run_env.run_envelope().copied();
+    let certified = law == LawName::Paper && checkable.is_some();
+    let env_fn = |t: f64| checkable.map_or(f64::NAN, |e| e.bound(t));
     let envelope: Option<&dyn Fn(f64) -> f64> = if certified { Some(&env_fn) } else { None };
     let ultimate = best.map_or(f64::NAN, |b| b.e_bound);
-    let settle = analysis::settling_time(best.map(|_| &env_fn as &dyn Fn(f64) -> f64), ultimate, o.duration_s);
+    let settle = analysis::settling_time(checkable.map(|_| &env_fn as &dyn Fn(f64) -> f64), ultimate, o.duration_s);
     let tracking = analysis::track(&cycles, period, envelope, settle);
     let effort = analysis::effort(&cycles, &certs.plant_bounds.tau_max, period, settle);
     let run = report::Run {
@@ -94,6 +102,7 @@ fn one_run(
         tracking: &tracking,
         pair: &outcome,
         duration_s: o.duration_s,
+        torque_at_arrival: o.torque_at_arrival,
     };
     let (sum, md) = report::write_run(&run, dir, !o.no_plots)?;
     Ok((sum, md, tracking))
@@ -169,7 +178,7 @@ type RunOutcome = (String, DemoSummary, String, analysis::Tracking);
 /// misses, latency), the certificate and where the pictures are.
 fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certificates, runs: &[RunOutcome]) -> String {
     let mut md = format!("# rmc demo — {} laws compared on {}\n\n", runs.len(), s.model.name());
-    md += &report::scenario_paragraph(s, "each of the laws below", o.duration_s, None);
+    md += &report::scenario_paragraph(s, "each of the laws below", (o.duration_s, o.torque_at_arrival), None);
     md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | chatter / saturation | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let max_of = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
     for (name, sum, _, _) in runs {

@@ -37,6 +37,8 @@ pub struct Run<'a> {
     pub pair: &'a PairOutcome,
     /// Plant time asked for (s).
     pub duration_s: f64,
+    /// rmc-sim applied each torque when it arrived.
+    pub torque_at_arrival: bool,
 }
 
 fn units(s: &Scenario) -> Vec<(&'static str, &'static str)> {
@@ -151,15 +153,21 @@ fn list(v: &[f64], digits: usize) -> String {
     format!("[{}]", parts.join(", "))
 }
 
-/// The scenario in one paragraph.
-pub fn scenario_paragraph(s: &Scenario, law: &str, duration_s: f64, theta: Option<&Value>) -> String {
+/// The scenario in one paragraph; `torque_at_arrival`: rmc-sim applied each torque when it
+/// arrived.
+pub fn scenario_paragraph(
+    s: &Scenario,
+    law: &str,
+    (duration_s, torque_at_arrival): (f64, bool),
+    theta: Option<&Value>,
+) -> String {
     let f = &s.file;
     let p = s.plant();
     let names = s.model.joint_names().join(", ");
     let g = s.model.gravity();
     let mut out = format!(
         "**{}** ({} joints: {names}; gravity [{:.2}, {:.2}, {:.2}] m/s²), {duration_s} s of plant time at {:.0} Hz \
-         (deadline {:.0} µs; each torque acts at its measured arrival{}). ",
+         (deadline {:.0} µs; {}{}). ",
         s.model.name(),
         s.model.dof(),
         g[0],
@@ -167,6 +175,11 @@ pub fn scenario_paragraph(s: &Scenario, law: &str, duration_s: f64, theta: Optio
         g[2],
         1.0 / p.period_s,
         s.deadline_s * 1e6,
+        if torque_at_arrival {
+            "each torque acts when it arrived"
+        } else {
+            "each torque acts from its state's period start"
+        },
         if p.actuation_delay_s > 0.0 {
             format!(" plus the arm's actuation delay of {:.0} µs", p.actuation_delay_s * 1e6)
         } else {
@@ -231,7 +244,7 @@ fn fmt_us(v: Option<f64>) -> String {
 pub fn markdown(r: &Run, sum: &DemoSummary, theta: Option<&Value>) -> String {
     let s = r.scenario;
     let mut m = format!("# rmc demo — law `{}` on {}\n\n", r.law, s.model.name());
-    m += &scenario_paragraph(s, r.law, r.duration_s, theta);
+    m += &scenario_paragraph(s, r.law, (r.duration_s, r.torque_at_arrival), theta);
     m += &certificates_section(r);
     m += &tracking_section(r);
     m += &timing_section(r, sum);
@@ -285,6 +298,16 @@ fn certificates_section(r: &Run) -> String {
                 "\nThis run is checked against the envelope of `{}` (`error.png`): for every plant in Ψ, ‖e(t)‖ stays \
                  below it at every instant and ultimately below {:.4} rad.",
                 b.name, b.e_bound
+            );
+        }
+        Some(b) if paper_law => {
+            let _ = writeln!(
+                m,
+                "\nThe `{}` certificate holds for these gains but does not cover this start: the first torque acts after \
+                 the first state (the arm's actuation delay, or rmc-sim applying each torque when it arrived), and the \
+                 start's errors widened over that delay leave its level set (DERIVATION.md §6 \"The start\"). This run \
+                 is not checked against an envelope.",
+                b.name
             );
         }
         Some(_) => {

@@ -23,7 +23,8 @@ pub struct Row {
     pub q: [f64; 16],
     /// True q̇.
     pub qd: [f64; 16],
-    /// Torque applied over the period (N·m).
+    /// Torque sent in the period, after the limits and the miss policy (N·m); with an actuation
+    /// delay or `--torque-at-arrival` it acts from its time on, not over the whole period.
     pub tau: [f64; 16],
     /// Whether a valid answer arrived in time.
     pub answered: bool,

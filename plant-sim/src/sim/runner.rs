@@ -68,6 +68,8 @@ pub struct Sim {
     pub wake_early_ns: u64,
     /// Spin wait in lockstep: the busy share to keep within (the real-time budget's).
     pub busy_fraction: f64,
+    /// Real time: each torque takes effect when it arrived, not from the period's start.
+    pub torque_at_arrival: bool,
 }
 
 /// How a lockstep run ended.
@@ -97,8 +99,8 @@ struct Answer {
     tau: Option<JointVector>,
     /// The state went out less than [`super::stats::LATE_STATE_WINDOW_NS`] before its deadline.
     late_state: bool,
-    /// From the state's stamp to the answer's arrival (ns), when answered.
-    response_ns: u64,
+    /// When the answer arrived (ns, the plant's clock), when answered.
+    recv_ns: u64,
 }
 
 impl Sim {
@@ -148,9 +150,9 @@ impl Sim {
                     self.stats.out_of_order += 1;
                 } else {
                     answer.tau = Some(rmc_dynamics::joint_vector(&c.tau[..n]));
-                    answer.response_ns = recv.saturating_sub(c.state_stamp_ns);
+                    answer.recv_ns = recv;
                     self.stats.answered += 1;
-                    self.stats.rtt.saturating_record(answer.response_ns.max(1));
+                    self.stats.rtt.saturating_record(recv.saturating_sub(c.state_stamp_ns).max(1));
                 }
             } else if c.seq < k {
                 self.stats.late += 1;
@@ -160,12 +162,10 @@ impl Sim {
         }
     }
 
-    /// Steps the period with the answer's torque (or the miss policy's). `realtime`: the torque
-    /// takes effect the measured response after the state (plus the arm's actuation delay), as
-    /// on the robot; in lockstep plant time does not run with the clock, so only the actuation
-    /// delay applies. Lockstep records blocking (nothing lost), real time never blocks.
-    fn step_and_record(&mut self, k: u64, answer: Answer, realtime: bool) {
-        let blocking_record = !realtime;
+    /// Steps the period with the answer's torque (or the miss policy's), the torque taking effect
+    /// `response_s` after the period's start plus the arm's actuation delay
+    /// ([`Plant::step_after`]). Lockstep records blocking (nothing lost), real time never blocks.
+    fn step_and_record(&mut self, k: u64, answer: Answer, blocking_record: bool, response_s: f64) {
         let (q, qd) = self.plant.state();
         let t = self.plant.time();
         let tau = match answer.tau {
@@ -176,7 +176,6 @@ impl Sim {
                 self.plant.miss_torque()
             }
         };
-        let response_s = if realtime && answer.tau.is_some() { answer.response_ns as f64 * 1e-9 } else { 0.0 };
         let applied = self.plant.step_after(&tau, response_s);
         if let Some(r) = &self.recorder {
             let mut row =
@@ -274,7 +273,7 @@ impl Sim {
             if answer.tau.is_none() {
                 break; // stopped while waiting, or given up
             }
-            self.step_and_record(k, answer, false);
+            self.step_and_record(k, answer, true, 0.0);
             if spin {
                 // Owing too much (the controller did not rest enough with us): rest now.
                 let t = now_ns();
@@ -389,7 +388,8 @@ impl Sim {
             if woke >= t_k + period_ns && !self.done() {
                 for _ in 0..(woke - t_k) / period_ns {
                     let hold = self.plant.miss_torque();
-                    self.plant.step(&hold);
+                    let r = self.response_s(&Answer::default(), t_k);
+                    self.plant.step_after(&hold, r);
                     self.stats.overruns += 1;
                     k += 1;
                 }
@@ -403,7 +403,8 @@ impl Sim {
                 self.stats.frozen += 1;
                 self.drain(k, &mut Answer::default());
                 let hold = self.plant.miss_torque();
-                self.plant.step(&hold);
+                let r = self.response_s(&Answer::default(), t_k);
+                self.plant.step_after(&hold, r);
                 k += 1;
                 continue;
             }
@@ -416,7 +417,8 @@ impl Sim {
             } else {
                 self.realtime_exchange(k, t_k)
             };
-            self.step_and_record(k, answer, true);
+            let response_s = self.response_s(&answer, t_k);
+            self.step_and_record(k, answer, false, response_s);
             k += 1;
             self.progress(&mut last, tty);
         }
@@ -439,6 +441,22 @@ impl Sim {
             rmc_rt::sleep_until_ns(t_k);
         }
         now_ns()
+    }
+
+    /// When the period's torque takes effect after its start `t_k` (s), in real time: with
+    /// `torque_at_arrival`, the answer's arrival (by the plant's own clock, at most the
+    /// deadline), or the deadline for a miss (when the plant learns of it); otherwise 0 (the torque
+    /// acts over the whole period, as the certificate's undelayed start assumes).
+    fn response_s(&self, answer: &Answer, t_k: u64) -> f64 {
+        if !self.torque_at_arrival {
+            return 0.0;
+        }
+        let ns = if answer.tau.is_some() {
+            answer.recv_ns.saturating_sub(t_k).min(self.deadline_ns)
+        } else {
+            self.deadline_ns
+        };
+        ns as f64 * 1e-9
     }
 
     /// Real time, period `k` starting at `t_k`: publishes the state and waits for its torque
