@@ -28,6 +28,7 @@ fn help_lists_every_option() {
         "--wait",
         "--spin-us",
         "--wake-early-us",
+        "--torque-at-arrival",
     ] {
         assert!(h.contains(opt), "--help lacks {opt}");
     }
@@ -52,4 +53,7 @@ fn bad_arguments_are_clear_errors() {
     let out = sim(&["--robot", "a/b"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--robot a/b"));
+    let out = sim(&["--mode", "lockstep", "--torque-at-arrival"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--torque-at-arrival: real time only"));
 }

@@ -355,7 +355,11 @@ fn tracking_section(r: &Run) -> String {
         list(&e.flip_rate.iter().map(|x| x * 100.0).collect::<Vec<_>>(), 1)
     );
     if t.envelope.is_empty() {
-        m += "\nEnvelope: not checked (no certificate for this law).\n";
+        m += if r.law == "paper" && r.certs.best().is_some() {
+            "\nEnvelope: not checked (the certificate does not cover this start, above).\n"
+        } else {
+            "\nEnvelope: not checked (no certificate for this law).\n"
+        };
     } else {
         let _ = writeln!(
             m,
