@@ -141,12 +141,12 @@ impl CertifiedEnvelope {
 
 /// The envelope the certified law's runs are checked against: the best feasible certificate's.
 /// Its start is the scenario's, which every plant of the campaign shares. `delayed`: the first
-/// torque acts after the first state (an actuation delay, a response: rmc-sim in real time
-/// always). Then the sampled-data certificate's start is its case 3 (DERIVATION.md §6 "The
-/// start"; [`rmcd::serve::envelope_check_delayed_start`]): the scenario's start errors
-/// widened over the lead `L = h` at the certificate's `ā_lim`, the clock started at `L`,
-/// which may leave the start uncovered. Without a delay the torque acts from the first state
-/// (case 1) and the envelope is the certificate's as computed.
+/// torque acts after the first state (an actuation delay, a response, rmc-sim with
+/// `--torque-at-arrival`). Then the sampled-data certificate's start is its case 3
+/// (DERIVATION.md §6 "The start"; [`rmcd::serve::envelope_check_delayed_start`]): the
+/// scenario's start errors widened over the lead `L = h − P` at the zero-torque bound `ā_0`,
+/// the clock started at `L`, which may leave the start uncovered. Without a delay the torque
+/// acts from the first state (case 1) and the envelope is the certificate's as computed.
 pub fn envelope(s: &Scenario, certs: &setup::Certificates, delayed: bool) -> CertifiedEnvelope {
     let Some(b) = certs.best() else { return CertifiedEnvelope::None };
     if !delayed || !matches!(b.envelope, Envelope::Tube(_)) {
@@ -318,7 +318,8 @@ pub fn with_response(s: &Scenario, response_us: f64) -> Result<Scenario> {
         ));
     }
     let mut c = s.clone();
-    c.file.plant.actuation_delay_s += response_us * 1e-6;
+    // At most D exactly (the tolerance above is for the µs the user writes, not for the model).
+    c.file.plant.actuation_delay_s += (response_us * 1e-6).min(s.deadline_s);
     Ok(c)
 }
 

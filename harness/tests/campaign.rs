@@ -96,7 +96,33 @@ fn a_start_on_the_trajectory_is_covered_with_the_torque_delayed() {
     let late = rmc_harness::campaign::with_response(&s, 800.0).unwrap();
     let delayed = rmc_harness::campaign::envelope(&late, &certs, true);
     let env = *delayed.run_envelope().unwrap_or_else(|| panic!("covered: {delayed:?}"));
-    assert_eq!(env.lead_s, certs.hold_s - s.plant().period_s);
+    assert!((env.lead_s - (certs.hold_s - s.plant().period_s)).abs() < 1e-15, "{}", env.lead_s);
+    // The start is re-based: widened over the lead (and the noise), strictly above case 1's.
+    use rmc_control::certificate::Envelope;
+    match (env.envelope, now.envelope) {
+        (Envelope::Tube(d), Envelope::Tube(c)) => assert!(d.v0 > c.v0 && d.covered, "{} vs {}", d.v0, c.v0),
+        other => panic!("the sampled-data certificate: {other:?}"),
+    }
+    // The zero-torque bound is ā_lim − N̄ τ_max (rounded up), within the certificate's ā.
+    let check = rmcd::serve::envelope_check_delayed_start(&late, &certs).unwrap();
+    let t = certs.tube.as_ref().unwrap();
+    for i in 0..2 {
+        let exact = t.certificate.a_lim[i]
+            - (0..2).map(|j| t.quantities.m_inv[(i, j)] * certs.plant_bounds.tau_max[j]).sum::<f64>();
+        let a0 = check.accel[i];
+        assert!(a0 >= exact && a0 <= exact + 1e-9 * t.certificate.a_lim[i], "joint {i}: {a0} vs {exact}");
+        assert!(a0 <= t.certificate.a_bar[i]);
+    }
+    // Where the certificate's ā is below that bound, the windows after the first torque are not
+    // covered by it: the start is not covered.
+    let mut small = certs.clone();
+    if let Ok(t) = &mut small.tube {
+        t.certificate.a_bar = vec![1e-3; 2];
+    }
+    assert!(matches!(
+        rmc_harness::campaign::envelope(&late, &small, true),
+        rmc_harness::campaign::CertifiedEnvelope::Uncovered(_)
+    ));
     assert!(
         env.bound(0.0) >= now.bound(0.0) && env.ultimate() == now.ultimate(),
         "{} {}",
@@ -165,6 +191,11 @@ fn campaign_cli_prints_a_table_per_law() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["torque_delay_us"].as_f64(), Some(500.0), "{v}");
+    // The built-in start is its certificate's level set's own: delayed, it is not covered.
+    assert!(
+        v["certificate"].is_null() && v["certificate_note"].as_str().unwrap().contains("does not cover this start"),
+        "{v}"
+    );
     assert!(v["laws"][0]["delay_margin_ms"].is_null(), "not measured unless asked: {v}");
     let out = Command::new(env!("CARGO_BIN_EXE_rmc"))
         .args(["campaign", "--plants", "0", "--duration", "0.6", "--delay-margin", "--json"])

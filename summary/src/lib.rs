@@ -118,6 +118,10 @@ pub struct CampaignSummary {
     pub certificate: Option<String>,
     /// Its ultimate bound on ‖e‖ (rad).
     pub e_bound_rad: Option<f64>,
+    /// Why no envelope is checked although a certificate holds (its start is not covered with
+    /// the torque delayed); none otherwise.
+    #[serde(default)]
+    pub certificate_note: Option<String>,
     /// `--equal-torque`.
     pub equal_torque: bool,
     /// How long after its state each torque acts in the runs (µs): the arm's actuation delay

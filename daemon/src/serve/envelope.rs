@@ -36,7 +36,9 @@ pub struct EnvelopeCheck {
     /// [`start_accel`]: the certificate's torque-limit bound `a_lim` at the plant's own torque
     /// limit; zero for Theorem 1's continuous-time envelope).
     pub accel: JointVector,
-    /// `L = D + 2h` (s; zero for Theorem 1's).
+    /// The lead `L` (s): `D + 2h` for a plant in motion (case 2), `h − P` for a first torque that
+    /// acts late on a plant at zero torque (case 3, [`super::envelope_check_delayed_start`]);
+    /// zero for Theorem 1's.
     pub lead_s: f64,
     /// Joints.
     pub n: usize,
@@ -76,8 +78,8 @@ impl EnvelopeCheck {
     /// Re-bases the envelope on the measured errors when the law takes over: `e = |q − q_d|`,
     /// `ė = |q̇ − q̇_d|`, each widened by the noise, then by the plant's possible motion over
     /// `L`: `ė' = ė + āL`, `e' = e + ėL + ½āL²`, `e_s' = ė' + Λe'`; and, for `W(t0)`, the rate
-    /// `|ė_s| = |ë + Λė| ≤ ā + Λė'` over `[t_a, t0] ⊇ [t0 − h, t0]` (DERIVATION.md §6 "The
-    /// start"). Then [`EnvelopeCheck::covered`] says whether the certificate covers this start.
+    /// `|ė_s| = |ë + Λė| ≤ ā + Λė'` over `[t_a, t0]` (case 2: `⊇ [t0 − h, t0]`; case 3: the
+    /// part of `W`'s window after `t_a`) (DERIVATION.md §6 "The start"). Then [`EnvelopeCheck::covered`] says whether the certificate covers this start.
     /// Allocation-free.
     pub fn start(&mut self, e: &JointVector, ed: &JointVector) {
         use rmc_enclosure::Interval;

@@ -124,6 +124,14 @@ pub fn envelope_check(
 /// the `damp` miss policy, by the plant's own limit ([`envelope::start_accel`]). Theorem 1's
 /// envelope is returned as [`envelope_check`] gives it (it does not model the sampling). The
 /// caller re-bases it with [`envelope::EnvelopeCheck::start`].
+///
+/// The windows just after the first law torque reach back into the zero-torque interval, where
+/// the certificate's own `ā` (`a_bar`, which the held feedforward's terms use) must still bound
+/// `|ë|`: the start is covered only where that bound at zero torque is at most `ā` joint by
+/// joint; otherwise the acceleration is returned infinite, so that the re-based start is not
+/// covered. `L` is rounded up and at least the scenario's own actuation delay (which in the
+/// campaign carries the response). (With `[service] autostart` off the daemon's safe torque acts
+/// before activation: that is case 2, not this.)
 pub fn envelope_check_delayed_start(
     s: &Scenario,
     certs: &crate::setup::Certificates,
@@ -146,8 +154,10 @@ pub fn envelope_check_delayed_start(
                 })
                 .collect()
         };
-        c.accel = rmc_dynamics::joint_vector(&a);
-        c.lead_s = certs.hold_s - s.plant().period_s;
+        let fits = a.iter().zip(&t.certificate.a_bar).all(|(x, y)| x <= y);
+        c.accel = if fits { rmc_dynamics::joint_vector(&a) } else { rmc_dynamics::JointVector::repeat(f64::INFINITY) };
+        let l = (Interval::point(certs.hold_s) - Interval::point(s.plant().period_s)).hi();
+        c.lead_s = l.max(s.plant().actuation_delay_s);
     }
     Some(c)
 }

@@ -78,6 +78,7 @@ fn campaign_summary(
     rmc_summary::CampaignSummary {
         certificate: env.map(|(n, _)| n.to_string()),
         e_bound_rad: env.and_then(|(_, e)| finite(e.ultimate())),
+        certificate_note: None,
         equal_torque,
         torque_delay_us,
         laws: res.iter().map(law).collect(),
@@ -150,6 +151,11 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     let margins = if a.delay_margin { Some(delay_margins(&s, a, &laws, &res, settle)?) } else { None };
     if a.json {
         let mut v = campaign_summary(&res, env, a.equal_torque, s.plant().actuation_delay_s * 1e6 + a.response_us);
+        if let CertifiedEnvelope::Uncovered(name) = &cert_env {
+            v.certificate_note = Some(format!(
+                "{name} holds for these gains but does not cover this start with the torque delayed: no envelope check"
+            ));
+        }
         if let Some(m) = &margins {
             for (row, m) in v.laws.iter_mut().zip(m) {
                 row.delay_margin_ms = Some(m.passed_s * 1e3);

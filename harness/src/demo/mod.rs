@@ -181,6 +181,10 @@ fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certific
     md += &report::scenario_paragraph(s, "each of the laws below", (o.duration_s, o.torque_at_arrival), None);
     md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | chatter / saturation | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let max_of = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
+    let uncovered = matches!(
+        crate::campaign::envelope(s, certs, o.torque_at_arrival || crate::campaign::delayed(s)),
+        crate::campaign::CertifiedEnvelope::Uncovered(_)
+    );
     for (name, sum, _, _) in runs {
         let _ = writeln!(
             md,
@@ -190,7 +194,13 @@ fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certific
             max_of(&sum.torque_peak),
             max_of(&sum.torque_rms),
             if sum.effort.smooth { "smooth" } else { &sum.effort.verdict },
-            if sum.envelope_checks > 0 { sum.envelope_violations.to_string() } else { "not certified".into() },
+            if sum.envelope_checks > 0 {
+                sum.envelope_violations.to_string()
+            } else if name == "paper" && uncovered {
+                "start not covered".into()
+            } else {
+                "not certified".into()
+            },
             sum.deadline_misses,
             sum.response_us.p99.unwrap_or(f64::NAN),
             sum.rtt_us.p99.unwrap_or(f64::NAN),
@@ -200,10 +210,15 @@ fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certific
         Some(b) => {
             let _ = writeln!(
                 md,
-                "\nCertified for the paper's law ({}): ‖e‖ ≤ {:.4} rad ultimately ({}).",
+                "\nCertified for the paper's law ({}): ‖e‖ ≤ {:.4} rad ultimately ({}){}.",
                 b.name,
                 b.e_bound,
-                if b.guaranteed { "guaranteed" } else { "estimated" }
+                if b.guaranteed { "guaranteed" } else { "estimated" },
+                if uncovered {
+                    "; but not from this start, whose first torque acts after the first state (DERIVATION.md §6, case 3): no run is checked against it"
+                } else {
+                    ""
+                }
             );
         }
         None => md += "\nNo certificate is feasible for the scenario's gains: no run is checked against an envelope.\n",
