@@ -247,6 +247,25 @@ pub struct DelayMargin {
     pub evaluations: usize,
 }
 
+impl DelayMargin {
+    /// What the bracket ended on, in words with units (`period_s`: the scenario's period).
+    pub fn outcome(&self, period_s: f64) -> String {
+        match &self.failed {
+            None => format!("every extra delay up to {:.2} ms passed", MARGIN_MAX_PERIODS * period_s * 1e3),
+            Some((d, c)) => format!("fails at {:.3} ms: {}", d * 1e3, c.describe()),
+        }
+    }
+}
+
+/// The progress line's account of what [`delay_margin`] tries on `plants` plants of `s`.
+pub fn margin_plan(s: &Scenario, plants: usize) -> String {
+    format!(
+        "extra actuation delays from {:.0} µs (down to an eighth of it if that fails) up to {} periods on {plants} plants",
+        250.0 * s.plant().period_s * 1e3,
+        MARGIN_MAX_PERIODS
+    )
+}
+
 /// What the plants did at one delay of [`delay_margin`].
 #[derive(Clone, Debug)]
 pub struct MarginRun {

@@ -165,7 +165,7 @@ pub fn run(a: &CampaignArgs) -> Result<bool> {
     } else {
         print_table(&res, settle);
         if let Some(m) = &margins {
-            print_margins(&res, m);
+            print_margins(&res, m, s.plant().period_s);
         }
     }
     // The exit code judges the certified law against its envelope only.
@@ -191,13 +191,7 @@ fn delay_margins(
     laws.iter()
         .zip(res)
         .map(|(&law, r)| {
-            eprintln!(
-                "campaign: {}: delay margin, extra actuation delays from {:.0} µs (down to an eighth of it if that fails) up to {} periods on {} plants",
-                r.law,
-                250.0 * s.plant().period_s * 1e3,
-                rmc_harness::tune::MARGIN_MAX_PERIODS,
-                labels.len()
-            );
+            eprintln!("campaign: {}: delay margin, {}", r.law, rmc_harness::tune::margin_plan(s, labels.len()));
             let g = rmc_harness::campaign::scaled(law, rmcd::setup::gains(s), r.gain_scale);
             rmc_harness::tune::delay_margin(s, &labels, (law, g), r.worst_settled(), &o)
         })
@@ -205,12 +199,9 @@ fn delay_margins(
 }
 
 /// The delay margins under the table, one line per law.
-fn print_margins(res: &[rmc_harness::campaign::LawSummary], m: &[rmc_harness::tune::DelayMargin]) {
+fn print_margins(res: &[rmc_harness::campaign::LawSummary], m: &[rmc_harness::tune::DelayMargin], period_s: f64) {
     for (r, m) in res.iter().zip(m) {
-        let why = match &m.failed {
-            None => "every extra delay tried passed".to_string(),
-            Some((d, c)) => format!("fails at {:.3} ms: {}", d * 1e3, c.describe()),
-        };
+        let why = m.outcome(period_s);
         println!(
             "delay margin {:<16} {:.3} ms of extra actuation delay: no chatter, no saturation, settled ‖e‖ within {}× ({why}; {} campaigns, measured, not a bound)",
             r.law,

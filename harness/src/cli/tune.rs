@@ -149,19 +149,9 @@ pub fn run(a: &TuneArgs) -> Result<bool> {
     }
     if !a.no_delay_margin && t.best.smooth {
         let labels = rmc_harness::campaign::plant_labels(&s, a.plants);
-        eprintln!(
-            "tune: the delay margin of the tuned gains: extra actuation delays from {:.0} µs (down to an eighth of it if that fails) up to {} periods on the search's {} plants",
-            250.0 * s.plant().period_s * 1e3,
-            tune::MARGIN_MAX_PERIODS,
-            labels.len()
-        );
+        eprintln!("tune: the delay margin of the tuned gains: {} (the search's)", tune::margin_plan(&s, labels.len()));
         let m = tune::delay_margin(&s, &labels, (s.controller().law, t.best.gains), t.best.worst_settled, &o)?;
-        let why = match &m.failed {
-            None => {
-                format!("every extra delay up to {:.2} ms passed", tune::MARGIN_MAX_PERIODS * s.plant().period_s * 1e3)
-            }
-            Some((d, c)) => format!("at {:.3} ms: {}", d * 1e3, c.describe()),
-        };
+        let why = m.outcome(s.plant().period_s);
         println!(
             "delay margin: {:.3} ms of extra actuation delay keeps the tuned gains unflagged (no chatter, no saturation) and within {}× their settled ‖e‖ ({why}); {} gain sets on the search's plants: a measurement, not a bound",
             m.passed_s * 1e3,

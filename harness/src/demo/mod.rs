@@ -82,7 +82,7 @@ fn one_run(
     // the first state (an actuation delay; rmc-sim applying each torque at its arrival) the
     // sampled-data certificate's start is its delayed case (DERIVATION.md §6), maybe uncovered.
     let best = certs.best();
-    let run_env = crate::campaign::envelope(s, certs, o.torque_at_arrival || crate::campaign::delayed(s));
+    let run_env = crate::campaign::envelope(s, certs, torque_late(o, s));
     let checkable = run_env.run_envelope().copied();
     let certified = law == LawName::Paper && checkable.is_some();
     let env_fn = |t: f64| checkable.map_or(f64::NAN, |e| e.bound(t));
@@ -171,6 +171,12 @@ pub fn run_demo(o: &DemoOptions, stop: Arc<AtomicBool>) -> Result<DemoOutcome> {
     Ok(DemoOutcome { summary, report: md, ok })
 }
 
+/// The first torque of a run acts after its state: rmc-sim applies torques at their arrival,
+/// or the arm has an actuation delay ([`crate::campaign::envelope`]'s `delayed`).
+fn torque_late(o: &DemoOptions, s: &Scenario) -> bool {
+    o.torque_at_arrival || crate::campaign::delayed(s)
+}
+
 /// One run of the demo: its law's name, its `summary.json`, its report and its tracking.
 type RunOutcome = (String, DemoSummary, String, analysis::Tracking);
 
@@ -182,7 +188,7 @@ fn comparison_table(o: &DemoOptions, s: &Scenario, certs: &rmcd::setup::Certific
     md += "\n\n| law | RMS ‖e‖ (rad) | max ‖e‖ settled (rad) | peak τ (N·m) | RMS τ (N·m) | chatter / saturation | envelope violations | misses | response p99 (µs) | RTT p99 (µs) |\n|---|---|---|---|---|---|---|---|---|---|\n";
     let max_of = |v: &[f64]| v.iter().copied().filter(|x| x.is_finite()).fold(0.0, f64::max);
     let uncovered = matches!(
-        crate::campaign::envelope(s, certs, o.torque_at_arrival || crate::campaign::delayed(s)),
+        crate::campaign::envelope(s, certs, torque_late(o, s)),
         crate::campaign::CertifiedEnvelope::Uncovered(_)
     );
     for (name, sum, _, _) in runs {
