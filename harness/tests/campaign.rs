@@ -113,6 +113,15 @@ fn a_start_on_the_trajectory_is_covered_with_the_torque_delayed() {
         assert!(a0 >= exact && a0 <= exact + 1e-9 * t.certificate.a_lim[i], "joint {i}: {a0} vs {exact}");
         assert!(a0 <= t.certificate.a_bar[i]);
     }
+    // Case 2 (the daemon taking over a plant in motion): before the law acts only ā_start
+    // (here ā_lim: the plant's limit is the daemon's) bounds |ë|, above the certificate's ā, so
+    // t0 moves by the holds it takes to settle within ā (DERIVATION.md §6), and the lead with it.
+    let moving = rmcd::serve::envelope_check(&s, &certs, 0.0).unwrap();
+    let holds = t.certificate.accel_settling_holds(&t.certificate.a_lim).expect("settles");
+    assert!(holds >= 1 && t.certificate.accel_in_l0, "{holds}");
+    let base = s.deadline_s + 2.0 * certs.hold_s;
+    assert!((moving.lead_s - (base + holds as f64 * certs.hold_s)).abs() < 1e-12, "{} vs {base}", moving.lead_s);
+    assert!((0..2).all(|i| moving.accel[i] >= t.certificate.a_lim[i]));
     // Where the certificate's ā is below that bound, the windows after the first torque are not
     // covered by it: the start is not covered.
     let mut small = certs.clone();

@@ -341,6 +341,75 @@ pub struct TubeCertificate {
     /// whatever torque acts within the limits — the one for the time before the law's torques
     /// act (§6 "The start", case 2).
     pub a_lim: Vec<f64>,
+    /// The right side of (4.5) without `ā` (rad/s²): `|ë(s)| ≤ accel_rhs + G sup |ë|` over the
+    /// window of `s`, for every `s` where a law torque acts (§6 "The start", the settling of `ā`).
+    pub accel_rhs: Vec<f64>,
+    /// `G = N̄ M̄0 Λ h` of (4.5) (dimensionless, `n × n`, non-negative).
+    pub accel_gain: DMatrix<f64>,
+    /// Whether `ℓ0` uses `ā` for `|ë|` on the windows (the held feedforward's `M̄0Λhā` when not
+    /// absorbed, (4.4); `H_a ā` at the current state, (4.8)). When it does not, a start needs no
+    /// bound of `|ë|` before `t0` beyond the widened errors ([`TubeCertificate::accel_settling_holds`]).
+    pub accel_in_l0: bool,
+}
+
+/// The relative slack of the certificate's `ā` over the Neumann bound of (4.5): `ā := min(ā_lim,
+/// (1 + 2⁻¹⁰) ā_N)`. It costs `ℓ0` at most 0.1 % of its `ā` part and lets a start whose
+/// acceleration before the law acts exceeds `ā_N` settle below `ā` within finitely many holds
+/// (§6 "The start", [`TubeCertificate::accel_settling_holds`]).
+pub const ACCEL_SLACK: f64 = 1.0 + 1.0 / 1024.0;
+
+/// The most holds [`TubeCertificate::accel_settling_holds`] iterates before it gives up.
+pub const MAX_SETTLING_HOLDS: usize = 10_000;
+
+impl TubeCertificate {
+    /// `j*`, the number of holds after the law's torques act everywhere (`t_law`) until the
+    /// acceleration error on every window is within the certificate's `ā` (DERIVATION.md §6 "The
+    /// start", the settling of `ā`), given `a_pre ≥ |ë|` on `[t_a, t_law]`, before the law acts:
+    /// the windows of `t ≥ t0` are then covered when `t0 ≥ t_law + j* h`.
+    ///
+    /// - `Some(0)` when `ℓ0` does not use `ā` ([`TubeCertificate::accel_in_l0`]), or when
+    ///   `a_pre ≤ ā` and `ā` is a verified super-solution of (4.5) (`accel_rhs + G ā ≤ ā` where
+    ///   `ā < ā_lim`, rounded up): then `|ë| ≤ ā` on `[t_law, ∞)` already.
+    /// - Otherwise the iterates `a_0 := max(a_pre, ā_lim)` (a bound of `|ë|` on `[t_a, ∞)`),
+    ///   `a_{j+1} := min(ā_lim, accel_rhs + G a_j)` (rounded up; a bound on `[t_law + jh, ∞)`),
+    ///   and `Some(j)` for the first `j ≥ 1` with `a_j ≤ ā`.
+    /// - `None` when that takes more than [`MAX_SETTLING_HOLDS`], or a bound is not finite.
+    pub fn accel_settling_holds(&self, a_pre: &[f64]) -> Option<usize> {
+        if !self.accel_in_l0 {
+            return Some(0);
+        }
+        let n = self.a_bar.len();
+        if a_pre.len() != n || a_pre.iter().any(|a| !a.is_finite()) {
+            return None;
+        }
+        let step = |a: &[f64]| -> Vec<f64> {
+            (0..n)
+                .map(|i| {
+                    let ga = sum_up((0..n).map(|k| mul_up(self.accel_gain[(i, k)], a[k])));
+                    add_up(self.accel_rhs[i], ga).min(self.a_lim[i])
+                })
+                .collect()
+        };
+        let within = |a: &[f64]| a.iter().zip(&self.a_bar).all(|(x, y)| x <= y);
+        if within(a_pre) {
+            let t = step(&self.a_bar);
+            let sup = (0..n).all(|i| self.a_bar[i] >= self.a_lim[i] || t[i] <= self.a_bar[i]);
+            if sup {
+                return Some(0);
+            }
+        }
+        let mut a: Vec<f64> = a_pre.iter().zip(&self.a_lim).map(|(x, y)| x.max(*y)).collect();
+        for j in 1..=MAX_SETTLING_HOLDS {
+            a = step(&a);
+            if a.iter().any(|v| !v.is_finite()) {
+                return None;
+            }
+            if within(&a) {
+                return Some(j);
+            }
+        }
+        None
+    }
 }
 
 // ---- Directed rounding ---------------------------------------------------------------------
@@ -555,6 +624,9 @@ struct Pieces {
     k_bar: Vec<f64>,
     a_bar: DVector<f64>,
     a_lim: DVector<f64>,
+    /// (4.5) without `ā`, and its `G`.
+    accel_rhs: DVector<f64>,
+    accel_gain: DMatrix<f64>,
 }
 
 /// An upper bound of `(I − G)⁻¹ x` for a non-negative `G` with spectral radius below 1 and
@@ -687,7 +759,7 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         .collect();
     let a_lim = DVector::from_fn(n, |i, _| add_up(row_up(&q.m_inv, i, |k| lim[k]), q.qdd_bar[i]));
     let a_bar = match neumann(&gmat, &rhs) {
-        Some(x) => x.zip_map(&a_lim, f64::min),
+        Some(x) => x.map(|v| mul_up(v, ACCEL_SLACK)).zip_map(&a_lim, f64::min),
         None => a_lim.clone(),
     };
     // Absorbed (4.7): no M̄0Λhā in ℓ0 (ā is still the bound of (4.5), for the report and the start).
@@ -697,7 +769,24 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         DVector::from_fn(n, |i, _| add_up(l0_rest[i], mul_up(row_up(&m0_l, i, |k| a_bar[k]), h)))
     };
     if !ff.current {
-        return Pieces { a0, a1, a1_rest, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim };
+        return Pieces {
+            a0,
+            a1,
+            a1_rest,
+            a2,
+            a2_v,
+            l0,
+            l_mat,
+            g_l,
+            s_hat,
+            e_hat,
+            e_dot,
+            k_bar,
+            a_bar,
+            a_lim,
+            accel_rhs: rhs,
+            accel_gain: gmat,
+        };
     }
     // (4.8) The held feedforward at the current state: every window state of (4.4)/(4.7) written
     // as the state at t less its change over [t_k, t] (|ė_k| ≤ |ė| + hā, |e_k − e| ≤ h|ė| + ½h²ā,
@@ -712,7 +801,24 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     let l_mat = DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
     let l0 = DVector::from_fn(n, |i, _| add_up(l0[i], row_up(&h_a, i, |k| a_bar[k])));
     let g_l = DVector::zeros(n);
-    Pieces { a0, a1, a1_rest, a2, a2_v, l0, l_mat, g_l, s_hat, e_hat, e_dot, k_bar, a_bar, a_lim }
+    Pieces {
+        a0,
+        a1,
+        a1_rest,
+        a2,
+        a2_v,
+        l0,
+        l_mat,
+        g_l,
+        s_hat,
+        e_hat,
+        e_dot,
+        k_bar,
+        a_bar,
+        a_lim,
+        accel_rhs: rhs,
+        accel_gain: gmat,
+    }
 }
 
 /// The coefficients of (4.8), rounded up: the state-dependent part of the held feedforward's
@@ -1543,6 +1649,9 @@ fn assemble_explained(
         tube_radius: q.r.clone(),
         a_bar: pc.a_bar.iter().cloned().collect(),
         a_lim: pc.a_lim.iter().cloned().collect(),
+        accel_rhs: pc.accel_rhs.iter().cloned().collect(),
+        accel_gain: pc.accel_gain,
+        accel_in_l0: w.ff_absorb.is_none() || w.ff_current,
     }
 }
 
@@ -2083,6 +2192,62 @@ mod tests {
             assert!(c.a_bar[i] >= above.a_bar[i], "ā = {} below ā(c') = {}", c.a_bar[i], above.a_bar[i]);
             assert!(c.l0[i] >= above.l0[i]);
         }
+    }
+
+    #[test]
+    fn the_acceleration_before_the_law_settles_below_a_bar_in_finitely_many_holds() {
+        // The large nominal inertia of the test above, at a finite torque limit: ā is the
+        // law-based bound (G ≠ 0), below ā_lim.
+        let mut q = quantities(2, H);
+        q.m0_bar = DMatrix::from_diagonal_element(2, 2, 5.0);
+        let (pb, g) = (plant(2), gains(2, 20.0, 0.0, 5.0));
+        let c = assemble(&q, &pb, H, &g, &weights(&g), &at_rest(2));
+        assert!(c.accel_in_l0);
+        assert!(c.accel_gain.iter().all(|&x| x >= 0.0) && c.accel_gain[(0, 0)] > 0.0, "{}", c.accel_gain);
+        for i in 0..2 {
+            assert!(c.a_bar[i] < c.a_lim[i], "{:?} {:?}", c.a_bar, c.a_lim);
+            // ā is the Neumann bound with its slack: a super-solution of (4.5).
+            let t = c.accel_rhs[i] + (0..2).map(|k| c.accel_gain[(i, k)] * c.a_bar[k]).sum::<f64>();
+            assert!(t < c.a_bar[i], "{t} {:?}", c.a_bar);
+        }
+        // Within ā before the law acts: nothing to settle.
+        assert_eq!(c.accel_settling_holds(&[0.0, 0.0]), Some(0));
+        assert_eq!(c.accel_settling_holds(&c.a_bar), Some(0));
+        // Above it: the exact iterates a_{j+1} = min(ā_lim, rhs + G a_j) from max(a_pre, ā_lim)
+        // reach ā after the number of holds returned, and not one hold sooner.
+        let exact = |a_pre: &[f64]| {
+            let mut a: Vec<f64> = a_pre.iter().zip(&c.a_lim).map(|(x, y)| x.max(*y)).collect();
+            (1..).find(|_| {
+                a = (0..2)
+                    .map(|i| {
+                        (c.accel_rhs[i] + (0..2).map(|k| c.accel_gain[(i, k)] * a[k]).sum::<f64>()).min(c.a_lim[i])
+                    })
+                    .collect();
+                a.iter().zip(&c.a_bar).all(|(x, y)| x <= y)
+            })
+        };
+        let mut last = 0;
+        for scale in [2.0, 10.0, 1e3, 1e6] {
+            let a_pre: Vec<f64> = c.a_lim.iter().map(|a| a * scale).collect();
+            let j = c.accel_settling_holds(&a_pre).expect("settles");
+            let e = exact(&a_pre).unwrap();
+            assert!(j >= 1 && (j == e || j == e + 1), "{scale}: {j} holds, exact {e}");
+            assert!(j >= last, "more acceleration before the law never settles sooner");
+            last = j;
+        }
+        assert!(last > 1, "a large start takes several holds: {last}");
+        // An unbounded acceleration before the law (no finite plant limit) never settles.
+        assert_eq!(c.accel_settling_holds(&[f64::INFINITY, 0.0]), None);
+        assert_eq!(c.accel_settling_holds(&[1.0]), None, "wrong size");
+        // A certificate whose ℓ0 does not use ā (the held feedforward absorbed, window form)
+        // needs no settling, whatever came before.
+        let w = Weights { ff_absorb: Some((1.0, 1.0)), ff_current: false, ..weights(&g) };
+        let absorbed = assemble(&q, &pb, H, &g, &w, &at_rest(2));
+        assert!(!absorbed.accel_in_l0);
+        assert_eq!(absorbed.accel_settling_holds(&[1e9, 1e9]), Some(0));
+        // At the current state (4.8) H_a ā joins ℓ0 even when absorbed.
+        let current = assemble(&q, &pb, H, &g, &Weights { ff_current: true, ..w }, &at_rest(2));
+        assert!(current.accel_in_l0);
     }
 
     /// The iteration `assemble` used for α before the bisection.
@@ -2752,7 +2917,33 @@ mod tests {
                     "case {k}: verdicts {bits:b} vs {rn_bits:b}, {old_bits:b}"
                 );
             }
+            // The slack of ā over its Neumann bound (ACCEL_SLACK, §6 the settling of ā) came
+            // after the tables: ā is 2⁻¹⁰ above them, and where ℓ0 uses ā (the held feedforward
+            // not absorbed) every output downstream of ℓ0 moves with it (measured: at most
+            // 0.6 % on V_f, 0.3 % on ‖e‖; the level's iteration, a choice, may land either side).
+            let uses_a = w.ff_absorb.is_none();
             for i in 0..14 {
+                if i == 13 {
+                    for t in [rn[i], old[i]] {
+                        assert!(
+                            v[i] >= t * if uses_a { 1.0 - 1e-4 } else { 1.0 - 1e-6 }
+                                && v[i] <= t * ACCEL_SLACK * if uses_a { 1.01 } else { 1.0 + 1e-6 },
+                            "case {k}: ā = {} vs {t}",
+                            v[i]
+                        );
+                    }
+                    continue;
+                }
+                if uses_a && i != 10 && i != 12 {
+                    assert!(
+                        close(v[i], rn[i], 0.01),
+                        "case {k}: {} = {} vs {} round-to-nearest",
+                        names[i],
+                        v[i],
+                        rn[i]
+                    );
+                    continue;
+                }
                 if i == 12 {
                     // The torque peak is now the support function's (7.1), never above the
                     // extent-by-extent bound the tables hold.
@@ -2763,8 +2954,9 @@ mod tests {
                 assert!(close(v[i], rn[i], 1e-9), "case {k}: {} = {} vs {} round-to-nearest", names[i], v[i], rn[i]);
                 assert!(close(v[i], old[i], 1e-6), "case {k}: {} = {} vs {} before", names[i], v[i], old[i]);
             }
+            // (γ depends on the level, which the slack may raise where ℓ0 uses ā.)
             assert!(
-                v[0] >= old[0] && v[10] <= old[10],
+                (uses_a || v[0] >= old[0]) && v[10] <= old[10],
                 "case {k}: γ {} vs {}, κ {} vs {}",
                 v[0],
                 old[0],

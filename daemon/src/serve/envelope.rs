@@ -6,8 +6,9 @@
 //! - **The start.** The law may take over a plant in motion, whose state is only measured: the
 //!   errors at activation are widened by the sensor noise, and — for the sampled-data
 //!   certificate — by what the plant can do before the law's own torques act everywhere in the
-//!   proof's window (`L = D + 2h` at an acceleration error of at most `ā_lim`, the bound that
-//!   holds whatever torque acts within the limits); the envelope's clock starts `L` later, and
+//!   proof's window (`L = D + 2h + j*h` at an acceleration error of at most `ā_start`, the
+//!   bound that holds whatever torque the plant's own limits allow; `j*` the holds the
+//!   acceleration takes to settle within the certificate's `ā`); the envelope's clock starts `L` later, and
 //!   `V̄0` bounds `V + W` there (`W`, the functional of the hold, from `|ė_s|` over the window).
 //!   A start whose `V̄0` exceeds the certificate's level `c` is not covered: the envelope says
 //!   nothing about that activation and the check does not fault on it (the loop counts it).
@@ -37,8 +38,9 @@ pub struct EnvelopeCheck {
     /// limit; zero for Theorem 1's continuous-time envelope).
     pub accel: JointVector,
     /// The lead `L` (s): `D + 2h` for a plant in motion (case 2), `h − P` for a first torque that
-    /// acts late on a plant at zero torque (case 3, [`super::envelope_check_delayed_start`]);
-    /// zero for Theorem 1's.
+    /// acts late on a plant at zero torque (case 3, [`super::envelope_check_delayed_start`]),
+    /// each plus `j* h`, the holds the acceleration error takes to settle within the
+    /// certificate's `ā` (DERIVATION.md §6 "The settling of `ā`"); zero for Theorem 1's.
     pub lead_s: f64,
     /// Joints.
     pub n: usize,

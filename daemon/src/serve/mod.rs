@@ -94,11 +94,17 @@ pub fn envelope_check(
     let pb = &certs.plant_bounds;
     // Before the law's torques act (over L = D + 2h) only the torque-limit bound of the
     // acceleration error holds, not the law-based part of the certificate's ā — and only the
-    // plant's own limit bounds the torque in force then, not the daemon's clamp.
+    // plant's own limit bounds the torque in force then, not the daemon's clamp. The windows
+    // after t0 need |ë| ≤ ā, which takes j* holds more to settle (§6, the settling of ā); a
+    // start that never settles is not covered (infinite acceleration).
     let (accel, lead) = match (&best.envelope, &certs.tube) {
         (rmc_control::certificate::Envelope::Tube(_), Ok(t)) => {
             let a = envelope::start_accel(&t.certificate.a_lim, &t.quantities.m_inv, &s.torque_limit, &pb.tau_max);
-            (rmc_dynamics::joint_vector(&a), s.deadline_s + 2.0 * certs.hold_s)
+            let base = s.deadline_s + 2.0 * certs.hold_s;
+            match t.certificate.accel_settling_holds(&a) {
+                Some(j) => (rmc_dynamics::joint_vector(&a), settled_lead(base, j, certs.hold_s)),
+                None => (rmc_dynamics::JointVector::repeat(f64::INFINITY), base),
+            }
         }
         _ => (rmc_dynamics::JointVector::zeros(), 0.0),
     };
@@ -127,11 +133,13 @@ pub fn envelope_check(
 ///
 /// The windows just after the first law torque reach back into the zero-torque interval, where
 /// the certificate's own `ā` (`a_bar`, which the held feedforward's terms use) must still bound
-/// `|ë|`: the start is covered only where that bound at zero torque is at most `ā` joint by
-/// joint; otherwise the acceleration is returned infinite, so that the re-based start is not
-/// covered. `L` is rounded up and at least the scenario's own actuation delay (which in the
-/// campaign carries the response). (With `[service] autostart` off the daemon's safe torque acts
-/// before activation: that is case 2, not this.)
+/// `|ë|`: where the bound at zero torque exceeds `ā`, `t0` moves `j*` holds past the first law
+/// torque ([`TubeCertificate::accel_settling_holds`](rmc_control::certificate::tube::TubeCertificate::accel_settling_holds)),
+/// and the widening over them takes `ā_lim` (the law's torque acts there); a start that never
+/// settles gets an infinite acceleration, so that the re-based start is not covered. `L` is
+/// rounded up and at least the scenario's own actuation delay (which in the campaign carries the
+/// response). (With `[service] autostart` off the daemon's safe torque acts before activation:
+/// that is case 2, not this.)
 pub fn envelope_check_delayed_start(
     s: &Scenario,
     certs: &crate::setup::Certificates,
@@ -154,12 +162,26 @@ pub fn envelope_check_delayed_start(
                 })
                 .collect()
         };
-        let fits = a.iter().zip(&t.certificate.a_bar).all(|(x, y)| x <= y);
-        c.accel = if fits { rmc_dynamics::joint_vector(&a) } else { rmc_dynamics::JointVector::repeat(f64::INFINITY) };
         let l = (Interval::point(certs.hold_s) - Interval::point(s.plant().period_s)).hi();
-        c.lead_s = l.max(s.plant().actuation_delay_s);
+        let base = l.max(s.plant().actuation_delay_s);
+        (c.accel, c.lead_s) = match t.certificate.accel_settling_holds(&a) {
+            Some(0) => (rmc_dynamics::joint_vector(&a), base),
+            // Over the j* holds after the first law torque only ā_lim bounds |ë| (≥ the zero-torque
+            // bound; with `damp`, ā_start ≥ ā_lim already).
+            Some(j) => {
+                let a: Vec<f64> = a.iter().zip(a_lim).map(|(x, y)| x.max(*y)).collect();
+                (rmc_dynamics::joint_vector(&a), settled_lead(base, j, certs.hold_s))
+            }
+            None => (rmc_dynamics::JointVector::repeat(f64::INFINITY), base),
+        };
     }
     Some(c)
+}
+
+/// The start's lead `L + j* h` (s), rounded up (DERIVATION.md §6, the settling of `ā`).
+fn settled_lead(base: f64, holds: usize, hold_s: f64) -> f64 {
+    use rmc_enclosure::Interval;
+    (Interval::point(base) + Interval::point(holds as f64) * Interval::point(hold_s)).hi()
 }
 
 /// Sends one sd_notify message to `$NOTIFY_SOCKET` without ever blocking: a supervisor that
