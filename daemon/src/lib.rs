@@ -4,6 +4,7 @@
 // `json!` of the serve summary nests deeper than the default limit.
 #![recursion_limit = "256"]
 
+pub mod cache;
 pub mod log;
 pub mod record;
 pub mod serve;

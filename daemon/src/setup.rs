@@ -256,9 +256,21 @@ pub fn paper_model_bounds(
         })
         .collect();
     let opts = Theorem1Options { tol: 0.01, time_budget: budget, parallel: true, progress };
+    // The cache (crate::cache): keyed by every input of the search, its budget included.
+    let cache = crate::cache::dir().map(|dir| crate::cache::DiskCache { dir });
+    let key = crate::cache::paper_key(&format!(
+        "{model:?} | {hull:?} | {theta0:?} | {floor:?} | {config:?} | {tboxes:?} | {} {:?}",
+        opts.tol, opts.time_budget
+    ));
+    if let Some(b) = cache.as_ref().and_then(|c| c.load_paper(&key)) {
+        if progress {
+            eprint!("\rcertificate: Theorem 1's model bounds from the cache, not recomputed   ");
+        }
+        return Ok(b);
+    }
     let b = theorem1_bounds(model, &hull, &theta0, Some(&floor), &config, &tboxes, &opts)
         .map_err(|e| anyhow!("{}: Theorem 1's model bounds: {e}", s.origin))?;
-    Ok(ModelBounds {
+    let b = ModelBounds {
         rho11: b.rho11,
         rho12: b.rho12,
         rho13: b.rho13,
@@ -267,7 +279,11 @@ pub fn paper_model_bounds(
         sigma_min: b.sigma_min,
         guaranteed: b.guaranteed,
         method: b.method,
-    })
+    };
+    if let Some(c) = &cache {
+        c.save_paper(&key, &b);
+    }
+    Ok(b)
 }
 
 /// Both certificates of a scenario's gains, side by side, and what they rest on.
@@ -346,6 +362,7 @@ pub fn tube_setup<'a>(
         refine_cells: refine_cells(s.model.dof()),
         estimate: None,
         oscillations: Default::default(),
+        store: crate::cache::store(),
     }
 }
 

@@ -56,8 +56,9 @@ fn bound_json_has_the_documented_keys_and_certifies_the_example() {
         assert!(!sg["limited_by"].as_array().unwrap().is_empty(), "{sg}");
     }
     // Text output carries units and the verdict.
+    // (--no-cache: the JSON run above kept its quantities, and a read shows no enclosing.)
     let out = Command::new(env!("CARGO_BIN_EXE_rmcd"))
-        .args(["bound", "--config"])
+        .args(["bound", "--no-cache", "--config"])
         .arg(example("kelly.toml"))
         .output()
         .unwrap();
@@ -94,4 +95,64 @@ fn the_hold_includes_the_actuation_delay() {
     assert_eq!(rmcd::setup::hold_s(&s).unwrap(), p + d + 0.25 * p);
     s.file.controller.design.misses = 1;
     assert_eq!(rmcd::setup::hold_s(&s).unwrap(), 2.0 * p + d + 0.25 * p);
+}
+
+/// The model quantities are kept between runs (rmcd::cache): a second `rmcd bound` reads them,
+/// says so, and certifies exactly what the first computed; a damaged entry is computed again.
+#[test]
+fn a_second_bound_reads_the_quantities_from_the_cache() {
+    let dir = std::env::temp_dir().join(format!("rmc-cache-cli-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let run = |extra: &[&str]| {
+        let out = Command::new(env!("CARGO_BIN_EXE_rmcd"))
+            .env("RMC_CACHE_DIR", &dir)
+            .env_remove("RMC_CACHE")
+            .args(["bound", "--config"])
+            .arg(example("kelly.toml"))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        out
+    };
+    let tube = |out: &std::process::Output| {
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        let mut t = v["certificates"][1]["constants"].clone();
+        // What the cache adds to the method, and the refinement's wall time, aside.
+        let q = &mut t["quantities"];
+        let m = q["method"].as_str().unwrap().split("; read from the cache").next().unwrap().to_string();
+        q["method"] = Value::String(m);
+        q["refined"] = Value::Null;
+        (t, v["suggestion"].clone())
+    };
+    let first = run(&["--json"]);
+    let files: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name().into_string().unwrap()).collect();
+    assert!(
+        files.iter().any(|f| f.starts_with("tube-")) && files.iter().any(|f| f.starts_with("theorem1-")),
+        "{files:?}"
+    );
+    let text = run(&[]);
+    let e = String::from_utf8_lossy(&text.stderr);
+    assert!(e.contains("from the cache, not recomputed") && !e.contains("enclosing the tube"), "{e}");
+    assert!(String::from_utf8_lossy(&text.stdout).contains("read from the cache"));
+    let second = run(&["--json"]);
+    assert_eq!(tube(&first), tube(&second), "the same certificate and design from the kept quantities");
+    // Damage every tube entry: they are computed again, and kept again, whole.
+    for f in std::fs::read_dir(&dir).unwrap() {
+        let p = f.unwrap().path();
+        if p.file_name().unwrap().to_string_lossy().starts_with("tube-") {
+            std::fs::write(&p, "rmc tube quantities\nkey x\n").unwrap();
+        }
+    }
+    let again = run(&[]);
+    assert!(String::from_utf8_lossy(&again.stderr).contains("enclosing the tube"));
+    let read = run(&[]);
+    let e = String::from_utf8_lossy(&read.stderr);
+    assert!(e.contains("from the cache, not recomputed") && !e.contains("enclosing the tube"), "{e}");
+    // --no-cache neither reads nor writes.
+    let _ = std::fs::remove_dir_all(&dir);
+    let off = run(&["--no-cache"]);
+    assert!(String::from_utf8_lossy(&off.stderr).contains("enclosing the tube"));
+    assert!(!dir.exists(), "nothing written");
 }

@@ -216,6 +216,71 @@ pub struct TubeSetup<'a> {
     /// and `h`, not on the tube: computed once and shared by the setup's clones (the design's
     /// tube rounds; `Default` for a new setup).
     pub oscillations: OscillationCache,
+    /// Where [`compute`] keeps its results between processes (the daemon's on-disk cache), or
+    /// `None`: always computed.
+    pub store: Option<std::sync::Arc<dyn QuantityStore>>,
+}
+
+/// A place that keeps computed [`TubeQuantities`] between runs, keyed by [`store_key`] (the
+/// daemon's on-disk cache, `rmcd::cache`). An entry is the result of [`compute`] for exactly the
+/// inputs its key digests, so a hit returns what the computation would return (up to where a
+/// wall-time budget ended a refinement: then the bound of that earlier run, as valid).
+pub trait QuantityStore: Send + Sync + std::fmt::Debug {
+    /// The quantities kept under `key`, if any (a damaged or foreign entry is a miss).
+    fn load(&self, key: &str) -> Option<TubeQuantities>;
+    /// Keeps `q` under `key` (best effort: a store that cannot write keeps nothing).
+    fn save(&self, key: &str, q: &TubeQuantities);
+}
+
+/// A digest of the sources that compute the model quantities (this crate's, `rmc-enclosure`'s
+/// and `rmc-dynamics`'s, at build time): part of every store key, so that no cache returns what
+/// other code computed.
+pub const SOURCE_DIGEST: &str = env!("RMC_QUANTITIES_SOURCE");
+
+/// The version of what [`compute`] returns for given inputs: raise it whenever the quantities'
+/// formulas change, so that no store returns a result of older formulas.
+pub const QUANTITIES_VERSION: u32 = 1;
+
+/// The key of [`compute`]'s result for `s` and `segment_s` in a [`QuantityStore`]: a 128-bit
+/// FNV-1a digest (hex) of everything the result depends on — the model, Ψ's hull, the nominal
+/// model, the floor and the ceiling, the trajectory, the span, the hold, the radii, the
+/// refinement's tolerance and budgets, the kind (enclosure or estimate), the segment,
+/// [`QUANTITIES_VERSION`] and a digest of the sources that compute them (this crate's,
+/// `rmc-enclosure`'s and `rmc-dynamics`'s, embedded at build time) — each in its `Debug` form (an `f64` prints the shortest decimal that
+/// reads back to the same bits, so distinct inputs give distinct text).
+pub fn store_key(s: &TubeSetup, segment_s: f64) -> String {
+    let text = format!(
+        "tube-quantities v{QUANTITIES_VERSION} {} {} | {:?} | {:?} | {:?} | {:?} | {:?} | {:?} | {:?} {:?} {:?} | {:?} | {:?} {:?} {:?} | {:?} | {:?}",
+        env!("CARGO_PKG_VERSION"),
+        SOURCE_DIGEST,
+        s.model,
+        s.theta_hull,
+        s.nominal,
+        s.floor,
+        s.ceiling,
+        s.traj,
+        s.span,
+        s.periodic,
+        s.hold,
+        s.r,
+        s.refine_tol,
+        s.refine_budget,
+        s.refine_cells,
+        s.estimate,
+        segment_s,
+    );
+    fnv128(text.as_bytes())
+}
+
+/// FNV-1a, 128 bits, as 32 hex digits.
+pub fn fnv128(bytes: &[u8]) -> String {
+    const PRIME: u128 = 0x0000_0000_0100_0000_0000_0000_0000_013B;
+    let mut h: u128 = 0x6c62_272e_07bb_0142_62b8_2175_6295_c58d;
+    for b in bytes {
+        h ^= *b as u128;
+        h = h.wrapping_mul(PRIME);
+    }
+    format!("{h:032x}")
 }
 
 /// A cache of [`oscillations`] shared by every [`TubeSetup`] of the process (the certificate's and
@@ -989,10 +1054,26 @@ fn finish(s: &TubeSetup, acc: Acc, l_id: Stiffness, osc: Oscillation, method: St
 
 /// The quantities as [`TubeSetup::estimate`] asks: [`guaranteed`] or [`sampled`].
 pub fn compute(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
-    match s.estimate {
+    let key = s.store.as_ref().map(|_| store_key(s, segment_s));
+    if let (Some(st), Some(k)) = (&s.store, &key) {
+        if let Some(q) = st.load(k) {
+            if s.progress {
+                eprint!(
+                    "\rcertificate: the tube's quantities ({:.4} rad) from the cache, not recomputed   ",
+                    q.r.iter().cloned().fold(0.0, f64::max)
+                );
+            }
+            return Ok(q);
+        }
+    }
+    let q = match s.estimate {
         None => guaranteed(s, segment_s),
         Some(k) => sampled(s, segment_s, k),
+    }?;
+    if let (Some(st), Some(k)) = (&s.store, &key) {
+        st.save(k, &q);
     }
+    Ok(q)
 }
 
 /// SplitMix64: the sampler's deterministic stream (no dependency for a few random numbers).

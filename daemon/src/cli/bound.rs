@@ -34,6 +34,10 @@ pub struct BoundArgs {
     /// JSON; the daemon never checks against it.
     #[arg(long)]
     pub estimate: bool,
+    /// Compute every model quantity afresh: neither read nor write the cache (`rmcd::cache`;
+    /// `RMC_CACHE=off` does the same for every command).
+    #[arg(long)]
+    pub no_cache: bool,
 }
 
 fn f(v: f64) -> String {
@@ -147,6 +151,9 @@ pub fn run(args: &BoundArgs) -> Result<()> {
         Some(p) => Scenario::load(p)?,
         None => Scenario::default_scenario(),
     };
+    if args.no_cache {
+        rmcd::cache::disable();
+    }
     let t0 = Instant::now();
     let certs = setup::certificates(&s, CertOptions { progress: !args.json, ..CertOptions::default() })?;
     let c = s.controller();
