@@ -385,7 +385,7 @@ mod tests {
             odd[k % odd.len()] * if k % 2 == 0 { 1.0 } else { 1.0 + k as f64 }
         };
         let mut v = |m: usize| (0..m).map(|_| next()).collect::<Vec<f64>>();
-        let mut mat = |r: usize, c: usize| DMatrix::from_vec(r, c, (0..r * c).map(|i| i as f64 * 0.1 - 2.0).collect());
+        let mat = |r: usize, c: usize| DMatrix::from_vec(r, c, (0..r * c).map(|i| i as f64 * 0.1 - 2.0).collect());
         TubeQuantities {
             n,
             r: v(n),
