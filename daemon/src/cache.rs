@@ -58,6 +58,9 @@ pub struct DiskCache {
     pub dir: PathBuf,
 }
 
+/// The most entries the cache keeps ([`DiskCache::prune`]).
+pub const MAX_ENTRIES: usize = 512;
+
 const TUBE_HEADER: &str = "rmc tube quantities";
 const PAPER_HEADER: &str = "rmc theorem-1 model bounds";
 
@@ -66,7 +69,8 @@ impl DiskCache {
         self.dir.join(format!("{kind}-{key}.txt"))
     }
 
-    /// Writes `text` under `path` through a temporary file and a rename (best effort).
+    /// Writes `text` under `path` through a temporary file and a rename (best effort), then
+    /// [`DiskCache::prune`]s.
     fn write(&self, path: &Path, text: &str) {
         if std::fs::create_dir_all(&self.dir).is_err() {
             return;
@@ -74,6 +78,29 @@ impl DiskCache {
         let tmp = path.with_extension(format!("tmp.{}", std::process::id()));
         if std::fs::write(&tmp, text).is_ok() && std::fs::rename(&tmp, path).is_err() {
             let _ = std::fs::remove_file(&tmp);
+        }
+        self.prune(MAX_ENTRIES);
+    }
+
+    /// Keeps the `max` most recently written entries (`tube-*`, `theorem1-*`) and removes the
+    /// rest, oldest first: the cache never grows past `max` entries (about 17 KB each for 7
+    /// joints). Other files in the directory are left alone.
+    pub fn prune(&self, max: usize) {
+        let Ok(rd) = std::fs::read_dir(&self.dir) else { return };
+        let mut entries: Vec<(std::time::SystemTime, PathBuf)> = rd
+            .flatten()
+            .filter(|e| {
+                let name = e.file_name().to_string_lossy().into_owned();
+                (name.starts_with("tube-") || name.starts_with("theorem1-")) && name.ends_with(".txt")
+            })
+            .filter_map(|e| Some((e.metadata().ok()?.modified().ok()?, e.path())))
+            .collect();
+        if entries.len() <= max {
+            return;
+        }
+        entries.sort();
+        for (_, p) in &entries[..entries.len() - max] {
+            let _ = std::fs::remove_file(p);
         }
     }
 
@@ -494,6 +521,30 @@ mod tests {
         c.save("k", &q);
         assert_eq!(bits(&c.load("k").unwrap()), bits(&q));
         assert!(std::fs::read_dir(&c.dir).unwrap().all(|e| !e.unwrap().path().to_string_lossy().contains(".tmp")));
+        let _ = std::fs::remove_dir_all(&c.dir);
+    }
+
+    #[test]
+    fn the_cache_keeps_the_newest_entries_only() {
+        let c = temp("prune");
+        std::fs::create_dir_all(&c.dir).unwrap();
+        std::fs::write(c.dir.join("notes.md"), "mine").unwrap();
+        let q = awkward(1);
+        for k in 0..6 {
+            c.save(&format!("k{k}"), &q);
+            // Distinct modification times, oldest first.
+            let t = std::time::SystemTime::UNIX_EPOCH + std::time::Duration::from_secs(1_000_000 + k);
+            std::fs::File::options()
+                .write(true)
+                .open(c.path("tube", &format!("k{k}")))
+                .unwrap()
+                .set_modified(t)
+                .unwrap();
+        }
+        c.prune(4);
+        let kept: Vec<bool> = (0..6).map(|k| c.load(&format!("k{k}")).is_some()).collect();
+        assert_eq!(kept, [false, false, true, true, true, true]);
+        assert!(c.dir.join("notes.md").exists(), "not ours: left alone");
         let _ = std::fs::remove_dir_all(&c.dir);
     }
 
