@@ -11,9 +11,16 @@
 //!   ([`quantities::store_key`], [`paper_key`]): an entry is exactly what the computation
 //!   returned for those inputs.
 //! - **Entries** are text with every float as its 64 bits in hex, so a read returns the same
-//!   bits (infinities included). A damaged, truncated or foreign entry is a miss (and is
-//!   recomputed and rewritten), never an error; an entry is written to a temporary file and
-//!   renamed, so a reader never sees half of one.
+//!   bits (infinities included), and end with a digest of what precedes it. A damaged,
+//!   truncated or foreign entry is a miss (and is recomputed and rewritten), never an error; an
+//!   entry is written to a temporary file of its own (exclusive, synced) and renamed, so a
+//!   reader never sees half of one.
+//! - **Trust**: the directory is created `0700`; a directory or entry owned by another user, or
+//!   writable by the group or others, is neither read nor written (a planted entry would make a
+//!   certificate unsound).
+//! - **Not kept**: tube quantities whose refinement a wall-time budget ended (they depend on the
+//!   machine's load; the cell budget is reproducible). Theorem 1's search always stops at its
+//!   wall-time budget on a 7-joint arm: its bounds are kept, and the report says they were read.
 use nalgebra::DMatrix;
 use rmc_control::certificate::ModelBounds;
 use rmc_control::certificate::quantities::{self, QuantityStore};
@@ -37,7 +44,8 @@ pub fn dir() -> Option<PathBuf> {
         return None;
     }
     let var = |k: &str| std::env::var_os(k).filter(|v| !v.is_empty()).map(PathBuf::from);
-    if std::env::var("RMC_CACHE").is_ok_and(|v| matches!(v.as_str(), "off" | "0" | "no" | "false")) {
+    if std::env::var("RMC_CACHE").is_ok_and(|v| matches!(v.to_ascii_lowercase().as_str(), "off" | "0" | "no" | "false"))
+    {
         return None;
     }
     var("RMC_CACHE_DIR")
@@ -72,14 +80,41 @@ impl DiskCache {
     /// Writes `text` under `path` through a temporary file and a rename (best effort), then
     /// [`DiskCache::prune`]s.
     fn write(&self, path: &Path, text: &str) {
-        if std::fs::create_dir_all(&self.dir).is_err() {
+        use std::io::Write;
+        use std::os::unix::fs::DirBuilderExt;
+        if !self.dir.is_dir() && std::fs::DirBuilder::new().recursive(true).mode(0o700).create(&self.dir).is_err() {
             return;
         }
-        let tmp = path.with_extension(format!("tmp.{}", std::process::id()));
-        if std::fs::write(&tmp, text).is_ok() && std::fs::rename(&tmp, path).is_err() {
+        if !trusted(&self.dir, true) {
+            return;
+        }
+        // A name no other writer uses (process, thread, time), created exclusively.
+        static SEQ: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+        let nanos = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.as_nanos());
+        let tmp =
+            path.with_extension(format!("tmp.{}.{}.{nanos}", std::process::id(), SEQ.fetch_add(1, Ordering::Relaxed)));
+        let body = format!("{text}digest {}\n", quantities::fnv128(text.as_bytes()));
+        let written = std::fs::OpenOptions::new()
+            .write(true)
+            .create_new(true)
+            .open(&tmp)
+            .and_then(|mut f| f.write_all(body.as_bytes()).and_then(|_| f.sync_all()));
+        if written.is_err() || std::fs::rename(&tmp, path).is_err() {
             let _ = std::fs::remove_file(&tmp);
         }
         self.prune(MAX_ENTRIES);
+    }
+
+    /// The entry at `path`, when it is whole (its digest line matches what precedes it) and
+    /// [`trusted`].
+    fn read(&self, path: &Path) -> Option<String> {
+        if !trusted(&self.dir, true) || !trusted(path, false) {
+            return None;
+        }
+        let text = std::fs::read_to_string(path).ok()?;
+        let body_end = text.strip_suffix('\n')?.rfind('\n')? + 1;
+        let (body, last) = text.split_at(body_end);
+        (last == format!("digest {}\n", quantities::fnv128(body.as_bytes()))).then(|| body.to_string())
     }
 
     /// Keeps the `max` most recently written entries (`tube-*`, `theorem1-*`) and removes the
@@ -87,8 +122,17 @@ impl DiskCache {
     /// joints). Other files in the directory are left alone.
     pub fn prune(&self, max: usize) {
         let Ok(rd) = std::fs::read_dir(&self.dir) else { return };
+        let rd: Vec<std::fs::DirEntry> = rd.flatten().collect();
+        // Temporaries a writer that died left behind, an hour on.
+        for e in &rd {
+            let name = e.file_name().to_string_lossy().into_owned();
+            let old = e.metadata().ok().and_then(|m| m.modified().ok()).and_then(|t| t.elapsed().ok());
+            if name.contains(".tmp.") && old.is_some_and(|d| d.as_secs() > 3600) {
+                let _ = std::fs::remove_file(e.path());
+            }
+        }
         let mut entries: Vec<(std::time::SystemTime, PathBuf)> = rd
-            .flatten()
+            .iter()
             .filter(|e| {
                 let name = e.file_name().to_string_lossy().into_owned();
                 (name.starts_with("tube-") || name.starts_with("theorem1-")) && name.ends_with(".txt")
@@ -107,7 +151,7 @@ impl DiskCache {
     /// Theorem 1's model bounds kept under `key`.
     pub fn load_paper(&self, key: &str) -> Option<ModelBounds> {
         let path = self.path("theorem1", key);
-        let text = std::fs::read_to_string(&path).ok()?;
+        let text = self.read(&path)?;
         let mut r = Reader::new(&text, PAPER_HEADER, key)?;
         let b = ModelBounds {
             rho11: r.f("rho11")?,
@@ -117,7 +161,11 @@ impl DiskCache {
             sigma_max: r.f("sigma_max")?,
             sigma_min: r.f("sigma_min")?,
             guaranteed: r.b("guaranteed")?,
-            method: format!("{}; read from the cache {}", r.s("method")?, path.display()),
+            method: format!(
+                "{}; read from the cache {} (computed by an earlier run: its times are that run's)",
+                r.s("method")?,
+                path.display()
+            ),
         };
         r.end()?;
         Some(b)
@@ -141,7 +189,7 @@ impl DiskCache {
 impl QuantityStore for DiskCache {
     fn load(&self, key: &str) -> Option<TubeQuantities> {
         let path = self.path("tube", key);
-        let text = std::fs::read_to_string(&path).ok()?;
+        let text = self.read(&path)?;
         let mut r = Reader::new(&text, TUBE_HEADER, key)?;
         let n = r.u("n")?;
         let q = TubeQuantities {
@@ -170,7 +218,11 @@ impl QuantityStore for DiskCache {
             q_range: r.pairs("q_range", n)?,
             h: r.f("h")?,
             guaranteed: r.b("guaranteed")?,
-            method: format!("{}; read from the cache {}", r.s("method")?, path.display()),
+            method: format!(
+                "{}; read from the cache {} (computed by an earlier run: its times are that run's)",
+                r.s("method")?,
+                path.display()
+            ),
             refined: {
                 let k = r.u("refined")?;
                 (0..k)
@@ -193,6 +245,10 @@ impl QuantityStore for DiskCache {
     }
 
     fn save(&self, key: &str, q: &TubeQuantities) {
+        // A refinement a wall-time budget ended depends on the machine's load: not kept.
+        if q.refined.iter().any(|(_, x)| !x.converged && !x.by_cells) {
+            return;
+        }
         let mut w = Writer::new(TUBE_HEADER, key);
         self.save_into(&mut w, q);
         self.write(&self.path("tube", key), &w.finish());
@@ -240,6 +296,18 @@ impl DiskCache {
             w.b("by_cells", x.by_cells);
         }
     }
+}
+
+/// Whether `path` may be trusted with proof ingredients: owned by this user (or root) and not
+/// writable by the group or others — so that nobody else can plant an entry (a forged bound
+/// would make a certificate unsound). A directory must be one; a file must be a regular file.
+fn trusted(path: &Path, dir: bool) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    let Ok(m) = std::fs::symlink_metadata(path) else { return false };
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    let me = unsafe { libc::geteuid() };
+    let kind = if dir { m.is_dir() } else { m.is_file() };
+    kind && (m.uid() == me || m.uid() == 0) && m.mode() & 0o022 == 0
 }
 
 /// The names the quantities give their refinements (`TubeQuantities::refined`), as the static
@@ -309,7 +377,7 @@ fn hex(x: f64) -> String {
 }
 
 fn unhex(s: &str) -> Option<f64> {
-    (s.len() == 16).then_some(())?;
+    (s.len() == 16 && s.bytes().all(|b| b.is_ascii_digit() || (b'a'..=b'f').contains(&b))).then_some(())?;
     u64::from_str_radix(s, 16).ok().map(f64::from_bits)
 }
 
@@ -340,7 +408,9 @@ impl<'a> Reader<'a> {
         unhex(self.one(name)?)
     }
     fn u(&mut self, name: &str) -> Option<usize> {
-        self.one(name)?.parse().ok()
+        let v = self.one(name)?;
+        v.bytes().all(|b| b.is_ascii_digit()).then_some(())?;
+        v.parse().ok()
     }
     fn b(&mut self, name: &str) -> Option<bool> {
         self.one(name)?.parse().ok()
@@ -472,7 +542,10 @@ mod tests {
             c.save(&key, &q);
             let back = c.load(&key).expect("written, then read");
             assert_eq!(bits(&back), bits(&q), "n = {n}");
-            assert!(back.method.ends_with(&format!("read from the cache {}", c.path("tube", &key).display())));
+            assert!(back.method.contains(&format!(
+                "; read from the cache {} (computed by an earlier run",
+                c.path("tube", &key).display()
+            )));
             assert!(back.m_inv[(0, 0)].is_infinite() && back.sigma_min.to_bits() == (-0.0f64).to_bits());
             assert!(back.q_range[0].1.is_nan());
             // Another key is a miss.
@@ -501,26 +574,82 @@ mod tests {
         let q = awkward(2);
         c.save("k", &q);
         let path = c.path("tube", "k");
-        let good = std::fs::read_to_string(&path).unwrap();
+        let whole = std::fs::read_to_string(&path).unwrap();
+        let good = whole[..whole.strip_suffix('\n').unwrap().rfind('\n').unwrap() + 1].to_string();
+        assert!(whole[good.len()..].starts_with("digest "), "{whole}");
+        let digest = |b: &str| format!("{b}digest {}\n", quantities::fnv128(b.as_bytes()));
+        assert_eq!(digest(&good), whole);
         let damaged = [
             good[..good.len() / 2].to_string(),                            // truncated
             good.replace("key k\n", "key j\n"),                            // another key's
             good.replacen("rmc tube quantities", "rmc tube quantitie", 1), // another format
             good.replacen(" 3ff", " 3fz", 1),                              // a float that is not hex
+            good.replacen(" 3ff", " 3FF", 1),                              // not the canonical hex
             good.replace("\nend\n", "\n"),                                 // no end
             good.replace("\nend\n", "\nend\nmore\n"),                      // something after the end
             good.replacen("\nn 2\n", "\nn 3\n", 1),                        // sizes that do not match
+            good.replacen("\nn 2\n", "\nn +2\n", 1),                       // not a plain count
             good.replacen("name l_id", "name other", 1),                   // a refinement it does not know
         ];
         for (i, d) in damaged.iter().enumerate() {
             assert_ne!(d, &good, "case {i} changed nothing");
-            std::fs::write(&path, d).unwrap();
-            assert!(c.load("k").is_none(), "case {i} read as an entry");
+            // With the old digest (damage on disk) and with a digest of its own (a writer that
+            // wrote nonsense): a miss either way.
+            for text in [format!("{d}digest {}\n", quantities::fnv128(good.as_bytes())), digest(d)] {
+                std::fs::write(&path, &text).unwrap();
+                assert!(c.load("k").is_none(), "case {i} read as an entry");
+            }
         }
+        // A change that keeps the syntax — one hex digit of a float — is caught by the digest.
+        let flipped = good.replacen(" 3ff", " 3fe", 1);
+        assert_ne!(flipped, good);
+        std::fs::write(&path, format!("{flipped}digest {}\n", quantities::fnv128(good.as_bytes()))).unwrap();
+        assert!(c.load("k").is_none(), "a flipped digit read as an entry");
         // Computed again, it is written again, whole.
         c.save("k", &q);
         assert_eq!(bits(&c.load("k").unwrap()), bits(&q));
         assert!(std::fs::read_dir(&c.dir).unwrap().all(|e| !e.unwrap().path().to_string_lossy().contains(".tmp")));
+        let _ = std::fs::remove_dir_all(&c.dir);
+    }
+
+    #[test]
+    fn entries_others_could_write_are_not_trusted() {
+        use std::os::unix::fs::PermissionsExt;
+        let c = temp("trust");
+        let q = awkward(1);
+        c.save("k", &q);
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        assert_eq!(mode(&c.dir), 0o700, "the directory is private");
+        let path = c.path("tube", "k");
+        assert!(c.load("k").is_some());
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o666)).unwrap();
+        assert!(c.load("k").is_none(), "a world-writable entry");
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o644)).unwrap();
+        assert!(c.load("k").is_some());
+        std::fs::set_permissions(&c.dir, std::fs::Permissions::from_mode(0o775)).unwrap();
+        assert!(c.load("k").is_none(), "a group-writable directory");
+        c.save("k2", &q);
+        assert!(!c.path("tube", "k2").exists(), "nor written there");
+        std::fs::set_permissions(&c.dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+        // A symbolic link in place of an entry is not followed.
+        let elsewhere = c.dir.join("elsewhere.txt");
+        std::fs::rename(&path, &elsewhere).unwrap();
+        std::os::unix::fs::symlink(&elsewhere, &path).unwrap();
+        assert!(c.load("k").is_none(), "a link");
+        let _ = std::fs::remove_dir_all(&c.dir);
+    }
+
+    #[test]
+    fn a_refinement_a_wall_time_budget_ended_is_not_kept() {
+        let c = temp("budget");
+        let mut q = awkward(1);
+        q.refined[0].1.by_cells = false;
+        q.refined[0].1.converged = false;
+        c.save("k", &q);
+        assert!(c.load("k").is_none());
+        q.refined[0].1.converged = true;
+        c.save("k", &q);
+        assert!(c.load("k").is_some());
         let _ = std::fs::remove_dir_all(&c.dir);
     }
 

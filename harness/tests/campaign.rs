@@ -120,7 +120,8 @@ fn a_start_on_the_trajectory_is_covered_with_the_torque_delayed() {
     let holds = t.certificate.accel_settling_holds(&t.certificate.a_lim).expect("settles");
     assert!(holds >= 1 && t.certificate.accel_in_l0, "{holds}");
     let base = s.deadline_s + 2.0 * certs.hold_s;
-    assert!((moving.lead_s - (base + holds as f64 * certs.hold_s)).abs() < 1e-12, "{} vs {base}", moving.lead_s);
+    let settled = base.max((1 + holds) as f64 * certs.hold_s);
+    assert!((moving.lead_s - settled).abs() < 1e-12 && moving.lead_s >= settled, "{} vs {settled}", moving.lead_s);
     assert!((0..2).all(|i| moving.accel[i] >= t.certificate.a_lim[i]));
     // Where the certificate's ā is below that bound, the windows after the first torque are not
     // covered by it: the start is not covered.

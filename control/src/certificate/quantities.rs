@@ -1056,7 +1056,17 @@ fn finish(s: &TubeSetup, acc: Acc, l_id: Stiffness, osc: Oscillation, method: St
 pub fn compute(s: &TubeSetup, segment_s: f64) -> Result<TubeQuantities, QuantityError> {
     let key = s.store.as_ref().map(|_| store_key(s, segment_s));
     if let (Some(st), Some(k)) = (&s.store, &key) {
-        if let Some(q) = st.load(k) {
+        // An entry must be for this setup's joints, radii, hold and kind (the key says so; this
+        // checks it once more, bit for bit).
+        let fits = |q: &TubeQuantities| {
+            let same =
+                |a: &[f64], b: &[f64]| a.len() == b.len() && a.iter().zip(b).all(|(x, y)| x.to_bits() == y.to_bits());
+            q.n == s.model.dof()
+                && same(&q.r, &s.r)
+                && q.h.to_bits() == s.hold.to_bits()
+                && q.guaranteed == s.estimate.is_none()
+        };
+        if let Some(q) = st.load(k).filter(fits) {
             if s.progress {
                 eprint!(
                     "\rcertificate: the tube's quantities ({:.4} rad) from the cache, not recomputed   ",

@@ -2213,9 +2213,10 @@ mod tests {
         // Within ā before the law acts: nothing to settle.
         assert_eq!(c.accel_settling_holds(&[0.0, 0.0]), Some(0));
         assert_eq!(c.accel_settling_holds(&c.a_bar), Some(0));
-        // Above it: the exact iterates a_{j+1} = min(ā_lim, rhs + G a_j) from max(a_pre, ā_lim)
-        // reach ā after the number of holds returned, and not one hold sooner.
-        let exact = |a_pre: &[f64]| {
+        // Above it: the round-to-nearest iterates a_{j+1} = min(ā_lim, rhs + G a_j) from
+        // max(a_pre, ā_lim) reach ā after the number of holds returned (the rounded-up ones may
+        // take one more), and not one hold sooner.
+        let nearest = |a_pre: &[f64]| {
             let mut a: Vec<f64> = a_pre.iter().zip(&c.a_lim).map(|(x, y)| x.max(*y)).collect();
             (1..).find(|_| {
                 a = (0..2)
@@ -2230,12 +2231,18 @@ mod tests {
         for scale in [2.0, 10.0, 1e3, 1e6] {
             let a_pre: Vec<f64> = c.a_lim.iter().map(|a| a * scale).collect();
             let j = c.accel_settling_holds(&a_pre).expect("settles");
-            let e = exact(&a_pre).unwrap();
-            assert!(j >= 1 && (j == e || j == e + 1), "{scale}: {j} holds, exact {e}");
+            let e = nearest(&a_pre).unwrap();
+            assert!(j >= 1 && (j == e || j == e + 1), "{scale}: {j} holds, round-to-nearest {e}");
             assert!(j >= last, "more acceleration before the law never settles sooner");
             last = j;
         }
         assert!(last > 1, "a large start takes several holds: {last}");
+        // Where ā is the torque-limit bound itself (the series refused, or ā_lim the smaller),
+        // the law's torque gives |ë| ≤ ā_lim one hold after it acts everywhere: within ā before
+        // the law, nothing to settle; above it, one hold.
+        let capped = TubeCertificate { a_bar: c.a_lim.clone(), ..c.clone() };
+        assert_eq!(capped.accel_settling_holds(&c.a_lim), Some(0));
+        assert_eq!(capped.accel_settling_holds(&[c.a_lim[0] * 3.0, c.a_lim[1]]), Some(1));
         // An unbounded acceleration before the law (no finite plant limit) never settles.
         assert_eq!(c.accel_settling_holds(&[f64::INFINITY, 0.0]), None);
         assert_eq!(c.accel_settling_holds(&[1.0]), None, "wrong size");

@@ -6,7 +6,7 @@
 //! - **The start.** The law may take over a plant in motion, whose state is only measured: the
 //!   errors at activation are widened by the sensor noise, and — for the sampled-data
 //!   certificate — by what the plant can do before the law's own torques act everywhere in the
-//!   proof's window (`L = D + 2h + j*h` at an acceleration error of at most `ā_start`, the
+//!   proof's window (`L = max(D + 2h, h + j*h)` at an acceleration error of at most `ā_start`, the
 //!   bound that holds whatever torque the plant's own limits allow; `j*` the holds the
 //!   acceleration takes to settle within the certificate's `ā`); the envelope's clock starts `L` later, and
 //!   `V̄0` bounds `V + W` there (`W`, the functional of the hold, from `|ė_s|` over the window).
@@ -33,14 +33,16 @@ pub struct EnvelopeCheck {
     pub noise_v: JointVector,
     /// `μ_i` of the law (for `e_s = ė + Λe`).
     pub mu: JointVector,
-    /// `ā_i`: an a-priori bound of the acceleration error before the law's torques act (rad/s²;
+    /// `ā_i`: an a-priori bound of the acceleration error over the lead, before `t0` (rad/s²;
     /// [`start_accel`]: the certificate's torque-limit bound `a_lim` at the plant's own torque
-    /// limit; zero for Theorem 1's continuous-time envelope).
+    /// limit (case 2); for case 3 the bound at zero torque, or `a_lim` where the lead runs `j*`
+    /// holds past the first law torque; zero for Theorem 1's continuous-time envelope).
     pub accel: JointVector,
-    /// The lead `L` (s): `D + 2h` for a plant in motion (case 2), `h − P` for a first torque that
-    /// acts late on a plant at zero torque (case 3, [`super::envelope_check_delayed_start`]),
-    /// each plus `j* h`, the holds the acceleration error takes to settle within the
-    /// certificate's `ā` (DERIVATION.md §6 "The settling of `ā`"); zero for Theorem 1's.
+    /// The lead `L` (s): `max(D + 2h, h + j*h)` for a plant in motion (case 2), `h − P + j*h`
+    /// for a first torque that acts late on a plant at zero torque (case 3,
+    /// [`super::envelope_check_delayed_start`]), with `j*` the holds the acceleration error takes
+    /// to settle within the certificate's `ā` (DERIVATION.md §6 "The settling of `ā`"); zero for
+    /// Theorem 1's.
     pub lead_s: f64,
     /// Joints.
     pub n: usize,

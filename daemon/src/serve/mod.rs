@@ -92,17 +92,18 @@ pub fn envelope_check(
     let best = certs.best()?;
     let n = s.model.dof();
     let pb = &certs.plant_bounds;
-    // Before the law's torques act (over L = D + 2h) only the torque-limit bound of the
+    // Until t0 (L = D + 2h after the first state) only the torque-limit bound of the
     // acceleration error holds, not the law-based part of the certificate's ā — and only the
-    // plant's own limit bounds the torque in force then, not the daemon's clamp. The windows
-    // after t0 need |ë| ≤ ā, which takes j* holds more to settle (§6, the settling of ā); a
-    // start that never settles is not covered (infinite acceleration).
+    // plant's own limit bounds the torque in force before the law's, not the daemon's clamp.
+    // The windows after t0 need |ë| ≤ ā, which holds j* holds after the law's torques act
+    // everywhere (by t_a + h): t0 = t_a + max(D + 2h, h + j*h) (§6, the settling of ā). A start
+    // that never settles is not covered (infinite acceleration).
     let (accel, lead) = match (&best.envelope, &certs.tube) {
         (rmc_control::certificate::Envelope::Tube(_), Ok(t)) => {
             let a = envelope::start_accel(&t.certificate.a_lim, &t.quantities.m_inv, &s.torque_limit, &pb.tau_max);
             let base = s.deadline_s + 2.0 * certs.hold_s;
             match t.certificate.accel_settling_holds(&a) {
-                Some(j) => (rmc_dynamics::joint_vector(&a), settled_lead(base, j, certs.hold_s)),
+                Some(j) => (rmc_dynamics::joint_vector(&a), base.max(settled_lead(certs.hold_s, j, certs.hold_s))),
                 None => (rmc_dynamics::JointVector::repeat(f64::INFINITY), base),
             }
         }
