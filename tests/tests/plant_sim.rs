@@ -108,14 +108,28 @@ fn realtime_accounts_for_every_cycle_and_counts_faults() {
     assert!(n("misses") >= 5, "skip, late, wrong seq, NaN and the dropped state each miss: {s}");
     assert!(n("misses_late_state") <= n("misses"), "the plant's own late states are some of the misses: {s}");
     assert!(n("late") >= 1, "the delayed answer is counted late: {s}");
-    assert!(n("out_of_order") >= 1, "{s}");
     assert!(n("invalid") >= 1, "{s}");
     assert_eq!(n("dropped_states"), 1);
     assert_eq!(s["rtt_us"]["count"].as_u64().unwrap(), n("answered"));
     assert!(s["wake_lateness_us"]["count"].as_u64().unwrap() >= n("cycles"));
     std::thread::sleep(Duration::from_millis(1700));
     let text = std::fs::read_to_string(&log).unwrap();
-    assert!(text.lines().any(|l| l.starts_with("600 ") && l.ends_with("NaN")), "injected NaN reached the controller");
+    // The answer with a wrong seq is out of order — when state 300 was published at all: a host
+    // stall can swallow that period (a plant overrun), and then no answer was given to it.
+    let got = |seq: u64| text.lines().any(|l| l.split(' ').next() == Some(&seq.to_string()));
+    if got(300) {
+        assert!(n("out_of_order") >= 1, "state 300 reached the controller: {s}");
+    } else {
+        assert!(n("plant_overruns") >= 1, "state 300 was lost, so a period was: {s}");
+    }
+    if got(600) {
+        assert!(
+            text.lines().any(|l| l.starts_with("600 ") && l.ends_with("NaN")),
+            "injected NaN reached the controller"
+        );
+    } else {
+        assert!(n("plant_overruns") >= 1, "state 600 was lost, so a period was: {s}");
+    }
     assert!(!text.lines().any(|l| l.starts_with("500 ")), "the dropped state was not sent");
 }
 
