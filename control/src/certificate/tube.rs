@@ -768,39 +768,25 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     } else {
         DVector::from_fn(n, |i, _| add_up(l0_rest[i], mul_up(row_up(&m0_l, i, |k| a_bar[k]), h)))
     };
-    if !ff.current {
-        return Pieces {
-            a0,
-            a1,
-            a1_rest,
-            a2,
-            a2_v,
-            l0,
-            l_mat,
-            g_l,
-            s_hat,
-            e_hat,
-            e_dot,
-            k_bar,
-            a_bar,
-            a_lim,
-            accel_rhs: rhs,
-            accel_gain: gmat,
-        };
-    }
     // (4.8) The held feedforward at the current state: every window state of (4.4)/(4.7) written
     // as the state at t less its change over [t_k, t] (|ė_k| ≤ |ė| + hā, |e_k − e| ≤ h|ė| + ½h²ā,
     // |ė| ≤ |e_s| + Λ|e|): no window term (g_ℓ = 0, so η = 0), F_ė joins A2, F_ėΛ + F_e joins A1,
     // and H_a ā joins ℓ0 — ā the bound of (4.5) just formed (from the window form, valid on the
     // certified set whichever form V̇ uses).
-    let HeldAtCurrent { f_edot, f_e, h_a } = held_ff_at_current_state(q, mu, h, absorb);
-    let a2 = a2.zip_map(&f_edot, add_up);
-    let a2_v = a2_v.zip_map(&f_edot, add_up);
-    let a1_rest = DMatrix::from_fn(n, n, |i, j| sum_up([a1_rest[(i, j)], mul_up(f_edot[(i, j)], mu[j]), f_e[(i, j)]]));
-    let a1 = q.l_id.zip_map(&a1_rest, add_up);
-    let l_mat = DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
-    let l0 = DVector::from_fn(n, |i, _| add_up(l0[i], row_up(&h_a, i, |k| a_bar[k])));
-    let g_l = DVector::zeros(n);
+    let (a1, a1_rest, a2, a2_v, l0, l_mat, g_l) = if ff.current {
+        let HeldAtCurrent { f_edot, f_e, h_a } = held_ff_at_current_state(q, mu, h, absorb);
+        let a2 = a2.zip_map(&f_edot, add_up);
+        let a2_v = a2_v.zip_map(&f_edot, add_up);
+        let a1_rest =
+            DMatrix::from_fn(n, n, |i, j| sum_up([a1_rest[(i, j)], mul_up(f_edot[(i, j)], mu[j]), f_e[(i, j)]]));
+        let a1 = q.l_id.zip_map(&a1_rest, add_up);
+        let l_mat =
+            DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
+        let l0 = DVector::from_fn(n, |i, _| add_up(l0[i], row_up(&h_a, i, |k| a_bar[k])));
+        (a1, a1_rest, a2, a2_v, l0, l_mat, DVector::zeros(n))
+    } else {
+        (a1, a1_rest, a2, a2_v, l0, l_mat, g_l)
+    };
     Pieces {
         a0,
         a1,
