@@ -245,9 +245,8 @@ pub const QUANTITIES_VERSION: u32 = 1;
 /// FNV-1a digest (hex) of everything the result depends on — the model, Ψ's hull, the nominal
 /// model, the floor and the ceiling, the trajectory, the span, the hold, the radii, the
 /// refinement's tolerance and budgets, the kind (enclosure or estimate), the segment,
-/// [`QUANTITIES_VERSION`] and a digest of the sources that compute them (this crate's,
-/// `rmc-enclosure`'s and `rmc-dynamics`'s, embedded at build time) — each in its `Debug` form (an `f64` prints the shortest decimal that
-/// reads back to the same bits, so distinct inputs give distinct text).
+/// [`QUANTITIES_VERSION`] and [`SOURCE_DIGEST`] — each in its `Debug` form (an `f64` prints the
+/// shortest decimal that reads back to the same bits, so distinct inputs give distinct text).
 pub fn store_key(s: &TubeSetup, segment_s: f64) -> String {
     let text = format!(
         "tube-quantities v{QUANTITIES_VERSION} {} {} | {:?} | {:?} | {:?} | {:?} | {:?} | {:?} | {:?} {:?} {:?} | {:?} | {:?} {:?} {:?} | {:?} | {:?}",
