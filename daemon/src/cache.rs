@@ -250,14 +250,14 @@ impl QuantityStore for DiskCache {
             return;
         }
         let mut w = Writer::new(TUBE_HEADER, key);
-        self.save_into(&mut w, q);
+        Self::save_into(&mut w, q);
         self.write(&self.path("tube", key), &w.finish());
     }
 }
 
 impl DiskCache {
     /// The fields of `q`, in the order [`QuantityStore::load`] reads them.
-    fn save_into(&self, w: &mut Writer, q: &TubeQuantities) {
+    fn save_into(w: &mut Writer, q: &TubeQuantities) {
         w.u("n", q.n);
         w.v("r", &q.r);
         w.v("p_id", &q.p_id);
@@ -522,7 +522,7 @@ mod tests {
         let mut w = Writer::new(TUBE_HEADER, "k");
         let mut q = q.clone();
         q.method = q.method.split("; read from the cache").next().unwrap().to_string();
-        DiskCache { dir: PathBuf::new() }.save_into(&mut w, &q);
+        DiskCache::save_into(&mut w, &q);
         w.finish()
     }
 

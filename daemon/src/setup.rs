@@ -257,12 +257,15 @@ pub fn paper_model_bounds(
         .collect();
     let opts = Theorem1Options { tol: 0.01, time_budget: budget, parallel: true, progress };
     // The cache (crate::cache): keyed by every input of the search, its budget included.
-    let cache = crate::cache::dir().map(|dir| crate::cache::DiskCache { dir });
-    let key = crate::cache::paper_key(&format!(
-        "{model:?} | {hull:?} | {theta0:?} | {floor:?} | {config:?} | {tboxes:?} | {} {:?}",
-        opts.tol, opts.time_budget
-    ));
-    if let Some(b) = cache.as_ref().and_then(|c| c.load_paper(&key)) {
+    // (The key's text — every trajectory box — is formed only when there is a cache.)
+    let cached = crate::cache::dir().map(|dir| {
+        let key = crate::cache::paper_key(&format!(
+            "{model:?} | {hull:?} | {theta0:?} | {floor:?} | {config:?} | {tboxes:?} | {} {:?}",
+            opts.tol, opts.time_budget
+        ));
+        (crate::cache::DiskCache { dir }, key)
+    });
+    if let Some(b) = cached.as_ref().and_then(|(c, key)| c.load_paper(key)) {
         if progress {
             eprint!("\rcertificate: Theorem 1's model bounds from the cache, not recomputed   ");
         }
@@ -280,8 +283,8 @@ pub fn paper_model_bounds(
         guaranteed: b.guaranteed,
         method: b.method,
     };
-    if let Some(c) = &cache {
-        c.save_paper(&key, &b);
+    if let Some((c, key)) = &cached {
+        c.save_paper(key, &b);
     }
     Ok(b)
 }
