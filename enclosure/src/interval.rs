@@ -9,18 +9,20 @@
 //! moved down and the largest up: `min_i pred(p_i) = pred(min_i p_i)`, since
 //! `pred` is monotone.
 //!
-//! `exp` is monotone: the C library's value at each endpoint, widened by `4 ulp` (relative
-//! `2⁻⁵⁰`) plus four of the smallest subnormal, then moved one float outward (glibc documents
-//! less than 1 ulp for `exp`; a test checks 20 000 arguments against a double-double reference).
+//! `exp`, `sin` and `cos` use no C library: a point `x` is reduced, `r = x − k·c` with `c = ln 2`
+//! or `π/2` held as a float plus an enclosed remainder (`c_hi + [c_lo]`, from 100 digits) and
+//! the product `k·c_hi` split exactly (Dekker), so `r` is an interval that holds the exact
+//! reduced argument. The Taylor polynomial is then evaluated by Horner's rule in this interval
+//! arithmetic and the Lagrange remainder (`|r|^(n+1)/(n+1)!`, times `e^|r|` for `exp`) is added:
+//! the exact value lies inside, by the rounding argument above and nothing else. `exp` scales by
+//! `2^k` (exact powers of two, outward rounding for subnormal results) and is monotone, so an
+//! interval's image is that of its ends.
 //!
-//! `sin` and `cos` of an endpoint come from the C library; glibc documents at most 1 ulp of
-//! error on x86-64 and a test here checks 20 000 arguments against a double-double reference.
-//! Each such value is widened by `4 ulp + 2⁻⁶⁰` (relative `2⁻⁵⁰` plus an absolute floor, so
-//! values near the zeros of sin and cos are covered too). Between endpoints the range is the
-//! hull of the endpoint values and of ±1 wherever a critical point `π/2 + kπ` (sin) or `kπ`
-//! (cos) may lie inside; "may" is decided with a tolerance of `10⁻⁹ (1 + |t|)` on
-//! `t = (x − offset)/period`, far above the floating-point error of `t`, so a critical point
-//! is never missed (one just outside only loosens the result).
+//! Between the ends of an interval `sin` and `cos` take the hull of the ends' enclosures and of
+//! ±1 wherever a critical point `π/2 + kπ` (sin) or `kπ` (cos) may lie inside; "may" is decided
+//! with a tolerance of `10⁻⁹ (1 + |t|)` on `t = (x − offset)/period`, far above the
+//! floating-point error of `t`, so a critical point is never missed (one just outside only
+//! loosens the result).
 //!
 //! Intervals contain reals only: `0 · ∞` is taken as 0 (the NaN it produces in floating point
 //! is skipped by `min`/`max`). An interval with a NaN endpoint is never built by the
@@ -79,17 +81,118 @@ fn max2(a: f64, b: f64) -> f64 {
     if a > b { a } else { b }
 }
 
-/// Error allowance of a C-library `sin`/`cos` value `s`: 4 ulp (relative `2⁻⁵⁰`) plus `2⁻⁶⁰`.
+/// `π/2 = FRAC_PI_2 + t`, `t ∈ [PIO2_LO.0, PIO2_LO.1]` (the two floats around the exact
+/// remainder `6.1232339957367658e-17 − 1.5e-33`).
+const PIO2_LO: (f64, f64) = (6.123233995736765e-17, 6.123233995736766e-17);
+/// `ln 2 = LN_2 + t`, `t ∈ [LN2_LO.0, LN2_LO.1]` (around `2.3190468138462996e-17 + 5.7e-34`).
+const LN2_LO: (f64, f64) = (2.3190468138462996e-17, 2.3190468138463e-17);
+
+/// `a = h + l` exactly with `h` holding the upper 26 bits (Veltkamp; `|a| < 2⁹⁹⁵`).
 #[inline]
-fn trig_slack(s: f64) -> f64 {
-    s.abs() * (1.0 / (1u64 << 50) as f64) + 1.0 / (1u64 << 60) as f64
+fn split(a: f64) -> (f64, f64) {
+    let c = 134_217_729.0 * a; // 2²⁷ + 1
+    let h = c - (c - a);
+    (h, a - h)
 }
 
-/// Error allowance of a C-library `exp` value `v ≥ 0`: 4 ulp (relative `2⁻⁵⁰`) plus `4·2⁻¹⁰⁷⁴`
-/// (the ulp of a subnormal result).
+/// `a b = p + e` exactly, `p = fl(a b)`, with `+ − ×` only (Dekker 1971; no overflow, and
+/// no underflow: `|a b| ≥ 2⁻⁹⁶⁹` or `a b = 0`).
 #[inline]
-fn exp_slack(v: f64) -> f64 {
-    v * (1.0 / (1u64 << 50) as f64) + 4.0 * ETA
+fn dekker_prod(a: f64, b: f64) -> (f64, f64) {
+    let p = a * b;
+    let (ah, al) = split(a);
+    let (bh, bl) = split(b);
+    (p, ((ah * bh - p) + ah * bl + al * bh) + al * bl)
+}
+
+/// The enclosure of `x − k c` for `c = c_hi + [c_lo]` and an integer `k`, `|k| < 2²⁶`:
+/// `k c_hi = p + e` and `x − p = s + f` exactly, so `x − k c ∈ s + (f − e) − k [c_lo]`.
+#[inline]
+fn reduce(x: f64, k: f64, c_hi: f64, (c_lo, c_lo_up): (f64, f64)) -> Interval {
+    if k == 0.0 {
+        return Interval::point(x);
+    }
+    let (p, e) = dekker_prod(k, c_hi);
+    let (s, f) = two_sum(x, -p);
+    // The small parts first, so that only one rounding falls at the magnitude of `s`.
+    let tail = (Interval::point(f) - Interval::point(e)) - Interval { lo: c_lo, hi: c_lo_up }.mul_f(k);
+    Interval::point(s) + tail
+}
+
+/// A float `≥ m^n` for `m ≥ 0` (each product rounded up).
+#[inline]
+fn pow_up(m: f64, n: u32) -> f64 {
+    (0..n).fold(1.0, |acc, _| up(acc * m))
+}
+
+/// `(sin r, cos r)` on an interval `r` (tight for `|r| ≤ 0.8`): Horner's rule on the Taylor
+/// polynomials of degree 21 and 20, `r (1 − r²/(2·3) (1 − r²/(4·5) (… (1 − r²/(20·21)))))` and
+/// `1 − r²/(1·2) (1 − r²/(3·4) (… (1 − r²/(19·20))))`, plus the Lagrange remainders
+/// `|r|²³/23!` and `|r|²²/22!` (every derivative of sin and cos is at most 1 in magnitude).
+fn sin_cos_taylor(r: Interval) -> (Interval, Interval) {
+    let r2 = r.sqr();
+    let (mut s, mut c) = (Interval::ONE, Interval::ONE);
+    for j in (1..=10u32).rev() {
+        s = Interval::ONE - (r2 * s).div_f(f64::from((2 * j) * (2 * j + 1)));
+        c = Interval::ONE - (r2 * c).div_f(f64::from((2 * j - 1) * (2 * j)));
+    }
+    let m = r.mag();
+    // 23! > 2.585e22, 22! > 1.124e21.
+    let rem_s = up(pow_up(m, 23) / 2.585e22);
+    let rem_c = up(pow_up(m, 22) / 1.124e21);
+    (r * s + Interval::symmetric(rem_s), c + Interval::symmetric(rem_c))
+}
+
+/// `({sin x}, {cos x})` of a finite float, `|x| ≤ TRIG_LIMIT`: `x = k π/2 + r` (`|r| ≤ π/4 +
+/// 10⁻⁸`), the Taylor enclosure of `r`, the quadrant `k mod 4`; clamped to `[−1, 1]`.
+fn sin_cos_point(x: f64) -> (Interval, Interval) {
+    let k = (x / core::f64::consts::FRAC_PI_2).round();
+    let r = reduce(x, k, core::f64::consts::FRAC_PI_2, PIO2_LO);
+    let (s, c) = sin_cos_taylor(r);
+    let clamp = |v: Interval| Interval { lo: v.lo.max(-1.0), hi: v.hi.min(1.0) };
+    let (s, c) = match (k as i64).rem_euclid(4) {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    };
+    (clamp(s), clamp(c))
+}
+
+/// `2^k` for `−1022 ≤ k ≤ 1023` (exact: the float with that exponent field).
+#[inline]
+fn pow2(k: i64) -> f64 {
+    f64::from_bits(((k + 1023) as u64) << 52)
+}
+
+/// `{e^x}` of a finite float: `x = k ln 2 + r` (`|r| ≤ 0.35`), Horner's rule on the Taylor
+/// polynomial of degree 18, `1 + r (1 + r/2 (1 + r/3 (… (1 + r/18))))`, plus the remainder
+/// `|r|¹⁹/19! · e^|r|` (`e^|r| ≤ 1.5`), then `2^k` as two exact powers of two (the second
+/// product rounded outward: a subnormal result loses bits). Beyond the float range: `[MAX, ∞]`
+/// above `709.79` (`ln MAX = 709.7827…`), `[0, 2⁻¹⁰⁷⁴]` below `−745.2` (`ln 2⁻¹⁰⁷⁴ = −744.44…`).
+fn exp_point(x: f64) -> Interval {
+    if x > 709.79 {
+        return Interval { lo: f64::MAX, hi: f64::INFINITY };
+    }
+    if x < -745.2 {
+        return Interval { lo: 0.0, hi: ETA };
+    }
+    let k = (x / core::f64::consts::LN_2).round();
+    let r = reduce(x, k, core::f64::consts::LN_2, LN2_LO);
+    let mut p = Interval::ONE;
+    for j in (1..=18u32).rev() {
+        p = Interval::ONE + (r * p).div_f(f64::from(j));
+    }
+    // 19! > 1.216e17.
+    let rem = up(up(pow_up(r.mag(), 19) / 1.216e17) * 1.5);
+    let p = p + Interval::symmetric(rem);
+    let k = k as i64; // −1076 ≤ k ≤ 1025
+    let (k1, k2) = (k / 2, k - k / 2);
+    let v = p.mul_f(pow2(k1));
+    let (lo, hi) = (v.lo * pow2(k2), v.hi * pow2(k2));
+    let lo = if lo.is_finite() { down(lo).max(0.0) } else { f64::MAX };
+    let hi = if hi.is_finite() { up(hi) } else { f64::INFINITY };
+    Interval { lo, hi }
 }
 
 /// Whether a point `offset + k·period` (k integer) may lie in `[lo, hi]`.
@@ -251,56 +354,47 @@ impl Interval {
     /// `{e^x}` (see the module doc): `[0, ·]` from a lower end `−∞`, `[·, ∞]` from an upper
     /// end past the overflow threshold.
     pub fn exp(self) -> Interval {
-        let lo = if self.lo == f64::NEG_INFINITY {
-            0.0
-        } else {
-            // A value that overflowed to ∞ is at least the largest float less its allowance.
-            let v = self.lo.exp().min(f64::MAX);
-            down(v - exp_slack(v)).max(0.0)
-        };
-        let hi = if self.hi == f64::INFINITY {
-            f64::INFINITY
-        } else {
-            let v = self.hi.exp();
-            if v.is_finite() { up(v + exp_slack(v)) } else { f64::INFINITY }
-        };
+        let lo = if self.lo == f64::NEG_INFINITY { 0.0 } else { exp_point(self.lo).lo };
+        let hi = if self.hi == f64::INFINITY { f64::INFINITY } else { exp_point(self.hi).hi };
         Interval { lo, hi }
     }
     /// `{sin x}` (see the module doc).
     pub fn sin(self) -> Interval {
-        self.trig(f64::sin, core::f64::consts::FRAC_PI_2, -core::f64::consts::FRAC_PI_2)
+        self.trig(true)
     }
     /// `{cos x}` (see the module doc).
     pub fn cos(self) -> Interval {
-        self.trig(f64::cos, 0.0, core::f64::consts::PI)
+        self.trig(false)
     }
     /// `({sin x}, {cos x})`.
     #[inline]
     pub fn sin_cos(self) -> (Interval, Interval) {
         if self.lo == self.hi && self.lo.is_finite() && self.lo.abs() <= TRIG_LIMIT {
-            let (s, c) = self.lo.sin_cos();
-            let (es, ec) = (trig_slack(s), trig_slack(c));
-            let clamp = |v: f64, e: f64| Interval { lo: down(v - e).max(-1.0), hi: up(v + e).min(1.0) };
-            return (clamp(s, es), clamp(c, ec));
+            return sin_cos_point(self.lo);
         }
         (self.sin(), self.cos())
     }
-    fn trig(self, f: fn(f64) -> f64, max_at: f64, min_at: f64) -> Interval {
-        const TWO_PI: f64 = 2.0 * core::f64::consts::PI;
+    /// `{x / c}` for a float `c > 0` (exact), rounded outward.
+    #[inline]
+    pub fn div_f(self, c: f64) -> Interval {
+        debug_assert!(c > 0.0);
+        Interval { lo: down(self.lo / c), hi: up(self.hi / c) }
+    }
+    fn trig(self, sine: bool) -> Interval {
+        use core::f64::consts::{FRAC_PI_2, PI, TAU};
         let full = Interval { lo: -1.0, hi: 1.0 };
-        if !self.is_finite() || self.lo.abs().max(self.hi.abs()) > TRIG_LIMIT || self.hi - self.lo >= TWO_PI {
+        if !self.is_finite() || self.lo.abs().max(self.hi.abs()) > TRIG_LIMIT || self.hi - self.lo >= TAU {
             return full;
         }
-        let (a, b) = (f(self.lo), f(self.hi));
-        let mut lo = down(a.min(b) - trig_slack(a.min(b)));
-        let mut hi = up(a.max(b) + trig_slack(a.max(b)));
-        if may_contain_critical(self.lo, self.hi, max_at, TWO_PI) {
-            hi = 1.0;
-        }
-        if may_contain_critical(self.lo, self.hi, min_at, TWO_PI) {
-            lo = -1.0;
-        }
-        Interval { lo: lo.max(-1.0), hi: hi.min(1.0) }
+        let pick = |x: f64| {
+            let (s, c) = sin_cos_point(x);
+            if sine { s } else { c }
+        };
+        let ends = pick(self.lo).hull(pick(self.hi));
+        let (max_at, min_at) = if sine { (FRAC_PI_2, -FRAC_PI_2) } else { (0.0, PI) };
+        let hi = if may_contain_critical(self.lo, self.hi, max_at, TAU) { 1.0 } else { ends.hi };
+        let lo = if may_contain_critical(self.lo, self.hi, min_at, TAU) { -1.0 } else { ends.lo };
+        Interval { lo, hi }
     }
 }
 
@@ -508,19 +602,31 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn the_c_library_trig_is_within_the_allowance() {
+    fn sin_cos_of_a_point_hold_the_exact_value_within_a_few_ulp() {
         let mut r = Lcg(3);
-        for i in 0..20_000 {
-            let x = if i % 2 == 0 {
-                r.range(-20.0, 20.0)
-            } else {
-                // Near the zeros and extrema: k π/2 + tiny.
-                (r.range(-12.0, 12.0)).round() * core::f64::consts::FRAC_PI_2 + r.range(-1e-6, 1e-6)
+        let mut widest: f64 = 0.0;
+        for i in 0..40_000 {
+            let x = match i % 4 {
+                0 => r.range(-20.0, 20.0),
+                // Near the zeros and extrema: k π/2 + tiny, where the reduction cancels.
+                1 => (r.range(-12.0, 12.0)).round() * core::f64::consts::FRAC_PI_2 + r.range(-1e-6, 1e-6),
+                2 => r.range(-1e-3, 1e-3),
+                _ => r.range(-1e6, 1e6),
             };
-            let (s, c) = dd_sin_cos(x);
-            assert!((x.sin() - s).abs() <= trig_slack(s) / 4.0, "sin {x}: {} vs {s}", x.sin());
-            assert!((x.cos() - c).abs() <= trig_slack(c) / 4.0, "cos {x}: {} vs {c}", x.cos());
+            let (s, c) = Interval::point(x).sin_cos();
+            let (es, ec) = dd_sin_cos(x);
+            assert!(dd_inside(s, (es, 0.0)) && dd_inside(c, (ec, 0.0)), "{x}: {s:?} {c:?} vs {es} {ec}");
+            // Tight: a few ulp of the value, an absolute 2⁻⁵⁰ only for the reduction of large x.
+            let tol = |v: f64| 16.0 * f64::EPSILON * v.abs() + x.abs() * 4.0 * f64::EPSILON * f64::EPSILON + 1e-300;
+            assert!(s.width() <= tol(es) && c.width() <= tol(ec), "{x}: {s:?} {c:?}");
+            widest = widest.max(s.width() / (f64::EPSILON * es.abs().max(1e-300)));
         }
+        // Exactly representable checks: sin 0 = 0, cos 0 = 1, and the sign of sin at ±π.
+        let (s0, c0) = Interval::point(0.0).sin_cos();
+        assert!(s0.contains(0.0) && c0.contains(1.0) && c0.hi() == 1.0);
+        let pi = core::f64::consts::PI; // below π by 1.2e-16: sin(pi) > 0
+        assert!(Interval::point(pi).sin().lo() > 0.0 && Interval::point(-pi).sin().hi() < 0.0);
+        assert!(widest <= 16.0, "{widest} ulp");
     }
 
     #[test]
@@ -573,7 +679,7 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn exp_contains_the_exact_value_and_the_c_library_is_within_the_allowance() {
+    fn exp_contains_the_exact_value_within_a_few_ulp() {
         let mut r = Lcg(5);
         for i in 0..20_000 {
             let x = match i % 4 {
@@ -583,7 +689,6 @@ pub(crate) mod tests {
                 _ => r.range(-40.0, 40.0),
             };
             let e = dd_exp(x);
-            assert!((x.exp() - e.0).abs() <= exp_slack(e.0) / 4.0, "exp {x}: {} vs {e:?}", x.exp());
             let iv = Interval::point(x).exp();
             assert!(dd_inside(iv, e), "{iv:?} for e^{x} = {e:?}");
             assert!(iv.width() <= 1e-14 * e.0, "{iv:?}");
