@@ -70,6 +70,153 @@ fn constants_match_a_hand_derivation() {
     assert!(bad.warnings.iter().any(|w| w.contains("raise k_a")), "{:?}", bad.warnings);
 }
 
+/// Double-double arithmetic (`(hi, lo)` pairs, ~10⁻³² relative), the reference for the
+/// outward-rounded chain.
+mod dd {
+    pub type D = (f64, f64);
+    fn two_sum(a: f64, b: f64) -> D {
+        let s = a + b;
+        let bb = s - a;
+        (s, (a - (s - bb)) + (b - bb))
+    }
+    pub fn add(a: D, b: D) -> D {
+        let (s, e) = two_sum(a.0, b.0);
+        two_sum(s, e + a.1 + b.1)
+    }
+    pub fn neg(a: D) -> D {
+        (-a.0, -a.1)
+    }
+    pub fn mul(a: D, b: D) -> D {
+        let p = a.0 * b.0;
+        two_sum(p, a.0.mul_add(b.0, -p) + a.0 * b.1 + a.1 * b.0)
+    }
+    pub fn div(a: D, b: D) -> D {
+        let q = a.0 / b.0;
+        let r = add(a, neg(mul((q, 0.0), b)));
+        two_sum(q, r.0 / b.0)
+    }
+    pub fn p(x: f64) -> D {
+        (x, 0.0)
+    }
+    /// `a ≤ b` decided on the double-double values.
+    pub fn le(a: D, b: D) -> bool {
+        let d = add(b, neg(a));
+        d.0 > 0.0 || (d.0 == 0.0 && d.1 >= 0.0)
+    }
+}
+
+#[test]
+fn theorem_1_is_assembled_in_outward_rounding() {
+    use dd::{D, add, div, le, mul, neg, p};
+    let mut seed = 7u64;
+    let mut unit = || {
+        seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let tb = TrajectoryBounds { b0: 1.0, b1: 0.8, b2: 1.5 };
+    let mut checked = 0;
+    for _ in 0..500 {
+        let mb = ModelBounds {
+            rho11: 0.5 + 3.0 * unit(),
+            rho12: 0.1 + unit(),
+            rho13: 0.1 + unit(),
+            rho14: 20.0 * unit(),
+            sigma_max: 3.0 + unit(),
+            sigma_min: 0.1 + 0.1 * unit(),
+            guaranteed: true,
+            method: "test".into(),
+        };
+        let d = disturbance_constants(unit(), 0.5 * unit(), unit(), tb.b1);
+        let (k_a, k_c, mu) = (200.0 + 2000.0 * unit(), 50.0 + 500.0 * unit(), 0.5 + 2.0 * unit());
+        let c = certify(&mb, &tb, d, Gains::scalar(k_a, k_c, mu, 2), 0.1 * unit(), 0.2 * unit(), 1e-4);
+        if !c.feasible {
+            continue;
+        }
+        checked += 1;
+        // The chain in double-double from the same inputs, at the certificate's ε.
+        let (b1, b2) = (p(tb.b1), p(tb.b2));
+        let r1213 = add(p(mb.rho12), p(mb.rho13));
+        let cx = [
+            add(add(mul(p(mb.rho11), b2), mul(r1213, mul(b1, b1))), p(mb.rho14)),
+            mul(mul(r1213, p(mu)), b1),
+            add(mul(p(mb.rho11), p(mu)), mul(p(mb.rho12), b1)),
+            mul(p(mu), p(mb.rho12)),
+        ];
+        let ax: Vec<D> = (0..4).map(|i| add(cx[i], p(d[i]))).collect();
+        for i in 0..4 {
+            assert!(le(ax[i], p(c.a[i])) && c.a[i] <= ax[i].0 * (1.0 + 1e-14) + 1e-300, "A{i}");
+        }
+        let e = p(c.epsilon);
+        let lin = add(add(ax[1], mul(ax[2], p(mu))), e);
+        let g1 = add(add(add(p(0.5 * k_a), neg(ax[2])), neg(div(mul(ax[3], ax[3]), p(2.0 * k_c)))), neg(mul(lin, lin)));
+        let g2 = add(add(mul(e, p(mu)), neg(div(mul(mul(ax[3], ax[3]), p(mu * mu)), p(2.0 * k_c)))), p(-0.25));
+        let g3 = div(mul(ax[0], ax[0]), p(2.0 * k_a));
+        let g0a = div(mul(p(2.0), g1), p(mb.sigma_max));
+        let g0b = div(mul(p(2.0), g2), e);
+        let g0 = if le(g0a, g0b) { g0a } else { g0b };
+        // Each on its safe side of the exact value, and within a few ulp of it.
+        let close = |x: f64, y: D| (x - y.0).abs() <= 1e-12 * y.0.abs();
+        assert!(le(p(c.gamma[1]), g1) && le(p(c.gamma[2]), g2) && le(p(c.gamma[0]), g0) && le(g3, p(c.gamma[3])));
+        assert!(close(c.gamma[0], g0) && close(c.gamma[1], g1) && close(c.gamma[2], g2) && close(c.gamma[3], g3));
+        let vf = div(g3, g0);
+        assert!(le(vf, p(c.v_f)) && close(c.v_f, vf));
+        // e_bound² ≥ 2 V_f / ε and e_s bound² ≥ 2 V_f / σmin.
+        assert!(le(div(mul(p(2.0), vf), e), mul(p(c.e_bound), p(c.e_bound))));
+        assert!(le(div(mul(p(2.0), vf), p(mb.sigma_min)), mul(p(c.es_bound), p(c.es_bound))));
+        // The envelope: at least V(t) of the same formula, its limit the ultimate bound.
+        for t in [0.0, 0.01, 0.3, 5.0] {
+            let rn = (-c.gamma[0] * t).exp() * (c.v0 - c.v_f) + c.v_f;
+            let v = c.v_bound(t);
+            // (Within a few ulp of V0 + V_f: the decay's enclosure is a few ulp wide.)
+            assert!(v >= rn && v <= rn + 1e-14 * (c.v0 + c.v_f), "V({t}) = {v} vs {rn}");
+            assert!(c.envelope(t) >= (2.0 * v / c.epsilon).sqrt());
+        }
+        let u = c.envelope(f64::INFINITY);
+        assert!(u >= c.e_bound && u <= c.e_bound * (1.0 + 1e-14), "{u} vs {}", c.e_bound);
+    }
+    assert!(checked > 100, "{checked} feasible draws");
+}
+
+#[test]
+fn gains_feasible_only_in_round_to_nearest_are_refused() {
+    // k_a at the edge of the admissible ε range: ε_hi − ε_lo within a few ulp.
+    let mb = ModelBounds {
+        rho11: 2.0,
+        rho12: 0.5,
+        rho13: 0.3,
+        rho14: 10.0,
+        sigma_max: 3.0,
+        sigma_min: 0.2,
+        guaranteed: true,
+        method: "test".into(),
+    };
+    let tb = TrajectoryBounds { b0: 1.0, b1: 0.8, b2: 1.5 };
+    let d = disturbance_constants(1.0, 0.5, 0.25, tb.b1);
+    let (k_c, mu) = (400.0, 1.5);
+    let feasible = |k_a: f64| certify(&mb, &tb, d, Gains::scalar(k_a, k_c, mu, 2), 0.1, 0.2, 1e-4);
+    let (mut lo, mut hi) = (1.0, 800.0);
+    assert!(!feasible(lo).feasible && feasible(hi).feasible);
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if mid == lo || mid == hi {
+            break;
+        }
+        // Admissible in round-to-nearest: the range of ε is not empty.
+        let c = feasible(mid);
+        if c.feasible || c.warnings.iter().any(|w| w.contains("only in round-to-nearest")) {
+            hi = mid
+        } else {
+            lo = mid
+        }
+    }
+    // Just above the edge the verified γ's are not both positive: refused, and said so.
+    let edge = feasible(hi);
+    assert!(!edge.feasible && !edge.guaranteed && edge.v_f == f64::INFINITY, "{:?}", edge.gamma);
+    assert!(edge.warnings.iter().any(|w| w.contains("only in round-to-nearest")), "{:?}", edge.warnings);
+    // Well inside, feasible as before.
+    assert!(feasible(hi * 1.01).feasible);
+}
+
 #[test]
 fn guaranteed_model_bounds_hold_for_random_plants_of_the_box() {
     let base = builtin("kelly-2link").unwrap();

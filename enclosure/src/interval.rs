@@ -57,16 +57,18 @@ const ETA: f64 = f64::from_bits(1);
 
 /// A float `≤ pred(x)`: `x − (φ|x| + η)` in round-to-nearest (Rump, Zimmermann, Boldo &
 /// Melquiond, "Computing predecessor and successor in rounding to nearest", BIT 49, 2009:
-/// the result is `pred(x)` or `pred(pred(x))`). Branch-free, unlike `f64::next_down`.
+/// the result is `pred(x)` or `pred(pred(x))`). A lower end that overflowed to `+∞` stands for
+/// a real above the largest float, so it becomes `MAX` (the formula would give `∞ − ∞`, NaN).
+/// One well-predicted compare, unlike `f64::next_down`'s classification.
 #[inline(always)]
 fn down(x: f64) -> f64 {
-    x - (x.abs() * PHI + ETA)
+    if x == f64::INFINITY { f64::MAX } else { x - (x.abs() * PHI + ETA) }
 }
 
-/// A float `≥ succ(x)`: `x + (φ|x| + η)` (see [`down`]).
+/// A float `≥ succ(x)`: `x + (φ|x| + η)`; `−∞` becomes `−MAX` (see [`down`]).
 #[inline(always)]
 fn up(x: f64) -> f64 {
-    x + (x.abs() * PHI + ETA)
+    if x == f64::NEG_INFINITY { -f64::MAX } else { x + (x.abs() * PHI + ETA) }
 }
 
 /// `min` of two non-NaN floats (one compare; `f64::min`'s NaN handling is not needed).

@@ -2,7 +2,8 @@
 //! joints) over boxes of configurations and of inertial parameters, with outward rounding, so
 //! that neither the box nor floating-point error can make a bound too small.
 //!
-//! * [`interval`]: the interval type ([`Interval`], outward rounded `+ − × ÷ √ sqr sin cos`).
+//! * [`interval`]: the interval type ([`Interval`], outward rounded `+ − × ÷ √ sqr exp sin cos`;
+//!   the elementary functions by exact reduction and Taylor with remainder, no C library).
 //! * [`scalar`]: the [`Scalar`] trait the algorithms are written over (`f64`, [`Interval`],
 //!   forward-mode [`Dual`] for Jacobians).
 //! * [`affine`]: affine arithmetic ([`Affine`]: the joint coordinates as shared noise symbols,

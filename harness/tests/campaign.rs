@@ -66,6 +66,13 @@ fn the_default_scenario_runs_smooth_and_inside_its_envelope() {
     let r = &rmc_harness::campaign::run(&s, &[LawName::Paper], &o).unwrap()[0];
     assert_eq!(r.violations(), 0);
     assert_eq!((r.chattering_runs(), r.saturating_runs()), (0, 0), "worst flip rate {}", r.worst_flip_rate());
+    // The envelope's limit is the certificate's ultimate bound (it was ∞: e^(−α·∞) came out NaN,
+    // and the campaign's JSON had no `e_bound_rad`).
+    let best = certs.best().expect("certified");
+    assert_eq!(best.name, "sampled-tube");
+    let u = env.ultimate();
+    assert!(u.is_finite() && u >= best.e_bound && u <= best.e_bound * (1.0 + 1e-12), "{u} vs {}", best.e_bound);
+    assert!(r.worst_settled() < u);
     // Every torque 800 µs late (the deadline): the start is the certificate's delayed case
     // (DERIVATION.md §6, case 3). This scenario's level set is its start's (it starts at rest,
     // off the trajectory's velocity), so any widening of the start leaves it: not covered, and

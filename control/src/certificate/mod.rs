@@ -46,10 +46,7 @@ impl Envelope {
     /// The bound on `‖e(t)‖` (rad) at `t` (s) after activation.
     pub fn bound(&self, t: f64) -> f64 {
         match self {
-            Envelope::Paper { gamma0, v_f, v0, eps, .. } => {
-                let v = (-gamma0 * t).exp() * (v0 - v_f) + v_f;
-                (2.0 * v.max(0.0) / eps).sqrt()
-            }
+            Envelope::Paper { gamma0, v_f, v0, eps, .. } => paper::envelope_at(*gamma0, *v_f, *v0, *eps, t),
             Envelope::Tube(t_env) => t_env.envelope(t),
         }
     }
@@ -66,9 +63,11 @@ impl Envelope {
     pub fn set_start(&mut self, e: &[f64], es: &[f64], es_rate: &[f64]) {
         match self {
             Envelope::Paper { v0, eps, sigma_max, .. } => {
-                let e2: f64 = e.iter().map(|x| x * x).sum();
-                let es2: f64 = es.iter().map(|x| x * x).sum();
-                *v0 = 0.5 * *sigma_max * es2 + 0.5 * *eps * e2;
+                // Rounded up (interval sums of squares).
+                let p = rmc_enclosure::Interval::point;
+                let e2 = e.iter().fold(rmc_enclosure::Interval::ZERO, |s, x| s + p(*x).sqr());
+                let es2 = es.iter().fold(rmc_enclosure::Interval::ZERO, |s, x| s + p(*x).sqr());
+                *v0 = (p(*sigma_max) * es2 + p(*eps) * e2).mul_f(0.5).hi();
             }
             Envelope::Tube(t_env) => t_env.rebase(e, es, es_rate),
         }

@@ -20,6 +20,7 @@ use crate::gains::Gains;
 use crate::trajectory::{Trajectory, TrajectoryBounds};
 use nalgebra::DMatrix;
 use rmc_dynamics::{JointVector, Model, ParameterBox, Workspace, coriolis_matrix, crba, gravity, regressor};
+use rmc_enclosure::Interval;
 
 /// The model-mismatch bounds and the range of M over Ψ and all configurations.
 #[derive(Clone, Debug, PartialEq)]
@@ -518,6 +519,44 @@ fn gammas(a: &[f64; 4], g: &ScalarGains, eps: f64, sigma_max: f64) -> [f64; 4] {
     [g0, g1, g2, g3]
 }
 
+/// `[γ0, γ1, γ2, γ3]` at a float `ε` in outward-rounded interval arithmetic, each on its safe
+/// side: `γ0`, `γ1`, `γ2` rounded down, `γ3` up (the `A_i ≥ 0` enter `γ1`, `γ2` with a minus
+/// sign and `γ3` with a plus, so their upper bounds are the worst case). `V̇ ≤ −γ0 V + γ3` holds
+/// with any `γ0` below the exact one and `γ3` above it, so the whole chain downstream is sound.
+fn gammas_verified(a: &[f64; 4], g: &ScalarGains, eps: f64, sigma_max: f64) -> [f64; 4] {
+    let p = Interval::point;
+    let ScalarGains { k_a, k_c, mu_lo, mu_hi } = *g;
+    let (a0, a1, a2, a3) = (p(a[0]), p(a[1]), p(a[2]), p(a[3]));
+    let kc_term = |x: Interval| if k_c > 0.0 { x / p(2.0 * k_c) } else { Interval::ENTIRE };
+    let lin = a1 + a2 * p(mu_hi) + p(eps);
+    let g1 = p(k_a).mul_f(0.5) - a2 - kc_term(a3.sqr()) - lin.sqr();
+    let g2 = p(eps) * p(mu_lo) - kc_term(a3.sqr() * p(mu_hi).sqr()) - p(0.25);
+    let g3 = a0.sqr() / p(2.0 * k_a);
+    let g0 = ((g1 * p(2.0)) / p(sigma_max)).lo().min(((g2 * p(2.0)) / p(eps)).lo());
+    [g0, g1.lo(), g2.lo(), g3.hi()]
+}
+
+/// `V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f` (J), rounded up (the decay enclosed, [`Interval::exp`]);
+/// `V_f` at `t = ∞`. Allocates nothing: the daemon evaluates it every cycle.
+pub fn v_bound_at(gamma0: f64, v_f: f64, v0: f64, t: f64) -> f64 {
+    if !v_f.is_finite() || !v0.is_finite() {
+        return f64::INFINITY;
+    }
+    let p = Interval::point;
+    let decay = if t == f64::INFINITY {
+        if gamma0 > 0.0 { Interval::ZERO } else { Interval::ONE }
+    } else {
+        (-p(gamma0).mul_f(t.max(0.0))).exp()
+    };
+    (p(v_f) + (p(v0) - p(v_f)) * decay).hi()
+}
+
+/// `‖e(t)‖ ≤ √(2V(t)/ε)` (rad) from [`v_bound_at`], rounded up.
+pub fn envelope_at(gamma0: f64, v_f: f64, v0: f64, eps: f64, t: f64) -> f64 {
+    let v = v_bound_at(gamma0, v_f, v0, t).max(0.0);
+    (Interval::point(v).mul_f(2.0) / Interval::point(eps)).sqrt().hi()
+}
+
 /// The admissible range of ε (Theorem 1, DESIGN.md): `γ2 > 0 ⟺ ε > ε_lo = (¼ + A3²μ²/(2k_c))/μ_lo`
 /// and `γ1 > 0 ⟺ ε < ε_hi = √(k_a/2 − A2 − A3²/(2k_c)) − A1 − A2μ` (−∞ when the root's argument
 /// is not positive; both infinite without the robust term, `k_c = 0`). Returns `(ε_lo, ε_hi,
@@ -622,19 +661,38 @@ pub fn certify(
     let mu = sg.mu_hi;
     let [r11, r12, r13, r14] = [mb.rho11, mb.rho12, mb.rho13, mb.rho14];
     let (b1, b2) = (tb.b1, tb.b2);
-    let c = [r11 * b2 + (r12 + r13) * b1 * b1 + r14, (r12 + r13) * mu * b1, r11 * mu + r12 * b1, mu * r12];
-    let a = [c[0] + d[0], c[1] + d[1], c[2] + d[2], c[3] + d[3]];
+    // The constants in outward-rounded interval arithmetic, kept at their upper ends: every
+    // later step is monotone in them in the safe direction (`gammas_verified`).
+    let p = Interval::point;
+    let r1213 = p(r12) + p(r13);
+    let c = [
+        (p(r11) * p(b2) + r1213 * p(b1).sqr() + p(r14)).hi(),
+        (r1213 * p(mu) * p(b1)).hi(),
+        (p(r11) * p(mu) + p(r12) * p(b1)).hi(),
+        (p(mu) * p(r12)).hi(),
+    ];
+    let a = [0, 1, 2, 3].map(|i| (p(c[i]) + p(d[i])).hi());
     let mut warnings = Vec::new();
     let (eps_lo, eps_hi, kc_term) = epsilon_range(&a, &sg);
-    let feasible = eps_hi > eps_lo && eps_lo.is_finite();
-    let (eps, gamma) = choose_epsilon(&a, &sg, mb.sigma_max, (eps_lo, eps_hi), feasible);
-    if !feasible {
+    let admissible = eps_hi > eps_lo && eps_lo.is_finite();
+    let (eps, gamma_rn) = choose_epsilon(&a, &sg, mb.sigma_max, (eps_lo, eps_hi), admissible);
+    // The verdict on the verified γ's at the chosen ε (round-to-nearest only picked ε).
+    let gamma_v = gammas_verified(&a, &sg, eps, mb.sigma_max);
+    let feasible = admissible && gamma_v[1] > 0.0 && gamma_v[2] > 0.0 && gamma_v[0] > 0.0;
+    if admissible && !feasible {
+        warnings.push(format!(
+            "γ1, γ2 > 0 only in round-to-nearest: outward rounded at ε = {eps:.6e} they are {:.3e}, {:.3e} (the gains are at the edge of the admissible set)",
+            gamma_v[1], gamma_v[2]
+        ));
+    }
+    let gamma = if feasible { gamma_v } else { gamma_rn };
+    if !admissible {
         infeasibility_warnings(&a, &sg, (kc_term, eps_lo), &gamma, &mut warnings);
     }
-    let v_f = if feasible { gamma[3] / gamma[0] } else { f64::INFINITY };
-    let v0 = 0.5 * mb.sigma_max * es0 * es0 + 0.5 * eps * e0 * e0;
-    let e_bound = (2.0 * v_f / eps).sqrt();
-    let es_bound = if mb.sigma_min > 0.0 { (2.0 * v_f / mb.sigma_min).sqrt() } else { f64::INFINITY };
+    let v_f = if feasible { (p(gamma[3]) / p(gamma[0])).hi() } else { f64::INFINITY };
+    let v0 = (p(mb.sigma_max) * p(es0).sqr() + p(eps) * p(e0).sqr()).mul_f(0.5).hi();
+    let e_bound = (p(v_f).mul_f(2.0) / p(eps)).sqrt().hi();
+    let es_bound = if mb.sigma_min > 0.0 { (p(v_f).mul_f(2.0) / p(mb.sigma_min)).sqrt().hi() } else { f64::INFINITY };
     if mb.sigma_min <= 0.0 {
         warnings.push(
             "no positive lower bound of σmin(M) over Ψ was found: ‖e_s‖ is not bounded by the certificate".into(),
@@ -670,19 +728,20 @@ pub fn certify(
 impl Certificate {
     /// `V(t) ≤ e^(−γ0 t)(V(0) − V_f) + V_f`.
     pub fn v_bound(&self, t: f64) -> f64 {
-        (-self.gamma[0] * t).exp() * (self.v0 - self.v_f) + self.v_f
+        v_bound_at(self.gamma[0], self.v_f, self.v0, t)
     }
     /// The envelope `‖e(t)‖ ≤ √(2V(t)/ε)` (rad).
     /// Re-bases the envelope on the errors actually present when the law takes over (a daemon
     /// that starts on a plant already in motion): V(0) = ½ σmax ‖e_s(0)‖² + ½ ε ‖e(0)‖², the
     /// bound of Theorem 1 for any initial state. Allocates nothing.
     pub fn set_initial_errors(&mut self, e0: f64, es0: f64) {
-        self.v0 = 0.5 * self.sigma.1 * es0 * es0 + 0.5 * self.epsilon * e0 * e0;
+        let p = Interval::point;
+        self.v0 = (p(self.sigma.1) * p(es0).sqr() + p(self.epsilon) * p(e0).sqr()).mul_f(0.5).hi();
     }
 
     /// The certified bound on ‖e(t)‖ at `t` (s) after activation.
     pub fn envelope(&self, t: f64) -> f64 {
-        (2.0 * self.v_bound(t).max(0.0) / self.epsilon).sqrt()
+        envelope_at(self.gamma[0], self.v_f, self.v0, self.epsilon, t)
     }
 }
 

@@ -254,7 +254,11 @@ impl TubeEnvelope {
     /// `E(t)` (J), for `V̄0 ≥ V_f`, rounded up (`e^(−αt)` enclosed, [`Interval::exp`]).
     pub fn v_bound(&self, t: f64) -> f64 {
         let v0 = self.v0.max(self.v_f);
-        let decay = (-Interval::point(self.alpha).mul_f(t.max(0.0))).exp().hi();
+        let decay = if t == f64::INFINITY {
+            if self.alpha > 0.0 { 0.0 } else { 1.0 }
+        } else {
+            (-Interval::point(self.alpha).mul_f(t.max(0.0))).exp().hi()
+        };
         add_up(self.v_f, mul_up(sub_up(v0, self.v_f), decay))
     }
     /// The bound on `‖e(t)‖` (rad), rounded up.
