@@ -53,9 +53,28 @@ fn primitives(c: &mut Criterion) {
     }
 }
 
+/// The elementary functions of [`Interval`] (exact reduction, interval Taylor with remainder)
+/// against the C library's floats, their floor.
+fn elementary(c: &mut Criterion) {
+    let xs: Vec<f64> = (0..64).map(|i| -3.0 + 0.1 * i as f64).collect();
+    let mut g = c.benchmark_group("enclosure_elementary");
+    g.bench_function("interval_sin_cos_point_x64", |b| {
+        b.iter(|| xs.iter().map(|x| Interval::point(black_box(*x)).sin_cos().0.hi()).sum::<f64>())
+    });
+    g.bench_function("libm_sin_cos_x64", |b| b.iter(|| xs.iter().map(|x| black_box(*x).sin_cos().0).sum::<f64>()));
+    g.bench_function("interval_sin_cos_width_0.1_x64", |b| {
+        b.iter(|| xs.iter().map(|x| Interval::centered(black_box(*x), 0.05).sin_cos().0.hi()).sum::<f64>())
+    });
+    g.bench_function("interval_exp_point_x64", |b| {
+        b.iter(|| xs.iter().map(|x| Interval::point(black_box(*x)).exp().hi()).sum::<f64>())
+    });
+    g.bench_function("libm_exp_x64", |b| b.iter(|| xs.iter().map(|x| black_box(*x).exp()).sum::<f64>()));
+    g.finish();
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().sample_size(20).warm_up_time(std::time::Duration::from_millis(300)).measurement_time(std::time::Duration::from_secs(1));
-    targets = primitives
+    targets = primitives, elementary
 }
 criterion_main!(benches);

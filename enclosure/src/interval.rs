@@ -61,13 +61,13 @@ const ETA: f64 = f64::from_bits(1);
 /// a real above the largest float, so it becomes `MAX` (the formula would give `∞ − ∞`, NaN).
 /// One well-predicted compare, unlike `f64::next_down`'s classification.
 #[inline(always)]
-fn down(x: f64) -> f64 {
+const fn down(x: f64) -> f64 {
     if x == f64::INFINITY { f64::MAX } else { x - (x.abs() * PHI + ETA) }
 }
 
 /// A float `≥ succ(x)`: `x + (φ|x| + η)`; `−∞` becomes `−MAX` (see [`down`]).
 #[inline(always)]
-fn up(x: f64) -> f64 {
+const fn up(x: f64) -> f64 {
     if x == f64::NEG_INFINITY { -f64::MAX } else { x + (x.abs() * PHI + ETA) }
 }
 
@@ -127,21 +127,78 @@ fn pow_up(m: f64, n: u32) -> f64 {
     (0..n).fold(1.0, |acc, _| up(acc * m))
 }
 
-/// `(sin r, cos r)` on an interval `r` (tight for `|r| ≤ 0.8`): Horner's rule on the Taylor
-/// polynomials of degree 21 and 20, `r (1 − r²/(2·3) (1 − r²/(4·5) (… (1 − r²/(20·21)))))` and
-/// `1 − r²/(1·2) (1 − r²/(3·4) (… (1 − r²/(19·20))))`, plus the Lagrange remainders
-/// `|r|²³/23!` and `|r|²²/22!` (every derivative of sin and cos is at most 1 in magnitude).
+/// `[1/d]`, rounded outward (at compile time: Rust's constant evaluation rounds IEEE
+/// arithmetic to nearest, as at run time).
+const fn recip(d: f64) -> Interval {
+    Interval { lo: down(1.0 / d), hi: up(1.0 / d) }
+}
+
+/// `[1/((2j)(2j+1))]` and `[1/((2j−1)(2j))]`, `j = 1…8`: the Horner divisors of sin and cos.
+const SIN_COS_DIV: [(Interval, Interval); 8] = {
+    let mut a = [(Interval::ZERO, Interval::ZERO); 8];
+    let mut j = 0;
+    while j < 8 {
+        let k = (j + 1) as f64;
+        a[j] = (recip((2.0 * k) * (2.0 * k + 1.0)), recip((2.0 * k - 1.0) * (2.0 * k)));
+        j += 1;
+    }
+    a
+};
+
+/// `[1/j]`, `j = 1…14`: the Horner divisors of exp.
+const EXP_DIV: [Interval; 14] = {
+    let mut a = [Interval::ZERO; 14];
+    let mut j = 0;
+    while j < 14 {
+        a[j] = recip((j + 1) as f64);
+        j += 1;
+    }
+    a
+};
+
+/// `{x y}` for `y ≥ 0` and `x` of any sign (two products instead of four), rounded outward:
+/// the smallest product is `x_lo y_lo` or `x_lo y_hi` by the sign of `x_lo`, the largest
+/// `x_hi y_hi` or `x_hi y_lo` by the sign of `x_hi`.
+#[inline(always)]
+fn mul_by_nonneg(x: Interval, y: Interval) -> Interval {
+    debug_assert!(y.lo >= 0.0);
+    let lo = x.lo * if x.lo >= 0.0 { y.lo } else { y.hi };
+    let hi = x.hi * if x.hi >= 0.0 { y.hi } else { y.lo };
+    Interval { lo: down(lo), hi: up(hi) }
+}
+
+/// `{x y}` for `x, y ≥ 0` (two products instead of four), rounded outward.
+#[inline(always)]
+fn mul_nonneg(x: Interval, y: Interval) -> Interval {
+    debug_assert!(x.lo >= 0.0 && y.lo >= 0.0);
+    Interval { lo: down(x.lo * y.lo).max(0.0), hi: up(x.hi * y.hi) }
+}
+
+/// `(sin r, cos r)` on an interval `r`: Horner's rule on the Taylor polynomials of degree 17
+/// and 16, `r (1 − r²/(2·3) (1 − r²/(4·5) (… (1 − r²/(16·17)))))` and
+/// `1 − r²/(1·2) (1 − r²/(3·4) (… (1 − r²/(15·16))))`, plus the Lagrange remainders `|r|¹⁹/19!`
+/// and `|r|¹⁸/18!` (every derivative of sin and cos is at most 1 in magnitude). For `|r| ≤ 0.8`
+/// (always, after the reduction: `|r| ≤ π/4 + 10⁻⁸`) they are at most `1.49·10⁻¹⁹ |r|` and
+/// `2.82·10⁻¹⁸` (`0.8¹⁸/19!`, `0.8¹⁸/18!`, both below 0.02 ulp of the value), and every partial
+/// sum lies in `[0.8, 1]`, so the products are of non-negative intervals.
 fn sin_cos_taylor(r: Interval) -> (Interval, Interval) {
     let r2 = r.sqr();
-    let (mut s, mut c) = (Interval::ONE, Interval::ONE);
-    for j in (1..=10u32).rev() {
-        s = Interval::ONE - (r2 * s).div_f(f64::from((2 * j) * (2 * j + 1)));
-        c = Interval::ONE - (r2 * c).div_f(f64::from((2 * j - 1) * (2 * j)));
-    }
     let m = r.mag();
-    // 23! > 2.585e22, 22! > 1.124e21.
-    let rem_s = up(pow_up(m, 23) / 2.585e22);
-    let rem_c = up(pow_up(m, 22) / 1.124e21);
+    let (mut s, mut c) = (Interval::ONE, Interval::ONE);
+    let (rem_s, rem_c) = if m <= 0.8 {
+        for (ds, dc) in SIN_COS_DIV.iter().rev() {
+            s = Interval::ONE - mul_nonneg(mul_nonneg(r2, s), *ds);
+            c = Interval::ONE - mul_nonneg(mul_nonneg(r2, c), *dc);
+        }
+        (up(m * 1.49e-19), 2.82e-18)
+    } else {
+        for (ds, dc) in SIN_COS_DIV.iter().rev() {
+            s = Interval::ONE - r2 * s * *ds;
+            c = Interval::ONE - r2 * c * *dc;
+        }
+        // 19! > 1.216e17, 18! > 6.402e15.
+        (up(pow_up(m, 19) / 1.216e17), up(pow_up(m, 18) / 6.402e15))
+    };
     (r * s + Interval::symmetric(rem_s), c + Interval::symmetric(rem_c))
 }
 
@@ -167,9 +224,10 @@ fn pow2(k: i64) -> f64 {
     f64::from_bits(((k + 1023) as u64) << 52)
 }
 
-/// `{e^x}` of a finite float: `x = k ln 2 + r` (`|r| ≤ 0.35`), Horner's rule on the Taylor
-/// polynomial of degree 18, `1 + r (1 + r/2 (1 + r/3 (… (1 + r/18))))`, plus the remainder
-/// `|r|¹⁹/19! · e^|r|` (`e^|r| ≤ 1.5`), then `2^k` as two exact powers of two (the second
+/// `{e^x}` of a finite float: `x = k ln 2 + r` (`|r| ≤ ln 2/2 + 10⁻¹³`), Horner's rule on the
+/// Taylor polynomial of degree 14, `1 + r (1 + r/2 (1 + r/3 (… (1 + r/14))))`, plus the
+/// remainder `|r|¹⁵/15! · e^|r|`, at most `2.5·10⁻¹⁹` for `|r| ≤ 0.36` (`0.36¹⁵ e^0.36/15!`,
+/// 0.002 ulp of `e^r ≥ 0.7`; `|r|¹⁵/15! · 2` beyond, never reached), then `2^k` as two exact powers of two (the second
 /// product rounded outward: a subnormal result loses bits). Beyond the float range: `[MAX, ∞]`
 /// above `709.79` (`ln MAX = 709.7827…`), `[0, 2⁻¹⁰⁷⁴]` below `−745.2` (`ln 2⁻¹⁰⁷⁴ = −744.44…`).
 fn exp_point(x: f64) -> Interval {
@@ -182,11 +240,14 @@ fn exp_point(x: f64) -> Interval {
     let k = (x / core::f64::consts::LN_2).round();
     let r = reduce(x, k, core::f64::consts::LN_2, LN2_LO);
     let mut p = Interval::ONE;
-    for j in (1..=18u32).rev() {
-        p = Interval::ONE + (r * p).div_f(f64::from(j));
+    // Every partial sum is positive (in [0.7, 1.5] for |r| ≤ 0.36), as are the divisors.
+    for d in EXP_DIV.iter().rev() {
+        p = Interval::ONE + mul_by_nonneg(mul_by_nonneg(r, *d), p);
     }
-    // 19! > 1.216e17.
-    let rem = up(up(pow_up(r.mag(), 19) / 1.216e17) * 1.5);
+    let m = r.mag();
+    // 15! > 1.307e12; e^|r| ≤ 2 for |r| ≤ ln 2 (the reduction gives |r| ≤ 0.3466…).
+    let rem = if m <= 0.36 { 2.5e-19 } else { up(up(pow_up(m, 15) / 1.307e12) * 2.0) };
+    debug_assert!(m <= 0.36);
     let p = p + Interval::symmetric(rem);
     let k = k as i64; // −1076 ≤ k ≤ 1025
     let (k1, k2) = (k / 2, k - k / 2);
@@ -374,25 +435,30 @@ impl Interval {
         if self.lo == self.hi && self.lo.is_finite() && self.lo.abs() <= TRIG_LIMIT {
             return sin_cos_point(self.lo);
         }
-        (self.sin(), self.cos())
-    }
-    /// `{x / c}` for a float `c > 0` (exact), rounded outward.
-    #[inline]
-    pub fn div_f(self, c: f64) -> Interval {
-        debug_assert!(c > 0.0);
-        Interval { lo: down(self.lo / c), hi: up(self.hi / c) }
+        match self.trig_ends() {
+            Some(ends) => (self.trig_range(true, ends), self.trig_range(false, ends)),
+            None => (Interval { lo: -1.0, hi: 1.0 }, Interval { lo: -1.0, hi: 1.0 }),
+        }
     }
     fn trig(self, sine: bool) -> Interval {
-        use core::f64::consts::{FRAC_PI_2, PI, TAU};
-        let full = Interval { lo: -1.0, hi: 1.0 };
-        if !self.is_finite() || self.lo.abs().max(self.hi.abs()) > TRIG_LIMIT || self.hi - self.lo >= TAU {
-            return full;
+        match self.trig_ends() {
+            Some(ends) => self.trig_range(sine, ends),
+            None => Interval { lo: -1.0, hi: 1.0 },
         }
-        let pick = |x: f64| {
-            let (s, c) = sin_cos_point(x);
-            if sine { s } else { c }
-        };
-        let ends = pick(self.lo).hull(pick(self.hi));
+    }
+    /// `(sin, cos)` of both ends, or `None` when the range is all of `[−1, 1]` anyway
+    /// (non-finite, beyond `TRIG_LIMIT`, or a full period wide).
+    fn trig_ends(self) -> Option<[(Interval, Interval); 2]> {
+        let wide = self.hi - self.lo >= core::f64::consts::TAU;
+        if !self.is_finite() || self.lo.abs().max(self.hi.abs()) > TRIG_LIMIT || wide {
+            return None;
+        }
+        Some([sin_cos_point(self.lo), sin_cos_point(self.hi)])
+    }
+    /// The range of sin (`sine`) or cos over `self` from its ends' enclosures.
+    fn trig_range(self, sine: bool, [a, b]: [(Interval, Interval); 2]) -> Interval {
+        use core::f64::consts::{FRAC_PI_2, PI, TAU};
+        let ends = if sine { a.0.hull(b.0) } else { a.1.hull(b.1) };
         let (max_at, min_at) = if sine { (FRAC_PI_2, -FRAC_PI_2) } else { (0.0, PI) };
         let hi = if may_contain_critical(self.lo, self.hi, max_at, TAU) { 1.0 } else { ends.hi };
         let lo = if may_contain_critical(self.lo, self.hi, min_at, TAU) { -1.0 } else { ends.lo };

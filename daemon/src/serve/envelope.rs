@@ -114,13 +114,24 @@ impl EnvelopeCheck {
     /// start the envelope does not cover (it claims nothing there). A measured error that is not
     /// a number is outside.
     pub fn exceeded(&self, e: f64, t: f64) -> bool {
-        self.covered() && !(e <= self.limit(t))
+        self.exceeded_with(e, self.bound(t))
     }
 
     /// The bound the measured `‖ẽ‖` is held to at `t` (s) after activation.
     pub fn limit(&self, t: f64) -> f64 {
+        self.limit_of(self.bound(t))
+    }
+
+    /// [`Self::limit`] from the certified bound at that time ([`Self::bound`]): the control
+    /// thread evaluates the bound (an enclosed exponential) once per cycle.
+    pub fn limit_of(&self, bound: f64) -> f64 {
         let nq = (0..self.n.min(MAX_JOINTS)).map(|i| self.noise_q[i] * self.noise_q[i]).sum::<f64>().sqrt();
-        (1.0 + self.margin) * self.envelope.bound((t - self.lead_s).max(0.0)) + nq
+        (1.0 + self.margin) * bound + nq
+    }
+
+    /// [`Self::exceeded`] from the certified bound at that time.
+    pub fn exceeded_with(&self, e: f64, bound: f64) -> bool {
+        self.covered() && !(e <= self.limit_of(bound))
     }
 
     /// The certified bound itself at `t` (for the status and the record).

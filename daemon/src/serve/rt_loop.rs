@@ -848,7 +848,7 @@ impl ControlLoop {
         }
         // A measured error that is not a number is outside the envelope too; an uncovered
         // start never faults on it.
-        if check.exceeded(e, t) {
+        if check.exceeded_with(e, bound) {
             self.enter(Lifecycle::Fault, FaultCause::EnvelopeExceeded);
         }
     }
