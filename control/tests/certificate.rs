@@ -8,9 +8,8 @@ fn spectral(m: &nalgebra::DMatrix<f64>) -> f64 {
     (m.transpose() * m).symmetric_eigenvalues().max().sqrt()
 }
 
-#[test]
-fn constants_match_a_hand_derivation() {
-    // Numbers for a 2-link arm, then DESIGN.md's formulas written out by hand.
+/// The model bounds, trajectory bounds and `d`s of a 2-link arm, for hand derivations.
+fn hand_example() -> (ModelBounds, TrajectoryBounds, [f64; 4]) {
     let mb = ModelBounds {
         rho11: 2.0,
         rho12: 0.5,
@@ -23,6 +22,13 @@ fn constants_match_a_hand_derivation() {
     };
     let tb = TrajectoryBounds { b0: 1.0, b1: 0.8, b2: 1.5 };
     let d = disturbance_constants(1.0, 0.5, 0.25, tb.b1);
+    (mb, tb, d)
+}
+
+#[test]
+fn constants_match_a_hand_derivation() {
+    // Numbers for a 2-link arm, then DESIGN.md's formulas written out by hand.
+    let (mb, tb, d) = hand_example();
     assert_eq!(d, [1.0 + 0.5 * 0.8 + 0.25, 0.0, 0.5, 0.0]);
     let g = Gains::scalar(800.0, 400.0, 1.5, 2);
     let c = certify(&mb, &tb, d, g, 0.1, 0.2, 1e-4);
@@ -180,18 +186,7 @@ fn theorem_1_is_assembled_in_outward_rounding() {
 #[test]
 fn gains_feasible_only_in_round_to_nearest_are_refused() {
     // k_a at the edge of the admissible ε range: ε_hi − ε_lo within a few ulp.
-    let mb = ModelBounds {
-        rho11: 2.0,
-        rho12: 0.5,
-        rho13: 0.3,
-        rho14: 10.0,
-        sigma_max: 3.0,
-        sigma_min: 0.2,
-        guaranteed: true,
-        method: "test".into(),
-    };
-    let tb = TrajectoryBounds { b0: 1.0, b1: 0.8, b2: 1.5 };
-    let d = disturbance_constants(1.0, 0.5, 0.25, tb.b1);
+    let (mb, tb, d) = hand_example();
     let (k_c, mu) = (400.0, 1.5);
     let feasible = |k_a: f64| certify(&mb, &tb, d, Gains::scalar(k_a, k_c, mu, 2), 0.1, 0.2, 1e-4);
     let (mut lo, mut hi) = (1.0, 800.0);
