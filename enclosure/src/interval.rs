@@ -180,7 +180,7 @@ fn mul_nonneg(x: Interval, y: Interval) -> Interval {
 /// and `|r|¹⁸/18!` (every derivative of sin and cos is at most 1 in magnitude). For `|r| ≤ 0.8`
 /// (always, after the reduction: `|r| ≤ π/4 + 10⁻⁸`) they are at most `1.49·10⁻¹⁹ |r|` and
 /// `2.82·10⁻¹⁸` (`0.8¹⁸/19!`, `0.8¹⁸/18!`, both below 0.02 ulp of the value), and every partial
-/// sum lies in `[0.8, 1]`, so the products are of non-negative intervals.
+/// sum lies in `[0.68, 1]`, so the products are of non-negative intervals.
 fn sin_cos_taylor(r: Interval) -> (Interval, Interval) {
     let r2 = r.sqr();
     let m = r.mag();
@@ -227,8 +227,8 @@ fn pow2(k: i64) -> f64 {
 /// `{e^x}` of a finite float: `x = k ln 2 + r` (`|r| ≤ ln 2/2 + 10⁻¹³`), Horner's rule on the
 /// Taylor polynomial of degree 14, `1 + r (1 + r/2 (1 + r/3 (… (1 + r/14))))`, plus the
 /// remainder `|r|¹⁵/15! · e^|r|`, at most `2.5·10⁻¹⁹` for `|r| ≤ 0.36` (`0.36¹⁵ e^0.36/15!`,
-/// 0.002 ulp of `e^r ≥ 0.7`; `|r|¹⁵/15! · 2` beyond, never reached), then `2^k` as two exact powers of two (the second
-/// product rounded outward: a subnormal result loses bits). Beyond the float range: `[MAX, ∞]`
+/// 0.002 ulp of `e^r ≥ 0.7`; `|r|¹⁵/15! · 2` up to 0.69, never reached), then `2^k` as two
+/// exact powers of two (the second product rounded outward: a subnormal result loses bits). Beyond the float range: `[MAX, ∞]`
 /// above `709.79` (`ln MAX = 709.7827…`), `[0, 2⁻¹⁰⁷⁴]` below `−745.2` (`ln 2⁻¹⁰⁷⁴ = −744.44…`).
 fn exp_point(x: f64) -> Interval {
     if x > 709.79 {
@@ -245,9 +245,15 @@ fn exp_point(x: f64) -> Interval {
         p = Interval::ONE + mul_by_nonneg(mul_by_nonneg(r, *d), p);
     }
     let m = r.mag();
-    // 15! > 1.307e12; e^|r| ≤ 2 for |r| ≤ ln 2 (the reduction gives |r| ≤ 0.3466…).
-    let rem = if m <= 0.36 { 2.5e-19 } else { up(up(pow_up(m, 15) / 1.307e12) * 2.0) };
-    debug_assert!(m <= 0.36);
+    debug_assert!(m <= 0.36, "the reduction gives |r| ≤ 0.3466…");
+    // 15! > 1.307e12; e^|r| ≤ 2 for |r| ≤ 0.69 < ln 2. Wider (never) only `[0, ∞]` is claimed.
+    let rem = if m <= 0.36 {
+        2.5e-19
+    } else if m <= 0.69 {
+        up(up(pow_up(m, 15) / 1.307e12) * 2.0)
+    } else {
+        return Interval { lo: 0.0, hi: f64::INFINITY };
+    };
     let p = p + Interval::symmetric(rem);
     let k = k as i64; // −1076 ≤ k ≤ 1025
     let (k1, k2) = (k / 2, k - k / 2);
