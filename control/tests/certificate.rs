@@ -134,7 +134,8 @@ fn theorem_1_is_assembled_in_outward_rounding() {
         };
         let d = disturbance_constants(unit(), 0.5 * unit(), unit(), tb.b1);
         let (k_a, k_c, mu) = (200.0 + 2000.0 * unit(), 50.0 + 500.0 * unit(), 0.5 + 2.0 * unit());
-        let c = certify(&mb, &tb, d, Gains::scalar(k_a, k_c, mu, 2), 0.1 * unit(), 0.2 * unit(), 1e-4);
+        let (e0, es0) = (0.1 * unit(), 0.2 * unit());
+        let c = certify(&mb, &tb, d, Gains::scalar(k_a, k_c, mu, 2), e0, es0, 1e-4);
         if !c.feasible {
             continue;
         }
@@ -155,7 +156,7 @@ fn theorem_1_is_assembled_in_outward_rounding() {
         let e = p(c.epsilon);
         let lin = add(add(ax[1], mul(ax[2], p(mu))), e);
         let g1 = add(add(add(p(0.5 * k_a), neg(ax[2])), neg(div(mul(ax[3], ax[3]), p(2.0 * k_c)))), neg(mul(lin, lin)));
-        let g2 = add(add(mul(e, p(mu)), neg(div(mul(mul(ax[3], ax[3]), p(mu * mu)), p(2.0 * k_c)))), p(-0.25));
+        let g2 = add(add(mul(e, p(mu)), neg(div(mul(mul(ax[3], ax[3]), mul(p(mu), p(mu))), p(2.0 * k_c)))), p(-0.25));
         let g3 = div(mul(ax[0], ax[0]), p(2.0 * k_a));
         let g0a = div(mul(p(2.0), g1), p(mb.sigma_max));
         let g0b = div(mul(p(2.0), g2), e);
@@ -169,6 +170,9 @@ fn theorem_1_is_assembled_in_outward_rounding() {
         // e_bound² ≥ 2 V_f / ε and e_s bound² ≥ 2 V_f / σmin.
         assert!(le(div(mul(p(2.0), vf), e), mul(p(c.e_bound), p(c.e_bound))));
         assert!(le(div(mul(p(2.0), vf), p(mb.sigma_min)), mul(p(c.es_bound), p(c.es_bound))));
+        // V(0) = ½σmax e_s0² + ½ε e0² at least its exact value.
+        let v0 = mul(p(0.5), add(mul(p(mb.sigma_max), mul(p(es0), p(es0))), mul(e, mul(p(e0), p(e0)))));
+        assert!(le(v0, p(c.v0)) && close(c.v0, v0), "V0 {} vs {v0:?}", c.v0);
         // The envelope: at least V(t) of the same formula, its limit the ultimate bound.
         for t in [0.0, 0.01, 0.3, 5.0] {
             let rn = (-c.gamma[0] * t).exp() * (c.v0 - c.v_f) + c.v_f;

@@ -161,7 +161,7 @@ const EXP_DIV: [Interval; 14] = {
 /// `x_hi y_hi` or `x_hi y_lo` by the sign of `x_hi`.
 #[inline(always)]
 fn mul_by_nonneg(x: Interval, y: Interval) -> Interval {
-    debug_assert!(y.lo >= 0.0);
+    debug_assert!(!(y.lo < 0.0));
     let lo = x.lo * if x.lo >= 0.0 { y.lo } else { y.hi };
     let hi = x.hi * if x.hi >= 0.0 { y.hi } else { y.lo };
     Interval { lo: down(lo), hi: up(hi) }
@@ -170,7 +170,7 @@ fn mul_by_nonneg(x: Interval, y: Interval) -> Interval {
 /// `{x y}` for `x, y ≥ 0` (two products instead of four), rounded outward.
 #[inline(always)]
 fn mul_nonneg(x: Interval, y: Interval) -> Interval {
-    debug_assert!(x.lo >= 0.0 && y.lo >= 0.0);
+    debug_assert!(!(x.lo < 0.0 || y.lo < 0.0));
     Interval { lo: down(x.lo * y.lo).max(0.0), hi: up(x.hi * y.hi) }
 }
 
@@ -179,7 +179,7 @@ fn mul_nonneg(x: Interval, y: Interval) -> Interval {
 /// `1 − r²/(1·2) (1 − r²/(3·4) (… (1 − r²/(15·16))))`, plus the Lagrange remainders `|r|¹⁹/19!`
 /// and `|r|¹⁸/18!` (every derivative of sin and cos is at most 1 in magnitude). For `|r| ≤ 0.8`
 /// (always, after the reduction: `|r| ≤ π/4 + 10⁻⁸`) they are at most `1.49·10⁻¹⁹ |r|` and
-/// `2.82·10⁻¹⁸` (`0.8¹⁸/19!`, `0.8¹⁸/18!`, both below 0.02 ulp of the value), and every partial
+/// `2.82·10⁻¹⁸` (`0.8¹⁸/19!`, `0.8¹⁸/18!`, both below 0.03 ulp of the value), and every partial
 /// sum lies in `[0.68, 1]`, so the products are of non-negative intervals.
 fn sin_cos_taylor(r: Interval) -> (Interval, Interval) {
     let r2 = r.sqr();
@@ -245,7 +245,7 @@ fn exp_point(x: f64) -> Interval {
         p = Interval::ONE + mul_by_nonneg(mul_by_nonneg(r, *d), p);
     }
     let m = r.mag();
-    debug_assert!(m <= 0.36, "the reduction gives |r| ≤ 0.3466…");
+    debug_assert!(!(m > 0.36), "the reduction gives |r| ≤ 0.3466…");
     // 15! > 1.307e12; e^|r| ≤ 2 for |r| ≤ 0.69 < ln 2. Wider (never) only `[0, ∞]` is claimed.
     let rem = if m <= 0.36 {
         2.5e-19
@@ -500,12 +500,14 @@ impl Mul for Interval {
     type Output = Interval;
     #[inline(always)]
     fn mul(self, o: Interval) -> Interval {
-        let p1 = self.lo * o.lo;
-        let p2 = self.lo * o.hi;
-        let p3 = self.hi * o.lo;
-        let p4 = self.hi * o.hi;
-        // 0·∞ = NaN can only arise from an infinite endpoint; with finite operands (what the
-        // public functions accept) every product is a number.
+        // 0·∞ (NaN in floating point) is 0 for intervals of reals: an end at ±∞ stands for
+        // reals beyond every float (an overflow of finite operations, `[MAX, ∞]`), and 0 times
+        // any of them is 0. Without this `[0, 1]·[1, ∞]` lost its 0.
+        let z = |p: f64| if p.is_nan() { 0.0 } else { p };
+        let p1 = z(self.lo * o.lo);
+        let p2 = z(self.lo * o.hi);
+        let p3 = z(self.hi * o.lo);
+        let p4 = z(self.hi * o.hi);
         Interval { lo: down(min2(min2(p1, p2), min2(p3, p4))), hi: up(max2(max2(p1, p2), max2(p3, p4))) }
     }
 }
@@ -785,6 +787,23 @@ pub(crate) mod tests {
         let tiny = Interval::point(-744.0).exp();
         assert!(tiny.lo() >= 0.0 && tiny.hi() > 0.0 && tiny.hi() < 1e-320);
         assert_eq!(Interval::new(f64::NEG_INFINITY, 0.0).unwrap().exp().lo(), 0.0);
+    }
+
+    #[test]
+    fn products_with_an_overflowed_end_keep_their_zero() {
+        let over = Interval::point(1e200) * Interval::point(1e200);
+        assert_eq!((over.lo(), over.hi()), (f64::MAX, f64::INFINITY), "an overflow is [MAX, ∞], no NaN");
+        let unit = Interval::new(0.0, 1.0).unwrap();
+        for x in [
+            unit * Interval::new(1.0, f64::INFINITY).unwrap(),
+            unit * over,
+            over * unit,
+            unit * Interval::point(710.0).exp(),
+        ] {
+            assert!(x.contains(0.0) && x.hi() == f64::INFINITY, "{x:?}");
+        }
+        let neg = Interval::new(-1.0, 0.0).unwrap() * Interval::ENTIRE;
+        assert_eq!(neg, Interval::ENTIRE);
     }
 
     #[test]

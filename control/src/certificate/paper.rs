@@ -544,7 +544,11 @@ pub fn v_bound_at(gamma0: f64, v_f: f64, v0: f64, t: f64) -> f64 {
     }
     let p = Interval::point;
     let decay = if t == f64::INFINITY {
-        if gamma0 > 0.0 { Interval::ZERO } else { Interval::ONE }
+        // No decay rate, no limit claimed.
+        if !(gamma0 > 0.0) {
+            return f64::INFINITY;
+        }
+        Interval::ZERO
     } else {
         (-p(gamma0).mul_f(t.max(0.0))).exp()
     };

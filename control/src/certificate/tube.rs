@@ -255,7 +255,11 @@ impl TubeEnvelope {
     pub fn v_bound(&self, t: f64) -> f64 {
         let v0 = self.v0.max(self.v_f);
         let decay = if t == f64::INFINITY {
-            if self.alpha > 0.0 { 0.0 } else { 1.0 }
+            // No decay rate, no limit claimed.
+            if !(self.alpha > 0.0) {
+                return f64::INFINITY;
+            }
+            0.0
         } else {
             (-Interval::point(self.alpha).mul_f(t.max(0.0))).exp().hi()
         };
