@@ -29,7 +29,9 @@ fn hand_example() -> (ModelBounds, TrajectoryBounds, [f64; 4]) {
 fn constants_match_a_hand_derivation() {
     // Numbers for a 2-link arm, then DESIGN.md's formulas written out by hand.
     let (mb, tb, d) = hand_example();
-    assert_eq!(d, [1.0 + 0.5 * 0.8 + 0.25, 0.0, 0.5, 0.0]);
+    // d0 rounded up: at least the float sum, within an ulp or two.
+    let d0 = 1.0 + 0.5 * 0.8 + 0.25;
+    assert!(d[0] >= d0 && d[0] <= d0 * (1.0 + 1e-15) && d[1..] == [0.0, 0.5, 0.0], "{d:?}");
     let g = Gains::scalar(800.0, 400.0, 1.5, 2);
     let c = certify(&mb, &tb, d, g, 0.1, 0.2, 1e-4);
     let (r11, r12, r13, r14) = (2.0, 0.5, 0.3, 10.0);

@@ -505,9 +505,10 @@ pub fn model_bounds(
 
 /// The d's from the plant's declared friction and disturbance bounds:
 /// `‖τ_f‖ ≤ f0 + f1‖q̇‖ ≤ f0 + f1 (b1 + ‖ė‖)` and `‖T_d‖ ≤ δ` give
-/// `d0 = f0 + f1 b1 + δ`, `d1 = 0`, `d2 = f1`, `d3 = 0`.
+/// `d0 = f0 + f1 b1 + δ` (rounded up), `d1 = 0`, `d2 = f1`, `d3 = 0`.
 pub fn disturbance_constants(f0: f64, f1: f64, disturbance_bound: f64, b1: f64) -> [f64; 4] {
-    [f0 + f1 * b1 + disturbance_bound, 0.0, f1, 0.0]
+    let p = Interval::point;
+    [(p(f0) + p(f1) * p(b1) + p(disturbance_bound)).hi(), 0.0, f1, 0.0]
 }
 
 fn gammas(a: &[f64; 4], g: &ScalarGains, eps: f64, sigma_max: f64) -> [f64; 4] {
