@@ -24,9 +24,11 @@
 //! floating-point error of `t`, so a critical point is never missed (one just outside only
 //! loosens the result).
 //!
-//! Intervals contain reals only: `0 · ∞` is taken as 0 (the NaN it produces in floating point
-//! is skipped by `min`/`max`). An interval with a NaN endpoint is never built by the
-//! constructors; the public functions of this crate check their inputs for finiteness.
+//! Intervals contain reals only: an end at `±∞` stands for reals beyond every float (an
+//! overflow gives `[MAX, ∞]`), and `0 · ∞` is taken as 0 (a product maps the NaN it produces in
+//! floating point to 0; a quotient's `min`/`max` skip it). An interval with a NaN endpoint is
+//! never built by the constructors; the public functions of this crate check their inputs for
+//! finiteness.
 
 use core::fmt;
 use core::ops::{Add, AddAssign, Div, Mul, Neg, Sub, SubAssign};
