@@ -183,6 +183,14 @@ fn theorem_1_is_assembled_in_outward_rounding() {
             assert!(v >= rn && v <= rn + 1e-14 * (c.v0 + c.v_f), "V({t}) = {v} vs {rn}");
             assert!(c.envelope(t) >= (2.0 * v / c.epsilon).sqrt());
         }
+        // Past the transient (γ0 t ≥ 56) the decay is not evaluated: still at least V_f + the
+        // exact remainder, and the same as the limit to within its 4.79e-25 factor.
+        let late = 60.0 / c.gamma[0];
+        let exact_rest = (c.v0 - c.v_f).max(0.0) * (-c.gamma[0] * late).exp();
+        assert!(
+            c.v_bound(late) >= c.v_f + exact_rest
+                && c.v_bound(late) <= c.v_bound(f64::INFINITY) * (1.0 + 1e-15) + 1e-24 * c.v0
+        );
         let u = c.envelope(f64::INFINITY);
         assert!(u >= c.e_bound && u <= c.e_bound * (1.0 + 1e-14), "{u} vs {}", c.e_bound);
     }

@@ -551,7 +551,7 @@ pub fn v_bound_at(gamma0: f64, v_f: f64, v0: f64, t: f64) -> f64 {
         }
         Interval::ZERO
     } else {
-        (-p(gamma0).mul_f(t.max(0.0))).exp()
+        super::decay_factor(gamma0, t)
     };
     (p(v_f) + (p(v0) - p(v_f)) * decay).hi()
 }

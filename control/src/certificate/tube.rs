@@ -261,7 +261,7 @@ impl TubeEnvelope {
             }
             0.0
         } else {
-            (-Interval::point(self.alpha).mul_f(t.max(0.0))).exp().hi()
+            super::decay_factor(self.alpha, t).hi()
         };
         add_up(self.v_f, mul_up(sub_up(v0, self.v_f), decay))
     }
