@@ -1,6 +1,14 @@
 //! Bounds of the plant's friction torque over the declared box, for the certificate: the
 //! control side's view of the friction that the plant (`rmc-sim`) applies.
 use rmc_dynamics::JointBox;
+use rmc_enclosure::Interval;
+use rmc_enclosure::round::{add_down, add_up, norm_up};
+
+/// `x · [1 − r, 1 + r]`, outward rounded: a coefficient over its declared relative range.
+fn scaled(x: f64, r: f64) -> Interval {
+    let one = Interval::point(1.0);
+    Interval::point(x) * (one - Interval::point(r)).hull(one + Interval::point(r))
+}
 
 /// The declared friction of a plant: each term's nominal per-joint coefficients with its
 /// relative range, and the joints' damping and frictionloss intervals in Ψ.
@@ -19,24 +27,25 @@ pub struct FrictionBox<'a> {
 impl FrictionBox<'_> {
     /// Per joint, the top of the viscous slope `b_i (1 + r_b) + d_i^hi` and of the dry level
     /// `f_c,i (1 + r_c) + f_l,i^hi` (`d_i^hi`, `f_l,i^hi` the tops of the joint's damping and
-    /// frictionloss intervals).
+    /// frictionloss intervals), rounded up.
     fn tops(&self) -> (Vec<f64>, Vec<f64>) {
         let (mut viscous, mut dry) = (vec![0.0; self.joints.len()], vec![0.0; self.joints.len()]);
         for (i, j) in self.joints.iter().enumerate() {
-            viscous[i] = self.viscous.map_or(0.0, |(b, r)| b[i] * (1.0 + r)) + j.damping.1;
-            dry[i] = self.coulomb.map_or(0.0, |(c, r)| c[i] * (1.0 + r)) + j.frictionloss.1;
+            viscous[i] = add_up(self.viscous.map_or(0.0, |(b, r)| scaled(b[i], r).hi()), j.damping.1);
+            dry[i] = add_up(self.coulomb.map_or(0.0, |(c, r)| scaled(c[i], r).hi()), j.frictionloss.1);
         }
         (viscous, dry)
     }
 
     /// Per-joint bounds of the friction torque: `|τ_f,i(q̇)| ≤ f0_i + f1_i |q̇_i|` with
     /// `f1_i = b_i (1 + r_b) + d_i^hi` and `f0_i = f_c,i (1 + r_c) + f_l,i^hi + φ1_i (1 + r_φ)`
-    /// (each sigmoid term lies within ±φ1). Returns `(f0 N·m, f1 N·m·s/rad)`, one entry per joint.
+    /// (each sigmoid term lies within ±φ1), rounded up. Returns `(f0 N·m, f1 N·m·s/rad)`, one
+    /// entry per joint.
     pub fn bound_per_joint(&self) -> (Vec<f64>, Vec<f64>) {
         let (f1, mut f0) = self.tops();
         if let Some((p1, r)) = self.gaz_phi1 {
             for (f, p) in f0.iter_mut().zip(p1) {
-                *f += p * (1.0 + r);
+                *f = add_up(*f, scaled(*p, r).hi());
             }
         }
         (f0, f1)
@@ -47,26 +56,26 @@ impl FrictionBox<'_> {
     /// viscous coefficient `c_i = b_i f + d_i ∈ [s_i, f1_i]` (`f ∈ [1 − r_b, 1 + r_b]`,
     /// `d_i ∈ [d_i^lo, d_i^hi]`) and a dry part (Coulomb, frictionloss, Gaz's sigmoid) bounded by
     /// `f0_i` of [`Self::bound_per_joint`]; only this lower bound of `c_i` is credited as
-    /// dissipation.
+    /// dissipation. Rounded down.
     pub fn viscous_slope_lower(&self) -> Vec<f64> {
         self.joints
             .iter()
             .enumerate()
-            .map(|(i, j)| self.viscous.map_or(0.0, |(b, r)| (b[i] * (1.0 - r)).min(b[i] * (1.0 + r))) + j.damping.0)
+            .map(|(i, j)| add_down(self.viscous.map_or(0.0, |(b, r)| scaled(b[i], r).lo()), j.damping.0))
             .collect()
     }
 
     /// Bounds of the friction torque: `‖τ_f(q̇)‖ ≤ f0 + f1 ‖q̇‖` with
     /// `f1 = max_i (b_i (1 + r_b) + d_i^hi)` and
     /// `f0 = ‖(f_c,i (1 + r_c) + f_l,i^hi)_i‖ + ‖φ1 (1 + r_φ)‖` (each sigmoid term lies within
-    /// ±φ1; zero damping and frictionloss for a model without them). Returns `(f0 N·m, f1 N·m·s/rad)`.
+    /// ±φ1; zero damping and frictionloss for a model without them), rounded up. Returns
+    /// `(f0 N·m, f1 N·m·s/rad)`.
     pub fn bound(&self) -> (f64, f64) {
-        let norm = |v: &mut dyn Iterator<Item = f64>| v.map(|x| x * x).sum::<f64>().sqrt();
         let (viscous, dry) = self.tops();
         let f1 = viscous.iter().fold(0.0f64, |m, x| m.max(*x));
-        let mut f0 = norm(&mut dry.iter().copied());
+        let mut f0 = norm_up(dry.iter().copied());
         if let Some((p1, r)) = self.gaz_phi1 {
-            f0 += norm(&mut p1.iter().map(|x| x * (1.0 + r)));
+            f0 = add_up(f0, norm_up(p1.iter().map(|x| scaled(*x, r).mag())));
         }
         (f0, f1)
     }

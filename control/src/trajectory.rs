@@ -351,10 +351,11 @@ impl Trajectory {
         }
     }
 
-    /// `b0, b1, b2`, each `sqrt(Σ_i sup|·_i|²)` ≥ the sup of the norm: guaranteed upper bounds.
+    /// `b0, b1, b2`, each `sqrt(Σ_i sup|·_i|²)` ≥ the sup of the norm, rounded up: guaranteed
+    /// upper bounds (the per-joint suprema of [`Self::joint_extrema`] are upper bounds too).
     pub fn bounds(&self) -> TrajectoryBounds {
         let e = self.joint_extrema();
-        let norm = |k: usize| e.iter().map(|x| x[k] * x[k]).sum::<f64>().sqrt();
+        let norm = |k: usize| rmc_enclosure::round::norm_up(e.iter().map(|x| x[k]));
         TrajectoryBounds { b0: norm(0), b1: norm(1), b2: norm(2) }
     }
 

@@ -12,6 +12,7 @@ use rmc_control::{
     Trajectory,
 };
 use rmc_dynamics::Model;
+use rmc_enclosure::round::{add_up, sum_up};
 
 /// The desired trajectory of the scenario, checked against the model (C², limits).
 pub fn trajectory(s: &Scenario) -> Result<Trajectory> {
@@ -164,15 +165,17 @@ pub fn certified_span(traj: &Trajectory) -> (f64, bool, &'static str) {
 /// frictionloss at the top of their boxes), disturbance (the smaller of the declared bound and
 /// the per-joint sum of its terms), sensor noise (quantization's half step included), the
 /// torque limits (the smaller of the daemon's and the plant's), the joints' position limits and
-/// the daemon's velocity fault thresholds.
+/// the daemon's velocity fault thresholds. Sums are rounded up.
 pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
     let n = s.model.dof();
     let (f0, f1) = friction_box(s).bound_per_joint();
     let delta = (0..n)
         .map(|i| {
-            let terms = s.disturbance_constant[i].abs()
-                + s.disturbance_sinusoids.iter().map(|(a, _, _)| a[i].abs()).sum::<f64>()
-                + s.disturbance_noise[i];
+            let terms = sum_up(
+                [s.disturbance_constant[i].abs(), s.disturbance_noise[i]]
+                    .into_iter()
+                    .chain(s.disturbance_sinusoids.iter().map(|(a, _, _)| a[i].abs())),
+            );
             terms.min(s.disturbance_bound)
         })
         .collect();
@@ -189,7 +192,7 @@ pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
         f1,
         friction_slope,
         delta,
-        n_q: vec![sensor.position_noise + 0.5 * sensor.encoder_step; n],
+        n_q: vec![add_up(sensor.position_noise, 0.5 * sensor.encoder_step); n],
         n_v: vec![sensor.velocity_noise; n],
         tau_max: daemon_limit.iter().zip(&s.torque_limit).map(|(a, b)| a.min(*b)).collect(),
         rate_limited: safety.torque_rate_limit.is_some(),

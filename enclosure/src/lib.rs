@@ -15,6 +15,8 @@
 //!   `inverse_dynamics`, their q-Jacobians, centred forms), with input checks.
 //! * [`linalg`]: eigenvalue bounds of symmetric interval matrices, spectral-norm bounds,
 //!   `|M⁻¹|` bounds.
+//! * [`round`]: directed rounding of single float operations (`add_up`, `mul_down`, `norm_up`,
+//!   …) for bounds formed from non-negative terms.
 //! * [`bnb`]: branch and bound for the supremum of a scalar function over boxes.
 //! * [`theorem1`]: the paper's ρ11…ρ14, σmax(M), σmin(M), rigorously.
 //!
@@ -26,6 +28,7 @@ pub mod boxes;
 pub mod chain;
 pub mod interval;
 pub mod linalg;
+pub mod round;
 pub mod scalar;
 pub mod theorem1;
 

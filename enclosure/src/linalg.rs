@@ -10,30 +10,8 @@
 
 use crate::boxes::{IMatrix, IVector};
 use crate::interval::Interval;
+use crate::round::{add_up, mul_up, sqrt_up};
 use nalgebra::DMatrix;
-
-#[inline]
-fn add_up(a: f64, b: f64) -> f64 {
-    // A sum with a zero term is exact.
-    if a == 0.0 {
-        b
-    } else if b == 0.0 {
-        a
-    } else {
-        (a + b).next_up()
-    }
-}
-
-#[inline]
-fn mul_up(a: f64, b: f64) -> f64 {
-    // A product with a zero factor is exact.
-    if a == 0.0 || b == 0.0 { 0.0 } else { (a * b).next_up() }
-}
-
-#[inline]
-fn sqrt_up(a: f64) -> f64 {
-    if a == 0.0 { 0.0 } else { a.sqrt().next_up() }
-}
 
 /// `B x` for `B, x ≥ 0`, rounded up.
 fn mat_vec_up(b: &DMatrix<f64>, x: &[f64], transpose: bool) -> Vec<f64> {

@@ -18,17 +18,21 @@ pub mod tube;
 pub use paper::*;
 pub mod design;
 
-/// `e^(−rate·t)` enclosed ([`rmc_enclosure::Interval::exp`]) for `t ≥ 0` (finite). Once
-/// `rate·t ≥ 56` (its lower end) it is `[0, 4.79·10⁻²⁵]` (`e^(−56) = 4.7809·10⁻²⁵`) without
-/// evaluating the exponential: an envelope past its transient costs the daemon's control thread
-/// nothing (an enclosed `exp` is ~0.4 µs). Allocates nothing.
-pub fn decay_factor(rate: f64, t: f64) -> rmc_enclosure::Interval {
+/// `e^(−rate·t)` enclosed ([`rmc_enclosure::Interval::exp`]) for `t ≥ 0`. Once `rate·t ≥ 56`
+/// (its lower end) it is `[0, 4.79·10⁻²⁵]` (`e^(−56) = 4.7809·10⁻²⁵`) without evaluating the
+/// exponential: an envelope past its transient costs the daemon's control thread nothing (an
+/// enclosed `exp` is ~0.4 µs). At `t = ∞` it is 0 for a positive rate, and `None` otherwise (no
+/// decay rate, no limit claimed). Allocates nothing.
+pub fn decay_factor(rate: f64, t: f64) -> Option<rmc_enclosure::Interval> {
     use rmc_enclosure::Interval;
+    if t == f64::INFINITY {
+        return (rate > 0.0).then_some(Interval::ZERO);
+    }
     let a = Interval::point(rate).mul_f(t.max(0.0));
     if a.lo() >= 56.0 {
-        return Interval::new(0.0, 4.79e-25).unwrap_or(Interval::ZERO);
+        return Some(Interval::new(0.0, 4.79e-25).unwrap_or(Interval::ZERO));
     }
-    (-a).exp()
+    Some((-a).exp())
 }
 
 /// The envelope `‖e(t)‖ ≤ bound(t)` of a certificate, evaluated by the daemon every cycle (no

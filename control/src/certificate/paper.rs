@@ -544,15 +544,7 @@ pub fn v_bound_at(gamma0: f64, v_f: f64, v0: f64, t: f64) -> f64 {
         return f64::INFINITY;
     }
     let p = Interval::point;
-    let decay = if t == f64::INFINITY {
-        // No decay rate, no limit claimed.
-        if !(gamma0 > 0.0) {
-            return f64::INFINITY;
-        }
-        Interval::ZERO
-    } else {
-        super::decay_factor(gamma0, t)
-    };
+    let Some(decay) = super::decay_factor(gamma0, t) else { return f64::INFINITY };
     (p(v_f) + (p(v0) - p(v_f)) * decay).hi()
 }
 

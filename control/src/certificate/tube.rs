@@ -17,6 +17,7 @@
 //! (`verified_gamma`). The search quantities that claim nothing (`q_margin`, the level's and
 //! `γ_W`'s iteration, the bisection for `α`) stay in plain floating point.
 use nalgebra::{DMatrix, DVector};
+use rmc_enclosure::round::{abs_diff_up, add_up, div_up, half_up, mul_up, norm_up, sqrt_up, sub_down, sub_up, sum_up};
 use rmc_enclosure::{IMatrix, Interval, is_positive_definite, symmetric_eigen_bounds};
 
 /// The model quantities of DERIVATION.md §8 for one tube radius, suprema over the trajectory,
@@ -254,15 +255,8 @@ impl TubeEnvelope {
     /// `E(t)` (J), for `V̄0 ≥ V_f`, rounded up (`e^(−αt)` enclosed, [`Interval::exp`]).
     pub fn v_bound(&self, t: f64) -> f64 {
         let v0 = self.v0.max(self.v_f);
-        let decay = if t == f64::INFINITY {
-            // No decay rate, no limit claimed.
-            if !(self.alpha > 0.0) {
-                return f64::INFINITY;
-            }
-            0.0
-        } else {
-            super::decay_factor(self.alpha, t).hi()
-        };
+        let Some(decay) = super::decay_factor(self.alpha, t) else { return f64::INFINITY };
+        let decay = decay.hi();
         add_up(self.v_f, mul_up(sub_up(v0, self.v_f), decay))
     }
     /// The bound on `‖e(t)‖` (rad), rounded up.
@@ -422,85 +416,7 @@ impl TubeCertificate {
 
 // ---- Directed rounding ---------------------------------------------------------------------
 //
-// IEEE 754 `+ − × ÷ √` in round-to-nearest return the exact result of the operation on their
-// float operands rounded to an adjacent float, so the next float up (`f64::next_up`) is at least
-// the exact result and the next float down at most it (a zero operand makes `+ − × ÷` exact; a
-// sum's and a quotient's rounding error is computed exactly, so an exact one is kept). A chain
-// of such steps on non-negative numbers is monotone in each of them, so its last float bounds
-// the exact value of the whole formula at the f64 inputs from above (DERIVATION.md §6
-// "Floating point").
-
-/// `a + b`, rounded up: the rounding error of `s = a + b` is `(a − (s − b')) + (b − b')`,
-/// `b' = s − a`, exactly (Knuth's TwoSum, for finite `s`).
-#[inline]
-fn add_up(a: f64, b: f64) -> f64 {
-    let s = a + b;
-    if !s.is_finite() {
-        return s.next_up();
-    }
-    let bb = s - a;
-    let err = (a - (s - bb)) + (b - bb);
-    // (A NaN error can only come from an overflow inside the sum's error: one float up.)
-    if err > 0.0 || err.is_nan() { s.next_up() } else { s }
-}
-
-/// `a − b`, rounded up.
-#[inline]
-fn sub_up(a: f64, b: f64) -> f64 {
-    add_up(a, -b)
-}
-
-/// `a − b`, rounded down.
-#[inline]
-fn sub_down(a: f64, b: f64) -> f64 {
-    -add_up(-a, b)
-}
-
-/// `a b`, rounded up (0 when a factor is 0, whatever the other).
-#[inline]
-fn mul_up(a: f64, b: f64) -> f64 {
-    if a == 0.0 || b == 0.0 { 0.0 } else { (a * b).next_up() }
-}
-
-/// `a / b`, rounded up (0 when `a` is 0): the remainder `a − q b` of `q = a / b` is exact with
-/// a fused multiply-add, and `a/b > q` exactly when it has the sign of `b`.
-#[inline]
-fn div_up(a: f64, b: f64) -> f64 {
-    if a == 0.0 {
-        return 0.0;
-    }
-    let q = a / b;
-    // Far from the subnormals, where the remainder could underflow (then: one float up).
-    if !(q.is_finite() && q.abs() > 1e-280 && a.abs() > 1e-280) {
-        return q.next_up();
-    }
-    let rem = (-q).mul_add(b, a);
-    if rem != 0.0 && (rem > 0.0) == (b > 0.0) { q.next_up() } else { q }
-}
-
-/// `√a`, rounded up.
-#[inline]
-fn sqrt_up(a: f64) -> f64 {
-    if a == 0.0 { 0.0 } else { a.sqrt().next_up() }
-}
-
-/// `|a − b|`, rounded up.
-#[inline]
-fn abs_diff_up(a: f64, b: f64) -> f64 {
-    if a == b { 0.0 } else { (a - b).abs().next_up() }
-}
-
-/// `x/2`, rounded up (exact unless `x` is subnormal; `h + h` is exact).
-#[inline]
-fn half_up(x: f64) -> f64 {
-    let h = 0.5 * x;
-    if h + h >= x { h } else { h.next_up() }
-}
-
-/// The sum of the terms, rounded up.
-fn sum_up(terms: impl IntoIterator<Item = f64>) -> f64 {
-    terms.into_iter().fold(0.0, add_up)
-}
+// Directed rounding: `rmc_enclosure::round` (DERIVATION.md §6 "Floating point").
 
 /// Bounds `[lo, hi]` of the exact value of a formula of non-negative floats evaluated in
 /// round-to-nearest to `s`, every term of which went through at most `k` roundings (products
@@ -547,11 +463,6 @@ fn row_up(a: &DMatrix<f64>, i: usize, x: impl Fn(usize) -> f64) -> f64 {
 /// `A diag(d)` (column `j` times `d_j`), rounded up.
 fn cols_up(a: &DMatrix<f64>, d: &[f64]) -> DMatrix<f64> {
     DMatrix::from_fn(a.nrows(), a.ncols(), |i, j| mul_up(a[(i, j)], d[j]))
-}
-
-/// `‖v‖₂`, rounded up.
-fn norm_up(v: &[f64]) -> f64 {
-    sqrt_up(sum_up(v.iter().map(|x| mul_up(*x, *x))))
 }
 
 /// Floating-point estimate of the smallest generalized eigenvalue of `(Q, P)` for symmetric `Q`
@@ -670,7 +581,7 @@ fn neumann(g: &DMatrix<f64>, x: &DVector<f64>) -> Option<DVector<f64>> {
 /// held gain `K_R` and the weight of `W` (5.4) — the same floats in the hold, `Q̃` and the
 /// envelope.
 fn k_bar(q: &TubeQuantities, pb: &PlantBounds, g: &DiagGains) -> (Vec<f64>, f64) {
-    let rho_t = add_up(norm_up(&q.r), norm_up(&pb.n_q));
+    let rho_t = add_up(norm_up(q.r.iter().copied()), norm_up(pb.n_q.iter().copied()));
     let rho_t2 = mul_up(rho_t, rho_t);
     ((0..q.n).map(|i| add_up(g.k_a[i], mul_up(rho_t2, g.k_c[i]))).collect(), rho_t2)
 }
