@@ -9,7 +9,9 @@
 //! `D⁺‖y_I‖ ≤ −λmin(S_II)‖y_I‖ + Σ_J ‖S_IJ‖‖y_J‖ + …`, the block comparison matrix is an
 //! M-matrix iff `ρ` of its off-diagonal part scaled by its diagonal is below 1. Unlike the
 //! per-joint case the gains' ratios within a block matter; printed for `K = I`, the scenario's
-//! `k_a`, and `K = diag(N)⁻¹`.
+//! `k_a`, and `K = diag(N)⁻¹`. For the shoulder–wrist split `{1234}{567}` also over plants of Ψ
+//! (its corners and uniform draws) and states of the tube `|e_i| ≤ r` around `q_d` (`RMC_TUBE_RAD`,
+//! default 0.025 rad), where a certificate would need it.
 //! `cargo run --release -p rmcd --example inverse_coupling -- [scenario.toml …]`
 use nalgebra::DMatrix;
 
@@ -24,6 +26,68 @@ fn block_ratio(s: &DMatrix<f64>, blocks: &[&[usize]]) -> f64 {
     let norm2 = |m: DMatrix<f64>| m.singular_values().max();
     let j = DMatrix::from_fn(nb, nb, |i, l| if i == l { 0.0 } else { norm2(sub(blocks[i], blocks[l])) / diag[i] });
     j.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max)
+}
+
+/// The split `{1234}{567}` with `K = I` over plants of Ψ and states of the tube around `q_d`.
+fn shoulder_wrist_over_psi(s: &rmc_config::Scenario, traj: &rmc_control::Trajectory, span: f64) -> anyhow::Result<()> {
+    let blocks: [&[usize]; 2] = [&[0, 1, 2, 3], &[4, 5, 6]];
+    let r: f64 = std::env::var("RMC_TUBE_RAD").ok().and_then(|v| v.parse().ok()).unwrap_or(0.025);
+    let n = s.model.dof();
+    let k = s.psi.dimension();
+    // A small xorshift: reproducible, no dependency.
+    let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut unit = move || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut plants: Vec<Vec<f64>> = vec![vec![0.0; k], vec![1.0; k], vec![0.5; k]];
+    for _ in 0..60 {
+        plants.push((0..k).map(|_| unit()).collect());
+    }
+    let (samples, offsets) = (400, 6);
+    let mut ws = rmc_dynamics::Workspace::new();
+    let mut mm = rmc_dynamics::JointMatrix::zeros();
+    let (mut worst_q_d, mut worst_tube, mut over) = (0.0f64, 0.0f64, 0usize);
+    let mut corners = [0.0f64; 3];
+    for (p, u) in plants.iter().enumerate() {
+        let model = s.psi.at(&s.model, u)?;
+        for j in 0..samples {
+            let d = traj.sample(span * j as f64 / samples as f64);
+            for o in 0..=offsets {
+                // o = 0: on q_d; else a random state of the tube (a vertex half the time).
+                let mut q = d.q;
+                for qi in q.iter_mut().take(n) {
+                    *qi += if o == 0 {
+                        0.0
+                    } else if o % 2 == 0 {
+                        r * if unit() < 0.5 { -1.0 } else { 1.0 }
+                    } else {
+                        r * (2.0 * unit() - 1.0)
+                    };
+                }
+                rmc_dynamics::crba(&model, &mut ws, &q, &mut mm);
+                let Some(ni) = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]).try_inverse() else { continue };
+                let rho = block_ratio(&ni, &blocks);
+                over += usize::from(rho >= 1.0);
+                if o == 0 {
+                    worst_q_d = worst_q_d.max(rho);
+                    if p < 3 {
+                        corners[p] = corners[p].max(rho);
+                    }
+                } else {
+                    worst_tube = worst_tube.max(rho);
+                }
+            }
+        }
+    }
+    let (np, [lo, hi, nom]) = (plants.len(), corners);
+    println!(
+        "blocks {{1234}}{{567}}, K = I, over {np} plants of Ψ (corners all-low, all-high, nominal, {} uniform draws) × {samples} samples of q_d × {offsets} tube states (|e_i| ≤ {r} rad): max ρ on q_d {worst_q_d:.3} (all-low {lo:.3}, all-high {hi:.3}, nominal {nom:.3}), in the tube {worst_tube:.3}; ≥ 1 at {over} states",
+        np - 3
+    );
+    Ok(())
 }
 
 fn main() -> anyhow::Result<()> {
@@ -77,6 +141,7 @@ fn main() -> anyhow::Result<()> {
                     worst[0], worst[1], worst[2]
                 );
             }
+            shoulder_wrist_over_psi(&s, &traj, span)?;
         }
         println!(
             "{path}: max ρ(D⁻¹|O|) of M(q_d)⁻¹ over {samples} samples of {span:.2} s = {worst:.3} (at t = {at:.3} s); ≥ 1 at {over} samples: {}",
