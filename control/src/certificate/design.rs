@@ -107,13 +107,16 @@ pub fn best_weights(
         ff_absorb: absorb.then_some((p[8], p[9])),
         ff_current: current,
     };
-    // The search only counts the reasons; the kept certificate is explained at the end.
-    let eval = |p: [f64; 10], t: (bool, bool)| tube::assemble_quiet(q, pb, hold, g, &make(p, t), &start);
     // Each treatment of the held feedforward (ā in ℓ0, or absorbed; over the window, or at the
     // current state): a grid, then coordinate refinement on the log scale; the best certificate
-    // of the three below. At the current state `D_g` (p[2]) is unused: not searched.
+    // of the three below. At the current state `D_g` (p[2]) is unused: not searched. The search
+    // only counts the reasons (the kept certificate is explained at the end), and forms what
+    // the certificate takes from the gains alone once ([`tube::GainParts`]).
     let search = |t: (bool, bool)| {
         let (absorb, current) = t;
+        let parts = tube::GainParts::new(q, pb, hold, g, absorb, current);
+        let eval =
+            |p: [f64; 10], t: (bool, bool)| tube::assemble_quiet_with(q, pb, hold, g, &make(p, t), &start, &parts);
         let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
         let mut best = eval(best_p, t);
         let tgs: &[f64] = if current { &[0.2] } else { &[0.05, 0.2] };

@@ -154,6 +154,11 @@ pub struct Weights {
 }
 
 impl Weights {
+    /// How these weights treat the held feedforward.
+    fn treatment(&self) -> FfTreatment {
+        FfTreatment { absorb: self.ff_absorb.is_some(), current: self.ff_current }
+    }
+
     /// Every free weight positive and finite: `b`, `D_a`, `D_g`, `z0`, `ζ`, `ξ`, the split of
     /// (5.5) and, when the feedforward is absorbed, `z2`, `ζ'`.
     pub fn positive(&self) -> bool {
@@ -586,17 +591,62 @@ fn k_bar(q: &TubeQuantities, pb: &PlantBounds, g: &DiagGains) -> (Vec<f64>, f64)
     ((0..q.n).map(|i| add_up(g.k_a[i], mul_up(rho_t2, g.k_c[i]))).collect(), rho_t2)
 }
 
+/// The constants of §3–§5 at the level `c` (the tests' entry; the chain forms the
+/// level-independent parts once, [`gain_pieces`] per gains and [`weight_pieces`] per `B`, and
+/// settles the level with [`pieces_at`]).
+#[cfg(test)]
 fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64, ff: FfTreatment) -> Pieces {
+    let gp = gain_pieces(q, pb, h, g, ff);
+    let wp = weight_pieces(q, g, &gp, b);
+    pieces_at(q, pb, h, g, (&gp, &wp), c, ff)
+}
+
+/// The parts of [`pieces`] fixed by the quantities, the plant's bounds, the hold, the gains and
+/// the held feedforward's treatment — not by `B`, the other weights or the level `c`: formed
+/// once per gains by a weight search ([`GainParts`]).
+#[derive(Clone, Debug)]
+struct GainPieces {
+    s_hat: DVector<f64>,
+    a0: DVector<f64>,
+    a1: DMatrix<f64>,
+    a1_rest: DMatrix<f64>,
+    a2: DMatrix<f64>,
+    a2_v: DMatrix<f64>,
+    k_bar: Vec<f64>,
+    m0_l: DMatrix<f64>,
+    l0_rest: DVector<f64>,
+    e_edot: DMatrix<f64>,
+    gmat: DMatrix<f64>,
+    /// With the held feedforward at the current state (4.8).
+    current: Option<AtCurrent>,
+}
+
+/// The parts of [`pieces`] that `B` fixes beside the gains (not the level): the extents `ê`,
+/// `ė̂` and the window coefficient `g_ℓ`.
+#[derive(Clone, Debug)]
+struct WeightPieces {
+    e_hat: DVector<f64>,
+    edot_hat: DVector<f64>,
+    g_l: DVector<f64>,
+}
+
+/// `A1`, `A1` without `L_ID`, `A2` and `A2^V` with the coefficients of (4.8) added, and its `H_a`.
+#[derive(Clone, Debug)]
+struct AtCurrent {
+    a1: DMatrix<f64>,
+    a1_rest: DMatrix<f64>,
+    a2: DMatrix<f64>,
+    a2_v: DMatrix<f64>,
+    h_a: DMatrix<f64>,
+}
+
+fn gain_pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, ff: FfTreatment) -> GainPieces {
     let absorb = ff.absorb;
     let n = q.n;
     let (mu, f1) = (&g.mu, &pb.f1);
-    let sc = sqrt_up(c);
     let diag_f1 = |i: usize, j: usize| if i == j { f1[i] } else { 0.0 };
-    // Level-set extents (§6): |e_s| ≤ √V ŝ, |e| ≤ √V ê; on {V ≤ c}: ē = √c (ŝ + Λê).
+    // Level-set extents (§6): |e_s| ≤ √V ŝ (and |e| ≤ √V ê, [`weight_pieces`]).
     let s_hat = DVector::from_fn(n, |i, _| sqrt_up(mul_up(2.0, q.m_inv[(i, i)])));
-    let e_hat = DVector::from_fn(n, |i, _| sqrt_up(div_up(2.0, b[i])));
-    let edot_hat = DVector::from_fn(n, |i, _| add_up(s_hat[i], mul_up(mu[i], e_hat[i])));
-    let e_dot = edot_hat.map(|x| mul_up(x, sc));
     // (3.5): R, column k = C̄_k Λ r.
     let lr: Vec<f64> = (0..n).map(|i| mul_up(mu[i], q.r[i])).collect();
     let rmat = DMatrix::from_fn(n, n, |i, k| row_up(&q.c_k[k], i, |j| lr[j]));
@@ -627,14 +677,6 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
     // §4: noise, the held feedforward, the robust term's share of the held feedback.
     let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
     let (k_bar, rho_t2) = k_bar(q, pb, g);
-    let v_bar: Vec<f64> = (0..n).map(|i| add_up(q.qd_bar[i], e_dot[i])).collect();
-    let c_q = DMatrix::from_fn(n, n, |i, j| {
-        let s = (0..n).fold(0.0, |s, k| s + q.c_k[k][(i, j)] * v_bar[k]);
-        match nonneg_bounds(s, n) {
-            Some((_, hi)) => hi,
-            None => sum_up((0..n).map(|k| mul_up(q.c_k[k][(i, j)], v_bar[k]))),
-        }
-    });
     // (4.4); absorbed (4.7): the held ė's M0(t)Λ(e(t) − e_k) part joins the window, M̄0Λ²h.
     let m0_l = cols_up(&q.m0_bar, mu);
     let e_edot = DMatrix::from_fn(n, n, |i, j| {
@@ -655,8 +697,56 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
             mul_up(mul_up(rho_t2, g.k_c[i]), n_s[i]),
         ])
     });
+    // (4.5)'s gain of ā in ℓ0, N̄ M̄0 Λ h.
+    let gmat = DMatrix::from_fn(n, n, |i, j| mul_up(row_up(&q.m_inv, i, |k| m0_l[(k, j)]), h));
+    // (4.8): F_ė joins A2 (and A2^V), F_ėΛ + F_e joins A1.
+    let current = ff.current.then(|| {
+        let HeldAtCurrent { f_edot, f_e, h_a } = held_ff_at_current_state(q, mu, h, absorb);
+        let a2 = a2.zip_map(&f_edot, add_up);
+        let a2_v = a2_v.zip_map(&f_edot, add_up);
+        let a1_rest =
+            DMatrix::from_fn(n, n, |i, j| sum_up([a1_rest[(i, j)], mul_up(f_edot[(i, j)], mu[j]), f_e[(i, j)]]));
+        let a1 = q.l_id.zip_map(&a1_rest, add_up);
+        AtCurrent { a1, a1_rest, a2, a2_v, h_a }
+    });
+    GainPieces { s_hat, a0, a1, a1_rest, a2, a2_v, k_bar, m0_l, l0_rest, e_edot, gmat, current }
+}
+
+/// [`WeightPieces`] for `B = diag(b)`: `ê_i = √(2/b_i)`, `ė̂ = ŝ + Λê`, `g_ℓ = E_ė ė̂ + E_e ê` (5.3).
+fn weight_pieces(q: &TubeQuantities, g: &DiagGains, gp: &GainPieces, b: &[f64]) -> WeightPieces {
+    let (n, mu, s_hat) = (q.n, &g.mu, &gp.s_hat);
+    let e_hat = DVector::from_fn(n, |i, _| sqrt_up(div_up(2.0, b[i])));
+    let edot_hat = DVector::from_fn(n, |i, _| add_up(s_hat[i], mul_up(mu[i], e_hat[i])));
     let g_l = DVector::from_fn(n, |i, _| {
-        add_up(row_up(&e_edot, i, |j| edot_hat[j]), row_up(&q.omega_c, i, |j| mul_up(mu[j], e_hat[j])))
+        add_up(row_up(&gp.e_edot, i, |j| edot_hat[j]), row_up(&q.omega_c, i, |j| mul_up(mu[j], e_hat[j])))
+    });
+    WeightPieces { e_hat, edot_hat, g_l }
+}
+
+/// [`pieces`] at the level `c` from its level-independent parts.
+fn pieces_at(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    h: f64,
+    g: &DiagGains,
+    (gp, wp): (&GainPieces, &WeightPieces),
+    c: f64,
+    ff: FfTreatment,
+) -> Pieces {
+    let absorb = ff.absorb;
+    let n = q.n;
+    let (mu, f1) = (&g.mu, &pb.f1);
+    let GainPieces { s_hat, a0, a1, a2, k_bar, m0_l, l0_rest, gmat, .. } = gp;
+    let WeightPieces { e_hat, edot_hat, g_l } = wp;
+    let sc = sqrt_up(c);
+    let e_dot = edot_hat.map(|x| mul_up(x, sc));
+    let v_bar: Vec<f64> = (0..n).map(|i| add_up(q.qd_bar[i], e_dot[i])).collect();
+    let c_q = DMatrix::from_fn(n, n, |i, j| {
+        let s = (0..n).fold(0.0, |s, k| s + q.c_k[k][(i, j)] * v_bar[k]);
+        match nonneg_bounds(s, n) {
+            Some((_, hi)) => hi,
+            None => sum_up((0..n).map(|k| mul_up(q.c_k[k][(i, j)], v_bar[k]))),
+        }
     });
     let l_mat = DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
     // (4.5) ā: |ë| ≤ |ė_s| + Λ|ė|, |ė_s| = |M⁻¹ y| ≤ N̄ (K_a |e_s,k| + |ℓ|) with the held state
@@ -669,7 +759,6 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         })
         .collect();
     let rhs = DVector::from_fn(n, |i, _| add_up(row_up(&q.m_inv, i, |k| inner[k]), mul_up(mu[i], e_dot[i])));
-    let gmat = DMatrix::from_fn(n, n, |i, j| mul_up(row_up(&q.m_inv, i, |k| m0_l[(k, j)]), h));
     let lim: Vec<f64> = (0..n)
         .map(|i| {
             let cq_v = row_up(&c_q, i, |k| v_bar[k]);
@@ -677,37 +766,32 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         })
         .collect();
     let a_lim = DVector::from_fn(n, |i, _| add_up(row_up(&q.m_inv, i, |k| lim[k]), q.qdd_bar[i]));
-    let a_bar = match neumann(&gmat, &rhs) {
+    let a_bar = match neumann(gmat, &rhs) {
         Some(x) => x.map(|v| mul_up(v, ACCEL_SLACK)).zip_map(&a_lim, f64::min),
         None => a_lim.clone(),
     };
     // Absorbed (4.7): no M̄0Λhā in ℓ0 (ā is still the bound of (4.5), for the report and the start).
     let l0 = if absorb {
-        l0_rest
+        l0_rest.clone()
     } else {
-        DVector::from_fn(n, |i, _| add_up(l0_rest[i], mul_up(row_up(&m0_l, i, |k| a_bar[k]), h)))
+        DVector::from_fn(n, |i, _| add_up(l0_rest[i], mul_up(row_up(m0_l, i, |k| a_bar[k]), h)))
     };
     // (4.8) The held feedforward at the current state: every window state of (4.4)/(4.7) written
     // as the state at t less its change over [t_k, t] (|ė_k| ≤ |ė| + hā, |e_k − e| ≤ h|ė| + ½h²ā,
     // |ė| ≤ |e_s| + Λ|e|): no window term (g_ℓ = 0, so η = 0), F_ė joins A2, F_ėΛ + F_e joins A1,
     // and H_a ā joins ℓ0 — ā the bound of (4.5) just formed (from the window form, valid on the
     // certified set whichever form V̇ uses).
-    let (a1, a1_rest, a2, a2_v, l0, l_mat, g_l) = if ff.current {
-        let HeldAtCurrent { f_edot, f_e, h_a } = held_ff_at_current_state(q, mu, h, absorb);
-        let a2 = a2.zip_map(&f_edot, add_up);
-        let a2_v = a2_v.zip_map(&f_edot, add_up);
-        let a1_rest =
-            DMatrix::from_fn(n, n, |i, j| sum_up([a1_rest[(i, j)], mul_up(f_edot[(i, j)], mu[j]), f_e[(i, j)]]));
-        let a1 = q.l_id.zip_map(&a1_rest, add_up);
-        let l_mat =
-            DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
-        let l0 = DVector::from_fn(n, |i, _| add_up(l0[i], row_up(&h_a, i, |k| a_bar[k])));
-        (a1, a1_rest, a2, a2_v, l0, l_mat, DVector::zeros(n))
-    } else {
-        (a1, a1_rest, a2, a2_v, l0, l_mat, g_l)
+    let (a1, a1_rest, a2, a2_v, l0, l_mat, g_l) = match &gp.current {
+        Some(AtCurrent { a1, a1_rest, a2, a2_v, h_a }) => {
+            let l_mat =
+                DMatrix::from_fn(n, 2 * n, |i, j| if j < n { add_up(a2[(i, j)], c_q[(i, j)]) } else { a1[(i, j - n)] });
+            let l0 = DVector::from_fn(n, |i, _| add_up(l0[i], row_up(h_a, i, |k| a_bar[k])));
+            (a1.clone(), a1_rest.clone(), a2.clone(), a2_v.clone(), l0, l_mat, DVector::zeros(n))
+        }
+        None => (a1.clone(), gp.a1_rest.clone(), a2.clone(), gp.a2_v.clone(), l0, l_mat, g_l.clone()),
     };
     Pieces {
-        a0,
+        a0: a0.clone(),
         a1,
         a1_rest,
         a2,
@@ -715,14 +799,14 @@ fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64]
         l0,
         l_mat,
         g_l,
-        s_hat,
-        e_hat,
+        s_hat: s_hat.clone(),
+        e_hat: e_hat.clone(),
         e_dot,
-        k_bar,
+        k_bar: k_bar.clone(),
         a_bar,
         a_lim,
         accel_rhs: rhs,
-        accel_gain: gmat,
+        accel_gain: gmat.clone(),
     }
 }
 
@@ -768,7 +852,7 @@ fn held_ff_at_current_state(q: &TubeQuantities, mu: &[f64], h: f64, absorb: bool
 /// How the held feedforward's error `ε_ff` (4.2) enters: `absorb` its `M0(t)Λz` into the
 /// functional (4.7) or bound it with `ā` (4.4); `current`: its state-dependent rest at the
 /// current state (4.8), or over the window (Razumikhin, `g_ℓ`).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 struct FfTreatment {
     absorb: bool,
     current: bool,
@@ -864,7 +948,24 @@ struct Hold {
 /// of each pair (`|𝒩_j|` is symmetric and below both); `θ` is the floating-point `λmax` of
 /// `K̄^½𝒩̄K̄^½` (enclosed) raised until `θI − K̄^½𝒩̄K̄^½ ≻ 0` is verified ([`verified_gamma`] on
 /// its negative); the rest rounded up.
+#[cfg(test)]
 fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &Weights) -> Hold {
+    hold_of(&hold_gains(q, pb, hold_s, g, w.ff_absorb.is_some()), hold_s, w)
+}
+
+/// What [`hold`] takes from the gains alone: `θ`, `κ`, `D_N` and, with the absorbed
+/// feedforward, `D_F` and `ν`.
+#[derive(Clone, Debug)]
+struct HoldGains {
+    theta: f64,
+    kappa: f64,
+    dn: Vec<f64>,
+    d_f: Vec<f64>,
+    /// `ν` of (5.8), when absorbed.
+    nu: Option<f64>,
+}
+
+fn hold_gains(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, absorb: bool) -> HoldGains {
     let n = q.n;
     let (kb, _) = k_bar(q, pb, g);
     let nb = DMatrix::from_fn(n, n, |i, j| q.m_inv_psd[(i, j)].min(q.m_inv_psd[(j, i)]));
@@ -882,22 +983,68 @@ fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &We
     let theta = if t.is_nan() { f64::INFINITY } else { t.max(0.0) };
     let kappa = mul_up(hold_s, theta);
     let dn: Vec<f64> = (0..n).map(|i| sum_up(nb.row(i).iter().cloned())).collect();
-    // (5.8): ψ = κ²(1 + ζ)(1 + 1/ξ) + κh(1 + 1/ζ)(1 + ζ')ν with the absorbed feedforward.
-    // ν = max_j (Σ_l H_jl)/k̄_j, H = ΛM̄0ᵀ𝒩̄M̄0Λ.
-    let (d_f, psi_f) = match w.ff_absorb {
-        Some((_, zp)) => {
-            let a = cols_up(&q.m0_bar, &g.mu);
-            let col: Vec<f64> = (0..n).map(|j| sum_up(a.column(j).iter().cloned())).collect();
-            let d_f = (0..n).map(|i| sum_up((0..n).map(|j| div_up(mul_up(a[(i, j)], col[j]), kb[j])))).collect();
-            let hm = mm_up(&mm_up(&a.transpose(), &nb), &a);
-            let nu = (0..n).map(|j| div_up(sum_up(hm.row(j).iter().cloned()), kb[j])).fold(0.0f64, f64::max);
+    // (5.8): ν = max_j (Σ_l H_jl)/k̄_j, H = ΛM̄0ᵀ𝒩̄M̄0Λ, and D_F, with the absorbed feedforward.
+    let (d_f, nu) = if absorb {
+        let a = cols_up(&q.m0_bar, &g.mu);
+        let col: Vec<f64> = (0..n).map(|j| sum_up(a.column(j).iter().cloned())).collect();
+        let d_f = (0..n).map(|i| sum_up((0..n).map(|j| div_up(mul_up(a[(i, j)], col[j]), kb[j])))).collect();
+        let hm = mm_up(&mm_up(&a.transpose(), &nb), &a);
+        let nu = (0..n).map(|j| div_up(sum_up(hm.row(j).iter().cloned()), kb[j])).fold(0.0f64, f64::max);
+        (d_f, Some(nu))
+    } else {
+        (vec![0.0; n], None)
+    };
+    HoldGains { theta, kappa, dn, d_f, nu }
+}
+
+/// [`hold`] from its gains' part and the weights `ζ`, `ξ` (and `ζ'`):
+/// `ψ = κ²(1 + ζ)(1 + 1/ξ) + κh(1 + 1/ζ)(1 + ζ')ν` (5.8) (the last term with the absorbed
+/// feedforward only).
+fn hold_of(hg: &HoldGains, hold_s: f64, w: &Weights) -> Hold {
+    let HoldGains { theta, kappa, ref dn, ref d_f, nu } = *hg;
+    let psi_f = match (w.ff_absorb, nu) {
+        (Some((_, zp)), Some(nu)) => {
             let split = mul_up(add_up(1.0, div_up(1.0, w.zeta)), add_up(1.0, zp));
-            (d_f, mul_up(mul_up(mul_up(kappa, hold_s), split), nu))
+            mul_up(mul_up(mul_up(kappa, hold_s), split), nu)
         }
-        None => (vec![0.0; n], 0.0),
+        _ => 0.0,
     };
     let psi = add_up(mul_up(mul_up(kappa, kappa), mul_up(add_up(1.0, w.zeta), add_up(1.0, div_up(1.0, w.xi)))), psi_f);
-    Hold { theta, kappa, psi, dn, d_f }
+    Hold { theta, kappa, psi, dn: dn.clone(), d_f: d_f.clone() }
+}
+
+/// What a tube certificate's constants take from the gains alone (and from the held
+/// feedforward's treatment), not from the other weights or the level: the gains' part of the
+/// pieces of §3–§5, of the hold (4.6) (`θ` verified with an interval Cholesky) and `M̂`. A weight
+/// search forms it once per gains and treatment and assembles every candidate with it
+/// ([`assemble_quiet_with`]); the certificates are the same floats as [`assemble_quiet`]'s.
+#[derive(Clone, Debug)]
+pub struct GainParts {
+    ff: FfTreatment,
+    hold_s: f64,
+    pieces: GainPieces,
+    hold: HoldGains,
+    mhat: DMatrix<f64>,
+}
+
+impl GainParts {
+    /// The parts for these gains, with the held feedforward absorbed (4.7) or not, at the current
+    /// state (4.8) or over the window.
+    pub fn new(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, absorb: bool, current: bool) -> Self {
+        let ff = FfTreatment { absorb, current };
+        GainParts {
+            ff,
+            hold_s,
+            pieces: gain_pieces(q, pb, hold_s, g, ff),
+            hold: hold_gains(q, pb, hold_s, g, absorb),
+            mhat: m_hat(&q.m_bar),
+        }
+    }
+
+    /// For these weights' treatment of the held feedforward and this hold.
+    fn fits(&self, w: &Weights, hold_s: f64) -> bool {
+        self.ff == w.treatment() && self.hold_s == hold_s
+    }
 }
 
 /// `V̄0 = ½ |e_s(t0)|ᵀ M̂ |e_s(t0)| + ½ Σ b_i e_i(t0)²` (§6 "The start"), rounded up.
@@ -1066,12 +1213,33 @@ struct Chain<'a> {
     hd: Hold,
     /// `P̄` of `V ≤ xᵀP̄x`.
     p_bar: DMatrix<f64>,
+    /// The gains' part of the pieces ([`gain_pieces`]).
+    gp: &'a GainPieces,
+    /// `B`'s part of the pieces ([`weight_pieces`]).
+    wp: WeightPieces,
     /// A search's candidate ([`assemble_quiet`]): `γ` is not verified where the midpoint `Q̃`
     /// is not positive definite (it cannot decrease there).
     quiet: bool,
 }
 
-impl Chain<'_> {
+impl<'a> Chain<'a> {
+    /// The chain of a candidate from its gains' parts (which must fit `w` and `hold_s`).
+    fn new(
+        q: &'a TubeQuantities,
+        pb: &'a PlantBounds,
+        hold_s: f64,
+        g: &'a DiagGains,
+        w: &'a Weights,
+        parts: &'a GainParts,
+        quiet: bool,
+    ) -> Self {
+        debug_assert!(parts.fits(w, hold_s));
+        let hd = hold_of(&parts.hold, hold_s, w);
+        let p_bar = p_bar(&parts.mhat, &w.b);
+        let wp = weight_pieces(q, g, &parts.pieces, &w.b);
+        Chain { q, pb, hold_s, g, w, hd, p_bar, gp: &parts.pieces, wp, quiet }
+    }
+
     /// The constants at level `c` with the functional's decay weight `γ_W`: the pieces at
     /// `c' = c(1 + 10⁻⁶)`; (5.6) `c_W = z0 h / 2 / (e^(−γ_W h) − ψ)`, `damp = 1/(2z0) + c_W h θ²(1 +
     /// ζ)(1 + ξ)`, `k_ℓ = c_W h θ(1 + 1/ζ)` (enclosed, the upper ends taken); `Q̃` (5.7) enclosed
@@ -1085,8 +1253,7 @@ impl Chain<'_> {
         let p = Interval::point;
         let z0 = w.z0;
         let c_p = (c * (1.0 + 1e-6)).max(c.next_up());
-        let pc =
-            pieces(q, pb, hold_s, g, &w.b, c_p, FfTreatment { absorb: w.ff_absorb.is_some(), current: w.ff_current });
+        let pc = pieces_at(q, pb, hold_s, g, (self.gp, &self.wp), c_p, w.treatment());
         // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
         let z2 = w.ff_absorb.map_or(Interval::ZERO, |(z2, _)| p(z2));
         let denom = (-p(gamma_w).mul_f(hold_s)).exp() - p(hd.psi);
@@ -1444,7 +1611,7 @@ pub fn assemble(
     w: &Weights,
     start: &Start,
 ) -> TubeCertificate {
-    assemble_explained(q, pb, hold_s, g, w, start, true)
+    assemble_explained(q, pb, hold_s, g, w, start, true, None)
 }
 
 /// [`assemble`] without the text of the reasons: `reasons` holds one empty string per reason
@@ -1461,7 +1628,23 @@ pub fn assemble_quiet(
     w: &Weights,
     start: &Start,
 ) -> TubeCertificate {
-    assemble_explained(q, pb, hold_s, g, w, start, false)
+    assemble_explained(q, pb, hold_s, g, w, start, false, None)
+}
+
+/// [`assemble_quiet`] with the gains' parts formed beforehand ([`GainParts::new`] for the same
+/// quantities, plant bounds, hold and gains, and `w`'s treatment of the held feedforward; parts
+/// that do not fit `w` or `hold_s` are formed afresh).
+#[allow(clippy::too_many_arguments)]
+pub fn assemble_quiet_with(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    hold_s: f64,
+    g: &DiagGains,
+    w: &Weights,
+    start: &Start,
+    parts: &GainParts,
+) -> TubeCertificate {
+    assemble_explained(q, pb, hold_s, g, w, start, false, Some(parts))
 }
 
 fn assemble_explained(
@@ -1472,11 +1655,20 @@ fn assemble_explained(
     w: &Weights,
     start: &Start,
     explain: bool,
+    parts: Option<&GainParts>,
 ) -> TubeCertificate {
     let b = &w.b;
-    let mhat = m_hat(&q.m_bar);
-    let v0 = start_value(start, &mhat, b);
-    let chain = Chain { q, pb, hold_s, g, w, hd: hold(q, pb, hold_s, g, w), p_bar: p_bar(&mhat, b), quiet: !explain };
+    let own;
+    let parts = match parts.filter(|p| p.fits(w, hold_s)) {
+        Some(p) => p,
+        None => {
+            own = GainParts::new(q, pb, hold_s, g, w.ff_absorb.is_some(), w.ff_current);
+            &own
+        }
+    };
+    let mhat = &parts.mhat;
+    let v0 = start_value(start, mhat, b);
+    let chain = Chain::new(q, pb, hold_s, g, w, parts, !explain);
     let lv = chain.settle_level(v0);
     // Without a decrease (and with room for the functional), what Q̃'s margin is made of, in words.
     let short = !(lv.lambda > 0.0) && lv.cw.is_finite();
@@ -1519,7 +1711,7 @@ fn assemble_explained(
     let (peak, torque_limits_ok) = torque_check(q, pb, &g.mu, &lv.pc, sc, &mut reasons);
     let limits_ok = limits_check(q, pb, &lv.pc.e_dot, &mut reasons);
     let reasons = reasons.list;
-    let envelope = envelope(&lv, v0, b, b_min, &mhat, hold_s);
+    let envelope = envelope(&lv, v0, b, b_min, mhat, hold_s);
     let Level { c, pc, gamma, eta, beta, lambda, margin, .. } = lv;
     TubeCertificate {
         feasible: decreasing && consistent && window_ok && tube_ok && torque_limits_ok && limits_ok,
@@ -1884,6 +2076,31 @@ mod tests {
     /// The cases compared with the round-to-nearest assembly: the fixture twice, 48 random ones.
     const FAMILY: u64 = 50;
 
+    /// A search's assembly with the gains' parts formed once is the same certificate, float for
+    /// float, as the assembly that forms them itself — for every treatment of the held
+    /// feedforward, and with parts that do not fit the weights (formed afresh then).
+    #[test]
+    fn assembling_with_the_gains_parts_gives_the_same_certificate() {
+        for k in 0..FAMILY {
+            let (q, pb, h, g, w, start) = case(k);
+            for (absorb, current) in [(false, false), (true, false), (true, true), (false, true)] {
+                let w = Weights {
+                    ff_absorb: absorb.then_some(w.ff_absorb.unwrap_or((3.0, 4.0))),
+                    ff_current: current,
+                    ..w.clone()
+                };
+                let parts = GainParts::new(&q, &pb, h, &g, absorb, current);
+                let direct = assemble_quiet(&q, &pb, h, &g, &w, &start);
+                assert_eq!(assemble_quiet_with(&q, &pb, h, &g, &w, &start, &parts), direct, "case {k}");
+                // Parts of another treatment, or of another hold, are not used.
+                let other = GainParts::new(&q, &pb, h, &g, !absorb, current);
+                assert_eq!(assemble_quiet_with(&q, &pb, h, &g, &w, &start, &other), direct, "case {k}");
+                let longer = GainParts::new(&q, &pb, 2.0 * h, &g, absorb, current);
+                assert_eq!(assemble_quiet_with(&q, &pb, h, &g, &w, &start, &longer), direct, "case {k}");
+            }
+        }
+    }
+
     /// `Q̃`'s groups of terms ([`Terms`]) add up to `Q̃` (so the split that `deficit` reports is
     /// exact up to rounding), and every certificate of the family without a decrease says what
     /// `Q̃`'s margin is made of.
@@ -1892,10 +2109,9 @@ mod tests {
         let (mut said, mut compared) = (0, 0);
         for k in 0..FAMILY {
             let (q, pb, h, g, w, start) = case(k);
-            let mhat = m_hat(&q.m_bar);
-            let hd = hold(&q, &pb, h, &g, &w);
-            let chain = Chain { q: &q, pb: &pb, hold_s: h, g: &g, w: &w, hd, p_bar: p_bar(&mhat, &w.b), quiet: false };
-            let lv = chain.settle_level(start_value(&start, &mhat, &w.b));
+            let parts = GainParts::new(&q, &pb, h, &g, w.ff_absorb.is_some(), w.ff_current);
+            let chain = Chain::new(&q, &pb, h, &g, &w, &parts, false);
+            let lv = chain.settle_level(start_value(&start, &parts.mhat, &w.b));
             if lv.cw.is_finite() {
                 let (damp, kl) = chain.damp_kl(lv.cw);
                 let part = |t: Terms| q_tilde_terms(&q, &lv.pc, &g, &w, damp, kl, &chain.hd, t).map(|x| x.mid());
