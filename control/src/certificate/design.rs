@@ -116,7 +116,7 @@ pub fn best_weights(
         let (absorb, current) = t;
         let parts = tube::GainParts::new(q, pb, hold, g, absorb, current);
         let eval =
-            |p: [f64; 10], t: (bool, bool)| tube::assemble_quiet_with(q, pb, hold, g, &make(p, t), &start, &parts);
+            |p: [f64; 10], t: (bool, bool)| tube::assemble_quiet(q, pb, hold, g, &make(p, t), &start, Some(&parts));
         let mut best_p = [1.0, 0.4, 0.2, 3.0, 1.0, 1.0, 1.0, 1.0, 3.0, 4.0];
         let mut best = eval(best_p, t);
         let tgs: &[f64] = if current { &[0.2] } else { &[0.05, 0.2] };

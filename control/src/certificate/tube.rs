@@ -1017,7 +1017,7 @@ fn hold_of(hg: &HoldGains, hold_s: f64, w: &Weights) -> Hold {
 /// feedforward's treatment), not from the other weights or the level: the gains' part of the
 /// pieces of §3–§5, of the hold (4.6) (`θ` verified with an interval Cholesky) and `M̂`. A weight
 /// search forms it once per gains and treatment and assembles every candidate with it
-/// ([`assemble_quiet_with`]); the certificates are the same floats as [`assemble_quiet`]'s.
+/// ([`assemble_quiet`] with `Some`); the certificates are the same floats as [`assemble_quiet`]'s.
 #[derive(Clone, Debug)]
 pub struct GainParts {
     ff: FfTreatment,
@@ -1619,7 +1619,11 @@ pub fn assemble(
 /// the midpoint `Q̃` is not positive definite (`q_margin ≤ 0`, no decrease possible) `γ` and
 /// `λ` are `−∞` instead of a verified negative bound. For searches that assemble
 /// thousands of candidates and explain only the one they keep (formatting was ~6 % of
-/// `rmcd bound`'s time on the Panda, by perf).
+/// `rmcd bound`'s time on the Panda, by perf). `parts`: the gains' parts formed beforehand
+/// ([`GainParts::new`] for the same quantities, plant bounds, hold and gains, and `w`'s treatment
+/// of the held feedforward; parts that do not fit `w` or `hold_s` are formed afresh, as `None`
+/// is) — the same certificate, float for float.
+#[allow(clippy::too_many_arguments)]
 pub fn assemble_quiet(
     q: &TubeQuantities,
     pb: &PlantBounds,
@@ -1627,24 +1631,9 @@ pub fn assemble_quiet(
     g: &DiagGains,
     w: &Weights,
     start: &Start,
+    parts: Option<&GainParts>,
 ) -> TubeCertificate {
-    assemble_explained(q, pb, hold_s, g, w, start, false, None)
-}
-
-/// [`assemble_quiet`] with the gains' parts formed beforehand ([`GainParts::new`] for the same
-/// quantities, plant bounds, hold and gains, and `w`'s treatment of the held feedforward; parts
-/// that do not fit `w` or `hold_s` are formed afresh).
-#[allow(clippy::too_many_arguments)]
-pub fn assemble_quiet_with(
-    q: &TubeQuantities,
-    pb: &PlantBounds,
-    hold_s: f64,
-    g: &DiagGains,
-    w: &Weights,
-    start: &Start,
-    parts: &GainParts,
-) -> TubeCertificate {
-    assemble_explained(q, pb, hold_s, g, w, start, false, Some(parts))
+    assemble_explained(q, pb, hold_s, g, w, start, false, parts)
 }
 
 fn assemble_explained(
@@ -2090,13 +2079,13 @@ mod tests {
                     ..w.clone()
                 };
                 let parts = GainParts::new(&q, &pb, h, &g, absorb, current);
-                let direct = assemble_quiet(&q, &pb, h, &g, &w, &start);
-                assert_eq!(assemble_quiet_with(&q, &pb, h, &g, &w, &start, &parts), direct, "case {k}");
+                let direct = assemble_quiet(&q, &pb, h, &g, &w, &start, None);
+                assert_eq!(assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&parts)), direct, "case {k}");
                 // Parts of another treatment, or of another hold, are not used.
                 let other = GainParts::new(&q, &pb, h, &g, !absorb, current);
-                assert_eq!(assemble_quiet_with(&q, &pb, h, &g, &w, &start, &other), direct, "case {k}");
+                assert_eq!(assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&other)), direct, "case {k}");
                 let longer = GainParts::new(&q, &pb, 2.0 * h, &g, absorb, current);
-                assert_eq!(assemble_quiet_with(&q, &pb, h, &g, &w, &start, &longer), direct, "case {k}");
+                assert_eq!(assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&longer)), direct, "case {k}");
             }
         }
     }
@@ -2210,7 +2199,7 @@ mod tests {
         for k in 0..48 {
             let (q, pb, h, g, w, s) = case(k);
             let loud = assemble(&q, &pb, h, &g, &w, &s);
-            let quiet = assemble_quiet(&q, &pb, h, &g, &w, &s);
+            let quiet = assemble_quiet(&q, &pb, h, &g, &w, &s, None);
             assert_eq!(loud.reasons.len(), quiet.reasons.len(), "case {k}");
             assert!(loud.reasons.iter().all(|r| !r.is_empty()) && quiet.reasons.iter().all(|r| r.is_empty()));
             failing += usize::from(!loud.reasons.is_empty());
