@@ -18,6 +18,19 @@ pub mod tube;
 pub use paper::*;
 pub mod design;
 
+/// `x` for a person to read: fixed-point with `prec` decimals, or in scientific notation with four
+/// when it is huge (≥ 10⁷) or tiny (below 10⁻⁴, not 0), where fixed point prints twenty digits
+/// or only zeros. `∞` for infinities.
+pub fn figure(x: f64, prec: usize) -> String {
+    if x.is_infinite() {
+        (if x > 0.0 { "∞" } else { "−∞" }).into()
+    } else if x.abs() >= 1e7 || (x != 0.0 && x.abs() < 1e-4) {
+        format!("{x:.4e}")
+    } else {
+        format!("{x:.prec$}")
+    }
+}
+
 /// `e^(−rate·t)` enclosed ([`rmc_enclosure::Interval::exp`]) for `t ≥ 0`. Once `rate·t ≥ 56`
 /// (its lower end) it is `[0, 4.79·10⁻²⁵]` (`e^(−56) = 4.7809·10⁻²⁵`) without evaluating the
 /// exponential: an envelope past its transient costs the daemon's control thread nothing (an

@@ -612,13 +612,20 @@ fn infeasibility_warnings(
         return;
     }
     let need = 2.0 * (a[2] + kc_term + (a[1] + a[2] * mu + eps_lo * 1.05).powi(2));
+    let fig = super::figure;
     if gamma[2] <= 0.0 {
-        warnings.push(format!("γ2 = {:.4} ≤ 0 at the smallest admissible ε; ε must exceed {:.4}", gamma[2], eps_lo));
+        warnings.push(format!(
+            "γ2 = {} ≤ 0 at the smallest admissible ε; ε must exceed {}",
+            fig(gamma[2], 4),
+            fig(eps_lo, 4)
+        ));
     }
     warnings.push(format!(
-        "γ1 = {:.4} ≤ 0 for every ε > {eps_lo:.4} that makes γ2 > 0: raise k_a from {k_a} to at least {need:.1} N·m·s/rad (or lower μ, which shrinks A2 μ = {:.3})",
-        gamma[1],
-        a[2] * mu
+        "γ1 = {} ≤ 0 for every ε > {} that makes γ2 > 0: raise k_a from {k_a} to at least {} N·m·s/rad (or lower μ, which shrinks A2 μ = {})",
+        fig(gamma[1], 4),
+        fig(eps_lo, 4),
+        fig(need, 1),
+        fig(a[2] * mu, 3)
     ));
 }
 

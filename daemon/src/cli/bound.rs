@@ -41,7 +41,7 @@ pub struct BoundArgs {
 }
 
 fn f(v: f64) -> String {
-    if v.is_finite() { format!("{v:.6}") } else { "∞".into() }
+    rmc_control::certificate::figure(v, 6)
 }
 fn g3(v: f64) -> String {
     if v.is_finite() { format!("{v:.3e}") } else { "∞".into() }
@@ -324,7 +324,9 @@ fn print_paper(certs: &Certificates) {
         f(cert.d[2]),
         f(cert.d[3])
     );
-    println!("  ε = {} N·m (admissible ({}, {}))", f(cert.epsilon), f(cert.epsilon_range.0), f(cert.epsilon_range.1));
+    let (lo, hi) = cert.epsilon_range;
+    let admissible = if lo.is_nan() || hi.is_nan() { "none".to_string() } else { format!("({}, {})", f(lo), f(hi)) };
+    println!("  ε = {} N·m (admissible: {admissible})", f(cert.epsilon));
     println!(
         "  γ0 = {} 1/s, γ1 = {} N·m·s, γ2 = {} N·m/s, γ3 = {} W",
         f(cert.gamma[0]),
