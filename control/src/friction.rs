@@ -1,13 +1,16 @@
 //! Bounds of the plant's friction torque over the declared box, for the certificate: the
 //! control side's view of the friction that the plant (`rmc-sim`) applies.
 use rmc_dynamics::JointBox;
-use rmc_enclosure::Interval;
-use rmc_enclosure::round::{add_down, add_up, norm_up};
+use rmc_enclosure::round::{add_down, add_up, mul_down, mul_up, norm_up, sub_down};
 
-/// `x · [1 − r, 1 + r]`, outward rounded: a coefficient over its declared relative range.
-fn scaled(x: f64, r: f64) -> Interval {
-    let one = Interval::point(1.0);
-    Interval::point(x) * (one - Interval::point(r)).hull(one + Interval::point(r))
+/// `|x| (1 + |r|)`, rounded up: the largest magnitude of a coefficient `x f`, `f ∈ [1 − r, 1 + r]`.
+fn top(x: f64, r: f64) -> f64 {
+    mul_up(x.abs(), add_up(1.0, r.abs()))
+}
+
+/// `min(x (1 − r), x (1 + r))`, rounded down: the smallest value of `x f`, `f ∈ [1 − r, 1 + r]`.
+fn least(x: f64, r: f64) -> f64 {
+    mul_down(x, sub_down(1.0, r)).min(mul_down(x, add_down(1.0, r)))
 }
 
 /// The declared friction of a plant: each term's nominal per-joint coefficients with its
@@ -31,8 +34,8 @@ impl FrictionBox<'_> {
     fn tops(&self) -> (Vec<f64>, Vec<f64>) {
         let (mut viscous, mut dry) = (vec![0.0; self.joints.len()], vec![0.0; self.joints.len()]);
         for (i, j) in self.joints.iter().enumerate() {
-            viscous[i] = add_up(self.viscous.map_or(0.0, |(b, r)| scaled(b[i], r).hi()), j.damping.1);
-            dry[i] = add_up(self.coulomb.map_or(0.0, |(c, r)| scaled(c[i], r).hi()), j.frictionloss.1);
+            viscous[i] = add_up(self.viscous.map_or(0.0, |(b, r)| top(b[i], r)), j.damping.1.abs());
+            dry[i] = add_up(self.coulomb.map_or(0.0, |(c, r)| top(c[i], r)), j.frictionloss.1.abs());
         }
         (viscous, dry)
     }
@@ -45,7 +48,7 @@ impl FrictionBox<'_> {
         let (f1, mut f0) = self.tops();
         if let Some((p1, r)) = self.gaz_phi1 {
             for (f, p) in f0.iter_mut().zip(p1) {
-                *f = add_up(*f, scaled(*p, r).hi());
+                *f = add_up(*f, top(*p, r));
             }
         }
         (f0, f1)
@@ -61,7 +64,7 @@ impl FrictionBox<'_> {
         self.joints
             .iter()
             .enumerate()
-            .map(|(i, j)| add_down(self.viscous.map_or(0.0, |(b, r)| scaled(b[i], r).lo()), j.damping.0))
+            .map(|(i, j)| add_down(self.viscous.map_or(0.0, |(b, r)| least(b[i], r)), j.damping.0))
             .collect()
     }
 
@@ -75,7 +78,7 @@ impl FrictionBox<'_> {
         let f1 = viscous.iter().fold(0.0f64, |m, x| m.max(*x));
         let mut f0 = norm_up(dry.iter().copied());
         if let Some((p1, r)) = self.gaz_phi1 {
-            f0 = add_up(f0, norm_up(p1.iter().map(|x| scaled(*x, r).mag())));
+            f0 = add_up(f0, norm_up(p1.iter().map(|x| top(*x, r))));
         }
         (f0, f1)
     }

@@ -49,7 +49,7 @@ fn shoulder_wrist_over_psi(s: &rmc_config::Scenario, traj: &rmc_control::Traject
     let (samples, offsets) = (400, 6);
     let mut ws = rmc_dynamics::Workspace::new();
     let mut mm = rmc_dynamics::JointMatrix::zeros();
-    let (mut worst_q_d, mut worst_tube, mut over) = (0.0f64, 0.0f64, 0usize);
+    let (mut worst_q_d, mut worst_tube, mut over, mut states) = (0.0f64, 0.0f64, 0usize, 0usize);
     let mut corners = [0.0f64; 3];
     for (p, u) in plants.iter().enumerate() {
         let model = s.psi.at(&s.model, u)?;
@@ -70,6 +70,7 @@ fn shoulder_wrist_over_psi(s: &rmc_config::Scenario, traj: &rmc_control::Traject
                 rmc_dynamics::crba(&model, &mut ws, &q, &mut mm);
                 let Some(ni) = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]).try_inverse() else { continue };
                 let rho = block_ratio(&ni, &blocks);
+                states += 1;
                 over += usize::from(rho >= 1.0);
                 if o == 0 {
                     worst_q_d = worst_q_d.max(rho);
@@ -82,9 +83,9 @@ fn shoulder_wrist_over_psi(s: &rmc_config::Scenario, traj: &rmc_control::Traject
             }
         }
     }
-    let (np, [lo, hi, nom]) = (plants.len(), corners);
+    let (np, [lo, hi, nom], origin) = (plants.len(), corners, &s.origin);
     println!(
-        "blocks {{1234}}{{567}}, K = I, over {np} plants of Ψ (corners all-low, all-high, nominal, {} uniform draws) × {samples} samples of q_d × {offsets} tube states (|e_i| ≤ {r} rad): max ρ on q_d {worst_q_d:.3} (all-low {lo:.3}, all-high {hi:.3}, nominal {nom:.3}), in the tube {worst_tube:.3}; ≥ 1 at {over} states",
+        "{origin}: blocks {{1234}}{{567}}, K = I, over {np} plants of Ψ (corners all-low, all-high, nominal, {} uniform draws) × {samples} samples of q_d × {offsets} tube states (|e_i| ≤ {r} rad): max ρ on q_d {worst_q_d:.3} (all-low {lo:.3}, all-high {hi:.3}, nominal {nom:.3}), in the tube {worst_tube:.3}; ≥ 1 at {over} of {states} states",
         np - 3
     );
     Ok(())

@@ -12,7 +12,7 @@ use rmc_control::{
     Trajectory,
 };
 use rmc_dynamics::Model;
-use rmc_enclosure::round::{add_up, sum_up};
+use rmc_enclosure::round::{add_up, half_up, norm_up, sum_up};
 
 /// The desired trajectory of the scenario, checked against the model (C², limits).
 pub fn trajectory(s: &Scenario) -> Result<Trajectory> {
@@ -160,6 +160,19 @@ pub fn certified_span(traj: &Trajectory) -> (f64, bool, &'static str) {
     }
 }
 
+/// `‖T_d‖ ≤ bound` for the certificates: the declared `plant.disturbance.bound`, at least the
+/// worst case of its terms `‖c‖ + Σ_k ‖a_k‖ + ‖noise‖` rounded up (the configuration forms that
+/// sum in round-to-nearest, as the default bound and to check a declared one within 10⁻¹²).
+pub fn disturbance_bound_up(s: &Scenario) -> f64 {
+    let worst = sum_up(
+        [norm_up(s.disturbance_constant.iter().copied())]
+            .into_iter()
+            .chain(s.disturbance_sinusoids.iter().map(|(a, _, _)| norm_up(a.iter().copied())))
+            .chain([norm_up(s.disturbance_noise.iter().copied())]),
+    );
+    s.disturbance_bound.max(worst)
+}
+
 /// The plant's declared bounds per joint, as the sampled-data certificate uses them
 /// (DERIVATION.md §0, §4, §7): friction (scenario friction and the model's damping and
 /// frictionloss at the top of their boxes), disturbance (the smaller of the declared bound and
@@ -169,14 +182,12 @@ pub fn certified_span(traj: &Trajectory) -> (f64, bool, &'static str) {
 pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
     let n = s.model.dof();
     let (f0, f1) = friction_box(s).bound_per_joint();
+    let bound = disturbance_bound_up(s);
     let delta = (0..n)
         .map(|i| {
-            let terms = sum_up(
-                [s.disturbance_constant[i].abs(), s.disturbance_noise[i]]
-                    .into_iter()
-                    .chain(s.disturbance_sinusoids.iter().map(|(a, _, _)| a[i].abs())),
-            );
-            terms.min(s.disturbance_bound)
+            let a = sum_up(s.disturbance_sinusoids.iter().map(|(a, _, _)| a[i].abs()));
+            let terms = add_up(add_up(s.disturbance_constant[i].abs(), a), s.disturbance_noise[i]);
+            terms.min(bound)
         })
         .collect();
     let sensor = &s.plant().sensor;
@@ -192,7 +203,7 @@ pub fn plant_bounds(s: &Scenario) -> Result<PlantBounds> {
         f1,
         friction_slope,
         delta,
-        n_q: vec![add_up(sensor.position_noise, 0.5 * sensor.encoder_step); n],
+        n_q: vec![add_up(sensor.position_noise, half_up(sensor.encoder_step)); n],
         n_v: vec![sensor.velocity_noise; n],
         tau_max: daemon_limit.iter().zip(&s.torque_limit).map(|(a, b)| a.min(*b)).collect(),
         rate_limited: safety.torque_rate_limit.is_some(),
@@ -407,7 +418,7 @@ pub fn certificates(s: &Scenario, o: CertOptions) -> Result<Certificates> {
     let mb = paper_model_bounds(s, &nominal, &traj, o.paper_budget, o.progress)?;
     let tb = traj.bounds();
     let (f0, f1) = friction_box(s).bound();
-    let d = certificate::disturbance_constants(f0, f1, s.disturbance_bound, tb.b1);
+    let d = certificate::disturbance_constants(f0, f1, disturbance_bound_up(s), tb.b1);
     let g = gains(s);
     let (e0, es0) = initial_errors(s, &traj);
     let paper = certificate::certify(&mb, &tb, d, g, e0, es0, dt);

@@ -3,8 +3,9 @@
 //!
 //! IEEE 754 `+ − × ÷ √` in round-to-nearest return the exact result of the operation on their
 //! float operands rounded to an adjacent float, so the next float up (`f64::next_up`) is at least
-//! the exact result and the next float down at most it. A zero operand makes `+ − × ÷` exact,
-//! and a sum's and a quotient's rounding error is computed exactly (TwoSum; the remainder of a
+//! the exact result and the next float down at most it. A zero term makes `+ −` exact, a zero
+//! factor `×` and a zero dividend `÷` (the helpers return 0 for those whatever the other operand,
+//! NaN and ∞ included: `0·∞` is taken as 0, as in [`crate::Interval`]), and a sum's and a quotient's rounding error is computed exactly (TwoSum; the remainder of a
 //! quotient with a fused multiply-add, itself an IEEE 754 operation), so an exact result is kept
 //! as it is. A chain of such steps on non-negative numbers is monotone in each of them, so its
 //! last float bounds the exact value of the whole formula at the float inputs from that side.
@@ -116,8 +117,10 @@ mod tests {
             x ^= x >> 7;
             x ^= x << 17;
             let m = (x >> 11) as f64 / (1u64 << 53) as f64;
-            let e = ((x & 0x3f) as i32) - 32;
-            (m - 0.5) * 2f64.powi(e)
+            // Exponents across the whole range: subnormal results, and sums and products that
+            // overflow.
+            let e = ((x & 0x7ff) as i32) - 1074;
+            (m - 0.5) * 2f64.powi(e.clamp(-1074, 1023))
         };
         for _ in 0..20_000 {
             let (a, b) = (next(), next());
@@ -143,7 +146,8 @@ mod tests {
                 }
             }
             let r = sqrt_up(a.abs());
-            assert!(r * r >= a.abs() || r.mul_add(r, -a.abs()) >= 0.0, "√{a}");
+            // r² ≥ |a| exactly (the fma's result has the sign of the exact r² − |a|).
+            assert!(r.mul_add(r, -a.abs()) >= 0.0 || r.is_infinite(), "√{a}");
             assert!(half_up(a) * 2.0 >= a);
         }
         // Exact cases.

@@ -35,7 +35,9 @@ pub fn figure(x: f64, prec: usize) -> String {
 /// (its lower end) it is `[0, 4.79·10⁻²⁵]` (`e^(−56) = 4.7809·10⁻²⁵`) without evaluating the
 /// exponential: an envelope past its transient costs the daemon's control thread nothing (an
 /// enclosed `exp` is ~0.4 µs). At `t = ∞` it is 0 for a positive rate, and `None` otherwise (no
-/// decay rate, no limit claimed). Allocates nothing.
+/// decay rate, no limit claimed: for a zero rate the limit is 1, but no envelope claims one).
+/// `None` only at `t = ∞`; a NaN rate gives an enclosure with an infinite end (a bound of ∞).
+/// Allocates nothing.
 pub fn decay_factor(rate: f64, t: f64) -> Option<rmc_enclosure::Interval> {
     use rmc_enclosure::Interval;
     if t == f64::INFINITY {

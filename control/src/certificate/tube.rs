@@ -421,7 +421,8 @@ impl TubeCertificate {
 
 // ---- Directed rounding ---------------------------------------------------------------------
 //
-// Directed rounding: `rmc_enclosure::round` (DERIVATION.md §6 "Floating point").
+// The scalar helpers (`add_up`, `mul_up`, `sqrt_up`, …) are `rmc_enclosure::round`'s
+// (DERIVATION.md §6 "Floating point"); the sums of products below are this module's.
 
 /// Bounds `[lo, hi]` of the exact value of a formula of non-negative floats evaluated in
 /// round-to-nearest to `s`, every term of which went through at most `k` roundings (products
@@ -598,14 +599,16 @@ fn k_bar(q: &TubeQuantities, pb: &PlantBounds, g: &DiagGains) -> (Vec<f64>, f64)
 fn pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, b: &[f64], c: f64, ff: FfTreatment) -> Pieces {
     let gp = gain_pieces(q, pb, h, g, ff);
     let wp = weight_pieces(q, g, &gp, b);
-    pieces_at(q, pb, h, g, (&gp, &wp), c, ff)
+    pieces_at(q, pb, h, g, (&gp, &wp), c)
 }
 
-/// The parts of [`pieces`] fixed by the quantities, the plant's bounds, the hold, the gains and
+/// The parts of the pieces of §3–§5 ([`pieces_at`]) fixed by the quantities, the plant's bounds, the hold, the gains and
 /// the held feedforward's treatment — not by `B`, the other weights or the level `c`: formed
 /// once per gains by a weight search ([`GainParts`]).
 #[derive(Clone, Debug)]
 struct GainPieces {
+    /// The held feedforward's treatment these parts are for.
+    ff: FfTreatment,
     s_hat: DVector<f64>,
     a0: DVector<f64>,
     a1: DMatrix<f64>,
@@ -621,7 +624,7 @@ struct GainPieces {
     current: Option<AtCurrent>,
 }
 
-/// The parts of [`pieces`] that `B` fixes beside the gains (not the level): the extents `ê`,
+/// The parts of the pieces of §3–§5 that `B` fixes beside the gains (not the level): the extents `ê`,
 /// `ė̂` and the window coefficient `g_ℓ`.
 #[derive(Clone, Debug)]
 struct WeightPieces {
@@ -709,7 +712,7 @@ fn gain_pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, ff: 
         let a1 = q.l_id.zip_map(&a1_rest, add_up);
         AtCurrent { a1, a1_rest, a2, a2_v, h_a }
     });
-    GainPieces { s_hat, a0, a1, a1_rest, a2, a2_v, k_bar, m0_l, l0_rest, e_edot, gmat, current }
+    GainPieces { ff, s_hat, a0, a1, a1_rest, a2, a2_v, k_bar, m0_l, l0_rest, e_edot, gmat, current }
 }
 
 /// [`WeightPieces`] for `B = diag(b)`: `ê_i = √(2/b_i)`, `ė̂ = ŝ + Λê`, `g_ℓ = E_ė ė̂ + E_e ê` (5.3).
@@ -723,7 +726,8 @@ fn weight_pieces(q: &TubeQuantities, g: &DiagGains, gp: &GainPieces, b: &[f64]) 
     WeightPieces { e_hat, edot_hat, g_l }
 }
 
-/// [`pieces`] at the level `c` from its level-independent parts.
+/// The pieces of §3–§5 at the level `c` from their level-independent parts ([`gain_pieces`],
+/// [`weight_pieces`]).
 fn pieces_at(
     q: &TubeQuantities,
     pb: &PlantBounds,
@@ -731,9 +735,8 @@ fn pieces_at(
     g: &DiagGains,
     (gp, wp): (&GainPieces, &WeightPieces),
     c: f64,
-    ff: FfTreatment,
 ) -> Pieces {
-    let absorb = ff.absorb;
+    let absorb = gp.ff.absorb;
     let n = q.n;
     let (mu, f1) = (&g.mu, &pb.f1);
     let GainPieces { s_hat, a0, a1, a2, k_bar, m0_l, l0_rest, gmat, .. } = gp;
@@ -947,13 +950,14 @@ struct Hold {
 /// `z` enters with (the robust term's share included). `𝒩̄` is taken symmetrised by the smaller
 /// of each pair (`|𝒩_j|` is symmetric and below both); `θ` is the floating-point `λmax` of
 /// `K̄^½𝒩̄K̄^½` (enclosed) raised until `θI − K̄^½𝒩̄K̄^½ ≻ 0` is verified ([`verified_gamma`] on
-/// its negative); the rest rounded up.
+/// its negative); the rest rounded up. (The tests' entry: the chain forms the gains' part once,
+/// [`hold_gains`], and the weights' with [`hold_of`].)
 #[cfg(test)]
 fn hold(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, w: &Weights) -> Hold {
     hold_of(&hold_gains(q, pb, hold_s, g, w.ff_absorb.is_some()), hold_s, w)
 }
 
-/// What [`hold`] takes from the gains alone: `θ`, `κ`, `D_N` and, with the absorbed
+/// What the hold (4.6) takes from the gains alone: `θ`, `κ`, `D_N` and, with the absorbed
 /// feedforward, `D_F` and `ν`.
 #[derive(Clone, Debug)]
 struct HoldGains {
@@ -997,7 +1001,7 @@ fn hold_gains(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, 
     HoldGains { theta, kappa, dn, d_f, nu }
 }
 
-/// [`hold`] from its gains' part and the weights `ζ`, `ξ` (and `ζ'`):
+/// The hold (4.6) from its gains' part and the weights `ζ`, `ξ` (and `ζ'`):
 /// `ψ = κ²(1 + ζ)(1 + 1/ξ) + κh(1 + 1/ζ)(1 + ζ')ν` (5.8) (the last term with the absorbed
 /// feedforward only).
 fn hold_of(hg: &HoldGains, hold_s: f64, w: &Weights) -> Hold {
@@ -1017,9 +1021,9 @@ fn hold_of(hg: &HoldGains, hold_s: f64, w: &Weights) -> Hold {
 /// feedforward's treatment), not from the other weights or the level: the gains' part of the
 /// pieces of §3–§5, of the hold (4.6) (`θ` verified with an interval Cholesky) and `M̂`. A weight
 /// search forms it once per gains and treatment and assembles every candidate with it
-/// ([`assemble_quiet`] with `Some`); the certificates are the same floats as [`assemble_quiet`]'s.
+/// ([`assemble_quiet`] with `Some`); the certificates are the same floats as with `None`.
 #[derive(Clone, Debug)]
-pub struct GainParts {
+pub(crate) struct GainParts {
     ff: FfTreatment,
     hold_s: f64,
     pieces: GainPieces,
@@ -1030,7 +1034,14 @@ pub struct GainParts {
 impl GainParts {
     /// The parts for these gains, with the held feedforward absorbed (4.7) or not, at the current
     /// state (4.8) or over the window.
-    pub fn new(q: &TubeQuantities, pb: &PlantBounds, hold_s: f64, g: &DiagGains, absorb: bool, current: bool) -> Self {
+    pub(crate) fn new(
+        q: &TubeQuantities,
+        pb: &PlantBounds,
+        hold_s: f64,
+        g: &DiagGains,
+        absorb: bool,
+        current: bool,
+    ) -> Self {
         let ff = FfTreatment { absorb, current };
         GainParts {
             ff,
@@ -1253,7 +1264,7 @@ impl<'a> Chain<'a> {
         let p = Interval::point;
         let z0 = w.z0;
         let c_p = (c * (1.0 + 1e-6)).max(c.next_up());
-        let pc = pieces_at(q, pb, hold_s, g, (self.gp, &self.wp), c_p, w.treatment());
+        let pc = pieces_at(q, pb, hold_s, g, (self.gp, &self.wp), c_p);
         // (5.6), absorbed (5.8): the z-terms (z0 + z2)/2, ℓ's weight (1 + 1/ζ)(1 + 1/ζ').
         let z2 = w.ff_absorb.map_or(Interval::ZERO, |(z2, _)| p(z2));
         let denom = (-p(gamma_w).mul_f(hold_s)).exp() - p(hd.psi);
@@ -1623,8 +1634,7 @@ pub fn assemble(
 /// ([`GainParts::new`] for the same quantities, plant bounds, hold and gains, and `w`'s treatment
 /// of the held feedforward; parts that do not fit `w` or `hold_s` are formed afresh, as `None`
 /// is) — the same certificate, float for float.
-#[allow(clippy::too_many_arguments)]
-pub fn assemble_quiet(
+pub(crate) fn assemble_quiet(
     q: &TubeQuantities,
     pb: &PlantBounds,
     hold_s: f64,
@@ -2065,29 +2075,49 @@ mod tests {
     /// The cases compared with the round-to-nearest assembly: the fixture twice, 48 random ones.
     const FAMILY: u64 = 50;
 
-    /// A search's assembly with the gains' parts formed once is the same certificate, float for
-    /// float, as the assembly that forms them itself — for every treatment of the held
-    /// feedforward, and with parts that do not fit the weights (formed afresh then).
+    /// A search's assembly with the gains' parts formed once is the same certificate, bit for
+    /// bit (compared as their `Debug` text, which tells −0 from 0 and prints NaN), as the
+    /// assembly that forms them itself — for every treatment of the held feedforward, with one
+    /// set of parts reused across several weights (as the search does), and with parts that do
+    /// not fit the weights or the hold (formed afresh then). Parts of the wrong treatment or hold,
+    /// if they were used, change the certificate: checked too.
     #[test]
     fn assembling_with_the_gains_parts_gives_the_same_certificate() {
+        let bits = |c: &TubeCertificate| format!("{c:?}");
+        let mut wrong_differs = 0;
         for k in 0..FAMILY {
-            let (q, pb, h, g, w, start) = case(k);
+            let (q, pb, h, g, w0, start) = case(k);
             for (absorb, current) in [(false, false), (true, false), (true, true), (false, true)] {
-                let w = Weights {
-                    ff_absorb: absorb.then_some(w.ff_absorb.unwrap_or((3.0, 4.0))),
-                    ff_current: current,
-                    ..w.clone()
-                };
                 let parts = GainParts::new(&q, &pb, h, &g, absorb, current);
-                let direct = assemble_quiet(&q, &pb, h, &g, &w, &start, None);
-                assert_eq!(assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&parts)), direct, "case {k}");
-                // Parts of another treatment, or of another hold, are not used.
-                let other = GainParts::new(&q, &pb, h, &g, !absorb, current);
-                assert_eq!(assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&other)), direct, "case {k}");
-                let longer = GainParts::new(&q, &pb, 2.0 * h, &g, absorb, current);
-                assert_eq!(assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&longer)), direct, "case {k}");
+                for (m, f) in [1.0, 0.5, 2.0, 3.7].into_iter().enumerate() {
+                    let w = Weights {
+                        b: w0.b.iter().map(|x| x * f).collect(),
+                        d_a: w0.d_a.iter().map(|x| x / f.sqrt()).collect(),
+                        z0: w0.z0 * f,
+                        zeta: w0.zeta * (1.0 + m as f64),
+                        xi: w0.xi / f,
+                        ff_absorb: absorb.then_some(w0.ff_absorb.unwrap_or((3.0, 4.0 * f))),
+                        ff_current: current,
+                        ..w0.clone()
+                    };
+                    let direct = bits(&assemble_quiet(&q, &pb, h, &g, &w, &start, None));
+                    assert_eq!(bits(&assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&parts))), direct, "case {k}");
+                    for other in [
+                        GainParts::new(&q, &pb, h, &g, !absorb, current),
+                        GainParts::new(&q, &pb, h, &g, absorb, !current),
+                        GainParts::new(&q, &pb, 2.0 * h, &g, absorb, current),
+                    ] {
+                        assert_eq!(bits(&assemble_quiet(&q, &pb, h, &g, &w, &start, Some(&other))), direct, "case {k}");
+                        // The same parts forced on the chain (what a `fits` that let them through
+                        // would do) give another certificate, as a rule.
+                        let own = GainParts { ff: parts.ff, hold_s: parts.hold_s, ..other.clone() };
+                        let forced = assemble_explained(&q, &pb, h, &g, &w, &start, false, Some(&own));
+                        wrong_differs += usize::from(bits(&forced) != direct);
+                    }
+                }
             }
         }
+        assert!(wrong_differs > FAMILY as usize, "{wrong_differs}");
     }
 
     /// `Q̃`'s groups of terms ([`Terms`]) add up to `Q̃` (so the split that `deficit` reports is
