@@ -449,6 +449,7 @@ fn mm_up(a: &DMatrix<f64>, b: &DMatrix<f64>) -> DMatrix<f64> {
 }
 
 /// `A x` for non-negative `A`, `x`, an upper bound.
+#[cfg(test)]
 fn mv_up(a: &DMatrix<f64>, x: &DVector<f64>) -> DVector<f64> {
     DVector::from_fn(a.nrows(), |i, _| row_up(a, i, |k| x[k]))
 }
@@ -543,7 +544,6 @@ struct Pieces {
     l_mat: DMatrix<f64>,
     /// `g_ℓ`: the window part's coefficient.
     g_l: DVector<f64>,
-    s_hat: DVector<f64>,
     e_hat: DVector<f64>,
     e_dot: DVector<f64>,
     k_bar: Vec<f64>,
@@ -567,11 +567,18 @@ fn neumann(g: &DMatrix<f64>, x: &DVector<f64>) -> Option<DVector<f64>> {
         return None;
     }
     // Each computed term is at least the exact Gʲx (G ≥ 0 is monotone on non-negative vectors).
+    // In place (no allocation per term): `term ← G term`, `acc ← acc + term`, rounded up.
     let mut acc = x.clone();
     let mut term = x.clone();
+    let mut next = x.clone();
     for _ in 0..200 {
-        term = mv_up(g, &term);
-        acc = acc.zip_map(&term, add_up);
+        for i in 0..n {
+            next[i] = row_up(g, i, |k| term[k]);
+        }
+        std::mem::swap(&mut term, &mut next);
+        for (a, t) in acc.iter_mut().zip(term.iter()) {
+            *a = add_up(*a, *t);
+        }
         if term.amax() <= 1e-15 * acc.amax() {
             break;
         }
@@ -622,6 +629,8 @@ struct GainPieces {
     gmat: DMatrix<f64>,
     /// With the held feedforward at the current state (4.8).
     current: Option<AtCurrent>,
+    /// The torque check's gains' part.
+    torque: TorqueGains,
 }
 
 /// The parts of the pieces of §3–§5 that `B` fixes beside the gains (not the level): the extents `ê`,
@@ -712,7 +721,8 @@ fn gain_pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, ff: 
         let a1 = q.l_id.zip_map(&a1_rest, add_up);
         AtCurrent { a1, a1_rest, a2, a2_v, h_a }
     });
-    GainPieces { ff, s_hat, a0, a1, a1_rest, a2, a2_v, k_bar, m0_l, l0_rest, e_edot, gmat, current }
+    let torque = torque_gains(q, pb, mu, &k_bar, &s_hat);
+    GainPieces { ff, s_hat, a0, a1, a1_rest, a2, a2_v, k_bar, m0_l, l0_rest, e_edot, gmat, current, torque }
 }
 
 /// [`WeightPieces`] for `B = diag(b)`: `ê_i = √(2/b_i)`, `ė̂ = ŝ + Λê`, `g_ℓ = E_ė ė̂ + E_e ê` (5.3).
@@ -802,7 +812,6 @@ fn pieces_at(
         l0,
         l_mat,
         g_l,
-        s_hat: s_hat.clone(),
         e_hat: e_hat.clone(),
         e_dot,
         k_bar: k_bar.clone(),
@@ -1491,6 +1500,43 @@ fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Reasons) -
     tube_ok
 }
 
+/// What the torque check (7.1) takes from the gains alone, per joint `i`: `φ̄_i + ν_i`,
+/// `min(S1, S2)` and the row `ḡ_e,i·` (the level set's extents `ê` and the level are the
+/// candidate's). The same floats as formed inside the check before.
+#[derive(Clone, Debug)]
+struct TorqueGains {
+    base: Vec<f64>,
+    s12: Vec<f64>,
+    ge: DMatrix<f64>,
+}
+
+fn torque_gains(q: &TubeQuantities, pb: &PlantBounds, mu: &[f64], k_bar: &[f64], s_hat: &DVector<f64>) -> TorqueGains {
+    let n = q.n;
+    let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
+    let n_bar = DMatrix::from_fn(n, n, |j, k| q.m_inv_psd[(j, k)].abs().max(q.m_inv_psd[(k, j)].abs()));
+    let mut base = vec![0.0; n];
+    let mut s12 = vec![0.0; n];
+    let mut ge = DMatrix::zeros(n, n);
+    for i in 0..n {
+        let noise = sum_up([
+            row_up(&q.m0_bar, i, |j| mul_up(mu[j], pb.n_v[j])),
+            row_up(&q.c0_bar, i, |j| mul_up(mu[j], pb.n_q[j])),
+            mul_up(k_bar[i], n_s[i]),
+        ]);
+        let gs: Vec<f64> =
+            (0..n).map(|j| add_up(mul_up(q.m0_bar[(i, j)], mu[j]), if i == j { k_bar[i] } else { 0.0 })).collect();
+        for j in 0..n {
+            ge[(i, j)] = add_up(mul_up(mul_up(q.m0_bar[(i, j)], mu[j]), mu[j]), mul_up(q.c0_bar[(i, j)], mu[j]));
+        }
+        let s1 = sum_up((0..n).map(|j| mul_up(gs[j], s_hat[j])));
+        let s1 = mul_up(s1, s1);
+        let s2 = mul_up(2.0, sum_up((0..n).map(|j| mul_up(gs[j], row_up(&n_bar, j, |k| gs[k])))));
+        base[i] = add_up(q.phi_bar[i], noise);
+        s12[i] = s1.min(s2);
+    }
+    TorqueGains { base, s12, ge }
+}
+
 /// §7 torque limits (7.1): the peak torque of the law on `{V ≤ c'}` (`sc ≥ √c'`), per joint,
 /// `φ̄_i + ν_i + √c' √(min(S1, S2) + Σ_j (ḡ_e,j ê_j)²)`: the noise `ν = M̄0Λn_v + C̄0Λn_q + K̄n_s`
 /// (`n_s = n_v + Λn_q`), and the part linear in the state, `g_sᵀe_s + g_eᵀe` with `|g_s,j| ≤
@@ -1502,32 +1548,18 @@ fn tube_check(q: &TubeQuantities, pc: &Pieces, sc: f64, reasons: &mut Reasons) -
 fn torque_check(
     q: &TubeQuantities,
     pb: &PlantBounds,
-    mu: &[f64],
+    tg: &TorqueGains,
     pc: &Pieces,
     sc: f64,
     reasons: &mut Reasons,
 ) -> (DVector<f64>, bool) {
     let n = q.n;
-    let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
-    let n_bar = DMatrix::from_fn(n, n, |j, k| q.m_inv_psd[(j, k)].abs().max(q.m_inv_psd[(k, j)].abs()));
     let peak = DVector::from_fn(n, |i, _| {
-        let noise = sum_up([
-            row_up(&q.m0_bar, i, |j| mul_up(mu[j], pb.n_v[j])),
-            row_up(&q.c0_bar, i, |j| mul_up(mu[j], pb.n_q[j])),
-            mul_up(pc.k_bar[i], n_s[i]),
-        ]);
-        let gs: Vec<f64> =
-            (0..n).map(|j| add_up(mul_up(q.m0_bar[(i, j)], mu[j]), if i == j { pc.k_bar[i] } else { 0.0 })).collect();
-        let ge =
-            (0..n).map(|j| add_up(mul_up(mul_up(q.m0_bar[(i, j)], mu[j]), mu[j]), mul_up(q.c0_bar[(i, j)], mu[j])));
-        let s1 = sum_up((0..n).map(|j| mul_up(gs[j], pc.s_hat[j])));
-        let s1 = mul_up(s1, s1);
-        let s2 = mul_up(2.0, sum_up((0..n).map(|j| mul_up(gs[j], row_up(&n_bar, j, |k| gs[k])))));
-        let se = sum_up(ge.enumerate().map(|(j, g)| {
-            let x = mul_up(g, pc.e_hat[j]);
+        let se = sum_up((0..n).map(|j| {
+            let x = mul_up(tg.ge[(i, j)], pc.e_hat[j]);
             mul_up(x, x)
         }));
-        add_up(add_up(q.phi_bar[i], noise), mul_up(sc, sqrt_up(add_up(s1.min(s2), se))))
+        add_up(tg.base[i], mul_up(sc, sqrt_up(add_up(tg.s12[i], se))))
     });
     let mut torque_limits_ok = !pb.rate_limited;
     if pb.rate_limited {
@@ -1707,7 +1739,7 @@ fn assemble_explained(
     let (b_min, e_bound, e_bound_per_joint, es_bound) = ultimate_bounds(q, b, lv.v_f);
     let sc = sqrt_up(lv.c_p);
     let tube_ok = tube_check(q, &lv.pc, sc, &mut reasons);
-    let (peak, torque_limits_ok) = torque_check(q, pb, &g.mu, &lv.pc, sc, &mut reasons);
+    let (peak, torque_limits_ok) = torque_check(q, pb, &parts.pieces.torque, &lv.pc, sc, &mut reasons);
     let limits_ok = limits_check(q, pb, &lv.pc.e_dot, &mut reasons);
     let reasons = reasons.list;
     let envelope = envelope(&lv, v0, b, b_min, mhat, hold_s);
@@ -1959,7 +1991,9 @@ mod tests {
             let pc = pieces(&q, &pb, h, &g, &w.b, c, FfTreatment { absorb: false, current: false });
             let sc = c.sqrt().next_up();
             let mut reasons = Reasons { explain: false, list: Vec::new() };
-            let (peak, _) = torque_check(&q, &pb, &g.mu, &pc, sc, &mut reasons);
+            let gp = gain_pieces(&q, &pb, h, &g, FfTreatment { absorb: false, current: false });
+            let (tg, s_hat) = (&gp.torque, &gp.s_hat);
+            let (peak, _) = torque_check(&q, &pb, tg, &pc, sc, &mut reasons);
             let mu = &g.mu;
             for i in 0..n {
                 let sign = |r: &mut Lcg| if r.unit() < 0.5 { -1.0 } else { 1.0 };
@@ -1990,7 +2024,7 @@ mod tests {
                 let l1 = q.phi_bar[i]
                     + noise
                     + sc * ((0..n)
-                        .map(|j| (q.m0_bar[(i, j)] * mu[j] + if i == j { pc.k_bar[i] } else { 0.0 }) * pc.s_hat[j])
+                        .map(|j| (q.m0_bar[(i, j)] * mu[j] + if i == j { pc.k_bar[i] } else { 0.0 }) * s_hat[j])
                         .sum::<f64>()
                         + (0..n)
                             .map(|j| (q.m0_bar[(i, j)] * mu[j] * mu[j] + q.c0_bar[(i, j)] * mu[j]) * pc.e_hat[j])
