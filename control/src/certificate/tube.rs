@@ -721,7 +721,7 @@ fn gain_pieces(q: &TubeQuantities, pb: &PlantBounds, h: f64, g: &DiagGains, ff: 
         let a1 = q.l_id.zip_map(&a1_rest, add_up);
         AtCurrent { a1, a1_rest, a2, a2_v, h_a }
     });
-    let torque = torque_gains(q, pb, mu, &k_bar, &s_hat);
+    let torque = torque_gains(q, pb, mu, (&k_bar, &n_s), &s_hat);
     GainPieces { ff, s_hat, a0, a1, a1_rest, a2, a2_v, k_bar, m0_l, l0_rest, e_edot, gmat, current, torque }
 }
 
@@ -1510,9 +1510,15 @@ struct TorqueGains {
     ge: DMatrix<f64>,
 }
 
-fn torque_gains(q: &TubeQuantities, pb: &PlantBounds, mu: &[f64], k_bar: &[f64], s_hat: &DVector<f64>) -> TorqueGains {
+/// `n_s = n_v + Λn_q` (rounded up) as [`gain_pieces`] formed it.
+fn torque_gains(
+    q: &TubeQuantities,
+    pb: &PlantBounds,
+    mu: &[f64],
+    (k_bar, n_s): (&[f64], &[f64]),
+    s_hat: &DVector<f64>,
+) -> TorqueGains {
     let n = q.n;
-    let n_s: Vec<f64> = (0..n).map(|i| add_up(pb.n_v[i], mul_up(mu[i], pb.n_q[i]))).collect();
     let n_bar = DMatrix::from_fn(n, n, |j, k| q.m_inv_psd[(j, k)].abs().max(q.m_inv_psd[(k, j)].abs()));
     let mut base = vec![0.0; n];
     let mut s12 = vec![0.0; n];
