@@ -23,7 +23,9 @@
 //! residual's matrices from the sampled tube quantities (`RMC_ESTIMATE` states per segment,
 //! default 4). Gains `k_i = κ/(P max N_ii)`, `μ_i = μ`, over a grid of `κ` and `μ`, and the
 //! scenario's own. `RMC_TUBE_RAD`: the tube (default 0.05 rad); `RMC_QS_D`: another latency bound
-//! `D` (s); `RMC_QS_DEBUG`: the contraction's parts and the fixed point's iterates.
+//! `D` (s); `RMC_QS_NO_FRICTION`, `RMC_QS_NO_STIFFNESS`: optimistic variants (not sound) that
+//! leave friction and disturbance, or the stiffness `L_ID|e|`, out of the residual;
+//! `RMC_QS_DEBUG`: the contraction's parts and the fixed point's iterates.
 //! `cargo run --release -p rmcd --example quasi_static -- [scenario.toml …]`
 use nalgebra::DMatrix;
 
@@ -202,6 +204,9 @@ fn evaluate(
     // RMC_QS_NO_FRICTION: an optimistic variant (not sound): friction and disturbance left out
     // of the residual, as if all of them were smooth and moved into ℓ_p — to see what else limits.
     let keep = if std::env::var("RMC_QS_NO_FRICTION").is_ok() { 0.0 } else { 1.0 };
+    // RMC_QS_NO_STIFFNESS: likewise (not sound) the Lipschitz part of ID in e left out, as if a
+    // stiffness of known sign were credited in full.
+    let keep_lid = if std::env::var("RMC_QS_NO_STIFFNESS").is_ok() { 0.0 } else { 1.0 };
     // The bounds given per-joint bounds `d̂` of |δ| at every instant: (ŝ, ē, ė̂, r̄ + b_p h).
     let bounds = |dhat: &[f64]| {
         let s_hat: Vec<f64> = (0..n).map(|i| sm.lp[i] / k[i] + dhat[i]).collect();
@@ -245,7 +250,7 @@ fn evaluate(
                 .map(|i| {
                     let ff = q.omega_phi[i] + m0n[i] + c0n[i] + om[i] + c0h[i] + m0h[i] + oc[i];
                     keep * (pb.f0[i] + pb.f1[i] * (q.qd_bar[i] + ed[i]) + pb.delta[i])
-                        + l_id[i]
+                        + keep_lid * l_id[i]
                         + w2[i]
                         + w3[i]
                         + w4[i]
