@@ -187,6 +187,7 @@ fn evaluate(
     k: &[f64],
     kc: &[f64],
     mu: &[f64],
+    tube: f64,
 ) -> Vec<Outcome> {
     let n = sm.n;
     let (lmin, lmax) = lambdas(sm, k);
@@ -208,7 +209,7 @@ fn evaluate(
     // stiffness of known sign were credited in full.
     let keep_lid = if std::env::var("RMC_QS_NO_STIFFNESS").is_ok() { 0.0 } else { 1.0 };
     // The bounds given per-joint bounds `d̂` of |δ| at every instant: (ŝ, ē, ė̂, r̄ + b_p h).
-    let bounds = |dhat: &[f64]| {
+    let bounds = |dhat: &[f64], fb: &[f64]| {
         let s_hat: Vec<f64> = (0..n).map(|i| sm.lp[i] / k[i] + dhat[i]).collect();
         let e_hat: Vec<f64> = (0..n).map(|i| s_hat[i] / mu[i]).collect();
         let ed: Vec<f64> = (0..n).map(|i| s_hat[i] + mu[i] * e_hat[i]).collect();
@@ -261,8 +262,8 @@ fn evaluate(
                         + robust[i]
                 })
                 .collect();
-            // |ė_s| ≤ N̄ (K_a |δ| + b_p h + r̄), |ë| ≤ |ė_s| + Λ|ė|.
-            let push: Vec<f64> = (0..n).map(|i| k[i] * dhat[i] + sm.lp_rate[i] * h + rbar[i]).collect();
+            // |ė_s| ≤ N̄ (K_a |δ_j| + b_p h + r̄) (δ_j the sample's), |ë| ≤ |ė_s| + Λ|ė|.
+            let push: Vec<f64> = (0..n).map(|i| fb[i] + sm.lp_rate[i] * h + rbar[i]).collect();
             let esd = mv(&sm.n_abs, &push);
             let next: Vec<f64> = (0..n).map(|i| esd[i] + mu[i] * ed[i]).collect();
             let done = next.iter().zip(&a_bar).all(|(x, y)| (x - y).abs() <= 1e-9 * x.abs().max(1.0));
@@ -275,7 +276,7 @@ fn evaluate(
         (s_hat, e_hat, ed, drift)
     };
     let torque_of = |dhat: &[f64], feedback: &[f64]| -> Vec<f64> {
-        let (s_hat, e_hat, ed, _) = bounds(dhat);
+        let (s_hat, e_hat, ed, _) = bounds(dhat, feedback);
         let e_norm = e_hat.iter().map(|x| x * x).sum::<f64>().sqrt();
         let lam_ed: Vec<f64> = (0..n).map(|i| mu[i] * (ed[i] + pb.n_v[i])).collect();
         let lam_e: Vec<f64> = (0..n).map(|i| mu[i] * (e_hat[i] + pb.n_q[i])).collect();
@@ -294,7 +295,7 @@ fn evaluate(
     };
     let debug = std::env::var("RMC_QS_DEBUG").is_ok();
     if debug {
-        let (s0, e0, _, d0) = bounds(&vec![0.0; n]);
+        let (s0, e0, _, d0) = bounds(&vec![0.0; n], &vec![0.0; n]);
         eprintln!("    at δ = 0: ŝ {s0:?} rad/s, ē {e0:?} rad, r̄ + b_p h {d0:?} N·m");
         eprintln!(
             "    f0 {:?} f1 {:?} δ {:?} ω_φ {:?} K n_s {:?}",
@@ -305,70 +306,82 @@ fn evaluate(
             (0..n).map(|i| k[i] * ns[i]).collect::<Vec<_>>()
         );
     }
-    // The K-weighted Euclidean form: a bound `a` of ‖y‖ at the samples.
+    // The K-weighted Euclidean form: a bound `a` of ‖y‖ at the samples. Between samples
+    // y(t) = (I − G_b(t)) y_k − G_a(t) y_{k−1} + ρ(t), G_b(t) with eigenvalues in [0, Pλmax],
+    // so ‖y(t)‖ ≤ grow·a + c, grow = max(1, Pλmax − 1) + Dλmax.
+    let grow = (p * lmax - 1.0).max(1.0) + dl * lmax;
+    let euclid_at = |a: f64, c_prev: f64| -> (Vec<f64>, Vec<f64>, f64) {
+        let dhat: Vec<f64> = (0..n).map(|i| (grow * a + c_prev) / k[i].sqrt()).collect();
+        let fb: Vec<f64> = (0..n).map(|i| k[i].sqrt() * a).collect();
+        let (_, _, _, drift) = bounds(&dhat, &fb);
+        let c = p * lmax * kn(&drift) + p * kn(&sm.lp_rate);
+        (dhat, fb, c)
+    };
     let euclid = |floor: f64| -> Option<(Vec<f64>, Vec<f64>)> {
         if contraction >= 1.0 {
             return None;
         }
-        let mut a = floor;
-        for _ in 0..200 {
-            let dhat: Vec<f64> = (0..n).map(|i| a * (1.0 + p * lmax) / k[i].sqrt()).collect();
-            let (_, _, _, drift) = bounds(&dhat);
-            let c = p * lmax * kn(&drift) + p * kn(&sm.lp_rate);
-            let y = c * (1.0 + dl * lmax) / (1.0 - contraction);
+        let (mut a, mut c) = (floor, 0.0);
+        for _ in 0..1_000_000 {
+            let (dhat, fb, c_new) = euclid_at(a, c);
+            let y = c_new * (1.0 + dl * lmax) / (1.0 - contraction);
             let next = y.max(floor);
             if debug {
-                eprintln!("    euclid: a {a:.4e} → c {c:.4e} → Y {y:.4e}");
+                eprintln!("    euclid: a {a:.4e} → c {c_new:.4e} → Y {y:.4e}");
             }
             if !next.is_finite() || next > 1e6 {
                 return None;
             }
-            if (next - a).abs() <= 1e-10 * next.max(1e-12) {
-                let fb: Vec<f64> = (0..n).map(|i| k[i].sqrt() * next).collect();
-                let dh: Vec<f64> = (0..n).map(|i| next * (1.0 + p * lmax) / k[i].sqrt()).collect();
-                return Some((dh, fb));
+            // A super-solution (Y(a) ≤ a with c consistent) is a bound; the iteration from below
+            // reaches the least one.
+            if (next - a).abs() <= 1e-10 * next.max(1e-12) && (c_new - c).abs() <= 1e-10 * c_new.max(1e-12) {
+                return Some((dhat, fb));
             }
-            a = next;
+            (a, c) = (next, c_new);
         }
         None
     };
-    // The per-joint form: |δ_k| ≤ z with z ≥ (A_b + A_a) z + P N̄ (r̄ + b_p h) + P K⁻¹ b_p.
+    // The per-joint form: |δ_k| ≤ z with z ≥ (A_b + A_a) z + P N̄ (r̄ + b_p h) + P K⁻¹ b_p; between
+    // samples |δ(t)| ≤ (B_b + A_a) z + that increment, B_b = max over ℓ ∈ [0, P] of |I − ℓ N K|.
     let (ab, aa) = box_matrices(sm, p, dl, k);
     let a_sum = &ab + &aa;
+    let b_sum = &box_matrices(sm, p, p, k).0 + &aa;
     let boxed = |floor: &[f64]| -> Option<(Vec<f64>, Vec<f64>)> {
         if box_radius(&ab, &aa) >= 1.0 {
             return None;
         }
         let mut z = floor.to_vec();
-        for it in 0..100_000 {
-            let inc = |z: &[f64]| -> Vec<f64> {
-                let (_, _, _, drift) = bounds(&vec![0.0; n]);
-                let kz: Vec<f64> = (0..n).map(|i| k[i] * z[i] + drift[i]).collect();
-                mv(&sm.n_abs, &kz).iter().enumerate().map(|(i, x)| p * x + p * sm.lp_rate[i] / k[i]).collect()
-            };
-            let dhat: Vec<f64> = z.iter().zip(inc(&z)).map(|(a, b)| a + b).collect();
-            let (_, _, _, drift) = bounds(&dhat);
-            let rd: Vec<f64> =
+        let mut rd = vec![0.0; n];
+        for it in 0..1_000_000 {
+            let bz = mv(&b_sum, &z);
+            let dhat: Vec<f64> = (0..n).map(|i| bz[i] + rd[i]).collect();
+            let fb: Vec<f64> = (0..n).map(|i| k[i] * z[i]).collect();
+            let (_, _, _, drift) = bounds(&dhat, &fb);
+            let rd_new: Vec<f64> =
                 mv(&sm.n_abs, &drift).iter().enumerate().map(|(i, x)| p * x + p * sm.lp_rate[i] / k[i]).collect();
             let az = mv(&a_sum, &z);
-            let next: Vec<f64> = (0..n).map(|i| (az[i] + rd[i]).max(floor[i])).collect();
+            let next: Vec<f64> = (0..n).map(|i| (az[i] + rd_new[i]).max(floor[i])).collect();
             if debug && it % 1000 == 0 {
                 eprintln!("    box: z {:?}", next);
             }
             if next.iter().any(|x| !x.is_finite() || *x > 1e6) {
                 return None;
             }
-            if next.iter().zip(&z).all(|(a, b)| (a - b).abs() <= 1e-10 * a.max(1e-12)) {
-                let fb: Vec<f64> = (0..n).map(|i| k[i] * next[i]).collect();
+            let still = |u: &[f64], v: &[f64]| u.iter().zip(v).all(|(a, b)| (a - b).abs() <= 1e-10 * a.max(1e-12));
+            if still(&next, &z) && still(&rd_new, &rd) {
                 return Some((dhat, fb));
             }
-            z = next;
+            (z, rd) = (next, rd_new);
         }
         None
     };
+    // A bound outside the tube the quantities hold on is no bound.
     let outcome = |r: Option<(Vec<f64>, Vec<f64>)>| match r {
         Some((dhat, fb)) => {
-            let (_, e, _, _) = bounds(&dhat);
+            let (_, e, _, _) = bounds(&dhat, &fb);
+            if e.iter().any(|x| *x > tube) {
+                return (f64::NAN, vec![f64::NAN; n]);
+            }
             (e.iter().map(|x| x * x).sum::<f64>().sqrt(), torque_of(&dhat, &fb))
         }
         None => (f64::INFINITY, vec![f64::INFINITY; n]),
@@ -405,14 +418,15 @@ fn main() -> anyhow::Result<()> {
         let hold = rmcd::setup::hold_s(&s)?;
         let (span, _, _) = rmcd::setup::certified_span(&traj);
         let n = nominal.dof();
-        let mut st = rmcd::setup::tube_setup(&s, &nominal, &traj, hold, false);
+        let p = s.plant().period_s;
+        // RMC_QS_D: another latency bound D (s), to see what the delay costs.
+        let dl = std::env::var("RMC_QS_D").ok().and_then(|v| v.parse().ok()).unwrap_or(hold - p);
+        // The hold the oscillations are taken over: P + D (with D as given).
+        let mut st = rmcd::setup::tube_setup(&s, &nominal, &traj, p + dl, false);
         st.estimate = Some(est);
         st.r = vec![r; n];
         let q = rmc_control::certificate::quantities::compute(&st, rmcd::setup::tube_segment(&s, span))?;
         let sm = sample(&s, &traj, span, r)?;
-        let p = s.plant().period_s;
-        // RMC_QS_D: another latency bound D (s), to see what the delay costs.
-        let dl = std::env::var("RMC_QS_D").ok().and_then(|v| v.parse().ok()).unwrap_or(hold - p);
         let f = |v: &[f64]| v.iter().map(|x| format!("{x:.3}")).collect::<Vec<_>>().join(", ");
         println!(
             "{path}: P = {:.3} ms, D = {:.3} ms, tube {r} rad, {} sampled states of N",
@@ -447,11 +461,11 @@ fn main() -> anyhow::Result<()> {
                 if name != "scenario" && kc_name != "k_c = 0" {
                     continue;
                 }
-                for o in evaluate(&sm, &q, &pb, p, dl, k, kc, mu) {
+                for o in evaluate(&sm, &q, &pb, p, dl, k, kc, mu, r) {
                     let pct = |t: &[f64]| {
                         (0..n).map(|i| format!("{:.0}", 100.0 * t[i] / pb.tau_max[i])).collect::<Vec<_>>().join(", ")
                     };
-                    if o.e_norm.is_finite() || o.e_all.is_finite() {
+                    if o.e_norm.is_finite() {
                         println!(
                             "  {name} ({kc_name}), {} form, k_a [{}]: contraction {:.3}; settled ‖e‖ ≤ {:.4} rad, torque [{}] % of the limits; from rest ‖e‖ ≤ {:.4} rad, torque [{}] %",
                             o.name,
@@ -461,6 +475,11 @@ fn main() -> anyhow::Result<()> {
                             pct(&o.torque),
                             o.e_all,
                             pct(&o.torque_all)
+                        );
+                    } else if o.e_norm.is_nan() {
+                        println!(
+                            "  {name} ({kc_name}), {} form: contraction {:.3}; its fixed point leaves the {r} rad tube (no bound)",
+                            o.name, o.contraction
                         );
                     } else if o.contraction >= 1.0 {
                         println!(
