@@ -15,6 +15,8 @@
 //! `cargo run --release -p rmcd --example inverse_coupling -- [scenario.toml …]`
 use nalgebra::DMatrix;
 
+mod sampling;
+
 /// `ρ(D⁻¹|O|)` of the block comparison matrix of `S` for a partition into blocks.
 fn block_ratio(s: &DMatrix<f64>, blocks: &[&[usize]]) -> f64 {
     let sub = |a: &[usize], b: &[usize]| DMatrix::from_fn(a.len(), b.len(), |i, j| s[(a[i], b[j])]);
@@ -33,22 +35,10 @@ fn shoulder_wrist_over_psi(s: &rmc_config::Scenario, traj: &rmc_control::Traject
     let blocks: [&[usize]; 2] = [&[0, 1, 2, 3], &[4, 5, 6]];
     let r: f64 = std::env::var("RMC_TUBE_RAD").ok().and_then(|v| v.parse().ok()).unwrap_or(0.025);
     let n = s.model.dof();
-    let k = s.psi.dimension();
-    // A small xorshift: reproducible, no dependency.
-    let mut x = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut unit = move || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut plants: Vec<Vec<f64>> = vec![vec![0.0; k], vec![1.0; k], vec![0.5; k]];
-    for _ in 0..60 {
-        plants.push((0..k).map(|_| unit()).collect());
-    }
+    let mut unit = sampling::unit_stream();
+    let plants = sampling::plants(&s.psi, 60, &mut unit);
     let (samples, offsets) = (400, 6);
     let mut ws = rmc_dynamics::Workspace::new();
-    let mut mm = rmc_dynamics::JointMatrix::zeros();
     let (mut worst_q_d, mut worst_tube, mut over, mut states) = (0.0f64, 0.0f64, 0usize, 0usize);
     let mut corners = [0.0f64; 3];
     for (p, u) in plants.iter().enumerate() {
@@ -57,18 +47,8 @@ fn shoulder_wrist_over_psi(s: &rmc_config::Scenario, traj: &rmc_control::Traject
             let d = traj.sample(span * j as f64 / samples as f64);
             for o in 0..=offsets {
                 // o = 0: on q_d; else a random state of the tube (a vertex half the time).
-                let mut q = d.q;
-                for qi in q.iter_mut().take(n) {
-                    *qi += if o == 0 {
-                        0.0
-                    } else if o % 2 == 0 {
-                        r * if unit() < 0.5 { -1.0 } else { 1.0 }
-                    } else {
-                        r * (2.0 * unit() - 1.0)
-                    };
-                }
-                rmc_dynamics::crba(&model, &mut ws, &q, &mut mm);
-                let Some(ni) = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]).try_inverse() else { continue };
+                let q = sampling::tube_state(&d.q, n, r, o, &mut unit);
+                let Some(ni) = sampling::inverse_inertia(&model, &mut ws, &q) else { continue };
                 let rho = block_ratio(&ni, &blocks);
                 states += 1;
                 over += usize::from(rho >= 1.0);
@@ -101,14 +81,12 @@ fn main() -> anyhow::Result<()> {
         let (span, _, _) = rmcd::setup::certified_span(&traj);
         let n = nominal.dof();
         let mut ws = rmc_dynamics::Workspace::new();
-        let mut mm = rmc_dynamics::JointMatrix::zeros();
         let (mut worst, mut at, mut over) = (0.0f64, 0.0, 0usize);
         let samples = 2000;
         for k in 0..samples {
             let t = span * k as f64 / samples as f64;
             let d = traj.sample(t);
-            rmc_dynamics::crba(&nominal, &mut ws, &d.q, &mut mm);
-            let Some(ni) = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]).try_inverse() else { continue };
+            let Some(ni) = sampling::inverse_inertia(&nominal, &mut ws, &d.q) else { continue };
             let j = DMatrix::from_fn(n, n, |i, l| if i == l { 0.0 } else { ni[(i, l)].abs() / ni[(i, i)] });
             let rho = j.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
             over += usize::from(rho >= 1.0);
@@ -129,8 +107,7 @@ fn main() -> anyhow::Result<()> {
                 for k in 0..samples {
                     let t = span * k as f64 / samples as f64;
                     let d = traj.sample(t);
-                    rmc_dynamics::crba(&nominal, &mut ws, &d.q, &mut mm);
-                    let Some(ni) = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]).try_inverse() else { continue };
+                    let Some(ni) = sampling::inverse_inertia(&nominal, &mut ws, &d.q) else { continue };
                     let gains = [vec![1.0; n], s.k_a.clone(), (0..n).map(|i| 1.0 / ni[(i, i)]).collect::<Vec<_>>()];
                     for (w, kk) in worst.iter_mut().zip(&gains) {
                         let sm = DMatrix::from_fn(n, n, |i, j| kk[i].sqrt() * ni[(i, j)] * kk[j].sqrt());

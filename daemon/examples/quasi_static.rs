@@ -29,6 +29,8 @@
 //! `cargo run --release -p rmcd --example quasi_static -- [scenario.toml …]`
 use nalgebra::DMatrix;
 
+mod sampling;
+
 /// What the sampling gives, for given gains.
 struct Sampled {
     n: usize,
@@ -44,28 +46,13 @@ struct Sampled {
     lp0: Vec<f64>,
 }
 
-fn unit_stream() -> impl FnMut() -> f64 {
-    let mut x = 0x9e37_79b9_7f4a_7c15_u64;
-    move || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    }
-}
-
 fn sample(s: &rmc_config::Scenario, traj: &rmc_control::Trajectory, span: f64, r: f64) -> anyhow::Result<Sampled> {
     let nominal = rmcd::setup::nominal_model(s)?;
     let n = nominal.dof();
-    let k = s.psi.dimension();
-    let mut unit = unit_stream();
-    let mut plants: Vec<Vec<f64>> = vec![vec![0.0; k], vec![1.0; k], vec![0.5; k]];
-    for _ in 0..30 {
-        plants.push((0..k).map(|_| unit()).collect());
-    }
+    let mut unit = sampling::unit_stream();
+    let plants = sampling::plants(&s.psi, 30, &mut unit);
     let (samples, offsets) = (400, 4);
     let mut ws = rmc_dynamics::Workspace::new();
-    let mut mm = rmc_dynamics::JointMatrix::zeros();
     let mut out = Sampled {
         n,
         inv: Vec::new(),
@@ -101,18 +88,8 @@ fn sample(s: &rmc_config::Scenario, traj: &rmc_control::Trajectory, span: f64, r
             }
             let d = traj.sample(t);
             for o in 0..=offsets {
-                let mut q = d.q;
-                for qi in q.iter_mut().take(n) {
-                    *qi += if o == 0 {
-                        0.0
-                    } else if o % 2 == 0 {
-                        r * if unit() < 0.5 { -1.0 } else { 1.0 }
-                    } else {
-                        r * (2.0 * unit() - 1.0)
-                    };
-                }
-                rmc_dynamics::crba(&plant, &mut ws, &q, &mut mm);
-                let Some(ni) = DMatrix::from_fn(n, n, |i, j| mm[(i, j)]).try_inverse() else { continue };
+                let q = sampling::tube_state(&d.q, n, r, o, &mut unit);
+                let Some(ni) = sampling::inverse_inertia(&plant, &mut ws, &q) else { continue };
                 out.n_abs = out.n_abs.zip_map(&ni, |a, b| a.max(b.abs()));
                 out.inv.push(ni);
             }
