@@ -31,7 +31,7 @@ use nalgebra::DMatrix;
 
 mod sampling;
 
-/// What the sampling gives, for given gains.
+/// What the sampling gives (independent of the gains).
 struct Sampled {
     n: usize,
     /// `N = M(q; Θ)⁻¹` at every sampled state.
@@ -195,51 +195,54 @@ fn evaluate(
         let lam_e: Vec<f64> = (0..n).map(|i| mu[i] * e_hat[i]).collect();
         let lam_ed: Vec<f64> = (0..n).map(|i| mu[i] * ed[i]).collect();
         let vbar: Vec<f64> = (0..n).map(|i| q.qd_bar[i] + ed[i]).collect();
-        let mut a_bar = vec![0.0; n];
-        let mut rbar = vec![0.0; n];
-        for _ in 0..50 {
-            let l_id = mv(&q.l_id, &e_hat);
-            let w2 = mv(&q.d_m, &lam_ed);
-            let w3 = mv(&q.d_c, &lam_e);
-            let w4 = mv(&q.b_c, &ed);
-            let mut w5 = vec![0.0; n];
-            let mut ces = vec![0.0; n];
-            for kk in 0..n {
-                let a = mv(&q.c_k[kk], &lam_e);
-                let b = mv(&q.c_k[kk], &s_hat);
-                for i in 0..n {
-                    w5[i] += ed[kk] * a[i];
-                    ces[i] += vbar[kk] * b[i];
-                }
+        // Everything of r̄ but the held feedforward's M̄0Λhā, which depends on ā.
+        let l_id = mv(&q.l_id, &e_hat);
+        let w2 = mv(&q.d_m, &lam_ed);
+        let w3 = mv(&q.d_c, &lam_e);
+        let w4 = mv(&q.b_c, &ed);
+        let mut w5 = vec![0.0; n];
+        let mut ces = vec![0.0; n];
+        for kk in 0..n {
+            let a = mv(&q.c_k[kk], &lam_e);
+            let b = mv(&q.c_k[kk], &s_hat);
+            for i in 0..n {
+                w5[i] += ed[kk] * a[i];
+                ces[i] += vbar[kk] * b[i];
             }
-            let lam_nv: Vec<f64> = (0..n).map(|i| mu[i] * pb.n_v[i]).collect();
-            let lam_nq: Vec<f64> = (0..n).map(|i| mu[i] * pb.n_q[i]).collect();
+        }
+        let lam_nv: Vec<f64> = (0..n).map(|i| mu[i] * pb.n_v[i]).collect();
+        let lam_nq: Vec<f64> = (0..n).map(|i| mu[i] * pb.n_q[i]).collect();
+        let lam_h_ed: Vec<f64> = (0..n).map(|i| mu[i] * h * ed[i]).collect();
+        let (m0n, c0n, om, c0h, oc) = (
+            mv(&q.m0_bar, &lam_nv),
+            mv(&q.c0_bar, &lam_nq),
+            mv(&q.omega_m, &lam_ed),
+            mv(&q.c0_bar, &lam_h_ed),
+            mv(&q.omega_c, &lam_e),
+        );
+        let base: Vec<f64> = (0..n)
+            .map(|i| {
+                let ff = q.omega_phi[i] + m0n[i] + c0n[i] + om[i] + c0h[i] + oc[i];
+                keep * (pb.f0[i] + pb.f1[i] * (q.qd_bar[i] + ed[i]) + pb.delta[i])
+                    + keep_lid * l_id[i]
+                    + w2[i]
+                    + w3[i]
+                    + w4[i]
+                    + w5[i]
+                    + ces[i]
+                    + ff
+                    + k[i] * ns[i]
+                    + robust[i]
+            })
+            .collect();
+        // ā and r̄ together: r̄ = base + M̄0Λhā, |ë| ≤ |ė_s| + Λ|ė| with
+        // |ė_s| ≤ N̄ (K_a |δ_j| + b_p h + r̄) (δ_j the sample's); from ā = 0 upward.
+        let mut a_bar = vec![0.0; n];
+        let mut rbar = base.clone();
+        for _ in 0..50 {
             let lam_h_ab: Vec<f64> = (0..n).map(|i| mu[i] * h * a_bar[i]).collect();
-            let lam_h_ed: Vec<f64> = (0..n).map(|i| mu[i] * h * ed[i]).collect();
-            let (m0n, c0n, om, c0h, m0h, oc) = (
-                mv(&q.m0_bar, &lam_nv),
-                mv(&q.c0_bar, &lam_nq),
-                mv(&q.omega_m, &lam_ed),
-                mv(&q.c0_bar, &lam_h_ed),
-                mv(&q.m0_bar, &lam_h_ab),
-                mv(&q.omega_c, &lam_e),
-            );
-            rbar = (0..n)
-                .map(|i| {
-                    let ff = q.omega_phi[i] + m0n[i] + c0n[i] + om[i] + c0h[i] + m0h[i] + oc[i];
-                    keep * (pb.f0[i] + pb.f1[i] * (q.qd_bar[i] + ed[i]) + pb.delta[i])
-                        + keep_lid * l_id[i]
-                        + w2[i]
-                        + w3[i]
-                        + w4[i]
-                        + w5[i]
-                        + ces[i]
-                        + ff
-                        + k[i] * ns[i]
-                        + robust[i]
-                })
-                .collect();
-            // |ė_s| ≤ N̄ (K_a |δ_j| + b_p h + r̄) (δ_j the sample's), |ë| ≤ |ė_s| + Λ|ė|.
+            let m0h = mv(&q.m0_bar, &lam_h_ab);
+            rbar = (0..n).map(|i| base[i] + m0h[i]).collect();
             let push: Vec<f64> = (0..n).map(|i| fb[i] + sm.lp_rate[i] * h + rbar[i]).collect();
             let esd = mv(&sm.n_abs, &push);
             let next: Vec<f64> = (0..n).map(|i| esd[i] + mu[i] * ed[i]).collect();
