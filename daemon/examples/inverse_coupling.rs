@@ -75,11 +75,7 @@ fn main() -> anyhow::Result<()> {
     let paths: Vec<String> = std::env::args().skip(1).collect();
     let paths = if paths.is_empty() { vec!["examples/panda.toml".to_string()] } else { paths };
     for path in paths {
-        let s = rmc_config::Scenario::load(std::path::Path::new(&path))?;
-        let traj = rmcd::setup::trajectory(&s)?;
-        let nominal = rmcd::setup::nominal_model(&s)?;
-        let (span, _, _) = rmcd::setup::certified_span(&traj);
-        let n = nominal.dof();
+        let sampling::Loaded { s, traj, nominal, span, n, .. } = sampling::load(&path)?;
         let mut ws = rmc_dynamics::Workspace::new();
         let (mut worst, mut at, mut over) = (0.0f64, 0.0, 0usize);
         let samples = 2000;

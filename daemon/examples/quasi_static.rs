@@ -391,14 +391,7 @@ fn main() -> anyhow::Result<()> {
     let r: f64 = std::env::var("RMC_TUBE_RAD").ok().and_then(|v| v.parse().ok()).unwrap_or(0.05);
     let est: usize = std::env::var("RMC_ESTIMATE").ok().and_then(|v| v.parse().ok()).unwrap_or(4);
     for path in paths {
-        let s = rmc_config::Scenario::load(std::path::Path::new(&path))?;
-        let traj = rmcd::setup::trajectory(&s)?;
-        let nominal = rmcd::setup::nominal_model(&s)?;
-        let pb = rmcd::setup::plant_bounds(&s)?;
-        let hold = rmcd::setup::hold_s(&s)?;
-        let (span, _, _) = rmcd::setup::certified_span(&traj);
-        let n = nominal.dof();
-        let p = s.plant().period_s;
+        let sampling::Loaded { s, traj, nominal, pb, hold, span, n, p } = sampling::load(&path)?;
         // RMC_QS_D: another latency bound D (s), to see what the delay costs.
         let dl = std::env::var("RMC_QS_D").ok().and_then(|v| v.parse().ok()).unwrap_or(hold - p);
         // The hold the oscillations are taken over: P + D (with D as given).

@@ -45,7 +45,6 @@ pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, P
         DrawMode::Explicit => (d.u.clone().unwrap_or_default(), Some(0.0)),
     };
     let model = s.psi.at(&s.model, &u)?;
-    let n = s.model.dof();
     let mut factor = |range: f64| -> f64 {
         let x = match f {
             Some(x) => x,
@@ -53,8 +52,16 @@ pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, P
         };
         1.0 + range * x
     };
-    let mut friction = Friction::none(n);
-    // The model's joint damping and frictionloss, drawn with the rest of Ψ (its joint block of u).
+    let friction = plant_friction(s, &model, &mut factor);
+    Ok(TrueParameters { model, u, friction })
+}
+
+/// The friction of a plant with the true `model`: the model's joint damping and frictionloss
+/// (drawn with the rest of Ψ, its joint block of u) and the scenario's viscous, Coulomb and Gaz
+/// levels, each coefficient scaled by `factor(range)` (called once per coefficient, in that
+/// order: independent draws per joint where `factor` draws).
+pub fn plant_friction(s: &Scenario, model: &Model, factor: &mut impl FnMut(f64) -> f64) -> Friction {
+    let mut friction = Friction::none(model.dof());
     friction.damping = model.damping();
     friction.frictionloss = model.frictionloss();
     friction.smoothing = s.friction_smoothing;
@@ -67,5 +74,5 @@ pub fn draw_true_parameters(s: &Scenario, seed: u64) -> Result<TrueParameters, P
     if let Some(([p1, p2, p3], r)) = &s.gaz {
         friction.set_gaz([p1.iter().map(|x| x * factor(*r)).collect(), p2.clone(), p3.clone()]);
     }
-    Ok(TrueParameters { model, u, friction })
+    friction
 }

@@ -11,6 +11,6 @@ pub mod friction;
 pub mod plant;
 
 pub use disturbance::Disturbance;
-pub use draw::{TrueParameters, draw_true_parameters};
+pub use draw::{TrueParameters, draw_true_parameters, plant_friction};
 pub use friction::Friction;
 pub use plant::{Plant, PlantError};

@@ -3,6 +3,35 @@
 //! no dependency.
 use nalgebra::DMatrix;
 
+/// A scenario with what the measurement examples take from it (each reads a part).
+#[allow(dead_code)]
+pub struct Loaded {
+    pub s: rmc_config::Scenario,
+    pub traj: rmc_control::Trajectory,
+    pub nominal: rmc_dynamics::Model,
+    pub pb: rmc_control::certificate::tube::PlantBounds,
+    /// The certificate's hold `h` (s).
+    pub hold: f64,
+    /// The certified span of the trajectory (s).
+    pub span: f64,
+    /// Joints.
+    pub n: usize,
+    /// The control period `P` (s).
+    pub p: f64,
+}
+
+/// Loads the scenario at `path` and what [`Loaded`] holds.
+pub fn load(path: &str) -> anyhow::Result<Loaded> {
+    let s = rmc_config::Scenario::load(std::path::Path::new(path))?;
+    let traj = rmcd::setup::trajectory(&s)?;
+    let nominal = rmcd::setup::nominal_model(&s)?;
+    let pb = rmcd::setup::plant_bounds(&s)?;
+    let hold = rmcd::setup::hold_s(&s)?;
+    let (span, _, _) = rmcd::setup::certified_span(&traj);
+    let (n, p) = (nominal.dof(), s.plant().period_s);
+    Ok(Loaded { s, traj, nominal, pb, hold, span, n, p })
+}
+
 /// A stream of uniform numbers in `[0, 1)` (xorshift64, fixed seed).
 pub fn unit_stream() -> impl FnMut() -> f64 {
     let mut x = 0x9e37_79b9_7f4a_7c15_u64;

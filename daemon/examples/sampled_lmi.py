@@ -1,0 +1,293 @@
+#!/usr/bin/env python3
+"""LMIs on the linearised sampled loop that `sampled_lmi.rs` writes (DERIVATION.md §12, "The
+linearised sampled loop and an invariant ellipsoid"): an estimate on sampled vertices, not a
+certificate.
+
+An invariant ellipsoid {ξᵀXξ ≤ 1} under per-joint box inputs (S-procedure, one diagonal
+   multiplier per vertex): for α on a grid,
+       [[A_iᵀXA_i − αX, A_iᵀXB_i], [B_iᵀXA_i, B_iᵀXB_i − T_i]] ≤ 0,  α + Σ_j T_i,jj b̄_j² ≤ 1,
+   minimising γ with [[γI, C], [Cᵀ, X]] ≥ 0 (C takes e): then ‖e‖ ≤ √γ on the ellipsoid, and
+   every trajectory enters it (V_{k+1} − 1 ≤ α (V_k − 1)). The input: w = ℓ_p + the held
+   feedforward's change + friction + disturbance, each at its per-joint maximum and free to
+   change sign every period, and the noise through the law. `--torque` keeps the feedback
+   torque on the ellipsoid within the room the limits leave; `--least-torque E` reports instead
+   the least feedback torque an invariant ellipsoid with ‖e‖ ≤ E needs; `--quasi-static` poses it
+   around the frozen loop's steady state under ℓ_p (ℓ_p leaves w, the steady state's change per
+   period enters; ‖e‖ ≤ √γ + max ‖e*‖); `--simulate RUNS` runs the loop on random vertices with
+   bang-bang inputs against the ellipsoid found. The ellipsoid is solved on every `--stride`-th vertex and then checked on all of them (a
+   small LMI in T_i per vertex with X fixed).
+
+python3 daemon/examples/sampled_lmi.py out.json [--stride 4] [--alphas 0.97,0.98,...] [--torque]
+    [--least-torque 0.05] [--quasi-static] [--simulate 40] [--drop friction,lp_max]
+(needs `pip install cvxpy`).
+"""
+import argparse
+import json
+import sys
+
+import numpy as np
+
+try:
+    import cvxpy as cp
+except ImportError:
+    sys.exit("sampled_lmi.py needs cvxpy: pip install cvxpy")
+
+
+import os
+
+VERBOSE = bool(os.environ.get('RMC_LMI_VERBOSE'))
+
+
+def load(path):
+    with open(path) as f:
+        d = json.load(f)
+    n = d["n"]
+    a = [np.array(v["a_cl"]) for v in d["vertices"]]
+    gw = [np.array(v["g_w"]) for v in d["vertices"]]
+    g0 = [np.array(v["g_0"]) for v in d["vertices"]]
+    return d, n, a, gw, g0
+
+
+def scaling(d, n):
+    """State scaling ξ = S ξ': e in rad, ė in rad/s over μ, u in N·m over k_a μ."""
+    k, mu = np.array(d["k_a"]), np.array(d["mu"])
+    return np.diag(np.concatenate([np.ones(n), mu, k * mu]))
+
+
+def solve(prob):
+    for solver, opts in (("CLARABEL", {"max_iter": 200}), ("SCS", {"max_iters": 20000})):
+        try:
+            prob.solve(solver=solver, verbose=VERBOSE, **opts)
+            if prob.status in ("optimal", "infeasible", "unbounded"):
+                return prob.status
+        except cp.error.SolverError:
+            continue
+    return prob.status
+
+
+def s_block(x, ai, bi, alpha, t):
+    """[[AᵀXA − αX, AᵀXB], [BᵀXA, BᵀXB − T]], symmetrised."""
+    blk = cp.bmat([[ai.T @ x @ ai - alpha * x, ai.T @ x @ bi], [bi.T @ x @ ai, bi.T @ x @ bi - cp.diag(t)]])
+    return 0.5 * (blk + blk.T)
+
+
+def invariance(x, a, b, bbar, alpha):
+    """{ξᵀXξ ≤ 1} invariant at every vertex (A_i, B_i) for inputs |w_j| ≤ b̄_j (S-procedure)."""
+    cons = []
+    for ai, bi in zip(a, b):
+        t = cp.Variable(bi.shape[1], nonneg=True)
+        cons += [s_block(x, ai, bi, alpha, t) << 0, alpha + t @ (bbar**2) <= 1]
+    return cons
+
+
+def ellipsoid(a, b, bbar, c, alpha, rows=(), room=()):
+    """The invariant ellipsoid of least e-extent; with `rows` (g, u) also max over it of
+    |g ξ| ≤ u (the feedback torque within the room the limits leave)."""
+    nx = a[0].shape[0]
+    x = cp.Variable((nx, nx), symmetric=True)
+    g = cp.Variable()
+    cons = [x >> 1e-9 * np.eye(nx), cp.bmat([[g * np.eye(c.shape[0]), c], [c.T, x]]) >> 0]
+    for gi, ui in zip(rows, room):
+        cons.append(cp.bmat([[np.array([[ui**2]]), gi[None, :]], [gi[:, None], x]]) >> 0)
+    cons += invariance(x, a, b, bbar, alpha)
+    st = solve(cp.Problem(cp.Minimize(g), cons))
+    if st not in ("optimal", "optimal_inaccurate"):
+        return None, None, st
+    return np.sqrt(max(g.value, 0.0)), x.value, st
+
+
+def least_torque(a, b, bbar, c, alpha, rows, room, e_max):
+    """The least t such that an invariant ellipsoid with ‖e‖ ≤ e_max keeps every |g ξ| ≤ √t·u:
+    the feedback torque such an ellipsoid needs, as a fraction √t of the room."""
+    nx = a[0].shape[0]
+    x = cp.Variable((nx, nx), symmetric=True)
+    t = cp.Variable(nonneg=True)
+    cons = [x >> 1e-9 * np.eye(nx), cp.bmat([[e_max**2 * np.eye(c.shape[0]), c], [c.T, x]]) >> 0]
+    for gi, ui in zip(rows, room):
+        cons.append(cp.bmat([[cp.reshape(t * ui**2, (1, 1), order="C"), gi[None, :]], [gi[:, None], x]]) >> 0)
+    cons += invariance(x, a, b, bbar, alpha)
+    st = solve(cp.Problem(cp.Minimize(t), cons))
+    if st not in ("optimal", "optimal_inaccurate"):
+        return None, None, st
+    return np.sqrt(t.value), x.value, st
+
+
+def check(a, b, bbar, x):
+    """With X fixed: at each vertex the least α + Σ_j T_jj b̄_j² over α and T (≤ 1 where the
+    ellipsoid is invariant there)."""
+    out = []
+    m = b[0].shape[1]
+    for ai, bi in zip(a, b):
+        t = cp.Variable(m, nonneg=True)
+        al = cp.Variable(nonneg=True)
+        p = cp.Problem(cp.Minimize(al + t @ (bbar**2)), [s_block(x, ai, bi, al, t) << 0])
+        st = solve(p)
+        out.append(p.value if st in ("optimal", "optimal_inaccurate") else np.inf)
+    return np.array(out)
+
+
+def simulate(a, b, x, c, runs, seed=1):
+    """Runs of 6000 periods from ξ = 0: inputs at ±their bound (b̄ = 1 after scaling), each sign
+    held 1–200 periods, the vertex switched with probability 1 % per period. Returns the largest
+    ξᵀXξ (≤ 1 where the ellipsoid holds) and the largest ‖e‖ (a reachable value, below the bound)."""
+    rng = np.random.default_rng(seed)
+    worst_v, worst_e = 0.0, 0.0
+    for _ in range(runs):
+        xi = np.zeros(a[0].shape[0])
+        i, hold = rng.integers(len(a)), rng.integers(1, 200)
+        w = np.sign(rng.standard_normal(b[0].shape[1]))
+        for k in range(6000):
+            if k % hold == 0:
+                w = np.sign(rng.standard_normal(b[0].shape[1]))
+            if rng.random() < 0.01:
+                i = rng.integers(len(a))
+            xi = a[i] @ xi + b[i] @ w
+            worst_v, worst_e = max(worst_v, xi @ x @ xi), max(worst_e, np.linalg.norm(c @ xi))
+    return worst_v, worst_e
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("json")
+    ap.add_argument("--stride", type=int, default=4)
+    ap.add_argument("--alphas", default="0.95,0.97,0.98,0.985,0.99,0.995")
+    ap.add_argument("--no-check", action="store_true")
+    ap.add_argument("--quasi-static", action="store_true",
+                    help="around the frozen loop's steady state under ℓ_p (then ‖e‖ ≤ √γ + max ‖e*‖)")
+    ap.add_argument("--drop", default="", help="leave parts of w out (lp_max, held, friction, disturbance): a diagnostic")
+    ap.add_argument("--least-torque", type=float, metavar="E_MAX",
+                    help="instead: the least feedback torque (fraction of the room) of an invariant ellipsoid with ‖e‖ ≤ E_MAX rad")
+    ap.add_argument("--rounds", type=int, default=4, help="rounds that add the worst unseen vertices")
+    ap.add_argument("--simulate", type=int, default=0, metavar="RUNS",
+                    help="after the solve: RUNS runs of 6000 periods with bang-bang inputs at their bounds")
+    ap.add_argument("--torque", action="store_true", help="constrain the feedback torque on the ellipsoid to the limits' room")
+    args = ap.parse_args()
+    d, n, a, gw, g0 = load(args.json)
+    s = scaling(d, n)
+    si = np.linalg.inv(s)
+    a_s = [si @ m @ s for m in a]
+    print(f"{d['scenario']}: n = {n}, P = {d['period_s']*1e3:.3f} ms, D = {d['latency_s']*1e3:.3f} ms, "
+          f"{len(a)} vertices, spectral radius {d['spectral_radius'][0]:.5f}–{d['spectral_radius'][1]:.5f}")
+    fmt = lambda v: "[" + ", ".join(f"{x:.3g}" for x in v) + "]"
+    print(f"  k_a {fmt(d['k_a'])} N·m·s/rad, μ {fmt(d['mu'])} 1/s")
+    print(f"  per joint (N·m): ℓ_p {fmt(d['lp_max'])}, held ff change {fmt(d['held'])}, friction {fmt(d['friction'])}, "
+          f"disturbance {fmt(d['disturbance'])}")
+    sub = list(range(0, len(a), args.stride))
+    # Inputs: w (torque, n) and ν (the noise through the law, n).
+    f = [-m[2 * n:, : 2 * n] for m in a]
+    nq, nv = np.array(d["n_q"]), np.array(d["n_v"])
+    nu = np.max([np.abs(fi) @ np.concatenate([nq, nv]) for fi in f], axis=0)
+    c = np.hstack([np.eye(n), np.zeros((n, 2 * n))]) @ s
+    drop = set(args.drop.split(",")) if args.drop else set()
+    part = lambda key: np.zeros(n) if key in drop else np.array(d[key])
+    q = args.quasi_static
+    wbar = (0 if q else part("lp_max")) + part("held") + part("friction") + part("disturbance")
+    if drop:
+        print(f"  left out of w (optimistic, not sound): {', '.join(sorted(drop))}")
+    if q:
+        print(f"  around the frozen loop's steady state under ℓ_p: max ‖e*‖ {d['e_star_norm']:.4g} rad, "
+              f"its change per period ≤ {fmt(d['delta_star'])}")
+
+    def inputs(i):
+        cols = [np.vstack([gw[i], np.zeros((n, n))]), np.vstack([-g0[i], -np.eye(n)])]
+        if q:
+            # The steady state's change: on x, and on the held u through Γ_1 = Γ_w − Γ_0 (with
+            # u*_k := −F_{k−1} x*_{k−1} the u-part of ξ − ξ* carries none).
+            cols += [np.vstack([np.eye(2 * n), np.zeros((n, 2 * n))]), np.vstack([gw[i] - g0[i], np.zeros((n, n))])]
+        return np.hstack(cols)
+
+    bbar = np.concatenate([wbar, nu] + ([np.array(d["delta_star"])] if q else []))
+    keep = bbar > 0
+    # Each input scaled to its bound (b̄ = 1): inputs of 10⁻⁸ next to 10 stall the solver otherwise.
+    bs = [(si @ inputs(i))[:, keep] * bbar[keep][None, :] for i in range(len(a))]
+    bbar = np.ones(int(keep.sum()))
+    # The room the limits leave the feedback: τ_max − max|T_0| − the noise through the law
+    # (− max|u*| around the steady state).
+    room = np.array(d["tau_max"]) - np.array(d["ff_max"]) - nu
+    if q:
+        room = room - np.max([np.abs(np.array(v["xi_star"][2 * n:])) for v in d["vertices"]], axis=0)
+    shift = d["e_star_norm"] if q else 0.0
+    rows, rooms = [], []
+    if args.torque or args.least_torque:
+        print(f"  room for the feedback within the limits {fmt(room)} N·m (noise through the law {fmt(nu)} N·m)")
+        if np.any(room <= 0):
+            print("  no room for feedback within the limits")
+            return
+        seen = set()
+        for fi in f:  # F depends on the time only (the law's), so few distinct ones
+            key = np.round(fi, 6).tobytes()
+            if key in seen:
+                continue
+            seen.add(key)
+            for j in range(n):
+                rows.append(np.concatenate([fi[j] @ s[: 2 * n, : 2 * n], np.zeros(n)]))
+                rooms.append(room[j])
+    sx = s[: 2 * n, : 2 * n]
+
+    def extent(x):
+        """max over the ellipsoid of |e_i| (rad) and |ė_i| (rad/s) (|ξ − ξ*| with --quasi-static)."""
+        return np.sqrt(np.maximum(np.diag(sx @ np.linalg.inv(x)[: 2 * n, : 2 * n] @ sx), 0))
+
+    def feedback_on(x):
+        """max over the ellipsoid of |F_j x| per joint, over the vertices' F."""
+        cov = sx @ np.linalg.inv(x)[: 2 * n, : 2 * n] @ sx
+        return np.max([np.sqrt(np.maximum(np.diag(fi @ cov @ fi.T), 0)) for fi in f], axis=0)
+
+    alphas = [float(x) for x in args.alphas.split(",")]
+    if args.least_torque:
+        for alpha in alphas:
+            fr, x, st = least_torque([a_s[i] for i in sub], [bs[i] for i in sub], bbar, c, alpha, rows, rooms,
+                                     args.least_torque - shift)
+            if fr is None:
+                print(f"  α = {alpha}: no invariant ellipsoid with ‖e‖ ≤ {args.least_torque} rad ({st})")
+                continue
+            fb = feedback_on(x)
+            print(f"  α = {alpha}: an invariant ellipsoid with ‖e‖ ≤ {args.least_torque} rad needs feedback "
+                  f"{fr:.3g}× the room: {fmt(fb)} N·m ({fmt(100 * fb / room)} % of the room)")
+        return
+    best = None
+    for alpha in alphas:
+        e, x, st = ellipsoid([a_s[i] for i in sub], [bs[i] for i in sub], bbar, c, alpha, rows, rooms)
+        print(f"  α = {alpha}: " + (f"‖e‖ ≤ {e + shift:.4g} rad" if e is not None else st))
+        if e is not None and (best is None or e < best[0]):
+            best = (e, x, alpha)
+    if best is None:
+        print("  no invariant ellipsoid on the grid")
+        return
+    e, x, alpha = best
+    fb = feedback_on(x)
+    e += shift
+    print(f"  best α = {alpha}: ‖e‖ ≤ {e:.4g} rad on {len(sub)} vertices; feedback torque on the ellipsoid ≤ {fmt(fb)} N·m "
+          f"({fmt(100 * fb / room)} % of the room); |ė| ≤ {fmt(extent(x)[n:])} rad/s")
+    if args.simulate:
+        v, ee = simulate(a_s, bs, x, c, args.simulate)
+        print(f"  {args.simulate} simulated runs: max ξᵀXξ {v:.3g} (≤ 1 inside), max ‖e − e*‖ {ee:.4g} rad" if q else
+              f"  {args.simulate} simulated runs: max ξᵀXξ {v:.3g} (≤ 1 inside), max ‖e‖ {ee:.4g} rad")
+    # The vertices the solve did not see: check them with X fixed; add the worst to the solved
+    # set and solve again (a few rounds), until X holds on every vertex.
+    rounds, seen_v = 0, list(sub)
+    while not args.no_check:
+        vals = check(a_s, bs, bbar, x)
+        bad = [int(i) for i in np.argsort(-vals) if vals[i] > 1 + 1e-6]
+        print(f"  with that X on all {len(a)} vertices the least α + Σ T b̄² is at most {vals.max():.5f} ({len(bad)} above 1)")
+        if not bad:
+            print(f"  invariant on all {len(a)} vertices: ‖e‖ ≤ {e:.4g} rad, feedback ≤ {fmt(100 * feedback_on(x) / room)} % of the room; "
+                  f"on the ellipsoid |ė| ≤ {fmt(extent(x)[n:])} rad/s")
+            break
+        new = [i for i in bad if i not in seen_v][:12]
+        if not new or rounds == args.rounds:
+            print(f"  NOT invariant on every vertex after {rounds} rounds")
+            break
+        rounds += 1
+        seen_v = sorted(set(seen_v) | set(new))
+        e, x2, st = ellipsoid([a_s[i] for i in seen_v], [bs[i] for i in seen_v], bbar, c, alpha, rows, rooms)
+        if e is None:
+            print(f"  round {rounds} ({len(seen_v)} vertices): {st}")
+            break
+        x = x2
+        e += shift
+        print(f"  round {rounds} ({len(seen_v)} vertices): ‖e‖ ≤ {e:.4g} rad")
+
+
+if __name__ == "__main__":
+    main()

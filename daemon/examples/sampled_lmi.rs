@@ -1,0 +1,338 @@
+//! The sampled loop linearised along the trajectory, exactly discretised with its hold, for a
+//! common quadratic Lyapunov function and an invariant ellipsoid (DERIVATION.md §12, "The
+//! linearised sampled loop and an invariant ellipsoid"): an estimate by sampling, not a
+//! certificate. This program writes the loop's matrices at sampled plants and times as JSON;
+//! `daemon/examples/sampled_lmi.py` solves the LMIs (cvxpy).
+//!
+//! Around `q_d(t_k)` with the plant `Θ` the arm is `M ë + D_v ė + S_q e = T_k − ID(q_d(t); Θ) − f − d`
+//! (`S_q = ∂ID/∂q`, `D_v = ∂ID/∂q̇` at `(q_d, q̇_d, q̈_d; Θ)`, `M = M(q_d; Θ)`, central differences),
+//! and the law's torque of sample `k` is `T_k = T_0(t_k) − F x_k − F n_k` with
+//! `F = −∂T/∂(e, ė)` of the law as implemented (`K_a Λ + C0 Λ`, `K_a + M0 Λ`) and `x = (e, ė)`.
+//! The torque of sample `k` acts from `t_k + D` to `t_{k+1} + D` (`D = h − P`, `h` the certificate's
+//! hold). Over one period, with `ξ_k = (x_k, u_{k−1})`, `u_k = −F x_k`:
+//! `ξ_{k+1} = A_cl ξ_k + [Γ_w; 0] w_k + [−Γ_0; −I] ν_k`, `A_cl = [[Φ − Γ_0 F, Γ_1], [−F, 0]]`,
+//! `Φ = e^{AP}`, `Γ_0 = ∫_0^{P−D} e^{As} ds B`, `Γ_1 = e^{A(P−D)} ∫_0^D e^{As} ds B`,
+//! `Γ_w = ∫_0^P e^{As} ds B` (`A = [[0, I], [−M⁻¹S_q, −M⁻¹D_v]]`, `B = [0; M⁻¹]`), `w` the torque
+//! the linear loop does not see (`ℓ_p = ID(q_d; Θ0) − ID(q_d; Θ)`, the held feedforward's change,
+//! friction, disturbance), `ν = F n` the sensor noise through the law.
+//!
+//! Per vertex it also writes the frozen loop's steady state under `ℓ_p(t_k)`,
+//! `ξ* = (I − A_cl)⁻¹ [Γ_w; 0] ℓ_p(t_k)`, and its change over one period, so that the LMI can
+//! be posed around it (the quasi-static coordinates of `quasi_static.rs`).
+//!
+//! `cargo run --release -p rmcd --example sampled_lmi -- scenario.toml out.json`; `RMC_LMI_PLANTS`
+//! (uniform draws beside Ψ's two corners and centre, default 12), `RMC_LMI_TIMES` (samples of
+//! the trajectory, default 40), `RMC_LMI_D` (another `D`, s), `RMC_LMI_TUBE` (a tube radius in
+//! rad: each time also linearised at a random vertex of the tube, default none), `RMC_LMI_KA`,
+//! `RMC_LMI_MU` (comma-separated per-joint gains in place of the scenario's),
+//! `RMC_LMI_FOLLOW_FRICTION` (the plant's friction at `q̇_d` in `ℓ_p`, its slope in `D_v`, only
+//! the remainder over `|ė_i| ≤ RMC_LMI_VR` rad/s, default 0.2, as an input).
+use nalgebra::{DMatrix, DVector};
+use rmc_control::Controller;
+use rmc_dynamics::JointVector;
+use serde_json::json;
+
+mod sampling;
+
+fn env_f(name: &str) -> Option<f64> {
+    std::env::var(name).ok().and_then(|v| v.parse().ok())
+}
+
+fn env_list(name: &str, n: usize) -> anyhow::Result<Option<Vec<f64>>> {
+    let Ok(v) = std::env::var(name) else { return Ok(None) };
+    let xs: Vec<f64> = v.split(',').map(|x| x.trim().parse::<f64>()).collect::<Result<_, _>>()?;
+    match xs.len() {
+        1 => Ok(Some(vec![xs[0]; n])),
+        k if k == n => Ok(Some(xs)),
+        k => Err(anyhow::anyhow!("{name}: {k} values, expected 1 or {n}")),
+    }
+}
+
+fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
+    (0..m.nrows()).map(|i| m.row(i).iter().copied().collect()).collect()
+}
+
+/// `(e^{Aτ}, ∫_0^τ e^{As} ds B)` from the exponential of `[[A, B], [0, 0]] τ`.
+fn zoh(a: &DMatrix<f64>, b: &DMatrix<f64>, tau: f64) -> (DMatrix<f64>, DMatrix<f64>) {
+    let (nx, nu) = (a.nrows(), b.ncols());
+    let mut big = DMatrix::<f64>::zeros(nx + nu, nx + nu);
+    big.view_mut((0, 0), (nx, nx)).copy_from(&(a * tau));
+    big.view_mut((0, nx), (nx, nu)).copy_from(&(b * tau));
+    let e = big.exp();
+    (e.view((0, 0), (nx, nx)).into_owned(), e.view((0, nx), (nx, nu)).into_owned())
+}
+
+/// `∂ID/∂q` and `∂ID/∂q̇` at `(q, q̇, q̈)` by central differences.
+fn id_jacobians(
+    m: &rmc_dynamics::Model,
+    ws: &mut rmc_dynamics::Workspace,
+    q: &JointVector,
+    qd: &JointVector,
+    qdd: &JointVector,
+) -> (DMatrix<f64>, DMatrix<f64>) {
+    let n = m.dof();
+    let h = 1e-6;
+    let (mut sq, mut dv) = (DMatrix::zeros(n, n), DMatrix::zeros(n, n));
+    for j in 0..n {
+        let (mut qa, mut qb) = (*q, *q);
+        qa[j] += h;
+        qb[j] -= h;
+        let d = (rmc_dynamics::rnea(m, ws, &qa, qd, qdd) - rmc_dynamics::rnea(m, ws, &qb, qd, qdd)) / (2.0 * h);
+        let (mut va, mut vb) = (*qd, *qd);
+        va[j] += h;
+        vb[j] -= h;
+        let g = (rmc_dynamics::rnea(m, ws, q, &va, qdd) - rmc_dynamics::rnea(m, ws, q, &vb, qdd)) / (2.0 * h);
+        for i in 0..n {
+            sq[(i, j)] = d[i];
+            dv[(i, j)] = g[i];
+        }
+    }
+    (sq, dv)
+}
+
+/// One vertex: the plant `u` linearised at `q` (on or near `q_d(t_k)`) at sample `k`.
+struct Vertex {
+    a_cl: DMatrix<f64>,
+    g_w: DMatrix<f64>,
+    g_0: DMatrix<f64>,
+    xi_star: DVector<f64>,
+    /// `ℓ_p(t_k)` (with the friction at `q̇_d` when followed).
+    lp: JointVector,
+}
+
+fn main() -> anyhow::Result<()> {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let [path, out] = args.as_slice() else {
+        anyhow::bail!("usage: sampled_lmi SCENARIO.toml OUT.json");
+    };
+    let sampling::Loaded { s, traj, nominal, pb, hold, span, n, p } = sampling::load(path)?;
+    let dl = env_f("RMC_LMI_D").unwrap_or(hold - p);
+    anyhow::ensure!((0.0..p).contains(&dl), "D = {dl} s: this measurement covers 0 ≤ D < P = {p} s");
+    let mut gains = rmcd::setup::gains(&s);
+    if let Some(k) = env_list("RMC_LMI_KA", n)? {
+        for i in 0..n {
+            gains.k_a[i] = k[i];
+        }
+    }
+    if let Some(m) = env_list("RMC_LMI_MU", n)? {
+        for i in 0..n {
+            gains.mu[i] = m[i];
+        }
+    }
+    let (k_a, mu): (Vec<f64>, Vec<f64>) =
+        (gains.k_a.iter().take(n).copied().collect(), gains.mu.iter().take(n).copied().collect());
+    let k_c: Vec<f64> = gains.k_c.iter().take(n).copied().collect();
+    let mut law = rmc_control::PaperLaw::new(nominal.clone(), rmc_control::Reference::Online(traj.clone()), p, gains);
+    let n_plants: usize = env_f("RMC_LMI_PLANTS").map_or(12, |x| x as usize);
+    let n_times: usize = env_f("RMC_LMI_TIMES").map_or(40, |x| x as usize);
+    let tube = env_f("RMC_LMI_TUBE");
+    let mut unit = sampling::unit_stream();
+    let plants = sampling::plants(&s.psi, n_plants, &mut unit);
+    let mut ws = rmc_dynamics::Workspace::new();
+    let steps = (span / p).floor() as u64;
+    // F = −∂T/∂(e, ė) of the law at sample k (linear in the state at e = 0: the robust term is cubic).
+    let mut feedback = |k: u64| -> DMatrix<f64> {
+        let d = law.desired(k);
+        let h = 1e-6;
+        let mut f = DMatrix::zeros(n, 2 * n);
+        for j in 0..n {
+            for (col, pos) in [(j, true), (n + j, false)] {
+                let (mut qa, mut qb, mut va, mut vb) = (d.q, d.q, d.qd, d.qd);
+                if pos {
+                    qa[j] += h;
+                    qb[j] -= h;
+                } else {
+                    va[j] += h;
+                    vb[j] -= h;
+                }
+                let t = (law.torque(k, &qa, &va) - law.torque(k, &qb, &vb)) / (2.0 * h);
+                for i in 0..n {
+                    f[(i, col)] = -t[i];
+                }
+            }
+        }
+        f
+    };
+    let mut vertices: Vec<Vertex> = Vec::new();
+    // With RMC_LMI_FOLLOW_FRICTION the plant's friction at q̇_d is part of ℓ_p (smooth along the
+    // trajectory: Gaz's sigmoids, the damping), its slope there part of D_v, and only its
+    // linearisation's remainder over |ė_i| ≤ v_r (RMC_LMI_VR, default 0.2 rad/s) is an input.
+    let follow = std::env::var("RMC_LMI_FOLLOW_FRICTION").is_ok();
+    let v_r = env_f("RMC_LMI_VR").unwrap_or(0.2);
+    let fr_at = |fr: &rmc_plant_sim::Friction, qd: &JointVector| -> (JointVector, JointVector) {
+        let h = 1e-6;
+        let (mut slope, t0) = (JointVector::zeros(), fr.torque(qd));
+        for j in 0..n {
+            let (mut a, mut b) = (*qd, *qd);
+            a[j] += h;
+            b[j] -= h;
+            slope[j] = (fr.torque(&a)[j] - fr.torque(&b)[j]) / (2.0 * h);
+        }
+        (t0, slope)
+    };
+    let vertex_at = |plant: &rmc_dynamics::Model,
+                     fr: &rmc_plant_sim::Friction,
+                     ws: &mut rmc_dynamics::Workspace,
+                     k: u64,
+                     q: &JointVector,
+                     f: &DMatrix<f64>|
+     -> Option<Vertex> {
+        let d = traj.sample(k as f64 * p);
+        let minv = sampling::inverse_inertia(plant, ws, q)?;
+        let (sq, mut dv) = id_jacobians(plant, ws, q, &d.qd, &d.qdd);
+        let (f_d, f_slope) = fr_at(fr, &d.qd);
+        if follow {
+            for j in 0..n {
+                dv[(j, j)] += f_slope[j];
+            }
+        }
+        let mut a = DMatrix::<f64>::zeros(2 * n, 2 * n);
+        a.view_mut((0, n), (n, n)).copy_from(&DMatrix::identity(n, n));
+        a.view_mut((n, 0), (n, n)).copy_from(&(-&minv * &sq));
+        a.view_mut((n, n), (n, n)).copy_from(&(-&minv * &dv));
+        let mut b = DMatrix::<f64>::zeros(2 * n, n);
+        b.view_mut((n, 0), (n, n)).copy_from(&minv);
+        let (phi, g_w) = zoh(&a, &b, p);
+        let (phi_a, g_0) = zoh(&a, &b, p - dl);
+        let (_, g_d) = zoh(&a, &b, dl);
+        let g_1 = &phi_a * g_d;
+        let mut a_cl = DMatrix::<f64>::zeros(3 * n, 3 * n);
+        a_cl.view_mut((0, 0), (2 * n, 2 * n)).copy_from(&(&phi - &g_0 * f));
+        a_cl.view_mut((0, 2 * n), (2 * n, n)).copy_from(&g_1);
+        a_cl.view_mut((2 * n, 0), (n, 2 * n)).copy_from(&(-f));
+        let mut lp =
+            rmc_dynamics::rnea(&nominal, ws, &d.q, &d.qd, &d.qdd) - rmc_dynamics::rnea(plant, ws, &d.q, &d.qd, &d.qdd);
+        if follow {
+            lp -= f_d;
+        }
+        let mut bw = DMatrix::<f64>::zeros(3 * n, n);
+        bw.view_mut((0, 0), (2 * n, n)).copy_from(&g_w);
+        let lpv = DVector::from_fn(n, |i, _| lp[i]);
+        let xi_star = (DMatrix::identity(3 * n, 3 * n) - &a_cl).try_inverse()? * (bw * lpv);
+        Some(Vertex { a_cl, g_w, g_0, xi_star, lp })
+    };
+    let mut out_vertices = Vec::new();
+    let mut delta_star = vec![0.0f64; 3 * n];
+    let mut e_star_norm = 0.0f64;
+    let mut held_rate = vec![0.0f64; n];
+    let mut lp_max = vec![0.0f64; n];
+    let mut qd_max = vec![0.0f64; n];
+    // max |T_0,i| = max |ID(q_d; Θ0)|: the law's torque at e = 0.
+    let mut ff_max = vec![0.0f64; n];
+    let mut spectral = (f64::INFINITY, 0.0f64);
+    let fb: Vec<(u64, DMatrix<f64>, DMatrix<f64>)> = (0..n_times)
+        .map(|j| {
+            let k = (steps * j as u64) / n_times as u64;
+            (k, feedback(k), feedback(k + 1))
+        })
+        .collect();
+    let mut friction_rem = vec![0.0f64; n];
+    for (pi, u) in plants.iter().enumerate() {
+        let plant = s.psi.at(&s.model, u)?;
+        // The plant's friction: the model's damping and frictionloss, the scenario's viscous,
+        // Coulomb and Gaz levels scaled by one factor in [1 − r, 1 + r] (low and high on Ψ's
+        // corners, nominal at its centre, uniform on the draws), as `rmc-sim` draws it.
+        let x = match pi {
+            0 => -1.0,
+            1 => 1.0,
+            2 => 0.0,
+            _ => 2.0 * unit() - 1.0,
+        };
+        let fr = rmc_plant_sim::plant_friction(&s, &plant, &mut |r: f64| 1.0 + r * x);
+        for (k, f, f_next) in &fb {
+            let d = traj.sample(*k as f64 * p);
+            let dn = traj.sample((*k + 1) as f64 * p);
+            let Some(v) = vertex_at(&plant, &fr, &mut ws, *k, &d.q, f) else { continue };
+            let Some(vn) = vertex_at(&plant, &fr, &mut ws, *k + 1, &dn.q, f_next) else { continue };
+            for i in 0..3 * n {
+                delta_star[i] = delta_star[i].max((vn.xi_star[i] - v.xi_star[i]).abs());
+            }
+            e_star_norm = e_star_norm.max(v.xi_star.rows(0, n).norm());
+            // The plant's torque along q_d (with its friction there when followed), and its
+            // change over one period: what the held feedforward misses.
+            let (f_d, f_slope) = fr_at(&fr, &d.qd);
+            let mut id_a = rmc_dynamics::rnea(&plant, &mut ws, &d.q, &d.qd, &d.qdd);
+            let mut id_b = rmc_dynamics::rnea(&plant, &mut ws, &dn.q, &dn.qd, &dn.qdd);
+            if follow {
+                id_a += f_d;
+                id_b += fr.torque(&dn.qd);
+            }
+            let id0 = rmc_dynamics::rnea(&nominal, &mut ws, &d.q, &d.qd, &d.qdd);
+            for c in [-1.0, -0.5, 0.5, 1.0] {
+                let qv = d.qd.add_scalar(c * v_r);
+                let t = fr.torque(&qv);
+                for i in 0..n {
+                    friction_rem[i] = friction_rem[i].max((t[i] - f_d[i] - f_slope[i] * c * v_r).abs());
+                }
+            }
+            for i in 0..n {
+                held_rate[i] = held_rate[i].max((id_b[i] - id_a[i]).abs() / p);
+                lp_max[i] = lp_max[i].max(v.lp[i].abs());
+                ff_max[i] = ff_max[i].max(id0[i].abs());
+                qd_max[i] = qd_max[i].max(d.qd[i].abs());
+            }
+            let mut push = |v: Vertex, vertices: &mut Vec<Vertex>| {
+                let sr = v.a_cl.complex_eigenvalues().iter().map(|z| z.norm()).fold(0.0, f64::max);
+                spectral = (spectral.0.min(sr), spectral.1.max(sr));
+                vertices.push(v);
+            };
+            push(v, &mut vertices);
+            if let Some(r) = tube {
+                let q = sampling::tube_state(&d.q, n, r, 2, &mut unit);
+                if let Some(v) = vertex_at(&plant, &fr, &mut ws, *k, &q, f) {
+                    push(v, &mut vertices);
+                }
+            }
+        }
+        eprintln!("  plant {}/{}: {} vertices", pi + 1, plants.len(), vertices.len());
+    }
+    for v in &vertices {
+        out_vertices.push(json!({
+            "a_cl": rows(&v.a_cl),
+            "g_w": rows(&v.g_w),
+            "g_0": rows(&v.g_0),
+            "xi_star": v.xi_star.iter().copied().collect::<Vec<_>>(),
+        }));
+    }
+    // The torque the linear loop does not see, per joint: friction at the trajectory's speed
+    // (|f_i| ≤ f0_i + f1_i |q̇_i|), the disturbance, and the held feedforward's change over the
+    // torque's age (at most h).
+    // (Followed: only the remainder, sampled at q̇_d ± v_r/2, ± v_r.)
+    let friction: Vec<f64> =
+        if follow { friction_rem } else { (0..n).map(|i| pb.f0[i] + pb.f1[i] * qd_max[i]).collect() };
+    let held: Vec<f64> = (0..n).map(|i| held_rate[i] * hold).collect();
+    let doc = json!({
+        "scenario": path,
+        "n": n,
+        "period_s": p,
+        "latency_s": dl,
+        "hold_s": hold,
+        "tube_rad": tube,
+        "k_a": k_a,
+        "mu": mu,
+        "k_c": k_c,
+        "ff_max": ff_max,
+        "tau_max": pb.tau_max,
+        "lp_max": lp_max,
+        "friction": friction,
+        "follow_friction": follow,
+        "v_r": v_r,
+        "disturbance": pb.delta,
+        "held": held,
+        "n_q": pb.n_q,
+        "n_v": pb.n_v,
+        "delta_star": delta_star,
+        "e_star_norm": e_star_norm,
+        "spectral_radius": [spectral.0, spectral.1],
+        "vertices": out_vertices,
+    });
+    std::fs::write(out, serde_json::to_string(&doc)?)?;
+    eprintln!(
+        "{path}: {} vertices, spectral radius of A_cl {:.5}–{:.5}, max ‖e*‖ {:.4} rad → {out}",
+        vertices.len(),
+        spectral.0,
+        spectral.1,
+        e_star_norm
+    );
+    Ok(())
+}
