@@ -15,10 +15,14 @@ An invariant ellipsoid {ξᵀXξ ≤ 1} under per-joint box inputs (S-procedure,
    around the frozen loop's steady state under ℓ_p (ℓ_p leaves w, the steady state's change per
    period enters; ‖e‖ ≤ √γ + max ‖e*‖); `--simulate RUNS` runs the loop on random vertices with
    bang-bang inputs against the ellipsoid found. The ellipsoid is solved on every `--stride`-th vertex and then checked on all of them (a
-   small LMI in T_i per vertex with X fixed).
+   small LMI in T_i per vertex with X fixed; the solver's multipliers are verified by an
+   eigenvalue of the block and padded where it is positive, so the checked value is an upper
+   bound). The figures reported are X's own: ‖e‖ ≤ √λ_max(C X⁻¹ Cᵀ), the torque rows' extent.
+   `--save-x FILE` writes X for `RMC_LMI_X` of sampled_lmi.rs, which steps the arm itself from the
+   ellipsoid's boundary.
 
 python3 daemon/examples/sampled_lmi.py out.json [--stride 4] [--alphas 0.97,0.98,...] [--torque]
-    [--least-torque 0.05] [--quasi-static] [--simulate 40] [--drop friction,lp_max]
+    [--least-torque 0.05] [--quasi-static] [--simulate 40] [--drop friction,lp_max] [--save-x x.json]
 (needs `pip install cvxpy`).
 """
 import argparse
@@ -91,9 +95,15 @@ def ellipsoid(a, b, bbar, c, alpha, rows=(), room=()):
         cons.append(cp.bmat([[np.array([[ui**2]]), gi[None, :]], [gi[:, None], x]]) >> 0)
     cons += invariance(x, a, b, bbar, alpha)
     st = solve(cp.Problem(cp.Minimize(g), cons))
-    if st not in ("optimal", "optimal_inaccurate"):
+    if st != "optimal":
         return None, None, st
-    return np.sqrt(max(g.value, 0.0)), x.value, st
+    return e_extent(x.value, c), x.value, st
+
+
+def e_extent(x, c):
+    """max ‖Cξ‖ over {ξᵀXξ ≤ 1} = √λ_max(C X⁻¹ Cᵀ), from X itself (not the solver's γ, which
+    an inaccurate solve can leave at 0)."""
+    return float(np.sqrt(max(np.linalg.eigvalsh(c @ np.linalg.inv(x) @ c.T).max(), 0.0)))
 
 
 def least_torque(a, b, bbar, c, alpha, rows, room, e_max):
@@ -107,22 +117,102 @@ def least_torque(a, b, bbar, c, alpha, rows, room, e_max):
         cons.append(cp.bmat([[cp.reshape(t * ui**2, (1, 1), order="C"), gi[None, :]], [gi[:, None], x]]) >> 0)
     cons += invariance(x, a, b, bbar, alpha)
     st = solve(cp.Problem(cp.Minimize(t), cons))
-    if st not in ("optimal", "optimal_inaccurate"):
+    if st != "optimal":
         return None, None, st
     return np.sqrt(t.value), x.value, st
 
 
+def bound_at(abar, bw, t, bb2):
+    """α + Σ_j t_j b̄_j² for the least α that makes the S-procedure block ⪯ 0 with T = diag(t),
+    in X's whitened coordinates (Ā = LᵀAL⁻ᵀ, B̄ = LᵀB, X = LLᵀ): by the Schur complement,
+    α = λ_max(ĀᵀĀ + ĀᵀB̄(T − B̄ᵀB̄)⁻¹B̄ᵀĀ) where T ≻ B̄ᵀB̄ (else no α: ∞). Exact for that t, so
+    any t gives an upper bound of the least value."""
+    r = np.diag(t) - bw.T @ bw
+    try:
+        lr = np.linalg.cholesky(0.5 * (r + r.T))
+    except np.linalg.LinAlgError:
+        return np.inf
+    q = np.linalg.solve(lr, bw.T @ abar)
+    p = abar.T @ abar + q.T @ q
+    return float(np.linalg.eigvalsh(0.5 * (p + p.T)).max() + t @ bb2)
+
+
+def descend(abar, bw, t, bb2, iters=60):
+    """A local descent of `bound_at` over t from a pooled t (its gradient where λ_max is simple:
+    ∂/∂t_j = b̄_j² − (R⁻¹Qv)_j², v the top eigenvector, R = T − B̄ᵀB̄, Q = B̄ᵀĀ), with
+    backtracking; every value it returns is `bound_at`'s, so exact for the t it returns."""
+    f = bound_at(abar, bw, t, bb2)
+    step = 0.1
+    for _ in range(iters):
+        if f <= 1.0 or not np.isfinite(f):
+            break
+        r = np.diag(t) - bw.T @ bw
+        qm = bw.T @ abar
+        rq = np.linalg.solve(0.5 * (r + r.T), qm)
+        pm = abar.T @ abar + qm.T @ rq
+        w, vec = np.linalg.eigh(0.5 * (pm + pm.T))
+        g = bb2 - (rq @ vec[:, -1]) ** 2
+        moved = False
+        while step > 1e-8:
+            tn = np.maximum(t * np.exp(-step * g * t / max(np.abs(g * t).max(), 1e-300)), 1e-300)
+            fn = bound_at(abar, bw, tn, bb2)
+            if fn < f:
+                t, f, moved = tn, fn, True
+                step *= 1.5
+                break
+            step *= 0.5
+        if not moved:
+            break
+    return f, t
+
+
 def check(a, b, bbar, x):
-    """With X fixed: at each vertex the least α + Σ_j T_jj b̄_j² over α and T (≤ 1 where the
-    ellipsoid is invariant there)."""
-    out = []
-    m = b[0].shape[1]
-    for ai, bi in zip(a, b):
-        t = cp.Variable(m, nonneg=True)
-        al = cp.Variable(nonneg=True)
-        p = cp.Problem(cp.Minimize(al + t @ (bbar**2)), [s_block(x, ai, bi, al, t) << 0])
-        st = solve(p)
-        out.append(p.value if st in ("optimal", "optimal_inaccurate") else np.inf)
+    """With X fixed: at each vertex an upper bound of the least α + Σ_j T_jj b̄_j² over α and T
+    (≤ 1 where the ellipsoid is invariant there). Each vertex first tries the multipliers that
+    worked on earlier ones (`bound_at`: an eigenvalue, exact for them); where none gives ≤ 1 the
+    small SDP in (α, T) with X fixed (one parametrised problem compiled once) finds its own, and
+    its T joins the pool. The value is `bound_at`'s for the T used, never the solver's."""
+    nx, m = a[0].shape[0], b[0].shape[1]
+    # The SDP in X's whitened coordinates (X → I): far better conditioned than X itself.
+    pp = cp.Parameter((nx + m, nx + m), symmetric=True)
+    t = cp.Variable(m, nonneg=True)
+    al = cp.Variable(nonneg=True)
+    blk = pp - cp.bmat([[al * np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx)), cp.diag(t)]])
+    p = cp.Problem(cp.Minimize(al + t @ (bbar**2)), [0.5 * (blk + blk.T) << 0])
+    lo = np.linalg.cholesky(0.5 * (x + x.T))
+    lt_inv = np.linalg.inv(lo.T)
+    bb2 = bbar**2
+    pool, out, solved = [], [], 0
+    for i, (ai, bi) in enumerate(zip(a, b)):
+        if i % 100 == 0:
+            print(f"    checking vertex {i + 1}/{len(a)} ({solved} SDPs so far)", file=sys.stderr, flush=True)
+        abar, bw = lo.T @ ai @ lt_inv, lo.T @ bi
+        best, best_t = np.inf, None
+        for tp in reversed(pool):
+            v = bound_at(abar, bw, tp, bb2)
+            if v < best:
+                best, best_t = v, tp
+            if best <= 1.0:
+                break
+        if best > 1.0 and best_t is not None and np.isfinite(best):
+            best, tp = descend(abar, bw, best_t, bb2)
+            if best <= 1.0:
+                pool.append(tp)
+        if best > 1.0:
+            ab = np.hstack([abar, bw])
+            v = ab.T @ ab
+            pp.value = 0.5 * (v + v.T)
+            st = solve(p)
+            solved += 1
+            if st in ("optimal", "optimal_inaccurate") and t.value is not None:
+                # A little above the solver's T, so that T ≻ B̄ᵀB̄ holds strictly.
+                tp = np.maximum(t.value, 0.0) * (1 + 1e-7) + 1e-12
+                val = bound_at(abar, bw, tp, bb2)
+                if val < best:
+                    best = val
+                    pool.append(tp)
+        out.append(best)
+    print(f"    checked {len(a)} vertices, {solved} small SDPs", file=sys.stderr, flush=True)
     return np.array(out)
 
 
@@ -160,6 +250,9 @@ def main():
     ap.add_argument("--rounds", type=int, default=4, help="rounds that add the worst unseen vertices")
     ap.add_argument("--simulate", type=int, default=0, metavar="RUNS",
                     help="after the solve: RUNS runs of 6000 periods with bang-bang inputs at their bounds")
+    ap.add_argument("--save-x", metavar="FILE",
+                    help="write the ellipsoid found (X in rad, rad/s, N·m; its centre) for sampled_lmi.rs's RMC_LMI_X")
+    ap.add_argument("--load-x", metavar="FILE", help="check the X of a --save-x file instead of solving")
     ap.add_argument("--torque", action="store_true", help="constrain the feedback torque on the ellipsoid to the limits' room")
     args = ap.parse_args()
     d, n, a, gw, g0 = load(args.json)
@@ -233,6 +326,20 @@ def main():
         cov = sx @ np.linalg.inv(x)[: 2 * n, : 2 * n] @ sx
         return np.max([np.sqrt(np.maximum(np.diag(fi @ cov @ fi.T), 0)) for fi in f], axis=0)
 
+    above = None
+
+    def save_x(x, e, alpha, seen_v, final=False):
+        """The ellipsoid → --save-x (after the first solve, again after the rounds)."""
+        if not args.save_x:
+            return
+        # ξ' = S⁻¹ξ: ξ'ᵀXξ' = ξᵀ(S⁻¹XS⁻¹)ξ.
+        with open(args.save_x, "w") as fh:
+            json.dump({"x_phys": (si @ x @ si).tolist(), "quasi_static": q, "e_bound_rad": e, "alpha": alpha,
+                       "scenario": d["scenario"], "vertices_solved": len(seen_v), "vertices": len(a),
+                       "vertices_above_1": above if final else None}, fh)
+        if final:
+            print(f"  the ellipsoid → {args.save_x}")
+
     alphas = [float(x) for x in args.alphas.split(",")]
     if args.least_torque:
         for alpha in alphas:
@@ -246,6 +353,13 @@ def main():
                   f"{fr:.3g}× the room: {fmt(fb)} N·m ({fmt(100 * fb / room)} % of the room)")
         return
     best = None
+    if args.load_x:
+        with open(args.load_x) as fh:
+            xd = json.load(fh)
+        x_in = s @ np.array(xd["x_phys"]) @ s
+        best = (e_extent(x_in, c), x_in, xd.get("alpha", 0.0))
+        print(f"  X read from {args.load_x} (not solved)")
+        alphas = []
     for alpha in alphas:
         e, x, st = ellipsoid([a_s[i] for i in sub], [bs[i] for i in sub], bbar, c, alpha, rows, rooms)
         print(f"  α = {alpha}: " + (f"‖e‖ ≤ {e + shift:.4g} rad" if e is not None else st))
@@ -257,6 +371,8 @@ def main():
     e, x, alpha = best
     fb = feedback_on(x)
     e += shift
+    seen_v = list(sub)
+    save_x(x, e, alpha, seen_v)
     print(f"  best α = {alpha}: ‖e‖ ≤ {e:.4g} rad on {len(sub)} vertices; feedback torque on the ellipsoid ≤ {fmt(fb)} N·m "
           f"({fmt(100 * fb / room)} % of the room); |ė| ≤ {fmt(extent(x)[n:])} rad/s")
     if args.simulate:
@@ -268,7 +384,8 @@ def main():
     rounds, seen_v = 0, list(sub)
     while not args.no_check:
         vals = check(a_s, bs, bbar, x)
-        bad = [int(i) for i in np.argsort(-vals) if vals[i] > 1 + 1e-6]
+        bad = [int(i) for i in np.argsort(-vals) if vals[i] > 1.0]
+        above = len(bad)
         print(f"  with that X on all {len(a)} vertices the least α + Σ T b̄² is at most {vals.max():.5f} ({len(bad)} above 1)")
         if not bad:
             print(f"  invariant on all {len(a)} vertices: ‖e‖ ≤ {e:.4g} rad, feedback ≤ {fmt(100 * feedback_on(x) / room)} % of the room; "
@@ -287,6 +404,7 @@ def main():
         x = x2
         e += shift
         print(f"  round {rounds} ({len(seen_v)} vertices): ‖e‖ ≤ {e:.4g} rad")
+    save_x(x, e, alpha, seen_v, final=True)
 
 
 if __name__ == "__main__":

@@ -27,6 +27,17 @@
 //! `RMC_LMI_MU` (comma-separated per-joint gains in place of the scenario's),
 //! `RMC_LMI_FOLLOW_FRICTION` (the plant's friction at `q̇_d` in `ℓ_p`, its slope in `D_v`, only
 //! the remainder over `|ė_i| ≤ RMC_LMI_VR` rad/s, default 0.2, as an input).
+//!
+//! With `RMC_LMI_X=x.json` (an ellipsoid `sampled_lmi.py --save-x` found on this program's
+//! output with the same settings) it also steps the **arm itself** one period from states on the
+//! ellipsoid's boundary, at every plant and time (a falsification test of the linearisation, not
+//! a proof): the plant's own `M(q)q̈ + C q̇ + G + f(q̇) + d = T` (RK4), the torque of `t_{k−1}`
+//! until `t_k + D` and then the law's torque at the state with sensor noise (robust term
+//! included, clipped to the limits), friction as the plant has it, the disturbance at `±δ`. It
+//! reports the largest `(ξ_{k+1} − c_{k+1})ᵀX(ξ_{k+1} − c_{k+1})` (≤ 1 where the ellipsoid holds
+//! for the arm; `c` the steady state of `--quasi-static`, else 0): the boundary sampled by
+//! `RMC_LMI_DIRS` random directions (default 48) plus the whitened loop's leading singular
+//! directions and each `±e_i`'s extreme, then a local search from the worst.
 use nalgebra::{DMatrix, DVector};
 use rmc_control::Controller;
 use rmc_dynamics::JointVector;
@@ -98,6 +109,252 @@ struct Vertex {
     xi_star: DVector<f64>,
     /// `ℓ_p(t_k)` (with the friction at `q̇_d` when followed).
     lp: JointVector,
+}
+
+/// An ellipsoid `{(ξ − c)ᵀX(ξ − c) ≤ 1}` of `sampled_lmi.py --save-x`, `X` in the state's own
+/// units (rad, rad/s, N·m), `L` its Cholesky factor (`X = LLᵀ`).
+struct Ellipsoid {
+    x: DMatrix<f64>,
+    l: DMatrix<f64>,
+    quasi_static: bool,
+}
+
+/// Where one period of the arm is stepped: the plant, its friction, the sample `k`, the period
+/// `P`, the torque's delay `D` within it, the bounds (noise, disturbance, limits).
+struct Step<'a> {
+    plant: &'a rmc_dynamics::Model,
+    fr: &'a rmc_plant_sim::Friction,
+    k: u64,
+    p: f64,
+    dl: f64,
+    pb: &'a rmc_control::certificate::tube::PlantBounds,
+    n: usize,
+}
+
+/// The largest `V_{k+1}` met, with where, over how many stepped states, and how many of them
+/// needed a torque beyond the limits.
+#[derive(Default)]
+struct Worst {
+    v: f64,
+    e: f64,
+    states: usize,
+    above: usize,
+    /// States whose new torque `T_k` (the law's at the state) is beyond a limit.
+    clipped: usize,
+    /// States whose held torque `T_0(t_{k−1}) + u_{k−1}` is beyond a limit (the ellipsoid's
+    /// `u` extent is not what the law sends: `u_{k−1} = −F x_{k−1}` for a state inside).
+    clipped_held: usize,
+}
+
+impl Worst {
+    fn merge(&mut self, o: Worst) {
+        self.v = self.v.max(o.v);
+        self.e = self.e.max(o.e);
+        self.states += o.states;
+        self.above += o.above;
+        self.clipped += o.clipped;
+        self.clipped_held += o.clipped_held;
+    }
+}
+
+impl std::fmt::Display for Worst {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "max V_(k+1) {:.4} (≤ 1 inside), {} of {} stepped states above 1; the law's torque beyond a limit at {} (the held one at {}); max ‖e_(k+1)‖ {:.4} rad",
+            self.v, self.above, self.states, self.clipped, self.clipped_held, self.e
+        )
+    }
+}
+
+impl Ellipsoid {
+    fn load(path: &str, n: usize) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{path}: {e}"))?;
+        let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{path}: {e}"))?;
+        let rows = v["x_phys"].as_array().ok_or_else(|| anyhow::anyhow!("{path}: no `x_phys` (a 3n × 3n matrix)"))?;
+        let m = 3 * n;
+        anyhow::ensure!(rows.len() == m, "{path}: `x_phys` has {} rows, expected {m} (3 × {n} joints)", rows.len());
+        let mut x = DMatrix::zeros(m, m);
+        for (i, r) in rows.iter().enumerate() {
+            let r = r
+                .as_array()
+                .filter(|r| r.len() == m)
+                .ok_or_else(|| anyhow::anyhow!("{path}: `x_phys` row {i}: expected {m} numbers"))?;
+            for (j, c) in r.iter().enumerate() {
+                x[(i, j)] = c
+                    .as_f64()
+                    .filter(|c| c.is_finite())
+                    .ok_or_else(|| anyhow::anyhow!("{path}: `x_phys`[{i}][{j}]: not a finite number"))?;
+            }
+        }
+        let x = (&x + x.transpose()) * 0.5;
+        let l = x.clone().cholesky().ok_or_else(|| anyhow::anyhow!("{path}: `x_phys` is not positive definite"))?.l();
+        let quasi_static = v["quasi_static"].as_bool().unwrap_or(false);
+        Ok(Ellipsoid { x, l, quasi_static })
+    }
+
+    /// The worst `V_{k+1}` of the arm stepped from the boundary at `at` (`vs`: the vertices at
+    /// `k − 1`, `k`, `k + 1`, for the centres `c_k = (x*_k, −F_{k−1}x*_{k−1})`).
+    fn worst_step(
+        &self,
+        at: &Step,
+        ws: &mut rmc_dynamics::Workspace,
+        law: &mut rmc_control::PaperLaw,
+        vs: [&Vertex; 3],
+        n_dirs: usize,
+        unit: &mut impl FnMut() -> f64,
+    ) -> Worst {
+        let n = at.n;
+        let m = 3 * n;
+        let centre = |a: &Vertex, b: &Vertex| -> DVector<f64> {
+            if !self.quasi_static {
+                return DVector::zeros(m);
+            }
+            let mut c = a.xi_star.clone();
+            c.rows_mut(2 * n, n).copy_from(&b.xi_star.rows(2 * n, n));
+            c
+        };
+        let (c_k, c_next) = (centre(vs[1], vs[0]), centre(vs[2], vs[1]));
+        // ξ = c + L⁻ᵀz on the boundary for ‖z‖ = 1.
+        let lt_inv = self.l.transpose().try_inverse().expect("a Cholesky factor inverts");
+        let mut dirs: Vec<DVector<f64>> =
+            (0..n_dirs).map(|_| DVector::from_fn(m, |_, _| gauss(unit)).normalize()).collect();
+        let w = self.l.transpose() * &vs[1].a_cl * &lt_inv;
+        let svd = w.svd(false, true);
+        if let Some(vt) = svd.v_t {
+            let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
+            order.sort_by(|&i, &j| svd.singular_values[j].total_cmp(&svd.singular_values[i]));
+            for &i in order.iter().take(3) {
+                let d = vt.row(i).transpose();
+                dirs.push(-&d);
+                dirs.push(d);
+            }
+        }
+        let x_inv = self.x.clone().try_inverse().expect("X is positive definite");
+        for i in 0..n {
+            // ξ − c = X⁻¹eᵢ/√(X⁻¹)ᵢᵢ: z = Lᵀ(ξ − c).
+            let d = self.l.transpose() * x_inv.column(i) / x_inv[(i, i)].sqrt();
+            dirs.push(-&d);
+            dirs.push(d);
+        }
+        let signs = |unit: &mut dyn FnMut() -> f64| -> Vec<f64> {
+            (0..3 * n).map(|_| if unit() < 0.5 { -1.0 } else { 1.0 }).collect()
+        };
+        let mut out = Worst::default();
+        let mut best: Option<(f64, DVector<f64>, Vec<f64>)> = None;
+        let mut eval = |z: &DVector<f64>, s: &[f64], out: &mut Worst, law: &mut rmc_control::PaperLaw| -> f64 {
+            let xi = &c_k + &lt_inv * z;
+            let (next, [clipped_held, clipped]) = step_arm(at, ws, law, &xi, s);
+            let d = &next - &c_next;
+            let v = (self.l.transpose() * &d).norm_squared();
+            out.v = out.v.max(v);
+            out.e = out.e.max(next.rows(0, n).norm());
+            out.states += 1;
+            out.above += usize::from(v > 1.0);
+            out.clipped += usize::from(clipped);
+            out.clipped_held += usize::from(clipped_held);
+            v
+        };
+        for z in &dirs {
+            let s = signs(unit);
+            let v = eval(z, &s, &mut out, law);
+            if best.as_ref().is_none_or(|b| v > b.0) {
+                best = Some((v, z.clone(), s));
+            }
+        }
+        // A local search from the worst: perturb the direction, flip an input's sign.
+        if let Some((mut bv, mut bz, mut bs)) = best {
+            for t in 0..24 {
+                let mut z = &bz + DVector::from_fn(m, |_, _| 0.15 * gauss(unit));
+                z.normalize_mut();
+                let mut s = bs.clone();
+                if t % 2 == 1 {
+                    let j = ((unit() * s.len() as f64) as usize).min(s.len() - 1);
+                    s[j] = -s[j];
+                }
+                let v = eval(&z, &s, &mut out, law);
+                if v > bv {
+                    (bv, bz, bs) = (v, z, s);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// A standard normal number (Box–Muller) from the uniform stream.
+fn gauss(unit: &mut impl FnMut() -> f64) -> f64 {
+    let (a, b) = (unit().max(1e-300), unit());
+    (-2.0 * a.ln()).sqrt() * (std::f64::consts::TAU * b).cos()
+}
+
+/// One period of the arm from `ξ = (e, ė, u_{k−1})` at `t_k`:
+/// `M(q)q̈ + C(q, q̇)q̇ + G(q) + f(q̇) + d = T` with `T = T_0(t_{k−1}) + u_{k−1}` until `t_k + D`,
+/// then `T_k`, the law's torque at `(q + n_q, q̇ + n_v)` (`T_0(t) = T(q_d(t), q̇_d(t))`, both
+/// clipped to `±τ_max`); `s` the signs of `n_q`, `n_v` and `d = ±δ`. RK4, 8 substeps a piece.
+/// Returns `ξ_{k+1} = (e, ė at t_{k+1}, T_k − T_0(t_k))` and whether the held torque and `T_k`
+/// were clipped.
+fn step_arm(
+    at: &Step,
+    ws: &mut rmc_dynamics::Workspace,
+    law: &mut rmc_control::PaperLaw,
+    xi: &DVector<f64>,
+    s: &[f64],
+) -> (DVector<f64>, [bool; 2]) {
+    let (n, k, pb) = (at.n, at.k, at.pb);
+    let (dp, dk) = (law.desired(k - 1), law.desired(k));
+    let (mut q, mut v) = (dk.q, dk.qd);
+    let (mut nq, mut nv, mut d) = (JointVector::zeros(), JointVector::zeros(), JointVector::zeros());
+    let mut u_prev = JointVector::zeros();
+    for i in 0..n {
+        q[i] += xi[i];
+        v[i] += xi[n + i];
+        u_prev[i] = xi[2 * n + i];
+        nq[i] = s[i] * pb.n_q[i];
+        nv[i] = s[n + i] * pb.n_v[i];
+        d[i] = s[2 * n + i] * pb.delta[i];
+    }
+    let t0_prev = law.torque(k - 1, &dp.q, &dp.qd);
+    let t0 = law.torque(k, &dk.q, &dk.qd);
+    let clip = |t: JointVector| {
+        let (mut t, mut clipped) = (t, false);
+        for i in 0..n {
+            let lim = pb.tau_max[i];
+            clipped |= t[i].abs() > lim;
+            t[i] = t[i].clamp(-lim, lim);
+        }
+        (t, clipped)
+    };
+    let (held, clipped_held) = clip(t0_prev + u_prev);
+    let (t_k, clipped) = clip(law.torque(k, &(q + nq), &(v + nv)));
+    let mut acc = |q: &JointVector, v: &JointVector, tau: &JointVector| {
+        rmc_dynamics::forward_dynamics(at.plant, ws, q, v, &(tau - at.fr.torque(v) - d))
+    };
+    for (tau, span) in [(held, at.dl), (t_k, at.p - at.dl)] {
+        if span <= 0.0 {
+            continue;
+        }
+        let h = span / 8.0;
+        for _ in 0..8 {
+            let a1 = acc(&q, &v, &tau);
+            let (q2, v2) = (q + v * (h / 2.0), v + a1 * (h / 2.0));
+            let a2 = acc(&q2, &v2, &tau);
+            let (q3, v3) = (q + v2 * (h / 2.0), v + a2 * (h / 2.0));
+            let a3 = acc(&q3, &v3, &tau);
+            let (q4, v4) = (q + v3 * h, v + a3 * h);
+            let a4 = acc(&q4, &v4, &tau);
+            q += (v + v2 * 2.0 + v3 * 2.0 + v4) * (h / 6.0);
+            v += (a1 + a2 * 2.0 + a3 * 2.0 + a4) * (h / 6.0);
+        }
+    }
+    let dn = law.desired(k + 1);
+    let mut next = DVector::zeros(3 * n);
+    for i in 0..n {
+        next[i] = q[i] - dn.q[i];
+        next[n + i] = v[i] - dn.qd[i];
+        next[2 * n + i] = t_k[i] - t0[i];
+    }
+    (next, [clipped_held, clipped])
 }
 
 fn main() -> anyhow::Result<()> {
@@ -220,12 +477,20 @@ fn main() -> anyhow::Result<()> {
     // max |T_0,i| = max |ID(q_d; Θ0)|: the law's torque at e = 0.
     let mut ff_max = vec![0.0f64; n];
     let mut spectral = (f64::INFINITY, 0.0f64);
-    let fb: Vec<(u64, DMatrix<f64>, DMatrix<f64>)> = (0..n_times)
+    // Per sampled time: k and the law's F at k − 1, k, k + 1.
+    type Feedbacks = (u64, DMatrix<f64>, DMatrix<f64>, DMatrix<f64>);
+    let fb: Vec<Feedbacks> = (0..n_times)
         .map(|j| {
-            let k = (steps * j as u64) / n_times as u64;
-            (k, feedback(k), feedback(k + 1))
+            let k = ((steps * j as u64) / n_times as u64).max(1);
+            (k, feedback(k - 1), feedback(k), feedback(k + 1))
         })
         .collect();
+    let ellipsoid = match std::env::var("RMC_LMI_X") {
+        Ok(path) => Some(Ellipsoid::load(&path, n)?),
+        Err(_) => None,
+    };
+    let n_dirs: usize = env_f("RMC_LMI_DIRS").map_or(48, |x| x as usize);
+    let mut worst = Worst::default();
     let mut friction_rem = vec![0.0f64; n];
     for (pi, u) in plants.iter().enumerate() {
         let plant = s.psi.at(&s.model, u)?;
@@ -239,7 +504,7 @@ fn main() -> anyhow::Result<()> {
             _ => 2.0 * unit() - 1.0,
         };
         let fr = rmc_plant_sim::plant_friction(&s, &plant, &mut |r: f64| 1.0 + r * x);
-        for (k, f, f_next) in &fb {
+        for (k, f_prev, f, f_next) in &fb {
             let d = traj.sample(*k as f64 * p);
             let dn = traj.sample((*k + 1) as f64 * p);
             let Some(v) = vertex_at(&plant, &fr, &mut ws, *k, &d.q, f) else { continue };
@@ -276,6 +541,13 @@ fn main() -> anyhow::Result<()> {
                 spectral = (spectral.0.min(sr), spectral.1.max(sr));
                 vertices.push(v);
             };
+            if let Some(el) = &ellipsoid {
+                let dp = traj.sample((*k - 1) as f64 * p);
+                let Some(vp) = vertex_at(&plant, &fr, &mut ws, *k - 1, &dp.q, f_prev) else { continue };
+                let at = Step { plant: &plant, fr: &fr, k: *k, p, dl, pb: &pb, n };
+                let w = el.worst_step(&at, &mut ws, &mut law, [&vp, &v, &vn], n_dirs, &mut unit);
+                worst.merge(w);
+            }
             push(v, &mut vertices);
             if let Some(r) = tube {
                 let q = sampling::tube_state(&d.q, n, r, 2, &mut unit);
@@ -285,6 +557,9 @@ fn main() -> anyhow::Result<()> {
             }
         }
         eprintln!("  plant {}/{}: {} vertices", pi + 1, plants.len(), vertices.len());
+        if ellipsoid.is_some() {
+            eprintln!("    the arm stepped from the ellipsoid's boundary so far: {worst}");
+        }
     }
     for v in &vertices {
         out_vertices.push(json!({
@@ -327,6 +602,9 @@ fn main() -> anyhow::Result<()> {
         "vertices": out_vertices,
     });
     std::fs::write(out, serde_json::to_string(&doc)?)?;
+    if ellipsoid.is_some() {
+        println!("the arm itself, one period from the ellipsoid's boundary ({path}): {worst}");
+    }
     eprintln!(
         "{path}: {} vertices, spectral radius of A_cl {:.5}–{:.5}, max ‖e*‖ {:.4} rad → {out}",
         vertices.len(),
