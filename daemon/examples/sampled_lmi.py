@@ -23,6 +23,7 @@ An invariant ellipsoid {ξᵀXξ ≤ 1} under per-joint box inputs (S-procedure,
 
 python3 daemon/examples/sampled_lmi.py out.json [--stride 4] [--alphas 0.97,0.98,...] [--torque]
     [--least-torque 0.05] [--quasi-static] [--simulate 40] [--drop friction,lp_max] [--save-x x.json]
+    [--load-x x.json] [--rounds 4] [--add 12]
 (needs `pip install cvxpy`).
 """
 import argparse
@@ -248,6 +249,7 @@ def main():
     ap.add_argument("--least-torque", type=float, metavar="E_MAX",
                     help="instead: the least feedback torque (fraction of the room) of an invariant ellipsoid with ‖e‖ ≤ E_MAX rad")
     ap.add_argument("--rounds", type=int, default=4, help="rounds that add the worst unseen vertices")
+    ap.add_argument("--add", type=int, default=12, help="vertices a round adds (the worst unseen)")
     ap.add_argument("--simulate", type=int, default=0, metavar="RUNS",
                     help="after the solve: RUNS runs of 6000 periods with bang-bang inputs at their bounds")
     ap.add_argument("--save-x", metavar="FILE",
@@ -391,7 +393,9 @@ def main():
             print(f"  invariant on all {len(a)} vertices: ‖e‖ ≤ {e:.4g} rad, feedback ≤ {fmt(100 * feedback_on(x) / room)} % of the room; "
                   f"on the ellipsoid |ė| ≤ {fmt(extent(x)[n:])} rad/s")
             break
-        new = [i for i in bad if i not in seen_v][:12]
+        # The worst unseen, those above 1 first and then the nearest to it (the vertices that
+        # bind X), `--add` of them.
+        new = [int(i) for i in np.argsort(-vals) if int(i) not in seen_v][: args.add]
         if not new or rounds == args.rounds:
             print(f"  NOT invariant on every vertex after {rounds} rounds")
             break
