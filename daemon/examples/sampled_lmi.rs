@@ -112,10 +112,11 @@ struct Vertex {
 }
 
 /// An ellipsoid `{(ξ − c)ᵀX(ξ − c) ≤ 1}` of `sampled_lmi.py --save-x`, `X` in the state's own
-/// units (rad, rad/s, N·m), `L` its Cholesky factor (`X = LLᵀ`).
+/// units (rad, rad/s, N·m), `L` its Cholesky factor (`X = LLᵀ`), with `L⁻ᵀ` and `X⁻¹`.
 struct Ellipsoid {
-    x: DMatrix<f64>,
     l: DMatrix<f64>,
+    lt_inv: DMatrix<f64>,
+    x_inv: DMatrix<f64>,
     quasi_static: bool,
 }
 
@@ -131,8 +132,8 @@ struct Step<'a> {
     n: usize,
 }
 
-/// The largest `V_{k+1}` met, with where, over how many stepped states, and how many of them
-/// needed a torque beyond the limits.
+/// What the arm stepped from the boundary gave: the largest `V_{k+1}` and `‖e_{k+1}‖`, the states
+/// stepped, those that ended above 1, and those that needed a torque beyond a limit.
 #[derive(Default)]
 struct Worst {
     v: f64,
@@ -188,9 +189,11 @@ impl Ellipsoid {
             }
         }
         let x = (&x + x.transpose()) * 0.5;
-        let l = x.clone().cholesky().ok_or_else(|| anyhow::anyhow!("{path}: `x_phys` is not positive definite"))?.l();
+        let chol = x.cholesky().ok_or_else(|| anyhow::anyhow!("{path}: `x_phys` is not positive definite"))?;
+        let (l, x_inv) = (chol.l(), chol.inverse());
+        let lt_inv = l.transpose().try_inverse().ok_or_else(|| anyhow::anyhow!("{path}: `x_phys` is singular"))?;
         let quasi_static = v["quasi_static"].as_bool().unwrap_or(false);
-        Ok(Ellipsoid { x, l, quasi_static })
+        Ok(Ellipsoid { l, lt_inv, x_inv, quasi_static })
     }
 
     /// The worst `V_{k+1}` of the arm stepped from the boundary at `at` (`vs`: the vertices at
@@ -216,10 +219,10 @@ impl Ellipsoid {
         };
         let (c_k, c_next) = (centre(vs[1], vs[0]), centre(vs[2], vs[1]));
         // ξ = c + L⁻ᵀz on the boundary for ‖z‖ = 1.
-        let lt_inv = self.l.transpose().try_inverse().expect("a Cholesky factor inverts");
+        let (lt_inv, x_inv) = (&self.lt_inv, &self.x_inv);
         let mut dirs: Vec<DVector<f64>> =
             (0..n_dirs).map(|_| DVector::from_fn(m, |_, _| gauss(unit)).normalize()).collect();
-        let w = self.l.transpose() * &vs[1].a_cl * &lt_inv;
+        let w = self.l.transpose() * &vs[1].a_cl * lt_inv;
         let svd = w.svd(false, true);
         if let Some(vt) = svd.v_t {
             let mut order: Vec<usize> = (0..svd.singular_values.len()).collect();
@@ -230,7 +233,6 @@ impl Ellipsoid {
                 dirs.push(d);
             }
         }
-        let x_inv = self.x.clone().try_inverse().expect("X is positive definite");
         for i in 0..n {
             // ξ − c = X⁻¹eᵢ/√(X⁻¹)ᵢᵢ: z = Lᵀ(ξ − c).
             let d = self.l.transpose() * x_inv.column(i) / x_inv[(i, i)].sqrt();
@@ -243,7 +245,7 @@ impl Ellipsoid {
         let mut out = Worst::default();
         let mut best: Option<(f64, DVector<f64>, Vec<f64>)> = None;
         let mut eval = |z: &DVector<f64>, s: &[f64], out: &mut Worst, law: &mut rmc_control::PaperLaw| -> f64 {
-            let xi = &c_k + &lt_inv * z;
+            let xi = &c_k + lt_inv * z;
             let (next, [clipped_held, clipped]) = step_arm(at, ws, law, &xi, s);
             let d = &next - &c_next;
             let v = (self.l.transpose() * &d).norm_squared();
