@@ -23,7 +23,7 @@ An invariant ellipsoid {ξᵀXξ ≤ 1} under per-joint box inputs (S-procedure,
 
 python3 daemon/examples/sampled_lmi.py out.json [--stride 4] [--alphas 0.97,0.98,...] [--torque]
     [--least-torque 0.05] [--quasi-static] [--simulate 40] [--drop friction,lp_max] [--save-x x.json]
-    [--load-x x.json] [--rounds 4] [--add 12]
+    [--load-x x.json] [--rounds 4] [--add 12] [--spread]
 (needs `pip install cvxpy`).
 """
 import argparse
@@ -217,6 +217,38 @@ def check(a, b, bbar, x):
     return np.array(out)
 
 
+def spread(d, a, x):
+    """How far apart the vertices are in X's metric: ‖Lᵀ(A_i − A_j)L⁻ᵀ‖₂ (X = LLᵀ, the whitened
+    change of the loop) between neighbouring times, between q_d and its tube vertex, and between
+    neighbouring plants at one time; the vertices are laid out plant by plant, time by time, each
+    followed by its tube vertex when there is one (sampled_lmi.rs). Where vertices could not be
+    formed the layout is unknown and nothing is printed."""
+    per = 2 if d.get("tube_rad") is not None else 1
+    n_p, n_t = d.get("n_plants"), d.get("n_times")
+    if n_p is None or n_t is None or len(a) != n_p * n_t * per:
+        print(f"  --spread: {len(a)} vertices, not the {n_p} × {n_t} × {per} of a whole layout")
+        return
+    lo = np.linalg.cholesky(0.5 * (x + x.T))
+    lt_inv = np.linalg.inv(lo.T)
+    w = lambda i: lo.T @ a[i] @ lt_inv
+    at = lambda p, t: (p * n_t + t) * per
+    rows = {"neighbouring times": [], "q_d and its tube vertex": [], "neighbouring plants of Ψ": []}
+    for p in range(n_p):
+        for t in range(n_t):
+            wi = w(at(p, t))
+            if t + 1 < n_t:
+                rows["neighbouring times"].append(np.linalg.norm(w(at(p, t + 1)) - wi, 2))
+            if per == 2:
+                rows["q_d and its tube vertex"].append(np.linalg.norm(w(at(p, t) + 1) - wi, 2))
+            if p + 1 < n_p:
+                rows["neighbouring plants of Ψ"].append(np.linalg.norm(w(at(p + 1, t)) - wi, 2))
+    print(f"  X's metric: ‖Ā‖₂ up to {max(np.linalg.norm(w(i), 2) for i in range(len(a))):.4g}; "
+          "the whitened change ‖Lᵀ(A_i − A_j)L⁻ᵀ‖₂ between")
+    for k, v in rows.items():
+        if v:
+            print(f"    {k}: median {np.median(v):.3g}, max {np.max(v):.3g} ({len(v)} pairs)")
+
+
 def simulate(a, b, x, c, runs, seed=1):
     """Runs of 6000 periods from ξ = 0: inputs at ±their bound (b̄ = 1 after scaling), each sign
     held 1–200 periods, the vertex switched with probability 1 % per period. Returns the largest
@@ -255,6 +287,8 @@ def main():
     ap.add_argument("--save-x", metavar="FILE",
                     help="write the ellipsoid found (X in rad, rad/s, N·m; its centre) for sampled_lmi.rs's RMC_LMI_X")
     ap.add_argument("--load-x", metavar="FILE", help="check the X of a --save-x file instead of solving")
+    ap.add_argument("--spread", action="store_true",
+                    help="print how far apart the vertices are in X's metric (times, tube, plants)")
     ap.add_argument("--torque", action="store_true", help="constrain the feedback torque on the ellipsoid to the limits' room")
     args = ap.parse_args()
     d, n, a, gw, g0 = load(args.json)
@@ -377,6 +411,8 @@ def main():
     save_x(x, e, alpha, seen_v)
     print(f"  best α = {alpha}: ‖e‖ ≤ {e:.4g} rad on {len(sub)} vertices; feedback torque on the ellipsoid ≤ {fmt(fb)} N·m "
           f"({fmt(100 * fb / room)} % of the room); |ė| ≤ {fmt(extent(x)[n:])} rad/s")
+    if args.spread:
+        spread(d, a_s, x)
     if args.simulate:
         v, ee = simulate(a_s, bs, x, c, args.simulate)
         print(f"  {args.simulate} simulated runs: max ξᵀXξ {v:.3g} (≤ 1 inside), max ‖e − e*‖ {ee:.4g} rad" if q else

@@ -585,6 +585,8 @@ fn main() -> anyhow::Result<()> {
         "latency_s": dl,
         "hold_s": hold,
         "tube_rad": tube,
+        "n_plants": plants.len(),
+        "n_times": n_times,
         "k_a": k_a,
         "mu": mu,
         "k_c": k_c,
