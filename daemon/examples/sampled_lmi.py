@@ -151,7 +151,7 @@ def descend(abar, bw, t, bb2, iters=60):
         qm = bw.T @ abar
         rq = np.linalg.solve(0.5 * (r + r.T), qm)
         pm = abar.T @ abar + qm.T @ rq
-        w, vec = np.linalg.eigh(0.5 * (pm + pm.T))
+        _, vec = np.linalg.eigh(0.5 * (pm + pm.T))
         g = bb2 - (rq @ vec[:, -1]) ** 2
         moved = False
         while step > 1e-8:
@@ -170,8 +170,8 @@ def descend(abar, bw, t, bb2, iters=60):
 def check(a, b, bbar, x):
     """With X fixed: at each vertex an upper bound of the least α + Σ_j T_jj b̄_j² over α and T
     (≤ 1 where the ellipsoid is invariant there). Each vertex first tries the multipliers that
-    worked on earlier ones (`bound_at`: an eigenvalue, exact for them); where none gives ≤ 1 the
-    small SDP in (α, T) with X fixed (one parametrised problem compiled once) finds its own, and
+    worked on earlier ones (`bound_at`: an eigenvalue, exact for them), then `descend` from the
+    best of them; where neither gives ≤ 1 the small SDP in (α, T) with X fixed (one parametrised problem compiled once) finds its own, and
     its T joins the pool. The value is `bound_at`'s for the T used, never the solver's."""
     nx, m = a[0].shape[0], b[0].shape[1]
     # The SDP in X's whitened coordinates (X → I): far better conditioned than X itself.
@@ -230,19 +230,19 @@ def spread(d, a, x):
         return
     lo = np.linalg.cholesky(0.5 * (x + x.T))
     lt_inv = np.linalg.inv(lo.T)
-    w = lambda i: lo.T @ a[i] @ lt_inv
+    wh = [lo.T @ ai @ lt_inv for ai in a]
     at = lambda p, t: (p * n_t + t) * per
     rows = {"neighbouring times": [], "q_d and its tube vertex": [], "neighbouring plants of Ψ": []}
     for p in range(n_p):
         for t in range(n_t):
-            wi = w(at(p, t))
+            wi = wh[at(p, t)]
             if t + 1 < n_t:
-                rows["neighbouring times"].append(np.linalg.norm(w(at(p, t + 1)) - wi, 2))
+                rows["neighbouring times"].append(np.linalg.norm(wh[at(p, t + 1)] - wi, 2))
             if per == 2:
-                rows["q_d and its tube vertex"].append(np.linalg.norm(w(at(p, t) + 1) - wi, 2))
+                rows["q_d and its tube vertex"].append(np.linalg.norm(wh[at(p, t) + 1] - wi, 2))
             if p + 1 < n_p:
-                rows["neighbouring plants of Ψ"].append(np.linalg.norm(w(at(p + 1, t)) - wi, 2))
-    print(f"  X's metric: ‖Ā‖₂ up to {max(np.linalg.norm(w(i), 2) for i in range(len(a))):.4g}; "
+                rows["neighbouring plants of Ψ"].append(np.linalg.norm(wh[at(p + 1, t)] - wi, 2))
+    print(f"  X's metric: ‖Ā‖₂ up to {max(np.linalg.norm(wi, 2) for wi in wh):.4g}; "
           "the whitened change ‖Lᵀ(A_i − A_j)L⁻ᵀ‖₂ between")
     for k, v in rows.items():
         if v:
