@@ -19,11 +19,17 @@ An invariant ellipsoid {ξᵀXξ ≤ 1} under per-joint box inputs (S-procedure,
    eigenvalue of the block and padded where it is positive, so the checked value is an upper
    bound). The figures reported are X's own: ‖e‖ ≤ √λ_max(C X⁻¹ Cᵀ), the torque rows' extent.
    `--save-x FILE` writes X for `RMC_LMI_X` of sampled_lmi.rs, which steps the arm itself from the
-   ellipsoid's boundary.
+   ellipsoid's boundary. `--target T` solves for α + Σ T b̄² ≤ T < 1 (a margin).
+
+`--load-x x.json --robust` on the vertices of `RMC_LMI_AFFINE=j:N` (sampled_lmi.rs) makes X's
+   bound robust over Ψ instead of at drawn plants: per time and box of Ψ (coordinate j cut in N),
+   the affine model [Ā B̄](δ) = G(c) + Σ_j δ_j G_j, |δ_j| ≤ 1, with one S-procedure multiplier per
+   coordinate (`robust_bound`); beside it the bound at the box's centre, at the corner the
+   S-procedure points to, and the model's miss at random corners.
 
 python3 daemon/examples/sampled_lmi.py out.json [--stride 4] [--alphas 0.97,0.98,...] [--torque]
     [--least-torque 0.05] [--quasi-static] [--simulate 40] [--drop friction,lp_max] [--save-x x.json]
-    [--load-x x.json] [--rounds 4] [--add 12] [--spread]
+    [--load-x x.json] [--rounds 4] [--add 12] [--spread] [--target 0.99] [--robust]
 (needs `pip install cvxpy`).
 """
 import argparse
@@ -41,6 +47,9 @@ except ImportError:
 import os
 
 VERBOSE = bool(os.environ.get('RMC_LMI_VERBOSE'))
+# The bound the solve asks for, α + Σ T b̄² ≤ TARGET (`--target`, 1 for invariance itself; below 1
+# it leaves a margin for what the vertices do not cover).
+TARGET = 1.0
 
 
 def load(path):
@@ -81,7 +90,7 @@ def invariance(x, a, b, bbar, alpha):
     cons = []
     for ai, bi in zip(a, b):
         t = cp.Variable(bi.shape[1], nonneg=True)
-        cons += [s_block(x, ai, bi, alpha, t) << 0, alpha + t @ (bbar**2) <= 1]
+        cons += [s_block(x, ai, bi, alpha, t) << 0, alpha + t @ (bbar**2) <= TARGET]
     return cons
 
 
@@ -217,6 +226,160 @@ def check(a, b, bbar, x):
     return np.array(out)
 
 
+def robust_bound(g0, us, vs, dj, t, bb2, m):
+    """The S-procedure bound α + Σ t_j b̄_j² made robust over the affine model
+    [Ā B̄](δ) = G0 + Σ_j δ_j U_j V_jᵀ, |δ_j| ≤ 1 (X's whitened coordinates), with one scalar
+    multiplier d_j per coordinate: with ζ = (z, w) and q_j = δ_j V_jᵀζ (so ‖q_j‖ ≤ ‖V_jᵀζ‖),
+    ‖G0ζ + Uq‖² ≤ α‖z‖² + Σ t_j w_j² for all (ζ, q) with those bounds if
+    ‖G0ζ + Uq‖² + Σ d_j (‖V_jᵀζ‖² − ‖q_j‖²) − α‖z‖² − Σ t_j w_j² ≤ 0 everywhere. Eliminating q
+    (R = D − UᵀU ≻ 0) and then w (T − S_ww ≻ 0) leaves α = λ_max(S_zz + S_zw(T − S_ww)⁻¹S_wz),
+    S = G0ᵀG0 + V D Vᵀ + G0ᵀU R⁻¹ UᵀG0: exact for (d, t), so an upper bound for any of them.
+    Returns the bound, its gradient in (d, t) where λ_max is simple, and the critical (ζ, q)."""
+    u = np.hstack(us)
+    dr = np.concatenate([np.full(ui.shape[1], x) for ui, x in zip(us, dj)])
+    r = np.diag(dr) - u.T @ u
+    try:
+        cr = np.linalg.cholesky(0.5 * (r + r.T))
+    except np.linalg.LinAlgError:
+        return np.inf, None, None
+    y = np.linalg.solve(cr, u.T @ g0)
+    vm = np.hstack(vs)
+    sm = g0.T @ g0 + (vm * dr) @ vm.T + y.T @ y
+    szz, szw, sww = sm[:m, :m], sm[:m, m:], sm[m:, m:]
+    rt = np.diag(t) - sww
+    try:
+        ct = np.linalg.cholesky(0.5 * (rt + rt.T))
+    except np.linalg.LinAlgError:
+        return np.inf, None, None
+    zz = np.linalg.solve(ct, szw.T)
+    pm = szz + zz.T @ zz
+    ev, vec = np.linalg.eigh(0.5 * (pm + pm.T))
+    v = vec[:, -1]
+    w = np.linalg.solve(0.5 * (rt + rt.T), szw.T @ v)
+    zeta = np.concatenate([v, w])
+    qv = np.linalg.solve(0.5 * (r + r.T), u.T @ g0 @ zeta)
+    gd, o = [], 0
+    for ui, vi in zip(us, vs):
+        k = ui.shape[1]
+        gd.append(np.sum((vi.T @ zeta) ** 2) - np.sum(qv[o:o + k] ** 2))
+        o += k
+    return float(ev[-1] + t @ bb2), np.concatenate([gd, bb2 - w**2]), (zeta, qv)
+
+
+def robust_descend(g0, us, vs, dj, t, bb2, m, iters=400):
+    """A multiplicative descent of `robust_bound` over (d, t) with backtracking; every value it
+    returns is `robust_bound`'s for the multipliers it returns."""
+    f, g, _ = robust_bound(g0, us, vs, dj, t, bb2, m)
+    step, nd = 0.2, len(dj)
+    for _ in range(iters):
+        if g is None:
+            break
+        x = np.concatenate([dj, t])
+        moved = False
+        while step > 1e-10:
+            xn = x * np.exp(-step * g * x / max(np.abs(g * x).max(), 1e-300))
+            fn, gn, _ = robust_bound(g0, us, vs, xn[:nd], xn[nd:], bb2, m)
+            if fn < f:
+                dj, t, f, g, moved = xn[:nd], xn[nd:], fn, gn, True
+                step *= 1.5
+                break
+            step *= 0.5
+        if not moved:
+            break
+    return f, dj, t
+
+
+def low_rank(g, tol=1e-10):
+    """G = U Vᵀ with U, V of G's numerical rank (None for G = 0)."""
+    u, sv, vt = np.linalg.svd(g, full_matrices=False)
+    r = int((sv > tol * max(sv[0], 1e-300)).sum()) if sv.size else 0
+    return (u[:, :r] * np.sqrt(sv[:r]), vt[:r].T * np.sqrt(sv[:r])) if r else None
+
+
+def robust(d, a, b, bbar, x):
+    """With X fixed: per time and box of `RMC_LMI_AFFINE`'s layout (sampled_lmi.rs), the bound at
+    the box's centre (the check's), the bound robust over the box in the affine model
+    (`robust_bound`, from a few starts), the model's miss at the box's random corners
+    (‖[Ā B̄]_corner − the affine prediction‖₂), and the affine model's own bound at the corner the
+    S-procedure's critical vectors point to (sign of q_jᵀV_jᵀζ). Returns the largest robust bound."""
+    lay = d.get("affine")
+    n_t = d["n_times"]
+    per = lay["per_box"] if lay else 0
+    if not lay or d.get("tube_rad") is not None or len(a) != lay["boxes"] * per * n_t:
+        sys.exit("--robust needs the vertices of RMC_LMI_AFFINE=j:N (sampled_lmi.rs), without RMC_LMI_TUBE")
+    nx, m = a[0].shape[0], b[0].shape[1]
+    lo = np.linalg.cholesky(0.5 * (x + x.T))
+    lt_inv = np.linalg.inv(lo.T)
+    bb2 = bbar**2
+    nc = lay["coordinates"]
+    # The nominal SDP in (α, T), as the check's, for a start of t.
+    pp = cp.Parameter((nx + m, nx + m), symmetric=True)
+    tv = cp.Variable(m, nonneg=True)
+    al = cp.Variable(nonneg=True)
+    blk = pp - cp.bmat([[al * np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx)), cp.diag(tv)]])
+    prob = cp.Problem(cp.Minimize(al + tv @ bb2), [0.5 * (blk + blk.T) << 0])
+
+    def g_at(p, t):
+        i = p * n_t + t
+        return np.hstack([lo.T @ a[i] @ lt_inv, lo.T @ b[i]])
+
+    def start_t(g):
+        pp.value = 0.5 * (g.T @ g + (g.T @ g).T)
+        solve(prob)
+        return np.maximum(tv.value, 0.0) * (1 + 1e-6) + 1e-9
+
+    worst = {"robust": 0.0, "centre": 0.0, "miss": 0.0, "corner": 0.0, "with_miss": 0.0}
+    for t in range(n_t):
+        for bx in range(lay["boxes"]):
+            base = bx * per
+            g0 = g_at(base, t)
+            t0 = start_t(g0)
+            centre = bound_at(g0[:, :nx], g0[:, nx:], t0, bb2)
+            gj = [(g_at(base + 2 + 2 * j, t) - g_at(base + 1 + 2 * j, t)) / 2 for j in range(nc)]
+            fac = [(j, low_rank(gi)) for j, gi in enumerate(gj)]
+            fac = [(j, f) for j, f in fac if f is not None]
+            us, vs = [f[0] for _, f in fac], [f[1] for _, f in fac]
+            miss = 0.0
+            for r, delta in enumerate(lay["corners_delta"][bx]):
+                pred = g0 + sum(delta[j] * gj[j] for j in range(nc))
+                miss = max(miss, float(np.linalg.norm(g_at(base + 1 + 2 * nc + r, t) - pred, 2)))
+
+            def least(us, vs):
+                lam = np.linalg.eigvalsh(np.hstack(us).T @ np.hstack(us)).max()
+                best = None
+                for c0 in (1.0, 3.0):
+                    dj, tt = np.full(len(us), c0 * lam * 1.01), t0.copy()
+                    for _ in range(30):
+                        if np.isfinite(robust_bound(g0, us, vs, dj, tt, bb2, nx)[0]):
+                            break
+                        tt = tt * 2 + 1e-6
+                    f, dj, tt = robust_descend(g0, us, vs, dj, tt, bb2, nx)
+                    if best is None or f < best[0]:
+                        best = (f, dj, tt)
+                return best
+
+            best = least(us, vs)
+            # The model's miss as one more block, a full one of norm ≤ the miss sampled (E ζ with
+            # ‖E‖₂ ≤ ε: U = I, V = εI): what the bound would be if the corners sampled held the
+            # largest miss (not a bound of it).
+            with_miss = least(us + [np.eye(nx)], vs + [miss * np.eye(nx + m)])[0] if miss > 0 else best[0]
+            _, _, crit = robust_bound(g0, us, vs, best[1], best[2], bb2, nx)
+            delta, o = np.zeros(nc), 0
+            for (j, _), vi in zip(fac, vs):
+                k = vi.shape[1]
+                delta[j] = np.sign(crit[1][o:o + k] @ (vi.T @ crit[0])) or 1.0
+                o += k
+            gc = g0 + sum(delta[j] * gj[j] for j in range(nc))
+            corner, _ = descend(gc[:, :nx], gc[:, nx:], start_t(gc), bb2)
+            for key, v in (("robust", best[0]), ("centre", centre), ("miss", miss), ("corner", corner),
+                           ("with_miss", with_miss)):
+                worst[key] = max(worst[key], v)
+            print(f"    time {t + 1}/{n_t}, box {bx + 1}/{lay['boxes']}: at the centre {centre:.5f}, robust over the box "
+                  f"{best[0]:.5f} ({len(us)} coordinates), at the S-procedure's corner {corner:.5f}; the affine model's "
+                  f"miss at {lay['corners']} corners ≤ {miss:.4g}, robust with it {with_miss:.5f}", file=sys.stderr, flush=True)
+    return worst
+
+
 def spread(d, a, x):
     """How far apart the vertices are in X's metric: ‖Lᵀ(A_i − A_j)L⁻ᵀ‖₂ (X = LLᵀ, the whitened
     change of the loop) between neighbouring times, between q_d and its tube vertex, and between
@@ -289,8 +452,14 @@ def main():
     ap.add_argument("--load-x", metavar="FILE", help="check the X of a --save-x file instead of solving")
     ap.add_argument("--spread", action="store_true",
                     help="print how far apart the vertices are in X's metric (times, tube, plants)")
+    ap.add_argument("--target", type=float, default=1.0,
+                    help="solve for α + Σ T b̄² ≤ TARGET on the vertices (below 1: a margin)")
+    ap.add_argument("--robust", action="store_true",
+                    help="with --load-x, on RMC_LMI_AFFINE's vertices: the bound robust over Ψ's boxes in the affine model")
     ap.add_argument("--torque", action="store_true", help="constrain the feedback torque on the ellipsoid to the limits' room")
     args = ap.parse_args()
+    global TARGET
+    TARGET = args.target
     d, n, a, gw, g0 = load(args.json)
     s = scaling(d, n)
     si = np.linalg.inv(s)
@@ -396,6 +565,13 @@ def main():
         best = (e_extent(x_in, c), x_in, xd.get("alpha", 0.0))
         print(f"  X read from {args.load_x} (not solved)")
         alphas = []
+        if args.robust:
+            w = robust(d, a_s, bs, bbar, x_in)
+            print(f"  robust over Ψ in the affine model (X fixed), the largest over times and boxes: {w['robust']:.5f} "
+                  f"(at the boxes' centres {w['centre']:.5f}, at the S-procedure's corners {w['corner']:.5f}); "
+                  f"the affine model's miss at the corners ≤ {w['miss']:.4g} (‖·‖₂ of [Ā B̄], X's coordinates), "
+                  f"robust with it as a norm-bounded block {w['with_miss']:.5f}")
+            return
     for alpha in alphas:
         e, x, st = ellipsoid([a_s[i] for i in sub], [bs[i] for i in sub], bbar, c, alpha, rows, rooms)
         print(f"  α = {alpha}: " + (f"‖e‖ ≤ {e + shift:.4g} rad" if e is not None else st))

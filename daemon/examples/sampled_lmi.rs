@@ -38,6 +38,12 @@
 //! for the arm; `c` the steady state of `--quasi-static`, else 0): the boundary sampled by
 //! `RMC_LMI_DIRS` random directions (default 48) plus the whitened loop's leading singular
 //! directions and each `±e_i`'s extreme, then a local search from the worst.
+//!
+//! With `RMC_LMI_X` and `RMC_LMI_SEARCH=S` it searches Ψ's corners instead (coordinate ascent,
+//! at most `S` sweeps, from the worst of the plants above) for the plant whose arm leaves the
+//! ellipsoid most, and writes the plants it found to OUT.json; `RMC_LMI_EXTRA_PLANTS=file` adds
+//! such plants to the vertices. `RMC_LMI_AFFINE=j:N` writes the vertices of Ψ's affine model
+//! instead (coordinate `j` cut into `N` boxes; [`AffineLayout`]) for `sampled_lmi.py --robust`.
 use nalgebra::{DMatrix, DVector};
 use rmc_control::Controller;
 use rmc_dynamics::JointVector;
@@ -359,6 +365,145 @@ fn step_arm(
     (next, [clipped_held, clipped])
 }
 
+/// Plants written by a search (`{"plants": [{"u": [...], "friction": f}, ...]}`), `k` unit
+/// coordinates each.
+fn load_plants(path: &str, k: usize) -> anyhow::Result<Vec<PlantAt>> {
+    let text = std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{path}: {e}"))?;
+    let v: serde_json::Value = serde_json::from_str(&text).map_err(|e| anyhow::anyhow!("{path}: {e}"))?;
+    let list = v["plants"].as_array().ok_or_else(|| anyhow::anyhow!("{path}: no `plants` list"))?;
+    let unit = |x: &serde_json::Value, what: &str| -> anyhow::Result<f64> {
+        x.as_f64()
+            .filter(|x| (0.0..=1.0).contains(x))
+            .ok_or_else(|| anyhow::anyhow!("{path}: {what}: expected a number in [0, 1]"))
+    };
+    list.iter()
+        .enumerate()
+        .map(|(i, pl)| {
+            let u = pl["u"]
+                .as_array()
+                .filter(|u| u.len() == k)
+                .ok_or_else(|| anyhow::anyhow!("{path}: plants[{i}].u: expected {k} unit coordinates"))?;
+            let u =
+                u.iter().enumerate().map(|(j, x)| unit(x, &format!("plants[{i}].u[{j}]"))).collect::<Result<_, _>>()?;
+            Ok((u, unit(&pl["friction"], &format!("plants[{i}].friction"))?))
+        })
+        .collect()
+}
+
+/// A plant: its unit coordinates in Ψ and its friction factor's coordinate in `[0, 1]`.
+type PlantAt = (Vec<f64>, f64);
+
+/// The plants of Ψ's affine model in its unit coordinates `δ = 2u − 1` (and the friction
+/// factor's), for `sampled_lmi.py --robust`: the coordinate `split` cut into `boxes` equal
+/// boxes; per box its centre `c` (every other coordinate at ½), then for each coordinate `j` (Ψ's
+/// `k`, then the friction's) the two plants with `j` at the low and the high end of the box (of
+/// `[0, 1]` for the others) and the rest at `c`, then `corners` random corners of the box (to
+/// measure the affine model's miss). So `[Ā B̄](δ) ≈ G(c) + Σ_j δ_j (G(hi_j) − G(lo_j))/2`.
+struct AffineLayout {
+    split: usize,
+    boxes: usize,
+    k: usize,
+    corners: usize,
+}
+
+impl AffineLayout {
+    /// `j:N` (coordinate `j` of Ψ's `k` in `N` boxes; `N = 1` no split).
+    fn parse(spec: &str, k: usize, corners: usize) -> anyhow::Result<Self> {
+        let err = || anyhow::anyhow!("RMC_LMI_AFFINE={spec}: expected `j:N`, j < {k} a coordinate of Ψ, N ≥ 1 boxes");
+        let (j, nb) = spec.split_once(':').ok_or_else(err)?;
+        let (split, boxes): (usize, usize) =
+            (j.trim().parse().map_err(|_| err())?, nb.trim().parse().map_err(|_| err())?);
+        anyhow::ensure!(split < k && boxes >= 1, err());
+        Ok(AffineLayout { split, boxes, k, corners })
+    }
+
+    /// Plants per box: the centre, two per coordinate, the corners.
+    fn per_box(&self) -> usize {
+        1 + 2 * (self.k + 1) + self.corners
+    }
+
+    /// The plants, and per box the corners' `δ` (Ψ's `k` coordinates, then the friction's).
+    fn plants(&self, unit: &mut impl FnMut() -> f64) -> (Vec<PlantAt>, Vec<Vec<Vec<f64>>>) {
+        let (mut out, mut deltas) = (Vec::new(), Vec::new());
+        for b in 0..self.boxes {
+            let (lo, hi) = (b as f64 / self.boxes as f64, (b + 1) as f64 / self.boxes as f64);
+            let mut centre = vec![0.5; self.k];
+            centre[self.split] = 0.5 * (lo + hi);
+            out.push((centre.clone(), 0.5));
+            for j in 0..=self.k {
+                for end in [0, 1] {
+                    let (mut u, mut f) = (centre.clone(), 0.5);
+                    let at = |a: f64, b: f64| if end == 0 { a } else { b };
+                    if j == self.split {
+                        u[j] = at(lo, hi);
+                    } else if j < self.k {
+                        u[j] = at(0.0, 1.0);
+                    } else {
+                        f = at(0.0, 1.0);
+                    }
+                    out.push((u, f));
+                }
+            }
+            let mut box_deltas = Vec::new();
+            for _ in 0..self.corners {
+                let delta: Vec<f64> = (0..=self.k).map(|_| if unit() < 0.5 { -1.0 } else { 1.0 }).collect();
+                let mut u: Vec<f64> = delta[..self.k].iter().map(|d| 0.5 * (1.0 + d)).collect();
+                u[self.split] = if delta[self.split] < 0.0 { lo } else { hi };
+                out.push((u, 0.5 * (1.0 + delta[self.k])));
+                box_deltas.push(delta);
+            }
+            deltas.push(box_deltas);
+        }
+        (out, deltas)
+    }
+}
+
+/// An adversarial search over Ψ's corners for the plant whose arm leaves the ellipsoid most:
+/// from the worst of `start`, coordinate ascent: each coordinate (and the friction's) in turn set
+/// to the other end of its range, kept where the largest `V_{k+1}` of `arm` grows; at most
+/// `sweeps` sweeps, fewer when one changes nothing. Returns the start's worst and each sweep's
+/// best, `(u, f, max V_{k+1})`.
+fn search_plants(
+    start: &[PlantAt],
+    sweeps: usize,
+    arm: &mut impl FnMut(&[f64], f64) -> anyhow::Result<Worst>,
+) -> anyhow::Result<Vec<(Vec<f64>, f64, f64)>> {
+    let mut best: Option<(Vec<f64>, f64, f64)> = None;
+    for (i, (u, f)) in start.iter().enumerate() {
+        let w = arm(u, *f)?;
+        eprintln!("  start plant {}/{}: {w}", i + 1, start.len());
+        if best.as_ref().is_none_or(|b| w.v > b.2) {
+            best = Some((u.clone(), *f, w.v));
+        }
+    }
+    let Some(mut best) = best else { anyhow::bail!("no plant to start the search from") };
+    let mut found = vec![best.clone()];
+    let k = best.0.len();
+    for sweep in 0..sweeps {
+        let before = best.2;
+        for j in 0..=k {
+            let (mut u, mut f) = (best.0.clone(), best.1);
+            // The other end of the range (from inside: the farther end).
+            let flip = |x: f64| if x < 0.5 { 1.0 } else { 0.0 };
+            if j < k {
+                u[j] = flip(u[j]);
+            } else {
+                f = flip(f);
+            }
+            let w = arm(&u, f)?;
+            if w.v > best.2 {
+                best = (u, f, w.v);
+            }
+        }
+        eprintln!("  sweep {}/{sweeps}: max V_(k+1) {:.5} (was {before:.5})", sweep + 1, best.2);
+        found.push(best.clone());
+        if best.2 <= before {
+            break;
+        }
+    }
+    Ok(found)
+}
+
 fn main() -> anyhow::Result<()> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let [path, out] = args.as_slice() else {
@@ -386,7 +531,36 @@ fn main() -> anyhow::Result<()> {
     let n_times: usize = env_f("RMC_LMI_TIMES").map_or(40, |x| x as usize);
     let tube = env_f("RMC_LMI_TUBE");
     let mut unit = sampling::unit_stream();
-    let plants = sampling::plants(&s.psi, n_plants, &mut unit);
+    // Each plant: its unit coordinates in Ψ and its friction factor's coordinate in [0, 1] (low
+    // and high on Ψ's corners, nominal at its centre, uniform on the draws; then any of
+    // RMC_LMI_EXTRA_PLANTS, the output of a search).
+    let mut plants: Vec<PlantAt> = sampling::plants(&s.psi, n_plants, &mut unit)
+        .into_iter()
+        .enumerate()
+        .map(|(i, u)| {
+            let f = match i {
+                0 => 0.0,
+                1 => 1.0,
+                2 => 0.5,
+                _ => unit(),
+            };
+            (u, f)
+        })
+        .collect();
+    if let Ok(path) = std::env::var("RMC_LMI_EXTRA_PLANTS") {
+        plants.extend(load_plants(&path, s.psi.dimension())?);
+    }
+    // RMC_LMI_AFFINE=j:N: instead, the plants of Ψ's affine model for `sampled_lmi.py --robust`.
+    let affine = match std::env::var("RMC_LMI_AFFINE") {
+        Ok(spec) => {
+            let corners = env_f("RMC_LMI_AFFINE_CORNERS").map_or(10, |x| x as usize);
+            let layout = AffineLayout::parse(&spec, s.psi.dimension(), corners)?;
+            let (p, deltas) = layout.plants(&mut unit);
+            plants = p;
+            Some((layout, deltas))
+        }
+        Err(_) => None,
+    };
     let mut ws = rmc_dynamics::Workspace::new();
     let steps = (span / p).floor() as u64;
     // F = −∂T/∂(e, ė) of the law at sample k (linear in the state at e = 0: the robust term is cubic).
@@ -494,18 +668,51 @@ fn main() -> anyhow::Result<()> {
     let n_dirs: usize = env_f("RMC_LMI_DIRS").map_or(48, |x| x as usize);
     let mut worst = Worst::default();
     let mut friction_rem = vec![0.0f64; n];
-    for (pi, u) in plants.iter().enumerate() {
+    // The plant at `(u, f)`: Ψ at `u`, and its friction: the model's damping and frictionloss,
+    // the scenario's viscous, Coulomb and Gaz levels scaled by one factor `1 + r(2f − 1)` in
+    // [1 − r, 1 + r], as `rmc-sim` draws it.
+    let plant_of = |u: &[f64], f: f64| -> anyhow::Result<(rmc_dynamics::Model, rmc_plant_sim::Friction)> {
         let plant = s.psi.at(&s.model, u)?;
-        // The plant's friction: the model's damping and frictionloss, the scenario's viscous,
-        // Coulomb and Gaz levels scaled by one factor in [1 − r, 1 + r] (low and high on Ψ's
-        // corners, nominal at its centre, uniform on the draws), as `rmc-sim` draws it.
-        let x = match pi {
-            0 => -1.0,
-            1 => 1.0,
-            2 => 0.0,
-            _ => 2.0 * unit() - 1.0,
-        };
+        let x = 2.0 * f.clamp(0.0, 1.0) - 1.0;
         let fr = rmc_plant_sim::plant_friction(&s, &plant, &mut |r: f64| 1.0 + r * x);
+        Ok((plant, fr))
+    };
+    if let Some(sweeps) = env_f("RMC_LMI_SEARCH") {
+        let el = ellipsoid.as_ref().ok_or_else(|| anyhow::anyhow!("RMC_LMI_SEARCH needs RMC_LMI_X (the ellipsoid)"))?;
+        // The arm stepped from the boundary at every sampled time, for the plant at `(u, f)`,
+        // with the same directions and signs for every plant (a fresh stream each time).
+        let mut arm = |u: &[f64], f: f64, ws: &mut rmc_dynamics::Workspace| -> anyhow::Result<Worst> {
+            let (plant, fr) = plant_of(u, f)?;
+            let mut unit = sampling::unit_stream();
+            let mut worst = Worst::default();
+            for (k, f_prev, f, f_next) in &fb {
+                let (dp, d, dn) =
+                    (traj.sample((*k - 1) as f64 * p), traj.sample(*k as f64 * p), traj.sample((*k + 1) as f64 * p));
+                let (Some(vp), Some(v), Some(vn)) = (
+                    vertex_at(&plant, &fr, ws, *k - 1, &dp.q, f_prev),
+                    vertex_at(&plant, &fr, ws, *k, &d.q, f),
+                    vertex_at(&plant, &fr, ws, *k + 1, &dn.q, f_next),
+                ) else {
+                    continue;
+                };
+                let at = Step { plant: &plant, fr: &fr, k: *k, p, dl, pb: &pb, n };
+                worst.merge(el.worst_step(&at, ws, &mut law, [&vp, &v, &vn], n_dirs, &mut unit));
+            }
+            Ok(worst)
+        };
+        let found = search_plants(&plants, sweeps as usize, &mut |u, f| arm(u, f, &mut ws))?;
+        let doc = json!({
+            "scenario": path,
+            "ellipsoid": std::env::var("RMC_LMI_X").unwrap_or_default(),
+            "n_times": n_times,
+            "plants": found.iter().map(|(u, f, v)| json!({"u": u, "friction": f, "max_v": v})).collect::<Vec<_>>(),
+        });
+        std::fs::write(out, serde_json::to_string(&doc)?)?;
+        eprintln!("{path}: the plants the search found → {out} (RMC_LMI_EXTRA_PLANTS={out} adds them to the vertices)");
+        return Ok(());
+    }
+    for (pi, (u, f)) in plants.iter().enumerate() {
+        let (plant, fr) = plant_of(u, *f)?;
         for (k, f_prev, f, f_next) in &fb {
             let d = traj.sample(*k as f64 * p);
             let dn = traj.sample((*k + 1) as f64 * p);
@@ -586,6 +793,10 @@ fn main() -> anyhow::Result<()> {
         "hold_s": hold,
         "tube_rad": tube,
         "n_plants": plants.len(),
+        "affine": affine.as_ref().map(|(l, deltas)| json!({
+            "split": l.split, "boxes": l.boxes, "coordinates": l.k + 1, "corners": l.corners,
+            "per_box": l.per_box(), "corners_delta": deltas,
+        })),
         "n_times": n_times,
         "k_a": k_a,
         "mu": mu,
