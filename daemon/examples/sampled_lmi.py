@@ -229,7 +229,8 @@ def check(a, b, bbar, x):
 def robust_bound(g0, us, vs, dj, t, bb2, m):
     """The S-procedure bound α + Σ t_j b̄_j² made robust over the affine model
     [Ā B̄](δ) = G0 + Σ_j δ_j U_j V_jᵀ, |δ_j| ≤ 1 (X's whitened coordinates), with one scalar
-    multiplier d_j per coordinate: with ζ = (z, w) and q_j = δ_j V_jᵀζ (so ‖q_j‖ ≤ ‖V_jᵀζ‖),
+    multiplier d_j per coordinate: with ζ = (z, w) and q_j = δ_j V_jᵀζ (so ‖q_j‖ ≤ ‖V_jᵀζ‖; a
+    full block q_j = E ζ, ‖E‖₂ ≤ ε, is U_j = I, V_j = εI of another width),
     ‖G0ζ + Uq‖² ≤ α‖z‖² + Σ t_j w_j² for all (ζ, q) with those bounds if
     ‖G0ζ + Uq‖² + Σ d_j (‖V_jᵀζ‖² − ‖q_j‖²) − α‖z‖² − Σ t_j w_j² ≤ 0 everywhere. Eliminating q
     (R = D − UᵀU ≻ 0) and then w (T − S_ww ≻ 0) leaves α = λ_max(S_zz + S_zw(T − S_ww)⁻¹S_wz),
@@ -237,6 +238,7 @@ def robust_bound(g0, us, vs, dj, t, bb2, m):
     Returns the bound, its gradient in (d, t) where λ_max is simple, and the critical (ζ, q)."""
     u = np.hstack(us)
     dr = np.concatenate([np.full(ui.shape[1], x) for ui, x in zip(us, dj)])
+    dv = np.concatenate([np.full(vi.shape[1], x) for vi, x in zip(vs, dj)])
     r = np.diag(dr) - u.T @ u
     try:
         cr = np.linalg.cholesky(0.5 * (r + r.T))
@@ -244,7 +246,7 @@ def robust_bound(g0, us, vs, dj, t, bb2, m):
         return np.inf, None, None
     y = np.linalg.solve(cr, u.T @ g0)
     vm = np.hstack(vs)
-    sm = g0.T @ g0 + (vm * dr) @ vm.T + y.T @ y
+    sm = g0.T @ g0 + (vm * dv) @ vm.T + y.T @ y
     szz, szw, sww = sm[:m, :m], sm[:m, m:], sm[m:, m:]
     rt = np.diag(t) - sww
     try:
@@ -301,7 +303,8 @@ def robust(d, a, b, bbar, x):
     the box's centre (the check's), the bound robust over the box in the affine model
     (`robust_bound`, from a few starts), the model's miss at the box's random corners
     (‖[Ā B̄]_corner − the affine prediction‖₂), and the affine model's own bound at the corner the
-    S-procedure's critical vectors point to (sign of q_jᵀV_jᵀζ). Returns the largest robust bound."""
+    S-procedure's critical vectors point to (sign of q_jᵀV_jᵀζ). Returns the largest of each and
+    those corners as plants."""
     lay = d.get("affine")
     n_t = d["n_times"]
     per = lay["per_box"] if lay else 0
@@ -328,7 +331,8 @@ def robust(d, a, b, bbar, x):
         solve(prob)
         return np.maximum(tv.value, 0.0) * (1 + 1e-6) + 1e-9
 
-    worst = {"robust": 0.0, "centre": 0.0, "miss": 0.0, "corner": 0.0, "with_miss": 0.0}
+    worst = {"robust": 0.0, "centre": 0.0, "miss": 0.0, "miss_b": 0.0, "corner": 0.0, "with_miss": 0.0}
+    corners = []
     for t in range(n_t):
         for bx in range(lay["boxes"]):
             base = bx * per
@@ -339,10 +343,13 @@ def robust(d, a, b, bbar, x):
             fac = [(j, low_rank(gi)) for j, gi in enumerate(gj)]
             fac = [(j, f) for j, f in fac if f is not None]
             us, vs = [f[0] for _, f in fac], [f[1] for _, f in fac]
-            miss = 0.0
+            # The miss on the state's columns and on the inputs' (ε_A, ε_B).
+            miss, miss_b = 0.0, 0.0
             for r, delta in enumerate(lay["corners_delta"][bx]):
                 pred = g0 + sum(delta[j] * gj[j] for j in range(nc))
-                miss = max(miss, float(np.linalg.norm(g_at(base + 1 + 2 * nc + r, t) - pred, 2)))
+                dg = g_at(base + 1 + 2 * nc + r, t) - pred
+                miss = max(miss, float(np.linalg.norm(dg[:, :nx], 2)))
+                miss_b = max(miss_b, float(np.linalg.norm(dg[:, nx:], 2)))
 
             def least(us, vs):
                 lam = np.linalg.eigvalsh(np.hstack(us).T @ np.hstack(us)).max()
@@ -359,10 +366,25 @@ def robust(d, a, b, bbar, x):
                 return best
 
             best = least(us, vs)
-            # The model's miss as one more block, a full one of norm ≤ the miss sampled (E ζ with
-            # ‖E‖₂ ≤ ε: U = I, V = εI): what the bound would be if the corners sampled held the
-            # largest miss (not a bound of it).
-            with_miss = least(us + [np.eye(nx)], vs + [miss * np.eye(nx + m)])[0] if miss > 0 else best[0]
+            # The model's miss as two more full blocks, E_A z and E_B w with ‖E_A‖₂ ≤ ε_A and
+            # ‖E_B‖₂ ≤ ε_B the sampled misses (U = I, V = εI): what the bound would be if the
+            # corners sampled held the largest miss (not a bound of it). From the robust
+            # multipliers, the new ones large enough that D ≻ UᵀU.
+            with_miss = best[0]
+            if miss > 0:
+                ea = np.vstack([miss * np.eye(nx), np.zeros((m, nx))])
+                eb = np.vstack([np.zeros((nx, m)), max(miss_b, 1e-12) * np.eye(m)])
+                ue, ve = us + [np.eye(nx), np.eye(nx)], vs + [ea, eb]
+                with_miss = np.inf
+                for de in 2.0 ** np.arange(1, 20):
+                    dj = np.concatenate([best[1] * (1 + 1 / de), [de, de]])
+                    for tf in 2.0 ** np.arange(0, 12):
+                        tt = best[2] * tf + de * miss_b**2
+                        if np.isfinite(robust_bound(g0, ue, ve, dj, tt, bb2, nx)[0]):
+                            with_miss = min(with_miss, robust_descend(g0, ue, ve, dj, tt, bb2, nx, iters=2000)[0])
+                            break
+                    if np.isfinite(with_miss) and de > 64:
+                        break
             _, _, crit = robust_bound(g0, us, vs, best[1], best[2], bb2, nx)
             delta, o = np.zeros(nc), 0
             for (j, _), vi in zip(fac, vs):
@@ -371,13 +393,19 @@ def robust(d, a, b, bbar, x):
                 o += k
             gc = g0 + sum(delta[j] * gj[j] for j in range(nc))
             corner, _ = descend(gc[:, :nx], gc[:, nx:], start_t(gc), bb2)
-            for key, v in (("robust", best[0]), ("centre", centre), ("miss", miss), ("corner", corner),
+            # That corner as a plant (RMC_LMI_EXTRA_PLANTS): u = (1 + δ)/2, the split one at its box's end.
+            u = [0.5 * (1.0 + x) for x in delta[:-1]]
+            u[lay["split"]] = (bx + (delta[lay["split"]] > 0)) / lay["boxes"]
+            corners.append({"u": u, "friction": 0.5 * (1.0 + delta[-1]), "time": t, "box": bx,
+                            "robust": best[0], "affine_corner": corner})
+            for key, v in (("robust", best[0]), ("centre", centre), ("miss", miss), ("miss_b", miss_b), ("corner", corner),
                            ("with_miss", with_miss)):
                 worst[key] = max(worst[key], v)
             print(f"    time {t + 1}/{n_t}, box {bx + 1}/{lay['boxes']}: at the centre {centre:.5f}, robust over the box "
                   f"{best[0]:.5f} ({len(us)} coordinates), at the S-procedure's corner {corner:.5f}; the affine model's "
-                  f"miss at {lay['corners']} corners ≤ {miss:.4g}, robust with it {with_miss:.5f}", file=sys.stderr, flush=True)
-    return worst
+                  f"miss at {lay['corners']} corners ≤ {miss:.4g} (state) / {miss_b:.4g} (inputs), robust with it {with_miss:.5f}",
+                  file=sys.stderr, flush=True)
+    return worst, corners
 
 
 def spread(d, a, x):
@@ -456,10 +484,13 @@ def main():
                     help="solve for α + Σ T b̄² ≤ TARGET on the vertices (below 1: a margin)")
     ap.add_argument("--robust", action="store_true",
                     help="with --load-x, on RMC_LMI_AFFINE's vertices: the bound robust over Ψ's boxes in the affine model")
+    ap.add_argument("--robust-corners", metavar="FILE", help="with --robust: write the S-procedure's corners as plants")
     ap.add_argument("--torque", action="store_true", help="constrain the feedback torque on the ellipsoid to the limits' room")
     args = ap.parse_args()
     global TARGET
     TARGET = args.target
+    if (args.robust or args.robust_corners) and not args.load_x:
+        sys.exit("--robust checks a given X: it needs --load-x x.json")
     d, n, a, gw, g0 = load(args.json)
     s = scaling(d, n)
     si = np.linalg.inv(s)
@@ -566,11 +597,15 @@ def main():
         print(f"  X read from {args.load_x} (not solved)")
         alphas = []
         if args.robust:
-            w = robust(d, a_s, bs, bbar, x_in)
+            w, corners = robust(d, a_s, bs, bbar, x_in)
+            if args.robust_corners:
+                with open(args.robust_corners, "w") as fh:
+                    json.dump({"plants": corners}, fh)
+                print(f"  the S-procedure's corners → {args.robust_corners} (RMC_LMI_EXTRA_PLANTS)")
             print(f"  robust over Ψ in the affine model (X fixed), the largest over times and boxes: {w['robust']:.5f} "
                   f"(at the boxes' centres {w['centre']:.5f}, at the S-procedure's corners {w['corner']:.5f}); "
-                  f"the affine model's miss at the corners ≤ {w['miss']:.4g} (‖·‖₂ of [Ā B̄], X's coordinates), "
-                  f"robust with it as a norm-bounded block {w['with_miss']:.5f}")
+                  f"the affine model's miss at the corners ≤ {w['miss']:.4g} / {w['miss_b']:.4g} (‖·‖₂ of Ā / B̄, X's coordinates), "
+                  f"robust with it as two norm-bounded blocks {w['with_miss']:.5f}")
             return
     for alpha in alphas:
         e, x, st = ellipsoid([a_s[i] for i in sub], [bs[i] for i in sub], bbar, c, alpha, rows, rooms)

@@ -532,23 +532,16 @@ fn main() -> anyhow::Result<()> {
     let tube = env_f("RMC_LMI_TUBE");
     let mut unit = sampling::unit_stream();
     // Each plant: its unit coordinates in Ψ and its friction factor's coordinate in [0, 1] (low
-    // and high on Ψ's corners, nominal at its centre, uniform on the draws; then any of
-    // RMC_LMI_EXTRA_PLANTS, the output of a search).
-    let mut plants: Vec<PlantAt> = sampling::plants(&s.psi, n_plants, &mut unit)
+    // and high on Ψ's corners, nominal at its centre; on the draws `None`, drawn uniformly when
+    // the plant's turn comes, so that the stream — and every figure of DERIVATION.md §12 — stays
+    // as it was; then any of RMC_LMI_EXTRA_PLANTS, the output of a search).
+    let mut plants: Vec<(Vec<f64>, Option<f64>)> = sampling::plants(&s.psi, n_plants, &mut unit)
         .into_iter()
         .enumerate()
-        .map(|(i, u)| {
-            let f = match i {
-                0 => 0.0,
-                1 => 1.0,
-                2 => 0.5,
-                _ => unit(),
-            };
-            (u, f)
-        })
+        .map(|(i, u)| (u, [Some(0.0), Some(1.0), Some(0.5)].get(i).copied().flatten()))
         .collect();
     if let Ok(path) = std::env::var("RMC_LMI_EXTRA_PLANTS") {
-        plants.extend(load_plants(&path, s.psi.dimension())?);
+        plants.extend(load_plants(&path, s.psi.dimension())?.into_iter().map(|(u, f)| (u, Some(f))));
     }
     // RMC_LMI_AFFINE=j:N: instead, the plants of Ψ's affine model for `sampled_lmi.py --robust`.
     let affine = match std::env::var("RMC_LMI_AFFINE") {
@@ -556,7 +549,7 @@ fn main() -> anyhow::Result<()> {
             let corners = env_f("RMC_LMI_AFFINE_CORNERS").map_or(10, |x| x as usize);
             let layout = AffineLayout::parse(&spec, s.psi.dimension(), corners)?;
             let (p, deltas) = layout.plants(&mut unit);
-            plants = p;
+            plants = p.into_iter().map(|(u, f)| (u, Some(f))).collect();
             Some((layout, deltas))
         }
         Err(_) => None,
@@ -700,7 +693,8 @@ fn main() -> anyhow::Result<()> {
             }
             Ok(worst)
         };
-        let found = search_plants(&plants, sweeps as usize, &mut |u, f| arm(u, f, &mut ws))?;
+        let start: Vec<PlantAt> = plants.iter().map(|(u, f)| (u.clone(), f.unwrap_or_else(&mut unit))).collect();
+        let found = search_plants(&start, sweeps as usize, &mut |u, f| arm(u, f, &mut ws))?;
         let doc = json!({
             "scenario": path,
             "ellipsoid": std::env::var("RMC_LMI_X").unwrap_or_default(),
@@ -712,7 +706,7 @@ fn main() -> anyhow::Result<()> {
         return Ok(());
     }
     for (pi, (u, f)) in plants.iter().enumerate() {
-        let (plant, fr) = plant_of(u, *f)?;
+        let (plant, fr) = plant_of(u, f.unwrap_or_else(&mut unit))?;
         for (k, f_prev, f, f_next) in &fb {
             let d = traj.sample(*k as f64 * p);
             let dn = traj.sample((*k + 1) as f64 * p);
