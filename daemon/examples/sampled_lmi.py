@@ -176,6 +176,28 @@ def descend(abar, bw, t, bb2, iters=60):
     return f, t
 
 
+def whitened_multipliers(nx, m, bb2):
+    """The small SDP in (α, T) with X fixed, in X's whitened coordinates (X → I, far better
+    conditioned than X itself), compiled once: `multipliers(g)` for g = [Ā B̄] solves
+    min α + Σ T b̄² s.t. gᵀg − diag(αI, T) ⪯ 0 and returns T a little above the solver's (so that
+    T ≻ B̄ᵀB̄ holds strictly), or None where the solver gives none."""
+    pp = cp.Parameter((nx + m, nx + m), symmetric=True)
+    t = cp.Variable(m, nonneg=True)
+    al = cp.Variable(nonneg=True)
+    blk = pp - cp.bmat([[al * np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx)), cp.diag(t)]])
+    prob = cp.Problem(cp.Minimize(al + t @ bb2), [0.5 * (blk + blk.T) << 0])
+
+    def multipliers(g):
+        v = g.T @ g
+        pp.value = 0.5 * (v + v.T)
+        st = solve(prob)
+        if st not in ("optimal", "optimal_inaccurate") or t.value is None:
+            return None
+        return np.maximum(t.value, 0.0) * (1 + 1e-7) + 1e-12
+
+    return multipliers
+
+
 def check(a, b, bbar, x):
     """With X fixed: at each vertex an upper bound of the least α + Σ_j T_jj b̄_j² over α and T
     (≤ 1 where the ellipsoid is invariant there). Each vertex first tries the multipliers that
@@ -183,12 +205,7 @@ def check(a, b, bbar, x):
     best of them; where neither gives ≤ 1 the small SDP in (α, T) with X fixed (one parametrised problem compiled once) finds its own, and
     its T joins the pool. The value is `bound_at`'s for the T used, never the solver's."""
     nx, m = a[0].shape[0], b[0].shape[1]
-    # The SDP in X's whitened coordinates (X → I): far better conditioned than X itself.
-    pp = cp.Parameter((nx + m, nx + m), symmetric=True)
-    t = cp.Variable(m, nonneg=True)
-    al = cp.Variable(nonneg=True)
-    blk = pp - cp.bmat([[al * np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx)), cp.diag(t)]])
-    p = cp.Problem(cp.Minimize(al + t @ (bbar**2)), [0.5 * (blk + blk.T) << 0])
+    multipliers = whitened_multipliers(nx, m, bbar**2)
     lo = np.linalg.cholesky(0.5 * (x + x.T))
     lt_inv = np.linalg.inv(lo.T)
     bb2 = bbar**2
@@ -209,14 +226,9 @@ def check(a, b, bbar, x):
             if best <= 1.0:
                 pool.append(tp)
         if best > 1.0:
-            ab = np.hstack([abar, bw])
-            v = ab.T @ ab
-            pp.value = 0.5 * (v + v.T)
-            st = solve(p)
+            tp = multipliers(np.hstack([abar, bw]))
             solved += 1
-            if st in ("optimal", "optimal_inaccurate") and t.value is not None:
-                # A little above the solver's T, so that T ≻ B̄ᵀB̄ holds strictly.
-                tp = np.maximum(t.value, 0.0) * (1 + 1e-7) + 1e-12
+            if tp is not None:
                 val = bound_at(abar, bw, tp, bb2)
                 if val < best:
                     best = val
@@ -315,21 +327,16 @@ def robust(d, a, b, bbar, x):
     lt_inv = np.linalg.inv(lo.T)
     bb2 = bbar**2
     nc = lay["coordinates"]
-    # The nominal SDP in (α, T), as the check's, for a start of t.
-    pp = cp.Parameter((nx + m, nx + m), symmetric=True)
-    tv = cp.Variable(m, nonneg=True)
-    al = cp.Variable(nonneg=True)
-    blk = pp - cp.bmat([[al * np.eye(nx), np.zeros((nx, m))], [np.zeros((m, nx)), cp.diag(tv)]])
-    prob = cp.Problem(cp.Minimize(al + tv @ bb2), [0.5 * (blk + blk.T) << 0])
+    # The check's SDP in (α, T) at one plant, for a start of t.
+    multipliers = whitened_multipliers(nx, m, bb2)
 
     def g_at(p, t):
         i = p * n_t + t
         return np.hstack([lo.T @ a[i] @ lt_inv, lo.T @ b[i]])
 
     def start_t(g):
-        pp.value = 0.5 * (g.T @ g + (g.T @ g).T)
-        solve(prob)
-        return np.maximum(tv.value, 0.0) * (1 + 1e-6) + 1e-9
+        tp = multipliers(g)
+        return tp if tp is not None else np.ones(m)
 
     worst = {"robust": 0.0, "centre": 0.0, "miss": 0.0, "miss_b": 0.0, "corner": 0.0, "with_miss": 0.0}
     corners = []
@@ -635,9 +642,10 @@ def main():
         vals = check(a_s, bs, bbar, x)
         bad = [int(i) for i in np.argsort(-vals) if vals[i] > 1.0]
         above = len(bad)
-        print(f"  with that X on all {len(a)} vertices the least α + Σ T b̄² is at most {vals.max():.5f} ({len(bad)} above 1)")
+        which = "the X read" if args.load_x and rounds == 0 else (f"round {rounds}'s X (solved again)" if rounds else "that X")
+        print(f"  with {which} on all {len(a)} vertices the least α + Σ T b̄² is at most {vals.max():.5f} ({len(bad)} above 1)")
         if not bad:
-            print(f"  invariant on all {len(a)} vertices: ‖e‖ ≤ {e:.4g} rad, feedback ≤ {fmt(100 * feedback_on(x) / room)} % of the room; "
+            print(f"  {which} invariant on all {len(a)} vertices: ‖e‖ ≤ {e:.4g} rad, feedback ≤ {fmt(100 * feedback_on(x) / room)} % of the room; "
                   f"on the ellipsoid |ė| ≤ {fmt(extent(x)[n:])} rad/s")
             break
         # The worst unseen, those above 1 first and then the nearest to it (the vertices that
